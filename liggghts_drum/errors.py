@@ -1,0 +1,88 @@
+"""One small tree of errors.
+
+``DrumError`` is the root. ``InputError`` is bad input found before anything is launched (exit
+status 2, one line ``error: <key>: <value> — <allowed>``). ``SetupError`` is an environment problem
+found before launch (missing binary, unwritable folder; exit 2). ``RunFailure`` is a simulation that
+was launched and failed (exit 1); it carries the run folder, the command and the log tail.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Sequence
+
+
+class DrumError(Exception):
+    """Root of every error this package raises on purpose."""
+
+    exit_status = 1
+
+    def one_line(self) -> str:
+        """The message printed by the command line, without traceback."""
+        return f"error: {self}"
+
+
+class InputError(DrumError, ValueError):
+    """A bad value in a scene, sweep or command line, found before launch.
+
+    Parameters
+    ----------
+    key : str
+        Dotted name of the offending key, e.g. ``particles.diameter_m``.
+    value : Any
+        The value given.
+    allowed : str
+        What would have been accepted.
+    """
+
+    exit_status = 2
+
+    def __init__(self, key: str, value: Any, allowed: str):
+        self.key, self.value, self.allowed = key, value, allowed
+        super().__init__(f"{key}: {value!r} — {allowed}")
+
+
+class SetupError(DrumError):
+    """The environment cannot run the job (missing binary, bad folder), found before launch."""
+
+    exit_status = 2
+
+
+class RunFailure(DrumError):
+    """A launched simulation failed.
+
+    Parameters
+    ----------
+    reason : str
+        What went wrong, in one line.
+    run_dir : Path
+        The run folder, kept for inspection.
+    command : sequence of str
+        The command that was launched.
+    log_tail : str
+        The last lines of the log.
+    """
+
+    exit_status = 1
+
+    def __init__(self, reason: str, run_dir: Path | str | None = None,
+                 command: Sequence[str] = (), log_tail: str = ""):
+        self.reason = reason
+        self.run_dir = Path(run_dir) if run_dir is not None else None
+        self.command = list(command)
+        self.log_tail = log_tail
+        super().__init__(reason)
+
+    def one_line(self) -> str:
+        where = f" (run folder {self.run_dir})" if self.run_dir else ""
+        return f"error: simulation failed: {self.reason}{where}"
+
+    def details(self) -> str:
+        """Multi-line report: command and log tail."""
+        lines = [self.one_line()]
+        if self.command:
+            lines.append("command: " + " ".join(self.command))
+        if self.log_tail:
+            lines.append("log tail:")
+            lines.extend("  " + ln for ln in self.log_tail.rstrip().splitlines())
+        return "\n".join(lines)
