@@ -1,0 +1,421 @@
+"""The scene: frozen dataclasses loaded from TOML, validated on load, with derived values.
+
+A scene file has five tables, each a dataclass below (all SI, unit in the key's name)::
+
+    name = "base"
+    [drum]       diameter_m, length_m, rpm, wall, facets, curvature_deg, end_caps, mu_wall
+    [lifters]    enabled, spacing_dp, diameter_m
+    [particles]  count | fill_level, diameter_m, d_min_ratio, d_max_ratio, density_kgpm3,
+                 shape, db_ratio, equal_volume_diameter_m, packing_fraction
+    [contact]    kn_npm, kt_npm, eta_n, eta_t, mu_p
+    [run]        gravity_mps2, dt_fraction, settle_s, revolutions, dump_interval_s,
+                 restart_interval_s, seed, skin_m, vtk, dump_mesh, thermo_interval_steps
+
+Every bad value raises :class:`~liggghts_drum.errors.InputError` naming the dotted key, the value
+and what is allowed; unknown keys are rejected with a "did you mean" where one is close.
+:func:`derive` computes everything that follows from a scene (pair stiffnesses, LIGGGHTS gammas,
+collision time, timestep, particle count ↔ fill level, step counts) in one place, so the deck, the
+numpy engine and ``run.json`` all see the same numbers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import json
+import math
+import tomllib
+import typing
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, Callable
+
+from . import physics
+from .errors import InputError
+
+
+def _check(ok: Callable[[Any], bool], allowed: str) -> dict:
+    return {"ok": ok, "allowed": allowed}
+
+
+_POS = _check(lambda v: v > 0 and math.isfinite(v), "a positive finite number")
+_NONNEG = _check(lambda v: v >= 0 and math.isfinite(v), "a finite number >= 0")
+_FRICTION = _check(lambda v: 0 <= v <= 10, "a friction coefficient in [0, 10]")
+_DAMPING = _check(lambda v: 0 <= v < 1, "a damping ratio in [0, 1) (underdamped contact)")
+
+
+@dataclass(frozen=True)
+class Drum:
+    """The rotating cylinder. Axis +z through the origin, spanning ``-L/2 .. L/2``."""
+
+    diameter_m: float = field(default=0.100, metadata=_POS)
+    length_m: float = field(default=0.152, metadata=_POS)
+    rpm: float = field(default=10.0, metadata=_check(
+        lambda v: math.isfinite(v) and v != 0 and abs(v) <= 1000,
+        "a non-zero rotation speed in rpm, |rpm| <= 1000 (positive is counter-clockwise seen from +z)"))
+    wall: str = field(default="mesh", metadata=_check(
+        lambda v: v in ("mesh", "primitive"), "'mesh' (STL, faceted) or 'primitive' (smooth zcylinder)"))
+    facets: int = field(default=120, metadata=_check(
+        lambda v: 12 <= v <= 20000, "an integer number of facets around the circumference, 12..20000"))
+    curvature_deg: float | None = field(default=None, metadata=_check(
+        lambda v: v is None or 0 < v < 90,
+        "an angle in degrees in (0, 90) above the facet angle 360/facets (default: 1.5 x that angle)"))
+    end_caps: str = field(default="flat", metadata=_check(
+        lambda v: v in ("flat", "periodic"), "'flat' (frictionless end plates) or 'periodic' (axial slice)"))
+    mu_wall: float | None = field(default=None, metadata=_check(
+        lambda v: v is None or 0 <= v <= 10, "a friction coefficient in [0, 10] (default: contact.mu_p)"))
+
+
+@dataclass(frozen=True)
+class Lifters:
+    """Lines of spheres along the wall, centres at D/2 so half of each protrudes (paper §4)."""
+
+    enabled: bool = field(default=False, metadata=_check(lambda v: isinstance(v, bool), "true or false"))
+    spacing_dp: float = field(default=5.0, metadata=_check(
+        lambda v: 1.0 <= v <= 1000, "centre-to-centre spacing around the circumference in particle diameters, >= 1"))
+    diameter_m: float | None = field(default=None, metadata=_check(
+        lambda v: v is None or (v > 0 and math.isfinite(v)), "a positive diameter (default: particles.diameter_m)"))
+
+
+@dataclass(frozen=True)
+class Particles:
+    """The granular material: spheres, or two touching spheres d_p and d_b (paper Fig. 2)."""
+
+    count: int | None = field(default=None, metadata=_check(
+        lambda v: v is None or (isinstance(v, int) and v > 0), "a positive integer (or give fill_level)"))
+    fill_level: float | None = field(default=None, metadata=_check(
+        lambda v: v is None or 0 < v < 0.9, "a fill fraction in (0, 0.9) (or give count)"))
+    diameter_m: float = field(default=0.003, metadata=_POS)
+    d_min_ratio: float = field(default=0.95, metadata=_check(
+        lambda v: 0.5 <= v <= 1.0, "a lower bound of eq. (4) as a fraction of diameter_m, in [0.5, 1]"))
+    d_max_ratio: float = field(default=1.05, metadata=_check(
+        lambda v: 1.0 <= v <= 2.0, "an upper bound of eq. (4) as a fraction of diameter_m, in [1, 2]"))
+    density_kgpm3: float = field(default=2500.0, metadata=_POS)
+    shape: str = field(default="sphere", metadata=_check(
+        lambda v: v in ("sphere", "clump"), "'sphere' or 'clump' (two touching spheres)"))
+    db_ratio: float = field(default=0.5, metadata=_check(
+        lambda v: 0 < v <= 1, "d_b/d_p of a clump, in (0, 1]"))
+    equal_volume_diameter_m: float | None = field(default=None, metadata=_check(
+        lambda v: v is None or (v > 0 and math.isfinite(v)),
+        "a positive diameter: size d_p so the clump has this sphere's volume (then diameter_m is ignored)"))
+    packing_fraction: float | None = field(default=None, metadata=_check(
+        lambda v: v is None or 0.2 <= v <= 0.74,
+        "solid fraction of the bed in [0.2, 0.74], used for count <-> fill level "
+        "(default 0.545 for spheres, 0.473 for clumps, calibrated on the paper's cases)"))
+
+
+@dataclass(frozen=True)
+class Contact:
+    """Table 2's Hookean spring-dashpot model, per-particle values (eqs. 2, 3)."""
+
+    kn_npm: float = field(default=2000.0, metadata=_POS)
+    kt_npm: float = field(default=1000.0, metadata=_POS)
+    eta_n: float = field(default=0.22, metadata=_DAMPING)
+    eta_t: float = field(default=0.20, metadata=_DAMPING)
+    mu_p: float = field(default=0.7, metadata=_FRICTION)
+
+
+@dataclass(frozen=True)
+class Run:
+    """Time stepping, output and the random seed."""
+
+    gravity_mps2: float = field(default=9.81, metadata=_POS)
+    dt_fraction: float = field(default=1.0 / 30.0, metadata=_check(
+        lambda v: 0 < v <= 1, "the timestep as a fraction of the collision time, in (0, 1] (paper: 1/30)"))
+    settle_s: float = field(default=0.5, metadata=_NONNEG)
+    revolutions: float = field(default=1.0, metadata=_POS)
+    dump_interval_s: float = field(default=0.01, metadata=_POS)
+    restart_interval_s: float = field(default=0.5, metadata=_POS)
+    seed: int = field(default=12345, metadata=_check(
+        lambda v: isinstance(v, int) and 0 < v < 2 ** 31, "a positive integer below 2^31"))
+    skin_m: float | None = field(default=None, metadata=_check(
+        lambda v: v is None or (v > 0 and math.isfinite(v)), "a positive neighbour skin (default: d_p / 2)"))
+    vtk: bool = field(default=False, metadata=_check(lambda v: isinstance(v, bool), "true or false"))
+    dump_mesh: bool = field(default=False, metadata=_check(lambda v: isinstance(v, bool), "true or false"))
+    thermo_interval_steps: int = field(default=1000, metadata=_check(
+        lambda v: isinstance(v, int) and v > 0, "a positive integer number of steps"))
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A whole simulation: drum, lifters, particles, contact model and run controls."""
+
+    name: str = "scene"
+    drum: Drum = field(default_factory=Drum)
+    lifters: Lifters = field(default_factory=Lifters)
+    particles: Particles = field(default_factory=Particles)
+    contact: Contact = field(default_factory=Contact)
+    run: Run = field(default_factory=Run)
+
+    def to_dict(self) -> dict:
+        """Plain nested dict (TOML/JSON ready; ``None`` values dropped)."""
+        def clean(d):
+            return {k: clean(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
+        return clean(dataclasses.asdict(self))
+
+    def canonical_json(self) -> str:
+        """Sorted, compact JSON of every parameter: the identity of a state point."""
+        return json.dumps(dataclasses.asdict(self), sort_keys=True, separators=(",", ":"))
+
+    def digest(self, n: int = 12) -> str:
+        """Hash of the canonical parameters (names a sweep's workspace folder)."""
+        return hashlib.sha256(self.canonical_json().encode()).hexdigest()[:n]
+
+    def replace(self, **dotted: Any) -> "Scene":
+        """A copy with ``section.key`` values replaced, validated like a loaded file.
+
+        Examples
+        --------
+        >>> Scene().replace(**{"drum.rpm": 20.0}).drum.rpm
+        20.0
+        """
+        data = self.to_dict()
+        for key, value in dotted.items():
+            section, _, name = key.partition(".")
+            if not name:
+                data[section] = value
+            else:
+                data.setdefault(section, {})[name] = value
+        return from_dict(data)
+
+
+_SECTIONS = {"drum": Drum, "lifters": Lifters, "particles": Particles, "contact": Contact, "run": Run}
+
+
+def _suggest(key: str, options) -> str:
+    close = difflib.get_close_matches(key, list(options), n=1, cutoff=0.6)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def _base_type(cls, name: str) -> type:
+    """Declared type of a field with ``| None`` stripped (float, int, str or bool)."""
+    hint = typing.get_type_hints(cls)[name]
+    args = [a for a in typing.get_args(hint) if a is not type(None)]
+    return args[0] if args else hint
+
+
+def _coerce(cls, section: str, raw: dict):
+    if not isinstance(raw, dict):
+        raise InputError(section, raw, "a table of keys")
+    known = {f.name: f for f in fields(cls)}
+    kwargs = {}
+    for key, value in raw.items():
+        dotted = f"{section}.{key}"
+        if key not in known:
+            raise InputError(dotted, value, "not a known key" + _suggest(key, known)
+                             + "; allowed: " + ", ".join(known))
+        meta = known[key].metadata
+        want = _base_type(cls, key)
+        if want is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)  # TOML writes 10 for 10.0
+        # bool is a subclass of int in Python; a TOML true is never a number here.
+        if not isinstance(value, want) or (want is not bool and isinstance(value, bool)):
+            raise InputError(dotted, value, meta.get("allowed", f"a {want.__name__}"))
+        if "ok" in meta and not meta["ok"](value):
+            raise InputError(dotted, value, meta["allowed"])
+        kwargs[key] = value
+    return cls(**kwargs)
+
+
+def from_dict(data: dict) -> Scene:
+    """Build and validate a :class:`Scene` from a nested dict (as read from TOML)."""
+    if not isinstance(data, dict):
+        raise InputError("scene", data, "a table")
+    unknown = set(data) - set(_SECTIONS) - {"name"}
+    for key in sorted(unknown):
+        raise InputError(key, data[key], "not a known table" + _suggest(key, list(_SECTIONS) + ["name"])
+                         + "; allowed: name, " + ", ".join(_SECTIONS))
+    name = data.get("name", "scene")
+    if not isinstance(name, str) or not name or any(c in name for c in "/\\\n"):
+        raise InputError("name", name, "a non-empty string without slashes or newlines")
+    parts = {sec: _coerce(cls, sec, data.get(sec, {})) for sec, cls in _SECTIONS.items()}
+    scene = Scene(name=name, **parts)
+    _cross_validate(scene)
+    return scene
+
+
+def load(path: str | Path) -> Scene:
+    """Load and validate a scene TOML file.
+
+    Raises
+    ------
+    InputError
+        For a missing or unreadable file, a TOML syntax error or any invalid value.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise InputError("scene file", str(p), f"a readable TOML file ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("scene file", str(p), f"valid TOML ({exc})") from None
+    return from_dict(data)
+
+
+def dumps_toml(scene: Scene) -> str:
+    """Write a scene as TOML (the canonical form saved first in every run folder)."""
+    lines = [f'name = "{scene.name}"']
+    for sec in _SECTIONS:
+        lines.append(f"\n[{sec}]")
+        for f in fields(_SECTIONS[sec]):
+            v = getattr(getattr(scene, sec), f.name)
+            if v is None:
+                continue
+            if isinstance(v, bool):
+                s = "true" if v else "false"
+            elif isinstance(v, str):
+                s = json.dumps(v)
+            else:
+                s = repr(v)
+            lines.append(f"{f.name} = {s}")
+    return "\n".join(lines) + "\n"
+
+
+# --- derived values ---------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Derived:
+    """Everything that follows from a scene. Pair values use the paper's per-particle → pair rule."""
+
+    d_p_m: float                 # big-sphere nominal diameter
+    d_b_m: float                 # small sphere of a clump (0 for spheres)
+    d_min_m: float
+    d_max_m: float
+    particle_volume_m3: float    # nominal (scale 1) particle volume
+    mean_particle_volume_m3: float
+    particle_mass_kg: float      # nominal
+    n_particles: int
+    fill_level: float            # nominal, from count and packing fraction
+    packing_fraction: float
+    mu_wall: float
+    omega_radps: float
+    wall_speed_mps: float
+    froude: float
+    kn_pair_npm: float
+    kt_pair_npm: float
+    m_pp_kg: float               # nominal effective masses
+    m_pw_kg: float
+    gamman_pp: float             # LIGGGHTS gamma (1/s), multiplied by m_eff inside LIGGGHTS
+    gammat_pp: float
+    gamman_pw: float
+    gammat_pw: float
+    t_col_s: float               # nominal particle-particle
+    t_col_min_s: float           # smallest particle pair: sets dt
+    t_col_wall_s: float
+    restitution: float
+    dt_s: float
+    settle_steps: int
+    rotate_steps: int
+    total_steps: int
+    dump_every_steps: int
+    restart_every_steps: int
+    skin_m: float
+    lifter_diameter_m: float
+    n_lifter_lines: int
+    n_lifter_per_line: int
+    curvature_deg: float
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+DEFAULT_PACKING = {"sphere": 0.545, "clump": 0.473}
+
+
+def _sizes(p: Particles) -> tuple[float, float]:
+    if p.shape == "sphere":
+        return p.diameter_m, 0.0
+    d_p = p.diameter_m
+    if p.equal_volume_diameter_m is not None:
+        d_p = physics.equal_volume_big_diameter(p.equal_volume_diameter_m, p.db_ratio)
+    return d_p, p.db_ratio * d_p
+
+
+def derive(scene: Scene) -> Derived:
+    """Compute the derived quantities of a scene (see :class:`Derived`)."""
+    s, p, c, r, dr = scene, scene.particles, scene.contact, scene.run, scene.drum
+    d_p, d_b = _sizes(p)
+    vol = physics.sphere_volume(d_p) + (physics.sphere_volume(d_b) if d_b else 0.0)
+    s3 = physics.size_moment(3, p.d_min_ratio, p.d_max_ratio)
+    mean_vol = vol * s3
+    mass = p.density_kgpm3 * vol
+    phi = p.packing_fraction or DEFAULT_PACKING[p.shape]
+    radius = 0.5 * dr.diameter_m
+    drum_vol = math.pi * radius ** 2 * dr.length_m
+    if p.count is not None:
+        n = p.count
+        fill = n * mean_vol / (phi * drum_vol)
+    else:
+        fill = p.fill_level
+        n = int(round(fill * phi * drum_vol / mean_vol))
+    omega = physics.rpm_to_radps(dr.rpm)
+    kn = physics.pair_stiffness(c.kn_npm)
+    kt = physics.pair_stiffness(c.kt_npm)
+    m_pp = physics.effective_mass(mass, mass)
+    m_pw = physics.effective_mass(mass)
+    m_min = mass * p.d_min_ratio ** 3
+    t_col = physics.collision_time(kn, m_pp, c.eta_n)
+    t_min = physics.collision_time(kn, physics.effective_mass(m_min, m_min), c.eta_n)
+    t_wall = physics.collision_time(kn, m_pw, c.eta_n)
+    dt = r.dt_fraction * t_min
+    steps = lambda seconds: int(math.ceil(seconds / dt - 1e-9))  # noqa: E731
+    settle = steps(r.settle_s)
+    rotate = steps(r.revolutions * 60.0 / abs(dr.rpm))
+    dump_every = max(1, int(round(r.dump_interval_s / dt)))
+    restart_every = max(1, int(round(r.restart_interval_s / dt)))
+    lifter_d = scene.lifters.diameter_m or d_p
+    # The nearest whole number of lines to the asked spacing (paper: 5 d_p -> 21 lines in 100 mm).
+    n_lines = max(1, int(round(math.pi * dr.diameter_m / (scene.lifters.spacing_dp * d_p))))
+    n_per_line = max(1, int(round(dr.length_m / lifter_d)))
+    facet_angle = 360.0 / dr.facets
+    return Derived(
+        d_p_m=d_p, d_b_m=d_b, d_min_m=d_p * p.d_min_ratio, d_max_m=d_p * p.d_max_ratio,
+        particle_volume_m3=vol, mean_particle_volume_m3=mean_vol, particle_mass_kg=mass,
+        n_particles=n, fill_level=fill, packing_fraction=phi,
+        mu_wall=c.mu_p if dr.mu_wall is None else dr.mu_wall,
+        omega_radps=omega, wall_speed_mps=abs(omega) * radius,
+        froude=physics.froude_number(omega, dr.diameter_m, r.gravity_mps2),
+        kn_pair_npm=kn, kt_pair_npm=kt, m_pp_kg=m_pp, m_pw_kg=m_pw,
+        gamman_pp=physics.gamma_per_mass(c.eta_n, m_pp, kn),
+        gammat_pp=physics.gamma_per_mass(c.eta_t, m_pp, kt),
+        gamman_pw=physics.gamma_per_mass(c.eta_n, m_pw, kn),
+        gammat_pw=physics.gamma_per_mass(c.eta_t, m_pw, kt),
+        t_col_s=t_col, t_col_min_s=t_min, t_col_wall_s=t_wall,
+        restitution=physics.restitution(c.eta_n), dt_s=dt,
+        settle_steps=settle, rotate_steps=rotate, total_steps=settle + rotate,
+        dump_every_steps=dump_every, restart_every_steps=restart_every,
+        skin_m=r.skin_m or 0.5 * d_p,
+        lifter_diameter_m=lifter_d, n_lifter_lines=n_lines, n_lifter_per_line=n_per_line,
+        curvature_deg=dr.curvature_deg or min(89.0, 1.5 * facet_angle),
+    )
+
+
+def _cross_validate(scene: Scene) -> None:
+    """Checks that involve more than one key."""
+    p, dr = scene.particles, scene.drum
+    if (p.count is None) == (p.fill_level is None):
+        raise InputError("particles.count", p.count,
+                         "give exactly one of particles.count and particles.fill_level")
+    if p.shape == "sphere" and p.equal_volume_diameter_m is not None:
+        raise InputError("particles.equal_volume_diameter_m", p.equal_volume_diameter_m,
+                         "only for shape = 'clump'")
+    if p.d_min_ratio > p.d_max_ratio:
+        raise InputError("particles.d_min_ratio", p.d_min_ratio, f"at most d_max_ratio = {p.d_max_ratio}")
+    if dr.curvature_deg is not None and dr.wall == "mesh" and dr.curvature_deg <= 360.0 / dr.facets:
+        raise InputError("drum.curvature_deg", dr.curvature_deg,
+                         f"above the facet angle 360/{dr.facets} = {360.0 / dr.facets:.3g} deg, or LIGGGHTS "
+                         "treats facet edges as sharp corners")
+    d = derive(scene)
+    if d.d_max_m * (1 + p.db_ratio * (p.shape == "clump")) * 4 > dr.diameter_m:
+        raise InputError("particles.diameter_m", p.diameter_m,
+                         f"a particle well below the drum diameter {dr.diameter_m} m (at most D/4)")
+    if dr.end_caps == "periodic" and dr.length_m < 3 * d.d_max_m:
+        raise InputError("drum.length_m", dr.length_m,
+                         f"a periodic slice at least 3 particle diameters long (>= {3 * d.d_max_m:.4g} m)")
+    if scene.run.dump_interval_s < d.dt_s:
+        raise InputError("run.dump_interval_s", scene.run.dump_interval_s, f"at least one timestep ({d.dt_s:.3g} s)")
+    if d.n_particles < 1:
+        raise InputError("particles.fill_level", p.fill_level, "a fill level that gives at least one particle")
