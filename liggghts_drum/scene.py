@@ -1,6 +1,6 @@
 """The scene: frozen dataclasses loaded from TOML, validated on load, with derived values.
 
-A scene file has five tables, each a dataclass below (all SI, unit in the key's name)::
+A scene file has six tables, each a dataclass below (all SI, unit in the key's name)::
 
     name = "base"
     [drum]       diameter_m, length_m, rpm, wall, facets, curvature_deg, end_caps, mu_wall
@@ -10,6 +10,7 @@ A scene file has five tables, each a dataclass below (all SI, unit in the key's 
     [contact]    kn_npm, kt_npm, eta_n, eta_t, mu_p
     [run]        gravity_mps2, dt_fraction, settle_s, revolutions, dump_interval_s,
                  restart_interval_s, seed, skin_m, vtk, dump_mesh, thermo_interval_steps
+    [engine]     name ("liggghts" | "numpy"), integrator, contact_law, np
 
 Every bad value raises :class:`~liggghts_drum.errors.InputError` naming the dotted key, the value
 and what is allowed; unknown keys are rejected with a "did you mean" where one is close.
@@ -138,6 +139,24 @@ class Run:
 
 
 @dataclass(frozen=True)
+class Engine:
+    """Which code integrates the scene, and the numpy engine's model knobs.
+
+    ``integrator`` and ``contact_law`` apply to the numpy engine; LIGGGHTS always uses velocity
+    Verlet and its own ``hooke/stiffness`` law.
+    """
+
+    name: str = field(default="liggghts", metadata=_check(
+        lambda v: v in ("liggghts", "numpy"), "'liggghts' (Debian binary) or 'numpy' (independent DEM)"))
+    integrator: str = field(default="verlet", metadata=_check(
+        lambda v: v in ("verlet", "ab3"), "'verlet' (velocity Verlet, as LIGGGHTS) or 'ab3' (Adams-Bashforth 3, the paper's)"))
+    contact_law: str = field(default="liggghts", metadata=_check(
+        lambda v: v in ("liggghts", "paper"), "'liggghts' (hooke/stiffness as LIGGGHTS 3.8) or 'paper' (eqs. 2-3)"))
+    np: int = field(default=1, metadata=_check(
+        lambda v: isinstance(v, int) and 1 <= v <= 4096, "a number of MPI ranks, 1..4096"))
+
+
+@dataclass(frozen=True)
 class Scene:
     """A whole simulation: drum, lifters, particles, contact model and run controls."""
 
@@ -147,6 +166,7 @@ class Scene:
     particles: Particles = field(default_factory=Particles)
     contact: Contact = field(default_factory=Contact)
     run: Run = field(default_factory=Run)
+    engine: Engine = field(default_factory=Engine)
 
     def to_dict(self) -> dict:
         """Plain nested dict (TOML/JSON ready; ``None`` values dropped)."""
@@ -180,7 +200,8 @@ class Scene:
         return from_dict(data)
 
 
-_SECTIONS = {"drum": Drum, "lifters": Lifters, "particles": Particles, "contact": Contact, "run": Run}
+_SECTIONS = {"drum": Drum, "lifters": Lifters, "particles": Particles, "contact": Contact, "run": Run,
+             "engine": Engine}
 
 
 def _suggest(key: str, options) -> str:
