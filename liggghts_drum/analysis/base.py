@@ -1,0 +1,319 @@
+"""Shared machinery: the analysis base class, drum geometry and block averaging.
+
+All analyses work in a *canonical drum frame*: axis ``+z'`` along the drum axis, ``+y'``
+against gravity, and ``x'`` mirrored if needed so that the drum always turns
+counter-clockwise seen from ``+z'``. The bed is then always lifted on the ``+x'`` side,
+the surface normal into the bed is ``n = (sin θ, -cos θ)`` and the downslope direction is
+``t = (-cos θ, -sin θ)``; rigid rotation at ``Ω`` gives ``v·t = -Ω r`` with ``r = p·n``
+(docs/architecture.md). Spin is the angular velocity about the axis, positive with the
+drum.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Iterable
+
+import numpy as np
+
+from ..errors import InputError
+from ..frames import Frame, collapse_bodies
+
+__all__ = ["AnalysisBase", "BlockAccumulator", "DrumGeometry", "Particles", "Results",
+           "block_mean_error", "REQUIRED_COLUMNS", "OPTIONAL_COLUMNS"]
+
+REQUIRED_COLUMNS = ("x", "y", "z", "vx", "vy", "vz")
+OPTIONAL_COLUMNS = ("omegax", "omegay", "omegaz", "radius", "mass", "mol", "id")
+
+_AXES = {"x": np.array([1.0, 0, 0]), "y": np.array([0, 1.0, 0]), "z": np.array([0, 0, 1.0])}
+
+
+class Results(dict):
+    """A dict whose keys are also attributes (``results.theta_deg``)."""
+
+    def __getattr__(self, key):
+        try:
+            return self[key]
+        except KeyError as exc:
+            raise AttributeError(key) from exc
+
+    def __setattr__(self, key, value):
+        self[key] = value
+
+
+def _axis_vector(spec: str, key: str) -> np.ndarray:
+    s = str(spec).strip().lower()
+    sign = -1.0 if s.startswith("-") else 1.0
+    name = s.lstrip("+-")
+    if name not in _AXES:
+        raise InputError(key, spec, "one of x, y, z with an optional sign, e.g. '-y'")
+    return sign * _AXES[name]
+
+
+@dataclasses.dataclass
+class Particles:
+    """Per-particle arrays in the canonical drum frame (see module docstring)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    vz: np.ndarray
+    spin: np.ndarray
+    radius: np.ndarray
+    mass: np.ndarray
+    step: int = 0
+
+    def __len__(self) -> int:
+        return len(self.x)
+
+    def subset(self, mask: np.ndarray) -> "Particles":
+        """The particles where ``mask`` is true."""
+        kw = {f.name: getattr(self, f.name)[mask] for f in dataclasses.fields(self)
+              if f.name != "step"}
+        return Particles(step=self.step, **kw)
+
+
+@dataclasses.dataclass(frozen=True)
+class DrumGeometry:
+    """Drum and frame conventions for one analysis.
+
+    Parameters
+    ----------
+    rpm : float
+        Drum speed; > 0 is counter-clockwise seen from the +axis end.
+    diameter_m : float
+        Inner drum diameter ``D``.
+    band_m : float or None
+        Central axial band used for profiles and θ (100 mm in the paper). ``None``, a band
+        at least as long as the box along the axis, or a periodic axis use the whole length.
+    axis : str
+        Drum axis in dump coordinates (``x``, ``y`` or ``z``); the drum is centred on the
+        origin.
+    gravity : str
+        Gravity direction in dump coordinates, e.g. ``-y``; must be perpendicular to the
+        axis.
+    particle_diameter_m : float or None
+        Used when the dump has no ``radius`` column.
+    """
+
+    rpm: float
+    diameter_m: float
+    band_m: float | None = 0.100
+    axis: str = "z"
+    gravity: str = "-y"
+    particle_diameter_m: float | None = None
+
+    def __post_init__(self):
+        if not (isinstance(self.rpm, (int, float)) and math.isfinite(self.rpm) and self.rpm != 0):
+            raise InputError("rpm", self.rpm, "a finite non-zero number (> 0 is counter-clockwise)")
+        if not (isinstance(self.diameter_m, (int, float)) and 0 < self.diameter_m < 100):
+            raise InputError("drum_diameter_m", self.diameter_m, "a positive length in metres")
+        if self.band_m is not None and not (self.band_m > 0):
+            raise InputError("band_m", self.band_m, "a positive length in metres, or None for the whole drum")
+        a = _axis_vector(self.axis, "axis")
+        g = _axis_vector(self.gravity, "gravity")
+        if abs(float(a @ g)) > 0:
+            raise InputError("gravity", self.gravity, f"a direction perpendicular to the axis {self.axis!r}")
+        if self.particle_diameter_m is not None and not self.particle_diameter_m > 0:
+            raise InputError("particle_diameter_m", self.particle_diameter_m, "a positive length")
+
+    # -- derived
+    @property
+    def radius_m(self) -> float:
+        return 0.5 * self.diameter_m
+
+    @property
+    def omega_radps(self) -> float:
+        """|Ω| in rad/s (the canonical frame always turns counter-clockwise)."""
+        return abs(self.rpm) * 2.0 * math.pi / 60.0
+
+    @property
+    def wall_speed_mps(self) -> float:
+        """``ω R``."""
+        return self.omega_radps * self.radius_m
+
+    @property
+    def sense(self) -> float:
+        return 1.0 if self.rpm > 0 else -1.0
+
+    def basis(self) -> np.ndarray:
+        """Rows: canonical ``x', y', z'`` in dump coordinates (x' mirrored for rpm < 0)."""
+        ez = _axis_vector(self.axis, "axis")
+        ey = -_axis_vector(self.gravity, "gravity")
+        ex = np.cross(ey, ez) * self.sense
+        return np.vstack([ex, ey, ez])
+
+    def axis_index(self) -> int:
+        return "xyz".index(self.axis.strip().lstrip("+-").lower())
+
+    def band_half_length(self, frame: Frame) -> float:
+        """Half-length of the axial band for this frame (``inf`` = whole drum)."""
+        k = self.axis_index()
+        if self.band_m is None or frame.periodic(k):
+            return math.inf
+        if self.band_m >= frame.box[k, 1] - frame.box[k, 0]:
+            return math.inf
+        return 0.5 * self.band_m
+
+    def particles(self, frame: Frame) -> Particles:
+        """Canonical-frame particles of ``frame`` (clumps collapsed into bodies)."""
+        frame = collapse_bodies(frame)
+        missing = [c for c in REQUIRED_COLUMNS if c not in frame]
+        if missing:
+            raise InputError("dump columns", frame.names, f"a dump with {', '.join(REQUIRED_COLUMNS)}"
+                             f" (missing {', '.join(missing)}) in {frame.source}")
+        M = self.basis()
+        pos = np.vstack([frame["x"], frame["y"], frame["z"]])
+        vel = np.vstack([frame["vx"], frame["vy"], frame["vz"]])
+        x, y, z = M @ pos
+        vx, vy, vz = M @ vel
+        n = len(x)
+        if all(c in frame for c in ("omegax", "omegay", "omegaz")):
+            omega = np.vstack([frame["omegax"], frame["omegay"], frame["omegaz"]])
+            # an angular velocity is a pseudovector: the mirror (rpm < 0) flips it once more
+            spin = (M[2] @ omega) * self.sense
+        else:
+            spin = np.full(n, np.nan)
+        if "radius" in frame:
+            radius = frame["radius"].astype(float)
+        elif self.particle_diameter_m is not None:
+            radius = np.full(n, 0.5 * self.particle_diameter_m)
+        else:
+            raise InputError("particle_diameter_m", None,
+                             f"a particle diameter: {frame.source} has no 'radius' column")
+        mass = frame["mass"].astype(float) if "mass" in frame else radius ** 3
+        return Particles(x=x, y=y, z=z, vx=vx, vy=vy, vz=vz, spin=spin, radius=radius,
+                         mass=mass, step=frame.step)
+
+
+def surface_axes(theta_rad: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, n)``: downslope unit vector and unit normal into the bed (canonical x', y')."""
+    c, s = math.cos(theta_rad), math.sin(theta_rad)
+    return np.array([-c, -s]), np.array([s, -c])
+
+
+# --------------------------------------------------------------------------- blocks
+
+
+def block_mean_error(sums: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean and block-averaged standard error from per-block sums and counts.
+
+    Parameters
+    ----------
+    sums, counts : ndarray, shape (n_blocks, n_bins)
+        Per block, the sum of the samples and their number.
+
+    Returns
+    -------
+    mean, err, n_blocks_used : ndarray, shape (n_bins,)
+        ``mean = Σ sums / Σ counts``; ``err`` is the standard error of that ratio
+        estimated from the scatter of the block means (frames within a block are
+        correlated, blocks are treated as independent):
+        ``err² = B/(B-1) Σ_b (N_b/N)² (m_b - mean)²`` over the ``B`` blocks with data,
+        which is ``std(m_b)/sqrt(B)`` for equal blocks. NaN where fewer than 2 blocks
+        have data.
+    """
+    sums = np.asarray(sums, float)
+    counts = np.asarray(counts, float)
+    total = counts.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = sums.sum(axis=0) / total
+        mb = sums / counts
+        has = counts > 0
+        B = has.sum(axis=0)
+        w = counts / total
+        dev = np.where(has, w * (mb - mean), 0.0)
+        var = (dev ** 2).sum(axis=0) * B / (B - 1)
+    err = np.where(B >= 2, np.sqrt(var), np.nan)
+    mean = np.where(total > 0, mean, np.nan)
+    return mean, err, B
+
+
+class BlockAccumulator:
+    """Per-block, per-bin sums of several quantities, for block-averaged errors.
+
+    Parameters
+    ----------
+    n_blocks, n_bins : int
+    names : iterable of str
+        Quantities to accumulate; each sample adds to every quantity of its bin.
+    """
+
+    def __init__(self, n_blocks: int, n_bins: int, names: Iterable[str]):
+        self.n_blocks, self.n_bins = int(n_blocks), int(n_bins)
+        self.names = list(names)
+        self.count = np.zeros((self.n_blocks, self.n_bins))
+        # a quantity may be undefined for some samples (NaN spin), so it keeps its own count
+        self.sums = {k: np.zeros((self.n_blocks, self.n_bins)) for k in self.names}
+        self.counts = {k: np.zeros((self.n_blocks, self.n_bins)) for k in self.names}
+
+    def add(self, block: int, bins: np.ndarray, **values: np.ndarray) -> None:
+        """Add samples falling in ``bins`` (ints in ``[0, n_bins)``) to ``block``."""
+        nb = self.n_bins
+        self.count[block] += np.bincount(bins, minlength=nb)[:nb]
+        for k in self.names:
+            v = np.asarray(values[k], float)
+            ok = np.isfinite(v)
+            self.sums[k][block] += np.bincount(bins[ok], weights=v[ok], minlength=nb)[:nb]
+            self.counts[k][block] += np.bincount(bins[ok], minlength=nb)[:nb]
+
+    def result(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """``(mean, err)`` per bin of ``name``."""
+        mean, err, _ = block_mean_error(self.sums[name], self.counts[name])
+        return mean, err
+
+    def blocks_with_data(self) -> int:
+        return int((self.count.sum(axis=1) > 0).sum())
+
+
+# --------------------------------------------------------------------------- base class
+
+
+class AnalysisBase:
+    """Base of every per-frame analysis (MDAnalysis ``AnalysisBase`` style).
+
+    Subclasses implement ``_prepare()``, ``_single_frame(frame_index, particles, frame)``
+    and ``_conclude()``, and put their output in ``self.results``. ``run`` drives them
+    over an iterable of :class:`~liggghts_drum.frames.Frame` objects, converting each to
+    canonical :class:`Particles` through ``self.geometry`` once.
+    """
+
+    def __init__(self, geometry: DrumGeometry):
+        self.geometry = geometry
+        self.results = Results()
+        self.n_frames = 0
+
+    def _prepare(self) -> None:
+        pass
+
+    def _single_frame(self, index: int, particles: Particles, frame: Frame) -> None:
+        raise NotImplementedError
+
+    def _conclude(self) -> None:
+        pass
+
+    def run(self, frames: Iterable[Frame]) -> "AnalysisBase":
+        """Run over ``frames`` and return ``self`` (results in ``self.results``)."""
+        self._prepare()
+        i = 0
+        for i, fr in enumerate(frames):
+            self._single_frame(i, self.geometry.particles(fr), fr)
+            self.n_frames = i + 1
+        self._conclude()
+        return self
+
+
+def run_many(analyses: list[AnalysisBase], frames: Iterable[Frame]) -> None:
+    """Run several analyses in one pass over ``frames`` (one parse, one conversion)."""
+    for a in analyses:
+        a._prepare()
+    geom = analyses[0].geometry
+    for i, fr in enumerate(frames):
+        p = geom.particles(fr)
+        for a in analyses:
+            a._single_frame(i, p, fr)
+            a.n_frames = i + 1
+    for a in analyses:
+        a._conclude()

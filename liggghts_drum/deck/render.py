@@ -1,0 +1,195 @@
+"""Render a scene into a LIGGGHTS run folder: deck, mesh and initial data.
+
+The deck is a pure function of the frozen :class:`~liggghts_drum.scene.Scene` (plus, when resuming,
+the restart file to start from). Templates are rendered by Jinja with ``StrictUndefined`` so a
+missing value is an error, never an empty string in the deck.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import jinja2
+import numpy as np
+
+from .. import physics
+from ..scene import Derived, Scene, derive, dumps_toml
+from . import initial as initial_mod
+from .mesh import cylinder_triangles, write_ascii_stl
+
+TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
+
+#: Atom and wall types used by every deck.
+TYPES = {"grain": 1, "wall": 2, "cap": 3, "lifter": 4}
+
+#: Lifter spheres are moved rigidly; a huge density makes their contacts see the particle's mass
+#: alone as the effective mass, as against a wall of infinite mass.
+LIFTER_DENSITY_FACTOR = 1.0e6
+
+DECK = "in.liggghts"
+MESH = "drum.stl"
+DATA = "initial.data"
+
+#: Columns every dump writes (clump decks add ``mol``; see docs/architecture.md).
+DUMP_COLUMNS = ["id", "type", "x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz", "radius", "mass"]
+
+
+def _env() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
+
+
+def _fmt(x: float) -> str:
+    """Numbers in the deck: full precision, no spurious digits."""
+    return repr(float(x)) if isinstance(x, float) else str(x)
+
+
+def _matrix(values: dict[tuple[int, int], float], n_types: int) -> str:
+    """A symmetric peratomtypepair matrix, row-major, as LIGGGHTS wants it."""
+    out = []
+    for i in range(1, n_types + 1):
+        for j in range(1, n_types + 1):
+            out.append(_fmt(values.get((min(i, j), max(i, j)), 0.0)))
+    return " ".join(out)
+
+
+@dataclass(frozen=True)
+class Resume:
+    """Where a resumed deck starts: the restart file (relative to the run folder) and its step."""
+
+    restart_file: str
+    step: int
+
+
+def contact_tables(scene: Scene, d: Derived) -> dict[str, str]:
+    """The ``peratomtypepair`` matrices (kn, kt, gamman, gammat, friction) for the deck.
+
+    Grain-grain pairs use the nominal particle-particle effective mass, everything touching a
+    wall (cylinder, end caps, lifters) the particle mass alone (the wall is infinitely heavy).
+    Pairs that never meet (wall-wall) get the wall values so the matrix is complete.
+    """
+    g, w, c, l = (TYPES[k] for k in ("grain", "wall", "cap", "lifter"))
+    pp, pw = (g, g), [(g, w), (g, c), (g, l), (w, w), (w, c), (w, l), (c, c), (c, l), (l, l)]
+    kn = {pp: d.kn_pair_npm, **{k: d.kn_pair_npm for k in pw}}
+    kt = {pp: d.kt_pair_npm, **{k: d.kt_pair_npm for k in pw}}
+    gn = {pp: d.gamman_pp, **{k: d.gamman_pw for k in pw}}
+    gt = {pp: d.gammat_pp, **{k: d.gammat_pw for k in pw}}
+    mu = {pp: scene.contact.mu_p, (g, w): d.mu_wall, (g, l): d.mu_wall}  # end caps: frictionless
+    n = len(TYPES)
+    return {"kn": _matrix(kn, n), "kt": _matrix(kt, n), "gamman": _matrix(gn, n),
+            "gammat": _matrix(gt, n), "friction": _matrix(mu, n)}
+
+
+def primitive_shear(omega_radps: float, radius_m: float) -> dict:
+    """Value of ``shear x V`` that spins a primitive ``zcylinder`` at ``omega_radps``.
+
+    Measured on Debian LIGGGHTS 3.8.0 (tests/integration/test_liggghts_small.py pins it): V acts as
+    an angular velocity in rad/s, not the tangential speed the docs state, and V > 0 turns the
+    wall counter-clockwise seen from +z (the docs say clockwise), so V = omega.
+    """
+    return {"primitive_shear": _fmt(omega_radps),
+            "primitive_shear_note": "an angular velocity (rad/s), counter-clockwise for V > 0 (measured, LIGGGHTS 3.8)"}
+
+
+def context(scene: Scene, resume: Resume | None = None, end_step: int | None = None) -> dict:
+    """Everything the template needs, as plain values.
+
+    ``end_step`` stops the deck early (default: the scene's last step); used to test resumption.
+    """
+    d = derive(scene)
+    end = d.total_steps if end_step is None else min(end_step, d.total_steps)
+    dr = scene.drum
+    radius = 0.5 * dr.diameter_m
+    sign = 1.0 if dr.rpm > 0 else -1.0
+    period = 60.0 / abs(dr.rpm)
+    resume_step = resume.step if resume else 0
+    rotating_from = d.settle_steps
+    # On resume inside the rotating phase, the mesh is loaded at the angle it had reached.
+    angle_deg = 0.0
+    if resume and resume_step > rotating_from:
+        angle_deg = math.degrees(d.omega_radps * (resume_step - rotating_from) * d.dt_s) % 360.0
+    return {
+        "scene": scene, "d": d, "fmt": _fmt, "types": TYPES, "n_types": len(TYPES),
+        "radius": radius, "half_length": 0.5 * dr.length_m,
+        "axis_sign": _fmt(sign), "period": _fmt(period),
+        "omega": _fmt(d.omega_radps),
+        **primitive_shear(d.omega_radps, radius),
+        "periodic": dr.end_caps == "periodic",
+        "mesh": dr.wall == "mesh", "mesh_file": MESH, "data_file": DATA,
+        "clumps": scene.particles.shape == "clump",
+        "lifters": scene.lifters.enabled,
+        "tables": contact_tables(scene, d),
+        "dump_columns": " ".join(DUMP_COLUMNS),
+        "resume": resume, "resume_angle_deg": _fmt(angle_deg),
+        "settle_done": resume_step >= d.settle_steps,
+        "settle_end": min(d.settle_steps, end), "end_step": end,
+    }
+
+
+def render_deck(scene: Scene, resume: Resume | None = None, end_step: int | None = None) -> str:
+    """The LIGGGHTS input deck for ``scene`` as text (pure function)."""
+    return _env().get_template("drum.in.j2").render(**context(scene, resume, end_step))
+
+
+def write_data_file(path: Path, scene: Scene, state: initial_mod.InitialState) -> Path:
+    """``read_data`` file (atom_style sphere: ``id type diameter density x y z``) with lifters."""
+    d = derive(scene)
+    dr = scene.drum
+    rho = scene.particles.density_kgpm3
+    r_box = 0.5 * dr.diameter_m + 2.0 * d.d_max_m
+    half = 0.5 * dr.length_m
+    zlo, zhi = (-half, half) if dr.end_caps == "periodic" else (-half - 2 * d.d_max_m, half + 2 * d.d_max_m)
+    n_grain, n_lift = len(state.sphere_pos_m), len(state.lifter_pos_m)
+    lines = [f"LIGGGHTS data file for scene {scene.name} (liggghts_drum)", "",
+             f"{n_grain + n_lift} atoms", f"{len(TYPES)} atom types", "",
+             f"{-r_box!r} {r_box!r} xlo xhi", f"{-r_box!r} {r_box!r} ylo yhi", f"{zlo!r} {zhi!r} zlo zhi",
+             "", "Atoms", ""]
+    rows = [f"{i + 1} {TYPES['grain']} {dia:.9e} {rho!r} {p[0]:.9e} {p[1]:.9e} {p[2]:.9e}"
+            for i, (dia, p) in enumerate(zip(state.sphere_diameter_m, state.sphere_pos_m))]
+    rho_l = rho * LIFTER_DENSITY_FACTOR
+    rows += [f"{n_grain + i + 1} {TYPES['lifter']} {state.lifter_diameter_m!r} {rho_l!r} "
+             f"{p[0]:.9e} {p[1]:.9e} {p[2]:.9e}" for i, p in enumerate(state.lifter_pos_m)]
+    path.write_text("\n".join(lines + rows) + "\n")
+    return path
+
+
+def render(scene: Scene, out_dir: str | Path, resume: Resume | None = None,
+           end_step: int | None = None) -> dict[str, Path]:
+    """Write the run folder's inputs: ``scene.toml`` first, then deck, mesh, data and ``initial.npz``.
+
+    Returns
+    -------
+    dict
+        Paths by role: ``scene``, ``deck``, and ``mesh``/``data``/``initial`` where written.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for sub in ("dumps", "restart"):
+        (out / sub).mkdir(exist_ok=True)
+    paths = {"scene": out / "scene.toml"}
+    paths["scene"].write_text(dumps_toml(scene))
+    d = derive(scene)
+    if scene.drum.wall == "mesh":
+        tris = cylinder_triangles(0.5 * scene.drum.diameter_m, scene.drum.length_m, scene.drum.facets)
+        paths["mesh"] = write_ascii_stl(out / MESH, tris)
+    if resume is None:
+        state = initial_mod.generate(scene, d)
+        paths["data"] = write_data_file(out / DATA, scene, state)
+        paths["initial"] = out / "initial.npz"
+        save_initial(paths["initial"], state)
+    deck = out / (DECK if resume is None else f"in.resume.{resume.step}.liggghts")
+    deck.write_text(render_deck(scene, resume, end_step))
+    paths["deck"] = deck
+    return paths
+
+
+def save_initial(path: Path, state: initial_mod.InitialState) -> None:
+    """The initial state as arrays, so the numpy engine starts from the very same positions."""
+    np.savez(path, **{k: getattr(state, k) for k in state.__dataclass_fields__})

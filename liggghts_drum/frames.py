@@ -1,0 +1,607 @@
+"""Streaming reader and writer for LIGGGHTS ``dump custom`` text files.
+
+Both engines (LIGGGHTS and the numpy DEM) write this format, so everything downstream
+(:mod:`liggghts_drum.analysis`) reads trajectories only through :func:`iter_frames`.
+
+Format (one frame per ``ITEM: TIMESTEP``)::
+
+    ITEM: TIMESTEP
+    1000
+    ITEM: NUMBER OF ATOMS
+    2
+    ITEM: BOX BOUNDS ff ff pp
+    -0.05 0.05
+    -0.05 0.05
+    -0.076 0.076
+    ITEM: ATOMS id type x y z vx vy vz ...
+    1 1 0.01 -0.02 0.003 ...
+
+Design
+------
+* The file is read in large binary chunks; a frame's atom block is located with one
+  C-level search for the next ``ITEM:`` and parsed with a single vectorised
+  ``pandas.read_csv`` call on that byte range (measured at ~2.3 M rows/s for 14
+  columns, against ~0.9 M rows/s for ``numpy.fromstring`` and ~1.2 M rows/s for
+  ``numpy.loadtxt``; see ``benchmarks/bench_frames.py``).
+* Memory is bounded by about two frames plus one read chunk, whatever the trajectory
+  length: frames are yielded one at a time and consumed bytes are dropped.
+* A truncated *last* frame (the writer was killed) is dropped with a warning; any other
+  inconsistency raises :class:`DumpError` naming the file and the line.
+"""
+from __future__ import annotations
+
+import dataclasses
+import glob as _glob
+import gzip
+import io
+import math
+import os
+import re
+import warnings
+from pathlib import Path
+from typing import IO, Iterable, Iterator, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+__all__ = [
+    "DumpError",
+    "Frame",
+    "INT_COLUMNS",
+    "collapse_bodies",
+    "expand_paths",
+    "iter_frames",
+    "read_frames",
+    "write_dump",
+]
+
+#: Columns stored as integers (everything else is float64).
+INT_COLUMNS = frozenset({"id", "type", "mol", "proc", "procp1", "ix", "iy", "iz"})
+
+_CHUNK = 16 << 20  # bytes per read; frames larger than this grow the buffer
+_ITEM = b"ITEM:"
+
+
+class DumpError(ValueError):
+    """A dump file is malformed; the message names the file and the (1-based) line."""
+
+    def __init__(self, path: str | os.PathLike, line: int, message: str):
+        self.path = str(path)
+        self.line = int(line)
+        super().__init__(f"{self.path}:{self.line}: {message}")
+
+
+@dataclasses.dataclass
+class Frame:
+    """One dump frame.
+
+    Attributes
+    ----------
+    step : int
+        The ``ITEM: TIMESTEP`` value.
+    box : numpy.ndarray
+        ``(3, 2)`` array of ``lo, hi`` per dimension (the first two numbers of each
+        ``BOX BOUNDS`` line; triclinic tilt factors are kept in ``tilt``).
+    boundary : tuple of str
+        Boundary flags per dimension, e.g. ``("ff", "ff", "pp")``; ``pp`` is periodic.
+    columns : dict of str -> numpy.ndarray
+        Per-atom columns by header name (integers for :data:`INT_COLUMNS`, else float64).
+    source : str
+        File the frame came from.
+    line : int
+        Line of the frame's ``ITEM: TIMESTEP`` in ``source``.
+    time : float or None
+        ``ITEM: TIME`` if the dump has it.
+    tilt : numpy.ndarray or None
+        ``xy xz yz`` for triclinic boxes.
+    """
+
+    step: int
+    box: np.ndarray
+    boundary: tuple[str, ...]
+    columns: dict[str, np.ndarray]
+    source: str = ""
+    line: int = 0
+    time: float | None = None
+    tilt: np.ndarray | None = None
+
+    @property
+    def natoms(self) -> int:
+        """Number of rows."""
+        return len(next(iter(self.columns.values()))) if self.columns else 0
+
+    @property
+    def names(self) -> list[str]:
+        """Column names in file order."""
+        return list(self.columns)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.columns
+
+    def get(self, name: str, default=None):
+        """Column ``name`` or ``default``."""
+        return self.columns.get(name, default)
+
+    def periodic(self, dim: int) -> bool:
+        """Whether dimension ``dim`` (0, 1, 2) is periodic."""
+        return len(self.boundary) > dim and self.boundary[dim].startswith("p")
+
+
+# --------------------------------------------------------------------------- paths
+
+_NUM = re.compile(r"(\d+)")
+
+
+def _natural_key(path: str):
+    # dump.200.txt must come before dump.1000.txt
+    return [int(t) if t.isdigit() else t for t in _NUM.split(path)]
+
+
+def expand_paths(paths: str | os.PathLike | Iterable[str | os.PathLike]) -> list[str]:
+    """Turn a path, a glob pattern or a list of either into an ordered list of files.
+
+    Glob matches are sorted naturally (``dump.200`` before ``dump.1000``); explicit
+    lists keep their order.
+
+    Raises
+    ------
+    FileNotFoundError
+        If a name matches no file.
+    """
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    out: list[str] = []
+    for p in paths:
+        p = os.fspath(p)
+        if os.path.exists(p):
+            out.append(p)
+            continue
+        hits = sorted(_glob.glob(p), key=_natural_key)
+        if not hits:
+            raise FileNotFoundError(f"no dump file matches {p!r}")
+        out.extend(hits)
+    return out
+
+
+def _open(path: str) -> IO[bytes]:
+    if path.endswith(".gz"):
+        return gzip.open(path, "rb")
+    return open(path, "rb", buffering=0)
+
+
+# --------------------------------------------------------------------------- reader
+
+
+class _Reader:
+    """Chunked byte buffer over one file that tracks line numbers."""
+
+    def __init__(self, path: str):
+        self.path = path
+        self.fh = _open(path)
+        self.buf = b""
+        self.pos = 0  # read position in buf
+        self.line = 1  # line number at self.pos
+        self.eof = False
+
+    def close(self):
+        self.fh.close()
+
+    def _fill(self, want: int = _CHUNK) -> bool:
+        """Append at least ``want`` more bytes (or up to EOF); False if nothing came."""
+        if self.eof:
+            return False
+        if self.pos:
+            # drop consumed bytes so the buffer stays ~ one frame + one chunk
+            self.buf = self.buf[self.pos:]
+            self.pos = 0
+        parts = [self.buf]
+        got = 0
+        while got < want:
+            data = self.fh.read(max(want - got, 1 << 20))
+            if not data:
+                self.eof = True
+                break
+            parts.append(data)
+            got += len(data)
+        self.buf = b"".join(parts)
+        return got > 0
+
+    def readline(self) -> bytes | None:
+        """Next line without its newline; None at EOF. A partial last line is returned."""
+        while True:
+            end = self.buf.find(b"\n", self.pos)
+            if end >= 0:
+                out = self.buf[self.pos:end]
+                self.pos = end + 1
+                self.line += 1
+                return out
+            if not self._fill():
+                if self.pos < len(self.buf):
+                    out = self.buf[self.pos:]
+                    self.pos = len(self.buf)
+                    return out
+                return None
+
+    def block_until_item(self, size_hint: int) -> tuple[bytes, bool]:
+        """Bytes from here up to (not including) the next line starting ``ITEM:``.
+
+        Returns ``(block, at_eof)``; ``at_eof`` is True when no further item follows.
+        """
+        while len(self.buf) - self.pos < len(_ITEM) and self._fill():
+            pass
+        if self.buf.startswith(_ITEM, self.pos):  # empty block (zero atoms)
+            return b"", False
+        search_from = self.pos
+        while True:
+            # the next frame begins with "\nITEM:" (the block ends with a newline)
+            hit = self.buf.find(b"\n" + _ITEM, max(search_from - 1, self.pos))
+            if hit >= 0:
+                block = self.buf[self.pos:hit + 1]
+                self.pos = hit + 1
+                return block, False
+            search_from = len(self.buf) - len(_ITEM)
+            offset = self.pos
+            if not self._fill(max(_CHUNK, size_hint - (len(self.buf) - self.pos))):
+                block = self.buf[self.pos:]
+                self.pos = len(self.buf)
+                return block, True
+            search_from -= offset  # buffer was shifted by _fill
+
+
+def _error_line_in_block(block: bytes, ncol: int) -> tuple[int, str]:
+    """Slow path: find the first malformed row in ``block`` (0-based row, reason)."""
+    for i, raw in enumerate(block.split(b"\n")):
+        fields = raw.split()
+        if not fields and i == block.count(b"\n"):
+            break  # the text after the final newline
+        if len(fields) != ncol:
+            return i, f"expected {ncol} values, found {len(fields)}"
+        for tok in fields:
+            try:
+                ok = math.isfinite(float(tok))
+            except ValueError:
+                ok = False
+            if not ok:
+                return i, f"not a finite number: {tok.decode(errors='replace')!r}"
+    return 0, "unparseable atom block"
+
+
+def _parse_block(block: bytes, nrows: int, ncol: int, usecols: list[int]) -> np.ndarray | None:
+    """Parse rows into a float64 array with one C call; None if the block is malformed."""
+    # Fast path: single spaces, as LIGGGHTS and write_dump lay rows out. Counting the
+    # spaces (a C-speed scan) proves every row has ncol fields, so usecols may skip
+    # converting unwanted columns (~25 % faster) without hiding a row with extra fields.
+    spaces = block.count(b" ")
+    if spaces in (nrows * ncol, nrows * (ncol - 1)):
+        try:
+            df = pd.read_csv(io.BytesIO(block), sep=" ", header=None, usecols=usecols,
+                             dtype=np.float64, engine="c", na_filter=False)
+            arr = df.to_numpy(dtype=np.float64, copy=False)
+            if arr.shape == (nrows, len(usecols)) and np.isfinite(arr).all():
+                return arr
+        except (ValueError, pd.errors.ParserError):
+            pass
+    # Any other whitespace layout: tokenise everything, which checks field counts.
+    try:
+        df = pd.read_csv(io.BytesIO(block), sep=r"\s+", header=None, dtype=np.float64,
+                         engine="c", na_filter=False)
+    except (ValueError, pd.errors.ParserError):
+        return None
+    arr = df.to_numpy(dtype=np.float64, copy=False)
+    if arr.shape != (nrows, ncol) or not np.isfinite(arr).all():
+        return None
+    return np.ascontiguousarray(arr[:, usecols])
+
+
+def _frames_in_file(path: str, columns: Sequence[str] | None,
+                    optional: Sequence[str]) -> Iterator[Frame]:
+    rd = _Reader(path)
+    try:
+        yield from _frames_from_reader(rd, columns, optional)
+    finally:
+        rd.close()
+
+
+def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
+                        optional: Sequence[str]) -> Iterator[Frame]:
+    path = rd.path
+    bytes_per_row = 128.0  # running estimate, sizes the next read
+    while True:
+        # ---------------- header
+        start_line = rd.line
+        first = rd.readline()
+        while first is not None and not first.strip():
+            start_line = rd.line
+            first = rd.readline()
+        if first is None:
+            return
+        if first.strip() != b"ITEM: TIMESTEP":
+            raise DumpError(path, start_line, f"expected 'ITEM: TIMESTEP', found {first[:60]!r}")
+        step = natoms = None
+        time = None
+        box = tilt = None
+        boundary: tuple[str, ...] = ()
+        names: list[str] | None = None
+        truncated = False
+        while names is None:
+            ln = rd.line
+            item = rd.readline()
+            if item is None:
+                truncated = True
+                break
+            item = item.strip()
+            if step is None:
+                try:
+                    step = int(item)
+                    continue
+                except ValueError:
+                    raise DumpError(path, ln, f"bad timestep {item[:40]!r}") from None
+            if not item.startswith(_ITEM):
+                raise DumpError(path, ln, f"expected an ITEM line, found {item[:60]!r}")
+            key = item[len(_ITEM):].strip().decode(errors="replace")
+            if key == "NUMBER OF ATOMS":
+                val = rd.readline()
+                try:
+                    natoms = int(val)
+                except (TypeError, ValueError):
+                    if val is None:
+                        truncated = True
+                        break
+                    raise DumpError(path, ln + 1, f"bad atom count {val[:40]!r}") from None
+            elif key.startswith("BOX BOUNDS"):
+                flags = key.split()[2:]
+                rows = []
+                for k in range(3):
+                    val = rd.readline()
+                    if val is None:
+                        truncated = True
+                        break
+                    try:
+                        rows.append([float(t) for t in val.split()])
+                    except ValueError:
+                        raise DumpError(path, ln + 1 + k, f"bad box line {val[:60]!r}") from None
+                if truncated:
+                    break
+                if any(len(r) not in (2, 3) for r in rows):
+                    raise DumpError(path, ln + 1, "box bounds need 2 or 3 numbers per line")
+                box = np.array([r[:2] for r in rows])
+                if len(rows[0]) == 3:
+                    tilt = np.array([r[2] for r in rows])
+                    flags = flags[3:]
+                boundary = tuple(flags)
+            elif key == "TIME":
+                val = rd.readline()
+                try:
+                    time = float(val)
+                except (TypeError, ValueError):
+                    if val is None:
+                        truncated = True
+                        break
+                    raise DumpError(path, ln + 1, f"bad time {val[:40]!r}") from None
+            elif key.startswith("ATOMS"):
+                names = key.split()[1:]
+            else:
+                rd.readline()  # e.g. ITEM: UNITS — one value line we do not need
+        if truncated:
+            warnings.warn(f"{path}:{start_line}: truncated last frame (header) dropped",
+                          stacklevel=3)
+            return
+        if natoms is None or box is None:
+            raise DumpError(path, start_line, "frame header lacks NUMBER OF ATOMS or BOX BOUNDS")
+        if not names:
+            raise DumpError(path, rd.line - 1, "'ITEM: ATOMS' names no columns")
+        # ---------------- atom block
+        data_line = rd.line
+        block, at_eof = rd.block_until_item(int(natoms * bytes_per_row * 1.1) + 4096)
+        nrows = block.count(b"\n")
+        if at_eof and block and not block.endswith(b"\n"):
+            tail = block[block.rfind(b"\n") + 1:]
+            if tail.strip():
+                nrows += 1
+                if len(tail.split()) != len(names):
+                    # the writer died mid-line
+                    nrows = -1
+        rd.line += block.count(b"\n")
+        if nrows != natoms:
+            if at_eof and 0 <= nrows < natoms or nrows == -1:
+                warnings.warn(
+                    f"{path}:{start_line}: truncated last frame (step {step}) dropped", stacklevel=3)
+                return
+            raise DumpError(path, data_line, f"frame at step {step} has {nrows} atom rows, "
+                                             f"header says {natoms}")
+        if natoms:
+            bytes_per_row = 0.5 * bytes_per_row + 0.5 * len(block) / natoms
+        if columns is None:
+            want = names
+        else:
+            missing = [c for c in columns if c not in names]
+            if missing:
+                raise DumpError(path, data_line - 1, f"dump lacks column(s) {missing}; it has {names}")
+            want = [c for c in names if c in columns or c in optional]
+        idx = [names.index(c) for c in want]
+        if natoms == 0:
+            arr = np.empty((0, len(idx)))
+        else:
+            arr = _parse_block(block, natoms, len(names), idx)
+            if arr is None:
+                row, why = _error_line_in_block(block, len(names))
+                raise DumpError(path, data_line + row, f"corrupt atom row in step {step}: {why}")
+        cols = {}
+        for j, name in enumerate(want):
+            col = arr[:, j]
+            cols[name] = col.astype(np.int64) if name in INT_COLUMNS else np.ascontiguousarray(col)
+        yield Frame(step=step, box=box, boundary=boundary, columns=cols, source=path,
+                    line=start_line, time=time, tilt=tilt)
+
+
+def iter_frames(paths, columns: Sequence[str] | None = None, *,
+                optional: Sequence[str] = (), every: int = 1) -> Iterator[Frame]:
+    """Stream frames from one dump file, a glob, or a list of files/globs.
+
+    Parameters
+    ----------
+    paths : str, os.PathLike or iterable of them
+        Files or glob patterns; ``.gz`` files are decompressed on the fly. Globs are
+        ordered naturally (``dump.200.txt`` before ``dump.1000.txt``).
+    columns : sequence of str, optional
+        Only parse these columns (by header name); missing ones raise
+        :class:`DumpError`. ``None`` parses all columns.
+    optional : sequence of str
+        With ``columns``: also parse these if the dump has them.
+    every : int, default 1
+        Yield every ``every``-th frame.
+
+    Yields
+    ------
+    Frame
+        Frames in file order; atom counts may change from frame to frame.
+
+    Raises
+    ------
+    DumpError
+        Malformed frame (message gives file and line). A truncated last frame of a
+        file only warns (``UserWarning``) and is dropped.
+    FileNotFoundError
+        A name that matches nothing.
+    """
+    k = 0
+    for path in expand_paths(paths):
+        for fr in _frames_in_file(path, columns, optional):
+            if k % every == 0:
+                yield fr
+            k += 1
+
+
+def read_frames(paths, columns: Sequence[str] | None = None) -> list[Frame]:
+    """All frames as a list (small trajectories only; prefer :func:`iter_frames`)."""
+    return list(iter_frames(paths, columns))
+
+
+# --------------------------------------------------------------------------- writer
+
+
+def write_dump(path_or_file, step: int, columns: Mapping[str, np.ndarray],
+               box, *, boundary: Sequence[str] = ("ff", "ff", "ff"),
+               float_format: str = "%g", append: bool = False) -> None:
+    """Write one frame in LIGGGHTS ``dump custom`` text format.
+
+    Parameters
+    ----------
+    path_or_file : str, os.PathLike or binary/text file object
+        Destination; a path ending ``.gz`` is gzip-compressed. With ``append`` the frame
+        is added to an existing file (one file holding many frames).
+    step : int
+        Timestep.
+    columns : mapping of str -> array_like
+        Per-atom columns in the order to write; integer arrays are written with ``%d``.
+    box : array_like, shape (3, 2)
+        ``lo, hi`` per dimension.
+    boundary : sequence of 3 str
+        Boundary flags (``ff``, ``pp``, ...).
+    float_format : str, default ``"%g"``
+        printf format for floats (LIGGGHTS' default is ``%g``).
+    append : bool
+        Append instead of overwrite when given a path.
+    """
+    names = list(columns)
+    arrs = [np.asarray(columns[c]) for c in names]
+    n = len(arrs[0]) if arrs else 0
+    if any(len(a) != n for a in arrs):
+        raise ValueError("all columns must have the same length")
+    box = np.asarray(box, dtype=float).reshape(3, 2)
+    head = (f"ITEM: TIMESTEP\n{int(step)}\nITEM: NUMBER OF ATOMS\n{n}\n"
+            f"ITEM: BOX BOUNDS {' '.join(boundary)}\n"
+            + "".join(f"{lo:g} {hi:g}\n" for lo, hi in box)
+            + f"ITEM: ATOMS {' '.join(names)} \n")
+    fmts = []
+    for c, a in zip(names, arrs):
+        fmts.append("%d" if np.issubdtype(a.dtype, np.integer) or c in INT_COLUMNS else float_format)
+    # LIGGGHTS ends each row with a space
+    row_fmt = " ".join(fmts) + " "
+    cols = [a.astype(np.int64) if f == "%d" else a.astype(float) for f, a in zip(fmts, arrs)]
+    body = "\n".join(map(row_fmt.__mod__, zip(*(c.tolist() for c in cols))))
+    text = (head + body + ("\n" if n else "")).encode()
+    if isinstance(path_or_file, (str, os.PathLike)):
+        p = os.fspath(path_or_file)
+        mode = "ab" if append else "wb"
+        opener = gzip.open if p.endswith(".gz") else open
+        with opener(p, mode) as fh:
+            fh.write(text)
+    elif isinstance(path_or_file, io.TextIOBase):
+        path_or_file.write(text.decode())
+    else:
+        path_or_file.write(text)
+
+
+# --------------------------------------------------------------------------- clumps
+
+
+def collapse_bodies(frame: Frame) -> Frame:
+    """Merge the rows of each multisphere body (rows sharing ``mol`` > 0) into one.
+
+    Per body: mass-weighted centre (minimum image across periodic boundaries) and
+    velocity, mass-weighted angular velocity (all rows of a rigid body carry the body's
+    ω, so this is the body ω), total mass, volume-equivalent radius. Rows with
+    ``mol`` <= 0 (spheres) pass through. Without a ``mol`` column the frame is returned
+    unchanged. Mass comes from ``mass`` if present, else ∝ ``radius``³.
+
+    Returns
+    -------
+    Frame
+        A new frame with one row per particle; ``id`` of a body is its ``mol``.
+    """
+    if "mol" not in frame.columns:
+        return frame
+    mol = frame["mol"]
+    is_body = mol > 0
+    if not is_body.any():
+        return frame
+    n = len(mol)
+    if "mass" in frame:
+        m = frame["mass"].astype(float)
+    elif "radius" in frame:
+        m = frame["radius"].astype(float) ** 3
+    else:
+        m = np.ones(n)
+    # group index: bodies first (by mol), then single spheres
+    body_ids, inv = np.unique(mol[is_body], return_inverse=True)
+    nb = len(body_ids)
+    single = np.flatnonzero(~is_body)
+    group = np.empty(n, dtype=np.int64)
+    group[is_body] = inv
+    group[single] = nb + np.arange(len(single))
+    ng = nb + len(single)
+    mg = np.bincount(group, weights=m, minlength=ng)
+    msafe = np.where(mg > 0, mg, 1.0)
+
+    def wmean(col):
+        return np.bincount(group, weights=m * col, minlength=ng) / msafe
+
+    out: dict[str, np.ndarray] = {}
+    first = np.full(ng, n, dtype=np.int64)
+    np.minimum.at(first, group, np.arange(n))
+    for name, col in frame.columns.items():
+        if name in ("x", "y", "z"):
+            dim = "xyz".index(name)
+            ref = col[first][group]
+            d = col - ref
+            if frame.periodic(dim):
+                length = frame.box[dim, 1] - frame.box[dim, 0]
+                d = d - length * np.round(d / length)
+            out[name] = col[first] + wmean(d)
+        elif name == "mass":
+            out[name] = mg
+        elif name == "radius":
+            out[name] = np.cbrt(np.bincount(group, weights=col ** 3, minlength=ng))
+        elif name == "id":
+            ids = col[first].copy()
+            ids[:nb] = body_ids
+            out[name] = ids
+        elif name in INT_COLUMNS:
+            out[name] = col[first]
+        else:
+            out[name] = wmean(col)
+    return dataclasses.replace(frame, columns=out)

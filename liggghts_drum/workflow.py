@@ -1,0 +1,60 @@
+"""One scene, start to finish: run it on its engine, then analyse its dumps.
+
+This is what ``python -m liggghts_drum run`` and each sweep point call, so both engines get the
+same run folder, the same ``run.json`` and the same analysis.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import RunFailure
+from .io import read_json, write_json
+from .scene import Scene, derive
+
+
+def analyze_run(scene: Scene, run_dir: str | Path) -> dict:
+    """Analyse a finished run folder's dumps into ``run_dir/analysis`` and return the summary."""
+    from .analysis import analyze
+    run_dir = Path(run_dir)
+    dumps = sorted(str(p) for p in (run_dir / "dumps").glob("dump.*.txt*"))
+    band = None if scene.drum.end_caps == "periodic" else min(0.100, scene.drum.length_m)
+    return analyze(dumps, run_dir / "analysis", rpm=scene.drum.rpm, drum_diameter_m=scene.drum.diameter_m,
+                   band_m=band)
+
+
+def run_scene(scene: Scene, run_dir: str | Path, *, timeout_s: float | None = None, progress: bool = True,
+              analyze: bool = True, stop_at_step: int | None = None) -> dict:
+    """Run ``scene`` on ``scene.engine.name`` in ``run_dir``, analyse it, return ``run.json``'s record."""
+    run_dir = Path(run_dir)
+    if scene.engine.name == "numpy":
+        from .engine import run as run_numpy
+        from .liggghts.runner import check_run_folder
+        record = check_run_folder(scene, run_dir)
+        if not (record and record.get("status") == "ok"):
+            info = run_numpy(scene, run_dir, stop_after_steps=stop_at_step,
+                             progress=None if not progress else _progress_for(scene))
+            record = {"status": "ok", "engine": "numpy", "scene": scene.to_dict(),
+                      "scene_digest": scene.digest(), "derived": derive(scene).to_dict(), **info}
+            write_json(run_dir / "run.json", record)
+    else:
+        from .liggghts.runner import run_liggghts
+        record = run_liggghts(scene, run_dir, timeout_s=timeout_s, progress=progress, stop_at_step=stop_at_step)
+    if analyze and record.get("status") == "ok":
+        summary_path = run_dir / "analysis" / "summary.json"
+        summary = read_json(summary_path)
+        if summary is None:
+            try:
+                summary = analyze_run(scene, run_dir)
+            except (ValueError, RuntimeError) as exc:
+                raise RunFailure(f"analysis failed: {exc}", run_dir) from exc
+        record["analysis_summary"] = summary
+        write_json(run_dir / "run.json", record)
+    return record
+
+
+def _progress_for(scene: Scene):
+    from .progress import Progress
+    d = derive(scene)
+    bar = Progress(d.total_steps, label=scene.name, per_step=d.n_particles)
+    return lambda step, total: bar.update(step)
