@@ -61,6 +61,34 @@ def restitution(eta: float) -> float:
     return math.exp(-math.pi * eta / math.sqrt(1.0 - eta * eta))
 
 
+def no_attraction_contact(eta: float) -> tuple[float, float]:
+    """Restitution and duration of a contact under eq. (2)'s ``max(0, ...)``, in closed form.
+
+    With the force never attractive, the spring-dashpot force reaches zero while the overlap is
+    still positive, at ``omega_d t* = pi - atan2(2 eta omega_d, 1 - 2 eta^2)`` (``omega_0 = 1``).
+    From then on the particles separate freely at the velocity they had, so the restitution is
+    ``-x'(t*) / v0`` and the contact lasts ``t* + x(t*) / |x'(t*)|``. This is the model LIGGGHTS
+    runs with ``limitForce on`` (measured e = 0.543 at eta = 0.22, against 0.492 for the
+    textbook linear spring).
+
+    Returns
+    -------
+    (e, tau)
+        Restitution coefficient and contact duration in units of ``1 / omega_0 = sqrt(m/k)``.
+    """
+    if not 0.0 <= eta < 1.0:
+        raise ValueError(f"eta must be in [0, 1), got {eta}")
+    if eta == 0.0:
+        return 1.0, math.pi
+    wd = math.sqrt(1.0 - eta * eta)
+    phase = math.pi - math.atan2(2.0 * eta * wd, 1.0 - 2.0 * eta * eta)
+    t = phase / wd
+    decay = math.exp(-eta * t)
+    x = decay * math.sin(phase) / wd
+    v = decay * (math.cos(phase) - eta / wd * math.sin(phase))
+    return -v, t + x / -v
+
+
 def sphere_volume(d: float | np.ndarray) -> float | np.ndarray:
     """Volume of a sphere of diameter ``d``."""
     return math.pi / 6.0 * np.asarray(d) ** 3 if isinstance(d, np.ndarray) else math.pi / 6.0 * d ** 3

@@ -55,13 +55,13 @@ class Drum:
     rpm: float = field(default=10.0, metadata=_check(
         lambda v: math.isfinite(v) and v != 0 and abs(v) <= 1000,
         "a non-zero rotation speed in rpm, |rpm| <= 1000 (positive is counter-clockwise seen from +z)"))
-    wall: str = field(default="mesh", metadata=_check(
+    wall: str = field(default="primitive", metadata=_check(
         lambda v: v in ("mesh", "primitive"), "'mesh' (STL, faceted) or 'primitive' (smooth zcylinder)"))
     facets: int = field(default=120, metadata=_check(
         lambda v: 12 <= v <= 20000, "an integer number of facets around the circumference, 12..20000"))
     curvature_deg: float | None = field(default=None, metadata=_check(
-        lambda v: v is None or 0 < v < 90,
-        "an angle in degrees in (0, 90) above the facet angle 360/facets (default: 1.5 x that angle)"))
+        lambda v: v is None or 0 < v <= 60,
+        "an angle in degrees in (0, 60] above the facet angle 360/facets (default: 1.5 x that angle)"))
     end_caps: str = field(default="flat", metadata=_check(
         lambda v: v in ("flat", "periodic"), "'flat' (frictionless end plates) or 'periodic' (axial slice)"))
     mu_wall: float | None = field(default=None, metadata=_check(
@@ -326,7 +326,9 @@ class Derived:
     t_col_s: float               # nominal particle-particle
     t_col_min_s: float           # smallest particle pair: sets dt
     t_col_wall_s: float
-    restitution: float
+    restitution: float           # of the simulated law, eq. (2) with max(0, .) (LIGGGHTS limitForce on)
+    restitution_linear: float    # textbook linear spring-dashpot, exp(-pi eta / sqrt(1 - eta^2))
+    t_col_no_attraction_s: float  # nominal pair, eq. (2) with max(0, .)
     dt_s: float
     settle_steps: int
     rotate_steps: int
@@ -382,6 +384,7 @@ def derive(scene: Scene) -> Derived:
     t_min = physics.collision_time(kn, physics.effective_mass(m_min, m_min), c.eta_n)
     t_wall = physics.collision_time(kn, m_pw, c.eta_n)
     dt = r.dt_fraction * t_min
+    e_clip, tau_clip = physics.no_attraction_contact(c.eta_n)
     steps = lambda seconds: int(math.ceil(seconds / dt - 1e-9))  # noqa: E731
     settle = steps(r.settle_s)
     rotate = steps(r.revolutions * 60.0 / abs(dr.rpm))
@@ -405,12 +408,13 @@ def derive(scene: Scene) -> Derived:
         gamman_pw=physics.gamma_per_mass(c.eta_n, m_pw, kn),
         gammat_pw=physics.gamma_per_mass(c.eta_t, m_pw, kt),
         t_col_s=t_col, t_col_min_s=t_min, t_col_wall_s=t_wall,
-        restitution=physics.restitution(c.eta_n), dt_s=dt,
+        restitution=e_clip, restitution_linear=physics.restitution(c.eta_n),
+        t_col_no_attraction_s=tau_clip * math.sqrt(m_pp / kn), dt_s=dt,
         settle_steps=settle, rotate_steps=rotate, total_steps=settle + rotate,
         dump_every_steps=dump_every, restart_every_steps=restart_every,
         skin_m=r.skin_m or 0.5 * d_p,
         lifter_diameter_m=lifter_d, n_lifter_lines=n_lines, n_lifter_per_line=n_per_line,
-        curvature_deg=dr.curvature_deg or min(89.0, 1.5 * facet_angle),
+        curvature_deg=dr.curvature_deg or min(60.0, 1.5 * facet_angle),
     )
 
 

@@ -87,15 +87,31 @@ def contact_tables(scene: Scene, d: Derived) -> dict[str, str]:
             "gammat": _matrix(gt, n), "friction": _matrix(mu, n)}
 
 
-def primitive_shear(omega_radps: float, radius_m: float) -> dict:
+def primitive_shear(omega_radps: float, radius_m: float, particle_radius_m: float) -> dict:
     """Value of ``shear x V`` that spins a primitive ``zcylinder`` at ``omega_radps``.
 
-    Measured on Debian LIGGGHTS 3.8.0 (tests/integration/test_liggghts_small.py pins it): V acts as
-    an angular velocity in rad/s, not the tangential speed the docs state, and V > 0 turns the
-    wall counter-clockwise seen from +z (the docs say clockwise), so V = omega.
+    Measured on Debian LIGGGHTS 3.8.0 (docs/liggghts-3.8-notes.md §4; pinned by
+    tests/integration/test_liggghts_small.py): V is an angular velocity in rad/s, not the tangential
+    speed the docs state, V > 0 turns counter-clockwise seen from +z (the docs say clockwise), and
+    the wall velocity is evaluated at the particle's centre, ``V (R - a)``. So
+    ``V = omega R / (R - a)`` with the nominal radius ``a`` gives the contact point the wall speed
+    ``omega R``; the size spread of eq. (4) leaves an error of at most ``0.05 a / R`` (0.15 % here).
     """
-    return {"primitive_shear": _fmt(omega_radps),
-            "primitive_shear_note": "an angular velocity (rad/s), counter-clockwise for V > 0 (measured, LIGGGHTS 3.8)"}
+    v = omega_radps * radius_m / (radius_m - particle_radius_m)
+    return {"primitive_shear": _fmt(v),
+            "primitive_shear_note": ("an angular velocity in rad/s evaluated at the particle centre (measured, "
+                                     "LIGGGHTS 3.8): omega R / (R - a) for nominal radius a")}
+
+
+def mesh_axial_segments(radius_m: float, length_m: float, n_facets: int, curvature_deg: float) -> int:
+    """Triangle rows along z so that every triangle angle exceeds ``curvature`` (LIGGGHTS refuses less).
+
+    A facet of width ``w`` and row length ``h`` has smallest angle ``atan(w / h)``; keep it at least
+    1.5 x the curvature.
+    """
+    w = 2.0 * physics.polygon_vertex_radius(radius_m, n_facets) * math.sin(math.pi / n_facets)
+    h_max = w / math.tan(math.radians(min(1.5 * curvature_deg, 80.0)))
+    return max(1, math.ceil(length_m / h_max))
 
 
 def context(scene: Scene, resume: Resume | None = None, end_step: int | None = None) -> dict:
@@ -109,25 +125,22 @@ def context(scene: Scene, resume: Resume | None = None, end_step: int | None = N
     radius = 0.5 * dr.diameter_m
     sign = 1.0 if dr.rpm > 0 else -1.0
     period = 60.0 / abs(dr.rpm)
+    # On resume the mesh's angle, fix move's phase and the contact history come from the restart
+    # file (measured, docs/liggghts-3.8-notes.md §8): the deck re-declares fixes with the same IDs.
     resume_step = resume.step if resume else 0
-    rotating_from = d.settle_steps
-    # On resume inside the rotating phase, the mesh is loaded at the angle it had reached.
-    angle_deg = 0.0
-    if resume and resume_step > rotating_from:
-        angle_deg = math.degrees(d.omega_radps * (resume_step - rotating_from) * d.dt_s) % 360.0
     return {
         "scene": scene, "d": d, "fmt": _fmt, "types": TYPES, "n_types": len(TYPES),
         "radius": radius, "half_length": 0.5 * dr.length_m,
         "axis_sign": _fmt(sign), "period": _fmt(period),
         "omega": _fmt(d.omega_radps),
-        **primitive_shear(d.omega_radps, radius),
+        **primitive_shear(d.omega_radps, radius, 0.5 * d.d_p_m),
         "periodic": dr.end_caps == "periodic",
         "mesh": dr.wall == "mesh", "mesh_file": MESH, "data_file": DATA,
         "clumps": scene.particles.shape == "clump",
         "lifters": scene.lifters.enabled,
         "tables": contact_tables(scene, d),
         "dump_columns": " ".join(DUMP_COLUMNS),
-        "resume": resume, "resume_angle_deg": _fmt(angle_deg),
+        "resume": resume,
         "settle_done": resume_step >= d.settle_steps,
         "settle_end": min(d.settle_steps, end), "end_step": end,
     }
@@ -177,7 +190,9 @@ def render(scene: Scene, out_dir: str | Path, resume: Resume | None = None,
     paths["scene"].write_text(dumps_toml(scene))
     d = derive(scene)
     if scene.drum.wall == "mesh":
-        tris = cylinder_triangles(0.5 * scene.drum.diameter_m, scene.drum.length_m, scene.drum.facets)
+        dr = scene.drum
+        rows = mesh_axial_segments(0.5 * dr.diameter_m, dr.length_m, dr.facets, d.curvature_deg)
+        tris = cylinder_triangles(0.5 * dr.diameter_m, dr.length_m, dr.facets, n_axial=rows)
         paths["mesh"] = write_ascii_stl(out / MESH, tris)
     if resume is None:
         state = initial_mod.generate(scene, d)
