@@ -8,11 +8,14 @@ Rule
 ----
 * Each series is truncated with MSER (White 1997, the marginal standard error rule):
   the cut ``d`` minimises ``Σ_{i≥d} (y_i - ȳ_d)² / (n - d)²`` over ``d ≤ n/2`` (series
-  of ≥ 50 frames use batch means of 5 frames, MSER-5). The start-up cut is the later
-  of the two series' cuts.
-* The run is **not steady** when: it has fewer than ``min_frames`` frames; or the MSER
-  minimum over all ``d`` lies in the second half of the run (the transient is still
-  going); or after the cut the two halves' means differ by more than
+  of ≥ 50 frames use batch means of 5 frames, MSER-5). On short stationary series MSER
+  tends to cut too much: unless the dropped frames' mean differs significantly from the
+  rest (by more than ``3 s/√d + tolerance``, ``s`` the standard deviation of the frames
+  after ``d``), the cut is moved back to the first frame within ``3 s + tolerance`` of
+  the mean of the frames after ``d``: only frames outside the steady band count. The start-up cut
+  is the later of the two series' cuts.
+* The run is **not steady** when: it has fewer than ``min_frames`` frames; or the
+  transient, after the band correction, still reaches half the run; or after the cut the two halves' means differ by more than
   ``3 σ + tolerance`` (σ from block averaging; tolerance 0.5° for θ and 3 % of Ω for
   ``ω_bed``) — a drift.
 """
@@ -59,7 +62,7 @@ def mser_cut(y: np.ndarray) -> tuple[int, bool]:
     cut : int
         Number of leading frames to drop (minimiser over ``d ≤ n/2``).
     late : bool
-        True if the global minimiser lies in the second half (transient not over).
+        True if the minimiser sits at the limit ``n/2`` (the transient may go on).
     """
     y = np.asarray(y, float)
     y = y[np.isfinite(y)]
@@ -79,13 +82,9 @@ def mser_cut(y: np.ndarray) -> tuple[int, bool]:
     # a flat series has MSER ~ 0 everywhere: keep everything
     if np.nanmax(np.where(valid, mser, 0.0)) <= (1e-12 * scale) ** 2:
         return 0, False
-    # the tail is excluded from the global search: a handful of last points can have a
-    # spuriously small variance (a known MSER artefact)
-    tail = max(5, n // 10)
-    d_all = int(np.argmin(mser[: n - tail])) if n > tail else 0
     half = n // 2
     d = int(np.argmin(mser[: half + 1]))
-    return d * b, d_all > half
+    return d * b, d >= half
 
 
 def series_mean_error(y: np.ndarray, n_blocks: int) -> tuple[float, float]:
@@ -127,10 +126,19 @@ def detect_steady(steps: np.ndarray, theta_deg: np.ndarray, omega_bed_radps: np.
               "omega_bed_radps": (np.asarray(omega_bed_radps, float), omega_tol * omega_radps)}
     cut = 0
     reasons = []
-    for name, (y, _) in series.items():
-        c, late = mser_cut(y)
+    for name, (y, tol) in series.items():
+        c, _ = mser_cut(y)
+        if c > 0:
+            tail = y[c:][np.isfinite(y[c:])]
+            mu, sd = float(np.mean(tail)), float(np.std(tail))
+            head_dev = abs(float(np.nanmean(y[:c])) - mu)
+            if head_dev <= 3.0 * sd / math.sqrt(c) + tol:
+                # the dropped frames are not significantly different: keep only the run of
+                # frames before the first one inside the steady band as transient
+                inside = np.flatnonzero(np.abs(y[:c] - mu) <= 3.0 * sd + tol)
+                c = int(inside[0]) if len(inside) else c
         out[f"cut_{name}"] = int(c)
-        if late:
+        if c >= n // 2:
             reasons.append(f"{name} is still changing in the second half of the run")
         cut = max(cut, c)
     for name, (y, tol) in series.items():

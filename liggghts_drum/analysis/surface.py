@@ -124,7 +124,8 @@ def surface_radius_from_counts(r_m: np.ndarray, count: np.ndarray,
     if count.sum() <= 0:
         return math.nan
     dr = float(r_m[1] - r_m[0]) if len(r_m) > 1 else diameter_m
-    w = max(1, int(round(diameter_m / dr)))
+    # odd window: a centred average, so a step in the counts is not shifted by half a slice
+    w = 2 * int(round(0.5 * diameter_m / dr)) + 1
     sm = np.convolve(count, np.ones(w) / w, mode="same")
     bulk = float(np.median(sm[sm >= 0.25 * sm.max()]))
     above = np.flatnonzero(sm >= 0.5 * bulk)

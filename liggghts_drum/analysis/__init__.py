@@ -1,0 +1,72 @@
+"""One post-processor for both engines: TVP, spin, θ, r_s, Nakagawa fits, wall slip, regime.
+
+Entry points
+------------
+``analyze(paths, out_dir, *, rpm, drum_diameter_m, ...) -> dict``
+    The whole analysis; writes ``profile.csv``, ``summary.json`` and figures.
+``add_analyze_arguments(parser)`` / ``cli_analyze(args)``
+    The ``python -m liggghts_drum analyze`` sub-command's arguments and action.
+
+Modules: :mod:`.base` (AnalysisBase, geometry, block averaging), :mod:`.surface`,
+:mod:`.steady`, :mod:`.profiles`, :mod:`.fits`, :mod:`.wall`, :mod:`.pipeline`.
+"""
+from __future__ import annotations
+
+import argparse
+
+from ..errors import InputError
+from .base import AnalysisBase, DrumGeometry, Particles, Results, block_mean_error
+from .fits import fit_nakagawa, nakagawa
+from .pipeline import PROFILE_COLUMNS, analyze
+from .steady import detect_steady, mser_cut
+from .surface import free_surface_angle, surface_radius_from_counts
+from .wall import REGIME_RULE, classify_regime, mellmann_mu_w_crit
+
+__all__ = ["AnalysisBase", "DrumGeometry", "Particles", "Results", "PROFILE_COLUMNS",
+           "REGIME_RULE", "add_analyze_arguments", "analyze", "block_mean_error",
+           "classify_regime", "cli_analyze", "detect_steady", "fit_nakagawa",
+           "free_surface_angle", "mellmann_mu_w_crit", "mser_cut", "nakagawa",
+           "surface_radius_from_counts"]
+
+
+def _band(text: str):
+    if str(text).lower() in ("all", "none", "whole"):
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: a length in metres or 'all'") from None
+
+
+def add_analyze_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the ``analyze`` sub-command's arguments to ``parser``."""
+    parser.add_argument("dumps", nargs="+", metavar="DUMP",
+                        help="dump file(s) or glob(s), .gz allowed")
+    parser.add_argument("-o", "--out", required=True, metavar="DIR", help="output folder")
+    parser.add_argument("--rpm", type=float, required=True,
+                        help="drum speed, > 0 counter-clockwise seen from +axis")
+    parser.add_argument("--drum-diameter-m", type=float, required=True, metavar="D")
+    parser.add_argument("--band-m", type=_band, default=0.100, metavar="B",
+                        help="central axial band in m (default 0.100; 'all' = whole length; "
+                             "a periodic axis always uses its whole length)")
+    parser.add_argument("--axis", default="z", choices=["x", "y", "z"], help="drum axis (default z)")
+    parser.add_argument("--gravity", default="-y", help="gravity direction (default -y)")
+    parser.add_argument("--particle-diameter-m", type=float, default=None,
+                        help="only for dumps without a radius column")
+    parser.add_argument("--blocks", type=int, default=10,
+                        help="blocks for block-averaged errors (default 10)")
+    parser.add_argument("--wall-friction", type=float, default=None,
+                        help="wall friction of the run, compared with Mellmann's critical value")
+    parser.add_argument("--allow-unsteady", action="store_true",
+                        help="average a run that did not reach a steady state anyway (flagged)")
+    parser.add_argument("--no-plots", action="store_true", help="skip the figures")
+    return parser
+
+
+def cli_analyze(args: argparse.Namespace) -> dict:
+    """Run :func:`analyze` from parsed ``add_analyze_arguments`` options; returns the summary."""
+    return analyze(args.dumps, args.out, rpm=args.rpm, drum_diameter_m=args.drum_diameter_m,
+                   band_m=args.band_m, axis=args.axis, gravity=args.gravity,
+                   particle_diameter_m=args.particle_diameter_m, n_blocks=args.blocks,
+                   wall_friction=args.wall_friction, require_steady=not args.allow_unsteady,
+                   plots=not args.no_plots)

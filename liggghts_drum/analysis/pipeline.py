@@ -1,0 +1,263 @@
+"""``analyze``: dumps in, ``profile.csv`` + ``summary.json`` + figures out.
+
+Two passes over the frames (memory stays bounded by a few frames):
+
+1. θ(t) and ω_bed(t) for every frame → the start-up cut (:mod:`.steady`) and the
+   time-averaged θ;
+2. over the steady frames only, at that θ: the TVP and spin profile (:mod:`.profiles`),
+   the wall-contact ratios (:mod:`.wall`) and a cross-section snapshot of the last frame.
+
+Then ``r_s``, the fill level and ε (:mod:`.surface`), the two Nakagawa fits
+(:mod:`.fits`), Mellmann's μ*_w and the regime label (:mod:`.wall`).
+"""
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .. import physics
+from ..errors import InputError
+from ..frames import expand_paths, iter_frames
+from .base import (OPTIONAL_COLUMNS, REQUIRED_COLUMNS, AnalysisBase, DrumGeometry,
+                   Results, run_many)
+from .fits import fit_nakagawa
+from .profiles import TangentialProfile
+from .steady import BedRotation, detect_steady, series_mean_error
+from .surface import SurfaceAngle, fill_level_from_surface, surface_radius_from_counts
+from .wall import REGIME_RULE, WallContact, classify_regime, mellmann_mu_w_crit
+
+__all__ = ["analyze", "PROFILE_COLUMNS"]
+
+PROFILE_COLUMNS = ("r_m", "v_t_mps", "v_t_err_mps", "spin_radps", "spin_err_radps", "count")
+
+
+class _Snapshot(AnalysisBase):
+    """Keeps the band particles of the last frame it sees (for the cross-section figure)."""
+
+    def _single_frame(self, index, p, frame):
+        half = self.geometry.band_half_length(frame)
+        if math.isfinite(half):
+            p = p.subset(np.abs(p.z) <= half)
+        self.results.update(step=frame.step, x=p.x, y=p.y, radius=p.radius, band_half_m=half,
+                            speed=np.sqrt(p.vx ** 2 + p.vy ** 2 + p.vz ** 2))
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return None if not math.isfinite(float(obj)) else float(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def _write_csv(path: Path, header, rows) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for row in rows:
+            w.writerow(["" if isinstance(v, float) and not math.isfinite(v) else
+                        (f"{v:.9g}" if isinstance(v, float) else v) for v in row])
+
+
+def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
+            band_m: float | None = 0.100, axis: str = "z", gravity: str = "-y",
+            particle_diameter_m: float | None = None, n_blocks: int = 10,
+            slice_m: float = 0.5e-3, half_width_m: float = 2.5e-3,
+            fit_r_max_m: float | None = None, require_steady: bool = True,
+            min_frames: int = 10, wall_friction: float | None = None,
+            g_mps2: float = 9.81, plots: bool = True) -> dict:
+    """Analyse a drum trajectory the way Third et al. (2010) do, and write the results.
+
+    Parameters
+    ----------
+    paths : str, path or list
+        Dump file(s) or glob(s), ``.gz`` allowed (LIGGGHTS or numpy-engine dumps).
+    out_dir : str or path
+        Created if needed; receives ``profile.csv``, ``summary.json``,
+        ``timeseries.csv``, ``snapshot.npz`` and the figures.
+    rpm : float
+        Drum speed (> 0 counter-clockwise seen from +axis).
+    drum_diameter_m : float
+        Inner drum diameter.
+    band_m : float or None
+        Central axial band (paper: 100 mm); None or a periodic axis: whole length.
+    axis, gravity : str
+        Drum axis and gravity direction in dump coordinates.
+    particle_diameter_m : float, optional
+        Needed only if the dump has no ``radius`` column.
+    n_blocks : int
+        Blocks for the block-averaged standard errors.
+    slice_m, half_width_m : float
+        Slice thickness (0.5 mm) and half-thickness of the slab around A–B (2.5 mm).
+    fit_r_max_m : float, optional
+        Upper end of the Nakagawa fit range (default ``R - d``).
+    require_steady : bool
+        If True (default) a run that never reached a steady state is reported as such
+        and not averaged (no ``profile.csv``). If False it is averaged after the cut
+        anyway and flagged ``averaged_unsteady``.
+    min_frames : int
+        Fewer frames than this cannot establish a steady state.
+    wall_friction : float, optional
+        The wall friction of the simulation; compared with Mellmann's μ*_w when given.
+    g_mps2 : float
+        Gravity for the Froude number.
+    plots : bool
+        Draw the figures.
+
+    Returns
+    -------
+    dict
+        The summary (also written to ``summary.json``); see docs/analysis.md.
+
+    Raises
+    ------
+    InputError
+        Bad parameters, no dump file, or dumps without a complete frame.
+    liggghts_drum.frames.DumpError
+        A corrupt frame (file and line in the message).
+    """
+    geom = DrumGeometry(rpm=rpm, diameter_m=drum_diameter_m, band_m=band_m, axis=axis,
+                        gravity=gravity, particle_diameter_m=particle_diameter_m)
+    if not (isinstance(n_blocks, int) and n_blocks >= 2):
+        raise InputError("n_blocks", n_blocks, "an integer >= 2")
+    if not slice_m > 0 or not half_width_m > 0:
+        raise InputError("slice_m/half_width_m", (slice_m, half_width_m), "positive lengths")
+    try:
+        files = expand_paths(paths)
+    except FileNotFoundError as exc:
+        raise InputError("dump", paths, f"existing dump files or globs ({exc})") from None
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def frames():
+        return iter_frames(files, columns=REQUIRED_COLUMNS, optional=OPTIONAL_COLUMNS)
+
+    # ---- pass 1: time series and the steady cut
+    surf, rot = SurfaceAngle(geom), BedRotation(geom)
+    run_many([surf, rot], frames())
+    n_total = surf.n_frames
+    if n_total == 0:
+        raise InputError("dump", [str(f) for f in files], "dumps holding at least one complete frame")
+    steps, theta = surf.results.step, surf.results.theta_deg
+    wbed = rot.results.omega_bed_radps
+    _write_csv(out / "timeseries.csv", ["step", "theta_deg", "omega_bed_radps", "n_particles"],
+               zip(steps.tolist(), theta.tolist(), wbed.tolist(), rot.results.n_particles.tolist()))
+    steady = detect_steady(steps, theta, wbed, geom.omega_radps, min_frames=min_frames)
+    cut = steady["cut_frames"]
+    fr = physics.froude_number(geom.omega_radps, geom.diameter_m, g_mps2)
+    summary: dict = {
+        "inputs": {"dumps": [str(f) for f in files], "rpm": rpm, "drum_diameter_m": drum_diameter_m,
+                   "band_m": band_m, "axis": axis, "gravity": gravity, "slice_m": slice_m,
+                   "half_width_m": half_width_m, "n_blocks_requested": n_blocks},
+        "n_frames_total": n_total,
+        "steady": bool(steady["steady"]),
+        "steady_from_step": steady["steady_from_step"],
+        "steady_detection": steady,
+        "froude": fr,
+    }
+    if not steady["steady"] and require_steady:
+        summary.update(n_frames=0, averaged=False, regime="not steady",
+                       note="run never reached a steady state: not averaged (" + steady["reason"] + ")")
+        _finish(out, summary, plots, have_profile=False)
+        return _jsonable(summary)
+
+    # ---- time-averaged θ over the kept frames
+    kept_theta = theta[cut:]
+    theta_mean, theta_err = series_mean_error(kept_theta, n_blocks)
+    if not math.isfinite(theta_mean):
+        raise InputError("dump", [str(f) for f in files],
+                         "frames with a bed large enough to define a free surface")
+    n_kept = n_total - cut
+
+    # ---- pass 2: profiles, wall, snapshot over the kept frames
+    prof = TangentialProfile(geom, theta_mean, n_kept, n_blocks=n_blocks, slice_m=slice_m,
+                             half_width_m=half_width_m)
+    wall = WallContact(geom, n_kept, n_blocks=n_blocks)
+    snap = _Snapshot(geom)
+    run_many([prof, wall, snap], itertools.islice(frames(), cut, None))
+    P = prof.results
+    d_mean = P.mean_diameter_m
+    R = geom.radius_m
+    r_s = surface_radius_from_counts(P.r_m, P.count, d_mean)
+    fill, eps = fill_level_from_surface(r_s, R)
+    r_max = fit_r_max_m if fit_r_max_m is not None else R - d_mean
+    fits = {
+        "omega_fixed": fit_nakagawa(P.r_m, P.v_t_mps, P.v_t_err_mps, r_s_m=r_s, r_max_m=r_max,
+                                    omega_fixed_radps=geom.omega_radps),
+        "omega_free": fit_nakagawa(P.r_m, P.v_t_mps, P.v_t_err_mps, r_s_m=r_s, r_max_m=r_max),
+    }
+    W = wall.results
+    mu_crit = mellmann_mu_w_crit(theta_mean, fill, eps, geom.omega_radps, geom.diameter_m, g_mps2)
+    regime = classify_regime(froude=fr, velocity_ratio=W.velocity_ratio,
+                             velocity_ratio_rigid=W.velocity_ratio_rigid,
+                             spin_over_omega=W.spin_over_omega)
+    nb = P.n_blocks
+    summary.update({
+        "averaged": True,
+        "averaged_unsteady": not steady["steady"],
+        "n_frames": n_kept,
+        "angle_of_repose_deg": theta_mean,
+        "angle_of_repose_err_deg": theta_err,
+        "angle_of_repose_method": "free-surface line fit per frame (top-layer median heights "
+                                  "in columns across the central 60 % of the chord, iterated), "
+                                  "mean over the steady frames",
+        "r_s_m": r_s,
+        "r_s_method": "half of the bulk level of the count profile smoothed over one diameter",
+        "fill_level": fill,
+        "segment_half_angle_deg": math.degrees(eps) if math.isfinite(eps) else math.nan,
+        "mean_particle_diameter_m": d_mean,
+        "band_used_m": (2 * snap.results.band_half_m
+                        if math.isfinite(snap.results.get("band_half_m", math.inf)) else "whole length"),
+        "nakagawa": fits,
+        "wall": dict(W),
+        "mellmann_mu_w_crit": mu_crit,
+        "regime": regime,
+        "regime_rule": REGIME_RULE,
+        "errors": (f"block-averaged standard errors over correlated frames: {nb} blocks of "
+                   f"~{n_kept / max(nb, 1):.3g} consecutive frames each"),
+        "n_blocks": nb,
+        "count_meaning": "particle samples per slice summed over the averaged frames",
+    })
+    if wall_friction is not None and math.isfinite(mu_crit):
+        summary["wall_friction"] = wall_friction
+        summary["mellmann_predicts"] = ("slipping (mu_w < mu_w*)" if wall_friction < mu_crit
+                                        else "no bed slip (mu_w >= mu_w*)")
+    # ---- write
+    nz = np.flatnonzero(P.count > 0)
+    rows = []
+    if len(nz):
+        for k in range(nz[0], nz[-1] + 1):
+            rows.append([float(P.r_m[k]), float(P.v_t_mps[k]), float(P.v_t_err_mps[k]),
+                         float(P.spin_radps[k]), float(P.spin_err_radps[k]), int(P.count[k])])
+    _write_csv(out / "profile.csv", PROFILE_COLUMNS, rows)
+    S = snap.results
+    if S:
+        np.savez_compressed(out / "snapshot.npz", x=S.x, y=S.y, radius=S.radius, speed=S.speed,
+                            step=S.step, theta_deg=theta_mean, r_s_m=r_s, radius_m=R,
+                            mirrored=geom.rpm < 0)
+    _finish(out, summary, plots, have_profile=True)
+    return _jsonable(summary)
+
+
+def _finish(out: Path, summary: dict, plots: bool, have_profile: bool) -> None:
+    with open(out / "summary.json", "w") as fh:
+        json.dump(_jsonable(summary), fh, indent=2, allow_nan=False)
+    if plots:
+        from .. import plots as _plots
+        summary["figures"] = _plots.plot_all(out)
+        with open(out / "summary.json", "w") as fh:
+            json.dump(_jsonable(summary), fh, indent=2, allow_nan=False)
