@@ -41,18 +41,20 @@ class Check:
 
 
 class LostAtoms(Check):
-    """``ERROR: Lost atoms: original N current M`` — particles left the box (blow-up or leak)."""
+    """``ERROR: Lost atoms: ...`` — particles left the box (blow-up or a leaking wall).
+
+    LIGGGHTS 3.8 prints the current count twice in this message ("original 116 current 116" with
+    140 read), so the numbers are not quoted as counts.
+    """
 
     name = "lost_atoms"
-    _re = re.compile(r"^ERROR.*Lost atoms: original (\d+) current (\d+).*$", re.M)
+    _re = re.compile(r"^ERROR.*Lost atoms.*$", re.M)
 
     def check(self, log, ctx):
         m = self._re.search(log)
         if m:
-            lost = int(m.group(1)) - int(m.group(2))
-            return Finding(self.name, f"{lost} particle(s) left the simulation box (lost atoms: original "
-                           f"{m.group(1)}, current {m.group(2)}): the timestep may be too large or a wall leaks",
-                           m.group(0))
+            return Finding(self.name, "particles left the simulation box (LIGGGHTS: lost atoms): the timestep "
+                           "may be too large for the stiffness, or a wall leaks", m.group(0).strip())
         return None
 
 

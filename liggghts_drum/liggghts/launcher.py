@@ -57,7 +57,11 @@ class Launcher:
     def command(self, deck: str, log: str) -> list[str]:
         """The argument list that runs ``deck`` writing ``log`` (both relative to the run folder)."""
         exe = find_binary(self.binary)
-        cmd = [exe, "-in", deck, "-log", log, "-echo", "none", "-screen", "none"]
+        cmd = [exe, "-in", deck, "-log", log, "-echo", "none"]
+        # Some errors end in MPI_Abort before stdio is flushed; unbuffered output keeps their text.
+        stdbuf = shutil.which("stdbuf")
+        if stdbuf:
+            cmd = [stdbuf, "-o0", "-e0"] + cmd
         if self.np > 1:
             mpi = shutil.which(self.mpirun)
             if mpi is None:
