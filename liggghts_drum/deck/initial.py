@@ -21,6 +21,22 @@ from ..scene import Derived, Scene, derive
 #: Lattice spacing as a multiple of the largest body's bounding diameter: room to avoid overlaps.
 LATTICE_GAP = 1.04
 
+#: Clump sizes are drawn from eq. (4) and rounded to this many classes: LIGGGHTS needs one
+#: multisphere template per size (docs/liggghts-3.8-multisphere-notes.md §2).
+CLUMP_SIZE_CLASSES = 10
+
+
+def size_classes(d_min_ratio: float, d_max_ratio: float, k: int = CLUMP_SIZE_CLASSES) -> tuple[np.ndarray, np.ndarray]:
+    """Bin edges of ``k`` equal-width classes of eq. (4) and each class's representative scale.
+
+    The representative keeps the class's mean mass: ``s_k^3 = E[s^3 | class]``.
+    """
+    edges = np.linspace(d_min_ratio, d_max_ratio, k + 1)
+    if d_min_ratio == d_max_ratio:
+        return edges, np.full(k, d_min_ratio)
+    reps = np.array([physics.size_moment(3, a, b) ** (1.0 / 3.0) for a, b in zip(edges[:-1], edges[1:])])
+    return edges, reps
+
 
 @dataclass(frozen=True)
 class InitialState:
@@ -34,6 +50,7 @@ class InitialState:
     sphere_pos_m, sphere_diameter_m, sphere_body : per component sphere (N or 2N rows);
         body ids are 1-based
     lifter_pos_m : (M, 3) lifter sphere centres, lifter_diameter_m their diameter
+    size_class : (N,) clump size class (see :func:`size_classes`)
     """
 
     centre_m: np.ndarray
@@ -44,6 +61,7 @@ class InitialState:
     sphere_body: np.ndarray
     lifter_pos_m: np.ndarray
     lifter_diameter_m: float
+    size_class: np.ndarray  # clumps: index into size_classes(); zeros for spheres
 
     @property
     def n_bodies(self) -> int:
@@ -111,6 +129,18 @@ def _lattice(scene: Scene, d: Derived, bound_d: float, length_d: float | None = 
     return sites[order]
 
 
+def axis_quaternion(axis: np.ndarray) -> np.ndarray:
+    """Unit quaternions (w, x, y, z) rotating +x onto each row of ``axis`` (shortest arc)."""
+    axis = np.asarray(axis, dtype=float)
+    x = np.array([1.0, 0.0, 0.0])
+    dot = axis @ x
+    cross = np.cross(np.broadcast_to(x, axis.shape), axis)
+    q = np.column_stack([1.0 + dot, cross])
+    anti = dot < -1.0 + 1e-12  # +x -> -x: any half-turn about an axis normal to x
+    q[anti] = [0.0, 0.0, 0.0, 1.0]
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
 def _random_axes(n: int, rng: np.random.Generator) -> np.ndarray:
     v = rng.normal(size=(n, 3))
     return v / np.linalg.norm(v, axis=1, keepdims=True)
@@ -148,10 +178,15 @@ def generate(scene: Scene, derived: Derived | None = None) -> InitialState:
     slack = (LATTICE_GAP - 1.0) * (d.d_max_m if aligned else bound)
     sites = sites + rng.uniform(-0.25 * slack, 0.25 * slack, size=sites.shape)
     scale = physics.sample_sizes(n, p.d_min_ratio, p.d_max_ratio, rng)
+    size_class = np.zeros(n, dtype=int)
+    if clump:
+        edges, reps = size_classes(p.d_min_ratio, p.d_max_ratio)
+        size_class = np.clip(np.searchsorted(edges, scale, side="right") - 1, 0, len(reps) - 1)
+        scale = reps[size_class]
     if not clump:
         axis = np.tile([1.0, 0.0, 0.0], (n, 1))
         return InitialState(sites, scale, axis, sites.copy(), scale * d.d_p_m,
-                            np.arange(1, n + 1), lifter_positions(scene, d), d.lifter_diameter_m)
+                            np.arange(1, n + 1), lifter_positions(scene, d), d.lifter_diameter_m, size_class)
     if aligned:
         axis = np.zeros((n, 3))
         axis[:, 2] = rng.choice([-1.0, 1.0], size=n)
@@ -169,4 +204,5 @@ def generate(scene: Scene, derived: Derived | None = None) -> InitialState:
     dia = np.empty(2 * n)
     dia[0::2], dia[1::2] = scale * d.d_p_m, scale * d.d_b_m
     body = np.repeat(np.arange(1, n + 1), 2)
-    return InitialState(com, scale, axis, pos, dia, body, lifter_positions(scene, d), d.lifter_diameter_m)
+    return InitialState(com, scale, axis, pos, dia, body, lifter_positions(scene, d), d.lifter_diameter_m,
+                        size_class)

@@ -36,6 +36,50 @@ DATA = "initial.data"
 DUMP_COLUMNS = ["id", "type", "x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz", "radius", "mass"]
 
 
+def dump_columns(scene: Scene) -> list[str]:
+    """Dump columns; clumps add ``mol``, the body id (``mass`` is then the whole body's mass)."""
+    if scene.particles.shape == "clump":
+        return DUMP_COLUMNS[:2] + ["mol"] + DUMP_COLUMNS[2:]
+    return list(DUMP_COLUMNS)
+
+
+def _primes(n: int, start: int = 10007) -> list[int]:
+    """``n`` distinct primes from ``start`` up: LIGGGHTS wants every seed a distinct prime > 10000."""
+    out, k = [], start
+    while len(out) < n:
+        if all(k % p for p in range(2, int(k ** 0.5) + 1)):
+            out.append(k)
+        k += 2
+    return out
+
+
+def clump_context(scene: Scene, d: Derived, state: initial_mod.InitialState | None) -> dict:
+    """Templates (one per size class, exact mass and inertia) and per-clump placements."""
+    if scene.particles.shape != "clump":
+        return {"clump_templates": [], "clump_bodies": [], "insert_seed": 0, "lifter_points": []}
+    _, reps = initial_mod.size_classes(scene.particles.d_min_ratio, scene.particles.d_max_ratio)
+    seeds = _primes(2 * len(reps) + 1)
+    templates = []
+    for k, s in enumerate(reps):
+        p = physics.clump_properties(s * d.d_p_m, s * d.d_b_m, scene.particles.density_kgpm3)
+        (x1, x2), (ia, it, _) = p["offsets_m"], p["inertia_kgm2"]
+        templates.append({"k": k + 1, "seed": seeds[2 * k], "dist_seed": seeds[2 * k + 1],
+                          "x1": f"{x1:.9e}", "x2": f"{x2:.9e}", "r1": f"{0.5 * s * d.d_p_m:.9e}",
+                          "r2": f"{0.5 * s * d.d_b_m:.9e}", "mass": f"{p['mass_kg']:.9e}",
+                          "ixx": f"{ia:.9e}", "iyy": f"{it:.9e}"})
+    bodies = []
+    if state is not None:
+        quats = initial_mod.axis_quaternion(state.axis)
+        h = 1e-8  # the region only has to contain the centre of mass
+        for i, (c, k, q) in enumerate(zip(state.centre_m, state.size_class, quats)):
+            bodies.append({"i": i + 1, "k": int(k) + 1,
+                           "box": " ".join(f"{c[j] - h:.9e} {c[j] + h:.9e}" for j in range(3)),
+                           "q": " ".join(f"{v:.12f}" for v in q)})
+    lifters = [] if state is None else [" ".join(f"{v:.9e}" for v in p) for p in state.lifter_pos_m]
+    return {"clump_templates": templates, "clump_bodies": bodies, "insert_seed": seeds[-1],
+            "lifter_points": lifters}
+
+
 def _env() -> jinja2.Environment:
     return jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
@@ -114,12 +158,16 @@ def mesh_axial_segments(radius_m: float, length_m: float, n_facets: int, curvatu
     return max(1, math.ceil(length_m / h_max))
 
 
-def context(scene: Scene, resume: Resume | None = None, end_step: int | None = None) -> dict:
+def context(scene: Scene, resume: Resume | None = None, end_step: int | None = None,
+            state: initial_mod.InitialState | None = None) -> dict:
     """Everything the template needs, as plain values.
 
     ``end_step`` stops the deck early (default: the scene's last step); used to test resumption.
+    ``state`` is the initial state (generated from the scene if needed for clump placement).
     """
     d = derive(scene)
+    if state is None and resume is None and scene.particles.shape == "clump":
+        state = initial_mod.generate(scene, d)
     end = d.total_steps if end_step is None else min(end_step, d.total_steps)
     dr = scene.drum
     radius = 0.5 * dr.diameter_m
@@ -139,30 +187,40 @@ def context(scene: Scene, resume: Resume | None = None, end_step: int | None = N
         "clumps": scene.particles.shape == "clump",
         "lifters": scene.lifters.enabled,
         "tables": contact_tables(scene, d),
-        "dump_columns": " ".join(DUMP_COLUMNS),
+        "dump_columns": " ".join(dump_columns(scene)),
         "resume": resume,
         "settle_done": resume_step >= d.settle_steps,
         "settle_end": min(d.settle_steps, end), "end_step": end,
+        "box": " ".join(_fmt(v) for v in box_bounds(scene, d)),
+        "lifter_density": _fmt(scene.particles.density_kgpm3 * LIFTER_DENSITY_FACTOR),
+        **clump_context(scene, d, state if resume is None else None),
     }
 
 
-def render_deck(scene: Scene, resume: Resume | None = None, end_step: int | None = None) -> str:
-    """The LIGGGHTS input deck for ``scene`` as text (pure function)."""
-    return _env().get_template("drum.in.j2").render(**context(scene, resume, end_step))
+def render_deck(scene: Scene, resume: Resume | None = None, end_step: int | None = None,
+                state: initial_mod.InitialState | None = None) -> str:
+    """The LIGGGHTS input deck for ``scene`` as text (pure function of its arguments)."""
+    return _env().get_template("drum.in.j2").render(**context(scene, resume, end_step, state))
+
+
+def box_bounds(scene: Scene, d: Derived) -> tuple[float, float, float, float, float, float]:
+    """Simulation box: the drum plus a margin; exactly the slice length along a periodic z."""
+    dr = scene.drum
+    r_box = 0.5 * dr.diameter_m + 2.0 * d.d_max_m
+    half = 0.5 * dr.length_m
+    zlo, zhi = (-half, half) if dr.end_caps == "periodic" else (-half - 2 * d.d_max_m, half + 2 * d.d_max_m)
+    return -r_box, r_box, -r_box, r_box, zlo, zhi
 
 
 def write_data_file(path: Path, scene: Scene, state: initial_mod.InitialState) -> Path:
     """``read_data`` file (atom_style sphere: ``id type diameter density x y z``) with lifters."""
     d = derive(scene)
-    dr = scene.drum
     rho = scene.particles.density_kgpm3
-    r_box = 0.5 * dr.diameter_m + 2.0 * d.d_max_m
-    half = 0.5 * dr.length_m
-    zlo, zhi = (-half, half) if dr.end_caps == "periodic" else (-half - 2 * d.d_max_m, half + 2 * d.d_max_m)
+    xlo, xhi, ylo, yhi, zlo, zhi = box_bounds(scene, d)
     n_grain, n_lift = len(state.sphere_pos_m), len(state.lifter_pos_m)
     lines = [f"LIGGGHTS data file for scene {scene.name} (liggghts_drum)", "",
              f"{n_grain + n_lift} atoms", f"{len(TYPES)} atom types", "",
-             f"{-r_box!r} {r_box!r} xlo xhi", f"{-r_box!r} {r_box!r} ylo yhi", f"{zlo!r} {zhi!r} zlo zhi",
+             f"{xlo!r} {xhi!r} xlo xhi", f"{ylo!r} {yhi!r} ylo yhi", f"{zlo!r} {zhi!r} zlo zhi",
              "", "Atoms", ""]
     rows = [f"{i + 1} {TYPES['grain']} {dia:.9e} {rho!r} {p[0]:.9e} {p[1]:.9e} {p[2]:.9e}"
             for i, (dia, p) in enumerate(zip(state.sphere_diameter_m, state.sphere_pos_m))]
@@ -194,13 +252,15 @@ def render(scene: Scene, out_dir: str | Path, resume: Resume | None = None,
         rows = mesh_axial_segments(0.5 * dr.diameter_m, dr.length_m, dr.facets, d.curvature_deg)
         tris = cylinder_triangles(0.5 * dr.diameter_m, dr.length_m, dr.facets, n_axial=rows)
         paths["mesh"] = write_ascii_stl(out / MESH, tris)
+    state = None
     if resume is None:
         state = initial_mod.generate(scene, d)
-        paths["data"] = write_data_file(out / DATA, scene, state)
+        if scene.particles.shape != "clump":
+            paths["data"] = write_data_file(out / DATA, scene, state)
         paths["initial"] = out / "initial.npz"
         save_initial(paths["initial"], state)
     deck = out / (DECK if resume is None else f"in.resume.{resume.step}.liggghts")
-    deck.write_text(render_deck(scene, resume, end_step))
+    deck.write_text(render_deck(scene, resume, end_step, state))
     paths["deck"] = deck
     return paths
 

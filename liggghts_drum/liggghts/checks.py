@@ -89,15 +89,19 @@ class ParticleCount(Check):
     """The deck must hold exactly the particles asked for (never silently fewer)."""
 
     name = "particle_count"
-    _re = re.compile(r"^\s*(\d+) atoms in group grains\s*$", re.M)
+    # The deck prints LD_GRAINS after creating the particles (clumps are inserted after the
+    # groups are made); older logs only have the group line.
+    _re = re.compile(r"^LD_GRAINS (\d+)\s*$|^\s*(\d+) atoms in group grains\s*$", re.M)
 
     def check(self, log, ctx):
         if ctx.expected_grains is None:
             return None
-        m = self._re.search(log)
+        found = list(self._re.finditer(log))
+        printed = [m for m in found if m.group(1) is not None]
+        m = printed[-1] if printed else (found[-1] if found else None)
         if m is None:
             return None  # the run died before the groups were made; another check explains why
-        got = int(m.group(1))
+        got = int(m.group(1) or m.group(2))
         if got != ctx.expected_grains:
             return Finding(self.name, f"the deck holds {got} particle spheres, {ctx.expected_grains} were asked for",
                            m.group(0).strip())
