@@ -1,0 +1,107 @@
+"""Verlet neighbour list with a skin, built with a KD-tree, and contact history carried across rebuilds.
+
+Candidate pairs are all sphere pairs closer than ``R_i + R_j + skin``. The list stays valid until
+some sphere has moved half the skin since the build (two spheres then cannot have closed a gap
+larger than the skin). Per-pair history is stored aligned with the pair list, so the time step
+touches it only by position; at a rebuild it is matched to the new list by the sorted pair key
+``i * M + j``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+class NeighbourList:
+    """Candidate sphere pairs of a set of ``M`` spheres (particles and lifters).
+
+    Parameters
+    ----------
+    skin : float
+        Extra distance beyond contact kept in the list.
+    body : (M,) int
+        Body id of each sphere; pairs within one body are excluded. Equal negative ids mark
+        spheres that never interact with each other (lifters).
+    period_z : float or None
+        Box length of a periodic z axis (positions then lie in ``[-L/2, L/2)``).
+    """
+
+    def __init__(self, skin: float, body: np.ndarray, period_z: float | None = None):
+        self.skin = float(skin)
+        self.body = np.asarray(body)
+        self.period_z = period_z
+        self.i = np.zeros(0, dtype=np.intp)
+        self.j = np.zeros(0, dtype=np.intp)
+        self.keys = np.zeros(0, dtype=np.int64)
+        self.ref = None
+        self.builds = 0
+
+    def minimum_image(self, d: np.ndarray) -> np.ndarray:
+        """Fold the z component of separation vectors into ``[-L/2, L/2]`` (in place)."""
+        if self.period_z:
+            d[:, 2] -= self.period_z * np.round(d[:, 2] / self.period_z)
+        return d
+
+    def needs_rebuild(self, pos: np.ndarray) -> bool:
+        """Whether some sphere moved more than half the skin since the last build."""
+        if self.ref is None or len(self.ref) != len(pos):
+            return True
+        d = self.minimum_image(pos - self.ref)
+        return float(np.einsum("ij,ij->i", d, d).max(initial=0.0)) > (0.5 * self.skin) ** 2
+
+    def build(self, pos: np.ndarray, radius: np.ndarray, *histories: np.ndarray) -> list[np.ndarray]:
+        """Rebuild the pair list at ``pos``; return the given per-pair histories remapped to it.
+
+        Pairs present before and after keep their history; new pairs start from zero.
+        """
+        m = len(pos)
+        cutoff = 2.0 * float(radius.max(initial=0.0)) + self.skin
+        if self.period_z:
+            # cKDTree's periodic box needs coordinates in [0, box); x, y get a box too big to wrap.
+            lo = pos.min(axis=0)
+            span = float(np.ptp(pos[:, :2], axis=0).max(initial=0.0)) + 2 * cutoff + 1.0
+            shifted = pos - [lo[0], lo[1], -0.5 * self.period_z]
+            shifted[:, 2] = np.mod(shifted[:, 2], self.period_z)
+            tree = cKDTree(shifted, boxsize=[4 * span, 4 * span, self.period_z])
+        else:
+            tree = cKDTree(pos)
+        pairs = tree.query_pairs(cutoff, output_type="ndarray") if m > 1 else np.zeros((0, 2), int)
+        i, j = pairs[:, 0].astype(np.intp), pairs[:, 1].astype(np.intp)
+        swap = i > j
+        i, j = np.where(swap, j, i), np.where(swap, i, j)
+        keep = self.body[i] != self.body[j]
+        d = self.minimum_image(pos[i] - pos[j])
+        reach = radius[i] + radius[j] + self.skin
+        keep &= np.einsum("ij,ij->i", d, d) < reach * reach
+        i, j = i[keep], j[keep]
+        keys = i.astype(np.int64) * m + j
+        order = np.argsort(keys, kind="stable")
+        i, j, keys = i[order], j[order], keys[order]
+        out = [remap(self.keys, keys, h) for h in histories]
+        self.i, self.j, self.keys = i, j, keys
+        self.ref = pos.copy()
+        self.builds += 1
+        return out
+
+    def state(self) -> dict:
+        """Arrays that reproduce this list exactly (for restart files)."""
+        return {"nl_i": self.i, "nl_j": self.j, "nl_keys": self.keys,
+                "nl_ref": self.ref if self.ref is not None else np.zeros((0, 3))}
+
+    def load_state(self, data) -> None:
+        """Restore a list saved by :meth:`state`."""
+        self.i, self.j, self.keys = data["nl_i"], data["nl_j"], data["nl_keys"]
+        self.ref = data["nl_ref"] if len(data["nl_ref"]) else None
+
+
+def remap(old_keys: np.ndarray, new_keys: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Rows of ``values`` (aligned with sorted ``old_keys``) moved to sorted ``new_keys``; zero if absent."""
+    out = np.zeros((len(new_keys),) + values.shape[1:], dtype=values.dtype)
+    if len(old_keys) == 0 or len(new_keys) == 0:
+        return out
+    pos = np.searchsorted(old_keys, new_keys)
+    pos = np.minimum(pos, len(old_keys) - 1)
+    found = old_keys[pos] == new_keys
+    out[found] = values[pos[found]]
+    return out

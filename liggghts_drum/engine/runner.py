@@ -1,0 +1,203 @@
+"""Run a scene with the numpy engine in a run folder: dumps, restart files, resume, blow-up checks.
+
+The folder layout is the LIGGGHTS runner's (docs/architecture.md): ``initial.npz`` (shared with the
+deck, so both engines start from the same arrays), ``dumps/dump.<step>.txt`` in LIGGGHTS
+``dump custom`` text with ``pad 10`` names as the deck writes them, ``restart/state.<step>.npz``.
+``run.json`` and the analysis are written by the caller.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..deck import initial as initial_mod
+from ..errors import RunFailure, SetupError
+from ..frames import write_dump
+from ..scene import Derived, Scene, derive
+from . import state as state_mod
+from .simulation import Simulation
+
+DUMP_COLUMNS = ("id", "type", "mol", "x", "y", "z", "vx", "vy", "vz",
+                "omegax", "omegay", "omegaz", "radius", "mass")
+#: Steps between blow-up checks and between progress calls.
+CHECK_EVERY = 100
+PROGRESS_EVERY = 200
+#: Overlap (fraction of the smaller diameter) treated as a blow-up.
+MAX_OVERLAP = 0.20
+
+_RESTART = re.compile(r"state\.(\d+)\.npz$")
+
+
+def dump_path(run_dir: Path, step: int) -> Path:
+    """``dumps/dump.<step>.txt`` with the step padded to 10 digits (LIGGGHTS ``dump_modify pad 10``)."""
+    return Path(run_dir) / "dumps" / f"dump.{step:010d}.txt"
+
+
+def restart_path(run_dir: Path, step: int) -> Path:
+    return Path(run_dir) / "restart" / f"state.{step:010d}.npz"
+
+
+def newest_restart(run_dir: Path) -> Path | None:
+    """The restart file with the highest step, or None."""
+    best = None
+    for p in (Path(run_dir) / "restart").glob("state.*.npz"):
+        m = _RESTART.search(p.name)
+        if m and (best is None or int(m.group(1)) > best[0]):
+            best = (int(m.group(1)), p)
+    return best[1] if best else None
+
+
+def build(scene: Scene, run_dir: Path | None = None, d: Derived | None = None) -> Simulation:
+    """A :class:`Simulation` of ``scene`` at t = 0, from ``run_dir/initial.npz`` when present.
+
+    Without that file the initial state is generated and, given a ``run_dir``, saved there.
+    """
+    d = d or derive(scene)
+    path = Path(run_dir) / "initial.npz" if run_dir is not None else None
+    if path is not None and path.exists():
+        init = state_mod.load_initial(path)
+        if init.n_bodies != d.n_particles:
+            raise SetupError(f"{path} holds {init.n_bodies} bodies, the scene asks for {d.n_particles}")
+    else:
+        init = initial_mod.generate(scene, d)
+        if path is not None:
+            state_mod.save_initial(path, init)
+    bodies, st = state_mod.from_initial(scene, d, init)
+    return Simulation(state_mod.model_from_scene(scene, d), bodies, st)
+
+
+def write_frame(sim: Simulation, path: Path) -> None:
+    """One ``dump custom`` frame of the particle spheres (never lifters), written atomically."""
+    m, b, st = sim.model, sim.bodies, sim.state
+    xs, vs, ws, _ = sim.spheres()
+    s = sim.n_spheres
+    r_box = m.drum_radius + 4.0 * float(b.sphere_radius.max())
+    half = 0.5 * m.length
+    periodic = m.end_caps == "periodic"
+    zb = (-half, half) if periodic else (-half - 4.0 * float(b.sphere_radius.max()),
+                                         half + 4.0 * float(b.sphere_radius.max()))
+    cols = {"id": np.arange(1, s + 1), "type": np.ones(s, dtype=np.int64),
+            "mol": (b.sphere_body + 1) if b.clump else np.zeros(s, dtype=np.int64),
+            "x": xs[:, 0], "y": xs[:, 1], "z": xs[:, 2], "vx": vs[:, 0], "vy": vs[:, 1], "vz": vs[:, 2],
+            "omegax": ws[:, 0], "omegay": ws[:, 1], "omegaz": ws[:, 2],
+            "radius": b.sphere_radius, "mass": b.sphere_mass}
+    tmp = path.with_name(path.name + ".tmp")
+    write_dump(tmp, st.step, cols, [(-r_box, r_box), (-r_box, r_box), zb],
+               boundary=("ff", "ff", "pp" if periodic else "ff"))
+    os.replace(tmp, path)
+
+
+def check(sim: Simulation, run_dir: Path, ke_limit: float) -> None:
+    """Raise :class:`RunFailure` on NaN, escaped particles, deep overlaps or runaway energy."""
+    m, st = sim.model, sim.state
+    step = st.step
+    if not (np.isfinite(st.x).all() and np.isfinite(st.v).all() and np.isfinite(st.angmom).all()):
+        raise RunFailure(f"non-finite positions or velocities at step {step}", run_dir)
+    xs = sim.spheres()[0]
+    rmax = float(sim.bodies.sphere_radius.max())
+    r_wall = m.vertex_radius if m.wall == "mesh" else m.drum_radius
+    rho = np.hypot(xs[:, 0], xs[:, 1])
+    if m.wall != "none" and rho.max() > r_wall + 2 * rmax:
+        k = int(rho.argmax())
+        raise RunFailure(f"sphere {k + 1} left the drum at step {step} (r = {rho[k]:.4g} m > R = {r_wall:.4g} m)",
+                         run_dir)
+    if m.end_caps == "flat" and np.abs(xs[:, 2]).max() > 0.5 * m.length + 2 * rmax:
+        raise RunFailure(f"a sphere went through an end cap at step {step}", run_dir)
+    if sim.max_overlap_ratio > MAX_OVERLAP:
+        raise RunFailure(f"overlap of {100 * sim.max_overlap_ratio:.0f} % of a diameter at step {step} "
+                         f"(limit {100 * MAX_OVERLAP:.0f} %): timestep too large or a blow-up", run_dir)
+    ke = sim.kinetic_energy()
+    if not math.isfinite(ke) or ke > ke_limit:
+        raise RunFailure(f"kinetic energy {ke:.3g} J above {ke_limit:.3g} J at step {step}: energy is not "
+                         "bounded (blow-up)", run_dir)
+
+
+def run(scene: Scene, run_dir: Path, *, progress: Callable[[int, int], None] | None = None,
+        stop_after_steps: int | None = None) -> dict:
+    """Run ``scene`` in ``run_dir``: settle with the drum at rest, then rotate it.
+
+    Resumes from the newest ``restart/state.*.npz`` if there is one (finished dumps are kept).
+
+    Parameters
+    ----------
+    scene : Scene
+    run_dir : Path
+    progress : callable, optional
+        ``progress(step, total_steps)``, called every few hundred steps.
+    stop_after_steps : int, optional
+        Advance at most this many steps in this call, then write a restart file and return
+        (status ``"stopped"``); a later call continues from there.
+
+    Returns
+    -------
+    dict
+        ``particle_steps``, ``cpu_s``, ``wall_s``, ``n_particles``, ``steps`` (this call),
+        ``final_step``, ``total_steps``, ``neighbour_builds``, ``status`` ("ok" or "stopped").
+
+    Raises
+    ------
+    RunFailure
+        On a detected blow-up (NaN, a particle outside the drum, overlap above 20 % of d, runaway
+        kinetic energy).
+    """
+    run_dir = Path(run_dir)
+    for sub in ("dumps", "restart"):
+        (run_dir / sub).mkdir(parents=True, exist_ok=True)
+    d = derive(scene)
+    sim = build(scene, run_dir, d)
+    digest = scene.digest()
+    rpath = newest_restart(run_dir)
+    if rpath is not None:
+        with np.load(rpath) as data:
+            if str(data["scene_digest"]) != digest:
+                raise SetupError(f"{rpath} belongs to another scene (digest {data['scene_digest']}, "
+                                 f"this scene {digest}); use a fresh run folder")
+            sim.restore(data)
+    st = sim.state
+    total = d.total_steps
+    end = total if stop_after_steps is None else min(total, st.step + int(stop_after_steps))
+    b = sim.bodies
+    mass = float(b.mass.sum())
+    g = float(np.linalg.norm(sim.gravity))
+    ke_limit = 100.0 * mass * (g * 2 * sim.model.drum_radius + (sim.model.omega * sim.model.drum_radius) ** 2)
+
+    def save_restart():
+        state_mod.atomic_savez(restart_path(run_dir, st.step), scene_digest=np.array(digest), **sim.snapshot())
+
+    def dump():
+        p = dump_path(run_dir, st.step)
+        if not p.exists():
+            write_frame(sim, p)
+
+    if st.step % d.dump_every_steps == 0:
+        dump()
+    start = st.step
+    t_wall, t_cpu = time.perf_counter(), time.process_time()
+    while st.step < end:
+        sim.check = (st.step + 1) % CHECK_EVERY == 0
+        sim.integrator.step(sim)
+        if sim.check:
+            check(sim, run_dir, ke_limit)
+            sim.check = False
+        if st.step % d.dump_every_steps == 0:
+            dump()
+        if st.step % d.restart_every_steps == 0:
+            save_restart()
+        if progress is not None and (st.step % PROGRESS_EVERY == 0 or st.step == end):
+            progress(st.step, total)
+    if st.step < total and st.step > start and st.step % d.restart_every_steps:
+        save_restart()
+    steps = st.step - start
+    return {
+        "particle_steps": int(b.n * steps), "cpu_s": time.process_time() - t_cpu,
+        "wall_s": time.perf_counter() - t_wall, "n_particles": int(b.n), "steps": int(steps),
+        "final_step": int(st.step), "total_steps": int(total), "neighbour_builds": int(sim.nl.builds),
+        "status": "ok" if st.step >= total else "stopped",
+    }

@@ -1,0 +1,292 @@
+"""One simulation in memory: sphere kinematics, contact detection and force summation.
+
+:class:`Simulation` owns the model, the bodies, the state, the neighbour list and every contact
+history, and advances with :meth:`Simulation.advance`. Nothing here knows about run folders
+(see :mod:`.runner`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import clumps, integrators, walls
+from .contacts import contact_forces, cross, damping, dot
+from .neighbours import NeighbourList
+from .state import Bodies, Model, State
+
+
+def scatter(idx: np.ndarray, values: np.ndarray, size: int) -> np.ndarray:
+    """Sum rows of ``values`` (K, 3) into ``size`` bins by ``idx`` (vectorised ``np.add.at``)."""
+    out = np.empty((size, 3))
+    for k in range(3):
+        out[:, k] = np.bincount(idx, weights=values[:, k], minlength=size)
+    return out
+
+
+class Simulation:
+    """Spheres or two-sphere clumps in a drum, advanced by velocity Verlet or AB3.
+
+    Parameters
+    ----------
+    model : Model
+    bodies : Bodies
+    state : State
+        Initial state; forces are evaluated on construction if ``state.force`` is None.
+    """
+
+    def __init__(self, model: Model, bodies: Bodies, state: State):
+        self.model, self.bodies, self.state = model, bodies, state
+        b, m = bodies, model
+        self.n_spheres = len(b.sphere_radius)
+        self.n_lifters = len(b.lifters)
+        s, nl_ = self.n_spheres, self.n_lifters
+        self.radius_ext = np.concatenate([b.sphere_radius, np.full(nl_, m.lifter_radius)])
+        body_ext = np.concatenate([b.sphere_body, np.full(nl_, -1)])
+        self.nl = NeighbourList(m.skin, body_ext, m.period_z)
+        self.sphere_m = b.mass[b.sphere_body]            # body mass seen by each sphere's contacts
+        self.pair_xi = np.zeros((0, 3))
+        self._pair_coeffs()
+        # Wall contacts: effective mass = body mass (the wall is infinitely heavy).
+        self.wall_cn = damping(m.law, self.sphere_m, m.kn, m.eta_n, m.gamman_pw)
+        self.wall_ct = damping(m.law, self.sphere_m, m.kt, m.eta_t, m.gammat_pw)
+        self.wall_xi = np.zeros((s, 3))                   # smooth cylinder, one contact per sphere
+        self.mesh_fid = np.full((s, 3), -1, dtype=np.intp)  # faceted: up to 3 facets per sphere
+        self.mesh_xi = np.zeros((s, 3, 3))
+        self.gravity = np.asarray(m.gravity, dtype=float)
+        self.integrator = integrators.make(m.integrator)
+        self.check = False            # set for one force call to record the largest overlap
+        self.max_overlap_ratio = 0.0
+        if state.force is None:
+            state.force, state.torque = self.forces(state, update_history=False)
+
+    # --- kinematics -------------------------------------------------------------------------
+
+    def omega(self, st: State | None = None) -> np.ndarray:
+        """World angular velocity of each body."""
+        st = st or self.state
+        if self.bodies.clump:
+            return clumps.world_omega(st.q, st.angmom, self.bodies.inertia)
+        return st.angmom / self.bodies.inertia[:, :1]
+
+    def spheres(self, st: State | None = None):
+        """Per-sphere position, velocity, angular velocity and offset from the body centre."""
+        st = st or self.state
+        b = self.bodies
+        w = self.omega(st)
+        if not b.clump:
+            return st.x, st.v, w, None
+        rel = np.einsum("nij,nj->ni", clumps.quat_to_matrix(st.q)[b.sphere_body], b.offsets)
+        xs = st.x[b.sphere_body] + rel
+        self._wrap_z(xs)
+        ws = w[b.sphere_body]
+        return xs, st.v[b.sphere_body] + cross(ws, rel), ws, rel
+
+    def _wrap_z(self, x: np.ndarray) -> None:
+        p = self.model.period_z
+        if p:
+            x[:, 2] = np.mod(x[:, 2] + 0.5 * p, p) - 0.5 * p
+
+    def wrap(self, st: State) -> None:
+        """Fold body centres back into the periodic slice."""
+        self._wrap_z(st.x)
+
+    def lifters(self, step: int):
+        """Lifter positions and velocities at ``step`` (rigid with the drum)."""
+        m = self.model
+        x = walls.rotate_z(self.bodies.lifters, m.drum_angle(step))
+        w = m.drum_omega(step)
+        v = np.column_stack([-w * x[:, 1], w * x[:, 0], np.zeros(len(x))])
+        return x, v
+
+    def _pair_coeffs(self) -> None:
+        """Friction and dashpot coefficients of the current candidate pairs."""
+        m, s = self.model, self.n_spheres
+        i, j = self.nl.i, self.nl.j
+        lifter = j >= s
+        mi = self.sphere_m[i]
+        mj = self.sphere_m[np.where(lifter, 0, j)]
+        m_eff = np.where(lifter, mi, mi * mj / (mi + mj))
+        self.pair_mu = np.where(lifter, m.mu_wall, m.mu_p)
+        self.pair_cn = np.where(lifter, damping(m.law, m_eff, m.kn, m.eta_n, m.gamman_pw),
+                                damping(m.law, m_eff, m.kn, m.eta_n, m.gamman_pp))
+        self.pair_ct = np.where(lifter, damping(m.law, m_eff, m.kt, m.eta_t, m.gammat_pw),
+                                damping(m.law, m_eff, m.kt, m.eta_t, m.gammat_pp))
+
+    # --- forces -----------------------------------------------------------------------------
+
+    def forces(self, st: State, update_history: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Force and torque on every body at ``st`` (contacts, walls, gravity)."""
+        m, b = self.model, self.bodies
+        s, ntot = self.n_spheres, self.n_spheres + self.n_lifters
+        xs, vs, ws, rel = self.spheres(st)
+        wd = m.drum_omega(st.step)
+        if self.n_lifters:
+            xl, vl = self.lifters(st.step)
+            pos = np.concatenate([xs, xl])
+            vel = np.concatenate([vs, vl])
+            wl = np.zeros((self.n_lifters, 3))
+            wl[:, 2] = wd
+            rot = np.concatenate([ws, wl])
+        else:
+            pos, vel, rot = xs, vs, ws
+        if self.nl.needs_rebuild(pos):
+            (self.pair_xi,) = self.nl.build(pos, self.radius_ext, self.pair_xi)
+            self._pair_coeffs()
+        fs = np.zeros((ntot, 3))
+        ts = np.zeros((ntot, 3))
+        self.max_overlap_ratio = 0.0
+
+        # sphere-sphere and sphere-lifter
+        i, j = self.nl.i, self.nl.j
+        d = self.nl.minimum_image(pos[i] - pos[j])
+        r2 = dot(d, d)
+        rsum = self.radius_ext[i] + self.radius_ext[j]
+        a = np.flatnonzero(r2 < rsum * rsum)
+        new_xi = np.zeros_like(self.pair_xi)
+        if len(a):
+            ia, ja = i[a], j[a]
+            r = np.sqrt(r2[a])
+            n = d[a] / r[:, None]
+            delta = rsum[a] - r
+            cri = self.radius_ext[ia] - 0.5 * delta
+            crj = self.radius_ext[ja] - 0.5 * delta
+            vrel = vel[ia] - vel[ja] + cross(n, cri[:, None] * rot[ia] + crj[:, None] * rot[ja])
+            f, ft, xi = contact_forces(m.law, delta, n, vrel, self.pair_xi[a], m.kn, m.kt,
+                                       self.pair_mu[a], self.pair_cn[a], self.pair_ct[a], m.dt,
+                                       m.limit_force)
+            new_xi[a] = xi
+            tq = -cross(n, ft)
+            fs += scatter(ia, f, ntot) - scatter(ja, f, ntot)
+            ts += scatter(ia, cri[:, None] * tq, ntot) + scatter(ja, crj[:, None] * tq, ntot)
+            if self.check:
+                dmin = 2.0 * np.minimum(self.radius_ext[ia], self.radius_ext[ja])
+                self.max_overlap_ratio = float((delta / dmin).max())
+        if update_history:
+            self.pair_xi = new_xi
+        fs, ts = fs[:s], ts[:s]
+
+        # drum wall
+        radius = b.sphere_radius
+        if m.wall == "primitive":
+            idx, delta, n, rho = walls.cylinder_primitive(xs, radius, m.drum_radius)
+            if m.law == "liggghts":
+                # LIGGGHTS' primitive wall moves at omega x (particle centre), not at the contact point.
+                pw = xs[idx]
+            else:
+                pw = xs[idx] - (radius[idx] - delta)[:, None] * n
+            self._wall_contacts(idx, delta, n, pw, wd, vs, ws, fs, ts, self.wall_xi[idx],
+                                update_history, slot=None)
+        elif m.wall == "mesh":
+            idx, cols, fid, delta, n, pw = walls.cylinder_mesh(xs, radius, m.vertex_radius, m.facets,
+                                                               m.drum_angle(st.step))
+            match = self.mesh_fid[idx] == fid[:, None]
+            old = np.einsum("kc,kcj->kj", match.astype(float), self.mesh_xi[idx])
+            self._wall_contacts(idx, delta, n, pw, wd, vs, ws, fs, ts, old, update_history,
+                                slot=(cols, fid))
+        if m.end_caps == "flat":
+            idx, delta, n = walls.end_caps(xs, radius, 0.5 * m.length)
+            vn = dot(vs[idx], n)
+            fn = m.kn * delta - self.wall_cn[idx] * vn
+            if m.limit_force:
+                fn = np.maximum(fn, 0.0)
+            fs += scatter(idx, fn[:, None] * n, s)
+            self._note_overlap(idx, delta)
+
+        if b.clump:
+            force = scatter(b.sphere_body, fs, b.n)
+            torque = scatter(b.sphere_body, ts + cross(rel, fs), b.n)
+        else:
+            force, torque = fs, ts
+        force += b.mass[:, None] * self.gravity
+        return force, torque
+
+    def _note_overlap(self, idx, delta):
+        if self.check and len(idx):
+            self.max_overlap_ratio = max(self.max_overlap_ratio,
+                                         float((delta / (2.0 * self.bodies.sphere_radius[idx])).max()))
+
+    def _wall_contacts(self, idx, delta, n, pw, wd, vs, ws, fs, ts, xi_old, update_history, slot):
+        """Forces of cylinder contacts (wall point ``pw`` moving at ``wd ẑ × pw``)."""
+        m, s = self.model, self.n_spheres
+        vw = np.column_stack([-wd * pw[:, 1], wd * pw[:, 0], np.zeros(len(pw))])
+        cr = self.bodies.sphere_radius[idx] - 0.5 * delta
+        vrel = vs[idx] - vw + cross(n, cr[:, None] * ws[idx])
+        f, ft, xi = contact_forces(m.law, delta, n, vrel, xi_old, m.kn, m.kt,
+                                   np.full(len(idx), m.mu_wall), self.wall_cn[idx], self.wall_ct[idx],
+                                   m.dt, m.limit_force)
+        fs += scatter(idx, f, s)
+        ts += scatter(idx, cr[:, None] * -cross(n, ft), s)
+        self._note_overlap(idx, delta)
+        if not update_history:
+            return
+        if slot is None:
+            self.wall_xi = np.zeros((s, 3))
+            self.wall_xi[idx] = xi
+        else:
+            cols, fid = slot
+            self.mesh_fid = np.full((s, 3), -1, dtype=np.intp)
+            self.mesh_xi = np.zeros((s, 3, 3))
+            self.mesh_fid[idx, cols] = fid
+            self.mesh_xi[idx, cols] = xi
+
+    # --- stepping and diagnostics ---------------------------------------------------------
+
+    def advance(self, n_steps: int = 1) -> None:
+        """Advance ``n_steps`` time steps."""
+        for _ in range(int(n_steps)):
+            self.integrator.step(self)
+
+    def kinetic_energy(self) -> float:
+        """Translational plus rotational kinetic energy."""
+        st = self.state
+        return float(0.5 * (self.bodies.mass * dot(st.v, st.v)).sum()
+                     + 0.5 * dot(self.omega(), st.angmom).sum())
+
+    def potential_energy(self) -> float:
+        """Gravitational energy ``-m g·x`` plus the normal springs' ``kn δ² / 2`` (no tangential springs)."""
+        m, b = self.model, self.bodies
+        xs, _, _, _ = self.spheres()
+        e = float(-(b.mass * (self.state.x @ self.gravity)).sum())
+        pos = np.concatenate([xs, self.lifters(self.state.step)[0]]) if self.n_lifters else xs
+        if self.n_lifters + self.n_spheres > 1:
+            nl = NeighbourList(0.0, self.nl.body, m.period_z)
+            nl.build(pos, self.radius_ext)
+            d = nl.minimum_image(pos[nl.i] - pos[nl.j])
+            delta = np.maximum(self.radius_ext[nl.i] + self.radius_ext[nl.j] - np.sqrt(dot(d, d)), 0.0)
+            e += 0.5 * m.kn * float((delta ** 2).sum())
+        r = b.sphere_radius
+        if m.wall == "primitive":
+            e += 0.5 * m.kn * float((walls.cylinder_primitive(xs, r, m.drum_radius)[1] ** 2).sum())
+        elif m.wall == "mesh":
+            e += 0.5 * m.kn * float((walls.cylinder_mesh(xs, r, m.vertex_radius, m.facets,
+                                                         m.drum_angle(self.state.step))[4] ** 2).sum())
+        if m.end_caps == "flat":
+            e += 0.5 * m.kn * float((walls.end_caps(xs, r, 0.5 * m.length)[1] ** 2).sum())
+        return e
+
+    # --- restart ------------------------------------------------------------------------------
+
+    def snapshot(self) -> dict:
+        """Every array needed to continue bit for bit (state, histories, neighbour list)."""
+        st = self.state
+        out = {"step": np.array(st.step), "x": st.x, "v": st.v, "angmom": st.angmom,
+               "force": st.force, "torque": st.torque, "pair_xi": self.pair_xi,
+               "wall_xi": self.wall_xi, "mesh_fid": self.mesh_fid, "mesh_xi": self.mesh_xi,
+               **self.nl.state(), **self.integrator.history()}
+        if st.q is not None:
+            out["q"] = st.q
+        return out
+
+    def restore(self, data) -> None:
+        """Load a :meth:`snapshot` (as read from a restart file)."""
+        st = self.state
+        st.step = int(data["step"])
+        for k in ("x", "v", "angmom", "force", "torque"):
+            setattr(st, k, np.array(data[k]))
+        if "q" in data:
+            st.q = np.array(data["q"])
+        self.nl.load_state(data)
+        self._pair_coeffs()
+        self.pair_xi, self.wall_xi = np.array(data["pair_xi"]), np.array(data["wall_xi"])
+        self.mesh_fid, self.mesh_xi = np.array(data["mesh_fid"]), np.array(data["mesh_xi"])
+        self.integrator.load_history(data)
