@@ -170,11 +170,12 @@ class Simulation:
         if m.wall == "primitive":
             idx, delta, n, rho = walls.cylinder_primitive(xs, radius, m.drum_radius)
             if m.law == "liggghts":
-                # LIGGGHTS' primitive wall moves at omega x (particle centre), not at the contact point.
-                pw = xs[idx]
+                # LIGGGHTS' primitive wall velocity is V ẑ × (particle centre); the deck compensates
+                # with V = omega R / (R - a_nominal), exact only for the nominal size.
+                pw, w_wall = xs[idx], wd * m.primitive_factor
             else:
-                pw = xs[idx] - (radius[idx] - delta)[:, None] * n
-            self._wall_contacts(idx, delta, n, pw, wd, vs, ws, fs, ts, self.wall_xi[idx],
+                pw, w_wall = xs[idx] - (radius[idx] - delta)[:, None] * n, wd
+            self._wall_contacts(idx, delta, n, pw, w_wall, vs, ws, fs, ts, self.wall_xi[idx],
                                 update_history, slot=None)
         elif m.wall == "mesh":
             idx, cols, fid, delta, n, pw = walls.cylinder_mesh(xs, radius, m.vertex_radius, m.facets,

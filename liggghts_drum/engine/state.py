@@ -51,6 +51,9 @@ class Model:
     settle_steps: int = 0
     skin: float = 0.0015
     lifter_radius: float = 0.0
+    #: LIGGGHTS law, primitive wall: the wall moves at ``primitive_factor * omega`` about +z,
+    #: evaluated at the particle centre (the deck sets ``shear x`` to omega R / (R - a_nominal)).
+    primitive_factor: float = 1.0
 
     @property
     def vertex_radius(self) -> float:
@@ -84,6 +87,7 @@ def model_from_scene(scene: Scene, d: Derived) -> Model:
         wall=dr.wall, drum_radius=0.5 * dr.diameter_m, facets=dr.facets, end_caps=dr.end_caps,
         length=dr.length_m, omega=d.omega_radps, settle_steps=d.settle_steps, skin=d.skin_m,
         lifter_radius=0.5 * d.lifter_diameter_m if scene.lifters.enabled else 0.0,
+        primitive_factor=0.5 * dr.diameter_m / (0.5 * dr.diameter_m - 0.5 * d.d_p_m),
     )
 
 

@@ -37,32 +37,19 @@ def spheres(x, v, d=D, model=None, omega=None):
     return Simulation(model, b, State(0, x.copy(), np.asarray(v, float).copy(), ang, None))
 
 
-def capped_closed_form(eta: float) -> tuple[float, float]:
-    """Restitution and duration (in units of 1/omega_0) of a damped spring that may not pull.
-
-    The force k x + c x' reaches zero before the overlap does, at omega_d t = pi - atan(2 eta
-    sqrt(1-eta^2) / (1 - 2 eta^2)); the spheres then fly apart with the velocity they have.
-    """
-    wd = math.sqrt(1 - eta * eta)
-    t = (math.pi - math.atan2(2 * eta * wd, 1 - 2 * eta * eta)) / wd
-    xdot = math.exp(-eta * t) * (math.cos(wd * t) - eta / wd * math.sin(wd * t))
-    return -xdot, t
-
-
 def collide(model: Model, d=(D, D), v0=0.1):
     """Head-on collision along x; returns (restitution, contact duration)."""
     r = 0.5 * (d[0] + d[1])
     sim = spheres([[-0.5 * r - 1e-5, 0, 0], [0.5 * r + 1e-5, 0, 0]], [[v0, 0, 0], [-v0, 0, 0]],
                   d=np.asarray(d), model=model)
-    pushing = []
+    overlapping = []
     for _ in range(4000):
         sim.advance(1)
         gap = sim.state.x[1, 0] - sim.state.x[0, 0] - r
-        # The contact lasts while there is a force (with limit_force it ends before the overlap).
-        pushing.append(sim.state.force[0, 0] != 0.0)
-        if gap > 1e-5 and any(pushing):
+        overlapping.append(gap < 0.0)
+        if gap > 1e-5 and any(overlapping):
             break
-    steps = np.flatnonzero(pushing)
+    steps = np.flatnonzero(overlapping)
     v = sim.state.v[:, 0]
     return (v[1] - v[0]) / (2 * v0), (steps[-1] - steps[0] + 1) * model.dt, model.dt
 
@@ -82,11 +69,11 @@ def test_head_on_restitution_and_contact_time(law, integrator, limit_force, dt_f
     e, t_col, dt = collide(model)
     w0 = math.sqrt(KN / m_eff)
     if limit_force:
-        e_ref, t_ref = capped_closed_form(0.22)
+        e_ref, t_ref = physics.no_attraction_contact(0.22)
         t_ref /= w0
     else:
         e_ref, t_ref = physics.restitution(0.22), physics.collision_time(KN, m_eff, 0.22)
-    # The force is sampled once per step, at each end of the contact: two steps of slack.
+    # The overlap is sampled once per step, at each end of the contact: two steps of slack.
     assert abs(t_col - t_ref) <= 2.0 * dt
     assert e == pytest.approx(e_ref, rel=tol)
 
@@ -323,3 +310,17 @@ def test_quaternions_and_clump_properties():
     # The centre of mass is the mass-weighted mean of the offsets.
     m_s = RHO * physics.sphere_volume(np.array([D, 0.5 * D]))
     assert m_s @ props["offsets"][:2, 0] == pytest.approx(0.0, abs=1e-20)
+
+
+@pytest.mark.parametrize("law,wall", [("paper", "primitive"), ("liggghts", "primitive"), ("paper", "mesh")])
+def test_sphere_on_rotating_wall_is_carried_at_the_wall_speed(law, wall):
+    """A sphere at the bottom of the turning drum ends up with its contact point moving at omega R."""
+    r_drum, a, omega = 0.03, 0.5 * D, 2.0
+    model = make_model(M, law=law, wall=wall, facets=600, drum_radius=r_drum, omega=omega,
+                       gravity=(0.0, -9.81, 0.0), primitive_factor=r_drum / (r_drum - a))
+    sim = spheres([[0.0, -(r_drum - a), 0.0]], [[0.0, 0.0, 0.0]], model=model)
+    sim.advance(4000)
+    x, v, w = sim.state.x[0], sim.state.v[0], sim.omega()[0]
+    n = -x / np.linalg.norm(x)                               # wall -> sphere
+    vc = v + np.cross(w, -a * n)
+    assert np.linalg.norm(vc) == pytest.approx(omega * r_drum, rel=5e-3)
