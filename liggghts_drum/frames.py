@@ -58,7 +58,7 @@ __all__ = [
 #: Columns stored as integers (everything else is float64).
 INT_COLUMNS = frozenset({"id", "type", "mol", "proc", "procp1", "ix", "iy", "iz"})
 
-_CHUNK = 16 << 20  # bytes per read; frames larger than this grow the buffer
+_CHUNK = 4 << 20  # bytes per read (measured: 4 MB beats 16 and 64 MB); big frames grow the buffer
 _ITEM = b"ITEM:"
 
 
@@ -269,19 +269,27 @@ def _error_line_in_block(block: bytes, ncol: int) -> tuple[int, str]:
     return 0, "unparseable atom block"
 
 
-def _parse_block(block: bytes, nrows: int, ncol: int, usecols: list[int]) -> np.ndarray | None:
-    """Parse rows into a float64 array with one C call; None if the block is malformed."""
+def _count(block: bytes, byte: int) -> int:
+    """Occurrences of one byte value (numpy: ~6x faster than ``bytes.count``)."""
+    return int(np.count_nonzero(np.frombuffer(block, dtype=np.uint8) == byte))
+
+
+def _parse_block(block: bytes, nrows: int, ncol: int, usecols: list[int]) -> list[np.ndarray] | None:
+    """Parse rows into float64 columns with one C call; None if the block is malformed."""
     # Fast path: single spaces, as LIGGGHTS and write_dump lay rows out. Counting the
     # spaces (a C-speed scan) proves every row has ncol fields, so usecols may skip
     # converting unwanted columns (~25 % faster) without hiding a row with extra fields.
-    spaces = block.count(b" ")
+    if nrows == 0:
+        return [np.empty(0) for _ in usecols]
+    spaces = _count(block, 32)
     if spaces in (nrows * ncol, nrows * (ncol - 1)):
         try:
             df = pd.read_csv(io.BytesIO(block), sep=" ", header=None, usecols=usecols,
                              dtype=np.float64, engine="c", na_filter=False)
-            arr = df.to_numpy(dtype=np.float64, copy=False)
-            if arr.shape == (nrows, len(usecols)) and np.isfinite(arr).all():
-                return arr
+            if df.shape == (nrows, len(usecols)):
+                cols = [df[c].to_numpy(dtype=np.float64) for c in usecols]
+                if all(np.isfinite(c).all() for c in cols):
+                    return cols
         except (ValueError, pd.errors.ParserError):
             pass
     # Any other whitespace layout: tokenise everything, which checks field counts.
@@ -293,11 +301,11 @@ def _parse_block(block: bytes, nrows: int, ncol: int, usecols: list[int]) -> np.
     arr = df.to_numpy(dtype=np.float64, copy=False)
     if arr.shape != (nrows, ncol) or not np.isfinite(arr).all():
         return None
-    return np.ascontiguousarray(arr[:, usecols])
+    return [np.ascontiguousarray(arr[:, j]) for j in usecols]
 
 
 def _frames_in_file(path: str, columns: Sequence[str] | None,
-                    optional: Sequence[str]) -> Iterator[Frame]:
+                    optional: Sequence[str]) -> Iterator["_Raw"]:
     rd = _Reader(path)
     try:
         yield from _frames_from_reader(rd, columns, optional)
@@ -306,7 +314,7 @@ def _frames_in_file(path: str, columns: Sequence[str] | None,
 
 
 def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
-                        optional: Sequence[str]) -> Iterator[Frame]:
+                        optional: Sequence[str]) -> Iterator["_Raw"]:
     path = rd.path
     bytes_per_row = 128.0  # running estimate, sizes the next read
     while True:
@@ -396,7 +404,8 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
         # ---------------- atom block
         data_line = rd.line
         block, at_eof = rd.block_until_item(int(natoms * bytes_per_row * 1.1) + 4096)
-        nrows = block.count(b"\n")
+        nl = _count(block, 10)
+        nrows = nl
         if at_eof and block and not block.endswith(b"\n"):
             tail = block[block.rfind(b"\n") + 1:]
             if tail.strip():
@@ -404,7 +413,7 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
                 if len(tail.split()) != len(names):
                     # the writer died mid-line
                     nrows = -1
-        rd.line += block.count(b"\n")
+        rd.line += nl
         if nrows != natoms:
             if at_eof and 0 <= nrows < natoms or nrows == -1:
                 warnings.warn(
@@ -422,23 +431,60 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
                 raise DumpError(path, data_line - 1, f"dump lacks column(s) {missing}; it has {names}")
             want = [c for c in names if c in columns or c in optional]
         idx = [names.index(c) for c in want]
-        if natoms == 0:
-            arr = np.empty((0, len(idx)))
-        else:
-            arr = _parse_block(block, natoms, len(names), idx)
-            if arr is None:
-                row, why = _error_line_in_block(block, len(names))
-                raise DumpError(path, data_line + row, f"corrupt atom row in step {step}: {why}")
-        cols = {}
-        for j, name in enumerate(want):
-            col = arr[:, j]
-            cols[name] = col.astype(np.int64) if name in INT_COLUMNS else np.ascontiguousarray(col)
-        yield Frame(step=step, box=box, boundary=boundary, columns=cols, source=path,
-                    line=start_line, time=time, tilt=tilt)
+        yield _Raw(step=step, box=box, boundary=boundary, source=path, line=start_line,
+                   time=time, tilt=tilt, block=block, natoms=natoms, ncol=len(names),
+                   idx=idx, want=want, data_line=data_line)
+
+
+@dataclasses.dataclass
+class _Raw:
+    """A located but unparsed frame."""
+
+    step: int
+    box: np.ndarray
+    boundary: tuple
+    source: str
+    line: int
+    time: float | None
+    tilt: np.ndarray | None
+    block: bytes
+    natoms: int
+    ncol: int
+    idx: list
+    want: list
+    data_line: int
+
+    def parse(self) -> list[np.ndarray] | None:
+        return _parse_block(self.block, self.natoms, self.ncol, self.idx)
+
+    def frame(self, parsed: list[np.ndarray] | None) -> Frame:
+        if parsed is None:
+            row, why = _error_line_in_block(self.block, self.ncol)
+            raise DumpError(self.source, self.data_line + row,
+                            f"corrupt atom row in step {self.step}: {why}")
+        cols = {name: (c.astype(np.int64) if name in INT_COLUMNS else c)
+                for name, c in zip(self.want, parsed)}
+        return Frame(step=self.step, box=self.box, boundary=self.boundary, columns=cols,
+                     source=self.source, line=self.line, time=self.time, tilt=self.tilt)
+
+
+def _parse_task(args) -> list[np.ndarray] | None:
+    block, natoms, ncol, idx = args
+    return _parse_block(block, natoms, ncol, idx)
+
+
+def _raw_frames(paths, columns, optional, every) -> Iterator[_Raw]:
+    k = 0
+    for path in expand_paths(paths):
+        for raw in _frames_in_file(path, columns, optional):
+            if k % every == 0:
+                yield raw
+            k += 1
 
 
 def iter_frames(paths, columns: Sequence[str] | None = None, *,
-                optional: Sequence[str] = (), every: int = 1) -> Iterator[Frame]:
+                optional: Sequence[str] = (), every: int = 1,
+                workers: int | None = None) -> Iterator[Frame]:
     """Stream frames from one dump file, a glob, or a list of files/globs.
 
     Parameters
@@ -453,6 +499,9 @@ def iter_frames(paths, columns: Sequence[str] | None = None, *,
         With ``columns``: also parse these if the dump has them.
     every : int, default 1
         Yield every ``every``-th frame.
+    workers : int, optional
+        Parse in this many worker processes (frames are still located, checked and
+        yielded in order here). ``None``/1 parses in this process.
 
     Yields
     ------
@@ -467,12 +516,26 @@ def iter_frames(paths, columns: Sequence[str] | None = None, *,
     FileNotFoundError
         A name that matches nothing.
     """
-    k = 0
-    for path in expand_paths(paths):
-        for fr in _frames_in_file(path, columns, optional):
-            if k % every == 0:
-                yield fr
-            k += 1
+    raws = _raw_frames(paths, columns, optional, every)
+    if workers is None or workers <= 1:
+        for raw in raws:
+            yield raw.frame(raw.parse())
+        return
+    # Parallel parsing: this process locates frames, ``workers`` processes parse them.
+    # At most 2 * workers frames are in flight, so memory stays bounded.
+    from collections import deque
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(workers) as pool:
+        window: deque = deque()
+        for raw in raws:
+            window.append((raw, pool.submit(_parse_task, (raw.block, raw.natoms, raw.ncol, raw.idx))))
+            if len(window) >= 2 * workers:
+                r, fut = window.popleft()
+                yield r.frame(fut.result())
+        while window:
+            r, fut = window.popleft()
+            yield r.frame(fut.result())
 
 
 def read_frames(paths, columns: Sequence[str] | None = None) -> list[Frame]:

@@ -23,7 +23,8 @@ __all__ = ["AnalysisBase", "BlockAccumulator", "DrumGeometry", "Particles", "Res
            "block_mean_error", "REQUIRED_COLUMNS", "OPTIONAL_COLUMNS"]
 
 REQUIRED_COLUMNS = ("x", "y", "z", "vx", "vy", "vz")
-OPTIONAL_COLUMNS = ("omegax", "omegay", "omegaz", "radius", "mass", "mol", "id")
+#: Read when present; only the axis component of omega is used (see DrumGeometry.columns).
+OPTIONAL_COLUMNS = ("omegax", "omegay", "omegaz", "radius", "mass", "mol")
 
 _AXES = {"x": np.array([1.0, 0, 0]), "y": np.array([0, 1.0, 0]), "z": np.array([0, 0, 1.0])}
 
@@ -148,6 +149,11 @@ class DrumGeometry:
     def axis_index(self) -> int:
         return "xyz".index(self.axis.strip().lstrip("+-").lower())
 
+    def columns(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """``(required, optional)`` dump columns the analysis reads (parsing fewer is faster)."""
+        return REQUIRED_COLUMNS, (f"omega{self.axis.strip().lstrip('+-').lower()}",
+                                  "radius", "mass", "mol")
+
     def band_half_length(self, frame: Frame) -> float:
         """Half-length of the axial band for this frame (``inf`` = whole drum)."""
         k = self.axis_index()
@@ -170,10 +176,11 @@ class DrumGeometry:
         x, y, z = M @ pos
         vx, vy, vz = M @ vel
         n = len(x)
-        if all(c in frame for c in ("omegax", "omegay", "omegaz")):
-            omega = np.vstack([frame["omegax"], frame["omegay"], frame["omegaz"]])
-            # an angular velocity is a pseudovector: the mirror (rpm < 0) flips it once more
-            spin = (M[2] @ omega) * self.sense
+        w_axis = "omega" + "xyz"[self.axis_index()]
+        if w_axis in frame:
+            # M[2] is the axis unit vector (±), so only that omega component matters; an
+            # angular velocity is a pseudovector: the mirror (rpm < 0) flips it once more
+            spin = frame[w_axis] * M[2][self.axis_index()] * self.sense
         else:
             spin = np.full(n, np.nan)
         if "radius" in frame:

@@ -24,8 +24,7 @@ import numpy as np
 from .. import physics
 from ..errors import InputError
 from ..frames import expand_paths, iter_frames
-from .base import (OPTIONAL_COLUMNS, REQUIRED_COLUMNS, AnalysisBase, DrumGeometry,
-                   Results, run_many)
+from .base import AnalysisBase, DrumGeometry, run_many
 from .fits import fit_nakagawa
 from .profiles import TangentialProfile
 from .steady import BedRotation, detect_steady, series_mean_error
@@ -79,7 +78,7 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
             slice_m: float = 0.5e-3, half_width_m: float = 2.5e-3,
             fit_r_max_m: float | None = None, require_steady: bool = True,
             min_frames: int = 10, wall_friction: float | None = None,
-            g_mps2: float = 9.81, plots: bool = True) -> dict:
+            g_mps2: float = 9.81, plots: bool = True, workers: int | None = None) -> dict:
     """Analyse a drum trajectory the way Third et al. (2010) do, and write the results.
 
     Parameters
@@ -117,6 +116,8 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
         Gravity for the Froude number.
     plots : bool
         Draw the figures.
+    workers : int, optional
+        Parser processes for the dumps (:func:`~liggghts_drum.frames.iter_frames`).
 
     Returns
     -------
@@ -143,8 +144,10 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
 
+    required, optional = geom.columns()
+
     def frames():
-        return iter_frames(files, columns=REQUIRED_COLUMNS, optional=OPTIONAL_COLUMNS)
+        return iter_frames(files, columns=required, optional=optional, workers=workers)
 
     # ---- pass 1: time series and the steady cut
     surf, rot = SurfaceAngle(geom), BedRotation(geom)
