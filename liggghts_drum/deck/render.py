@@ -28,6 +28,9 @@ TYPES = {"grain": 1, "wall": 2, "cap": 3, "lifter": 4}
 #: alone as the effective mass, as against a wall of infinite mass.
 LIFTER_DENSITY_FACTOR = 1.0e6
 
+#: Clumps inserted per ``run 1`` (see templates/clumps.j2).
+CLUMP_CHUNK = 1000
+
 DECK = "in.liggghts"
 MESH = "drum.stl"
 DATA = "initial.data"
@@ -56,7 +59,8 @@ def _primes(n: int, start: int = 10007) -> list[int]:
 def clump_context(scene: Scene, d: Derived, state: initial_mod.InitialState | None) -> dict:
     """Templates (one per size class, exact mass and inertia) and per-clump placements."""
     if scene.particles.shape != "clump":
-        return {"clump_templates": [], "clump_bodies": [], "insert_seed": 0, "lifter_points": []}
+        return {"clump_templates": [], "clump_bodies": [], "insert_seed": 0, "lifter_points": [],
+                "clump_chunk": CLUMP_CHUNK}
     _, reps = initial_mod.size_classes(scene.particles.d_min_ratio, scene.particles.d_max_ratio)
     seeds = _primes(2 * len(reps) + 1)
     templates = []
@@ -70,14 +74,14 @@ def clump_context(scene: Scene, d: Derived, state: initial_mod.InitialState | No
     bodies = []
     if state is not None:
         quats = initial_mod.axis_quaternion(state.axis)
-        h = 1e-8  # the region only has to contain the centre of mass
+        h = 1e-9  # the region only has to contain the centre of mass (1e-12 is refused)
         for i, (c, k, q) in enumerate(zip(state.centre_m, state.size_class, quats)):
             bodies.append({"i": i + 1, "k": int(k) + 1,
                            "box": " ".join(f"{c[j] - h:.9e} {c[j] + h:.9e}" for j in range(3)),
                            "q": " ".join(f"{v:.12f}" for v in q)})
     lifters = [] if state is None else [" ".join(f"{v:.9e}" for v in p) for p in state.lifter_pos_m]
     return {"clump_templates": templates, "clump_bodies": bodies, "insert_seed": seeds[-1],
-            "lifter_points": lifters}
+            "lifter_points": lifters, "clump_chunk": CLUMP_CHUNK}
 
 
 def _env() -> jinja2.Environment:
@@ -169,6 +173,7 @@ def context(scene: Scene, resume: Resume | None = None, end_step: int | None = N
     if state is None and resume is None and scene.particles.shape == "clump":
         state = initial_mod.generate(scene, d)
     end = d.total_steps if end_step is None else min(end_step, d.total_steps)
+    first = (-(-d.n_particles // CLUMP_CHUNK) if scene.particles.shape == "clump" and resume is None else 0)
     dr = scene.drum
     radius = 0.5 * dr.diameter_m
     sign = 1.0 if dr.rpm > 0 else -1.0
@@ -190,7 +195,8 @@ def context(scene: Scene, resume: Resume | None = None, end_step: int | None = N
         "dump_columns": " ".join(dump_columns(scene)),
         "resume": resume,
         "settle_done": resume_step >= d.settle_steps,
-        "settle_end": min(d.settle_steps, end), "end_step": end,
+        # Clump insertion takes one step per chunk; no run may end before it.
+        "settle_end": max(min(d.settle_steps, end), first), "end_step": max(end, first),
         "box": " ".join(_fmt(v) for v in box_bounds(scene, d)),
         "lifter_density": _fmt(scene.particles.density_kgpm3 * LIFTER_DENSITY_FACTOR),
         **clump_context(scene, d, state if resume is None else None),
