@@ -143,8 +143,9 @@ def _natural_key(path: str):
 def expand_paths(paths: str | os.PathLike | Iterable[str | os.PathLike]) -> list[str]:
     """Turn a path, a glob pattern or a list of either into an ordered list of files.
 
-    Glob matches are sorted naturally (``dump.200`` before ``dump.1000``); explicit
-    lists keep their order.
+    The result is sorted naturally (``dump.200`` before ``dump.1000``) and without
+    duplicates, whether the names came from a glob, a list, or a shell that expanded a
+    glob lexicographically: per-step files must be read in step order.
 
     Raises
     ------
@@ -159,11 +160,11 @@ def expand_paths(paths: str | os.PathLike | Iterable[str | os.PathLike]) -> list
         if os.path.exists(p):
             out.append(p)
             continue
-        hits = sorted(_glob.glob(p), key=_natural_key)
+        hits = _glob.glob(p)
         if not hits:
             raise FileNotFoundError(f"no dump file matches {p!r}")
         out.extend(hits)
-    return out
+    return sorted(set(out), key=_natural_key)
 
 
 def _open(path: str) -> IO[bytes]:
@@ -224,6 +225,47 @@ class _Reader:
                     self.pos = len(self.buf)
                     return out
                 return None
+
+    def take_lines(self, n: int, size_hint: int) -> tuple[bytes, int, bool]:
+        """The next ``n`` lines as one bytes block.
+
+        Returns ``(block, lines, at_eof)``: ``lines < n`` only at end of file, where
+        ``block`` is all that is left. One numpy scan over about the block's size finds
+        the n-th newline (cheaper than searching for the next ``ITEM:`` and counting).
+        """
+        if n <= 0:
+            return b"", 0, False
+        want = max(size_hint, 1)
+        while True:
+            while len(self.buf) - self.pos < want and self._fill():
+                pass
+            avail = len(self.buf) - self.pos
+            view = np.frombuffer(self.buf, dtype=np.uint8, count=min(avail, want), offset=self.pos)
+            nl = np.flatnonzero(view == 10)
+            if len(nl) >= n:
+                end = self.pos + int(nl[n - 1]) + 1
+                block = self.buf[self.pos:end]
+                self.pos = end
+                return block, n, False
+            if want < avail:
+                want = avail  # the estimate was short: look at everything buffered
+                continue
+            if not self._fill(max(_CHUNK, want // 2)):
+                block = self.buf[self.pos:]
+                self.pos = len(self.buf)
+                return block, len(nl), True
+            want = int(want * 1.5) + 4096
+
+    def at_item_or_eof(self) -> bool:
+        """Whether the next bytes start an ``ITEM:`` line or only whitespace remains."""
+        while len(self.buf) - self.pos < len(_ITEM) and self._fill():
+            pass
+        rest = self.buf[self.pos:self.pos + len(_ITEM)]
+        if rest == _ITEM:
+            return True
+        if self.eof and not self.buf[self.pos:].strip():
+            return True
+        return False
 
     def block_until_item(self, size_hint: int) -> tuple[bytes, bool]:
         """Bytes from here up to (not including) the next line starting ``ITEM:``.
@@ -403,8 +445,7 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
             raise DumpError(path, rd.line - 1, "'ITEM: ATOMS' names no columns")
         # ---------------- atom block
         data_line = rd.line
-        block, at_eof = rd.block_until_item(int(natoms * bytes_per_row * 1.1) + 4096)
-        nl = _count(block, 10)
+        block, nl, at_eof = rd.take_lines(natoms, int(natoms * bytes_per_row * 1.05) + 4096)
         nrows = nl
         if at_eof and block and not block.endswith(b"\n"):
             tail = block[block.rfind(b"\n") + 1:]
@@ -414,12 +455,18 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
                     # the writer died mid-line
                     nrows = -1
         rd.line += nl
-        if nrows != natoms:
-            if at_eof and 0 <= nrows < natoms or nrows == -1:
-                warnings.warn(
-                    f"{path}:{start_line}: truncated last frame (step {step}) dropped", stacklevel=3)
-                return
-            raise DumpError(path, data_line, f"frame at step {step} has {nrows} atom rows, "
+        if at_eof and nrows != natoms:
+            warnings.warn(
+                f"{path}:{start_line}: truncated last frame (step {step}) dropped", stacklevel=3)
+            return
+        if not at_eof and not rd.at_item_or_eof():
+            item = block.find(b"\nITEM:")
+            if item >= 0 or block.startswith(_ITEM):  # the next header was taken as rows
+                total = 0 if item < 0 else block.count(b"\n", 0, item) + 1
+            else:
+                more, _ = rd.block_until_item(4096)
+                total = natoms + more.count(b"\n")
+            raise DumpError(path, data_line, f"frame at step {step} has {total} atom rows, "
                                              f"header says {natoms}")
         if natoms:
             bytes_per_row = 0.5 * bytes_per_row + 0.5 * len(block) / natoms
@@ -459,6 +506,12 @@ class _Raw:
 
     def frame(self, parsed: list[np.ndarray] | None) -> Frame:
         if parsed is None:
+            item = self.block.find(b"ITEM:")
+            if item >= 0 and (item == 0 or self.block[item - 1:item] == b"\n"):
+                # the next frame's header was taken for atom rows: too few rows
+                rows = self.block.count(b"\n", 0, item)
+                raise DumpError(self.source, self.data_line,
+                                f"frame at step {self.step} has {rows} atom rows, header says {self.natoms}")
             row, why = _error_line_in_block(self.block, self.ncol)
             raise DumpError(self.source, self.data_line + row,
                             f"corrupt atom row in step {self.step}: {why}")

@@ -42,7 +42,7 @@ def add_analyze_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentP
     """Add the ``analyze`` sub-command's arguments to ``parser``."""
     parser.add_argument("dumps", nargs="+", metavar="DUMP",
                         help="dump file(s) or glob(s), .gz allowed")
-    parser.add_argument("-o", "--out", required=True, metavar="DIR", help="output folder")
+    parser.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
     parser.add_argument("--rpm", type=float, required=True,
                         help="drum speed, > 0 counter-clockwise seen from +axis")
     parser.add_argument("--drum-diameter-m", type=float, required=True, metavar="D")
@@ -60,13 +60,15 @@ def add_analyze_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentP
     parser.add_argument("--allow-unsteady", action="store_true",
                         help="average a run that did not reach a steady state anyway (flagged)")
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="parser processes (default: parse in this process)")
     return parser
 
 
 def cli_analyze(args: argparse.Namespace) -> dict:
     """Run :func:`analyze` from parsed ``add_analyze_arguments`` options; returns the summary."""
-    return analyze(args.dumps, args.out, rpm=args.rpm, drum_diameter_m=args.drum_diameter_m,
+    return analyze(args.dumps, args.output, rpm=args.rpm, drum_diameter_m=args.drum_diameter_m,
                    band_m=args.band_m, axis=args.axis, gravity=args.gravity,
                    particle_diameter_m=args.particle_diameter_m, n_blocks=args.blocks,
                    wall_friction=args.wall_friction, require_steady=not args.allow_unsteady,
-                   plots=not args.no_plots)
+                   plots=not args.no_plots, workers=args.workers)

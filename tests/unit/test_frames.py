@@ -63,7 +63,9 @@ def test_glob_natural_order_and_gz(tmp_path):
     assert gz.read_bytes()[:2] == b"\x1f\x8b"
     steps = [f.step for f in iter_frames(str(tmp_path / "dump.*.txt*"))]
     assert steps == [30, 200, 1000, 5000]
-    assert expand_paths([tmp_path / "dump.200.txt"]) == [str(tmp_path / "dump.200.txt")]
+    # a shell-expanded (lexicographic) list is put back in step order
+    lex = [str(tmp_path / f"dump.{s}.txt") for s in (1000, 200, 30)]
+    assert expand_paths(lex) == [lex[2], lex[1], lex[0]]
     with pytest.raises(FileNotFoundError):
         expand_paths(str(tmp_path / "nothing*.txt"))
 
@@ -126,6 +128,11 @@ def test_corrupt_extra_field_and_missing_rows(tmp_path):
     q.write_text("".join(short))
     with pytest.raises(DumpError, match="5 atom rows, header says 6"):
         read_frames(q)
+    more = lines[:12] + [lines[12]] + lines[12:]  # frame 1 gains a row
+    q.write_text("".join(more))
+    with pytest.raises(DumpError, match="7 atom rows, header says 6") as e:
+        read_frames(q)
+    assert e.value.line == 10
 
 
 def test_nan_value_is_corrupt(tmp_path):
