@@ -1,9 +1,9 @@
 """Throughput of the numpy engine against LIGGGHTS on one rank, same state, same model.
 
 Two cases: ``small.toml`` (300 spheres) and a dense periodic slice of a 100 mm drum with 2,000
-spheres of 3 mm (Table 2 contact model). Each is first settled by the numpy engine with the drum at
-rest; both codes then start from that settled bed with the drum turning and run the same number
-of steps. LIGGGHTS time is its own "Loop time" (setup excluded), numpy time is the stepping loop.
+spheres of 3 mm (Table 2 contact model). Each bed is first settled (by LIGGGHTS, which is faster)
+with the drum at rest; both codes then start from that settled bed, at rest, with the drum
+turning and run the same number of steps. LIGGGHTS time is its own "Loop time" (setup excluded), numpy time is the stepping loop.
 Also: peak traced memory of the numpy engine against N, and a profile of its time step.
 
 Run: ``.venv/bin/python benchmarks/bench_engine.py [--steps N] [--profile]``. Keep it small: the
@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from liggghts_drum.engine import build
+from liggghts_drum import frames
+from liggghts_drum.engine import Simulation, State, build
 from liggghts_drum.scene import derive, from_dict, load
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -55,6 +56,8 @@ fix             gravi all gravity {g!r} vector 0.0 -1.0 0.0
 fix             drum all wall/gran model hooke/stiffness tangential history primitive type 2 zcylinder {radius!r} 0.0 0.0 shear x {shear!r} limitForce on
 fix             integr all nve/sphere
 thermo          100000
+dump            d all custom {steps} final.*.txt id x y z
+dump_modify     d sort id
 run             {steps}
 """
 
@@ -69,13 +72,21 @@ def slice_scene(n: int = 2000):
 
 
 def settled(scene, steps: int):
-    """A numpy simulation of ``scene`` settled for ``steps`` with the drum at rest, then set turning."""
+    """A numpy simulation of ``scene`` from its bed settled by LIGGGHTS for ``steps`` (drum at rest).
+
+    The returned simulation starts at rest with the drum turning from its first step.
+    """
     sim = build(scene)
-    model = sim.model
-    sim.model = model.replace(settle_steps=10 ** 9)
-    sim.advance(steps)
-    sim.model = model.replace(settle_steps=sim.state.step)   # the drum turns from here on
-    return sim
+    work = Path(tempfile.mkdtemp(prefix="bench_settle_"))
+    try:
+        liggghts(sim, scene, steps, work, shear=0.0)
+        x = frames.read_frames(work / f"final.{steps}.txt")[0]
+        pos = np.column_stack([x["x"], x["y"], x["z"]])
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    b = sim.bodies
+    state = State(0, pos, np.zeros_like(pos), np.zeros_like(pos), None)
+    return Simulation(sim.model.replace(settle_steps=0), b, state)
 
 
 def write_data(path: Path, sim) -> None:
@@ -90,7 +101,7 @@ def write_data(path: Path, sim) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def liggghts(sim, scene, steps: int, work: Path) -> float:
+def liggghts(sim, scene, steps: int, work: Path, shear: float | None = None) -> float:
     """Seconds LIGGGHTS reports for ``steps`` steps ("Loop time"), from the same state."""
     d = derive(scene)
     m = sim.model
@@ -98,7 +109,7 @@ def liggghts(sim, scene, steps: int, work: Path) -> float:
     (work / "in.bench").write_text(DECK.format(
         skin=m.skin, kn=m.kn, kt=m.kt, gnpp=m.gamman_pp, gnpw=m.gamman_pw, gtpp=m.gammat_pp, gtpw=m.gammat_pw,
         mu=m.mu_p, muw=m.mu_wall, dt=m.dt, g=-m.gravity[1], radius=m.drum_radius,
-        shear=m.omega * m.primitive_factor, steps=steps))
+        shear=m.omega * m.primitive_factor if shear is None else shear, steps=steps))
     proc = subprocess.run(["stdbuf", "-o0", "liggghts", "-in", "in.bench", "-log", "log.bench"], cwd=work, capture_output=True,
                           text=True, errors="replace")
     out = proc.stdout
@@ -132,7 +143,7 @@ def memory_vs_n(ns=(2000, 4000, 8000, 16000), steps: int = 50) -> list[tuple[int
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=2000, help="timed steps per code and case")
-    ap.add_argument("--settle", type=int, default=1500, help="numpy settling steps before timing")
+    ap.add_argument("--settle", type=int, default=20000, help="LIGGGHTS settling steps before timing")
     ap.add_argument("--profile", action="store_true", help="print a cProfile of the 2,000-sphere case")
     args = ap.parse_args()
     cases = [("small.toml", load(ROOT / "reference/third2010/scenes/small.toml")), ("slice 2000", slice_scene(2000))]

@@ -35,7 +35,6 @@ class Verlet:
         st.x += dt * st.v
         if b.clump:
             st.q = _midpoint_rotate(st.q, st.angmom, b.inertia, dt)
-        sim.wrap(st)
         st.step += 1
         st.force, st.torque = sim.forces(st)
         st.v += (0.5 * dt / b.mass)[:, None] * st.force
@@ -81,7 +80,6 @@ class AB3:
         st.angmom += dt * comb("dl")
         if b.clump:
             st.q = clumps.rotate(st.q, dt * comb("w"))
-        sim.wrap(st)
         st.step += 1
         st.force, st.torque = sim.forces(st)
 

@@ -35,12 +35,21 @@ class NeighbourList:
         self.j = np.zeros(0, dtype=np.intp)
         self.keys = np.zeros(0, dtype=np.int64)
         self.ref = None
+        self.shift_z = None
         self.builds = 0
 
     def minimum_image(self, d: np.ndarray) -> np.ndarray:
         """Fold the z component of separation vectors into ``[-L/2, L/2]`` (in place)."""
         if self.period_z:
             d[:, 2] -= self.period_z * np.round(d[:, 2] / self.period_z)
+        return d
+
+    def separation(self, pos: np.ndarray) -> np.ndarray:
+        """``pos[i] - pos[j]`` of every candidate pair, through the image chosen at the build."""
+        d = np.take(pos, self.i, axis=0)
+        d -= np.take(pos, self.j, axis=0)
+        if self.shift_z is not None:
+            d[:, 2] -= self.shift_z
         return d
 
     def needs_rebuild(self, pos: np.ndarray) -> bool:
@@ -80,19 +89,27 @@ class NeighbourList:
         i, j, keys = i[order], j[order], keys[order]
         out = [remap(self.keys, keys, h) for h in histories]
         self.i, self.j, self.keys = i, j, keys
+        # Which periodic image each pair uses: fixed until the next build, as positions are only
+        # folded back into the box at builds.
+        self.shift_z = (self.period_z * np.round((pos[i, 2] - pos[j, 2]) / self.period_z)
+                        if self.period_z else None)
         self.ref = pos.copy()
         self.builds += 1
         return out
 
     def state(self) -> dict:
         """Arrays that reproduce this list exactly (for restart files)."""
-        return {"nl_i": self.i, "nl_j": self.j, "nl_keys": self.keys,
-                "nl_ref": self.ref if self.ref is not None else np.zeros((0, 3))}
+        out = {"nl_i": self.i, "nl_j": self.j, "nl_keys": self.keys,
+               "nl_ref": self.ref if self.ref is not None else np.zeros((0, 3))}
+        if self.shift_z is not None:
+            out["nl_shift_z"] = self.shift_z
+        return out
 
     def load_state(self, data) -> None:
         """Restore a list saved by :meth:`state`."""
         self.i, self.j, self.keys = data["nl_i"], data["nl_j"], data["nl_keys"]
         self.ref = data["nl_ref"] if len(data["nl_ref"]) else None
+        self.shift_z = data["nl_shift_z"] if "nl_shift_z" in data else None
 
 
 def remap(old_keys: np.ndarray, new_keys: np.ndarray, values: np.ndarray) -> np.ndarray:

@@ -77,6 +77,8 @@ def write_frame(sim: Simulation, path: Path) -> None:
     """One ``dump custom`` frame of the particle spheres (never lifters), written atomically."""
     m, b, st = sim.model, sim.bodies, sim.state
     xs, vs, ws, _ = sim.spheres()
+    xs = xs.copy()
+    sim._wrap_z(xs)                       # each sphere inside the periodic box, as LIGGGHTS writes it
     s = sim.n_spheres
     r_box = m.drum_radius + 4.0 * float(b.sphere_radius.max())
     half = 0.5 * m.length
@@ -132,8 +134,8 @@ def run(scene: Scene, run_dir: Path, *, progress: Callable[[int, int], None] | N
     progress : callable, optional
         ``progress(step, total_steps)``, called every few hundred steps.
     stop_after_steps : int, optional
-        Advance at most this many steps in this call, then write a restart file and return
-        (status ``"stopped"``); a later call continues from there.
+        Stop once the run reaches this (absolute) step, as the LIGGGHTS runner's ``stop_at_step``:
+        a restart file is written there and the status is ``"stopped"``; a later call continues.
 
     Returns
     -------
@@ -162,7 +164,7 @@ def run(scene: Scene, run_dir: Path, *, progress: Callable[[int, int], None] | N
             sim.restore(data)
     st = sim.state
     total = d.total_steps
-    end = total if stop_after_steps is None else min(total, st.step + int(stop_after_steps))
+    end = total if stop_after_steps is None else max(st.step, min(total, int(stop_after_steps)))
     b = sim.bodies
     mass = float(b.mass.sum())
     g = float(np.linalg.norm(sim.gravity))

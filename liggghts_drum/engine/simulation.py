@@ -77,7 +77,6 @@ class Simulation:
             return st.x, st.v, w, None
         rel = np.einsum("nij,nj->ni", clumps.quat_to_matrix(st.q)[b.sphere_body], b.offsets)
         xs = st.x[b.sphere_body] + rel
-        self._wrap_z(xs)
         ws = w[b.sphere_body]
         return xs, st.v[b.sphere_body] + cross(ws, rel), ws, rel
 
@@ -87,7 +86,7 @@ class Simulation:
             x[:, 2] = np.mod(x[:, 2] + 0.5 * p, p) - 0.5 * p
 
     def wrap(self, st: State) -> None:
-        """Fold body centres back into the periodic slice."""
+        """Fold body centres back into the periodic slice (done at neighbour-list builds)."""
         self._wrap_z(st.x)
 
     def lifters(self, step: int):
@@ -106,64 +105,72 @@ class Simulation:
         mi = self.sphere_m[i]
         mj = self.sphere_m[np.where(lifter, 0, j)]
         m_eff = np.where(lifter, mi, mi * mj / (mi + mj))
-        self.pair_mu = np.where(lifter, m.mu_wall, m.mu_p)
-        self.pair_cn = np.where(lifter, damping(m.law, m_eff, m.kn, m.eta_n, m.gamman_pw),
-                                damping(m.law, m_eff, m.kn, m.eta_n, m.gamman_pp))
-        self.pair_ct = np.where(lifter, damping(m.law, m_eff, m.kt, m.eta_t, m.gammat_pw),
-                                damping(m.law, m_eff, m.kt, m.eta_t, m.gammat_pp))
+        mu = np.where(lifter, m.mu_wall, m.mu_p)
+        cn = np.where(lifter, damping(m.law, m_eff, m.kn, m.eta_n, m.gamman_pw),
+                      damping(m.law, m_eff, m.kn, m.eta_n, m.gamman_pp))
+        ct = np.where(lifter, damping(m.law, m_eff, m.kt, m.eta_t, m.gammat_pw),
+                      damping(m.law, m_eff, m.kt, m.eta_t, m.gammat_pp))
+        ri, rj = self.radius_ext[i], self.radius_ext[j]
+        # One row per pair, so the time step gathers all pair constants at once.
+        self.pair_c = np.column_stack([(ri + rj) ** 2, ri + rj, ri, rj, mu, cn, ct])
 
     # --- forces -----------------------------------------------------------------------------
+
+    def _extended(self, st: State):
+        """Sphere kinematics with the lifters appended: positions (M, 3) and [v, omega] (M, 6)."""
+        xs, vs, ws, rel = self.spheres(st)
+        if not self.n_lifters:
+            return xs, vs, ws, rel, xs, np.hstack([vs, ws])
+        xl, vl = self.lifters(st.step)
+        wl = np.zeros((self.n_lifters, 3))
+        wl[:, 2] = self.model.drum_omega(st.step)
+        return xs, vs, ws, rel, np.concatenate([xs, xl]), np.hstack([np.concatenate([vs, vl]),
+                                                                      np.concatenate([ws, wl])])
 
     def forces(self, st: State, update_history: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Force and torque on every body at ``st`` (contacts, walls, gravity)."""
         m, b = self.model, self.bodies
         s, ntot = self.n_spheres, self.n_spheres + self.n_lifters
-        xs, vs, ws, rel = self.spheres(st)
+        xs, vs, ws, rel, pos, kin = self._extended(st)
         wd = m.drum_omega(st.step)
-        if self.n_lifters:
-            xl, vl = self.lifters(st.step)
-            pos = np.concatenate([xs, xl])
-            vel = np.concatenate([vs, vl])
-            wl = np.zeros((self.n_lifters, 3))
-            wl[:, 2] = wd
-            rot = np.concatenate([ws, wl])
-        else:
-            pos, vel, rot = xs, vs, ws
         if self.nl.needs_rebuild(pos):
+            if m.period_z:
+                # Centres are folded back into the slice only here, so that each pair keeps the
+                # periodic image chosen at the build until the next one.
+                self.wrap(st)
+                xs, vs, ws, rel, pos, kin = self._extended(st)
             (self.pair_xi,) = self.nl.build(pos, self.radius_ext, self.pair_xi)
             self._pair_coeffs()
-        fs = np.zeros((ntot, 3))
-        ts = np.zeros((ntot, 3))
         self.max_overlap_ratio = 0.0
 
         # sphere-sphere and sphere-lifter
-        i, j = self.nl.i, self.nl.j
-        d = self.nl.minimum_image(pos[i] - pos[j])
+        d = self.nl.separation(pos)
         r2 = dot(d, d)
-        rsum = self.radius_ext[i] + self.radius_ext[j]
-        a = np.flatnonzero(r2 < rsum * rsum)
+        a = np.flatnonzero(r2 < self.pair_c[:, 0])
         new_xi = np.zeros_like(self.pair_xi)
         if len(a):
-            ia, ja = i[a], j[a]
+            ia, ja = self.nl.i[a], self.nl.j[a]
+            c = self.pair_c[a]                         # rsum², rsum, R_i, R_j, mu, cn, ct
             r = np.sqrt(r2[a])
             n = d[a] / r[:, None]
-            delta = rsum[a] - r
-            cri = self.radius_ext[ia] - 0.5 * delta
-            crj = self.radius_ext[ja] - 0.5 * delta
-            vrel = vel[ia] - vel[ja] + cross(n, cri[:, None] * rot[ia] + crj[:, None] * rot[ja])
+            delta = c[:, 1] - r
+            cri = c[:, 2] - 0.5 * delta                # contact point: middle of the overlap
+            crj = c[:, 3] - 0.5 * delta
+            ki, kj = kin[ia], kin[ja]
+            vrel = ki[:, :3] - kj[:, :3] + cross(n, cri[:, None] * ki[:, 3:] + crj[:, None] * kj[:, 3:])
             f, ft, xi = contact_forces(m.law, delta, n, vrel, self.pair_xi[a], m.kn, m.kt,
-                                       self.pair_mu[a], self.pair_cn[a], self.pair_ct[a], m.dt,
-                                       m.limit_force)
+                                       c[:, 4], c[:, 5], c[:, 6], m.dt, m.limit_force)
             new_xi[a] = xi
-            tq = -cross(n, ft)
-            fs += scatter(ia, f, ntot) - scatter(ja, f, ntot)
-            ts += scatter(ia, cri[:, None] * tq, ntot) + scatter(ja, crj[:, None] * tq, ntot)
+            tq = cross(ft, n)                          # torque arm -cr n on both spheres
+            acc = scatter(np.concatenate([ia, ja, ia + ntot, ja + ntot]),
+                          np.concatenate([f, -f, cri[:, None] * tq, crj[:, None] * tq]), 2 * ntot)
+            fs, ts = acc[:s], acc[ntot:ntot + s]
             if self.check:
-                dmin = 2.0 * np.minimum(self.radius_ext[ia], self.radius_ext[ja])
-                self.max_overlap_ratio = float((delta / dmin).max())
+                self.max_overlap_ratio = float((delta / (2.0 * np.minimum(c[:, 2], c[:, 3]))).max())
+        else:
+            fs, ts = np.zeros((s, 3)), np.zeros((s, 3))
         if update_history:
             self.pair_xi = new_xi
-        fs, ts = fs[:s], ts[:s]
 
         # drum wall
         radius = b.sphere_radius
