@@ -47,9 +47,12 @@ def latest_restart(run_dir: Path) -> tuple[Path, int] | None:
         return None
     found.sort()
     step, path = found[-1]
-    # A restart is complete once the log shows the run got past it; else fall back one file.
-    log_steps = [checks.last_step(lg.read_text(errors="replace")) or 0 for lg in run_dir.glob("log*.liggghts")]
-    if log_steps and max(log_steps) <= step and len(found) > 1:
+    # A restart is complete once the log shows the run got past it (or wrote it as its last act,
+    # LD_DONE); a file from the step the run died at may be half-written: fall back one file.
+    logs = [lg.read_text(errors="replace") for lg in run_dir.glob("log*.liggghts")]
+    past = max((checks.last_step(t) or 0 for t in logs), default=0) > step
+    done = any(re.search(rf"^LD_DONE {step}\s*$", t, re.M) for t in logs)
+    if not (past or done) and len(found) > 1:
         step, path = found[-2]
     return path, step
 

@@ -1,0 +1,75 @@
+"""An interrupted run resumes from its newest restart file; nothing computed before is lost."""
+
+import hashlib
+
+import numpy as np
+import pytest
+
+from liggghts_drum.errors import InputError, RunFailure
+from liggghts_drum.liggghts.runner import run_liggghts
+from liggghts_drum.scene import derive, load
+
+pytestmark = pytest.mark.liggghts
+
+
+def _short_small(request):
+    scene = load(request.config.rootpath / "reference" / "third2010" / "scenes" / "small.toml")
+    return scene.replace(**{"run.revolutions": 0.25, "run.restart_interval_s": 0.2, "run.dump_interval_s": 0.02})
+
+
+def _digests(folder):
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted((folder / "dumps").glob("dump.*.txt"))}
+
+
+def _frame(path):
+    a = np.loadtxt(path, skiprows=9)
+    return a[np.argsort(a[:, 0])]
+
+
+def test_stopped_run_resumes_and_matches_an_uninterrupted_one(tmp_path, request):
+    scene = _short_small(request)
+    d = derive(scene)
+    stop = d.settle_steps + 2 * d.restart_every_steps + 77  # inside the rotating phase, off any multiple
+    part = tmp_path / "resumed"
+    first = run_liggghts(scene, part, progress=False, stop_at_step=stop)
+    assert first["status"] == "stopped"
+    before = _digests(part)
+    rec = run_liggghts(scene, part, progress=False)
+    assert rec["status"] == "ok" and rec["last_step"] == d.total_steps
+    assert [a["resumed_from_step"] for a in rec["attempts"]] == [0, stop]
+    # Every dump written before the interruption is still there, byte for byte.
+    after = _digests(part)
+    assert all(after[name] == digest for name, digest in before.items())
+    assert len(after) == d.total_steps // d.dump_every_steps + 1
+    assert rec["particle_steps"] == d.n_particles * d.total_steps
+    # The resumed trajectory is the uninterrupted one (restart keeps contact history and the wall).
+    whole = tmp_path / "whole"
+    run_liggghts(scene, whole, progress=False)
+    step_after = (stop // d.dump_every_steps + 1) * d.dump_every_steps
+    name = f"dump.{step_after:010d}.txt"
+    a, b = _frame(part / "dumps" / name), _frame(whole / "dumps" / name)
+    # LIGGGHTS kicks wall-contact particles once at every run boundary (~1e-4 m/s, docs/
+    # liggghts-3.8-notes.md §8): after one dump interval that is microns, against d = 4 mm.
+    assert np.abs(a[:, 2:5] - b[:, 2:5]).max() < 1e-5
+    # A finished folder is not run again.
+    again = run_liggghts(scene, part, progress=False)
+    assert again["attempts"] == rec["attempts"]
+
+
+def test_killed_run_completes_when_run_again(tmp_path, request):
+    scene = _short_small(request)
+    d = derive(scene)
+    with pytest.raises(RunFailure) as err:
+        run_liggghts(scene, tmp_path, progress=False, timeout_s=1.5)
+    assert "time limit" in err.value.reason and err.value.run_dir == tmp_path.resolve()
+    rec = run_liggghts(scene, tmp_path, progress=False)
+    assert rec["status"] == "ok" and rec["last_step"] == d.total_steps
+    assert len(list((tmp_path / "dumps").glob("dump.*.txt"))) == d.total_steps // d.dump_every_steps + 1
+
+
+def test_folder_with_another_scene_is_refused(tmp_path, request):
+    scene = _short_small(request)
+    run_liggghts(scene, tmp_path, progress=False, stop_at_step=10)
+    with pytest.raises(InputError) as err:
+        run_liggghts(scene.replace(**{"drum.rpm": 20.0}), tmp_path, progress=False)
+    assert err.value.key == "-o"
