@@ -280,3 +280,46 @@ def test_cli_arguments_drive_analyze(tmp_path):
     s = cli_analyze(args)
     assert args.band_m is None and s["averaged"] and (tmp_path / "c" / "profile.csv").exists()
     assert not (tmp_path / "c" / "fig3_tvp.png").exists()
+
+
+def test_clumps_are_analysed_as_bodies(tmp_path):
+    """Two-sphere clumps (d_b/d_p = 0.5) in rigid rotation: one particle per body."""
+    rng = np.random.default_rng(7)
+    a1, a2 = A, A / 2
+    m1, m2 = a1 ** 3, a2 ** 3
+    base = rigid_bed_maker(rng, n=2500, noise=0.0)
+
+    def make(k):
+        f = base(k)
+        nb = len(f["x"]) - 150  # the last 150 are single wall spheres
+        u = rng.normal(size=(nb, 3))
+        u /= np.linalg.norm(u, axis=1)[:, None]
+        c = np.column_stack([f["x"][:nb], f["y"][:nb], f["z"][:nb]])
+        p1 = c - (m2 / (m1 + m2)) * (a1 + a2) * u
+        p2 = c + (m1 / (m1 + m2)) * (a1 + a2) * u
+        pos = np.vstack([p1, p2, np.column_stack([f["x"][nb:], f["y"][nb:], f["z"][nb:]])])
+        n = len(pos)
+        mol = np.concatenate([np.arange(1, nb + 1)] * 2 + [np.zeros(150, dtype=int)])
+        rad = np.concatenate([np.full(nb, a1), np.full(nb, a2), np.full(150, A)])
+        return {"x": pos[:, 0], "y": pos[:, 1], "z": pos[:, 2], "vx": -OM * pos[:, 1],
+                "vy": OM * pos[:, 0], "vz": np.zeros(n), "omegaz": np.full(n, OM),
+                "radius": rad, "mol": mol}
+
+    # written directly: write_bed_dump has no mol column; no mass column either (∝ radius³)
+    box = [[-R, R], [-R, R], [-0.015, 0.015]]
+    for k in range(12):
+        c = make(k)
+        cols = {"id": np.arange(1, len(c["x"]) + 1), "mol": c["mol"]}
+        cols.update({key: c[key] for key in ("x", "y", "z", "vx", "vy", "vz", "omegaz", "radius")})
+        write_dump(tmp_path / "clumps.txt", k * 1000, cols, box, boundary=("ff", "ff", "pp"),
+                   append=k > 0, float_format="%.9g")
+    s = analyze(tmp_path / "clumps.txt", tmp_path / "out", rpm=RPM, drum_diameter_m=2 * R, plots=False)
+    ts = pd.read_csv(tmp_path / "out" / "timeseries.csv")
+    assert (ts.n_particles == 2500 + 150).all()  # bodies, not spheres
+    np.testing.assert_allclose(ts.omega_bed_radps, OM, rtol=1e-6)
+    assert s["angle_of_repose_deg"] == pytest.approx(THETA, abs=0.7)
+    P = pd.read_csv(tmp_path / "out" / "profile.csv")
+    P = P[P["count"] > 10]
+    np.testing.assert_allclose(P.v_t_mps, -OM * P.r_m, atol=OM * 0.25e-3 + 2e-5)
+    np.testing.assert_allclose(P.spin_radps, OM, rtol=1e-6)
+    assert s["mean_particle_diameter_m"] > 2 * A  # volume-equivalent body diameter
