@@ -167,9 +167,74 @@ def expand_paths(paths: str | os.PathLike | Iterable[str | os.PathLike]) -> list
     return sorted(set(out), key=_natural_key)
 
 
-def _open(path: str) -> IO[bytes]:
+class _GzipPrefetch:
+    """Decompresses a ``.gz`` file in a background thread, a few chunks ahead.
+
+    zlib releases the GIL, so decompression overlaps parsing on a second core. A file cut
+    short (the writer was killed) ends the stream with a warning; the frame it cuts is
+    then a truncated last frame (or is lost entirely if it sat in the lost tail).
+    """
+
+    _CUT = object()
+
+    def __init__(self, path: str, chunk: int = 1 << 20, depth: int = 8):
+        import queue
+        import threading
+
+        self.path = path
+        self._fh = gzip.open(path, "rb")
+        self._q: "queue.Queue" = queue.Queue(depth)
+        self._stop = threading.Event()
+        self._chunk = chunk
+        self._done = False
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        import queue
+
+        while not self._stop.is_set():
+            try:
+                data = self._fh.read1(self._chunk)  # read1: an early end loses only its own call
+            except EOFError:  # compressed stream ended early
+                data = self._CUT
+            except BaseException as exc:  # handed to the reader (e.g. not a gzip file)
+                data = exc
+            while not self._stop.is_set():
+                try:
+                    self._q.put(data, timeout=0.1)
+                    break
+                except queue.Full:
+                    continue
+            if data is self._CUT or not isinstance(data, bytes) or not data:
+                return
+
+    def read(self, n: int = -1) -> bytes:
+        """The next decompressed chunk (any size up to ``chunk``); b"" at the end."""
+        if self._done:
+            return b""
+        data = self._q.get()
+        if data is self._CUT:
+            self._done = True
+            warnings.warn(f"{self.path}: compressed stream ends early (file cut short); "
+                          "the data after the last complete frame is lost", stacklevel=2)
+            return b""
+        if isinstance(data, BaseException):
+            self._done = True
+            raise data
+        if not data:
+            self._done = True
+        return data
+
+    def close(self):
+        self._stop.set()
+        self._thread.join()
+        self._fh.close()
+
+
+def _open(path: str):
     if path.endswith(".gz"):
-        return gzip.open(path, "rb")
+        return _GzipPrefetch(path)
     return open(path, "rb", buffering=0)
 
 

@@ -198,3 +198,22 @@ def test_collapse_bodies_mass_weighted():
     assert b["mass"][i1] == pytest.approx(4.0)
     assert b["radius"][i1] == pytest.approx((0.001 ** 3 + 0.002 ** 3) ** (1 / 3))
     assert sorted(b["vx"]) == [1.75, 5.0, 7.0]
+
+
+def test_gz_file_cut_short_is_a_truncated_last_frame(tmp_path):
+    """A .gz whose writer was killed: the compressed stream itself ends early."""
+    p = tmp_path / "d.txt.gz"
+    for k in range(4):
+        write_dump(p, k, cols(3000, k), BOX, append=k > 0)
+    data = p.read_bytes()
+    q = tmp_path / "cut.txt.gz"
+    q.write_bytes(data[: int(len(data) * 0.9)])
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        frames = read_frames(q)
+    text = " ".join(str(w.message) for w in rec)
+    assert "ends early" in text and "truncated last frame (step 3)" in text
+    assert [f.step for f in frames] == [0, 1, 2] and all(f.natoms == 3000 for f in frames)
+    (tmp_path / "notgz.txt.gz").write_bytes(b"plain text\n")
+    with pytest.raises(OSError):
+        read_frames(tmp_path / "notgz.txt.gz")
