@@ -68,9 +68,8 @@ def cmd_run(args) -> int:
 
 
 def cmd_analyze(args) -> int:
-    from .analysis import analyze
-    summary = analyze(args.dumps, args.output, rpm=args.rpm, drum_diameter_m=args.drum_diameter_m,
-                      band_m=args.band_m, axis=args.axis, gravity=args.gravity)
+    from .analysis import cli_analyze
+    summary = cli_analyze(args)
     print(f"wrote {args.output}: angle of repose {summary.get('angle_of_repose_deg')}, regime {summary.get('regime')}")
     return 0
 
@@ -95,17 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_run)
 
     r = sub.add_parser("analyze", help="TVP, spin, angle of repose, fits and wall slip from dump files")
-    try:
-        from .analysis import add_analyze_arguments
-        add_analyze_arguments(r)
-    except ImportError:
-        r.add_argument("dumps", nargs="+")
-        r.add_argument("-o", "--output", required=True)
-        r.add_argument("--rpm", type=float, required=True)
-        r.add_argument("--drum-diameter-m", type=float, required=True)
-        r.add_argument("--band-m", type=float, default=0.1)
-        r.add_argument("--axis", default="z")
-        r.add_argument("--gravity", default="-y")
+    from .analysis import add_analyze_arguments
+    add_analyze_arguments(r)
     r.set_defaults(func=cmd_analyze)
     return p
 

@@ -20,7 +20,7 @@ def analyze_run(scene: Scene, run_dir: str | Path) -> dict:
     dumps = sorted(str(p) for p in (run_dir / "dumps").glob("dump.*.txt*"))
     band = None if scene.drum.end_caps == "periodic" else min(0.100, scene.drum.length_m)
     return analyze(dumps, run_dir / "analysis", rpm=scene.drum.rpm, drum_diameter_m=scene.drum.diameter_m,
-                   band_m=band)
+                   band_m=band, wall_friction=derive(scene).mu_wall, g_mps2=scene.run.gravity_mps2)
 
 
 def run_scene(scene: Scene, run_dir: str | Path, *, timeout_s: float | None = None, progress: bool = True,
