@@ -24,6 +24,13 @@ def cols(n, seed=0):
             "radius": np.full(n, 0.0015)}
 
 
+def frames_file(path, n_frames, n_atoms) -> bytes:
+    """Write ``n_frames`` frames of ``n_atoms`` rows (steps 0, 1, ...) and return the bytes."""
+    for k in range(n_frames):
+        write_dump(path, k, cols(n_atoms, k), BOX, append=k > 0)
+    return Path(path).read_bytes()
+
+
 def test_round_trip_and_changing_atom_counts(tmp_path):
     p = tmp_path / "d.txt"
     for k, n in enumerate([5, 3, 0, 7]):
@@ -72,9 +79,7 @@ def test_glob_natural_order_and_gz(tmp_path):
 
 def test_truncated_last_frame_is_dropped_with_warning(tmp_path):
     p = tmp_path / "d.txt"
-    for k in range(3):
-        write_dump(p, k, cols(50, k), BOX, append=k > 0)
-    text = p.read_bytes()
+    text = frames_file(p, 3, 50)
     for cut in (len(text) - 37, len(text) - 50 * 30, text.rfind(b"ITEM: BOX")):
         q = tmp_path / f"t{cut}.txt"
         q.write_bytes(text[:cut])
@@ -86,9 +91,7 @@ def test_truncated_last_frame_is_dropped_with_warning(tmp_path):
 
 def test_truncated_gz_member(tmp_path):
     p = tmp_path / "d.txt"
-    for k in range(3):
-        write_dump(p, k, cols(40, k), BOX, append=k > 0)
-    text = p.read_bytes()
+    text = frames_file(p, 3, 40)
     gz = tmp_path / "d.txt.gz"
     gz.write_bytes(gzip.compress(text[: len(text) - 100]))
     with pytest.warns(UserWarning, match="truncated"):
@@ -97,8 +100,7 @@ def test_truncated_gz_member(tmp_path):
 
 def test_corrupt_frame_names_file_and_line(tmp_path):
     p = tmp_path / "d.txt"
-    for k in range(3):
-        write_dump(p, k, cols(10, k), BOX, append=k > 0)
+    frames_file(p, 3, 10)
     lines = p.read_text().splitlines(keepends=True)
     bad = 19 + 9 + 4  # 1-based line of the 4th atom row of frame 2
     assert not lines[bad - 1].startswith("ITEM")
@@ -114,8 +116,7 @@ def test_corrupt_frame_names_file_and_line(tmp_path):
 
 def test_corrupt_extra_field_and_missing_rows(tmp_path):
     p = tmp_path / "d.txt"
-    for k in range(2):
-        write_dump(p, k, cols(6, k), BOX, append=k > 0)
+    frames_file(p, 2, 6)
     lines = p.read_text().splitlines(keepends=True)
     extra = lines.copy()
     extra[11] = extra[11].rstrip("\n") + "7.0 \n"  # 3rd row of frame 1 gains a field
@@ -203,9 +204,7 @@ def test_collapse_bodies_mass_weighted():
 def test_gz_file_cut_short_is_a_truncated_last_frame(tmp_path):
     """A .gz whose writer was killed: the compressed stream itself ends early."""
     p = tmp_path / "d.txt.gz"
-    for k in range(4):
-        write_dump(p, k, cols(3000, k), BOX, append=k > 0)
-    data = p.read_bytes()
+    data = frames_file(p, 4, 3000)
     q = tmp_path / "cut.txt.gz"
     q.write_bytes(data[: int(len(data) * 0.9)])
     with warnings.catch_warnings(record=True) as rec:
