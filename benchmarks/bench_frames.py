@@ -107,9 +107,11 @@ def stage(name: str, path: str) -> dict:
     dt = time.perf_counter() - t0
     cpu = time.process_time() - c0
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    child_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # parser processes
     return {"stage": name, "frames": frames, "rows": rows, "seconds": dt,
             "rows_per_s": rows / dt, "rows_per_cpu_s": rows / cpu, "MB_per_s": os.path.getsize(path) / dt / 1e6,
-            "peak_rss_MB": peak_mb, "rss_after_imports_MB": rss0, **extra}
+            "peak_rss_MB": peak_mb, "rss_after_imports_MB": rss0,
+            "child_peak_rss_MB": child_mb, **extra}
 
 
 def main(argv=None) -> int:
@@ -140,7 +142,9 @@ def main(argv=None) -> int:
             print(f"{name:21s} {r['rows_per_s'] / 1e6:5.2f} M rows/s ({r['rows_per_cpu_s'] / 1e6:5.2f} "
                   f"per CPU-s of this process)  {r['MB_per_s']:5.0f} MB/s  "
                   f"{r['seconds']:6.1f} s  peak RSS {r['peak_rss_MB']:4.0f} MB "
-                  f"({r['rss_after_imports_MB']:.0f} MB after imports)"
+                  f"({r['rss_after_imports_MB']:.0f} MB after imports"
+                  + (f", workers {r['child_peak_rss_MB']:.0f} MB each" if r["child_peak_rss_MB"] else "")
+                  + ")"
                   + (f"  (theta {r['theta_deg']:.2f} deg, r0 {r['r0_m'] * 1e3:.2f} mm, "
                      f"Vm {r['vm_mps']:.3f} m/s)" if name == "analyze" else ""))
     finally:

@@ -216,3 +216,19 @@ def test_gz_file_cut_short_is_a_truncated_last_frame(tmp_path):
     (tmp_path / "notgz.txt.gz").write_bytes(b"plain text\n")
     with pytest.raises(OSError):
         read_frames(tmp_path / "notgz.txt.gz")
+
+
+@pytest.mark.liggghts
+def test_tiny_deck_reproduces_committed_dump(tmp_path):
+    """The committed dump is what tests/data/liggghts_tiny/in.liggghts makes (< 1 s CPU)."""
+    import subprocess
+    deck = TINY.parent / "in.liggghts"
+    shutil.copy(deck, tmp_path / "in.liggghts")
+    subprocess.run(["liggghts", "-in", "in.liggghts", "-log", "log.liggghts", "-echo", "none"],
+                   cwd=tmp_path, check=True, capture_output=True, timeout=120)
+    new, old = read_frames(tmp_path / "dump.tiny.txt"), read_frames(TINY)
+    assert [f.step for f in new] == [f.step for f in old]
+    for a, b in zip(new, old):
+        ia, ib = np.argsort(a["id"]), np.argsort(b["id"])
+        for c in ("x", "y", "vx", "omegaz"):
+            np.testing.assert_allclose(a[c][ia], b[c][ib], rtol=1e-4, atol=1e-7)
