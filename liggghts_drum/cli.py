@@ -59,11 +59,12 @@ def cmd_run(args) -> int:
                        analyze=not args.no_analysis)
     print(f"{record['status']}: {scene.name} in {args.output} "
           f"({record.get('particle_steps', 0):.3g} particle-steps, {record.get('wall_s', 0):.1f} s wall)")
-    if record.get("analysis_summary"):
-        s = record["analysis_summary"]
+    s = record.get("analysis_summary")
+    if s:
         theta = s.get("angle_of_repose_deg")
-        print(f"analysis: {Path(args.output) / 'analysis'} (angle of repose {theta:.1f} deg, regime "
-              f"{s.get('regime')})" if isinstance(theta, (int, float)) else f"analysis: {s}")
+        detail = f"angle of repose {theta:.1f} deg, " if isinstance(theta, (int, float)) else ""
+        print(f"analysis: {Path(args.output) / 'analysis'} ({detail}regime: {s.get('regime')})"
+              + (f"; {s['note']}" if s.get("note") else ""))
     return 0
 
 
