@@ -132,3 +132,24 @@ def test_mpi_two_ranks(tmp_path, request):
     assert "mpirun" in record["command"][0] or "mpirun" in " ".join(record["command"])
     f = read_dump(sorted((tmp_path / "dumps").glob("dump.*.txt"))[-1])
     assert len(f["id"]) == derive(scene).n_particles
+
+
+def test_vtk_and_mesh_dumps_on_request(tmp_path, request):
+    """``run.vtk`` and ``run.dump_mesh`` add ParaView files: particle VTK and the turning STL."""
+    root = request.config.rootpath
+    scene = load(root / "reference" / "third2010" / "scenes" / "small.toml")
+    scene = scene.replace(**{"drum.wall": "mesh", "run.vtk": True, "run.dump_mesh": True})
+    d = derive(scene)
+    run_liggghts(scene, tmp_path, progress=False, stop_at_step=d.settle_steps + 3 * d.dump_every_steps)
+    by_step = lambda p: int(p.name.split(".")[1])  # noqa: E731
+    vtk = sorted((tmp_path / "dumps").glob("grains.[0-9]*.vtk"), key=by_step)
+    stl = sorted((tmp_path / "dumps").glob("drum.[0-9]*.stl"), key=by_step)
+    assert len(vtk) >= 4 and len(stl) >= 4
+    assert f"POINTS {d.n_particles} " in vtk[-1].read_text()
+    # The dumped mesh turned with the drum: compare a vertex at two times.
+    def first_vertex(path):
+        ln = next(ln for ln in path.read_text().splitlines() if ln.strip().startswith("vertex"))
+        return np.array(ln.split()[1:], dtype=float)
+    a, b = first_vertex(stl[-2]), first_vertex(stl[-1])
+    turned = math.atan2(a[0] * b[1] - a[1] * b[0], a[:2] @ b[:2])  # counter-clockwise, about +z
+    assert turned == pytest.approx(d.omega_radps * d.dump_every_steps * d.dt_s, rel=1e-3)
