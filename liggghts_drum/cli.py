@@ -75,6 +75,20 @@ def cmd_analyze(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import command
+    return command(args.sweep, workspace=args.workspace, jobs=args.jobs, np=args.np,
+                   oversubscribe=args.oversubscribe, launcher=args.launcher, timeout_s=args.timeout_s,
+                   retry_failed=args.retry_failed, dry_run=args.dry_run, quiet=args.quiet, point=args.point,
+                   collect_dir=args.collect, slurm_time=args.slurm_time, slurm_partition=args.slurm_partition,
+                   slurm_account=args.slurm_account, sbatch=args.sbatch)
+
+
+def cmd_check(args) -> int:
+    from .check import command
+    return command(args.results, values=args.values, paper=args.paper, show=args.show)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m liggghts_drum", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -98,6 +112,40 @@ def build_parser() -> argparse.ArgumentParser:
     from .analysis import add_analyze_arguments
     add_analyze_arguments(r)
     r.set_defaults(func=cmd_analyze)
+
+    r = sub.add_parser("sweep", help="run a sweep of scenes (default: the demo sweep) and collect its results")
+    r.add_argument("sweep", nargs="?", default=None,
+                   help="sweep TOML file (default: reference/third2010/demo.toml)")
+    r.add_argument("-w", "--workspace", default=None, help="workspace folder (default: the file's, else runs/<name>)")
+    r.add_argument("-j", "--jobs", type=_positive_int("--jobs"), default=None,
+                   help="points at a time (default: cores // np)")
+    r.add_argument("--np", type=_positive_int("--np"), default=None, help="MPI ranks per LIGGGHTS sphere point")
+    r.add_argument("--oversubscribe", action="store_true", help="allow jobs x np above the core count")
+    r.add_argument("--launcher", choices=["local", "slurm"], default="local",
+                   help="run here (default) or write an sbatch job array and collect step")
+    r.add_argument("--timeout-s", type=float, default=None, help="per-point time limit (the point resumes later)")
+    r.add_argument("--retry-failed", action="store_true", help="run failed points again")
+    r.add_argument("--dry-run", action="store_true", help="list the points and their status, run nothing")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    r.add_argument("--point", default=None, metavar="DIR", help="run one point folder (what pool workers and "
+                   "SLURM tasks run)")
+    r.add_argument("--collect", default=None, metavar="WS", help="write summary.csv and figures of a workspace")
+    r.add_argument("--slurm-time", default="24:00:00", help="sbatch --time of each point (default 24:00:00)")
+    r.add_argument("--slurm-partition", default=None, help="sbatch --partition")
+    r.add_argument("--slurm-account", default=None, help="sbatch --account")
+    r.add_argument("--sbatch", action="append", default=[], metavar="OPTION",
+                   help="extra '#SBATCH OPTION' line (repeatable), e.g. --sbatch=--mem=4G")
+    r.set_defaults(func=cmd_sweep)
+
+    r = sub.add_parser("check", help="compare results with the paper's numbers (reference/third2010/values.toml)")
+    r.add_argument("results", nargs="?", default="runs",
+                   help="a sweep workspace or a folder of run folders (default: runs)")
+    r.add_argument("--values", default=None, help="claims file (default: reference/third2010/values.toml)")
+    r.add_argument("--paper", default=None, help="sweep file naming the claims' scenes "
+                   "(default: reference/third2010/paper.toml)")
+    r.add_argument("--show", choices=["all", "run", "fail"], default="all",
+                   help="rows to print: all (default), only the checked ones, only failures")
+    r.set_defaults(func=cmd_check)
     return p
 
 

@@ -1,0 +1,449 @@
+"""``python -m liggghts_drum check [RESULTS_DIR]``: our results against the paper's numbers.
+
+The claims are in ``reference/third2010/values.toml``: each names its source (table, figure,
+equation, text), the scene(s) it belongs to (names of ``reference/third2010/paper.toml`` points),
+a quantity, a kind of check and a tolerance with its reason. ``check`` finds every run folder
+below RESULTS_DIR (a sweep workspace or a folder of run folders: any folder holding ``run.json``),
+matches runs to scenes by name or, failing that, by physical parameters (drum, lifters,
+particles, contact, gravity and timestep fraction; run length, seed and engine may differ), and
+prints one row per claim: claim, paper, ours ± error, verdict.
+
+Verdicts: ``pass``, ``fail``, ``not run`` (no finished run of a scene the claim needs; never a
+pass) and ``no value`` (the runs exist but do not give the quantity, e.g. not steady). The exit
+status is 1 when any checked claim fails.
+
+Quantities
+----------
+``scene.<section>.<key>``   the run's scene;  ``derived.<key>`` its derived values (run.json);
+``derived.dt_over_t_col``   timestep over the smallest pair's collision time;
+``summary.<dotted.key>``    ``analysis/summary.json``; the error is the sibling ``<key>_err``
+                            (``angle_of_repose_err_deg`` style for keys with a unit suffix);
+``summary.wall.slip``       ``1 - velocity_ratio / velocity_ratio_rigid`` (0 for rigid rotation);
+``profile.core_rotation``   mean TVP in the middle third of the bed depth ``[r_s, R]`` over the
+                            rigid-rotation speed there: 1 rotating with the drum, 0 at rest.
+
+Kinds
+-----
+``value``   ``|ours - paper| <= tol + 2 sigma``;  ``min`` / ``max``: ``ours -/+ sigmas*sigma``
+at least / at most ``paper`` for every listed scene; ``between``: ``lo <= ours <= hi``;
+``equals``: a label such as the regime; ``trend``: ordered by the scene parameter ``x``, the
+change from first to last has the stated direction by more than ``sigmas`` combined errors and no
+step goes the other way by more than that; ``compare``: two scenes, ``a > b`` / ``a < b`` by more
+than ``sigmas`` combined errors, or ``a ~ b`` within ``tol + 2 sigma``; ``spread``: max - min over
+the scenes at least (``relation = ">="``) or at most (``"<="``) ``paper``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import InputError
+from .io import read_json
+from .scene import Scene, derive, from_dict, load
+
+REFERENCE = Path(__file__).resolve().parent.parent / "reference" / "third2010"
+VALUES = REFERENCE / "values.toml"
+PAPER = REFERENCE / "paper.toml"
+KINDS = ("value", "min", "max", "between", "equals", "trend", "compare", "spread")
+_UNITS = ("_deg", "_m", "_mps", "_radps", "_s")
+_RUN_ONLY = ("revolutions", "settle_s", "dump_interval_s", "restart_interval_s", "seed", "vtk", "dump_mesh",
+             "thermo_interval_steps", "skin_m")
+
+
+# ---- claims ----------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Claim:
+    id: str
+    text: str
+    source: str
+    kind: str
+    quantity: str
+    scenes: tuple[str, ...]
+    reason: str
+    paper: Any = None
+    tol: float = 0.0
+    lo: float | None = None
+    hi: float | None = None
+    sigmas: float = 0.0
+    x: str | None = None
+    direction: str | None = None
+    relation: str | None = None
+
+
+def _need(c: dict, key: str, where: str, ok, allowed: str):
+    if key not in c:
+        raise InputError(f"{where}.{key}", None, allowed)
+    if not ok(c[key]):
+        raise InputError(f"{where}.{key}", c[key], allowed)
+    return c[key]
+
+
+def _num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def load_claims(path: str | Path = VALUES, known_scenes: set[str] | None = None) -> list[Claim]:
+    """Read and validate ``values.toml``; scene names are checked against ``known_scenes``."""
+    from .sweep.spec import read_toml
+    data = read_toml(path, "--values")
+    raw = data.get("claim")
+    if not isinstance(raw, list) or not raw:
+        raise InputError("claim", raw, "an array of [[claim]] tables")
+    claims, ids = [], set()
+    for i, c in enumerate(raw):
+        w = f"claim[{i}]"
+        cid = _need(c, "id", w, lambda v: isinstance(v, str) and v, "a unique identifier")
+        if cid in ids:
+            raise InputError(f"{w}.id", cid, "an identifier not used by another claim")
+        ids.add(cid)
+        w = f"claim[{i}] ({cid})"
+        kind = _need(c, "kind", w, lambda v: v in KINDS, "one of " + ", ".join(KINDS))
+        for key in ("text", "source", "reason", "quantity"):
+            _need(c, key, w, lambda v: isinstance(v, str) and v, "a non-empty string")
+        if ("scene" in c) == ("scenes" in c):
+            raise InputError(f"{w}.scene", c.get("scene"), "exactly one of scene and scenes")
+        scenes = (c["scene"],) if "scene" in c else tuple(c["scenes"])
+        if not scenes or not all(isinstance(s, str) for s in scenes):
+            raise InputError(f"{w}.scenes", c.get("scenes"), "a non-empty list of scene names")
+        if known_scenes is not None:
+            for s in scenes:
+                if s not in known_scenes:
+                    raise InputError(f"{w}.scene", s, "a scene of paper.toml or reference/third2010/scenes")
+        q = c["quantity"]
+        if q.split(".")[0] not in ("scene", "derived", "summary", "profile"):
+            raise InputError(f"{w}.quantity", q, "scene.*, derived.*, summary.* or profile.core_rotation")
+        kw: dict[str, Any] = {}
+        if kind in ("value", "min", "max", "spread"):
+            kw["paper"] = _need(c, "paper", w, _num, "a number")
+        if kind == "equals":
+            kw["paper"] = _need(c, "paper", w, lambda v: isinstance(v, (str, bool, int)), "a label")
+        if kind == "between":
+            kw["lo"] = _need(c, "lo", w, _num, "a number")
+            kw["hi"] = _need(c, "hi", w, lambda v: _num(v) and v >= kw["lo"], "a number >= lo")
+            kw["paper"] = c.get("paper")
+        if kind == "trend":
+            kw["x"] = _need(c, "x", w, lambda v: isinstance(v, str) and "." in v, "a scene key such as contact.mu_p")
+            kw["direction"] = _need(c, "direction", w, lambda v: v in ("increasing", "decreasing"),
+                                    "'increasing' or 'decreasing'")
+            if len(scenes) < 2:
+                raise InputError(f"{w}.scenes", list(scenes), "at least two scenes")
+        if kind == "compare":
+            kw["relation"] = _need(c, "relation", w, lambda v: v in (">", "<", "~"), "'>', '<' or '~'")
+            if len(scenes) != 2:
+                raise InputError(f"{w}.scenes", list(scenes), "exactly two scenes [a, b]")
+        if kind == "spread":
+            kw["relation"] = _need(c, "relation", w, lambda v: v in (">=", "<="), "'>=' or '<='")
+        if "tol" in c:
+            kw["tol"] = float(_need(c, "tol", w, lambda v: _num(v) and v >= 0, "a tolerance >= 0"))
+        elif kind == "value" or (kind == "compare" and kw["relation"] == "~"):
+            raise InputError(f"{w}.tol", None, "a tolerance >= 0 (with its reason)")
+        if "sigmas" in c:
+            kw["sigmas"] = float(_need(c, "sigmas", w, lambda v: _num(v) and v >= 0, "a number >= 0"))
+        claims.append(Claim(id=cid, text=c["text"], source=c["source"], kind=kind, quantity=q, scenes=scenes,
+                            reason=c["reason"], **kw))
+    return claims
+
+
+# ---- results ---------------------------------------------------------------------------------------
+
+@dataclass
+class Result:
+    """One finished run folder."""
+
+    path: Path
+    scene: Scene
+    run: dict
+    summary: dict | None
+    profile: Path | None = None
+    _profile_rows: list | None = field(default=None, repr=False)
+
+
+def physics_key(scene: Scene) -> str:
+    """The parameters a claim depends on: everything but run length, output, seed and engine."""
+    d = scene.to_dict()
+    d.pop("name", None)
+    d.pop("engine", None)
+    d["run"] = {k: v for k, v in d.get("run", {}).items() if k not in _RUN_ONLY}
+    return json.dumps(d, sort_keys=True)
+
+
+def scan(root: str | Path) -> list[Result]:
+    """Every folder below ``root`` whose ``run.json`` says ok (dumps and restarts are not entered)."""
+    root = Path(root)
+    if not root.is_dir():
+        raise InputError("RESULTS_DIR", str(root), "a folder holding run folders (a sweep workspace or runs/)")
+    found = []
+    for folder, dirs, files in os.walk(root):
+        dirs[:] = sorted(d for d in dirs if d not in ("dumps", "restart", "analysis", "figures", "slurm")
+                         and not d.startswith("."))
+        if "run.json" not in files:
+            continue
+        f = Path(folder)
+        run = read_json(f / "run.json") or {}
+        if run.get("status") != "ok":
+            continue
+        try:
+            scene = load(f / "scene.toml") if (f / "scene.toml").exists() else from_dict(run.get("scene", {}))
+        except InputError:
+            continue
+        summary = read_json(f / "analysis" / "summary.json")
+        prof = f / "analysis" / "profile.csv"
+        found.append(Result(f, scene, run, summary, prof if prof.exists() else None))
+    return found
+
+
+def catalogue(paper: str | Path | None = PAPER) -> dict[str, Scene]:
+    """The named scenes claims may refer to: ``paper.toml``'s points and the reference scene files."""
+    scenes = {}
+    for f in sorted((REFERENCE / "scenes").glob("*.toml")):
+        s = load(f)
+        scenes[s.name] = s
+    if paper is not None and Path(paper).exists():
+        from .sweep.spec import load_sweep
+        for p in load_sweep(paper).points:
+            scenes[p.scene.name] = p.scene
+    return scenes
+
+
+def match(results: list[Result], scenes: dict[str, Scene]) -> dict[str, list[Result]]:
+    """Runs per scene name: same name and physics, else same physics (any name)."""
+    by_key: dict[str, list[str]] = {}
+    for name, s in scenes.items():
+        by_key.setdefault(physics_key(s), []).append(name)
+    out: dict[str, list[Result]] = {name: [] for name in scenes}
+    for r in results:
+        names = by_key.get(physics_key(r.scene), [])
+        for name in names:
+            out[name].append(r)
+    return out
+
+
+# ---- quantities ------------------------------------------------------------------------------------
+
+def _dig(d: Any, keys: list[str]) -> Any:
+    for k in keys:
+        if not isinstance(d, dict) or k not in d:
+            return None
+        d = d[k]
+    return d
+
+
+def _err_key(leaf: str) -> list[str]:
+    keys = [leaf + "_err"]
+    for u in _UNITS:
+        if leaf.endswith(u):
+            keys.append(leaf[: -len(u)] + "_err" + u)
+    return keys
+
+
+def _profile(r: Result) -> list[dict]:
+    if r._profile_rows is None:
+        r._profile_rows = []
+        if r.profile is not None:
+            with open(r.profile, newline="") as fh:
+                r._profile_rows = [{k: float(v) if v != "" else math.nan for k, v in row.items()}
+                                   for row in csv.DictReader(fh)]
+    return r._profile_rows
+
+
+def core_rotation(r: Result) -> tuple[float | None, float]:
+    """Mean TVP over ``-Omega r`` in the middle third of ``[r_s, R]`` (count-weighted)."""
+    s = r.summary or {}
+    r_s = s.get("r_s_m")
+    if not _num(r_s):
+        return None, 0.0
+    R = 0.5 * r.scene.drum.diameter_m
+    omega = abs(r.scene.drum.rpm) * math.pi / 30
+    lo, hi = r_s + (R - r_s) / 3, R - (R - r_s) / 3
+    rows = [p for p in _profile(r) if lo <= p["r_m"] <= hi and p["count"] > 0 and math.isfinite(p["v_t_mps"])]
+    if not rows:
+        return None, 0.0
+    w = sum(p["count"] for p in rows)
+    ratio = sum(p["count"] * p["v_t_mps"] / (-omega * p["r_m"]) for p in rows) / w
+    errs = [p["v_t_err_mps"] / (omega * p["r_m"]) for p in rows if math.isfinite(p["v_t_err_mps"])]
+    err = math.sqrt(sum(e * e for e in errs)) / len(errs) if errs else 0.0
+    return ratio, err
+
+
+def quantity(r: Result, q: str) -> tuple[Any, float]:
+    """``(value, error)`` of quantity ``q`` for one run (value None when the run does not give it)."""
+    ns, _, rest = q.partition(".")
+    keys = rest.split(".")
+    if ns == "scene":
+        return _dig(r.scene.to_dict(), keys), 0.0
+    if ns == "derived":
+        der = r.run.get("derived") or derive(r.scene).to_dict()
+        if rest == "dt_over_t_col":
+            return der["dt_s"] / der["t_col_min_s"], 0.0
+        return _dig(der, keys), 0.0
+    if ns == "profile":
+        if rest == "core_rotation":
+            return core_rotation(r)
+        return None, 0.0
+    s = r.summary
+    if s is None:
+        return None, 0.0
+    if rest == "wall.slip":
+        w = s.get("wall") or {}
+        vr, rigid = w.get("velocity_ratio"), w.get("velocity_ratio_rigid")
+        if not (_num(vr) and _num(rigid) and rigid > 0):
+            return None, 0.0
+        e = w.get("velocity_ratio_err")
+        return 1 - vr / rigid, (e / rigid if _num(e) else 0.0)
+    value = _dig(s, keys)
+    parent = _dig(s, keys[:-1]) if len(keys) > 1 else s
+    err = 0.0
+    for k in _err_key(keys[-1]):
+        if isinstance(parent, dict) and _num(parent.get(k)):
+            err = float(parent[k])
+            break
+    return value, err
+
+
+def combined(results: list[Result], q: str) -> tuple[Any, float, int]:
+    """One value per scene from its runs: the mean, with the larger of the propagated and scatter errors."""
+    vals = [quantity(r, q) for r in results]
+    vals = [(v, e) for v, e in vals if v is not None and (not _num(v) or math.isfinite(v))]
+    if not vals:
+        return None, 0.0, 0
+    if not all(_num(v) for v, _ in vals):
+        return vals[0][0], 0.0, len(vals)
+    n = len(vals)
+    mean = sum(v for v, _ in vals) / n
+    prop = math.sqrt(sum(e * e for _, e in vals)) / n
+    scatter = math.sqrt(sum((v - mean) ** 2 for v, _ in vals) / (n - 1) / n) if n > 1 else 0.0
+    return mean, max(prop, scatter), n
+
+
+# ---- verdicts --------------------------------------------------------------------------------------
+
+@dataclass
+class Row:
+    claim: Claim
+    paper: str
+    ours: str
+    verdict: str
+    note: str = ""
+
+
+def _fmt(v: Any, e: float = 0.0) -> str:
+    if not _num(v):
+        return str(v)
+    if e:
+        return f"{v:.4g} ± {e:.2g}"
+    return f"{v:.6g}"
+
+
+def _paper_text(c: Claim) -> str:
+    if c.kind == "value":
+        return f"{_fmt(c.paper)} (tol {c.tol:.2g})"
+    if c.kind == "min":
+        return f">= {_fmt(c.paper)}"
+    if c.kind == "max":
+        return f"<= {_fmt(c.paper)}"
+    if c.kind == "between":
+        return f"[{_fmt(c.lo)}, {_fmt(c.hi)}]"
+    if c.kind == "equals":
+        return str(c.paper)
+    if c.kind == "trend":
+        return f"{c.direction} with {c.x.split('.')[-1]}"
+    if c.kind == "compare":
+        return f"{c.scenes[0]} {c.relation} {c.scenes[1]}" + (f" (tol {c.tol:.2g})" if c.relation == "~" else "")
+    return f"spread {c.relation} {_fmt(c.paper)}"
+
+
+def evaluate(c: Claim, matched: dict[str, list[Result]]) -> Row:
+    """The verdict of one claim from the runs matched to its scenes."""
+    paper = _paper_text(c)
+    missing = [s for s in c.scenes if not matched.get(s)]
+    if missing:
+        note = f"no finished run of {', '.join(missing)}"
+        return Row(c, paper, "-", "not run", note)
+    values = {s: combined(matched[s], c.quantity) for s in c.scenes}
+    empty = [s for s, (v, _e, _n) in values.items() if v is None]
+    if empty:
+        return Row(c, paper, "-", "no value", f"{c.quantity} not given by the runs of {', '.join(empty)}")
+    runs = sum(n for _v, _e, n in values.values())
+    note = f"{runs} run(s)"
+    if c.kind == "equals":
+        v = [values[s][0] for s in c.scenes]
+        ok = all(x == c.paper for x in v)
+        return Row(c, paper, ", ".join(map(str, v)), "pass" if ok else "fail", note)
+    if any(not _num(v) for v, _e, _n in values.values()):
+        return Row(c, paper, "-", "no value", f"{c.quantity} is not a number")
+    ours = ", ".join(_fmt(v, e) for v, e, _n in values.values())
+    k = c.sigmas
+    if c.kind == "value":
+        ok = all(abs(v - c.paper) <= c.tol + 2 * e for v, e, _n in values.values())
+    elif c.kind == "min":
+        ok = all(v - k * e >= c.paper for v, e, _n in values.values())
+    elif c.kind == "max":
+        ok = all(v + k * e <= c.paper for v, e, _n in values.values())
+    elif c.kind == "between":
+        ok = all(c.lo <= v <= c.hi for v, e, _n in values.values())
+    elif c.kind == "spread":
+        vs = [v for v, _e, _n in values.values()]
+        spread = max(vs) - min(vs)
+        ours = f"spread {_fmt(spread)} ({ours})"
+        ok = spread >= c.paper if c.relation == ">=" else spread <= c.paper
+    elif c.kind == "compare":
+        (a, ea, _), (b, eb, _) = values[c.scenes[0]], values[c.scenes[1]]
+        sig = math.hypot(ea, eb)
+        ok = {">": a - b > k * sig, "<": b - a > k * sig, "~": abs(a - b) <= c.tol + 2 * sig}[c.relation]
+    else:  # trend
+        xs = {}
+        for s in c.scenes:
+            x, _ = quantity(matched[s][0], "scene." + c.x)
+            if not _num(x):
+                return Row(c, paper, "-", "no value", f"scene key {c.x} is not a number in {s}")
+            xs[s] = x
+        order = sorted(c.scenes, key=lambda s: xs[s])
+        sign = 1 if c.direction == "increasing" else -1
+        seq = [values[s] for s in order]
+        steps = [(sign * (b[0] - a[0]), math.hypot(a[1], b[1])) for a, b in zip(seq, seq[1:])]
+        total = sign * (seq[-1][0] - seq[0][0])
+        ok = total > k * math.hypot(seq[0][1], seq[-1][1]) and all(d >= -k * e for d, e in steps)
+        ours = ", ".join(f"{_fmt(xs[s])}: {_fmt(values[s][0], values[s][1])}" for s in order)
+    return Row(c, paper, ours, "pass" if ok else "fail", note)
+
+
+def check(results_dir: str | Path, *, values: str | Path | None = None, paper: str | Path | None = None) -> list[Row]:
+    """Evaluate every claim of ``values`` against the runs below ``results_dir``."""
+    scenes = catalogue(paper or PAPER)
+    claims = load_claims(values or VALUES, set(scenes))
+    matched = match(scan(results_dir), scenes)
+    return [evaluate(c, matched) for c in claims]
+
+
+def _clip(s: str, n: int) -> str:
+    return s if len(s) <= n else s[: n - 1] + "…"
+
+
+def format_table(rows: list[Row]) -> str:
+    head = ("claim", "source", "paper", "ours ± error", "verdict")
+    body = [(_clip(f"{r.claim.id}: {r.claim.text}", 64), _clip(r.claim.source, 18), _clip(r.paper, 30),
+             _clip(r.ours, 46), r.verdict) for r in rows]
+    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
+    line = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
+    out = [line(head), line(["-" * w for w in widths])] + [line(b) for b in body]
+    return "\n".join(out)
+
+
+def command(results_dir: str | Path = "runs", *, values: str | None = None, paper: str | None = None,
+            show: str = "all") -> int:
+    """What ``python -m liggghts_drum check`` does; returns 1 when a checked claim fails."""
+    rows = check(results_dir, values=values, paper=paper)
+    shown = [r for r in rows if show == "all" or (show == "run" and r.verdict in ("pass", "fail"))
+             or (show == "fail" and r.verdict == "fail")]
+    print(format_table(shown))
+    counts = {v: sum(r.verdict == v for r in rows) for v in ("pass", "fail", "not run", "no value")}
+    print(f"\n{len(rows)} claims: {counts['pass']} pass, {counts['fail']} fail, {counts['not run']} not run, "
+          f"{counts['no value']} no value  (results: {results_dir})")
+    return 1 if counts["fail"] else 0

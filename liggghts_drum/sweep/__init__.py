@@ -1,0 +1,120 @@
+"""Parameter sweeps over drum scenes: ``python -m liggghts_drum sweep [SWEEP.toml]``.
+
+Modules: :mod:`.spec` (sweep files → state points), :mod:`.workspace` (one folder per point, locks,
+index), :mod:`.execute` (one point; the local pool), :mod:`.slurm` (job array + collect),
+:mod:`.results` (``summary.csv``, figures). See docs/sweep.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Sequence
+
+from ..errors import InputError
+from .execute import cores_available, plan_jobs, run_pool, run_point
+from .results import collect
+from .spec import Point, Series, Sweep, load_sweep, parse_sweep
+from .workspace import Workspace
+
+__all__ = ["DEMO", "PAPER", "Point", "Series", "Sweep", "Workspace", "collect", "command", "load_sweep",
+           "parse_sweep", "run_point", "run_sweep", "with_np"]
+
+REFERENCE = Path(__file__).resolve().parents[2] / "reference" / "third2010"
+DEMO = REFERENCE / "demo.toml"
+PAPER = REFERENCE / "paper.toml"
+
+
+def with_np(sweep: Sweep, np: int) -> Sweep:
+    """Every LIGGGHTS sphere point on ``np`` ranks (clumps stay on 1: multisphere runs on one rank)."""
+    points = []
+    for p in sweep.points:
+        if p.scene.engine.name == "liggghts" and p.scene.particles.shape == "sphere" and p.scene.engine.np != np:
+            scene = p.scene.replace(**{"engine.np": np})
+            p = dataclasses.replace(p, scene=scene, params={**p.params, "engine.np": np})
+        points.append(p)
+    return dataclasses.replace(sweep, points=tuple(points))
+
+
+def run_sweep(sweep: Sweep, *, jobs: int | None = None, oversubscribe: bool = False, timeout_s: float | None = None,
+              retry_failed: bool = False, progress: bool = True, cores: int | None = None, command=None) -> dict:
+    """Run every point of ``sweep`` in its workspace with a local pool, then collect the results."""
+    cores = cores or cores_available()
+    max_np = max((p.scene.engine.np if p.scene.engine.name == "liggghts" else 1) for p in sweep.points)
+    jobs = plan_jobs(jobs, max_np, oversubscribe=oversubscribe, cores=cores)
+    ws = Workspace(sweep.workspace)
+    ws.prepare(sweep)
+    kwargs = {"command": command} if command is not None else {}
+    try:
+        outcome = run_pool(ws, [p.digest for p in sweep.points], jobs=jobs,
+                           cores=cores if not oversubscribe else 10 ** 6, timeout_s=timeout_s,
+                           retry_failed=retry_failed, progress=progress, name=sweep.name, **kwargs)
+    finally:
+        ws.update_index()
+    result = collect(ws)
+    result["outcome"] = outcome
+    result["jobs"] = jobs
+    return result
+
+
+def _print_points(sweep: Sweep, ws: Workspace) -> None:
+    for p in sweep.points:
+        st, why = ws.status(p.digest) if ws.point_dir(p.digest).exists() else ("pending", "")
+        params = ", ".join(f"{k}={v}" for k, v in p.params.items() if k != "name")
+        print(f"{p.digest}  {st:<11} {p.scene.name:<28} {params}{('  (' + why + ')') if why else ''}")
+
+
+def command(sweep_file: str | None = None, *, workspace: str | None = None, jobs: int | None = None,
+            np: int | None = None, oversubscribe: bool = False, launcher: str = "local",
+            timeout_s: float | None = None, retry_failed: bool = False, dry_run: bool = False,
+            quiet: bool = False, point: str | None = None, collect_dir: str | None = None,
+            slurm_time: str = "24:00:00", slurm_partition: str | None = None, slurm_account: str | None = None,
+            sbatch: Sequence[str] = ()) -> int:
+    """What ``python -m liggghts_drum sweep`` does; returns the exit status."""
+    if point is not None:
+        return run_point(point, timeout_s=timeout_s)
+    if collect_dir is not None:
+        ws = Workspace(collect_dir)
+        if not (ws.root / "sweep.json").exists():
+            raise InputError("--collect", collect_dir, "a sweep workspace (a folder holding sweep.json)")
+        res = collect(ws)
+        _report(res)
+        return 0
+    sweep = load_sweep(sweep_file or DEMO, workspace=workspace)
+    if np is not None:
+        sweep = with_np(sweep, np)
+    ws = Workspace(sweep.workspace)
+    if dry_run:
+        print(f"sweep {sweep.name}: {len(sweep.points)} points in {ws.root}")
+        _print_points(sweep, ws)
+        return 0
+    if launcher == "slurm":
+        from .slurm import write_slurm
+        ws.prepare(sweep)
+        todo = [p.digest for p in sweep.points if ws.status(p.digest)[0] not in ("done",)
+                and (retry_failed or ws.status(p.digest)[0] != "failed")]
+        paths = write_slurm(ws, todo, name=sweep.name, jobs=jobs, time_limit=slurm_time, partition=slurm_partition,
+                            account=slurm_account, extra=sbatch, timeout_s=timeout_s)
+        print(f"sweep {sweep.name}: {len(todo)} of {len(sweep.points)} points to run in {ws.root}")
+        print(f"wrote {paths['array']} (job array) and {paths['collect']} (collect step)")
+        print(f"submit with: bash {paths['submit']}")
+        return 0
+    print(f"sweep {sweep.name}: {len(sweep.points)} points in {ws.root}")
+    res = run_sweep(sweep, jobs=jobs, oversubscribe=oversubscribe, timeout_s=timeout_s,
+                    retry_failed=retry_failed, progress=not quiet)
+    _report(res)
+    failed = [e for e in res["index"]["points"] if e["status"] == "failed"
+              and e["digest"] in {p.digest for p in sweep.points}]
+    return 1 if failed or res["counts"]["interrupted"] else 0
+
+
+def _report(res: dict) -> None:
+    c = res["counts"]
+    print(f"points: {c['done']} done, {c['failed']} failed, {c['interrupted']} interrupted, "
+          f"{c['running']} running elsewhere, {c['pending']} pending")
+    for e in res["index"]["points"]:
+        if e["status"] == "failed":
+            print(f"failed: {e['name']} ({e['digest']}): {e['reason']}")
+    print(f"summary: {res['summary_csv']}")
+    for f in res["figures"]:
+        print(f"figure: {f}")

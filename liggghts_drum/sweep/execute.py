@@ -1,0 +1,267 @@
+"""Running a sweep's points: one point in this process, or a local pool of point subprocesses.
+
+Every point runs as ``python -m liggghts_drum sweep --point WS/<digest>`` (the local pool and the
+SLURM array run the same command). That process holds the point's lock for the whole run, so two
+sweeps on one workspace never run a point twice; a killed point leaves its restart files and
+resumes when it is run again.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import resource
+import signal
+import socket
+import subprocess
+import sys
+import time
+import traceback
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Callable, Sequence
+
+from ..errors import DrumError, InputError, RunFailure
+from ..io import read_json, write_json
+from ..progress import _hms
+from ..scene import derive, load
+from .workspace import Workspace, flock
+
+_DUMP_STEP = re.compile(r"dump\.(\d+)\.txt")
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def _cpu() -> float:
+    s, c = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return s.ru_utime + s.ru_stime + c.ru_utime + c.ru_stime
+
+
+def is_done(point_dir: Path) -> bool:
+    """``run.json`` says ok and the analysis summary exists."""
+    run = read_json(point_dir / "run.json") or {}
+    return run.get("status") == "ok" and (point_dir / "analysis" / "summary.json").exists()
+
+
+def _raise_interrupt(signum, frame):  # pragma: no cover - exercised through subprocesses
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
+    """Run one point folder's ``scene.toml`` under its lock; record the outcome in ``point.json``.
+
+    Returns 0 when the point is done, 1 when it failed (the reason is in ``point.json``), 3 when it
+    was interrupted (it resumes next time), 130 on a signal.
+    """
+    d = Path(point_dir).resolve()
+    if not (d / "scene.toml").exists():
+        raise InputError("--point", str(d), "a sweep point folder holding scene.toml")
+    scene = load(d / "scene.toml")
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    with flock(d / ".lock"):
+        if is_done(d):
+            return 0
+        from ..workflow import run_scene
+        record = read_json(d / "point.json") or {}
+        attempt = {"started": _now(), "host": socket.gethostname(), "pid": os.getpid(),
+                   "slurm_job": os.environ.get("SLURM_JOB_ID")}
+        record.update(status="running", reason="", digest=scene.digest(), name=scene.name)
+        record.setdefault("attempts", []).append(attempt)
+        write_json(d / "point.json", record)
+        t0, c0 = time.monotonic(), _cpu()
+        status, reason, code = "failed", "", 1
+        try:
+            run = run_scene(scene, d, timeout_s=timeout_s, progress=False)
+            if is_done(d):
+                status, code = "ok", 0
+            else:
+                status, code = "interrupted", 3
+                reason = f"run ended with status {run.get('status')!r}"
+        except RunFailure as exc:
+            run = read_json(d / "run.json") or {}
+            interrupted = run.get("status") == "interrupted"
+            status, code = ("interrupted", 3) if interrupted else ("failed", 1)
+            reason = exc.reason
+            print(exc.details(), file=sys.stderr)
+        except DrumError as exc:
+            reason = exc.one_line().removeprefix("error: ")
+            print(exc.one_line(), file=sys.stderr)
+        except KeyboardInterrupt:
+            status, reason, code = "interrupted", "interrupted by a signal", 130
+        except Exception as exc:  # a bug must not stop the sweep: record it with the traceback
+            reason = f"{type(exc).__name__}: {exc}"
+            traceback.print_exc()
+        finally:
+            wall, cpu = time.monotonic() - t0, _cpu() - c0
+            attempt.update(finished=_now(), wall_s=wall, cpu_s=cpu, outcome=status, reason=reason)
+            record.update(status=status, reason=reason,
+                          wall_s_total=sum(a.get("wall_s", 0.0) for a in record["attempts"]),
+                          cpu_s_total=sum(a.get("cpu_s", 0.0) for a in record["attempts"]))
+            write_json(d / "point.json", record)
+        return code
+
+
+def point_command(point_dir: Path, timeout_s: float | None = None) -> list[str]:
+    """The command that runs one point (shared by the local pool and the SLURM array)."""
+    cmd = [sys.executable, "-m", "liggghts_drum", "sweep", "--point", str(point_dir)]
+    if timeout_s is not None:
+        cmd += ["--timeout-s", repr(float(timeout_s))]
+    return cmd
+
+
+@dataclass
+class _Job:
+    digest: str
+    np: int
+    work: float                # particle-steps of the whole run
+    total_steps: int
+    proc: subprocess.Popen | None = None
+    start_step: int = 0
+    log: object = None
+
+
+def _current_step(d: Path) -> int:
+    steps = [int(m.group(1)) for p in (d / "dumps").glob("dump.*.txt*") if (m := _DUMP_STEP.search(p.name))]
+    return max(steps, default=0)
+
+
+@dataclass
+class _Display:
+    name: str
+    total: int
+    enabled: bool = True
+    stream: object = None
+    t0: float = field(default_factory=time.monotonic)
+    last: str = ""
+
+    def __post_init__(self):
+        self.stream = self.stream or sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+
+    def show(self, done: int, running: int, failed: int, queued: int, eta_s: float | None, final=False):
+        if not self.enabled:
+            return
+        eta = _hms(eta_s) if eta_s is not None else "?"
+        counts = f"sweep {self.name}: {done}/{self.total} done, {running} running, {failed} failed, {queued} queued"
+        msg = f"{counts}, elapsed {_hms(time.monotonic() - self.t0)}, ETA {eta if not final else '0:00'}"
+        if self.tty:
+            self.stream.write("\r" + msg.ljust(len(self.last)) + ("\n" if final else ""))
+            self.stream.flush()
+        elif counts != self.last.split(", elapsed")[0]:
+            self.stream.write(msg + "\n")
+            self.stream.flush()
+        self.last = msg
+
+
+def cores_available() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def plan_jobs(jobs: int | None, max_np: int, *, oversubscribe: bool, cores: int | None = None) -> int:
+    """Points at a time: ``jobs x np <= cores`` unless oversubscribing."""
+    cores = cores or cores_available()
+    if max_np > cores and not oversubscribe:
+        raise InputError("--np", max_np, f"at most {cores} MPI ranks on this machine's {cores} cores "
+                         "(or --oversubscribe)")
+    fit = max(1, cores // max_np)
+    if jobs is None:
+        return fit
+    if jobs * max_np > cores and not oversubscribe:
+        raise InputError("--jobs", jobs, f"at most {fit} points at a time with {max_np} rank(s) each on "
+                         f"{cores} cores (or --oversubscribe)")
+    return jobs
+
+
+def run_pool(ws: Workspace, digests: Sequence[str], *, jobs: int, cores: int, timeout_s: float | None = None,
+             retry_failed: bool = False, progress: bool = True, name: str = "sweep",
+             command: Callable[[Path, float | None], list[str]] = point_command,
+             poll_s: float = 0.5) -> dict[str, tuple[str, str]]:
+    """Run the unfinished points ``digests`` of ``ws``, ``jobs`` at a time; returns ``{digest: (status, reason)}``.
+
+    Finished points are skipped, interrupted ones resume, failed ones are skipped unless
+    ``retry_failed``; a point another process is running is queued last (its runner waits for the lock).
+    """
+    queue, later, outcome = [], [], {}
+    for dg in digests:
+        st, why = ws.status(dg)
+        if st == "done" or (st == "failed" and not retry_failed):
+            outcome[dg] = (st, why)
+            continue
+        scene = load(ws.point_dir(dg) / "scene.toml")
+        der = derive(scene)
+        job = _Job(dg, scene.engine.np if scene.engine.name == "liggghts" else 1,
+                   float(der.total_steps) * der.n_particles, der.total_steps)
+        (later if st == "running" else queue).append(job)
+    queue += later
+    n_total = len(digests)
+    display = _Display(name, n_total, enabled=progress)
+    running: list[_Job] = []
+    done_work, t0 = 0.0, time.monotonic()
+    old_term = signal.signal(signal.SIGTERM, _raise_interrupt)
+
+    def counts():
+        values = list(outcome.values())
+        return (sum(s == "done" for s, _ in values), sum(s == "failed" for s, _ in values))
+
+    try:
+        while queue or running:
+            used = sum(j.np for j in running)
+            while queue and len(running) < jobs and (not running or used + queue[0].np <= cores):
+                job = queue.pop(0)
+                d = ws.point_dir(job.digest)
+                job.start_step = _current_step(d)
+                job.log = open(d / "sweep.log", "ab")
+                job.proc = subprocess.Popen(command(d, timeout_s), stdout=job.log, stderr=subprocess.STDOUT,
+                                            cwd=d, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+                running.append(job)
+                used += job.np
+            for job in list(running):
+                if job.proc.poll() is None:
+                    continue
+                job.log.close()
+                running.remove(job)
+                st, why = ws.status(job.digest)
+                if st == "done":
+                    done_work += job.work * max(0.0, 1 - job.start_step / max(1, job.total_steps))
+                elif st != "failed":
+                    code = job.proc.returncode
+                    if code in (3, 130):
+                        st = "interrupted"
+                    else:  # the runner died before recording an outcome
+                        st = "failed"
+                        why = why or (f"point runner exited with status {code} "
+                                      f"(see {ws.point_dir(job.digest) / 'sweep.log'})")
+                outcome[job.digest] = (st, why)
+            partial = sum(j.work * max(0, _current_step(ws.point_dir(j.digest)) - j.start_step) / max(1, j.total_steps)
+                          for j in running)
+            left = sum(j.work for j in queue) + sum(j.work * (1 - _current_step(ws.point_dir(j.digest))
+                                                               / max(1, j.total_steps)) for j in running)
+            rate = (done_work + partial) / max(1e-9, time.monotonic() - t0)
+            n_done, n_failed = counts()
+            display.show(n_done, len(running), n_failed, len(queue), left / rate if rate > 0 else None)
+            if running:
+                time.sleep(poll_s)
+    except KeyboardInterrupt:
+        for job in running:
+            if job.proc.poll() is None:
+                job.proc.terminate()
+        deadline = time.monotonic() + 30
+        for job in running:
+            try:
+                job.proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                job.proc.kill()
+                job.proc.wait()
+            job.log.close()
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
+    n_done, n_failed = counts()
+    display.show(n_done, 0, n_failed, 0, 0.0, final=True)
+    return outcome
