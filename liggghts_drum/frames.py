@@ -294,9 +294,10 @@ class _Reader:
     def take_lines(self, n: int, size_hint: int) -> tuple[bytes, int, bool]:
         """The next ``n`` lines as one bytes block.
 
-        Returns ``(block, lines, at_eof)``: ``lines < n`` only at end of file, where
-        ``block`` is all that is left. One numpy scan over about the block's size finds
-        the n-th newline (cheaper than searching for the next ``ITEM:`` and counting).
+        Returns ``(block, lines, at_eof)``; ``lines < n`` only at end of file, where
+        ``block`` is all that is left. The newlines up to the size estimate are counted
+        in one vectorised pass; the few lines the estimate is off by are then walked
+        with ``bytes.find``/``rfind`` (cheaper than searching for the next ``ITEM:``).
         """
         if n <= 0:
             return b"", 0, False
@@ -304,21 +305,34 @@ class _Reader:
         while True:
             while len(self.buf) - self.pos < want and self._fill():
                 pass
-            avail = len(self.buf) - self.pos
-            view = np.frombuffer(self.buf, dtype=np.uint8, count=min(avail, want), offset=self.pos)
-            nl = np.flatnonzero(view == 10)
-            if len(nl) >= n:
-                end = self.pos + int(nl[n - 1]) + 1
-                block = self.buf[self.pos:end]
-                self.pos = end
-                return block, n, False
-            if want < avail:
-                want = avail  # the estimate was short: look at everything buffered
+            buf, pos = self.buf, self.pos
+            est = min(len(buf) - pos, want)
+            view = np.frombuffer(buf, dtype=np.uint8, count=est, offset=pos)
+            c = int(np.count_nonzero(view == 10))
+            if c >= n:
+                p = buf.rfind(b"\n", pos, pos + est)  # the c-th newline
+                for _ in range(c - n):
+                    p = buf.rfind(b"\n", pos, p)
+                self.pos = p + 1
+                return buf[pos:p + 1], n, False
+            missing = n - c
+            if missing <= 256:
+                start = pos + est
+                for _ in range(missing):
+                    p = buf.find(b"\n", start)
+                    if p < 0:
+                        break
+                    start = p + 1
+                else:
+                    self.pos = start
+                    return buf[pos:start], n, False
+            if len(buf) - pos > est:  # more is buffered: widen the estimate
+                want = est + max(4096, int(missing * est / max(c, 1) * 1.1))
                 continue
             if not self._fill(max(_CHUNK, want // 2)):
                 block = self.buf[self.pos:]
                 self.pos = len(self.buf)
-                return block, len(nl), True
+                return block, block.count(b"\n"), True
             want = int(want * 1.5) + 4096
 
     def at_item_or_eof(self) -> bool:
