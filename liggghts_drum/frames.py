@@ -524,7 +524,7 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
             raise DumpError(path, rd.line - 1, "'ITEM: ATOMS' names no columns")
         # ---------------- atom block
         data_line = rd.line
-        block, nl, at_eof = rd.take_lines(natoms, int(natoms * bytes_per_row * 1.05) + 4096)
+        block, nl, at_eof = rd.take_lines(natoms, int(natoms * bytes_per_row) + 1024)
         nrows = nl
         if at_eof and block and not block.endswith(b"\n"):
             tail = block[block.rfind(b"\n") + 1:]
