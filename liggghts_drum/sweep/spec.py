@@ -87,15 +87,20 @@ def format_value(v: Any) -> str:
     return str(v).replace("/", "_")
 
 
-def _flatten(table: dict, where: str) -> dict[str, tuple[Any, str]]:
-    """``{"a": {"b": v}}`` and ``{"a.b": v}`` both to ``{"a.b": (v, "where.a.b")}``."""
+def _flatten_raw(table: dict, where: str) -> dict[str, tuple[Any, str]]:
     out: dict[str, tuple[Any, str]] = {}
     for key, value in table.items():
         if isinstance(value, dict):
-            for sub, (v, w) in _flatten(value, f"{where}.{key}").items():
+            for sub, (v, w) in _flatten_raw(value, f"{where}.{key}").items():
                 out[f"{key}.{sub}"] = (v, w)
         else:
             out[key] = (value, f"{where}.{key}")
+    return out
+
+
+def _flatten(table: dict, where: str) -> dict[str, tuple[Any, str]]:
+    """``{"a": {"b": v}}`` and ``{"a.b": v}`` both to ``{"a.b": (v, "where.a.b")}``, keys checked."""
+    out = _flatten_raw(table, where)
     known = scene_keys()
     for key, (v, w) in out.items():
         if key not in known:
