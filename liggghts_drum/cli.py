@@ -89,6 +89,11 @@ def cmd_check(args) -> int:
     return command(args.results, values=args.values, paper=args.paper, show=args.show)
 
 
+def cmd_crosscheck(args) -> int:
+    from .crosscheck import command
+    return command(args.output, quick=args.quick, levels=args.level)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m liggghts_drum", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -146,6 +151,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--show", choices=["all", "run", "fail"], default="all",
                    help="rows to print: all (default), only the checked ones, only failures")
     r.set_defaults(func=cmd_check)
+
+    r = sub.add_parser("crosscheck", help="cross-validate LIGGGHTS, the numpy engine and closed forms")
+    r.add_argument("-o", "--output", default="crosscheck", help="folder for crosscheck.json and figures")
+    r.add_argument("--quick", action="store_true", help="the small CI set (a few minutes)")
+    r.add_argument("--level", type=int, action="append", choices=[1, 2, 3, 4], default=None,
+                   help="run only this level (repeatable; 4 = stability)")
+    r.set_defaults(func=cmd_crosscheck)
     return p
 
 

@@ -1,0 +1,5 @@
+"""Placeholder (being written)."""
+
+
+def records(out_dir, quick):
+    return []
