@@ -12,7 +12,8 @@ columns, ``%g`` numbers as LIGGGHTS writes them; a Nakagawa-profile bed) of at l
 * ``parse-all``: stream every frame, all columns;
 * ``parse-analysis``: stream every frame, only the columns the analysis reads;
 * ``parse-analysis-2proc``: the same with two parser processes (``workers=2``);
-* ``analyze``: :func:`liggghts_drum.analysis.analyze` (two passes over the file), no plots.
+* ``analyze``: :func:`liggghts_drum.analysis.analyze` (two passes over the file), no plots;
+* ``analyze-2proc``: the same with ``workers=2``.
 
 Rows/s is trajectory rows divided by wall time (for ``analyze`` the file is read twice).
 The dump is deleted afterwards unless ``--keep``.
@@ -96,9 +97,10 @@ def stage(name: str, path: str) -> dict:
         for fr in iter_frames(path, columns=req, optional=opt, workers=workers):
             rows += fr.natoms
             frames += 1
-    elif name == "analyze":
+    elif name.startswith("analyze"):
+        workers = 2 if name.endswith("2proc") else None
         with tempfile.TemporaryDirectory() as d:
-            s = analyze(path, d, rpm=RPM, drum_diameter_m=0.1, plots=False)
+            s = analyze(path, d, rpm=RPM, drum_diameter_m=0.1, plots=False, workers=workers)
         frames = s["n_frames_total"]
         rows = frames * N_PART
         extra = {"theta_deg": s["angle_of_repose_deg"],
@@ -134,7 +136,8 @@ def main(argv=None) -> int:
           f"on {os.cpu_count()} CPUs")
     results = []
     try:
-        for name in ("parse-all", "parse-analysis", "parse-analysis-2proc", "analyze"):
+        for name in ("parse-all", "parse-analysis", "parse-analysis-2proc", "analyze",
+                     "analyze-2proc"):
             out = subprocess.run([sys.executable, __file__, "--stage", name, "--path", str(path)],
                                  check=True, capture_output=True, text=True).stdout
             r = json.loads(out.strip().splitlines()[-1])
@@ -146,7 +149,7 @@ def main(argv=None) -> int:
                   + (f", workers {r['child_peak_rss_MB']:.0f} MB each" if r["child_peak_rss_MB"] else "")
                   + ")"
                   + (f"  (theta {r['theta_deg']:.2f} deg, r0 {r['r0_m'] * 1e3:.2f} mm, "
-                     f"Vm {r['vm_mps']:.3f} m/s)" if name == "analyze" else ""))
+                     f"Vm {r['vm_mps']:.3f} m/s)" if name.startswith("analyze") else ""))
     finally:
         if not a.keep:
             path.unlink(missing_ok=True)
