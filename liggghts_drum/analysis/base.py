@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
 from typing import Iterable
 
 import numpy as np
@@ -69,8 +70,11 @@ class Particles:
     def __len__(self) -> int:
         return len(self.x)
 
-    def subset(self, mask: np.ndarray) -> "Particles":
-        """The particles where ``mask`` is true."""
+    def subset(self, mask: np.ndarray, names: tuple[str, ...] | None = None):
+        """The particles where ``mask`` is true; with ``names``, a namespace holding only
+        those arrays (cheaper when an analysis needs a few)."""
+        if names is not None:
+            return types.SimpleNamespace(step=self.step, **{k: getattr(self, k)[mask] for k in names})
         kw = {f.name: getattr(self, f.name)[mask] for f in dataclasses.fields(self)
               if f.name != "step"}
         return Particles(step=self.step, **kw)

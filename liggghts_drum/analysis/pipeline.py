@@ -40,10 +40,15 @@ class _Snapshot(AnalysisBase):
     """Keeps the band particles of the last frame it sees (for the cross-section figure)."""
 
     def _single_frame(self, index, p, frame):
-        half = self.geometry.band_half_length(frame)
+        self._last = (p, self.geometry.band_half_length(frame), frame.step)
+
+    def _conclude(self):
+        if not hasattr(self, "_last"):
+            return
+        p, half, step = self._last
         if math.isfinite(half):
             p = p.subset(np.abs(p.z) <= half)
-        self.results.update(step=frame.step, x=p.x, y=p.y, radius=p.radius, band_half_m=half,
+        self.results.update(step=step, x=p.x, y=p.y, radius=p.radius, band_half_m=half,
                             speed=np.sqrt(p.vx ** 2 + p.vy ** 2 + p.vz ** 2))
 
 

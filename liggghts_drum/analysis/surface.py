@@ -42,7 +42,7 @@ def free_surface_angle(p: Particles, *, max_iter: int = 8,
     Parameters
     ----------
     p : Particles
-        Canonical-frame particles of the axial band.
+        Canonical-frame particles of the axial band (``x, y, z, radius, mass`` are used).
 
     Returns
     -------
@@ -50,7 +50,7 @@ def free_surface_angle(p: Particles, *, max_iter: int = 8,
         Angle of repose (rad) and the fitted surface's distance from the axis along
         A–B (NaN if the bed is too small to define a surface).
     """
-    if len(p) < 10:
+    if len(p.x) < 10:
         return math.nan, math.nan
     cx, cy = np.average(p.x, weights=p.mass), np.average(p.y, weights=p.mass)
     theta = math.atan2(cx, -cy)
@@ -95,7 +95,9 @@ class SurfaceAngle(AnalysisBase):
 
     def _single_frame(self, index, particles, frame):
         half = self.geometry.band_half_length(frame)
-        p = particles.subset(np.abs(particles.z) <= half) if math.isfinite(half) else particles
+        p = particles
+        if math.isfinite(half):
+            p = particles.subset(np.abs(particles.z) <= half, names=("x", "y", "z", "radius", "mass"))
         th, a = free_surface_angle(p)
         self._steps.append(frame.step)
         self._theta.append(math.degrees(th))
