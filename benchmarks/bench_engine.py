@@ -3,11 +3,15 @@
 Two cases: ``small.toml`` (300 spheres) and a dense periodic slice of a 100 mm drum with 2,000
 spheres of 3 mm (Table 2 contact model). Each bed is first settled (by LIGGGHTS, which is faster)
 with the drum at rest; both codes then start from that settled bed, at rest, with the drum
-turning and run the same number of steps. LIGGGHTS time is its own "Loop time" (setup excluded), numpy time is the stepping loop.
+turning and run the same number of steps. LIGGGHTS time is its own "Loop time" (setup excluded),
+numpy time is the stepping loop. Each code keeps its own neighbour skin: LIGGGHTS the scene's
+(d/2, as the decks run it), the numpy engine its ``Model.skin`` (d/10); the skin changes the work,
+not the forces. The machine is shared, so the two codes run interleaved, ``--repeats`` times each,
+and the ratio reported is the median of the per-repeat ratios.
 Also: peak traced memory of the numpy engine against N, and a profile of its time step.
 
-Run: ``.venv/bin/python benchmarks/bench_engine.py [--steps N] [--profile]``. Keep it small: the
-machine is shared.
+Run: ``.venv/bin/python benchmarks/bench_engine.py [--steps N] [--repeats R] [--profile]``. Keep it
+small: the machine is shared.
 """
 
 from __future__ import annotations
@@ -107,7 +111,7 @@ def liggghts(sim, scene, steps: int, work: Path, shear: float | None = None) -> 
     m = sim.model
     write_data(work / "bench.data", sim)
     (work / "in.bench").write_text(DECK.format(
-        skin=m.skin, kn=m.kn, kt=m.kt, gnpp=m.gamman_pp, gnpw=m.gamman_pw, gtpp=m.gammat_pp, gtpw=m.gammat_pw,
+        skin=d.skin_m, kn=m.kn, kt=m.kt, gnpp=m.gamman_pp, gnpw=m.gamman_pw, gtpp=m.gammat_pp, gtpw=m.gammat_pw,
         mu=m.mu_p, muw=m.mu_wall, dt=m.dt, g=-m.gravity[1], radius=m.drum_radius,
         shear=m.omega * m.primitive_factor if shear is None else shear, steps=steps))
     proc = subprocess.run(["stdbuf", "-o0", "liggghts", "-in", "in.bench", "-log", "log.bench"], cwd=work, capture_output=True,
@@ -140,11 +144,28 @@ def memory_vs_n(ns=(2000, 4000, 8000, 16000), steps: int = 50) -> list[tuple[int
     return out
 
 
+def fresh(sim):
+    """A copy of ``sim`` at its current state (each repeat starts from the same settled bed)."""
+    return Simulation(sim.model, sim.bodies, sim.state.copy())
+
+
+def profile(sim, steps: int) -> str:
+    prof = cProfile.Profile()
+    prof.enable()
+    sim.advance(steps)
+    prof.disable()
+    s = io.StringIO()
+    pstats.Stats(prof, stream=s).sort_stats("tottime").print_stats(14)
+    return s.getvalue()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=2000, help="timed steps per code and case")
+    ap.add_argument("--steps", type=int, default=2000, help="timed steps per code, case and repeat")
+    ap.add_argument("--repeats", type=int, default=5, help="interleaved LIGGGHTS/numpy repeats per case")
     ap.add_argument("--settle", type=int, default=20000, help="LIGGGHTS settling steps before timing")
     ap.add_argument("--profile", action="store_true", help="print a cProfile of the 2,000-sphere case")
+    ap.add_argument("--no-memory", action="store_true", help="skip the memory-against-N measurement")
     args = ap.parse_args()
     cases = [("small.toml", load(ROOT / "reference/third2010/scenes/small.toml")), ("slice 2000", slice_scene(2000))]
     print(f"{'case':<12} {'N':>6} {'steps':>6} {'numpy s':>9} {'LIGGGHTS s':>10} "
@@ -152,27 +173,27 @@ def main() -> None:
     for name, scene in cases:
         sim = settled(scene, args.settle)
         n = sim.bodies.n
-        work = Path(tempfile.mkdtemp(prefix="bench_engine_"))
-        try:
-            t_l = liggghts(sim, scene, args.steps, work)
-        finally:
-            shutil.rmtree(work, ignore_errors=True)
-        if args.profile and n >= 2000:
-            prof = cProfile.Profile()
-            prof.enable()
-            t_n = numpy_time(sim, args.steps)
-            prof.disable()
-            s = io.StringIO()
-            pstats.Stats(prof, stream=s).sort_stats("tottime").print_stats(14)
-            print(s.getvalue())
-        else:
-            t_n = numpy_time(sim, args.steps)
         ps = n * args.steps
-        print(f"{name:<12} {n:>6} {args.steps:>6} {t_n:>9.2f} {t_l:>10.2f} {ps / t_n / 1e6:>12.3f} "
-              f"{ps / t_l / 1e6:>14.3f} {t_l / t_n:>6.2f}")
-    print("\npeak traced memory while stepping (numpy engine):")
-    for n, b in memory_vs_n():
-        print(f"  N = {n:>5}: {b / 1024:.2f} KiB per particle")
+        ratios = []
+        for rep in range(args.repeats):
+            work = Path(tempfile.mkdtemp(prefix="bench_engine_"))
+            try:
+                t_l = liggghts(sim, scene, args.steps, work)
+            finally:
+                shutil.rmtree(work, ignore_errors=True)
+            t_n = numpy_time(fresh(sim), args.steps)
+            ratios.append(t_l / t_n)
+            print(f"{name:<12} {n:>6} {args.steps:>6} {t_n:>9.2f} {t_l:>10.2f} {ps / t_n / 1e6:>12.3f} "
+                  f"{ps / t_l / 1e6:>14.3f} {t_l / t_n:>6.3f}", flush=True)
+        print(f"{name:<12} median ratio {np.median(ratios):.3f} (min {min(ratios):.3f}, max {max(ratios):.3f}, "
+              f"{args.repeats} repeats); numpy skin {sim.model.skin:.3g} m, LIGGGHTS skin "
+              f"{derive(scene).skin_m:.3g} m", flush=True)
+        if args.profile and n >= 2000:
+            print(profile(fresh(sim), args.steps))
+    if not args.no_memory:
+        print("\npeak traced memory while stepping (numpy engine):")
+        for n, b in memory_vs_n():
+            print(f"  N = {n:>5}: {b / 1024:.2f} KiB per particle")
 
 
 if __name__ == "__main__":

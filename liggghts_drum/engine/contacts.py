@@ -6,6 +6,10 @@ whose displacement history lives as long as the contact. They differ where the p
 laws", for the list. Sign conventions: ``n`` points from the partner (sphere j or a wall) into
 sphere i, ``v_rel`` is the velocity of i's contact point relative to the partner's, the force
 returned acts on i.
+
+Vectors of K contacts are stored component-first, shape ``(3, K)``: each component is one
+contiguous row, so every operation is a contiguous pass and a per-contact scalar ``(K,)``
+broadcasts against it without reshaping.
 """
 
 from __future__ import annotations
@@ -16,16 +20,19 @@ LAWS = ("paper", "liggghts")
 
 
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise dot product of (K, 3) arrays."""
-    return np.einsum("ij,ij->i", a, b)
+    """Dot products of the columns of (3, K) arrays: ``(K,)``."""
+    return np.einsum("ij,ij->j", a, b)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (K, 3) arrays (faster than ``np.cross`` for small K)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    """Cross products of the columns of (3, K) arrays of equal shape (one contiguous row per component)."""
+    out = np.empty(a.shape)
+    np.multiply(a[1], b[2], out=out[0])
+    out[0] -= a[2] * b[1]
+    np.multiply(a[2], b[0], out=out[1])
+    out[1] -= a[0] * b[2]
+    np.multiply(a[0], b[1], out=out[2])
+    out[2] -= a[1] * b[0]
     return out
 
 
@@ -52,9 +59,9 @@ def contact_forces(law: str, delta: np.ndarray, n: np.ndarray, v_rel: np.ndarray
     ----------
     law : {'paper', 'liggghts'}
     delta : (K,) overlap, > 0
-    n : (K, 3) unit normal, partner → i
-    v_rel : (K, 3) contact-point velocity of i relative to the partner
-    xi : (K, 3) tangential displacement from the previous step (zero for a new contact)
+    n : (3, K) unit normal, partner → i
+    v_rel : (3, K) contact-point velocity of i relative to the partner
+    xi : (3, K) tangential displacement from the previous step (zero for a new contact); not modified
     kn, kt : pair stiffnesses
     mu, cn, ct : (K,) friction coefficient and normal/tangential dashpot coefficients
     dt : timestep (the history grows by ``v_t dt`` per call)
@@ -63,43 +70,51 @@ def contact_forces(law: str, delta: np.ndarray, n: np.ndarray, v_rel: np.ndarray
 
     Returns
     -------
-    force : (K, 3) total force on i
-    ft : (K, 3) its tangential part (for torques)
-    xi : (K, 3) updated tangential displacement
+    force : (3, K) total force on i
+    ft : (3, K) its tangential part (for torques)
+    xi : (3, K) updated tangential displacement
     """
     vn = dot(v_rel, n)
-    vt = v_rel - vn[:, None] * n
+    vt = v_rel - vn * n
     # vn < 0 while approaching: the dashpot pushes apart then.
-    fn = kn * delta - cn * vn
+    fn = kn * delta
+    fn -= cn * vn
     if limit_force:
-        fn = np.maximum(fn, 0.0)
+        np.maximum(fn, 0.0, out=fn)
     if law == "paper":
         # Carry the old displacement into the current tangent plane as a rotation (length kept),
         # then integrate delta_t = ∫ v_t dt.
-        proj = xi - dot(xi, n)[:, None] * n
+        proj = xi - dot(xi, n) * n
         old, new = np.sqrt(dot(xi, xi)), np.sqrt(dot(proj, proj))
-        xi = proj * (old / np.where(new > 0.0, new, 1.0))[:, None] + vt * dt
-        ft = -kt * xi - ct[:, None] * vt
+        xi = proj * (old / np.where(new > 0.0, new, 1.0)) + vt * dt
+        ctv = ct * vt
+        ft = -kt * xi - ctv
         # eq. (3): the whole spring-dashpot force is capped by mu times the elastic normal force.
         cap = mu * kn * delta
         ftm = np.sqrt(dot(ft, ft))
-        slip = ftm > cap
-        ratio = np.where(slip, cap / np.where(slip, ftm, 1.0), 1.0)
-        ft = ft * ratio[:, None]
-        # While sliding, the spring holds what the capped force and the dashpot leave over.
-        xi = np.where(slip[:, None], -(ft + ct[:, None] * vt) / kt, xi)
+        slip = np.flatnonzero(ftm > cap)
+        if len(slip):
+            # While sliding, the spring holds what the capped force and the dashpot leave over.
+            fs = ft[:, slip] * (cap[slip] / ftm[slip])
+            ft[:, slip] = fs
+            xi[:, slip] = -(fs + ctv[:, slip]) / kt
     elif law == "liggghts":
         # Integrate, then project onto the tangent plane (the length is not kept).
         xi = xi + vt * dt
-        xi = xi - dot(xi, n)[:, None] * n
+        xi -= dot(xi, n) * n
         fsm = kt * np.sqrt(dot(xi, xi))
         # Coulomb compares the spring part alone with mu |Fn| (Fn includes the normal dashpot);
         # while sliding the tangential dashpot is dropped.
         cap = mu * np.abs(fn)
-        slip = fsm > cap
-        ratio = np.where(slip, cap / np.where(slip, fsm, 1.0), 1.0)
-        ft = np.where(slip[:, None], -kt * xi * ratio[:, None], -kt * xi - ct[:, None] * vt)
-        xi = np.where(slip[:, None], -ft / kt, xi)
+        spring = -kt * xi
+        ft = spring - ct * vt
+        slip = np.flatnonzero(fsm > cap)
+        if len(slip):
+            fs = spring[:, slip] * (cap[slip] / fsm[slip])
+            ft[:, slip] = fs
+            xi[:, slip] = -fs / kt
     else:
         raise ValueError(f"unknown contact law {law!r}; allowed: {LAWS}")
-    return fn[:, None] * n + ft, ft, xi
+    force = fn * n
+    force += ft
+    return force, ft, xi

@@ -30,14 +30,14 @@ class Verlet:
 
     def step(self, sim) -> None:
         st, b, dt = sim.state, sim.bodies, sim.model.dt
-        st.v += (0.5 * dt / b.mass)[:, None] * st.force
+        st.v += sim.half_kick * st.force
         st.angmom += 0.5 * dt * st.torque
         st.x += dt * st.v
         if b.clump:
             st.q = _midpoint_rotate(st.q, st.angmom, b.inertia, dt)
         st.step += 1
         st.force, st.torque = sim.forces(st)
-        st.v += (0.5 * dt / b.mass)[:, None] * st.force
+        st.v += sim.half_kick * st.force
         st.angmom += 0.5 * dt * st.torque
 
     def history(self) -> dict:

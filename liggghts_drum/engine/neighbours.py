@@ -44,19 +44,24 @@ class NeighbourList:
             d[:, 2] -= self.period_z * np.round(d[:, 2] / self.period_z)
         return d
 
-    def separation(self, pos: np.ndarray) -> np.ndarray:
-        """``pos[i] - pos[j]`` of every candidate pair, through the image chosen at the build."""
-        d = np.take(pos, self.i, axis=0)
-        d -= np.take(pos, self.j, axis=0)
+    def separation(self, pos_t: np.ndarray) -> np.ndarray:
+        """``pos[i] - pos[j]`` of every candidate pair, component-first ``(3, K)``, from positions
+        given component-first ``(3, M)``, through the periodic image chosen at the build."""
+        d = np.take(pos_t, self.i, axis=1)
+        d -= np.take(pos_t, self.j, axis=1)
         if self.shift_z is not None:
-            d[:, 2] -= self.shift_z
+            d[2] -= self.shift_z
         return d
 
     def needs_rebuild(self, pos: np.ndarray) -> bool:
-        """Whether some sphere moved more than half the skin since the last build."""
+        """Whether some sphere moved more than half the skin since the last build.
+
+        Positions are folded into the periodic box only at builds, so the displacement is the
+        plain difference (no minimum image).
+        """
         if self.ref is None or len(self.ref) != len(pos):
             return True
-        d = self.minimum_image(pos - self.ref)
+        d = pos - self.ref
         return float(np.einsum("ij,ij->i", d, d).max(initial=0.0)) > (0.5 * self.skin) ** 2
 
     def build(self, pos: np.ndarray, radius: np.ndarray, *histories: np.ndarray) -> list[np.ndarray]:

@@ -15,6 +15,11 @@ from .neighbours import NeighbourList
 from .state import Bodies, Model, State
 
 
+def rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot product of (K, 3) arrays."""
+    return np.einsum("ij,ij->i", a, b)
+
+
 def scatter(idx: np.ndarray, values: np.ndarray, size: int) -> np.ndarray:
     """Sum rows of ``values`` (K, 3) into ``size`` bins by ``idx`` (vectorised ``np.add.at``)."""
     out = np.empty((size, 3))
@@ -44,15 +49,18 @@ class Simulation:
         body_ext = np.concatenate([b.sphere_body, np.full(nl_, -1)])
         self.nl = NeighbourList(m.skin, body_ext, m.period_z)
         self.sphere_m = b.mass[b.sphere_body]            # body mass seen by each sphere's contacts
-        self.pair_xi = np.zeros((0, 3))
+        self.pair_xi = np.zeros((3, 0))                  # (3, K), aligned with the pair list
         self._pair_coeffs()
         # Wall contacts: effective mass = body mass (the wall is infinitely heavy).
         self.wall_cn = damping(m.law, self.sphere_m, m.kn, m.eta_n, m.gamman_pw)
         self.wall_ct = damping(m.law, self.sphere_m, m.kt, m.eta_t, m.gammat_pw)
-        self.wall_xi = np.zeros((s, 3))                   # smooth cylinder, one contact per sphere
+        self.wall_reach2 = walls.primitive_reach2(b.sphere_radius, m.drum_radius)
+        self.wall_xi = np.zeros((3, s))                   # smooth cylinder, one contact per sphere
         self.mesh_fid = np.full((s, 3), -1, dtype=np.intp)  # faceted: up to 3 facets per sphere
         self.mesh_xi = np.zeros((s, 3, 3))
         self.gravity = np.asarray(m.gravity, dtype=float)
+        self.weight = b.mass[:, None] * self.gravity
+        self.half_kick = (0.5 * m.dt / b.mass)[:, None]    # velocity Verlet: dv = half_kick F
         self.integrator = integrators.make(m.integrator)
         self.check = False            # set for one force call to record the largest overlap
         self.max_overlap_ratio = 0.0
@@ -78,7 +86,7 @@ class Simulation:
         rel = np.einsum("nij,nj->ni", clumps.quat_to_matrix(st.q)[b.sphere_body], b.offsets)
         xs = st.x[b.sphere_body] + rel
         ws = w[b.sphere_body]
-        return xs, st.v[b.sphere_body] + cross(ws, rel), ws, rel
+        return xs, st.v[b.sphere_body] + cross(ws.T, rel.T).T, ws, rel
 
     def _wrap_z(self, x: np.ndarray) -> None:
         p = self.model.period_z
@@ -111,89 +119,115 @@ class Simulation:
         ct = np.where(lifter, damping(m.law, m_eff, m.kt, m.eta_t, m.gammat_pw),
                       damping(m.law, m_eff, m.kt, m.eta_t, m.gammat_pp))
         ri, rj = self.radius_ext[i], self.radius_ext[j]
-        # One row per pair, so the time step gathers all pair constants at once.
-        self.pair_c = np.column_stack([(ri + rj) ** 2, ri + rj, ri, rj, mu, cn, ct])
+        # One contiguous row per constant, so the time step gathers them all in one ``take``.
+        self.pair_c = np.vstack([(ri + rj) ** 2, ri + rj, ri, rj, mu, cn, ct])
 
     # --- forces -----------------------------------------------------------------------------
 
-    def _extended(self, st: State):
-        """Sphere kinematics with the lifters appended: positions (M, 3) and [v, omega] (M, 6)."""
-        xs, vs, ws, rel = self.spheres(st)
+    def _positions(self, xs: np.ndarray, step: int) -> np.ndarray:
+        """Sphere centres with the lifters appended, (M, 3)."""
         if not self.n_lifters:
-            return xs, vs, ws, rel, xs, np.hstack([vs, ws])
-        xl, vl = self.lifters(st.step)
-        wl = np.zeros((self.n_lifters, 3))
-        wl[:, 2] = self.model.drum_omega(st.step)
-        return xs, vs, ws, rel, np.concatenate([xs, xl]), np.hstack([np.concatenate([vs, vl]),
-                                                                      np.concatenate([ws, wl])])
+            return xs
+        return np.concatenate([xs, self.lifters(step)[0]])
+
+    def _kinematics(self, vs: np.ndarray, ws: np.ndarray, step: int) -> np.ndarray:
+        """Velocity and angular velocity of every sphere and lifter, component-first (6, M)."""
+        s = self.n_spheres
+        kin = np.empty((6, s + self.n_lifters))
+        kin[:3, :s] = vs.T
+        kin[3:, :s] = ws.T
+        if self.n_lifters:
+            kin[:3, s:] = self.lifters(step)[1].T
+            kin[3:5, s:] = 0.0
+            kin[5, s:] = self.model.drum_omega(step)
+        return kin
 
     def forces(self, st: State, update_history: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        """Force and torque on every body at ``st`` (contacts, walls, gravity)."""
+        """Force and torque on every body at ``st`` (contacts, walls, gravity).
+
+        All contacts of the step (sphere–sphere, sphere–lifter, sphere–drum) go through one call of
+        the contact law and one scatter; vectors are component-first ``(3, K)``.
+        """
         m, b = self.model, self.bodies
         s, ntot = self.n_spheres, self.n_spheres + self.n_lifters
-        xs, vs, ws, rel, pos, kin = self._extended(st)
-        wd = m.drum_omega(st.step)
+        xs, vs, ws, rel = self.spheres(st)
+        pos = self._positions(xs, st.step)
         if self.nl.needs_rebuild(pos):
             if m.period_z:
                 # Centres are folded back into the slice only here, so that each pair keeps the
                 # periodic image chosen at the build until the next one.
                 self.wrap(st)
-                xs, vs, ws, rel, pos, kin = self._extended(st)
-            (self.pair_xi,) = self.nl.build(pos, self.radius_ext, self.pair_xi)
+                xs, vs, ws, rel = self.spheres(st)
+                pos = self._positions(xs, st.step)
+            (xi,) = self.nl.build(pos, self.radius_ext, self.pair_xi.T)
+            self.pair_xi = np.ascontiguousarray(xi.T)
             self._pair_coeffs()
         self.max_overlap_ratio = 0.0
+        kin = self._kinematics(vs, ws, st.step)
 
-        # sphere-sphere and sphere-lifter
-        d = self.nl.separation(pos)
+        # sphere-sphere and sphere-lifter: the touching subset of the candidates
+        pos_t = np.ascontiguousarray(pos.T)
+        d = self.nl.separation(pos_t)
         r2 = dot(d, d)
-        a = np.flatnonzero(r2 < self.pair_c[:, 0])
-        new_xi = np.zeros_like(self.pair_xi)
-        if len(a):
-            ia, ja = self.nl.i[a], self.nl.j[a]
-            c = self.pair_c[a]                         # rsum², rsum, R_i, R_j, mu, cn, ct
-            r = np.sqrt(r2[a])
-            n = d[a] / r[:, None]
-            delta = c[:, 1] - r
-            cri = c[:, 2] - 0.5 * delta                # contact point: middle of the overlap
-            crj = c[:, 3] - 0.5 * delta
-            ki, kj = kin[ia], kin[ja]
-            vrel = ki[:, :3] - kj[:, :3] + cross(n, cri[:, None] * ki[:, 3:] + crj[:, None] * kj[:, 3:])
-            f, ft, xi = contact_forces(m.law, delta, n, vrel, self.pair_xi[a], m.kn, m.kt,
-                                       c[:, 4], c[:, 5], c[:, 6], m.dt, m.limit_force)
-            new_xi[a] = xi
-            tq = cross(ft, n)                          # torque arm -cr n on both spheres
-            acc = scatter(np.concatenate([ia, ja, ia + ntot, ja + ntot]),
-                          np.concatenate([f, -f, cri[:, None] * tq, crj[:, None] * tq]), 2 * ntot)
-            fs, ts = acc[:s], acc[ntot:ntot + s]
-            if self.check:
-                self.max_overlap_ratio = float((delta / (2.0 * np.minimum(c[:, 2], c[:, 3]))).max())
-        else:
-            fs, ts = np.zeros((s, 3)), np.zeros((s, 3))
-        if update_history:
-            self.pair_xi = new_xi
+        a = np.flatnonzero(r2 < self.pair_c[0])
+        kp = len(a)
+        ia, ja = self.nl.i[a], self.nl.j[a]
+        c = np.take(self.pair_c, a, axis=1)            # rsum², rsum, R_i, R_j, mu, cn, ct
+        r = np.sqrt(r2[a])
+        n = np.take(d, a, axis=1)
+        n /= r
+        delta = c[1] - r
+        half = 0.5 * delta
+        cri = c[2] - half                              # contact point: middle of the overlap
+        crj = c[3] - half
+        ki, kj = np.take(kin, ia, axis=1), np.take(kin, ja, axis=1)
+        arm = ki[3:] * cri
+        arm += kj[3:] * crj
+        vrel = ki[:3] - kj[:3]
+        vrel += cross(n, arm)
+        xi_old = np.take(self.pair_xi, a, axis=1)
+        mu, cn, ct = c[4], c[5], c[6]
+        if self.check and kp:
+            self.max_overlap_ratio = float((delta / (2.0 * np.minimum(c[2], c[3]))).max())
 
-        # drum wall
-        radius = b.sphere_radius
-        if m.wall == "primitive":
-            idx, delta, n, rho = walls.cylinder_primitive(xs, radius, m.drum_radius)
-            if m.law == "liggghts":
-                # LIGGGHTS' primitive wall velocity is V ẑ × (particle centre); the deck compensates
-                # with V = omega R / (R - a_nominal), exact only for the nominal size.
-                pw, w_wall = xs[idx], wd * m.primitive_factor
-            else:
-                pw, w_wall = xs[idx] - (radius[idx] - delta)[:, None] * n, wd
-            self._wall_contacts(idx, delta, n, pw, w_wall, vs, ws, fs, ts, self.wall_xi[idx],
-                                update_history, slot=None)
-        elif m.wall == "mesh":
-            idx, cols, fid, delta, n, pw = walls.cylinder_mesh(xs, radius, m.vertex_radius, m.facets,
-                                                               m.drum_angle(st.step))
-            match = self.mesh_fid[idx] == fid[:, None]
-            old = np.einsum("kc,kcj->kj", match.astype(float), self.mesh_xi[idx])
-            self._wall_contacts(idx, delta, n, pw, wd, vs, ws, fs, ts, old, update_history,
-                                slot=(cols, fid))
+        # drum wall: appended to the same arrays
+        wall = self._wall_contacts(xs, pos_t[:, :s], kin, st.step)
+        if wall is not None:
+            iw, dw, nw, vw, xw, muw, cnw, ctw, crw, store = wall
+            delta, n, vrel, xi_old = (np.concatenate([delta, dw]), np.concatenate([n, nw], axis=1),
+                                      np.concatenate([vrel, vw], axis=1), np.concatenate([xi_old, xw], axis=1))
+            mu, cn, ct = np.concatenate([mu, muw]), np.concatenate([cn, cnw]), np.concatenate([ct, ctw])
+        else:
+            iw, crw = a[:0], delta[:0]
+        f, ft, xi = contact_forces(m.law, delta, n, vrel, xi_old, m.kn, m.kt, mu, cn, ct, m.dt,
+                                   m.limit_force)
+        tq = cross(ft, n)                              # torque arm -cr n on both spheres
+        # One scatter: forces into bins [0, ntot), torques into [ntot, 2 ntot); per bin the pair
+        # contributions come first (i side, then j side), then the wall's.
+        kw = len(iw)
+        k1 = 2 * kp + kw
+        idx = np.concatenate([ia, ja, iw, ia + ntot, ja + ntot, iw + ntot])
+        w = np.empty((3, 2 * k1))
+        w[:, :kp] = f[:, :kp]
+        np.negative(f[:, :kp], out=w[:, kp:2 * kp])
+        w[:, 2 * kp:k1] = f[:, kp:]
+        np.multiply(tq[:, :kp], cri, out=w[:, k1:k1 + kp])
+        np.multiply(tq[:, :kp], crj, out=w[:, k1 + kp:k1 + 2 * kp])
+        np.multiply(tq[:, kp:], crw, out=w[:, k1 + 2 * kp:])
+        fs, ts = np.empty((s, 3)), np.empty((s, 3))
+        for k in range(3):                             # three components, not contacts
+            acc = np.bincount(idx, weights=w[k], minlength=2 * ntot)
+            fs[:, k], ts[:, k] = acc[:s], acc[ntot:ntot + s]
+        if update_history:
+            self.pair_xi = np.zeros_like(self.pair_xi)
+            self.pair_xi[:, a] = xi[:, :kp]
+            if wall is not None:
+                store(xi[:, kp:])
+
         if m.end_caps == "flat":
+            radius = b.sphere_radius
             idx, delta, n = walls.end_caps(xs, radius, 0.5 * m.length)
-            vn = dot(vs[idx], n)
+            vn = np.einsum("ij,ij->i", vs[idx], n)
             fn = m.kn * delta - self.wall_cn[idx] * vn
             if m.limit_force:
                 fn = np.maximum(fn, 0.0)
@@ -202,10 +236,10 @@ class Simulation:
 
         if b.clump:
             force = scatter(b.sphere_body, fs, b.n)
-            torque = scatter(b.sphere_body, ts + cross(rel, fs), b.n)
+            torque = scatter(b.sphere_body, ts + cross(rel.T, fs.T).T, b.n)
         else:
             force, torque = fs, ts
-        force += b.mass[:, None] * self.gravity
+        force += self.weight
         return force, torque
 
     def _note_overlap(self, idx, delta):
@@ -213,29 +247,52 @@ class Simulation:
             self.max_overlap_ratio = max(self.max_overlap_ratio,
                                          float((delta / (2.0 * self.bodies.sphere_radius[idx])).max()))
 
-    def _wall_contacts(self, idx, delta, n, pw, wd, vs, ws, fs, ts, xi_old, update_history, slot):
-        """Forces of cylinder contacts (wall point ``pw`` moving at ``wd ẑ × pw``)."""
+    def _wall_contacts(self, xs, pos_t, kin, step):
+        """Touching drum-wall contacts, component-first, or None without a drum wall.
+
+        Returns ``idx, delta, n, v_rel, xi_old, mu, cn, ct, cr, store`` (``store(xi)`` keeps the
+        updated history); the wall point ``pw`` moves at ``w ẑ × pw``.
+        """
         m, s = self.model, self.n_spheres
-        vw = np.column_stack([-wd * pw[:, 1], wd * pw[:, 0], np.zeros(len(pw))])
-        cr = self.bodies.sphere_radius[idx] - 0.5 * delta
-        vrel = vs[idx] - vw + cross(n, cr[:, None] * ws[idx])
-        f, ft, xi = contact_forces(m.law, delta, n, vrel, xi_old, m.kn, m.kt,
-                                   np.full(len(idx), m.mu_wall), self.wall_cn[idx], self.wall_ct[idx],
-                                   m.dt, m.limit_force)
-        fs += scatter(idx, f, s)
-        ts += scatter(idx, cr[:, None] * -cross(n, ft), s)
-        self._note_overlap(idx, delta)
-        if not update_history:
-            return
-        if slot is None:
-            self.wall_xi = np.zeros((s, 3))
-            self.wall_xi[idx] = xi
+        radius = self.bodies.sphere_radius
+        wd = m.drum_omega(step)
+        if m.wall == "primitive":
+            idx, delta, n, _ = walls.cylinder_primitive(pos_t, radius, m.drum_radius, self.wall_reach2)
+            pw = np.take(pos_t, idx, axis=1)
+            if m.law == "liggghts":
+                # LIGGGHTS' primitive wall velocity is V ẑ × (particle centre); the deck compensates
+                # with V = omega R / (R - a_nominal), exact only for the nominal size.
+                wd = wd * m.primitive_factor
+            else:
+                pw -= (radius[idx] - delta) * n
+            xi_old = np.take(self.wall_xi, idx, axis=1)
+
+            def store(xi):
+                self.wall_xi = np.zeros((3, s))
+                self.wall_xi[:, idx] = xi
+        elif m.wall == "mesh":
+            idx, cols, fid, delta, n, pw = walls.cylinder_mesh(xs, radius, m.vertex_radius, m.facets,
+                                                               m.drum_angle(step))
+            n, pw = np.ascontiguousarray(n.T), pw.T
+            match = self.mesh_fid[idx] == fid[:, None]
+            xi_old = np.einsum("kc,kcj->jk", match.astype(float), self.mesh_xi[idx])
+
+            def store(xi):
+                self.mesh_fid = np.full((s, 3), -1, dtype=np.intp)
+                self.mesh_xi = np.zeros((s, 3, 3))
+                self.mesh_fid[idx, cols] = fid
+                self.mesh_xi[idx, cols] = xi.T
         else:
-            cols, fid = slot
-            self.mesh_fid = np.full((s, 3), -1, dtype=np.intp)
-            self.mesh_xi = np.zeros((s, 3, 3))
-            self.mesh_fid[idx, cols] = fid
-            self.mesh_xi[idx, cols] = xi
+            return None
+        self._note_overlap(idx, delta)
+        cr = radius[idx] - 0.5 * delta
+        kw = np.take(kin, idx, axis=1)
+        vrel = kw[:3].copy()
+        vrel[0] -= -wd * pw[1]
+        vrel[1] -= wd * pw[0]
+        vrel += cross(n, kw[3:] * cr)
+        return (idx, delta, n, vrel, xi_old, np.full(len(idx), m.mu_wall), self.wall_cn[idx],
+                self.wall_ct[idx], cr, store)
 
     # --- stepping and diagnostics ---------------------------------------------------------
 
@@ -247,8 +304,8 @@ class Simulation:
     def kinetic_energy(self) -> float:
         """Translational plus rotational kinetic energy."""
         st = self.state
-        return float(0.5 * (self.bodies.mass * dot(st.v, st.v)).sum()
-                     + 0.5 * dot(self.omega(), st.angmom).sum())
+        return float(0.5 * (self.bodies.mass * rowdot(st.v, st.v)).sum()
+                     + 0.5 * rowdot(self.omega(), st.angmom).sum())
 
     def potential_energy(self) -> float:
         """Gravitational energy ``-m g·x`` plus the normal springs' ``kn δ² / 2`` (no tangential springs)."""
@@ -260,11 +317,11 @@ class Simulation:
             nl = NeighbourList(0.0, self.nl.body, m.period_z)
             nl.build(pos, self.radius_ext)
             d = nl.minimum_image(pos[nl.i] - pos[nl.j])
-            delta = np.maximum(self.radius_ext[nl.i] + self.radius_ext[nl.j] - np.sqrt(dot(d, d)), 0.0)
+            delta = np.maximum(self.radius_ext[nl.i] + self.radius_ext[nl.j] - np.sqrt(rowdot(d, d)), 0.0)
             e += 0.5 * m.kn * float((delta ** 2).sum())
         r = b.sphere_radius
         if m.wall == "primitive":
-            e += 0.5 * m.kn * float((walls.cylinder_primitive(xs, r, m.drum_radius)[1] ** 2).sum())
+            e += 0.5 * m.kn * float((walls.cylinder_primitive(xs.T, r, m.drum_radius)[1] ** 2).sum())
         elif m.wall == "mesh":
             e += 0.5 * m.kn * float((walls.cylinder_mesh(xs, r, m.vertex_radius, m.facets,
                                                          m.drum_angle(self.state.step))[4] ** 2).sum())
@@ -278,8 +335,8 @@ class Simulation:
         """Every array needed to continue bit for bit (state, histories, neighbour list)."""
         st = self.state
         out = {"step": np.array(st.step), "x": st.x, "v": st.v, "angmom": st.angmom,
-               "force": st.force, "torque": st.torque, "pair_xi": self.pair_xi,
-               "wall_xi": self.wall_xi, "mesh_fid": self.mesh_fid, "mesh_xi": self.mesh_xi,
+               "force": st.force, "torque": st.torque, "pair_xi": self.pair_xi.T,
+               "wall_xi": self.wall_xi.T, "mesh_fid": self.mesh_fid, "mesh_xi": self.mesh_xi,
                **self.nl.state(), **self.integrator.history()}
         if st.q is not None:
             out["q"] = st.q
@@ -295,6 +352,8 @@ class Simulation:
             st.q = np.array(data["q"])
         self.nl.load_state(data)
         self._pair_coeffs()
-        self.pair_xi, self.wall_xi = np.array(data["pair_xi"]), np.array(data["wall_xi"])
+        # Files keep one row per pair / sphere, (K, 3); in memory the history is component-first.
+        self.pair_xi = np.ascontiguousarray(np.asarray(data["pair_xi"]).T)
+        self.wall_xi = np.ascontiguousarray(np.asarray(data["wall_xi"]).T)
         self.mesh_fid, self.mesh_xi = np.array(data["mesh_fid"]), np.array(data["mesh_xi"])
         self.integrator.load_history(data)

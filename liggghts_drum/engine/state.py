@@ -19,6 +19,14 @@ from ..scene import Derived, Scene
 from . import clumps
 
 
+#: The numpy engine's neighbour skin, as a fraction of the particle diameter (or the scene's skin if
+#: smaller). A KD-tree rebuild costs a few steps, while every candidate pair costs work in every
+#: step: d/10 keeps ~1.9 candidates per contact in a dense bed (3.6 at LIGGGHTS' d/2). The skin
+#: changes which pairs are examined, not the forces (beyond the round-off of folding the positions
+#: into a periodic box, which happens at rebuilds).
+SKIN_FRACTION = 0.1
+
+
 @dataclass(frozen=True)
 class Model:
     """Constants of one simulation (SI).
@@ -85,7 +93,8 @@ def model_from_scene(scene: Scene, d: Derived) -> Model:
         gravity=(0.0, -scene.run.gravity_mps2, 0.0),
         law=scene.engine.contact_law, integrator=scene.engine.integrator,
         wall=dr.wall, drum_radius=0.5 * dr.diameter_m, facets=dr.facets, end_caps=dr.end_caps,
-        length=dr.length_m, omega=d.omega_radps, settle_steps=d.settle_steps, skin=d.skin_m,
+        length=dr.length_m, omega=d.omega_radps, settle_steps=d.settle_steps,
+        skin=min(d.skin_m, SKIN_FRACTION * d.d_p_m),
         lifter_radius=0.5 * d.lifter_diameter_m if scene.lifters.enabled else 0.0,
         primitive_factor=0.5 * dr.diameter_m / (0.5 * dr.diameter_m - 0.5 * d.d_p_m),
     )

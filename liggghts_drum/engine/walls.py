@@ -12,22 +12,38 @@ import math
 import numpy as np
 
 
-def cylinder_primitive(pos: np.ndarray, radius: np.ndarray, r_drum: float):
+def primitive_reach2(radius: np.ndarray, r_drum: float) -> np.ndarray:
+    """Squared radial distance beyond which a sphere may touch the smooth cylinder (pre-filter)."""
+    # The margin is far above the round-off of x² + y², so no touching sphere is filtered out.
+    reach = np.maximum(r_drum - radius, 0.0) * (1.0 - 1e-9)
+    return reach * reach
+
+
+def cylinder_primitive(pos_t: np.ndarray, radius: np.ndarray, r_drum: float, reach2: np.ndarray | None = None):
     """Contacts with the smooth cylinder ``x^2 + y^2 = R^2`` (particles inside).
+
+    ``pos_t`` are the sphere centres component-first, (3, N); ``reach2`` is
+    :func:`primitive_reach2` (computed here if not given).
 
     Returns
     -------
-    idx : (K,) sphere indices; delta : (K,) overlaps; n : (K, 3) inward normals;
+    idx : (K,) sphere indices; delta : (K,) overlaps; n : (3, K) inward normals, component-first;
     rho : (K,) radial distance of the sphere centres (for the wall velocity)
     """
-    rho = np.hypot(pos[:, 0], pos[:, 1])
-    delta = rho + radius - r_drum
-    idx = np.flatnonzero(delta > 0.0)
-    rho_c = rho[idx]
-    n = np.zeros((len(idx), 3))
-    n[:, 0] = -pos[idx, 0] / rho_c
-    n[:, 1] = -pos[idx, 1] / rho_c
-    return idx, delta[idx], n, rho_c
+    x, y = pos_t[0], pos_t[1]
+    if reach2 is None:
+        reach2 = primitive_reach2(radius, r_drum)
+    # A cheap squared test first, the exact distance on the few spheres left.
+    near = np.flatnonzero(x * x + y * y >= reach2)
+    xn, yn = x[near], y[near]
+    rho = np.hypot(xn, yn)
+    delta = rho + radius[near] - r_drum
+    hit = np.flatnonzero(delta > 0.0)
+    idx, rho_c = near[hit], rho[hit]
+    n = np.zeros((3, len(idx)))
+    n[0] = -xn[hit] / rho_c
+    n[1] = -yn[hit] / rho_c
+    return idx, delta[hit], n, rho_c
 
 
 def polygon(vertex_radius: float, facets: int) -> tuple[float, float]:

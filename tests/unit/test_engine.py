@@ -227,35 +227,35 @@ def test_energy_conserved_without_damping_or_friction(integrator, tol):
 # --- building blocks -----------------------------------------------------------------------------
 
 def test_history_is_rotated_by_paper_law_and_projected_by_liggghts():
-    n = np.array([[0.0, 0.0, 1.0]])
+    n = np.array([[0.0, 0.0, 1.0]]).T                # one contact, component-first (3, K)
     tilt = 0.3
-    xi = np.array([[math.cos(tilt) * 1e-5, 0.0, math.sin(tilt) * 1e-5]])   # from a tilted old plane
-    zero = np.zeros((1, 3))
+    xi = np.array([[math.cos(tilt) * 1e-5, 0.0, math.sin(tilt) * 1e-5]]).T   # from a tilted old plane
+    zero = np.zeros((3, 1))
     args = dict(delta=np.array([1e-4]), n=n, v_rel=zero, xi=xi, kn=KN, kt=KT, mu=np.array([1.0]),
                 cn=np.zeros(1), ct=np.zeros(1), dt=1e-5)
     _, _, xp = contacts.contact_forces("paper", **args)
     _, _, xl = contacts.contact_forces("liggghts", **args)
     assert np.linalg.norm(xp) == pytest.approx(1e-5)
     assert np.linalg.norm(xl) == pytest.approx(1e-5 * math.cos(tilt))
-    assert abs(xp[0, 2]) < 1e-20 and abs(xl[0, 2]) < 1e-20
+    assert abs(xp[2, 0]) < 1e-20 and abs(xl[2, 0]) < 1e-20
 
 
 def test_coulomb_cap_differs_between_laws():
     """Paper: |Ft| <= mu kn δ for spring + dashpot. LIGGGHTS: only the spring is compared, with mu |Fn|."""
-    n = np.array([[0.0, 0.0, 1.0]])
+    n = np.array([[0.0, 0.0, 1.0]]).T
     delta, mu, cn, ct = 1e-4, 0.5, 0.01, 0.05
-    vrel = np.array([[-0.2, 0.0, -0.1]])             # approaching: the normal dashpot adds to Fn
-    xi = np.array([[-0.9e-4, 0.0, 0.0]])             # spring alone (0.045 N) below the cap (0.05 N)
+    vrel = np.array([[-0.2, 0.0, -0.1]]).T           # approaching: the normal dashpot adds to Fn
+    xi = np.array([[-0.9e-4, 0.0, 0.0]]).T           # spring alone (0.045 N) below the cap (0.05 N)
     args = dict(delta=np.array([delta]), n=n, v_rel=vrel, xi=xi, kn=KN, kt=KT, mu=np.array([mu]),
                 cn=np.array([cn]), ct=np.array([ct]), dt=0.0)
     fp, ftp, _ = contacts.contact_forces("paper", **args)
     fl, ftl, _ = contacts.contact_forces("liggghts", **args)
     assert np.linalg.norm(ftp) == pytest.approx(mu * KN * delta)
     fn_l = KN * delta + cn * 0.1
-    assert fl[0, 2] == pytest.approx(fn_l)
+    assert fl[2, 0] == pytest.approx(fn_l)
     # LIGGGHTS: spring 0.045 < mu |Fn| = 0.0505, so the dashpot is added on top, past the cap.
     assert np.linalg.norm(ftl) == pytest.approx(KT * 0.9e-4 + ct * 0.2)
-    assert np.linalg.norm(ftl) > mu * abs(fl[0, 2])
+    assert np.linalg.norm(ftl) > mu * abs(fl[2, 0])
 
 
 def test_neighbour_list_keeps_history_and_sees_periodic_images():
