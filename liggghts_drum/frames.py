@@ -38,8 +38,7 @@ import math
 import os
 import re
 import warnings
-from pathlib import Path
-from typing import IO, Iterable, Iterator, Mapping, Sequence
+from typing import Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 import pandas as pd

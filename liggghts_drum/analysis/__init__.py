@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 
-from ..errors import InputError
 from .base import AnalysisBase, DrumGeometry, Particles, Results, block_mean_error
 from .fits import fit_nakagawa, nakagawa
 from .pipeline import PROFILE_COLUMNS, analyze

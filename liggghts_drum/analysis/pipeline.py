@@ -16,7 +16,6 @@ import csv
 import itertools
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np

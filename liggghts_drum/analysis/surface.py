@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from .. import physics
-from .base import AnalysisBase, DrumGeometry, Particles, surface_axes
+from .base import AnalysisBase, Particles, surface_axes
 
 __all__ = ["SurfaceAngle", "free_surface_angle", "surface_radius_from_counts",
            "fill_level_from_surface"]
