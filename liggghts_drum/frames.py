@@ -275,7 +275,8 @@ class _Reader:
         return got > 0
 
     def readline(self) -> bytes | None:
-        """Next line without its newline; None at EOF. A partial last line is returned."""
+        """Next header line without its newline; None at EOF or for a last line that has
+        no newline (a header line is always followed by more: that is a cut file)."""
         while True:
             end = self.buf.find(b"\n", self.pos)
             if end >= 0:
@@ -284,10 +285,7 @@ class _Reader:
                 self.line += 1
                 return out
             if not self._fill():
-                if self.pos < len(self.buf):
-                    out = self.buf[self.pos:]
-                    self.pos = len(self.buf)
-                    return out
+                self.pos = len(self.buf)
                 return None
 
     def take_lines(self, n: int, size_hint: int) -> tuple[bytes, int, bool]:

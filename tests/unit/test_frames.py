@@ -80,7 +80,8 @@ def test_glob_natural_order_and_gz(tmp_path):
 def test_truncated_last_frame_is_dropped_with_warning(tmp_path):
     p = tmp_path / "d.txt"
     text = frames_file(p, 3, 50)
-    for cut in (len(text) - 37, len(text) - 50 * 30, text.rfind(b"ITEM: BOX")):
+    box = text.rfind(b"ITEM: BOX")
+    for cut in (len(text) - 37, len(text) - 50 * 30, box, box + 32, text.rfind(b"ITEM: ATOMS") + 20):
         q = tmp_path / f"t{cut}.txt"
         q.write_bytes(text[:cut])
         with pytest.warns(UserWarning, match="truncated last frame"):
