@@ -21,7 +21,7 @@ from .steady import detect_steady, mser_cut
 from .surface import free_surface_angle, surface_radius_from_counts
 from .wall import REGIME_RULE, classify_regime, mellmann_mu_w_crit
 
-__all__ = ["AnalysisBase", "DrumGeometry", "Particles", "Results", "PROFILE_COLUMNS",
+__all__ = ["join_signed_values", "AnalysisBase", "DrumGeometry", "Particles", "Results", "PROFILE_COLUMNS",
            "REGIME_RULE", "add_analyze_arguments", "analyze", "block_mean_error",
            "classify_regime", "cli_analyze", "detect_steady", "fit_nakagawa",
            "free_surface_angle", "mellmann_mu_w_crit", "mser_cut", "nakagawa",
@@ -37,6 +37,28 @@ def _band(text: str):
         raise argparse.ArgumentTypeError(f"{text!r}: a length in metres or 'all'") from None
 
 
+_SIGNED_OPTIONS = ("--gravity", "--axis")
+
+
+def join_signed_values(argv: list[str]) -> list[str]:
+    """Rewrite ``--gravity -y`` as ``--gravity=-y`` (argparse would read ``-y`` as an option).
+
+    Call on ``sys.argv[1:]`` before ``parse_args`` so that the form in the docs works.
+    """
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a in _SIGNED_OPTIONS and i + 1 < len(argv) and argv[i + 1][:1] == "-" \
+                and argv[i + 1].lstrip("+-").lower() in ("x", "y", "z"):
+            out.append(f"{a}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
+
+
 def add_analyze_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the ``analyze`` sub-command's arguments to ``parser``."""
     parser.add_argument("dumps", nargs="+", metavar="DUMP",
@@ -49,7 +71,9 @@ def add_analyze_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentP
                         help="central axial band in m (default 0.100; 'all' = whole length; "
                              "a periodic axis always uses its whole length)")
     parser.add_argument("--axis", default="z", choices=["x", "y", "z"], help="drum axis (default z)")
-    parser.add_argument("--gravity", default="-y", help="gravity direction (default -y)")
+    parser.add_argument("--gravity", default="-y",
+                        help="gravity direction (default -y; write --gravity=-y, or call "
+                             "join_signed_values on argv first)")
     parser.add_argument("--particle-diameter-m", type=float, default=None,
                         help="only for dumps without a radius column")
     parser.add_argument("--blocks", type=int, default=10,

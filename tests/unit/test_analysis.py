@@ -11,7 +11,8 @@ import pytest
 from liggghts_drum import physics
 from liggghts_drum.analysis import (add_analyze_arguments, analyze, block_mean_error,
                                     classify_regime, cli_analyze, detect_steady,
-                                    fit_nakagawa, mellmann_mu_w_crit, nakagawa)
+                                    fit_nakagawa, join_signed_values, mellmann_mu_w_crit,
+                                    nakagawa)
 from liggghts_drum.analysis.base import surface_axes
 from liggghts_drum.analysis.synthetic import (nakagawa_fields, rigid_fields, segment_bed,
                                               write_bed_dump)
@@ -277,6 +278,8 @@ def test_cli_arguments_drive_analyze(tmp_path):
     args = p.parse_args([str(TINY), "-o", str(tmp_path / "c"), "--rpm", "30",
                          "--drum-diameter-m", "0.05", "--band-m", "all", "--allow-unsteady",
                          "--no-plots"])
+    assert p.parse_args(join_signed_values(["d", "-o", "o", "--rpm", "1", "--drum-diameter-m", "1",
+                                            "--gravity", "-z", "--axis", "x"])).gravity == "-z"
     s = cli_analyze(args)
     assert args.band_m is None and s["averaged"] and (tmp_path / "c" / "profile.csv").exists()
     assert not (tmp_path / "c" / "fig3_tvp.png").exists()
