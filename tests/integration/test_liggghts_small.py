@@ -8,6 +8,7 @@ import pytest
 from liggghts_drum.deck.render import DUMP_COLUMNS
 from liggghts_drum.liggghts.runner import run_liggghts
 from liggghts_drum.scene import derive, from_dict, load
+from liggghts_drum.workflow import run_scene
 
 pytestmark = pytest.mark.liggghts
 
@@ -26,7 +27,7 @@ def small_run(tmp_path_factory, request):
     root = request.config.rootpath
     scene = load(root / "reference" / "third2010" / "scenes" / "small.toml")
     out = tmp_path_factory.mktemp("small")
-    record = run_liggghts(scene, out, progress=False)
+    record = run_scene(scene, out, progress=False)  # LIGGGHTS, then the shared analysis
     return scene, out, record
 
 
@@ -85,6 +86,24 @@ def test_bed_follows_the_drum(small_run):
     assert np.all(wall > 0)
     # The whole bed turns the same way at a fraction of the drum's rate (the free surface flows back).
     assert 0.2 < bed.mean() < 1.0, bed.mean()
+
+
+def test_analysis_of_the_small_run(small_run):
+    """The run ends with the paper's analysis: a steady bed, a TVP that is rigid rotation at the wall."""
+    scene, out, record = small_run
+    s = record["analysis_summary"]
+    assert s["steady"] and s["n_frames"] > 100
+    assert 20.0 < s["angle_of_repose_deg"] < 45.0
+    prof = np.genfromtxt(out / "analysis" / "profile.csv", delimiter=",", names=True)
+    omega = derive(scene).omega_radps
+    outer = (prof["r_m"] > 0.02) & (prof["count"] > 20)
+    # Near the wall the bed turns with the drum, downslope velocity -Omega r (within the wall slip).
+    ratio = prof["v_t_mps"][outer] / (-omega * prof["r_m"][outer])
+    assert np.all((ratio > 0.5) & (ratio < 1.1)), ratio
+    # At the free surface the flow runs downslope, fast.
+    top = (prof["r_m"] > 0) & (prof["r_m"] < s["r_s_m"] + 0.002) & (prof["count"] > 5)
+    assert np.all(prof["v_t_mps"][top] > 0.03)
+    assert (out / "analysis" / "fig3_tvp.png").exists()
 
 
 @pytest.mark.parametrize("wall", ["primitive", "mesh"])
