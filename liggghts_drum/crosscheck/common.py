@@ -123,15 +123,24 @@ def deck_context(scene: Scene, **extra) -> dict:
 def run_tiny(run_dir: Path, template: str, context: dict, *, timeout_s: float = 120.0) -> dict:
     """Render ``template`` into ``run_dir/in.crosscheck``, run LIGGGHTS there, read its dump.
 
-    Returns ``{"frames": [...], "wall_s": ...}``. Raises :class:`RunFailure` on a non-zero exit,
-    an ``ERROR`` line, a missing ``LD_DONE`` or no dump.
+    Returns ``{"frames": [...], "wall_s": ..., "log": ...}``. Raises :class:`RunFailure` on a
+    non-zero exit, an ``ERROR`` line, a missing ``LD_DONE`` or no dump.
     """
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     ctx = {"dump_file": "dump.txt", "data_file": "data.txt", "thermo_every": 1000, **context}
     (run_dir / "in.crosscheck").write_text(_env().get_template(template).render(**ctx))
+    out = launch_deck(run_dir, "in.crosscheck", timeout_s=timeout_s)
+    dump = run_dir / ctx["dump_file"]
+    if not dump.exists():
+        raise RunFailure("LIGGGHTS wrote no dump", run_dir, out["command"], tail(out["log"]))
+    return {"frames": read_frames([str(dump)]), **out}
+
+
+def launch_deck(run_dir: Path, deck: str, *, timeout_s: float = 600.0) -> dict:
+    """Run the LIGGGHTS deck ``run_dir/deck``; raise :class:`RunFailure` unless it ends cleanly."""
     launcher = Launcher()
-    cmd = launcher.command("in.crosscheck", "log.liggghts")
+    cmd = launcher.command(deck, "log.liggghts")
     t0 = time.monotonic()
     code, timed_out = launcher.launch(cmd, run_dir, run_dir / "stdout.txt", timeout_s=timeout_s)
     wall = time.monotonic() - t0
@@ -142,10 +151,7 @@ def run_tiny(run_dir: Path, template: str, context: dict, *, timeout_s: float = 
     if timed_out or code != 0 or err or "LD_DONE" not in log:
         reason = err or ("timed out" if timed_out else f"exit code {code}" if code else "LD_DONE missing")
         raise RunFailure(f"LIGGGHTS: {reason}", run_dir, cmd, tail(log or out))
-    dump = run_dir / ctx["dump_file"]
-    if not dump.exists():
-        raise RunFailure("LIGGGHTS wrote no dump", run_dir, cmd, tail(log))
-    return {"frames": read_frames([str(dump)]), "wall_s": wall, "log": log}
+    return {"wall_s": wall, "log": log, "command": cmd}
 
 
 def frames_to_arrays(frames, n: int) -> dict:
