@@ -163,8 +163,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
+    from .analysis import join_signed_values
     parser = build_parser()
-    args = parser.parse_args(argv)
+    # "--gravity -y" would otherwise be read as an option named -y.
+    args = parser.parse_args(join_signed_values(sys.argv[1:] if argv is None else list(argv)))
     try:
         return args.func(args)
     except RunFailure as exc:

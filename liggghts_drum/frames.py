@@ -736,9 +736,14 @@ def collapse_bodies(frame: Frame) -> Frame:
 
     Per body: mass-weighted centre (minimum image across periodic boundaries) and
     velocity, mass-weighted angular velocity (all rows of a rigid body carry the body's
-    ω, so this is the body ω), total mass, volume-equivalent radius. Rows with
+    ω, so this is the body ω), the body mass, volume-equivalent radius. Rows with
     ``mol`` <= 0 (spheres) pass through. Without a ``mol`` column the frame is returned
-    unchanged. Mass comes from ``mass`` if present, else ∝ ``radius``³.
+    unchanged.
+
+    LIGGGHTS writes the whole body's mass in ``mass`` on every row of a multisphere body
+    (measured, docs/liggghts-3.8-multisphere-notes.md §4; the numpy engine does the same),
+    so the rows of a body are weighted by sphere volume, ``radius``³ (uniform density), and
+    the body's mass is that of one row, not their sum.
 
     Returns
     -------
@@ -752,10 +757,10 @@ def collapse_bodies(frame: Frame) -> Frame:
     if not is_body.any():
         return frame
     n = len(mol)
-    if "mass" in frame:
-        m = frame["mass"].astype(float)
-    elif "radius" in frame:
+    if "radius" in frame:
         m = frame["radius"].astype(float) ** 3
+    elif "mass" in frame:
+        m = frame["mass"].astype(float)
     else:
         m = np.ones(n)
     # group index: bodies first (by mol), then single spheres
@@ -785,7 +790,7 @@ def collapse_bodies(frame: Frame) -> Frame:
                 d = d - length * np.round(d / length)
             out[name] = col[first] + wmean(d)
         elif name == "mass":
-            out[name] = mg
+            out[name] = col[first]  # every row of a body holds the body's mass
         elif name == "radius":
             out[name] = np.cbrt(np.bincount(group, weights=col ** 3, minlength=ng))
         elif name == "id":

@@ -89,7 +89,8 @@ def write_frame(sim: Simulation, path: Path) -> None:
             "mol": (b.sphere_body + 1) if b.clump else np.zeros(s, dtype=np.int64),
             "x": xs[:, 0], "y": xs[:, 1], "z": xs[:, 2], "vx": vs[:, 0], "vy": vs[:, 1], "vz": vs[:, 2],
             "omegax": ws[:, 0], "omegay": ws[:, 1], "omegaz": ws[:, 2],
-            "radius": b.sphere_radius, "mass": b.sphere_mass}
+            # As LIGGGHTS writes multisphere dumps: the whole body's mass on each of its rows.
+            "radius": b.sphere_radius, "mass": b.mass[b.sphere_body]}
     tmp = path.with_name(path.name + ".tmp")
     write_dump(tmp, st.step, cols, [(-r_box, r_box), (-r_box, r_box), zb],
                boundary=("ff", "ff", "pp" if periodic else "ff"))

@@ -172,3 +172,22 @@ def test_vtk_and_mesh_dumps_on_request(tmp_path, request):
     a, b = first_vertex(stl[-2]), first_vertex(stl[-1])
     turned = math.atan2(a[0] * b[1] - a[1] * b[0], a[:2] @ b[:2])  # counter-clockwise, about +z
     assert turned == pytest.approx(d.omega_radps * d.dump_every_steps * d.dt_s, rel=1e-3)
+
+
+def test_clumps_collapse_to_the_bodies_python_placed(tmp_path, request):
+    """LIGGGHTS clump rows merge back into the bodies of the initial state: centre of mass, mass."""
+    from liggghts_drum import physics
+    from liggghts_drum.frames import collapse_bodies, read_frames
+
+    root = request.config.rootpath
+    scene = load(root / "reference" / "third2010" / "scenes" / "small.toml").replace(
+        **{"particles.shape": "clump", "particles.count": 120, "particles.db_ratio": 0.5})
+    run_liggghts(scene, tmp_path, progress=False, stop_at_step=10)
+    bodies = collapse_bodies(read_frames(tmp_path / "initial_placed.txt")[0])
+    init = np.load(tmp_path / "initial.npz")
+    order = np.argsort(bodies["id"])
+    com = np.column_stack([bodies[c][order] for c in "xyz"])
+    assert np.abs(com - init["centre_m"]).max() < 1e-6
+    d = derive(scene)
+    expected = [physics.clump_properties(s * d.d_p_m, s * d.d_b_m, 2500.0)["mass_kg"] for s in init["scale"]]
+    np.testing.assert_allclose(bodies["mass"][order], expected, rtol=1e-5)

@@ -180,14 +180,16 @@ def test_real_liggghts_dump():
     assert sorted(f["id"]) == list(range(1, 163))
 
 
-def test_collapse_bodies_mass_weighted():
+def test_collapse_bodies_volume_weighted_with_body_mass_rows():
     from liggghts_drum.frames import Frame
-    # body 1: masses 1 and 3 straddling the periodic z boundary at ±0.01; body 2 single
+    # body 1: spheres of volume 1 : 3 straddling the periodic z boundary at ±0.01; body 2 single.
+    # As LIGGGHTS writes it, every row of a body carries the whole body's mass (here 4).
+    r2 = 0.001 * 3 ** (1 / 3)
     c = {"id": np.array([1, 2, 3, 4]), "mol": np.array([1, 1, 0, 2]),
          "x": np.array([0.0, 0.004, 0.02, 0.03]), "y": np.zeros(4),
          "z": np.array([0.0095, -0.0095, 0.0, 0.0]),
          "vx": np.array([1.0, 2.0, 5.0, 7.0]), "omegaz": np.array([3.0, 3.0, 0.0, 1.0]),
-         "radius": np.array([0.001, 0.002, 0.001, 0.001]), "mass": np.array([1.0, 3.0, 1.0, 2.0])}
+         "radius": np.array([0.001, r2, 0.001, 0.001]), "mass": np.array([4.0, 4.0, 1.0, 2.0])}
     fr = Frame(step=0, box=np.array(BOX), boundary=("ff", "ff", "pp"), columns=c)
     b = collapse_bodies(fr)
     assert b.natoms == 3
@@ -198,7 +200,7 @@ def test_collapse_bodies_mass_weighted():
     assert b["vx"][i1] == pytest.approx(1.75)
     assert b["omegaz"][i1] == pytest.approx(3.0)
     assert b["mass"][i1] == pytest.approx(4.0)
-    assert b["radius"][i1] == pytest.approx((0.001 ** 3 + 0.002 ** 3) ** (1 / 3))
+    assert b["radius"][i1] == pytest.approx((0.001 ** 3 + r2 ** 3) ** (1 / 3))
     assert sorted(b["vx"]) == [1.75, 5.0, 7.0]
 
 
