@@ -43,9 +43,22 @@ def _load_scene(path: str, args) -> "Scene":  # noqa: F821
     return scene.replace(**overrides) if overrides else scene
 
 
+def _describe(scene) -> str:
+    """One line of what a scene derives to: count and fill level (one given, one derived), dt, steps."""
+    from .scene import derive
+    d = derive(scene)
+    p = scene.particles
+    kind = "clumps" if p.shape == "clump" else "spheres"
+    given = "count given" if p.count is not None else "fill level given"
+    return (f"{scene.name}: {d.n_particles} {kind}, fill level {d.fill_level:.3f} ({given}; packing "
+            f"{d.packing_fraction}), dt {d.dt_s:.3e} s = t_col/{1 / scene.run.dt_fraction:.3g}, "
+            f"e = {d.restitution:.3f}, {d.total_steps} steps ({d.settle_steps} settling)")
+
+
 def cmd_render(args) -> int:
     from .deck.render import render
     scene = _load_scene(args.scene, args)
+    print(_describe(scene))
     paths = render(scene, args.output)
     for role, p in paths.items():
         print(f"{role}: {p}")
@@ -55,6 +68,8 @@ def cmd_render(args) -> int:
 def cmd_run(args) -> int:
     from .workflow import run_scene
     scene = _load_scene(args.scene, args)
+    if not args.quiet:
+        print(_describe(scene), file=sys.stderr)
     record = run_scene(scene, args.output, timeout_s=args.timeout_s, progress=not args.quiet,
                        analyze=not args.no_analysis)
     print(f"{record['status']}: {scene.name} in {args.output} "
