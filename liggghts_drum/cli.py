@@ -7,6 +7,7 @@ Exit status: 0 success; 2 bad input or set-up (one line ``error: …`` on stderr
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -190,6 +191,10 @@ def main(argv: list[str] | None = None) -> int:
     except DrumError as exc:
         print(exc.one_line(), file=sys.stderr)
         return exc.exit_status
+    except BrokenPipeError:
+        # Output piped into e.g. `head`, which closed early: not an error of ours.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         print("error: interrupted; run the same command again to resume", file=sys.stderr)
         return 130
