@@ -36,6 +36,14 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def put_columns(dst: np.ndarray, idx: np.ndarray, src) -> None:
+    """``dst[:, idx] = src`` for component-first arrays, one row at a time (numpy's 1-d fancy
+    assignment is several times faster than the 2-d one)."""
+    src = np.asarray(src)
+    for k in range(len(dst)):                  # components, not contacts
+        dst[k, idx] = src[k] if src.ndim == 2 else src
+
+
 def damping(law: str, m_eff: np.ndarray, k: float, eta: float, gamma: float) -> np.ndarray:
     """Dashpot coefficient (N s/m) of each contact.
 
@@ -95,9 +103,9 @@ def contact_forces(law: str, delta: np.ndarray, n: np.ndarray, v_rel: np.ndarray
         slip = np.flatnonzero(ftm > cap)
         if len(slip):
             # While sliding, the spring holds what the capped force and the dashpot leave over.
-            fs = ft[:, slip] * (cap[slip] / ftm[slip])
-            ft[:, slip] = fs
-            xi[:, slip] = -(fs + ctv[:, slip]) / kt
+            fs = np.take(ft, slip, axis=1) * (cap[slip] / ftm[slip])
+            put_columns(ft, slip, fs)
+            put_columns(xi, slip, -(fs + np.take(ctv, slip, axis=1)) / kt)
     elif law == "liggghts":
         # Integrate, then project onto the tangent plane (the length is not kept).
         xi = xi + vt * dt
@@ -110,9 +118,9 @@ def contact_forces(law: str, delta: np.ndarray, n: np.ndarray, v_rel: np.ndarray
         ft = spring - ct * vt
         slip = np.flatnonzero(fsm > cap)
         if len(slip):
-            fs = spring[:, slip] * (cap[slip] / fsm[slip])
-            ft[:, slip] = fs
-            xi[:, slip] = -fs / kt
+            fs = np.take(spring, slip, axis=1) * (cap[slip] / fsm[slip])
+            put_columns(ft, slip, fs)
+            put_columns(xi, slip, -fs / kt)
     else:
         raise ValueError(f"unknown contact law {law!r}; allowed: {LAWS}")
     force = fn * n

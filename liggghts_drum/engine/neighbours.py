@@ -62,7 +62,12 @@ class NeighbourList:
         if self.ref is None or len(self.ref) != len(pos):
             return True
         d = pos - self.ref
-        return float(np.einsum("ij,ij->i", d, d).max(initial=0.0)) > (0.5 * self.skin) ** 2
+        limit = (0.5 * self.skin) ** 2
+        # Cheap bound first: |d|² <= 3 max|d_k|² (with a margin for round-off).
+        big = max(float(d.max(initial=0.0)), -float(d.min(initial=0.0)))
+        if 3.0 * big * big * (1.0 + 1e-9) <= limit:
+            return False
+        return float(np.einsum("ij,ij->i", d, d).max(initial=0.0)) > limit
 
     def build(self, pos: np.ndarray, radius: np.ndarray, *histories: np.ndarray) -> list[np.ndarray]:
         """Rebuild the pair list at ``pos``; return the given per-pair histories remapped to it.

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import clumps, integrators, walls
-from .contacts import contact_forces, cross, damping, dot
+from .contacts import contact_forces, cross, damping, dot, put_columns
 from .neighbours import NeighbourList
 from .state import Bodies, Model, State
 
@@ -49,12 +49,11 @@ class Simulation:
         body_ext = np.concatenate([b.sphere_body, np.full(nl_, -1)])
         self.nl = NeighbourList(m.skin, body_ext, m.period_z)
         self.sphere_m = b.mass[b.sphere_body]            # body mass seen by each sphere's contacts
-        self.pair_xi = np.zeros((3, 0))                  # (3, K), aligned with the pair list
-        self._pair_coeffs()
+        self._after_build(np.zeros((3, 0)))               # history (3, K), aligned with the pair list
         # Wall contacts: effective mass = body mass (the wall is infinitely heavy).
         self.wall_cn = damping(m.law, self.sphere_m, m.kn, m.eta_n, m.gamman_pw)
         self.wall_ct = damping(m.law, self.sphere_m, m.kt, m.eta_t, m.gammat_pw)
-        self.wall_reach2 = walls.primitive_reach2(b.sphere_radius, m.drum_radius)
+        self.wall_cand = None                             # spheres that may touch the drum wall
         self.wall_xi = np.zeros((3, s))                   # smooth cylinder, one contact per sphere
         self.mesh_fid = np.full((s, 3), -1, dtype=np.intp)  # faceted: up to 3 facets per sphere
         self.mesh_xi = np.zeros((s, 3, 3))
@@ -122,6 +121,21 @@ class Simulation:
         # One contiguous row per constant, so the time step gathers them all in one ``take``.
         self.pair_c = np.vstack([(ri + rj) ** 2, ri + rj, ri, rj, mu, cn, ct])
 
+    def _after_build(self, pair_xi: np.ndarray) -> None:
+        """Per-list data of a new (or restored) neighbour list: pair constants, the pairs whose
+        history is nonzero, the spheres that may touch the drum wall before the next build."""
+        self.pair_xi = pair_xi
+        self._pair_coeffs()
+        self.xi_set = np.flatnonzero(pair_xi.any(axis=0))
+        m, ref = self.model, self.nl.ref
+        if m.wall not in ("primitive", "mesh") or ref is None:
+            self.wall_cand = None
+            return
+        # Until the next build no sphere moves more than half the skin, so only spheres within
+        # the skin of the wall's inscribed circle can reach the wall.
+        reach = m.drum_radius if m.wall == "primitive" else walls.polygon(m.vertex_radius, m.facets)[0]
+        self.wall_cand = walls.near_wall(ref[:self.n_spheres], self.bodies.sphere_radius, reach - m.skin)
+
     # --- forces -----------------------------------------------------------------------------
 
     def _positions(self, xs: np.ndarray, step: int) -> np.ndarray:
@@ -160,8 +174,7 @@ class Simulation:
                 xs, vs, ws, rel = self.spheres(st)
                 pos = self._positions(xs, st.step)
             (xi,) = self.nl.build(pos, self.radius_ext, self.pair_xi.T)
-            self.pair_xi = np.ascontiguousarray(xi.T)
-            self._pair_coeffs()
+            self._after_build(np.ascontiguousarray(xi.T))
         self.max_overlap_ratio = 0.0
         kin = self._kinematics(vs, ws, st.step)
 
@@ -219,8 +232,10 @@ class Simulation:
             acc = np.bincount(idx, weights=w[k], minlength=2 * ntot)
             fs[:, k], ts[:, k] = acc[:s], acc[ntot:ntot + s]
         if update_history:
-            self.pair_xi = np.zeros_like(self.pair_xi)
-            self.pair_xi[:, a] = xi[:, :kp]
+            # In place: clear the pairs that had a history, write the touching ones.
+            put_columns(self.pair_xi, self.xi_set, 0.0)
+            put_columns(self.pair_xi, a, xi[:, :kp])
+            self.xi_set = a
             if wall is not None:
                 store(xi[:, kp:])
 
@@ -257,7 +272,7 @@ class Simulation:
         radius = self.bodies.sphere_radius
         wd = m.drum_omega(step)
         if m.wall == "primitive":
-            idx, delta, n, _ = walls.cylinder_primitive(pos_t, radius, m.drum_radius, self.wall_reach2)
+            idx, delta, n, _ = walls.cylinder_primitive(pos_t, radius, m.drum_radius, self.wall_cand)
             pw = np.take(pos_t, idx, axis=1)
             if m.law == "liggghts":
                 # LIGGGHTS' primitive wall velocity is V ẑ × (particle centre); the deck compensates
@@ -269,10 +284,10 @@ class Simulation:
 
             def store(xi):
                 self.wall_xi = np.zeros((3, s))
-                self.wall_xi[:, idx] = xi
+                put_columns(self.wall_xi, idx, xi)
         elif m.wall == "mesh":
             idx, cols, fid, delta, n, pw = walls.cylinder_mesh(xs, radius, m.vertex_radius, m.facets,
-                                                               m.drum_angle(step))
+                                                               m.drum_angle(step), self.wall_cand)
             n, pw = np.ascontiguousarray(n.T), pw.T
             match = self.mesh_fid[idx] == fid[:, None]
             xi_old = np.einsum("kc,kcj->jk", match.astype(float), self.mesh_xi[idx])
@@ -335,7 +350,7 @@ class Simulation:
         """Every array needed to continue bit for bit (state, histories, neighbour list)."""
         st = self.state
         out = {"step": np.array(st.step), "x": st.x, "v": st.v, "angmom": st.angmom,
-               "force": st.force, "torque": st.torque, "pair_xi": self.pair_xi.T,
+               "force": st.force, "torque": st.torque, "pair_xi": self.pair_xi.T.copy(),
                "wall_xi": self.wall_xi.T, "mesh_fid": self.mesh_fid, "mesh_xi": self.mesh_xi,
                **self.nl.state(), **self.integrator.history()}
         if st.q is not None:
@@ -351,9 +366,8 @@ class Simulation:
         if "q" in data:
             st.q = np.array(data["q"])
         self.nl.load_state(data)
-        self._pair_coeffs()
         # Files keep one row per pair / sphere, (K, 3); in memory the history is component-first.
-        self.pair_xi = np.ascontiguousarray(np.asarray(data["pair_xi"]).T)
+        self._after_build(np.ascontiguousarray(np.asarray(data["pair_xi"]).T))
         self.wall_xi = np.ascontiguousarray(np.asarray(data["wall_xi"]).T)
         self.mesh_fid, self.mesh_xi = np.array(data["mesh_fid"]), np.array(data["mesh_xi"])
         self.integrator.load_history(data)

@@ -12,34 +12,29 @@ import math
 import numpy as np
 
 
-def primitive_reach2(radius: np.ndarray, r_drum: float) -> np.ndarray:
-    """Squared radial distance beyond which a sphere may touch the smooth cylinder (pre-filter)."""
-    # The margin is far above the round-off of x² + y², so no touching sphere is filtered out.
-    reach = np.maximum(r_drum - radius, 0.0) * (1.0 - 1e-9)
-    return reach * reach
+def near_wall(pos: np.ndarray, radius: np.ndarray, reach: float) -> np.ndarray:
+    """Indices (ascending) of the spheres whose surface reaches beyond the circle of radius ``reach``."""
+    return np.flatnonzero(np.hypot(pos[:, 0], pos[:, 1]) + radius > reach)
 
 
-def cylinder_primitive(pos_t: np.ndarray, radius: np.ndarray, r_drum: float, reach2: np.ndarray | None = None):
+def cylinder_primitive(pos_t: np.ndarray, radius: np.ndarray, r_drum: float, candidates: np.ndarray | None = None):
     """Contacts with the smooth cylinder ``x^2 + y^2 = R^2`` (particles inside).
 
-    ``pos_t`` are the sphere centres component-first, (3, N); ``reach2`` is
-    :func:`primitive_reach2` (computed here if not given).
+    ``pos_t`` are the sphere centres component-first, (3, N). ``candidates`` (ascending sphere
+    indices) restricts the search to spheres known to be near the wall (default: all).
 
     Returns
     -------
     idx : (K,) sphere indices; delta : (K,) overlaps; n : (3, K) inward normals, component-first;
     rho : (K,) radial distance of the sphere centres (for the wall velocity)
     """
-    x, y = pos_t[0], pos_t[1]
-    if reach2 is None:
-        reach2 = primitive_reach2(radius, r_drum)
-    # A cheap squared test first, the exact distance on the few spheres left.
-    near = np.flatnonzero(x * x + y * y >= reach2)
-    xn, yn = x[near], y[near]
+    if candidates is None:
+        candidates = np.arange(pos_t.shape[1])
+    xn, yn = pos_t[0, candidates], pos_t[1, candidates]
     rho = np.hypot(xn, yn)
-    delta = rho + radius[near] - r_drum
+    delta = rho + radius[candidates] - r_drum
     hit = np.flatnonzero(delta > 0.0)
-    idx, rho_c = near[hit], rho[hit]
+    idx, rho_c = candidates[hit], rho[hit]
     n = np.zeros((3, len(idx)))
     n[0] = -xn[hit] / rho_c
     n[1] = -yn[hit] / rho_c
@@ -52,13 +47,15 @@ def polygon(vertex_radius: float, facets: int) -> tuple[float, float]:
     return vertex_radius * math.cos(half), vertex_radius * math.sin(half)
 
 
-def cylinder_mesh(pos: np.ndarray, radius: np.ndarray, vertex_radius: float, facets: int, theta: float):
+def cylinder_mesh(pos: np.ndarray, radius: np.ndarray, vertex_radius: float, facets: int, theta: float,
+                  candidates: np.ndarray | None = None):
     """Contacts with the faceted cylinder: vertex ``k`` at angle ``2 pi k / N + theta``.
 
     A sphere may touch the facet of its own angular sector and its two neighbours (in a concave
     corner it touches two at once). A contact counts only where the sphere centre projects onto
     the facet itself; edge contacts between these nearly coplanar facets are left out, as LIGGGHTS
-    does for edges flatter than the mesh ``curvature``.
+    does for edges flatter than the mesh ``curvature``. ``candidates`` (ascending sphere indices)
+    restricts the search to spheres known to be near the wall (default: all).
 
     Returns
     -------
@@ -69,8 +66,10 @@ def cylinder_mesh(pos: np.ndarray, radius: np.ndarray, vertex_radius: float, fac
     apothem, half_len = polygon(vertex_radius, facets)
     step = 2.0 * math.pi / facets
     # Only spheres that can reach the inscribed circle need the facet search.
-    rho = np.hypot(pos[:, 0], pos[:, 1])
-    near = np.flatnonzero(rho + radius > apothem)
+    if candidates is None:
+        near = near_wall(pos, radius, apothem)
+    else:
+        near = candidates[near_wall(pos[candidates], radius[candidates], apothem)]
     if len(near) == 0:
         z = np.zeros(0, dtype=np.intp)
         return z, z, z, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
