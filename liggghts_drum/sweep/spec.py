@@ -150,6 +150,8 @@ def _point_name(base: Scene, scene_dict: dict, swept: dict[str, Any], fmt: str |
         section, _, leaf = key.partition(".")
         if leaf == "enabled" and isinstance(v, bool):
             parts.append(section if v else "no" + section)
+        elif leaf == "name":
+            parts.append(format_value(v))
         else:
             parts.append(f"{leaf}{format_value(v)}")
     return "_".join([base.name] + parts)
