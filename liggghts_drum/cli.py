@@ -110,6 +110,13 @@ def cmd_crosscheck(args) -> int:
     return command(args.output, quick=args.quick, levels=args.level)
 
 
+def cmd_tradeoff(args) -> int:
+    from .tradeoff import command
+    return command(args.scene, output=args.output, quick=args.quick, timeout_s=args.timeout_s,
+                   budget_cpu_s=args.budget_cpu_s, retry_failed=args.retry_failed, dry_run=args.dry_run,
+                   quiet=args.quiet)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m liggghts_drum", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -137,7 +144,8 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("sweep", help="run a sweep of scenes (default: the demo sweep) and collect its results")
     r.add_argument("sweep", nargs="?", default=None,
                    help="sweep TOML file (default: reference/third2010/demo.toml)")
-    r.add_argument("-w", "--workspace", default=None, help="workspace folder (default: the file's, else runs/<name>)")
+    r.add_argument("-w", "-o", "--workspace", "--output", dest="workspace", default=None,
+                   help="workspace folder (default: the sweep file's, else runs/<name>)")
     r.add_argument("-j", "--jobs", type=_positive_int("--jobs"), default=None,
                    help="points at a time (default: cores // np)")
     r.add_argument("--np", type=_positive_int("--np"), default=None, help="MPI ranks per LIGGGHTS sphere point")
@@ -174,6 +182,18 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--level", type=int, action="append", choices=[1, 2, 3, 4], default=None,
                    help="run only this level (repeatable; 4 = stability)")
     r.set_defaults(func=cmd_crosscheck)
+
+    r = sub.add_parser("tradeoff", help="speed against accuracy: each knob's cost and error against a converged "
+                       "reference (resumable)")
+    r.add_argument("scene", nargs="?", default=None, help="scene TOML (default: the base case)")
+    r.add_argument("-o", "--output", default=None, help="study folder (default: runs/tradeoff_<name>[_quick])")
+    r.add_argument("--quick", action="store_true", help="the quick subset of knobs (docs/tradeoff.md)")
+    r.add_argument("--budget-cpu-s", type=float, default=None, help="start no variant after this many CPU s")
+    r.add_argument("--timeout-s", type=float, default=None, help="per-variant time limit (it resumes later)")
+    r.add_argument("--retry-failed", action="store_true", help="run failed variants again")
+    r.add_argument("--dry-run", action="store_true", help="list the variants and their status, run nothing")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    r.set_defaults(func=cmd_tradeoff)
     return p
 
 

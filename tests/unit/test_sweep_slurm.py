@@ -80,6 +80,7 @@ def test_too_many_jobs_exit_2(tmp_path):
 
 
 def test_dry_run_lists_points(tmp_path):
-    r = cli("sweep", write_sweep(tmp_path), "--dry-run")
+    r = cli("sweep", write_sweep(tmp_path), "--dry-run", "-o", tmp_path / "other")
     assert r.returncode == 0 and r.stdout.count("pending") == 2 and "small_mu_p0.3" in r.stdout
-    assert not (tmp_path / "ws").exists()
+    assert str(tmp_path / "other") in r.stdout  # -o (as README writes it) is the workspace
+    assert not (tmp_path / "ws").exists() and not (tmp_path / "other").exists()
