@@ -9,8 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from .errors import RunFailure
-from .io import read_json, write_json
-from .scene import Scene, derive
+from .io import atomic_write_text, read_json, write_json
+from .scene import Scene, derive, dumps_toml
 
 
 def analyze_run(scene: Scene, run_dir: str | Path) -> dict:
@@ -31,6 +31,9 @@ def run_scene(scene: Scene, run_dir: str | Path, *, timeout_s: float | None = No
         from .engine import run as run_numpy
         from .liggghts.runner import check_run_folder
         record = check_run_folder(scene, run_dir)
+        if not (run_dir / "scene.toml").exists():
+            # The folder's identity, written first (as the LIGGGHTS render does).
+            atomic_write_text(run_dir / "scene.toml", dumps_toml(scene))
         if not (record and record.get("status") == "ok"):
             info = run_numpy(scene, run_dir, stop_after_steps=stop_at_step,
                              progress=None if not progress else _progress_for(scene))

@@ -110,3 +110,17 @@ def test_blow_up_is_a_run_failure(tmp_path):
     sim.state.v[:] = 10.0
     with pytest.raises(RunFailure, match="kinetic energy"):
         run_mod.check(sim, tmp_path, 1e-6)
+
+
+def test_numpy_run_folder_is_resumable_through_the_workflow(tmp_path):
+    """A numpy run folder carries scene.toml like a LIGGGHTS one, so re-running it resumes."""
+    from liggghts_drum.scene import from_dict, load
+    from liggghts_drum.workflow import run_scene
+    scene = from_dict({"name": "np_tiny", "drum": {"diameter_m": 0.03, "length_m": 0.012, "end_caps": "periodic"},
+                       "particles": {"count": 20, "diameter_m": 0.003},
+                       "run": {"settle_s": 0.01, "revolutions": 0.002, "dump_interval_s": 0.005},
+                       "engine": {"name": "numpy"}})
+    first = run_scene(scene, tmp_path, progress=False, analyze=False, stop_at_step=100)
+    assert load(tmp_path / "scene.toml") == scene
+    again = run_scene(scene, tmp_path, progress=False, analyze=False)
+    assert again["status"] == "ok" and first["status"] in ("ok", "stopped")
