@@ -1,0 +1,61 @@
+"""What ``python -m liggghts_drum tradeoff`` does."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..io import write_json
+from ..scene import load
+from .report import charts, markdown, table, write_csv
+from .runner import prepare, run_variants
+from .select import STUDY_FILE, scene_kind
+from .study import FULL, QUICK, build_variants, describe, predicted_particle_steps
+
+BASE = Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes" / "base.toml"
+
+
+def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True) -> dict:
+    """Table (``tradeoff.csv``, ``table.md``), ``tradeoff.json`` (what choose_model reads) and charts."""
+    rows = table(out)
+    write_csv(rows, out / "tradeoff.csv")
+    (out / "table.md").write_text(markdown(rows))
+    study = {"scene": scene.name, "kind": scene_kind(scene), "quick": quick, "source": str(out / STUDY_FILE),
+             "scene_digest": scene.digest(), "rows": rows}
+    write_json(out / STUDY_FILE, study)
+    figs = []
+    if any("tvp_rms_rel" in r for r in rows):
+        figs = charts(rows, out / "figures", title=f"{scene.name}{' (quick)' if quick else ''}")
+    study["figures"] = [str(f) for f in figs]
+    if progress:
+        print(f"table: {out / 'tradeoff.csv'}")
+        for f in figs:
+            print(f"figure: {f}")
+    return study
+
+
+def command(scene_path: str | None = None, *, output: str | None = None, quick: bool = False,
+            timeout_s: float | None = None, budget_cpu_s: float | None = None, retry_failed: bool = False,
+            dry_run: bool = False, quiet: bool = False, revolutions: float | None = None,
+            reference_revolutions: float | None = None) -> int:
+    """Run the study (or the quick subset) of a scene; returns the exit status."""
+    scene = load(scene_path or BASE)
+    out = Path(output or f"runs/tradeoff_{scene.name}{'_quick' if quick else ''}")
+    variants = build_variants(scene, QUICK if quick else FULL, revolutions=revolutions,
+                              reference_revolutions=reference_revolutions)
+    total = sum(predicted_particle_steps(v.scene) for v in variants)
+    print(f"tradeoff {scene.name}: {len(variants)} variants, {total:.3g} particle-steps "
+          f"(~{total / 5e6 / 3600:.2g} CPU h at 5e6 particle-steps/s) in {out}")
+    ws = prepare(out, variants, scene_name=scene.name, quick=quick)
+    if dry_run:
+        for v in variants:
+            print(f"{ws.status(v.digest)[0]:<11} {describe(v)}  {v.digest}")
+        return 0
+    outcome = run_variants(ws, variants, timeout_s=timeout_s, budget_cpu_s=budget_cpu_s,
+                           retry_failed=retry_failed, progress=not quiet)
+    write_outputs(ws.root, scene, quick=quick)
+    bad = {n: o for n, o in outcome.items() if o[0] != "done"}
+    for n, (st, why) in bad.items():
+        print(f"{st}: {n}{': ' + why if why else ''}", file=sys.stderr)
+    print(f"variants: {len(outcome) - len(bad)} done, {len(bad)} not done (run the same command again to resume)")
+    return 0 if not bad else (1 if any(st == "failed" for st, _ in bad.values()) else 3)

@@ -1,0 +1,167 @@
+"""The study's table (CSV), Pareto fronts and charts."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Sequence
+
+from ..io import read_json
+from ..sweep import Workspace
+from .metrics import ALPHA, QUANTITIES, agrees, compare, load_point
+from .runner import STUDY_JSON
+
+QUANTITY_LABEL = {"tvp": "TVP v_t(r): RMS Δ / ωR", "spin": "spin(r): RMS Δ / Ω",
+                  "theta": "θ: |Δθ| / θ", "wall": "wall ratios: RMS Δ"}
+COST_COLUMNS = ("n_particles", "simulated_s", "cpu_s", "wall_s", "particle_steps", "cpu_s_per_sim_s",
+                "particle_steps_per_sim_s", "particle_steps_per_cpu_s")
+METRIC_COLUMNS = ("n", "chi2", "chi2_red", "p", "max_abs_z", "rms_rel", "sigma_rel", "agrees", "pareto")
+
+
+def pareto_front(costs: Sequence[float], errors: Sequence[float]) -> list[bool]:
+    """True for the points no other point beats on both cost and error (lower is better).
+
+    A point is dominated when another has cost ≤ and error ≤ with at least one strictly lower.
+    Points with a non-finite cost or error are never on the front.
+    """
+    pts = [(c, e) for c, e in zip(costs, errors)]
+    ok = [math.isfinite(c) and math.isfinite(e) for c, e in pts]
+    front = []
+    for i, (c, e) in enumerate(pts):
+        if not ok[i]:
+            front.append(False)
+            continue
+        dominated = any(ok[j] and cj <= c and ej <= e and (cj < c or ej < e)
+                        for j, (cj, ej) in enumerate(pts) if j != i)
+        front.append(not dominated)
+    return front
+
+
+def table(study_dir: str | Path, *, min_count_fraction: float = 0.05) -> list[dict]:
+    """One row per variant of ``study.json``: cost, speed-up and every quantity's error metrics."""
+    root = Path(study_dir)
+    study = read_json(root / STUDY_JSON)
+    if not study:
+        return []
+    ws = Workspace(root)
+    variants = study["variants"]
+    ref_v = next((v for v in variants if v["knob"] == "reference"), None)
+    ref = load_point(ws.point_dir(ref_v["digest"])) if ref_v else None
+    rows = []
+    for v in variants:
+        status, reason = ws.status(v["digest"])
+        res = load_point(ws.point_dir(v["digest"])) if status == "done" else None
+        row = {"variant": v["name"], "knob": v["knob"], "setting": v["setting"], "digest": v["digest"],
+               "params": v.get("params", {}), "status": status if res or status != "done" else "not averaged",
+               "reason": reason}
+        if res is not None:
+            row.update({k: res.cost.get(k, math.nan) for k in COST_COLUMNS})
+        if res is not None and ref is not None:
+            rc = ref.cost
+            row["speedup_cpu"] = rc["cpu_s_per_sim_s"] / res.cost["cpu_s_per_sim_s"]
+            row["speedup_particle_steps"] = rc["particle_steps_per_sim_s"] / res.cost["particle_steps_per_sim_s"]
+            if v["knob"] != "reference":
+                for q, m in compare(res, ref, min_count_fraction=min_count_fraction).items():
+                    m["agrees"] = agrees(m)
+                    row.update({f"{q}_{k}": val for k, val in m.items()})
+        rows.append(row)
+    for q in QUANTITIES:
+        cand = [r for r in rows if f"{q}_rms_rel" in r]
+        front = pareto_front([r["cpu_s_per_sim_s"] for r in cand], [r[f"{q}_rms_rel"] for r in cand])
+        for r, f in zip(cand, front):
+            r[f"{q}_pareto"] = f
+    return rows
+
+
+def columns() -> list[str]:
+    cols = ["variant", "knob", "setting", "status", *COST_COLUMNS, "speedup_cpu", "speedup_particle_steps"]
+    cols += [f"{q}_{k}" for q in QUANTITIES for k in METRIC_COLUMNS]
+    return cols + ["digest", "reason"]
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return "" if not math.isfinite(v) else f"{v:.5g}"
+    return "" if v is None else str(v)
+
+
+def write_csv(rows: list[dict], path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        cols = columns()
+        w.writerow(cols)
+        for r in rows:
+            w.writerow([_fmt(r.get(c)) for c in cols])
+    return path
+
+
+def markdown(rows: list[dict]) -> str:
+    """A compact Markdown table (for docs/tradeoff.md)."""
+    head = ("| variant | CPU s / sim s | speed-up (CPU) | speed-up (p-steps) | TVP χ²/n (p) | TVP max\\|z\\| "
+            "| TVP RMS/ωR | spin χ²/n (p) | θ Δ/σ | wall χ²/n (p) | all agree |")
+    lines = [head, "|" + "|".join(["---"] * 11) + "|"]
+
+    def cp(r, q):
+        if f"{q}_chi2_red" not in r:
+            return "—"
+        return f"{r[f'{q}_chi2_red']:.2f} ({r[f'{q}_p']:.2f})"
+
+    for r in rows:
+        if "cpu_s_per_sim_s" not in r:
+            lines.append(f"| {r['variant']} | {r['status']} | | | | | | | | | |")
+            continue
+        zt = (r["theta_chi2"] ** 0.5) if "theta_chi2" in r else math.nan
+        allq = all(r.get(f"{q}_agrees") for q in QUANTITIES) if "tvp_agrees" in r else None
+        mark = lambda q: "**" if r.get(f"{q}_pareto") else ""  # noqa: E731
+        lines.append(
+            f"| {r['variant']} | {r['cpu_s_per_sim_s']:.3g} | {r.get('speedup_cpu', math.nan):.2f} | "
+            f"{r.get('speedup_particle_steps', math.nan):.2f} | {mark('tvp')}{cp(r, 'tvp')}{mark('tvp')} | "
+            f"{_fmt(r.get('tvp_max_abs_z'))} | {_fmt(r.get('tvp_rms_rel'))} | {cp(r, 'spin')} | {_fmt(zt)} | "
+            f"{cp(r, 'wall')} | {'—' if allq is None else ('yes' if allq else 'no')} |")
+    return "\n".join(lines) + "\n"
+
+
+def charts(rows: list[dict], out_dir: str | Path, *, title: str = "") -> list[Path]:
+    """Error against cost for each quantity, Pareto front joined; filled = agrees within the error bars."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8.5))
+    for ax, q in zip(axes.flat, QUANTITIES):
+        pts = [r for r in rows if f"{q}_rms_rel" in r and math.isfinite(r.get(f"{q}_rms_rel", math.nan))]
+        ref = next((r for r in rows if r["knob"] == "reference" and "cpu_s_per_sim_s" in r), None)
+        for r in pts:
+            ok = r.get(f"{q}_agrees")
+            ax.scatter(r["cpu_s_per_sim_s"], r[f"{q}_rms_rel"], s=40, zorder=3,
+                       facecolors="C0" if ok else "none", edgecolors="C0" if ok else "C3")
+            ax.annotate(r["variant"], (r["cpu_s_per_sim_s"], r[f"{q}_rms_rel"]), fontsize=7,
+                        xytext=(3, 3), textcoords="offset points")
+        front = sorted((r for r in pts if r.get(f"{q}_pareto")), key=lambda r: r["cpu_s_per_sim_s"])
+        if front:
+            ax.step([r["cpu_s_per_sim_s"] for r in front], [r[f"{q}_rms_rel"] for r in front], where="post",
+                    color="C1", lw=1.5, label="Pareto front", zorder=2)
+        rep = next((r for r in pts if r["knob"] == "replicate"), None)
+        if rep:
+            ax.axhline(rep[f"{q}_rms_rel"], color="grey", ls=":", lw=1, label="replicate (noise floor)")
+        if ref:
+            ax.axvline(ref["cpu_s_per_sim_s"], color="grey", ls="--", lw=1, label="reference cost")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("CPU s per simulated s")
+        ax.set_ylabel(QUANTITY_LABEL[q])
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    fig.suptitle((title + ": " if title else "") + f"error against cost (filled: agrees within the combined "
+                 f"error bars, χ² p ≥ {ALPHA}; open red: does not)", fontsize=10)
+    fig.tight_layout()
+    path = out / "tradeoff_pareto.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]

@@ -1,0 +1,141 @@
+"""Adequate model selection: the cheapest studied variant whose error stayed within a tolerance.
+
+``choose_model(scene, tolerance, study_results) -> (scene, evidence)``
+
+* ``study_results``: studies as returned by :func:`load_study` (or a list of study folders /
+  ``tradeoff.json`` files). Only a study of the same *kind* of scene counts (:func:`scene_kind`).
+* A variant qualifies when its point finished and, for every quantity in ``quantities``, the
+  difference from the reference is consistent with zero once the combined error bars are widened
+  by ``tolerance`` (χ² p-value ≥ ``alpha``; ``tolerance = 1`` means "within the error bars").
+* Only knobs that leave the question unchanged are candidates (``SELECTABLE``): not the run length
+  or dump interval the user asked for, not the engine. Single-knob variants are never combined by
+  this function: only combinations the study ran (``combined``) are offered, since two errors that
+  each pass need not pass together.
+* The variant's settings are re-applied to *this* scene (:func:`~.study.knob_overrides`) and its
+  cost predicted from this scene's particle-steps per simulated second times the study's measured
+  CPU per particle-step relative to the reference. The cheapest prediction wins if it is cheaper
+  than the scene as written; otherwise the scene is returned unchanged.
+
+The evidence (study, tolerance, every candidate with its p-values, the choice and its predicted
+speed-up) is a JSON-ready dict meant for ``run.json["model_selection"]``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, Iterable
+
+from ..errors import InputError
+from ..scene import Scene, derive
+from .metrics import ALPHA, QUANTITIES, p_value
+from .study import apply_overrides, knob_overrides
+
+SELECTABLE = ("dt", "kn", "axial", "wall", "skin", "combined")
+STUDY_FILE = "tradeoff.json"
+
+
+def scene_kind(scene: Scene) -> dict[str, Any]:
+    """What makes two scenes the same kind for the study: shape, lifters, fill class, wall friction class."""
+    d = derive(scene)
+    return {"shape": scene.particles.shape, "lifters": bool(scene.lifters.enabled),
+            "fill": "low" if d.fill_level < 0.33 else "high",
+            "slipping_wall": bool(d.mu_wall < 0.5)}
+
+
+def _cost_per_sim_s(scene: Scene) -> float:
+    d = derive(scene)
+    return d.n_particles / d.dt_s  # particle-steps per simulated second
+
+
+def load_study(path: str | Path) -> dict:
+    """A study folder (or its ``tradeoff.json``) as the dict :func:`choose_model` reads."""
+    p = Path(path)
+    f = p / STUDY_FILE if p.is_dir() else p
+    try:
+        data = json.loads(f.read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError("tradeoff study", str(f), f"a readable {STUDY_FILE} written by the tradeoff study ({exc})") from None
+    data.setdefault("source", str(f))
+    return data
+
+
+def _as_studies(study_results) -> list[dict]:
+    if isinstance(study_results, dict):
+        return [study_results]
+    out = []
+    for s in study_results or ():
+        out.append(s if isinstance(s, dict) else load_study(s))
+    return out
+
+
+def _qualifies(row: dict, tolerance: float, alpha: float, quantities: Iterable[str]) -> tuple[bool, dict]:
+    ps = {}
+    for q in quantities:
+        chi2, n = row.get(f"{q}_chi2"), row.get(f"{q}_n")
+        ps[q] = p_value(float(chi2) if chi2 is not None else math.nan, int(n or 0), tolerance)
+    ok = all(math.isfinite(p) and p >= alpha for p in ps.values())
+    return ok, ps
+
+
+def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float = ALPHA,
+                 quantities: Iterable[str] = QUANTITIES) -> tuple[Scene, dict]:
+    """The cheapest studied variant of ``scene`` within ``tolerance``, and the evidence for it."""
+    if not (isinstance(tolerance, (int, float)) and tolerance > 0 and math.isfinite(tolerance)):
+        raise InputError("tolerance", tolerance, "a positive factor on the error bars (1 = within them)")
+    quantities = tuple(quantities)
+    kind = scene_kind(scene)
+    base_cost = _cost_per_sim_s(scene)
+    evidence: dict[str, Any] = {"tolerance": float(tolerance), "alpha": alpha, "quantities": list(quantities),
+                                "scene_kind": kind, "scene_digest_as_written": scene.digest(),
+                                "rule": "cheapest studied variant whose every quantity has chi2 p >= alpha "
+                                        "with the error bars widened by the tolerance",
+                                "chosen": None, "candidates": []}
+    studies = [s for s in _as_studies(study_results) if s.get("kind") == kind]
+    if not studies:
+        evidence["reason"] = "no tradeoff study for this kind of scene: scene runs as written"
+        return scene, evidence
+    best = None
+    for study in studies:
+        ref = next((r for r in study["rows"] if r.get("knob") == "reference"), None)
+        ref_rate = ref.get("particle_steps_per_cpu_s") if ref else None
+        for row in study["rows"]:
+            if row.get("knob") not in SELECTABLE:
+                continue
+            cand = {"study": study.get("source"), "variant": row["variant"], "knob": row["knob"],
+                    "params": row.get("params", {})}
+            if row.get("status") != "done" or f"{quantities[0]}_chi2" not in row:
+                cand["rejected"] = f"not finished ({row.get('status')})"
+                evidence["candidates"].append(cand)
+                continue
+            ok, ps = _qualifies(row, tolerance, alpha, quantities)
+            cand["p"] = ps
+            if not ok:
+                cand["rejected"] = "outside the tolerance: " + ", ".join(q for q, p in ps.items()
+                                                                         if not (math.isfinite(p) and p >= alpha))
+                evidence["candidates"].append(cand)
+                continue
+            try:
+                new = apply_overrides(scene, knob_overrides(scene, row.get("params", {})))
+            except InputError as exc:
+                cand["rejected"] = f"does not apply to this scene ({exc.one_line()})"
+                evidence["candidates"].append(cand)
+                continue
+            rate = row.get("particle_steps_per_cpu_s")
+            per_step = (ref_rate / rate) if (ref_rate and rate and math.isfinite(ref_rate) and math.isfinite(rate)) else 1.0
+            speedup = base_cost / (_cost_per_sim_s(new) * per_step)
+            cand.update(predicted_speedup=speedup, cpu_per_particle_step_vs_reference=per_step)
+            evidence["candidates"].append(cand)
+            if speedup > 1.0 and (best is None or speedup > best[2]["predicted_speedup"]):
+                best = (new, row, cand)
+    if best is None:
+        evidence["reason"] = "no studied variant within the tolerance is cheaper than the scene as written"
+        return scene, evidence
+    new, row, cand = best
+    evidence.update(chosen=row["variant"], knob=row["knob"], params=row.get("params", {}),
+                    overrides=knob_overrides(scene, row.get("params", {})), predicted_speedup=cand["predicted_speedup"],
+                    p=cand["p"], study=cand["study"], scene_digest_chosen=new.digest(),
+                    reason=f"{row['variant']} agreed with the reference within the tolerance and is predicted "
+                           f"{cand['predicted_speedup']:.2f}x cheaper than the scene as written")
+    return new, evidence

@@ -1,0 +1,220 @@
+"""The study design: a reference (finest setting of every knob) and one-knob-at-a-time variants.
+
+Every variant is a scene: the study scene with a few ``section.key`` overrides. Each runs as one
+point of a sweep :class:`~liggghts_drum.sweep.Workspace` (folder = scene digest), so a study
+resumes across sessions exactly like a sweep, and a variant shared by two studies runs once.
+
+The reference differs from the variants in two deliberate ways besides its settings: another
+``run.seed`` (an independent initial state, so no variant shares its trajectory) and a longer run
+(``reference_revolutions``), so its error bars are the smaller ones in every comparison. The
+variant ``replicate`` is the reference's settings at the variants' seed and length: the null test
+of the metrics (it must agree within the error bars, or the error bars are too small).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..errors import InputError
+from ..scene import Scene, derive, from_dict
+
+KNOBS = ("reference", "replicate", "dt", "kn", "axial", "wall", "skin", "dump", "window", "engine",
+         "ranks", "integrator", "combined")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One state point of the study."""
+
+    name: str                       # unique within the study, e.g. "dt_1/20"
+    knob: str                       # one of KNOBS
+    setting: str                    # human-readable value of the knob
+    params: dict[str, Any] = field(default_factory=dict)   # knob settings, see knob_overrides
+    scene: Scene | None = None
+
+    @property
+    def digest(self) -> str:
+        return self.scene.digest()
+
+
+def apply_overrides(scene: Scene, overrides: dict[str, Any]) -> Scene:
+    """``scene`` with dotted overrides; a value of ``None`` removes the key (``count`` ↔ ``fill_level``)."""
+    data = scene.to_dict()
+    for key, value in overrides.items():
+        section, _, name = key.partition(".")
+        if not name:
+            data[section] = value
+            continue
+        table = data.setdefault(section, {})
+        if value is None:
+            table.pop(name, None)
+        else:
+            table[name] = value
+    return from_dict(data)
+
+
+def _fraction(x: float) -> str:
+    inv = 1.0 / x
+    return f"1/{inv:.0f}" if abs(inv - round(inv)) < 1e-6 else f"{x:.3g}"
+
+
+def _slice(scene: Scene, k: float) -> dict[str, Any]:
+    """Overrides for a periodic slice of ``k`` nominal diameters at the scene's fill level."""
+    d = derive(scene)
+    length = k * d.d_p_m
+    count = max(1, int(round(d.n_particles * length / scene.drum.length_m)))
+    return {"drum.length_m": length, "drum.end_caps": "periodic", "particles.count": count,
+            "particles.fill_level": None}
+
+
+PARAMS = ("dt_fraction", "kn_factor", "slice_dp", "facets", "skin_dp", "dump_interval_s", "revolutions",
+          "engine", "integrator", "np")
+
+
+def knob_overrides(scene: Scene, params: dict[str, Any]) -> dict[str, Any]:
+    """Dotted overrides that put ``scene`` at the knob settings ``params``.
+
+    Settings are relative where the scene sets the scale, so the same variant applies to another
+    scene of its kind (:func:`~liggghts_drum.tradeoff.select.choose_model`): ``kn_factor`` scales
+    k_n and k_t, ``slice_dp`` is a periodic slice of k nominal diameters at the scene's fill,
+    ``skin_dp`` a skin in diameters; ``dt_fraction``, ``facets``, ``dump_interval_s``,
+    ``revolutions``, ``engine``, ``integrator`` and ``np`` are absolute.
+    """
+    unknown = set(params) - set(PARAMS)
+    if unknown:
+        raise InputError("tradeoff variant", sorted(unknown), "knob settings among " + ", ".join(PARAMS))
+    o: dict[str, Any] = {}
+    if "dt_fraction" in params:
+        o["run.dt_fraction"] = float(params["dt_fraction"])
+    if "kn_factor" in params:
+        k = float(params["kn_factor"])
+        o["contact.kn_npm"] = scene.contact.kn_npm * k
+        o["contact.kt_npm"] = scene.contact.kt_npm * k
+    if "slice_dp" in params:
+        o.update(_slice(scene, float(params["slice_dp"])))
+    if "facets" in params:
+        o["drum.wall"] = "mesh"
+        o["drum.facets"] = int(params["facets"])
+    if "skin_dp" in params:
+        o["run.skin_m"] = float(params["skin_dp"]) * derive(scene).d_p_m
+    if "dump_interval_s" in params:
+        o["run.dump_interval_s"] = float(params["dump_interval_s"])
+    if "revolutions" in params:
+        o["run.revolutions"] = float(params["revolutions"])
+    if "engine" in params:
+        o["engine.name"] = params["engine"]
+    if "integrator" in params:
+        o["engine.integrator"] = params["integrator"]
+    if "np" in params:
+        o["engine.np"] = int(params["np"])
+    return o
+
+
+@dataclass(frozen=True)
+class Design:
+    """Which settings the study tries. ``quick`` is the subset that fits a session on two cores."""
+
+    dt_fractions: tuple[float, ...] = (1 / 30, 1 / 20, 1 / 10)
+    kn_factors: tuple[float, ...] = (0.25, 1 / 16)
+    slices_dp: tuple[float, ...] = (8.0,)        # periodic slices of k diameters (axial model)
+    facets: tuple[int, ...] = (120,)             # mesh wall against the primitive
+    skins_dp: tuple[float, ...] = (0.2, 1.0)
+    dump_intervals_s: tuple[float, ...] = (0.1,)
+    window_factors: tuple[float, ...] = (2 / 3,)  # revolutions as a fraction of the study's
+    engines: tuple[str, ...] = ()                 # "numpy"
+    integrators: tuple[str, ...] = ()             # numpy engine integrators ("ab3")
+    ranks: tuple[int, ...] = ()                   # MPI ranks
+    combined: tuple[tuple[float, float], ...] = ((1 / 20, 0.25), (1 / 20, 1 / 16))  # (dt/t_col, kn factor)
+
+
+QUICK = Design()
+FULL = Design(dt_fractions=(1 / 40, 1 / 30, 1 / 20, 1 / 10), kn_factors=(0.5, 0.25, 1 / 16),
+              slices_dp=(5.0, 10.0, 20.0), facets=(60, 120, 240), skins_dp=(0.1, 0.2, 1.0),
+              dump_intervals_s=(0.005, 0.05), window_factors=(1 / 3, 2 / 3), engines=("numpy",),
+              integrators=("ab3",), ranks=(2, 4),
+              combined=((1 / 20, 0.25), (1 / 20, 1 / 16), (1 / 10, 0.25)))
+
+
+def reference_of(scene: Scene, *, dt_fraction: float = 1 / 50, revolutions: float | None = None,
+                 reference_revolutions: float | None = None) -> tuple[Scene, Scene]:
+    """``(reference, working)``: the finest-setting scene and the variants' starting point.
+
+    The working scene is ``scene`` at the finest dt (``dt_fraction``), the LIGGGHTS engine on one
+    rank, the primitive wall, and ``revolutions`` (default: the scene's). The reference is the
+    same with ``reference_revolutions`` (default twice as many) and another seed.
+    """
+    revs = revolutions or scene.run.revolutions
+    working = apply_overrides(scene, {"run.dt_fraction": dt_fraction, "run.revolutions": revs,
+                                      "engine.name": "liggghts", "engine.np": 1, "drum.wall": "primitive"})
+    seed = working.run.seed % (2 ** 31 - 2) + 1
+    reference = apply_overrides(working, {"run.revolutions": reference_revolutions or 2 * revs,
+                                          "run.seed": seed, "name": f"{scene.name}_reference"})
+    return reference, working
+
+
+def build_variants(scene: Scene, design: Design = QUICK, *, dt_fraction: float = 1 / 50,
+                   revolutions: float | None = None, reference_revolutions: float | None = None) -> list[Variant]:
+    """The study's points: the reference first, then ``replicate``, then one knob at a time."""
+    if scene.lifters.enabled and design.slices_dp:
+        raise InputError("tradeoff", scene.name, "a scene without lifters for the axial-slice knob")
+    reference, work = reference_of(scene, dt_fraction=dt_fraction, revolutions=revolutions,
+                                   reference_revolutions=reference_revolutions)
+    d = derive(work)
+    base_name = scene.name
+    out: list[Variant] = [Variant("reference", "reference", f"dt {_fraction(dt_fraction)}, "
+                                  f"{reference.run.revolutions:g} rev, seed {reference.run.seed}", {}, reference),
+                          Variant("replicate", "replicate", f"reference settings, {work.run.revolutions:g} rev", {}, work)]
+
+    def add(name, knob, setting, params):
+        sc = apply_overrides(work, {**knob_overrides(work, params), "name": f"{base_name}_{name.replace('/', '_')}"})
+        out.append(Variant(name, knob, setting, dict(params), sc))
+
+    fr = _fraction
+    single = [  # (values, knob, param, name, setting)
+        (design.dt_fractions, "dt", "dt_fraction", lambda v: f"dt_{fr(v)}", lambda v: f"dt = t_col x {fr(v)}"),
+        (design.kn_factors, "kn", "kn_factor", lambda v: f"kn_x{fr(v)}",
+         lambda v: f"k_n, k_t x {fr(v)} (dt/t_col fixed)"),
+        (design.slices_dp, "axial", "slice_dp", lambda v: f"slice_{v:g}dp", lambda v: f"periodic slice of {v:g} d_p"),
+        (design.facets, "wall", "facets", lambda v: f"mesh_{v}", lambda v: f"STL mesh, {v} facets"),
+        (design.skins_dp, "skin", "skin_dp", lambda v: f"skin_{v:g}dp", lambda v: f"neighbour skin {v:g} d_p"),
+        (design.dump_intervals_s, "dump", "dump_interval_s", lambda v: f"dump_{v:g}s", lambda v: f"dump every {v:g} s"),
+        (tuple(work.run.revolutions * w for w in design.window_factors), "window", "revolutions",
+         lambda v: f"window_{v:.3g}rev", lambda v: f"{v:.3g} revolutions"),
+        (design.engines, "engine", "engine", lambda v: f"engine_{v}", lambda v: f"{v} engine"),
+    ]
+    for values, knob, param, name, setting in single:
+        for v in values:
+            add(name(v), knob, setting(v), {param: v})
+    for i in design.integrators:
+        add(f"integrator_{i}", "integrator", f"numpy engine, {i}", {"engine": "numpy", "integrator": i})
+    for n in design.ranks:
+        add(f"np_{n}", "ranks", f"{n} MPI ranks", {"np": n})
+    for f, k in design.combined:
+        add(f"dt_{_fraction(f)}+kn_x{_fraction(k)}", "combined", f"dt = t_col x {_fraction(f)}, k x {_fraction(k)}",
+            {"dt_fraction": f, "kn_factor": k})
+    names = [v.name for v in out]
+    assert len(set(names)) == len(names), names
+    return out
+
+
+def simulated_s(scene: Scene) -> float:
+    """Simulated time of a whole run (settling included), from the step counts."""
+    d = derive(scene)
+    return d.total_steps * d.dt_s
+
+
+def predicted_particle_steps(scene: Scene) -> float:
+    d = derive(scene)
+    return float(d.total_steps) * d.n_particles
+
+
+def describe(v: Variant) -> str:
+    d = derive(v.scene)
+    return (f"{v.name:<22} {v.knob:<10} N={d.n_particles:<6d} dt={d.dt_s:.3g}s steps={d.total_steps:<8d}"
+            f" {predicted_particle_steps(v.scene):.3g} particle-steps")
+
+
+__all__ = ["Design", "FULL", "KNOBS", "PARAMS", "QUICK", "Variant", "apply_overrides", "build_variants", "describe", "knob_overrides",
+           "predicted_particle_steps", "reference_of", "simulated_s"]
+
