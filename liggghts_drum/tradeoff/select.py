@@ -34,6 +34,12 @@ from .study import apply_overrides, knob_overrides
 
 SELECTABLE = ("dt", "kn", "axial", "wall", "skin", "combined")
 STUDY_FILE = "tradeoff.json"
+SHIPPED = Path(__file__).resolve().parents[2] / "docs" / "tradeoff"
+
+
+def default_studies() -> list[dict]:
+    """The measured studies shipped with the repository (``docs/tradeoff/*/tradeoff.json``)."""
+    return [load_study(f) for f in sorted(SHIPPED.glob(f"*/{STUDY_FILE}"))]
 
 
 def scene_kind(scene: Scene) -> dict[str, Any]:
@@ -133,6 +139,8 @@ def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float 
         evidence["reason"] = "no studied variant within the tolerance is cheaper than the scene as written"
         return scene, evidence
     new, row, cand = best
+    if hasattr(new.engine, "model"):  # once scene.py has engine.model: the chosen scene runs as written
+        new = new.replace(**{"engine.model": "as_written"})
     evidence.update(chosen=row["variant"], knob=row["knob"], params=row.get("params", {}),
                     overrides=knob_overrides(scene, row.get("params", {})), predicted_speedup=cand["predicted_speedup"],
                     p=cand["p"], study=cand["study"], scene_digest_chosen=new.digest(),

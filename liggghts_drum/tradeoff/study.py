@@ -125,7 +125,8 @@ class Design:
     engines: tuple[str, ...] = ()                 # "numpy"
     integrators: tuple[str, ...] = ()             # numpy engine integrators ("ab3")
     ranks: tuple[int, ...] = ()                   # MPI ranks
-    combined: tuple[tuple[float, float], ...] = ((1 / 20, 0.25), (1 / 20, 1 / 16))  # (dt/t_col, kn factor)
+    combined: tuple[dict, ...] = ({"dt_fraction": 1 / 20, "kn_factor": 0.25},   # knobs changed together
+                                  {"dt_fraction": 1 / 20, "kn_factor": 1 / 16})
 
 
 QUICK = Design()
@@ -133,7 +134,9 @@ FULL = Design(dt_fractions=(1 / 40, 1 / 30, 1 / 20, 1 / 10), kn_factors=(0.5, 0.
               slices_dp=(5.0, 10.0, 20.0), facets=(60, 120, 240), skins_dp=(0.1, 0.2, 1.0),
               dump_intervals_s=(0.005, 0.05), window_factors=(1 / 3, 2 / 3), engines=("numpy",),
               integrators=("ab3",), ranks=(2, 4),
-              combined=((1 / 20, 0.25), (1 / 20, 1 / 16), (1 / 10, 0.25)))
+              combined=({"dt_fraction": 1 / 20, "kn_factor": 0.25}, {"dt_fraction": 1 / 20, "kn_factor": 1 / 16},
+                        {"dt_fraction": 1 / 10, "kn_factor": 0.25}, {"slice_dp": 10.0, "dt_fraction": 1 / 30},
+                        {"slice_dp": 10.0, "dt_fraction": 1 / 20}, {"slice_dp": 5.0, "dt_fraction": 1 / 20}))
 
 
 def reference_of(scene: Scene, *, dt_fraction: float = 1 / 50, revolutions: float | None = None,
@@ -190,9 +193,10 @@ def build_variants(scene: Scene, design: Design = QUICK, *, dt_fraction: float =
         add(f"integrator_{i}", "integrator", f"numpy engine, {i}", {"engine": "numpy", "integrator": i})
     for n in design.ranks:
         add(f"np_{n}", "ranks", f"{n} MPI ranks", {"np": n})
-    for f, k in design.combined:
-        add(f"dt_{_fraction(f)}+kn_x{_fraction(k)}", "combined", f"dt = t_col x {_fraction(f)}, k x {_fraction(k)}",
-            {"dt_fraction": f, "kn_factor": k})
+    labels = {param: (name, setting) for _, _, param, name, setting in single}
+    for combo in design.combined:
+        add("+".join(labels[k][0](v) for k, v in combo.items()), "combined",
+            ", ".join(labels[k][1](v) for k, v in combo.items()), dict(combo))
     names = [v.name for v in out]
     assert len(set(names)) == len(names), names
     return out
