@@ -70,7 +70,25 @@ class Record:
         return self
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """Plain JSON: a failed engine's value (NaN) becomes null and is named in ``failed``."""
+        out = asdict(self)
+        out["failed"] = [k for k in ("liggghts", "numpy")
+                         if isinstance(out[k], float) and not math.isfinite(out[k])]
+        for k in ("liggghts", "numpy", "closed_form", "tolerance"):
+            if isinstance(out[k], float) and not math.isfinite(out[k]):
+                out[k] = None
+        out["extra"] = _finite(out["extra"])
+        return out
+
+
+def _finite(obj):
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
 
 
 # --- scenes for the small cases ---------------------------------------------------------------------
