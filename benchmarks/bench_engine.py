@@ -10,7 +10,7 @@ not the forces. The machine is shared, so the two codes run interleaved, ``--rep
 and the ratio reported is the median of the per-repeat ratios.
 Also: peak traced memory of the numpy engine against N, and a profile of its time step.
 
-Run: ``.venv/bin/python benchmarks/bench_engine.py [--steps N] [--repeats R] [--profile]``. Keep it
+Run: ``.venv/bin/python benchmarks/bench_engine.py [--steps N] [--repeats R] [--sizes 2000 8000] [--profile]``. Keep it
 small: the machine is shared.
 """
 
@@ -166,8 +166,10 @@ def main() -> None:
     ap.add_argument("--settle", type=int, default=20000, help="LIGGGHTS settling steps before timing")
     ap.add_argument("--profile", action="store_true", help="print a cProfile of the 2,000-sphere case")
     ap.add_argument("--no-memory", action="store_true", help="skip the memory-against-N measurement")
+    ap.add_argument("--sizes", type=int, nargs="+", default=[2000], help="particle counts of the dense slices")
     args = ap.parse_args()
-    cases = [("small.toml", load(ROOT / "reference/third2010/scenes/small.toml")), ("slice 2000", slice_scene(2000))]
+    cases = [("small.toml", load(ROOT / "reference/third2010/scenes/small.toml"))]
+    cases += [(f"slice {n}", slice_scene(n)) for n in args.sizes]
     print(f"{'case':<12} {'N':>6} {'steps':>6} {'numpy s':>9} {'LIGGGHTS s':>10} "
           f"{'numpy Mps/s':>12} {'LIGGGHTS Mps/s':>14} {'ratio':>6}")
     for name, scene in cases:

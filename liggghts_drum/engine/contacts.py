@@ -37,11 +37,12 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def put_columns(dst: np.ndarray, idx: np.ndarray, src) -> None:
-    """``dst[:, idx] = src`` for component-first arrays, one row at a time (numpy's 1-d fancy
-    assignment is several times faster than the 2-d one)."""
-    src = np.asarray(src)
-    for k in range(len(dst)):                  # components, not contacts
-        dst[k, idx] = src[k] if src.ndim == 2 else src
+    """``dst[:, idx] = src`` for a C-contiguous component-first ``dst``, as one 1-d fancy assignment
+    on the flat array (2-3 times faster than numpy's 2-d fancy assignment)."""
+    if not dst.flags.c_contiguous:
+        raise ValueError("put_columns needs a C-contiguous destination")
+    flat = (idx + dst.shape[1] * np.arange(len(dst))[:, None]).ravel()
+    dst.reshape(-1)[flat] = np.reshape(src, -1) if np.ndim(src) == 2 else src
 
 
 def damping(law: str, m_eff: np.ndarray, k: float, eta: float, gamma: float) -> np.ndarray:

@@ -122,11 +122,10 @@ class Simulation:
         self.pair_c = np.vstack([(ri + rj) ** 2, ri + rj, ri, rj, mu, cn, ct])
 
     def _after_build(self, pair_xi: np.ndarray) -> None:
-        """Per-list data of a new (or restored) neighbour list: pair constants, the pairs whose
-        history is nonzero, the spheres that may touch the drum wall before the next build."""
+        """Per-list data of a new (or restored) neighbour list: its history, the pair constants,
+        the spheres that may touch the drum wall before the next build."""
         self.pair_xi = pair_xi
         self._pair_coeffs()
-        self.xi_set = np.flatnonzero(pair_xi.any(axis=0))
         m, ref = self.model, self.nl.ref
         if m.wall not in ("primitive", "mesh") or ref is None:
             self.wall_cand = None
@@ -232,10 +231,8 @@ class Simulation:
             acc = np.bincount(idx, weights=w[k], minlength=2 * ntot)
             fs[:, k], ts[:, k] = acc[:s], acc[ntot:ntot + s]
         if update_history:
-            # In place: clear the pairs that had a history, write the touching ones.
-            put_columns(self.pair_xi, self.xi_set, 0.0)
+            self.pair_xi = np.zeros_like(self.pair_xi)
             put_columns(self.pair_xi, a, xi[:, :kp])
-            self.xi_set = a
             if wall is not None:
                 store(xi[:, kp:])
 
@@ -350,7 +347,7 @@ class Simulation:
         """Every array needed to continue bit for bit (state, histories, neighbour list)."""
         st = self.state
         out = {"step": np.array(st.step), "x": st.x, "v": st.v, "angmom": st.angmom,
-               "force": st.force, "torque": st.torque, "pair_xi": self.pair_xi.T.copy(),
+               "force": st.force, "torque": st.torque, "pair_xi": self.pair_xi.T,
                "wall_xi": self.wall_xi.T, "mesh_fid": self.mesh_fid, "mesh_xi": self.mesh_xi,
                **self.nl.state(), **self.integrator.history()}
         if st.q is not None:
