@@ -6,8 +6,8 @@ import sys
 from pathlib import Path
 
 from ..io import write_json
-from ..scene import load
-from .report import charts, markdown, table, write_csv
+from ..scene import derive, load
+from .report import calibration, charts, markdown, table, write_csv
 from .runner import prepare, run_variants
 from .select import STUDY_FILE, scene_kind
 from .study import FULL, QUICK, build_variants, describe, predicted_particle_steps
@@ -21,7 +21,8 @@ def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True) -> di
     write_csv(rows, out / "tradeoff.csv")
     (out / "table.md").write_text(markdown(rows))
     study = {"scene": scene.name, "kind": scene_kind(scene), "quick": quick, "source": str(out / STUDY_FILE),
-             "scene_digest": scene.digest(), "rows": rows}
+             "d_over_dp": scene.drum.diameter_m / derive(scene).d_p_m,
+             "scene_digest": scene.digest(), "calibration": calibration(rows), "rows": rows}
     write_json(out / STUDY_FILE, study)
     figs = []
     if any("tvp_rms_rel" in r for r in rows):
@@ -32,6 +33,23 @@ def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True) -> di
         for f in figs:
             print(f"figure: {f}")
     return study
+
+
+def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
+    """Copy a study's table, charts and ``tradeoff.json`` (what choose_model reads) to ``dest``."""
+    import json
+    import shutil
+    src, dest = Path(study_dir), Path(dest)
+    (dest / "figures").mkdir(parents=True, exist_ok=True)
+    out = []
+    for name in ("tradeoff.csv", "table.md", "figures/tradeoff_pareto.png"):
+        if (src / name).exists():
+            out.append(Path(shutil.copy2(src / name, dest / name)))
+    study = json.loads((src / STUDY_FILE).read_text())
+    study["source"] = str(dest / STUDY_FILE)
+    study["figures"] = [str(dest / "figures" / Path(f).name) for f in study.get("figures", [])]
+    write_json(dest / STUDY_FILE, study)
+    return out + [dest / STUDY_FILE]
 
 
 def command(scene_path: str | None = None, *, output: str | None = None, quick: bool = False,

@@ -4,7 +4,10 @@ Errors are differences from the reference normalised by the *combined* block-ave
 the two runs (both are independent samples of the same steady flow):
 
 ``z_i = (q_i - q_ref,i) / sqrt(σ_i² + σ_ref,i²)``; per quantity ``chi2 = Σ z_i²`` over the points
-both runs resolve, ``dof = n``, ``chi2_red = chi2 / n``, ``p = P(χ²_n ≥ chi2)`` and ``max |z|``.
+both runs resolve, ``chi2_red = chi2 / n`` and ``max |z|``. Profile slices (0.5 mm) are much
+thinner than a particle, so neighbouring slices share particles and their z are correlated: the
+p-value counts ``n_eff = n · slice / d`` independent points (at least 1),
+``p = P(χ²_{n_eff} ≥ n_eff · chi2_red)``; ``chi2_eff = n_eff · chi2_red`` is stored with it.
 A variant *agrees within the error bars* for a quantity when ``p ≥ ALPHA``; with a tolerance
 ``t`` the error bars are widened by ``t`` first (``chi2 / t²``). Quantities:
 
@@ -51,6 +54,7 @@ class PointResult:
     omega_radps: float
     wall_speed_mps: float
     cost: dict[str, float]
+    diameter_m: float = math.nan    # mean particle diameter (sets the correlation length of the profile)
 
 
 def _f(x) -> float:
@@ -97,20 +101,24 @@ def load_point(point_dir: str | Path) -> PointResult | None:
         theta_deg=_f(summary.get("angle_of_repose_deg")), theta_err_deg=_f(summary.get("angle_of_repose_err_deg")),
         wall={k: (_f(w.get(k)), _f(w.get(k + "_err"))) for k in ("velocity_ratio", "spin_ratio")},
         omega_radps=abs(_f(der.get("omega_radps"))), wall_speed_mps=_f(der.get("wall_speed_mps")),
-        cost=cost_of(run))
+        cost=cost_of(run), diameter_m=_f(summary.get("mean_particle_diameter_m")))
 
 
-def _stats(delta: np.ndarray, sigma: np.ndarray, scale: float) -> dict:
+def _stats(delta: np.ndarray, sigma: np.ndarray, scale: float, points_per_independent: float = 1.0) -> dict:
     ok = np.isfinite(delta) & np.isfinite(sigma) & (sigma > 0)
     delta, sigma = delta[ok], sigma[ok]
     n = int(len(delta))
     if n == 0:
-        return {"n": 0, "chi2": math.nan, "chi2_red": math.nan, "p": math.nan, "max_abs_z": math.nan,
-                "rms": math.nan, "rms_rel": math.nan, "sigma_rel": math.nan}
+        return {"n": 0, "n_eff": 0.0, "chi2": math.nan, "chi2_red": math.nan, "chi2_eff": math.nan, "p": math.nan,
+                "max_abs_z": math.nan, "rms": math.nan, "rms_rel": math.nan, "sigma_rel": math.nan}
     z = delta / sigma
     chi2 = float(np.sum(z ** 2))
     rms = float(np.sqrt(np.mean(delta ** 2)))
-    return {"n": n, "chi2": chi2, "chi2_red": chi2 / n, "p": float(stats.chi2.sf(chi2, n)),
+    corr = points_per_independent if math.isfinite(points_per_independent) else 1.0
+    n_eff = max(1.0, n / max(1.0, corr))
+    chi2_eff = chi2 / n * n_eff
+    return {"n": n, "n_eff": n_eff, "chi2": chi2, "chi2_red": chi2 / n, "chi2_eff": chi2_eff,
+            "p": float(stats.chi2.sf(chi2_eff, n_eff)),
             "max_abs_z": float(np.max(np.abs(z))), "rms": rms,
             "rms_rel": rms / scale if scale > 0 else math.nan,
             "sigma_rel": float(np.median(sigma)) / scale if scale > 0 else math.nan}
@@ -128,10 +136,12 @@ def _matched(a: PointResult, b: PointResult, min_count_fraction: float):
 def compare(var: PointResult, ref: PointResult, *, min_count_fraction: float = 0.05) -> dict[str, dict]:
     """Error of ``var`` against ``ref`` for every quantity (see the module docstring)."""
     ia, ib = _matched(var, ref, min_count_fraction)
+    width = float(np.median(np.diff(ref.r_m))) if len(ref.r_m) > 1 else math.nan
+    corr = ref.diameter_m / width if width > 0 else 1.0
     comb = lambda e1, e2: np.sqrt(np.asarray(e1, float) ** 2 + np.asarray(e2, float) ** 2)  # noqa: E731
     out = {
-        "tvp": _stats(var.v_t[ia] - ref.v_t[ib], comb(var.v_t_err[ia], ref.v_t_err[ib]), ref.wall_speed_mps),
-        "spin": _stats(var.spin[ia] - ref.spin[ib], comb(var.spin_err[ia], ref.spin_err[ib]), ref.omega_radps),
+        "tvp": _stats(var.v_t[ia] - ref.v_t[ib], comb(var.v_t_err[ia], ref.v_t_err[ib]), ref.wall_speed_mps, corr),
+        "spin": _stats(var.spin[ia] - ref.spin[ib], comb(var.spin_err[ia], ref.spin_err[ib]), ref.omega_radps, corr),
         "theta": _stats(np.array([var.theta_deg - ref.theta_deg]), comb([var.theta_err_deg], [ref.theta_err_deg]),
                         abs(ref.theta_deg)),
     }
@@ -141,14 +151,28 @@ def compare(var: PointResult, ref: PointResult, *, min_count_fraction: float = 0
     return out
 
 
-def p_value(chi2: float, n: int, tolerance: float = 1.0) -> float:
+def p_value(chi2: float, n: float, tolerance: float = 1.0) -> float:
     """P(χ²_n ≥ chi2 / tolerance²): the p-value with every error bar widened by ``tolerance``."""
     if not (n and math.isfinite(chi2)) or tolerance <= 0:
         return math.nan
     return float(stats.chi2.sf(chi2 / tolerance ** 2, n))
 
 
+def tolerance_needed(metric: dict, alpha: float = ALPHA) -> float:
+    """The smallest widening of the error bars at which the difference is consistent (p = alpha).
+
+    ``sqrt(chi2_eff / q)`` with ``q`` the χ²_{n_eff} value exceeded with probability ``alpha``;
+    below 1 the difference is already within the error bars. NaN without data.
+    """
+    chi2 = metric.get("chi2_eff", metric.get("chi2", math.nan))
+    n = metric.get("n_eff", metric.get("n")) or 0
+    if not (n and chi2 is not None and math.isfinite(chi2)):
+        return math.nan
+    return math.sqrt(chi2 / float(stats.chi2.isf(alpha, n)))
+
+
 def agrees(metric: dict, tolerance: float = 1.0, alpha: float = ALPHA) -> bool:
     """True when the difference is consistent with zero at level ``alpha`` (error bars x ``tolerance``)."""
-    p = p_value(metric.get("chi2", math.nan), int(metric.get("n") or 0), tolerance)
+    p = p_value(metric.get("chi2_eff", metric.get("chi2", math.nan)),
+                metric.get("n_eff", metric.get("n")) or 0, tolerance)
     return bool(math.isfinite(p) and p >= alpha)

@@ -9,14 +9,15 @@ from typing import Sequence
 
 from ..io import read_json
 from ..sweep import Workspace
-from .metrics import ALPHA, QUANTITIES, agrees, compare, load_point
+from .metrics import ALPHA, QUANTITIES, agrees, compare, load_point, tolerance_needed
 from .runner import STUDY_JSON
 
 QUANTITY_LABEL = {"tvp": "TVP v_t(r): RMS Δ / ωR", "spin": "spin(r): RMS Δ / Ω",
                   "theta": "θ: |Δθ| / θ", "wall": "wall ratios: RMS Δ"}
 COST_COLUMNS = ("n_particles", "simulated_s", "cpu_s", "wall_s", "particle_steps", "cpu_s_per_sim_s",
                 "particle_steps_per_sim_s", "particle_steps_per_cpu_s")
-METRIC_COLUMNS = ("n", "chi2", "chi2_red", "p", "max_abs_z", "rms_rel", "sigma_rel", "agrees", "pareto")
+METRIC_COLUMNS = ("n", "n_eff", "chi2", "chi2_red", "chi2_eff", "p", "max_abs_z", "rms_rel", "sigma_rel", "agrees",
+                  "tol_needed", "agrees_calibrated", "pareto")
 
 
 def pareto_front(costs: Sequence[float], errors: Sequence[float]) -> list[bool]:
@@ -64,14 +65,33 @@ def table(study_dir: str | Path, *, min_count_fraction: float = 0.05) -> list[di
             if v["knob"] != "reference":
                 for q, m in compare(res, ref, min_count_fraction=min_count_fraction).items():
                     m["agrees"] = agrees(m)
+                    m["tol_needed"] = tolerance_needed(m)
                     row.update({f"{q}_{k}": val for k, val in m.items()})
         rows.append(row)
+    cal = calibration(rows)
+    for r in rows:
+        for q in QUANTITIES:
+            if f"{q}_tol_needed" in r:
+                t = r[f"{q}_tol_needed"]
+                r[f"{q}_agrees_calibrated"] = bool(math.isfinite(t) and t <= max(1.0, cal.get(q, 1.0)))
     for q in QUANTITIES:
         cand = [r for r in rows if f"{q}_rms_rel" in r]
         front = pareto_front([r["cpu_s_per_sim_s"] for r in cand], [r[f"{q}_rms_rel"] for r in cand])
         for r, f in zip(cand, front):
             r[f"{q}_pareto"] = f
     return rows
+
+
+def calibration(rows: list[dict]) -> dict[str, float]:
+    """Per quantity, the widening of the block errors the null tests need: the largest
+    ``tol_needed`` among the ``replicate`` rows (same settings, another seed or run length), at
+    least 1. Block errors that describe the run-to-run scatter give 1."""
+    out = {}
+    for q in QUANTITIES:
+        ts = [r[f"{q}_tol_needed"] for r in rows if r.get("knob") == "replicate" and f"{q}_tol_needed" in r
+              and math.isfinite(r[f"{q}_tol_needed"])]
+        out[q] = max([1.0] + ts) if ts else math.nan
+    return out
 
 
 def columns() -> list[str]:
@@ -101,28 +121,39 @@ def write_csv(rows: list[dict], path: str | Path) -> Path:
 
 
 def markdown(rows: list[dict]) -> str:
-    """A compact Markdown table (for docs/tradeoff.md)."""
-    head = ("| variant | CPU s / sim s | speed-up (CPU) | speed-up (p-steps) | TVP χ²/n (p) | TVP max\\|z\\| "
-            "| TVP RMS/ωR | spin χ²/n (p) | θ Δ/σ | wall χ²/n (p) | all agree |")
+    """A compact Markdown table (for docs/tradeoff.md).
+
+    For each quantity: the widening of the combined error bars needed for the difference to be
+    consistent (``tol_needed``; ≤ 1 is within the error bars), bold when on that quantity's Pareto front.
+    """
+    cal = calibration(rows)
+    head = ("| variant | knob | CPU s / sim s | speed-up CPU | speed-up p-steps | TVP RMS Δ/ωR | tol. TVP | tol. spin "
+            "| tol. θ | tol. wall | within calibrated bars |")
     lines = [head, "|" + "|".join(["---"] * 11) + "|"]
 
-    def cp(r, q):
-        if f"{q}_chi2_red" not in r:
+    def tol(r, q):
+        t = r.get(f"{q}_tol_needed")
+        if t is None or not math.isfinite(t):
             return "—"
-        return f"{r[f'{q}_chi2_red']:.2f} ({r[f'{q}_p']:.2f})"
+        b = "**" if r.get(f"{q}_pareto") else ""
+        return f"{b}{t:.2f}{b}"
 
     for r in rows:
         if "cpu_s_per_sim_s" not in r:
-            lines.append(f"| {r['variant']} | {r['status']} | | | | | | | | | |")
+            lines.append(f"| {r['variant']} | {r['knob']} | {r['status']} | | | | | | | | |")
             continue
-        zt = (r["theta_chi2"] ** 0.5) if "theta_chi2" in r else math.nan
-        allq = all(r.get(f"{q}_agrees") for q in QUANTITIES) if "tvp_agrees" in r else None
-        mark = lambda q: "**" if r.get(f"{q}_pareto") else ""  # noqa: E731
+        if "tvp_tol_needed" in r:
+            bad = [q for q in QUANTITIES if not r.get(f"{q}_agrees_calibrated")]
+            verdict = "all" if not bad else ("none" if len(bad) == len(QUANTITIES) else "not " + ", ".join(bad))
+        else:
+            verdict = "—"
         lines.append(
-            f"| {r['variant']} | {r['cpu_s_per_sim_s']:.3g} | {r.get('speedup_cpu', math.nan):.2f} | "
-            f"{r.get('speedup_particle_steps', math.nan):.2f} | {mark('tvp')}{cp(r, 'tvp')}{mark('tvp')} | "
-            f"{_fmt(r.get('tvp_max_abs_z'))} | {_fmt(r.get('tvp_rms_rel'))} | {cp(r, 'spin')} | {_fmt(zt)} | "
-            f"{cp(r, 'wall')} | {'—' if allq is None else ('yes' if allq else 'no')} |")
+            f"| {r['variant']} | {r['knob']} | {r['cpu_s_per_sim_s']:.3g} | {r.get('speedup_cpu', math.nan):.2f} | "
+            f"{r.get('speedup_particle_steps', math.nan):.2f} | {_fmt(r.get('tvp_rms_rel'))} | {tol(r, 'tvp')} | "
+            f"{tol(r, 'spin')} | {tol(r, 'theta')} | {tol(r, 'wall')} | {verdict} |")
+    lines.append("")
+    lines.append("calibration (largest tol. among the replicates, at least 1): "
+                 + ", ".join(f"{q} {v:.2f}" for q, v in cal.items() if math.isfinite(v)))
     return "\n".join(lines) + "\n"
 
 
@@ -138,7 +169,7 @@ def charts(rows: list[dict], out_dir: str | Path, *, title: str = "") -> list[Pa
         pts = [r for r in rows if f"{q}_rms_rel" in r and math.isfinite(r.get(f"{q}_rms_rel", math.nan))]
         ref = next((r for r in rows if r["knob"] == "reference" and "cpu_s_per_sim_s" in r), None)
         for r in pts:
-            ok = r.get(f"{q}_agrees")
+            ok = r.get(f"{q}_agrees_calibrated")
             ax.scatter(r["cpu_s_per_sim_s"], r[f"{q}_rms_rel"], s=40, zorder=3,
                        facecolors="C0" if ok else "none", edgecolors="C0" if ok else "C3")
             ax.annotate(r["variant"], (r["cpu_s_per_sim_s"], r[f"{q}_rms_rel"]), fontsize=7,
@@ -159,7 +190,7 @@ def charts(rows: list[dict], out_dir: str | Path, *, title: str = "") -> list[Pa
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, loc="best")
     fig.suptitle((title + ": " if title else "") + f"error against cost (filled: agrees within the combined "
-                 f"error bars, χ² p ≥ {ALPHA}; open red: does not)", fontsize=10)
+                 f"error bars widened by the replicates' calibration, χ² p ≥ {ALPHA}; open red: does not)", fontsize=10)
     fig.tight_layout()
     path = out / "tradeoff_pareto.png"
     fig.savefig(path, dpi=110)

@@ -6,7 +6,9 @@
   ``tradeoff.json`` files). Only a study of the same *kind* of scene counts (:func:`scene_kind`).
 * A variant qualifies when its point finished and, for every quantity in ``quantities``, the
   difference from the reference is consistent with zero once the combined error bars are widened
-  by ``tolerance`` (χ² p-value ≥ ``alpha``; ``tolerance = 1`` means "within the error bars").
+  by ``tolerance`` (χ² p-value ≥ ``alpha``; ``tolerance = 1`` means "within the error bars") times
+  the study's ``calibration`` of that quantity (the widening its replicates needed, ≥ 1; the block
+  errors of a short run understate the run-to-run scatter).
 * Only knobs that leave the question unchanged are candidates (``SELECTABLE``): not the run length
   or dump interval the user asked for, not the engine. Single-knob variants are never combined by
   this function: only combinations the study ran (``combined``) are offered, since two errors that
@@ -43,11 +45,15 @@ def default_studies() -> list[dict]:
 
 
 def scene_kind(scene: Scene) -> dict[str, Any]:
-    """What makes two scenes the same kind for the study: shape, lifters, fill class, wall friction class."""
+    """What makes two scenes the same kind for the study: shape, lifters, fill class, wall friction class.
+
+    Deliberately coarse (a study is costly); the evidence flags a study whose drum-to-particle
+    size ratio differs from the scene's by more than 1.5x.
+    """
     d = derive(scene)
     return {"shape": scene.particles.shape, "lifters": bool(scene.lifters.enabled),
             "fill": "low" if d.fill_level < 0.33 else "high",
-            "slipping_wall": bool(d.mu_wall < 0.5)}
+            "low_wall_friction": bool(d.mu_wall < 0.5)}
 
 
 def _cost_per_sim_s(scene: Scene) -> float:
@@ -76,11 +82,15 @@ def _as_studies(study_results) -> list[dict]:
     return out
 
 
-def _qualifies(row: dict, tolerance: float, alpha: float, quantities: Iterable[str]) -> tuple[bool, dict]:
+def _qualifies(row: dict, tolerance: float, alpha: float, quantities: Iterable[str],
+               calibration: dict | None = None) -> tuple[bool, dict]:
     ps = {}
     for q in quantities:
-        chi2, n = row.get(f"{q}_chi2"), row.get(f"{q}_n")
-        ps[q] = p_value(float(chi2) if chi2 is not None else math.nan, int(n or 0), tolerance)
+        c = (calibration or {}).get(q)
+        t = tolerance * (max(1.0, float(c)) if c is not None and math.isfinite(float(c)) else 1.0)
+        chi2 = row.get(f"{q}_chi2_eff", row.get(f"{q}_chi2"))
+        n = row.get(f"{q}_n_eff", row.get(f"{q}_n"))
+        ps[q] = p_value(float(chi2) if chi2 is not None else math.nan, float(n or 0), t)
     ok = all(math.isfinite(p) and p >= alpha for p in ps.values())
     return ok, ps
 
@@ -115,7 +125,7 @@ def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float 
                 cand["rejected"] = f"not finished ({row.get('status')})"
                 evidence["candidates"].append(cand)
                 continue
-            ok, ps = _qualifies(row, tolerance, alpha, quantities)
+            ok, ps = _qualifies(row, tolerance, alpha, quantities, study.get("calibration"))
             cand["p"] = ps
             if not ok:
                 cand["rejected"] = "outside the tolerance: " + ", ".join(q for q, p in ps.items()
@@ -134,13 +144,18 @@ def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float 
             cand.update(predicted_speedup=speedup, cpu_per_particle_step_vs_reference=per_step)
             evidence["candidates"].append(cand)
             if speedup > 1.0 and (best is None or speedup > best[2]["predicted_speedup"]):
-                best = (new, row, cand)
+                best = (new, row, cand, study)
     if best is None:
         evidence["reason"] = "no studied variant within the tolerance is cheaper than the scene as written"
         return scene, evidence
-    new, row, cand = best
+    new, row, cand, _ = best
     if hasattr(new.engine, "model"):  # once scene.py has engine.model: the chosen scene runs as written
         new = new.replace(**{"engine.model": "as_written"})
+    ratio = scene.drum.diameter_m / derive(scene).d_p_m
+    study_ratio = best[3].get("d_over_dp")
+    if study_ratio and not (1 / 1.5 <= ratio / float(study_ratio) <= 1.5):
+        evidence["warning"] = (f"the study's drum is D/d_p = {float(study_ratio):.3g}, this scene's {ratio:.3g}: "
+                               "the evidence is from another size of drum")
     evidence.update(chosen=row["variant"], knob=row["knob"], params=row.get("params", {}),
                     overrides=knob_overrides(scene, row.get("params", {})), predicted_speedup=cand["predicted_speedup"],
                     p=cand["p"], study=cand["study"], scene_digest_chosen=new.digest(),

@@ -115,6 +115,7 @@ def knob_overrides(scene: Scene, params: dict[str, Any]) -> dict[str, Any]:
 class Design:
     """Which settings the study tries. ``quick`` is the subset that fits a session on two cores."""
 
+    replicates: int = 2                          # runs at the reference settings, other seeds (null tests)
     dt_fractions: tuple[float, ...] = (1 / 30, 1 / 20, 1 / 10)
     kn_factors: tuple[float, ...] = (0.25, 1 / 16)
     slices_dp: tuple[float, ...] = (8.0,)        # periodic slices of k diameters (axial model)
@@ -168,6 +169,11 @@ def build_variants(scene: Scene, design: Design = QUICK, *, dt_fraction: float =
     out: list[Variant] = [Variant("reference", "reference", f"dt {_fraction(dt_fraction)}, "
                                   f"{reference.run.revolutions:g} rev, seed {reference.run.seed}", {}, reference),
                           Variant("replicate", "replicate", f"reference settings, {work.run.revolutions:g} rev", {}, work)]
+
+    for k in range(2, design.replicates + 1):
+        sc = apply_overrides(work, {"run.seed": (work.run.seed + 100 * k) % (2 ** 31 - 2) + 1,
+                                    "name": f"{base_name}_replicate_{k}"})
+        out.append(Variant(f"replicate_{k}", "replicate", f"reference settings, seed {sc.run.seed}", {}, sc))
 
     def add(name, knob, setting, params):
         sc = apply_overrides(work, {**knob_overrides(work, params), "name": f"{base_name}_{name.replace('/', '_')}"})

@@ -20,7 +20,7 @@ pytestmark = pytest.mark.liggghts
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ROOT / "reference" / "third2010" / "scenes" / "small.toml"
-TINY = Design(dt_fractions=(1 / 5,), kn_factors=(), slices_dp=(), facets=(), skins_dp=(), dump_intervals_s=(),
+TINY = Design(replicates=1, dt_fractions=(1 / 5,), kn_factors=(), slices_dp=(), facets=(), skins_dp=(), dump_intervals_s=(),
               window_factors=(), combined=())
 
 

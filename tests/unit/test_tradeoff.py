@@ -182,10 +182,49 @@ def test_choose_model_charges_the_measured_cost_per_particle_step():
 def test_markdown_table_lists_every_variant():
     rows = [{"variant": "a", "knob": "dt", "status": "pending"},
             {"variant": "b", "knob": "dt", "status": "done", "cpu_s_per_sim_s": 2.0, "speedup_cpu": 3.0,
-             "speedup_particle_steps": 3.1, "tvp_chi2_red": 1.1, "tvp_p": 0.3, "tvp_max_abs_z": 2.0,
-             "tvp_rms_rel": 0.01, "tvp_pareto": True}]
+             "speedup_particle_steps": 3.1, "tvp_rms_rel": 0.01, "tvp_tol_needed": 0.8, "tvp_pareto": True,
+             "tvp_agrees_calibrated": True}]
     md = markdown(rows)
-    assert md.count("\n") == 4 and "| a | pending" in md and "**1.10 (0.30)**" in md
+    assert "| a | dt | pending" in md and "| **0.80** |" in md and "| not spin, theta, wall |" in md
+    assert len([line for line in md.splitlines() if line.startswith("|")]) == 4
 
 
 _ = Design
+
+
+def test_profile_points_closer_than_a_diameter_count_as_fewer_independent_points():
+    v = np.linspace(-0.05, 0.1, 40)
+    a, b = point(v + 1.5 * math.sqrt(2) * 0.002, 0.002), point(v, 0.002)  # 1.5 combined sigmas
+    a.diameter_m = b.diameter_m = 4e-3  # 8 slices of 0.5 mm per diameter
+    m = compare(a, b)["tvp"]
+    assert m["n"] == 40 and m["n_eff"] == pytest.approx(5.0)
+    assert m["chi2_eff"] == pytest.approx(m["chi2_red"] * 5.0)
+    assert m["p"] == pytest.approx(p_value(m["chi2_eff"], 5.0))
+    # the same z's over 40 independent points would be a far stronger rejection
+    assert p_value(m["chi2"], 40) < 1e-4 < m["p"] < 0.05
+
+
+def test_choose_model_warns_when_the_study_drum_is_another_size():
+    s = load(SMALL)  # D/d_p = 15
+    study = {**study_for(s, [_row("dt_1/20", "dt", {"dt_fraction": 1 / 20}, 5e6, GOOD)]), "d_over_dp": 33.3}
+    new, ev = choose_model(s, 1.0, study)
+    assert ev["chosen"] == "dt_1/20" and "another size" in ev["warning"]
+    assert "warning" not in choose_model(s, 1.0, {**study, "d_over_dp": 15.0})[1]
+
+
+def test_choose_model_widens_the_tolerance_by_the_study_calibration():
+    s = load(SMALL)
+    study = study_for(s, [_row("dt_1/10", "dt", {"dt_fraction": 1 / 10}, 5e6, BAD_TVP)])
+    assert choose_model(s, 1.0, study)[1]["chosen"] is None
+    assert choose_model(s, 1.0, {**study, "calibration": {"tvp": 2.0}})[1]["chosen"] == "dt_1/10"
+
+
+def test_calibration_is_the_widening_the_replicates_need():
+    from liggghts_drum.tradeoff.report import calibration
+    rows = [{"knob": "replicate", "tvp_tol_needed": 0.6}, {"knob": "replicate", "tvp_tol_needed": 1.3},
+            {"knob": "dt", "tvp_tol_needed": 5.0}]
+    cal = calibration(rows)
+    assert cal["tvp"] == pytest.approx(1.3) and math.isnan(cal["spin"])
+    from liggghts_drum.tradeoff.metrics import tolerance_needed
+    m = {"chi2_eff": 3.841458820694124 * 4, "n_eff": 1}  # twice the 95 % bound in sigma
+    assert tolerance_needed(m) == pytest.approx(2.0)
