@@ -18,11 +18,16 @@ BASE = Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes
 def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True) -> dict:
     """Table (``tradeoff.csv``, ``table.md``), ``tradeoff.json`` (what choose_model reads) and charts."""
     rows = table(out)
+    ref = next((r for r in rows if r["knob"] == "reference"), None)
+    ref_scene = load(out / ref["digest"] / "scene.toml") if ref else None
     write_csv(rows, out / "tradeoff.csv")
     (out / "table.md").write_text(markdown(rows))
     study = {"scene": scene.name, "kind": scene_kind(scene), "quick": quick, "source": str(out / STUDY_FILE),
              "d_over_dp": scene.drum.diameter_m / derive(scene).d_p_m,
-             "scene_digest": scene.digest(), "calibration": calibration(rows), "rows": rows}
+             "scene_digest": scene.digest(), "calibration": calibration(rows),
+             "reference_settings": ({"dt_fraction": ref_scene.run.dt_fraction, "end_caps": ref_scene.drum.end_caps,
+                                     "wall": ref_scene.drum.wall} if ref_scene else {}),
+             "rows": rows}
     write_json(out / STUDY_FILE, study)
     figs = []
     if any("tvp_rms_rel" in r for r in rows):

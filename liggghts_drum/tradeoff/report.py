@@ -82,13 +82,18 @@ def table(study_dir: str | Path, *, min_count_fraction: float = 0.05) -> list[di
     return rows
 
 
+NULL_KNOBS = ("replicate", "skin", "dump", "window", "ranks")
+
+
 def calibration(rows: list[dict]) -> dict[str, float]:
     """Per quantity, the widening of the block errors the null tests need: the largest
-    ``tol_needed`` among the ``replicate`` rows (same settings, another seed or run length), at
-    least 1. Block errors that describe the run-to-run scatter give 1."""
+    ``tol_needed`` among the rows of ``NULL_KNOBS`` (knobs that leave the equations of motion alone:
+    another seed, neighbour skin, dump interval, averaging window, MPI ranks; in LIGGGHTS a skin
+    or rank change only reorders floating-point sums, so the run is another sample of the same
+    flow), at least 1. Block errors that describe the run-to-run scatter give about 1."""
     out = {}
     for q in QUANTITIES:
-        ts = [r[f"{q}_tol_needed"] for r in rows if r.get("knob") == "replicate" and f"{q}_tol_needed" in r
+        ts = [r[f"{q}_tol_needed"] for r in rows if r.get("knob") in NULL_KNOBS and f"{q}_tol_needed" in r
               and math.isfinite(r[f"{q}_tol_needed"])]
         out[q] = max([1.0] + ts) if ts else math.nan
     return out
@@ -128,8 +133,8 @@ def markdown(rows: list[dict]) -> str:
     """
     cal = calibration(rows)
     head = ("| variant | knob | CPU s / sim s | speed-up CPU | speed-up p-steps | TVP RMS Δ/ωR | tol. TVP | tol. spin "
-            "| tol. θ | tol. wall | within calibrated bars |")
-    lines = [head, "|" + "|".join(["---"] * 11) + "|"]
+            "| tol. θ | tol. wall | within block-error bars | within calibrated bars |")
+    lines = [head, "|" + "|".join(["---"] * 12) + "|"]
 
     def tol(r, q):
         t = r.get(f"{q}_tol_needed")
@@ -140,19 +145,20 @@ def markdown(rows: list[dict]) -> str:
 
     for r in rows:
         if "cpu_s_per_sim_s" not in r:
-            lines.append(f"| {r['variant']} | {r['knob']} | {r['status']} | | | | | | | | |")
+            lines.append(f"| {r['variant']} | {r['knob']} | {r['status']} | | | | | | | | | |")
             continue
-        if "tvp_tol_needed" in r:
-            bad = [q for q in QUANTITIES if not r.get(f"{q}_agrees_calibrated")]
-            verdict = "all" if not bad else ("none" if len(bad) == len(QUANTITIES) else "not " + ", ".join(bad))
-        else:
-            verdict = "—"
+        def verdict(key):
+            if "tvp_tol_needed" not in r:
+                return "—"
+            bad = [q for q in QUANTITIES if not r.get(f"{q}_{key}")]
+            return "all" if not bad else ("none" if len(bad) == len(QUANTITIES) else "not " + ", ".join(bad))
         lines.append(
             f"| {r['variant']} | {r['knob']} | {r['cpu_s_per_sim_s']:.3g} | {r.get('speedup_cpu', math.nan):.2f} | "
             f"{r.get('speedup_particle_steps', math.nan):.2f} | {_fmt(r.get('tvp_rms_rel'))} | {tol(r, 'tvp')} | "
-            f"{tol(r, 'spin')} | {tol(r, 'theta')} | {tol(r, 'wall')} | {verdict} |")
+            f"{tol(r, 'spin')} | {tol(r, 'theta')} | {tol(r, 'wall')} | {verdict('agrees')} | "
+            f"{verdict('agrees_calibrated')} |")
     lines.append("")
-    lines.append("calibration (largest tol. among the replicates, at least 1): "
+    lines.append("calibration (largest tol. among the null tests " + "/".join(NULL_KNOBS) + ", at least 1): "
                  + ", ".join(f"{q} {v:.2f}" for q, v in cal.items() if math.isfinite(v)))
     return "\n".join(lines) + "\n"
 

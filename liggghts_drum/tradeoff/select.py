@@ -13,7 +13,9 @@
   or dump interval the user asked for, not the engine. Single-knob variants are never combined by
   this function: only combinations the study ran (``combined``) are offered, since two errors that
   each pass need not pass together.
-* The variant's settings are re-applied to *this* scene (:func:`~.study.knob_overrides`) and its
+* The variant's settings *as tested* (the reference's dt/t_col unless the variant changed it) are
+  re-applied to *this* scene (:func:`~.study.knob_overrides`); a periodic slice only to a scene
+  with the reference's end caps. Its
   cost predicted from this scene's particle-steps per simulated second times the study's measured
   CPU per particle-step relative to the reference. The cheapest prediction wins if it is cheaper
   than the scene as written; otherwise the scene is returned unchanged.
@@ -132,8 +134,19 @@ def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float 
                                                                          if not (math.isfinite(p) and p >= alpha))
                 evidence["candidates"].append(cand)
                 continue
+            settings = study.get("reference_settings", {})
+            if row["knob"] in ("axial", "combined") and "slice_dp" in row.get("params", {}) \
+                    and settings.get("end_caps", "periodic") != scene.drum.end_caps:
+                cand["rejected"] = (f"slice studied against a {settings.get('end_caps', 'periodic')}-ended reference; "
+                                    f"this scene has {scene.drum.end_caps} ends")
+                evidence["candidates"].append(cand)
+                continue
+            # The variant as tested: the reference's dt/t_col unless the variant changed it.
+            params = {**({"dt_fraction": settings["dt_fraction"]} if "dt_fraction" in settings else {}),
+                      **row.get("params", {})}
+            cand["applied_params"] = params
             try:
-                new = apply_overrides(scene, knob_overrides(scene, row.get("params", {})))
+                new = apply_overrides(scene, knob_overrides(scene, params))
             except InputError as exc:
                 cand["rejected"] = f"does not apply to this scene ({exc.one_line()})"
                 evidence["candidates"].append(cand)
@@ -156,8 +169,8 @@ def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float 
     if study_ratio and not (1 / 1.5 <= ratio / float(study_ratio) <= 1.5):
         evidence["warning"] = (f"the study's drum is D/d_p = {float(study_ratio):.3g}, this scene's {ratio:.3g}: "
                                "the evidence is from another size of drum")
-    evidence.update(chosen=row["variant"], knob=row["knob"], params=row.get("params", {}),
-                    overrides=knob_overrides(scene, row.get("params", {})), predicted_speedup=cand["predicted_speedup"],
+    evidence.update(chosen=row["variant"], knob=row["knob"], params=cand["applied_params"],
+                    overrides=knob_overrides(scene, cand["applied_params"]), predicted_speedup=cand["predicted_speedup"],
                     p=cand["p"], study=cand["study"], scene_digest_chosen=new.digest(),
                     reason=f"{row['variant']} agreed with the reference within the tolerance and is predicted "
                            f"{cand['predicted_speedup']:.2f}x cheaper than the scene as written")

@@ -185,7 +185,8 @@ def test_markdown_table_lists_every_variant():
              "speedup_particle_steps": 3.1, "tvp_rms_rel": 0.01, "tvp_tol_needed": 0.8, "tvp_pareto": True,
              "tvp_agrees_calibrated": True}]
     md = markdown(rows)
-    assert "| a | dt | pending" in md and "| **0.80** |" in md and "| not spin, theta, wall |" in md
+    assert "| a | dt | pending" in md and "| **0.80** |" in md and md.count("| not spin, theta, wall |") == 1
+    assert "| none |" in md  # no "agrees" key at all: no quantity within the block-error bars
     assert len([line for line in md.splitlines() if line.startswith("|")]) == 4
 
 
@@ -222,9 +223,24 @@ def test_choose_model_widens_the_tolerance_by_the_study_calibration():
 def test_calibration_is_the_widening_the_replicates_need():
     from liggghts_drum.tradeoff.report import calibration
     rows = [{"knob": "replicate", "tvp_tol_needed": 0.6}, {"knob": "replicate", "tvp_tol_needed": 1.3},
-            {"knob": "dt", "tvp_tol_needed": 5.0}]
+            {"knob": "dt", "tvp_tol_needed": 5.0}, {"knob": "skin", "tvp_tol_needed": 1.1}]
     cal = calibration(rows)
     assert cal["tvp"] == pytest.approx(1.3) and math.isnan(cal["spin"])
     from liggghts_drum.tradeoff.metrics import tolerance_needed
     m = {"chi2_eff": 3.841458820694124 * 4, "n_eff": 1}  # twice the 95 % bound in sigma
     assert tolerance_needed(m) == pytest.approx(2.0)
+
+
+def test_choose_model_applies_the_variant_as_tested_and_no_periodic_slice_to_capped_ends():
+    s = load(SMALL)  # dt/30, periodic
+    study = {**study_for(s, [_row("kn_x1/16", "kn", {"kn_factor": 1 / 16}, 5e6, GOOD),
+                             _row("slice_2dp", "axial", {"slice_dp": 3.5}, 5e6, GOOD)]),
+             "reference_settings": {"dt_fraction": 1 / 50, "end_caps": "periodic"}}
+    new, ev = choose_model(s, 1.0, study)
+    assert ev["chosen"] == "kn_x1/16"
+    assert new.run.dt_fraction == pytest.approx(1 / 50)  # the reference's dt/t_col, as the variant ran
+    assert ev["predicted_speedup"] == pytest.approx(4 * 30 / 50)
+    capped = apply_overrides(s, {"drum.end_caps": "flat"})
+    _, ev = choose_model(capped, 1.0, {**study, "kind": scene_kind(capped)})
+    rej = {c["variant"]: c.get("rejected", "") for c in ev["candidates"]}
+    assert "flat ends" in rej["slice_2dp"]
