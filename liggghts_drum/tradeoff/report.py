@@ -196,7 +196,7 @@ def charts(rows: list[dict], out_dir: str | Path, *, title: str = "") -> list[Pa
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, loc="best")
     fig.suptitle((title + ": " if title else "") + f"error against cost (filled: agrees within the combined "
-                 f"error bars widened by the replicates' calibration, χ² p ≥ {ALPHA}; open red: does not)", fontsize=10)
+                 f"error bars widened by the null tests' calibration, χ² p ≥ {ALPHA}; open red: does not)", fontsize=10)
     fig.tight_layout()
     path = out / "tradeoff_pareto.png"
     fig.savefig(path, dpi=110)

@@ -3,7 +3,9 @@
 ``choose_model(scene, tolerance, study_results) -> (scene, evidence)``
 
 * ``study_results``: studies as returned by :func:`load_study` (or a list of study folders /
-  ``tradeoff.json`` files). Only a study of the same *kind* of scene counts (:func:`scene_kind`).
+  ``tradeoff.json`` files). Only a study of the same *kind* of scene counts (:func:`scene_kind`),
+  and of a drum whose D/d_p is within ``max_size_ratio`` of the scene's (None: any size, with a
+  warning in the evidence).
 * A variant qualifies when its point finished and, for every quantity in ``quantities``, the
   difference from the reference is consistent with zero once the combined error bars are widened
   by ``tolerance`` (χ² p-value ≥ ``alpha``; ``tolerance = 1`` means "within the error bars") times
@@ -98,7 +100,7 @@ def _qualifies(row: dict, tolerance: float, alpha: float, quantities: Iterable[s
 
 
 def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float = ALPHA,
-                 quantities: Iterable[str] = QUANTITIES) -> tuple[Scene, dict]:
+                 quantities: Iterable[str] = QUANTITIES, max_size_ratio: float | None = 1.5) -> tuple[Scene, dict]:
     """The cheapest studied variant of ``scene`` within ``tolerance``, and the evidence for it."""
     if not (isinstance(tolerance, (int, float)) and tolerance > 0 and math.isfinite(tolerance)):
         raise InputError("tolerance", tolerance, "a positive factor on the error bars (1 = within them)")
@@ -110,9 +112,21 @@ def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float 
                                 "rule": "cheapest studied variant whose every quantity has chi2 p >= alpha "
                                         "with the error bars widened by the tolerance",
                                 "chosen": None, "candidates": []}
-    studies = [s for s in _as_studies(study_results) if s.get("kind") == kind]
+    ratio = scene.drum.diameter_m / derive(scene).d_p_m
+    studies, skipped = [], []
+    for s in _as_studies(study_results):
+        if s.get("kind") != kind:
+            continue
+        r = s.get("d_over_dp")
+        if max_size_ratio and r and not (1 / max_size_ratio <= ratio / float(r) <= max_size_ratio):
+            skipped.append(f"{s.get('source')}: study drum D/d_p = {float(r):.3g}, this scene's {ratio:.3g}")
+            continue
+        studies.append(s)
+    if skipped:
+        evidence["studies_skipped"] = skipped
     if not studies:
-        evidence["reason"] = "no tradeoff study for this kind of scene: scene runs as written"
+        evidence["reason"] = ("no tradeoff study for this kind and size of scene: scene runs as written"
+                              if skipped else "no tradeoff study for this kind of scene: scene runs as written")
         return scene, evidence
     best = None
     for study in studies:
@@ -164,7 +178,6 @@ def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float 
     new, row, cand, _ = best
     if hasattr(new.engine, "model"):  # once scene.py has engine.model: the chosen scene runs as written
         new = new.replace(**{"engine.model": "as_written"})
-    ratio = scene.drum.diameter_m / derive(scene).d_p_m
     study_ratio = best[3].get("d_over_dp")
     if study_ratio and not (1 / 1.5 <= ratio / float(study_ratio) <= 1.5):
         evidence["warning"] = (f"the study's drum is D/d_p = {float(study_ratio):.3g}, this scene's {ratio:.3g}: "

@@ -46,8 +46,9 @@ def test_study_stops_on_budget_resumes_without_redoing_and_writes_its_table(tmp_
     assert float(rows["dt_1/5"]["speedup_particle_steps"]) == pytest.approx(2.0, rel=0.01)
     assert json.loads((ws.root / "tradeoff.json").read_text())["rows"]
     averaged = [r for r in study["rows"] if "tvp_chi2" in r]
-    if averaged:  # short runs may not reach a steady state; when they do the metrics are complete
-        assert all(r["tvp_n"] > 0 and 0 <= r["tvp_p"] <= 1 for r in averaged)
-        assert (ws.root / "figures" / "tradeoff_pareto.png").exists()
+    # serial LIGGGHTS is deterministic: these short runs reach a steady state and are compared
+    assert [r["variant"] for r in averaged] == ["replicate", "dt_1/5"]
+    assert all(r["tvp_n"] > 0 and 0 <= r["tvp_p"] <= 1 and r["wall_n"] == 2 for r in averaged)
+    assert (ws.root / "figures" / "tradeoff_pareto.png").exists()
     new, ev = choose_model(scene, 1.0, [load_study(ws.root)])
     assert ev["scene_kind"]["shape"] == "sphere" and (ev["chosen"] is None) == (new is scene)

@@ -205,10 +205,12 @@ def test_profile_points_closer_than_a_diameter_count_as_fewer_independent_points
     assert p_value(m["chi2"], 40) < 1e-4 < m["p"] < 0.05
 
 
-def test_choose_model_warns_when_the_study_drum_is_another_size():
+def test_choose_model_skips_or_flags_a_study_of_another_drum_size():
     s = load(SMALL)  # D/d_p = 15
     study = {**study_for(s, [_row("dt_1/20", "dt", {"dt_fraction": 1 / 20}, 5e6, GOOD)]), "d_over_dp": 33.3}
     new, ev = choose_model(s, 1.0, study)
+    assert new is s and ev["chosen"] is None and "kind and size" in ev["reason"] and ev["studies_skipped"]
+    new, ev = choose_model(s, 1.0, study, max_size_ratio=None)
     assert ev["chosen"] == "dt_1/20" and "another size" in ev["warning"]
     assert "warning" not in choose_model(s, 1.0, {**study, "d_over_dp": 15.0})[1]
 
