@@ -67,8 +67,14 @@ def cmd_render(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .workflow import run_scene
+    from .workflow import record_model_selection, run_scene, select_model
     scene = _load_scene(args.scene, args)
+    scene, evidence = select_model(scene, args.tolerance)
+    if evidence is not None:
+        from .liggghts.runner import check_run_folder
+        check_run_folder(scene, Path(args.output))
+        record_model_selection(Path(args.output), scene, evidence)
+        print(f"model = auto (tolerance {args.tolerance}): {evidence.get('reason')}", file=sys.stderr)
     if not args.quiet:
         print(_describe(scene), file=sys.stderr)
     record = run_scene(scene, args.output, timeout_s=args.timeout_s, progress=not args.quiet,
@@ -97,7 +103,7 @@ def cmd_sweep(args) -> int:
                    oversubscribe=args.oversubscribe, launcher=args.launcher, timeout_s=args.timeout_s,
                    retry_failed=args.retry_failed, dry_run=args.dry_run, quiet=args.quiet, point=args.point,
                    collect_dir=args.collect, slurm_time=args.slurm_time, slurm_partition=args.slurm_partition,
-                   slurm_account=args.slurm_account, sbatch=args.sbatch)
+                   slurm_account=args.slurm_account, sbatch=args.sbatch, tolerance=args.tolerance)
 
 
 def cmd_check(args) -> int:
@@ -133,6 +139,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--engine", choices=["liggghts", "numpy"], default=None, help="override engine.name")
     r.add_argument("--timeout-s", type=float, default=None, help="stop after this many seconds (resumable)")
     r.add_argument("--no-analysis", action="store_true", help="skip the analysis at the end")
+    r.add_argument("--tolerance", type=float, default=None, metavar="T",
+                   help="model = auto: run the cheapest variant whose error stayed within T x the error bars "
+                        "in the tradeoff study for this kind of scene (evidence in run.json)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=cmd_run)
 
@@ -156,6 +165,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--retry-failed", action="store_true", help="run failed points again")
     r.add_argument("--dry-run", action="store_true", help="list the points and their status, run nothing")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    r.add_argument("--tolerance", type=float, default=None, metavar="T",
+                   help="model = auto for every point (see run --tolerance)")
     r.add_argument("--point", default=None, metavar="DIR", help="run one point folder (what pool workers and "
                    "SLURM tasks run)")
     r.add_argument("--collect", default=None, metavar="WS", help="write summary.csv and figures of a workspace")

@@ -12,13 +12,15 @@ from pathlib import Path
 from typing import Sequence
 
 from ..errors import InputError
+from ..io import write_json
+from ..workflow import MODEL_SELECTION
 from .execute import cores_available, plan_jobs, run_pool, run_point
 from .results import collect
 from .spec import Point, Series, Sweep, load_sweep, parse_sweep
 from .workspace import Workspace
 
 __all__ = ["DEMO", "PAPER", "Point", "Series", "Sweep", "Workspace", "collect", "command", "load_sweep",
-           "parse_sweep", "run_point", "run_sweep", "with_np"]
+           "parse_sweep", "run_point", "run_sweep", "with_model_selection", "with_np"]
 
 REFERENCE = Path(__file__).resolve().parents[2] / "reference" / "third2010"
 DEMO = REFERENCE / "demo.toml"
@@ -34,6 +36,18 @@ def with_np(sweep: Sweep, np: int) -> Sweep:
             p = dataclasses.replace(p, scene=scene, params={**p.params, "engine.np": np})
         points.append(p)
     return dataclasses.replace(sweep, points=tuple(points))
+
+
+def with_model_selection(sweep: Sweep, tolerance: float) -> tuple[Sweep, dict[str, dict]]:
+    """Every point's scene replaced by its ``model = auto`` choice; evidence by chosen digest."""
+    from ..workflow import select_model
+    points, evidence = [], {}
+    for p in sweep.points:
+        scene, ev = select_model(p.scene, tolerance)
+        p = dataclasses.replace(p, scene=scene)
+        evidence[p.digest] = ev
+        points.append(p)
+    return dataclasses.replace(sweep, points=tuple(points)), evidence
 
 
 def run_sweep(sweep: Sweep, *, jobs: int | None = None, oversubscribe: bool = False, timeout_s: float | None = None,
@@ -69,8 +83,13 @@ def command(sweep_file: str | None = None, *, workspace: str | None = None, jobs
             timeout_s: float | None = None, retry_failed: bool = False, dry_run: bool = False,
             quiet: bool = False, point: str | None = None, collect_dir: str | None = None,
             slurm_time: str = "24:00:00", slurm_partition: str | None = None, slurm_account: str | None = None,
-            sbatch: Sequence[str] = ()) -> int:
-    """What ``python -m liggghts_drum sweep`` does; returns the exit status."""
+            sbatch: Sequence[str] = (), tolerance: float | None = None) -> int:
+    """What ``python -m liggghts_drum sweep`` does; returns the exit status.
+
+    With ``tolerance`` every point runs the cheapest variant of its scene that the tradeoff study
+    found within ``tolerance`` x the error bars (``model = auto``); the point folder is named by the
+    chosen scene and keeps the evidence in ``model_selection.json`` (copied into ``run.json``).
+    """
     if point is not None:
         return run_point(point, timeout_s=timeout_s)
     if collect_dir is not None:
@@ -83,11 +102,18 @@ def command(sweep_file: str | None = None, *, workspace: str | None = None, jobs
     sweep = load_sweep(sweep_file or DEMO, workspace=workspace)
     if np is not None:
         sweep = with_np(sweep, np)
+    evidence = {}
+    if tolerance is not None:
+        sweep, evidence = with_model_selection(sweep, tolerance)
     ws = Workspace(sweep.workspace)
     if dry_run:
         print(f"sweep {sweep.name}: {len(sweep.points)} points in {ws.root}")
         _print_points(sweep, ws)
         return 0
+    if evidence:
+        ws.prepare(sweep)
+        for digest, ev in evidence.items():
+            write_json(ws.point_dir(digest) / MODEL_SELECTION, ev)
     if launcher == "slurm":
         from .slurm import write_slurm
         ws.prepare(sweep)
