@@ -52,9 +52,26 @@ def latest_restart(run_dir: Path) -> tuple[Path, int] | None:
     logs = [lg.read_text(errors="replace") for lg in run_dir.glob("log*.liggghts")]
     past = max((checks.last_step(t) or 0 for t in logs), default=0) > step
     done = any(re.search(rf"^LD_DONE {step}\s*$", t, re.M) for t in logs)
+    # On SIGTERM LIGGGHTS writes a complete "forced" restart at the step it stopped (adopted
+    # into restart/ by _adopt_forced_restart), and says so in the log.
+    done = done or any("Forced restart written" in t and checks.last_step(t) == step for t in logs)
     if not (past or done) and len(found) > 1:
         step, path = found[-2]
     return path, step
+
+
+def _adopt_forced_restart(run_dir: Path) -> int | None:
+    """Move LIGGGHTS' SIGTERM restart (``restart_forced_liggghts_<step>.data``) into ``restart/``.
+
+    An interrupted run then resumes from the step it was stopped at, not the last periodic restart.
+    """
+    step = None
+    for p in sorted(run_dir.glob("restart_forced_liggghts_*.data")):
+        m = re.search(r"_(\d+)\.data$", p.name)
+        if m and p.stat().st_size > 0:
+            step = int(m.group(1))
+            shutil.move(str(p), run_dir / "restart" / f"restart.{step}.bin")
+    return step
 
 
 def _set_aside_dumps(run_dir: Path, from_step: int) -> int:
@@ -191,6 +208,7 @@ def run_liggghts(scene: Scene, run_dir: str | Path, *, np: int | None = None, la
         usage1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         record["wall_s"] += time.monotonic() - t0
         record["cpu_s"] += (usage1.ru_utime - usage0.ru_utime) + (usage1.ru_stime - usage0.ru_stime)
+    _adopt_forced_restart(run_dir)
     log_path = run_dir / log_name
     log = log_path.read_text(errors="replace") if log_path.exists() else ""
     end_step = checks.last_step(log) or start_step

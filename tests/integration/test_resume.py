@@ -62,9 +62,12 @@ def test_killed_run_completes_when_run_again(tmp_path, request):
     with pytest.raises(RunFailure) as err:
         run_liggghts(scene, tmp_path, progress=False, timeout_s=1.5)
     assert "time limit" in err.value.reason and err.value.run_dir == tmp_path.resolve()
+    killed_at = __import__("json").loads((tmp_path / "run.json").read_text())["last_step"]
     rec = run_liggghts(scene, tmp_path, progress=False)
     assert rec["status"] == "ok" and rec["last_step"] == d.total_steps
     assert len(list((tmp_path / "dumps").glob("dump.*.txt"))) == d.total_steps // d.dump_every_steps + 1
+    # LIGGGHTS wrote a restart when it was stopped; the second attempt started right there.
+    assert rec["attempts"][1]["resumed_from_step"] == killed_at > 0
 
 
 def test_folder_with_another_scene_is_refused(tmp_path, request):
