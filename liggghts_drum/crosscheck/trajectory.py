@@ -190,8 +190,12 @@ def _case(out_dir: Path, quick: bool, shape: str) -> list[Record]:
                       "reference_saturates_at_s": t_sat}),
         Record(2, case, "divergence at the end: LIGGGHTS-numpy | reference (d)", float(d_ln[-1]), float(d_rf[-1]),
                None, None, detail=f"numpy column: {ref_name}"),
-        Record(2, case, "e-folding rate of the reference (1/s)", None, rate, None, None,
-               detail="fit of log(divergence) between 1e-13 and 1e-3 d"),
+        # Information, not a check: a divergence that leaves 1e-13..1e-3 d within two dumps (the
+        # clump reference starts at O(dt^2) of a dt-halving) leaves nothing to fit.
+        Record(2, case, "e-folding rate of the reference (1/s)", None,
+               rate if math.isfinite(rate) else None, None, None, verdict="info",
+               detail="fit of log(divergence) between 1e-13 and 1e-3 d"
+                      + ("" if math.isfinite(rate) else ": fewer than 3 dumps in that range, no fit")),
         Record(2, case.replace("Verlet, LIGGGHTS law", "paper law + AB3"),
                "divergence from LIGGGHTS at the 2nd dump | at the end (d)",
                float(d_pp[1]) if len(d_pp) > 1 else math.nan, float(d_pp[-1]), None, None,
