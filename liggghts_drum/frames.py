@@ -431,6 +431,17 @@ def _frames_in_file(path: str, columns: Sequence[str] | None,
         rd.close()
 
 
+def _value_line(rd, path: str, ln: int, parse, what: str):
+    """The one value line after an ``ITEM:`` line, parsed; None if the file ends first."""
+    val = rd.readline()
+    if val is None:
+        return None
+    try:
+        return parse(val)
+    except ValueError:
+        raise DumpError(path, ln + 1, f"bad {what} {val[:40]!r}") from None
+
+
 def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
                         optional: Sequence[str]) -> Iterator["_Raw"]:
     path = rd.path
@@ -469,14 +480,10 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
                 raise DumpError(path, ln, f"expected an ITEM line, found {item[:60]!r}")
             key = item[len(_ITEM):].strip().decode(errors="replace")
             if key == "NUMBER OF ATOMS":
-                val = rd.readline()
-                try:
-                    natoms = int(val)
-                except (TypeError, ValueError):
-                    if val is None:
-                        truncated = True
-                        break
-                    raise DumpError(path, ln + 1, f"bad atom count {val[:40]!r}") from None
+                natoms = _value_line(rd, path, ln, int, "atom count")
+                if natoms is None:
+                    truncated = True
+                    break
             elif key.startswith("BOX BOUNDS"):
                 flags = key.split()[2:]
                 rows = []
@@ -499,14 +506,10 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
                     flags = flags[3:]
                 boundary = tuple(flags)
             elif key == "TIME":
-                val = rd.readline()
-                try:
-                    time = float(val)
-                except (TypeError, ValueError):
-                    if val is None:
-                        truncated = True
-                        break
-                    raise DumpError(path, ln + 1, f"bad time {val[:40]!r}") from None
+                time = _value_line(rd, path, ln, float, "time")
+                if time is None:
+                    truncated = True
+                    break
             elif key.startswith("ATOMS"):
                 names = key.split()[1:]
             else:
