@@ -120,7 +120,7 @@ def cmd_tradeoff(args) -> int:
     from .tradeoff import command
     return command(args.scene, output=args.output, quick=args.quick, timeout_s=args.timeout_s,
                    budget_cpu_s=args.budget_cpu_s, retry_failed=args.retry_failed, dry_run=args.dry_run,
-                   quiet=args.quiet)
+                   quiet=args.quiet, design=args.design, jobs=args.jobs, adopt_runs=tuple(args.adopt))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -199,6 +199,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scene", nargs="?", default=None, help="scene TOML (default: the base case)")
     r.add_argument("-o", "--output", default=None, help="study folder (default: runs/tradeoff_<name>[_quick])")
     r.add_argument("--quick", action="store_true", help="the quick subset of knobs (docs/tradeoff.md)")
+    r.add_argument("--design", choices=["quick", "base", "full"], default=None,
+                   help="preset of knobs (default: quick with --quick, else full; base: the 100 mm base case "
+                   "sized for one session)")
+    r.add_argument("-j", "--jobs", type=_positive_int("--jobs"), default=1,
+                   help="variants run at once (reference first, then cheapest first)")
+    r.add_argument("--adopt", action="append", default=[], metavar="RUN_DIR",
+                   help="a finished run of one of the study's scenes to take as its point (hard-linked)")
     r.add_argument("--budget-cpu-s", type=float, default=None, help="start no variant after this many CPU s")
     r.add_argument("--timeout-s", type=float, default=None, help="per-variant time limit (it resumes later)")
     r.add_argument("--retry-failed", action="store_true", help="run failed variants again")

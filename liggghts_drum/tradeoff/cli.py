@@ -5,12 +5,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..errors import InputError
 from ..io import write_json
 from ..scene import derive, load
 from .report import calibration, charts, markdown, table, write_csv
-from .runner import prepare, run_variants
+from .runner import adopt, prepare, run_variants
 from .select import STUDY_FILE, scene_kind
-from .study import FULL, QUICK, build_variants, describe, predicted_particle_steps
+from .study import DESIGNS, build_variants, describe, predicted_particle_steps
 
 BASE = Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes" / "base.toml"
 
@@ -60,22 +61,35 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
 def command(scene_path: str | None = None, *, output: str | None = None, quick: bool = False,
             timeout_s: float | None = None, budget_cpu_s: float | None = None, retry_failed: bool = False,
             dry_run: bool = False, quiet: bool = False, revolutions: float | None = None,
-            reference_revolutions: float | None = None) -> int:
-    """Run the study (or the quick subset) of a scene; returns the exit status."""
+            reference_revolutions: float | None = None, design: str | None = None, jobs: int = 1,
+            adopt_runs: tuple[str, ...] = ()) -> int:
+    """Run the study (or the quick subset) of a scene; returns the exit status.
+
+    ``design`` names a preset of :data:`~liggghts_drum.tradeoff.study.DESIGNS` (default: ``quick``
+    with ``quick``, else ``full``); ``adopt_runs`` are finished run folders of the study's scenes
+    taken as its points (:func:`~liggghts_drum.tradeoff.runner.adopt`).
+    """
     scene = load(scene_path or BASE)
-    out = Path(output or f"runs/tradeoff_{scene.name}{'_quick' if quick else ''}")
-    variants = build_variants(scene, QUICK if quick else FULL, revolutions=revolutions,
+    name = design or ("quick" if quick else "full")
+    if name not in DESIGNS:
+        raise InputError("--design", name, "one of " + ", ".join(sorted(DESIGNS)))
+    quick = quick or name != "full"
+    suffix = "" if name == "full" else f"_{name}"
+    out = Path(output or f"runs/tradeoff_{scene.name}{suffix}")
+    variants = build_variants(scene, DESIGNS[name], revolutions=revolutions,
                               reference_revolutions=reference_revolutions)
     total = sum(predicted_particle_steps(v.scene) for v in variants)
     print(f"tradeoff {scene.name}: {len(variants)} variants, {total:.3g} particle-steps "
           f"(~{total / 5e6 / 3600:.2g} CPU h at 5e6 particle-steps/s) in {out}")
     ws = prepare(out, variants, scene_name=scene.name, quick=quick)
+    for vname, src in adopt(ws, variants, adopt_runs).items():
+        print(f"tradeoff: adopted {src} as {vname}")
     if dry_run:
         for v in variants:
             print(f"{ws.status(v.digest)[0]:<11} {describe(v)}  {v.digest}")
         return 0
     outcome = run_variants(ws, variants, timeout_s=timeout_s, budget_cpu_s=budget_cpu_s,
-                           retry_failed=retry_failed, progress=not quiet)
+                           retry_failed=retry_failed, progress=not quiet, jobs=jobs)
     write_outputs(ws.root, scene, quick=quick)
     bad = {n: o for n, o in outcome.items() if o[0] != "done"}
     for n, (st, why) in bad.items():

@@ -1,13 +1,17 @@
-"""Run a study's variants as points of a sweep workspace (resumable, one simulation at a time)."""
+"""Run a study's variants as points of a sweep workspace (resumable; one or more simulations at a time)."""
 
 from __future__ import annotations
 
+import os
+import shutil
 import sys
 import time
 from pathlib import Path
 from typing import Callable, Sequence
 
+from ..errors import InputError
 from ..io import read_json, write_json
+from ..scene import load
 from ..sweep import Workspace
 from ..sweep.execute import point_command, run_pool
 from ..sweep.spec import Point, Series, Sweep
@@ -40,14 +44,73 @@ def prepare(out_dir: str | Path, variants: Sequence[Variant], *, scene_name: str
     return ws
 
 
+def adopt(ws: Workspace, variants: Sequence[Variant], run_dirs: Sequence[str | Path]) -> dict[str, str]:
+    """Take finished runs made outside the study as its points; returns ``{variant name: source}``.
+
+    A run is adopted when its ``scene.toml`` has the digest of a variant (the same scene, so the
+    same simulation) and its ``run.json`` says ok with an analysis. Its files are hard-linked
+    (copied across file systems) into the point folder, never moved, so the source stays intact;
+    a point that already has a ``run.json`` is left alone.
+    """
+    by_digest = {v.digest: v for v in variants}
+    taken = {}
+    for src in map(Path, run_dirs):
+        try:
+            dg = load(src / "scene.toml").digest()
+        except (OSError, InputError) as exc:
+            raise InputError("--adopt", str(src), "a finished run folder with scene.toml") from exc
+        if dg not in by_digest:
+            raise InputError("--adopt", str(src),
+                             f"a run of one of the study's scenes (its digest {dg} is not among them)")
+        run = read_json(src / "run.json") or {}
+        if run.get("status") != "ok" or not (src / "analysis" / "summary.json").exists():
+            raise InputError("--adopt", str(src), "a run that finished ok and was analysed")
+        dest = ws.point_dir(dg)
+        if (dest / "run.json").exists():
+            continue
+        for item in src.iterdir():
+            if item.name in ("scene.toml", ".lock"):
+                continue
+            target = dest / item.name
+            if item.is_dir():
+                shutil.copytree(item, target, copy_function=_link_or_copy, dirs_exist_ok=True)
+            else:
+                _link_or_copy(item, target)
+        write_json(dest / "point.json", {
+            "status": "ok", "reason": "", "digest": dg, "name": by_digest[dg].scene.name,
+            "adopted_from": str(src.resolve()),
+            "attempts": [{"started": run.get("started"), "finished": run.get("finished"), "host": run.get("host"),
+                          "wall_s": run.get("wall_s"), "cpu_s": run.get("cpu_s"), "outcome": "ok", "reason": "",
+                          "adopted": True}],
+            "wall_s_total": run.get("wall_s"), "cpu_s_total": run.get("cpu_s")})
+        taken[by_digest[dg].name] = str(src)
+    return taken
+
+
+def _link_or_copy(src, dst) -> None:
+    try:
+        os.link(src, dst)
+    except OSError:
+        shutil.copy2(src, dst)
+
+
 def run_variants(ws: Workspace, variants: Sequence[Variant], *, timeout_s: float | None = None,
                  budget_cpu_s: float | None = None, retry_failed: bool = False, progress: bool = True,
+                 jobs: int = 1, particle_steps_per_cpu_s: float = 5e6,
                  command: Callable[[Path, float | None], list[str]] = point_command) -> dict:
-    """Run the unfinished variants in order, one at a time, through the sweep pool.
+    """Run the unfinished variants through the sweep pool.
 
-    ``budget_cpu_s`` stops before starting a variant once the CPU seconds recorded by the points
-    run in this call exceed it (the rest stay pending and run next time).
+    With ``jobs == 1`` they run in the study's order, one at a time, and ``budget_cpu_s`` stops
+    before starting a variant once the CPU seconds recorded by the points run in this call exceed
+    it. With ``jobs > 1`` the reference starts first (the longest run) and the rest follow,
+    cheapest first, so that an interrupted session leaves the most variants finished; the budget is
+    then applied to the predicted cost (particle-steps over ``particle_steps_per_cpu_s``).
+    The rest stay pending and run next time.
     """
+    if jobs > 1:
+        return _run_parallel(ws, variants, jobs=jobs, timeout_s=timeout_s, budget_cpu_s=budget_cpu_s,
+                             retry_failed=retry_failed, progress=progress, command=command,
+                             particle_steps_per_cpu_s=particle_steps_per_cpu_s)
     outcome: dict[str, tuple[str, str]] = {}
     spent = 0.0
     for v in variants:
@@ -70,5 +133,36 @@ def run_variants(ws: Workspace, variants: Sequence[Variant], *, timeout_s: float
         if progress:
             print(f"tradeoff: {v.name}: {outcome[v.name][0]} in {time.monotonic() - t0:.0f} s wall, "
                   f"{att.get('cpu_s', 0):.0f} CPU s", file=sys.stderr, flush=True)
+    ws.update_index()
+    return outcome
+
+
+def _run_parallel(ws, variants, *, jobs, timeout_s, budget_cpu_s, retry_failed, progress, command,
+                  particle_steps_per_cpu_s) -> dict:
+    outcome: dict[str, tuple[str, str]] = {}
+    todo = []
+    for v in variants:
+        st, why = ws.status(v.digest)
+        if st == "done" or (st == "failed" and not retry_failed):
+            outcome[v.name] = (st, why)
+        else:
+            todo.append(v)
+    todo.sort(key=lambda v: (v.knob != "reference", predicted_particle_steps(v.scene)))
+    chosen, predicted = [], 0.0
+    for v in todo:
+        cost = predicted_particle_steps(v.scene) / particle_steps_per_cpu_s
+        if budget_cpu_s is not None and chosen and predicted + cost > budget_cpu_s:
+            outcome[v.name] = ("pending", f"CPU budget {budget_cpu_s:g} s (predicted) spent")
+            continue
+        chosen.append(v)
+        predicted += cost
+    if progress:
+        for v in chosen:
+            print(f"tradeoff: queued {describe(v)}", file=sys.stderr, flush=True)
+    if chosen:
+        res = run_pool(ws, [v.digest for v in chosen], jobs=jobs, cores=os.cpu_count() or 1, timeout_s=timeout_s,
+                       retry_failed=retry_failed, progress=progress, name="tradeoff", command=command)
+        for v in chosen:
+            outcome[v.name] = res[v.digest]
     ws.update_index()
     return outcome

@@ -128,9 +128,25 @@ class Design:
     ranks: tuple[int, ...] = ()                   # MPI ranks
     combined: tuple[dict, ...] = ({"dt_fraction": 1 / 20, "kn_factor": 0.25},   # knobs changed together
                                   {"dt_fraction": 1 / 20, "kn_factor": 1 / 16})
+    reseeded: tuple[dict, ...] = ()               # combined settings run once more at another seed
+    reference_dt_fraction: float = 1 / 50        # dt/t_col of the reference and of the working scene
+    reference_revolutions_factor: float = 2.0    # reference length over the variants' length
 
 
 QUICK = Design()
+# The 100 mm base case, sized for one session on two cores (~13,000 CPU s): the reference is the
+# scene as written (the paper's t_col/30; t_col/50 at twice the length would be ~13,000 CPU s alone,
+# and dt/30 against dt/50 was indistinguishable in the small-drum study), at the variants' length,
+# so the finished base run (seed 12345) is the ``replicate`` and the reference differs by its seed
+# only. Knobs: those that cut the particle-steps (dt, k_n, the axial slice), alone and together; the
+# candidate for a 5x saving is run at two seeds so that its verdict is not one sample.
+BASE = Design(replicates=1, dt_fractions=(1 / 10,), kn_factors=(0.25,), slices_dp=(10.0,), facets=(),
+              skins_dp=(), dump_intervals_s=(), window_factors=(),
+              combined=({"dt_fraction": 1 / 10, "kn_factor": 0.25}, {"dt_fraction": 1 / 20, "kn_factor": 0.25},
+                        {"slice_dp": 10.0, "dt_fraction": 1 / 10, "kn_factor": 0.25}),
+              reseeded=({"dt_fraction": 1 / 10, "kn_factor": 0.25},),
+              reference_dt_fraction=1 / 30, reference_revolutions_factor=1.0)
+DESIGNS = {"quick": QUICK, "base": BASE}  # FULL is added below
 FULL = Design(dt_fractions=(1 / 40, 1 / 30, 1 / 20, 1 / 10), kn_factors=(0.5, 0.25, 1 / 16),
               slices_dp=(5.0, 10.0, 20.0), facets=(60, 120, 240), skins_dp=(0.1, 0.2, 1.0),
               dump_intervals_s=(0.005, 0.05), window_factors=(1 / 3, 2 / 3), engines=("numpy",),
@@ -138,32 +154,39 @@ FULL = Design(dt_fractions=(1 / 40, 1 / 30, 1 / 20, 1 / 10), kn_factors=(0.5, 0.
               combined=({"dt_fraction": 1 / 20, "kn_factor": 0.25}, {"dt_fraction": 1 / 20, "kn_factor": 1 / 16},
                         {"dt_fraction": 1 / 10, "kn_factor": 0.25}, {"slice_dp": 10.0, "dt_fraction": 1 / 30},
                         {"slice_dp": 10.0, "dt_fraction": 1 / 20}, {"slice_dp": 5.0, "dt_fraction": 1 / 20}))
+DESIGNS["full"] = FULL
 
 
 def reference_of(scene: Scene, *, dt_fraction: float = 1 / 50, revolutions: float | None = None,
-                 reference_revolutions: float | None = None) -> tuple[Scene, Scene]:
+                 reference_revolutions: float | None = None,
+                 revolutions_factor: float = 2.0) -> tuple[Scene, Scene]:
     """``(reference, working)``: the finest-setting scene and the variants' starting point.
 
     The working scene is ``scene`` at the finest dt (``dt_fraction``), the LIGGGHTS engine on one
     rank, the primitive wall, and ``revolutions`` (default: the scene's). The reference is the
-    same with ``reference_revolutions`` (default twice as many) and another seed.
+    same with ``reference_revolutions`` (default ``revolutions_factor`` times as many) and another seed.
     """
     revs = revolutions or scene.run.revolutions
     working = apply_overrides(scene, {"run.dt_fraction": dt_fraction, "run.revolutions": revs,
                                       "engine.name": "liggghts", "engine.np": 1, "drum.wall": "primitive"})
     seed = working.run.seed % (2 ** 31 - 2) + 1
-    reference = apply_overrides(working, {"run.revolutions": reference_revolutions or 2 * revs,
+    reference = apply_overrides(working, {"run.revolutions": reference_revolutions or revolutions_factor * revs,
                                           "run.seed": seed, "name": f"{scene.name}_reference"})
     return reference, working
 
 
-def build_variants(scene: Scene, design: Design = QUICK, *, dt_fraction: float = 1 / 50,
+def build_variants(scene: Scene, design: Design = QUICK, *, dt_fraction: float | None = None,
                    revolutions: float | None = None, reference_revolutions: float | None = None) -> list[Variant]:
-    """The study's points: the reference first, then ``replicate``, then one knob at a time."""
+    """The study's points: the reference first, then ``replicate``, then one knob at a time.
+
+    ``dt_fraction`` (default: the design's ``reference_dt_fraction``) is the reference's dt/t_col.
+    """
+    dt_fraction = design.reference_dt_fraction if dt_fraction is None else dt_fraction
     if scene.lifters.enabled and design.slices_dp:
         raise InputError("tradeoff", scene.name, "a scene without lifters for the axial-slice knob")
     reference, work = reference_of(scene, dt_fraction=dt_fraction, revolutions=revolutions,
-                                   reference_revolutions=reference_revolutions)
+                                   reference_revolutions=reference_revolutions,
+                                   revolutions_factor=design.reference_revolutions_factor)
     d = derive(work)
     base_name = scene.name
     out: list[Variant] = [Variant("reference", "reference", f"dt {_fraction(dt_fraction)}, "
@@ -175,8 +198,9 @@ def build_variants(scene: Scene, design: Design = QUICK, *, dt_fraction: float =
                                     "name": f"{base_name}_replicate_{k}"})
         out.append(Variant(f"replicate_{k}", "replicate", f"reference settings, seed {sc.run.seed}", {}, sc))
 
-    def add(name, knob, setting, params):
-        sc = apply_overrides(work, {**knob_overrides(work, params), "name": f"{base_name}_{name.replace('/', '_')}"})
+    def add(name, knob, setting, params, extra=None):
+        sc = apply_overrides(work, {**knob_overrides(work, params), "name": f"{base_name}_{name.replace('/', '_')}",
+                                    **(extra or {})})
         out.append(Variant(name, knob, setting, dict(params), sc))
 
     fr = _fraction
@@ -203,6 +227,11 @@ def build_variants(scene: Scene, design: Design = QUICK, *, dt_fraction: float =
     for combo in design.combined:
         add("+".join(labels[k][0](v) for k, v in combo.items()), "combined",
             ", ".join(labels[k][1](v) for k, v in combo.items()), dict(combo))
+    for combo in design.reseeded:
+        seed = (work.run.seed + 200) % (2 ** 31 - 2) + 1
+        add("+".join(labels[k][0](v) for k, v in combo.items()) + "_seed2", "combined",
+            ", ".join(labels[k][1](v) for k, v in combo.items()) + f", seed {seed}", dict(combo),
+            {"run.seed": seed})
     names = [v.name for v in out]
     assert len(set(names)) == len(names), names
     return out
@@ -225,6 +254,6 @@ def describe(v: Variant) -> str:
             f" {predicted_particle_steps(v.scene):.3g} particle-steps")
 
 
-__all__ = ["Design", "FULL", "KNOBS", "PARAMS", "QUICK", "Variant", "apply_overrides", "build_variants", "describe", "knob_overrides",
+__all__ = ["BASE", "DESIGNS", "Design", "FULL", "KNOBS", "PARAMS", "QUICK", "Variant", "apply_overrides", "build_variants", "describe", "knob_overrides",
            "predicted_particle_steps", "reference_of", "simulated_s"]
 
