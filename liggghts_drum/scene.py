@@ -295,6 +295,24 @@ def dumps_toml(scene: Scene) -> str:
     return "\n".join(lines) + "\n"
 
 
+SCENE_FILE = "scene.toml"
+
+
+def write_identity(folder: str | Path, scene: Scene) -> Path:
+    """Write ``folder/scene.toml``, the folder's identity, before anything else goes in.
+
+    Every run folder, sweep point and tradeoff variant starts with it: the folder is *this* scene's,
+    and a resumed run or a second sweep checks it before touching anything. Atomic, and written
+    only when absent or different, so a reader never sees a half-written identity.
+    """
+    from .io import atomic_write_text  # io is a leaf module; imported here to keep scene.py import-light
+    path = Path(folder) / SCENE_FILE
+    text = dumps_toml(scene)
+    if not (path.exists() and path.read_text() == text):
+        atomic_write_text(path, text)
+    return path
+
+
 # --- derived values ---------------------------------------------------------------------------------
 
 @dataclass(frozen=True)

@@ -9,8 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from .errors import RunFailure
-from .io import atomic_write_text, read_json, write_json
-from .scene import Scene, derive, dumps_toml
+from .io import read_json, write_json
+from .scene import Scene, derive, write_identity
 
 
 def analyze_run(scene: Scene, run_dir: str | Path) -> dict:
@@ -41,7 +41,7 @@ def select_model(scene: Scene, tolerance: float | None) -> tuple[Scene, dict | N
 def record_model_selection(run_dir: Path, scene: Scene, evidence: dict) -> None:
     """Write the chosen scene (the folder's identity) and the evidence for it, before the run."""
     if not (run_dir / "scene.toml").exists():
-        atomic_write_text(run_dir / "scene.toml", dumps_toml(scene))
+        write_identity(run_dir, scene)
     write_json(run_dir / MODEL_SELECTION, evidence)
 
 
@@ -86,9 +86,7 @@ def _run_engine(scene: Scene, run_dir: Path, *, timeout_s, progress, stop_at_ste
         from .engine import run as run_numpy
         from .liggghts.runner import check_run_folder
         record = check_run_folder(scene, run_dir)
-        if not (run_dir / "scene.toml").exists():
-            # The folder's identity, written first (as the LIGGGHTS render does).
-            atomic_write_text(run_dir / "scene.toml", dumps_toml(scene))
+        write_identity(run_dir, scene)  # written first, as the LIGGGHTS render does
         if not (record and record.get("status") == "ok"):
             info = run_numpy(scene, run_dir, stop_after_steps=stop_at_step,
                              progress=None if not progress else _progress_for(scene))

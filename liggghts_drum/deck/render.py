@@ -15,7 +15,7 @@ import jinja2
 import numpy as np
 
 from .. import physics
-from ..scene import Derived, Scene, derive, dumps_toml
+from ..scene import Derived, Scene, derive, write_identity
 from . import initial as initial_mod
 from .mesh import cylinder_triangles, write_ascii_stl
 
@@ -250,8 +250,7 @@ def render(scene: Scene, out_dir: str | Path, resume: Resume | None = None,
     out.mkdir(parents=True, exist_ok=True)
     for sub in ("dumps", "restart"):
         (out / sub).mkdir(exist_ok=True)
-    paths = {"scene": out / "scene.toml"}
-    paths["scene"].write_text(dumps_toml(scene))
+    paths = {"scene": write_identity(out, scene)}
     d = derive(scene)
     if scene.drum.wall == "mesh":
         dr = scene.drum

@@ -32,7 +32,7 @@ from typing import Iterator
 
 from ..errors import InputError
 from ..io import atomic_write_text, read_json, write_json
-from ..scene import dumps_toml, load
+from ..scene import load, write_identity
 from .spec import Sweep
 
 INDEX = "sweep.json"
@@ -111,7 +111,7 @@ class Workspace:
                                      "this one holds another (remove it or use another workspace)")
                 continue
             d.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(saved, dumps_toml(p.scene))
+            write_identity(d, p.scene)
         series = [{"name": s.name, "swept": list(s.swept), "figures_x": s.figures_x} for s in sweep.series]
         entries = [{"digest": p.digest, "name": p.scene.name, "series": list(p.series), "params": p.params}
                    for p in sweep.points]

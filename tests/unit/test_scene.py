@@ -108,3 +108,14 @@ def test_reference_scenes_match_the_paper(scenes_dir):
     assert clump.d_p_m == pytest.approx(2.88e-3, abs=5e-6) and clump.mu_wall == 0.7
     lift = sc.derive(sc.load(scenes_dir / "f26_mu0.7_lifters.toml"))
     assert lift.n_lifter_lines == 21  # pi * 100 mm / (5 * 3 mm) = 20.9 -> 21 lines
+
+
+def test_write_identity_writes_the_canonical_scene_once(tmp_path):
+    scene = sc.load(sc.Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes" / "small.toml")
+    path = sc.write_identity(tmp_path / "run", scene)
+    assert path == tmp_path / "run" / "scene.toml"
+    assert sc.load(path).digest() == scene.digest()
+    stamp = path.stat().st_mtime_ns
+    sc.write_identity(tmp_path / "run", scene)  # same scene: left alone
+    assert path.stat().st_mtime_ns == stamp
+    assert [p.name for p in (tmp_path / "run").iterdir()] == ["scene.toml"]  # no temporary left behind
