@@ -8,7 +8,7 @@ from pathlib import Path
 from ..errors import InputError
 from ..io import write_json
 from ..scene import derive, load
-from .report import calibration, charts, markdown, table, write_csv
+from .report import calibration, charts, markdown, profile_charts, table, write_csv
 from .runner import adopt, prepare, run_variants
 from .select import STUDY_FILE, scene_kind
 from .study import DESIGNS, build_variants, describe, predicted_particle_steps
@@ -32,7 +32,8 @@ def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True) -> di
     write_json(out / STUDY_FILE, study)
     figs = []
     if any("tvp_rms_rel" in r for r in rows):
-        figs = charts(rows, out / "figures", title=f"{scene.name}{' (quick)' if quick else ''}")
+        title = f"{scene.name}{' (quick)' if quick else ''}"
+        figs = charts(rows, out / "figures", title=title) + profile_charts(out, rows, out / "figures", title=title)
     study["figures"] = [str(f) for f in figs]
     if progress:
         print(f"table: {out / 'tradeoff.csv'}")
@@ -48,7 +49,7 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
     src, dest = Path(study_dir), Path(dest)
     (dest / "figures").mkdir(parents=True, exist_ok=True)
     out = []
-    for name in ("tradeoff.csv", "table.md", "figures/tradeoff_pareto.png"):
+    for name in ("tradeoff.csv", "table.md", "figures/tradeoff_pareto.png", "figures/tradeoff_profiles.png"):
         if (src / name).exists():
             out.append(Path(shutil.copy2(src / name, dest / name)))
     study = json.loads((src / STUDY_FILE).read_text())

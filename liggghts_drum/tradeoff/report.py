@@ -7,6 +7,8 @@ import math
 from pathlib import Path
 from typing import Sequence
 
+import numpy as np
+
 from ..io import read_json
 from ..sweep import Workspace
 from .metrics import ALPHA, QUANTITIES, agrees, compare, load_point, tolerance_needed
@@ -199,6 +201,69 @@ def charts(rows: list[dict], out_dir: str | Path, *, title: str = "") -> list[Pa
                  f"error bars widened by the null tests' calibration, χ² p ≥ {ALPHA}; open red: does not)", fontsize=10)
     fig.tight_layout()
     path = out / "tradeoff_pareto.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
+
+
+def profile_charts(study_dir: str | Path, rows: list[dict], out_dir: str | Path, *, title: str = "",
+                   min_count_fraction: float = 0.05) -> list[Path]:
+    """The profiles themselves: TVP, its difference from the reference, and spin, for every finished variant.
+
+    The error-against-cost chart condenses each profile to one number; this one shows where along
+    the radius a variant departs, against the reference's ±1σ band (block errors).
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    root = Path(study_dir)
+    ws = Workspace(root)
+    points = {}
+    for r in rows:
+        if r.get("status") == "done":
+            p = load_point(ws.point_dir(r["digest"]))
+            if p is not None:
+                points[r["variant"]] = (r, p)
+    ref = next(((r, p) for r, p in points.values() if r["knob"] == "reference"), None)
+    if ref is None:
+        return []
+    _, rp = ref
+    keep = rp.count >= min_count_fraction * np.nanmax(rp.count)
+    scale_v, scale_w = rp.wall_speed_mps, rp.omega_radps
+    x = rp.r_m[keep] * 1e3
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.8))
+    ax_v, ax_d, ax_s = axes
+    for ax, y, e, s in ((ax_v, rp.v_t, rp.v_t_err, scale_v), (ax_s, rp.spin, rp.spin_err, scale_w)):
+        ax.fill_between(x, (y - e)[keep] / s, (y + e)[keep] / s, color="k", alpha=0.2, lw=0)
+        ax.plot(x, y[keep] / s, color="k", lw=2, label="reference")
+    ax_d.fill_between(x, -rp.v_t_err[keep] / scale_v, rp.v_t_err[keep] / scale_v, color="k", alpha=0.2, lw=0,
+                      label="reference ±1σ")
+    ax_d.axhline(0, color="k", lw=1)
+    for i, (name, (r, p)) in enumerate((n, v) for n, v in points.items() if v[0]["knob"] != "reference"):
+        color = f"C{i % 10}"
+        ls = ":" if r["knob"] == "replicate" else "-"
+        k = p.count >= min_count_fraction * np.nanmax(p.count)
+        ax_v.plot(p.r_m[k] * 1e3, p.v_t[k] / scale_v, color=color, ls=ls, lw=1, label=name)
+        ax_s.plot(p.r_m[k] * 1e3, p.spin[k] / scale_w, color=color, ls=ls, lw=1, label=name)
+        common = np.intersect1d(np.round(p.r_m[k], 6), np.round(rp.r_m[keep], 6))
+        if common.size:
+            iv = np.searchsorted(np.round(p.r_m, 6), common)
+            ir = np.searchsorted(np.round(rp.r_m, 6), common)
+            ax_d.plot(common * 1e3, (p.v_t[iv] - rp.v_t[ir]) / scale_v, color=color, ls=ls, lw=1, label=name)
+    ax_v.set_ylabel("v_t / ωR (positive downslope)")
+    ax_d.set_ylabel("(v_t − v_t,ref) / ωR")
+    ax_s.set_ylabel("spin / Ω")
+    for ax in axes:
+        ax.set_xlabel("r: distance from the drum axis, normal to the surface (mm)")
+        ax.grid(True, alpha=0.3)
+    ax_v.legend(fontsize=7, loc="best")
+    ax_d.legend(fontsize=7, loc="best")
+    fig.suptitle((title + ": " if title else "") + "profiles of every finished variant against the reference "
+                 "(grey: reference ±1σ block error; dotted: replicate)", fontsize=10)
+    fig.tight_layout()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "tradeoff_profiles.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return [path]

@@ -50,5 +50,6 @@ def test_study_stops_on_budget_resumes_without_redoing_and_writes_its_table(tmp_
     assert [r["variant"] for r in averaged] == ["replicate", "dt_1/5"]
     assert all(r["tvp_n"] > 0 and 0 <= r["tvp_p"] <= 1 and r["wall_n"] == 2 for r in averaged)
     assert (ws.root / "figures" / "tradeoff_pareto.png").exists()
+    assert (ws.root / "figures" / "tradeoff_profiles.png").exists()
     new, ev = choose_model(scene, 1.0, [load_study(ws.root)])
     assert ev["scene_kind"]["shape"] == "sphere" and (ev["chosen"] is None) == (new is scene)
