@@ -8,7 +8,7 @@ from pathlib import Path
 from ..errors import InputError
 from ..io import write_json
 from ..scene import derive, load
-from .report import calibration, charts, markdown, profile_charts, table, write_csv
+from .report import calibration, charts, markdown, profile_charts, table, values_markdown, write_csv
 from .runner import adopt, prepare, run_variants
 from .select import STUDY_FILE, scene_kind
 from .study import DESIGNS, build_variants, describe, predicted_particle_steps
@@ -22,7 +22,7 @@ def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True) -> di
     ref = next((r for r in rows if r["knob"] == "reference"), None)
     ref_scene = load(out / ref["digest"] / "scene.toml") if ref else None
     write_csv(rows, out / "tradeoff.csv")
-    (out / "table.md").write_text(markdown(rows))
+    (out / "table.md").write_text(markdown(rows) + "\nMeasured values (± block errors):\n\n" + values_markdown(out, rows))
     study = {"scene": scene.name, "kind": scene_kind(scene), "quick": quick, "source": str(out / STUDY_FILE),
              "d_over_dp": scene.drum.diameter_m / derive(scene).d_p_m,
              "scene_digest": scene.digest(), "calibration": calibration(rows),

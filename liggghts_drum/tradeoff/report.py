@@ -267,3 +267,36 @@ def profile_charts(study_dir: str | Path, rows: list[dict], out_dir: str | Path,
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return [path]
+
+
+def values_markdown(study_dir: str | Path, rows: list[dict]) -> str:
+    """The measured values behind the verdicts, one line per finished variant (from its summary.json).
+
+    θ, the wall-contact ratios, the Nakagawa fit with Ω̂ fixed (r0, V_m) and the regime, each
+    ± its block error, so a reader sees how large a difference the verdicts are about.
+    """
+    ws = Workspace(study_dir)
+    lines = ["| variant | θ (°) | wall velocity ratio | wall spin / Ω | r0 (mm) | V_m (m/s) | regime | steady frames |",
+             "|" + "|".join(["---"] * 8) + "|"]
+
+    def pm(v, e, scale=1.0, digits=3):
+        if v is None or not math.isfinite(float(v)):
+            return ""
+        e = float(e) if e is not None and math.isfinite(float(e)) else math.nan
+        return f"{float(v) * scale:.{digits}f} ± {e * scale:.{digits}f}" if math.isfinite(e) else f"{float(v) * scale:.{digits}f}"
+
+    for r in rows:
+        if r.get("status") != "done":
+            continue
+        s = read_json(ws.point_dir(r["digest"]) / "analysis" / "summary.json") or {}
+        if not s.get("averaged"):
+            continue
+        w = s.get("wall") or {}
+        nk = (s.get("nakagawa") or {}).get("omega_fixed") or {}
+        lines.append(f"| {r['variant']} | {pm(s.get('angle_of_repose_deg'), s.get('angle_of_repose_err_deg'), digits=2)} | "
+                     f"{pm(w.get('velocity_ratio'), w.get('velocity_ratio_err'), digits=4)} | "
+                     f"{pm(w.get('spin_over_omega'), w.get('spin_over_omega_err'), digits=2)} | "
+                     f"{pm(nk.get('r0_m'), nk.get('r0_err_m'), 1e3, 1) if nk.get('ok') else ''} | "
+                     f"{pm(nk.get('vm_mps'), nk.get('vm_err_mps')) if nk.get('ok') else ''} | {s.get('regime', '')} | "
+                     f"{s.get('n_frames', '')} |")
+    return "\n".join(lines) + "\n"

@@ -51,5 +51,6 @@ def test_study_stops_on_budget_resumes_without_redoing_and_writes_its_table(tmp_
     assert all(r["tvp_n"] > 0 and 0 <= r["tvp_p"] <= 1 and r["wall_n"] == 2 for r in averaged)
     assert (ws.root / "figures" / "tradeoff_pareto.png").exists()
     assert (ws.root / "figures" / "tradeoff_profiles.png").exists()
+    assert "| dt_1/5 |" in (ws.root / "table.md").read_text().split("Measured values")[1]
     new, ev = choose_model(scene, 1.0, [load_study(ws.root)])
     assert ev["scene_kind"]["shape"] == "sphere" and (ev["chosen"] is None) == (new is scene)
