@@ -199,9 +199,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scene", nargs="?", default=None, help="scene TOML (default: the base case)")
     r.add_argument("-o", "--output", default=None, help="study folder (default: runs/tradeoff_<name>[_quick])")
     r.add_argument("--quick", action="store_true", help="the quick subset of knobs (docs/tradeoff.md)")
-    r.add_argument("--design", choices=["quick", "base", "full"], default=None,
+    r.add_argument("--design", choices=["quick", "base", "slip", "full"], default=None,
                    help="preset of knobs (default: quick with --quick, else full; base: the 100 mm base case "
-                   "sized for one session)")
+                   "sized for one session; slip: the same for the f = 26 %% slipping case)")
     r.add_argument("-j", "--jobs", type=_positive_int("--jobs"), default=1,
                    help="variants run at once (reference first, then cheapest first)")
     r.add_argument("--adopt", action="append", default=[], metavar="RUN_DIR",

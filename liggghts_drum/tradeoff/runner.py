@@ -18,6 +18,9 @@ from ..sweep.spec import Point, Series, Sweep
 from .study import Variant, describe, predicted_particle_steps
 
 STUDY_JSON = "study.json"
+# A variant whose point lock another process holds is that process's: two drivers on one study
+# share the work instead of one waiting for the other's point.
+RUN_ELSEWHERE = "being run by another process"
 
 
 def study_record(variants: Sequence[Variant], *, scene_name: str, quick: bool) -> dict:
@@ -105,7 +108,8 @@ def run_variants(ws: Workspace, variants: Sequence[Variant], *, timeout_s: float
     it. With ``jobs > 1`` the reference starts first (the longest run) and the rest follow,
     cheapest first, so that an interrupted session leaves the most variants finished; the budget is
     then applied to the predicted cost (particle-steps over ``particle_steps_per_cpu_s``).
-    The rest stay pending and run next time.
+    The rest stay pending and run next time. A variant another process is running (its point
+    lock is held) is left to it and reported as ``running``.
     """
     if jobs > 1:
         return _run_parallel(ws, variants, jobs=jobs, timeout_s=timeout_s, budget_cpu_s=budget_cpu_s,
@@ -115,8 +119,8 @@ def run_variants(ws: Workspace, variants: Sequence[Variant], *, timeout_s: float
     spent = 0.0
     for v in variants:
         st, why = ws.status(v.digest)
-        if st == "done" or (st == "failed" and not retry_failed):
-            outcome[v.name] = (st, why)
+        if st == "done" or (st == "failed" and not retry_failed) or st == "running":
+            outcome[v.name] = (st, why or RUN_ELSEWHERE if st == "running" else why)
             continue
         if budget_cpu_s is not None and spent >= budget_cpu_s:
             outcome[v.name] = ("pending", f"CPU budget {budget_cpu_s:g} s spent")
@@ -143,8 +147,8 @@ def _run_parallel(ws, variants, *, jobs, timeout_s, budget_cpu_s, retry_failed, 
     todo = []
     for v in variants:
         st, why = ws.status(v.digest)
-        if st == "done" or (st == "failed" and not retry_failed):
-            outcome[v.name] = (st, why)
+        if st == "done" or (st == "failed" and not retry_failed) or st == "running":
+            outcome[v.name] = (st, why or RUN_ELSEWHERE if st == "running" else why)
         else:
             todo.append(v)
     todo.sort(key=lambda v: (v.knob != "reference", predicted_particle_steps(v.scene)))

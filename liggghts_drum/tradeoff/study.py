@@ -138,15 +138,25 @@ QUICK = Design()
 # scene as written (the paper's t_col/30; t_col/50 at twice the length would be ~13,000 CPU s alone,
 # and dt/30 against dt/50 was indistinguishable in the small-drum study), at the variants' length,
 # so the finished base run (seed 12345) is the ``replicate`` and the reference differs by its seed
-# only. Knobs: those that cut the particle-steps (dt, k_n, the axial slice), alone and together; the
-# candidate for a 5x saving is run at two seeds so that its verdict is not one sample.
-BASE = Design(replicates=1, dt_fractions=(1 / 10,), kn_factors=(0.25,), slices_dp=(10.0,), facets=(),
+# only. Knobs: those that cut the particle-steps (dt, k_n, the axial slice); k_n only together with
+# dt (dt/10 against dt/10 + k/4 isolates it at one dt/t_col; k/4 alone, 2,400 CPU s, was measured on
+# the small drum). The candidate for a 5x saving is run at two seeds so its verdict is not one sample.
+BASE = Design(replicates=1, dt_fractions=(1 / 10,), kn_factors=(), slices_dp=(10.0,), facets=(),
               skins_dp=(), dump_intervals_s=(), window_factors=(),
               combined=({"dt_fraction": 1 / 10, "kn_factor": 0.25}, {"dt_fraction": 1 / 20, "kn_factor": 0.25},
                         {"slice_dp": 10.0, "dt_fraction": 1 / 10, "kn_factor": 0.25}),
               reseeded=({"dt_fraction": 1 / 10, "kn_factor": 0.25},),
               reference_dt_fraction=1 / 30, reference_revolutions_factor=1.0)
-DESIGNS = {"quick": QUICK, "base": BASE}  # FULL is added below
+# The slipping f = 26 % case: the same reference rule (its finished run is the replicate) and only
+# the settings that could give the 5x saving, since the wall ratios are where the small-drum study
+# saw the coarse settings move.
+SLIP = Design(replicates=1, dt_fractions=(), kn_factors=(), slices_dp=(), facets=(), skins_dp=(),
+              dump_intervals_s=(), window_factors=(),
+              combined=({"dt_fraction": 1 / 10, "kn_factor": 0.25},
+                        {"slice_dp": 10.0, "dt_fraction": 1 / 10, "kn_factor": 0.25}),
+              reseeded=({"dt_fraction": 1 / 10, "kn_factor": 0.25},),
+              reference_dt_fraction=1 / 30, reference_revolutions_factor=1.0)
+DESIGNS = {"quick": QUICK, "base": BASE, "slip": SLIP}  # FULL is added below
 FULL = Design(dt_fractions=(1 / 40, 1 / 30, 1 / 20, 1 / 10), kn_factors=(0.5, 0.25, 1 / 16),
               slices_dp=(5.0, 10.0, 20.0), facets=(60, 120, 240), skins_dp=(0.1, 0.2, 1.0),
               dump_intervals_s=(0.005, 0.05), window_factors=(1 / 3, 2 / 3), engines=("numpy",),
@@ -254,6 +264,6 @@ def describe(v: Variant) -> str:
             f" {predicted_particle_steps(v.scene):.3g} particle-steps")
 
 
-__all__ = ["BASE", "DESIGNS", "Design", "FULL", "KNOBS", "PARAMS", "QUICK", "Variant", "apply_overrides", "build_variants", "describe", "knob_overrides",
+__all__ = ["BASE", "DESIGNS", "SLIP", "Design", "FULL", "KNOBS", "PARAMS", "QUICK", "Variant", "apply_overrides", "build_variants", "describe", "knob_overrides",
            "predicted_particle_steps", "reference_of", "simulated_s"]
 

@@ -109,3 +109,32 @@ def test_parallel_study_starts_the_reference_then_the_cheapest_and_keeps_to_the_
     out = run_variants(ws, variants, jobs=2, progress=False, command=command)
     assert [by_digest[d] for d in started] == ["reference", "dt_1/5", "dt_1/8", "replicate"]
     assert {st for st, _ in out.values()} == {"done"}
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_variant_another_process_runs_is_left_to_it(tmp_path, jobs):
+    from liggghts_drum.sweep.workspace import flock
+    scene = load(SMALL)
+    variants = build_variants(scene, TINY)
+    ws = prepare(tmp_path / "study", variants, scene_name="small", quick=True)
+    started = []
+
+    def command(point_dir, timeout_s):
+        started.append(point_dir.name)
+        return [sys.executable, "-c", _FAKE_POINT, str(point_dir)]
+
+    busy = variants[0]  # the reference, as if another driver were running it
+    with flock(ws.point_dir(busy.digest) / ".lock"):
+        out = run_variants(ws, variants, jobs=jobs, progress=False, command=command)
+    assert out["reference"][0] == "running" and "another process" in out["reference"][1]
+    assert busy.digest not in started and len(started) == len(variants) - 1
+    assert all(out[v.name][0] == "done" for v in variants[1:])
+
+
+def test_slip_design_takes_the_f26_run_as_its_replicate():
+    from liggghts_drum.tradeoff.study import SLIP
+    scene = load(ROOT / "reference" / "third2010" / "scenes" / "f26_mu0.7.toml")
+    vs = {v.name: v for v in build_variants(scene, SLIP)}
+    assert vs["replicate"].digest == scene.digest()
+    assert set(vs) == {"reference", "replicate", "dt_1/10+kn_x1/4", "dt_1/10+kn_x1/4_seed2",
+                       "slice_10dp+dt_1/10+kn_x1/4"}
