@@ -89,15 +89,20 @@ _FAKE_POINT = ("import json, pathlib, sys; d = pathlib.Path(sys.argv[1]); (d / '
                "(d / 'run.json').write_text(json.dumps({'status': 'ok', 'cpu_s': 1.0}))")
 
 
-def test_parallel_study_starts_the_reference_then_the_cheapest_and_keeps_to_the_budget(tmp_path):
-    scene = load(SMALL)
-    variants = build_variants(scene, TINY)
+def _fake_study(tmp_path):
+    """A TINY study whose point runner only writes a finished run; ``started`` records the launches."""
+    variants = build_variants(load(SMALL), TINY)
     ws = prepare(tmp_path / "study", variants, scene_name="small", quick=True)
     started = []
 
     def command(point_dir, timeout_s):
         started.append(point_dir.name)
         return [sys.executable, "-c", _FAKE_POINT, str(point_dir)]
+    return variants, ws, started, command
+
+
+def test_parallel_study_starts_the_reference_then_the_cheapest_and_keeps_to_the_budget(tmp_path):
+    variants, ws, started, command = _fake_study(tmp_path)
 
     by_digest = {v.digest: v.name for v in variants}
     cost = {v.name: predicted_particle_steps(v.scene) / 5e6 for v in variants}
@@ -114,14 +119,7 @@ def test_parallel_study_starts_the_reference_then_the_cheapest_and_keeps_to_the_
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_a_variant_another_process_runs_is_left_to_it(tmp_path, jobs):
     from liggghts_drum.sweep.workspace import flock
-    scene = load(SMALL)
-    variants = build_variants(scene, TINY)
-    ws = prepare(tmp_path / "study", variants, scene_name="small", quick=True)
-    started = []
-
-    def command(point_dir, timeout_s):
-        started.append(point_dir.name)
-        return [sys.executable, "-c", _FAKE_POINT, str(point_dir)]
+    variants, ws, started, command = _fake_study(tmp_path)
 
     busy = variants[0]  # the reference, as if another driver were running it
     with flock(ws.point_dir(busy.digest) / ".lock"):
