@@ -144,7 +144,8 @@ QUICK = Design()
 BASE = Design(replicates=1, dt_fractions=(1 / 10,), kn_factors=(), slices_dp=(10.0,), facets=(),
               skins_dp=(), dump_intervals_s=(), window_factors=(),
               combined=({"dt_fraction": 1 / 10, "kn_factor": 0.25}, {"dt_fraction": 1 / 20, "kn_factor": 0.25},
-                        {"slice_dp": 10.0, "dt_fraction": 1 / 10, "kn_factor": 0.25}),
+                        {"slice_dp": 10.0, "dt_fraction": 1 / 10, "kn_factor": 0.25},
+                        {"slice_dp": 10.0, "dt_fraction": 1 / 10}),
               reseeded=({"dt_fraction": 1 / 10, "kn_factor": 0.25},),
               reference_dt_fraction=1 / 30, reference_revolutions_factor=1.0)
 # The slipping f = 26 % case: the same reference rule (its finished run is the replicate) and only
@@ -153,7 +154,8 @@ BASE = Design(replicates=1, dt_fractions=(1 / 10,), kn_factors=(), slices_dp=(10
 SLIP = Design(replicates=1, dt_fractions=(), kn_factors=(), slices_dp=(), facets=(), skins_dp=(),
               dump_intervals_s=(), window_factors=(),
               combined=({"dt_fraction": 1 / 10, "kn_factor": 0.25},
-                        {"slice_dp": 10.0, "dt_fraction": 1 / 10, "kn_factor": 0.25}),
+                        {"slice_dp": 10.0, "dt_fraction": 1 / 10, "kn_factor": 0.25},
+                        {"slice_dp": 10.0, "dt_fraction": 1 / 10}),
               reseeded=({"dt_fraction": 1 / 10, "kn_factor": 0.25},),
               reference_dt_fraction=1 / 30, reference_revolutions_factor=1.0)
 DESIGNS = {"quick": QUICK, "base": BASE, "slip": SLIP}  # FULL is added below

@@ -135,4 +135,4 @@ def test_slip_design_takes_the_f26_run_as_its_replicate():
     vs = {v.name: v for v in build_variants(scene, SLIP)}
     assert vs["replicate"].digest == scene.digest()
     assert set(vs) == {"reference", "replicate", "dt_1/10+kn_x1/4", "dt_1/10+kn_x1/4_seed2",
-                       "slice_10dp+dt_1/10+kn_x1/4"}
+                       "slice_10dp+dt_1/10+kn_x1/4", "slice_10dp+dt_1/10"}
