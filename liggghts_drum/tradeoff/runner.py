@@ -39,8 +39,9 @@ def prepare(out_dir: str | Path, variants: Sequence[Variant], *, scene_name: str
     ws.prepare(sweep)
     rec = read_json(ws.root / STUDY_JSON) or {}
     new = study_record(variants, scene_name=scene_name, quick=quick)
-    # Keep variants of earlier runs of the study (another design) listed: they are still points.
-    known = {v["name"]: v for v in rec.get("variants", [])}
+    # Keep variants of earlier runs of the study (another design) listed when they hold a run: they
+    # are still results. One that never started belongs to no design any more and is dropped.
+    known = {v["name"]: v for v in rec.get("variants", []) if ws.status(v["digest"])[0] != "pending"}
     known.update({v["name"]: v for v in new["variants"]})
     new["variants"] = list(known.values())
     write_json(ws.root / STUDY_JSON, new)

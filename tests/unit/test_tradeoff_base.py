@@ -136,3 +136,13 @@ def test_slip_design_takes_the_f26_run_as_its_replicate():
     assert vs["replicate"].digest == scene.digest()
     assert set(vs) == {"reference", "replicate", "dt_1/10+kn_x1/4", "dt_1/10+kn_x1/4_seed2",
                        "slice_10dp+dt_1/10+kn_x1/4", "slice_10dp+dt_1/10"}
+
+
+def test_a_variant_dropped_from_the_design_stays_listed_only_if_it_ran(tmp_path):
+    from liggghts_drum.tradeoff.runner import STUDY_JSON
+    variants, ws, started, command = _fake_study(tmp_path)
+    run_variants(ws, variants[:3], jobs=2, progress=False, command=command)  # reference, replicate, dt_1/5
+    smaller = [v for v in variants if v.name not in ("dt_1/5", "dt_1/8")]
+    prepare(ws.root, smaller, scene_name="small", quick=True)
+    listed = {v["name"] for v in json.loads((ws.root / STUDY_JSON).read_text())["variants"]}
+    assert listed == {"reference", "replicate", "dt_1/5"}  # dt_1/5 holds a run; dt_1/8 never started
