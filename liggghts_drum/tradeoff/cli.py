@@ -16,14 +16,14 @@ from .study import DESIGNS, build_variants, describe, predicted_particle_steps
 BASE = Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes" / "base.toml"
 
 
-def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True) -> dict:
+def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True, design: str | None = None) -> dict:
     """Table (``tradeoff.csv``, ``table.md``), ``tradeoff.json`` (what choose_model reads) and charts."""
     rows = table(out)
     ref = next((r for r in rows if r["knob"] == "reference"), None)
     ref_scene = load(out / ref["digest"] / "scene.toml") if ref else None
     write_csv(rows, out / "tradeoff.csv")
     (out / "table.md").write_text(markdown(rows) + "\nMeasured values (± block errors):\n\n" + values_markdown(out, rows))
-    study = {"scene": scene.name, "kind": scene_kind(scene), "quick": quick, "source": str(out / STUDY_FILE),
+    study = {"scene": scene.name, "kind": scene_kind(scene), "quick": quick, "design": design, "source": str(out / STUDY_FILE),
              "d_over_dp": scene.drum.diameter_m / derive(scene).d_p_m,
              "scene_digest": scene.digest(), "calibration": calibration(rows),
              "reference_settings": ({"dt_fraction": ref_scene.run.dt_fraction, "end_caps": ref_scene.drum.end_caps,
@@ -32,7 +32,7 @@ def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True) -> di
     write_json(out / STUDY_FILE, study)
     figs = []
     if any("tvp_rms_rel" in r for r in rows):
-        title = f"{scene.name}{' (quick)' if quick else ''}"
+        title = f"{scene.name} ({design or ('quick' if quick else 'full')} design)"
         figs = charts(rows, out / "figures", title=title) + profile_charts(out, rows, out / "figures", title=title)
     study["figures"] = [str(f) for f in figs]
     if progress:
@@ -91,7 +91,7 @@ def command(scene_path: str | None = None, *, output: str | None = None, quick: 
         return 0
     outcome = run_variants(ws, variants, timeout_s=timeout_s, budget_cpu_s=budget_cpu_s,
                            retry_failed=retry_failed, progress=not quiet, jobs=jobs)
-    write_outputs(ws.root, scene, quick=quick)
+    write_outputs(ws.root, scene, quick=quick, design=name)
     bad = {n: o for n, o in outcome.items() if o[0] != "done"}
     for n, (st, why) in bad.items():
         print(f"{st}: {n}{': ' + why if why else ''}", file=sys.stderr)
