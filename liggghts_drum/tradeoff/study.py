@@ -146,7 +146,7 @@ BASE = Design(replicates=1, dt_fractions=(1 / 10,), kn_factors=(), slices_dp=(10
               skins_dp=(), dump_intervals_s=(), window_factors=(),
               combined=({"dt_fraction": 1 / 10, "kn_factor": 0.25},
                         {"slice_dp": 10.0, "dt_fraction": 1 / 10, "kn_factor": 0.25},
-                        {"slice_dp": 10.0, "dt_fraction": 1 / 10}),
+                        {"slice_dp": 10.0, "dt_fraction": 1 / 10}, {"slice_dp": 20.0, "dt_fraction": 1 / 10}),
               reseeded=({"dt_fraction": 1 / 10, "kn_factor": 0.25},),
               reference_dt_fraction=1 / 30, reference_revolutions_factor=1.0)
 # The slipping f = 26 % case: the same reference rule (its finished run is the replicate) and only
