@@ -142,7 +142,7 @@ QUICK = Design()
 # dt (dt/10 against dt/10 + k/4 isolates it at one dt/t_col; k/4 alone, 2,400 CPU s, was measured on
 # the small drum). The candidate for a 5x saving is run at two seeds so its verdict is not one sample.
 # (dt/20 + k/4, 1,600 CPU s, was dropped once dt/10 alone against dt/10 + k/4 had isolated k.)
-BASE = Design(replicates=1, dt_fractions=(1 / 10,), kn_factors=(), slices_dp=(10.0,), facets=(),
+BASE = Design(replicates=1, dt_fractions=(1 / 10, 1 / 5), kn_factors=(), slices_dp=(10.0,), facets=(),
               skins_dp=(), dump_intervals_s=(), window_factors=(),
               combined=({"dt_fraction": 1 / 10, "kn_factor": 0.25},
                         {"slice_dp": 10.0, "dt_fraction": 1 / 10, "kn_factor": 0.25},

@@ -27,8 +27,22 @@ def test_small_drum_gets_a_cheaper_studied_variant():
     assert chosen.run.dt_fraction >= s.run.dt_fraction and chosen.particles == s.particles
 
 
-def test_base_case_has_no_study_of_its_size_and_runs_as_written():
+def test_base_case_gets_a_variant_from_its_own_study():
     s = load(SCENES / "base.toml")
+    chosen, ev = select_model(s, 1.0)
+    assert ev["chosen"] and "docs/tradeoff/base" in ev["study"] and "warning" not in ev
+    assert ev["predicted_speedup"] > 1.0 and chosen.digest() == ev["scene_digest_chosen"]
+    # within the error bars at tolerance 1: the stiffness as written (k/4 moved the TVP there)
+    assert chosen.contact == s.contact
+    rejected = {c["variant"]: c.get("rejected", "") for c in ev["candidates"]}
+    assert "tvp" in rejected["dt_1/10+kn_x1/4"]
+    # a wider tolerance can only buy an equal or larger saving
+    _, wide = select_model(s, 2.0)
+    assert wide["predicted_speedup"] >= ev["predicted_speedup"]
+
+
+def test_a_scene_of_an_unstudied_kind_runs_as_written():
+    s = load(SCENES / "clumps_mu0.7.toml")
     chosen, ev = select_model(s, 1.0)
     assert chosen == s and ev["chosen"] is None and "runs as written" in ev["reason"]
 
