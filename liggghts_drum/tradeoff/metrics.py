@@ -124,7 +124,8 @@ def _stats(delta: np.ndarray, sigma: np.ndarray, scale: float, points_per_indepe
             "sigma_rel": float(np.median(sigma)) / scale if scale > 0 else math.nan}
 
 
-def _matched(a: PointResult, b: PointResult, min_count_fraction: float):
+def matched_bins(a: PointResult, b: PointResult, min_count_fraction: float):
+    """Indices into ``a`` and ``b`` of the profile slices both hold (matched by r), sparse ones dropped."""
     ka = {int(round(r * 1e6)): i for i, r in enumerate(a.r_m)}
     kb = {int(round(r * 1e6)): i for i, r in enumerate(b.r_m)}
     ca = min_count_fraction * np.nanmax(a.count) if len(a.count) else 0
@@ -135,7 +136,7 @@ def _matched(a: PointResult, b: PointResult, min_count_fraction: float):
 
 def compare(var: PointResult, ref: PointResult, *, min_count_fraction: float = 0.05) -> dict[str, dict]:
     """Error of ``var`` against ``ref`` for every quantity (see the module docstring)."""
-    ia, ib = _matched(var, ref, min_count_fraction)
+    ia, ib = matched_bins(var, ref, min_count_fraction)
     width = float(np.median(np.diff(ref.r_m))) if len(ref.r_m) > 1 else math.nan
     corr = ref.diameter_m / width if width > 0 else 1.0
     comb = lambda e1, e2: np.sqrt(np.asarray(e1, float) ** 2 + np.asarray(e2, float) ** 2)  # noqa: E731

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..io import read_json
 from ..sweep import Workspace
-from .metrics import ALPHA, QUANTITIES, agrees, compare, load_point, tolerance_needed
+from .metrics import ALPHA, QUANTITIES, agrees, compare, load_point, matched_bins, tolerance_needed
 from .runner import STUDY_JSON
 
 QUANTITY_LABEL = {"tvp": "TVP v_t(r): RMS Δ / ωR", "spin": "spin(r): RMS Δ / Ω",
@@ -245,11 +245,9 @@ def profile_charts(study_dir: str | Path, rows: list[dict], out_dir: str | Path,
         k = p.count >= min_count_fraction * np.nanmax(p.count)
         ax_v.plot(p.r_m[k] * 1e3, p.v_t[k] / scale_v, color=color, ls=ls, lw=1, label=name)
         ax_s.plot(p.r_m[k] * 1e3, p.spin[k] / scale_w, color=color, ls=ls, lw=1, label=name)
-        common = np.intersect1d(np.round(p.r_m[k], 6), np.round(rp.r_m[keep], 6))
-        if common.size:
-            iv = np.searchsorted(np.round(p.r_m, 6), common)
-            ir = np.searchsorted(np.round(rp.r_m, 6), common)
-            ax_d.plot(common * 1e3, (p.v_t[iv] - rp.v_t[ir]) / scale_v, color=color, ls=ls, lw=1, label=name)
+        iv, ir = matched_bins(p, rp, min_count_fraction)  # the slices the TVP metric compares
+        if iv.size:
+            ax_d.plot(rp.r_m[ir] * 1e3, (p.v_t[iv] - rp.v_t[ir]) / scale_v, color=color, ls=ls, lw=1, label=name)
     ax_v.set_ylabel("v_t / ωR (positive downslope)")
     ax_d.set_ylabel("(v_t − v_t,ref) / ωR")
     ax_s.set_ylabel("spin / Ω")

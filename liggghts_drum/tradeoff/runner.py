@@ -98,6 +98,16 @@ def _link_or_copy(src, dst) -> None:
         shutil.copy2(src, dst)
 
 
+def _settled(ws: Workspace, v: Variant, retry_failed: bool) -> tuple[str, str] | None:
+    """``(status, reason)`` of a variant this call will not run (done, failed, another's), else None."""
+    st, why = ws.status(v.digest)
+    if st == "running":
+        return st, why or RUN_ELSEWHERE
+    if st == "done" or (st == "failed" and not retry_failed):
+        return st, why
+    return None
+
+
 def run_variants(ws: Workspace, variants: Sequence[Variant], *, timeout_s: float | None = None,
                  budget_cpu_s: float | None = None, retry_failed: bool = False, progress: bool = True,
                  jobs: int = 1, particle_steps_per_cpu_s: float = 5e6,
@@ -119,9 +129,9 @@ def run_variants(ws: Workspace, variants: Sequence[Variant], *, timeout_s: float
     outcome: dict[str, tuple[str, str]] = {}
     spent = 0.0
     for v in variants:
-        st, why = ws.status(v.digest)
-        if st == "done" or (st == "failed" and not retry_failed) or st == "running":
-            outcome[v.name] = (st, why or RUN_ELSEWHERE if st == "running" else why)
+        settled = _settled(ws, v, retry_failed)
+        if settled:
+            outcome[v.name] = settled
             continue
         if budget_cpu_s is not None and spent >= budget_cpu_s:
             outcome[v.name] = ("pending", f"CPU budget {budget_cpu_s:g} s spent")
@@ -147,9 +157,9 @@ def _run_parallel(ws, variants, *, jobs, timeout_s, budget_cpu_s, retry_failed, 
     outcome: dict[str, tuple[str, str]] = {}
     todo = []
     for v in variants:
-        st, why = ws.status(v.digest)
-        if st == "done" or (st == "failed" and not retry_failed) or st == "running":
-            outcome[v.name] = (st, why or RUN_ELSEWHERE if st == "running" else why)
+        settled = _settled(ws, v, retry_failed)
+        if settled:
+            outcome[v.name] = settled
         else:
             todo.append(v)
     todo.sort(key=lambda v: (v.knob != "reference", predicted_particle_steps(v.scene)))

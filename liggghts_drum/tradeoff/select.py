@@ -99,6 +99,11 @@ def _qualifies(row: dict, tolerance: float, alpha: float, quantities: Iterable[s
     return ok, ps
 
 
+def _same_size(ratio: float, study_ratio, limit: float) -> bool:
+    """True when the study's D/d_p is unknown or within a factor ``limit`` of the scene's ``ratio``."""
+    return not study_ratio or 1 / limit <= ratio / float(study_ratio) <= limit
+
+
 def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float = ALPHA,
                  quantities: Iterable[str] = QUANTITIES, max_size_ratio: float | None = 1.5) -> tuple[Scene, dict]:
     """The cheapest studied variant of ``scene`` within ``tolerance``, and the evidence for it."""
@@ -118,7 +123,7 @@ def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float 
         if s.get("kind") != kind:
             continue
         r = s.get("d_over_dp")
-        if max_size_ratio and r and not (1 / max_size_ratio <= ratio / float(r) <= max_size_ratio):
+        if max_size_ratio and not _same_size(ratio, r, max_size_ratio):
             skipped.append(f"{s.get('source')}: study drum D/d_p = {float(r):.3g}, this scene's {ratio:.3g}")
             continue
         studies.append(s)
@@ -179,7 +184,7 @@ def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float 
     if hasattr(new.engine, "model"):  # once scene.py has engine.model: the chosen scene runs as written
         new = new.replace(**{"engine.model": "as_written"})
     study_ratio = best[3].get("d_over_dp")
-    if study_ratio and not (1 / 1.5 <= ratio / float(study_ratio) <= 1.5):
+    if not _same_size(ratio, study_ratio, 1.5):
         evidence["warning"] = (f"the study's drum is D/d_p = {float(study_ratio):.3g}, this scene's {ratio:.3g}: "
                                "the evidence is from another size of drum")
     evidence.update(chosen=row["variant"], knob=row["knob"], params=cand["applied_params"],

@@ -159,7 +159,6 @@ SLIP = Design(replicates=1, dt_fractions=(), kn_factors=(), slices_dp=(), facets
                         {"slice_dp": 10.0, "dt_fraction": 1 / 10}),
               reseeded=({"dt_fraction": 1 / 10, "kn_factor": 0.25},),
               reference_dt_fraction=1 / 30, reference_revolutions_factor=1.0)
-DESIGNS = {"quick": QUICK, "base": BASE, "slip": SLIP}  # FULL is added below
 FULL = Design(dt_fractions=(1 / 40, 1 / 30, 1 / 20, 1 / 10), kn_factors=(0.5, 0.25, 1 / 16),
               slices_dp=(5.0, 10.0, 20.0), facets=(60, 120, 240), skins_dp=(0.1, 0.2, 1.0),
               dump_intervals_s=(0.005, 0.05), window_factors=(1 / 3, 2 / 3), engines=("numpy",),
@@ -167,7 +166,7 @@ FULL = Design(dt_fractions=(1 / 40, 1 / 30, 1 / 20, 1 / 10), kn_factors=(0.5, 0.
               combined=({"dt_fraction": 1 / 20, "kn_factor": 0.25}, {"dt_fraction": 1 / 20, "kn_factor": 1 / 16},
                         {"dt_fraction": 1 / 10, "kn_factor": 0.25}, {"slice_dp": 10.0, "dt_fraction": 1 / 30},
                         {"slice_dp": 10.0, "dt_fraction": 1 / 20}, {"slice_dp": 5.0, "dt_fraction": 1 / 20}))
-DESIGNS["full"] = FULL
+DESIGNS = {"quick": QUICK, "base": BASE, "slip": SLIP, "full": FULL}
 
 
 def reference_of(scene: Scene, *, dt_fraction: float = 1 / 50, revolutions: float | None = None,
