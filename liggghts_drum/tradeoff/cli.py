@@ -9,7 +9,7 @@ from ..errors import InputError
 from ..io import write_json
 from ..scene import derive, load
 from .report import calibration, charts, markdown, profile_charts, table, values_markdown, write_csv
-from .runner import adopt, prepare, run_variants
+from .runner import adopt, adoptable, prepare, run_variants
 from .select import STUDY_FILE, scene_kind
 from .study import DESIGNS, build_variants, describe, predicted_particle_steps
 
@@ -82,6 +82,7 @@ def command(scene_path: str | None = None, *, output: str | None = None, quick: 
     total = sum(predicted_particle_steps(v.scene) for v in variants)
     print(f"tradeoff {scene.name}: {len(variants)} variants, {total:.3g} particle-steps "
           f"(~{total / 5e6 / 3600:.2g} CPU h at 5e6 particle-steps/s) in {out}")
+    adoptable(variants, adopt_runs)  # bad --adopt folders are refused before the study folder is written
     ws = prepare(out, variants, scene_name=scene.name, quick=quick)
     for vname, src in adopt(ws, variants, adopt_runs).items():
         print(f"tradeoff: adopted {src} as {vname}")

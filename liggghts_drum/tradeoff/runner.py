@@ -48,16 +48,15 @@ def prepare(out_dir: str | Path, variants: Sequence[Variant], *, scene_name: str
     return ws
 
 
-def adopt(ws: Workspace, variants: Sequence[Variant], run_dirs: Sequence[str | Path]) -> dict[str, str]:
-    """Take finished runs made outside the study as its points; returns ``{variant name: source}``.
+def adoptable(variants: Sequence[Variant], run_dirs: Sequence[str | Path]) -> list[tuple[Path, Variant]]:
+    """Check runs made outside the study before anything is written: ``[(run folder, its variant)]``.
 
-    A run is adopted when its ``scene.toml`` has the digest of a variant (the same scene, so the
-    same simulation) and its ``run.json`` says ok with an analysis. Its files are hard-linked
-    (copied across file systems) into the point folder, never moved, so the source stays intact;
-    a point that already has a ``run.json`` is left alone.
+    A run is adoptable when its ``scene.toml`` has the digest of a variant (the same scene, so the
+    same simulation) and its ``run.json`` says ok with an analysis; otherwise an InputError
+    names the folder and what was expected.
     """
     by_digest = {v.digest: v for v in variants}
-    taken = {}
+    out = []
     for src in map(Path, run_dirs):
         try:
             dg = load(src / "scene.toml").digest()
@@ -69,7 +68,21 @@ def adopt(ws: Workspace, variants: Sequence[Variant], run_dirs: Sequence[str | P
         run = read_json(src / "run.json") or {}
         if run.get("status") != "ok" or not (src / "analysis" / "summary.json").exists():
             raise InputError("--adopt", str(src), "a run that finished ok and was analysed")
-        dest = ws.point_dir(dg)
+        out.append((src, by_digest[dg]))
+    return out
+
+
+def adopt(ws: Workspace, variants: Sequence[Variant], run_dirs: Sequence[str | Path]) -> dict[str, str]:
+    """Take finished runs made outside the study as its points; returns ``{variant name: source}``.
+
+    Each run must be :func:`adoptable`. Its files are hard-linked (copied across file systems)
+    into the point folder, never moved, so the source stays intact; a point that already has a
+    ``run.json`` is left alone.
+    """
+    taken = {}
+    for src, v in adoptable(variants, run_dirs):
+        run = read_json(src / "run.json")
+        dest = ws.point_dir(v.digest)
         if (dest / "run.json").exists():
             continue
         for item in src.iterdir():
@@ -81,13 +94,13 @@ def adopt(ws: Workspace, variants: Sequence[Variant], run_dirs: Sequence[str | P
             else:
                 _link_or_copy(item, target)
         write_json(dest / "point.json", {
-            "status": "ok", "reason": "", "digest": dg, "name": by_digest[dg].scene.name,
+            "status": "ok", "reason": "", "digest": v.digest, "name": v.scene.name,
             "adopted_from": str(src.resolve()),
             "attempts": [{"started": run.get("started"), "finished": run.get("finished"), "host": run.get("host"),
                           "wall_s": run.get("wall_s"), "cpu_s": run.get("cpu_s"), "outcome": "ok", "reason": "",
                           "adopted": True}],
             "wall_s_total": run.get("wall_s"), "cpu_s_total": run.get("cpu_s")})
-        taken[by_digest[dg].name] = str(src)
+        taken[v.name] = str(src)
     return taken
 
 

@@ -146,3 +146,13 @@ def test_a_variant_dropped_from_the_design_stays_listed_only_if_it_ran(tmp_path)
     prepare(ws.root, smaller, scene_name="small", quick=True)
     listed = {v["name"] for v in json.loads((ws.root / STUDY_JSON).read_text())["variants"]}
     assert listed == {"reference", "replicate", "dt_1/5"}  # dt_1/5 holds a run; dt_1/8 never started
+
+
+def test_a_bad_adopt_folder_is_refused_before_the_study_folder_is_written(tmp_path, capsys):
+    from liggghts_drum.cli import main
+    other = _finished_run(tmp_path / "other", load(SMALL).replace(**{"run.seed": 999}))
+    study = tmp_path / "study"
+    assert main(["tradeoff", str(SMALL), "--design", "quick", "-o", str(study), "--adopt", str(other), "--dry-run"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --adopt:") and "Traceback" not in err
+    assert not study.exists()
