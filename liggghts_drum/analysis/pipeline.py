@@ -7,8 +7,9 @@ Two passes over the frames (memory stays bounded by a few frames):
 2. over the steady frames only, at that θ: the TVP and spin profile (:mod:`.profiles`),
    the wall-contact ratios (:mod:`.wall`) and a cross-section snapshot of the last frame.
 
-Then ``r_s``, the fill level and ε (:mod:`.surface`), the two Nakagawa fits
-(:mod:`.fits`), Mellmann's μ*_w and the regime label (:mod:`.wall`).
+Then ``r_s``, the fill level and ε (:mod:`.surface`), the two Nakagawa fits with
+optimised ``r0`` and the paper's own procedure (``r0 = 29 mm``) (:mod:`.fits`),
+Mellmann's μ*_w and the regime label (:mod:`.wall`).
 """
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ from .. import physics
 from ..errors import InputError
 from ..frames import expand_paths, iter_frames
 from .base import AnalysisBase, DrumGeometry, run_many
-from .fits import fit_nakagawa
+from .fits import fit_nakagawa, fit_nakagawa_paper
 from .profiles import TangentialProfile
 from .steady import BedRotation, detect_steady, series_mean_error
 from .surface import SurfaceAngle, fill_level_from_surface, surface_radius_from_counts
@@ -206,6 +207,9 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
         "omega_fixed": fit_nakagawa(P.r_m, P.v_t_mps, P.v_t_err_mps, r_s_m=r_s, r_max_m=r_max,
                                     omega_fixed_radps=geom.omega_radps),
         "omega_free": fit_nakagawa(P.r_m, P.v_t_mps, P.v_t_err_mps, r_s_m=r_s, r_max_m=r_max),
+        # the paper's own Fig. 4 procedure (r0 = 29 mm by hand): decides claim F4.V_m
+        "paper_procedure": fit_nakagawa_paper(P.r_m, P.v_t_mps, P.v_t_err_mps,
+                                              omega_radps=geom.omega_radps),
     }
     W = wall.results
     mu_crit = mellmann_mu_w_crit(theta_mean, fill, eps, geom.omega_radps, geom.diameter_m, g_mps2)

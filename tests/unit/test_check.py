@@ -18,7 +18,8 @@ def summary(**over):
          "segment_half_angle_deg": 81.0, "n_frames": 100, "steady": True, "regime": "rolling",
          "mellmann_mu_w_crit": 0.2, "band_used_m": 0.1,
          "inputs": {"rpm": 10.0, "half_width_m": 0.0025, "slice_m": 0.0005},
-         "nakagawa": {"omega_fixed": {"r0_m": 0.029, "r0_err_m": 0.0005, "vm_mps": 0.30, "vm_err_mps": 0.005}},
+         "nakagawa": {"omega_fixed": {"r0_m": 0.029, "r0_err_m": 0.0005, "vm_mps": 0.30, "vm_err_mps": 0.005},
+                      "paper_procedure": {"r0_m": 0.029, "vm_mps": 0.30, "vm_err_mps": 0.005}},
          "wall": {"velocity_ratio": 0.95, "velocity_ratio_err": 0.005, "velocity_ratio_rigid": 0.97,
                   "spin_ratio": 0.05, "spin_ratio_err": 0.002, "spin_over_omega": 1.2, "spin_over_omega_err": 0.05}}
     for key, value in over.items():
