@@ -155,7 +155,12 @@ def load_claims(path: str | Path = VALUES, known_scenes: set[str] | None = None)
 
 @dataclass
 class Result:
-    """One finished run folder."""
+    """One finished run folder, or one published campaign point (``point`` set).
+
+    A published point may have run a reduced model of its paper scene (``model``); claims on the
+    inputs (``scene.*``, ``derived.*``, the analysis settings) are then read from ``paper_scene``,
+    the scene as the paper states it, and physics claims carry the model's measured bias.
+    """
 
     path: Path
     scene: Scene
@@ -163,6 +168,19 @@ class Result:
     summary: dict | None
     profile: Path | None = None
     _profile_rows: list | None = field(default=None, repr=False)
+    point: str | None = None
+    paper_scene: Scene | None = None
+    model: dict | None = None
+
+
+#: Quantity prefixes that echo an input (the scene, its derived values, the analysis settings): a
+#: claim on them passes by construction and is counted apart from the physics claims.
+INPUT_PREFIXES = ("scene.", "derived.", "summary.inputs.", "summary.band_used_m")
+
+
+def is_input_claim(c: "Claim") -> bool:
+    """True when the claim echoes an input rather than a simulated result."""
+    return c.quantity.startswith(INPUT_PREFIXES)
 
 
 def physics_key(scene: Scene) -> str:
@@ -199,6 +217,24 @@ def scan(root: str | Path) -> list[Result]:
     return found
 
 
+def from_store(store: str | Path, scenes: dict[str, Scene] | None = None) -> list[Result]:
+    """Published campaign points (:mod:`liggghts_drum.campaign.store`) as results.
+
+    Each stands for its point by name; ``scenes`` (the catalogue) supplies the paper scene when the
+    record's digest matches it (a point published for another version of the paper scene is left out).
+    """
+    from .campaign.store import load_store
+    out = []
+    for name, pub in load_store(store).items():
+        paper_scene = (scenes or {}).get(name)
+        if scenes is not None and (paper_scene is None or paper_scene.digest() != pub.record.get("paper_digest")):
+            continue
+        run = {"status": "ok", "derived": pub.record.get("derived") or derive(pub.scene).to_dict()}
+        out.append(Result(pub.path, pub.scene, run, pub.summary, pub.profile, point=name,
+                          paper_scene=paper_scene or pub.scene, model=pub.model))
+    return out
+
+
 def catalogue(paper: str | Path | None = PAPER) -> dict[str, Scene]:
     """The named scenes claims may refer to: ``paper.toml``'s points and the reference scene files."""
     scenes = {}
@@ -219,6 +255,10 @@ def match(results: list[Result], scenes: dict[str, Scene]) -> dict[str, list[Res
         by_key.setdefault(physics_key(s), []).append(name)
     out: dict[str, list[Result]] = {name: [] for name in scenes}
     for r in results:
+        if r.point is not None:  # a published point stands for its paper point, whatever model it ran
+            if r.point in out:
+                out[r.point].append(r)
+            continue
         names = by_key.get(physics_key(r.scene), [])
         for name in names:
             out[name].append(r)
@@ -276,6 +316,18 @@ def quantity(r: Result, q: str) -> tuple[Any, float]:
     """``(value, error)`` of quantity ``q`` for one run (value None when the run does not give it)."""
     ns, _, rest = q.partition(".")
     keys = rest.split(".")
+    if r.paper_scene is not None and q.startswith(INPUT_PREFIXES):
+        # inputs are the paper scene's, whatever model ran (the model's own are in its record)
+        if ns == "scene":
+            return _dig(r.paper_scene.to_dict(), keys), 0.0
+        if ns == "derived":
+            der = derive(r.paper_scene).to_dict()
+            if rest == "dt_over_t_col":
+                return der["dt_s"] / der["t_col_min_s"], 0.0
+            return _dig(der, keys), 0.0
+        if q == "summary.band_used_m":
+            from .workflow import analysis_band_m
+            return analysis_band_m(r.paper_scene), 0.0
     if ns == "scene":
         return _dig(r.scene.to_dict(), keys), 0.0
     if ns == "derived":
@@ -305,6 +357,33 @@ def quantity(r: Result, q: str) -> tuple[Any, float]:
             err = float(parent[k])
             break
     return value, err
+
+
+def result_of(folder: str | Path) -> Result | None:
+    """A finished run folder (``run.json`` ok) as a :class:`Result`, or None."""
+    f = Path(folder)
+    run = read_json(f / "run.json") or {}
+    if run.get("status") != "ok":
+        return None
+    try:
+        scene = load(f / "scene.toml") if (f / "scene.toml").exists() else from_dict(run.get("scene", {}))
+    except InputError:
+        return None
+    prof = f / "analysis" / "profile.csv"
+    return Result(f, scene, run, read_json(f / "analysis" / "summary.json"), prof if prof.exists() else None)
+
+
+def claim_quantities(r: Result, claims: list[Claim] | None = None) -> dict[str, list]:
+    """``{quantity: [value, error]}`` for every physics quantity the claims use (for study evidence)."""
+    claims = claims if claims is not None else load_claims(VALUES)
+    out: dict[str, list] = {}
+    for c in claims:
+        if is_input_claim(c) or c.quantity in out:
+            continue
+        v, e = quantity(r, c.quantity)
+        if v is not None:
+            out[c.quantity] = [v, e]
+    return out
 
 
 def combined(results: list[Result], q: str) -> tuple[Any, float, int]:

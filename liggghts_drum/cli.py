@@ -123,6 +123,24 @@ def cmd_tradeoff(args) -> int:
                    quiet=args.quiet, design=args.design, jobs=args.jobs, adopt_runs=tuple(args.adopt))
 
 
+def cmd_reproduce(args) -> int:
+    from .campaign.reproduce import command
+    return command(args.paper_dir, output=args.output, store=args.store, full=args.full, fraction=args.adequacy_fraction,
+                   jobs=args.jobs, np=args.np, budget_cpu_h=args.budget_cpu_h, timeout_s=args.timeout_s,
+                   retry_failed=args.retry_failed, dry_run=args.dry_run, report_only=args.report_only,
+                   report_dir=args.report_dir, quiet=args.quiet, launcher=args.launcher)
+
+
+def _fraction(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = float("nan")
+    if not 0 < v <= 1:
+        raise argparse.ArgumentTypeError(f"--adequacy-fraction: {text} — a fraction in (0, 1]")
+    return v
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m liggghts_drum", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -199,9 +217,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scene", nargs="?", default=None, help="scene TOML (default: the base case)")
     r.add_argument("-o", "--output", default=None, help="study folder (default: runs/tradeoff_<name>[_quick])")
     r.add_argument("--quick", action="store_true", help="the quick subset of knobs (docs/tradeoff.md)")
-    r.add_argument("--design", choices=["quick", "base", "slip", "full"], default=None,
+    r.add_argument("--design", choices=["quick", "base", "slip", "family", "full"], default=None,
                    help="preset of knobs (default: quick with --quick, else full; base: the 100 mm base case "
-                   "sized for one session; slip: the same for the f = 26 %% slipping case)")
+                   "sized for one session; slip: the same for the f = 26 %% slipping case; family: the "
+                   "campaign's reduced model against the scene as written, at two seeds)")
     r.add_argument("-j", "--jobs", type=_positive_int("--jobs"), default=1,
                    help="variants run at once (reference first, then cheapest first)")
     r.add_argument("--adopt", action="append", default=[], metavar="RUN_DIR",
@@ -212,6 +231,28 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--dry-run", action="store_true", help="list the variants and their status, run nothing")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     r.set_defaults(func=cmd_tradeoff)
+
+    r = sub.add_parser("reproduce", help="run every simulation of a paper with adequate models, keep the results, "
+                       "decide every claim and write the report (resumable)")
+    r.add_argument("paper_dir", nargs="?", default=None,
+                   help="paper folder with paper.toml, values.toml, results/ (default: reference/third2010)")
+    r.add_argument("-o", "--output", default="runs/third2010", help="campaign workspace (default: runs/third2010)")
+    r.add_argument("--store", default=None, help="results store (default: PAPER_DIR/results; commit it)")
+    r.add_argument("--full", action="store_true", help="run every point exactly as written")
+    r.add_argument("--adequacy-fraction", type=_fraction, default=1 / 3, metavar="F",
+                   help="a reduced model is adequate for a claim when its measured |bias| + error <= F x the "
+                   "claim's tolerance (default 1/3)")
+    r.add_argument("-j", "--jobs", type=_positive_int("--jobs"), default=None, help="points at a time")
+    r.add_argument("--np", type=_positive_int("--np"), default=None, help="MPI ranks per LIGGGHTS sphere point")
+    r.add_argument("--budget-cpu-h", type=float, default=None, help="start no point past this predicted CPU time")
+    r.add_argument("--timeout-s", type=float, default=None, help="per-point time limit (it resumes later)")
+    r.add_argument("--retry-failed", action="store_true", help="run failed points again")
+    r.add_argument("--launcher", choices=["local", "slurm"], default="local", help="run here or write sbatch files")
+    r.add_argument("--dry-run", action="store_true", help="print the plan (model and cost per point), run nothing")
+    r.add_argument("--report-only", action="store_true", help="decide the claims and write the report from the store")
+    r.add_argument("--report-dir", default=None, help="also write the report here (the committed copy: docs/third2010)")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    r.set_defaults(func=cmd_reproduce)
     return p
 
 

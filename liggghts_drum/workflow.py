@@ -13,12 +13,17 @@ from .io import read_json, write_json
 from .scene import Scene, derive, write_identity
 
 
+def analysis_band_m(scene: Scene) -> float | None:
+    """The axial band the analysis averages over: the paper's central 100 mm (None: a periodic slice, all of it)."""
+    return None if scene.drum.end_caps == "periodic" else min(0.100, scene.drum.length_m)
+
+
 def analyze_run(scene: Scene, run_dir: str | Path) -> dict:
     """Analyse a finished run folder's dumps into ``run_dir/analysis`` and return the summary."""
     from .analysis import analyze
     run_dir = Path(run_dir)
     dumps = sorted(str(p) for p in (run_dir / "dumps").glob("dump.*.txt*"))
-    band = None if scene.drum.end_caps == "periodic" else min(0.100, scene.drum.length_m)
+    band = analysis_band_m(scene)
     return analyze(dumps, run_dir / "analysis", rpm=scene.drum.rpm, drum_diameter_m=scene.drum.diameter_m,
                    band_m=band, wall_friction=derive(scene).mu_wall, g_mps2=scene.run.gravity_mps2)
 

@@ -60,6 +60,10 @@ def table(study_dir: str | Path, *, min_count_fraction: float = 0.05) -> list[di
                "reason": reason}
         if res is not None:
             row.update({k: res.cost.get(k, math.nan) for k in COST_COLUMNS})
+            # every claim quantity with its block error: the campaign's adequacy rule reads the bias
+            from ..check import claim_quantities, result_of
+            r_obj = result_of(ws.point_dir(v["digest"]))
+            row["quantities"] = claim_quantities(r_obj) if r_obj is not None else {}
         if res is not None and ref is not None:
             rc = ref.cost
             row["speedup_cpu"] = rc["cpu_s_per_sim_s"] / res.cost["cpu_s_per_sim_s"]

@@ -55,9 +55,13 @@ def scene_kind(scene: Scene) -> dict[str, Any]:
     size ratio differs from the scene's by more than 1.5x.
     """
     d = derive(scene)
-    return {"shape": scene.particles.shape, "lifters": bool(scene.lifters.enabled),
+    kind = {"shape": scene.particles.shape, "lifters": bool(scene.lifters.enabled),
             "fill": "low" if d.fill_level < 0.33 else "high",
             "low_wall_friction": bool(d.mu_wall < 0.5)}
+    if scene.particles.shape == "clump":
+        # the paper's Fig. 12: below d_b/d_p ~ 0.3 the wall layer spins, above ~ 0.4 it rolls
+        kind["clump_class"] = "elongated" if scene.particles.db_ratio < 0.35 else "compact"
+    return kind
 
 
 def _cost_per_sim_s(scene: Scene) -> float:

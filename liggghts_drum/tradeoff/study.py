@@ -131,6 +131,10 @@ class Design:
     reseeded: tuple[dict, ...] = ()               # combined settings run once more at another seed
     reference_dt_fraction: float = 1 / 50        # dt/t_col of the reference and of the working scene
     reference_revolutions_factor: float = 2.0    # reference length over the variants' length
+    # The reference is the scene exactly as written (its own name and seed, so the campaign's run of
+    # that paper point *is* the reference) and there is no separate replicate: the null test is the
+    # reduced model at a second seed (``reseeded``).
+    reference_as_written: bool = False
 
 
 QUICK = Design()
@@ -159,6 +163,14 @@ SLIP = Design(replicates=1, dt_fractions=(), kn_factors=(), slices_dp=(), facets
                         {"slice_dp": 10.0, "dt_fraction": 1 / 10}),
               reseeded=({"dt_fraction": 1 / 10, "kn_factor": 0.25},),
               reference_dt_fraction=1 / 30, reference_revolutions_factor=1.0)
+# One family of scenes (a slipping bed, lifters, clumps of one shape): the campaign's reduced model
+# against the paper point as written, at two seeds -- the least evidence that can show a bias on a
+# claim's quantity and its scatter (issue 11). The paper point's own run is the reference.
+FAMILY = Design(replicates=0, dt_fractions=(), kn_factors=(), slices_dp=(), facets=(), skins_dp=(),
+                dump_intervals_s=(), window_factors=(),
+                combined=({"slice_dp": 10.0, "dt_fraction": 1 / 10},),
+                reseeded=({"slice_dp": 10.0, "dt_fraction": 1 / 10},),
+                reference_dt_fraction=1 / 30, reference_revolutions_factor=1.0, reference_as_written=True)
 FULL = Design(dt_fractions=(1 / 40, 1 / 30, 1 / 20, 1 / 10), kn_factors=(0.5, 0.25, 1 / 16),
               slices_dp=(5.0, 10.0, 20.0), facets=(60, 120, 240), skins_dp=(0.1, 0.2, 1.0),
               dump_intervals_s=(0.005, 0.05), window_factors=(1 / 3, 2 / 3), engines=("numpy",),
@@ -166,7 +178,7 @@ FULL = Design(dt_fractions=(1 / 40, 1 / 30, 1 / 20, 1 / 10), kn_factors=(0.5, 0.
               combined=({"dt_fraction": 1 / 20, "kn_factor": 0.25}, {"dt_fraction": 1 / 20, "kn_factor": 1 / 16},
                         {"dt_fraction": 1 / 10, "kn_factor": 0.25}, {"slice_dp": 10.0, "dt_fraction": 1 / 30},
                         {"slice_dp": 10.0, "dt_fraction": 1 / 20}, {"slice_dp": 5.0, "dt_fraction": 1 / 20}))
-DESIGNS = {"quick": QUICK, "base": BASE, "slip": SLIP, "full": FULL}
+DESIGNS = {"quick": QUICK, "base": BASE, "slip": SLIP, "family": FAMILY, "full": FULL}
 
 
 def reference_of(scene: Scene, *, dt_fraction: float = 1 / 50, revolutions: float | None = None,
@@ -194,16 +206,21 @@ def build_variants(scene: Scene, design: Design = QUICK, *, dt_fraction: float |
     ``dt_fraction`` (default: the design's ``reference_dt_fraction``) is the reference's dt/t_col.
     """
     dt_fraction = design.reference_dt_fraction if dt_fraction is None else dt_fraction
-    if scene.lifters.enabled and design.slices_dp:
-        raise InputError("tradeoff", scene.name, "a scene without lifters for the axial-slice knob")
     reference, work = reference_of(scene, dt_fraction=dt_fraction, revolutions=revolutions,
                                    reference_revolutions=reference_revolutions,
                                    revolutions_factor=design.reference_revolutions_factor)
-    d = derive(work)
     base_name = scene.name
-    out: list[Variant] = [Variant("reference", "reference", f"dt {_fraction(dt_fraction)}, "
-                                  f"{reference.run.revolutions:g} rev, seed {reference.run.seed}", {}, reference),
-                          Variant("replicate", "replicate", f"reference settings, {work.run.revolutions:g} rev", {}, work)]
+    if design.reference_as_written:
+        if reference_revolutions is not None:
+            raise InputError("--reference-revolutions", reference_revolutions,
+                             "no value: this design's reference is the scene as written")
+        reference = work
+        out: list[Variant] = [Variant("reference", "reference", f"the scene as written, {work.run.revolutions:g} rev, "
+                                      f"seed {work.run.seed}", {}, work)]
+    else:
+        out = [Variant("reference", "reference", f"dt {_fraction(dt_fraction)}, "
+                       f"{reference.run.revolutions:g} rev, seed {reference.run.seed}", {}, reference),
+               Variant("replicate", "replicate", f"reference settings, {work.run.revolutions:g} rev", {}, work)]
 
     for k in range(2, design.replicates + 1):
         sc = apply_overrides(work, {"run.seed": (work.run.seed + 100 * k) % (2 ** 31 - 2) + 1,
@@ -266,6 +283,6 @@ def describe(v: Variant) -> str:
             f" {predicted_particle_steps(v.scene):.3g} particle-steps")
 
 
-__all__ = ["BASE", "DESIGNS", "SLIP", "Design", "FULL", "KNOBS", "PARAMS", "QUICK", "Variant", "apply_overrides", "build_variants", "describe", "knob_overrides",
+__all__ = ["BASE", "DESIGNS", "FAMILY", "SLIP", "Design", "FULL", "KNOBS", "PARAMS", "QUICK", "Variant", "apply_overrides", "build_variants", "describe", "knob_overrides",
            "predicted_particle_steps", "reference_of", "simulated_s"]
 

@@ -1,0 +1,360 @@
+"""``python -m liggghts_drum reproduce [PAPER_DIR] -o OUT``: every simulation of a paper, every claim decided.
+
+A paper folder (``reference/third2010``) holds ``paper.toml`` (its simulations as a sweep),
+``values.toml`` (its claims) and ``results/`` (the results store: committed analyses of finished
+points, :mod:`.store`). ``reproduce``
+
+1. **plans** every point: the claims that use it set the accuracy it needs (:mod:`.adequacy`), and
+   the cheapest studied reduced model adequate for all of them is chosen, else the scene as written
+   (``--full``: always as written). A point published in the store with exactly that scene is done;
+2. **runs** the rest as one resumable sweep in ``OUT`` (cheapest first, so an interrupted campaign
+   leaves the most points finished; ``--budget-cpu-h`` starts no point past the predicted budget),
+   **publishing** each point into the store the moment it finishes (nothing is lost with the
+   machine once the store is committed);
+3. **decides** every claim from the store (:func:`campaign_rows`: inputs and physics counted apart;
+   a verdict closer to its threshold than the model's bias bound is *undecided*) and writes the
+   report (``OUT/report``; ``--report-dir`` for the committed copy).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+from ..check import Claim, catalogue, combined, from_store, is_input_claim, load_claims, match
+from ..check import evaluate as evaluate_claim
+from ..errors import InputError
+from ..io import write_json
+from ..scene import Scene, derive
+from ..tradeoff.select import default_studies
+from . import adequacy
+from .store import is_published, publish
+
+log = logging.getLogger(__name__)
+
+DEFAULT_PAPER = Path(__file__).resolve().parents[2] / "reference" / "third2010"
+PLAN_FILE = "plan.json"
+MODEL_FILE = "campaign_model.json"
+#: Measured CPU rates on this project's 2-core machine (particle-steps per CPU second, one rank):
+#: spheres ~5e6 (README), two-sphere clumps ~2.2e6 bodies (4.5e6 spheres) measured on clumps_mu0.7.
+RATE = {"sphere": 5.0e6, "clump": 2.2e6}
+
+
+@dataclass(frozen=True)
+class PlannedPoint:
+    """One campaign point: the paper's scene, the scene to run, the model and its evidence."""
+
+    name: str
+    paper_scene: Scene
+    scene: Scene
+    model: dict
+    done: bool
+
+    @property
+    def predicted_cpu_s(self) -> float:
+        d = derive(self.scene)
+        return float(d.total_steps) * d.n_particles / RATE[self.scene.particles.shape]
+
+    @property
+    def full_cpu_s(self) -> float:
+        d = derive(self.paper_scene)
+        return float(d.total_steps) * d.n_particles / RATE[self.paper_scene.particles.shape]
+
+
+def _paper_files(paper_dir: Path) -> tuple[Path, Path]:
+    paper, values = paper_dir / "paper.toml", paper_dir / "values.toml"
+    for f in (paper, values):
+        if not f.exists():
+            raise InputError("PAPER_DIR", str(paper_dir), "a folder holding paper.toml and values.toml")
+    return paper, values
+
+
+def plan(paper_dir: str | Path = DEFAULT_PAPER, *, store: str | Path | None = None, full: bool = False,
+         fraction: float = adequacy.DEFAULT_FRACTION, studies: Sequence[dict] | None = None,
+         out: str | Path | None = None) -> list[PlannedPoint]:
+    """Every point of the paper with the model it runs and whether the store already has it."""
+    from ..sweep.spec import load_sweep
+    paper_dir = Path(paper_dir)
+    paper, values = _paper_files(paper_dir)
+    store = Path(store) if store is not None else paper_dir / "results"
+    sweep = load_sweep(paper, workspace=str(out) if out else None)
+    scenes = catalogue(paper)
+    claims = load_claims(values, set(scenes))
+    studies = default_studies() if studies is None else list(studies)
+    seen, planned = set(), []
+    for p in sweep.points:
+        name = p.scene.name
+        if name in seen:
+            continue
+        seen.add(name)
+        needs = adequacy.needs_of(claims, name)
+        if full:
+            scene, model = p.scene, {"name": "as written", "why": "--full"}
+        else:
+            scene, model = adequacy.choose(p.scene, needs, studies, fraction=fraction)
+        if not full and is_published(store, name, p.scene):
+            # the scene as written is in the store: nothing a reduced model could add
+            scene, model = p.scene, {"name": "as written", "why": "published as written"}
+        planned.append(PlannedPoint(name, p.scene, scene, model, is_published(store, name, scene)))
+    return planned
+
+
+def _harvest(ws, planned: Sequence[PlannedPoint], store: Path, published: set[str]) -> list[str]:
+    """Publish every finished point not published yet; returns the names published now."""
+    new = []
+    for pp in planned:
+        if pp.name in published or pp.done:
+            continue
+        if ws.status(pp.scene.digest())[0] != "done":
+            continue
+        try:
+            publish(ws.point_dir(pp.scene.digest()), store, pp.name, paper_scene=pp.paper_scene, model=pp.model)
+        except InputError as exc:  # e.g. analysed but not averaged: leave it for the report to say
+            log.warning("%s: not published (%s)", pp.name, exc)
+            continue
+        published.add(pp.name)
+        new.append(pp.name)
+    return new
+
+
+def run(planned: Sequence[PlannedPoint], out: str | Path, *, store: str | Path, jobs: int | None = None,
+        np: int | None = None, budget_cpu_h: float | None = None, timeout_s: float | None = None,
+        retry_failed: bool = False, progress: bool = True, poll_s: float = 30.0) -> dict:
+    """Run the points not yet in the store as one resumable sweep, publishing each as it finishes."""
+    from ..sweep import Sweep, Workspace, run_sweep, with_np
+    from ..sweep.spec import Point
+    out, store = Path(out), Path(store)
+    todo = sorted((pp for pp in planned if not pp.done), key=lambda pp: pp.predicted_cpu_s)
+    skipped = []
+    if budget_cpu_h is not None:
+        left, kept = budget_cpu_h * 3600.0, []
+        for pp in todo:
+            if pp.predicted_cpu_s <= left:
+                kept.append(pp)
+                left -= pp.predicted_cpu_s
+            else:
+                skipped.append(pp.name)
+        todo = kept
+    result: dict[str, Any] = {"ran": [pp.name for pp in todo], "over_budget": skipped, "published": []}
+    if not todo:
+        return result
+    sweep = Sweep(name="reproduce", description="campaign points not yet in the results store", workspace=out,
+                  series=(), points=tuple(Point(pp.scene, ("reproduce",), {"name": pp.name}) for pp in todo),
+                  source=str(out / PLAN_FILE))
+    if np is not None:
+        sweep = with_np(sweep, np)
+        todo = [dataclasses.replace(pp, scene=p.scene) for pp, p in zip(todo, sweep.points)]
+    ws = Workspace(out)
+    ws.prepare(sweep)
+    for pp in todo:
+        write_json(ws.point_dir(pp.scene.digest()) / MODEL_FILE, {"point": pp.name, "model": pp.model})
+    published: set[str] = set()
+    stop = threading.Event()
+
+    def watch():
+        while not stop.wait(poll_s):
+            for name in _harvest(ws, todo, store, published):
+                log.info("reproduce: %s finished and published to %s", name, store)
+
+    watcher = threading.Thread(target=watch, name="reproduce-harvest", daemon=True)
+    watcher.start()
+    try:
+        res = run_sweep(sweep, jobs=jobs, timeout_s=timeout_s, retry_failed=retry_failed, progress=progress)
+    finally:
+        stop.set()
+        watcher.join()
+        _harvest(ws, todo, store, published)
+    result["published"] = sorted(published)
+    result["counts"] = res.get("counts")
+    return result
+
+
+# ---- verdicts -------------------------------------------------------------------------------------
+
+def _margin(c: Claim, values: dict[str, tuple]) -> float:
+    """Distance of the result from the claim's threshold, in the quantity's units (+ pass, − fail)."""
+    vs = [(v, e) for v, e, _n in values.values()]
+    k = c.sigmas
+    if c.kind == "value":
+        return min(c.tol + 2 * e - abs(v - c.paper) for v, e in vs)
+    if c.kind == "min":
+        return min(v - k * e - c.paper for v, e in vs)
+    if c.kind == "max":
+        return min(c.paper - (v + k * e) for v, e in vs)
+    if c.kind == "between":
+        return min(min(v - c.lo, c.hi - v) for v, e in vs)
+    if c.kind == "spread":
+        spread = max(v for v, _ in vs) - min(v for v, _ in vs)
+        return spread - c.paper if c.relation == ">=" else c.paper - spread
+    if c.kind == "compare":
+        (a, ea, _), (b, eb, _) = values[c.scenes[0]], values[c.scenes[1]]
+        sig = math.hypot(ea, eb)
+        return {">": a - b - k * sig, "<": b - a - k * sig, "~": c.tol + 2 * sig - abs(a - b)}[c.relation]
+    return math.nan  # trend: decided step by step below
+
+
+def _bound(result, claim_id: str) -> float:
+    """The model's bias bound for this claim (0 for a point run as written)."""
+    model = result.model or {}
+    if model.get("name", "as written") == "as written":
+        return 0.0
+    a = (model.get("adequacy") or {}).get(claim_id) or {}
+    b = a.get("bound")
+    return float(b) if isinstance(b, (int, float)) else math.inf
+
+
+def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> list[dict]:
+    """Every claim of the paper decided from the results store, with the model behind it."""
+    paper, values = _paper_files(Path(paper_dir))
+    scenes = catalogue(paper)
+    claims = load_claims(values, set(scenes))
+    matched = match(from_store(store, scenes), scenes)
+    rows = []
+    for c in claims:
+        row = evaluate_claim(c, matched)
+        kind = "input" if is_input_claim(c) else "physics"
+        models = {s: (matched[s][0].model or {}).get("name", "as written") for s in c.scenes if matched.get(s)}
+        bounds = {s: _bound(matched[s][0], c.id) for s in c.scenes if matched.get(s)}
+        verdict, note = row.verdict, row.note
+        if kind == "physics" and verdict in ("pass", "fail"):
+            vals = {s: combined(matched[s], c.quantity) for s in c.scenes}
+            if c.kind == "trend":
+                order = sorted(c.scenes, key=lambda s: (matched[s][0].paper_scene or matched[s][0].scene).to_dict()
+                               .get(c.x.split(".")[0], {}).get(c.x.split(".")[1], 0))
+                gaps = [abs(vals[b][0] - vals[a][0]) for a, b in zip(order, order[1:])]
+                worst = max(bounds.values()) if bounds else 0.0
+                undecided = worst > 0 and any(g <= 2 * worst for g in gaps)
+            elif c.kind == "equals":
+                undecided = False
+            else:
+                m = _margin(c, vals)
+                total = sum(bounds.values()) if c.kind in ("compare", "spread") else max(bounds.values(), default=0.0)
+                undecided = total > 0 and not adequacy.decided(m, total)
+            if undecided:
+                note = (note + "; " if note else "") + "margin within the reduced model's bias bound: run as written"
+                verdict = "undecided"
+        if verdict == "not run":
+            verdict = "not run"
+        bias = {s: (matched[s][0].model or {}).get("adequacy", {}).get(c.id, {}).get("bias")
+                for s in c.scenes if matched.get(s)}
+        rows.append({"id": c.id, "text": c.text, "source": c.source, "kind": kind, "paper": row.paper,
+                     "ours": row.ours, "verdict": verdict, "model": models, "bias": bias, "bound": bounds,
+                     "procedure": _procedure(c), "note": note})
+    return rows
+
+
+def _procedure(c: Claim) -> str:
+    q = c.quantity
+    if q.startswith("summary.nakagawa.paper_procedure"):
+        return "paper's Fig. 4 fit: r0 = 29 mm set, Omega_hat = 10 rpm, least squares over 7.5 mm <= r <= r0"
+    if q.startswith("summary.nakagawa"):
+        return "eq. (1) fit with r0 optimised (information)"
+    if q == "summary.angle_of_repose_deg":
+        return "free-surface line fit over the central 60 % of the chord, per frame, steady mean"
+    if q.startswith("summary.wall"):
+        return "particles touching the wall (rho + a >= R - 0.1 a) in the central band, steady mean"
+    if is_input_claim(c):
+        return "input of the paper's scene"
+    return c.kind + " rule of liggghts_drum/check.py"
+
+
+def summary_line(rows: list[dict]) -> str:
+    """``physics: … ; inputs: …`` counts, always apart."""
+    def counts(kind):
+        sel = [r for r in rows if r["kind"] == kind]
+        c = {v: sum(r["verdict"] == v for r in sel) for v in ("pass", "fail", "undecided", "not run", "no value")}
+        return f"{len(sel)} ({c['pass']} pass, {c['fail']} fail, {c['undecided']} undecided, {c['not run']} not run, " \
+               f"{c['no value']} no value)"
+    return f"physics claims: {counts('physics')}; input echoes: {counts('input')}"
+
+
+def format_plan(planned: Sequence[PlannedPoint]) -> str:
+    lines = [f"{'point':<20} {'status':<9} {'model':<26} {'CPU h':>7} {'as written':>10}  why"]
+    for pp in planned:
+        why = pp.model.get("why", "") if pp.model.get("name") == "as written" else \
+            f"adequate for {len(pp.model.get('adequacy', {}))} claims ({Path(pp.model.get('study', '')).parent.name})"
+        lines.append(f"{pp.name:<20} {'done' if pp.done else 'to run':<9} {pp.model.get('name', '?'):<26} "
+                     f"{pp.predicted_cpu_s / 3600:7.2f} {pp.full_cpu_s / 3600:10.2f}  {why}")
+    todo = [pp for pp in planned if not pp.done]
+    lines.append(f"{len(planned)} points, {len(planned) - len(todo)} in the store; to run: {len(todo)}, "
+                 f"~{sum(pp.predicted_cpu_s for pp in todo) / 3600:.1f} CPU h "
+                 f"(as written: ~{sum(pp.full_cpu_s for pp in todo) / 3600:.1f} CPU h)")
+    return "\n".join(lines)
+
+
+def write_report(store: str | Path, out_dir: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> tuple[list[dict], list[Path]]:
+    """Claims table and figure pages from the store into ``out_dir``."""
+    from .report import render_report
+    from .store import load_store
+    rows = campaign_rows(store, paper_dir)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_json(out_dir / "claims.json", {"summary": summary_line(rows), "rows": rows})
+    paths = render_report(load_store(store), rows, out_dir)
+    return rows, paths
+
+
+def command(paper_dir: str | None = None, *, output: str = "runs/third2010", store: str | None = None,
+            full: bool = False, fraction: float = adequacy.DEFAULT_FRACTION, jobs: int | None = None,
+            np: int | None = None, budget_cpu_h: float | None = None, timeout_s: float | None = None,
+            retry_failed: bool = False, dry_run: bool = False, report_only: bool = False,
+            report_dir: str | None = None, quiet: bool = False, launcher: str = "local") -> int:
+    """What ``python -m liggghts_drum reproduce`` does; returns the exit status."""
+    pdir = Path(paper_dir) if paper_dir else DEFAULT_PAPER
+    store_dir = Path(store) if store else pdir / "results"
+    if budget_cpu_h is not None and not (budget_cpu_h > 0):
+        raise InputError("--budget-cpu-h", budget_cpu_h, "a positive number of CPU hours")
+    planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
+    print(format_plan(planned))
+    write_json(Path(output) / PLAN_FILE, {"points": [{"name": pp.name, "digest": pp.scene.digest(),
+                                                       "paper_digest": pp.paper_scene.digest(), "done": pp.done,
+                                                       "model": pp.model, "predicted_cpu_s": pp.predicted_cpu_s}
+                                                      for pp in planned]})
+    if dry_run:
+        return 0
+    status = 0
+    if not report_only:
+        if launcher == "slurm":
+            return _slurm(planned, output, jobs=jobs, timeout_s=timeout_s)
+        res = run(planned, output, store=store_dir, jobs=jobs, np=np, budget_cpu_h=budget_cpu_h, timeout_s=timeout_s,
+                  retry_failed=retry_failed, progress=not quiet)
+        if res["published"]:
+            print(f"published to {store_dir}: {', '.join(res['published'])} (commit them: they outlive this machine)")
+        if res["over_budget"]:
+            print(f"not started (over --budget-cpu-h): {', '.join(res['over_budget'])}")
+        counts = res.get("counts") or {}
+        if counts.get("failed") or counts.get("interrupted") or res["over_budget"]:
+            status = 1 if counts.get("failed") else 3
+    rows, _paths = write_report(store_dir, Path(output) / "report", pdir)
+    if report_dir:
+        write_report(store_dir, report_dir, pdir)
+    print(summary_line(rows))
+    print(f"report: {Path(output) / 'report' / 'index.md'}" + (f" and {Path(report_dir) / 'index.md'}" if report_dir else ""))
+    return status
+
+
+def _slurm(planned, output, *, jobs, timeout_s) -> int:
+    from ..sweep import Sweep, Workspace
+    from ..sweep.slurm import write_slurm
+    from ..sweep.spec import Point
+    todo = [pp for pp in planned if not pp.done]
+    sweep = Sweep(name="reproduce", description="campaign", workspace=Path(output), series=(),
+                  points=tuple(Point(pp.scene, ("reproduce",), {"name": pp.name}) for pp in todo),
+                  source=str(Path(output) / PLAN_FILE))
+    ws = Workspace(output)
+    ws.prepare(sweep)
+    for pp in todo:
+        write_json(ws.point_dir(pp.scene.digest()) / MODEL_FILE, {"point": pp.name, "model": pp.model})
+    paths = write_slurm(ws, [pp.scene.digest() for pp in todo], name="reproduce", jobs=jobs, time_limit="24:00:00",
+                        partition=None, account=None, extra=(), timeout_s=timeout_s)
+    print(f"wrote {paths['array']}; submit with: bash {paths['submit']}; then run reproduce again (locally) "
+          f"to publish the finished points and write the report")
+    return 0
+
+
+__all__ = ["PlannedPoint", "campaign_rows", "command", "format_plan", "plan", "run", "summary_line", "write_report"]

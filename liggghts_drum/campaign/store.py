@@ -1,0 +1,227 @@
+"""Committed results: the analysis of a finished campaign point, kept in the repository.
+
+Run folders (dumps, restarts) do not outlive the machine they ran on; a campaign is longer than one
+session. So each finished point's analysis is *published* into a results store, by default
+``reference/third2010/results/<point>/``, and committed:
+
+```
+<point>/
+  record.json     point name, scene digest as run, the paper scene's digest, the model used
+                  (``as written`` or a reduced model with its overrides and adequacy evidence),
+                  cost (CPU s, wall s, particle-steps, ranks), versions; no absolute paths
+  scene.toml      the scene as run (the folder's identity)
+  summary.json    analysis summary (dump paths made relative)
+  profile.csv     TVP and spin profile with block errors
+  figures/*.png   the analysis figures
+```
+
+A published point whose scene digest matches the scene a campaign would run is **done**: the
+campaign does not run it again, and ``check`` / the report read it like a run folder. The
+"done" rule of a published point lives here and nowhere else (:func:`is_published`).
+"""
+
+from __future__ import annotations
+
+import logging
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+from ..io import atomic_write_text, read_json, write_json
+from ..scene import SCENE_FILE, Scene, dumps_toml, from_dict, load
+
+log = logging.getLogger(__name__)
+
+RECORD = "record.json"
+SUMMARY = "summary.json"
+PROFILE = "profile.csv"
+FIGURES = "figures"
+#: run.json keys that are machine-specific and never published.
+_PRIVATE = ("host", "user", "command")
+
+
+@dataclass(frozen=True)
+class Published:
+    """One published point: its folder, record, scene as run, summary and profile path."""
+
+    path: Path
+    record: dict
+    scene: Scene
+    summary: dict | None
+    profile: Path | None
+
+    @property
+    def name(self) -> str:
+        return self.record["point"]
+
+    @property
+    def digest(self) -> str:
+        return self.record["scene_digest"]
+
+    @property
+    def model(self) -> dict:
+        return self.record.get("model") or {"name": "as written"}
+
+
+def _relative(value: Any, roots: list[str]) -> Any:
+    """``value`` with every absolute path below one of ``roots`` made relative (recursively)."""
+    if isinstance(value, dict):
+        return {k: _relative(v, roots) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_relative(v, roots) for v in value]
+    if isinstance(value, str):
+        for root in roots:
+            if root and root in value:
+                value = value.replace(root.rstrip("/") + "/", "").replace(root, ".")
+    return value
+
+
+def publish(run_dir: str | Path, store: str | Path, point: str, *, paper_scene: Scene,
+            model: dict | None = None, extra: dict | None = None) -> Path:
+    """Copy a finished run folder's analysis into ``store/point`` and write its record.
+
+    Parameters
+    ----------
+    run_dir : path
+        A run folder whose ``run.json`` says ``ok`` and which holds ``analysis/summary.json``.
+    store : path
+        The results store (e.g. ``reference/third2010/results``).
+    point : str
+        The campaign point's name (the paper scene's name).
+    paper_scene : Scene
+        The point as the paper states it; its digest is recorded so a reduced model is never
+        mistaken for the scene as written.
+    model : dict, optional
+        The model used (``{"name": ..., "overrides": ..., "adequacy": ...}``); default as written.
+
+    Returns
+    -------
+    Path
+        The published folder. An existing folder of the same point is replaced only as a whole
+        (written beside it, then renamed), so a reader never sees a half-published point.
+    """
+    run_dir, store = Path(run_dir), Path(store)
+    run = read_json(run_dir / "run.json")
+    if not run or run.get("status") != "ok":
+        raise InputError("publish", str(run_dir), "a finished run folder (run.json status ok)")
+    summary = read_json(run_dir / "analysis" / SUMMARY)
+    if summary is None:
+        raise InputError("publish", str(run_dir), "a run folder with analysis/summary.json")
+    scene = load(run_dir / SCENE_FILE)
+    roots = [str(run_dir.resolve()), str(run_dir), str(Path.cwd())]
+    record = {
+        "point": point,
+        "scene_digest": scene.digest(),
+        "paper_digest": paper_scene.digest(),
+        "model": model or {"name": "as written"},
+        "engine": run.get("engine"),
+        "np": run.get("np", 1),
+        "cost": {k: run.get(k) for k in ("cpu_s", "wall_s", "particle_steps")},
+        "versions": {k: run.get(k) for k in ("liggghts_version", "liggghts_drum_version")},
+        "started": run.get("started"),
+        "attempts": len(run.get("attempts") or []) or None,
+        "derived": run.get("derived"),
+        "model_selection": run.get("model_selection"),
+        **(extra or {}),
+    }
+    record = _relative({k: v for k, v in record.items() if k not in _PRIVATE}, roots)
+    prof = run_dir / "analysis" / PROFILE
+    dest = write_point(store, point, scene=scene, summary=_relative(summary, roots), record=record,
+                       profile=prof if prof.exists() else None,
+                       figures=sorted((run_dir / "analysis").glob("*.png")))
+    log.info("published %s (%s, model %s) to %s", point, record["scene_digest"], record["model"].get("name"), dest)
+    return dest
+
+
+def write_point(store: str | Path, point: str, *, scene: Scene, summary: dict, record: dict,
+                profile: Path | None, figures: list[Path]) -> Path:
+    """Write one published point (see the module docstring) as a whole: beside, then renamed."""
+    store = Path(store)
+    dest = store / point
+    tmp = store / f".{point}.publishing"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    (tmp / FIGURES).mkdir(parents=True)
+    atomic_write_text(tmp / SCENE_FILE, dumps_toml(scene))
+    write_json(tmp / SUMMARY, summary)
+    if profile is not None:
+        shutil.copy2(profile, tmp / PROFILE)
+    for fig in figures:
+        shutil.copy2(fig, tmp / FIGURES / Path(fig).name)
+    write_json(tmp / RECORD, {**record, "point": point, "scene_digest": scene.digest()})
+    if dest.exists():
+        old = store / f".{point}.replaced"
+        if old.exists():
+            shutil.rmtree(old)
+        dest.rename(old)
+        tmp.rename(dest)
+        shutil.rmtree(old)
+    else:
+        tmp.rename(dest)
+    return dest
+
+
+def read_point(folder: str | Path) -> Published | None:
+    """The published point in ``folder``, or None when it is not one (or is unreadable)."""
+    folder = Path(folder)
+    record = read_json(folder / RECORD)
+    if not record or "point" not in record or "scene_digest" not in record:
+        return None
+    try:
+        scene = load(folder / SCENE_FILE) if (folder / SCENE_FILE).exists() else from_dict(record["scene"])
+    except (InputError, KeyError):
+        log.warning("%s: unreadable scene, ignored", folder)
+        return None
+    if scene.digest() != record["scene_digest"]:
+        log.warning("%s: scene.toml does not match the record's digest, ignored", folder)
+        return None
+    prof = folder / PROFILE
+    return Published(folder, record, scene, read_json(folder / SUMMARY), prof if prof.exists() else None)
+
+
+def load_store(store: str | Path) -> dict[str, Published]:
+    """Every published point below ``store``, by point name (an empty dict if there is none)."""
+    store = Path(store)
+    out: dict[str, Published] = {}
+    if not store.is_dir():
+        return out
+    for folder in sorted(p for p in store.iterdir() if p.is_dir() and not p.name.startswith(".")):
+        pub = read_point(folder)
+        if pub is not None:
+            out[pub.name] = pub
+    return out
+
+
+def is_published(store: str | Path, point: str, scene: Scene) -> bool:
+    """The done rule: ``point`` is published with exactly this scene (digest) as run."""
+    pub = read_point(Path(store) / point)
+    return pub is not None and pub.digest == scene.digest()
+
+
+__all__ = ["Published", "is_published", "load_store", "publish", "publish_saved", "read_point", "write_point"]
+
+
+def publish_saved(folder: str | Path, store: str | Path, point: str, *, scene: Scene, paper_scene: Scene,
+                  cost: dict, note: str, rpm: float | None = None) -> Path:
+    """Publish an analysis saved without its run folder (``summary.json``, ``profile.csv``, figures).
+
+    For results committed before the store existed (``docs/third2010_runs/``): the scene is the
+    one the run used (given, since the run folder is gone), the cost as documented. Analyses that
+    only need the profile (the paper's Fig. 4 procedure) are recomputed from ``profile.csv``.
+    """
+    from ..analysis.fits import paper_procedure_from_profile
+    folder = Path(folder)
+    summary = read_json(folder / SUMMARY)
+    if summary is None:
+        raise InputError("publish", str(folder), "a folder holding summary.json")
+    prof = folder / PROFILE
+    if prof.exists() and "paper_procedure" not in (summary.get("nakagawa") or {}):
+        summary.setdefault("nakagawa", {})["paper_procedure"] = paper_procedure_from_profile(
+            prof, rpm if rpm is not None else scene.drum.rpm)
+    record = {"paper_digest": paper_scene.digest(), "model": {"name": "as written"}, "engine": scene.engine.name,
+              "np": scene.engine.np, "cost": cost, "note": note}
+    figs = sorted(p for p in folder.glob("*.png"))
+    return write_point(store, point, scene=scene, summary=summary, record=record,
+                       profile=prof if prof.exists() else None, figures=figs)
