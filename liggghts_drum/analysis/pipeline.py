@@ -2,14 +2,16 @@
 
 Two passes over the frames (memory stays bounded by a few frames):
 
-1. θ(t) and ω_bed(t) for every frame → the start-up cut (:mod:`.steady`) and the
-   time-averaged θ;
+1. θ(t) (by every definition of :data:`.surface.THETA_DEFINITIONS`; the default decides
+   the cut and the profile's A–B line), ω_bed(t) and the band's particle volume for every
+   frame → the start-up cut (:mod:`.steady`) and the time-averaged θ;
 2. over the steady frames only, at that θ: the TVP and spin profile (:mod:`.profiles`),
    the wall-contact ratios (:mod:`.wall`) and a cross-section snapshot of the last frame.
 
 Then ``r_s``, the fill level and ε (:mod:`.surface`), the two Nakagawa fits with
 optimised ``r0`` and the paper's own procedure (``r0 = 29 mm``) (:mod:`.fits`),
-Mellmann's μ*_w and the regime label (:mod:`.wall`).
+Mellmann's μ*_w and the regime label (:mod:`.wall`). ``theta_definitions`` and
+``fill_level_definitions`` report the other definitions side by side.
 """
 from __future__ import annotations
 
@@ -28,7 +30,8 @@ from .base import AnalysisBase, DrumGeometry, run_many
 from .fits import fit_nakagawa, fit_nakagawa_paper
 from .profiles import TangentialProfile
 from .steady import BedRotation, detect_steady, series_mean_error
-from .surface import SurfaceAngle, fill_level_from_surface, surface_radius_from_counts
+from .surface import (FILL_DEFINITIONS, THETA_DEFINITIONS, SurfaceAngle, fill_level_from_surface,
+                      passive_solid_fraction, surface_radius_from_counts)
 from .wall import REGIME_RULE, WallContact, classify_regime, mellmann_mu_w_crit
 
 __all__ = ["analyze", "PROFILE_COLUMNS"]
@@ -162,8 +165,11 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
         raise InputError("dump", [str(f) for f in files], "dumps holding at least one complete frame")
     steps, theta = surf.results.step, surf.results.theta_deg
     wbed = rot.results.omega_bed_radps
-    _write_csv(out / "timeseries.csv", ["step", "theta_deg", "omega_bed_radps", "n_particles"],
-               zip(steps.tolist(), theta.tolist(), wbed.tolist(), rot.results.n_particles.tolist()))
+    def_names = list(THETA_DEFINITIONS)
+    _write_csv(out / "timeseries.csv",
+               ["step", "theta_deg", "omega_bed_radps", "n_particles"] + [f"theta_{k}_deg" for k in def_names],
+               zip(steps.tolist(), theta.tolist(), wbed.tolist(), rot.results.n_particles.tolist(),
+                   *[surf.results[f"theta_{k}_deg"].tolist() for k in def_names]))
     steady = detect_steady(steps, theta, wbed, geom.omega_radps, min_frames=min_frames)
     cut = steady["cut_frames"]
     fr = physics.froude_number(geom.omega_radps, geom.diameter_m, g_mps2)
@@ -190,6 +196,12 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
         raise InputError("dump", [str(f) for f in files],
                          "frames with a bed large enough to define a free surface")
     n_kept = n_total - cut
+    # every θ definition over the same kept frames, with the same block errors
+    theta_defs: dict = {}
+    for k in def_names:
+        m, e = series_mean_error(surf.results[f"theta_{k}_deg"][cut:], n_blocks)
+        theta_defs[f"{k}_deg"], theta_defs[f"{k}_err_deg"] = m, e
+    theta_defs["methods"] = dict(THETA_DEFINITIONS)
 
     # ---- pass 2: profiles, wall, snapshot over the kept frames
     prof = TangentialProfile(geom, theta_mean, n_kept, n_blocks=n_blocks, slice_m=slice_m,
@@ -211,6 +223,8 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
         "paper_procedure": fit_nakagawa_paper(P.r_m, P.v_t_mps, P.v_t_err_mps,
                                               omega_radps=geom.omega_radps),
     }
+    fill_defs = _fill_definitions(prof, surf.results, cut, n_blocks, fill=fill, r_s=r_s, R=R,
+                                  d_mean=d_mean, slice_m=slice_m, half_width_m=half_width_m)
     W = wall.results
     mu_crit = mellmann_mu_w_crit(theta_mean, fill, eps, geom.omega_radps, geom.diameter_m, g_mps2)
     regime = classify_regime(froude=fr, velocity_ratio=W.velocity_ratio,
@@ -226,9 +240,11 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
         "angle_of_repose_method": "free-surface line fit per frame (top-layer median heights "
                                   "in columns across the central 60 % of the chord, iterated), "
                                   "mean over the steady frames",
+        "theta_definitions": theta_defs,
         "r_s_m": r_s,
         "r_s_method": "half of the bulk level of the count profile smoothed over one diameter",
         "fill_level": fill,
+        "fill_level_definitions": fill_defs,
         "segment_half_angle_deg": math.degrees(eps) if math.isfinite(eps) else math.nan,
         "mean_particle_diameter_m": d_mean,
         "band_used_m": (2 * snap.results.band_half_m
@@ -262,6 +278,37 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
                             mirrored=geom.rpm < 0)
     _finish(out, summary, plots, have_profile=True)
     return _jsonable(summary)
+
+
+def _fill_definitions(prof: TangentialProfile, S, cut: int, n_blocks: int, *, fill: float,
+                      r_s: float, R: float, d_mean: float, slice_m: float,
+                      half_width_m: float) -> dict:
+    """The fill level by the surface and by the particle volume, with the measured packing.
+
+    ``S`` holds the per-frame band totals of :class:`~.surface.SurfaceAngle`; the solid
+    fraction comes from the TVP's per-block slice counts (:func:`~.surface.passive_solid_fraction`).
+    """
+    vol = S.band_volume_m3[cut:]
+    length = float(np.mean(S.band_length_m[cut:]))
+    v_mean, v_err = series_mean_error(vol, n_blocks)
+    vp = float(np.sum(vol) / max(int(np.sum(S.band_count[cut:])), 1))  # mean particle volume
+    drum = math.pi * R ** 2 * length
+    solids, solids_err = v_mean / drum, v_err / drum
+    # frames per block, laid out exactly as the profile's blocks
+    frames_b = np.bincount([prof.block_of(i) for i in range(prof.n_frames)], minlength=prof.n_blocks)
+    phi = passive_solid_fraction(prof.results.r_m, prof.acc.count, frames_b, r_s_m=r_s, radius_m=R,
+                                 diameter_m=d_mean, particle_volume_m3=vp, slice_m=slice_m,
+                                 slab_width_m=2.0 * half_width_m, band_length_m=length)
+    f_vol = solids / phi["value"] if phi["value"] > 0 else math.nan
+    f_vol_err = (f_vol * math.hypot(solids_err / solids, phi["err"] / phi["value"])
+                 if math.isfinite(f_vol) and solids > 0 else math.nan)
+    return {"from_surface": fill,
+            "solids_volume_fraction": solids, "solids_volume_fraction_err": solids_err,
+            "passive_solid_fraction": phi["value"], "passive_solid_fraction_err": phi["err"],
+            "passive_r_range_m": phi["r_range_m"],
+            "from_particle_volume": f_vol, "from_particle_volume_err": f_vol_err,
+            "band_length_m": length, "mean_particle_volume_m3": vp,
+            "methods": dict(FILL_DEFINITIONS)}
 
 
 def _finish(out: Path, summary: dict, plots: bool, have_profile: bool) -> None:

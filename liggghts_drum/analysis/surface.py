@@ -16,11 +16,46 @@ Only particles in the central axial band are used (end caps disturb the flow).
    steeper than assumed by ``atan(b)``: ``θ ← θ + atan(b)``. Repeat until the change is
    below 0.01° (two or three rounds).
 
+Other definitions of θ, reported side by side (``THETA_DEFINITIONS``)
+-------------------------------------------------------------------
+The step above, over the central 60 % of the chord, is the default
+(``surface_fit_central60``, the summary's ``angle_of_repose_deg``). To tell definition
+effects from physics, every frame also gives:
+
+* ``surface_fit_full_chord``: the same iterated column fit over the whole extent of the
+  bed along the surface (columns near the walls included);
+* ``end_chord``: the tilt of the chord through the two points where the free surface
+  meets the wall. The wall layer is the particles within half a diameter of the largest
+  centre radius; their angular positions ``ψ = atan2(x', -y')`` (from the downward
+  vertical, positive towards the lifted side) span the wetted arc. Each end is the
+  median ``ψ`` of the ``m`` outermost wall-layer particles (``m ≈ 0.9 · band / d``: one
+  monolayer over one diameter of arc; a median, so a few strays do not move it). A chord
+  between wall points at ``ψ_lo, ψ_hi`` is tilted by ``(ψ_lo + ψ_hi) / 2``;
+* ``centroid``: the direction of the bed's centre of mass from the axis, measured from
+  the downward vertical (``atan2(c_x', -c_y')``, the fit's first guess). For a circular
+  segment under a flat surface it equals the surface tilt.
+
+For a flat surface all four agree. For a curved surface they weigh the shape
+differently. Take an S-shaped (sigmoid) surface: steepest in the middle, flatter towards
+both walls. The two line fits give the mean slope over their ranges, so the full chord
+reads flatter than the central 60 %. The end chord joins the flattest parts: flattest
+of the three. The centroid moves towards the lower end (the surface is raised there and
+lowered at the upper end), so it reads below the mid-chord tilt. For a surface steeper
+at the ends than in the middle, everything reverses. ``tests/unit/test_theta_definitions.py``
+checks both cases.
+
 ``r_s`` is the free-surface position along A–B from the time-averaged count profile:
 the smallest ``r`` at which the count, smoothed over one particle diameter, reaches half
 its bulk level (the median of the smoothed counts over slices holding at least a quarter
 of the maximum). The fill level is that of the circular segment cut by the chord at
 ``r_s``: ``ε = arccos(r_s / R)``, ``f = (ε - sin ε cos ε) / π``.
+
+Solid fraction (:func:`passive_solid_fraction`): a fill level from the particle volume,
+``Σ V_p / (φ · π R² L)``, needs the packing fraction ``φ`` of the bed. So the pipeline
+measures ``φ`` where the bed is passive: particle volume per volume in the slices along
+A–B in the deeper half of the bed (``r_s + (R - r_s)/2 ≤ r ≤ R - 3 d``; the last three
+layers are left out because the wall orders the packing there). It then reports the fill
+level that this ``φ`` gives beside the one from the surface.
 """
 from __future__ import annotations
 
@@ -29,20 +64,51 @@ import math
 import numpy as np
 
 from .. import physics
-from .base import AnalysisBase, Particles, surface_axes
+from .base import AnalysisBase, Particles, block_mean_error, surface_axes
 
-__all__ = ["SurfaceAngle", "free_surface_angle", "surface_radius_from_counts",
-           "fill_level_from_surface"]
+__all__ = ["SurfaceAngle", "free_surface_angle", "theta_definitions", "surface_end_angles",
+           "surface_radius_from_counts", "fill_level_from_surface", "passive_solid_fraction",
+           "THETA_DEFINITIONS", "FILL_DEFINITIONS"]
+
+#: name -> one-line description; ``theta_definitions.<name>_deg`` in the summary.
+THETA_DEFINITIONS = {
+    "surface_fit_central60": "line fit to the top-layer median heights in columns across the central "
+                             "60 % of the chord, iterated (the default, angle_of_repose_deg)",
+    "surface_fit_full_chord": "the same iterated column fit over the whole chord, columns at the "
+                              "walls included",
+    "end_chord": "tilt of the chord between the two ends of the wetted wall arc (median angular "
+                 "position of the outermost wall-layer particles at each end)",
+    "centroid": "direction of the bed's centre of mass from the drum axis, from the downward "
+                "vertical (equals the tilt for a flat surface over a circular segment)",
+}
+
+#: name -> one-line description; ``fill_level_definitions.<name>`` in the summary.
+FILL_DEFINITIONS = {
+    "from_surface": "circular segment below the chord at r_s (r_s from the count profile): "
+                    "f = (eps - sin eps cos eps)/pi, eps = arccos(r_s/R) (the summary's fill_level)",
+    "solids_volume_fraction": "particle volume in the band over the drum volume in the band "
+                              "(= fill level x packing fraction; needs no packing)",
+    "passive_solid_fraction": "particle volume per volume in the A-B slices of the deeper half "
+                              "of the bed, r_s + (R - r_s)/2 <= r <= R - 3 d (measured packing)",
+    "from_particle_volume": "solids_volume_fraction / passive_solid_fraction: the fill level if "
+                            "the whole bed were packed as its passive region",
+}
 
 
-def free_surface_angle(p: Particles, *, max_iter: int = 8,
-                       tol_deg: float = 0.01) -> tuple[float, float]:
+def free_surface_angle(p: Particles, *, max_iter: int = 8, tol_deg: float = 0.01,
+                       chord_fraction: float = 0.6,
+                       theta0_rad: float | None = None) -> tuple[float, float]:
     """Dynamic angle of repose of one frame (see module docstring).
 
     Parameters
     ----------
     p : Particles
         Canonical-frame particles of the axial band (``x, y, z, radius, mass`` are used).
+    chord_fraction : float
+        Part of the bed's extent along the surface that the column fit uses, centred
+        (0.6: the default definition; 1.0: the full chord).
+    theta0_rad : float, optional
+        Starting angle (default: the centroid direction).
 
     Returns
     -------
@@ -52,8 +118,10 @@ def free_surface_angle(p: Particles, *, max_iter: int = 8,
     """
     if len(p.x) < 10:
         return math.nan, math.nan
-    cx, cy = np.average(p.x, weights=p.mass), np.average(p.y, weights=p.mass)
-    theta = math.atan2(cx, -cy)
+    if theta0_rad is None:
+        theta = centroid_angle(p)
+    else:
+        theta = float(theta0_rad)
     d = 2.0 * float(np.mean(p.radius))
     zlen = float(np.ptp(p.z)) + d
     width = 2.0 * d
@@ -63,7 +131,7 @@ def free_surface_angle(p: Particles, *, max_iter: int = 8,
         t, n = surface_axes(theta)
         u = p.x * t[0] + p.y * t[1]
         r = p.x * n[0] + p.y * n[1]
-        half = 0.6 * 0.5 * (u.max() - u.min())
+        half = chord_fraction * 0.5 * (u.max() - u.min())
         mid = 0.5 * (u.max() + u.min())
         edges = np.arange(mid - half, mid + half + 1e-12, width)
         if len(edges) < 4:
@@ -87,26 +155,110 @@ def free_surface_angle(p: Particles, *, max_iter: int = 8,
     return theta, float(a)
 
 
+def centroid_angle(p: Particles) -> float:
+    """Direction (rad) of the mass centre from the axis, from the downward vertical."""
+    cx, cy = np.average(p.x, weights=p.mass), np.average(p.y, weights=p.mass)
+    return math.atan2(cx, -cy)
+
+
+def surface_end_angles(p: Particles, *, centre_rad: float | None = None) -> tuple[float, float]:
+    """Angular positions ``(ψ_lo, ψ_hi)`` (rad, from the downward vertical) of the two
+    points where the free surface meets the wall (see the module docstring).
+
+    Parameters
+    ----------
+    p : Particles
+        Canonical-frame band particles (``x, y, z, radius``).
+    centre_rad : float, optional
+        A direction inside the wetted arc (default: the centroid direction); angles are
+        unwrapped around it.
+    """
+    if len(p.x) < 10:
+        return math.nan, math.nan
+    c = centroid_angle(p) if centre_rad is None else float(centre_rad)
+    d = 2.0 * float(np.mean(p.radius))
+    rho = np.hypot(p.x, p.y)
+    wall = rho >= float(rho.max()) - 0.5 * d
+    psi = np.arctan2(p.x[wall], -p.y[wall]) - c
+    psi = (psi + math.pi) % (2.0 * math.pi) - math.pi + c
+    zlen = float(np.ptp(p.z)) + d
+    m = max(1, int(round(0.9 * zlen / d)))
+    if len(psi) < 2 * m:
+        return math.nan, math.nan
+    lo = np.partition(psi, m - 1)[:m]
+    hi = np.partition(psi, len(psi) - m)[len(psi) - m:]
+    return float(np.median(lo)), float(np.median(hi))
+
+
+def theta_definitions(p: Particles, *, theta_default_rad: float | None = None) -> dict:
+    """θ (rad) of one frame by every definition of ``THETA_DEFINITIONS``.
+
+    Parameters
+    ----------
+    p : Particles
+        Canonical-frame band particles (``x, y, z, radius, mass``).
+    theta_default_rad : float, optional
+        The default definition's value if already computed (saves one fit).
+
+    Returns
+    -------
+    dict
+        ``{name: theta_rad}`` (NaN where the bed is too small).
+    """
+    if len(p.x) < 10:
+        return {k: math.nan for k in THETA_DEFINITIONS}
+    c = centroid_angle(p)
+    th = free_surface_angle(p)[0] if theta_default_rad is None else float(theta_default_rad)
+    # start from the default: the full-chord fit then converges in a round or two
+    start = th if math.isfinite(th) else c
+    full = free_surface_angle(p, chord_fraction=1.0, theta0_rad=start)[0]
+    lo, hi = surface_end_angles(p, centre_rad=c)
+    return {"surface_fit_central60": th, "surface_fit_full_chord": full,
+            "end_chord": 0.5 * (lo + hi), "centroid": c}
+
+
 class SurfaceAngle(AnalysisBase):
-    """θ of every frame. Results: ``step``, ``theta_deg``, ``surface_r_m`` (arrays)."""
+    """θ of every frame.
+
+    Results (arrays over frames): ``step``, ``theta_deg`` (the default definition),
+    ``surface_r_m``, ``theta_<name>_deg`` for every name of ``THETA_DEFINITIONS``, and
+    for the band particles ``band_volume_m3`` (Σ particle volume), ``band_count`` and
+    ``band_length_m`` (the band, or the box length along the axis for the whole drum).
+    """
 
     def _prepare(self):
         self._steps, self._theta, self._rsurf = [], [], []
+        self._defs = {k: [] for k in THETA_DEFINITIONS}
+        self._vol, self._cnt, self._len = [], [], []
 
     def _single_frame(self, index, particles, frame):
         half = self.geometry.band_half_length(frame)
         p = particles
         if math.isfinite(half):
             p = particles.subset(np.abs(particles.z) <= half, names=("x", "y", "z", "radius", "mass"))
+            length = 2.0 * half
+        else:
+            k = self.geometry.axis_index()
+            length = float(frame.box[k, 1] - frame.box[k, 0])
         th, a = free_surface_angle(p)
+        for k, v in theta_definitions(p, theta_default_rad=th).items():
+            self._defs[k].append(math.degrees(v))
         self._steps.append(frame.step)
         self._theta.append(math.degrees(th))
         self._rsurf.append(a)
+        self._vol.append(float(np.sum(4.0 / 3.0 * math.pi * p.radius ** 3)))
+        self._cnt.append(len(p.x))
+        self._len.append(length)
 
     def _conclude(self):
         self.results.step = np.asarray(self._steps, dtype=np.int64)
         self.results.theta_deg = np.asarray(self._theta, float)
         self.results.surface_r_m = np.asarray(self._rsurf, float)
+        for k, v in self._defs.items():
+            self.results[f"theta_{k}_deg"] = np.asarray(v, float)
+        self.results.band_volume_m3 = np.asarray(self._vol, float)
+        self.results.band_count = np.asarray(self._cnt, np.int64)
+        self.results.band_length_m = np.asarray(self._len, float)
 
 
 def surface_radius_from_counts(r_m: np.ndarray, count: np.ndarray,
@@ -146,3 +298,49 @@ def fill_level_from_surface(r_s_m: float, radius_m: float) -> tuple[float, float
         return math.nan, math.nan
     eps = math.acos(max(-1.0, min(1.0, r_s_m / radius_m)))
     return physics.segment_fill_fraction(eps), eps
+
+
+def passive_solid_fraction(r_m: np.ndarray, count_blocks: np.ndarray, frames_blocks: np.ndarray, *,
+                           r_s_m: float, radius_m: float, diameter_m: float,
+                           particle_volume_m3: float, slice_m: float, slab_width_m: float,
+                           band_length_m: float) -> dict:
+    """Solid fraction of the passive bed from the TVP slice counts (see module docstring).
+
+    Parameters
+    ----------
+    r_m : ndarray
+        Slice centres along A–B.
+    count_blocks : ndarray, shape (n_blocks, n_slices)
+        Particle centres counted per block and slice (summed over the block's frames).
+    frames_blocks : ndarray, shape (n_blocks,)
+        Frames per block.
+    r_s_m, radius_m, diameter_m : float
+        Free-surface radius, drum radius, mean particle diameter.
+    particle_volume_m3 : float
+        Mean particle volume (centres counted × mean volume = solid volume, on average).
+    slice_m, slab_width_m, band_length_m : float
+        Slice thickness, full slab width around A–B (2 × half-width) and band length.
+
+    Returns
+    -------
+    dict
+        ``value, err`` (block-averaged standard error), ``r_range_m``, ``n_slices``;
+        NaN when the range holds no slice.
+    """
+    lo = r_s_m + 0.5 * (radius_m - r_s_m)
+    hi = radius_m - 3.0 * diameter_m
+    out = {"r_range_m": [float(lo), float(hi)], "n_slices": 0, "value": math.nan, "err": math.nan}
+    if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
+        return out
+    sel = (np.asarray(r_m) >= lo) & (np.asarray(r_m) <= hi)
+    out["n_slices"] = int(sel.sum())
+    frames_blocks = np.asarray(frames_blocks, float)
+    if not sel.any() or frames_blocks.sum() <= 0:
+        return out
+    per_block = np.asarray(count_blocks, float)[:, sel].sum(axis=1)
+    keep = frames_blocks > 0
+    mean, err, _ = block_mean_error(per_block[keep, None], frames_blocks[keep, None])
+    volume = sel.sum() * slice_m * slab_width_m * band_length_m
+    scale = particle_volume_m3 / volume
+    out.update(value=float(mean[0]) * scale, err=float(err[0]) * scale)
+    return out
