@@ -200,7 +200,7 @@ def is_published(store: str | Path, point: str, scene: Scene) -> bool:
     return pub is not None and pub.digest == scene.digest()
 
 
-__all__ = ["Published", "is_published", "load_store", "publish", "publish_saved", "read_point", "write_point"]
+__all__ = ["Published", "is_published", "load_store", "publish", "as_run_folder", "publish_saved", "read_point", "write_point"]
 
 
 def publish_saved(folder: str | Path, store: str | Path, point: str, *, scene: Scene, paper_scene: Scene,
@@ -225,3 +225,28 @@ def publish_saved(folder: str | Path, store: str | Path, point: str, *, scene: S
     figs = sorted(p for p in folder.glob("*.png"))
     return write_point(store, point, scene=scene, summary=summary, record=record,
                        profile=prof if prof.exists() else None, figures=figs)
+
+
+def as_run_folder(pub: Published, dest: str | Path) -> Path:
+    """A run-folder view of a published point (``run.json`` ok, ``analysis/``) for tools that read run folders.
+
+    The tradeoff study adopts finished runs by folder; a point whose run folder is gone (only its
+    analysis is committed) becomes one again this way. No dumps: it can be compared, not re-analysed.
+    """
+    from ..scene import derive
+    dest = Path(dest)
+    (dest / "analysis").mkdir(parents=True, exist_ok=True)
+    atomic_write_text(dest / SCENE_FILE, dumps_toml(pub.scene))
+    if pub.summary is not None:
+        write_json(dest / "analysis" / SUMMARY, pub.summary)
+    if pub.profile is not None:
+        shutil.copy2(pub.profile, dest / "analysis" / PROFILE)
+    cost = pub.record.get("cost") or {}
+    d = derive(pub.scene)
+    write_json(dest / "run.json", {
+        "status": "ok", "engine": pub.record.get("engine") or pub.scene.engine.name, "scene": pub.scene.to_dict(),
+        "scene_digest": pub.digest, "derived": pub.record.get("derived") or d.to_dict(), "np": pub.record.get("np", 1),
+        "cpu_s": cost.get("cpu_s"), "wall_s": cost.get("wall_s"),
+        "particle_steps": cost.get("particle_steps") or float(d.total_steps) * d.n_particles,
+        "published_from": pub.path.name, **{k: v for k, v in (pub.record.get("versions") or {}).items()}})
+    return dest

@@ -59,6 +59,16 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
     return out + [dest / STUDY_FILE]
 
 
+def _published_as_runs(paths, out: Path) -> tuple[str, ...]:
+    """``--adopt`` folders; a published campaign point (record.json, no run folder) becomes a run-folder view."""
+    from ..campaign.store import as_run_folder, read_point
+    res = []
+    for p in paths:
+        pub = read_point(p) if (Path(p) / "record.json").exists() else None
+        res.append(str(as_run_folder(pub, out.parent / f".adopted_{out.name}" / pub.name)) if pub else p)
+    return tuple(res)
+
+
 def command(scene_path: str | None = None, *, output: str | None = None, quick: bool = False,
             timeout_s: float | None = None, budget_cpu_s: float | None = None, retry_failed: bool = False,
             dry_run: bool = False, quiet: bool = False, revolutions: float | None = None,
@@ -82,6 +92,7 @@ def command(scene_path: str | None = None, *, output: str | None = None, quick: 
     total = sum(predicted_particle_steps(v.scene) for v in variants)
     print(f"tradeoff {scene.name}: {len(variants)} variants, {total:.3g} particle-steps "
           f"(~{total / 5e6 / 3600:.2g} CPU h at 5e6 particle-steps/s) in {out}")
+    adopt_runs = _published_as_runs(adopt_runs, out)
     adoptable(variants, adopt_runs)  # bad --adopt folders are refused before the study folder is written
     ws = prepare(out, variants, scene_name=scene.name, quick=quick)
     for vname, src in adopt(ws, variants, adopt_runs).items():
