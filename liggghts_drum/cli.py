@@ -69,12 +69,16 @@ def cmd_render(args) -> int:
 def cmd_run(args) -> int:
     from .workflow import record_model_selection, run_scene, select_model
     scene = _load_scene(args.scene, args)
-    scene, evidence = select_model(scene, args.tolerance)
+    if args.tolerance is not None and args.accuracy is not None:
+        from .errors import InputError
+        raise InputError("--accuracy", args.accuracy, "either --accuracy or --tolerance, not both")
+    scene, evidence = select_model(scene, args.tolerance, args.accuracy, args.adequacy_fraction)
     if evidence is not None:
         from .liggghts.runner import check_run_folder
         check_run_folder(scene, Path(args.output))
         record_model_selection(Path(args.output), scene, evidence)
-        print(f"model = auto (tolerance {args.tolerance}): {evidence.get('reason')}", file=sys.stderr)
+        how = f"accuracy {args.accuracy}" if args.accuracy else f"tolerance {args.tolerance}"
+        print(f"model = auto ({how}): {evidence.get('reason')}", file=sys.stderr)
     if not args.quiet:
         print(_describe(scene), file=sys.stderr)
     record = run_scene(scene, args.output, timeout_s=args.timeout_s, progress=not args.quiet,
@@ -103,7 +107,8 @@ def cmd_sweep(args) -> int:
                    oversubscribe=args.oversubscribe, launcher=args.launcher, timeout_s=args.timeout_s,
                    retry_failed=args.retry_failed, dry_run=args.dry_run, quiet=args.quiet, point=args.point,
                    collect_dir=args.collect, slurm_time=args.slurm_time, slurm_partition=args.slurm_partition,
-                   slurm_account=args.slurm_account, sbatch=args.sbatch, tolerance=args.tolerance)
+                   slurm_account=args.slurm_account, sbatch=args.sbatch, tolerance=args.tolerance,
+                   accuracy=args.accuracy, fraction=args.adequacy_fraction)
 
 
 def cmd_check(args) -> int:
@@ -160,6 +165,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--tolerance", type=float, default=None, metavar="T",
                    help="model = auto: run the cheapest variant whose error stayed within T x the error bars "
                         "in the tradeoff study for this kind of scene (evidence in run.json)")
+    r.add_argument("--accuracy", default=None, metavar="Q=A,...",
+                   help="model = auto in physical units: the cheapest studied model whose measured |bias| + error "
+                   "is within a fraction of each, e.g. tvp=0.02,theta_deg=0.5,wall=0.01 (TVP as a fraction of "
+                   "omega R; keys tvp, theta_deg, wall, spin, fill)")
+    r.add_argument("--adequacy-fraction", type=_fraction, default=None, metavar="F",
+                   help="with --accuracy: the fraction of each accuracy the bias bound may use (default 1/3)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=cmd_run)
 
@@ -185,6 +196,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.add_argument("--tolerance", type=float, default=None, metavar="T",
                    help="model = auto for every point (see run --tolerance)")
+    r.add_argument("--accuracy", default=None, metavar="Q=A,...",
+                   help="model = auto in physical units: the cheapest studied model whose measured |bias| + error "
+                   "is within a fraction of each, e.g. tvp=0.02,theta_deg=0.5,wall=0.01 (TVP as a fraction of "
+                   "omega R; keys tvp, theta_deg, wall, spin, fill)")
+    r.add_argument("--adequacy-fraction", type=_fraction, default=None, metavar="F",
+                   help="with --accuracy: the fraction of each accuracy the bias bound may use (default 1/3)")
     r.add_argument("--point", default=None, metavar="DIR", help="run one point folder (what pool workers and "
                    "SLURM tasks run)")
     r.add_argument("--collect", default=None, metavar="WS", help="write summary.csv and figures of a workspace")

@@ -38,12 +38,13 @@ def with_np(sweep: Sweep, np: int) -> Sweep:
     return dataclasses.replace(sweep, points=tuple(points))
 
 
-def with_model_selection(sweep: Sweep, tolerance: float) -> tuple[Sweep, dict[str, dict]]:
+def with_model_selection(sweep: Sweep, tolerance: float | None, accuracy: str | None = None,
+                         fraction: float | None = None) -> tuple[Sweep, dict[str, dict]]:
     """Every point's scene replaced by its ``model = auto`` choice; evidence by chosen digest."""
     from ..workflow import select_model
     points, evidence = [], {}
     for p in sweep.points:
-        scene, ev = select_model(p.scene, tolerance)
+        scene, ev = select_model(p.scene, tolerance, accuracy, fraction)
         p = dataclasses.replace(p, scene=scene)
         evidence[p.digest] = ev
         points.append(p)
@@ -83,7 +84,8 @@ def command(sweep_file: str | None = None, *, workspace: str | None = None, jobs
             timeout_s: float | None = None, retry_failed: bool = False, dry_run: bool = False,
             quiet: bool = False, point: str | None = None, collect_dir: str | None = None,
             slurm_time: str = "24:00:00", slurm_partition: str | None = None, slurm_account: str | None = None,
-            sbatch: Sequence[str] = (), tolerance: float | None = None) -> int:
+            sbatch: Sequence[str] = (), tolerance: float | None = None, accuracy: str | None = None,
+            fraction: float | None = None) -> int:
     """What ``python -m liggghts_drum sweep`` does; returns the exit status.
 
     With ``tolerance`` every point runs the cheapest variant of its scene that the tradeoff study
@@ -103,8 +105,10 @@ def command(sweep_file: str | None = None, *, workspace: str | None = None, jobs
     if np is not None:
         sweep = with_np(sweep, np)
     evidence = {}
-    if tolerance is not None:
-        sweep, evidence = with_model_selection(sweep, tolerance)
+    if tolerance is not None and accuracy is not None:
+        raise InputError("--accuracy", accuracy, "either --accuracy or --tolerance, not both")
+    if tolerance is not None or accuracy is not None:
+        sweep, evidence = with_model_selection(sweep, tolerance, accuracy, fraction)
     ws = Workspace(sweep.workspace)
     if dry_run:
         print(f"sweep {sweep.name}: {len(sweep.points)} points in {ws.root}")
