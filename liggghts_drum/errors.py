@@ -4,6 +4,8 @@
 status 2, one line ``error: <key>: <value> — <allowed>``). ``SetupError`` is an environment problem
 found before launch (missing binary, unwritable folder; exit 2). ``RunFailure`` is a simulation that
 was launched and failed (exit 1); it carries the run folder, the command and the log tail.
+``RunInterrupted`` is a launched simulation stopped by a signal or its time limit (exit 3): it is
+recorded as ``interrupted`` and says in one line how to resume.
 """
 
 from __future__ import annotations
@@ -86,3 +88,31 @@ class RunFailure(DrumError):
             lines.append("log tail:")
             lines.extend("  " + ln for ln in self.log_tail.rstrip().splitlines())
         return "\n".join(lines)
+
+
+class RunInterrupted(RunFailure):
+    """A launched simulation was stopped (signal or time limit) and can resume (exit 3).
+
+    Parameters
+    ----------
+    reason, run_dir, command, log_tail
+        As :class:`RunFailure`.
+    resume : str
+        The command that resumes it.
+    """
+
+    exit_status = 3
+
+    def __init__(self, reason: str, run_dir: Path | str | None = None, command: Sequence[str] = (),
+                 log_tail: str = "", resume: str = ""):
+        super().__init__(reason, run_dir, command, log_tail)
+        self.resume = resume
+
+    def one_line(self) -> str:
+        where = f" (run folder {self.run_dir})" if self.run_dir else ""
+        again = f"; run again to resume: {self.resume}" if self.resume else "; run the same command again to resume"
+        return f"interrupted: {self.reason}{where}{again}"
+
+    def details(self) -> str:
+        """One line: an interruption is not a failure, so no log tail."""
+        return self.one_line()

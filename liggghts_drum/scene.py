@@ -266,9 +266,11 @@ def load(path: str | Path) -> Scene:
     """
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_bytes().decode("utf-8")  # TOML is UTF-8, whatever the locale
     except OSError as exc:
         raise InputError("scene file", str(p), f"a readable TOML file ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise InputError("scene file", str(p), f"a UTF-8 text file (byte {exc.start}: {exc.reason})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -277,22 +279,17 @@ def load(path: str | Path) -> Scene:
 
 
 def dumps_toml(scene: Scene) -> str:
-    """Write a scene as TOML (the canonical form saved first in every run folder)."""
-    lines = [f'name = "{scene.name}"']
+    """Write a scene as TOML (the canonical form saved first in every run folder).
+
+    A real TOML writer (``tomli-w``) escapes every string, so names with quotes, CR or any unicode
+    read back as written.
+    """
+    import tomli_w
+    data: dict = {"name": scene.name}
     for sec in _SECTIONS:
-        lines.append(f"\n[{sec}]")
-        for f in fields(_SECTIONS[sec]):
-            v = getattr(getattr(scene, sec), f.name)
-            if v is None:
-                continue
-            if isinstance(v, bool):
-                s = "true" if v else "false"
-            elif isinstance(v, str):
-                s = json.dumps(v)
-            else:
-                s = repr(v)
-            lines.append(f"{f.name} = {s}")
-    return "\n".join(lines) + "\n"
+        part = getattr(scene, sec)
+        data[sec] = {f.name: getattr(part, f.name) for f in fields(_SECTIONS[sec]) if getattr(part, f.name) is not None}
+    return tomli_w.dumps(data)
 
 
 SCENE_FILE = "scene.toml"
@@ -302,14 +299,30 @@ def write_identity(folder: str | Path, scene: Scene) -> Path:
     """Write ``folder/scene.toml``, the folder's identity, before anything else goes in.
 
     Every run folder, sweep point and tradeoff variant starts with it: the folder is *this* scene's,
-    and a resumed run or a second sweep checks it before touching anything. Atomic, and written
-    only when absent or different, so a reader never sees a half-written identity.
+    and a resumed run or a second sweep checks it before touching anything. The text is parsed back
+    before it is written and the file read back after: an identity that does not load as this very
+    scene is never left behind. Atomic, and written only when absent or holding another scene, so a
+    reader never sees a half-written identity.
     """
     from .io import atomic_write_text  # io is a leaf module; imported here to keep scene.py import-light
     path = Path(folder) / SCENE_FILE
+    if path.exists():
+        try:
+            if load(path).digest() == scene.digest():
+                return path
+        except InputError:
+            pass
     text = dumps_toml(scene)
-    if not (path.exists() and path.read_text() == text):
-        atomic_write_text(path, text)
+    if from_dict(tomllib.loads(text)).digest() != scene.digest():  # pragma: no cover - a writer bug
+        raise InputError("name", scene.name, "a scene that reads back from TOML as written")
+    atomic_write_text(path, text)
+    try:
+        same = load(path).digest() == scene.digest()
+    except InputError:
+        same = False
+    if not same:  # pragma: no cover - the file system changed it under us
+        path.unlink(missing_ok=True)
+        raise InputError("scene file", str(path), "an identity that reads back as written")
     return path
 
 

@@ -10,7 +10,8 @@ from pathlib import Path
 
 from .errors import RunFailure
 from .io import read_json, write_json
-from .scene import Scene, derive, write_identity
+from .runfolder import RunFolder, this_command
+from .scene import Scene, derive
 
 
 def analysis_band_m(scene: Scene) -> float | None:
@@ -31,12 +32,25 @@ def analyze_run(scene: Scene, run_dir: str | Path) -> dict:
 MODEL_SELECTION = "model_selection.json"
 
 
-def select_model(scene: Scene, tolerance: float | None) -> tuple[Scene, dict | None]:
-    """``model = auto``: the cheapest studied variant within ``tolerance`` (None: as written).
+def select_model(scene: Scene, tolerance: float | None, accuracy: str | None = None,
+                 fraction: float | None = None) -> tuple[Scene, dict | None]:
+    """``model = auto``: the cheapest studied variant within ``tolerance`` or ``accuracy`` (None: as written).
 
-    See :func:`liggghts_drum.tradeoff.choose_model`; with no study for this kind and size of
-    scene the scene is returned unchanged and the evidence says why.
+    ``tolerance`` is in error-bar units (:func:`liggghts_drum.tradeoff.choose_model`);
+    ``accuracy`` in physical units, e.g. ``"tvp=0.02,theta_deg=0.5,wall=0.01"``
+    (:func:`liggghts_drum.campaign.adequacy.choose`: measured |bias| + error within ``fraction``
+    of each). With no study for this kind and size of scene the scene is returned unchanged and
+    the evidence says why.
     """
+    if accuracy is not None:
+        from .campaign.adequacy import DEFAULT_FRACTION, choose, parse_accuracy
+        from .tradeoff import default_studies
+        needs = parse_accuracy(accuracy)
+        chosen, model = choose(scene, needs, default_studies(), fraction=fraction or DEFAULT_FRACTION)
+        reason = (f"{model['name']} (predicted {model['predicted_speedup']:.3g}x cheaper) is adequate for "
+                  f"{accuracy} at {model['fraction']:.2g} of each" if model["name"] != "as written"
+                  else f"as written: {model.get('why')}")
+        return chosen, {"accuracy": accuracy, "reason": reason, **model}
     if tolerance is None:
         return scene, None
     from .tradeoff import choose_model, default_studies
@@ -45,16 +59,17 @@ def select_model(scene: Scene, tolerance: float | None) -> tuple[Scene, dict | N
 
 def record_model_selection(run_dir: Path, scene: Scene, evidence: dict) -> None:
     """Write the chosen scene (the folder's identity) and the evidence for it, before the run."""
-    if not (run_dir / "scene.toml").exists():
-        write_identity(run_dir, scene)
-    write_json(run_dir / MODEL_SELECTION, evidence)
+    folder = RunFolder(run_dir)
+    with folder.lock():
+        folder.claim(scene)
+        write_json(folder.path / MODEL_SELECTION, evidence)
 
 
-def _with_model_selection(run_dir: Path, record: dict) -> dict:
-    evidence = read_json(run_dir / MODEL_SELECTION)
+def _with_model_selection(folder: RunFolder | Path, record: dict) -> dict:
+    folder = folder if isinstance(folder, RunFolder) else RunFolder(folder)
+    evidence = read_json(folder.path / MODEL_SELECTION)
     if evidence is not None and record.get("model_selection") != evidence:
-        record["model_selection"] = evidence
-        write_json(run_dir / "run.json", record)
+        record = folder.update(record, model_selection=evidence)
     return record
 
 
@@ -62,46 +77,53 @@ def run_scene(scene: Scene, run_dir: str | Path, *, timeout_s: float | None = No
               analyze: bool = True, stop_at_step: int | None = None) -> dict:
     """Run ``scene`` on ``scene.engine.name`` in ``run_dir``, analyse it, return ``run.json``'s record.
 
-    A ``model_selection.json`` in the folder (``run --tolerance``) is copied into the record.
+    The folder's lock is held throughout (another process running it: FolderBusy, exit 2). A
+    ``model_selection.json`` in the folder (``run --tolerance``) is copied into the record.
     """
-    run_dir = Path(run_dir)
-    try:
-        record = _run_engine(scene, run_dir, timeout_s=timeout_s, progress=progress, stop_at_step=stop_at_step)
-    except RunFailure:
-        failed = read_json(run_dir / "run.json")
-        if failed is not None:
-            _with_model_selection(run_dir, failed)
-        raise
-    record = _with_model_selection(run_dir, record)
-    if analyze and record.get("status") == "ok":
-        summary_path = run_dir / "analysis" / "summary.json"
-        summary = read_json(summary_path)
-        if summary is None:
-            try:
-                summary = analyze_run(scene, run_dir)
-            except (ValueError, RuntimeError) as exc:
-                raise RunFailure(f"analysis failed: {exc}", run_dir) from exc
-        record["analysis_summary"] = summary
-        write_json(run_dir / "run.json", record)
-    return record
+    folder = RunFolder(run_dir)
+    with folder.lock():
+        try:
+            record = _run_engine(scene, folder, timeout_s=timeout_s, progress=progress, stop_at_step=stop_at_step)
+        except RunFailure:
+            failed = folder.record()
+            if failed is not None:
+                _with_model_selection(folder, failed)
+            raise
+        record = _with_model_selection(folder, record)
+        if analyze and record.get("status") == "ok":
+            summary = read_json(folder.summary_file)
+            if summary is None:
+                try:
+                    summary = analyze_run(scene, folder.path)
+                except (ValueError, RuntimeError) as exc:
+                    raise RunFailure(f"analysis failed: {exc}", folder.path) from exc
+            record = folder.update(record, analysis_summary=summary)
+        return record
 
 
-def _run_engine(scene: Scene, run_dir: Path, *, timeout_s, progress, stop_at_step) -> dict:
-    if scene.engine.name == "numpy":
-        from .engine import run as run_numpy
-        from .liggghts.runner import check_run_folder
-        record = check_run_folder(scene, run_dir)
-        write_identity(run_dir, scene)  # written first, as the LIGGGHTS render does
-        if not (record and record.get("status") == "ok"):
-            info = run_numpy(scene, run_dir, stop_after_steps=stop_at_step,
-                             progress=None if not progress else _progress_for(scene))
-            record = {"status": "ok", "engine": "numpy", "scene": scene.to_dict(),
-                      "scene_digest": scene.digest(), "derived": derive(scene).to_dict(), **info}
-            write_json(run_dir / "run.json", record)
-    else:
+def _run_engine(scene: Scene, folder: RunFolder, *, timeout_s, progress, stop_at_step) -> dict:
+    if scene.engine.name != "numpy":
         from .liggghts.runner import run_liggghts
-        record = run_liggghts(scene, run_dir, timeout_s=timeout_s, progress=progress, stop_at_step=stop_at_step)
-    return record
+        return run_liggghts(scene, folder.path, timeout_s=timeout_s, progress=progress, stop_at_step=stop_at_step)
+    from .engine.runner import newest_restart, restart_step, run as run_numpy
+    record = folder.claim(scene)
+    if record and record.get("status") == "ok":
+        return record
+    restart = newest_restart(folder.path)
+    record = folder.begin(scene, engine="numpy", np=1, command=["numpy engine", this_command()],
+                          resumed_from_step=restart_step(restart) if restart else 0)
+    info = None
+    try:
+        info = run_numpy(scene, folder.path, stop_after_steps=stop_at_step,
+                         progress=None if not progress else _progress_for(scene))
+    except RunFailure as exc:
+        folder.end(record, "failed", reason=exc.reason, last_step=record["last_step"])
+        raise
+    finally:
+        if info is None and folder.record().get("status") == "running":
+            folder.end(record, "interrupted", reason="the numpy engine was stopped before it ended")
+    spent = {k: info.pop(k) for k in ("wall_s", "cpu_s", "particle_steps")}
+    return folder.end(record, info.pop("status"), last_step=info.pop("final_step"), **spent, **info)
 
 
 def _progress_for(scene: Scene):

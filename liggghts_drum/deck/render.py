@@ -15,7 +15,7 @@ import jinja2
 import numpy as np
 
 from .. import physics
-from ..scene import Derived, Scene, derive, write_identity
+from ..scene import SCENE_FILE, Derived, Scene, derive
 from . import initial as initial_mod
 from .mesh import cylinder_triangles, write_ascii_stl
 
@@ -241,16 +241,27 @@ def render(scene: Scene, out_dir: str | Path, resume: Resume | None = None,
            end_step: int | None = None) -> dict[str, Path]:
     """Write the run folder's inputs: ``scene.toml`` first, then deck, mesh, data and ``initial.npz``.
 
+    Holds the folder's lock while it writes. A folder holding another scene, one another process is
+    running and one whose run has finished are refused (InputError, nothing written); so is a
+    scene that cannot be set up, before its ``scene.toml`` is written.
+
     Returns
     -------
     dict
         Paths by role: ``scene``, ``deck``, and ``mesh``/``data``/``initial`` where written.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    from ..runfolder import RunFolder
+    folder = RunFolder(out_dir)
+    with folder.lock():
+        folder.refuse_finished("render")
+        folder.claim(scene)
+        return _write_inputs(scene, folder.path, resume, end_step)
+
+
+def _write_inputs(scene: Scene, out: Path, resume: Resume | None, end_step: int | None) -> dict[str, Path]:
     for sub in ("dumps", "restart"):
         (out / sub).mkdir(exist_ok=True)
-    paths = {"scene": write_identity(out, scene)}
+    paths = {"scene": out / SCENE_FILE}
     d = derive(scene)
     if scene.drum.wall == "mesh":
         dr = scene.drum

@@ -3,7 +3,8 @@
 The folder layout is the LIGGGHTS runner's (docs/architecture.md): ``initial.npz`` (shared with the
 deck, so both engines start from the same arrays), ``dumps/dump.<step>.txt`` in LIGGGHTS
 ``dump custom`` text with ``pad 10`` names as the deck writes them, ``restart/state.<step>.npz``.
-``run.json`` and the analysis are written by the caller.
+The run folder's identity and ``run.json`` are the caller's (:class:`liggghts_drum.runfolder.RunFolder`,
+through :func:`liggghts_drum.workflow.run_scene`), and so is the analysis.
 """
 
 from __future__ import annotations
@@ -42,6 +43,11 @@ def dump_path(run_dir: Path, step: int) -> Path:
 
 def restart_path(run_dir: Path, step: int) -> Path:
     return Path(run_dir) / "restart" / f"state.{step:010d}.npz"
+
+
+def restart_step(path: Path) -> int:
+    """The step of a ``restart/state.<step>.npz`` file."""
+    return int(_RESTART.search(Path(path).name).group(1))
 
 
 def newest_restart(run_dir: Path) -> Path | None:

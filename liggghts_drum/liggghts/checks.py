@@ -120,6 +120,18 @@ class Timeout(Check):
         return None
 
 
+class Interrupted(Check):
+    """The run was stopped by a signal sent to the Python process (forwarded to the solver)."""
+
+    name = "interrupted"
+
+    def check(self, log, ctx):
+        sig = ctx.extra.get("signal")
+        if sig:
+            return Finding(self.name, f"stopped by {sig} (it resumes from its last restart file when run again)")
+        return None
+
+
 class NonZeroExit(Check):
     """The process exited with a non-zero status."""
 
@@ -155,6 +167,50 @@ DEFAULT_CHECKS: tuple[Check, ...] = (Timeout(), LostAtoms(), NaNThermo(), Partic
 def run_checks(log: str, ctx: LogContext, checks=DEFAULT_CHECKS) -> list[Finding]:
     """All findings, most specific first; an empty list means the run looks sound."""
     return [f for f in (c.check(log, ctx) for c in checks) if f is not None]
+
+
+#: Checks whose finding means the run failed whatever else happened (a timeout or a signal too).
+FATAL = ("lost_atoms", "nan", "particle_count")
+#: Checks that need only the log text: run on the growing log while the solver runs, to stop it early.
+LIVE_CHECKS: tuple[Check, ...] = (LostAtoms(), NaNThermo())
+
+
+def verdict(log: str, ctx: LogContext) -> tuple[str, list[Finding]]:
+    """``("ok" | "failed" | "interrupted", findings)``: a failure finding wins over an interruption."""
+    found = run_checks(log, ctx, (Interrupted(),) + DEFAULT_CHECKS)
+    if not found:
+        return "ok", found
+    fatal = [f for f in found if f.check in FATAL]
+    if fatal:
+        return "failed", fatal + [f for f in found if f not in fatal]
+    if found[0].check in ("timeout", "interrupted"):
+        return "interrupted", found
+    return "failed", found
+
+
+class LiveLog:
+    """Reads a growing log incrementally; each call returns the new complete lines' text."""
+
+    def __init__(self, path):
+        self.path, self.offset, self.partial = path, 0, b""
+
+    def read(self) -> str:
+        try:
+            with open(self.path, "rb") as fh:
+                fh.seek(self.offset)
+                data = fh.read()
+        except OSError:
+            return ""
+        self.offset += len(data)
+        data = self.partial + data
+        head, sep, self.partial = data.rpartition(b"\n")
+        return (head + sep).decode(errors="replace")
+
+
+def live_finding(text: str, checks=LIVE_CHECKS) -> Finding | None:
+    """The first finding of the log-only failure checks in ``text`` (new lines of a running log)."""
+    ctx = LogContext()
+    return next((f for f in (c.check(text, ctx) for c in checks) if f is not None), None)
 
 
 _THERMO_HEAD = re.compile(r"^\s*Step\s+Atoms\b.*$", re.M)

@@ -7,9 +7,13 @@ builds an argument list (never a shell string) and runs it in the run folder.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import shutil
+import signal
 import subprocess
+import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -73,42 +77,107 @@ class Launcher:
         return cmd
 
     def launch(self, cmd: list[str], cwd: Path, stdout_path: Path, *, timeout_s: float | None = None,
-               poll: Callable[[], None] | None = None, poll_interval_s: float = 1.0) -> tuple[int, bool]:
-        """Run ``cmd`` in ``cwd``; call ``poll()`` periodically (progress display).
+               poll: Callable[[], object] | None = None, poll_interval_s: float = 1.0) -> tuple[int, bool]:
+        """Run ``cmd`` in ``cwd``; call ``poll()`` periodically. Returns ``(exit_code, timed_out)``.
 
-        Returns
-        -------
-        (exit_code, timed_out)
+        See :meth:`run` for the whole outcome (signals, a stop asked for by ``poll``).
+        """
+        out = self.run(cmd, cwd, stdout_path, timeout_s=timeout_s, poll=poll, poll_interval_s=poll_interval_s)
+        return out.code, out.timed_out
+
+    def run(self, cmd: list[str], cwd: Path, stdout_path: Path, *, timeout_s: float | None = None,
+            poll: Callable[[], object] | None = None, poll_interval_s: float = 1.0) -> "Outcome":
+        """Run ``cmd`` in ``cwd`` as a solver that never outlives this process.
+
+        The solver runs in its own process group and gets SIGTERM when this process dies, even by
+        SIGKILL (``PR_SET_PDEATHSIG``). SIGTERM, SIGINT and SIGHUP sent to this process are
+        forwarded to the solver's group as SIGTERM (LIGGGHTS then writes a restart at the step it
+        stopped), a second one as SIGKILL. ``poll()`` is called every ``poll_interval_s``; a truthy
+        return value (e.g. a log finding that means failure) stops the solver at once (SIGKILL:
+        no restart of a broken state) and is returned as :attr:`Outcome.stopped_by`.
         """
         start = time.monotonic()
+        parent = os.getpid()
+        received: list[int] = []
         with open(stdout_path, "ab") as out:
-            proc = subprocess.Popen(cmd, cwd=cwd, stdout=out, stderr=subprocess.STDOUT)
+            proc = subprocess.Popen(cmd, cwd=cwd, stdout=out, stderr=subprocess.STDOUT, process_group=0,
+                                    preexec_fn=lambda: _die_with_parent(parent))
+
+            def forward(signum, frame):
+                received.append(signum)
+                _signal_group(proc, signal.SIGTERM if len(received) == 1 else signal.SIGKILL)
+
+            previous = {}
+            if threading.current_thread() is threading.main_thread():
+                previous = {s: signal.signal(s, forward) for s in FORWARDED}
             try:
                 while True:
                     try:
                         code = proc.wait(timeout=poll_interval_s)
                         if poll:
                             poll()
-                        return code, False
+                        return Outcome(code, False, received[0] if received else None, None)
                     except subprocess.TimeoutExpired:
-                        if poll:
-                            poll()
-                        if timeout_s is not None and time.monotonic() - start > timeout_s:
-                            proc.terminate()
-                            try:
-                                proc.wait(timeout=10)
-                            except subprocess.TimeoutExpired:
-                                proc.kill()
-                                proc.wait()
-                            return proc.returncode, True
+                        pass
+                    stop = poll() if poll else None
+                    if stop:
+                        _signal_group(proc, signal.SIGKILL)
+                        return Outcome(proc.wait(), False, received[0] if received else None, stop)
+                    if received:  # already forwarded: give the solver time to write its restart
+                        return Outcome(_stop(proc, grace_s=SIGNAL_GRACE_S, term=False), False, received[0], None)
+                    if timeout_s is not None and time.monotonic() - start > timeout_s:
+                        return Outcome(_stop(proc, grace_s=10.0), True, None, None)
             except BaseException:
-                # Ctrl-C or an error in the progress display: never leave an orphan solver behind.
-                proc.terminate()
-                try:
-                    proc.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
+                # An error in the progress display or the checks: never leave an orphan solver behind.
+                _stop(proc, grace_s=10.0)
                 raise
+            finally:
+                for s, h in previous.items():
+                    signal.signal(s, h)
+
+
+#: Signals forwarded to the solver (as SIGTERM; a second one as SIGKILL).
+FORWARDED = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
+#: Seconds the solver gets to write its restart after a forwarded signal.
+SIGNAL_GRACE_S = 30.0
+PR_SET_PDEATHSIG = 1
+_LIBC = ctypes.CDLL(None, use_errno=True) if sys.platform.startswith("linux") else None
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How a solver ended: exit code, time limit hit, the signal forwarded, what ``poll`` stopped it for."""
+
+    code: int
+    timed_out: bool
+    signal: int | None
+    stopped_by: object = None
+
+
+def _die_with_parent(parent: int) -> None:  # pragma: no cover - runs in the child before exec
+    """In the child: SIGTERM when the parent dies (survives exec); exit if it already has."""
+    if _LIBC is not None:
+        _LIBC.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def _signal_group(proc: subprocess.Popen, sig: int) -> None:
+    try:
+        os.killpg(proc.pid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def _stop(proc: subprocess.Popen, *, grace_s: float, term: bool = True) -> int:
+    """SIGTERM the solver's group (unless ``term`` is False), SIGKILL it after ``grace_s``; its exit code."""
+    if term:
+        _signal_group(proc, signal.SIGTERM)
+    try:
+        return proc.wait(timeout=grace_s)
+    except subprocess.TimeoutExpired:
+        _signal_group(proc, signal.SIGKILL)
+        return proc.wait()
 
 
 def version(binary: str | None = None) -> str:

@@ -1,28 +1,26 @@
 """Run a scene on the Debian LIGGGHTS binary in a run folder, with progress, checks and resume.
 
-The run folder holds everything (see docs/architecture.md). ``scene.toml`` is written first and
-names the folder's identity: a folder holding a different scene is never overwritten. A folder
-whose ``run.json`` says ``ok`` is done; one with restart files resumes from the newest of them,
-and dumps the killed run wrote past that point are moved aside, never overwritten.
+The run folder holds everything (see docs/architecture.md); its contract (identity, lock, status,
+``run.json``) is :class:`liggghts_drum.runfolder.RunFolder`'s. A finished folder is returned as it
+is; one with restart files resumes from the newest of them, and dumps the killed run wrote past
+that point are moved aside, never overwritten. The solver never outlives this process (see
+:meth:`.launcher.Launcher.run`), and the log checks that mean failure stop it while it runs.
 """
 
 from __future__ import annotations
 
-import getpass
-import platform
 import re
 import resource
 import shutil
+import signal
 import time
-from datetime import datetime, timezone
 from pathlib import Path
 
-from .. import __version__
-from ..deck.render import DECK, Resume, render
-from ..errors import InputError, RunFailure
-from ..io import read_json, write_json
+from ..deck.render import Resume, render
+from ..errors import InputError, RunFailure, RunInterrupted
 from ..progress import Progress
-from ..scene import Scene, derive, load
+from ..runfolder import RunFolder, this_command
+from ..scene import Scene, derive
 from . import checks
 from .launcher import Launcher, version
 
@@ -88,38 +86,28 @@ def _set_aside_dumps(run_dir: Path, from_step: int) -> int:
 
 
 def check_run_folder(scene: Scene, run_dir: Path) -> dict | None:
-    """Refuse a folder that holds another scene; return its ``run.json`` if it holds this one."""
-    saved = run_dir / "scene.toml"
-    if saved.exists():
-        try:
-            other = load(saved)
-        except InputError:
-            other = None
-        if other is None or other.digest() != scene.digest():
-            name = other.name if other else "unreadable"
-            raise InputError("-o", str(run_dir), f"an empty folder or one holding this same scene; it holds scene "
-                             f"'{name}' with other parameters (choose another folder)")
-        return read_json(run_dir / "run.json")
-    if run_dir.exists() and any(p.name not in (".", "..") for p in run_dir.iterdir()):
-        raise InputError("-o", str(run_dir), "an empty or new folder (this one has files but no scene.toml)")
-    return None
+    """Refuse a folder that holds another scene; return its ``run.json`` if it holds this one.
+
+    See :meth:`liggghts_drum.runfolder.RunFolder.check`.
+    """
+    return RunFolder(run_dir).check(scene)
 
 
 class _LogWatcher:
-    """Reads the growing log's tail to drive the progress display."""
+    """Reads the growing log as it is written: drives the progress display and the live checks.
+
+    Returns a :class:`~liggghts_drum.liggghts.checks.Finding` (the launcher then stops the solver)
+    when a check that means failure (lost atoms, NaN) fires on the new lines.
+    """
 
     def __init__(self, path: Path, progress: Progress):
-        self.path, self.progress = path, progress
+        self.log, self.progress = checks.LiveLog(path), progress
+        self.finding: checks.Finding | None = None
 
-    def __call__(self) -> None:
-        try:
-            with open(self.path, "rb") as fh:
-                fh.seek(0, 2)
-                size = fh.tell()
-                fh.seek(max(0, size - 8192))
-                text = fh.read().decode(errors="replace")
-        except OSError:
-            return
+    def __call__(self) -> checks.Finding | None:
+        text = self.log.read()
+        if not text:
+            return None
         step = None
         for ln in text.splitlines():
             parts = ln.split()
@@ -127,11 +115,15 @@ class _LogWatcher:
                 step = int(parts[0])
         if step is not None:
             self.progress.update(step)
+        self.finding = self.finding or checks.live_finding(text)
+        return self.finding
 
 
 def run_liggghts(scene: Scene, run_dir: str | Path, *, np: int | None = None, launcher: Launcher | None = None,
                  timeout_s: float | None = None, progress: bool = True, stop_at_step: int | None = None) -> dict:
     """Run ``scene`` with LIGGGHTS in ``run_dir`` and return its ``run.json`` record.
+
+    The folder's lock is held for the whole run (:class:`~liggghts_drum.runfolder.RunFolder`).
 
     Parameters
     ----------
@@ -152,7 +144,9 @@ def run_liggghts(scene: Scene, run_dir: str | Path, *, np: int | None = None, la
     Raises
     ------
     InputError, SetupError
-        Before launch.
+        Before launch (:class:`~liggghts_drum.runfolder.FolderBusy` when another process runs it).
+    RunInterrupted
+        The run was stopped by a signal or its time limit; it resumes when run again.
     RunFailure
         The run was launched and failed; carries the folder, command and log tail.
     """
@@ -160,10 +154,17 @@ def run_liggghts(scene: Scene, run_dir: str | Path, *, np: int | None = None, la
     np = np or scene.engine.np
     if scene.particles.shape == "clump" and np != 1:
         raise InputError("engine.np", np, "1 for clump scenes (LIGGGHTS-PUBLIC's multisphere runs on one rank only)")
-    record = check_run_folder(scene, run_dir)
-    if record and record.get("status") == "ok":
-        return record
-    launcher = launcher or Launcher(np=np)
+    folder = RunFolder(run_dir)
+    with folder.lock():
+        record = folder.claim(scene)
+        if record and record.get("status") == "ok":
+            return record
+        return _run(scene, folder, np=np, launcher=launcher or Launcher(np=np), timeout_s=timeout_s,
+                    progress=progress, stop_at_step=stop_at_step)
+
+
+def _run(scene: Scene, folder: RunFolder, *, np, launcher, timeout_s, progress, stop_at_step) -> dict:
+    run_dir = folder.path
     d = derive(scene)
     resume = None
     latest = latest_restart(run_dir) if run_dir.exists() else None
@@ -175,60 +176,42 @@ def run_liggghts(scene: Scene, run_dir: str | Path, *, np: int | None = None, la
     log_name = "log.liggghts" if resume is None else f"log.resume.{resume.step}.liggghts"
     cmd = launcher.command(paths["deck"].name, log_name)
     n_spheres = sphere_count(scene)
-    previous = record or {}
-    record = {
-        "status": "running",
-        "engine": "liggghts",
-        "scene": scene.to_dict(),
-        "scene_digest": scene.digest(),
-        "derived": d.to_dict(),
-        "liggghts_version": version(launcher.binary),
-        "liggghts_drum_version": __version__,
-        "command": cmd,
-        "np": np,
-        "host": platform.node(),
-        "user": getpass.getuser(),
-        "started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-        "attempts": previous.get("attempts", []) + [{"resumed_from_step": resume.step if resume else 0,
-                                                    "log": log_name}],
-        "wall_s": previous.get("wall_s", 0.0),
-        "cpu_s": previous.get("cpu_s", 0.0),
-        "particle_steps": previous.get("particle_steps", 0),
-    }
-    write_json(run_dir / "run.json", record)
     start_step = resume.step if resume else 0
+    record = folder.begin(scene, engine="liggghts", np=np, command=cmd, resumed_from_step=start_step, log=log_name,
+                          liggghts_version=version(launcher.binary))
     bar = Progress(d.total_steps, label=scene.name, start=start_step, per_step=n_spheres, enabled=progress)
     watcher = _LogWatcher(run_dir / log_name, bar)
     usage0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.monotonic()
+    outcome = None
     try:
-        code, timed_out = launcher.launch(cmd, run_dir, run_dir / "stdout.txt", timeout_s=timeout_s, poll=watcher)
+        outcome = launcher.run(cmd, run_dir, run_dir / "stdout.txt", timeout_s=timeout_s, poll=watcher)
     finally:
         bar.close()
         usage1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        record["wall_s"] += time.monotonic() - t0
-        record["cpu_s"] += (usage1.ru_utime - usage0.ru_utime) + (usage1.ru_stime - usage0.ru_stime)
-    _adopt_forced_restart(run_dir)
+        spent = {"wall_s": time.monotonic() - t0,
+                 "cpu_s": (usage1.ru_utime - usage0.ru_utime) + (usage1.ru_stime - usage0.ru_stime)}
+        if outcome is None:  # the launcher itself raised: the solver is stopped, the attempt is over
+            folder.end(record, "interrupted", reason="the runner stopped before the solver ended", **spent)
+    if outcome.stopped_by is None:
+        _adopt_forced_restart(run_dir)  # a solver stopped for a failure wrote no restart worth resuming
     log_path = run_dir / log_name
     log = log_path.read_text(errors="replace") if log_path.exists() else ""
     end_step = checks.last_step(log) or start_step
-    record["particle_steps"] += n_spheres * max(0, end_step - start_step)
-    record["last_step"] = end_step
+    spent["particle_steps"] = n_spheres * max(0, end_step - start_step)
+    extra = {"signal": signal.Signals(outcome.signal).name} if outcome.signal else {}
     ctx = checks.LogContext(expected_grains=n_spheres, expected_steps=stop_at_step or d.total_steps,
-                            exit_code=code, timed_out=timed_out)
-    findings = checks.run_checks(log, ctx)
-    record["finished"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
-    if findings:
-        record["status"] = "interrupted" if timed_out else "failed"
-        record["reason"] = findings[0].reason
-        record["findings"] = [f.__dict__ for f in findings]
-        write_json(run_dir / "run.json", record)
+                            exit_code=outcome.code, timed_out=outcome.timed_out, extra=extra)
+    status, findings = checks.verdict(log, ctx)
+    if status != "ok":
+        folder.end(record, status, reason=findings[0].reason, findings=[f.__dict__ for f in findings],
+                   last_step=end_step, **spent)
+        if status == "interrupted":
+            raise RunInterrupted(findings[0].reason, run_dir, cmd, resume=this_command())
         raise RunFailure(findings[0].reason, run_dir, cmd, checks.tail(log or _stdout_tail(run_dir)))
-    record["status"] = "ok" if stop_at_step is None else "stopped"
-    record["particle_steps_per_s_per_rank"] = (record["particle_steps"] / record["wall_s"] / np
-                                               if record["wall_s"] > 0 else None)
-    write_json(run_dir / "run.json", record)
-    return record
+    record = folder.end(record, "ok" if stop_at_step is None else "stopped", last_step=end_step, **spent)
+    rate = record["particle_steps"] / record["wall_s"] / np if record["wall_s"] > 0 else None
+    return folder.update(record, particle_steps_per_s_per_rank=rate)
 
 
 def _stdout_tail(run_dir: Path) -> str:

@@ -1,7 +1,7 @@
 """Running a sweep's points: one point in this process, or a local pool of point subprocesses.
 
 Every point runs as ``python -m liggghts_drum sweep --point WS/<digest>`` (the local pool and the
-SLURM array run the same command). That process holds the point's lock for the whole run, so two
+SLURM array run the same command). That process holds the point's run-folder lock for the whole run, so two
 sweeps on one workspace never run a point twice; a killed point leaves its restart files and
 resumes when it is run again.
 """
@@ -22,11 +22,12 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable, Sequence
 
-from ..errors import DrumError, InputError, RunFailure
+from ..errors import DrumError, InputError, RunFailure, RunInterrupted
 from ..io import read_json, write_json
 from ..progress import _hms
-from ..scene import derive, load
-from .workspace import Workspace, flock
+from ..runfolder import RunFolder
+from ..scene import SCENE_FILE, derive
+from .workspace import Workspace
 
 _DUMP_STEP = re.compile(r"dump\.(\d+)\.txt")
 
@@ -40,12 +41,6 @@ def _cpu() -> float:
     return s.ru_utime + s.ru_stime + c.ru_utime + c.ru_stime
 
 
-def is_done(point_dir: Path) -> bool:
-    """``run.json`` says ok and the analysis summary exists."""
-    run = read_json(point_dir / "run.json") or {}
-    return run.get("status") == "ok" and (point_dir / "analysis" / "summary.json").exists()
-
-
 def _raise_interrupt(signum, frame):  # pragma: no cover - exercised through subprocesses
     raise KeyboardInterrupt(f"signal {signum}")
 
@@ -56,13 +51,14 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
     Returns 0 when the point is done, 1 when it failed (the reason is in ``point.json``), 3 when it
     was interrupted (it resumes next time), 130 on a signal.
     """
-    d = Path(point_dir).resolve()
-    if not (d / "scene.toml").exists():
-        raise InputError("--point", str(d), "a sweep point folder holding scene.toml")
-    scene = load(d / "scene.toml")
+    folder = RunFolder(point_dir, key="--point")
+    d = folder.path
+    scene = folder.saved_scene()
+    if scene is None:
+        raise InputError("--point", str(d), f"a sweep point folder holding {SCENE_FILE}")
     signal.signal(signal.SIGTERM, _raise_interrupt)
-    with flock(d / ".lock"):
-        if is_done(d):
+    with folder.lock(wait=True):
+        if folder.done():
             return 0
         from ..workflow import run_scene
         record = read_json(d / "point.json") or {}
@@ -75,16 +71,16 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
         status, reason, code = "failed", "", 1
         try:
             run = run_scene(scene, d, timeout_s=timeout_s, progress=False)
-            if is_done(d):
+            if folder.done():
                 status, code = "ok", 0
             else:
                 status, code = "interrupted", 3
                 reason = f"run ended with status {run.get('status')!r}"
+        except RunInterrupted as exc:
+            status, code, reason = "interrupted", 3, exc.reason
+            print(exc.details(), file=sys.stderr)
         except RunFailure as exc:
-            run = read_json(d / "run.json") or {}
-            interrupted = run.get("status") == "interrupted"
-            status, code = ("interrupted", 3) if interrupted else ("failed", 1)
-            reason = exc.reason
+            status, code, reason = "failed", 1, exc.reason
             print(exc.details(), file=sys.stderr)
         except DrumError as exc:
             reason = exc.one_line().removeprefix("error: ")
@@ -193,7 +189,7 @@ def run_pool(ws: Workspace, digests: Sequence[str], *, jobs: int, cores: int, ti
         if st == "done" or (st == "failed" and not retry_failed):
             outcome[dg] = (st, why)
             continue
-        scene = load(ws.point_dir(dg) / "scene.toml")
+        scene = RunFolder(ws.point_dir(dg)).saved_scene()
         der = derive(scene)
         job = _Job(dg, scene.engine.np if scene.engine.name == "liggghts" else 1,
                    float(der.total_steps) * der.n_particles, der.total_steps)

@@ -18,6 +18,7 @@ import math
 from pathlib import Path
 
 from ..io import atomic_write_text, read_json
+from ..runfolder import RunFolder
 from .spec import format_value, is_number
 from .workspace import Workspace
 
@@ -49,7 +50,7 @@ def flatten_summary(summary: dict, prefix: str = "") -> dict:
 
 def point_row(ws: Workspace, entry: dict) -> dict:
     d = ws.point_dir(entry["digest"])
-    run = read_json(d / "run.json") or {}
+    run = RunFolder(d).record() or {}
     point = read_json(d / "point.json") or {}
     summary = read_json(d / "analysis" / "summary.json") or {}
     row = {"digest": entry["digest"], "name": entry["name"], "status": entry.get("status", ""),

@@ -8,62 +8,31 @@
       .lock                 flock held while the index is rewritten
       <digest>/
         scene.toml          the canonical scene, written first
-        .lock               flock held by the process running the point
+        .lock               the run folder's lock, held by the process running the point
         point.json          the point runner's record: status, reason, attempts, CPU and wall time
         sweep.log           the point runner's output
         run.json, analysis/ ...   the run folder (docs/architecture.md)
       summary.csv, figures/ results (liggghts_drum.sweep.results)
 
-A point is *done* when ``run.json`` says ``ok`` and ``analysis/summary.json`` exists. Files are
-written atomically (tmp + rename); two sweeps on one workspace never run the same point (the point
-lock) and never interleave index writes (the index lock).
+Each point folder is a :class:`~liggghts_drum.runfolder.RunFolder`: its identity, lock, done rule
+and ``run.json`` are that class's. Files are written atomically (tmp + rename); two sweeps on one
+workspace never run the same point (the run folder's lock) and never interleave index writes (the
+index lock).
 """
 
 from __future__ import annotations
 
-import contextlib
 import csv
-import fcntl
 import io
 import json
-import os
 from pathlib import Path
-from typing import Iterator
 
-from ..errors import InputError
 from ..io import atomic_write_text, read_json, write_json
-from ..scene import load, write_identity
+from ..runfolder import RunFolder, flock, is_locked  # noqa: F401 - flock and is_locked: used here before
 from .spec import Sweep
 
 INDEX = "sweep.json"
 STATUSES = ("done", "failed", "running", "interrupted", "pending")
-
-
-@contextlib.contextmanager
-def flock(path: Path, *, blocking: bool = True) -> Iterator[bool]:
-    """Hold an exclusive ``fcntl.flock`` on ``path``; yields False if non-blocking and busy."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
-        except BlockingIOError:
-            yield False
-            return
-        try:
-            yield True
-        finally:
-            fcntl.flock(fd, fcntl.LOCK_UN)
-    finally:
-        os.close(fd)
-
-
-def is_locked(path: Path) -> bool:
-    """True when another process holds the flock on ``path``."""
-    if not path.exists():
-        return False
-    with flock(path, blocking=False) as got:
-        return not got
 
 
 class Workspace:
@@ -77,41 +46,30 @@ class Workspace:
 
     # ---- state of one point, from its files only ----------------------------------------------
     def status(self, digest: str) -> tuple[str, str]:
-        """``(status, reason)``: done | failed | running | interrupted | pending."""
+        """``(status, reason)``: done | failed | running | interrupted | pending.
+
+        The run folder's state (:meth:`RunFolder.state`), with the point runner's record
+        (``point.json``) for what happened outside the run (a set-up error, an analysis failure).
+        """
         d = self.point_dir(digest)
-        if is_locked(d / ".lock"):
-            return "running", ""
-        run = read_json(d / "run.json") or {}
+        st, why = RunFolder(d).state()
+        if st in ("running", "done"):
+            return st, why
         point = read_json(d / "point.json") or {}
-        if run.get("status") == "ok" and (d / "analysis" / "summary.json").exists():
-            return "done", ""
         if point.get("status") == "failed":
             return "failed", point.get("reason", "")
-        if run.get("status") == "failed":
-            return "failed", run.get("reason", "")
-        started = run or point or (d / "restart").is_dir() and any((d / "restart").iterdir())
-        if started:
-            return "interrupted", point.get("reason", "") or run.get("reason", "")
-        return "pending", ""
+        if st == "failed":
+            return st, why
+        if st == "pending" and point:
+            return "interrupted", point.get("reason", "")
+        return st, point.get("reason", "") or why
 
     # ---- set-up and index ------------------------------------------------------------------------
     def prepare(self, sweep: Sweep) -> None:
         """Write every point's ``scene.toml`` (first, before anything else) and merge the index."""
         self.root.mkdir(parents=True, exist_ok=True)
         for p in sweep.points:
-            d = self.point_dir(p.digest)
-            saved = d / "scene.toml"
-            if saved.exists():
-                try:
-                    same = load(saved).digest() == p.digest
-                except InputError:
-                    same = False
-                if not same:
-                    raise InputError("workspace", str(d), "a point folder holding its own scene; "
-                                     "this one holds another (remove it or use another workspace)")
-                continue
-            d.mkdir(parents=True, exist_ok=True)
-            write_identity(d, p.scene)
+            RunFolder(self.point_dir(p.digest), key="workspace").claim(p.scene)
         series = [{"name": s.name, "swept": list(s.swept), "figures_x": s.figures_x} for s in sweep.series]
         entries = [{"digest": p.digest, "name": p.scene.name, "series": list(p.series), "params": p.params}
                    for p in sweep.points]

@@ -11,7 +11,8 @@ from typing import Callable, Sequence
 
 from ..errors import InputError
 from ..io import read_json, write_json
-from ..scene import load
+from ..runfolder import LOCK_FILE, RunFolder
+from ..scene import SCENE_FILE
 from ..sweep import Workspace
 from ..sweep.execute import point_command, run_pool
 from ..sweep.spec import Point, Series, Sweep
@@ -58,15 +59,18 @@ def adoptable(variants: Sequence[Variant], run_dirs: Sequence[str | Path]) -> li
     by_digest = {v.digest: v for v in variants}
     out = []
     for src in map(Path, run_dirs):
+        folder = RunFolder(src, key="--adopt")
         try:
-            dg = load(src / "scene.toml").digest()
-        except (OSError, InputError) as exc:
-            raise InputError("--adopt", str(src), "a finished run folder with scene.toml") from exc
+            saved = folder.saved_scene()
+        except InputError as exc:
+            raise InputError("--adopt", str(src), f"a finished run folder with {SCENE_FILE}") from exc
+        if saved is None:
+            raise InputError("--adopt", str(src), f"a finished run folder with {SCENE_FILE}")
+        dg = saved.digest()
         if dg not in by_digest:
             raise InputError("--adopt", str(src),
                              f"a run of one of the study's scenes (its digest {dg} is not among them)")
-        run = read_json(src / "run.json") or {}
-        if run.get("status") != "ok" or not (src / "analysis" / "summary.json").exists():
+        if not folder.done():
             raise InputError("--adopt", str(src), "a run that finished ok and was analysed")
         out.append((src, by_digest[dg]))
     return out
@@ -81,27 +85,33 @@ def adopt(ws: Workspace, variants: Sequence[Variant], run_dirs: Sequence[str | P
     """
     taken = {}
     for src, v in adoptable(variants, run_dirs):
-        run = read_json(src / "run.json")
-        dest = ws.point_dir(v.digest)
-        if (dest / "run.json").exists():
+        run = RunFolder(src).record()
+        dest = RunFolder(ws.point_dir(v.digest))
+        if dest.record() is not None:
             continue
-        for item in src.iterdir():
-            if item.name in ("scene.toml", ".lock"):
-                continue
-            target = dest / item.name
-            if item.is_dir():
-                shutil.copytree(item, target, copy_function=_link_or_copy, dirs_exist_ok=True)
-            else:
-                _link_or_copy(item, target)
-        write_json(dest / "point.json", {
-            "status": "ok", "reason": "", "digest": v.digest, "name": v.scene.name,
-            "adopted_from": str(src.resolve()),
-            "attempts": [{"started": run.get("started"), "finished": run.get("finished"), "host": run.get("host"),
-                          "wall_s": run.get("wall_s"), "cpu_s": run.get("cpu_s"), "outcome": "ok", "reason": "",
-                          "adopted": True}],
-            "wall_s_total": run.get("wall_s"), "cpu_s_total": run.get("cpu_s")})
+        with dest.lock():
+            _link_run(src, dest.path)
+            write_json(dest.path / "point.json", {
+                "status": "ok", "reason": "", "digest": v.digest, "name": v.scene.name,
+                "adopted_from": str(src.resolve()),
+                "attempts": [{"started": run.get("started"), "finished": run.get("finished"), "host": run.get("host"),
+                              "wall_s": run.get("wall_s"), "cpu_s": run.get("cpu_s"), "outcome": "ok", "reason": "",
+                              "adopted": True}],
+                "wall_s_total": run.get("wall_s"), "cpu_s_total": run.get("cpu_s")})
         taken[v.name] = str(src)
     return taken
+
+
+def _link_run(src: Path, dest: Path) -> None:
+    """Hard-link (or copy) a run folder's files into ``dest``, but its identity and lock."""
+    for item in src.iterdir():
+        if item.name in (SCENE_FILE, LOCK_FILE):
+            continue
+        target = dest / item.name
+        if item.is_dir():
+            shutil.copytree(item, target, copy_function=_link_or_copy, dirs_exist_ok=True)
+        else:
+            _link_or_copy(item, target)
 
 
 def _link_or_copy(src, dst) -> None:

@@ -1,0 +1,369 @@
+"""The run folder contract, in one place (in the spirit of signac's Job).
+
+Every module that runs, renders, adopts or judges a run folder goes through :class:`RunFolder`:
+
+identity
+    ``scene.toml`` (:data:`~liggghts_drum.scene.SCENE_FILE`) is written first, by a real TOML writer,
+    and read back and compared before it is trusted (:func:`liggghts_drum.scene.write_identity`).
+    A folder holding another scene, or files but no scene, is refused; a scene that cannot run
+    (e.g. more particles than fit) is refused *before* anything is written.
+lock
+    ``.lock`` carries an ``fcntl.flock`` held by whoever runs the folder (``run``, a sweep point, a
+    tradeoff variant, ``render`` into an existing folder) and names its holder (pid, command). The
+    lock is re-entrant within one process, so a sweep point that holds it can call the workflow,
+    which takes it again. A second process is refused at once (:class:`FolderBusy`, exit 2), or
+    waits when asked to (the sweep's point runner).
+done rule
+    *finished*: ``run.json`` says ``ok``; *done*: finished and ``analysis/summary.json`` exists.
+status
+    ``pending`` (no record) → ``running`` → ``ok`` | ``failed`` | ``interrupted`` | ``stopped``
+    (``stop_at_step``, a testing aid); ``failed``, ``interrupted`` and ``stopped`` go back to
+    ``running`` when run again; ``ok`` is final. A record that says ``running`` while nobody holds
+    the lock is read as ``interrupted`` (its runner died).
+record
+    ``run.json`` (:data:`RUN_JSON`) has one schema for both engines (:meth:`RunFolder.begin`):
+    ``status, engine, scene, scene_digest, derived, liggghts_version, liggghts_drum_version, command,
+    np, host, user, started, finished, attempts, wall_s, cpu_s, particle_steps, last_step,
+    total_steps`` and, when not ok, ``reason`` and ``findings``; every attempt (one per launch) has
+    ``started, finished, host, pid, resumed_from_step, log, outcome, reason, wall_s, cpu_s,
+    particle_steps``. The totals are summed over the attempts.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import getpass
+import os
+import platform
+import shlex
+import sys
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Iterator
+
+from .errors import InputError
+from .io import read_json, write_json
+from .scene import SCENE_FILE, Scene, derive, load, write_identity
+
+RUN_JSON = "run.json"
+LOCK_FILE = ".lock"
+SUMMARY = Path("analysis") / "summary.json"
+
+#: Status → the statuses it may go to.
+TRANSITIONS = {"pending": ("running",), "running": ("ok", "failed", "interrupted", "stopped"),
+               "failed": ("running",), "interrupted": ("running",), "stopped": ("running",), "ok": ()}
+
+#: Locks this process holds: lock file → [fd, depth].
+_HELD: dict[Path, list[int]] = {}
+
+
+def now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def this_command() -> str:
+    """The command line of this process, as a user would type it again."""
+    argv = list(sys.argv)
+    if argv and argv[0].endswith("__main__.py") and Path(argv[0]).parent.name == "liggghts_drum":
+        return shlex.join(["python", "-m", "liggghts_drum"] + argv[1:])
+    return shlex.join(argv) if argv else "?"
+
+
+@contextlib.contextmanager
+def flock(path: Path, *, blocking: bool = True) -> Iterator[bool]:
+    """Hold an exclusive ``fcntl.flock`` on ``path``; yields False if non-blocking and busy."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+    finally:
+        os.close(fd)
+
+
+def is_locked(path: Path) -> bool:
+    """True when a process (this one included) holds the flock on ``path``."""
+    path = Path(path)
+    if path.resolve() in _HELD:
+        return True
+    if not path.exists():
+        return False
+    with flock(path, blocking=False) as got:
+        return not got
+
+
+class FolderBusy(InputError):
+    """Another process holds the folder's lock (exit status 2, one line naming folder and holder)."""
+
+    def __init__(self, folder: Path, holder: str):
+        self.folder, self.holder = folder, holder
+        super().__init__("run folder", str(folder), f"a folder no other process is running; {holder} is running "
+                         "it (wait for it to end, or choose another folder)")
+
+
+class RunFolder:
+    """One run folder: identity, lock, status and ``run.json``.
+
+    Parameters
+    ----------
+    path : path
+        The folder (need not exist yet).
+    key : str
+        The name an :class:`InputError` uses for the folder (``-o`` on the command line).
+    """
+
+    def __init__(self, path: str | Path, key: str = "-o"):
+        self.path = Path(path).resolve()
+        self.key = key
+
+    def __repr__(self) -> str:
+        return f"RunFolder({str(self.path)!r})"
+
+    @property
+    def scene_file(self) -> Path:
+        return self.path / SCENE_FILE
+
+    @property
+    def record_file(self) -> Path:
+        return self.path / RUN_JSON
+
+    @property
+    def lock_file(self) -> Path:
+        return self.path / LOCK_FILE
+
+    @property
+    def summary_file(self) -> Path:
+        return self.path / SUMMARY
+
+    # ---- identity -------------------------------------------------------------------------------
+    def saved_scene(self) -> Scene | None:
+        """The scene ``scene.toml`` holds, None when there is none.
+
+        Raises
+        ------
+        InputError
+            When the file is there but is not a valid scene.
+        """
+        if not self.scene_file.exists():
+            return None
+        return load(self.scene_file)
+
+    def holds(self, scene: Scene) -> bool:
+        """True when the folder's identity is ``scene`` (an unreadable identity is not)."""
+        try:
+            saved = self.saved_scene()
+        except InputError:
+            return False
+        return saved is not None and saved.digest() == scene.digest()
+
+    def check(self, scene: Scene) -> dict | None:
+        """Refuse a folder that holds another scene (or files but no scene); return its record."""
+        if self.scene_file.exists():
+            try:
+                other = self.saved_scene()
+            except InputError:
+                other = None
+            if other is None or other.digest() != scene.digest():
+                name = repr(other.name) if other else "that cannot be read"
+                raise InputError(self.key, str(self.path), f"an empty folder or one holding this same scene; it "
+                                 f"holds scene {name} with other parameters (choose another folder)")
+            return self.record()
+        if self.path.exists() and any(p.name != LOCK_FILE for p in self.path.iterdir()):
+            raise InputError(self.key, str(self.path), f"an empty or new folder (this one has files but no "
+                             f"{SCENE_FILE})")
+        return None
+
+    def claim(self, scene: Scene) -> dict | None:
+        """Make ``scene`` the folder's identity (checked first); return the folder's record, if any.
+
+        A new folder gets ``scene.toml`` only once the scene has proved it can be set up (its
+        initial state is generated), so a rejected scene leaves no identity behind.
+        """
+        record = self.check(scene)
+        if not self.scene_file.exists():
+            from .deck.initial import generate
+            generate(scene, derive(scene))  # raises InputError for a scene that cannot be set up
+            self.path.mkdir(parents=True, exist_ok=True)
+            write_identity(self.path, scene)
+        return record
+
+    def refuse_finished(self, what: str = "render") -> None:
+        """Refuse to write inputs into a folder whose run has finished (its identity stays)."""
+        if self.finished():
+            raise InputError(self.key, str(self.path), f"a folder without a finished run ({what} would replace "
+                             "the inputs of the run it holds; choose another folder)")
+
+    # ---- lock -----------------------------------------------------------------------------------
+    def holder(self) -> str:
+        """Who holds the lock, as the lock file names it (``pid N (command)``)."""
+        try:
+            text = self.lock_file.read_text(errors="replace").strip()
+        except OSError:
+            text = ""
+        pid, _, cmd = text.partition(" ")
+        if not pid.isdigit():
+            return "another process"
+        return f"pid {pid}" + (f" ({cmd})" if cmd else "")
+
+    def locked(self) -> bool:
+        """True when a process (this one included) holds the lock."""
+        return is_locked(self.lock_file)
+
+    def held_here(self) -> bool:
+        return self.lock_file in _HELD
+
+    @contextlib.contextmanager
+    def lock(self, *, wait: bool = False) -> Iterator["RunFolder"]:
+        """Hold the folder's lock; re-entrant in one process.
+
+        Raises
+        ------
+        FolderBusy
+            When another process holds it and ``wait`` is False.
+        """
+        key = self.lock_file
+        if key in _HELD:
+            _HELD[key][1] += 1
+            try:
+                yield self
+            finally:
+                _HELD[key][1] -= 1
+            return
+        created = not self.path.exists()
+        self.path.mkdir(parents=True, exist_ok=True)
+        fd = os.open(key, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except BlockingIOError:
+            os.close(fd)
+            raise FolderBusy(self.path, self.holder()) from None
+        try:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()} {this_command()}\n".encode(), 0)
+            _HELD[key] = [fd, 1]
+            yield self
+        finally:
+            _HELD.pop(key, None)
+            if created and [p.name for p in self.path.iterdir()] == [LOCK_FILE]:
+                key.unlink()          # a folder this lock created and nothing was written to
+                self.path.rmdir()
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            os.close(fd)
+
+    # ---- record and status ----------------------------------------------------------------------
+    def record(self) -> dict | None:
+        """``run.json``, or None."""
+        return read_json(self.record_file)
+
+    def write(self, record: dict) -> dict:
+        write_json(self.record_file, record)
+        return record
+
+    def status(self) -> str:
+        """``pending`` | ``running`` | ``ok`` | ``failed`` | ``interrupted`` | ``stopped``."""
+        st = (self.record() or {}).get("status", "pending")
+        if st == "running" and not self.locked():
+            return "interrupted"  # its runner died without recording an outcome
+        return st
+
+    def finished(self) -> bool:
+        """``run.json`` says ok."""
+        return (self.record() or {}).get("status") == "ok"
+
+    def done(self) -> bool:
+        """Finished and analysed."""
+        return self.finished() and self.summary_file.exists()
+
+    def state(self) -> tuple[str, str]:
+        """``(state, reason)`` as a sweep sees the folder: done | running | failed | interrupted | pending."""
+        if self.locked():
+            return "running", ""
+        if self.done():
+            return "done", ""
+        run = self.record()
+        if run is not None and run.get("status") == "failed":
+            return "failed", run.get("reason", "")
+        restart = self.path / "restart"
+        if run is not None or (restart.is_dir() and any(restart.iterdir())):
+            return "interrupted", (run or {}).get("reason", "")
+        return "pending", ""
+
+    def begin(self, scene: Scene, *, engine: str, np: int = 1, command: list[str] | None = None,
+              resumed_from_step: int = 0, log: str | None = None, liggghts_version: str | None = None) -> dict:
+        """Record a new attempt: status ``running``, the common schema, the totals so far."""
+        from . import __version__
+        self._must_hold()
+        previous = self.record() or {}
+        self._transition(previous.get("status", "pending"), "running", stale_ok=True)
+        started = now()
+        attempt = {"started": started, "host": platform.node(), "pid": os.getpid(),
+                   "resumed_from_step": int(resumed_from_step), "log": log}
+        d = derive(scene)
+        record = {
+            "status": "running",
+            "engine": engine,
+            "scene": scene.to_dict(),
+            "scene_digest": scene.digest(),
+            "derived": d.to_dict(),
+            "liggghts_version": liggghts_version,
+            "liggghts_drum_version": __version__,
+            "command": list(command or []),
+            "np": int(np),
+            "host": platform.node(),
+            "user": getpass.getuser(),
+            "started": started,
+            "attempts": previous.get("attempts", []) + [attempt],
+            "wall_s": float(previous.get("wall_s", 0.0)),
+            "cpu_s": float(previous.get("cpu_s", 0.0)),
+            "particle_steps": int(previous.get("particle_steps", 0)),
+            "last_step": int(resumed_from_step),
+            "total_steps": d.total_steps,
+        }
+        if "model_selection" in previous:
+            record["model_selection"] = previous["model_selection"]
+        return self.write(record)
+
+    def end(self, record: dict, status: str, *, reason: str | None = None, findings: list | None = None,
+            wall_s: float = 0.0, cpu_s: float = 0.0, particle_steps: int = 0, **fields) -> dict:
+        """Close the attempt :meth:`begin` opened: add its cost to the totals, set ``status``."""
+        self._transition(record.get("status", "pending"), status)
+        attempt = record["attempts"][-1]
+        attempt.update(finished=now(), outcome=status, reason=reason or "", wall_s=wall_s, cpu_s=cpu_s,
+                       particle_steps=int(particle_steps))
+        record["wall_s"] += wall_s
+        record["cpu_s"] += cpu_s
+        record["particle_steps"] += int(particle_steps)
+        record.update(fields)
+        record["status"] = status
+        record["finished"] = attempt["finished"]
+        if status == "ok":
+            record.pop("reason", None)
+            record.pop("findings", None)
+        else:
+            record["reason"] = reason or status
+            record["findings"] = list(findings or [])
+        return self.write(record)
+
+    def update(self, record: dict, **fields) -> dict:
+        """Add fields to the record without changing its status (analysis, model selection)."""
+        record.update(fields)
+        return self.write(record)
+
+    def _must_hold(self) -> None:
+        if not self.held_here():
+            raise RuntimeError(f"{self} is written without its lock")
+
+    @staticmethod
+    def _transition(old: str, new: str, *, stale_ok: bool = False) -> None:
+        # A record left "running" by a dead runner (we hold the lock now) starts again.
+        if new not in TRANSITIONS.get(old, ()) and not (stale_ok and old == new == "running"):
+            raise RuntimeError(f"run status {old!r} cannot become {new!r}")

@@ -1,0 +1,161 @@
+"""The run folder contract (liggghts_drum.runfolder): identity, lock, status, record."""
+
+import multiprocessing
+import os
+
+import pytest
+
+from liggghts_drum import scene as sc
+from liggghts_drum.errors import InputError
+from liggghts_drum.runfolder import RUN_JSON, FolderBusy, RunFolder, is_locked
+
+SMALL = sc.Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes" / "small.toml"
+
+
+def small(**over):
+    return sc.load(SMALL).replace(**{"run.revolutions": 0.2, "run.settle_s": 0.05, **over})
+
+
+@pytest.mark.parametrize("name", ['quote"d', "cr\rname", "tab\there", "ünïcødé ✓ 滚筒", "back`tick $(x) 'q'"])
+def test_hostile_scene_names_round_trip(tmp_path, name):
+    scene = small(name=name)
+    path = sc.write_identity(tmp_path, scene)
+    back = sc.load(path)
+    assert back.name == name and back.digest() == scene.digest()
+    folder = RunFolder(tmp_path)
+    assert folder.holds(scene)
+    assert folder.check(scene) is None  # this scene's folder, no record yet
+
+
+def test_identity_of_an_old_folder_is_left_alone(tmp_path):
+    scene = small()
+    path = sc.write_identity(tmp_path, scene)
+    text = path.read_text() + "\n# hand-written comment\n"
+    path.write_text(text)
+    sc.write_identity(tmp_path, scene)
+    assert path.read_text() == text
+
+
+def test_non_utf8_scene_file_is_an_input_error(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_bytes(b'name = "caf\xe9"\n')
+    with pytest.raises(InputError, match="UTF-8"):
+        sc.load(p)
+
+
+def test_folder_with_another_scene_or_foreign_files_is_refused(tmp_path):
+    a, b = small(), small(**{"drum.rpm": 20.0})
+    folder = RunFolder(tmp_path / "run")
+    with folder.lock():
+        folder.claim(a)
+    with pytest.raises(InputError, match="other parameters"):
+        folder.check(b)
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "notes.txt").write_text("x")
+    with pytest.raises(InputError, match="no scene.toml"):
+        RunFolder(tmp_path / "junk").check(a)
+
+
+def test_rejected_scene_leaves_nothing_behind(tmp_path):
+    crowded = small(**{"particles.count": 100000})
+    folder = RunFolder(tmp_path / "new")
+    with pytest.raises(InputError, match="fit"):
+        with folder.lock():
+            folder.claim(crowded)
+    assert not (tmp_path / "new").exists()
+    # An existing empty folder stays, without identity; the corrected scene is then accepted.
+    (tmp_path / "new").mkdir()
+    with pytest.raises(InputError):
+        with folder.lock():
+            folder.claim(crowded)
+    assert not folder.scene_file.exists()
+    with folder.lock():
+        folder.claim(small())
+    assert folder.holds(small())
+
+
+def _hold(path, ready, release):
+    with RunFolder(path).lock():
+        ready.set()
+        release.wait(30)
+
+
+def test_lock_refuses_a_second_process_and_names_the_holder(tmp_path):
+    ctx = multiprocessing.get_context("fork")
+    ready, release = ctx.Event(), ctx.Event()
+    p = ctx.Process(target=_hold, args=(tmp_path, ready, release))
+    p.start()
+    try:
+        assert ready.wait(30)
+        folder = RunFolder(tmp_path)
+        assert folder.locked() and not folder.held_here()
+        with pytest.raises(FolderBusy) as err:
+            with folder.lock():
+                pass
+        assert f"pid {p.pid}" in err.value.one_line() and str(tmp_path) in err.value.one_line()
+        assert err.value.exit_status == 2 and "\n" not in err.value.one_line()
+    finally:
+        release.set()
+        p.join(30)
+    with RunFolder(tmp_path).lock():
+        pass
+
+
+def test_lock_is_reentrant_in_one_process(tmp_path):
+    folder = RunFolder(tmp_path)
+    with folder.lock():
+        with RunFolder(tmp_path).lock():
+            assert is_locked(folder.lock_file)
+        assert folder.held_here()
+    assert not folder.locked()
+    assert (tmp_path / ".lock").read_text().split()[0] == str(os.getpid())
+
+
+def test_status_transitions_and_attempts(tmp_path):
+    scene = small()
+    folder = RunFolder(tmp_path)
+    assert folder.status() == "pending" and folder.state() == ("pending", "")
+    with folder.lock():
+        folder.claim(scene)
+        rec = folder.begin(scene, engine="numpy")
+        assert folder.status() == "running" and folder.state()[0] == "running"
+        rec = folder.end(rec, "interrupted", reason="stopped by SIGTERM", wall_s=2.0, cpu_s=1.5, particle_steps=30,
+                         last_step=10)
+        with pytest.raises(RuntimeError):
+            folder.end(rec, "ok")  # an attempt is closed once
+        rec = folder.begin(scene, engine="numpy", resumed_from_step=10)
+        rec = folder.end(rec, "ok", wall_s=1.0, cpu_s=1.0, particle_steps=20)
+        with pytest.raises(RuntimeError):
+            folder.begin(scene, engine="numpy")  # ok is final
+    assert folder.finished() and not folder.done() and folder.state()[0] == "interrupted"
+    rec = folder.record()
+    assert [a["outcome"] for a in rec["attempts"]] == ["interrupted", "ok"]
+    assert [a["resumed_from_step"] for a in rec["attempts"]] == [0, 10]
+    assert rec["wall_s"] == 3.0 and rec["cpu_s"] == 2.5 and rec["particle_steps"] == 50
+    assert "reason" not in rec and rec["scene_digest"] == scene.digest()
+    folder.summary_file.parent.mkdir()
+    folder.summary_file.write_text("{}")
+    assert folder.done() and folder.state() == ("done", "")
+
+
+def test_running_record_without_a_holder_reads_interrupted(tmp_path):
+    scene = small()
+    folder = RunFolder(tmp_path)
+    with folder.lock():
+        folder.claim(scene)
+        folder.begin(scene, engine="liggghts")
+    assert folder.record()["status"] == "running"
+    assert folder.status() == "interrupted" and folder.state()[0] == "interrupted"
+    with folder.lock():
+        rec = folder.begin(scene, engine="liggghts")  # its runner died: run again
+    assert len(rec["attempts"]) == 2
+
+
+def test_records_are_written_only_under_the_lock(tmp_path):
+    scene = small()
+    folder = RunFolder(tmp_path)
+    with folder.lock():
+        folder.claim(scene)
+    with pytest.raises(RuntimeError, match="lock"):
+        folder.begin(scene, engine="numpy")
+    assert not (tmp_path / RUN_JSON).exists()
