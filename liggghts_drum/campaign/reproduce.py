@@ -264,13 +264,10 @@ def _procedure(c: Claim) -> str:
 
 
 def summary_line(rows: list[dict]) -> str:
-    """``physics: … ; inputs: …`` counts, always apart."""
-    def counts(kind):
-        sel = [r for r in rows if r["kind"] == kind]
-        c = {v: sum(r["verdict"] == v for r in sel) for v in ("pass", "fail", "undecided", "not run", "no value")}
-        return f"{len(sel)} ({c['pass']} pass, {c['fail']} fail, {c['undecided']} undecided, {c['not run']} not run, " \
-               f"{c['no value']} no value)"
-    return f"physics claims: {counts('physics')}; input echoes: {counts('input')}"
+    """Physics claims and input echoes counted apart (the report's rule: :func:`.report.summary_line`)."""
+    from .report import _undecided_line, summary_line as line
+    n_phys = sum(r["kind"] == "physics" for r in rows)
+    return f"{line(rows)} ({n_phys} physics claims, {len(rows) - n_phys} input echoes). {_undecided_line(rows)}"
 
 
 def format_plan(planned: Sequence[PlannedPoint]) -> str:

@@ -100,7 +100,8 @@ def test_reproduce_runs_publishes_decides_and_then_runs_nothing(tmp_path):
     assert verdicts["toy.D"] == ("input", "pass")
     assert verdicts["toy.wall"] == ("physics", "pass") and verdicts["toy.fill"] == ("physics", "pass")
     assert all(v in ("pass", "fail") for _k, v in verdicts.values()), verdicts
-    assert "physics claims: 3" in claims["summary"] and "input echoes: 1" in claims["summary"]
+    assert "(3 physics claims, 1 input echoes)" in claims["summary"]
+    assert "0 undecided; inputs: 1 pass, 0 fail, 0 undecided" in claims["summary"]
     assert (report / "index.md").exists() and (ws / "report" / "index.md").exists()
 
     # with the results in the store a fresh workspace runs nothing and re-renders the report
