@@ -146,6 +146,16 @@ def _fraction(text: str) -> float:
     return v
 
 
+def _add_accuracy(r: argparse.ArgumentParser) -> None:
+    """``--accuracy`` and ``--adequacy-fraction``: model = auto in physical units (run and sweep)."""
+    r.add_argument("--accuracy", default=None, metavar="Q=A,...",
+                   help="model = auto in physical units: the cheapest studied model whose measured |bias| + error "
+                   "is within a fraction of each, e.g. tvp=0.02,theta_deg=0.5,wall=0.01 (TVP as a fraction of "
+                   "omega R; keys tvp, theta_deg, wall, spin, fill)")
+    r.add_argument("--adequacy-fraction", type=_fraction, default=None, metavar="F",
+                   help="with --accuracy: the fraction of each accuracy the bias bound may use (default 1/3)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m liggghts_drum", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -165,12 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--tolerance", type=float, default=None, metavar="T",
                    help="model = auto: run the cheapest variant whose error stayed within T x the error bars "
                         "in the tradeoff study for this kind of scene (evidence in run.json)")
-    r.add_argument("--accuracy", default=None, metavar="Q=A,...",
-                   help="model = auto in physical units: the cheapest studied model whose measured |bias| + error "
-                   "is within a fraction of each, e.g. tvp=0.02,theta_deg=0.5,wall=0.01 (TVP as a fraction of "
-                   "omega R; keys tvp, theta_deg, wall, spin, fill)")
-    r.add_argument("--adequacy-fraction", type=_fraction, default=None, metavar="F",
-                   help="with --accuracy: the fraction of each accuracy the bias bound may use (default 1/3)")
+    _add_accuracy(r)
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=cmd_run)
 
@@ -196,12 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.add_argument("--tolerance", type=float, default=None, metavar="T",
                    help="model = auto for every point (see run --tolerance)")
-    r.add_argument("--accuracy", default=None, metavar="Q=A,...",
-                   help="model = auto in physical units: the cheapest studied model whose measured |bias| + error "
-                   "is within a fraction of each, e.g. tvp=0.02,theta_deg=0.5,wall=0.01 (TVP as a fraction of "
-                   "omega R; keys tvp, theta_deg, wall, spin, fill)")
-    r.add_argument("--adequacy-fraction", type=_fraction, default=None, metavar="F",
-                   help="with --accuracy: the fraction of each accuracy the bias bound may use (default 1/3)")
+    _add_accuracy(r)
     r.add_argument("--point", default=None, metavar="DIR", help="run one point folder (what pool workers and "
                    "SLURM tasks run)")
     r.add_argument("--collect", default=None, metavar="WS", help="write summary.csv and figures of a workspace")
