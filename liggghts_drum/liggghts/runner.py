@@ -167,6 +167,7 @@ def _run(scene: Scene, folder: RunFolder, *, np, launcher, timeout_s, progress, 
     run_dir = folder.path
     d = derive(scene)
     resume = None
+    _adopt_forced_restart(run_dir)  # one a solver wrote when its parent died (PR_SET_PDEATHSIG)
     latest = latest_restart(run_dir) if run_dir.exists() else None
     if latest:
         path, step = latest
