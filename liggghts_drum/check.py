@@ -19,6 +19,8 @@ Quantities
 ``summary.<dotted.key>``    ``analysis/summary.json``; the error is the sibling ``<key>_err``
                             (``angle_of_repose_err_deg`` style for keys with a unit suffix);
 ``summary.wall.slip``       ``1 - velocity_ratio / velocity_ratio_rigid`` (0 for rigid rotation);
+``profile.wall_layer_spin_over_omega``  Fig. 8's procedure: the spin profile along A-B in the
+                            outermost particle layer (``r >= R - d``), count-weighted, over Omega;
 ``profile.core_rotation``   mean TVP in the middle third of the bed depth ``[r_s, R]`` over the
                             rigid-rotation speed there: 1 rotating with the drum, 0 at rest.
 
@@ -50,6 +52,7 @@ from .scene import Scene, derive, from_dict, load
 REFERENCE = Path(__file__).resolve().parent.parent / "reference" / "third2010"
 VALUES = REFERENCE / "values.toml"
 PAPER = REFERENCE / "paper.toml"
+PROFILE_QUANTITIES = ("core_rotation", "wall_layer_spin_over_omega")
 KINDS = ("value", "min", "max", "between", "equals", "trend", "compare", "spread")
 _UNITS = ("_deg", "_m", "_mps", "_radps", "_s")
 _RUN_ONLY = ("revolutions", "settle_s", "dump_interval_s", "restart_interval_s", "seed", "vtk", "dump_mesh",
@@ -118,7 +121,7 @@ def load_claims(path: str | Path = VALUES, known_scenes: set[str] | None = None)
                     raise InputError(f"{w}.scene", s, "a scene of paper.toml or reference/third2010/scenes")
         q = c["quantity"]
         if q.split(".")[0] not in ("scene", "derived", "summary", "profile"):
-            raise InputError(f"{w}.quantity", q, "scene.*, derived.*, summary.* or profile.core_rotation")
+            raise InputError(f"{w}.quantity", q, "scene.*, derived.*, summary.* or profile.<" + ", ".join(PROFILE_QUANTITIES) + ">")
         kw: dict[str, Any] = {}
         if kind in ("value", "min", "max", "spread"):
             kw["paper"] = _need(c, "paper", w, _num, "a number")
@@ -293,6 +296,27 @@ def _profile(r: Result) -> list[dict]:
     return r._profile_rows
 
 
+def wall_layer_spin(r: Result) -> tuple[float | None, float]:
+    """Fig. 8's wall-layer spin: the A-B spin profile over ``R - d <= r <= R``, count-weighted, over Omega.
+
+    Unlike ``summary.wall.spin_over_omega`` (every particle touching the wall in the band, round the
+    whole circumference, Figs. 9 and 12), this is the paper's spin profile read at the wall, in the
+    2.5 mm slab through A-B at the bottom of the bed.
+    """
+    s = r.summary or {}
+    R = 0.5 * r.scene.drum.diameter_m
+    d = s.get("mean_particle_diameter_m") if _num(s.get("mean_particle_diameter_m")) else derive(r.scene).d_p_m
+    omega = abs(r.scene.drum.rpm) * math.pi / 30
+    rows = [p for p in _profile(r) if R - d <= p["r_m"] <= R and p["count"] > 0 and math.isfinite(p["spin_radps"])]
+    if not rows:
+        return None, 0.0
+    w = sum(p["count"] for p in rows)
+    value = sum(p["count"] * p["spin_radps"] for p in rows) / w / omega
+    errs = [(p["count"] * p["spin_err_radps"]) for p in rows if math.isfinite(p["spin_err_radps"])]
+    err = math.sqrt(sum(e * e for e in errs)) / w / omega if errs else 0.0
+    return value, err
+
+
 def core_rotation(r: Result) -> tuple[float | None, float]:
     """Mean TVP over ``-Omega r`` in the middle third of ``[r_s, R]`` (count-weighted)."""
     s = r.summary or {}
@@ -338,6 +362,8 @@ def quantity(r: Result, q: str) -> tuple[Any, float]:
     if ns == "profile":
         if rest == "core_rotation":
             return core_rotation(r)
+        if rest == "wall_layer_spin_over_omega":
+            return wall_layer_spin(r)
         return None, 0.0
     s = r.summary
     if s is None:

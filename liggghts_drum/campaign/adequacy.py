@@ -48,6 +48,7 @@ RESOLUTION = {
     "summary.segment_half_angle_deg": 2.0,
     "summary.mellmann_mu_w_crit": 0.02,
     "profile.core_rotation": 0.05,
+    "profile.wall_layer_spin_over_omega": 0.5,
     "tvp_rms_rel": 0.02,
 }
 #: ``--accuracy`` keys and the quantity each stands for.
