@@ -31,7 +31,7 @@ def summary(**over):
     return s
 
 
-def make_run(root, scene, status="ok", profile=None, **over):
+def make_run(root, scene, status="ok", profile=None, spin_radps=1.0, **over):
     d = Path(root) / (scene.name + "_" + scene.digest())
     d.mkdir(parents=True)
     (d / "scene.toml").write_text(dumps_toml(scene))
@@ -41,7 +41,7 @@ def make_run(root, scene, status="ok", profile=None, **over):
         if profile is not None:
             (d / "analysis" / "profile.csv").write_text(
                 "r_m,v_t_mps,v_t_err_mps,spin_radps,spin_err_radps,count\n"
-                + "".join(f"{r:.4f},{v:.5f},0.001,1,0.1,20\n" for r, v in profile))
+                + "".join(f"{r:.4f},{v:.5f},0.001,{spin_radps},0.1,20\n" for r, v in profile))
     return d
 
 
@@ -105,14 +105,19 @@ def test_error_widens_the_tolerance(tmp_path):
 
 def test_trend_compare_and_missing_scene(tmp_path):
     ratios = {"0.3": 0.40, "0.5": 0.55, "0.7": 0.70, "1.0": 0.85}
+    wall_layer = [(0.0475 + 0.0005 * i, -0.05) for i in range(5)]   # r from 47.5 to 49.5 mm
     for mu, vr in ratios.items():
-        make_run(tmp_path, ref(f"f26_mu{mu}"), wall__velocity_ratio=vr, wall__spin_over_omega=6 - 4 * float(mu))
-    make_run(tmp_path, ref("f26_mu0.7_lifters"), wall__velocity_ratio=0.95, wall__spin_over_omega=1.2)
+        make_run(tmp_path, ref(f"f26_mu{mu}"), wall__velocity_ratio=vr, wall__spin_over_omega=6 - 4 * float(mu),
+                 profile=wall_layer, spin_radps=7.0)
+    make_run(tmp_path, ref("f26_mu0.7_lifters"), wall__velocity_ratio=0.95, wall__spin_over_omega=1.2,
+             profile=wall_layer, spin_radps=1.2)
     rows = rows_by_id(check(tmp_path))
     assert rows["F5.slip_trend"].verdict == "pass"
     assert rows["F5.spin_trend"].verdict == "pass"
     assert rows["F7.lifters_remove_slip"].verdict == "pass"
     assert rows["F8.spin_no_lifters"].verdict == "pass"
+    # Fig. 8 is read from the A-B spin profile in the outermost layer: 1.2 rad/s over pi/3 rad/s
+    assert rows["F8.spin_lifters"].verdict == "pass" and rows["F8.spin_lifters"].ours.startswith("1.146")
     assert rows["F7.no_slip"].verdict == "not run"  # three of the four lifter scenes are missing
     assert "f26_mu0.3_lifters" in rows["F7.no_slip"].note
     assert rows["F11.spheres_slip"].verdict == "pass"
