@@ -206,10 +206,10 @@ class RunFolder:
     def holder(self) -> str:
         """Who holds the lock, as the lock file names it (``pid N (command)``)."""
         try:
-            text = self.lock_file.read_text(errors="replace").strip()
+            text = self.lock_file.read_bytes().decode(errors="replace").strip()
         except OSError:
             text = ""
-        pid, _, cmd = text.partition(" ")
+        pid, _, cmd = text.replace("\r", "\\r").replace("\n", "\\n").partition(" ")
         if not pid.isdigit():
             return "another process"
         return f"pid {pid}" + (f" ({cmd})" if cmd else "")
@@ -239,8 +239,11 @@ class RunFolder:
                 _HELD[key][1] -= 1
             return
         created = not self.path.exists()
-        self.path.mkdir(parents=True, exist_ok=True)
-        fd = os.open(key, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+            fd = os.open(key, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:  # -o names a file, or a folder that cannot be written
+            raise InputError(self.key, str(self.path), f"a folder that can be written ({exc.strerror})") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
         except BlockingIOError:
@@ -253,9 +256,10 @@ class RunFolder:
             yield self
         finally:
             _HELD.pop(key, None)
-            if created and [p.name for p in self.path.iterdir()] == [LOCK_FILE]:
-                key.unlink()          # a folder this lock created and nothing was written to
-                self.path.rmdir()
+            with contextlib.suppress(OSError):
+                if created and [p.name for p in self.path.iterdir()] == [LOCK_FILE]:
+                    key.unlink()          # a folder this lock created and nothing was written to
+                    self.path.rmdir()
             fcntl.flock(fd, fcntl.LOCK_UN)
             os.close(fd)
 

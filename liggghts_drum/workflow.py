@@ -6,9 +6,12 @@ same run folder, the same ``run.json`` and the same analysis.
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import threading
 from pathlib import Path
 
-from .errors import RunFailure
+from .errors import RunFailure, RunInterrupted
 from .io import read_json, write_json
 from .runfolder import RunFolder, this_command
 from .scene import Scene, derive
@@ -90,7 +93,7 @@ def run_scene(scene: Scene, run_dir: str | Path, *, timeout_s: float | None = No
                 _with_model_selection(folder, failed)
             raise
         record = _with_model_selection(folder, record)
-        if analyze and record.get("status") == "ok":
+        if analyze and folder.finished():
             summary = read_json(folder.summary_file)
             if summary is None:
                 try:
@@ -107,23 +110,45 @@ def _run_engine(scene: Scene, folder: RunFolder, *, timeout_s, progress, stop_at
         return run_liggghts(scene, folder.path, timeout_s=timeout_s, progress=progress, stop_at_step=stop_at_step)
     from .engine.runner import newest_restart, restart_step, run as run_numpy
     record = folder.claim(scene)
-    if record and record.get("status") == "ok":
+    if folder.finished():
         return record
     restart = newest_restart(folder.path)
     record = folder.begin(scene, engine="numpy", np=1, command=["numpy engine", this_command()],
                           resumed_from_step=restart_step(restart) if restart else 0)
     info = None
     try:
-        info = run_numpy(scene, folder.path, stop_after_steps=stop_at_step,
-                         progress=None if not progress else _progress_for(scene))
+        with _signals_interrupt():
+            info = run_numpy(scene, folder.path, stop_after_steps=stop_at_step,
+                             progress=None if not progress else _progress_for(scene))
     except RunFailure as exc:
         folder.end(record, "failed", reason=exc.reason, last_step=record["last_step"])
         raise
+    except KeyboardInterrupt as exc:
+        reason = f"stopped by {exc.args[0] if exc.args else 'SIGINT'}"
+        restart = newest_restart(folder.path)
+        folder.end(record, "interrupted", reason=reason, last_step=restart_step(restart) if restart else 0)
+        raise RunInterrupted(reason, folder.path, resume=this_command()) from None
     finally:
         if info is None and folder.record().get("status") == "running":
             folder.end(record, "interrupted", reason="the numpy engine was stopped before it ended")
     spent = {k: info.pop(k) for k in ("wall_s", "cpu_s", "particle_steps")}
     return folder.end(record, info.pop("status"), last_step=info.pop("final_step"), **spent, **info)
+
+
+@contextlib.contextmanager
+def _signals_interrupt():
+    """SIGTERM and SIGHUP raise KeyboardInterrupt (as SIGINT does), so an interruption is recorded."""
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, interrupt) for s in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 def _progress_for(scene: Scene):

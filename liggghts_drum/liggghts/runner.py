@@ -9,6 +9,7 @@ that point are moved aside, never overwritten. The solver never outlives this pr
 
 from __future__ import annotations
 
+import os
 import re
 import resource
 import shutil
@@ -19,7 +20,7 @@ from pathlib import Path
 from ..deck.render import Resume, render
 from ..errors import InputError, RunFailure, RunInterrupted
 from ..progress import Progress
-from ..runfolder import RunFolder, this_command
+from ..runfolder import FolderBusy, RunFolder, this_command
 from ..scene import Scene, derive
 from . import checks
 from .launcher import Launcher, version
@@ -157,14 +158,38 @@ def run_liggghts(scene: Scene, run_dir: str | Path, *, np: int | None = None, la
     folder = RunFolder(run_dir)
     with folder.lock():
         record = folder.claim(scene)
-        if record and record.get("status") == "ok":
+        if folder.finished():
             return record
         return _run(scene, folder, np=np, launcher=launcher or Launcher(np=np), timeout_s=timeout_s,
                     progress=progress, stop_at_step=stop_at_step)
 
 
+def solvers_in(run_dir: Path) -> list[tuple[int, str]]:
+    """``[(pid, command)]`` of LIGGGHTS or MPI processes working in ``run_dir`` (from /proc).
+
+    A solver an older version of this package left running when its parent died holds no lock;
+    it is found by its working directory.
+    """
+    found = []
+    for p in Path("/proc").glob("[0-9]*"):
+        try:
+            if os.readlink(p / "cwd") != str(run_dir):
+                continue
+            argv = (p / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        exe = Path(argv[0].decode(errors="replace")).name
+        if exe.startswith(("liggghts", "lmp", "mpirun", "mpiexec", "orterun")) and int(p.name) != os.getpid():
+            found.append((int(p.name), b" ".join(argv).decode(errors="replace").strip()))
+    return found
+
+
 def _run(scene: Scene, folder: RunFolder, *, np, launcher, timeout_s, progress, stop_at_step) -> dict:
     run_dir = folder.path
+    orphans = solvers_in(run_dir)
+    if orphans:
+        pid, cmd = orphans[0]
+        raise FolderBusy(run_dir, f"a solver left by an earlier run, pid {pid} ({cmd}),")
     d = derive(scene)
     resume = None
     _adopt_forced_restart(run_dir)  # one a solver wrote when its parent died (PR_SET_PDEATHSIG)

@@ -52,7 +52,7 @@ def point_row(ws: Workspace, entry: dict) -> dict:
     d = ws.point_dir(entry["digest"])
     run = RunFolder(d).record() or {}
     point = read_json(d / "point.json") or {}
-    summary = read_json(d / "analysis" / "summary.json") or {}
+    summary = read_json(RunFolder(d).summary_file) or {}
     row = {"digest": entry["digest"], "name": entry["name"], "status": entry.get("status", ""),
            "reason": entry.get("reason", ""), "series": ";".join(entry.get("series", []))}
     row.update({k: v for k, v in entry.get("params", {}).items() if k != "name"})
@@ -115,7 +115,7 @@ def write_figures(ws: Workspace, index: dict | None = None) -> list[Path]:
     written = []
     for series in index["series"]:
         pts = [e for e in _series_points(index, series["name"])
-               if (ws.point_dir(e["digest"]) / "analysis" / "summary.json").exists()]
+               if RunFolder(ws.point_dir(e["digest"])).summary_file.exists()]
         if not pts:
             continue
         swept = [k for k in series.get("swept", []) if k != "name"]
@@ -125,7 +125,7 @@ def write_figures(ws: Workspace, index: dict | None = None) -> list[Path]:
         groups: dict[str, list[dict]] = {}
         for e in pts:
             groups.setdefault(_label(e["params"], others), []).append(e)
-        summaries = {e["digest"]: read_json(ws.point_dir(e["digest"]) / "analysis" / "summary.json") or {}
+        summaries = {e["digest"]: read_json(RunFolder(ws.point_dir(e["digest"])).summary_file) or {}
                      for e in pts}
         # ---- wall ratios against x (Figs. 9, 12)
         if x is not None and x in numeric:

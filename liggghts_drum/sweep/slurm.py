@@ -16,7 +16,7 @@ from typing import Sequence
 
 from ..errors import InputError
 from ..io import atomic_write_text
-from ..scene import load
+from ..runfolder import RunFolder
 from .workspace import Workspace
 
 
@@ -37,7 +37,7 @@ def write_slurm(ws: Workspace, digests: Sequence[str], *, name: str, jobs: int |
     python = python or sys.executable
     folder = ws.root / "slurm"
     (folder / "logs").mkdir(parents=True, exist_ok=True)
-    nps = [load(ws.point_dir(d) / "scene.toml").engine.np for d in digests]
+    nps = [RunFolder(ws.point_dir(d)).saved_scene().engine.np for d in digests]
     ntasks = max(nps)
     atomic_write_text(folder / "points.txt", "".join(f"{d}\n" for d in digests))
     throttle = f"%{jobs}" if jobs else ""

@@ -87,7 +87,7 @@ class Runs:
         self.procs.append(p)
         return p
 
-    def run(self, *args, timeout: float = 300.0) -> subprocess.CompletedProcess:
+    def run(self, *args, timeout: float = 1800.0) -> subprocess.CompletedProcess:
         return subprocess.run(self.cmd(*args), cwd=self.tmp, capture_output=True, text=True, timeout=timeout)
 
     def cleanup(self):

@@ -130,3 +130,19 @@ def test_render_into_a_finished_folder_is_refused_and_its_identity_stays(runs, s
         assert r.returncode == 2, r.stdout + r.stderr
         assert r.stderr.startswith("error:") and len(r.stderr.strip().splitlines()) == 1
     assert files() == kept
+
+
+def test_a_solver_left_running_by_an_older_runner_blocks_a_rerun(runs, scene_file, tmp_path):
+    import shutil
+    import subprocess
+    out = tmp_path / "run"
+    assert runs.run("render", scene_file, "-o", out).returncode == 0
+    # As an older version left it: a solver reparented to init, no lock held.
+    orphan = subprocess.Popen([shutil.which("liggghts"), "-in", "in.liggghts", "-log", "log.liggghts", "-echo",
+                               "none"], cwd=out, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    runs.procs.append(orphan)
+    wait_for(lambda: solvers_in(out), what="the stray solver")
+    r = runs.run("run", scene_file, "-o", out, "-q", "--no-analysis")
+    assert r.returncode == 2 and f"pid {orphan.pid}" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert orphan.poll() is None and solvers_in(out) == [orphan.pid]  # refused, and the stray left alone
+    assert "run.json" not in {p.name for p in out.iterdir()}

@@ -159,3 +159,50 @@ def test_records_are_written_only_under_the_lock(tmp_path):
     with pytest.raises(RuntimeError, match="lock"):
         folder.begin(scene, engine="numpy")
     assert not (tmp_path / RUN_JSON).exists()
+
+
+def test_holder_is_one_line_whatever_the_command(tmp_path):
+    folder = RunFolder(tmp_path)
+    (tmp_path / ".lock").write_text("123 python -m liggghts_drum run 'a\nb' -o 'x\ry'\n")
+    assert folder.holder() == "pid 123 (python -m liggghts_drum run 'a\\nb' -o 'x\\ry')"
+    assert "\n" not in FolderBusy(tmp_path, folder.holder()).one_line()
+
+
+def test_numpy_run_stopped_by_sigterm_is_recorded_interrupted_and_resumes(tmp_path, monkeypatch):
+    import signal
+
+    from liggghts_drum import workflow
+    from liggghts_drum.errors import RunInterrupted
+    from liggghts_drum.workflow import run_scene
+    scene = sc.from_dict({"name": "np_tiny", "drum": {"diameter_m": 0.03, "length_m": 0.012, "end_caps": "periodic"},
+                          "particles": {"count": 20, "diameter_m": 0.003},
+                          "run": {"settle_s": 0.01, "revolutions": 0.004, "dump_interval_s": 0.005,
+                                  "restart_interval_s": 0.005},
+                          "engine": {"name": "numpy"}})
+    def sigterm_midway(scene):  # the progress callback: SIGTERM to this process once restarts exist
+        return lambda step, total: os.kill(os.getpid(), signal.SIGTERM) if step >= total // 2 else None
+
+    monkeypatch.setattr(workflow, "_progress_for", sigterm_midway)
+    with pytest.raises(RunInterrupted) as err:
+        run_scene(scene, tmp_path, progress=True, analyze=False)
+    monkeypatch.undo()
+    assert err.value.exit_status == 3 and "SIGTERM" in err.value.one_line()
+    assert "run again to resume" in err.value.details() and "\n" not in err.value.details()
+    rec = RunFolder(tmp_path).record()
+    assert rec["status"] == "interrupted" and rec["engine"] == "numpy"
+    again = run_scene(scene, tmp_path, progress=False, analyze=False)
+    assert again["status"] == "ok" and [a["outcome"] for a in again["attempts"]] == ["interrupted", "ok"]
+    assert again["attempts"][1]["resumed_from_step"] > 0
+    assert set(again) >= {"status", "engine", "scene", "scene_digest", "derived", "liggghts_version",
+                          "liggghts_drum_version", "command", "np", "started", "attempts", "wall_s", "cpu_s",
+                          "particle_steps", "last_step", "total_steps"}
+
+
+def test_output_that_is_a_file_is_an_input_error(tmp_path):
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(InputError, match="a folder that can be written"):
+        with RunFolder(tmp_path / "afile").lock():
+            pass
+    with pytest.raises(InputError, match="a folder that can be written"):
+        with RunFolder(tmp_path / "afile" / "sub").lock():
+            pass
