@@ -164,6 +164,10 @@ def run_liggghts(scene: Scene, run_dir: str | Path, *, np: int | None = None, la
                     progress=progress, stop_at_step=stop_at_step)
 
 
+#: Seconds a solver found in the folder gets to end (its parent died; it writes a restart and exits).
+STRAY_GRACE_S = 20.0
+
+
 def solvers_in(run_dir: Path) -> list[tuple[int, str]]:
     """``[(pid, command)]`` of LIGGGHTS or MPI processes working in ``run_dir`` (from /proc).
 
@@ -187,6 +191,10 @@ def solvers_in(run_dir: Path) -> list[tuple[int, str]]:
 def _run(scene: Scene, folder: RunFolder, *, np, launcher, timeout_s, progress, stop_at_step) -> dict:
     run_dir = folder.path
     orphans = solvers_in(run_dir)
+    deadline = time.monotonic() + STRAY_GRACE_S
+    while orphans and time.monotonic() < deadline:  # one whose parent just died is writing its restart
+        time.sleep(0.5)
+        orphans = solvers_in(run_dir)
     if orphans:
         pid, cmd = orphans[0]
         raise FolderBusy(run_dir, f"a solver left by an earlier run, pid {pid} ({cmd}),")

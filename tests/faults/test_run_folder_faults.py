@@ -136,6 +136,7 @@ def test_a_solver_left_running_by_an_older_runner_blocks_a_rerun(runs, scene_fil
     import shutil
     import subprocess
     out = tmp_path / "run"
+    scene_file.write_text(short_small_toml().replace("revolutions = 0.2", "revolutions = 3.0"), encoding="utf-8")
     assert runs.run("render", scene_file, "-o", out).returncode == 0
     # As an older version left it: a solver reparented to init, no lock held.
     orphan = subprocess.Popen([shutil.which("liggghts"), "-in", "in.liggghts", "-log", "log.liggghts", "-echo",
