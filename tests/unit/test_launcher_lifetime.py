@@ -8,13 +8,14 @@ import signal
 import sys
 import threading
 import time
+from pathlib import Path
 
 from liggghts_drum.liggghts import checks
 from liggghts_drum.liggghts.launcher import Launcher
 from liggghts_drum.liggghts.runner import _LogWatcher
 from liggghts_drum.progress import Progress
 
-from conftest import DATA
+DATA = Path(__file__).resolve().parents[1] / "data"   # tests/data (conftest is ambiguous: tests/faults has one too)
 
 SOLVER = r"""
 import signal, sys, time
