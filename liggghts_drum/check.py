@@ -206,17 +206,9 @@ def scan(root: str | Path) -> list[Result]:
                          and not d.startswith("."))
         if "run.json" not in files:
             continue
-        f = Path(folder)
-        run = read_json(f / "run.json") or {}
-        if run.get("status") != "ok":
-            continue
-        try:
-            scene = load(f / "scene.toml") if (f / "scene.toml").exists() else from_dict(run.get("scene", {}))
-        except InputError:
-            continue
-        summary = read_json(f / "analysis" / "summary.json")
-        prof = f / "analysis" / "profile.csv"
-        found.append(Result(f, scene, run, summary, prof if prof.exists() else None))
+        r = result_of(folder)
+        if r is not None:
+            found.append(r)
     return found
 
 

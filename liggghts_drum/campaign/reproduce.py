@@ -238,8 +238,6 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
             if undecided:
                 note = (note + "; " if note else "") + "margin within the reduced model's bias bound: run as written"
                 verdict = "undecided"
-        if verdict == "not run":
-            verdict = "not run"
         bias = {s: (matched[s][0].model or {}).get("adequacy", {}).get(c.id, {}).get("bias")
                 for s in c.scenes if matched.get(s)}
         rows.append({"id": c.id, "text": c.text, "source": c.source, "kind": kind, "paper": row.paper,
