@@ -42,9 +42,16 @@ def test_base_case_gets_a_variant_from_its_own_study():
 
 
 def test_a_scene_of_an_unstudied_kind_runs_as_written():
-    s = load(SCENES / "clumps_mu0.7.toml")
+    # elongated clumps with lifters: a kind the paper never ran, so no study will ever cover it
+    s = load(SCENES / "clumps_mu0.7.toml").replace(**{"particles.db_ratio": 0.2, "lifters.enabled": True})
     chosen, ev = select_model(s, 1.0)
     assert chosen == s and ev["chosen"] is None and "runs as written" in ev["reason"]
+
+
+def test_a_studied_kind_without_a_cheaper_adequate_variant_runs_as_written():
+    s = load(SCENES / "clumps_mu0.7.toml")
+    chosen, ev = select_model(s, 1.0)
+    assert chosen == s and ev["chosen"] is None and ev["candidates"]
 
 
 def test_evidence_reaches_run_json(tmp_path):
