@@ -10,10 +10,12 @@ rows carry every claim quantity with its block error). The model is **adequate f
 
 (``fraction`` default 1/3, :data:`DEFAULT_FRACTION`), where ``error_i`` is the combined statistical
 error of the two runs compared. Claims without a numeric tolerance of their own (orderings,
-thresholds, trends) use the quantity's :data:`RESOLUTION` — the smallest difference such a claim is
-meant to resolve — and are checked again after the run (:func:`decided`): a verdict whose margin
-from the threshold is smaller than the model's bias bound is *undecided*, and its points must run
-as written. Label claims (the regime) need the same label in every twin.
+thresholds, trends) need the accuracy of their margin, which only the run tells: a model is
+accepted for them *provisionally* when its bound is below the quantity's :data:`RESOLUTION` (the
+smallest difference such a claim is meant to resolve), and the verdict decides after the run
+(:func:`decided`): a verdict whose margin from the threshold is smaller than the model's bias bound
+is *undecided*, and ``reproduce`` escalates its points to the scene as written. Label claims (the
+regime) need the same label in every twin.
 
 The same rule serves ``run``/``sweep --accuracy tvp=0.02,theta_deg=0.5,wall=0.01``: a user's
 accuracy is a set of pseudo-claims (:func:`parse_accuracy`).
@@ -215,13 +217,25 @@ def judge(cand: Candidate, needs: Sequence[Need], fraction: float) -> tuple[bool
         else:
             bound = cand.bound(n.quantity)
             b = cand.bias(n.quantity)
-            limit = None if n.tolerance is None else fraction * n.tolerance
+            # A claim without a tolerance of its own (ordering, threshold) needs the accuracy of its
+            # margin, known only after the run: accept a model whose bound is below the quantity's
+            # resolution, and let the verdict decide (``provisional``; reproduce escalates a point
+            # whose verdict is within the bound to the scene as written).
+            provisional = n.source == "resolution"
+            frac = 1.0 if provisional else fraction
+            limit = None if n.tolerance is None else frac * n.tolerance
             good = bound is not None and limit is not None and bound <= limit
+            if bound is None:
+                why = "not measured by the study"
+            elif provisional:
+                why = (f"|bias| + error {bound:.3g} {'<=' if good else '>'} resolution {n.tolerance:.3g}"
+                       + ("; decided after the run: the verdict's margin must exceed the bound" if good else ""))
+            else:
+                why = f"|bias| + error {bound:.3g} {'<=' if good else '>'} {fraction:.2g} x {n.tolerance:.3g}"
             detail[n.claim] = {"quantity": n.quantity, "tolerance": n.tolerance, "tolerance_from": n.source,
-                               "fraction": fraction, "limit": limit, "bias": None if b is None else b[0],
+                               "fraction": frac, "limit": limit, "bias": None if b is None else b[0],
                                "bias_err": None if b is None else b[1], "bound": bound, "adequate": good,
-                               "why": ("not measured by the study" if bound is None else
-                                       f"|bias| + error {bound:.3g} {'<=' if good else '>'} {fraction:.2g} x {n.tolerance:.3g}")}
+                               "provisional": provisional and good, "why": why}
         ok = ok and detail[n.claim]["adequate"]
     return ok, detail
 

@@ -86,6 +86,8 @@ def plan(paper_dir: str | Path = DEFAULT_PAPER, *, store: str | Path | None = No
     scenes = catalogue(paper)
     claims = load_claims(values, set(scenes))
     studies = default_studies() if studies is None else list(studies)
+    # second stage: a point whose reduced model left a claim within its bias bound runs as written
+    escalated = {} if full or not store.exists() else escalations(campaign_rows(store, paper_dir))
     seen, planned = set(), []
     for p in sweep.points:
         name = p.scene.name
@@ -97,6 +99,10 @@ def plan(paper_dir: str | Path = DEFAULT_PAPER, *, store: str | Path | None = No
             scene, model = p.scene, {"name": "as written", "why": "--full"}
         else:
             scene, model = adequacy.choose(p.scene, needs, studies, fraction=fraction)
+        if name in escalated and model.get("name") != "as written":
+            scene, model = p.scene, {"name": "as written", "escalated_from": model.get("name"),
+                                     "why": "escalated: " + ", ".join(escalated[name])
+                                            + " within the reduced model's bias bound"}
         if not full and is_published(store, name, p.scene):
             # the scene as written is in the store: nothing a reduced model could add
             scene, model = p.scene, {"name": "as written", "why": "published as written"}
@@ -220,7 +226,7 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
         kind = "input" if is_input_claim(c) else "physics"
         models = {s: (matched[s][0].model or {}).get("name", "as written") for s in c.scenes if matched.get(s)}
         bounds = {s: _bound(matched[s][0], c.id) for s in c.scenes if matched.get(s)}
-        verdict, note = row.verdict, row.note
+        verdict, note, escalate = row.verdict, row.note, []
         if kind == "physics" and verdict in ("pass", "fail"):
             vals = {s: combined(matched[s], c.quantity) for s in c.scenes}
             if c.kind == "trend":
@@ -238,12 +244,22 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
             if undecided:
                 note = (note + "; " if note else "") + "margin within the reduced model's bias bound: run as written"
                 verdict = "undecided"
+                escalate = sorted(s for s, b in bounds.items() if b > 0)
         bias = {s: (matched[s][0].model or {}).get("adequacy", {}).get(c.id, {}).get("bias")
                 for s in c.scenes if matched.get(s)}
         rows.append({"id": c.id, "text": c.text, "source": c.source, "kind": kind, "paper": row.paper,
                      "ours": row.ours, "verdict": verdict, "model": models, "bias": bias, "bound": bounds,
-                     "procedure": _procedure(c), "note": note})
+                     "procedure": _procedure(c), "note": note, "escalate": escalate})
     return rows
+
+
+def escalations(rows: Sequence[dict]) -> dict[str, list[str]]:
+    """Points whose reduced model left a claim undecided, each with the claims it must decide as written."""
+    out: dict[str, list[str]] = {}
+    for r in rows:
+        for s in r.get("escalate") or ():
+            out.setdefault(s, []).append(r["id"])
+    return out
 
 
 def _procedure(c: Claim) -> str:
@@ -316,15 +332,25 @@ def command(paper_dir: str | None = None, *, output: str = "runs/third2010", sto
     if not report_only:
         if launcher == "slurm":
             return _slurm(planned, output, jobs=jobs, timeout_s=timeout_s)
-        res = run(planned, output, store=store_dir, jobs=jobs, np=np, budget_cpu_h=budget_cpu_h, timeout_s=timeout_s,
-                  retry_failed=retry_failed, progress=not quiet)
-        if res["published"]:
-            print(f"published to {store_dir}: {', '.join(res['published'])} (commit them: they outlive this machine)")
-        if res["over_budget"]:
-            print(f"not started (over --budget-cpu-h): {', '.join(res['over_budget'])}")
-        counts = res.get("counts") or {}
-        if counts.get("failed") or counts.get("interrupted") or res["over_budget"]:
-            status = 1 if counts.get("failed") else 3
+        budget = budget_cpu_h
+        for stage in (1, 2):  # stage 2: points escalated to the scene as written by stage 1's verdicts
+            res = run(planned, output, store=store_dir, jobs=jobs, np=np, budget_cpu_h=budget, timeout_s=timeout_s,
+                      retry_failed=retry_failed, progress=not quiet)
+            if res["published"]:
+                print(f"published to {store_dir}: {', '.join(res['published'])} (commit them: they outlive this machine)")
+            if res["over_budget"]:
+                print(f"not started (over --budget-cpu-h): {', '.join(res['over_budget'])}")
+            counts = res.get("counts") or {}
+            if counts.get("failed") or counts.get("interrupted") or res["over_budget"]:
+                status = 1 if counts.get("failed") else 3
+                break
+            if budget is not None:
+                budget -= sum(pp.predicted_cpu_s for pp in planned if pp.name in res["ran"]) / 3600.0
+            planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
+            more = [pp for pp in planned if not pp.done]
+            if stage == 2 or not more or (budget is not None and budget <= 0):
+                break
+            print("escalated to the scene as written: " + ", ".join(pp.name for pp in more))
     rows, _paths = write_report(store_dir, Path(output) / "report", pdir)
     if report_dir:
         write_report(store_dir, report_dir, pdir)
@@ -352,4 +378,4 @@ def _slurm(planned, output, *, jobs, timeout_s) -> int:
     return 0
 
 
-__all__ = ["PlannedPoint", "campaign_rows", "command", "format_plan", "plan", "run", "summary_line", "write_report"]
+__all__ = ["PlannedPoint", "campaign_rows", "command", "escalations", "format_plan", "plan", "run", "summary_line", "write_report"]

@@ -72,6 +72,21 @@ def test_model_is_adequate_only_when_bias_plus_error_is_below_the_fraction_of_th
     assert not ok and detail["y"]["why"] == "not measured by the study"
 
 
+def test_an_ordering_claim_accepts_a_model_provisionally_below_the_quantity_resolution():
+    # bound ~0.42 deg: above 1/3 of the 1 deg resolution, below the resolution itself
+    study = _study(F26, {"reference": _q(22.6), "slice_10dp+dt_1/10": _q(22.9), "slice_10dp+dt_1/10_seed2": _q(22.95)})
+    cand = adequacy.candidates([study])[0]
+    trend = adequacy.Need("F.trend", "summary.angle_of_repose_deg", 1.0, "resolution")
+    ok, detail = adequacy.judge(cand, [trend], 1 / 3)
+    assert ok and detail["F.trend"]["provisional"] and "after the run" in detail["F.trend"]["why"]
+    # a claim with its own tolerance of the same size is not provisional, and rejects it
+    ok, detail = adequacy.judge(cand, [adequacy.Need("F.value", "summary.angle_of_repose_deg", 1.0, "tol")], 1 / 3)
+    assert not ok and not detail["F.value"]["provisional"]
+    # a bound above the resolution: rejected even provisionally
+    ok, _ = adequacy.judge(cand, [adequacy.Need("F.trend", "summary.angle_of_repose_deg", 0.3, "resolution")], 1 / 3)
+    assert not ok
+
+
 def test_label_claims_need_the_same_label_in_every_twin():
     study = _study(F26, {"reference": _q(22.6), "slice_10dp+dt_1/10": _q(22.6),
                          "slice_10dp+dt_1/10_seed2": _q(22.6, regime="rolling")})
@@ -215,6 +230,32 @@ def test_a_verdict_closer_to_its_threshold_than_the_model_bias_is_undecided(tmp_
     rows = {r["id"]: r for r in campaign_rows(store, REF)}
     assert rows["M.theta"]["verdict"] == "pass"
     assert rows["T2.d_p"]["verdict"] == "not run"  # base is not in this store
+
+
+def test_a_point_whose_reduced_model_left_a_claim_undecided_is_escalated_to_the_scene_as_written(tmp_path):
+    store = tmp_path / "store"
+    slice_ = F26.replace(**{"drum.length_m": 0.03, "drum.end_caps": "periodic", "particles.count": 2214,
+                            "run.dt_fraction": 0.1})
+    model = {"name": "slice_10dp+dt_1/10", "adequacy": {"M.theta": {"bound": 0.4, "bias": 0.3}}}
+    publish(_fake_run(tmp_path / "slice", slice_, theta=23.05), store, "f26_mu0.7", paper_scene=F26, model=model)
+    run = _fake_run(tmp_path / "run", F26, theta=23.05)
+    rows = campaign_rows(store, REF)
+    assert {r["id"]: r for r in rows}["M.theta"]["escalate"] == ["f26_mu0.7"]
+    # a study that measured every quantity of the point's claims with no bias: the slice is chosen...
+    claims = load_claims(REF / "values.toml")
+    qs = {n.quantity: [0.5, 0.0] for n in adequacy.needs_of(claims, "f26_mu0.7")}
+    qs["summary.regime"] = ["slipping", 0.0]
+    study = _study(F26, {"reference": qs, "slice_10dp+dt_1/10": qs, "slice_10dp+dt_1/10_seed2": qs})
+    assert {p.name: p for p in plan(REF, store=tmp_path / "empty", studies=[study])}["f26_mu0.7"].model["name"] \
+        == "slice_10dp+dt_1/10"
+    # ... but not where its published verdict was within its bound
+    pp = {p.name: p for p in plan(REF, store=store, studies=[study])}["f26_mu0.7"]
+    assert pp.scene == F26 and not pp.done and pp.model["name"] == "as written"
+    assert pp.model["escalated_from"] == "slice_10dp+dt_1/10" and "M.theta" in pp.model["why"]
+    # once the scene as written is published the claim is decided and nothing is escalated
+    publish(run, store, "f26_mu0.7", paper_scene=F26)
+    assert not any(r["escalate"] for r in campaign_rows(store, REF))
+    assert {p.name: p for p in plan(REF, store=store, studies=[study])}["f26_mu0.7"].done
 
 
 def test_input_claims_of_a_reduced_model_are_read_from_the_paper_scene(tmp_path):
