@@ -133,7 +133,7 @@ def cmd_reproduce(args) -> int:
     return command(args.paper_dir, output=args.output, store=args.store, full=args.full, fraction=args.adequacy_fraction,
                    jobs=args.jobs, np=args.np, budget_cpu_h=args.budget_cpu_h, timeout_s=args.timeout_s,
                    retry_failed=args.retry_failed, dry_run=args.dry_run, report_only=args.report_only,
-                   report_dir=args.report_dir, quiet=args.quiet, launcher=args.launcher)
+                   report_dir=args.report_dir, quiet=args.quiet, launcher=args.launcher, adopt_runs=tuple(args.adopt))
 
 
 def _fraction(text: str) -> float:
@@ -268,6 +268,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--dry-run", action="store_true", help="print the plan (model and cost per point), run nothing")
     r.add_argument("--report-only", action="store_true", help="decide the claims and write the report from the store")
     r.add_argument("--report-dir", default=None, help="also write the report here (the committed copy: docs/third2010)")
+    r.add_argument("--adopt", action="append", default=[], metavar="RUN_DIR",
+                   help="publish a finished run made elsewhere (e.g. a family study's reference) as its point")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=cmd_reproduce)
     return p

@@ -180,6 +180,30 @@ def run(planned: Sequence[PlannedPoint], out: str | Path, *, store: str | Path, 
     return result
 
 
+def adopt(run_dirs: Sequence[str | Path], planned: Sequence[PlannedPoint], store: str | Path) -> list[str]:
+    """Publish finished runs made elsewhere (e.g. a family study's reference) as the points they are.
+
+    A run is a point's when its scene's digest is the point's scene as written (published as
+    written) or the planned reduced model's; anything else is an input error naming the run.
+    """
+    from ..scene import load
+    names = []
+    for d in map(Path, run_dirs):
+        try:
+            digest = load(d / "scene.toml").digest()
+        except InputError:
+            raise InputError("--adopt", str(d), "a finished run folder holding scene.toml") from None
+        pp = next((pp for pp in planned if digest in (pp.paper_scene.digest(), pp.scene.digest())), None)
+        if pp is None:
+            raise InputError("--adopt", str(d), f"a run of one of the paper's points (scene {digest} is none of them)")
+        as_written = digest == pp.paper_scene.digest()
+        model = {"name": "as written", "why": f"adopted: {d.name}"} if as_written else pp.model
+        publish(d, store, pp.name, paper_scene=pp.paper_scene, model=model)
+        log.info("adopted %s as %s (%s)", d, pp.name, model.get("name"))
+        names.append(pp.name)
+    return names
+
+
 # ---- verdicts -------------------------------------------------------------------------------------
 
 def _margin(c: Claim, values: dict[str, tuple]) -> float:
@@ -314,13 +338,17 @@ def command(paper_dir: str | None = None, *, output: str = "runs/third2010", sto
             full: bool = False, fraction: float = adequacy.DEFAULT_FRACTION, jobs: int | None = None,
             np: int | None = None, budget_cpu_h: float | None = None, timeout_s: float | None = None,
             retry_failed: bool = False, dry_run: bool = False, report_only: bool = False,
-            report_dir: str | None = None, quiet: bool = False, launcher: str = "local") -> int:
+            report_dir: str | None = None, quiet: bool = False, launcher: str = "local",
+            adopt_runs: Sequence[str] = ()) -> int:
     """What ``python -m liggghts_drum reproduce`` does; returns the exit status."""
     pdir = Path(paper_dir) if paper_dir else DEFAULT_PAPER
     store_dir = Path(store) if store else pdir / "results"
     if budget_cpu_h is not None and not (budget_cpu_h > 0):
         raise InputError("--budget-cpu-h", budget_cpu_h, "a positive number of CPU hours")
     planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
+    if adopt_runs:
+        print(f"adopted into {store_dir}: {', '.join(adopt(adopt_runs, planned, store_dir))} (commit them)")
+        planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
     print(format_plan(planned))
     write_json(Path(output) / PLAN_FILE, {"points": [{"name": pp.name, "digest": pp.scene.digest(),
                                                        "paper_digest": pp.paper_scene.digest(), "done": pp.done,
@@ -378,4 +406,4 @@ def _slurm(planned, output, *, jobs, timeout_s) -> int:
     return 0
 
 
-__all__ = ["PlannedPoint", "campaign_rows", "command", "escalations", "format_plan", "plan", "run", "summary_line", "write_report"]
+__all__ = ["PlannedPoint", "adopt", "campaign_rows", "command", "escalations", "format_plan", "plan", "run", "summary_line", "write_report"]

@@ -275,3 +275,16 @@ def test_every_claim_of_values_toml_is_classified():
     from liggghts_drum.check import is_input_claim
     kinds = [is_input_claim(c) for c in claims]
     assert 15 <= sum(kinds) <= 22 and len(kinds) - sum(kinds) >= 30
+
+
+def test_adopt_publishes_a_run_made_elsewhere_as_its_point_and_refuses_a_stranger(tmp_path):
+    from liggghts_drum.campaign.reproduce import adopt
+    store = tmp_path / "store"
+    planned = plan(REF, store=store, studies=[])
+    assert adopt([_fake_run(tmp_path / "study_ref", F26)], planned, store) == ["f26_mu0.7"]
+    pub = read_point(store / "f26_mu0.7")
+    assert pub.record["model"]["name"] == "as written" and "study_ref" in pub.record["model"]["why"]
+    assert {pp.name: pp for pp in plan(REF, store=store, studies=[])}["f26_mu0.7"].done
+    stranger = _fake_run(tmp_path / "other", F26.replace(**{"drum.rpm": 13.0}))
+    with pytest.raises(InputError, match="none of them"):
+        adopt([stranger], planned, store)
