@@ -202,6 +202,51 @@ def _bias_text(bias: Any) -> str:
     return str(bias)
 
 
+_QUANTITY_LABEL = {"summary.angle_of_repose_deg": "θ", "summary.wall.velocity_ratio": "v_wall/ωR",
+                   "summary.wall.slip": "slip", "summary.wall.spin_over_omega": "wall spin/Ω",
+                   "summary.fill_level": "fill", "tvp_rms_rel": "TVP RMS/ωR",
+                   "profile.wall_layer_spin_over_omega": "wall-layer spin/Ω"}
+
+
+def _model_bias_text(model: dict) -> str:
+    """A reduced model's measured bias per quantity it was judged on (``bias (bound …)``), from its evidence."""
+    seen: dict[str, str] = {}
+    for ev in (model.get("adequacy") or {}).values():
+        q = ev.get("quantity")
+        if q in seen or _num(ev.get("bias")) is None:
+            continue
+        label = _QUANTITY_LABEL.get(q, str(q).rsplit(".", 1)[-1])
+        seen[q] = f"{label} {ev['bias']:+.2g} (bound {_fmt(ev.get('bound'), digits=2)})"
+    return "; ".join(seen.values())
+
+
+def _cost_md(pts: dict, costs: dict | None) -> list[str]:
+    """The campaign's cost: measured per published point, and the plan's estimate for a fresh clone."""
+    out = ["", "## Cost", ""]
+    body, cpu, wall = [], 0.0, 0.0
+    for n, p in sorted(pts.items()):
+        c = (getattr(p.pub, "record", None) or {}).get("cost") or {}
+        cs, ws = _num(c.get("cpu_s")), _num(c.get("wall_s"))
+        cpu += cs or 0.0
+        wall += ws or 0.0
+        body.append([n, p.model_name, _fmt(cs / 3600 if cs else None, digits=2), _fmt(ws / 3600 if ws else None, digits=2)])
+    if body:
+        out += ["Measured, per published point (one rank unless the record says otherwise; this 2-core machine):", "",
+                _table(["point", "model", "CPU h", "wall h"], body + [["**total**", "", f"**{cpu / 3600:.2f}**",
+                                                                     f"**{wall / 3600:.2f}**"]])]
+    if costs:
+        out += ["", f"Estimate for the whole campaign from a fresh clone (nothing in the store; the planner's "
+                f"rates, which measured costs undercut by ~15–20 %), on {costs['cores']} cores, points scheduled "
+                "longest first:", "",
+                _table(["models", "points reduced", "CPU h", "wall h"],
+                       [[k, f"{v['reduced']}/{v['points']}", f"{v['cpu_h']:.1f}", f"{v['wall_h']:.1f}"]
+                        for k, v in costs["plans"].items()])]
+        if costs.get("as_written"):
+            out += ["", "Run as written by default (no study of their kind, or no adequate reduced model): "
+                    + ", ".join(f"{n} ({h:.2f} CPU h)" for n, h in costs["as_written"]) + "."]
+    return out
+
+
 # ---- points ----------------------------------------------------------------------------------------
 
 @dataclass
@@ -1001,7 +1046,8 @@ def _page_md(spec: FigureSpec, page: _Page, missing: list[str], no_data: list[st
     return "\n".join(out)
 
 
-def _index_md(rows: list[dict], pages: list[tuple[FigureSpec, list[str], list[dict]]], pts: dict[str, _Point]) -> str:
+def _index_md(rows: list[dict], pages: list[tuple[FigureSpec, list[str], list[dict]]], pts: dict[str, _Point],
+              costs: dict | None = None) -> str:
     out = ["# Third et al. (2010), Granular Matter 12:587–595: the campaign report", "",
            f"**{summary_line(rows)}**", "", _undecided_line(rows), "",
            "Physics claims are what the paper found; input echoes are the values the paper's scene and analysis "
@@ -1017,11 +1063,12 @@ def _index_md(rows: list[dict], pages: list[tuple[FigureSpec, list[str], list[di
     out += ["", "## Published points", ""]
     if pts:
         out.append(_table(["point", "model", "measured bias", "regime", "θ", "v_wall/ωR"],
-                          [[n, p.model_name, _bias_text(p.model.get("bias")) or "–", _wall(p)["regime"],
+                          [[n, p.model_name, _model_bias_text(p.model) or "–", _wall(p)["regime"],
                             _fmt(p.s("angle_of_repose_deg"), p.s("angle_of_repose_err_deg"), unit="°"),
                             _wall(p)["vr"]] for n, p in sorted(pts.items())]))
     else:
         out.append("(the store is empty)")
+    out += _cost_md(pts, costs)
     return "\n".join(out) + "\n"
 
 
@@ -1031,7 +1078,7 @@ def _save(fig, png: Path, svg: Path) -> None:
     plt.close(fig)
 
 
-def render_report(store_points: dict, rows: list[dict], out_dir) -> list[Path]:
+def render_report(store_points: dict, rows: list[dict], out_dir, costs: dict | None = None) -> list[Path]:
     """Write the campaign report: ``index.md``, ``claims.md`` and one page per figure (Figs. 3-12).
 
     Parameters
@@ -1045,6 +1092,9 @@ def render_report(store_points: dict, rows: list[dict], out_dir) -> list[Path]:
         the figure (or its id starts ``F<n>.``; Mellmann's ``M.*`` go with Fig. 5).
     out_dir : path
         Created if needed; the figures go to ``out_dir/figures/figNN.png`` and ``.svg``.
+    costs : dict, optional
+        The fresh-clone estimate (:func:`liggghts_drum.campaign.reproduce.cost_estimate`) for the
+        index's cost section; the measured costs come from the points' records.
 
     Returns
     -------
@@ -1088,7 +1138,7 @@ def render_report(store_points: dict, rows: list[dict], out_dir) -> list[Path]:
             log.info("Fig. %d: not run: %s", spec.number, ", ".join(missing))
         page_files += [md, png, svg]
         pages.append((spec, missing, claims))
-    index = atomic_write_text(out / "index.md", _index_md(rows, pages, pts))
+    index = atomic_write_text(out / "index.md", _index_md(rows, pages, pts, costs))
     claims_md = atomic_write_text(out / "claims.md", _claims_md(rows) + "\n")
     written += [index, claims_md] + page_files
     log.info("report: %d files in %s (%s)", len(written), out, summary_line(rows))

@@ -322,15 +322,43 @@ def format_plan(planned: Sequence[PlannedPoint]) -> str:
     return "\n".join(lines)
 
 
-def write_report(store: str | Path, out_dir: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> tuple[list[dict], list[Path]]:
-    """Claims table and figure pages from the store into ``out_dir``."""
+def schedule_wall_s(cpu_s: Sequence[float], cores: int) -> float:
+    """Wall time of independent one-rank jobs on ``cores`` workers, longest first (LPT list scheduling)."""
+    load = [0.0] * max(1, int(cores))
+    for c in sorted(cpu_s, reverse=True):
+        load[load.index(min(load))] += c
+    return max(load)
+
+
+def cost_estimate(paper_dir: str | Path = DEFAULT_PAPER, *, cores: int = 2,
+                  fraction: float = adequacy.DEFAULT_FRACTION, studies: Sequence[dict] | None = None) -> dict:
+    """The whole campaign's predicted cost from a fresh clone (empty store), default models and ``--full``.
+
+    Stage 2 (points escalated by their verdicts) cannot be predicted and is not included.
+    """
+    nowhere = Path(paper_dir) / ".no-store"  # never created: the plan sees an empty store
+    plans: dict[str, dict] = {}
+    as_written: list[tuple[str, float]] = []
+    for label, full in (("default (adequate reduced models)", False), ("--full (every point as written)", True)):
+        pts = plan(paper_dir, store=nowhere, full=full, fraction=fraction, studies=studies)
+        cpu = [pp.predicted_cpu_s for pp in pts]
+        plans[label] = {"points": len(pts), "reduced": sum(pp.model.get("name") != "as written" for pp in pts),
+                        "cpu_h": sum(cpu) / 3600.0, "wall_h": schedule_wall_s(cpu, cores) / 3600.0}
+        if not full:
+            as_written = [(pp.name, pp.predicted_cpu_s / 3600.0) for pp in pts if pp.model.get("name") == "as written"]
+    return {"cores": cores, "plans": plans, "as_written": as_written}
+
+
+def write_report(store: str | Path, out_dir: str | Path, paper_dir: str | Path = DEFAULT_PAPER,
+                 costs: dict | None = None) -> tuple[list[dict], list[Path]]:
+    """Claims table and figure pages from the store into ``out_dir`` (``costs``: :func:`cost_estimate`)."""
     from .report import render_report
     from .store import load_store
     rows = campaign_rows(store, paper_dir)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    write_json(out_dir / "claims.json", {"summary": summary_line(rows), "rows": rows})
-    paths = render_report(load_store(store), rows, out_dir)
+    write_json(out_dir / "claims.json", {"summary": summary_line(rows), "rows": rows, "costs": costs})
+    paths = render_report(load_store(store), rows, out_dir, costs=costs)
     return rows, paths
 
 
@@ -379,9 +407,10 @@ def command(paper_dir: str | None = None, *, output: str = "runs/third2010", sto
             if stage == 2 or not more or (budget is not None and budget <= 0):
                 break
             print("escalated to the scene as written: " + ", ".join(pp.name for pp in more))
-    rows, _paths = write_report(store_dir, Path(output) / "report", pdir)
+    costs = cost_estimate(pdir, fraction=fraction)
+    rows, _paths = write_report(store_dir, Path(output) / "report", pdir, costs)
     if report_dir:
-        write_report(store_dir, report_dir, pdir)
+        write_report(store_dir, report_dir, pdir, costs)
     print(summary_line(rows))
     print(f"report: {Path(output) / 'report' / 'index.md'}" + (f" and {Path(report_dir) / 'index.md'}" if report_dir else ""))
     return status
@@ -406,4 +435,4 @@ def _slurm(planned, output, *, jobs, timeout_s) -> int:
     return 0
 
 
-__all__ = ["PlannedPoint", "adopt", "campaign_rows", "command", "escalations", "format_plan", "plan", "run", "summary_line", "write_report"]
+__all__ = ["PlannedPoint", "adopt", "campaign_rows", "command", "cost_estimate", "escalations", "schedule_wall_s", "format_plan", "plan", "run", "summary_line", "write_report"]

@@ -288,3 +288,10 @@ def test_adopt_publishes_a_run_made_elsewhere_as_its_point_and_refuses_a_strange
     stranger = _fake_run(tmp_path / "other", F26.replace(**{"drum.rpm": 13.0}))
     with pytest.raises(InputError, match="none of them"):
         adopt([stranger], planned, store)
+
+
+def test_longest_first_schedule_of_one_rank_points():
+    from liggghts_drum.campaign.reproduce import schedule_wall_s
+    assert schedule_wall_s([3.0, 3.0, 2.0, 2.0, 2.0], 2) == pytest.approx(7.0)   # 3+2+2 | 3+2
+    assert schedule_wall_s([5.0, 1.0], 4) == 5.0 and schedule_wall_s([], 2) == 0.0
+    assert schedule_wall_s([1.0, 2.0, 3.0], 1) == 6.0
