@@ -21,6 +21,8 @@ Quantities
 ``summary.wall.slip``       ``1 - velocity_ratio / velocity_ratio_rigid`` (0 for rigid rotation);
 ``profile.wall_layer_spin_over_omega``  Fig. 8's procedure: the spin profile along A-B in the
                             outermost particle layer (``r >= R - d``), count-weighted, over Omega;
+``profile.wall_layer_velocity_ratio``, ``profile.wall_layer_slip``  the TVP figures' procedure: the
+                            A-B TVP in the same layer over the wall speed, and ``1 - v_t/(-Omega r)``;
 ``profile.core_rotation``   mean TVP in the middle third of the bed depth ``[r_s, R]`` over the
                             rigid-rotation speed there: 1 rotating with the drum, 0 at rest.
 
@@ -47,12 +49,13 @@ from typing import Any
 
 from .errors import InputError
 from .io import read_json
+from .runfolder import RUN_JSON, RunFolder
 from .scene import Scene, derive, from_dict, load
 
 REFERENCE = Path(__file__).resolve().parent.parent / "reference" / "third2010"
 VALUES = REFERENCE / "values.toml"
 PAPER = REFERENCE / "paper.toml"
-PROFILE_QUANTITIES = ("core_rotation", "wall_layer_spin_over_omega")
+PROFILE_QUANTITIES = ("core_rotation", "wall_layer_spin_over_omega", "wall_layer_velocity_ratio", "wall_layer_slip")
 KINDS = ("value", "min", "max", "between", "equals", "trend", "compare", "spread")
 _UNITS = ("_deg", "_m", "_mps", "_radps", "_s")
 _RUN_ONLY = ("revolutions", "settle_s", "dump_interval_s", "restart_interval_s", "seed", "vtk", "dump_mesh",
@@ -204,7 +207,7 @@ def scan(root: str | Path) -> list[Result]:
     for folder, dirs, files in os.walk(root):
         dirs[:] = sorted(d for d in dirs if d not in ("dumps", "restart", "analysis", "figures", "slurm")
                          and not d.startswith("."))
-        if "run.json" not in files:
+        if RUN_JSON not in files:
             continue
         r = result_of(folder)
         if r is not None:
@@ -288,6 +291,28 @@ def _profile(r: Result) -> list[dict]:
     return r._profile_rows
 
 
+def _wall_layer(r: Result, column: str, scale) -> tuple[float | None, float]:
+    """Count-weighted mean of ``scale(row) * row[column]`` over the A-B profile's outermost layer
+    (``R - d <= r <= R``), with its propagated error (column ``<column minus unit>_err<unit>``)."""
+    s = r.summary or {}
+    R = 0.5 * r.scene.drum.diameter_m
+    d = s.get("mean_particle_diameter_m") if _num(s.get("mean_particle_diameter_m")) else derive(r.scene).d_p_m
+    rows = [p for p in _profile(r) if R - d <= p["r_m"] <= R and p["count"] > 0 and math.isfinite(p[column])]
+    if not rows:
+        return None, 0.0
+    stem, _, unit = column.rpartition("_")
+    ecol = f"{stem}_err_{unit}"
+    w = sum(p["count"] for p in rows)
+    value = sum(p["count"] * scale(p) * p[column] for p in rows) / w
+    errs = [p["count"] * scale(p) * p[ecol] for p in rows if math.isfinite(p.get(ecol, math.nan))]
+    err = math.sqrt(sum(e * e for e in errs)) / w if errs else 0.0
+    return value, abs(err)
+
+
+def _omega(r: Result) -> float:
+    return abs(r.scene.drum.rpm) * math.pi / 30
+
+
 def wall_layer_spin(r: Result) -> tuple[float | None, float]:
     """Fig. 8's wall-layer spin: the A-B spin profile over ``R - d <= r <= R``, count-weighted, over Omega.
 
@@ -295,18 +320,30 @@ def wall_layer_spin(r: Result) -> tuple[float | None, float]:
     whole circumference, Figs. 9 and 12), this is the paper's spin profile read at the wall, in the
     2.5 mm slab through A-B at the bottom of the bed.
     """
-    s = r.summary or {}
-    R = 0.5 * r.scene.drum.diameter_m
-    d = s.get("mean_particle_diameter_m") if _num(s.get("mean_particle_diameter_m")) else derive(r.scene).d_p_m
-    omega = abs(r.scene.drum.rpm) * math.pi / 30
-    rows = [p for p in _profile(r) if R - d <= p["r_m"] <= R and p["count"] > 0 and math.isfinite(p["spin_radps"])]
-    if not rows:
-        return None, 0.0
-    w = sum(p["count"] for p in rows)
-    value = sum(p["count"] * p["spin_radps"] for p in rows) / w / omega
-    errs = [(p["count"] * p["spin_err_radps"]) for p in rows if math.isfinite(p["spin_err_radps"])]
-    err = math.sqrt(sum(e * e for e in errs)) / w / omega if errs else 0.0
-    return value, err
+    om = _omega(r)
+    return _wall_layer(r, "spin_radps", lambda p: 1.0 / om)
+
+
+def wall_layer_velocity_ratio(r: Result) -> tuple[float | None, float]:
+    """The TVP read at the wall (A-B, ``R - d <= r <= R``) over the wall speed: ``-v_t / (Omega R)``.
+
+    Rigid rotation gives ``r/R`` (~0.97 for the paper's 3 mm spheres); the paper's TVP figures
+    (3, 5, 7, 10, 11) show slip as this layer falling below ``-Omega r``.
+    """
+    om, R = _omega(r), 0.5 * r.scene.drum.diameter_m
+    return _wall_layer(r, "v_t_mps", lambda p: -1.0 / (om * R))
+
+
+def wall_layer_slip(r: Result) -> tuple[float | None, float]:
+    """Slip as the TVP figures show it: ``1 - v_t / (-Omega r)`` in the A-B profile's wall layer.
+
+    0 for rigid rotation. ``summary.wall.slip`` (every wall-touching particle round the
+    circumference) reads ~0.05-0.07 even for beds whose TVP meets rigid rotation at the wall: it
+    includes the toe and shoulder, where particles leave and rejoin the wall.
+    """
+    om = _omega(r)
+    value, err = _wall_layer(r, "v_t_mps", lambda p: 1.0 / (-om * p["r_m"]))
+    return (None, 0.0) if value is None else (1.0 - value, err)
 
 
 def core_rotation(r: Result) -> tuple[float | None, float]:
@@ -356,6 +393,10 @@ def quantity(r: Result, q: str) -> tuple[Any, float]:
             return core_rotation(r)
         if rest == "wall_layer_spin_over_omega":
             return wall_layer_spin(r)
+        if rest == "wall_layer_velocity_ratio":
+            return wall_layer_velocity_ratio(r)
+        if rest == "wall_layer_slip":
+            return wall_layer_slip(r)
         return None, 0.0
     s = r.summary
     if s is None:
@@ -379,16 +420,17 @@ def quantity(r: Result, q: str) -> tuple[Any, float]:
 
 def result_of(folder: str | Path) -> Result | None:
     """A finished run folder (``run.json`` ok) as a :class:`Result`, or None."""
+    rf = RunFolder(folder)
     f = Path(folder)
-    run = read_json(f / "run.json") or {}
-    if run.get("status") != "ok":
+    if not rf.finished():
         return None
+    run = rf.record()
     try:
-        scene = load(f / "scene.toml") if (f / "scene.toml").exists() else from_dict(run.get("scene", {}))
+        scene = rf.saved_scene() or from_dict(run.get("scene", {}))
     except InputError:
         return None
     prof = f / "analysis" / "profile.csv"
-    return Result(f, scene, run, read_json(f / "analysis" / "summary.json"), prof if prof.exists() else None)
+    return Result(f, scene, run, read_json(rf.summary_file), prof if prof.exists() else None)
 
 
 def claim_quantities(r: Result, claims: list[Claim] | None = None) -> dict[str, list]:

@@ -51,6 +51,8 @@ RESOLUTION = {
     "summary.mellmann_mu_w_crit": 0.02,
     "profile.core_rotation": 0.05,
     "profile.wall_layer_spin_over_omega": 0.5,
+    "profile.wall_layer_velocity_ratio": 0.03,
+    "profile.wall_layer_slip": 0.03,
     "tvp_rms_rel": 0.02,
 }
 #: ``--accuracy`` keys and the quantity each stands for.

@@ -205,7 +205,8 @@ def _bias_text(bias: Any) -> str:
 _QUANTITY_LABEL = {"summary.angle_of_repose_deg": "θ", "summary.wall.velocity_ratio": "v_wall/ωR",
                    "summary.wall.slip": "slip", "summary.wall.spin_over_omega": "wall spin/Ω",
                    "summary.fill_level": "fill", "tvp_rms_rel": "TVP RMS/ωR",
-                   "profile.wall_layer_spin_over_omega": "wall-layer spin/Ω"}
+                   "profile.wall_layer_spin_over_omega": "wall-layer spin/Ω",
+                   "profile.wall_layer_velocity_ratio": "wall-layer TVP/ωR", "profile.wall_layer_slip": "wall-layer slip"}
 
 
 def _model_bias_text(model: dict) -> str:

@@ -294,6 +294,10 @@ def _procedure(c: Claim) -> str:
         return "eq. (1) fit with r0 optimised (information)"
     if q == "summary.angle_of_repose_deg":
         return "free-surface line fit over the central 60 % of the chord, per frame, steady mean"
+    if q in ("profile.wall_layer_slip", "profile.wall_layer_velocity_ratio"):
+        return "TVP along A-B read in the outermost particle layer (r >= R - d_p), against rigid rotation (the TVP figures)"
+    if q == "profile.wall_layer_spin_over_omega":
+        return "spin profile along A-B read in the outermost particle layer (Fig. 8)"
     if q.startswith("summary.wall"):
         return "particles touching the wall (rho + a >= R - 0.1 a) in the central band, steady mean"
     if is_input_claim(c):

@@ -73,8 +73,16 @@ def test_no_results_is_not_run_never_pass(tmp_path, capsys):
     assert "not run" in capsys.readouterr().out
 
 
+OMEGA = 10 * 3.141592653589793 / 30
+
+
+def wall_layer(fraction_of_rigid: float) -> list[tuple[float, float]]:
+    """A profile whose outermost layer (47.5-49.5 mm) moves at a fraction of rigid rotation (-Omega r)."""
+    return [(r, -OMEGA * r * fraction_of_rigid) for r in (0.0475 + 0.0005 * i for i in range(5))]
+
+
 def test_base_case_verdicts(tmp_path):
-    make_run(tmp_path, ref("base"))
+    make_run(tmp_path, ref("base"), profile=wall_layer(0.98))
     make_run(tmp_path, ref("base_lifters"), angle_of_repose_deg=27.0, wall__velocity_ratio=0.965)
     rows = rows_by_id(check(tmp_path))
     for cid in ("T2.d_p", "T2.N", "T2.Omega", "S2.dt", "S2.fill", "F3.r_s", "F4.r0", "F4.V_m",
@@ -105,12 +113,11 @@ def test_error_widens_the_tolerance(tmp_path):
 
 def test_trend_compare_and_missing_scene(tmp_path):
     ratios = {"0.3": 0.40, "0.5": 0.55, "0.7": 0.70, "1.0": 0.85}
-    wall_layer = [(0.0475 + 0.0005 * i, -0.05) for i in range(5)]   # r from 47.5 to 49.5 mm
     for mu, vr in ratios.items():
         make_run(tmp_path, ref(f"f26_mu{mu}"), wall__velocity_ratio=vr, wall__spin_over_omega=6 - 4 * float(mu),
-                 profile=wall_layer, spin_radps=7.0)
+                 profile=wall_layer(vr), spin_radps=7.0 - 4 * float(mu))
     make_run(tmp_path, ref("f26_mu0.7_lifters"), wall__velocity_ratio=0.95, wall__spin_over_omega=1.2,
-             profile=wall_layer, spin_radps=1.2)
+             profile=wall_layer(0.99), spin_radps=1.2)
     rows = rows_by_id(check(tmp_path))
     assert rows["F5.slip_trend"].verdict == "pass"
     assert rows["F5.spin_trend"].verdict == "pass"
@@ -125,7 +132,7 @@ def test_trend_compare_and_missing_scene(tmp_path):
 
 def test_reversed_trend_fails(tmp_path):
     for mu, vr in {"0.3": 0.85, "0.5": 0.70, "0.7": 0.55, "1.0": 0.40}.items():
-        make_run(tmp_path, ref(f"f26_mu{mu}"), wall__velocity_ratio=vr)
+        make_run(tmp_path, ref(f"f26_mu{mu}"), wall__velocity_ratio=vr, profile=wall_layer(vr))
     assert rows_by_id(check(tmp_path))["F5.slip_trend"].verdict == "fail"
 
 
