@@ -42,10 +42,19 @@ def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True, desig
     return study
 
 
+POINTS = "points"
+
+
 def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
-    """Copy a study's table, charts and ``tradeoff.json`` (what choose_model reads) to ``dest``."""
+    """Copy a study's table, charts and ``tradeoff.json`` (what choose_model reads) to ``dest``.
+
+    Every finished variant's analysis goes too, as a results-store point under ``dest/points/<variant>``
+    (summary, profile, scene, record without machine paths): the run folders do not outlive the
+    machine, and a claim quantity added later is measured from these (:func:`requantify`).
+    """
     import json
     import shutil
+    from ..campaign.store import publish as publish_point
     src, dest = Path(study_dir), Path(dest)
     (dest / "figures").mkdir(parents=True, exist_ok=True)
     out = []
@@ -55,8 +64,36 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
     study = json.loads((src / STUDY_FILE).read_text())
     study["source"] = str(dest / STUDY_FILE)
     study["figures"] = [str(dest / "figures" / Path(f).name) for f in study.get("figures", [])]
+    for row in study.get("rows", []):
+        run_dir = src / row.get("digest", "")
+        if row.get("status") == "done" and (run_dir / "analysis").is_dir():
+            out.append(publish_point(run_dir, dest / POINTS, row["variant"], paper_scene=load(run_dir / "scene.toml"),
+                                     model={"name": row["variant"], "study": str(dest)}))
     write_json(dest / STUDY_FILE, study)
     return out + [dest / STUDY_FILE]
+
+
+def requantify(study_dir: str | Path) -> dict:
+    """Measure every claim quantity again from a published study's ``points/`` (after values.toml changes).
+
+    Rows whose point was not kept keep their quantities. Rewrites ``tradeoff.json``; returns it.
+    """
+    import json
+    import tempfile
+    from ..campaign.store import as_run_folder, read_point
+    from ..check import claim_quantities, result_of
+    root = Path(study_dir)
+    study = json.loads((root / STUDY_FILE).read_text())
+    with tempfile.TemporaryDirectory() as tmp:
+        for row in study.get("rows", []):
+            pub = read_point(root / POINTS / row["variant"])
+            if pub is None:
+                continue
+            r = result_of(as_run_folder(pub, Path(tmp) / row["variant"]))
+            if r is not None:
+                row["quantities"] = claim_quantities(r)
+    write_json(root / STUDY_FILE, study)
+    return study
 
 
 def _published_as_runs(paths, out: Path) -> tuple[str, ...]:
@@ -73,7 +110,7 @@ def command(scene_path: str | None = None, *, output: str | None = None, quick: 
             timeout_s: float | None = None, budget_cpu_s: float | None = None, retry_failed: bool = False,
             dry_run: bool = False, quiet: bool = False, revolutions: float | None = None,
             reference_revolutions: float | None = None, design: str | None = None, jobs: int = 1,
-            adopt_runs: tuple[str, ...] = ()) -> int:
+            adopt_runs: tuple[str, ...] = (), publish_to: str | None = None) -> int:
     """Run the study (or the quick subset) of a scene; returns the exit status.
 
     ``design`` names a preset of :data:`~liggghts_drum.tradeoff.study.DESIGNS` (default: ``quick``
@@ -105,6 +142,9 @@ def command(scene_path: str | None = None, *, output: str | None = None, quick: 
                            retry_failed=retry_failed, progress=not quiet, jobs=jobs)
     write_outputs(ws.root, scene, quick=quick, design=name)
     bad = {n: o for n, o in outcome.items() if o[0] != "done"}
+    if publish_to and not bad:
+        publish(ws.root, publish_to)
+        print(f"published to {publish_to} (commit it: the campaign reads the evidence there)")
     for n, (st, why) in bad.items():
         print(f"{st}: {n}{': ' + why if why else ''}", file=sys.stderr)
     print(f"variants: {len(outcome) - len(bad)} done, {len(bad)} not done (run the same command again to resume)")

@@ -1,6 +1,7 @@
 """tradeoff: error metrics, Pareto front, variants and choose_model on synthetic results."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -246,3 +247,31 @@ def test_choose_model_applies_the_variant_as_tested_and_no_periodic_slice_to_cap
     _, ev = choose_model(capped, 1.0, {**study, "kind": scene_kind(capped)})
     rej = {c["variant"]: c.get("rejected", "") for c in ev["candidates"]}
     assert "flat ends" in rej["slice_2dp"]
+
+
+def test_a_published_study_keeps_each_variant_analysis_and_measures_new_quantities_from_it(tmp_path):
+    import json as _json
+    from liggghts_drum.scene import dumps_toml, load as load_scene
+    from liggghts_drum.tradeoff.cli import POINTS, publish, requantify
+    scene = load_scene(Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes" / "f26_mu0.7.toml")
+    src, rows = tmp_path / "study", []
+    for name, digest, slip_factor in (("reference", "aaa", 0.63), ("slice", "bbb", 0.60)):
+        d = src / digest
+        (d / "analysis").mkdir(parents=True)
+        (d / "scene.toml").write_text(dumps_toml(scene))
+        (d / "run.json").write_text(_json.dumps({"status": "ok", "engine": "liggghts", "cpu_s": 1.0}))
+        (d / "analysis" / "summary.json").write_text(_json.dumps({"angle_of_repose_deg": 22.6}))
+        omega = 10 * math.pi / 30
+        (d / "analysis" / "profile.csv").write_text(
+            "r_m,v_t_mps,v_t_err_mps,spin_radps,spin_err_radps,count\n"
+            + "".join(f"{r},{-omega * r * slip_factor},0.001,6.0,0.1,50\n" for r in (0.0475, 0.048, 0.0485)))
+        rows.append({"variant": name, "knob": "reference" if name == "reference" else "combined", "digest": digest,
+                     "status": "done", "quantities": {}})
+    (src / "tradeoff.json").write_text(_json.dumps({"rows": rows}))
+    dest = tmp_path / "docs"
+    publish(src, dest)
+    assert (dest / POINTS / "slice" / "profile.csv").exists() and (dest / POINTS / "reference" / "record.json").exists()
+    study = requantify(dest)
+    got = {r["variant"]: r["quantities"]["profile.wall_layer_slip"][0] for r in study["rows"]}
+    assert got["reference"] == pytest.approx(0.37) and got["slice"] == pytest.approx(0.40)
+    assert _json.loads((dest / "tradeoff.json").read_text())["rows"][1]["quantities"] == study["rows"][1]["quantities"]
