@@ -33,7 +33,7 @@ from ..io import write_json
 from ..scene import Scene, derive
 from ..tradeoff.select import default_studies
 from . import adequacy
-from .store import is_published, publish
+from .store import is_published, publish, refresh_model
 
 log = logging.getLogger(__name__)
 
@@ -228,13 +228,16 @@ def _margin(c: Claim, values: dict[str, tuple]) -> float:
     return math.nan  # trend: decided step by step below
 
 
-def _bound(result, claim_id: str) -> float:
-    """The model's bias bound for this claim (0 for a point run as written)."""
+def _bound(result, claim: Claim) -> float:
+    """The model's bias bound for this claim (0 for a point run as written; inf without evidence
+    for the claim's quantity as it reads now)."""
     model = result.model or {}
     if model.get("name", "as written") == "as written":
         return 0.0
-    a = (model.get("adequacy") or {}).get(claim_id) or {}
+    a = (model.get("adequacy") or {}).get(claim.id) or {}
     b = a.get("bound")
+    if a.get("quantity") not in (None, claim.quantity):
+        return math.inf  # the evidence is for what the claim read before
     return float(b) if isinstance(b, (int, float)) else math.inf
 
 
@@ -249,7 +252,7 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
         row = evaluate_claim(c, matched)
         kind = "input" if is_input_claim(c) else "physics"
         models = {s: (matched[s][0].model or {}).get("name", "as written") for s in c.scenes if matched.get(s)}
-        bounds = {s: _bound(matched[s][0], c.id) for s in c.scenes if matched.get(s)}
+        bounds = {s: _bound(matched[s][0], c) for s in c.scenes if matched.get(s)}
         verdict, note, escalate = row.verdict, row.note, []
         if kind == "physics" and verdict in ("pass", "fail"):
             vals = {s: combined(matched[s], c.quantity) for s in c.scenes}
@@ -378,6 +381,10 @@ def command(paper_dir: str | None = None, *, output: str = "runs/third2010", sto
     if budget_cpu_h is not None and not (budget_cpu_h > 0):
         raise InputError("--budget-cpu-h", budget_cpu_h, "a positive number of CPU hours")
     planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
+    if not dry_run:
+        refreshed = [pp.name for pp in planned if pp.done and refresh_model(store_dir, pp.name, pp.model)]
+        if refreshed:
+            print(f"model evidence refreshed in {store_dir}: {', '.join(refreshed)} (commit them)")
     if adopt_runs:
         print(f"adopted into {store_dir}: {', '.join(adopt(adopt_runs, planned, store_dir))} (commit them)")
         planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)

@@ -30,6 +30,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..io import atomic_write_text, read_json, write_json
+from ..runfolder import RUN_JSON
 from ..scene import SCENE_FILE, Scene, dumps_toml, from_dict, load
 
 log = logging.getLogger(__name__)
@@ -103,7 +104,7 @@ def publish(run_dir: str | Path, store: str | Path, point: str, *, paper_scene: 
         (written beside it, then renamed), so a reader never sees a half-published point.
     """
     run_dir, store = Path(run_dir), Path(store)
-    run = read_json(run_dir / "run.json")
+    run = read_json(run_dir / RUN_JSON)
     if not run or run.get("status") != "ok":
         raise InputError("publish", str(run_dir), "a finished run folder (run.json status ok)")
     summary = read_json(run_dir / "analysis" / SUMMARY)
@@ -161,6 +162,28 @@ def write_point(store: str | Path, point: str, *, scene: Scene, summary: dict, r
     else:
         tmp.rename(dest)
     return dest
+
+
+def refresh_model(store: str | Path, point: str, model: dict) -> bool:
+    """Give a published point the current evidence for the model it ran (same name and settings).
+
+    The evidence (bias, bound per claim) belongs to the study, not the run: when a study is re-run
+    or a claim reads a new quantity, the point's record follows without re-running it. Returns
+    whether the record changed; a point published with another model is left alone.
+    """
+    folder = Path(store) / point
+    record = read_json(folder / RECORD)
+    if not record:
+        return False
+    old = record.get("model") or {}
+    if model.get("name", "as written") == "as written":
+        return False  # no evidence to refresh; keep how it came (adopted, escalated)
+    same = old.get("name") == model.get("name") and old.get("params") == model.get("params")
+    if not same or old == model:
+        return False
+    write_json(folder / RECORD, {**record, "model": model})
+    log.info("%s: model evidence refreshed (%s)", point, model.get("name"))
+    return True
 
 
 def read_point(folder: str | Path) -> Published | None:
@@ -243,7 +266,7 @@ def as_run_folder(pub: Published, dest: str | Path) -> Path:
         shutil.copy2(pub.profile, dest / "analysis" / PROFILE)
     cost = pub.record.get("cost") or {}
     d = derive(pub.scene)
-    write_json(dest / "run.json", {
+    write_json(dest / RUN_JSON, {
         "status": "ok", "engine": pub.record.get("engine") or pub.scene.engine.name, "scene": pub.scene.to_dict(),
         "scene_digest": pub.digest, "derived": pub.record.get("derived") or d.to_dict(), "np": pub.record.get("np", 1),
         "cpu_s": cost.get("cpu_s"), "wall_s": cost.get("wall_s"),

@@ -295,3 +295,19 @@ def test_longest_first_schedule_of_one_rank_points():
     assert schedule_wall_s([3.0, 3.0, 2.0, 2.0, 2.0], 2) == pytest.approx(7.0)   # 3+2+2 | 3+2
     assert schedule_wall_s([5.0, 1.0], 4) == 5.0 and schedule_wall_s([], 2) == 0.0
     assert schedule_wall_s([1.0, 2.0, 3.0], 1) == 6.0
+
+
+def test_evidence_for_what_a_claim_read_before_does_not_decide_it_and_refresh_brings_the_new(tmp_path):
+    from liggghts_drum.campaign.store import refresh_model
+    store = tmp_path / "store"
+    slice_ = F26.replace(**{"drum.length_m": 0.03, "drum.end_caps": "periodic", "particles.count": 2214,
+                            "run.dt_fraction": 0.1})
+    stale = {"name": "slice_10dp+dt_1/10", "params": {"slice_dp": 10.0},
+             "adequacy": {"M.theta": {"quantity": "summary.something_else", "bound": 0.01, "bias": 0.0}}}
+    publish(_fake_run(tmp_path / "slice", slice_, theta=23.05), store, "f26_mu0.7", paper_scene=F26, model=stale)
+    assert {r["id"]: r for r in campaign_rows(store, REF)}["M.theta"]["bound"] == {"f26_mu0.7": math.inf}
+    new = {**stale, "adequacy": {"M.theta": {"quantity": "summary.angle_of_repose_deg", "bound": 0.01, "bias": 0.0}}}
+    assert refresh_model(store, "f26_mu0.7", new) and not refresh_model(store, "f26_mu0.7", new)
+    assert {r["id"]: r for r in campaign_rows(store, REF)}["M.theta"]["bound"] == {"f26_mu0.7": 0.01}
+    # another model's evidence never lands on this point
+    assert not refresh_model(store, "f26_mu0.7", {**new, "name": "dt_1/10", "params": {"dt_fraction": 0.1}})
