@@ -97,7 +97,12 @@ def cmd_run(args) -> int:
 def cmd_analyze(args) -> int:
     from .analysis import cli_analyze
     summary = cli_analyze(args)
-    print(f"wrote {args.output}: angle of repose {summary.get('angle_of_repose_deg')}, regime {summary.get('regime')}")
+    screen = summary.get("dump_screen") or {}
+    # what was left out is said here too, not only in the log and summary.json
+    skipped = [f"{n} {what}" for n, what in ((screen.get("n_files_without_frames"), "file(s) without a frame"),
+                                             (screen.get("n_zero_atom_frames"), "zero-atom frame(s)")) if n]
+    print(f"wrote {args.output}: angle of repose {summary.get('angle_of_repose_deg')}, regime {summary.get('regime')}"
+          + (f"; skipped {', '.join(skipped)}" if skipped else ""))
     return 0
 
 

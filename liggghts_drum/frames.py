@@ -26,7 +26,9 @@ Design
 * Memory is bounded by about two frames plus one read chunk, whatever the trajectory
   length: frames are yielded one at a time and consumed bytes are dropped.
 * A truncated *last* frame (the writer was killed) is dropped with a warning; any other
-  inconsistency raises :class:`DumpError` naming the file and the line.
+  inconsistency, and a file that cannot be read or decompressed to its end, raises
+  :class:`DumpError` (an :class:`~liggghts_drum.errors.InputError`: exit status 2) naming the
+  file and the line.
 """
 from __future__ import annotations
 
@@ -38,10 +40,13 @@ import math
 import os
 import re
 import warnings
+import zlib
 from typing import Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
+
+from .errors import InputError
 
 __all__ = [
     "DumpError",
@@ -61,13 +66,25 @@ _CHUNK = 4 << 20  # bytes per read (measured: 4 MB beats 16 and 64 MB); big fram
 _ITEM = b"ITEM:"
 
 
-class DumpError(ValueError):
-    """A dump file is malformed; the message names the file and the (1-based) line."""
+class DumpError(InputError):
+    """A dump file is malformed or unreadable; the message names the file and the (1-based) line.
+
+    To ``analyze`` a dump is input, so this is an :class:`~liggghts_drum.errors.InputError`
+    (exit status 2, the one line ``error: FILE:LINE: what``). ``line`` 0 stands for the whole
+    file (it cannot be opened).
+    """
 
     def __init__(self, path: str | os.PathLike, line: int, message: str):
         self.path = str(path)
         self.line = int(line)
-        super().__init__(f"{self.path}:{self.line}: {message}")
+        self.message = message
+        where = f"{self.path}:{self.line}" if self.line > 0 else self.path
+        self.key, self.value, self.allowed = "dump", self.path, message
+        # not InputError's "key: value — allowed": the file:line form is what editors jump to
+        ValueError.__init__(self, f"{where}: {message}")
+
+    def __reduce__(self):  # picklable across worker processes despite the 3-argument __init__
+        return type(self), (self.path, self.line, self.message)
 
 
 @dataclasses.dataclass
@@ -169,12 +186,12 @@ def expand_paths(paths: str | os.PathLike | Iterable[str | os.PathLike]) -> list
 class _GzipPrefetch:
     """Decompresses a ``.gz`` file in a background thread, a few chunks ahead.
 
-    zlib releases the GIL, so decompression overlaps parsing on a second core. A file cut
-    short (the writer was killed) ends the stream with a warning; the frame it cuts is
-    then a truncated last frame (or is lost entirely if it sat in the lost tail).
+    zlib releases the GIL, so decompression overlaps parsing on a second core. Any error of
+    the stream (not gzip, corrupt data, CRC, cut short) is raised by :meth:`read` in the
+    reading thread, where :class:`_Reader` turns it into a :class:`DumpError`. A stream cut
+    short is an error, not a truncated last frame: both engines write plain-text dumps, so a
+    ``.gz`` was made afterwards, a cut one is an incomplete copy, and how much it lost is unknown.
     """
-
-    _CUT = object()
 
     def __init__(self, path: str, chunk: int = 1 << 20, depth: int = 8):
         import queue
@@ -195,9 +212,7 @@ class _GzipPrefetch:
         while not self._stop.is_set():
             try:
                 data = self._fh.read1(self._chunk)  # read1: an early end loses only its own call
-            except EOFError:  # compressed stream ended early
-                data = self._CUT
-            except BaseException as exc:  # handed to the reader (e.g. not a gzip file)
+            except BaseException as exc:  # handed to the reader (cut short, not a gzip file, ...)
                 data = exc
             while not self._stop.is_set():
                 try:
@@ -205,7 +220,7 @@ class _GzipPrefetch:
                     break
                 except queue.Full:
                     continue
-            if data is self._CUT or not isinstance(data, bytes) or not data:
+            if not isinstance(data, bytes) or not data:
                 return
 
     def read(self, n: int = -1) -> bytes:
@@ -213,11 +228,6 @@ class _GzipPrefetch:
         if self._done:
             return b""
         data = self._q.get()
-        if data is self._CUT:
-            self._done = True
-            warnings.warn(f"{self.path}: compressed stream ends early (file cut short); "
-                          "the data after the last complete frame is lost", stacklevel=2)
-            return b""
         if isinstance(data, BaseException):
             self._done = True
             raise data
@@ -245,7 +255,10 @@ class _Reader:
 
     def __init__(self, path: str):
         self.path = path
-        self.fh = _open(path)
+        try:
+            self.fh = _open(path)
+        except OSError as exc:  # a folder, no permission, ...
+            raise DumpError(path, 0, f"cannot be read ({exc.strerror or exc})") from None
         self.buf = b""
         self.pos = 0  # read position in buf
         self.line = 1  # line number at self.pos
@@ -265,7 +278,12 @@ class _Reader:
         parts = [self.buf]
         got = 0
         while got < want:
-            data = self.fh.read(max(want - got, 1 << 20))
+            try:
+                data = self.fh.read(max(want - got, 1 << 20))
+            except (OSError, EOFError, zlib.error) as exc:
+                # the line where the readable data ends
+                line = self.line + sum(p.count(b"\n") for p in parts)
+                raise DumpError(self.path, line, _unreadable(exc)) from None
             if not data:
                 self.eof = True
                 break
@@ -367,6 +385,18 @@ class _Reader:
                 self.pos = len(self.buf)
                 return block, True
             search_from -= offset  # buffer was shifted by _fill
+
+
+def _unreadable(exc: BaseException) -> str:
+    """What a read error means, in words."""
+    if isinstance(exc, EOFError):
+        return ("the compressed stream ends here (the .gz file is cut short: an incomplete copy, or "
+                "still being written); compress or copy it again")
+    if isinstance(exc, gzip.BadGzipFile):
+        return f"not a valid gzip file ({exc})"
+    if isinstance(exc, zlib.error):
+        return f"corrupt compressed data ({exc})"
+    return f"cannot be read ({getattr(exc, 'strerror', None) or exc})"
 
 
 def _error_line_in_block(block: bytes, ncol: int) -> tuple[int, str]:
@@ -484,6 +514,8 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
                 if natoms is None:
                     truncated = True
                     break
+                if natoms < 0:
+                    raise DumpError(path, ln + 1, f"bad atom count {natoms}")
             elif key.startswith("BOX BOUNDS"):
                 flags = key.split()[2:]
                 rows = []
@@ -500,6 +532,8 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
                     break
                 if any(len(r) not in (2, 3) for r in rows):
                     raise DumpError(path, ln + 1, "box bounds need 2 or 3 numbers per line")
+                if not all(math.isfinite(v) for r in rows for v in r):
+                    raise DumpError(path, ln + 1, f"box bounds are not finite numbers: {rows}")
                 box = np.array([r[:2] for r in rows])
                 if len(rows[0]) == 3:
                     tilt = np.array([r[2] for r in rows])
@@ -535,6 +569,11 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
                     nrows = -1
         rd.line += nl
         if at_eof and nrows != natoms:
+            item = block.find(b"\nITEM:")
+            if item >= 0 or block.startswith(_ITEM):  # frames follow: a wrong count, not a cut file
+                rows = 0 if item < 0 else block.count(b"\n", 0, item) + 1
+                raise DumpError(path, data_line, f"frame at step {step} has {rows} atom rows, "
+                                                 f"header says {natoms}")
             warnings.warn(
                 f"{path}:{start_line}: truncated last frame (step {step}) dropped", stacklevel=3)
             return

@@ -11,17 +11,20 @@ drum.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import types
-from typing import Iterable
+from typing import Iterable, Iterator
 
 import numpy as np
 
 from ..errors import InputError
 from ..frames import Frame, collapse_bodies
 
-__all__ = ["AnalysisBase", "BlockAccumulator", "DrumGeometry", "Particles", "Results",
+__all__ = ["AnalysisBase", "BlockAccumulator", "DrumGeometry", "FrameScreen", "Particles", "Results",
            "block_mean_error", "REQUIRED_COLUMNS", "OPTIONAL_COLUMNS"]
+
+log = logging.getLogger(__name__)
 
 REQUIRED_COLUMNS = ("x", "y", "z", "vx", "vy", "vz")
 #: Read when present; only the axis component of omega is used (see DrumGeometry.columns).
@@ -168,7 +171,14 @@ class DrumGeometry:
         return 0.5 * self.band_m
 
     def particles(self, frame: Frame) -> Particles:
-        """Canonical-frame particles of ``frame`` (clumps collapsed into bodies)."""
+        """Canonical-frame particles of ``frame`` (clumps collapsed into bodies).
+
+        Raises
+        ------
+        InputError
+            A required column is missing, or the particles do not fit in the drum
+            (:meth:`check_fit`).
+        """
         frame = collapse_bodies(frame)
         missing = [c for c in REQUIRED_COLUMNS if c not in frame]
         if missing:
@@ -195,8 +205,38 @@ class DrumGeometry:
             raise InputError("particle_diameter_m", None,
                              f"a particle diameter: {frame.source} has no 'radius' column")
         mass = frame["mass"].astype(float) if "mass" in frame else radius ** 3
-        return Particles(x=x, y=y, z=z, vx=vx, vy=vy, vz=vz, spin=spin, radius=radius,
-                         mass=mass, step=frame.step)
+        p = Particles(x=x, y=y, z=z, vx=vx, vy=vy, vz=vz, spin=spin, radius=radius,
+                      mass=mass, step=frame.step)
+        self.check_fit(p, frame)
+        return p
+
+    def check_fit(self, p: Particles, frame: Frame) -> None:
+        """Refuse a drum the particles do not fit in: a centre farther from the axis than ``R``.
+
+        A particle pressed into the wall overlaps it by a small fraction of its radius, so a
+        centre beyond ``R`` (the particle more than its radius outside the drum) means the
+        diameter, or the axis, is not the run's.
+
+        Raises
+        ------
+        InputError
+            Naming ``drum_diameter_m``, its value, and the diameter the particles need.
+        """
+        if not len(p):
+            return
+        r2 = p.x * p.x
+        r2 += p.y * p.y  # squared: ~3x cheaper than np.hypot, a small cost per frame
+        k = int(np.argmax(r2))
+        R = self.radius_m
+        if r2[k] <= (R * (1.0 + 1e-6)) ** 2:  # dumps round to a few digits
+            return
+        rho = np.sqrt(r2)
+        need = 2.0 * float(np.max(rho + p.radius))
+        raise InputError("drum_diameter_m", self.diameter_m,
+                         f"a diameter the particles fit in: at step {frame.step} ({frame.source}:{frame.line}) "
+                         f"a particle centre is {1e3 * rho[k]:.4g} mm from the {self.axis} axis, beyond "
+                         f"R = {1e3 * R:.4g} mm (particle radius {1e3 * p.radius[k]:.3g} mm); these particles "
+                         f"need D >= {need:.4g} m (check --drum-diameter-m and --axis)")
 
 
 def surface_axes(theta_rad: float) -> tuple[np.ndarray, np.ndarray]:
@@ -314,6 +354,73 @@ class AnalysisBase:
             self.n_frames = i + 1
         self._conclude()
         return self
+
+
+class FrameScreen:
+    """The frames of one run that the analyses see: in step order, without empty frames.
+
+    Call it on a frame iterator (once per pass; each call starts afresh and gives the same
+    frames). Steps must increase strictly across all frames and files: a step that repeats
+    or goes back means dumps of two runs were mixed, and is refused. Frames with zero atoms
+    are skipped and counted; :attr:`files_without_frames` lists the files that gave no
+    complete frame (empty, or only a truncated one).
+
+    Parameters
+    ----------
+    files : sequence of str
+        The dump files, in the order they are read.
+    """
+
+    def __init__(self, files: Iterable[str]):
+        self.files = [str(f) for f in files]
+        self._reset()
+
+    def _reset(self) -> None:
+        self.n_frames = 0           # frames passed on
+        self.zero_atom_steps: list[int] = []
+        self._sources: set[str] = set()
+
+    def __call__(self, frames: Iterable[Frame]) -> Iterator[Frame]:
+        self._reset()
+        last: Frame | None = None
+        for fr in frames:
+            if last is not None and fr.step <= last.step:
+                how = "repeats" if fr.step == last.step else "goes back from"
+                raise InputError("dump", fr.source,
+                                 f"frames of one run, steps increasing: step {fr.step} ({fr.source}:{fr.line}) "
+                                 f"{how} step {last.step} ({last.source}:{last.line}), so these are dumps "
+                                 "of more than one run mixed; give the dumps of one run")
+            last = fr
+            self._sources.add(fr.source)
+            if fr.natoms == 0:
+                self.zero_atom_steps.append(fr.step)
+                continue
+            self.n_frames += 1
+            yield fr
+
+    @property
+    def files_without_frames(self) -> list[str]:
+        """Files that gave no complete frame (valid only once a pass has ended)."""
+        return [f for f in self.files if f not in self._sources]
+
+    def report(self) -> dict:
+        """Counts for the summary."""
+        return {"files": len(self.files), "files_without_frames": self.files_without_frames,
+                "n_files_without_frames": len(self.files_without_frames),
+                "n_zero_atom_frames": len(self.zero_atom_steps),
+                "zero_atom_steps": self.zero_atom_steps[:20], "n_frames_used": self.n_frames}
+
+    def warn(self) -> None:
+        """Log what was skipped (a warning each for empty files and zero-atom frames)."""
+        empty = self.files_without_frames
+        if empty:
+            shown = ", ".join(empty[:5]) + (f" and {len(empty) - 5} more" if len(empty) > 5 else "")
+            log.warning("%d of %d dump files hold no complete frame (skipped): %s",
+                        len(empty), len(self.files), shown)
+        if self.zero_atom_steps:
+            z = self.zero_atom_steps
+            log.warning("%d frame(s) with zero atoms skipped (steps %s%s)", len(z),
+                        ", ".join(map(str, z[:5])), ", ..." if len(z) > 5 else "")
 
 
 def run_many(analyses: list[AnalysisBase], frames: Iterable[Frame]) -> None:

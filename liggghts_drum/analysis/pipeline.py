@@ -8,6 +8,10 @@ Two passes over the frames (memory stays bounded by a few frames):
 2. over the steady frames only, at that θ: the TVP and spin profile (:mod:`.profiles`),
    the wall-contact ratios (:mod:`.wall`) and a cross-section snapshot of the last frame.
 
+Before either pass the dumps must be of one run (:func:`one_run`), and every frame goes
+through a :class:`~.base.FrameScreen` (steps strictly increasing; zero-atom frames and files
+without a frame are skipped, logged and counted in ``summary["dump_screen"]``).
+
 Then ``r_s``, the fill level and ε (:mod:`.surface`), the two Nakagawa fits with
 optimised ``r0`` and the paper's own procedure (``r0 = 29 mm``) (:mod:`.fits`),
 Mellmann's μ*_w and the regime label (:mod:`.wall`). ``theta_definitions`` and
@@ -26,7 +30,8 @@ import numpy as np
 from .. import physics
 from ..errors import InputError
 from ..frames import expand_paths, iter_frames
-from .base import AnalysisBase, DrumGeometry, run_many
+from ..runfolder import RunFolder
+from .base import AnalysisBase, DrumGeometry, FrameScreen, run_many
 from .fits import fit_nakagawa, fit_nakagawa_paper
 from .profiles import TangentialProfile
 from .steady import BedRotation, detect_steady, series_mean_error
@@ -34,7 +39,10 @@ from .surface import (FILL_DEFINITIONS, THETA_DEFINITIONS, SurfaceAngle, fill_le
                       passive_solid_fraction, surface_radius_from_counts)
 from .wall import REGIME_RULE, WallContact, classify_regime, mellmann_mu_w_crit
 
-__all__ = ["analyze", "PROFILE_COLUMNS"]
+__all__ = ["analyze", "one_run", "PROFILE_COLUMNS"]
+
+#: The subfolder of a run folder that both engines write their dumps into.
+DUMPS_DIR = "dumps"
 
 PROFILE_COLUMNS = ("r_m", "v_t_mps", "v_t_err_mps", "spin_radps", "spin_err_radps", "count")
 
@@ -53,6 +61,77 @@ class _Snapshot(AnalysisBase):
             p = p.subset(np.abs(p.z) <= half)
         self.results.update(step=step, x=p.x, y=p.y, radius=p.radius, band_half_m=half,
                             speed=np.sqrt(p.vx ** 2 + p.vy ** 2 + p.vz ** 2))
+
+
+def _run_folder_in(here: Path) -> RunFolder | None:
+    """The run folder dumps in ``here`` belong to: ``here``, or the one holding it as ``dumps/``."""
+    for cand in ((here, here.parent) if here.name == DUMPS_DIR else (here,)):
+        folder = RunFolder(cand)
+        if folder.scene_file.exists() or folder.record_file.exists():
+            return folder
+    return None
+
+
+def _identity(folder: RunFolder) -> str | None:
+    """The scene digest of a run folder: ``scene.toml`` read back, else ``run.json``'s."""
+    try:
+        scene = folder.saved_scene()
+    except InputError:  # unreadable (e.g. written by hand long ago): the record still knows
+        scene = None
+    if scene is not None:
+        return scene.digest()
+    return (folder.record() or {}).get("scene_digest")
+
+
+def one_run(files: list[str]) -> dict:
+    """Check that ``files`` are the dumps of one run; return where they come from.
+
+    A dump beside a run folder's identity (``scene.toml``/``run.json`` in its folder or in
+    the folder holding its ``dumps/``) belongs to that run; all dumps must then belong to the
+    same run folder. Dumps outside any run folder are checked by their steps alone
+    (:class:`~.base.FrameScreen`, which also checks the run folder's own dumps).
+
+    Returns
+    -------
+    dict
+        ``run_folder`` (str or None) and ``scene_digest`` (str or None).
+
+    Raises
+    ------
+    InputError
+        Dumps of two run folders, or of a run folder and none, named with their folders.
+    """
+    by_folder: dict[str | None, list[str]] = {}
+    folders: dict[str | None, RunFolder | None] = {}
+    in_dir: dict[Path, RunFolder | None] = {}  # thousands of per-step files share a few folders
+    for f in files:
+        here = Path(f).resolve().parent
+        if here not in in_dir:
+            in_dir[here] = _run_folder_in(here)
+        folder = in_dir[here]
+        key = str(folder.path) if folder else None
+        by_folder.setdefault(key, []).append(f)
+        folders[key] = folder
+    if len(by_folder) > 1:
+        parts = []
+        for key, fs in by_folder.items():
+            what = (f"run folder {key} (scene digest {_identity(folders[key]) or '?'})" if key
+                    else "no run folder")
+            parts.append(f"{len(fs)} from {what}, e.g. {fs[0]}")
+        raise InputError("dump", by_folder[list(by_folder)[1]][0],
+                         "the dumps of one run; these are of more than one: " + "; ".join(parts))
+    (key,) = by_folder
+    if key is None:
+        return {"run_folder": None, "scene_digest": None}
+    return {"run_folder": key, "scene_digest": _identity(folders[key])}
+
+
+def _out_folder(out_dir) -> Path:
+    """``out_dir`` as a folder that can be written (created later, once the input is known good)."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError("-o", str(out), "a folder for the results (this is a file)")
+    return out
 
 
 def _jsonable(obj):
@@ -135,9 +214,11 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
     Raises
     ------
     InputError
-        Bad parameters, no dump file, or dumps without a complete frame.
+        Bad parameters, no dump file, dumps of more than one run (two run folders, or steps
+        that repeat or go back), no frame with atoms left, or a drum diameter the particles
+        do not fit in.
     liggghts_drum.frames.DumpError
-        A corrupt frame (file and line in the message).
+        An InputError too: a corrupt or unreadable dump (file and line in the message).
     """
     geom = DrumGeometry(rpm=rpm, diameter_m=drum_diameter_m, band_m=band_m, axis=axis,
                         gravity=gravity, particle_diameter_m=particle_diameter_m)
@@ -149,20 +230,31 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
         files = expand_paths(paths)
     except FileNotFoundError as exc:
         raise InputError("dump", paths, f"existing dump files or globs ({exc})") from None
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _out_folder(out_dir)
+    origin = one_run(files)
 
     required, optional = geom.columns()
+    screen = FrameScreen(files)
 
     def frames():
-        return iter_frames(files, columns=required, optional=optional, workers=workers)
+        return screen(iter_frames(files, columns=required, optional=optional, workers=workers))
 
     # ---- pass 1: time series and the steady cut
     surf, rot = SurfaceAngle(geom), BedRotation(geom)
     run_many([surf, rot], frames())
     n_total = surf.n_frames
     if n_total == 0:
-        raise InputError("dump", [str(f) for f in files], "dumps holding at least one complete frame")
+        rep = screen.report()
+        raise InputError("dump", files if len(files) > 1 else files[0],
+                         f"dumps holding at least one complete frame with atoms ({rep['files']} file(s): "
+                         f"{rep['n_files_without_frames']} without a complete frame, "
+                         f"{rep['n_zero_atom_frames']} frame(s) with zero atoms)")
+    screen.warn()
+    screen_report = {**screen.report(), **origin}
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError("-o", str(out), f"a folder that can be written ({exc.strerror})") from None
     steps, theta = surf.results.step, surf.results.theta_deg
     wbed = rot.results.omega_bed_radps
     def_names = list(THETA_DEFINITIONS)
@@ -178,6 +270,7 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
                    "band_m": band_m, "axis": axis, "gravity": gravity, "slice_m": slice_m,
                    "half_width_m": half_width_m, "n_blocks_requested": n_blocks},
         "n_frames_total": n_total,
+        "dump_screen": screen_report,
         "steady": bool(steady["steady"]),
         "steady_from_step": steady["steady_from_step"],
         "steady_detection": steady,

@@ -16,7 +16,7 @@ import numpy as np
 from ..frames import write_dump
 from .base import surface_axes
 
-__all__ = ["segment_bed", "rigid_fields", "nakagawa_fields", "write_bed_dump"]
+__all__ = ["segment_bed", "rigid_fields", "rigid_beds", "nakagawa_fields", "write_bed_dump"]
 
 
 def segment_bed(n: int, rng: np.random.Generator, *, radius_m: float = 0.05,
@@ -48,6 +48,19 @@ def rigid_fields(bed: dict, omega_radps: float) -> dict:
     n = len(bed["x"])
     return {"vx": -omega_radps * bed["y"], "vy": omega_radps * bed["x"], "vz": np.zeros(n),
             "omegaz": np.full(n, omega_radps)}
+
+
+def rigid_beds(seed: int = 0, n: int = 600, *, omega_radps: float = math.pi / 3, theta_deg: float = 25.0,
+               r_s_m: float = 0.0075) -> Callable[[int], dict]:
+    """A ``make(k)`` for :func:`write_bed_dump`: a new :func:`segment_bed` of ``n`` particles each
+    frame, in rigid rotation at ``omega_radps`` (default 10 rpm), from a generator seeded ``seed``."""
+    rng = np.random.default_rng(seed)
+
+    def make(k: int) -> dict:
+        bed = segment_bed(n, rng, theta_deg=theta_deg, r_s_m=r_s_m)
+        bed.update(rigid_fields(bed, omega_radps))
+        return bed
+    return make
 
 
 def nakagawa_fields(bed: dict, theta_deg: float, r0_m: float, vm_mps: float,

@@ -2,7 +2,6 @@
 files, clumps."""
 import gzip
 import shutil
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -204,20 +203,18 @@ def test_collapse_bodies_volume_weighted_with_body_mass_rows():
     assert sorted(b["vx"]) == [1.75, 5.0, 7.0]
 
 
-def test_gz_file_cut_short_is_a_truncated_last_frame(tmp_path):
-    """A .gz whose writer was killed: the compressed stream itself ends early."""
+def test_gz_file_cut_short_is_an_error_at_the_line_where_it_ends(tmp_path):
+    """A .gz whose compressed stream itself ends early is an incomplete copy: how much it lost is
+    unknown, so it is refused (DumpError, exit 2) at the line where the readable data ends."""
     p = tmp_path / "d.txt.gz"
     data = frames_file(p, 4, 3000)
     q = tmp_path / "cut.txt.gz"
     q.write_bytes(data[: int(len(data) * 0.9)])
-    with warnings.catch_warnings(record=True) as rec:
-        warnings.simplefilter("always")
-        frames = read_frames(q)
-    text = " ".join(str(w.message) for w in rec)
-    assert "ends early" in text and "truncated last frame (step 3)" in text
-    assert [f.step for f in frames] == [0, 1, 2] and all(f.natoms == 3000 for f in frames)
+    with pytest.raises(DumpError, match=r"cut\.txt\.gz:\d+: the compressed stream ends here") as e:
+        read_frames(q)
+    assert 3 * 3009 < e.value.line <= 4 * 3009
     (tmp_path / "notgz.txt.gz").write_bytes(b"plain text\n")
-    with pytest.raises(OSError):
+    with pytest.raises(DumpError, match=r"notgz\.txt\.gz:1: not a valid gzip file"):
         read_frames(tmp_path / "notgz.txt.gz")
 
 
