@@ -256,12 +256,15 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
         verdict, note, escalate = row.verdict, row.note, []
         if kind == "physics" and verdict in ("pass", "fail"):
             vals = {s: combined(matched[s], c.quantity) for s in c.scenes}
+            short: list[tuple[str, str]] = []
             if c.kind == "trend":
                 order = sorted(c.scenes, key=lambda s: (matched[s][0].paper_scene or matched[s][0].scene).to_dict()
                                .get(c.x.split(".")[0], {}).get(c.x.split(".")[1], 0))
-                gaps = [abs(vals[b][0] - vals[a][0]) for a, b in zip(order, order[1:])]
-                worst = max(bounds.values()) if bounds else 0.0
-                undecided = worst > 0 and any(g <= 2 * worst for g in gaps)
+                # each step must exceed what the two models' biases could do to it (no cancellation assumed)
+                short = [(a, b) for a, b in zip(order, order[1:])
+                         if bounds.get(a, 0.0) + bounds.get(b, 0.0) > 0
+                         and abs(vals[b][0] - vals[a][0]) <= bounds.get(a, 0.0) + bounds.get(b, 0.0)]
+                undecided = bool(short)
             elif c.kind == "equals":
                 undecided = False
             else:
@@ -271,7 +274,8 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
             if undecided:
                 note = (note + "; " if note else "") + "margin within the reduced model's bias bound: run as written"
                 verdict = "undecided"
-                escalate = sorted(s for s, b in bounds.items() if b > 0)
+                involved = {s for pair in short for s in pair} if c.kind == "trend" else set(bounds)
+                escalate = sorted(s for s, b in bounds.items() if b > 0 and s in involved)
         bias = {s: (matched[s][0].model or {}).get("adequacy", {}).get(c.id, {}).get("bias")
                 for s in c.scenes if matched.get(s)}
         rows.append({"id": c.id, "text": c.text, "source": c.source, "kind": kind, "paper": row.paper,

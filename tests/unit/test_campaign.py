@@ -136,7 +136,7 @@ def test_parse_accuracy_in_physical_units_and_its_errors():
 
 # ---- the store --------------------------------------------------------------------------------------
 
-def _fake_run(folder: Path, scene, *, theta=22.6) -> Path:
+def _fake_run(folder: Path, scene, *, theta=22.6, wall=0.59) -> Path:
     (folder / "analysis").mkdir(parents=True)
     (folder / "scene.toml").write_text(dumps_toml(scene))
     (folder / "run.json").write_text(json.dumps({
@@ -146,7 +146,7 @@ def _fake_run(folder: Path, scene, *, theta=22.6) -> Path:
     (folder / "analysis" / "summary.json").write_text(json.dumps({
         "angle_of_repose_deg": theta, "angle_of_repose_err_deg": 0.1, "averaged": True,
         "inputs": {"dumps": f"925 files {folder.resolve()}/dumps/dump.*.txt"},
-        "wall": {"velocity_ratio": 0.59, "velocity_ratio_err": 0.003, "velocity_ratio_rigid": 0.97}}))
+        "wall": {"velocity_ratio": wall, "velocity_ratio_err": 0.003, "velocity_ratio_rigid": 0.97}}))
     (folder / "analysis" / "profile.csv").write_text("r_m,v_t_mps,v_t_err_mps,spin_radps,spin_err_radps,count\n"
                                                    "0.01,0.1,0.01,1,0.1,100\n")
     (folder / "analysis" / "fig3_tvp.png").write_bytes(b"\x89PNG fake")
@@ -311,3 +311,28 @@ def test_evidence_for_what_a_claim_read_before_does_not_decide_it_and_refresh_br
     assert {r["id"]: r for r in campaign_rows(store, REF)}["M.theta"]["bound"] == {"f26_mu0.7": 0.01}
     # another model's evidence never lands on this point
     assert not refresh_model(store, "f26_mu0.7", {**new, "name": "dt_1/10", "params": {"dt_fraction": 0.1}})
+
+
+def test_a_trend_step_is_undecided_only_where_the_two_points_biases_could_close_it(tmp_path):
+    from liggghts_drum.sweep.spec import load_sweep
+    store = tmp_path / "store"
+    scenes = {p.scene.name: p.scene for p in load_sweep(REF / "paper.toml").points}
+    model = {"name": "slice_10dp+dt_1/10", "adequacy": {"F9.transition": {
+        "quantity": "summary.wall.velocity_ratio", "bound": 0.016, "bias": -0.006}}}
+    ratios = {"fill_n4500": 0.40, "fill_n8000": 0.50, "f26_mu0.7": 0.59, "fill_n14000": 0.72,
+              "fill_n16500": 0.895, "base": 0.92}
+    for name, vr in ratios.items():
+        reduced = name in ("fill_n8000", "fill_n16500")
+        sc = scenes[name].replace(**{"drum.end_caps": "periodic", "drum.length_m": 0.03}) if reduced else scenes[name]
+        publish(_fake_run(tmp_path / name, sc, wall=vr), store, name, paper_scene=scenes[name],
+                model=model if reduced else None)
+    row = {r["id"]: r for r in campaign_rows(store, REF)}["F9.transition"]
+    # 16500 -> 19380 is 0.025 apart: more than the 0.016 one reduced point could do -> decided
+    assert row["verdict"] == "pass" and row["escalate"] == []
+    # a bound of 0.03 on fill_n16500 could close that step: undecided, and only that point escalates
+    wide = {**model, "adequacy": {"F9.transition": {**model["adequacy"]["F9.transition"], "bound": 0.03}}}
+    sc = scenes["fill_n16500"].replace(**{"drum.end_caps": "periodic", "drum.length_m": 0.03})
+    publish(_fake_run(tmp_path / "wide", sc, wall=0.895), store, "fill_n16500", paper_scene=scenes["fill_n16500"],
+            model=wide)
+    row = {r["id"]: r for r in campaign_rows(store, REF)}["F9.transition"]
+    assert row["verdict"] == "undecided" and row["escalate"] == ["fill_n16500"]
