@@ -993,7 +993,24 @@ def _claims_md(rows: list[dict]) -> str:
         out += [f"## {title}", "", f"{summary_line(sel).split(';')[0 if title.startswith('Phys') else 1].strip()}",
                 ""]
         out += [_table(_CLAIM_HEAD, [_claim_row(r) for r in sel]) if sel else "(none)", ""]
+    out += _failures_md(rows)
     return "\n".join(out)
+
+
+def _failures_md(rows: list[dict]) -> list[str]:
+    """Every failing claim with its measured explanation (``explanations.toml``), or flagged without one."""
+    fails = [r for r in rows if r.get("verdict") == "fail"]
+    if not fails:
+        return []
+    out = ["## Failures, explained", ""]
+    for r in fails:
+        ex = r.get("explanation") or {}
+        if ex:
+            ev = f" ({ex['evidence']})" if ex.get("evidence") else ""
+            out.append(f"- **{r['id']}** ({_cell(r.get('ours'))} against {_cell(r.get('paper'))}): {ex['cause']}{ev}")
+        else:
+            out.append(f"- **{r['id']}**: **not explained yet**")
+    return out + [""]
 
 
 # ---- pages -----------------------------------------------------------------------------------------
@@ -1061,6 +1078,9 @@ def _index_md(rows: list[dict], pages: list[tuple[FigureSpec, list[str], list[di
         out.append(f"- [Fig. {spec.number}: {spec.title}]({_fig_name(spec.number)}.md): {run}/{len(spec.points)} "
                    f"points run; claims {c['pass']} pass, {c['fail']} fail, {c['undecided']} undecided"
                    + (f"; not run: {', '.join(missing)}" if missing else ""))
+    fails = _failures_md(rows)
+    if fails:
+        out += ["", *fails[:-1]]
     out += ["", "## Published points", ""]
     if pts:
         out.append(_table(["point", "model", "measured bias", "regime", "θ", "v_wall/ωR"],

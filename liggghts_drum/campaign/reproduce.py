@@ -247,6 +247,7 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
     scenes = catalogue(paper)
     claims = load_claims(values, set(scenes))
     matched = match(from_store(store, scenes), scenes)
+    explained = explanations(paper_dir)
     rows = []
     for c in claims:
         row = evaluate_claim(c, matched)
@@ -280,8 +281,32 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
                 for s in c.scenes if matched.get(s)}
         rows.append({"id": c.id, "text": c.text, "source": c.source, "kind": kind, "paper": row.paper,
                      "ours": row.ours, "verdict": verdict, "model": models, "bias": bias, "bound": bounds,
-                     "procedure": _procedure(c), "note": note, "escalate": escalate})
+                     "procedure": _procedure(c), "note": note, "escalate": escalate,
+                     "explanation": explained.get(c.id)})
     return rows
+
+
+EXPLANATIONS_FILE = "explanations.toml"
+
+
+def explanations(paper_dir: str | Path = DEFAULT_PAPER) -> dict[str, dict]:
+    """``claim id -> {"cause": ..., "evidence": ...}`` from the paper folder's ``explanations.toml``.
+
+    Why a claim fails (or is decided by a procedure other than the obvious one), as measured —
+    the report prints it beside every failing claim and flags a failure without one.
+    """
+    import tomllib
+    f = Path(paper_dir) / EXPLANATIONS_FILE
+    if not f.exists():
+        return {}
+    try:
+        data = tomllib.loads(f.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(EXPLANATIONS_FILE, str(f), f"a TOML file of [claim-id] tables with cause and evidence ({exc})") from None
+    bad = [k for k, v in data.items() if not (isinstance(v, dict) and isinstance(v.get("cause"), str))]
+    if bad:
+        raise InputError(EXPLANATIONS_FILE, bad[0], "a [claim-id] table with a cause string (and an evidence path)")
+    return data
 
 
 def escalations(rows: Sequence[dict]) -> dict[str, list[str]]:
@@ -450,4 +475,4 @@ def _slurm(planned, output, *, jobs, timeout_s) -> int:
     return 0
 
 
-__all__ = ["PlannedPoint", "adopt", "campaign_rows", "command", "cost_estimate", "escalations", "schedule_wall_s", "format_plan", "plan", "run", "summary_line", "write_report"]
+__all__ = ["PlannedPoint", "adopt", "campaign_rows", "command", "cost_estimate", "escalations", "explanations", "schedule_wall_s", "format_plan", "plan", "run", "summary_line", "write_report"]

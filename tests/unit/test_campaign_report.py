@@ -249,3 +249,27 @@ def test_rows_with_a_model_per_point(tmp_path):
     assert "| as written |" in claims and "None" not in claims
     assert "F7.lifters_remove_slip" in (tmp_path / "fig07.md").read_text()
     assert "Undecided: physics 1 undecided; inputs none." in (tmp_path / "index.md").read_text()
+
+
+def test_a_failing_claim_shows_its_explanation_or_is_flagged_without_one(tmp_path):
+    rows = [dict(ROWS[3]), {**ROWS[3], "id": "M.theta", "ours": "22.6", "paper": "25 (tol 2)",
+                            "explanation": {"cause": "the paper's θ is a whole-surface one", "evidence": "docs/x.md"}}]
+    render_report({}, rows, tmp_path)
+    claims, index = (tmp_path / "claims.md").read_text(), (tmp_path / "index.md").read_text()
+    for page in (claims, index):
+        assert "## Failures, explained" in page
+        assert "**F8.spin_lifters**: **not explained yet**" in page
+        assert "the paper's θ is a whole-surface one (docs/x.md)" in page
+
+
+def test_explanations_file_errors_are_input_errors(tmp_path):
+    from liggghts_drum.campaign.reproduce import explanations
+    from liggghts_drum.errors import InputError
+    assert explanations(tmp_path) == {}
+    (tmp_path / "explanations.toml").write_text('["M.theta"]\nevidence = "x"\n')
+    with pytest.raises(InputError, match="cause"):
+        explanations(tmp_path)
+    (tmp_path / "explanations.toml").write_text('["M.theta"]\ncause = "measured"\n')
+    assert explanations(tmp_path)["M.theta"]["cause"] == "measured"
+    real = explanations()
+    assert "M.theta" in real and real["M.theta"]["evidence"].startswith("docs/")
