@@ -325,12 +325,14 @@ def passive_solid_fraction(r_m: np.ndarray, count_blocks: np.ndarray, frames_blo
     -------
     dict
         ``value, err`` (block-averaged standard error), ``r_range_m``, ``n_slices``;
-        NaN when the range holds no slice.
+        NaN when the range is narrower than two particle diameters (a shallow bed).
     """
     lo = r_s_m + 0.5 * (radius_m - r_s_m)
     hi = radius_m - 3.0 * diameter_m
     out = {"r_range_m": [float(lo), float(hi)], "n_slices": 0, "value": math.nan, "err": math.nan}
-    if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
+    # centres layer at the wall: a range under ~2 d samples one layer's peak or trough (a 1 mm range in
+    # an 8,000-sphere bed read a solid fraction of 2.2)
+    if not (math.isfinite(lo) and math.isfinite(hi) and hi - lo >= 2.0 * diameter_m):
         return out
     sel = (np.asarray(r_m) >= lo) & (np.asarray(r_m) <= hi)
     out["n_slices"] = int(sel.sum())

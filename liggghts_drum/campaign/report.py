@@ -719,12 +719,13 @@ def _ratio_plot(pts, missing, names, x_of, xlabel, title, n_needed):
 
 
 def _fill_x(p: _Point) -> float | None:
-    f = p.s("fill_level")
-    return f if f is not None else derive(p.scene).fill_level
+    # the nominal fill from the particle count, as the paper labels its points (11,220 -> ~26 %): the
+    # surface-derived fill of a shallow slipping bed reads low (6 % for 4,500 spheres, nominal 10 %)
+    return derive(p.scene).fill_level
 
 
 def _fig9(pts, missing):
-    fig, ax, reduced = _ratio_plot(pts, missing, FILL_SERIES, _fill_x, r"fill fraction $f$",
+    fig, ax, reduced = _ratio_plot(pts, missing, FILL_SERIES, _fill_x, r"fill fraction $f$ (nominal, from the particle count)",
                                    "Fig. 9: wall-contact velocity and spin against fill, μ = 0.7, no lifters",
                                    len(FILL_SERIES))
     ax.set_xlim(0.0, 0.5)
@@ -739,7 +740,7 @@ def _fig9(pts, missing):
                            _fmt(p.s("fill_level"), scale=100, unit="%"), w["vr"], w["rigid"], w["sr"], w["so"],
                            w["regime"]])
     page.here = ("Our wall-contact tangential velocity and spin (the particle's surface speed ω_z·a), both over the "
-                 "wall speed ωR, against our measured fill fraction, with errors; the paper's 0.97 line (rolling: "
+                 "wall speed ωR, against the nominal fill fraction (particle count and packing), with errors; the paper's 0.97 line (rolling: "
                  "outermost centres at r ≈ 48.5 mm) and, as grey dashes, the rigid-rotation ratio of our own wall "
                  "layer. The paper: a smooth transition from slipping to rolling as the fill rises.")
     if reduced:

@@ -105,6 +105,10 @@ def test_passive_solid_fraction_from_block_counts():
     empty = passive_solid_fraction(r, counts, frames_b, r_s_m=0.045, radius_m=R, diameter_m=0.003,
                                    particle_volume_m3=vp, slice_m=dr, slab_width_m=w, band_length_m=L)
     assert math.isnan(empty["value"]) and empty["n_slices"] == 0
+    # a shallow bed leaves a range narrower than two diameters (one layer of centres): no value
+    shallow = passive_solid_fraction(r, counts, frames_b, r_s_m=0.031, radius_m=R, diameter_m=0.003,
+                                     particle_volume_m3=vp, slice_m=dr, slab_width_m=w, band_length_m=L)
+    assert math.isnan(shallow["value"]) and shallow["r_range_m"][1] - shallow["r_range_m"][0] < 0.006
 
 
 def test_pipeline_reports_the_definitions_side_by_side(tmp_path):
