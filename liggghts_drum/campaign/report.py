@@ -236,9 +236,11 @@ def _cost_md(pts: dict, costs: dict | None) -> list[str]:
                 _table(["point", "model", "CPU h", "wall h"], body + [["**total**", "", f"**{cpu / 3600:.2f}**",
                                                                      f"**{wall / 3600:.2f}**"]])]
     if costs:
-        out += ["", f"Estimate for the whole campaign from a fresh clone (nothing in the store; the planner's "
-                f"rates, which measured costs undercut by ~15–20 %), on {costs['cores']} cores, points scheduled "
-                "longest first:", "",
+        rates = costs.get("rates") or {}
+        rate_txt = ", ".join(f"{k} {v:.2g}" for k, v in sorted(rates.items()))
+        out += ["", f"Estimate for the whole campaign from a fresh clone (nothing in the store), at the rates this "
+                f"machine measured (median over the published points, particle-steps per CPU s: {rate_txt}), on "
+                f"{costs['cores']} cores, points scheduled longest first; escalations (stage 2) not included:", "",
                 _table(["models", "points reduced", "CPU h", "wall h"],
                        [[k, f"{v['reduced']}/{v['points']}", f"{v['cpu_h']:.1f}", f"{v['wall_h']:.1f}"]
                         for k, v in costs["plans"].items()])]

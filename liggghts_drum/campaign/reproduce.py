@@ -54,16 +54,38 @@ class PlannedPoint:
     scene: Scene
     model: dict
     done: bool
+    rates: dict | None = None   # particle-steps per CPU s by shape (default :data:`RATE`)
+
+    def _cpu_s(self, scene: Scene) -> float:
+        d = derive(scene)
+        rate = (self.rates or RATE).get(scene.particles.shape, RATE[scene.particles.shape])
+        return float(d.total_steps) * d.n_particles / rate
 
     @property
     def predicted_cpu_s(self) -> float:
-        d = derive(self.scene)
-        return float(d.total_steps) * d.n_particles / RATE[self.scene.particles.shape]
+        return self._cpu_s(self.scene)
 
     @property
     def full_cpu_s(self) -> float:
-        d = derive(self.paper_scene)
-        return float(d.total_steps) * d.n_particles / RATE[self.paper_scene.particles.shape]
+        return self._cpu_s(self.paper_scene)
+
+
+def calibrated_rates(store: str | Path) -> dict[str, float]:
+    """Particle-steps (as the planner counts them) per CPU s, median over the store's points by shape.
+
+    The planner's :data:`RATE` is a round guess; the store's records say what this machine did. A
+    shape with no published point keeps the guess.
+    """
+    import statistics
+    from .store import load_store
+    got: dict[str, list[float]] = {}
+    for pub in load_store(store).values():
+        cpu = ((pub.record or {}).get("cost") or {}).get("cpu_s")
+        if not (isinstance(cpu, (int, float)) and cpu > 0):
+            continue
+        d = derive(pub.scene)
+        got.setdefault(pub.scene.particles.shape, []).append(float(d.total_steps) * d.n_particles / cpu)
+    return {**RATE, **{k: statistics.median(v) for k, v in got.items()}}
 
 
 def _paper_files(paper_dir: Path) -> tuple[Path, Path]:
@@ -76,8 +98,11 @@ def _paper_files(paper_dir: Path) -> tuple[Path, Path]:
 
 def plan(paper_dir: str | Path = DEFAULT_PAPER, *, store: str | Path | None = None, full: bool = False,
          fraction: float = adequacy.DEFAULT_FRACTION, studies: Sequence[dict] | None = None,
-         out: str | Path | None = None) -> list[PlannedPoint]:
-    """Every point of the paper with the model it runs and whether the store already has it."""
+         out: str | Path | None = None, rates: dict | None = None) -> list[PlannedPoint]:
+    """Every point of the paper with the model it runs and whether the store already has it.
+
+    Predicted costs use ``rates`` (default: :func:`calibrated_rates` of the store).
+    """
     from ..sweep.spec import load_sweep
     paper_dir = Path(paper_dir)
     paper, values = _paper_files(paper_dir)
@@ -88,6 +113,7 @@ def plan(paper_dir: str | Path = DEFAULT_PAPER, *, store: str | Path | None = No
     studies = default_studies() if studies is None else list(studies)
     # second stage: a point whose reduced model left a claim within its bias bound runs as written
     escalated = {} if full or not store.exists() else escalations(campaign_rows(store, paper_dir))
+    rates = calibrated_rates(store) if rates is None else rates
     seen, planned = set(), []
     for p in sweep.points:
         name = p.scene.name
@@ -106,7 +132,7 @@ def plan(paper_dir: str | Path = DEFAULT_PAPER, *, store: str | Path | None = No
         if not full and is_published(store, name, p.scene):
             # the scene as written is in the store: nothing a reduced model could add
             scene, model = p.scene, {"name": "as written", "why": "published as written"}
-        planned.append(PlannedPoint(name, p.scene, scene, model, is_published(store, name, scene)))
+        planned.append(PlannedPoint(name, p.scene, scene, model, is_published(store, name, scene), rates))
     return planned
 
 
@@ -367,22 +393,24 @@ def schedule_wall_s(cpu_s: Sequence[float], cores: int) -> float:
 
 
 def cost_estimate(paper_dir: str | Path = DEFAULT_PAPER, *, cores: int = 2,
-                  fraction: float = adequacy.DEFAULT_FRACTION, studies: Sequence[dict] | None = None) -> dict:
+                  fraction: float = adequacy.DEFAULT_FRACTION, studies: Sequence[dict] | None = None,
+                  store: str | Path | None = None) -> dict:
     """The whole campaign's predicted cost from a fresh clone (empty store), default models and ``--full``.
 
     Stage 2 (points escalated by their verdicts) cannot be predicted and is not included.
     """
     nowhere = Path(paper_dir) / ".no-store"  # never created: the plan sees an empty store
+    rates = calibrated_rates(store if store is not None else Path(paper_dir) / "results")
     plans: dict[str, dict] = {}
     as_written: list[tuple[str, float]] = []
     for label, full in (("default (adequate reduced models)", False), ("--full (every point as written)", True)):
-        pts = plan(paper_dir, store=nowhere, full=full, fraction=fraction, studies=studies)
+        pts = plan(paper_dir, store=nowhere, full=full, fraction=fraction, studies=studies, rates=rates)
         cpu = [pp.predicted_cpu_s for pp in pts]
         plans[label] = {"points": len(pts), "reduced": sum(pp.model.get("name") != "as written" for pp in pts),
                         "cpu_h": sum(cpu) / 3600.0, "wall_h": schedule_wall_s(cpu, cores) / 3600.0}
         if not full:
             as_written = [(pp.name, pp.predicted_cpu_s / 3600.0) for pp in pts if pp.model.get("name") == "as written"]
-    return {"cores": cores, "plans": plans, "as_written": as_written}
+    return {"cores": cores, "plans": plans, "as_written": as_written, "rates": rates}
 
 
 def write_report(store: str | Path, out_dir: str | Path, paper_dir: str | Path = DEFAULT_PAPER,
@@ -447,7 +475,7 @@ def command(paper_dir: str | None = None, *, output: str = "runs/third2010", sto
             if stage == 2 or not more or (budget is not None and budget <= 0):
                 break
             print("escalated to the scene as written: " + ", ".join(pp.name for pp in more))
-    costs = cost_estimate(pdir, fraction=fraction)
+    costs = cost_estimate(pdir, fraction=fraction, store=store_dir)
     rows, _paths = write_report(store_dir, Path(output) / "report", pdir, costs)
     if report_dir:
         write_report(store_dir, report_dir, pdir, costs)

@@ -336,3 +336,17 @@ def test_a_trend_step_is_undecided_only_where_the_two_points_biases_could_close_
             model=wide)
     row = {r["id"]: r for r in campaign_rows(store, REF)}["F9.transition"]
     assert row["verdict"] == "undecided" and row["escalate"] == ["fill_n16500"]
+
+
+def test_planner_rates_come_from_what_the_store_measured(tmp_path):
+    from liggghts_drum.campaign.reproduce import RATE, calibrated_rates
+    from liggghts_drum.scene import derive
+    store = tmp_path / "store"
+    assert calibrated_rates(store) == RATE
+    run = _fake_run(tmp_path / "run", F26)   # cpu_s 12.5
+    publish(run, store, "f26_mu0.7", paper_scene=F26)
+    d = derive(F26)
+    rates = calibrated_rates(store)
+    assert rates["sphere"] == pytest.approx(d.total_steps * d.n_particles / 12.5) and rates["clump"] == RATE["clump"]
+    pp = {p.name: p for p in plan(REF, store=store, studies=[])}["f26_mu0.5"]
+    assert pp.predicted_cpu_s == pytest.approx(12.5, rel=0.05)   # same size of run as f26_mu0.7
