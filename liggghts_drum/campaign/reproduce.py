@@ -156,12 +156,17 @@ def _harvest(ws, planned: Sequence[PlannedPoint], store: Path, published: set[st
 
 def run(planned: Sequence[PlannedPoint], out: str | Path, *, store: str | Path, jobs: int | None = None,
         np: int | None = None, budget_cpu_h: float | None = None, timeout_s: float | None = None,
-        retry_failed: bool = False, progress: bool = True, poll_s: float = 30.0) -> dict:
-    """Run the points not yet in the store as one resumable sweep, publishing each as it finishes."""
+        retry_failed: bool = False, progress: bool = True, poll_s: float = 30.0,
+        only: Sequence[str] = ()) -> dict:
+    """Run the points not yet in the store as one resumable sweep, publishing each as it finishes.
+
+    ``only``: run just these points (by name; the rest of the plan waits).
+    """
     from ..sweep import Sweep, Workspace, run_sweep, with_np
     from ..sweep.spec import Point
     out, store = Path(out), Path(store)
-    todo = sorted((pp for pp in planned if not pp.done), key=lambda pp: pp.predicted_cpu_s)
+    todo = sorted((pp for pp in planned if not pp.done and (not only or pp.name in only)),
+                  key=lambda pp: pp.predicted_cpu_s)
     skipped = []
     if budget_cpu_h is not None:
         left, kept = budget_cpu_h * 3600.0, []
@@ -431,13 +436,16 @@ def command(paper_dir: str | None = None, *, output: str = "runs/third2010", sto
             np: int | None = None, budget_cpu_h: float | None = None, timeout_s: float | None = None,
             retry_failed: bool = False, dry_run: bool = False, report_only: bool = False,
             report_dir: str | None = None, quiet: bool = False, launcher: str = "local",
-            adopt_runs: Sequence[str] = ()) -> int:
+            adopt_runs: Sequence[str] = (), only: Sequence[str] = ()) -> int:
     """What ``python -m liggghts_drum reproduce`` does; returns the exit status."""
     pdir = Path(paper_dir) if paper_dir else DEFAULT_PAPER
     store_dir = Path(store) if store else pdir / "results"
     if budget_cpu_h is not None and not (budget_cpu_h > 0):
         raise InputError("--budget-cpu-h", budget_cpu_h, "a positive number of CPU hours")
     planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
+    unknown = sorted(set(only) - {pp.name for pp in planned})
+    if unknown:
+        raise InputError("--point", unknown[0], "a point of the paper: " + ", ".join(pp.name for pp in planned))
     if not dry_run:
         refreshed = [pp.name for pp in planned if pp.done and refresh_model(store_dir, pp.name, pp.model)]
         if refreshed:
@@ -459,7 +467,7 @@ def command(paper_dir: str | None = None, *, output: str = "runs/third2010", sto
         budget = budget_cpu_h
         for stage in (1, 2):  # stage 2: points escalated to the scene as written by stage 1's verdicts
             res = run(planned, output, store=store_dir, jobs=jobs, np=np, budget_cpu_h=budget, timeout_s=timeout_s,
-                      retry_failed=retry_failed, progress=not quiet)
+                      retry_failed=retry_failed, progress=not quiet, only=only)
             if res["published"]:
                 print(f"published to {store_dir}: {', '.join(res['published'])} (commit them: they outlive this machine)")
             if res["over_budget"]:
@@ -471,7 +479,7 @@ def command(paper_dir: str | None = None, *, output: str = "runs/third2010", sto
             if budget is not None:
                 budget -= sum(pp.predicted_cpu_s for pp in planned if pp.name in res["ran"]) / 3600.0
             planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
-            more = [pp for pp in planned if not pp.done]
+            more = [pp for pp in planned if not pp.done and (not only or pp.name in only)]
             if stage == 2 or not more or (budget is not None and budget <= 0):
                 break
             print("escalated to the scene as written: " + ", ".join(pp.name for pp in more))

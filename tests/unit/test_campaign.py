@@ -350,3 +350,11 @@ def test_planner_rates_come_from_what_the_store_measured(tmp_path):
     assert rates["sphere"] == pytest.approx(d.total_steps * d.n_particles / 12.5) and rates["clump"] == RATE["clump"]
     pp = {p.name: p for p in plan(REF, store=store, studies=[])}["f26_mu0.5"]
     assert pp.predicted_cpu_s == pytest.approx(12.5, rel=0.05)   # same size of run as f26_mu0.7
+
+
+def test_point_filter_names_a_point_of_the_paper(tmp_path):
+    from liggghts_drum.campaign.reproduce import command
+    with pytest.raises(InputError, match="a point of the paper"):
+        command(str(REF), output=str(tmp_path / "out"), store=str(tmp_path / "store"), dry_run=True, only=("nope",))
+    assert command(str(REF), output=str(tmp_path / "out"), store=str(tmp_path / "store"), dry_run=True,
+                   only=("f26_mu0.5",)) == 0
