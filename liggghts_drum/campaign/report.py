@@ -936,7 +936,7 @@ def summary_line(rows: list[dict]) -> str:
     return f"physics: {fmt(_counts(phys))}; inputs: {fmt(_counts(inp))}"
 
 
-def _undecided_line(rows: list[dict]) -> str:
+def undecided_line(rows: list[dict]) -> str:
     """What the undecided verdicts are (not run, no value, within a reduced model's bias), by kind."""
     parts = []
     for kind, sel in (("physics", [r for r in rows if r.get("kind") != "input"]),
@@ -1070,7 +1070,7 @@ def _page_md(spec: FigureSpec, page: _Page, missing: list[str], no_data: list[st
 def _index_md(rows: list[dict], pages: list[tuple[FigureSpec, list[str], list[dict]]], pts: dict[str, _Point],
               costs: dict | None = None) -> str:
     out = ["# Third et al. (2010), Granular Matter 12:587–595: the campaign report", "",
-           f"**{summary_line(rows)}**", "", _undecided_line(rows), "",
+           f"**{summary_line(rows)}**", "", undecided_line(rows), "",
            "Physics claims are what the paper found; input echoes are the values the paper's scene and analysis "
            "set, checked to be what we ran. Every page shows the paper's figure as we reproduce it, the values the "
            "paper states drawn on it, and the claims of that figure.", "", "## Contents", "",

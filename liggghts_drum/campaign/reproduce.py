@@ -370,9 +370,9 @@ def _procedure(c: Claim) -> str:
 
 def summary_line(rows: list[dict]) -> str:
     """Physics claims and input echoes counted apart (the report's rule: :func:`.report.summary_line`)."""
-    from .report import _undecided_line, summary_line as line
+    from .report import undecided_line, summary_line as line
     n_phys = sum(r["kind"] == "physics" for r in rows)
-    return f"{line(rows)} ({n_phys} physics claims, {len(rows) - n_phys} input echoes). {_undecided_line(rows)}"
+    return f"{line(rows)} ({n_phys} physics claims, {len(rows) - n_phys} input echoes). {undecided_line(rows)}"
 
 
 def format_plan(planned: Sequence[PlannedPoint]) -> str:
