@@ -46,7 +46,7 @@ from ..scene import derive  # noqa: E402
 
 log = logging.getLogger(__name__)
 
-__all__ = ["FIGURES", "PAPER", "model_label", "render_report", "summary_line"]
+__all__ = ["FIGURES", "PAPER", "model_label", "render_report", "summary_line", "undecided_line"]
 
 # ---- what the paper states -------------------------------------------------------------------------
 
