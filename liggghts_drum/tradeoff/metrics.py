@@ -33,6 +33,7 @@ import numpy as np
 from scipy import stats
 
 from ..io import read_json
+from ..runfolder import RunFolder
 
 QUANTITIES = ("tvp", "spin", "theta", "wall")
 ALPHA = 0.05
@@ -88,9 +89,12 @@ def cost_of(run: dict) -> dict[str, float]:
 def load_point(point_dir: str | Path) -> PointResult | None:
     """The result of a finished point folder, or None if it has no averaged profile yet."""
     d = Path(point_dir)
-    run = read_json(d / "run.json") or {}
-    summary = run.get("analysis_summary") or read_json(d / "analysis" / "summary.json") or {}
-    if run.get("status") != "ok" or not summary.get("averaged") or not (d / "analysis" / "profile.csv").exists():
+    folder = RunFolder(d)
+    if not folder.finished():
+        return None
+    run = folder.record()
+    summary = run.get("analysis_summary") or read_json(folder.summary_file) or {}
+    if not summary.get("averaged") or not (d / "analysis" / "profile.csv").exists():
         return None
     p = read_profile(d / "analysis" / "profile.csv")
     w = summary.get("wall") or {}
