@@ -1,7 +1,9 @@
 """Command line: argument parsing only; each subcommand calls one function.
 
-Exit status: 0 success; 2 bad input or set-up (one line ``error: …`` on stderr, no traceback);
-1 a failed simulation (the run folder and the log tail on stderr).
+Exit status: 0 success; 2 bad input or set-up (one line ``error: …`` on stderr, no traceback;
+a scene whose timestep the evidence says is wrong too, unless ``--allow-inaccurate``);
+1 a failed simulation (the run folder and the log tail on stderr); 3 an interrupted one (signal
+or ``--timeout-s``: one line saying how to resume).
 """
 
 from __future__ import annotations
@@ -56,10 +58,18 @@ def _describe(scene) -> str:
             f"e = {d.restitution:.3f}, {d.total_steps} steps ({d.settle_steps} settling)")
 
 
+def _notes(scene) -> None:
+    """Output intervals the scene asks for that are longer than its run (clamped), on stderr."""
+    from .scene import interval_notes
+    for note in interval_notes(scene):
+        print(f"note: {note}", file=sys.stderr)
+
+
 def cmd_render(args) -> int:
     from .deck.render import render
     scene = _load_scene(args.scene, args)
     print(_describe(scene))
+    _notes(scene)
     paths = render(scene, args.output)
     for role, p in paths.items():
         print(f"{role}: {p}")
@@ -67,24 +77,28 @@ def cmd_render(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .workflow import record_model_selection, run_scene, select_model
+    from .runfolder import RunFolder
+    from .workflow import check_accuracy, record_model_selection, run_scene, select_model
     scene = _load_scene(args.scene, args)
     if args.tolerance is not None and args.accuracy is not None:
-        from .errors import InputError
         raise InputError("--accuracy", args.accuracy, "either --accuracy or --tolerance, not both")
     scene, evidence = select_model(scene, args.tolerance, args.accuracy, args.adequacy_fraction)
+    warnings = check_accuracy(scene, args.allow_inaccurate)
+    for w in warnings:
+        print(f"warning: {w} (kept in run.json and the analysis summary)", file=sys.stderr)
     if evidence is not None:
-        from .liggghts.runner import check_run_folder
-        check_run_folder(scene, Path(args.output))
+        RunFolder(args.output).check(scene)
         record_model_selection(Path(args.output), scene, evidence)
         how = f"accuracy {args.accuracy}" if args.accuracy else f"tolerance {args.tolerance}"
         print(f"model = auto ({how}): {evidence.get('reason')}", file=sys.stderr)
     if not args.quiet:
         print(_describe(scene), file=sys.stderr)
+        _notes(scene)
     record = run_scene(scene, args.output, timeout_s=args.timeout_s, progress=not args.quiet,
                        analyze=not args.no_analysis)
+    inaccurate = "; inaccurate: see warnings in run.json" if record.get("warnings") else ""
     print(f"{record['status']}: {scene.name} in {args.output} "
-          f"({record.get('particle_steps', 0):.3g} particle-steps, {record.get('wall_s', 0):.1f} s wall)")
+          f"({record.get('particle_steps', 0):.3g} particle-steps, {record.get('wall_s', 0):.1f} s wall){inaccurate}")
     s = record.get("analysis_summary")
     if s:
         theta = s.get("angle_of_repose_deg")
@@ -113,7 +127,7 @@ def cmd_sweep(args) -> int:
                    retry_failed=args.retry_failed, dry_run=args.dry_run, quiet=args.quiet, point=args.point,
                    collect_dir=args.collect, slurm_time=args.slurm_time, slurm_partition=args.slurm_partition,
                    slurm_account=args.slurm_account, sbatch=args.sbatch, tolerance=args.tolerance,
-                   accuracy=args.accuracy, fraction=args.adequacy_fraction)
+                   accuracy=args.accuracy, fraction=args.adequacy_fraction, allow_inaccurate=args.allow_inaccurate)
 
 
 def cmd_check(args) -> int:
@@ -163,7 +177,16 @@ def _add_accuracy(r: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m liggghts_drum", description=__doc__.splitlines()[0])
+def _add_allow_inaccurate(r: argparse.ArgumentParser) -> None:
+    """``--allow-inaccurate`` (run and sweep): run a scene the evidence says is wrong, with a warning."""
+    r.add_argument("--allow-inaccurate", action="store_true",
+                   help="run a scene whose dt/t_col is where the project's stability and tradeoff studies found the "
+                   "result wrong (refused otherwise, liggghts_drum/guards.py); run.json and the analysis summary "
+                   "then carry the warning")
+
+
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    from .engines import names
 
     r = sub.add_parser("render", help="write the LIGGGHTS deck and its files without running")
     r.add_argument("scene", help="scene TOML file")
@@ -174,7 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scene", help="scene TOML file")
     r.add_argument("-o", "--output", required=True, help="run folder (re-running resumes)")
     r.add_argument("--np", type=_positive_int("--np"), default=None, help="MPI ranks for LIGGGHTS")
-    r.add_argument("--engine", choices=["liggghts", "numpy"], default=None, help="override engine.name")
+    r.add_argument("--engine", choices=names(), default=None, help="override engine.name")
     r.add_argument("--timeout-s", type=float, default=None, help="stop after this many seconds (resumable)")
     r.add_argument("--no-analysis", action="store_true", help="skip the analysis at the end")
     r.add_argument("--tolerance", type=float, default=None, metavar="T",
@@ -183,6 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_accuracy(r)
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=cmd_run)
+    _add_allow_inaccurate(r)
 
     r = sub.add_parser("analyze", help="TVP, spin, angle of repose, fits and wall slip from dump files")
     from .analysis import add_analyze_arguments
@@ -209,6 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_accuracy(r)
     r.add_argument("--point", default=None, metavar="DIR", help="run one point folder (what pool workers and "
                    "SLURM tasks run)")
+    _add_allow_inaccurate(r)
     r.add_argument("--collect", default=None, metavar="WS", help="write summary.csv and figures of a workspace")
     r.add_argument("--slurm-time", default="24:00:00", help="sbatch --time of each point (default 24:00:00)")
     r.add_argument("--slurm-partition", default=None, help="sbatch --partition")

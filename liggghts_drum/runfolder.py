@@ -24,9 +24,12 @@ record
     ``run.json`` (:data:`RUN_JSON`) has one schema for both engines (:meth:`RunFolder.begin`):
     ``status, engine, scene, scene_digest, derived, liggghts_version, liggghts_drum_version, command,
     np, host, user, started, finished, attempts, wall_s, cpu_s, particle_steps, last_step,
-    total_steps`` and, when not ok, ``reason`` and ``findings``; every attempt (one per launch) has
-    ``started, finished, host, pid, resumed_from_step, log, outcome, reason, wall_s, cpu_s,
-    particle_steps``. The totals are summed over the attempts.
+    total_steps, warnings, particle_steps_per_s_per_rank`` (``warnings``: where the scene lies
+    outside what the evidence shows right, :mod:`liggghts_drum.guards`; empty when it does not) and,
+    when not ok, ``reason`` and ``findings``; every attempt (one per launch) has ``started,
+    finished, host, pid, resumed_from_step, log, outcome, reason, wall_s, cpu_s, particle_steps``.
+    The totals are summed over the attempts. Both engines write it through
+    :meth:`liggghts_drum.engines.Engine.run`.
 """
 
 from __future__ import annotations
@@ -302,7 +305,8 @@ class RunFolder:
         return "pending", ""
 
     def begin(self, scene: Scene, *, engine: str, np: int = 1, command: list[str] | None = None,
-              resumed_from_step: int = 0, log: str | None = None, liggghts_version: str | None = None) -> dict:
+              resumed_from_step: int = 0, log: str | None = None, liggghts_version: str | None = None,
+              warnings: list[str] | None = None) -> dict:
         """Record a new attempt: status ``running``, the common schema, the totals so far."""
         from . import __version__
         self._must_hold()
@@ -331,6 +335,7 @@ class RunFolder:
             "particle_steps": int(previous.get("particle_steps", 0)),
             "last_step": int(resumed_from_step),
             "total_steps": d.total_steps,
+            "warnings": list(warnings or []),
         }
         if "model_selection" in previous:
             record["model_selection"] = previous["model_selection"]

@@ -36,6 +36,18 @@ from . import physics
 from .errors import InputError
 
 
+#: LIGGGHTS 3.8 reads ``run N upto``, ``thermo N``, ``dump ... N`` and ``restart N`` as 32-bit ints:
+#: N = 2^31 stops it with "Invalid run command upto value", "Illegal thermo command" or "Invalid dump
+#: frequency" (measured with the Debian binary), after the deck is written and the solver launched.
+MAX_STEPS = 2 ** 31 - 1
+#: A restart file is the whole state and every one is kept (LIGGGHTS' ``restart N file.*``, the
+#: numpy engine's ``state.<step>.npz``): a restart every step writes hundreds of MB in seconds. So
+#: restarts are at least this many steps apart ...
+MIN_RESTART_STEPS = 100
+#: ... and at most this many in one run.
+MAX_RESTART_FILES = 1000
+
+
 def _check(ok: Callable[[Any], bool], allowed: str) -> dict:
     return {"ok": ok, "allowed": allowed}
 
@@ -135,7 +147,8 @@ class Run:
     vtk: bool = field(default=False, metadata=_check(lambda v: isinstance(v, bool), "true or false"))
     dump_mesh: bool = field(default=False, metadata=_check(lambda v: isinstance(v, bool), "true or false"))
     thermo_interval_steps: int = field(default=1000, metadata=_check(
-        lambda v: isinstance(v, int) and v > 0, "a positive integer number of steps"))
+        lambda v: isinstance(v, int) and 0 < v <= MAX_STEPS,
+        f"a positive integer number of steps, at most {MAX_STEPS} (LIGGGHTS reads it as a 32-bit integer)"))
 
 
 @dataclass(frozen=True)
@@ -388,6 +401,11 @@ def _sizes(p: Particles) -> tuple[float, float]:
     return d_p, p.db_ratio * d_p
 
 
+def _steps_of(interval_s: float, dt_s: float) -> int:
+    """Whole timesteps in an interval (float, so a huge interval does not overflow before clamping)."""
+    return int(min(round(interval_s / dt_s), 2.0 ** 62))
+
+
 def derive(scene: Scene) -> Derived:
     """Compute the derived quantities of a scene (see :class:`Derived`)."""
     s, p, c, r, dr = scene, scene.particles, scene.contact, scene.run, scene.drum
@@ -419,8 +437,10 @@ def derive(scene: Scene) -> Derived:
     steps = lambda seconds: int(math.ceil(seconds / dt - 1e-9))  # noqa: E731
     settle = steps(r.settle_s)
     rotate = steps(r.revolutions * 60.0 / abs(dr.rpm))
-    dump_every = max(1, int(round(r.dump_interval_s / dt)))
-    restart_every = max(1, int(round(r.restart_interval_s / dt)))
+    # An interval longer than the run is clamped to it (one frame or restart at its end), which
+    # also keeps it within LIGGGHTS' 32-bit step counts; interval_notes() says so.
+    dump_every = min(max(1, _steps_of(r.dump_interval_s, dt)), max(1, settle + rotate))
+    restart_every = min(max(1, _steps_of(r.restart_interval_s, dt)), max(1, settle + rotate))
     lifter_d = scene.lifters.diameter_m or d_p
     # The nearest whole number of lines to the asked spacing (paper: 5 d_p -> 21 lines in 100 mm).
     n_lines = max(1, int(round(math.pi * dr.diameter_m / (scene.lifters.spacing_dp * d_p))))
@@ -475,3 +495,36 @@ def _cross_validate(scene: Scene) -> None:
         raise InputError("run.dump_interval_s", scene.run.dump_interval_s, f"at least one timestep ({d.dt_s:.3g} s)")
     if d.n_particles < 1:
         raise InputError("particles.fill_level", p.fill_level, "a fill level that gives at least one particle")
+    _check_steps(scene, d)
+
+
+def _check_steps(scene: Scene, d: Derived) -> None:
+    """Step counts LIGGGHTS can parse, and restart intervals that do not flood the disk."""
+    r = scene.run
+    if d.total_steps > MAX_STEPS:
+        key, value = (("run.settle_s", r.settle_s) if d.settle_steps >= d.rotate_steps
+                      else ("run.revolutions", r.revolutions))
+        raise InputError(key, value, f"a run of at most {MAX_STEPS} steps (LIGGGHTS reads step counts as 32-bit "
+                         f"integers); this is {d.settle_steps} settling + {d.rotate_steps} rotating steps at "
+                         f"dt = {d.dt_s:.3g} s")
+    fewest = min(max(MIN_RESTART_STEPS, math.ceil(d.total_steps / MAX_RESTART_FILES)), d.total_steps)
+    if _steps_of(r.restart_interval_s, d.dt_s) < fewest:
+        raise InputError("run.restart_interval_s", r.restart_interval_s,
+                         f"at least {fewest * d.dt_s:.3g} s ({fewest} steps at dt = {d.dt_s:.3g} s): restarts at "
+                         f"least {MIN_RESTART_STEPS} steps apart and at most {MAX_RESTART_FILES} in a run, since "
+                         "each holds the whole state and each is kept")
+
+
+def interval_notes(scene: Scene) -> list[str]:
+    """One line per output interval longer than the run, and what it becomes (:func:`derive` clamps)."""
+    r, d = scene.run, derive(scene)
+    run_s = d.total_steps * d.dt_s
+    notes = []
+    for key, value in (("run.dump_interval_s", r.dump_interval_s), ("run.restart_interval_s", r.restart_interval_s)):
+        if value > run_s:
+            notes.append(f"{key} = {value:g} s is longer than the run ({run_s:.3g} s): clamped to it, so the "
+                         f"{'dumps are the first and the last frame' if 'dump' in key else 'one restart is at its end'}")
+    if r.thermo_interval_steps > d.total_steps:
+        notes.append(f"run.thermo_interval_steps = {r.thermo_interval_steps} is longer than the run ({d.total_steps} "
+                     "steps): progress and the live NaN check see only its end")
+    return notes

@@ -6,14 +6,13 @@ same run folder, the same ``run.json`` and the same analysis.
 
 from __future__ import annotations
 
-import contextlib
-import signal
-import threading
 from pathlib import Path
 
-from .errors import RunFailure, RunInterrupted
+from .engines import engine_for
+from .errors import RunFailure
+from .guards import require_accurate
 from .io import read_json, write_json
-from .runfolder import RunFolder, this_command
+from .runfolder import RunFolder
 from .scene import Scene, derive
 
 
@@ -76,17 +75,33 @@ def _with_model_selection(folder: RunFolder | Path, record: dict) -> dict:
     return record
 
 
+def check_accuracy(scene: Scene, allow_inaccurate: bool, *, where: str = "") -> list[str]:
+    """Refuse ``scene`` where the evidence says its result is wrong, unless ``allow_inaccurate``.
+
+    What ``run`` and ``sweep`` call before anything is written (:mod:`liggghts_drum.guards`, with the
+    integrator of the scene's engine). Returns the warnings ``run.json`` will carry.
+
+    Raises
+    ------
+    InputError
+        One line naming the key, its value and the limit with its evidence (exit 2).
+    """
+    return require_accurate(scene, engine_for(scene).integrator(scene), allow_inaccurate, where=where)
+
+
 def run_scene(scene: Scene, run_dir: str | Path, *, timeout_s: float | None = None, progress: bool = True,
               analyze: bool = True, stop_at_step: int | None = None) -> dict:
-    """Run ``scene`` on ``scene.engine.name`` in ``run_dir``, analyse it, return ``run.json``'s record.
+    """Run ``scene`` on its engine (:mod:`liggghts_drum.engines`) in ``run_dir``, analyse it, return ``run.json``.
 
     The folder's lock is held throughout (another process running it: FolderBusy, exit 2). A
-    ``model_selection.json`` in the folder (``run --tolerance``) is copied into the record.
+    ``model_selection.json`` in the folder (``run --tolerance``) is copied into the record, and the
+    record's accuracy ``warnings`` into the analysis summary.
     """
     folder = RunFolder(run_dir)
     with folder.lock():
         try:
-            record = _run_engine(scene, folder, timeout_s=timeout_s, progress=progress, stop_at_step=stop_at_step)
+            record = engine_for(scene).run(scene, folder.path, timeout_s=timeout_s, progress=progress,
+                                           stop_at_step=stop_at_step)
         except RunFailure:
             failed = folder.record()
             if failed is not None:
@@ -100,59 +115,14 @@ def run_scene(scene: Scene, run_dir: str | Path, *, timeout_s: float | None = No
                     summary = analyze_run(scene, folder.path)
                 except (ValueError, RuntimeError) as exc:
                     raise RunFailure(f"analysis failed: {exc}", folder.path) from exc
+            summary = _with_warnings(folder, summary, record.get("warnings") or [])
             record = folder.update(record, analysis_summary=summary)
         return record
 
 
-def _run_engine(scene: Scene, folder: RunFolder, *, timeout_s, progress, stop_at_step) -> dict:
-    if scene.engine.name != "numpy":
-        from .liggghts.runner import run_liggghts
-        return run_liggghts(scene, folder.path, timeout_s=timeout_s, progress=progress, stop_at_step=stop_at_step)
-    from .engine.runner import newest_restart, restart_step, run as run_numpy
-    record = folder.claim(scene)
-    if folder.finished():
-        return record
-    restart = newest_restart(folder.path)
-    record = folder.begin(scene, engine="numpy", np=1, command=["numpy engine", this_command()],
-                          resumed_from_step=restart_step(restart) if restart else 0)
-    info = None
-    try:
-        with _signals_interrupt():
-            info = run_numpy(scene, folder.path, stop_after_steps=stop_at_step,
-                             progress=None if not progress else _progress_for(scene))
-    except RunFailure as exc:
-        folder.end(record, "failed", reason=exc.reason, last_step=record["last_step"])
-        raise
-    except KeyboardInterrupt as exc:
-        reason = f"stopped by {exc.args[0] if exc.args else 'SIGINT'}"
-        restart = newest_restart(folder.path)
-        folder.end(record, "interrupted", reason=reason, last_step=restart_step(restart) if restart else 0)
-        raise RunInterrupted(reason, folder.path, resume=this_command()) from None
-    finally:
-        if info is None and folder.record().get("status") == "running":
-            folder.end(record, "interrupted", reason="the numpy engine was stopped before it ended")
-    spent = {k: info.pop(k) for k in ("wall_s", "cpu_s", "particle_steps")}
-    return folder.end(record, info.pop("status"), last_step=info.pop("final_step"), **spent, **info)
-
-
-@contextlib.contextmanager
-def _signals_interrupt():
-    """SIGTERM and SIGHUP raise KeyboardInterrupt (as SIGINT does), so an interruption is recorded."""
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    old = {s: signal.signal(s, interrupt) for s in (signal.SIGTERM, signal.SIGHUP)}
-    try:
-        yield
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-
-
-def _progress_for(scene: Scene):
-    from .progress import Progress
-    d = derive(scene)
-    bar = Progress(d.total_steps, label=scene.name, per_step=d.n_particles)
-    return lambda step, total: bar.update(step)
+def _with_warnings(folder: RunFolder, summary: dict, warnings: list[str]) -> dict:
+    """The summary with the run's accuracy warnings (``summary.csv`` shows ``inaccurate``)."""
+    if warnings and summary.get("warnings") != warnings:
+        summary = {**summary, "warnings": list(warnings), "inaccurate": True}
+        write_json(folder.summary_file, summary)
+    return summary

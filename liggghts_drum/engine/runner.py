@@ -3,15 +3,19 @@
 The folder layout is the LIGGGHTS runner's (docs/architecture.md): ``initial.npz`` (shared with the
 deck, so both engines start from the same arrays), ``dumps/dump.<step>.txt`` in LIGGGHTS
 ``dump custom`` text with ``pad 10`` names as the deck writes them, ``restart/state.<step>.npz``.
-The run folder's identity and ``run.json`` are the caller's (:class:`liggghts_drum.runfolder.RunFolder`,
-through :func:`liggghts_drum.workflow.run_scene`), and so is the analysis.
+:func:`run` is the solver loop; :class:`NumpyEngine` is its side of :mod:`liggghts_drum.engines`,
+so the run folder's identity, lock and ``run.json`` are :class:`liggghts_drum.runfolder.RunFolder`'s,
+as for LIGGGHTS.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import re
+import signal
+import threading
 import time
 from pathlib import Path
 from typing import Callable
@@ -19,8 +23,10 @@ from typing import Callable
 import numpy as np
 
 from ..deck import initial as initial_mod
+from ..engines import Engine, Job, Result
 from ..errors import RunFailure, SetupError
 from ..frames import write_dump
+from ..runfolder import RunFolder, this_command
 from ..scene import Derived, Scene, derive
 from . import state as state_mod
 from .simulation import Simulation
@@ -129,7 +135,7 @@ def check(sim: Simulation, run_dir: Path, ke_limit: float) -> None:
 
 
 def run(scene: Scene, run_dir: Path, *, progress: Callable[[int, int], None] | None = None,
-        stop_after_steps: int | None = None) -> dict:
+        stop_after_steps: int | None = None, timeout_s: float | None = None) -> dict:
     """Run ``scene`` in ``run_dir``: settle with the drum at rest, then rotate it.
 
     Resumes from the newest ``restart/state.*.npz`` if there is one (finished dumps are kept).
@@ -143,12 +149,16 @@ def run(scene: Scene, run_dir: Path, *, progress: Callable[[int, int], None] | N
     stop_after_steps : int, optional
         Stop once the run reaches this (absolute) step, as the LIGGGHTS runner's ``stop_at_step``:
         a restart file is written there and the status is ``"stopped"``; a later call continues.
+    timeout_s : float, optional
+        Stop after this many seconds of wall time, with a restart file at the step reached: the
+        status is ``"timed_out"`` and a later call continues from there.
 
     Returns
     -------
     dict
         ``particle_steps``, ``cpu_s``, ``wall_s``, ``n_particles``, ``steps`` (this call),
-        ``final_step``, ``total_steps``, ``neighbour_builds``, ``status`` ("ok" or "stopped").
+        ``final_step``, ``total_steps``, ``neighbour_builds``, ``status`` ("ok", "stopped" or
+        "timed_out").
 
     Raises
     ------
@@ -189,7 +199,12 @@ def run(scene: Scene, run_dir: Path, *, progress: Callable[[int, int], None] | N
         dump()
     start = st.step
     t_wall, t_cpu = time.perf_counter(), time.process_time()
+    deadline = None if timeout_s is None else t_wall + timeout_s
+    timed_out = False
     while st.step < end:
+        if deadline is not None and time.perf_counter() > deadline:
+            timed_out = True
+            break
         sim.check = (st.step + 1) % CHECK_EVERY == 0
         sim.integrator.step(sim)
         if sim.check:
@@ -208,5 +223,85 @@ def run(scene: Scene, run_dir: Path, *, progress: Callable[[int, int], None] | N
         "particle_steps": int(b.n * steps), "cpu_s": time.process_time() - t_cpu,
         "wall_s": time.perf_counter() - t_wall, "n_particles": int(b.n), "steps": int(steps),
         "final_step": int(st.step), "total_steps": int(total), "neighbour_builds": int(sim.nl.builds),
-        "status": "ok" if st.step >= total else "stopped",
+        "status": "ok" if st.step >= total else "timed_out" if timed_out else "stopped",
     }
+
+
+#: The reason a numpy run stopped at its time limit records (as LIGGGHTS' ``timeout`` finding).
+TIMEOUT_REASON = ("the run exceeded its time limit of {timeout_s:g} s and was stopped at step {step} (it resumes "
+                  "from there when run again)")
+
+
+class NumpyEngine(Engine):
+    """The independent numpy DEM, in this process: :func:`run` under :mod:`liggghts_drum.engines`.
+
+    It has no profile (no binary, one process). SIGTERM and SIGHUP stop it as SIGINT does, with
+    the run recorded ``interrupted``; so does its time limit.
+    """
+
+    name = "numpy"
+
+    def integrator(self, scene: Scene) -> str:
+        return scene.engine.integrator
+
+    def prepare(self, scene: Scene, folder: RunFolder, *, stop_at_step: int | None = None) -> Job:
+        """The resume point (the newest ``restart/state.*.npz``); the inputs are made by :func:`run`."""
+        restart = newest_restart(folder.path)
+        return Job(command=["numpy engine", this_command()], np=1,
+                   start_step=restart_step(restart) if restart else 0, end_step=stop_at_step)
+
+    def execute(self, scene: Scene, folder: RunFolder, job: Job, *, timeout_s: float | None,
+                progress: bool) -> dict:
+        """:func:`run`'s return value; ``status``, ``check`` and ``reason`` say why when it did not end."""
+        t_wall, t_cpu = time.perf_counter(), time.process_time()
+        try:
+            with _signals_interrupt():
+                info = run(scene, folder.path, stop_after_steps=job.end_step, timeout_s=timeout_s,
+                           progress=_progress_for(scene) if progress else None)
+        except (RunFailure, KeyboardInterrupt) as exc:
+            failed = isinstance(exc, RunFailure)
+            why = exc.reason if failed else f"stopped by {exc.args[0] if exc.args else 'SIGINT'}"
+            return {"status": "failed" if failed else "interrupted", "check": "blow_up" if failed else "interrupted",
+                    "reason": why, "wall_s": time.perf_counter() - t_wall, "cpu_s": time.process_time() - t_cpu}
+        if info["status"] == "timed_out":  # recorded as LIGGGHTS records its timeout: interrupted, resumable
+            info.update(status="interrupted", check="timeout",
+                        reason=TIMEOUT_REASON.format(timeout_s=timeout_s, step=info["final_step"]))
+        return info
+
+    def read(self, scene: Scene, folder: RunFolder, job: Job, executed: dict) -> Result:
+        """The record of what :meth:`execute` returned (a signal resumes from the newest restart)."""
+        info = dict(executed)
+        status, check, reason = info.pop("status"), info.pop("check", ""), info.pop("reason", "")
+        cost = {k: info.pop(k, 0) for k in ("wall_s", "cpu_s", "particle_steps")}
+        if "final_step" in info:
+            step = info.pop("final_step")
+        elif status == "interrupted":
+            restart = newest_restart(folder.path)
+            step = restart_step(restart) if restart else 0
+        else:
+            step = job.start_step
+        findings = [{"check": check, "reason": reason, "line": ""}] if reason else []
+        return Result(status, step, reason=reason, findings=findings, fields=info, **cost)
+
+
+@contextlib.contextmanager
+def _signals_interrupt():
+    """SIGTERM and SIGHUP raise KeyboardInterrupt (as SIGINT does), so an interruption is recorded."""
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, interrupt) for s in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _progress_for(scene: Scene) -> Callable[[int, int], None]:
+    from ..progress import Progress
+    d = derive(scene)
+    bar = Progress(d.total_steps, label=scene.name, per_step=d.n_particles)
+    return lambda step, total: bar.update(step)

@@ -1,9 +1,11 @@
 """Run a scene on the Debian LIGGGHTS binary in a run folder, with progress, checks and resume.
 
-The run folder holds everything (see docs/architecture.md); its contract (identity, lock, status,
-``run.json``) is :class:`liggghts_drum.runfolder.RunFolder`'s. A finished folder is returned as it
-is; one with restart files resumes from the newest of them, and dumps the killed run wrote past
-that point are moved aside, never overwritten. The solver never outlives this process (see
+:class:`LiggghtsEngine` is the LIGGGHTS side of :mod:`liggghts_drum.engines` (prepare: the deck
+and the resume point; execute: the launcher, its profile; read: the log checks). The run folder
+holds everything (see docs/architecture.md); its contract (identity, lock, status, ``run.json``)
+is :class:`liggghts_drum.runfolder.RunFolder`'s. A finished folder is returned as it is; one with
+restart files resumes from the newest of them, and dumps the killed run wrote past that point are
+moved aside, never overwritten. The solver never outlives this process (see
 :meth:`.launcher.Launcher.run`), and the log checks that mean failure stop it while it runs.
 """
 
@@ -18,12 +20,13 @@ import time
 from pathlib import Path
 
 from ..deck.render import Resume, render
-from ..errors import InputError, RunFailure, RunInterrupted
+from ..engines import Engine, Job, Result
+from ..errors import InputError
 from ..progress import Progress
-from ..runfolder import FolderBusy, RunFolder, this_command
+from ..runfolder import FolderBusy, RunFolder
 from ..scene import Scene, derive
 from . import checks
-from .launcher import Launcher, version
+from .launcher import Launcher, Outcome, version
 
 _RESTART_RE = re.compile(r"restart\.(\d+)\.bin$")
 _DUMP_RE = re.compile(r"dump\.(\d+)\.txt(\.gz)?$")
@@ -86,14 +89,6 @@ def _set_aside_dumps(run_dir: Path, from_step: int) -> int:
     return moved
 
 
-def check_run_folder(scene: Scene, run_dir: Path) -> dict | None:
-    """Refuse a folder that holds another scene; return its ``run.json`` if it holds this one.
-
-    See :meth:`liggghts_drum.runfolder.RunFolder.check`.
-    """
-    return RunFolder(run_dir).check(scene)
-
-
 class _LogWatcher:
     """Reads the growing log as it is written: drives the progress display and the live checks.
 
@@ -124,44 +119,12 @@ def run_liggghts(scene: Scene, run_dir: str | Path, *, np: int | None = None, la
                  timeout_s: float | None = None, progress: bool = True, stop_at_step: int | None = None) -> dict:
     """Run ``scene`` with LIGGGHTS in ``run_dir`` and return its ``run.json`` record.
 
-    The folder's lock is held for the whole run (:class:`~liggghts_drum.runfolder.RunFolder`).
-
-    Parameters
-    ----------
-    scene : Scene
-    run_dir : path
-        New/empty folder, or one holding this scene (then it resumes or returns at once if done).
-    np : int, optional
-        MPI ranks (default: ``scene.engine.np``). Clump scenes must use 1.
-    launcher : Launcher, optional
-        Binary and MPI launcher; built from ``np`` if omitted.
-    timeout_s : float, optional
-        Stop the run after this many seconds (it can be resumed later).
-    progress : bool
-        Show a progress display on stderr.
-    stop_at_step : int, optional
-        Testing aid: end the run early at this step, as an interruption would (no ``ok``).
-
-    Raises
-    ------
-    InputError, SetupError
-        Before launch (:class:`~liggghts_drum.runfolder.FolderBusy` when another process runs it).
-    RunInterrupted
-        The run was stopped by a signal or its time limit; it resumes when run again.
-    RunFailure
-        The run was launched and failed; carries the folder, command and log tail.
+    :meth:`liggghts_drum.engines.Engine.run` of :class:`LiggghtsEngine`, with the profile given as
+    ``launcher`` (binary, MPI launcher) or built for ``np`` ranks (default: ``scene.engine.np``).
+    Clump scenes must use one rank.
     """
-    run_dir = Path(run_dir).resolve()
-    np = np or scene.engine.np
-    if scene.particles.shape == "clump" and np != 1:
-        raise InputError("engine.np", np, "1 for clump scenes (LIGGGHTS-PUBLIC's multisphere runs on one rank only)")
-    folder = RunFolder(run_dir)
-    with folder.lock():
-        record = folder.claim(scene)
-        if folder.finished():
-            return record
-        return _run(scene, folder, np=np, launcher=launcher or Launcher(np=np), timeout_s=timeout_s,
-                    progress=progress, stop_at_step=stop_at_step)
+    return LiggghtsEngine(launcher or Launcher(np=np or scene.engine.np)).run(
+        scene, run_dir, timeout_s=timeout_s, progress=progress, stop_at_step=stop_at_step)
 
 
 #: Seconds a solver found in the folder gets to end (its parent died; it writes a restart and exits).
@@ -188,64 +151,102 @@ def solvers_in(run_dir: Path) -> list[tuple[int, str]]:
     return found
 
 
-def _run(scene: Scene, folder: RunFolder, *, np, launcher, timeout_s, progress, stop_at_step) -> dict:
-    run_dir = folder.path
-    orphans = solvers_in(run_dir)
-    deadline = time.monotonic() + STRAY_GRACE_S
-    while orphans and time.monotonic() < deadline:  # one whose parent just died is writing its restart
-        time.sleep(0.5)
+class LiggghtsEngine(Engine):
+    """The Debian LIGGGHTS binary: a rendered deck, launched by its profile, judged by its log.
+
+    Parameters
+    ----------
+    launcher : Launcher, optional
+        The profile (binary, MPI ranks, MPI launcher); default: the binary on PATH on
+        ``scene.engine.np`` ranks.
+    """
+
+    name = "liggghts"
+
+    def __init__(self, launcher: Launcher | None = None):
+        self.launcher = launcher
+
+    def profile(self, scene: Scene) -> Launcher:
+        return self.launcher or Launcher(np=scene.engine.np)
+
+    def integrator(self, scene: Scene) -> str:
+        return "verlet"  # nve/sphere and multisphere: LIGGGHTS integrates with velocity Verlet
+
+    def ranks(self, scene: Scene) -> int:
+        return self.profile(scene).np
+
+    def parallel(self, scene: Scene) -> bool:
+        return scene.particles.shape == "sphere"  # LIGGGHTS-PUBLIC's multisphere runs on one rank only
+
+    def check(self, scene: Scene) -> None:
+        np = self.ranks(scene)
+        if np != 1 and not self.parallel(scene):
+            raise InputError("engine.np", np, "1 for clump scenes (LIGGGHTS-PUBLIC's multisphere runs on one rank only)")
+
+    def prepare(self, scene: Scene, folder: RunFolder, *, stop_at_step: int | None = None) -> Job:
+        """Refuse a stray solver, pick the resume point, render the deck; nothing runs."""
+        run_dir = folder.path
         orphans = solvers_in(run_dir)
-    if orphans:
-        pid, cmd = orphans[0]
-        raise FolderBusy(run_dir, f"a solver left by an earlier run, pid {pid} ({cmd}),")
-    d = derive(scene)
-    resume = None
-    _adopt_forced_restart(run_dir)  # one a solver wrote when its parent died (PR_SET_PDEATHSIG)
-    latest = latest_restart(run_dir) if run_dir.exists() else None
-    if latest:
-        path, step = latest
-        resume = Resume(str(path.relative_to(run_dir)), step)
-        _set_aside_dumps(run_dir, step)
-    paths = render(scene, run_dir, resume, end_step=stop_at_step)
-    log_name = "log.liggghts" if resume is None else f"log.resume.{resume.step}.liggghts"
-    cmd = launcher.command(paths["deck"].name, log_name)
-    n_spheres = sphere_count(scene)
-    start_step = resume.step if resume else 0
-    record = folder.begin(scene, engine="liggghts", np=np, command=cmd, resumed_from_step=start_step, log=log_name,
-                          liggghts_version=version(launcher.binary))
-    bar = Progress(d.total_steps, label=scene.name, start=start_step, per_step=n_spheres, enabled=progress)
-    watcher = _LogWatcher(run_dir / log_name, bar)
-    usage0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.monotonic()
-    outcome = None
-    try:
-        outcome = launcher.run(cmd, run_dir, run_dir / "stdout.txt", timeout_s=timeout_s, poll=watcher)
-    finally:
-        bar.close()
+        deadline = time.monotonic() + STRAY_GRACE_S
+        while orphans and time.monotonic() < deadline:  # one whose parent just died is writing its restart
+            time.sleep(0.5)
+            orphans = solvers_in(run_dir)
+        if orphans:
+            pid, cmd = orphans[0]
+            raise FolderBusy(run_dir, f"a solver left by an earlier run, pid {pid} ({cmd}),")
+        resume = None
+        _adopt_forced_restart(run_dir)  # one a solver wrote when its parent died (PR_SET_PDEATHSIG)
+        latest = latest_restart(run_dir) if run_dir.exists() else None
+        if latest:
+            path, step = latest
+            resume = Resume(str(path.relative_to(run_dir)), step)
+            _set_aside_dumps(run_dir, step)
+        paths = render(scene, run_dir, resume, end_step=stop_at_step)
+        log_name = "log.liggghts" if resume is None else f"log.resume.{resume.step}.liggghts"
+        launcher = self.profile(scene)
+        return Job(command=launcher.command(paths["deck"].name, log_name), np=launcher.np,
+                   start_step=resume.step if resume else 0, end_step=stop_at_step, log=log_name,
+                   version=version(launcher.binary), private={"launcher": launcher})
+
+    def execute(self, scene: Scene, folder: RunFolder, job: Job, *, timeout_s: float | None,
+                progress: bool) -> tuple[Outcome, dict]:
+        """Launch the deck with progress and live log checks; ``(outcome, {wall_s, cpu_s})``."""
+        run_dir = folder.path
+        bar = Progress(derive(scene).total_steps, label=scene.name, start=job.start_step,
+                       per_step=sphere_count(scene), enabled=progress)
+        watcher = _LogWatcher(run_dir / job.log, bar)
+        usage0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.monotonic()
+        try:
+            outcome = job.private["launcher"].run(job.command, run_dir, run_dir / "stdout.txt", timeout_s=timeout_s,
+                                                  poll=watcher)
+        finally:
+            bar.close()
         usage1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         spent = {"wall_s": time.monotonic() - t0,
                  "cpu_s": (usage1.ru_utime - usage0.ru_utime) + (usage1.ru_stime - usage0.ru_stime)}
-        if outcome is None:  # the launcher itself raised: the solver is stopped, the attempt is over
-            folder.end(record, "interrupted", reason="the runner stopped before the solver ended", **spent)
-    if outcome.stopped_by is None:
-        _adopt_forced_restart(run_dir)  # a solver stopped for a failure wrote no restart worth resuming
-    log_path = run_dir / log_name
-    log = log_path.read_text(errors="replace") if log_path.exists() else ""
-    end_step = checks.last_step(log) or start_step
-    spent["particle_steps"] = n_spheres * max(0, end_step - start_step)
-    extra = {"signal": signal.Signals(outcome.signal).name} if outcome.signal else {}
-    ctx = checks.LogContext(expected_grains=n_spheres, expected_steps=stop_at_step or d.total_steps,
-                            exit_code=outcome.code, timed_out=outcome.timed_out, extra=extra)
-    status, findings = checks.verdict(log, ctx)
-    if status != "ok":
-        folder.end(record, status, reason=findings[0].reason, findings=[f.__dict__ for f in findings],
-                   last_step=end_step, **spent)
-        if status == "interrupted":
-            raise RunInterrupted(findings[0].reason, run_dir, cmd, resume=this_command())
-        raise RunFailure(findings[0].reason, run_dir, cmd, checks.tail(log or _stdout_tail(run_dir)))
-    record = folder.end(record, "ok" if stop_at_step is None else "stopped", last_step=end_step, **spent)
-    rate = record["particle_steps"] / record["wall_s"] / np if record["wall_s"] > 0 else None
-    return folder.update(record, particle_steps_per_s_per_rank=rate)
+        return outcome, spent
+
+    def read(self, scene: Scene, folder: RunFolder, job: Job, executed: tuple[Outcome, dict]) -> Result:
+        """The log's verdict (:func:`.checks.verdict`): ok, failed or interrupted, with findings."""
+        outcome, spent = executed
+        run_dir = folder.path
+        if outcome.stopped_by is None:
+            _adopt_forced_restart(run_dir)  # a solver stopped for a failure wrote no restart worth resuming
+        log_path = run_dir / job.log
+        log = log_path.read_text(errors="replace") if log_path.exists() else ""
+        end_step = checks.last_step(log) or job.start_step
+        n_spheres = sphere_count(scene)
+        cost = dict(spent, particle_steps=n_spheres * max(0, end_step - job.start_step))
+        extra = {"signal": signal.Signals(outcome.signal).name} if outcome.signal else {}
+        ctx = checks.LogContext(expected_grains=n_spheres, expected_steps=job.end_step or derive(scene).total_steps,
+                                exit_code=outcome.code, timed_out=outcome.timed_out, extra=extra)
+        status, findings = checks.verdict(log, ctx)
+        if status != "ok":
+            tail = "" if status == "interrupted" else checks.tail(log or _stdout_tail(run_dir))
+            return Result(status, end_step, reason=findings[0].reason, findings=[f.__dict__ for f in findings],
+                          log_tail=tail, **cost)
+        return Result("ok" if job.end_step is None else "stopped", end_step, **cost)
 
 
 def _stdout_tail(run_dir: Path) -> str:

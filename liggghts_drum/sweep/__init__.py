@@ -8,12 +8,14 @@ index), :mod:`.execute` (one point; the local pool), :mod:`.slurm` (job array + 
 from __future__ import annotations
 
 import dataclasses
+import sys
 from pathlib import Path
 from typing import Sequence
 
+from ..engines import engine_for
 from ..errors import InputError
 from ..io import write_json
-from ..workflow import MODEL_SELECTION
+from ..workflow import MODEL_SELECTION, check_accuracy
 from .execute import cores_available, plan_jobs, run_pool, run_point
 from .results import collect
 from .spec import Point, Series, Sweep, load_sweep, parse_sweep
@@ -28,10 +30,10 @@ PAPER = REFERENCE / "paper.toml"
 
 
 def with_np(sweep: Sweep, np: int) -> Sweep:
-    """Every LIGGGHTS sphere point on ``np`` ranks (clumps stay on 1: multisphere runs on one rank)."""
+    """Every point that can run on MPI ranks on ``np`` of them (LIGGGHTS spheres; clumps and numpy stay on 1)."""
     points = []
     for p in sweep.points:
-        if p.scene.engine.name == "liggghts" and p.scene.particles.shape == "sphere" and p.scene.engine.np != np:
+        if engine_for(p.scene).parallel(p.scene) and p.scene.engine.np != np:
             scene = p.scene.replace(**{"engine.np": np})
             p = dataclasses.replace(p, scene=scene, params={**p.params, "engine.np": np})
         points.append(p)
@@ -55,7 +57,7 @@ def run_sweep(sweep: Sweep, *, jobs: int | None = None, oversubscribe: bool = Fa
               retry_failed: bool = False, progress: bool = True, cores: int | None = None, command=None) -> dict:
     """Run every point of ``sweep`` in its workspace with a local pool, then collect the results."""
     cores = cores or cores_available()
-    max_np = max((p.scene.engine.np if p.scene.engine.name == "liggghts" else 1) for p in sweep.points)
+    max_np = max(engine_for(p.scene).ranks(p.scene) for p in sweep.points)
     jobs = plan_jobs(jobs, max_np, oversubscribe=oversubscribe, cores=cores)
     ws = Workspace(sweep.workspace)
     ws.prepare(sweep)
@@ -85,12 +87,14 @@ def command(sweep_file: str | None = None, *, workspace: str | None = None, jobs
             quiet: bool = False, point: str | None = None, collect_dir: str | None = None,
             slurm_time: str = "24:00:00", slurm_partition: str | None = None, slurm_account: str | None = None,
             sbatch: Sequence[str] = (), tolerance: float | None = None, accuracy: str | None = None,
-            fraction: float | None = None) -> int:
+            fraction: float | None = None, allow_inaccurate: bool = False) -> int:
     """What ``python -m liggghts_drum sweep`` does; returns the exit status.
 
     With ``tolerance`` every point runs the cheapest variant of its scene that the tradeoff study
     found within ``tolerance`` x the error bars (``model = auto``); the point folder is named by the
     chosen scene and keeps the evidence in ``model_selection.json`` (copied into ``run.json``).
+    A point whose timestep the evidence says is wrong refuses the whole sweep (exit 2) unless
+    ``allow_inaccurate`` (:func:`liggghts_drum.workflow.check_accuracy`).
     """
     if point is not None:
         return run_point(point, timeout_s=timeout_s)
@@ -109,6 +113,9 @@ def command(sweep_file: str | None = None, *, workspace: str | None = None, jobs
         raise InputError("--accuracy", accuracy, "either --accuracy or --tolerance, not both")
     if tolerance is not None or accuracy is not None:
         sweep, evidence = with_model_selection(sweep, tolerance, accuracy, fraction)
+    for p in sweep.points:
+        for w in check_accuracy(p.scene, allow_inaccurate, where=f"point {p.scene.name!r} "):
+            print(f"warning: point {p.scene.name}: {w}", file=sys.stderr)
     ws = Workspace(sweep.workspace)
     if dry_run:
         print(f"sweep {sweep.name}: {len(sweep.points)} points in {ws.root}")

@@ -22,6 +22,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable, Sequence
 
+from ..engines import engine_for
 from ..errors import DrumError, InputError, RunFailure, RunInterrupted
 from ..io import read_json, write_json
 from ..progress import _hms
@@ -191,7 +192,7 @@ def run_pool(ws: Workspace, digests: Sequence[str], *, jobs: int, cores: int, ti
             continue
         scene = RunFolder(ws.point_dir(dg)).saved_scene()
         der = derive(scene)
-        job = _Job(dg, scene.engine.np if scene.engine.name == "liggghts" else 1,
+        job = _Job(dg, engine_for(scene).ranks(scene),
                    float(der.total_steps) * der.n_particles, der.total_steps)
         (later if st == "running" else queue).append(job)
     queue += later

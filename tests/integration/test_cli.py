@@ -60,6 +60,8 @@ def test_failed_simulation_exits_1_with_folder_and_log_tail(tmp_path):
     scene = tmp_path / "blowup.toml"
     scene.write_text(SMALL.read_text().replace("[run]", "[contact]\neta_n = 0.0\neta_t = 0.0\n\n[run]\ndt_fraction = 1.0"))
     r = cli("run", scene, "-o", tmp_path / "run", "-q")
+    assert r.returncode == 2 and "error: run.dt_fraction: 1.0" in r.stderr  # refused before launch (guards.py)
+    r = cli("run", scene, "-o", tmp_path / "run", "-q", "--allow-inaccurate")
     assert r.returncode == 1
     assert "error: simulation failed:" in r.stderr and str(tmp_path / "run") in r.stderr
     assert "log tail:" in r.stderr and "Lost atoms" in r.stderr

@@ -171,7 +171,7 @@ def test_holder_is_one_line_whatever_the_command(tmp_path):
 def test_numpy_run_stopped_by_sigterm_is_recorded_interrupted_and_resumes(tmp_path, monkeypatch):
     import signal
 
-    from liggghts_drum import workflow
+    from liggghts_drum.engine import runner as engine_runner
     from liggghts_drum.errors import RunInterrupted
     from liggghts_drum.workflow import run_scene
     scene = sc.from_dict({"name": "np_tiny", "drum": {"diameter_m": 0.03, "length_m": 0.012, "end_caps": "periodic"},
@@ -182,7 +182,7 @@ def test_numpy_run_stopped_by_sigterm_is_recorded_interrupted_and_resumes(tmp_pa
     def sigterm_midway(scene):  # the progress callback: SIGTERM to this process once restarts exist
         return lambda step, total: os.kill(os.getpid(), signal.SIGTERM) if step >= total // 2 else None
 
-    monkeypatch.setattr(workflow, "_progress_for", sigterm_midway)
+    monkeypatch.setattr(engine_runner, "_progress_for", sigterm_midway)
     with pytest.raises(RunInterrupted) as err:
         run_scene(scene, tmp_path, progress=True, analyze=False)
     monkeypatch.undo()

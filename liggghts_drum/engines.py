@@ -1,0 +1,198 @@
+"""One interface to the DEM engines, in the spirit of ASE's ``GenericFileIOCalculator``.
+
+An :class:`Engine` runs a scene in a run folder in three steps, one method each:
+
+``prepare``
+    write the inputs into the folder and find where the run starts (a resume point); runs nothing.
+``execute``
+    run the solver until it ends, a live check stops it, a signal arrives or its time limit passes.
+``read``
+    turn what the solver left (its log, its return value) into a :class:`Result`.
+
+:meth:`Engine.run` strings them together under the folder's lock. The folder contract (identity,
+status, one ``run.json`` schema, attempts) is :class:`~liggghts_drum.runfolder.RunFolder`'s, so
+every engine writes the same record and ends the same way: ``ok`` or ``stopped`` is returned,
+``interrupted`` raised as :class:`~liggghts_drum.errors.RunInterrupted` (exit 3, resumable),
+``failed`` as :class:`~liggghts_drum.errors.RunFailure` (exit 1). How a binary is started (its
+path, MPI ranks) is an engine's *profile*, kept apart from it (LIGGGHTS:
+:class:`liggghts_drum.liggghts.launcher.Launcher`).
+
+Engines are found by name (:func:`engine_for`, :func:`get`, :func:`names`): no caller switches on
+``scene.engine.name``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import RunFailure, RunInterrupted
+from .guards import accuracy_warnings
+from .runfolder import RunFolder, this_command
+from .scene import Scene
+
+#: Engine name -> (module, class); imported on first use, so ``import liggghts_drum`` stays light.
+_REGISTRY = {"liggghts": ("liggghts_drum.liggghts.runner", "LiggghtsEngine"),
+             "numpy": ("liggghts_drum.engine.runner", "NumpyEngine")}
+
+
+@dataclass
+class Job:
+    """What :meth:`Engine.prepare` set up for one attempt.
+
+    Attributes
+    ----------
+    command : list of str
+        The command as ``run.json`` records it.
+    np : int
+        Processes (MPI ranks) the attempt uses.
+    start_step : int
+        The step it starts from (0, or the resume point).
+    end_step : int or None
+        Testing aid: stop at this step (status ``stopped``).
+    log : str or None
+        The log file it writes, relative to the folder.
+    version : str or None
+        The solver's version string (``run.json``'s ``liggghts_version``).
+    private : dict
+        Whatever else the engine's ``execute`` and ``read`` need.
+    """
+
+    command: list[str]
+    np: int = 1
+    start_step: int = 0
+    end_step: int | None = None
+    log: str | None = None
+    version: str | None = None
+    private: dict = field(default_factory=dict)
+
+
+@dataclass
+class Result:
+    """The verdict :meth:`Engine.read` gives: status, where the run got to, what it cost, why.
+
+    ``status`` is ``ok``, ``stopped``, ``failed`` or ``interrupted``; ``findings`` are dicts
+    ``{check, reason, line}``; ``fields`` are engine-specific additions to ``run.json``.
+    """
+
+    status: str
+    last_step: int
+    wall_s: float = 0.0
+    cpu_s: float = 0.0
+    particle_steps: int = 0
+    reason: str = ""
+    findings: list = field(default_factory=list)
+    log_tail: str = ""
+    fields: dict = field(default_factory=dict)
+
+
+class Engine:
+    """Base class of the engines: subclasses implement the three steps and describe themselves."""
+
+    #: The ``engine.name`` a scene selects this engine by.
+    name = "engine"
+
+    # ---- what the engine is ------------------------------------------------------------------------
+    def integrator(self, scene: Scene) -> str:
+        """The time integrator a run of ``scene`` uses (``verlet`` | ``ab3``), for the accuracy limits."""
+        raise NotImplementedError
+
+    def ranks(self, scene: Scene) -> int:
+        """Cores a run of ``scene`` occupies (a sweep plans its jobs with it)."""
+        return 1
+
+    def parallel(self, scene: Scene) -> bool:
+        """True when ``scene`` may run on more than one MPI rank."""
+        return False
+
+    def check(self, scene: Scene) -> None:
+        """Refuse, before anything is written, a scene this engine cannot run (InputError)."""
+
+    def warnings(self, scene: Scene) -> list[str]:
+        """Where ``scene`` lies outside what the evidence shows right (:mod:`liggghts_drum.guards`)."""
+        return accuracy_warnings(scene, self.integrator(scene))
+
+    # ---- the three steps -----------------------------------------------------------------------
+    def prepare(self, scene: Scene, folder: RunFolder, *, stop_at_step: int | None = None) -> Job:
+        raise NotImplementedError
+
+    def execute(self, scene: Scene, folder: RunFolder, job: Job, *, timeout_s: float | None,
+                progress: bool) -> Any:
+        raise NotImplementedError
+
+    def read(self, scene: Scene, folder: RunFolder, job: Job, executed: Any) -> Result:
+        raise NotImplementedError
+
+    # ---- the template --------------------------------------------------------------------------
+    def run(self, scene: Scene, run_dir: str | Path, *, timeout_s: float | None = None, progress: bool = True,
+            stop_at_step: int | None = None) -> dict:
+        """Run ``scene`` in ``run_dir`` and return its ``run.json`` record.
+
+        A finished folder is returned as it is; one with a resume point resumes from it. The
+        folder's lock is held throughout.
+
+        Parameters
+        ----------
+        scene : Scene
+        run_dir : path
+            A new or empty folder, or one holding this scene.
+        timeout_s : float, optional
+            Stop after this many seconds; the run is ``interrupted`` and resumes when run again.
+        progress : bool
+            Show a progress display on stderr.
+        stop_at_step : int, optional
+            Testing aid: end the run at this step, as an interruption would (status ``stopped``).
+
+        Raises
+        ------
+        InputError, SetupError
+            Before launch (:class:`~liggghts_drum.runfolder.FolderBusy` when another process runs it).
+        RunInterrupted
+            Stopped by a signal or its time limit; recorded ``interrupted``.
+        RunFailure
+            Launched and failed; recorded ``failed``.
+        """
+        self.check(scene)
+        folder = RunFolder(run_dir)
+        with folder.lock():
+            record = folder.claim(scene)
+            if folder.finished():
+                return record
+            job = self.prepare(scene, folder, stop_at_step=stop_at_step)
+            record = folder.begin(scene, engine=self.name, np=job.np, command=job.command,
+                                  resumed_from_step=job.start_step, log=job.log, liggghts_version=job.version,
+                                  warnings=self.warnings(scene))
+            result = None
+            try:
+                result = self.read(scene, folder, job,
+                                   self.execute(scene, folder, job, timeout_s=timeout_s, progress=progress))
+            finally:
+                if result is None:  # execute or read raised: the solver is stopped, the attempt is over
+                    folder.end(record, "interrupted", reason="the runner stopped before the solver ended")
+            record = folder.end(record, result.status, reason=result.reason, findings=result.findings,
+                                last_step=result.last_step, wall_s=result.wall_s, cpu_s=result.cpu_s,
+                                particle_steps=result.particle_steps, **result.fields)
+            if result.status == "interrupted":
+                raise RunInterrupted(result.reason, folder.path, job.command, resume=this_command())
+            if result.status == "failed":
+                raise RunFailure(result.reason, folder.path, job.command, result.log_tail)
+            rate = record["particle_steps"] / record["wall_s"] / job.np if record["wall_s"] > 0 else None
+            return folder.update(record, particle_steps_per_s_per_rank=rate)
+
+
+def names() -> tuple[str, ...]:
+    """The engine names a scene may select."""
+    return tuple(_REGISTRY)
+
+
+def get(name: str, **profile) -> Engine:
+    """The engine called ``name``; ``profile`` (e.g. ``launcher=``) goes to its constructor."""
+    module, cls = _REGISTRY[name]
+    return getattr(importlib.import_module(module), cls)(**profile)
+
+
+def engine_for(scene: Scene, **profile) -> Engine:
+    """The engine ``scene.engine.name`` selects."""
+    return get(scene.engine.name, **profile)
