@@ -144,7 +144,8 @@ def cmd_tradeoff(args) -> int:
     from .tradeoff import command
     return command(args.scene, output=args.output, quick=args.quick, timeout_s=args.timeout_s,
                    budget_cpu_s=args.budget_cpu_s, retry_failed=args.retry_failed, dry_run=args.dry_run,
-                   quiet=args.quiet, design=args.design, jobs=args.jobs, adopt_runs=tuple(args.adopt))
+                   quiet=args.quiet, design=args.design, jobs=args.jobs, adopt_runs=tuple(args.adopt),
+                   publish_to=args.publish)
 
 
 def cmd_reproduce(args) -> int:
@@ -152,7 +153,8 @@ def cmd_reproduce(args) -> int:
     return command(args.paper_dir, output=args.output, store=args.store, full=args.full, fraction=args.adequacy_fraction,
                    jobs=args.jobs, np=args.np, budget_cpu_h=args.budget_cpu_h, timeout_s=args.timeout_s,
                    retry_failed=args.retry_failed, dry_run=args.dry_run, report_only=args.report_only,
-                   report_dir=args.report_dir, quiet=args.quiet, launcher=args.launcher, adopt_runs=tuple(args.adopt))
+                   report_dir=args.report_dir, quiet=args.quiet, launcher=args.launcher, adopt_runs=tuple(args.adopt),
+                   only=tuple(args.point))
 
 
 def _fraction(text: str) -> float:
@@ -175,8 +177,6 @@ def _add_accuracy(r: argparse.ArgumentParser) -> None:
                    help="with --accuracy: the fraction of each accuracy the bias bound may use (default 1/3)")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m liggghts_drum", description=__doc__.splitlines()[0])
 def _add_allow_inaccurate(r: argparse.ArgumentParser) -> None:
     """``--allow-inaccurate`` (run and sweep): run a scene the evidence says is wrong, with a warning."""
     r.add_argument("--allow-inaccurate", action="store_true",
@@ -185,8 +185,10 @@ def _add_allow_inaccurate(r: argparse.ArgumentParser) -> None:
                    "then carry the warning")
 
 
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+def build_parser() -> argparse.ArgumentParser:
     from .engines import names
+    p = _Parser(prog="python -m liggghts_drum", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     r = sub.add_parser("render", help="write the LIGGGHTS deck and its files without running")
     r.add_argument("scene", help="scene TOML file")
@@ -204,9 +206,9 @@ def _add_allow_inaccurate(r: argparse.ArgumentParser) -> None:
                    help="model = auto: run the cheapest variant whose error stayed within T x the error bars "
                         "in the tradeoff study for this kind of scene (evidence in run.json)")
     _add_accuracy(r)
+    _add_allow_inaccurate(r)
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=cmd_run)
-    _add_allow_inaccurate(r)
 
     r = sub.add_parser("analyze", help="TVP, spin, angle of repose, fits and wall slip from dump files")
     from .analysis import add_analyze_arguments
@@ -231,9 +233,9 @@ def _add_allow_inaccurate(r: argparse.ArgumentParser) -> None:
     r.add_argument("--tolerance", type=float, default=None, metavar="T",
                    help="model = auto for every point (see run --tolerance)")
     _add_accuracy(r)
+    _add_allow_inaccurate(r)
     r.add_argument("--point", default=None, metavar="DIR", help="run one point folder (what pool workers and "
                    "SLURM tasks run)")
-    _add_allow_inaccurate(r)
     r.add_argument("--collect", default=None, metavar="WS", help="write summary.csv and figures of a workspace")
     r.add_argument("--slurm-time", default="24:00:00", help="sbatch --time of each point (default 24:00:00)")
     r.add_argument("--slurm-partition", default=None, help="sbatch --partition")
@@ -276,6 +278,9 @@ def _add_allow_inaccurate(r: argparse.ArgumentParser) -> None:
     r.add_argument("--timeout-s", type=float, default=None, help="per-variant time limit (it resumes later)")
     r.add_argument("--retry-failed", action="store_true", help="run failed variants again")
     r.add_argument("--dry-run", action="store_true", help="list the variants and their status, run nothing")
+    r.add_argument("--publish", default=None, metavar="DIR",
+                   help="when every variant is done, copy the study (table, charts, tradeoff.json, each variant's "
+                   "analysis) to DIR, e.g. docs/tradeoff/<family>")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     r.set_defaults(func=cmd_tradeoff)
 
@@ -300,6 +305,8 @@ def _add_allow_inaccurate(r: argparse.ArgumentParser) -> None:
     r.add_argument("--report-dir", default=None, help="also write the report here (the committed copy: docs/third2010)")
     r.add_argument("--adopt", action="append", default=[], metavar="RUN_DIR",
                    help="publish a finished run made elsewhere (e.g. a family study's reference) as its point")
+    r.add_argument("--point", action="append", default=[], metavar="NAME",
+                   help="run only this point of the plan (repeatable; the report covers the whole store)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=cmd_reproduce)
     return p
