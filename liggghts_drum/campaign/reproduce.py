@@ -217,13 +217,17 @@ def adopt(run_dirs: Sequence[str | Path], planned: Sequence[PlannedPoint], store
     A run is a point's when its scene's digest is the point's scene as written (published as
     written) or the planned reduced model's; anything else is an input error naming the run.
     """
-    from ..scene import load
+    from ..runfolder import RunFolder
     names = []
     for d in map(Path, run_dirs):
+        folder = RunFolder(d, key="--adopt")
         try:
-            digest = load(d / "scene.toml").digest()
+            scene = folder.saved_scene() if folder.done() else None
         except InputError:
-            raise InputError("--adopt", str(d), "a finished run folder holding scene.toml") from None
+            scene = None
+        if scene is None:
+            raise InputError("--adopt", str(d), "a finished, analysed run folder (run.json ok, scene.toml, analysis/)")
+        digest = scene.digest()
         pp = next((pp for pp in planned if digest in (pp.paper_scene.digest(), pp.scene.digest())), None)
         if pp is None:
             raise InputError("--adopt", str(d), f"a run of one of the paper's points (scene {digest} is none of them)")

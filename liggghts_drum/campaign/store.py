@@ -103,14 +103,16 @@ def publish(run_dir: str | Path, store: str | Path, point: str, *, paper_scene: 
         The published folder. An existing folder of the same point is replaced only as a whole
         (written beside it, then renamed), so a reader never sees a half-published point.
     """
+    from ..runfolder import RunFolder
     run_dir, store = Path(run_dir), Path(store)
-    run = read_json(run_dir / RUN_JSON)
+    folder = RunFolder(run_dir)
+    run = folder.record()
     if not run or run.get("status") != "ok":
         raise InputError("publish", str(run_dir), "a finished run folder (run.json status ok)")
     summary = read_json(run_dir / "analysis" / SUMMARY)
     if summary is None:
         raise InputError("publish", str(run_dir), "a run folder with analysis/summary.json")
-    scene = load(run_dir / SCENE_FILE)
+    scene = folder.saved_scene()
     roots = [str(run_dir.resolve()), str(run_dir), str(Path.cwd())]
     record = {
         "point": point,
