@@ -45,6 +45,11 @@ def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True, desig
 POINTS = "points"
 
 
+def _point_name(variant: str) -> str:
+    """A variant's folder under ``points/`` (``dt_1/10`` is not a folder name)."""
+    return variant.replace("/", "_")
+
+
 def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
     """Copy a study's table, charts and ``tradeoff.json`` (what choose_model reads) to ``dest``.
 
@@ -55,6 +60,7 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
     import json
     import shutil
     from ..campaign.store import publish as publish_point
+    from ..runfolder import RunFolder
     src, dest = Path(study_dir), Path(dest)
     (dest / "figures").mkdir(parents=True, exist_ok=True)
     out = []
@@ -67,7 +73,8 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
     for row in study.get("rows", []):
         run_dir = src / row.get("digest", "")
         if row.get("status") == "done" and (run_dir / "analysis").is_dir():
-            out.append(publish_point(run_dir, dest / POINTS, row["variant"], paper_scene=load(run_dir / "scene.toml"),
+            out.append(publish_point(run_dir, dest / POINTS, _point_name(row["variant"]),
+                                     paper_scene=RunFolder(run_dir).saved_scene(),
                                      model={"name": row["variant"], "study": str(dest)}))
     write_json(dest / STUDY_FILE, study)
     return out + [dest / STUDY_FILE]
@@ -86,10 +93,10 @@ def requantify(study_dir: str | Path) -> dict:
     study = json.loads((root / STUDY_FILE).read_text())
     with tempfile.TemporaryDirectory() as tmp:
         for row in study.get("rows", []):
-            pub = read_point(root / POINTS / row["variant"])
+            pub = read_point(root / POINTS / _point_name(row["variant"]))
             if pub is None:
                 continue
-            r = result_of(as_run_folder(pub, Path(tmp) / row["variant"]))
+            r = result_of(as_run_folder(pub, Path(tmp) / _point_name(row["variant"])))
             if r is not None:
                 row["quantities"] = claim_quantities(r)
     write_json(root / STUDY_FILE, study)

@@ -255,7 +255,7 @@ def test_a_published_study_keeps_each_variant_analysis_and_measures_new_quantiti
     from liggghts_drum.tradeoff.cli import POINTS, publish, requantify
     scene = load_scene(Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes" / "f26_mu0.7.toml")
     src, rows = tmp_path / "study", []
-    for name, digest, slip_factor in (("reference", "aaa", 0.63), ("slice", "bbb", 0.60)):
+    for name, digest, slip_factor in (("reference", "aaa", 0.63), ("slice_dt_1/10", "bbb", 0.60)):
         d = src / digest
         (d / "analysis").mkdir(parents=True)
         (d / "scene.toml").write_text(dumps_toml(scene))
@@ -270,8 +270,8 @@ def test_a_published_study_keeps_each_variant_analysis_and_measures_new_quantiti
     (src / "tradeoff.json").write_text(_json.dumps({"rows": rows}))
     dest = tmp_path / "docs"
     publish(src, dest)
-    assert (dest / POINTS / "slice" / "profile.csv").exists() and (dest / POINTS / "reference" / "record.json").exists()
+    assert (dest / POINTS / "slice_dt_1_10" / "profile.csv").exists() and (dest / POINTS / "reference" / "record.json").exists()
     study = requantify(dest)
     got = {r["variant"]: r["quantities"]["profile.wall_layer_slip"][0] for r in study["rows"]}
-    assert got["reference"] == pytest.approx(0.37) and got["slice"] == pytest.approx(0.40)
+    assert got["reference"] == pytest.approx(0.37) and got["slice_dt_1/10"] == pytest.approx(0.40)
     assert _json.loads((dest / "tradeoff.json").read_text())["rows"][1]["quantities"] == study["rows"][1]["quantities"]
