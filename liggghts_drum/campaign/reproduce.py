@@ -98,7 +98,7 @@ def _paper_files(paper_dir: Path) -> tuple[Path, Path]:
 
 def plan(paper_dir: str | Path = DEFAULT_PAPER, *, store: str | Path | None = None, full: bool = False,
          fraction: float = adequacy.DEFAULT_FRACTION, studies: Sequence[dict] | None = None,
-         out: str | Path | None = None, rates: dict | None = None) -> list[PlannedPoint]:
+         out: str | Path | None = None, rates: dict | None = None, escalate: bool = True) -> list[PlannedPoint]:
     """Every point of the paper with the model it runs and whether the store already has it.
 
     Predicted costs use ``rates`` (default: :func:`calibrated_rates` of the store).
@@ -112,7 +112,7 @@ def plan(paper_dir: str | Path = DEFAULT_PAPER, *, store: str | Path | None = No
     claims = load_claims(values, set(scenes))
     studies = default_studies() if studies is None else list(studies)
     # second stage: a point whose reduced model left a claim within its bias bound runs as written
-    escalated = {} if full or not store.exists() else escalations(campaign_rows(store, paper_dir))
+    escalated = {} if full or not escalate or not store.exists() else escalations(campaign_rows(store, paper_dir))
     rates = calibrated_rates(store) if rates is None else rates
     seen, planned = set(), []
     for p in sweep.points:
@@ -446,14 +446,16 @@ def command(paper_dir: str | None = None, *, output: str = "runs/third2010", sto
     store_dir = Path(store) if store else pdir / "results"
     if budget_cpu_h is not None and not (budget_cpu_h > 0):
         raise InputError("--budget-cpu-h", budget_cpu_h, "a positive number of CPU hours")
+    if not dry_run:
+        # the evidence first (a stale bound would escalate a point its current evidence decides), then the plan
+        chosen = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output, escalate=False)
+        refreshed = [pp.name for pp in chosen if pp.done and refresh_model(store_dir, pp.name, pp.model)]
+        if refreshed:
+            print(f"model evidence refreshed in {store_dir}: {', '.join(refreshed)} (commit them)")
     planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
     unknown = sorted(set(only) - {pp.name for pp in planned})
     if unknown:
         raise InputError("--point", unknown[0], "a point of the paper: " + ", ".join(pp.name for pp in planned))
-    if not dry_run:
-        refreshed = [pp.name for pp in planned if pp.done and refresh_model(store_dir, pp.name, pp.model)]
-        if refreshed:
-            print(f"model evidence refreshed in {store_dir}: {', '.join(refreshed)} (commit them)")
     if adopt_runs:
         print(f"adopted into {store_dir}: {', '.join(adopt(adopt_runs, planned, store_dir))} (commit them)")
         planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
