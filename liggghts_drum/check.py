@@ -353,7 +353,7 @@ def core_rotation(r: Result) -> tuple[float | None, float]:
     if not _num(r_s):
         return None, 0.0
     R = 0.5 * r.scene.drum.diameter_m
-    omega = abs(r.scene.drum.rpm) * math.pi / 30
+    omega = _omega(r)
     lo, hi = r_s + (R - r_s) / 3, R - (R - r_s) / 3
     rows = [p for p in _profile(r) if lo <= p["r_m"] <= hi and p["count"] > 0 and math.isfinite(p["v_t_mps"])]
     if not rows:

@@ -30,7 +30,7 @@ from ..check import Claim, catalogue, combined, from_store, is_input_claim, load
 from ..check import evaluate as evaluate_claim
 from ..errors import InputError
 from ..io import write_json
-from ..scene import Scene, derive
+from ..scene import Scene
 from ..tradeoff.select import default_studies
 from . import adequacy
 from .store import is_published, publish, refresh_model
@@ -57,9 +57,8 @@ class PlannedPoint:
     rates: dict | None = None   # particle-steps per CPU s by shape (default :data:`RATE`)
 
     def _cpu_s(self, scene: Scene) -> float:
-        d = derive(scene)
         rate = (self.rates or RATE).get(scene.particles.shape, RATE[scene.particles.shape])
-        return float(d.total_steps) * d.n_particles / rate
+        return adequacy.predicted_cost(scene) / rate
 
     @property
     def predicted_cpu_s(self) -> float:
@@ -83,8 +82,7 @@ def calibrated_rates(store: str | Path) -> dict[str, float]:
         cpu = ((pub.record or {}).get("cost") or {}).get("cpu_s")
         if not (isinstance(cpu, (int, float)) and cpu > 0):
             continue
-        d = derive(pub.scene)
-        got.setdefault(pub.scene.particles.shape, []).append(float(d.total_steps) * d.n_particles / cpu)
+        got.setdefault(pub.scene.particles.shape, []).append(adequacy.predicted_cost(pub.scene) / cpu)
     return {**RATE, **{k: statistics.median(v) for k, v in got.items()}}
 
 
@@ -423,11 +421,12 @@ def cost_estimate(paper_dir: str | Path = DEFAULT_PAPER, *, cores: int = 2,
 
 
 def write_report(store: str | Path, out_dir: str | Path, paper_dir: str | Path = DEFAULT_PAPER,
-                 costs: dict | None = None) -> tuple[list[dict], list[Path]]:
-    """Claims table and figure pages from the store into ``out_dir`` (``costs``: :func:`cost_estimate`)."""
+                 costs: dict | None = None, rows: list[dict] | None = None) -> tuple[list[dict], list[Path]]:
+    """Claims table and figure pages from the store into ``out_dir`` (``costs``: :func:`cost_estimate`;
+    ``rows``: the claims already decided, else :func:`campaign_rows`)."""
     from .report import render_report
     from .store import load_store
-    rows = campaign_rows(store, paper_dir)
+    rows = campaign_rows(store, paper_dir) if rows is None else rows
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     write_json(out_dir / "claims.json", {"summary": summary_line(rows), "rows": rows, "costs": costs})
@@ -492,7 +491,7 @@ def command(paper_dir: str | None = None, *, output: str = "runs/third2010", sto
     costs = cost_estimate(pdir, fraction=fraction, store=store_dir)
     rows, _paths = write_report(store_dir, Path(output) / "report", pdir, costs)
     if report_dir:
-        write_report(store_dir, report_dir, pdir, costs)
+        write_report(store_dir, report_dir, pdir, costs, rows)
     print(summary_line(rows))
     print(f"report: {Path(output) / 'report' / 'index.md'}" + (f" and {Path(report_dir) / 'index.md'}" if report_dir else ""))
     return status
