@@ -209,11 +209,13 @@ def run(planned: Sequence[PlannedPoint], out: str | Path, *, store: str | Path, 
     return result
 
 
-def adopt(run_dirs: Sequence[str | Path], planned: Sequence[PlannedPoint], store: str | Path) -> list[str]:
+def adopt(run_dirs: Sequence[str | Path], planned: Sequence[PlannedPoint], store: str | Path, *,
+          dry_run: bool = False) -> list[str]:
     """Publish finished runs made elsewhere (e.g. a family study's reference) as the points they are.
 
     A run is a point's when its scene's digest is the point's scene as written (published as
     written) or the planned reduced model's; anything else is an input error naming the run.
+    With ``dry_run`` every run is checked and named but nothing is published.
     """
     from ..runfolder import RunFolder
     names = []
@@ -231,8 +233,9 @@ def adopt(run_dirs: Sequence[str | Path], planned: Sequence[PlannedPoint], store
             raise InputError("--adopt", str(d), f"a run of one of the paper's points (scene {digest} is none of them)")
         as_written = digest == pp.paper_scene.digest()
         model = {"name": "as written", "why": f"adopted: {d.name}"} if as_written else pp.model
-        publish(d, store, pp.name, paper_scene=pp.paper_scene, model=model)
-        log.info("adopted %s as %s (%s)", d, pp.name, model.get("name"))
+        if not dry_run:
+            publish(d, store, pp.name, paper_scene=pp.paper_scene, model=model)
+        log.info("%s %s as %s (%s)", "would adopt" if dry_run else "adopted", d, pp.name, model.get("name"))
         names.append(pp.name)
     return names
 
@@ -456,8 +459,12 @@ def command(paper_dir: str | None = None, *, output: str = "runs/third2010", sto
     if unknown:
         raise InputError("--point", unknown[0], "a point of the paper: " + ", ".join(pp.name for pp in planned))
     if adopt_runs:
-        print(f"adopted into {store_dir}: {', '.join(adopt(adopt_runs, planned, store_dir))} (commit them)")
-        planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
+        names = ", ".join(adopt(adopt_runs, planned, store_dir, dry_run=dry_run))
+        if dry_run:  # checked, named, nothing published: a dry run changes no store
+            print(f"would adopt into {store_dir}: {names} (--dry-run: nothing published)")
+        else:
+            print(f"adopted into {store_dir}: {names} (commit them)")
+            planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
     print(format_plan(planned))
     write_json(Path(output) / PLAN_FILE, {"points": [{"name": pp.name, "digest": pp.scene.digest(),
                                                        "paper_digest": pp.paper_scene.digest(), "done": pp.done,

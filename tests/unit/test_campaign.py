@@ -281,7 +281,9 @@ def test_adopt_publishes_a_run_made_elsewhere_as_its_point_and_refuses_a_strange
     from liggghts_drum.campaign.reproduce import adopt
     store = tmp_path / "store"
     planned = plan(REF, store=store, studies=[])
-    assert adopt([_fake_run(tmp_path / "study_ref", F26)], planned, store) == ["f26_mu0.7"]
+    ref = _fake_run(tmp_path / "study_ref", F26)
+    assert adopt([ref], planned, store, dry_run=True) == ["f26_mu0.7"] and not store.exists()  # named, not published
+    assert adopt([ref], planned, store) == ["f26_mu0.7"]
     pub = read_point(store / "f26_mu0.7")
     assert pub.record["model"]["name"] == "as written" and "study_ref" in pub.record["model"]["why"]
     assert {pp.name: pp for pp in plan(REF, store=store, studies=[])}["f26_mu0.7"].done
