@@ -57,7 +57,8 @@ pair_style      gran model hooke/stiffness tangential history limitForce on
 pair_coeff      * *
 timestep        {dt!r}
 fix             gravi all gravity {g!r} vector 0.0 -1.0 0.0
-fix             drum all wall/gran model hooke/stiffness tangential history primitive type 2 zcylinder {radius!r} 0.0 0.0 shear x {shear!r} limitForce on
+fix             drum all wall/gran model hooke/stiffness tangential history primitive type 2 &
+                zcylinder {radius!r} 0.0 0.0 shear x {shear!r} limitForce on
 fix             integr all nve/sphere
 thermo          100000
 dump            d all custom {steps} final.*.txt id x y z
@@ -68,11 +69,21 @@ run             {steps}
 
 def slice_scene(n: int = 2000):
     """A dense periodic slice: D = 100 mm, d = 3 mm, length chosen for ~40 % fill with ``n`` spheres."""
-    length = n * 1.41e-8 / 0.545 / (0.4 * np.pi * 0.05 ** 2)
-    return from_dict({"name": f"slice{n}",
-                      "drum": {"diameter_m": 0.1, "length_m": float(round(length, 4)), "rpm": 10.0,
-                               "wall": "primitive", "end_caps": "periodic"},
-                      "particles": {"count": n}, "engine": {"name": "numpy"}})
+    length = n * 1.41e-8 / 0.545 / (0.4 * np.pi * 0.05**2)
+    return from_dict(
+        {
+            "name": f"slice{n}",
+            "drum": {
+                "diameter_m": 0.1,
+                "length_m": float(round(length, 4)),
+                "rpm": 10.0,
+                "wall": "primitive",
+                "end_caps": "periodic",
+            },
+            "particles": {"count": n},
+            "engine": {"name": "numpy"},
+        }
+    )
 
 
 def settled(scene, steps: int):
@@ -99,8 +110,19 @@ def write_data(path: Path, sim) -> None:
     rho = float(sim.bodies.mass[0] / (np.pi / 6 * dia[0] ** 3))
     r_box = sim.model.drum_radius + 0.01
     half = 0.5 * sim.model.length
-    lines = ["bench", "", f"{len(x)} atoms", "2 atom types", "",
-             f"{-r_box} {r_box} xlo xhi", f"{-r_box} {r_box} ylo yhi", f"{-half} {half} zlo zhi", "", "Atoms", ""]
+    lines = [
+        "bench",
+        "",
+        f"{len(x)} atoms",
+        "2 atom types",
+        "",
+        f"{-r_box} {r_box} xlo xhi",
+        f"{-r_box} {r_box} ylo yhi",
+        f"{-half} {half} zlo zhi",
+        "",
+        "Atoms",
+        "",
+    ]
     lines += [f"{i + 1} 1 {dia[i]:.12e} {rho!r} {x[i, 0]:.12e} {x[i, 1]:.12e} {x[i, 2]:.12e}" for i in range(len(x))]
     path.write_text("\n".join(lines) + "\n")
 
@@ -110,12 +132,31 @@ def liggghts(sim, scene, steps: int, work: Path, shear: float | None = None) -> 
     d = derive(scene)
     m = sim.model
     write_data(work / "bench.data", sim)
-    (work / "in.bench").write_text(DECK.format(
-        skin=d.skin_m, kn=m.kn, kt=m.kt, gnpp=m.gamman_pp, gnpw=m.gamman_pw, gtpp=m.gammat_pp, gtpw=m.gammat_pw,
-        mu=m.mu_p, muw=m.mu_wall, dt=m.dt, g=-m.gravity[1], radius=m.drum_radius,
-        shear=m.omega * m.primitive_factor if shear is None else shear, steps=steps))
-    proc = subprocess.run(["stdbuf", "-o0", "liggghts", "-in", "in.bench", "-log", "log.bench"], cwd=work, capture_output=True,
-                          text=True, errors="replace")
+    (work / "in.bench").write_text(
+        DECK.format(
+            skin=d.skin_m,
+            kn=m.kn,
+            kt=m.kt,
+            gnpp=m.gamman_pp,
+            gnpw=m.gamman_pw,
+            gtpp=m.gammat_pp,
+            gtpw=m.gammat_pw,
+            mu=m.mu_p,
+            muw=m.mu_wall,
+            dt=m.dt,
+            g=-m.gravity[1],
+            radius=m.drum_radius,
+            shear=m.omega * m.primitive_factor if shear is None else shear,
+            steps=steps,
+        )
+    )
+    proc = subprocess.run(
+        ["stdbuf", "-o0", "liggghts", "-in", "in.bench", "-log", "log.bench"],
+        cwd=work,
+        capture_output=True,
+        text=True,
+        errors="replace",
+    )
     out = proc.stdout
     if proc.returncode:
         raise RuntimeError(f"liggghts failed ({proc.returncode}):\n{out[-3000:]}\n{proc.stderr[-2000:]}")
@@ -170,14 +211,16 @@ def main() -> None:
     args = ap.parse_args()
     cases = [("small.toml", load(ROOT / "reference/third2010/scenes/small.toml"))]
     cases += [(f"slice {n}", slice_scene(n)) for n in args.sizes]
-    print(f"{'case':<12} {'N':>6} {'steps':>6} {'numpy s':>9} {'LIGGGHTS s':>10} "
-          f"{'numpy Mps/s':>12} {'LIGGGHTS Mps/s':>14} {'ratio':>6}")
+    print(
+        f"{'case':<12} {'N':>6} {'steps':>6} {'numpy s':>9} {'LIGGGHTS s':>10} "
+        f"{'numpy Mps/s':>12} {'LIGGGHTS Mps/s':>14} {'ratio':>6}"
+    )
     for name, scene in cases:
         sim = settled(scene, args.settle)
         n = sim.bodies.n
         ps = n * args.steps
         ratios = []
-        for rep in range(args.repeats):
+        for _rep in range(args.repeats):
             work = Path(tempfile.mkdtemp(prefix="bench_engine_"))
             try:
                 t_l = liggghts(sim, scene, args.steps, work)
@@ -185,11 +228,17 @@ def main() -> None:
                 shutil.rmtree(work, ignore_errors=True)
             t_n = numpy_time(fresh(sim), args.steps)
             ratios.append(t_l / t_n)
-            print(f"{name:<12} {n:>6} {args.steps:>6} {t_n:>9.2f} {t_l:>10.2f} {ps / t_n / 1e6:>12.3f} "
-                  f"{ps / t_l / 1e6:>14.3f} {t_l / t_n:>6.3f}", flush=True)
-        print(f"{name:<12} median ratio {np.median(ratios):.3f} (min {min(ratios):.3f}, max {max(ratios):.3f}, "
-              f"{args.repeats} repeats); numpy skin {sim.model.skin:.3g} m, LIGGGHTS skin "
-              f"{derive(scene).skin_m:.3g} m", flush=True)
+            print(
+                f"{name:<12} {n:>6} {args.steps:>6} {t_n:>9.2f} {t_l:>10.2f} {ps / t_n / 1e6:>12.3f} "
+                f"{ps / t_l / 1e6:>14.3f} {t_l / t_n:>6.3f}",
+                flush=True,
+            )
+        print(
+            f"{name:<12} median ratio {np.median(ratios):.3f} (min {min(ratios):.3f}, max {max(ratios):.3f}, "
+            f"{args.repeats} repeats); numpy skin {sim.model.skin:.3g} m, LIGGGHTS skin "
+            f"{derive(scene).skin_m:.3g} m",
+            flush=True,
+        )
         if args.profile and n >= 2000:
             print(profile(fresh(sim), args.steps))
     if not args.no_memory:

@@ -18,6 +18,7 @@ columns, ``%g`` numbers as LIGGGHTS writes them; a Nakagawa-profile bed) of at l
 Rows/s is trajectory rows divided by wall time (for ``analyze`` the file is read twice).
 The dump is deleted afterwards unless ``--keep``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -49,20 +50,31 @@ def generate(path: Path, gb: float) -> tuple[int, int]:
     rng = np.random.default_rng(0)
     om = RPM * 2 * math.pi / 60
     templates = []
-    for k in range(6):  # a few distinct frames, repeated with new step numbers
+    for _k in range(6):  # a few distinct frames, repeated with new step numbers
         b = segment_bed(N_PART, rng, length_m=0.15, theta_deg=27.0)
         b.update(nakagawa_fields(b, 27.0, 0.029, 0.302, om))
         b["vx"] = b["vx"] + rng.normal(0, 0.01, N_PART)
         n = N_PART
-        cols = {"id": np.arange(1, n + 1), "type": np.ones(n, dtype=np.int64),
-                "mol": np.zeros(n, dtype=np.int64), "x": b["x"], "y": b["y"], "z": b["z"],
-                "vx": b["vx"], "vy": b["vy"], "vz": b["vz"], "omegax": rng.normal(0, 1, n),
-                "omegay": rng.normal(0, 1, n), "omegaz": b["omegaz"] + rng.normal(0, 1, n),
-                "radius": b["radius"], "mass": 2500 * 4 / 3 * math.pi * b["radius"] ** 3}
+        cols = {
+            "id": np.arange(1, n + 1),
+            "type": np.ones(n, dtype=np.int64),
+            "mol": np.zeros(n, dtype=np.int64),
+            "x": b["x"],
+            "y": b["y"],
+            "z": b["z"],
+            "vx": b["vx"],
+            "vy": b["vy"],
+            "vz": b["vz"],
+            "omegax": rng.normal(0, 1, n),
+            "omegay": rng.normal(0, 1, n),
+            "omegaz": b["omegaz"] + rng.normal(0, 1, n),
+            "radius": b["radius"],
+            "mass": 2500 * 4 / 3 * math.pi * b["radius"] ** 3,
+        }
         buf = io.BytesIO()
         write_dump(buf, 0, cols, [[-0.05, 0.05], [-0.05, 0.05], [-0.076, 0.076]])
         text = buf.getvalue()
-        templates.append(text[text.index(b"ITEM: NUMBER"):])
+        templates.append(text[text.index(b"ITEM: NUMBER") :])
     target = int(gb * 1e9)
     written = frames = 0
     with open(path, "wb") as fh:
@@ -103,17 +115,28 @@ def stage(name: str, path: str) -> dict:
             s = analyze(path, d, rpm=RPM, drum_diameter_m=0.1, plots=False, workers=workers)
         frames = s["n_frames_total"]
         rows = frames * N_PART
-        extra = {"theta_deg": s["angle_of_repose_deg"],
-                 "r0_m": s["nakagawa"]["omega_fixed"]["r0_m"],
-                 "vm_mps": s["nakagawa"]["omega_fixed"]["vm_mps"]}
+        extra = {
+            "theta_deg": s["angle_of_repose_deg"],
+            "r0_m": s["nakagawa"]["omega_fixed"]["r0_m"],
+            "vm_mps": s["nakagawa"]["omega_fixed"]["vm_mps"],
+        }
     dt = time.perf_counter() - t0
     cpu = time.process_time() - c0
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     child_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # parser processes
-    return {"stage": name, "frames": frames, "rows": rows, "seconds": dt,
-            "rows_per_s": rows / dt, "rows_per_cpu_s": rows / cpu, "MB_per_s": os.path.getsize(path) / dt / 1e6,
-            "peak_rss_MB": peak_mb, "rss_after_imports_MB": rss0,
-            "child_peak_rss_MB": child_mb, **extra}
+    return {
+        "stage": name,
+        "frames": frames,
+        "rows": rows,
+        "seconds": dt,
+        "rows_per_s": rows / dt,
+        "rows_per_cpu_s": rows / cpu,
+        "MB_per_s": os.path.getsize(path) / dt / 1e6,
+        "peak_rss_MB": peak_mb,
+        "rss_after_imports_MB": rss0,
+        "child_peak_rss_MB": child_mb,
+        **extra,
+    }
 
 
 def main(argv=None) -> int:
@@ -130,26 +153,35 @@ def main(argv=None) -> int:
     if not (path.exists() and path.stat().st_size >= a.gb * 1e9):
         t = time.perf_counter()
         frames, rows = generate(path, a.gb)
-        print(f"generated {path} ({path.stat().st_size / 1e9:.2f} GB, {frames} frames, "
-              f"{rows:,} rows) in {time.perf_counter() - t:.0f} s")
-    print(f"file: {path.stat().st_size / 1e9:.2f} GB; load average {os.getloadavg()[0]:.2f} "
-          f"on {os.cpu_count()} CPUs")
+        print(
+            f"generated {path} ({path.stat().st_size / 1e9:.2f} GB, {frames} frames, "
+            f"{rows:,} rows) in {time.perf_counter() - t:.0f} s"
+        )
+    print(f"file: {path.stat().st_size / 1e9:.2f} GB; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
     results = []
     try:
-        for name in ("parse-all", "parse-analysis", "parse-analysis-2proc", "analyze",
-                     "analyze-2proc"):
-            out = subprocess.run([sys.executable, __file__, "--stage", name, "--path", str(path)],
-                                 check=True, capture_output=True, text=True).stdout
+        for name in ("parse-all", "parse-analysis", "parse-analysis-2proc", "analyze", "analyze-2proc"):
+            out = subprocess.run(
+                [sys.executable, __file__, "--stage", name, "--path", str(path)],
+                check=True,
+                capture_output=True,
+                text=True,
+            ).stdout
             r = json.loads(out.strip().splitlines()[-1])
             results.append(r)
-            print(f"{name:21s} {r['rows_per_s'] / 1e6:5.2f} M rows/s ({r['rows_per_cpu_s'] / 1e6:5.2f} "
-                  f"per CPU-s of this process)  {r['MB_per_s']:5.0f} MB/s  "
-                  f"{r['seconds']:6.1f} s  peak RSS {r['peak_rss_MB']:4.0f} MB "
-                  f"({r['rss_after_imports_MB']:.0f} MB after imports"
-                  + (f", workers {r['child_peak_rss_MB']:.0f} MB each" if r["child_peak_rss_MB"] else "")
-                  + ")"
-                  + (f"  (theta {r['theta_deg']:.2f} deg, r0 {r['r0_m'] * 1e3:.2f} mm, "
-                     f"Vm {r['vm_mps']:.3f} m/s)" if name.startswith("analyze") else ""))
+            print(
+                f"{name:21s} {r['rows_per_s'] / 1e6:5.2f} M rows/s ({r['rows_per_cpu_s'] / 1e6:5.2f} "
+                f"per CPU-s of this process)  {r['MB_per_s']:5.0f} MB/s  "
+                f"{r['seconds']:6.1f} s  peak RSS {r['peak_rss_MB']:4.0f} MB "
+                f"({r['rss_after_imports_MB']:.0f} MB after imports"
+                + (f", workers {r['child_peak_rss_MB']:.0f} MB each" if r["child_peak_rss_MB"] else "")
+                + ")"
+                + (
+                    f"  (theta {r['theta_deg']:.2f} deg, r0 {r['r0_m'] * 1e3:.2f} mm, Vm {r['vm_mps']:.3f} m/s)"
+                    if name.startswith("analyze")
+                    else ""
+                )
+            )
     finally:
         if not a.keep:
             path.unlink(missing_ok=True)

@@ -45,8 +45,7 @@ def rate(scene, settled_dir: Path, steps: int, np: int) -> float:
         run = Path(tmp) / "run"
         shutil.copytree(settled_dir, run)
         start = derive(scene).settle_steps
-        run_liggghts(scene, run, progress=False, stop_at_step=start + steps,
-                     launcher=Launcher(np=np))
+        run_liggghts(scene, run, progress=False, stop_at_step=start + steps, launcher=Launcher(np=np))
         log = (run / f"log.resume.{start}.liggghts").read_text()
     t, procs, n_steps, _ = LOOP.search(log).groups()
     return sphere_count(scene) * int(n_steps) / float(t) / int(procs)
@@ -57,8 +56,12 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=4000)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", type=Path, default=None)
-    ap.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir()) / "liggghts_drum_bench",
-                    help="where the settled beds are kept between benchmark runs")
+    ap.add_argument(
+        "--cache",
+        type=Path,
+        default=Path(tempfile.gettempdir()) / "liggghts_drum_bench",
+        help="where the settled beds are kept between benchmark runs",
+    )
     args = ap.parse_args(argv)
     scenes = ROOT / "reference" / "third2010" / "scenes"
     settle = {"run.settle_s": 0.3}
@@ -87,7 +90,8 @@ def main(argv=None) -> int:
             "small mesh / primitive": med["small_mesh_np1"] / med["small_primitive_np1"],
             "small / base (primitive)": med["small_primitive_np1"] / med["base_primitive_np1"],
         },
-        "steps": args.steps, "repeats": args.repeats,
+        "steps": args.steps,
+        "repeats": args.repeats,
     }
     print(json.dumps(result, indent=2))
     if args.out:

@@ -95,15 +95,18 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     todo = cases(args.quick)
     beds = {name: settled(scene, args.cache) for name, (scene, _) in todo.items()}
-    skins = (None,) + SKINS_DP   # None: the deck's default
+    skins = (None,) + SKINS_DP  # None: the deck's default
     rates: dict[str, dict[str, list[float]]] = {n: {str(s): [] for s in skins} for n in todo}
     for r in range(args.repeats):
         for name, (scene, steps) in todo.items():
-            for s in (skins if r % 2 == 0 else tuple(reversed(skins))):  # interleaved, order alternating
+            for s in skins if r % 2 == 0 else tuple(reversed(skins)):  # interleaved, order alternating
                 v = rate(scene, s, beds[name], int(steps * args.scale))
                 rates[name][str(s)].append(v)
-                print(f"repeat {r + 1}/{args.repeats} {name:42s} skin {s if s else 'default':>7} d_p "
-                      f"{v:.3e} particle-steps/s", flush=True)
+                print(
+                    f"repeat {r + 1}/{args.repeats} {name:42s} skin {s if s else 'default':>7} d_p "
+                    f"{v:.3e} particle-steps/s",
+                    flush=True,
+                )
     result = {"cases": {}, "repeats": args.repeats, "skins_dp": list(SKINS_DP)}
     for name, (scene, steps) in todo.items():
         med = {k: statistics.median(v) for k, v in rates[name].items()}
@@ -111,10 +114,17 @@ def main(argv=None) -> int:
         best = max(tuned, key=tuned.get)
         default_dp = derive(scene).skin_m / derive(scene).d_p_m
         result["cases"][name] = {
-            "steps": int(steps * args.scale), "median_particle_steps_per_s": med, "fastest_skin_dp": float(best),
-            "default_skin_dp": default_dp, "default_over_fastest": med["None"] / tuned[best],
-            "spread_over_fastest": min(tuned.values()) / tuned[best], "all": rates[name]}
-    print(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "all"} for k, v in result["cases"].items()}, indent=2))
+            "steps": int(steps * args.scale),
+            "median_particle_steps_per_s": med,
+            "fastest_skin_dp": float(best),
+            "default_skin_dp": default_dp,
+            "default_over_fastest": med["None"] / tuned[best],
+            "spread_over_fastest": min(tuned.values()) / tuned[best],
+            "all": rates[name],
+        }
+    print(
+        json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "all"} for k, v in result["cases"].items()}, indent=2)
+    )
     if args.out:
         args.out.write_text(json.dumps(result, indent=2) + "\n")
     return 0

@@ -36,6 +36,7 @@ A run folder is a directory with ``scene.toml`` and ``dumps/`` (and ``analysis/s
 once analysed); a directory with only ``analysis/summary.json`` (or a bare summary.json) is
 read as is, without ``--extra``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -64,13 +65,13 @@ def summary_of(run: Path) -> dict | None:
     if (run / "scene.toml").is_file() and (run / "dumps").is_dir():
         from liggghts_drum.scene import load
         from liggghts_drum.workflow import analyze_run
+
         return analyze_run(load(run / "scene.toml"), run)
     return None
 
 
 def row(run: Path, s: dict) -> dict:
-    out = {"run": str(run), "steady": s.get("steady"), "n_frames": s.get("n_frames"),
-           "regime": s.get("regime")}
+    out = {"run": str(run), "steady": s.get("steady"), "n_frames": s.get("n_frames"), "regime": s.get("regime")}
     if not s.get("averaged"):
         out["note"] = s.get("note") or s.get("steady_detection", {}).get("reason")
         return out
@@ -100,6 +101,7 @@ def extra_pass(run: Path, s: dict, *, n_cols: int = 24, n_blocks: int = 10) -> d
     """Wetted arc, mean surface profile, θ by thirds (see the module docstring)."""
     from liggghts_drum.scene import load
     from liggghts_drum.workflow import analysis_band_m
+
     scene = load(run / "scene.toml")
     geom = DrumGeometry(rpm=scene.drum.rpm, diameter_m=scene.drum.diameter_m, band_m=analysis_band_m(scene))
     theta = math.radians(s["angle_of_repose_deg"])
@@ -129,7 +131,7 @@ def extra_pass(run: Path, s: dict, *, n_cols: int = 24, n_blocks: int = 10) -> d
         d = 2.0 * float(np.mean(p.radius))
         zlen = float(np.ptp(p.z)) + d
         width = u_edges[1] - u_edges[0]
-        m_top = max(1, int(round(0.9 * width * zlen / d ** 2)))
+        m_top = max(1, int(round(0.9 * width * zlen / d**2)))
         col = np.digitize(u, u_edges) - 1
         for k in range(n_cols):
             rk = r[col == k]
@@ -164,14 +166,19 @@ def extra_pass(run: Path, s: dict, *, n_cols: int = 24, n_blocks: int = 10) -> d
         th = a["theta_deg"][a["step"] >= start]
         for part in np.array_split(th, 3):
             thirds.append(series_mean_error(part, max(2, n_blocks // 3)))
-    return {"frames": nf, "eps_wet_deg": (e_m, e_e),
-            "fill_from_eps_wet": physics.segment_fill_fraction(math.radians(e_m)),
-            "centroid_distance_m": (c_m, c_e), "eps_centroid_deg": math.degrees(eps_c),
-            "fill_from_eps_centroid": physics.segment_fill_fraction(eps_c),
-            "psi_lo_deg": (lo_m, lo_e), "psi_hi_deg": (hi_m, hi_e),
-            "surface_profile_u_r_m": prof,
-            "local_theta_deg_by_fifth_of_chord": slopes,
-            "theta_by_third_deg": thirds}
+    return {
+        "frames": nf,
+        "eps_wet_deg": (e_m, e_e),
+        "fill_from_eps_wet": physics.segment_fill_fraction(math.radians(e_m)),
+        "centroid_distance_m": (c_m, c_e),
+        "eps_centroid_deg": math.degrees(eps_c),
+        "fill_from_eps_centroid": physics.segment_fill_fraction(eps_c),
+        "psi_lo_deg": (lo_m, lo_e),
+        "psi_hi_deg": (hi_m, hi_e),
+        "surface_profile_u_r_m": prof,
+        "local_theta_deg_by_fifth_of_chord": slopes,
+        "theta_by_third_deg": thirds,
+    }
 
 
 def segment_half_angle_from_centroid(c_over_r: float) -> float:
@@ -215,7 +222,7 @@ def random_gas(n: int, radius_m: float, length_m: float, d_max_m: float, rng, pe
         dz = pts[:k, 2] - c[2]
         if periodic:
             dz -= length_m * np.round(dz / length_m)
-        d2 = (pts[:k, 0] - c[0]) ** 2 + (pts[:k, 1] - c[1]) ** 2 + dz ** 2
+        d2 = (pts[:k, 0] - c[0]) ** 2 + (pts[:k, 1] - c[1]) ** 2 + dz**2
         if k == 0 or d2.min() > dmin2:
             pts[k] = c
             k += 1
@@ -228,6 +235,7 @@ def run_random_initial(scene_path: Path, out: Path) -> dict:
     from liggghts_drum import workflow
     from liggghts_drum.deck import initial as initial_mod
     from liggghts_drum.scene import load
+
     scene = load(scene_path)
     if scene.particles.shape != "sphere" or scene.lifters.enabled:
         raise SystemExit("--run-random-initial: spheres without lifters only")
@@ -237,8 +245,9 @@ def run_random_initial(scene_path: Path, out: Path) -> dict:
         st = original(sc, derived)
         rng = np.random.default_rng(sc.run.seed + 1)
         d = derived or initial_mod.derive(sc)
-        pos = random_gas(st.n_bodies, 0.5 * sc.drum.diameter_m, sc.drum.length_m, d.d_max_m, rng,
-                         sc.drum.end_caps == "periodic")
+        pos = random_gas(
+            st.n_bodies, 0.5 * sc.drum.diameter_m, sc.drum.length_m, d.d_max_m, rng, sc.drum.end_caps == "periodic"
+        )
         # fill from the bottom in the same order as the lattice (so nothing else changes)
         pos = pos[np.argsort(pos[:, 1], kind="stable")]
         return dataclasses.replace(st, centre_m=pos, sphere_pos_m=pos.copy())

@@ -58,11 +58,21 @@ PAPER = REFERENCE / "paper.toml"
 PROFILE_QUANTITIES = ("core_rotation", "wall_layer_spin_over_omega", "wall_layer_velocity_ratio", "wall_layer_slip")
 KINDS = ("value", "min", "max", "between", "equals", "trend", "compare", "spread")
 _UNITS = ("_deg", "_m", "_mps", "_radps", "_s")
-_RUN_ONLY = ("revolutions", "settle_s", "dump_interval_s", "restart_interval_s", "seed", "vtk", "dump_mesh",
-             "thermo_interval_steps", "skin_m")
+_RUN_ONLY = (
+    "revolutions",
+    "settle_s",
+    "dump_interval_s",
+    "restart_interval_s",
+    "seed",
+    "vtk",
+    "dump_mesh",
+    "thermo_interval_steps",
+    "skin_m",
+)
 
 
 # ---- claims ----------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class Claim:
@@ -98,6 +108,7 @@ def _num(v) -> bool:
 def load_claims(path: str | Path = VALUES, known_scenes: set[str] | None = None) -> list[Claim]:
     """Read and validate ``values.toml``; scene names are checked against ``known_scenes``."""
     from .sweep.spec import read_toml
+
     data = read_toml(path, "--values")
     raw = data.get("claim")
     if not isinstance(raw, list) or not raw:
@@ -124,7 +135,9 @@ def load_claims(path: str | Path = VALUES, known_scenes: set[str] | None = None)
                     raise InputError(f"{w}.scene", s, "a scene of paper.toml or reference/third2010/scenes")
         q = c["quantity"]
         if q.split(".")[0] not in ("scene", "derived", "summary", "profile"):
-            raise InputError(f"{w}.quantity", q, "scene.*, derived.*, summary.* or profile.<" + ", ".join(PROFILE_QUANTITIES) + ">")
+            raise InputError(
+                f"{w}.quantity", q, "scene.*, derived.*, summary.* or profile.<" + ", ".join(PROFILE_QUANTITIES) + ">"
+            )
         kw: dict[str, Any] = {}
         if kind in ("value", "min", "max", "spread"):
             kw["paper"] = _need(c, "paper", w, _num, "a number")
@@ -132,12 +145,14 @@ def load_claims(path: str | Path = VALUES, known_scenes: set[str] | None = None)
             kw["paper"] = _need(c, "paper", w, lambda v: isinstance(v, (str, bool, int)), "a label")
         if kind == "between":
             kw["lo"] = _need(c, "lo", w, _num, "a number")
-            kw["hi"] = _need(c, "hi", w, lambda v: _num(v) and v >= kw["lo"], "a number >= lo")
+            lo = kw["lo"]
+            kw["hi"] = _need(c, "hi", w, lambda v, lo=lo: _num(v) and v >= lo, "a number >= lo")
             kw["paper"] = c.get("paper")
         if kind == "trend":
             kw["x"] = _need(c, "x", w, lambda v: isinstance(v, str) and "." in v, "a scene key such as contact.mu_p")
-            kw["direction"] = _need(c, "direction", w, lambda v: v in ("increasing", "decreasing"),
-                                    "'increasing' or 'decreasing'")
+            kw["direction"] = _need(
+                c, "direction", w, lambda v: v in ("increasing", "decreasing"), "'increasing' or 'decreasing'"
+            )
             if len(scenes) < 2:
                 raise InputError(f"{w}.scenes", list(scenes), "at least two scenes")
         if kind == "compare":
@@ -152,12 +167,23 @@ def load_claims(path: str | Path = VALUES, known_scenes: set[str] | None = None)
             raise InputError(f"{w}.tol", None, "a tolerance >= 0 (with its reason)")
         if "sigmas" in c:
             kw["sigmas"] = float(_need(c, "sigmas", w, lambda v: _num(v) and v >= 0, "a number >= 0"))
-        claims.append(Claim(id=cid, text=c["text"], source=c["source"], kind=kind, quantity=q, scenes=scenes,
-                            reason=c["reason"], **kw))
+        claims.append(
+            Claim(
+                id=cid,
+                text=c["text"],
+                source=c["source"],
+                kind=kind,
+                quantity=q,
+                scenes=scenes,
+                reason=c["reason"],
+                **kw,
+            )
+        )
     return claims
 
 
 # ---- results ---------------------------------------------------------------------------------------
+
 
 @dataclass
 class Result:
@@ -184,7 +210,7 @@ class Result:
 INPUT_PREFIXES = ("scene.", "derived.", "summary.inputs.", "summary.band_used_m")
 
 
-def is_input_claim(c: "Claim") -> bool:
+def is_input_claim(c: Claim) -> bool:
     """True when the claim echoes an input rather than a simulated result."""
     return c.quantity.startswith(INPUT_PREFIXES)
 
@@ -205,8 +231,9 @@ def scan(root: str | Path) -> list[Result]:
         raise InputError("RESULTS_DIR", str(root), "a folder holding run folders (a sweep workspace or runs/)")
     found = []
     for folder, dirs, files in os.walk(root):
-        dirs[:] = sorted(d for d in dirs if d not in ("dumps", "restart", "analysis", "figures", "slurm")
-                         and not d.startswith("."))
+        dirs[:] = sorted(
+            d for d in dirs if d not in ("dumps", "restart", "analysis", "figures", "slurm") and not d.startswith(".")
+        )
         if RUN_JSON not in files:
             continue
         r = result_of(folder)
@@ -222,14 +249,25 @@ def from_store(store: str | Path, scenes: dict[str, Scene] | None = None) -> lis
     record's digest matches it (a point published for another version of the paper scene is left out).
     """
     from .campaign.store import load_store
+
     out = []
     for name, pub in load_store(store).items():
         paper_scene = (scenes or {}).get(name)
         if scenes is not None and (paper_scene is None or paper_scene.digest() != pub.record.get("paper_digest")):
             continue
         run = {"status": "ok", "derived": pub.record.get("derived") or derive(pub.scene).to_dict()}
-        out.append(Result(pub.path, pub.scene, run, pub.summary, pub.profile, point=name,
-                          paper_scene=paper_scene or pub.scene, model=pub.model))
+        out.append(
+            Result(
+                pub.path,
+                pub.scene,
+                run,
+                pub.summary,
+                pub.profile,
+                point=name,
+                paper_scene=paper_scene or pub.scene,
+                model=pub.model,
+            )
+        )
     return out
 
 
@@ -241,6 +279,7 @@ def catalogue(paper: str | Path | None = PAPER) -> dict[str, Scene]:
         scenes[s.name] = s
     if paper is not None and Path(paper).exists():
         from .sweep.spec import load_sweep
+
         for p in load_sweep(paper).points:
             scenes[p.scene.name] = p.scene
     return scenes
@@ -265,6 +304,7 @@ def match(results: list[Result], scenes: dict[str, Scene]) -> dict[str, list[Res
 
 # ---- quantities ------------------------------------------------------------------------------------
 
+
 def _dig(d: Any, keys: list[str]) -> Any:
     for k in keys:
         if not isinstance(d, dict) or k not in d:
@@ -286,8 +326,9 @@ def _profile(r: Result) -> list[dict]:
         r._profile_rows = []
         if r.profile is not None:
             with open(r.profile, newline="") as fh:
-                r._profile_rows = [{k: float(v) if v != "" else math.nan for k, v in row.items()}
-                                   for row in csv.DictReader(fh)]
+                r._profile_rows = [
+                    {k: float(v) if v != "" else math.nan for k, v in row.items()} for row in csv.DictReader(fh)
+                ]
     return r._profile_rows
 
 
@@ -380,6 +421,7 @@ def quantity(r: Result, q: str) -> tuple[Any, float]:
             return _dig(der, keys), 0.0
         if q == "summary.band_used_m":
             from .workflow import analysis_band_m
+
             return analysis_band_m(r.paper_scene), 0.0
     if ns == "scene":
         return _dig(r.scene.to_dict(), keys), 0.0
@@ -462,6 +504,7 @@ def combined(results: list[Result], q: str) -> tuple[Any, float, int]:
 
 
 # ---- verdicts --------------------------------------------------------------------------------------
+
 
 @dataclass
 class Row:
@@ -567,22 +610,38 @@ def _clip(s: str, n: int) -> str:
 
 def format_table(rows: list[Row]) -> str:
     head = ("claim", "source", "paper", "ours ± error", "verdict")
-    body = [(_clip(f"{r.claim.id}: {r.claim.text}", 64), _clip(r.claim.source, 18), _clip(r.paper, 30),
-             _clip(r.ours, 46), r.verdict) for r in rows]
+    body = [
+        (
+            _clip(f"{r.claim.id}: {r.claim.text}", 64),
+            _clip(r.claim.source, 18),
+            _clip(r.paper, 30),
+            _clip(r.ours, 46),
+            r.verdict,
+        )
+        for r in rows
+    ]
     widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
     line = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
     out = [line(head), line(["-" * w for w in widths])] + [line(b) for b in body]
     return "\n".join(out)
 
 
-def command(results_dir: str | Path = "runs", *, values: str | None = None, paper: str | None = None,
-            show: str = "all") -> int:
+def command(
+    results_dir: str | Path = "runs", *, values: str | None = None, paper: str | None = None, show: str = "all"
+) -> int:
     """What ``python -m liggghts_drum check`` does; returns 1 when a checked claim fails."""
     rows = check(results_dir, values=values, paper=paper)
-    shown = [r for r in rows if show == "all" or (show == "run" and r.verdict in ("pass", "fail"))
-             or (show == "fail" and r.verdict == "fail")]
+    shown = [
+        r
+        for r in rows
+        if show == "all"
+        or (show == "run" and r.verdict in ("pass", "fail"))
+        or (show == "fail" and r.verdict == "fail")
+    ]
     print(format_table(shown))
     counts = {v: sum(r.verdict == v for r in rows) for v in ("pass", "fail", "not run", "no value")}
-    print(f"\n{len(rows)} claims: {counts['pass']} pass, {counts['fail']} fail, {counts['not run']} not run, "
-          f"{counts['no value']} no value  (results: {results_dir})")
+    print(
+        f"\n{len(rows)} claims: {counts['pass']} pass, {counts['fail']} fail, {counts['not run']} not run, "
+        f"{counts['no value']} no value  (results: {results_dir})"
+    )
     return 1 if counts["fail"] else 0

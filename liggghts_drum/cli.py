@@ -32,11 +32,13 @@ def _positive_int(key: str):
         if v is None or v < 1:
             raise argparse.ArgumentTypeError(f"{key}: {text!r} — a positive integer")
         return v
+
     return parse
 
 
-def _load_scene(path: str, args) -> "Scene":  # noqa: F821
+def _load_scene(path: str, args) -> Scene:  # noqa: F821
     from .scene import load
+
     scene = load(path)
     overrides = {}
     if getattr(args, "engine", None):
@@ -49,24 +51,29 @@ def _load_scene(path: str, args) -> "Scene":  # noqa: F821
 def _describe(scene) -> str:
     """One line of what a scene derives to: count and fill level (one given, one derived), dt, steps."""
     from .scene import derive
+
     d = derive(scene)
     p = scene.particles
     kind = "clumps" if p.shape == "clump" else "spheres"
     given = "count given" if p.count is not None else "fill level given"
-    return (f"{scene.name}: {d.n_particles} {kind}, fill level {d.fill_level:.3f} ({given}; packing "
-            f"{d.packing_fraction}), dt {d.dt_s:.3e} s = t_col/{1 / scene.run.dt_fraction:.3g}, "
-            f"e = {d.restitution:.3f}, {d.total_steps} steps ({d.settle_steps} settling)")
+    return (
+        f"{scene.name}: {d.n_particles} {kind}, fill level {d.fill_level:.3f} ({given}; packing "
+        f"{d.packing_fraction}), dt {d.dt_s:.3e} s = t_col/{1 / scene.run.dt_fraction:.3g}, "
+        f"e = {d.restitution:.3f}, {d.total_steps} steps ({d.settle_steps} settling)"
+    )
 
 
 def _notes(scene) -> None:
     """Output intervals the scene asks for that are longer than its run (clamped), on stderr."""
     from .scene import interval_notes
+
     for note in interval_notes(scene):
         print(f"note: {note}", file=sys.stderr)
 
 
 def cmd_render(args) -> int:
     from .deck.render import render
+
     scene = _load_scene(args.scene, args)
     print(_describe(scene))
     _notes(scene)
@@ -79,6 +86,7 @@ def cmd_render(args) -> int:
 def cmd_run(args) -> int:
     from .runfolder import RunFolder
     from .workflow import check_accuracy, record_model_selection, run_scene, select_model
+
     scene = _load_scene(args.scene, args)
     if args.tolerance is not None and args.accuracy is not None:
         raise InputError("--accuracy", args.accuracy, "either --accuracy or --tolerance, not both")
@@ -94,67 +102,126 @@ def cmd_run(args) -> int:
     if not args.quiet:
         print(_describe(scene), file=sys.stderr)
         _notes(scene)
-    record = run_scene(scene, args.output, timeout_s=args.timeout_s, progress=not args.quiet,
-                       analyze=not args.no_analysis)
+    record = run_scene(
+        scene, args.output, timeout_s=args.timeout_s, progress=not args.quiet, analyze=not args.no_analysis
+    )
     inaccurate = "; inaccurate: see warnings in run.json" if record.get("warnings") else ""
-    print(f"{record['status']}: {scene.name} in {args.output} "
-          f"({record.get('particle_steps', 0):.3g} particle-steps, {record.get('wall_s', 0):.1f} s wall){inaccurate}")
+    print(
+        f"{record['status']}: {scene.name} in {args.output} "
+        f"({record.get('particle_steps', 0):.3g} particle-steps, {record.get('wall_s', 0):.1f} s wall){inaccurate}"
+    )
     s = record.get("analysis_summary")
     if s:
         theta = s.get("angle_of_repose_deg")
         detail = f"angle of repose {theta:.1f} deg, " if isinstance(theta, (int, float)) else ""
-        print(f"analysis: {Path(args.output) / 'analysis'} ({detail}regime: {s.get('regime')})"
-              + (f"; {s['note']}" if s.get("note") else ""))
+        print(
+            f"analysis: {Path(args.output) / 'analysis'} ({detail}regime: {s.get('regime')})"
+            + (f"; {s['note']}" if s.get("note") else "")
+        )
     return 0
 
 
 def cmd_analyze(args) -> int:
     from .analysis import cli_analyze
+
     summary = cli_analyze(args)
     screen = summary.get("dump_screen") or {}
     # what was left out is said here too, not only in the log and summary.json
-    skipped = [f"{n} {what}" for n, what in ((screen.get("n_files_without_frames"), "file(s) without a frame"),
-                                             (screen.get("n_zero_atom_frames"), "zero-atom frame(s)")) if n]
-    print(f"wrote {args.output}: angle of repose {summary.get('angle_of_repose_deg')}, regime {summary.get('regime')}"
-          + (f"; skipped {', '.join(skipped)}" if skipped else ""))
+    skipped = [
+        f"{n} {what}"
+        for n, what in (
+            (screen.get("n_files_without_frames"), "file(s) without a frame"),
+            (screen.get("n_zero_atom_frames"), "zero-atom frame(s)"),
+        )
+        if n
+    ]
+    print(
+        f"wrote {args.output}: angle of repose {summary.get('angle_of_repose_deg')}, regime {summary.get('regime')}"
+        + (f"; skipped {', '.join(skipped)}" if skipped else "")
+    )
     return 0
 
 
 def cmd_sweep(args) -> int:
     from .sweep import command
-    return command(args.sweep, workspace=args.workspace, jobs=args.jobs, np=args.np,
-                   oversubscribe=args.oversubscribe, launcher=args.launcher, timeout_s=args.timeout_s,
-                   retry_failed=args.retry_failed, dry_run=args.dry_run, quiet=args.quiet, point=args.point,
-                   collect_dir=args.collect, slurm_time=args.slurm_time, slurm_partition=args.slurm_partition,
-                   slurm_account=args.slurm_account, sbatch=args.sbatch, tolerance=args.tolerance,
-                   accuracy=args.accuracy, fraction=args.adequacy_fraction, allow_inaccurate=args.allow_inaccurate)
+
+    return command(
+        args.sweep,
+        workspace=args.workspace,
+        jobs=args.jobs,
+        np=args.np,
+        oversubscribe=args.oversubscribe,
+        launcher=args.launcher,
+        timeout_s=args.timeout_s,
+        retry_failed=args.retry_failed,
+        dry_run=args.dry_run,
+        quiet=args.quiet,
+        point=args.point,
+        collect_dir=args.collect,
+        slurm_time=args.slurm_time,
+        slurm_partition=args.slurm_partition,
+        slurm_account=args.slurm_account,
+        sbatch=args.sbatch,
+        tolerance=args.tolerance,
+        accuracy=args.accuracy,
+        fraction=args.adequacy_fraction,
+        allow_inaccurate=args.allow_inaccurate,
+    )
 
 
 def cmd_check(args) -> int:
     from .check import command
+
     return command(args.results, values=args.values, paper=args.paper, show=args.show)
 
 
 def cmd_crosscheck(args) -> int:
     from .crosscheck import command
+
     return command(args.output, quick=args.quick, levels=args.level)
 
 
 def cmd_tradeoff(args) -> int:
     from .tradeoff import command
-    return command(args.scene, output=args.output, quick=args.quick, timeout_s=args.timeout_s,
-                   budget_cpu_s=args.budget_cpu_s, retry_failed=args.retry_failed, dry_run=args.dry_run,
-                   quiet=args.quiet, design=args.design, jobs=args.jobs, adopt_runs=tuple(args.adopt),
-                   publish_to=args.publish)
+
+    return command(
+        args.scene,
+        output=args.output,
+        quick=args.quick,
+        timeout_s=args.timeout_s,
+        budget_cpu_s=args.budget_cpu_s,
+        retry_failed=args.retry_failed,
+        dry_run=args.dry_run,
+        quiet=args.quiet,
+        design=args.design,
+        jobs=args.jobs,
+        adopt_runs=tuple(args.adopt),
+        publish_to=args.publish,
+    )
 
 
 def cmd_reproduce(args) -> int:
     from .campaign.reproduce import command
-    return command(args.paper_dir, output=args.output, store=args.store, full=args.full, fraction=args.adequacy_fraction,
-                   jobs=args.jobs, np=args.np, budget_cpu_h=args.budget_cpu_h, timeout_s=args.timeout_s,
-                   retry_failed=args.retry_failed, dry_run=args.dry_run, report_only=args.report_only,
-                   report_dir=args.report_dir, quiet=args.quiet, launcher=args.launcher, adopt_runs=tuple(args.adopt),
-                   only=tuple(args.point))
+
+    return command(
+        args.paper_dir,
+        output=args.output,
+        store=args.store,
+        full=args.full,
+        fraction=args.adequacy_fraction,
+        jobs=args.jobs,
+        np=args.np,
+        budget_cpu_h=args.budget_cpu_h,
+        timeout_s=args.timeout_s,
+        retry_failed=args.retry_failed,
+        dry_run=args.dry_run,
+        report_only=args.report_only,
+        report_dir=args.report_dir,
+        quiet=args.quiet,
+        launcher=args.launcher,
+        adopt_runs=tuple(args.adopt),
+        only=tuple(args.point),
+    )
 
 
 def _fraction(text: str) -> float:
@@ -169,24 +236,37 @@ def _fraction(text: str) -> float:
 
 def _add_accuracy(r: argparse.ArgumentParser) -> None:
     """``--accuracy`` and ``--adequacy-fraction``: model = auto in physical units (run and sweep)."""
-    r.add_argument("--accuracy", default=None, metavar="Q=A,...",
-                   help="model = auto in physical units: the cheapest studied model whose measured |bias| + error "
-                   "is within a fraction of each, e.g. tvp=0.02,theta_deg=0.5,wall=0.01 (TVP as a fraction of "
-                   "omega R; keys tvp, theta_deg, wall, spin, fill)")
-    r.add_argument("--adequacy-fraction", type=_fraction, default=None, metavar="F",
-                   help="with --accuracy: the fraction of each accuracy the bias bound may use (default 1/3)")
+    r.add_argument(
+        "--accuracy",
+        default=None,
+        metavar="Q=A,...",
+        help="model = auto in physical units: the cheapest studied model whose measured |bias| + error "
+        "is within a fraction of each, e.g. tvp=0.02,theta_deg=0.5,wall=0.01 (TVP as a fraction of "
+        "omega R; keys tvp, theta_deg, wall, spin, fill)",
+    )
+    r.add_argument(
+        "--adequacy-fraction",
+        type=_fraction,
+        default=None,
+        metavar="F",
+        help="with --accuracy: the fraction of each accuracy the bias bound may use (default 1/3)",
+    )
 
 
 def _add_allow_inaccurate(r: argparse.ArgumentParser) -> None:
     """``--allow-inaccurate`` (run and sweep): run a scene the evidence says is wrong, with a warning."""
-    r.add_argument("--allow-inaccurate", action="store_true",
-                   help="run a scene whose dt/t_col is where the project's stability and tradeoff studies found the "
-                   "result wrong (refused otherwise, liggghts_drum/guards.py); run.json and the analysis summary "
-                   "then carry the warning")
+    r.add_argument(
+        "--allow-inaccurate",
+        action="store_true",
+        help="run a scene whose dt/t_col is where the project's stability and tradeoff studies found the "
+        "result wrong (refused otherwise, liggghts_drum/guards.py); run.json and the analysis summary "
+        "then carry the warning",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
     from .engines import names
+
     p = _Parser(prog="python -m liggghts_drum", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -202,9 +282,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--engine", choices=names(), default=None, help="override engine.name")
     r.add_argument("--timeout-s", type=float, default=None, help="stop after this many seconds (resumable)")
     r.add_argument("--no-analysis", action="store_true", help="skip the analysis at the end")
-    r.add_argument("--tolerance", type=float, default=None, metavar="T",
-                   help="model = auto: run the cheapest variant whose error stayed within T x the error bars "
-                        "in the tradeoff study for this kind of scene (evidence in run.json)")
+    r.add_argument(
+        "--tolerance",
+        type=float,
+        default=None,
+        metavar="T",
+        help="model = auto: run the cheapest variant whose error stayed within T x the error bars "
+        "in the tradeoff study for this kind of scene (evidence in run.json)",
+    )
     _add_accuracy(r)
     _add_allow_inaccurate(r)
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
@@ -212,88 +297,150 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("analyze", help="TVP, spin, angle of repose, fits and wall slip from dump files")
     from .analysis import add_analyze_arguments
+
     add_analyze_arguments(r)
     r.set_defaults(func=cmd_analyze)
 
     r = sub.add_parser("sweep", help="run a sweep of scenes (default: the demo sweep) and collect its results")
-    r.add_argument("sweep", nargs="?", default=None,
-                   help="sweep TOML file (default: reference/third2010/demo.toml)")
-    r.add_argument("-w", "-o", "--workspace", "--output", dest="workspace", default=None,
-                   help="workspace folder (default: the sweep file's, else runs/<name>)")
-    r.add_argument("-j", "--jobs", type=_positive_int("--jobs"), default=None,
-                   help="points at a time (default: cores // np)")
+    r.add_argument("sweep", nargs="?", default=None, help="sweep TOML file (default: reference/third2010/demo.toml)")
+    r.add_argument(
+        "-w",
+        "-o",
+        "--workspace",
+        "--output",
+        dest="workspace",
+        default=None,
+        help="workspace folder (default: the sweep file's, else runs/<name>)",
+    )
+    r.add_argument(
+        "-j", "--jobs", type=_positive_int("--jobs"), default=None, help="points at a time (default: cores // np)"
+    )
     r.add_argument("--np", type=_positive_int("--np"), default=None, help="MPI ranks per LIGGGHTS sphere point")
     r.add_argument("--oversubscribe", action="store_true", help="allow jobs x np above the core count")
-    r.add_argument("--launcher", choices=["local", "slurm"], default="local",
-                   help="run here (default) or write an sbatch job array and collect step")
+    r.add_argument(
+        "--launcher",
+        choices=["local", "slurm"],
+        default="local",
+        help="run here (default) or write an sbatch job array and collect step",
+    )
     r.add_argument("--timeout-s", type=float, default=None, help="per-point time limit (the point resumes later)")
     r.add_argument("--retry-failed", action="store_true", help="run failed points again")
     r.add_argument("--dry-run", action="store_true", help="list the points and their status, run nothing")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
-    r.add_argument("--tolerance", type=float, default=None, metavar="T",
-                   help="model = auto for every point (see run --tolerance)")
+    r.add_argument(
+        "--tolerance", type=float, default=None, metavar="T", help="model = auto for every point (see run --tolerance)"
+    )
     _add_accuracy(r)
     _add_allow_inaccurate(r)
-    r.add_argument("--point", default=None, metavar="DIR", help="run one point folder (what pool workers and "
-                   "SLURM tasks run)")
+    r.add_argument(
+        "--point", default=None, metavar="DIR", help="run one point folder (what pool workers and SLURM tasks run)"
+    )
     r.add_argument("--collect", default=None, metavar="WS", help="write summary.csv and figures of a workspace")
     r.add_argument("--slurm-time", default="24:00:00", help="sbatch --time of each point (default 24:00:00)")
     r.add_argument("--slurm-partition", default=None, help="sbatch --partition")
     r.add_argument("--slurm-account", default=None, help="sbatch --account")
-    r.add_argument("--sbatch", action="append", default=[], metavar="OPTION",
-                   help="extra '#SBATCH OPTION' line (repeatable), e.g. --sbatch=--mem=4G")
+    r.add_argument(
+        "--sbatch",
+        action="append",
+        default=[],
+        metavar="OPTION",
+        help="extra '#SBATCH OPTION' line (repeatable), e.g. --sbatch=--mem=4G",
+    )
     r.set_defaults(func=cmd_sweep)
 
     r = sub.add_parser("check", help="compare results with the paper's numbers (reference/third2010/values.toml)")
-    r.add_argument("results", nargs="?", default="runs",
-                   help="a sweep workspace or a folder of run folders (default: runs)")
+    r.add_argument(
+        "results", nargs="?", default="runs", help="a sweep workspace or a folder of run folders (default: runs)"
+    )
     r.add_argument("--values", default=None, help="claims file (default: reference/third2010/values.toml)")
-    r.add_argument("--paper", default=None, help="sweep file naming the claims' scenes "
-                   "(default: reference/third2010/paper.toml)")
-    r.add_argument("--show", choices=["all", "run", "fail"], default="all",
-                   help="rows to print: all (default), only the checked ones, only failures")
+    r.add_argument(
+        "--paper", default=None, help="sweep file naming the claims' scenes (default: reference/third2010/paper.toml)"
+    )
+    r.add_argument(
+        "--show",
+        choices=["all", "run", "fail"],
+        default="all",
+        help="rows to print: all (default), only the checked ones, only failures",
+    )
     r.set_defaults(func=cmd_check)
 
     r = sub.add_parser("crosscheck", help="cross-validate LIGGGHTS, the numpy engine and closed forms")
     r.add_argument("-o", "--output", default="crosscheck", help="folder for crosscheck.json and figures")
     r.add_argument("--quick", action="store_true", help="the small CI set (a few minutes)")
-    r.add_argument("--level", type=int, action="append", choices=[1, 2, 3, 4], default=None,
-                   help="run only this level (repeatable; 4 = stability)")
+    r.add_argument(
+        "--level",
+        type=int,
+        action="append",
+        choices=[1, 2, 3, 4],
+        default=None,
+        help="run only this level (repeatable; 4 = stability)",
+    )
     r.set_defaults(func=cmd_crosscheck)
 
-    r = sub.add_parser("tradeoff", help="speed against accuracy: each knob's cost and error against a converged "
-                       "reference (resumable)")
+    r = sub.add_parser(
+        "tradeoff", help="speed against accuracy: each knob's cost and error against a converged reference (resumable)"
+    )
     r.add_argument("scene", nargs="?", default=None, help="scene TOML (default: the base case)")
     r.add_argument("-o", "--output", default=None, help="study folder (default: runs/tradeoff_<name>[_quick])")
     r.add_argument("--quick", action="store_true", help="the quick subset of knobs (docs/tradeoff.md)")
-    r.add_argument("--design", choices=["quick", "base", "slip", "family", "full"], default=None,
-                   help="preset of knobs (default: quick with --quick, else full; base: the 100 mm base case "
-                   "sized for one session; slip: the same for the f = 26 %% slipping case; family: the "
-                   "campaign's reduced model against the scene as written, at two seeds)")
-    r.add_argument("-j", "--jobs", type=_positive_int("--jobs"), default=1,
-                   help="variants run at once (reference first, then cheapest first)")
-    r.add_argument("--adopt", action="append", default=[], metavar="RUN_DIR",
-                   help="a finished run of one of the study's scenes to take as its point (hard-linked)")
+    r.add_argument(
+        "--design",
+        choices=["quick", "base", "slip", "family", "full"],
+        default=None,
+        help="preset of knobs (default: quick with --quick, else full; base: the 100 mm base case "
+        "sized for one session; slip: the same for the f = 26 %% slipping case; family: the "
+        "campaign's reduced model against the scene as written, at two seeds)",
+    )
+    r.add_argument(
+        "-j",
+        "--jobs",
+        type=_positive_int("--jobs"),
+        default=1,
+        help="variants run at once (reference first, then cheapest first)",
+    )
+    r.add_argument(
+        "--adopt",
+        action="append",
+        default=[],
+        metavar="RUN_DIR",
+        help="a finished run of one of the study's scenes to take as its point (hard-linked)",
+    )
     r.add_argument("--budget-cpu-s", type=float, default=None, help="start no variant after this many CPU s")
     r.add_argument("--timeout-s", type=float, default=None, help="per-variant time limit (it resumes later)")
     r.add_argument("--retry-failed", action="store_true", help="run failed variants again")
     r.add_argument("--dry-run", action="store_true", help="list the variants and their status, run nothing")
-    r.add_argument("--publish", default=None, metavar="DIR",
-                   help="when every variant is done, copy the study (table, charts, tradeoff.json, each variant's "
-                   "analysis) to DIR, e.g. docs/tradeoff/<family>")
+    r.add_argument(
+        "--publish",
+        default=None,
+        metavar="DIR",
+        help="when every variant is done, copy the study (table, charts, tradeoff.json, each variant's "
+        "analysis) to DIR, e.g. docs/tradeoff/<family>",
+    )
     r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     r.set_defaults(func=cmd_tradeoff)
 
-    r = sub.add_parser("reproduce", help="run every simulation of a paper with adequate models, keep the results, "
-                       "decide every claim and write the report (resumable)")
-    r.add_argument("paper_dir", nargs="?", default=None,
-                   help="paper folder with paper.toml, values.toml, results/ (default: reference/third2010)")
+    r = sub.add_parser(
+        "reproduce",
+        help="run every simulation of a paper with adequate models, keep the results, "
+        "decide every claim and write the report (resumable)",
+    )
+    r.add_argument(
+        "paper_dir",
+        nargs="?",
+        default=None,
+        help="paper folder with paper.toml, values.toml, results/ (default: reference/third2010)",
+    )
     r.add_argument("-o", "--output", default="runs/third2010", help="campaign workspace (default: runs/third2010)")
     r.add_argument("--store", default=None, help="results store (default: PAPER_DIR/results; commit it)")
     r.add_argument("--full", action="store_true", help="run every point exactly as written")
-    r.add_argument("--adequacy-fraction", type=_fraction, default=1 / 3, metavar="F",
-                   help="a reduced model is adequate for a claim when its measured |bias| + error <= F x the "
-                   "claim's tolerance (default 1/3)")
+    r.add_argument(
+        "--adequacy-fraction",
+        type=_fraction,
+        default=1 / 3,
+        metavar="F",
+        help="a reduced model is adequate for a claim when its measured |bias| + error <= F x the "
+        "claim's tolerance (default 1/3)",
+    )
     r.add_argument("-j", "--jobs", type=_positive_int("--jobs"), default=None, help="points at a time")
     r.add_argument("--np", type=_positive_int("--np"), default=None, help="MPI ranks per LIGGGHTS sphere point")
     r.add_argument("--budget-cpu-h", type=float, default=None, help="start no point past this predicted CPU time")
@@ -303,10 +450,20 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--dry-run", action="store_true", help="print the plan (model and cost per point), run nothing")
     r.add_argument("--report-only", action="store_true", help="decide the claims and write the report from the store")
     r.add_argument("--report-dir", default=None, help="also write the report here (the committed copy: docs/third2010)")
-    r.add_argument("--adopt", action="append", default=[], metavar="RUN_DIR",
-                   help="publish a finished run made elsewhere (e.g. a family study's reference) as its point")
-    r.add_argument("--point", action="append", default=[], metavar="NAME",
-                   help="run only this point of the plan (repeatable; the report covers the whole store)")
+    r.add_argument(
+        "--adopt",
+        action="append",
+        default=[],
+        metavar="RUN_DIR",
+        help="publish a finished run made elsewhere (e.g. a family study's reference) as its point",
+    )
+    r.add_argument(
+        "--point",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="run only this point of the plan (repeatable; the report covers the whole store)",
+    )
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=cmd_reproduce)
     return p
@@ -315,6 +472,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     from .analysis import join_signed_values
+
     parser = build_parser()
     # "--gravity -y" would otherwise be read as an option named -y.
     args = parser.parse_args(join_signed_values(sys.argv[1:] if argv is None else list(argv)))

@@ -34,8 +34,10 @@ from .runfolder import RunFolder, this_command
 from .scene import Scene
 
 #: Engine name -> (module, class); imported on first use, so ``import liggghts_drum`` stays light.
-_REGISTRY = {"liggghts": ("liggghts_drum.liggghts.runner", "LiggghtsEngine"),
-             "numpy": ("liggghts_drum.engine.runner", "NumpyEngine")}
+_REGISTRY = {
+    "liggghts": ("liggghts_drum.liggghts.runner", "LiggghtsEngine"),
+    "numpy": ("liggghts_drum.engine.runner", "NumpyEngine"),
+}
 
 
 @dataclass
@@ -118,16 +120,22 @@ class Engine:
     def prepare(self, scene: Scene, folder: RunFolder, *, stop_at_step: int | None = None) -> Job:
         raise NotImplementedError
 
-    def execute(self, scene: Scene, folder: RunFolder, job: Job, *, timeout_s: float | None,
-                progress: bool) -> Any:
+    def execute(self, scene: Scene, folder: RunFolder, job: Job, *, timeout_s: float | None, progress: bool) -> Any:
         raise NotImplementedError
 
     def read(self, scene: Scene, folder: RunFolder, job: Job, executed: Any) -> Result:
         raise NotImplementedError
 
     # ---- the template --------------------------------------------------------------------------
-    def run(self, scene: Scene, run_dir: str | Path, *, timeout_s: float | None = None, progress: bool = True,
-            stop_at_step: int | None = None) -> dict:
+    def run(
+        self,
+        scene: Scene,
+        run_dir: str | Path,
+        *,
+        timeout_s: float | None = None,
+        progress: bool = True,
+        stop_at_step: int | None = None,
+    ) -> dict:
         """Run ``scene`` in ``run_dir`` and return its ``run.json`` record.
 
         A finished folder is returned as it is; one with a resume point resumes from it. The
@@ -161,19 +169,35 @@ class Engine:
             if folder.finished():
                 return record
             job = self.prepare(scene, folder, stop_at_step=stop_at_step)
-            record = folder.begin(scene, engine=self.name, np=job.np, command=job.command,
-                                  resumed_from_step=job.start_step, log=job.log, liggghts_version=job.version,
-                                  warnings=self.warnings(scene))
+            record = folder.begin(
+                scene,
+                engine=self.name,
+                np=job.np,
+                command=job.command,
+                resumed_from_step=job.start_step,
+                log=job.log,
+                liggghts_version=job.version,
+                warnings=self.warnings(scene),
+            )
             result = None
             try:
-                result = self.read(scene, folder, job,
-                                   self.execute(scene, folder, job, timeout_s=timeout_s, progress=progress))
+                result = self.read(
+                    scene, folder, job, self.execute(scene, folder, job, timeout_s=timeout_s, progress=progress)
+                )
             finally:
                 if result is None:  # execute or read raised: the solver is stopped, the attempt is over
                     folder.end(record, "interrupted", reason="the runner stopped before the solver ended")
-            record = folder.end(record, result.status, reason=result.reason, findings=result.findings,
-                                last_step=result.last_step, wall_s=result.wall_s, cpu_s=result.cpu_s,
-                                particle_steps=result.particle_steps, **result.fields)
+            record = folder.end(
+                record,
+                result.status,
+                reason=result.reason,
+                findings=result.findings,
+                last_step=result.last_step,
+                wall_s=result.wall_s,
+                cpu_s=result.cpu_s,
+                particle_steps=result.particle_steps,
+                **result.fields,
+            )
             if result.status == "interrupted":
                 raise RunInterrupted(result.reason, folder.path, job.command, resume=this_command())
             if result.status == "failed":

@@ -10,8 +10,9 @@ recorded as ``interrupted`` and says in one line how to resume.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 
 class DrumError(Exception):
@@ -67,8 +68,7 @@ class RunFailure(DrumError):
 
     exit_status = 1
 
-    def __init__(self, reason: str, run_dir: Path | str | None = None,
-                 command: Sequence[str] = (), log_tail: str = ""):
+    def __init__(self, reason: str, run_dir: Path | str | None = None, command: Sequence[str] = (), log_tail: str = ""):
         self.reason = reason
         self.run_dir = Path(run_dir) if run_dir is not None else None
         self.command = list(command)
@@ -103,8 +103,14 @@ class RunInterrupted(RunFailure):
 
     exit_status = 3
 
-    def __init__(self, reason: str, run_dir: Path | str | None = None, command: Sequence[str] = (),
-                 log_tail: str = "", resume: str = ""):
+    def __init__(
+        self,
+        reason: str,
+        run_dir: Path | str | None = None,
+        command: Sequence[str] = (),
+        log_tail: str = "",
+        resume: str = "",
+    ):
         super().__init__(reason, run_dir, command, log_tail)
         self.resume = resume
 

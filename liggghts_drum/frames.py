@@ -30,6 +30,7 @@ Design
   :class:`DumpError` (an :class:`~liggghts_drum.errors.InputError`: exit status 2) naming the
   file and the line.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -41,7 +42,7 @@ import os
 import re
 import warnings
 import zlib
-from typing import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -199,7 +200,7 @@ class _GzipPrefetch:
 
         self.path = path
         self._fh = gzip.open(path, "rb")
-        self._q: "queue.Queue" = queue.Queue(depth)
+        self._q: queue.Queue = queue.Queue(depth)
         self._stop = threading.Event()
         self._chunk = chunk
         self._done = False
@@ -273,7 +274,7 @@ class _Reader:
             return False
         if self.pos:
             # drop consumed bytes so the buffer stays ~ one frame + one chunk
-            self.buf = self.buf[self.pos:]
+            self.buf = self.buf[self.pos :]
             self.pos = 0
         parts = [self.buf]
         got = 0
@@ -298,7 +299,7 @@ class _Reader:
         while True:
             end = self.buf.find(b"\n", self.pos)
             if end >= 0:
-                out = self.buf[self.pos:end]
+                out = self.buf[self.pos : end]
                 self.pos = end + 1
                 self.line += 1
                 return out
@@ -329,7 +330,7 @@ class _Reader:
                 for _ in range(c - n):
                     p = buf.rfind(b"\n", pos, p)
                 self.pos = p + 1
-                return buf[pos:p + 1], n, False
+                return buf[pos : p + 1], n, False
             missing = n - c
             if missing <= 256:
                 start = pos + est
@@ -345,7 +346,7 @@ class _Reader:
                 want = est + max(4096, int(missing * est / max(c, 1) * 1.1))
                 continue
             if not self._fill(max(_CHUNK, want // 2)):
-                block = self.buf[self.pos:]
+                block = self.buf[self.pos :]
                 self.pos = len(self.buf)
                 return block, block.count(b"\n"), True
             want = int(want * 1.5) + 4096
@@ -354,10 +355,10 @@ class _Reader:
         """Whether the next bytes start an ``ITEM:`` line or only whitespace remains."""
         while len(self.buf) - self.pos < len(_ITEM) and self._fill():
             pass
-        rest = self.buf[self.pos:self.pos + len(_ITEM)]
+        rest = self.buf[self.pos : self.pos + len(_ITEM)]
         if rest == _ITEM:
             return True
-        if self.eof and not self.buf[self.pos:].strip():
+        if self.eof and not self.buf[self.pos :].strip():
             return True
         return False
 
@@ -375,13 +376,13 @@ class _Reader:
             # the next frame begins with "\nITEM:" (the block ends with a newline)
             hit = self.buf.find(b"\n" + _ITEM, max(search_from - 1, self.pos))
             if hit >= 0:
-                block = self.buf[self.pos:hit + 1]
+                block = self.buf[self.pos : hit + 1]
                 self.pos = hit + 1
                 return block, False
             search_from = len(self.buf) - len(_ITEM)
             offset = self.pos
             if not self._fill(max(_CHUNK, size_hint - (len(self.buf) - self.pos))):
-                block = self.buf[self.pos:]
+                block = self.buf[self.pos :]
                 self.pos = len(self.buf)
                 return block, True
             search_from -= offset  # buffer was shifted by _fill
@@ -390,8 +391,10 @@ class _Reader:
 def _unreadable(exc: BaseException) -> str:
     """What a read error means, in words."""
     if isinstance(exc, EOFError):
-        return ("the compressed stream ends here (the .gz file is cut short: an incomplete copy, or "
-                "still being written); compress or copy it again")
+        return (
+            "the compressed stream ends here (the .gz file is cut short: an incomplete copy, or "
+            "still being written); compress or copy it again"
+        )
     if isinstance(exc, gzip.BadGzipFile):
         return f"not a valid gzip file ({exc})"
     if isinstance(exc, zlib.error):
@@ -432,8 +435,9 @@ def _parse_block(block: bytes, nrows: int, ncol: int, usecols: list[int]) -> lis
     spaces = _count(block, 32)
     if spaces in (nrows * ncol, nrows * (ncol - 1)):
         try:
-            df = pd.read_csv(io.BytesIO(block), sep=" ", header=None, usecols=usecols,
-                             dtype=np.float64, engine="c", na_filter=False)
+            df = pd.read_csv(
+                io.BytesIO(block), sep=" ", header=None, usecols=usecols, dtype=np.float64, engine="c", na_filter=False
+            )
             if df.shape == (nrows, len(usecols)):
                 cols = [df[c].to_numpy(dtype=np.float64) for c in usecols]
                 if all(np.isfinite(c).all() for c in cols):
@@ -442,8 +446,7 @@ def _parse_block(block: bytes, nrows: int, ncol: int, usecols: list[int]) -> lis
             pass
     # Any other whitespace layout: tokenise everything, which checks field counts.
     try:
-        df = pd.read_csv(io.BytesIO(block), sep=r"\s+", header=None, dtype=np.float64,
-                         engine="c", na_filter=False)
+        df = pd.read_csv(io.BytesIO(block), sep=r"\s+", header=None, dtype=np.float64, engine="c", na_filter=False)
     except (ValueError, pd.errors.ParserError):
         return None
     arr = df.to_numpy(dtype=np.float64, copy=False)
@@ -452,8 +455,7 @@ def _parse_block(block: bytes, nrows: int, ncol: int, usecols: list[int]) -> lis
     return [np.ascontiguousarray(arr[:, j]) for j in usecols]
 
 
-def _frames_in_file(path: str, columns: Sequence[str] | None,
-                    optional: Sequence[str]) -> Iterator["_Raw"]:
+def _frames_in_file(path: str, columns: Sequence[str] | None, optional: Sequence[str]) -> Iterator[_Raw]:
     rd = _Reader(path)
     try:
         yield from _frames_from_reader(rd, columns, optional)
@@ -472,8 +474,7 @@ def _value_line(rd, path: str, ln: int, parse, what: str):
         raise DumpError(path, ln + 1, f"bad {what} {val[:40]!r}") from None
 
 
-def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
-                        optional: Sequence[str]) -> Iterator["_Raw"]:
+def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None, optional: Sequence[str]) -> Iterator[_Raw]:
     path = rd.path
     bytes_per_row = 128.0  # running estimate, sizes the next read
     while True:
@@ -508,7 +509,7 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
                     raise DumpError(path, ln, f"bad timestep {item[:40]!r}") from None
             if not item.startswith(_ITEM):
                 raise DumpError(path, ln, f"expected an ITEM line, found {item[:60]!r}")
-            key = item[len(_ITEM):].strip().decode(errors="replace")
+            key = item[len(_ITEM) :].strip().decode(errors="replace")
             if key == "NUMBER OF ATOMS":
                 natoms = _value_line(rd, path, ln, int, "atom count")
                 if natoms is None:
@@ -549,8 +550,7 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
             else:
                 rd.readline()  # e.g. ITEM: UNITS — one value line we do not need
         if truncated:
-            warnings.warn(f"{path}:{start_line}: truncated last frame (header) dropped",
-                          stacklevel=3)
+            warnings.warn(f"{path}:{start_line}: truncated last frame (header) dropped", stacklevel=3)
             return
         if natoms is None or box is None:
             raise DumpError(path, start_line, "frame header lacks NUMBER OF ATOMS or BOX BOUNDS")
@@ -561,7 +561,7 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
         block, nl, at_eof = rd.take_lines(natoms, int(natoms * bytes_per_row) + 1024)
         nrows = nl
         if at_eof and block and not block.endswith(b"\n"):
-            tail = block[block.rfind(b"\n") + 1:]
+            tail = block[block.rfind(b"\n") + 1 :]
             if tail.strip():
                 nrows += 1
                 if len(tail.split()) != len(names):
@@ -572,10 +572,8 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
             item = block.find(b"\nITEM:")
             if item >= 0 or block.startswith(_ITEM):  # frames follow: a wrong count, not a cut file
                 rows = 0 if item < 0 else block.count(b"\n", 0, item) + 1
-                raise DumpError(path, data_line, f"frame at step {step} has {rows} atom rows, "
-                                                 f"header says {natoms}")
-            warnings.warn(
-                f"{path}:{start_line}: truncated last frame (step {step}) dropped", stacklevel=3)
+                raise DumpError(path, data_line, f"frame at step {step} has {rows} atom rows, header says {natoms}")
+            warnings.warn(f"{path}:{start_line}: truncated last frame (step {step}) dropped", stacklevel=3)
             return
         if not at_eof and not rd.at_item_or_eof():
             item = block.find(b"\nITEM:")
@@ -584,8 +582,7 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
             else:
                 more, _ = rd.block_until_item(4096)
                 total = natoms + more.count(b"\n")
-            raise DumpError(path, data_line, f"frame at step {step} has {total} atom rows, "
-                                             f"header says {natoms}")
+            raise DumpError(path, data_line, f"frame at step {step} has {total} atom rows, header says {natoms}")
         if natoms:
             bytes_per_row = 0.5 * bytes_per_row + 0.5 * len(block) / natoms
         if columns is None:
@@ -596,9 +593,21 @@ def _frames_from_reader(rd: _Reader, columns: Sequence[str] | None,
                 raise DumpError(path, data_line - 1, f"dump lacks column(s) {missing}; it has {names}")
             want = [c for c in names if c in columns or c in optional]
         idx = [names.index(c) for c in want]
-        yield _Raw(step=step, box=box, boundary=boundary, source=path, line=start_line,
-                   time=time, tilt=tilt, block=block, natoms=natoms, ncol=len(names),
-                   idx=idx, want=want, data_line=data_line)
+        yield _Raw(
+            step=step,
+            box=box,
+            boundary=boundary,
+            source=path,
+            line=start_line,
+            time=time,
+            tilt=tilt,
+            block=block,
+            natoms=natoms,
+            ncol=len(names),
+            idx=idx,
+            want=want,
+            data_line=data_line,
+        )
 
 
 @dataclasses.dataclass
@@ -625,18 +634,27 @@ class _Raw:
     def frame(self, parsed: list[np.ndarray] | None) -> Frame:
         if parsed is None:
             item = self.block.find(b"ITEM:")
-            if item >= 0 and (item == 0 or self.block[item - 1:item] == b"\n"):
+            if item >= 0 and (item == 0 or self.block[item - 1 : item] == b"\n"):
                 # the next frame's header was taken for atom rows: too few rows
                 rows = self.block.count(b"\n", 0, item)
-                raise DumpError(self.source, self.data_line,
-                                f"frame at step {self.step} has {rows} atom rows, header says {self.natoms}")
+                raise DumpError(
+                    self.source,
+                    self.data_line,
+                    f"frame at step {self.step} has {rows} atom rows, header says {self.natoms}",
+                )
             row, why = _error_line_in_block(self.block, self.ncol)
-            raise DumpError(self.source, self.data_line + row,
-                            f"corrupt atom row in step {self.step}: {why}")
-        cols = {name: (c.astype(np.int64) if name in INT_COLUMNS else c)
-                for name, c in zip(self.want, parsed)}
-        return Frame(step=self.step, box=self.box, boundary=self.boundary, columns=cols,
-                     source=self.source, line=self.line, time=self.time, tilt=self.tilt)
+            raise DumpError(self.source, self.data_line + row, f"corrupt atom row in step {self.step}: {why}")
+        cols = {name: (c.astype(np.int64) if name in INT_COLUMNS else c) for name, c in zip(self.want, parsed)}
+        return Frame(
+            step=self.step,
+            box=self.box,
+            boundary=self.boundary,
+            columns=cols,
+            source=self.source,
+            line=self.line,
+            time=self.time,
+            tilt=self.tilt,
+        )
 
 
 def _parse_task(args) -> list[np.ndarray] | None:
@@ -653,9 +671,14 @@ def _raw_frames(paths, columns, optional, every) -> Iterator[_Raw]:
             k += 1
 
 
-def iter_frames(paths, columns: Sequence[str] | None = None, *,
-                optional: Sequence[str] = (), every: int = 1,
-                workers: int | None = None) -> Iterator[Frame]:
+def iter_frames(
+    paths,
+    columns: Sequence[str] | None = None,
+    *,
+    optional: Sequence[str] = (),
+    every: int = 1,
+    workers: int | None = None,
+) -> Iterator[Frame]:
     """Stream frames from one dump file, a glob, or a list of files/globs.
 
     Parameters
@@ -717,9 +740,16 @@ def read_frames(paths, columns: Sequence[str] | None = None) -> list[Frame]:
 # --------------------------------------------------------------------------- writer
 
 
-def write_dump(path_or_file, step: int, columns: Mapping[str, np.ndarray],
-               box, *, boundary: Sequence[str] = ("ff", "ff", "ff"),
-               float_format: str = "%g", append: bool = False) -> None:
+def write_dump(
+    path_or_file,
+    step: int,
+    columns: Mapping[str, np.ndarray],
+    box,
+    *,
+    boundary: Sequence[str] = ("ff", "ff", "ff"),
+    float_format: str = "%g",
+    append: bool = False,
+) -> None:
     """Write one frame in LIGGGHTS ``dump custom`` text format.
 
     Parameters
@@ -746,10 +776,12 @@ def write_dump(path_or_file, step: int, columns: Mapping[str, np.ndarray],
     if any(len(a) != n for a in arrs):
         raise ValueError("all columns must have the same length")
     box = np.asarray(box, dtype=float).reshape(3, 2)
-    head = (f"ITEM: TIMESTEP\n{int(step)}\nITEM: NUMBER OF ATOMS\n{n}\n"
-            f"ITEM: BOX BOUNDS {' '.join(boundary)}\n"
-            + "".join(f"{lo:g} {hi:g}\n" for lo, hi in box)
-            + f"ITEM: ATOMS {' '.join(names)} \n")
+    head = (
+        f"ITEM: TIMESTEP\n{int(step)}\nITEM: NUMBER OF ATOMS\n{n}\n"
+        f"ITEM: BOX BOUNDS {' '.join(boundary)}\n"
+        + "".join(f"{lo:g} {hi:g}\n" for lo, hi in box)
+        + f"ITEM: ATOMS {' '.join(names)} \n"
+    )
     fmts = []
     for c, a in zip(names, arrs):
         fmts.append("%d" if np.issubdtype(a.dtype, np.integer) or c in INT_COLUMNS else float_format)
@@ -834,7 +866,7 @@ def collapse_bodies(frame: Frame) -> Frame:
         elif name == "mass":
             out[name] = col[first]  # every row of a body holds the body's mass
         elif name == "radius":
-            out[name] = np.cbrt(np.bincount(group, weights=col ** 3, minlength=ng))
+            out[name] = np.cbrt(np.bincount(group, weights=col**3, minlength=ng))
         elif name == "id":
             ids = col[first].copy()
             ids[:nb] = body_ids

@@ -91,10 +91,11 @@ def no_attraction_contact(eta: float) -> tuple[float, float]:
 
 def sphere_volume(d: float | np.ndarray) -> float | np.ndarray:
     """Volume of a sphere of diameter ``d``."""
-    return math.pi / 6.0 * np.asarray(d) ** 3 if isinstance(d, np.ndarray) else math.pi / 6.0 * d ** 3
+    return math.pi / 6.0 * np.asarray(d) ** 3 if isinstance(d, np.ndarray) else math.pi / 6.0 * d**3
 
 
 # --- eq. (4): p(d) = dmin dmax / (dmax - dmin) / d^2 on [dmin, dmax] -------------------------------
+
 
 def size_distribution_pdf(d: np.ndarray, d_min: float, d_max: float) -> np.ndarray:
     """Probability density of eq. (4); zero outside the bounds."""
@@ -121,7 +122,7 @@ def sample_sizes(n: int, d_min: float, d_max: float, rng: np.random.Generator) -
 def size_moment(k: int, d_min: float, d_max: float) -> float:
     """``E[d^k]`` under eq. (4), closed form (k = 1 is a logarithm)."""
     if d_min == d_max:
-        return d_min ** k
+        return d_min**k
     c = d_min * d_max / (d_max - d_min)
     if k == 1:
         return c * math.log(d_max / d_min)
@@ -129,6 +130,7 @@ def size_moment(k: int, d_min: float, d_max: float) -> float:
 
 
 # --- two-sphere clumps ------------------------------------------------------------------------------
+
 
 def clump_properties(d_p: float, d_b: float, density: float) -> dict:
     """Exact mass, centre of mass and inertia of two touching spheres (no overlap).
@@ -145,8 +147,8 @@ def clump_properties(d_p: float, d_b: float, density: float) -> dict:
         the centre of mass along x.
     """
     a, b = 0.5 * d_p, 0.5 * d_b
-    m1 = density * 4.0 / 3.0 * math.pi * a ** 3
-    m2 = density * 4.0 / 3.0 * math.pi * b ** 3
+    m1 = density * 4.0 / 3.0 * math.pi * a**3
+    m2 = density * 4.0 / 3.0 * math.pi * b**3
     m = m1 + m2
     sep = a + b
     xc = m2 * sep / m
@@ -163,10 +165,11 @@ def clump_properties(d_p: float, d_b: float, density: float) -> dict:
 
 def equal_volume_big_diameter(d_equiv: float, db_ratio: float) -> float:
     """Big-sphere diameter ``d_p`` of a clump (``d_b = db_ratio d_p``) with the volume of a sphere ``d_equiv``."""
-    return d_equiv / (1.0 + db_ratio ** 3) ** (1.0 / 3.0)
+    return d_equiv / (1.0 + db_ratio**3) ** (1.0 / 3.0)
 
 
 # --- drum geometry ----------------------------------------------------------------------------------
+
 
 def segment_fill_fraction(eps_rad: float) -> float:
     """Fraction of a circle's area in a segment of half-angle ``eps``: ``(eps - sin eps cos eps) / pi``."""
@@ -189,7 +192,7 @@ def segment_half_angle(fill: float) -> float:
 
 def froude_number(omega_radps: float, diameter_m: float, g: float) -> float:
     """``Fr = omega^2 D / (2 g)`` as in the paper's eq. (5)."""
-    return omega_radps ** 2 * diameter_m / (2.0 * g)
+    return omega_radps**2 * diameter_m / (2.0 * g)
 
 
 def mellmann_critical_wall_friction(eps_rad: float, theta_rad: float, fill: float, froude: float) -> float:

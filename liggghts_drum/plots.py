@@ -11,6 +11,7 @@ Reads only ``profile.csv``, ``summary.json``, ``timeseries.csv`` and ``snapshot.
   fitted free surface.
 * ``timeseries.png``: θ(t) and ω_bed(t)/Ω with the start-up cut.
 """
+
 from __future__ import annotations
 
 import csv
@@ -46,8 +47,18 @@ def _omega(summary) -> float:
 
 
 def _tvp_axes(ax, P, summary):
-    ax.errorbar(P["r_m"] * 1e3, P["v_t_mps"], yerr=np.nan_to_num(P["v_t_err_mps"]), fmt="o",
-                ms=3, mfc="none", color="k", elinewidth=0.6, capsize=0, label="DEM")
+    ax.errorbar(
+        P["r_m"] * 1e3,
+        P["v_t_mps"],
+        yerr=np.nan_to_num(P["v_t_err_mps"]),
+        fmt="o",
+        ms=3,
+        mfc="none",
+        color="k",
+        elinewidth=0.6,
+        capsize=0,
+        label="DEM",
+    )
     ax.set_xlabel("r (mm)")
     ax.set_ylabel("tangential velocity (m/s)")
     if summary.get("r_s_m") is not None:
@@ -90,13 +101,20 @@ def plot_all(out_dir) -> list[str]:
     # Fig. 4
     fig, ax = plt.subplots(figsize=(5, 3.6))
     _tvp_axes(ax, P, summary)
-    styles = {"omega_fixed": ("k-", r"eq. (1), $\hat\Omega=\Omega$"),
-              "omega_free": ("k-.", r"eq. (1), $\hat\Omega$ free")}
+    styles = {
+        "omega_fixed": ("k-", r"eq. (1), $\hat\Omega=\Omega$"),
+        "omega_free": ("k-.", r"eq. (1), $\hat\Omega$ free"),
+    }
     for key, (st, lab) in styles.items():
         f = summary["nakagawa"].get(key, {})
         if f.get("ok"):
-            ax.plot(rr * 1e3, _nakagawa(rr, f["r0_m"], f["vm_mps"], f["omega_hat_radps"]), st, lw=1,
-                    label=f"{lab}: $r_0$={f['r0_m'] * 1e3:.1f} mm, $V_m$={f['vm_mps']:.3f} m/s")
+            ax.plot(
+                rr * 1e3,
+                _nakagawa(rr, f["r0_m"], f["vm_mps"], f["omega_hat_radps"]),
+                st,
+                lw=1,
+                label=f"{lab}: $r_0$={f['r0_m'] * 1e3:.1f} mm, $V_m$={f['vm_mps']:.3f} m/s",
+            )
     ax.legend(loc="upper right", fontsize=6.5, frameon=False)
     fig.tight_layout()
     fig.savefig(out / "fig4_nakagawa.png", dpi=150)
@@ -106,8 +124,16 @@ def plot_all(out_dir) -> list[str]:
     # Fig. 8
     if np.isfinite(P["spin_radps"]).any():
         fig, ax = plt.subplots(figsize=(5, 3.6))
-        ax.errorbar(r * 1e3, P["spin_radps"], yerr=np.nan_to_num(P["spin_err_radps"]), fmt="s",
-                    ms=3, mfc="none", color="k", elinewidth=0.6)
+        ax.errorbar(
+            r * 1e3,
+            P["spin_radps"],
+            yerr=np.nan_to_num(P["spin_err_radps"]),
+            fmt="s",
+            ms=3,
+            mfc="none",
+            color="k",
+            elinewidth=0.6,
+        )
         ax.axhline(om, color="k", lw=1, label=rf"$\Omega$ = {om:.3g} rad/s")
         ax.set_xlabel("r (mm)")
         ax.set_ylabel("spin (rad/s)")
@@ -130,8 +156,7 @@ def _snapshot(out: Path, S) -> str:
     n = np.array([math.sin(th), -math.cos(th)])
     fig, ax = plt.subplots(figsize=(4.6, 4.2))
     order = np.argsort(S["speed"])
-    sc = ax.scatter(S["x"][order] * 1e3, S["y"][order] * 1e3, c=S["speed"][order], s=4,
-                    cmap="viridis", linewidths=0)
+    sc = ax.scatter(S["x"][order] * 1e3, S["y"][order] * 1e3, c=S["speed"][order], s=4, cmap="viridis", linewidths=0)
     fig.colorbar(sc, ax=ax, label="speed (m/s)")
     phi = np.linspace(0, 2 * np.pi, 300)
     ax.plot(R * np.cos(phi) * 1e3, R * np.sin(phi) * 1e3, "k-", lw=0.8)

@@ -34,8 +34,9 @@ class Progress:
         Where to write (default: stderr).
     """
 
-    def __init__(self, total: int, label: str = "", start: int = 0, per_step: float = 1.0, stream=None,
-                 enabled: bool = True):
+    def __init__(
+        self, total: int, label: str = "", start: int = 0, per_step: float = 1.0, stream=None, enabled: bool = True
+    ):
         self.total, self.label, self.start, self.per_step = max(1, total), label, start, per_step
         self.stream = stream or sys.stderr
         self.enabled = enabled
@@ -56,8 +57,10 @@ class Progress:
         eta = (self.total - step) / rate if rate > 0 else float("nan")
         width = 28
         bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
-        msg = (f"{self.label} [{bar}] {100 * frac:5.1f}% step {step}/{self.total} "
-               f"{rate * self.per_step:.3g} particle-steps/s ETA {_hms(eta) if rate > 0 else '?'}")
+        msg = (
+            f"{self.label} [{bar}] {100 * frac:5.1f}% step {step}/{self.total} "
+            f"{rate * self.per_step:.3g} particle-steps/s ETA {_hms(eta) if rate > 0 else '?'}"
+        )
         if self.tty:
             self.stream.write("\r" + msg)
             self.stream.flush()

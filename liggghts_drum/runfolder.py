@@ -41,9 +41,9 @@ import os
 import platform
 import shlex
 import sys
-from datetime import datetime, timezone
+from collections.abc import Iterator
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Iterator
 
 from .errors import InputError
 from .io import read_json, write_json
@@ -54,15 +54,21 @@ LOCK_FILE = ".lock"
 SUMMARY = Path("analysis") / "summary.json"
 
 #: Status → the statuses it may go to.
-TRANSITIONS = {"pending": ("running",), "running": ("ok", "failed", "interrupted", "stopped"),
-               "failed": ("running",), "interrupted": ("running",), "stopped": ("running",), "ok": ()}
+TRANSITIONS = {
+    "pending": ("running",),
+    "running": ("ok", "failed", "interrupted", "stopped"),
+    "failed": ("running",),
+    "interrupted": ("running",),
+    "stopped": ("running",),
+    "ok": (),
+}
 
 #: Locks this process holds: lock file → [fd, depth].
 _HELD: dict[Path, list[int]] = {}
 
 
 def now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+    return datetime.now(UTC).isoformat(timespec="seconds")
 
 
 def this_command() -> str:
@@ -109,8 +115,12 @@ class FolderBusy(InputError):
 
     def __init__(self, folder: Path, holder: str):
         self.folder, self.holder = folder, holder
-        super().__init__("run folder", str(folder), f"a folder no other process is running; {holder} is running "
-                         "it (wait for it to end, or choose another folder)")
+        super().__init__(
+            "run folder",
+            str(folder),
+            f"a folder no other process is running; {holder} is running "
+            "it (wait for it to end, or choose another folder)",
+        )
 
 
 class RunFolder:
@@ -177,12 +187,17 @@ class RunFolder:
                 other = None
             if other is None or other.digest() != scene.digest():
                 name = repr(other.name) if other else "that cannot be read"
-                raise InputError(self.key, str(self.path), f"an empty folder or one holding this same scene; it "
-                                 f"holds scene {name} with other parameters (choose another folder)")
+                raise InputError(
+                    self.key,
+                    str(self.path),
+                    f"an empty folder or one holding this same scene; it "
+                    f"holds scene {name} with other parameters (choose another folder)",
+                )
             return self.record()
         if self.path.exists() and any(p.name != LOCK_FILE for p in self.path.iterdir()):
-            raise InputError(self.key, str(self.path), f"an empty or new folder (this one has files but no "
-                             f"{SCENE_FILE})")
+            raise InputError(
+                self.key, str(self.path), f"an empty or new folder (this one has files but no {SCENE_FILE})"
+            )
         return None
 
     def claim(self, scene: Scene) -> dict | None:
@@ -194,6 +209,7 @@ class RunFolder:
         record = self.check(scene)
         if not self.scene_file.exists():
             from .deck.initial import generate
+
             generate(scene, derive(scene))  # raises InputError for a scene that cannot be set up
             self.path.mkdir(parents=True, exist_ok=True)
             write_identity(self.path, scene)
@@ -202,8 +218,12 @@ class RunFolder:
     def refuse_finished(self, what: str = "render") -> None:
         """Refuse to write inputs into a folder whose run has finished (its identity stays)."""
         if self.finished():
-            raise InputError(self.key, str(self.path), f"a folder without a finished run ({what} would replace "
-                             "the inputs of the run it holds; choose another folder)")
+            raise InputError(
+                self.key,
+                str(self.path),
+                f"a folder without a finished run ({what} would replace "
+                "the inputs of the run it holds; choose another folder)",
+            )
 
     # ---- lock -----------------------------------------------------------------------------------
     def holder(self) -> str:
@@ -225,7 +245,7 @@ class RunFolder:
         return self.lock_file in _HELD
 
     @contextlib.contextmanager
-    def lock(self, *, wait: bool = False) -> Iterator["RunFolder"]:
+    def lock(self, *, wait: bool = False) -> Iterator[RunFolder]:
         """Hold the folder's lock; re-entrant in one process.
 
         Raises
@@ -261,7 +281,7 @@ class RunFolder:
             _HELD.pop(key, None)
             with contextlib.suppress(OSError):
                 if created and [p.name for p in self.path.iterdir()] == [LOCK_FILE]:
-                    key.unlink()          # a folder this lock created and nothing was written to
+                    key.unlink()  # a folder this lock created and nothing was written to
                     self.path.rmdir()
             fcntl.flock(fd, fcntl.LOCK_UN)
             os.close(fd)
@@ -304,17 +324,32 @@ class RunFolder:
             return "interrupted", (run or {}).get("reason", "")
         return "pending", ""
 
-    def begin(self, scene: Scene, *, engine: str, np: int = 1, command: list[str] | None = None,
-              resumed_from_step: int = 0, log: str | None = None, liggghts_version: str | None = None,
-              warnings: list[str] | None = None) -> dict:
+    def begin(
+        self,
+        scene: Scene,
+        *,
+        engine: str,
+        np: int = 1,
+        command: list[str] | None = None,
+        resumed_from_step: int = 0,
+        log: str | None = None,
+        liggghts_version: str | None = None,
+        warnings: list[str] | None = None,
+    ) -> dict:
         """Record a new attempt: status ``running``, the common schema, the totals so far."""
         from . import __version__
+
         self._must_hold()
         previous = self.record() or {}
         self._transition(previous.get("status", "pending"), "running", stale_ok=True)
         started = now()
-        attempt = {"started": started, "host": platform.node(), "pid": os.getpid(),
-                   "resumed_from_step": int(resumed_from_step), "log": log}
+        attempt = {
+            "started": started,
+            "host": platform.node(),
+            "pid": os.getpid(),
+            "resumed_from_step": int(resumed_from_step),
+            "log": log,
+        }
         d = derive(scene)
         record = {
             "status": "running",
@@ -341,13 +376,29 @@ class RunFolder:
             record["model_selection"] = previous["model_selection"]
         return self.write(record)
 
-    def end(self, record: dict, status: str, *, reason: str | None = None, findings: list | None = None,
-            wall_s: float = 0.0, cpu_s: float = 0.0, particle_steps: int = 0, **fields) -> dict:
+    def end(
+        self,
+        record: dict,
+        status: str,
+        *,
+        reason: str | None = None,
+        findings: list | None = None,
+        wall_s: float = 0.0,
+        cpu_s: float = 0.0,
+        particle_steps: int = 0,
+        **fields,
+    ) -> dict:
         """Close the attempt :meth:`begin` opened: add its cost to the totals, set ``status``."""
         self._transition(record.get("status", "pending"), status)
         attempt = record["attempts"][-1]
-        attempt.update(finished=now(), outcome=status, reason=reason or "", wall_s=wall_s, cpu_s=cpu_s,
-                       particle_steps=int(particle_steps))
+        attempt.update(
+            finished=now(),
+            outcome=status,
+            reason=reason or "",
+            wall_s=wall_s,
+            cpu_s=cpu_s,
+            particle_steps=int(particle_steps),
+        )
         record["wall_s"] += wall_s
         record["cpu_s"] += cpu_s
         record["particle_steps"] += int(particle_steps)

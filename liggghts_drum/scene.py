@@ -28,18 +28,18 @@ import json
 import math
 import tomllib
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from . import physics
 from .errors import InputError
 
-
 #: LIGGGHTS 3.8 reads ``run N upto``, ``thermo N``, ``dump ... N`` and ``restart N`` as 32-bit ints:
 #: N = 2^31 stops it with "Invalid run command upto value", "Illegal thermo command" or "Invalid dump
 #: frequency" (measured with the Debian binary), after the deck is written and the solver launched.
-MAX_STEPS = 2 ** 31 - 1
+MAX_STEPS = 2**31 - 1
 #: A restart file is the whole state and every one is kept (LIGGGHTS' ``restart N file.*``, the
 #: numpy engine's ``state.<step>.npz``): a restart every step writes hundreds of MB in seconds. So
 #: restarts are at least this many steps apart ...
@@ -64,20 +64,42 @@ class Drum:
 
     diameter_m: float = field(default=0.100, metadata=_POS)
     length_m: float = field(default=0.152, metadata=_POS)
-    rpm: float = field(default=10.0, metadata=_check(
-        lambda v: math.isfinite(v) and v != 0 and abs(v) <= 1000,
-        "a non-zero rotation speed in rpm, |rpm| <= 1000 (positive is counter-clockwise seen from +z)"))
-    wall: str = field(default="primitive", metadata=_check(
-        lambda v: v in ("mesh", "primitive"), "'mesh' (STL, faceted) or 'primitive' (smooth zcylinder)"))
-    facets: int = field(default=120, metadata=_check(
-        lambda v: 12 <= v <= 20000, "an integer number of facets around the circumference, 12..20000"))
-    curvature_deg: float | None = field(default=None, metadata=_check(
-        lambda v: v is None or 0 < v <= 60,
-        "an angle in degrees in (0, 60] above the facet angle 360/facets (default: 1.5 x that angle)"))
-    end_caps: str = field(default="flat", metadata=_check(
-        lambda v: v in ("flat", "periodic"), "'flat' (frictionless end plates) or 'periodic' (axial slice)"))
-    mu_wall: float | None = field(default=None, metadata=_check(
-        lambda v: v is None or 0 <= v <= 10, "a friction coefficient in [0, 10] (default: contact.mu_p)"))
+    rpm: float = field(
+        default=10.0,
+        metadata=_check(
+            lambda v: math.isfinite(v) and v != 0 and abs(v) <= 1000,
+            "a non-zero rotation speed in rpm, |rpm| <= 1000 (positive is counter-clockwise seen from +z)",
+        ),
+    )
+    wall: str = field(
+        default="primitive",
+        metadata=_check(
+            lambda v: v in ("mesh", "primitive"), "'mesh' (STL, faceted) or 'primitive' (smooth zcylinder)"
+        ),
+    )
+    facets: int = field(
+        default=120,
+        metadata=_check(lambda v: 12 <= v <= 20000, "an integer number of facets around the circumference, 12..20000"),
+    )
+    curvature_deg: float | None = field(
+        default=None,
+        metadata=_check(
+            lambda v: v is None or 0 < v <= 60,
+            "an angle in degrees in (0, 60] above the facet angle 360/facets (default: 1.5 x that angle)",
+        ),
+    )
+    end_caps: str = field(
+        default="flat",
+        metadata=_check(
+            lambda v: v in ("flat", "periodic"), "'flat' (frictionless end plates) or 'periodic' (axial slice)"
+        ),
+    )
+    mu_wall: float | None = field(
+        default=None,
+        metadata=_check(
+            lambda v: v is None or 0 <= v <= 10, "a friction coefficient in [0, 10] (default: contact.mu_p)"
+        ),
+    )
 
 
 @dataclass(frozen=True)
@@ -85,37 +107,63 @@ class Lifters:
     """Lines of spheres along the wall, centres at D/2 so half of each protrudes (paper §4)."""
 
     enabled: bool = field(default=False, metadata=_check(lambda v: isinstance(v, bool), "true or false"))
-    spacing_dp: float = field(default=5.0, metadata=_check(
-        lambda v: 1.0 <= v <= 1000, "centre-to-centre spacing around the circumference in particle diameters, >= 1"))
-    diameter_m: float | None = field(default=None, metadata=_check(
-        lambda v: v is None or (v > 0 and math.isfinite(v)), "a positive diameter (default: particles.diameter_m)"))
+    spacing_dp: float = field(
+        default=5.0,
+        metadata=_check(
+            lambda v: 1.0 <= v <= 1000, "centre-to-centre spacing around the circumference in particle diameters, >= 1"
+        ),
+    )
+    diameter_m: float | None = field(
+        default=None,
+        metadata=_check(
+            lambda v: v is None or (v > 0 and math.isfinite(v)), "a positive diameter (default: particles.diameter_m)"
+        ),
+    )
 
 
 @dataclass(frozen=True)
 class Particles:
     """The granular material: spheres, or two touching spheres d_p and d_b (paper Fig. 2)."""
 
-    count: int | None = field(default=None, metadata=_check(
-        lambda v: v is None or (isinstance(v, int) and v > 0), "a positive integer (or give fill_level)"))
-    fill_level: float | None = field(default=None, metadata=_check(
-        lambda v: v is None or 0 < v < 0.9, "a fill fraction in (0, 0.9) (or give count)"))
+    count: int | None = field(
+        default=None,
+        metadata=_check(
+            lambda v: v is None or (isinstance(v, int) and v > 0), "a positive integer (or give fill_level)"
+        ),
+    )
+    fill_level: float | None = field(
+        default=None, metadata=_check(lambda v: v is None or 0 < v < 0.9, "a fill fraction in (0, 0.9) (or give count)")
+    )
     diameter_m: float = field(default=0.003, metadata=_POS)
-    d_min_ratio: float = field(default=0.95, metadata=_check(
-        lambda v: 0.5 <= v <= 1.0, "a lower bound of eq. (4) as a fraction of diameter_m, in [0.5, 1]"))
-    d_max_ratio: float = field(default=1.05, metadata=_check(
-        lambda v: 1.0 <= v <= 2.0, "an upper bound of eq. (4) as a fraction of diameter_m, in [1, 2]"))
+    d_min_ratio: float = field(
+        default=0.95,
+        metadata=_check(lambda v: 0.5 <= v <= 1.0, "a lower bound of eq. (4) as a fraction of diameter_m, in [0.5, 1]"),
+    )
+    d_max_ratio: float = field(
+        default=1.05,
+        metadata=_check(lambda v: 1.0 <= v <= 2.0, "an upper bound of eq. (4) as a fraction of diameter_m, in [1, 2]"),
+    )
     density_kgpm3: float = field(default=2500.0, metadata=_POS)
-    shape: str = field(default="sphere", metadata=_check(
-        lambda v: v in ("sphere", "clump"), "'sphere' or 'clump' (two touching spheres)"))
-    db_ratio: float = field(default=0.5, metadata=_check(
-        lambda v: 0 < v <= 1, "d_b/d_p of a clump, in (0, 1]"))
-    equal_volume_diameter_m: float | None = field(default=None, metadata=_check(
-        lambda v: v is None or (v > 0 and math.isfinite(v)),
-        "a positive diameter: size d_p so the clump has this sphere's volume (then diameter_m is ignored)"))
-    packing_fraction: float | None = field(default=None, metadata=_check(
-        lambda v: v is None or 0.2 <= v <= 0.74,
-        "solid fraction of the bed in [0.2, 0.74], used for count <-> fill level "
-        "(default 0.545 for spheres, 0.473 for clumps, calibrated on the paper's cases)"))
+    shape: str = field(
+        default="sphere",
+        metadata=_check(lambda v: v in ("sphere", "clump"), "'sphere' or 'clump' (two touching spheres)"),
+    )
+    db_ratio: float = field(default=0.5, metadata=_check(lambda v: 0 < v <= 1, "d_b/d_p of a clump, in (0, 1]"))
+    equal_volume_diameter_m: float | None = field(
+        default=None,
+        metadata=_check(
+            lambda v: v is None or (v > 0 and math.isfinite(v)),
+            "a positive diameter: size d_p so the clump has this sphere's volume (then diameter_m is ignored)",
+        ),
+    )
+    packing_fraction: float | None = field(
+        default=None,
+        metadata=_check(
+            lambda v: v is None or 0.2 <= v <= 0.74,
+            "solid fraction of the bed in [0.2, 0.74], used for count <-> fill level "
+            "(default 0.545 for spheres, 0.473 for clumps, calibrated on the paper's cases)",
+        ),
+    )
 
 
 @dataclass(frozen=True)
@@ -134,21 +182,34 @@ class Run:
     """Time stepping, output and the random seed."""
 
     gravity_mps2: float = field(default=9.81, metadata=_POS)
-    dt_fraction: float = field(default=1.0 / 30.0, metadata=_check(
-        lambda v: 0 < v <= 1, "the timestep as a fraction of the collision time, in (0, 1] (paper: 1/30)"))
+    dt_fraction: float = field(
+        default=1.0 / 30.0,
+        metadata=_check(
+            lambda v: 0 < v <= 1, "the timestep as a fraction of the collision time, in (0, 1] (paper: 1/30)"
+        ),
+    )
     settle_s: float = field(default=0.5, metadata=_NONNEG)
     revolutions: float = field(default=1.0, metadata=_POS)
     dump_interval_s: float = field(default=0.01, metadata=_POS)
     restart_interval_s: float = field(default=0.5, metadata=_POS)
-    seed: int = field(default=12345, metadata=_check(
-        lambda v: isinstance(v, int) and 0 < v < 2 ** 31, "a positive integer below 2^31"))
-    skin_m: float | None = field(default=None, metadata=_check(
-        lambda v: v is None or (v > 0 and math.isfinite(v)), "a positive neighbour skin (default: d_p / 2)"))
+    seed: int = field(
+        default=12345, metadata=_check(lambda v: isinstance(v, int) and 0 < v < 2**31, "a positive integer below 2^31")
+    )
+    skin_m: float | None = field(
+        default=None,
+        metadata=_check(
+            lambda v: v is None or (v > 0 and math.isfinite(v)), "a positive neighbour skin (default: d_p / 2)"
+        ),
+    )
     vtk: bool = field(default=False, metadata=_check(lambda v: isinstance(v, bool), "true or false"))
     dump_mesh: bool = field(default=False, metadata=_check(lambda v: isinstance(v, bool), "true or false"))
-    thermo_interval_steps: int = field(default=1000, metadata=_check(
-        lambda v: isinstance(v, int) and 0 < v <= MAX_STEPS,
-        f"a positive integer number of steps, at most {MAX_STEPS} (LIGGGHTS reads it as a 32-bit integer)"))
+    thermo_interval_steps: int = field(
+        default=1000,
+        metadata=_check(
+            lambda v: isinstance(v, int) and 0 < v <= MAX_STEPS,
+            f"a positive integer number of steps, at most {MAX_STEPS} (LIGGGHTS reads it as a 32-bit integer)",
+        ),
+    )
 
 
 @dataclass(frozen=True)
@@ -159,14 +220,28 @@ class Engine:
     Verlet and its own ``hooke/stiffness`` law.
     """
 
-    name: str = field(default="liggghts", metadata=_check(
-        lambda v: v in ("liggghts", "numpy"), "'liggghts' (Debian binary) or 'numpy' (independent DEM)"))
-    integrator: str = field(default="verlet", metadata=_check(
-        lambda v: v in ("verlet", "ab3"), "'verlet' (velocity Verlet, as LIGGGHTS) or 'ab3' (Adams-Bashforth 3, the paper's)"))
-    contact_law: str = field(default="liggghts", metadata=_check(
-        lambda v: v in ("liggghts", "paper"), "'liggghts' (hooke/stiffness as LIGGGHTS 3.8) or 'paper' (eqs. 2-3)"))
-    np: int = field(default=1, metadata=_check(
-        lambda v: isinstance(v, int) and 1 <= v <= 4096, "a number of MPI ranks, 1..4096"))
+    name: str = field(
+        default="liggghts",
+        metadata=_check(
+            lambda v: v in ("liggghts", "numpy"), "'liggghts' (Debian binary) or 'numpy' (independent DEM)"
+        ),
+    )
+    integrator: str = field(
+        default="verlet",
+        metadata=_check(
+            lambda v: v in ("verlet", "ab3"),
+            "'verlet' (velocity Verlet, as LIGGGHTS) or 'ab3' (Adams-Bashforth 3, the paper's)",
+        ),
+    )
+    contact_law: str = field(
+        default="liggghts",
+        metadata=_check(
+            lambda v: v in ("liggghts", "paper"), "'liggghts' (hooke/stiffness as LIGGGHTS 3.8) or 'paper' (eqs. 2-3)"
+        ),
+    )
+    np: int = field(
+        default=1, metadata=_check(lambda v: isinstance(v, int) and 1 <= v <= 4096, "a number of MPI ranks, 1..4096")
+    )
 
 
 @dataclass(frozen=True)
@@ -183,8 +258,10 @@ class Scene:
 
     def to_dict(self) -> dict:
         """Plain nested dict (TOML/JSON ready; ``None`` values dropped)."""
+
         def clean(d):
             return {k: clean(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
+
         return clean(dataclasses.asdict(self))
 
     def canonical_json(self) -> str:
@@ -195,7 +272,7 @@ class Scene:
         """Hash of the canonical parameters (names a sweep's workspace folder)."""
         return hashlib.sha256(self.canonical_json().encode()).hexdigest()[:n]
 
-    def replace(self, **dotted: Any) -> "Scene":
+    def replace(self, **dotted: Any) -> Scene:
         """A copy with ``section.key`` values replaced, validated like a loaded file.
 
         Examples
@@ -213,8 +290,7 @@ class Scene:
         return from_dict(data)
 
 
-_SECTIONS = {"drum": Drum, "lifters": Lifters, "particles": Particles, "contact": Contact, "run": Run,
-             "engine": Engine}
+_SECTIONS = {"drum": Drum, "lifters": Lifters, "particles": Particles, "contact": Contact, "run": Run, "engine": Engine}
 
 
 def _suggest(key: str, options) -> str:
@@ -237,8 +313,7 @@ def _coerce(cls, section: str, raw: dict):
     for key, value in raw.items():
         dotted = f"{section}.{key}"
         if key not in known:
-            raise InputError(dotted, value, "not a known key" + _suggest(key, known)
-                             + "; allowed: " + ", ".join(known))
+            raise InputError(dotted, value, "not a known key" + _suggest(key, known) + "; allowed: " + ", ".join(known))
         meta = known[key].metadata
         want = _base_type(cls, key)
         if want is float and isinstance(value, int) and not isinstance(value, bool):
@@ -258,8 +333,14 @@ def from_dict(data: dict) -> Scene:
         raise InputError("scene", data, "a table")
     unknown = set(data) - set(_SECTIONS) - {"name"}
     for key in sorted(unknown):
-        raise InputError(key, data[key], "not a known table" + _suggest(key, list(_SECTIONS) + ["name"])
-                         + "; allowed: name, " + ", ".join(_SECTIONS))
+        raise InputError(
+            key,
+            data[key],
+            "not a known table"
+            + _suggest(key, list(_SECTIONS) + ["name"])
+            + "; allowed: name, "
+            + ", ".join(_SECTIONS),
+        )
     name = data.get("name", "scene")
     if not isinstance(name, str) or not name or any(c in name for c in "/\\\n"):
         raise InputError("name", name, "a non-empty string without slashes or newlines")
@@ -298,6 +379,7 @@ def dumps_toml(scene: Scene) -> str:
     read back as written.
     """
     import tomli_w
+
     data: dict = {"name": scene.name}
     for sec in _SECTIONS:
         part = getattr(scene, sec)
@@ -318,6 +400,7 @@ def write_identity(folder: str | Path, scene: Scene) -> Path:
     reader never sees a half-written identity.
     """
     from .io import atomic_write_text  # io is a leaf module; imported here to keep scene.py import-light
+
     path = Path(folder) / SCENE_FILE
     if path.exists():
         try:
@@ -341,19 +424,20 @@ def write_identity(folder: str | Path, scene: Scene) -> Path:
 
 # --- derived values ---------------------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class Derived:
     """Everything that follows from a scene. Pair values use the paper's per-particle → pair rule."""
 
-    d_p_m: float                 # big-sphere nominal diameter
-    d_b_m: float                 # small sphere of a clump (0 for spheres)
+    d_p_m: float  # big-sphere nominal diameter
+    d_b_m: float  # small sphere of a clump (0 for spheres)
     d_min_m: float
     d_max_m: float
-    particle_volume_m3: float    # nominal (scale 1) particle volume
+    particle_volume_m3: float  # nominal (scale 1) particle volume
     mean_particle_volume_m3: float
-    particle_mass_kg: float      # nominal
+    particle_mass_kg: float  # nominal
     n_particles: int
-    fill_level: float            # nominal, from count and packing fraction
+    fill_level: float  # nominal, from count and packing fraction
     packing_fraction: float
     mu_wall: float
     omega_radps: float
@@ -361,17 +445,17 @@ class Derived:
     froude: float
     kn_pair_npm: float
     kt_pair_npm: float
-    m_pp_kg: float               # nominal effective masses
+    m_pp_kg: float  # nominal effective masses
     m_pw_kg: float
-    gamman_pp: float             # LIGGGHTS gamma (1/s), multiplied by m_eff inside LIGGGHTS
+    gamman_pp: float  # LIGGGHTS gamma (1/s), multiplied by m_eff inside LIGGGHTS
     gammat_pp: float
     gamman_pw: float
     gammat_pw: float
-    t_col_s: float               # nominal particle-particle
-    t_col_min_s: float           # smallest particle pair: sets dt
+    t_col_s: float  # nominal particle-particle
+    t_col_min_s: float  # smallest particle pair: sets dt
     t_col_wall_s: float
-    restitution: float           # of the simulated law, eq. (2) with max(0, .) (LIGGGHTS limitForce on)
-    restitution_linear: float    # textbook linear spring-dashpot, exp(-pi eta / sqrt(1 - eta^2))
+    restitution: float  # of the simulated law, eq. (2) with max(0, .) (LIGGGHTS limitForce on)
+    restitution_linear: float  # textbook linear spring-dashpot, exp(-pi eta / sqrt(1 - eta^2))
     t_col_no_attraction_s: float  # nominal pair, eq. (2) with max(0, .)
     dt_s: float
     settle_steps: int
@@ -403,12 +487,12 @@ def _sizes(p: Particles) -> tuple[float, float]:
 
 def _steps_of(interval_s: float, dt_s: float) -> int:
     """Whole timesteps in an interval (float, so a huge interval does not overflow before clamping)."""
-    return int(min(round(interval_s / dt_s), 2.0 ** 62))
+    return int(min(round(interval_s / dt_s), 2.0**62))
 
 
 def derive(scene: Scene) -> Derived:
     """Compute the derived quantities of a scene (see :class:`Derived`)."""
-    s, p, c, r, dr = scene, scene.particles, scene.contact, scene.run, scene.drum
+    p, c, r, dr = scene.particles, scene.contact, scene.run, scene.drum
     d_p, d_b = _sizes(p)
     vol = physics.sphere_volume(d_p) + (physics.sphere_volume(d_b) if d_b else 0.0)
     s3 = physics.size_moment(3, p.d_min_ratio, p.d_max_ratio)
@@ -416,7 +500,7 @@ def derive(scene: Scene) -> Derived:
     mass = p.density_kgpm3 * vol
     phi = p.packing_fraction or DEFAULT_PACKING[p.shape]
     radius = 0.5 * dr.diameter_m
-    drum_vol = math.pi * radius ** 2 * dr.length_m
+    drum_vol = math.pi * radius**2 * dr.length_m
     if p.count is not None:
         n = p.count
         fill = n * mean_vol / (phi * drum_vol)
@@ -428,7 +512,7 @@ def derive(scene: Scene) -> Derived:
     kt = physics.pair_stiffness(c.kt_npm)
     m_pp = physics.effective_mass(mass, mass)
     m_pw = physics.effective_mass(mass)
-    m_min = mass * p.d_min_ratio ** 3
+    m_min = mass * p.d_min_ratio**3
     t_col = physics.collision_time(kn, m_pp, c.eta_n)
     t_min = physics.collision_time(kn, physics.effective_mass(m_min, m_min), c.eta_n)
     t_wall = physics.collision_time(kn, m_pw, c.eta_n)
@@ -447,24 +531,44 @@ def derive(scene: Scene) -> Derived:
     n_per_line = max(1, int(round(dr.length_m / lifter_d)))
     facet_angle = 360.0 / dr.facets
     return Derived(
-        d_p_m=d_p, d_b_m=d_b, d_min_m=d_p * p.d_min_ratio, d_max_m=d_p * p.d_max_ratio,
-        particle_volume_m3=vol, mean_particle_volume_m3=mean_vol, particle_mass_kg=mass,
-        n_particles=n, fill_level=fill, packing_fraction=phi,
+        d_p_m=d_p,
+        d_b_m=d_b,
+        d_min_m=d_p * p.d_min_ratio,
+        d_max_m=d_p * p.d_max_ratio,
+        particle_volume_m3=vol,
+        mean_particle_volume_m3=mean_vol,
+        particle_mass_kg=mass,
+        n_particles=n,
+        fill_level=fill,
+        packing_fraction=phi,
         mu_wall=c.mu_p if dr.mu_wall is None else dr.mu_wall,
-        omega_radps=omega, wall_speed_mps=abs(omega) * radius,
+        omega_radps=omega,
+        wall_speed_mps=abs(omega) * radius,
         froude=physics.froude_number(omega, dr.diameter_m, r.gravity_mps2),
-        kn_pair_npm=kn, kt_pair_npm=kt, m_pp_kg=m_pp, m_pw_kg=m_pw,
+        kn_pair_npm=kn,
+        kt_pair_npm=kt,
+        m_pp_kg=m_pp,
+        m_pw_kg=m_pw,
         gamman_pp=physics.gamma_per_mass(c.eta_n, m_pp, kn),
         gammat_pp=physics.gamma_per_mass(c.eta_t, m_pp, kt),
         gamman_pw=physics.gamma_per_mass(c.eta_n, m_pw, kn),
         gammat_pw=physics.gamma_per_mass(c.eta_t, m_pw, kt),
-        t_col_s=t_col, t_col_min_s=t_min, t_col_wall_s=t_wall,
-        restitution=e_clip, restitution_linear=physics.restitution(c.eta_n),
-        t_col_no_attraction_s=tau_clip * math.sqrt(m_pp / kn), dt_s=dt,
-        settle_steps=settle, rotate_steps=rotate, total_steps=settle + rotate,
-        dump_every_steps=dump_every, restart_every_steps=restart_every,
+        t_col_s=t_col,
+        t_col_min_s=t_min,
+        t_col_wall_s=t_wall,
+        restitution=e_clip,
+        restitution_linear=physics.restitution(c.eta_n),
+        t_col_no_attraction_s=tau_clip * math.sqrt(m_pp / kn),
+        dt_s=dt,
+        settle_steps=settle,
+        rotate_steps=rotate,
+        total_steps=settle + rotate,
+        dump_every_steps=dump_every,
+        restart_every_steps=restart_every,
         skin_m=r.skin_m or 0.5 * d_p,
-        lifter_diameter_m=lifter_d, n_lifter_lines=n_lines, n_lifter_per_line=n_per_line,
+        lifter_diameter_m=lifter_d,
+        n_lifter_lines=n_lines,
+        n_lifter_per_line=n_per_line,
         curvature_deg=dr.curvature_deg or min(60.0, 1.5 * facet_angle),
     )
 
@@ -473,24 +577,31 @@ def _cross_validate(scene: Scene) -> None:
     """Checks that involve more than one key."""
     p, dr = scene.particles, scene.drum
     if (p.count is None) == (p.fill_level is None):
-        raise InputError("particles.count", p.count,
-                         "give exactly one of particles.count and particles.fill_level")
+        raise InputError("particles.count", p.count, "give exactly one of particles.count and particles.fill_level")
     if p.shape == "sphere" and p.equal_volume_diameter_m is not None:
-        raise InputError("particles.equal_volume_diameter_m", p.equal_volume_diameter_m,
-                         "only for shape = 'clump'")
+        raise InputError("particles.equal_volume_diameter_m", p.equal_volume_diameter_m, "only for shape = 'clump'")
     if p.d_min_ratio > p.d_max_ratio:
         raise InputError("particles.d_min_ratio", p.d_min_ratio, f"at most d_max_ratio = {p.d_max_ratio}")
     if dr.curvature_deg is not None and dr.wall == "mesh" and dr.curvature_deg <= 360.0 / dr.facets:
-        raise InputError("drum.curvature_deg", dr.curvature_deg,
-                         f"above the facet angle 360/{dr.facets} = {360.0 / dr.facets:.3g} deg, or LIGGGHTS "
-                         "treats facet edges as sharp corners")
+        raise InputError(
+            "drum.curvature_deg",
+            dr.curvature_deg,
+            f"above the facet angle 360/{dr.facets} = {360.0 / dr.facets:.3g} deg, or LIGGGHTS "
+            "treats facet edges as sharp corners",
+        )
     d = derive(scene)
     if d.d_max_m * (1 + p.db_ratio * (p.shape == "clump")) * 4 > dr.diameter_m:
-        raise InputError("particles.diameter_m", p.diameter_m,
-                         f"a particle well below the drum diameter {dr.diameter_m} m (at most D/4)")
+        raise InputError(
+            "particles.diameter_m",
+            p.diameter_m,
+            f"a particle well below the drum diameter {dr.diameter_m} m (at most D/4)",
+        )
     if dr.end_caps == "periodic" and dr.length_m < 3 * d.d_max_m:
-        raise InputError("drum.length_m", dr.length_m,
-                         f"a periodic slice at least 3 particle diameters long (>= {3 * d.d_max_m:.4g} m)")
+        raise InputError(
+            "drum.length_m",
+            dr.length_m,
+            f"a periodic slice at least 3 particle diameters long (>= {3 * d.d_max_m:.4g} m)",
+        )
     if scene.run.dump_interval_s < d.dt_s:
         raise InputError("run.dump_interval_s", scene.run.dump_interval_s, f"at least one timestep ({d.dt_s:.3g} s)")
     if d.n_particles < 1:
@@ -502,17 +613,25 @@ def _check_steps(scene: Scene, d: Derived) -> None:
     """Step counts LIGGGHTS can parse, and restart intervals that do not flood the disk."""
     r = scene.run
     if d.total_steps > MAX_STEPS:
-        key, value = (("run.settle_s", r.settle_s) if d.settle_steps >= d.rotate_steps
-                      else ("run.revolutions", r.revolutions))
-        raise InputError(key, value, f"a run of at most {MAX_STEPS} steps (LIGGGHTS reads step counts as 32-bit "
-                         f"integers); this is {d.settle_steps} settling + {d.rotate_steps} rotating steps at "
-                         f"dt = {d.dt_s:.3g} s")
+        key, value = (
+            ("run.settle_s", r.settle_s) if d.settle_steps >= d.rotate_steps else ("run.revolutions", r.revolutions)
+        )
+        raise InputError(
+            key,
+            value,
+            f"a run of at most {MAX_STEPS} steps (LIGGGHTS reads step counts as 32-bit "
+            f"integers); this is {d.settle_steps} settling + {d.rotate_steps} rotating steps at "
+            f"dt = {d.dt_s:.3g} s",
+        )
     fewest = min(max(MIN_RESTART_STEPS, math.ceil(d.total_steps / MAX_RESTART_FILES)), d.total_steps)
     if _steps_of(r.restart_interval_s, d.dt_s) < fewest:
-        raise InputError("run.restart_interval_s", r.restart_interval_s,
-                         f"at least {fewest * d.dt_s:.3g} s ({fewest} steps at dt = {d.dt_s:.3g} s): restarts at "
-                         f"least {MIN_RESTART_STEPS} steps apart and at most {MAX_RESTART_FILES} in a run, since "
-                         "each holds the whole state and each is kept")
+        raise InputError(
+            "run.restart_interval_s",
+            r.restart_interval_s,
+            f"at least {fewest * d.dt_s:.3g} s ({fewest} steps at dt = {d.dt_s:.3g} s): restarts at "
+            f"least {MIN_RESTART_STEPS} steps apart and at most {MAX_RESTART_FILES} in a run, since "
+            "each holds the whole state and each is kept",
+        )
 
 
 def interval_notes(scene: Scene) -> list[str]:
@@ -522,9 +641,13 @@ def interval_notes(scene: Scene) -> list[str]:
     notes = []
     for key, value in (("run.dump_interval_s", r.dump_interval_s), ("run.restart_interval_s", r.restart_interval_s)):
         if value > run_s:
-            notes.append(f"{key} = {value:g} s is longer than the run ({run_s:.3g} s): clamped to it, so the "
-                         f"{'dumps are the first and the last frame' if 'dump' in key else 'one restart is at its end'}")
+            notes.append(
+                f"{key} = {value:g} s is longer than the run ({run_s:.3g} s): clamped to it, so the "
+                f"{'dumps are the first and the last frame' if 'dump' in key else 'one restart is at its end'}"
+            )
     if r.thermo_interval_steps > d.total_steps:
-        notes.append(f"run.thermo_interval_steps = {r.thermo_interval_steps} is longer than the run ({d.total_steps} "
-                     "steps): progress and the live NaN check see only its end")
+        notes.append(
+            f"run.thermo_interval_steps = {r.thermo_interval_steps} is longer than the run ({d.total_steps} "
+            "steps): progress and the live NaN check see only its end"
+        )
     return notes

@@ -24,18 +24,27 @@ def analysis_band_m(scene: Scene) -> float | None:
 def analyze_run(scene: Scene, run_dir: str | Path) -> dict:
     """Analyse a finished run folder's dumps into ``run_dir/analysis`` and return the summary."""
     from .analysis import analyze
+
     run_dir = Path(run_dir)
     dumps = sorted(str(p) for p in (run_dir / "dumps").glob("dump.*.txt*"))
     band = analysis_band_m(scene)
-    return analyze(dumps, run_dir / "analysis", rpm=scene.drum.rpm, drum_diameter_m=scene.drum.diameter_m,
-                   band_m=band, wall_friction=derive(scene).mu_wall, g_mps2=scene.run.gravity_mps2)
+    return analyze(
+        dumps,
+        run_dir / "analysis",
+        rpm=scene.drum.rpm,
+        drum_diameter_m=scene.drum.diameter_m,
+        band_m=band,
+        wall_friction=derive(scene).mu_wall,
+        g_mps2=scene.run.gravity_mps2,
+    )
 
 
 MODEL_SELECTION = "model_selection.json"
 
 
-def select_model(scene: Scene, tolerance: float | None, accuracy: str | None = None,
-                 fraction: float | None = None) -> tuple[Scene, dict | None]:
+def select_model(
+    scene: Scene, tolerance: float | None, accuracy: str | None = None, fraction: float | None = None
+) -> tuple[Scene, dict | None]:
     """``model = auto``: the cheapest studied variant within ``tolerance`` or ``accuracy`` (None: as written).
 
     ``tolerance`` is in error-bar units (:func:`liggghts_drum.tradeoff.choose_model`);
@@ -47,15 +56,20 @@ def select_model(scene: Scene, tolerance: float | None, accuracy: str | None = N
     if accuracy is not None:
         from .campaign.adequacy import DEFAULT_FRACTION, choose, parse_accuracy
         from .tradeoff import default_studies
+
         needs = parse_accuracy(accuracy)
         chosen, model = choose(scene, needs, default_studies(), fraction=fraction or DEFAULT_FRACTION)
-        reason = (f"{model['name']} (predicted {model['predicted_speedup']:.3g}x cheaper) is adequate for "
-                  f"{accuracy} at {model['fraction']:.2g} of each" if model["name"] != "as written"
-                  else f"as written: {model.get('why')}")
+        reason = (
+            f"{model['name']} (predicted {model['predicted_speedup']:.3g}x cheaper) is adequate for "
+            f"{accuracy} at {model['fraction']:.2g} of each"
+            if model["name"] != "as written"
+            else f"as written: {model.get('why')}"
+        )
         return chosen, {"accuracy": accuracy, "reason": reason, **model}
     if tolerance is None:
         return scene, None
     from .tradeoff import choose_model, default_studies
+
     return choose_model(scene, tolerance, default_studies())
 
 
@@ -89,8 +103,15 @@ def check_accuracy(scene: Scene, allow_inaccurate: bool, *, where: str = "") -> 
     return require_accurate(scene, engine_for(scene).integrator(scene), allow_inaccurate, where=where)
 
 
-def run_scene(scene: Scene, run_dir: str | Path, *, timeout_s: float | None = None, progress: bool = True,
-              analyze: bool = True, stop_at_step: int | None = None) -> dict:
+def run_scene(
+    scene: Scene,
+    run_dir: str | Path,
+    *,
+    timeout_s: float | None = None,
+    progress: bool = True,
+    analyze: bool = True,
+    stop_at_step: int | None = None,
+) -> dict:
     """Run ``scene`` on its engine (:mod:`liggghts_drum.engines`) in ``run_dir``, analyse it, return ``run.json``.
 
     The folder's lock is held throughout (another process running it: FolderBusy, exit 2). A
@@ -100,8 +121,9 @@ def run_scene(scene: Scene, run_dir: str | Path, *, timeout_s: float | None = No
     folder = RunFolder(run_dir)
     with folder.lock():
         try:
-            record = engine_for(scene).run(scene, folder.path, timeout_s=timeout_s, progress=progress,
-                                           stop_at_step=stop_at_step)
+            record = engine_for(scene).run(
+                scene, folder.path, timeout_s=timeout_s, progress=progress, stop_at_step=stop_at_step
+            )
         except RunFailure:
             failed = folder.record()
             if failed is not None:

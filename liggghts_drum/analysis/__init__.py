@@ -10,6 +10,7 @@ Entry points
 Modules: :mod:`.base` (AnalysisBase, geometry, block averaging), :mod:`.surface`,
 :mod:`.steady`, :mod:`.profiles`, :mod:`.fits`, :mod:`.wall`, :mod:`.pipeline`.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -21,11 +22,27 @@ from .steady import detect_steady, mser_cut
 from .surface import free_surface_angle, surface_radius_from_counts
 from .wall import REGIME_RULE, classify_regime, mellmann_mu_w_crit
 
-__all__ = ["join_signed_values", "AnalysisBase", "DrumGeometry", "Particles", "Results", "PROFILE_COLUMNS",
-           "REGIME_RULE", "add_analyze_arguments", "analyze", "block_mean_error",
-           "classify_regime", "cli_analyze", "detect_steady", "fit_nakagawa",
-           "free_surface_angle", "mellmann_mu_w_crit", "mser_cut", "nakagawa",
-           "surface_radius_from_counts"]
+__all__ = [
+    "join_signed_values",
+    "AnalysisBase",
+    "DrumGeometry",
+    "Particles",
+    "Results",
+    "PROFILE_COLUMNS",
+    "REGIME_RULE",
+    "add_analyze_arguments",
+    "analyze",
+    "block_mean_error",
+    "classify_regime",
+    "cli_analyze",
+    "detect_steady",
+    "fit_nakagawa",
+    "free_surface_angle",
+    "mellmann_mu_w_crit",
+    "mser_cut",
+    "nakagawa",
+    "surface_radius_from_counts",
+]
 
 
 def _band(text: str):
@@ -49,8 +66,12 @@ def join_signed_values(argv: list[str]) -> list[str]:
     i = 0
     while i < len(argv):
         a = argv[i]
-        if a in _SIGNED_OPTIONS and i + 1 < len(argv) and argv[i + 1][:1] == "-" \
-                and argv[i + 1].lstrip("+-").lower() in ("x", "y", "z"):
+        if (
+            a in _SIGNED_OPTIONS
+            and i + 1 < len(argv)
+            and argv[i + 1][:1] == "-"
+            and argv[i + 1].lstrip("+-").lower() in ("x", "y", "z")
+        ):
             out.append(f"{a}={argv[i + 1]}")
             i += 2
             continue
@@ -61,37 +82,56 @@ def join_signed_values(argv: list[str]) -> list[str]:
 
 def add_analyze_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the ``analyze`` sub-command's arguments to ``parser``."""
-    parser.add_argument("dumps", nargs="+", metavar="DUMP",
-                        help="dump file(s) or glob(s), .gz allowed")
+    parser.add_argument("dumps", nargs="+", metavar="DUMP", help="dump file(s) or glob(s), .gz allowed")
     parser.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
-    parser.add_argument("--rpm", type=float, required=True,
-                        help="drum speed, > 0 counter-clockwise seen from +axis")
+    parser.add_argument("--rpm", type=float, required=True, help="drum speed, > 0 counter-clockwise seen from +axis")
     parser.add_argument("--drum-diameter-m", type=float, required=True, metavar="D")
-    parser.add_argument("--band-m", type=_band, default=0.100, metavar="B",
-                        help="central axial band in m (default 0.100; 'all' = whole length; "
-                             "a periodic axis always uses its whole length)")
+    parser.add_argument(
+        "--band-m",
+        type=_band,
+        default=0.100,
+        metavar="B",
+        help="central axial band in m (default 0.100; 'all' = whole length; "
+        "a periodic axis always uses its whole length)",
+    )
     parser.add_argument("--axis", default="z", choices=["x", "y", "z"], help="drum axis (default z)")
-    parser.add_argument("--gravity", default="-y",
-                        help="gravity direction (default -y; write --gravity=-y, or call "
-                             "join_signed_values on argv first)")
-    parser.add_argument("--particle-diameter-m", type=float, default=None,
-                        help="only for dumps without a radius column")
-    parser.add_argument("--blocks", type=int, default=10,
-                        help="blocks for block-averaged errors (default 10)")
-    parser.add_argument("--wall-friction", type=float, default=None,
-                        help="wall friction of the run, compared with Mellmann's critical value")
-    parser.add_argument("--allow-unsteady", action="store_true",
-                        help="average a run that did not reach a steady state anyway (flagged)")
+    parser.add_argument(
+        "--gravity",
+        default="-y",
+        help="gravity direction (default -y; write --gravity=-y, or call join_signed_values on argv first)",
+    )
+    parser.add_argument(
+        "--particle-diameter-m", type=float, default=None, help="only for dumps without a radius column"
+    )
+    parser.add_argument("--blocks", type=int, default=10, help="blocks for block-averaged errors (default 10)")
+    parser.add_argument(
+        "--wall-friction",
+        type=float,
+        default=None,
+        help="wall friction of the run, compared with Mellmann's critical value",
+    )
+    parser.add_argument(
+        "--allow-unsteady", action="store_true", help="average a run that did not reach a steady state anyway (flagged)"
+    )
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="parser processes (default: parse in this process)")
+    parser.add_argument("--workers", type=int, default=None, help="parser processes (default: parse in this process)")
     return parser
 
 
 def cli_analyze(args: argparse.Namespace) -> dict:
     """Run :func:`analyze` from parsed ``add_analyze_arguments`` options; returns the summary."""
-    return analyze(args.dumps, args.output, rpm=args.rpm, drum_diameter_m=args.drum_diameter_m,
-                   band_m=args.band_m, axis=args.axis, gravity=args.gravity,
-                   particle_diameter_m=args.particle_diameter_m, n_blocks=args.blocks,
-                   wall_friction=args.wall_friction, require_steady=not args.allow_unsteady,
-                   plots=not args.no_plots, workers=args.workers)
+    return analyze(
+        args.dumps,
+        args.output,
+        rpm=args.rpm,
+        drum_diameter_m=args.drum_diameter_m,
+        band_m=args.band_m,
+        axis=args.axis,
+        gravity=args.gravity,
+        particle_diameter_m=args.particle_diameter_m,
+        n_blocks=args.blocks,
+        wall_friction=args.wall_friction,
+        require_steady=not args.allow_unsteady,
+        plots=not args.no_plots,
+        workers=args.workers,
+    )

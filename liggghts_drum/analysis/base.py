@@ -8,21 +8,31 @@ the surface normal into the bed is ``n = (sin θ, -cos θ)`` and the downslope d
 (docs/architecture.md). Spin is the angular velocity about the axis, positive with the
 drum.
 """
+
 from __future__ import annotations
 
 import dataclasses
 import logging
 import math
 import types
-from typing import Iterable, Iterator
+from collections.abc import Iterable, Iterator
 
 import numpy as np
 
 from ..errors import InputError
 from ..frames import Frame, collapse_bodies
 
-__all__ = ["AnalysisBase", "BlockAccumulator", "DrumGeometry", "FrameScreen", "Particles", "Results",
-           "block_mean_error", "REQUIRED_COLUMNS", "OPTIONAL_COLUMNS"]
+__all__ = [
+    "AnalysisBase",
+    "BlockAccumulator",
+    "DrumGeometry",
+    "FrameScreen",
+    "Particles",
+    "Results",
+    "block_mean_error",
+    "REQUIRED_COLUMNS",
+    "OPTIONAL_COLUMNS",
+]
 
 log = logging.getLogger(__name__)
 
@@ -78,8 +88,7 @@ class Particles:
         those arrays (cheaper when an analysis needs a few)."""
         if names is not None:
             return types.SimpleNamespace(step=self.step, **{k: getattr(self, k)[mask] for k in names})
-        kw = {f.name: getattr(self, f.name)[mask] for f in dataclasses.fields(self)
-              if f.name != "step"}
+        kw = {f.name: getattr(self, f.name)[mask] for f in dataclasses.fields(self) if f.name != "step"}
         return Particles(step=self.step, **kw)
 
 
@@ -158,8 +167,7 @@ class DrumGeometry:
 
     def columns(self) -> tuple[tuple[str, ...], tuple[str, ...]]:
         """``(required, optional)`` dump columns the analysis reads (parsing fewer is faster)."""
-        return REQUIRED_COLUMNS, (f"omega{self.axis.strip().lstrip('+-').lower()}",
-                                  "radius", "mass", "mol")
+        return REQUIRED_COLUMNS, (f"omega{self.axis.strip().lstrip('+-').lower()}", "radius", "mass", "mol")
 
     def band_half_length(self, frame: Frame) -> float:
         """Half-length of the axial band for this frame (``inf`` = whole drum)."""
@@ -182,8 +190,11 @@ class DrumGeometry:
         frame = collapse_bodies(frame)
         missing = [c for c in REQUIRED_COLUMNS if c not in frame]
         if missing:
-            raise InputError("dump columns", frame.names, f"a dump with {', '.join(REQUIRED_COLUMNS)}"
-                             f" (missing {', '.join(missing)}) in {frame.source}")
+            raise InputError(
+                "dump columns",
+                frame.names,
+                f"a dump with {', '.join(REQUIRED_COLUMNS)} (missing {', '.join(missing)}) in {frame.source}",
+            )
         M = self.basis()
         pos = np.vstack([frame["x"], frame["y"], frame["z"]])
         vel = np.vstack([frame["vx"], frame["vy"], frame["vz"]])
@@ -202,11 +213,9 @@ class DrumGeometry:
         elif self.particle_diameter_m is not None:
             radius = np.full(n, 0.5 * self.particle_diameter_m)
         else:
-            raise InputError("particle_diameter_m", None,
-                             f"a particle diameter: {frame.source} has no 'radius' column")
-        mass = frame["mass"].astype(float) if "mass" in frame else radius ** 3
-        p = Particles(x=x, y=y, z=z, vx=vx, vy=vy, vz=vz, spin=spin, radius=radius,
-                      mass=mass, step=frame.step)
+            raise InputError("particle_diameter_m", None, f"a particle diameter: {frame.source} has no 'radius' column")
+        mass = frame["mass"].astype(float) if "mass" in frame else radius**3
+        p = Particles(x=x, y=y, z=z, vx=vx, vy=vy, vz=vz, spin=spin, radius=radius, mass=mass, step=frame.step)
         self.check_fit(p, frame)
         return p
 
@@ -232,11 +241,14 @@ class DrumGeometry:
             return
         rho = np.sqrt(r2)
         need = 2.0 * float(np.max(rho + p.radius))
-        raise InputError("drum_diameter_m", self.diameter_m,
-                         f"a diameter the particles fit in: at step {frame.step} ({frame.source}:{frame.line}) "
-                         f"a particle centre is {1e3 * rho[k]:.4g} mm from the {self.axis} axis, beyond "
-                         f"R = {1e3 * R:.4g} mm (particle radius {1e3 * p.radius[k]:.3g} mm); these particles "
-                         f"need D >= {need:.4g} m (check --drum-diameter-m and --axis)")
+        raise InputError(
+            "drum_diameter_m",
+            self.diameter_m,
+            f"a diameter the particles fit in: at step {frame.step} ({frame.source}:{frame.line}) "
+            f"a particle centre is {1e3 * rho[k]:.4g} mm from the {self.axis} axis, beyond "
+            f"R = {1e3 * R:.4g} mm (particle radius {1e3 * p.radius[k]:.3g} mm); these particles "
+            f"need D >= {need:.4g} m (check --drum-diameter-m and --axis)",
+        )
 
 
 def surface_axes(theta_rad: float) -> tuple[np.ndarray, np.ndarray]:
@@ -276,7 +288,7 @@ def block_mean_error(sums: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, 
         B = has.sum(axis=0)
         w = counts / total
         dev = np.where(has, w * (mb - mean), 0.0)
-        var = (dev ** 2).sum(axis=0) * B / (B - 1)
+        var = (dev**2).sum(axis=0) * B / (B - 1)
     err = np.where(B >= 2, np.sqrt(var), np.nan)
     mean = np.where(total > 0, mean, np.nan)
     return mean, err, B
@@ -345,7 +357,7 @@ class AnalysisBase:
     def _conclude(self) -> None:
         pass
 
-    def run(self, frames: Iterable[Frame]) -> "AnalysisBase":
+    def run(self, frames: Iterable[Frame]) -> AnalysisBase:
         """Run over ``frames`` and return ``self`` (results in ``self.results``)."""
         self._prepare()
         i = 0
@@ -376,7 +388,7 @@ class FrameScreen:
         self._reset()
 
     def _reset(self) -> None:
-        self.n_frames = 0           # frames passed on
+        self.n_frames = 0  # frames passed on
         self.zero_atom_steps: list[int] = []
         self._sources: set[str] = set()
 
@@ -386,10 +398,13 @@ class FrameScreen:
         for fr in frames:
             if last is not None and fr.step <= last.step:
                 how = "repeats" if fr.step == last.step else "goes back from"
-                raise InputError("dump", fr.source,
-                                 f"frames of one run, steps increasing: step {fr.step} ({fr.source}:{fr.line}) "
-                                 f"{how} step {last.step} ({last.source}:{last.line}), so these are dumps "
-                                 "of more than one run mixed; give the dumps of one run")
+                raise InputError(
+                    "dump",
+                    fr.source,
+                    f"frames of one run, steps increasing: step {fr.step} ({fr.source}:{fr.line}) "
+                    f"{how} step {last.step} ({last.source}:{last.line}), so these are dumps "
+                    "of more than one run mixed; give the dumps of one run",
+                )
             last = fr
             self._sources.add(fr.source)
             if fr.natoms == 0:
@@ -405,22 +420,29 @@ class FrameScreen:
 
     def report(self) -> dict:
         """Counts for the summary."""
-        return {"files": len(self.files), "files_without_frames": self.files_without_frames,
-                "n_files_without_frames": len(self.files_without_frames),
-                "n_zero_atom_frames": len(self.zero_atom_steps),
-                "zero_atom_steps": self.zero_atom_steps[:20], "n_frames_used": self.n_frames}
+        return {
+            "files": len(self.files),
+            "files_without_frames": self.files_without_frames,
+            "n_files_without_frames": len(self.files_without_frames),
+            "n_zero_atom_frames": len(self.zero_atom_steps),
+            "zero_atom_steps": self.zero_atom_steps[:20],
+            "n_frames_used": self.n_frames,
+        }
 
     def warn(self) -> None:
         """Log what was skipped (a warning each for empty files and zero-atom frames)."""
         empty = self.files_without_frames
         if empty:
             shown = ", ".join(empty[:5]) + (f" and {len(empty) - 5} more" if len(empty) > 5 else "")
-            log.warning("%d of %d dump files hold no complete frame (skipped): %s",
-                        len(empty), len(self.files), shown)
+            log.warning("%d of %d dump files hold no complete frame (skipped): %s", len(empty), len(self.files), shown)
         if self.zero_atom_steps:
             z = self.zero_atom_steps
-            log.warning("%d frame(s) with zero atoms skipped (steps %s%s)", len(z),
-                        ", ".join(map(str, z[:5])), ", ..." if len(z) > 5 else "")
+            log.warning(
+                "%d frame(s) with zero atoms skipped (steps %s%s)",
+                len(z),
+                ", ".join(map(str, z[:5])),
+                ", ..." if len(z) > 5 else "",
+            )
 
 
 def run_many(analyses: list[AnalysisBase], frames: Iterable[Frame]) -> None:

@@ -21,6 +21,7 @@ The paper's own procedure (Fig. 4: ``r0 = 29 mm`` set by hand, ``Ω̂`` = drum s
 paper's ``V_m = 0.302 m/s`` claim. :func:`paper_procedure_from_profile` applies the same
 function to a saved ``profile.csv`` (old runs whose dumps are gone).
 """
+
 from __future__ import annotations
 
 import csv
@@ -30,8 +31,14 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-__all__ = ["nakagawa", "fit_nakagawa", "fit_nakagawa_paper", "paper_procedure_from_profile",
-           "PAPER_R0_M", "PAPER_R_MIN_M"]
+__all__ = [
+    "nakagawa",
+    "fit_nakagawa",
+    "fit_nakagawa_paper",
+    "paper_procedure_from_profile",
+    "PAPER_R0_M",
+    "PAPER_R_MIN_M",
+]
 
 #: Fig. 4 of the paper: r0 set by hand, and the lower end of the fit range (r_s of the base case).
 PAPER_R0_M = 0.029
@@ -52,16 +59,17 @@ def _linear(r, y, w, r0, omega_fixed):
         den = float(np.sum(w * g * g))
         vm = float(np.sum(w * g * yy) / den) if den > 0 else 0.0
         res = yy - vm * g
-        return float(np.sum(w * res ** 2)), vm, omega_fixed
+        return float(np.sum(w * res**2)), vm, omega_fixed
     A = np.column_stack([g, -r]) * np.sqrt(w)[:, None]
     coef, *_ = np.linalg.lstsq(A, y * np.sqrt(w), rcond=None)
     vm, om = float(coef[0]), float(coef[1])
     res = y - (vm * g - om * r)
-    return float(np.sum(w * res ** 2)), vm, om
+    return float(np.sum(w * res**2)), vm, om
 
 
-def fit_nakagawa(r_m, v_mps, err_mps=None, *, r_s_m: float, r_max_m: float,
-                 omega_fixed_radps: float | None = None, n_grid: int = 200) -> dict:
+def fit_nakagawa(
+    r_m, v_mps, err_mps=None, *, r_s_m: float, r_max_m: float, omega_fixed_radps: float | None = None, n_grid: int = 200
+) -> dict:
     """Fit eq. (1) with ``Ω̂`` fixed (``omega_fixed_radps``) or free (None).
 
     Parameters
@@ -88,17 +96,15 @@ def fit_nakagawa(r_m, v_mps, err_mps=None, *, r_s_m: float, r_max_m: float,
     r, v, e = r[sel], v[sel], e[sel]
     fixed = omega_fixed_radps is not None
     npar = 2 if fixed else 3
-    out = {"omega_fixed": fixed, "n_points": int(len(r)),
-           "r_range_m": [float(r_s_m), float(r_max_m)], "ok": False}
-    nan_keys = ("r0_m", "r0_err_m", "vm_mps", "vm_err_mps", "omega_hat_radps",
-                "omega_hat_err_radps", "chi2_red")
+    out = {"omega_fixed": fixed, "n_points": int(len(r)), "r_range_m": [float(r_s_m), float(r_max_m)], "ok": False}
+    nan_keys = ("r0_m", "r0_err_m", "vm_mps", "vm_err_mps", "omega_hat_radps", "omega_hat_err_radps", "chi2_red")
     if len(r) < npar + 2:
         out.update({k: math.nan for k in nan_keys}, r0_interval_m=[math.nan, math.nan])
         return out
     weighted = bool(np.all(np.isfinite(e) & (e > 0)))
     if weighted:
         e = np.maximum(e, 0.2 * np.median(e))
-        w = 1.0 / e ** 2
+        w = 1.0 / e**2
     else:
         w = np.ones_like(v)
     lo = float(r.min()) + 1e-9
@@ -120,7 +126,7 @@ def fit_nakagawa(r_m, v_mps, err_mps=None, *, r_s_m: float, r_max_m: float,
     # Jacobian columns: dV/dVm, dV/dr0 (, dV/dΩ̂)
     inside = r < r0
     g = np.where(inside, (1.0 - r / r0) ** 2, 0.0)
-    dr0 = np.where(inside, 2.0 * vm * (1.0 - r / r0) * r / r0 ** 2, 0.0)
+    dr0 = np.where(inside, 2.0 * vm * (1.0 - r / r0) * r / r0**2, 0.0)
     cols = [g, dr0] + ([] if fixed else [-r])
     J = np.column_stack(cols)
     try:
@@ -132,19 +138,30 @@ def fit_nakagawa(r_m, v_mps, err_mps=None, *, r_s_m: float, r_max_m: float,
     level = c2 + scale
     ok_r0 = grid[vals <= level]
     interval = [float(min(ok_r0.min(), r0)), float(max(ok_r0.max(), r0))] if len(ok_r0) else [r0, r0]
-    out.update(ok=True, r0_m=r0, r0_err_m=float(errs[1]), r0_interval_m=interval,
-               vm_mps=vm, vm_err_mps=float(errs[0]), omega_hat_radps=float(om),
-               omega_hat_err_radps=0.0 if fixed else float(errs[2]),
-               chi2_red=float(chi2_red), weighted=weighted)
+    out.update(
+        ok=True,
+        r0_m=r0,
+        r0_err_m=float(errs[1]),
+        r0_interval_m=interval,
+        vm_mps=vm,
+        vm_err_mps=float(errs[0]),
+        omega_hat_radps=float(om),
+        omega_hat_err_radps=0.0 if fixed else float(errs[2]),
+        chi2_red=float(chi2_red),
+        weighted=weighted,
+    )
     return out
 
 
-PAPER_PROCEDURE = ("Third et al. Fig. 4: eq. (1) with r0 fixed and Omega_hat = drum speed; only V_m "
-                   "by unweighted linear least squares over r_min <= r <= r0 (slice centres)")
+PAPER_PROCEDURE = (
+    "Third et al. Fig. 4: eq. (1) with r0 fixed and Omega_hat = drum speed; only V_m "
+    "by unweighted linear least squares over r_min <= r <= r0 (slice centres)"
+)
 
 
-def fit_nakagawa_paper(r_m, v_mps, err_mps=None, *, omega_radps: float,
-                       r0_m: float = PAPER_R0_M, r_min_m: float = PAPER_R_MIN_M) -> dict:
+def fit_nakagawa_paper(
+    r_m, v_mps, err_mps=None, *, omega_radps: float, r0_m: float = PAPER_R0_M, r_min_m: float = PAPER_R_MIN_M
+) -> dict:
     """The paper's Fig. 4 fit of eq. (1): ``r0`` fixed, ``Ω̂`` fixed, ``V_m`` fitted.
 
     The paper: "r0 was adjusted manually and V_m was then calculated using a least-squares
@@ -186,11 +203,21 @@ def fit_nakagawa_paper(r_m, v_mps, err_mps=None, *, omega_radps: float,
     # 1e-9 m: slice centres read back from a CSV carry rounding; no centre sits that close
     sel = (r >= r_min_m - 1e-9) & (r <= r0_m + 1e-9) & np.isfinite(v)
     r, v, e = r[sel], v[sel], e[sel]
-    out = {"r0_m": float(r0_m), "r0_fixed": True, "r_range_m": [float(r_min_m), float(r0_m)],
-           "omega_hat_radps": float(omega_radps), "n_points": int(len(r)), "ok": False,
-           "procedure": PAPER_PROCEDURE, "vm_mps": math.nan, "vm_err_mps": math.nan,
-           "vm_weighted_mps": math.nan, "vm_weighted_err_mps": math.nan, "chi2_red": math.nan,
-           "vm_err_scaled_mps": math.nan}
+    out = {
+        "r0_m": float(r0_m),
+        "r0_fixed": True,
+        "r_range_m": [float(r_min_m), float(r0_m)],
+        "omega_hat_radps": float(omega_radps),
+        "n_points": int(len(r)),
+        "ok": False,
+        "procedure": PAPER_PROCEDURE,
+        "vm_mps": math.nan,
+        "vm_err_mps": math.nan,
+        "vm_weighted_mps": math.nan,
+        "vm_weighted_err_mps": math.nan,
+        "chi2_red": math.nan,
+        "vm_err_scaled_mps": math.nan,
+    }
     g = (1.0 - r / r0_m) ** 2
     if len(r) < 3 or not float(g @ g) > 0:
         return out
@@ -201,22 +228,23 @@ def fit_nakagawa_paper(r_m, v_mps, err_mps=None, *, omega_radps: float,
         wg = w * g
         den = float(wg @ g)
         vm = float(wg @ y) / den
-        err = math.sqrt(float(np.sum((wg / den) ** 2 * e ** 2))) if have_err else math.nan
+        err = math.sqrt(float(np.sum((wg / den) ** 2 * e**2))) if have_err else math.nan
         return vm, err
 
     vm, vm_err = solve(np.ones_like(g))
     out.update(ok=True, vm_mps=vm, vm_err_mps=vm_err)
     if have_err:
         ef = np.maximum(e, 0.2 * np.median(e))
-        out["vm_weighted_mps"], out["vm_weighted_err_mps"] = solve(1.0 / ef ** 2)
+        out["vm_weighted_mps"], out["vm_weighted_err_mps"] = solve(1.0 / ef**2)
         chi2_red = float(np.sum(((y - vm * g) / e) ** 2) / max(len(r) - 1, 1))
         # information only: the error if the misfit of eq. (1) were noise
         out.update(chi2_red=chi2_red, vm_err_scaled_mps=vm_err * math.sqrt(max(1.0, chi2_red)))
     return out
 
 
-def paper_procedure_from_profile(profile_csv_path, rpm: float, *, r0_m: float = PAPER_R0_M,
-                                 r_min_m: float = PAPER_R_MIN_M) -> dict:
+def paper_procedure_from_profile(
+    profile_csv_path, rpm: float, *, r0_m: float = PAPER_R0_M, r_min_m: float = PAPER_R_MIN_M
+) -> dict:
     """:func:`fit_nakagawa_paper` on a saved ``profile.csv`` (``r_m, v_t_mps, v_t_err_mps, ...``).
 
     Parameters
@@ -236,10 +264,15 @@ def paper_procedure_from_profile(profile_csv_path, rpm: float, *, r0_m: float = 
         rows = list(csv.DictReader(fh))
 
     def col(name):
-        return np.array([float(row[name]) if row.get(name, "") not in ("", None) else math.nan
-                         for row in rows], float)
+        return np.array([float(row[name]) if row.get(name, "") not in ("", None) else math.nan for row in rows], float)
 
-    out = fit_nakagawa_paper(col("r_m"), col("v_t_mps"), col("v_t_err_mps"),
-                             omega_radps=abs(rpm) * 2.0 * math.pi / 60.0, r0_m=r0_m, r_min_m=r_min_m)
+    out = fit_nakagawa_paper(
+        col("r_m"),
+        col("v_t_mps"),
+        col("v_t_err_mps"),
+        omega_radps=abs(rpm) * 2.0 * math.pi / 60.0,
+        r0_m=r0_m,
+        r_min_m=r_min_m,
+    )
     out["source"] = str(path)
     return out

@@ -17,6 +17,7 @@ optimised ``r0`` and the paper's own procedure (``r0 = 29 mm``) (:mod:`.fits`),
 Mellmann's μ*_w and the regime label (:mod:`.wall`). ``theta_definitions`` and
 ``fill_level_definitions`` report the other definitions side by side.
 """
+
 from __future__ import annotations
 
 import csv
@@ -35,8 +36,14 @@ from .base import AnalysisBase, DrumGeometry, FrameScreen, run_many
 from .fits import fit_nakagawa, fit_nakagawa_paper
 from .profiles import TangentialProfile
 from .steady import BedRotation, detect_steady, series_mean_error
-from .surface import (FILL_DEFINITIONS, THETA_DEFINITIONS, SurfaceAngle, fill_level_from_surface,
-                      passive_solid_fraction, surface_radius_from_counts)
+from .surface import (
+    FILL_DEFINITIONS,
+    THETA_DEFINITIONS,
+    SurfaceAngle,
+    fill_level_from_surface,
+    passive_solid_fraction,
+    surface_radius_from_counts,
+)
 from .wall import REGIME_RULE, WallContact, classify_regime, mellmann_mu_w_crit
 
 __all__ = ["analyze", "one_run", "PROFILE_COLUMNS"]
@@ -59,13 +66,14 @@ class _Snapshot(AnalysisBase):
         p, half, step = self._last
         if math.isfinite(half):
             p = p.subset(np.abs(p.z) <= half)
-        self.results.update(step=step, x=p.x, y=p.y, radius=p.radius, band_half_m=half,
-                            speed=np.sqrt(p.vx ** 2 + p.vy ** 2 + p.vz ** 2))
+        self.results.update(
+            step=step, x=p.x, y=p.y, radius=p.radius, band_half_m=half, speed=np.sqrt(p.vx**2 + p.vy**2 + p.vz**2)
+        )
 
 
 def _run_folder_in(here: Path) -> RunFolder | None:
     """The run folder dumps in ``here`` belong to: ``here``, or the one holding it as ``dumps/``."""
-    for cand in ((here, here.parent) if here.name == DUMPS_DIR else (here,)):
+    for cand in (here, here.parent) if here.name == DUMPS_DIR else (here,):
         folder = RunFolder(cand)
         if folder.scene_file.exists() or folder.record_file.exists():
             return folder
@@ -115,11 +123,13 @@ def one_run(files: list[str]) -> dict:
     if len(by_folder) > 1:
         parts = []
         for key, fs in by_folder.items():
-            what = (f"run folder {key} (scene digest {_identity(folders[key]) or '?'})" if key
-                    else "no run folder")
+            what = f"run folder {key} (scene digest {_identity(folders[key]) or '?'})" if key else "no run folder"
             parts.append(f"{len(fs)} from {what}, e.g. {fs[0]}")
-        raise InputError("dump", by_folder[list(by_folder)[1]][0],
-                         "the dumps of one run; these are of more than one: " + "; ".join(parts))
+        raise InputError(
+            "dump",
+            by_folder[list(by_folder)[1]][0],
+            "the dumps of one run; these are of more than one: " + "; ".join(parts),
+        )
     (key,) = by_folder
     if key is None:
         return {"run_folder": None, "scene_digest": None}
@@ -155,17 +165,35 @@ def _write_csv(path: Path, header, rows) -> None:
         w = csv.writer(fh)
         w.writerow(header)
         for row in rows:
-            w.writerow(["" if isinstance(v, float) and not math.isfinite(v) else
-                        (f"{v:.9g}" if isinstance(v, float) else v) for v in row])
+            w.writerow(
+                [
+                    "" if isinstance(v, float) and not math.isfinite(v) else (f"{v:.9g}" if isinstance(v, float) else v)
+                    for v in row
+                ]
+            )
 
 
-def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
-            band_m: float | None = 0.100, axis: str = "z", gravity: str = "-y",
-            particle_diameter_m: float | None = None, n_blocks: int = 10,
-            slice_m: float = 0.5e-3, half_width_m: float = 2.5e-3,
-            fit_r_max_m: float | None = None, require_steady: bool = True,
-            min_frames: int = 10, wall_friction: float | None = None,
-            g_mps2: float = 9.81, plots: bool = True, workers: int | None = None) -> dict:
+def analyze(
+    paths,
+    out_dir,
+    *,
+    rpm: float,
+    drum_diameter_m: float,
+    band_m: float | None = 0.100,
+    axis: str = "z",
+    gravity: str = "-y",
+    particle_diameter_m: float | None = None,
+    n_blocks: int = 10,
+    slice_m: float = 0.5e-3,
+    half_width_m: float = 2.5e-3,
+    fit_r_max_m: float | None = None,
+    require_steady: bool = True,
+    min_frames: int = 10,
+    wall_friction: float | None = None,
+    g_mps2: float = 9.81,
+    plots: bool = True,
+    workers: int | None = None,
+) -> dict:
     """Analyse a drum trajectory the way Third et al. (2010) do, and write the results.
 
     Parameters
@@ -220,8 +248,14 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
     liggghts_drum.frames.DumpError
         An InputError too: a corrupt or unreadable dump (file and line in the message).
     """
-    geom = DrumGeometry(rpm=rpm, diameter_m=drum_diameter_m, band_m=band_m, axis=axis,
-                        gravity=gravity, particle_diameter_m=particle_diameter_m)
+    geom = DrumGeometry(
+        rpm=rpm,
+        diameter_m=drum_diameter_m,
+        band_m=band_m,
+        axis=axis,
+        gravity=gravity,
+        particle_diameter_m=particle_diameter_m,
+    )
     if not (isinstance(n_blocks, int) and n_blocks >= 2):
         raise InputError("n_blocks", n_blocks, "an integer >= 2")
     if not slice_m > 0 or not half_width_m > 0:
@@ -245,10 +279,13 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
     n_total = surf.n_frames
     if n_total == 0:
         rep = screen.report()
-        raise InputError("dump", files if len(files) > 1 else files[0],
-                         f"dumps holding at least one complete frame with atoms ({rep['files']} file(s): "
-                         f"{rep['n_files_without_frames']} without a complete frame, "
-                         f"{rep['n_zero_atom_frames']} frame(s) with zero atoms)")
+        raise InputError(
+            "dump",
+            files if len(files) > 1 else files[0],
+            f"dumps holding at least one complete frame with atoms ({rep['files']} file(s): "
+            f"{rep['n_files_without_frames']} without a complete frame, "
+            f"{rep['n_zero_atom_frames']} frame(s) with zero atoms)",
+        )
     screen.warn()
     screen_report = {**screen.report(), **origin}
     try:
@@ -258,17 +295,32 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
     steps, theta = surf.results.step, surf.results.theta_deg
     wbed = rot.results.omega_bed_radps
     def_names = list(THETA_DEFINITIONS)
-    _write_csv(out / "timeseries.csv",
-               ["step", "theta_deg", "omega_bed_radps", "n_particles"] + [f"theta_{k}_deg" for k in def_names],
-               zip(steps.tolist(), theta.tolist(), wbed.tolist(), rot.results.n_particles.tolist(),
-                   *[surf.results[f"theta_{k}_deg"].tolist() for k in def_names]))
+    _write_csv(
+        out / "timeseries.csv",
+        ["step", "theta_deg", "omega_bed_radps", "n_particles"] + [f"theta_{k}_deg" for k in def_names],
+        zip(
+            steps.tolist(),
+            theta.tolist(),
+            wbed.tolist(),
+            rot.results.n_particles.tolist(),
+            *[surf.results[f"theta_{k}_deg"].tolist() for k in def_names],
+        ),
+    )
     steady = detect_steady(steps, theta, wbed, geom.omega_radps, min_frames=min_frames)
     cut = steady["cut_frames"]
     fr = physics.froude_number(geom.omega_radps, geom.diameter_m, g_mps2)
     summary: dict = {
-        "inputs": {"dumps": [str(f) for f in files], "rpm": rpm, "drum_diameter_m": drum_diameter_m,
-                   "band_m": band_m, "axis": axis, "gravity": gravity, "slice_m": slice_m,
-                   "half_width_m": half_width_m, "n_blocks_requested": n_blocks},
+        "inputs": {
+            "dumps": [str(f) for f in files],
+            "rpm": rpm,
+            "drum_diameter_m": drum_diameter_m,
+            "band_m": band_m,
+            "axis": axis,
+            "gravity": gravity,
+            "slice_m": slice_m,
+            "half_width_m": half_width_m,
+            "n_blocks_requested": n_blocks,
+        },
         "n_frames_total": n_total,
         "dump_screen": screen_report,
         "steady": bool(steady["steady"]),
@@ -277,8 +329,12 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
         "froude": fr,
     }
     if not steady["steady"] and require_steady:
-        summary.update(n_frames=0, averaged=False, regime="not steady",
-                       note="run never reached a steady state: not averaged (" + steady["reason"] + ")")
+        summary.update(
+            n_frames=0,
+            averaged=False,
+            regime="not steady",
+            note="run never reached a steady state: not averaged (" + steady["reason"] + ")",
+        )
         _finish(out, summary, plots, have_profile=False)
         return _jsonable(summary)
 
@@ -286,8 +342,7 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
     kept_theta = theta[cut:]
     theta_mean, theta_err = series_mean_error(kept_theta, n_blocks)
     if not math.isfinite(theta_mean):
-        raise InputError("dump", [str(f) for f in files],
-                         "frames with a bed large enough to define a free surface")
+        raise InputError("dump", [str(f) for f in files], "frames with a bed large enough to define a free surface")
     n_kept = n_total - cut
     # every θ definition over the same kept frames, with the same block errors
     theta_defs: dict = {}
@@ -297,8 +352,7 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
     theta_defs["methods"] = dict(THETA_DEFINITIONS)
 
     # ---- pass 2: profiles, wall, snapshot over the kept frames
-    prof = TangentialProfile(geom, theta_mean, n_kept, n_blocks=n_blocks, slice_m=slice_m,
-                             half_width_m=half_width_m)
+    prof = TangentialProfile(geom, theta_mean, n_kept, n_blocks=n_blocks, slice_m=slice_m, half_width_m=half_width_m)
     wall = WallContact(geom, n_kept, n_blocks=n_blocks)
     snap = _Snapshot(geom)
     run_many([prof, wall, snap], itertools.islice(frames(), cut, None))
@@ -309,73 +363,121 @@ def analyze(paths, out_dir, *, rpm: float, drum_diameter_m: float,
     fill, eps = fill_level_from_surface(r_s, R)
     r_max = fit_r_max_m if fit_r_max_m is not None else R - d_mean
     fits = {
-        "omega_fixed": fit_nakagawa(P.r_m, P.v_t_mps, P.v_t_err_mps, r_s_m=r_s, r_max_m=r_max,
-                                    omega_fixed_radps=geom.omega_radps),
+        "omega_fixed": fit_nakagawa(
+            P.r_m, P.v_t_mps, P.v_t_err_mps, r_s_m=r_s, r_max_m=r_max, omega_fixed_radps=geom.omega_radps
+        ),
         "omega_free": fit_nakagawa(P.r_m, P.v_t_mps, P.v_t_err_mps, r_s_m=r_s, r_max_m=r_max),
         # the paper's own Fig. 4 procedure (r0 = 29 mm by hand): decides claim F4.V_m
-        "paper_procedure": fit_nakagawa_paper(P.r_m, P.v_t_mps, P.v_t_err_mps,
-                                              omega_radps=geom.omega_radps),
+        "paper_procedure": fit_nakagawa_paper(P.r_m, P.v_t_mps, P.v_t_err_mps, omega_radps=geom.omega_radps),
     }
-    fill_defs = _fill_definitions(prof, surf.results, cut, n_blocks, fill=fill, r_s=r_s, R=R,
-                                  d_mean=d_mean, slice_m=slice_m, half_width_m=half_width_m)
+    fill_defs = _fill_definitions(
+        prof,
+        surf.results,
+        cut,
+        n_blocks,
+        fill=fill,
+        r_s=r_s,
+        R=R,
+        d_mean=d_mean,
+        slice_m=slice_m,
+        half_width_m=half_width_m,
+    )
     W = wall.results
     mu_crit = mellmann_mu_w_crit(theta_mean, fill, eps, geom.omega_radps, geom.diameter_m, g_mps2)
-    regime = classify_regime(froude=fr, velocity_ratio=W.velocity_ratio,
-                             velocity_ratio_rigid=W.velocity_ratio_rigid,
-                             spin_over_omega=W.spin_over_omega)
+    regime = classify_regime(
+        froude=fr,
+        velocity_ratio=W.velocity_ratio,
+        velocity_ratio_rigid=W.velocity_ratio_rigid,
+        spin_over_omega=W.spin_over_omega,
+    )
     nb = P.n_blocks
-    summary.update({
-        "averaged": True,
-        "averaged_unsteady": not steady["steady"],
-        "n_frames": n_kept,
-        "angle_of_repose_deg": theta_mean,
-        "angle_of_repose_err_deg": theta_err,
-        "angle_of_repose_method": "free-surface line fit per frame (top-layer median heights "
-                                  "in columns across the central 60 % of the chord, iterated), "
-                                  "mean over the steady frames",
-        "theta_definitions": theta_defs,
-        "r_s_m": r_s,
-        "r_s_method": "half of the bulk level of the count profile smoothed over one diameter",
-        "fill_level": fill,
-        "fill_level_definitions": fill_defs,
-        "segment_half_angle_deg": math.degrees(eps) if math.isfinite(eps) else math.nan,
-        "mean_particle_diameter_m": d_mean,
-        "band_used_m": (2 * snap.results.band_half_m
-                        if math.isfinite(snap.results.get("band_half_m", math.inf)) else "whole length"),
-        "nakagawa": fits,
-        "wall": dict(W),
-        "mellmann_mu_w_crit": mu_crit,
-        "regime": regime,
-        "regime_rule": REGIME_RULE,
-        "errors": (f"block-averaged standard errors over correlated frames: {nb} blocks of "
-                   f"~{n_kept / max(nb, 1):.3g} consecutive frames each"),
-        "n_blocks": nb,
-        "count_meaning": "particle samples per slice summed over the averaged frames",
-    })
+    summary.update(
+        {
+            "averaged": True,
+            "averaged_unsteady": not steady["steady"],
+            "n_frames": n_kept,
+            "angle_of_repose_deg": theta_mean,
+            "angle_of_repose_err_deg": theta_err,
+            "angle_of_repose_method": "free-surface line fit per frame (top-layer median heights "
+            "in columns across the central 60 % of the chord, iterated), "
+            "mean over the steady frames",
+            "theta_definitions": theta_defs,
+            "r_s_m": r_s,
+            "r_s_method": "half of the bulk level of the count profile smoothed over one diameter",
+            "fill_level": fill,
+            "fill_level_definitions": fill_defs,
+            "segment_half_angle_deg": math.degrees(eps) if math.isfinite(eps) else math.nan,
+            "mean_particle_diameter_m": d_mean,
+            "band_used_m": (
+                2 * snap.results.band_half_m
+                if math.isfinite(snap.results.get("band_half_m", math.inf))
+                else "whole length"
+            ),
+            "nakagawa": fits,
+            "wall": dict(W),
+            "mellmann_mu_w_crit": mu_crit,
+            "regime": regime,
+            "regime_rule": REGIME_RULE,
+            "errors": (
+                f"block-averaged standard errors over correlated frames: {nb} blocks of "
+                f"~{n_kept / max(nb, 1):.3g} consecutive frames each"
+            ),
+            "n_blocks": nb,
+            "count_meaning": "particle samples per slice summed over the averaged frames",
+        }
+    )
     if wall_friction is not None and math.isfinite(mu_crit):
         summary["wall_friction"] = wall_friction
-        summary["mellmann_predicts"] = ("slipping (mu_w < mu_w*)" if wall_friction < mu_crit
-                                        else "no bed slip (mu_w >= mu_w*)")
+        summary["mellmann_predicts"] = (
+            "slipping (mu_w < mu_w*)" if wall_friction < mu_crit else "no bed slip (mu_w >= mu_w*)"
+        )
     # ---- write
     nz = np.flatnonzero(P.count > 0)
     rows = []
     if len(nz):
         for k in range(nz[0], nz[-1] + 1):
-            rows.append([float(P.r_m[k]), float(P.v_t_mps[k]), float(P.v_t_err_mps[k]),
-                         float(P.spin_radps[k]), float(P.spin_err_radps[k]), int(P.count[k])])
+            rows.append(
+                [
+                    float(P.r_m[k]),
+                    float(P.v_t_mps[k]),
+                    float(P.v_t_err_mps[k]),
+                    float(P.spin_radps[k]),
+                    float(P.spin_err_radps[k]),
+                    int(P.count[k]),
+                ]
+            )
     _write_csv(out / "profile.csv", PROFILE_COLUMNS, rows)
     S = snap.results
     if S:
-        np.savez_compressed(out / "snapshot.npz", x=S.x, y=S.y, radius=S.radius, speed=S.speed,
-                            step=S.step, theta_deg=theta_mean, r_s_m=r_s, radius_m=R,
-                            mirrored=geom.rpm < 0)
+        np.savez_compressed(
+            out / "snapshot.npz",
+            x=S.x,
+            y=S.y,
+            radius=S.radius,
+            speed=S.speed,
+            step=S.step,
+            theta_deg=theta_mean,
+            r_s_m=r_s,
+            radius_m=R,
+            mirrored=geom.rpm < 0,
+        )
     _finish(out, summary, plots, have_profile=True)
     return _jsonable(summary)
 
 
-def _fill_definitions(prof: TangentialProfile, S, cut: int, n_blocks: int, *, fill: float,
-                      r_s: float, R: float, d_mean: float, slice_m: float,
-                      half_width_m: float) -> dict:
+def _fill_definitions(
+    prof: TangentialProfile,
+    S,
+    cut: int,
+    n_blocks: int,
+    *,
+    fill: float,
+    r_s: float,
+    R: float,
+    d_mean: float,
+    slice_m: float,
+    half_width_m: float,
+) -> dict:
     """The fill level by the surface and by the particle volume, with the measured packing.
 
     ``S`` holds the per-frame band totals of :class:`~.surface.SurfaceAngle`; the solid
@@ -385,23 +487,41 @@ def _fill_definitions(prof: TangentialProfile, S, cut: int, n_blocks: int, *, fi
     length = float(np.mean(S.band_length_m[cut:]))
     v_mean, v_err = series_mean_error(vol, n_blocks)
     vp = float(np.sum(vol) / max(int(np.sum(S.band_count[cut:])), 1))  # mean particle volume
-    drum = math.pi * R ** 2 * length
+    drum = math.pi * R**2 * length
     solids, solids_err = v_mean / drum, v_err / drum
     # frames per block, laid out exactly as the profile's blocks
     frames_b = np.bincount([prof.block_of(i) for i in range(prof.n_frames)], minlength=prof.n_blocks)
-    phi = passive_solid_fraction(prof.results.r_m, prof.acc.count, frames_b, r_s_m=r_s, radius_m=R,
-                                 diameter_m=d_mean, particle_volume_m3=vp, slice_m=slice_m,
-                                 slab_width_m=2.0 * half_width_m, band_length_m=length)
+    phi = passive_solid_fraction(
+        prof.results.r_m,
+        prof.acc.count,
+        frames_b,
+        r_s_m=r_s,
+        radius_m=R,
+        diameter_m=d_mean,
+        particle_volume_m3=vp,
+        slice_m=slice_m,
+        slab_width_m=2.0 * half_width_m,
+        band_length_m=length,
+    )
     f_vol = solids / phi["value"] if phi["value"] > 0 else math.nan
-    f_vol_err = (f_vol * math.hypot(solids_err / solids, phi["err"] / phi["value"])
-                 if math.isfinite(f_vol) and solids > 0 else math.nan)
-    return {"from_surface": fill,
-            "solids_volume_fraction": solids, "solids_volume_fraction_err": solids_err,
-            "passive_solid_fraction": phi["value"], "passive_solid_fraction_err": phi["err"],
-            "passive_r_range_m": phi["r_range_m"],
-            "from_particle_volume": f_vol, "from_particle_volume_err": f_vol_err,
-            "band_length_m": length, "mean_particle_volume_m3": vp,
-            "methods": dict(FILL_DEFINITIONS)}
+    f_vol_err = (
+        f_vol * math.hypot(solids_err / solids, phi["err"] / phi["value"])
+        if math.isfinite(f_vol) and solids > 0
+        else math.nan
+    )
+    return {
+        "from_surface": fill,
+        "solids_volume_fraction": solids,
+        "solids_volume_fraction_err": solids_err,
+        "passive_solid_fraction": phi["value"],
+        "passive_solid_fraction_err": phi["err"],
+        "passive_r_range_m": phi["r_range_m"],
+        "from_particle_volume": f_vol,
+        "from_particle_volume_err": f_vol_err,
+        "band_length_m": length,
+        "mean_particle_volume_m3": vp,
+        "methods": dict(FILL_DEFINITIONS),
+    }
 
 
 def _finish(out: Path, summary: dict, plots: bool, have_profile: bool) -> None:
@@ -409,6 +529,7 @@ def _finish(out: Path, summary: dict, plots: bool, have_profile: bool) -> None:
         json.dump(_jsonable(summary), fh, indent=2, allow_nan=False)
     if plots:
         from .. import plots as _plots
+
         summary["figures"] = _plots.plot_all(out)
         with open(out / "summary.json", "w") as fh:
             json.dump(_jsonable(summary), fh, indent=2, allow_nan=False)

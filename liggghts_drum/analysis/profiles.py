@@ -16,6 +16,7 @@ the standard error of the block means (:func:`~.base.block_mean_error`). Frames 
 correlated in time, so the per-sample scatter would underestimate the error; blocks
 long compared with the correlation time are treated as independent.
 """
+
 from __future__ import annotations
 
 import math
@@ -50,8 +51,16 @@ class TangentialProfile(AnalysisBase):
     count_per_frame, n_blocks, mean_diameter_m.
     """
 
-    def __init__(self, geometry: DrumGeometry, theta_deg: float, n_frames: int, *,
-                 n_blocks: int = 10, slice_m: float = 0.5e-3, half_width_m: float = 2.5e-3):
+    def __init__(
+        self,
+        geometry: DrumGeometry,
+        theta_deg: float,
+        n_frames: int,
+        *,
+        n_blocks: int = 10,
+        slice_m: float = 0.5e-3,
+        half_width_m: float = 2.5e-3,
+    ):
         super().__init__(geometry)
         self.theta_deg = float(theta_deg)
         self.n_expected = max(1, int(n_frames))

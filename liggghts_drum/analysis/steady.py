@@ -15,10 +15,11 @@ Rule
   the mean of the frames after ``d``: only frames outside the steady band count. The start-up cut
   is the later of the two series' cuts.
 * The run is **not steady** when: it has fewer than ``min_frames`` frames; or the
-  transient, after the band correction, still reaches half the run; or after the cut the two halves' means differ by more than
-  ``3 σ + tolerance`` (σ from block averaging; tolerance 0.5° for θ and 3 % of Ω for
+  transient, after the band correction, still reaches half the run; or after the cut the two
+  halves' means differ by more than ``3 σ + tolerance`` (σ from block averaging; tolerance 0.5° for θ and 3 % of Ω for
   ``ω_bed``) — a drift.
 """
+
 from __future__ import annotations
 
 import math
@@ -38,7 +39,7 @@ class BedRotation(AnalysisBase):
 
     def _single_frame(self, index, p, frame):
         m = p.mass
-        inertia = float(np.sum(m * (p.x ** 2 + p.y ** 2)))
+        inertia = float(np.sum(m * (p.x**2 + p.y**2)))
         lz = float(np.sum(m * (p.x * p.vy - p.y * p.vx)))
         self._w.append(lz / inertia if inertia > 0 else math.nan)
         self._n.append(len(p))
@@ -72,10 +73,10 @@ def mser_cut(y: np.ndarray) -> tuple[int, bool]:
     n = len(z)
     # suffix sums give every MSER(d) in one pass
     s1 = np.cumsum(z[::-1])[::-1]
-    s2 = np.cumsum((z ** 2)[::-1])[::-1]
+    s2 = np.cumsum((z**2)[::-1])[::-1]
     cnt = n - np.arange(n)
-    var_sum = s2 - s1 ** 2 / cnt
-    mser = np.maximum(var_sum, 0.0) / cnt ** 2
+    var_sum = s2 - s1**2 / cnt
+    mser = np.maximum(var_sum, 0.0) / cnt**2
     valid = cnt >= 2
     scale = max(float(np.abs(z).max()), 1e-300)
     mser = np.where(valid, mser, np.inf)
@@ -101,10 +102,17 @@ def series_mean_error(y: np.ndarray, n_blocks: int) -> tuple[float, float]:
     return float(mean[0]), float(err[0])
 
 
-def detect_steady(steps: np.ndarray, theta_deg: np.ndarray, omega_bed_radps: np.ndarray,
-                  omega_radps: float, *, min_frames: int = 10,
-                  theta_tol_deg: float = 0.5, omega_tol: float = 0.03,
-                  n_blocks: int = 5) -> dict:
+def detect_steady(
+    steps: np.ndarray,
+    theta_deg: np.ndarray,
+    omega_bed_radps: np.ndarray,
+    omega_radps: float,
+    *,
+    min_frames: int = 10,
+    theta_tol_deg: float = 0.5,
+    omega_tol: float = 0.03,
+    n_blocks: int = 5,
+) -> dict:
     """Find the start-up transient and decide whether the run reached a steady state.
 
     Returns
@@ -115,15 +123,23 @@ def detect_steady(steps: np.ndarray, theta_deg: np.ndarray, omega_bed_radps: np.
         the cut and the drift test.
     """
     n = len(steps)
-    out = {"method": "MSER truncation of θ(t) and ω_bed(t) = L_z/I_z, then a drift test "
-                     "(halves of the kept part differ by < 3σ + tolerance)",
-           "n_frames_total": int(n)}
+    out = {
+        "method": "MSER truncation of θ(t) and ω_bed(t) = L_z/I_z, then a drift test "
+        "(halves of the kept part differ by < 3σ + tolerance)",
+        "n_frames_total": int(n),
+    }
     if n < min_frames:
-        out.update(steady=False, cut_frames=0, steady_from_step=None,
-                   reason=f"only {n} frames; at least {min_frames} are needed to find a steady state")
+        out.update(
+            steady=False,
+            cut_frames=0,
+            steady_from_step=None,
+            reason=f"only {n} frames; at least {min_frames} are needed to find a steady state",
+        )
         return out
-    series = {"theta_deg": (np.asarray(theta_deg, float), theta_tol_deg),
-              "omega_bed_radps": (np.asarray(omega_bed_radps, float), omega_tol * omega_radps)}
+    series = {
+        "theta_deg": (np.asarray(theta_deg, float), theta_tol_deg),
+        "omega_bed_radps": (np.asarray(omega_bed_radps, float), omega_tol * omega_radps),
+    }
     cut = 0
     reasons = []
     for name, (y, tol) in series.items():
@@ -154,7 +170,10 @@ def detect_steady(steps: np.ndarray, theta_deg: np.ndarray, omega_bed_radps: np.
         elif drift > 3.0 * sig + tol:
             reasons.append(f"{name} drifts by {drift:.3g} between the halves of the kept frames")
     steady = not reasons
-    out.update(steady=steady, cut_frames=int(cut),
-               steady_from_step=int(steps[cut]) if steady else None,
-               reason="steady" if steady else "; ".join(reasons))
+    out.update(
+        steady=steady,
+        cut_frames=int(cut),
+        steady_from_step=int(steps[cut]) if steady else None,
+        reason="steady" if steady else "; ".join(reasons),
+    )
     return out

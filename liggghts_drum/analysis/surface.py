@@ -57,6 +57,7 @@ A–B in the deeper half of the bed (``r_s + (R - r_s)/2 ≤ r ≤ R - 3 d``; th
 layers are left out because the wall orders the packing there). It then reports the fill
 level that this ``φ`` gives beside the one from the surface.
 """
+
 from __future__ import annotations
 
 import math
@@ -66,38 +67,50 @@ import numpy as np
 from .. import physics
 from .base import AnalysisBase, Particles, block_mean_error, surface_axes
 
-__all__ = ["SurfaceAngle", "free_surface_angle", "theta_definitions", "surface_end_angles",
-           "surface_radius_from_counts", "fill_level_from_surface", "passive_solid_fraction",
-           "THETA_DEFINITIONS", "FILL_DEFINITIONS"]
+__all__ = [
+    "SurfaceAngle",
+    "free_surface_angle",
+    "theta_definitions",
+    "surface_end_angles",
+    "surface_radius_from_counts",
+    "fill_level_from_surface",
+    "passive_solid_fraction",
+    "THETA_DEFINITIONS",
+    "FILL_DEFINITIONS",
+]
 
 #: name -> one-line description; ``theta_definitions.<name>_deg`` in the summary.
 THETA_DEFINITIONS = {
     "surface_fit_central60": "line fit to the top-layer median heights in columns across the central "
-                             "60 % of the chord, iterated (the default, angle_of_repose_deg)",
-    "surface_fit_full_chord": "the same iterated column fit over the whole chord, columns at the "
-                              "walls included",
+    "60 % of the chord, iterated (the default, angle_of_repose_deg)",
+    "surface_fit_full_chord": "the same iterated column fit over the whole chord, columns at the walls included",
     "end_chord": "tilt of the chord between the two ends of the wetted wall arc (median angular "
-                 "position of the outermost wall-layer particles at each end)",
+    "position of the outermost wall-layer particles at each end)",
     "centroid": "direction of the bed's centre of mass from the drum axis, from the downward "
-                "vertical (equals the tilt for a flat surface over a circular segment)",
+    "vertical (equals the tilt for a flat surface over a circular segment)",
 }
 
 #: name -> one-line description; ``fill_level_definitions.<name>`` in the summary.
 FILL_DEFINITIONS = {
     "from_surface": "circular segment below the chord at r_s (r_s from the count profile): "
-                    "f = (eps - sin eps cos eps)/pi, eps = arccos(r_s/R) (the summary's fill_level)",
+    "f = (eps - sin eps cos eps)/pi, eps = arccos(r_s/R) (the summary's fill_level)",
     "solids_volume_fraction": "particle volume in the band over the drum volume in the band "
-                              "(= fill level x packing fraction; needs no packing)",
+    "(= fill level x packing fraction; needs no packing)",
     "passive_solid_fraction": "particle volume per volume in the A-B slices of the deeper half "
-                              "of the bed, r_s + (R - r_s)/2 <= r <= R - 3 d (measured packing)",
+    "of the bed, r_s + (R - r_s)/2 <= r <= R - 3 d (measured packing)",
     "from_particle_volume": "solids_volume_fraction / passive_solid_fraction: the fill level if "
-                            "the whole bed were packed as its passive region",
+    "the whole bed were packed as its passive region",
 }
 
 
-def free_surface_angle(p: Particles, *, max_iter: int = 8, tol_deg: float = 0.01,
-                       chord_fraction: float = 0.6,
-                       theta0_rad: float | None = None) -> tuple[float, float]:
+def free_surface_angle(
+    p: Particles,
+    *,
+    max_iter: int = 8,
+    tol_deg: float = 0.01,
+    chord_fraction: float = 0.6,
+    theta0_rad: float | None = None,
+) -> tuple[float, float]:
     """Dynamic angle of repose of one frame (see module docstring).
 
     Parameters
@@ -125,7 +138,7 @@ def free_surface_angle(p: Particles, *, max_iter: int = 8, tol_deg: float = 0.01
     d = 2.0 * float(np.mean(p.radius))
     zlen = float(np.ptp(p.z)) + d
     width = 2.0 * d
-    m_top = max(1, int(round(0.9 * width * zlen / d ** 2)))
+    m_top = max(1, int(round(0.9 * width * zlen / d**2)))
     a = math.nan
     for _ in range(max_iter):
         t, n = surface_axes(theta)
@@ -142,7 +155,7 @@ def free_surface_angle(p: Particles, *, max_iter: int = 8, tol_deg: float = 0.01
             rk = r[col == k]
             if len(rk) < 3:
                 continue
-            top = np.partition(rk, min(m_top, len(rk)) - 1)[:min(m_top, len(rk))]
+            top = np.partition(rk, min(m_top, len(rk)) - 1)[: min(m_top, len(rk))]
             us.append(0.5 * (edges[k] + edges[k + 1]))
             rs.append(float(np.median(top)))
         if len(us) < 3:
@@ -186,7 +199,7 @@ def surface_end_angles(p: Particles, *, centre_rad: float | None = None) -> tupl
     if len(psi) < 2 * m:
         return math.nan, math.nan
     lo = np.partition(psi, m - 1)[:m]
-    hi = np.partition(psi, len(psi) - m)[len(psi) - m:]
+    hi = np.partition(psi, len(psi) - m)[len(psi) - m :]
     return float(np.median(lo)), float(np.median(hi))
 
 
@@ -213,8 +226,7 @@ def theta_definitions(p: Particles, *, theta_default_rad: float | None = None) -
     start = th if math.isfinite(th) else c
     full = free_surface_angle(p, chord_fraction=1.0, theta0_rad=start)[0]
     lo, hi = surface_end_angles(p, centre_rad=c)
-    return {"surface_fit_central60": th, "surface_fit_full_chord": full,
-            "end_chord": 0.5 * (lo + hi), "centroid": c}
+    return {"surface_fit_central60": th, "surface_fit_full_chord": full, "end_chord": 0.5 * (lo + hi), "centroid": c}
 
 
 class SurfaceAngle(AnalysisBase):
@@ -246,7 +258,7 @@ class SurfaceAngle(AnalysisBase):
         self._steps.append(frame.step)
         self._theta.append(math.degrees(th))
         self._rsurf.append(a)
-        self._vol.append(float(np.sum(4.0 / 3.0 * math.pi * p.radius ** 3)))
+        self._vol.append(float(np.sum(4.0 / 3.0 * math.pi * p.radius**3)))
         self._cnt.append(len(p.x))
         self._len.append(length)
 
@@ -261,8 +273,7 @@ class SurfaceAngle(AnalysisBase):
         self.results.band_length_m = np.asarray(self._len, float)
 
 
-def surface_radius_from_counts(r_m: np.ndarray, count: np.ndarray,
-                               diameter_m: float) -> float:
+def surface_radius_from_counts(r_m: np.ndarray, count: np.ndarray, diameter_m: float) -> float:
     """Free-surface position ``r_s`` from a count profile (see module docstring).
 
     Parameters
@@ -300,10 +311,19 @@ def fill_level_from_surface(r_s_m: float, radius_m: float) -> tuple[float, float
     return physics.segment_fill_fraction(eps), eps
 
 
-def passive_solid_fraction(r_m: np.ndarray, count_blocks: np.ndarray, frames_blocks: np.ndarray, *,
-                           r_s_m: float, radius_m: float, diameter_m: float,
-                           particle_volume_m3: float, slice_m: float, slab_width_m: float,
-                           band_length_m: float) -> dict:
+def passive_solid_fraction(
+    r_m: np.ndarray,
+    count_blocks: np.ndarray,
+    frames_blocks: np.ndarray,
+    *,
+    r_s_m: float,
+    radius_m: float,
+    diameter_m: float,
+    particle_volume_m3: float,
+    slice_m: float,
+    slab_width_m: float,
+    band_length_m: float,
+) -> dict:
     """Solid fraction of the passive bed from the TVP slice counts (see module docstring).
 
     Parameters

@@ -17,6 +17,7 @@ Dimensionless quantities, both divided by the wall speed ``ωR``:
 
 Errors are block-averaged standard errors over the steady frames, as for the profiles.
 """
+
 from __future__ import annotations
 
 import math
@@ -39,8 +40,7 @@ class WallContact(AnalysisBase):
         self.contact_tol = float(contact_tol)
 
     def _prepare(self):
-        self.acc = BlockAccumulator(self.n_blocks, 1,
-                                    ["velocity_ratio", "spin_ratio", "spin_over_omega", "rho_over_R"])
+        self.acc = BlockAccumulator(self.n_blocks, 1, ["velocity_ratio", "spin_ratio", "spin_over_omega", "rho_over_R"])
 
     def _single_frame(self, index, p, frame):
         g = self.geometry
@@ -56,9 +56,14 @@ class WallContact(AnalysisBase):
         vphi = (p.x[sel] * p.vy[sel] - p.y[sel] * p.vx[sel]) / rs
         spin = p.spin[sel]
         block = min(index * self.n_blocks // self.n_expected, self.n_blocks - 1)
-        self.acc.add(block, np.zeros(int(sel.sum()), dtype=np.int64),
-                     velocity_ratio=vphi / wR, spin_ratio=spin * p.radius[sel] / wR,
-                     spin_over_omega=spin / om, rho_over_R=rho[sel] / R)
+        self.acc.add(
+            block,
+            np.zeros(int(sel.sum()), dtype=np.int64),
+            velocity_ratio=vphi / wR,
+            spin_ratio=spin * p.radius[sel] / wR,
+            spin_over_omega=spin / om,
+            rho_over_R=rho[sel] / R,
+        )
 
     def _conclude(self):
         res = self.results
@@ -73,8 +78,9 @@ class WallContact(AnalysisBase):
         res.contact_rule = f"rho + a >= R - {self.contact_tol:g} a, in the axial band"
 
 
-def mellmann_mu_w_crit(theta_deg: float, fill: float, eps_rad: float, omega_radps: float,
-                       diameter_m: float, g: float = 9.81) -> float:
+def mellmann_mu_w_crit(
+    theta_deg: float, fill: float, eps_rad: float, omega_radps: float, diameter_m: float, g: float = 9.81
+) -> float:
     """Mellmann's critical wall friction, eq. (5): ``2 sin³ε sin θ / (3π f (1 + Fr))``,
     ``Fr = ω² D / (2g)``. NaN if an input is undefined."""
     if not all(math.isfinite(x) for x in (theta_deg, fill, eps_rad)) or fill <= 0:
@@ -93,13 +99,13 @@ REGIME_RULE = (
 )
 
 
-def classify_regime(*, froude: float, velocity_ratio: float, velocity_ratio_rigid: float,
-                    spin_over_omega: float) -> str:
+def classify_regime(
+    *, froude: float, velocity_ratio: float, velocity_ratio_rigid: float, spin_over_omega: float
+) -> str:
     """Regime label by :data:`REGIME_RULE`."""
     if froude >= 1.0:
         return "centrifuging"
-    if not (math.isfinite(velocity_ratio) and math.isfinite(velocity_ratio_rigid)
-            and velocity_ratio_rigid > 0):
+    if not (math.isfinite(velocity_ratio) and math.isfinite(velocity_ratio_rigid) and velocity_ratio_rigid > 0):
         return "unknown"
     slip = 1.0 - velocity_ratio / velocity_ratio_rigid
     spinning = math.isfinite(spin_over_omega) and spin_over_omega >= 2.0

@@ -25,8 +25,9 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 from ..check import Claim, is_input_claim
 from ..errors import InputError
@@ -57,7 +58,7 @@ RESOLUTION = {
 }
 #: ``--accuracy`` keys and the quantity each stands for.
 ACCURACY_KEYS = {
-    "tvp": "tvp_rms_rel",                        # RMS TVP difference over omega R
+    "tvp": "tvp_rms_rel",  # RMS TVP difference over omega R
     "theta_deg": "summary.angle_of_repose_deg",
     "wall": "summary.wall.velocity_ratio",
     "spin": "summary.wall.spin_over_omega",
@@ -90,7 +91,7 @@ class Candidate:
     d_over_dp: float | None
     biases: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
     labels: dict[str, list[tuple[Any, Any]]] = field(default_factory=dict)
-    cpu_per_particle_step: float = math.nan     # relative to the reference
+    cpu_per_particle_step: float = math.nan  # relative to the reference
     twins: list[str] = field(default_factory=list)
 
     def bound(self, quantity: str) -> float | None:
@@ -137,9 +138,13 @@ def candidates(studies: Iterable[dict]) -> list[Candidate]:
             cand = by_params.get(key)
             if cand is None:
                 cand = by_params[key] = Candidate(
-                    study=st.get("source", "?"), name=r["variant"].removesuffix("_seed2"), params=dict(r.get("params") or {}),
-                    kind=st.get("kind") or {}, d_over_dp=st.get("d_over_dp"),
-                    cpu_per_particle_step=_relative_cpu(r, ref))
+                    study=st.get("source", "?"),
+                    name=r["variant"].removesuffix("_seed2"),
+                    params=dict(r.get("params") or {}),
+                    kind=st.get("kind") or {},
+                    d_over_dp=st.get("d_over_dp"),
+                    cpu_per_particle_step=_relative_cpu(r, ref),
+                )
             cand.twins.append(r["variant"])
             var_q = _quantities(r)
             for qname, (v, e) in var_q.items():
@@ -171,7 +176,7 @@ class Need:
     claim: str
     quantity: str
     tolerance: float | None
-    source: str        # "tol" | "spread" | "resolution" | "label" | "accuracy"
+    source: str  # "tol" | "spread" | "resolution" | "label" | "accuracy"
 
 
 def needs_of(claims: Sequence[Claim], point: str) -> list[Need]:
@@ -181,8 +186,15 @@ def needs_of(claims: Sequence[Claim], point: str) -> list[Need]:
         if point not in c.scenes or is_input_claim(c):
             continue
         tol = claim_tolerance(c)
-        src = ("label" if c.quantity in LABELS else "tol" if c.kind in ("value", "compare") and c.tol > 0
-               else "spread" if c.kind == "spread" else "resolution")
+        src = (
+            "label"
+            if c.quantity in LABELS
+            else "tol"
+            if c.kind in ("value", "compare") and c.tol > 0
+            else "spread"
+            if c.kind == "spread"
+            else "resolution"
+        )
         out.append(Need(c.id, c.quantity, tol, src))
     return out
 
@@ -214,8 +226,12 @@ def judge(cand: Candidate, needs: Sequence[Need], fraction: float) -> tuple[bool
         if n.quantity in LABELS:
             pairs = cand.labels.get(n.quantity, [])
             good = bool(pairs) and all(v == r for v, r in pairs)
-            detail[n.claim] = {"quantity": n.quantity, "labels": pairs, "adequate": good,
-                               "why": "same label in every twin" if good else "label differs or not measured"}
+            detail[n.claim] = {
+                "quantity": n.quantity,
+                "labels": pairs,
+                "adequate": good,
+                "why": "same label in every twin" if good else "label differs or not measured",
+            }
         else:
             bound = cand.bound(n.quantity)
             b = cand.bias(n.quantity)
@@ -230,14 +246,24 @@ def judge(cand: Candidate, needs: Sequence[Need], fraction: float) -> tuple[bool
             if bound is None:
                 why = "not measured by the study"
             elif provisional:
-                why = (f"|bias| + error {bound:.3g} {'<=' if good else '>'} resolution {n.tolerance:.3g}"
-                       + ("; decided after the run: the verdict's margin must exceed the bound" if good else ""))
+                why = f"|bias| + error {bound:.3g} {'<=' if good else '>'} resolution {n.tolerance:.3g}" + (
+                    "; decided after the run: the verdict's margin must exceed the bound" if good else ""
+                )
             else:
                 why = f"|bias| + error {bound:.3g} {'<=' if good else '>'} {fraction:.2g} x {n.tolerance:.3g}"
-            detail[n.claim] = {"quantity": n.quantity, "tolerance": n.tolerance, "tolerance_from": n.source,
-                               "fraction": frac, "limit": limit, "bias": None if b is None else b[0],
-                               "bias_err": None if b is None else b[1], "bound": bound, "adequate": good,
-                               "provisional": provisional and good, "why": why}
+            detail[n.claim] = {
+                "quantity": n.quantity,
+                "tolerance": n.tolerance,
+                "tolerance_from": n.source,
+                "fraction": frac,
+                "limit": limit,
+                "bias": None if b is None else b[0],
+                "bias_err": None if b is None else b[1],
+                "bound": bound,
+                "adequate": good,
+                "provisional": provisional and good,
+                "why": why,
+            }
         ok = ok and detail[n.claim]["adequate"]
     return ok, detail
 
@@ -255,8 +281,9 @@ def predicted_cost(scene: Scene, rel_cpu: float = 1.0) -> float:
     return float(d.total_steps) * d.n_particles * (rel_cpu if math.isfinite(rel_cpu) else 1.0)
 
 
-def choose(scene: Scene, needs: Sequence[Need], studies: Iterable[dict], *,
-           fraction: float = DEFAULT_FRACTION) -> tuple[Scene, dict]:
+def choose(
+    scene: Scene, needs: Sequence[Need], studies: Iterable[dict], *, fraction: float = DEFAULT_FRACTION
+) -> tuple[Scene, dict]:
     """The cheapest reduced model of ``scene`` adequate for ``needs``, or the scene as written.
 
     Returns the scene to run and the model record (``name``, ``overrides``, ``study``, per-claim
@@ -279,8 +306,13 @@ def choose(scene: Scene, needs: Sequence[Need], studies: Iterable[dict], *,
             continue
         good, detail = judge(cand, needs, fraction)
         if not good:
-            rejected.append({"model": cand.name, "study": cand.study,
-                             "why": "; ".join(f"{k}: {v['why']}" for k, v in detail.items() if not v["adequate"])})
+            rejected.append(
+                {
+                    "model": cand.name,
+                    "study": cand.study,
+                    "why": "; ".join(f"{k}: {v['why']}" for k, v in detail.items() if not v["adequate"]),
+                }
+            )
             continue
         reduced = apply_overrides(scene, knob_overrides(scene, cand.params))
         cost = predicted_cost(reduced, cand.cpu_per_particle_step)
@@ -288,13 +320,24 @@ def choose(scene: Scene, needs: Sequence[Need], studies: Iterable[dict], *,
             best = (cost, reduced, cand, detail)
     base = {"fraction": fraction, "needs": [n.__dict__ for n in needs], "kind": kind, "rejected": rejected}
     if best is None:
-        why = ("no study of this kind of scene" if not rejected and not any(c.kind == kind for c in candidates(studies))
-               else "no studied reduced model is adequate for every claim")
+        why = (
+            "no study of this kind of scene"
+            if not rejected and not any(c.kind == kind for c in candidates(studies))
+            else "no studied reduced model is adequate for every claim"
+        )
         return scene, {"name": "as written", **base, "why": why}
     cost, reduced, cand, detail = best
     overrides = knob_overrides(scene, cand.params)
-    return reduced, {"name": cand.name, "params": cand.params, "overrides": overrides, "study": cand.study,
-                     "twins": cand.twins, "adequacy": detail, "predicted_speedup": full_cost / cost, **base}
+    return reduced, {
+        "name": cand.name,
+        "params": cand.params,
+        "overrides": overrides,
+        "study": cand.study,
+        "twins": cand.twins,
+        "adequacy": detail,
+        "predicted_speedup": full_cost / cost,
+        **base,
+    }
 
 
 def decided(verdict_margin: float, bound: float) -> bool:
@@ -302,5 +345,18 @@ def decided(verdict_margin: float, bound: float) -> bool:
     return math.isfinite(verdict_margin) and abs(verdict_margin) > bound
 
 
-__all__ = ["ACCURACY_KEYS", "Candidate", "DEFAULT_FRACTION", "Need", "RESOLUTION", "candidates", "choose",
-           "claim_tolerance", "decided", "judge", "needs_of", "parse_accuracy", "predicted_cost"]
+__all__ = [
+    "ACCURACY_KEYS",
+    "Candidate",
+    "DEFAULT_FRACTION",
+    "Need",
+    "RESOLUTION",
+    "candidates",
+    "choose",
+    "claim_tolerance",
+    "decided",
+    "judge",
+    "needs_of",
+    "parse_accuracy",
+    "predicted_cost",
+]

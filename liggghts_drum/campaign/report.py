@@ -29,9 +29,10 @@ import logging
 import math
 import re
 import textwrap
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import matplotlib
 
@@ -52,39 +53,39 @@ __all__ = ["FIGURES", "PAPER", "model_label", "render_report", "summary_line", "
 
 #: Every number the paper states for Figs. 3-12 (SI units).
 PAPER: dict[str, Any] = {
-    "omega_radps": math.pi / 3,        # 10 rpm, Table 2 and Fig. 8
-    "radius_m": 0.050,                 # D = 100 mm
+    "omega_radps": math.pi / 3,  # 10 rpm, Table 2 and Fig. 8
+    "radius_m": 0.050,  # D = 100 mm
     "length_m": 0.152,
     "d_p_m": 0.003,
     "n_base": 19380,
     "n_low": 11220,
-    "fill_base": 0.42,                 # §2 "approximately 42 %"
-    "fill_low": "25-26 %",             # §4 says both 25 % and 26 %
-    "r_s_m": 0.0075,                   # Fig. 3 "r_s ≈ 7.5 mm"
-    "r0_m": 0.029,                     # Fig. 4, set by hand
-    "vm_mps": 0.302,                   # Fig. 4
-    "fit_range_m": (0.0075, 0.029),    # Fig. 4: 7.5 mm <= r <= r0
-    "good_fit_m": (0.0075, 0.023),     # "fits the data well ... for 7.5 mm < r < 23 mm"
-    "epsilon_deg": 67.0,               # eq. (5), mu = 0.7, f = 26 %
+    "fill_base": 0.42,  # §2 "approximately 42 %"
+    "fill_low": "25-26 %",  # §4 says both 25 % and 26 %
+    "r_s_m": 0.0075,  # Fig. 3 "r_s ≈ 7.5 mm"
+    "r0_m": 0.029,  # Fig. 4, set by hand
+    "vm_mps": 0.302,  # Fig. 4
+    "fit_range_m": (0.0075, 0.029),  # Fig. 4: 7.5 mm <= r <= r0
+    "good_fit_m": (0.0075, 0.023),  # "fits the data well ... for 7.5 mm < r < 23 mm"
+    "epsilon_deg": 67.0,  # eq. (5), mu = 0.7, f = 26 %
     "theta_low_deg": 25.0,
     "mu_w_crit": 0.27,
-    "lifter_spacing_dp": 5.0,          # Fig. 6 / §4
-    "rigid_ratio": 0.97,               # Fig. 9: outermost centres at r ≈ 48.5 mm
+    "lifter_spacing_dp": 5.0,  # Fig. 6 / §4
+    "rigid_ratio": 0.97,  # Fig. 9: outermost centres at r ≈ 48.5 mm
     "r_outer_m": 0.0485,
-    "theta_base_deg": 27.4,            # Fig. 10, with and without lifters
-    "clump_d_p_m": 0.00288,            # Fig. 11
+    "theta_base_deg": 27.4,  # Fig. 10, with and without lifters
+    "clump_d_p_m": 0.00288,  # Fig. 11
     "clump_db_ratio": 0.5,
     "fill_clumps": 0.28,
-    "db_spin_below": 0.3,              # Fig. 12: significant spin for d_b/d_p < 0.3
-    "db_roll_above": 0.4,              # little rotation for d_b/d_p > 0.4
+    "db_spin_below": 0.3,  # Fig. 12: significant spin for d_b/d_p < 0.3
+    "db_roll_above": 0.4,  # little rotation for d_b/d_p > 0.4
 }
 
 MU_VALUES = (0.3, 0.5, 0.7, 1.0)
 MU_COLOURS = {0.3: "tab:blue", 0.5: "tab:orange", 0.7: "tab:green", 1.0: "tab:red"}
-BASE_COLOUR = "black"        # f ≈ 42 %
-VELOCITY_COLOUR = "black"    # Figs. 9, 12: wall-contact velocity ratio
-SPIN_COLOUR = "tab:purple"   # Figs. 9, 12: wall-contact spin ratio
-PAPER_COLOUR = "0.35"        # lines of the paper's stated values
+BASE_COLOUR = "black"  # f ≈ 42 %
+VELOCITY_COLOUR = "black"  # Figs. 9, 12: wall-contact velocity ratio
+SPIN_COLOUR = "tab:purple"  # Figs. 9, 12: wall-contact spin ratio
+PAPER_COLOUR = "0.35"  # lines of the paper's stated values
 RIGID_STYLE = dict(color=PAPER_COLOUR, lw=1.2, ls="-", zorder=3)
 
 FIG_W, FIG_H, DPI = 6.4, 4.0, 150
@@ -94,11 +95,20 @@ F26 = tuple(f"f26_mu{m}" for m in MU_VALUES)
 F26_LIFTERS = tuple(f"f26_mu{m}_lifters" for m in MU_VALUES)
 FILL_SERIES = ("fill_n4500", "fill_n8000", "f26_mu0.7", "fill_n14000", "fill_n16500", "base")
 CLUMPS = tuple(f"clumps_mu{m}" for m in MU_VALUES)
-DB_SERIES = ("clumps_db0.1", "clumps_db0.2", "clumps_db0.3", "clumps_db0.4", "clumps_mu0.7", "clumps_db0.6",
-             "clumps_db0.8", "clumps_db1.0")
+DB_SERIES = (
+    "clumps_db0.1",
+    "clumps_db0.2",
+    "clumps_db0.3",
+    "clumps_db0.4",
+    "clumps_mu0.7",
+    "clumps_db0.6",
+    "clumps_db0.8",
+    "clumps_db1.0",
+)
 
 
 # ---- small readers ---------------------------------------------------------------------------------
+
 
 def _get(d: dict | None, dotted: str) -> Any:
     """``d[a][b]...`` for ``"a.b..."``, or None when any level is missing."""
@@ -195,18 +205,25 @@ def _bias_text(bias: Any) -> str:
     if bias is None or bias == {} or bias == "":
         return ""
     if isinstance(bias, dict):
-        return "; ".join(f"{k}: {_fmt(v) if _num(v) is not None else _bias_text(v)}" for k, v in bias.items()
-                         if _bias_text(v))
+        return "; ".join(
+            f"{k}: {_fmt(v) if _num(v) is not None else _bias_text(v)}" for k, v in bias.items() if _bias_text(v)
+        )
     if _num(bias) is not None:
         return _fmt(bias)
     return str(bias)
 
 
-_QUANTITY_LABEL = {"summary.angle_of_repose_deg": "θ", "summary.wall.velocity_ratio": "v_wall/ωR",
-                   "summary.wall.slip": "slip", "summary.wall.spin_over_omega": "wall spin/Ω",
-                   "summary.fill_level": "fill", "tvp_rms_rel": "TVP RMS/ωR",
-                   "profile.wall_layer_spin_over_omega": "wall-layer spin/Ω",
-                   "profile.wall_layer_velocity_ratio": "wall-layer TVP/ωR", "profile.wall_layer_slip": "wall-layer slip"}
+_QUANTITY_LABEL = {
+    "summary.angle_of_repose_deg": "θ",
+    "summary.wall.velocity_ratio": "v_wall/ωR",
+    "summary.wall.slip": "slip",
+    "summary.wall.spin_over_omega": "wall spin/Ω",
+    "summary.fill_level": "fill",
+    "tvp_rms_rel": "TVP RMS/ωR",
+    "profile.wall_layer_spin_over_omega": "wall-layer spin/Ω",
+    "profile.wall_layer_velocity_ratio": "wall-layer TVP/ωR",
+    "profile.wall_layer_slip": "wall-layer slip",
+}
 
 
 def _model_bias_text(model: dict) -> str:
@@ -230,35 +247,55 @@ def _cost_md(pts: dict, costs: dict | None) -> list[str]:
         cs, ws = _num(c.get("cpu_s")), _num(c.get("wall_s"))
         cpu += cs or 0.0
         wall += ws or 0.0
-        body.append([n, p.model_name, _fmt(cs / 3600 if cs else None, digits=2), _fmt(ws / 3600 if ws else None, digits=2)])
+        body.append(
+            [n, p.model_name, _fmt(cs / 3600 if cs else None, digits=2), _fmt(ws / 3600 if ws else None, digits=2)]
+        )
     if body:
-        out += ["Measured, per published point (one rank unless the record says otherwise; this 2-core machine):", "",
-                _table(["point", "model", "CPU h", "wall h"], body + [["**total**", "", f"**{cpu / 3600:.2f}**",
-                                                                     f"**{wall / 3600:.2f}**"]])]
+        out += [
+            "Measured, per published point (one rank unless the record says otherwise; this 2-core machine):",
+            "",
+            _table(
+                ["point", "model", "CPU h", "wall h"],
+                body + [["**total**", "", f"**{cpu / 3600:.2f}**", f"**{wall / 3600:.2f}**"]],
+            ),
+        ]
     if costs:
         rates = costs.get("rates") or {}
         rate_txt = ", ".join(f"{k} {v:.2g}" for k, v in sorted(rates.items()))
-        out += ["", f"Estimate for the whole campaign from a fresh clone (nothing in the store), at the rates this "
-                f"machine measured (median over the published points, particle-steps per CPU s: {rate_txt}), on "
-                f"{costs['cores']} cores, points scheduled longest first; escalations (stage 2) not included:", "",
-                _table(["models", "points reduced", "CPU h", "wall h"],
-                       [[k, f"{v['reduced']}/{v['points']}", f"{v['cpu_h']:.1f}", f"{v['wall_h']:.1f}"]
-                        for k, v in costs["plans"].items()])]
+        out += [
+            "",
+            f"Estimate for the whole campaign from a fresh clone (nothing in the store), at the rates this "
+            f"machine measured (median over the published points, particle-steps per CPU s: {rate_txt}), on "
+            f"{costs['cores']} cores, points scheduled longest first; escalations (stage 2) not included:",
+            "",
+            _table(
+                ["models", "points reduced", "CPU h", "wall h"],
+                [
+                    [k, f"{v['reduced']}/{v['points']}", f"{v['cpu_h']:.1f}", f"{v['wall_h']:.1f}"]
+                    for k, v in costs["plans"].items()
+                ],
+            ),
+        ]
         if costs.get("as_written"):
-            out += ["", "Run as written by default (no study of their kind, or no adequate reduced model): "
-                    + ", ".join(f"{n} ({h:.2f} CPU h)" for n, h in costs["as_written"]) + "."]
+            out += [
+                "",
+                "Run as written by default (no study of their kind, or no adequate reduced model): "
+                + ", ".join(f"{n} ({h:.2f} CPU h)" for n, h in costs["as_written"])
+                + ".",
+            ]
     return out
 
 
 # ---- points ----------------------------------------------------------------------------------------
+
 
 @dataclass
 class _Point:
     """One published point as the figures use it."""
 
     name: str
-    pub: Any                    # liggghts_drum.campaign.store.Published
-    profile: dict | None        # profile.csv as arrays (None when absent or unreadable)
+    pub: Any  # liggghts_drum.campaign.store.Published
+    profile: dict | None  # profile.csv as arrays (None when absent or unreadable)
 
     @property
     def summary(self) -> dict:
@@ -312,6 +349,7 @@ def _points(store_points: dict) -> dict[str, _Point]:
 
 # ---- figure plumbing -------------------------------------------------------------------------------
 
+
 @dataclass
 class _Page:
     """What a figure function returns besides the plot: the page's own text."""
@@ -331,8 +369,8 @@ class FigureSpec:
     paper: str
     points: tuple[str, ...]
     draw: Callable[[dict[str, _Point], list[str]], tuple[Any, _Page]]
-    extra_points: tuple[str, ...] = ()   # shown when present, never reported "not run"
-    claim_ids: tuple[str, ...] = ()      # claim id prefixes that belong here beside "Fig. N" sources
+    extra_points: tuple[str, ...] = ()  # shown when present, never reported "not run"
+    claim_ids: tuple[str, ...] = ()  # claim id prefixes that belong here beside "Fig. N" sources
 
 
 def _new_fig():
@@ -348,22 +386,50 @@ def _legend_below(fig, axes, ncol: int = 2) -> None:
         handles += h
         labels += lab
     if handles:
-        axes[0].legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol,
-                       fontsize=7, frameon=False, handlelength=2.2, columnspacing=1.2)
+        axes[0].legend(
+            handles,
+            labels,
+            loc="upper center",
+            bbox_to_anchor=(0.5, -0.16),
+            ncol=ncol,
+            fontsize=7,
+            frameon=False,
+            handlelength=2.2,
+            columnspacing=1.2,
+        )
 
 
 def _title(ax, text: str, missing: list[str], n_needed: int) -> None:
     """Title, with the missing points in red above the axes; a centred notice when nothing ran."""
     if missing:
         note = textwrap.fill("not run: " + ", ".join(missing), 95)
-        ax.annotate(note, xy=(0.5, 1.0), xycoords="axes fraction", xytext=(0, 3), textcoords="offset points",
-                    ha="center", va="bottom", fontsize=6.5, color="tab:red")
+        ax.annotate(
+            note,
+            xy=(0.5, 1.0),
+            xycoords="axes fraction",
+            xytext=(0, 3),
+            textcoords="offset points",
+            ha="center",
+            va="bottom",
+            fontsize=6.5,
+            color="tab:red",
+        )
         ax.set_title(text, fontsize=9, pad=6 + 8.5 * (note.count("\n") + 1))
     else:
         ax.set_title(text, fontsize=9)
     if missing and len(missing) >= n_needed:
-        ax.text(0.5, 0.5, "not run", transform=ax.transAxes, ha="center", va="center", fontsize=20,
-                color="tab:red", alpha=0.35, zorder=0)
+        ax.text(
+            0.5,
+            0.5,
+            "not run",
+            transform=ax.transAxes,
+            ha="center",
+            va="center",
+            fontsize=20,
+            color="tab:red",
+            alpha=0.35,
+            zorder=0,
+        )
 
 
 def _tvp_axes(ax, radius_mm: float = 50.0) -> None:
@@ -375,15 +441,30 @@ def _tvp_axes(ax, radius_mm: float = 50.0) -> None:
 
 def _plot_tvp(ax, p: _Point, *, colour: str, marker: str = "o", filled: bool = False, label: str = "") -> None:
     P = p.profile
-    ax.errorbar(P["r_m"] * 1e3, P["v_t_mps"], yerr=np.nan_to_num(P["v_t_err_mps"]), fmt=marker + "-", ms=3.2,
-                lw=0.6, elinewidth=0.7, capsize=0, color=colour, mfc=colour if filled else "none",
-                mew=0.8, label=label)
+    ax.errorbar(
+        P["r_m"] * 1e3,
+        P["v_t_mps"],
+        yerr=np.nan_to_num(P["v_t_err_mps"]),
+        fmt=marker + "-",
+        ms=3.2,
+        lw=0.6,
+        elinewidth=0.7,
+        capsize=0,
+        color=colour,
+        mfc=colour if filled else "none",
+        mew=0.8,
+        label=label,
+    )
 
 
 def _rigid(ax, omega: float, radius_m: float, label: str | None = None) -> None:
     rr = np.linspace(0, radius_m, 50)
-    ax.plot(rr * 1e3, -omega * rr, **RIGID_STYLE,
-            label=label or rf"rigid rotation $-\Omega r$, $\Omega$ = {omega:.4g} rad/s")
+    ax.plot(
+        rr * 1e3,
+        -omega * rr,
+        **RIGID_STYLE,
+        label=label or rf"rigid rotation $-\Omega r$, $\Omega$ = {omega:.4g} rad/s",
+    )
 
 
 def _geometry(pts: dict[str, _Point], names) -> tuple[float, float]:
@@ -406,14 +487,17 @@ def _models_present(pts: dict[str, _Point], names) -> list[list[str]]:
 def _wall(p: _Point | None) -> dict[str, str]:
     if p is None:
         return {}
-    return {"vr": _fmt(p.s("wall.velocity_ratio"), p.s("wall.velocity_ratio_err")),
-            "rigid": _fmt(p.s("wall.velocity_ratio_rigid")),
-            "sr": _fmt(p.s("wall.spin_ratio"), p.s("wall.spin_ratio_err")),
-            "so": _fmt(p.s("wall.spin_over_omega"), p.s("wall.spin_over_omega_err")),
-            "regime": str(_get(p.summary, "regime") or "–")}
+    return {
+        "vr": _fmt(p.s("wall.velocity_ratio"), p.s("wall.velocity_ratio_err")),
+        "rigid": _fmt(p.s("wall.velocity_ratio_rigid")),
+        "sr": _fmt(p.s("wall.spin_ratio"), p.s("wall.spin_ratio_err")),
+        "so": _fmt(p.s("wall.spin_over_omega"), p.s("wall.spin_over_omega_err")),
+        "regime": str(_get(p.summary, "regime") or "–"),
+    }
 
 
 # ---- the figures -----------------------------------------------------------------------------------
+
 
 def _fig3(pts, missing):
     fig, ax = _new_fig()
@@ -430,8 +514,14 @@ def _fig3(pts, missing):
         if rs is not None:
             ax.axvline(rs * 1e3, color=BASE_COLOUR, ls=":", lw=1.0, label=rf"ours: $r_s$ = {rs * 1e3:.1f} mm")
         ax2 = ax.twinx()
-        ax2.plot(p.profile["r_m"] * 1e3, p.profile["count"], color="0.55", ls="--", lw=0.8,
-                 label="number of particles (right axis)")
+        ax2.plot(
+            p.profile["r_m"] * 1e3,
+            p.profile["count"],
+            color="0.55",
+            ls="--",
+            lw=0.8,
+            label="number of particles (right axis)",
+        )
         ax2.set_ylabel("particles per slice (samples)", color="0.4")
         ax2.set_ylim(bottom=0)
         ax2.tick_params(axis="y", colors="0.4")
@@ -443,14 +533,19 @@ def _fig3(pts, missing):
     if p is not None:
         page.table = [
             ["free surface r_s", "≈ 7.5 mm", _fmt(p.s("r_s_m"), scale=1e3, unit="mm")],
-            ["wall-contact velocity / ωR", "slightly below rigid rotation",
-             f"{_wall(p)['vr']} (rigid rotation of the wall layer: {_wall(p)['rigid']})"],
+            [
+                "wall-contact velocity / ωR",
+                "slightly below rigid rotation",
+                f"{_wall(p)['vr']} (rigid rotation of the wall layer: {_wall(p)['rigid']})",
+            ],
             ["fill level", "≈ 42 %", _fmt(p.s("fill_level"), scale=100, unit="%")],
             ["particles", f"{PAPER['n_base']:,}", f"{derive(p.scene).n_particles:,}"],
         ]
-    page.here = ("Our TVP of the base point with its block-averaged standard errors, the rigid-rotation line "
-                 "−Ωr (solid grey), the paper's r_s ≈ 7.5 mm (dashed) and our r_s (dotted), and the number of "
-                 "particle samples per 0.5 mm slice (dashed, right axis).")
+    page.here = (
+        "Our TVP of the base point with its block-averaged standard errors, the rigid-rotation line "
+        "−Ωr (solid grey), the paper's r_s ≈ 7.5 mm (dashed) and our r_s (dotted), and the number of "
+        "particle samples per 0.5 mm slice (dashed, right axis)."
+    )
     return fig, page
 
 
@@ -466,12 +561,24 @@ def _fig4(pts, missing):
     rr = np.linspace(0, R, 400)
     lo, hi = PAPER["fit_range_m"]
     ax.axvspan(lo * 1e3, hi * 1e3, color="0.93", zorder=0, label="paper's fit range 7.5 mm ≤ r ≤ r0")
-    ax.plot(rr * 1e3, _eq1(rr, PAPER["r0_m"], PAPER["vm_mps"], PAPER["omega_radps"]), color=PAPER_COLOUR, lw=1.6,
-            zorder=4,
-            label=r"paper: eq. (1), $r_0$ = 29 mm, $V_m$ = 0.302 m/s, $\hat\Omega$ = 10 rpm")
+    ax.plot(
+        rr * 1e3,
+        _eq1(rr, PAPER["r0_m"], PAPER["vm_mps"], PAPER["omega_radps"]),
+        color=PAPER_COLOUR,
+        lw=1.6,
+        zorder=4,
+        label=r"paper: eq. (1), $r_0$ = 29 mm, $V_m$ = 0.302 m/s, $\hat\Omega$ = 10 rpm",
+    )
     page = _Page(table_head=["eq. (1)", "r0 (mm)", "V_m (m/s)", "Ω̂ (rad/s)", "fit range (mm)"])
-    page.table.append(["paper (r0 by hand, V_m least squares, Ω̂ = 10 rpm)", "29", "0.302",
-                       _fmt(PAPER["omega_radps"], digits=4), "7.5 – 29"])
+    page.table.append(
+        [
+            "paper (r0 by hand, V_m least squares, Ω̂ = 10 rpm)",
+            "29",
+            "0.302",
+            _fmt(PAPER["omega_radps"], digits=4),
+            "7.5 – 29",
+        ]
+    )
     p = pts.get("base")
     if p is not None and p.profile is not None:
         _plot_tvp(ax, p, colour=BASE_COLOUR, label=p.label("DEM, base"))
@@ -480,35 +587,63 @@ def _fig4(pts, missing):
         if isinstance(pp, dict) and _num(pp.get("vm_mps")) is not None:
             r0 = _num(pp.get("r0_m")) or PAPER["r0_m"]
             oh = _num(pp.get("omega_hat_radps")) or p.omega
-            ax.plot(rr * 1e3, _eq1(rr, r0, pp["vm_mps"], oh), color="tab:blue", ls="--", lw=1.3,
-                    label=rf"ours, paper's procedure: $r_0$ = {r0 * 1e3:.0f} mm, $V_m$ = {pp['vm_mps']:.3f} m/s")
+            ax.plot(
+                rr * 1e3,
+                _eq1(rr, r0, pp["vm_mps"], oh),
+                color="tab:blue",
+                ls="--",
+                lw=1.3,
+                label=rf"ours, paper's procedure: $r_0$ = {r0 * 1e3:.0f} mm, $V_m$ = {pp['vm_mps']:.3f} m/s",
+            )
             rng = pp.get("r_range_m") or [lo, r0]
-            page.table.append(["ours, the paper's procedure", _fmt(r0, scale=1e3), _fmt(pp["vm_mps"], pp.get("vm_err_mps")),
-                               _fmt(oh, digits=4), f"{_fmt(rng[0], scale=1e3)} – {_fmt(rng[1], scale=1e3)}"])
+            page.table.append(
+                [
+                    "ours, the paper's procedure",
+                    _fmt(r0, scale=1e3),
+                    _fmt(pp["vm_mps"], pp.get("vm_err_mps")),
+                    _fmt(oh, digits=4),
+                    f"{_fmt(rng[0], scale=1e3)} – {_fmt(rng[1], scale=1e3)}",
+                ]
+            )
         else:
-            page.notes.append("The summary has no `nakagawa.paper_procedure` fit (an analysis older than that "
-                              "fit): only the optimised fit is shown.")
+            page.notes.append(
+                "The summary has no `nakagawa.paper_procedure` fit (an analysis older than that "
+                "fit): only the optimised fit is shown."
+            )
         for key, style, text in (("omega_fixed", "-.", r"$\hat\Omega$ = Ω"), ("omega_free", ":", r"$\hat\Omega$ free")):
             f = _get(p.summary, f"nakagawa.{key}")
             if not isinstance(f, dict) or _num(f.get("r0_m")) is None or _num(f.get("vm_mps")) is None:
                 continue
             oh = _num(f.get("omega_hat_radps")) or p.omega
             rng = f.get("r_range_m") or [None, None]
-            page.table.append([f"ours, optimised r0 ({'Ω̂ = Ω' if key == 'omega_fixed' else 'Ω̂ free'})",
-                               _fmt(f["r0_m"], f.get("r0_err_m"), scale=1e3), _fmt(f["vm_mps"], f.get("vm_err_mps")),
-                               _fmt(oh, f.get("omega_hat_err_radps"), digits=4),
-                               f"{_fmt(rng[0], scale=1e3)} – {_fmt(rng[1], scale=1e3)}"])
+            page.table.append(
+                [
+                    f"ours, optimised r0 ({'Ω̂ = Ω' if key == 'omega_fixed' else 'Ω̂ free'})",
+                    _fmt(f["r0_m"], f.get("r0_err_m"), scale=1e3),
+                    _fmt(f["vm_mps"], f.get("vm_err_mps")),
+                    _fmt(oh, f.get("omega_hat_err_radps"), digits=4),
+                    f"{_fmt(rng[0], scale=1e3)} – {_fmt(rng[1], scale=1e3)}",
+                ]
+            )
             if key == "omega_fixed":
-                ax.plot(rr * 1e3, _eq1(rr, f["r0_m"], f["vm_mps"], oh), color="tab:orange", ls=style, lw=1.3,
-                        label=rf"ours, optimised {text}: $r_0$ = {f['r0_m'] * 1e3:.1f} mm, "
-                              rf"$V_m$ = {f['vm_mps']:.3f} m/s")
+                ax.plot(
+                    rr * 1e3,
+                    _eq1(rr, f["r0_m"], f["vm_mps"], oh),
+                    color="tab:orange",
+                    ls=style,
+                    lw=1.3,
+                    label=rf"ours, optimised {text}: $r_0$ = {f['r0_m'] * 1e3:.1f} mm, "
+                    rf"$V_m$ = {f['vm_mps']:.3f} m/s",
+                )
     _title(ax, "Fig. 4: eq. (1) of Nakagawa et al. on the base-case TVP", missing, 1)
     _legend_below(fig, [ax], ncol=1)
-    page.here = ("Our base-case TVP (points with errors), the paper's curve eq. (1) with r0 = 29 mm, "
-                 "V_m = 0.302 m/s and Ω̂ = 10 rpm (solid grey), our fit by the paper's procedure (r0 = 29 mm "
-                 "fixed, V_m by unweighted least squares on 7.5 mm ≤ r ≤ r0; dashed blue, when the summary "
-                 "has it) and our fit with r0 optimised and Ω̂ = Ω (dash-dot orange). The shaded band is the "
-                 "paper's fit range; the paper says eq. (1) fits well for 7.5 mm < r < 23 mm.")
+    page.here = (
+        "Our base-case TVP (points with errors), the paper's curve eq. (1) with r0 = 29 mm, "
+        "V_m = 0.302 m/s and Ω̂ = 10 rpm (solid grey), our fit by the paper's procedure (r0 = 29 mm "
+        "fixed, V_m by unweighted least squares on 7.5 mm ≤ r ≤ r0; dashed blue, when the summary "
+        "has it) and our fit with r0 optimised and Ω̂ = Ω (dash-dot orange). The shaded band is the "
+        "paper's fit range; the paper says eq. (1) fits well for 7.5 mm < r < 23 mm."
+    )
     return fig, page
 
 
@@ -520,10 +655,19 @@ def _low_fill_rows(pts, names, mu_of) -> list[list[Any]]:
             rows.append([n, "not run"] + ["–"] * 7)
             continue
         w = _wall(p)
-        rows.append([n, p.model_name, _fmt(p.s("fill_level"), scale=100, unit="%"),
-                     _fmt(p.s("angle_of_repose_deg"), p.s("angle_of_repose_err_deg"), unit="°"),
-                     _fmt(p.s("segment_half_angle_deg"), unit="°"), _fmt(p.s("mellmann_mu_w_crit")),
-                     w["vr"], w["so"], w["regime"]])
+        rows.append(
+            [
+                n,
+                p.model_name,
+                _fmt(p.s("fill_level"), scale=100, unit="%"),
+                _fmt(p.s("angle_of_repose_deg"), p.s("angle_of_repose_err_deg"), unit="°"),
+                _fmt(p.s("segment_half_angle_deg"), unit="°"),
+                _fmt(p.s("mellmann_mu_w_crit")),
+                w["vr"],
+                w["so"],
+                w["regime"],
+            ]
+        )
     return rows
 
 
@@ -553,18 +697,32 @@ _LOW_HEAD = ["point", "model", "fill f", "θ", "ε", "μ_w* (eq. 5)", "v_wall/ω
 
 
 def _fig5(pts, missing):
-    fig, _ax = _tvp_family(pts, missing, F26, "Fig. 5: TVPs at f ≈ 26 %, μ_p = μ_w = μ (11,220 spheres)",
-                           marker="o", filled=False, label_of=lambda p: f"μ = {_mu(p):.1f}",
-                           colour_of=_mu_colour, n_needed=len(F26))
+    fig, _ax = _tvp_family(
+        pts,
+        missing,
+        F26,
+        "Fig. 5: TVPs at f ≈ 26 %, μ_p = μ_w = μ (11,220 spheres)",
+        marker="o",
+        filled=False,
+        label_of=lambda p: f"μ = {_mu(p):.1f}",
+        colour_of=_mu_colour,
+        n_needed=len(F26),
+    )
     page = _Page(table_head=_LOW_HEAD, table=_low_fill_rows(pts, F26, _mu))
-    page.table.insert(0, ["paper (μ = 0.7)", "", "≈ 25–26 %", "25°", "67°", "0.27", "considerable slip",
-                          "", "slipping (Third et al.)"])
-    page.here = ("Our TVPs for μ = 0.3, 0.5, 0.7, 1.0 (one colour each, the same on every page) with errors, and "
-                 "the rigid-rotation line −Ωr. The table gives the quantities of the paper's Mellmann estimate: "
-                 "the paper states ε = 67°, θ = 25° and μ_w* = 0.27 for μ = 0.7.")
-    page.notes.append("The paper: for μ = 1.0 the profile is like Fig. 3 but the outermost particles move slower "
-                      "than the wall (slip) with a kink; the slip grows as μ falls; for μ = 0.5 and 0.3 a central "
-                      "core is almost stationary.")
+    page.table.insert(
+        0,
+        ["paper (μ = 0.7)", "", "≈ 25–26 %", "25°", "67°", "0.27", "considerable slip", "", "slipping (Third et al.)"],
+    )
+    page.here = (
+        "Our TVPs for μ = 0.3, 0.5, 0.7, 1.0 (one colour each, the same on every page) with errors, and "
+        "the rigid-rotation line −Ωr. The table gives the quantities of the paper's Mellmann estimate: "
+        "the paper states ε = 67°, θ = 25° and μ_w* = 0.27 for μ = 0.7."
+    )
+    page.notes.append(
+        "The paper: for μ = 1.0 the profile is like Fig. 3 but the outermost particles move slower "
+        "than the wall (slip) with a kink; the slip grows as μ falls; for μ = 0.5 and 0.3 a central "
+        "core is almost stationary."
+    )
     return fig, page
 
 
@@ -584,10 +742,16 @@ def _fig6(pts, missing):
     ax.plot(R * np.cos(phi) * 1e3, R * np.sin(phi) * 1e3, "k-", lw=1.0, label=f"drum wall, D = {2 * R * 1e3:g} mm")
     for i in range(n_lines):
         a = 2 * math.pi * i / n_lines
-        ax.add_patch(Circle((R * math.cos(a) * 1e3, R * math.sin(a) * 1e3), 0.5 * d_l * 1e3,
-                            fc="tab:brown" if p is not None else "none", ec="tab:brown", lw=0.8,
-                            label=(f"lifter lines ({n_lines}), d = {d_l * 1e3:g} mm, centres at D/2"
-                                   if i == 0 else None)))
+        ax.add_patch(
+            Circle(
+                (R * math.cos(a) * 1e3, R * math.sin(a) * 1e3),
+                0.5 * d_l * 1e3,
+                fc="tab:brown" if p is not None else "none",
+                ec="tab:brown",
+                lw=0.8,
+                label=(f"lifter lines ({n_lines}), d = {d_l * 1e3:g} mm, centres at D/2" if i == 0 else None),
+            )
+        )
     if p is not None:
         rs, th = p.s("r_s_m"), p.s("angle_of_repose_deg")
         if rs is not None and th is not None and abs(rs) < R:
@@ -599,8 +763,16 @@ def _fig6(pts, missing):
                 # the arc of the bed (contiguous after rolling the array to start outside it)
                 k = int(np.argmin(inside))
                 arc = np.roll(pts_xy, -k, axis=0)[np.roll(inside, -k)]
-                ax.add_patch(Polygon(arc * 1e3, closed=True, fc="wheat", ec="none", zorder=0.5,
-                                     label=f"bed of {p.name} (r_s, θ = {th:.1f}°)"))
+                ax.add_patch(
+                    Polygon(
+                        arc * 1e3,
+                        closed=True,
+                        fc="wheat",
+                        ec="none",
+                        zorder=0.5,
+                        label=f"bed of {p.name} (r_s, θ = {th:.1f}°)",
+                    )
+                )
     ax.set_aspect("equal")
     lim = R * 1e3 * 1.1
     ax.set_xlim(-lim, lim)
@@ -620,19 +792,38 @@ def _fig6(pts, missing):
         ["lifter centres", "at D/2 (half protrudes)", "at D/2" if p else "–"],
         ["lifter spheres per line", "–", str(d.n_lifter_per_line) if d else "–"],
     ]
-    page.here = ("The paper's Fig. 6 is a rendering of the drum with lifters. We draw the cross-section of the "
-                 "lifter geometry of our scene as run (the whole-number count of lines nearest the paper's "
-                 "5 d_p spacing) with the bed of that point (its free surface at r_s and angle θ). "
-                 + ("" if p is not None else "No lifter point is published: the drawing is the paper's geometry."))
+    page.here = (
+        "The paper's Fig. 6 is a rendering of the drum with lifters. We draw the cross-section of the "
+        "lifter geometry of our scene as run (the whole-number count of lines nearest the paper's "
+        "5 d_p spacing) with the bed of that point (its free surface at r_s and angle θ). "
+        + ("" if p is not None else "No lifter point is published: the drawing is the paper's geometry.")
+    )
     return fig, page
 
 
 def _fig7(pts, missing):
-    fig, _ax = _tvp_family(pts, missing, F26_LIFTERS, "Fig. 7: TVPs at f ≈ 26 % with lifters, μ_p = μ_w = μ",
-                           marker="^", filled=True, label_of=lambda p: f"μ = {_mu(p):.1f}, lifters",
-                           colour_of=_mu_colour, n_needed=len(F26_LIFTERS))
-    page = _Page(table_head=["point", "model", "v_wall/ωR", "rigid rotation of the wall layer", "slip 1 − v/v_rigid",
-                             "spin/Ω", "regime"])
+    fig, _ax = _tvp_family(
+        pts,
+        missing,
+        F26_LIFTERS,
+        "Fig. 7: TVPs at f ≈ 26 % with lifters, μ_p = μ_w = μ",
+        marker="^",
+        filled=True,
+        label_of=lambda p: f"μ = {_mu(p):.1f}, lifters",
+        colour_of=_mu_colour,
+        n_needed=len(F26_LIFTERS),
+    )
+    page = _Page(
+        table_head=[
+            "point",
+            "model",
+            "v_wall/ωR",
+            "rigid rotation of the wall layer",
+            "slip 1 − v/v_rigid",
+            "spin/Ω",
+            "regime",
+        ]
+    )
     page.table.append(["paper", "", "little or no slip", "0.97 (Fig. 9)", "≈ 0", "", "rolling"])
     for n in F26_LIFTERS:
         p = pts.get(n)
@@ -643,8 +834,10 @@ def _fig7(pts, missing):
         vr, rig = p.s("wall.velocity_ratio"), p.s("wall.velocity_ratio_rigid")
         slip = _fmt(1 - vr / rig) if vr is not None and rig else "–"
         page.table.append([n, p.model_name, w["vr"], w["rigid"], slip, w["so"], w["regime"]])
-    page.here = ("Our TVPs with lifters for the four μ (filled triangles, the μ colours of Fig. 5) and −Ωr. The "
-                 "paper: the profiles are similar for all μ, like Fig. 3, with little or no slip at the wall.")
+    page.here = (
+        "Our TVPs with lifters for the four μ (filled triangles, the μ colours of Fig. 5) and −Ωr. The "
+        "paper: the profiles are similar for all μ, like Fig. 3, with little or no slip at the wall."
+    )
     return fig, page
 
 
@@ -655,16 +848,29 @@ def _fig8(pts, missing):
     ax.axhline(PAPER["omega_radps"], **RIGID_STYLE, label=r"paper: $\Omega$ = 10 rpm = $\pi/3$ rad/s")
     ax.axhline(0, color="0.85", lw=0.6, zorder=0)
     # filled markers first, open ones over them: two similar curves both stay visible
-    for n, marker, filled, lab in ((names[1], "^", True, "μ = 0.7, lifters"),
-                                   (names[0], "o", False, "μ = 0.7, no lifters")):
+    for n, marker, filled, lab in (
+        (names[1], "^", True, "μ = 0.7, lifters"),
+        (names[0], "o", False, "μ = 0.7, no lifters"),
+    ):
         p = pts.get(n)
         if p is None or p.profile is None:
             continue
         P = p.profile
         colour = MU_COLOURS[0.7] if n == names[0] else "darkgreen"
-        ax.errorbar(P["r_m"] * 1e3, P["spin_radps"], yerr=np.nan_to_num(P["spin_err_radps"]), fmt=marker + "-",
-                    ms=3.2, lw=0.6, elinewidth=0.7, capsize=0, color=colour, mfc=colour if filled else "none",
-                    mew=0.8, label=p.label(lab))
+        ax.errorbar(
+            P["r_m"] * 1e3,
+            P["spin_radps"],
+            yerr=np.nan_to_num(P["spin_err_radps"]),
+            fmt=marker + "-",
+            ms=3.2,
+            lw=0.6,
+            elinewidth=0.7,
+            capsize=0,
+            color=colour,
+            mfc=colour if filled else "none",
+            mew=0.8,
+            label=p.label(lab),
+        )
     ax.set_xlim(0, R * 1e3)
     ax.set_xlabel(r"$r$ (mm)")
     ax.set_ylabel(r"spin $\omega_z$ (rad/s)")
@@ -674,17 +880,20 @@ def _fig8(pts, missing):
     for n, said in ((names[0], "significantly faster than Ω"), (names[1], "slightly above Ω")):
         p = pts.get(n)
         page.table.append([n, p.model_name if p else "not run", _wall(p).get("so", "–"), said])
-    page.here = ("Our spin profiles (the component along the drum axis, rad/s, with errors) without lifters (open "
-                 "circles) and with lifters (filled triangles, darker green), and the paper's line Ω = π/3 rad/s. "
-                 "The paper notes the negative spins fall between the discrete wall layers (few particles).")
+    page.here = (
+        "Our spin profiles (the component along the drum axis, rad/s, with errors) without lifters (open "
+        "circles) and with lifters (filled triangles, darker green), and the paper's line Ω = π/3 rad/s. "
+        "The paper notes the negative spins fall between the discrete wall layers (few particles)."
+    )
     return fig, page
 
 
 def _ratio_plot(pts, missing, names, x_of, xlabel, title, n_needed):
     """Figs. 9, 12: wall-contact velocity and spin over ωR against ``x_of(point)``."""
     fig, ax = _new_fig()
-    ax.axhline(PAPER["rigid_ratio"], color=PAPER_COLOUR, lw=1.2, ls="--",
-               label="paper: rigid rotation of the wall layer, 0.97")
+    ax.axhline(
+        PAPER["rigid_ratio"], color=PAPER_COLOUR, lw=1.2, ls="--", label="paper: rigid rotation of the wall layer, 0.97"
+    )
     series = {"v": ([], [], []), "s": ([], [], []), "rig": ([], [], [])}
     reduced = []
     for n in names:
@@ -702,13 +911,26 @@ def _ratio_plot(pts, missing, names, x_of, xlabel, title, n_needed):
                 series[key][2].append(p.s(q + "_err") or 0.0)
         if model_label(p.model_name):
             reduced.append(f"{n}: {model_label(p.model_name)}")
-    for key, colour, marker, lab in (("v", VELOCITY_COLOUR, "o", r"tangential velocity $v/\omega R$"),
-                                     ("s", SPIN_COLOUR, "s", r"spin $\omega_z a/\omega R$")):
+    for key, colour, marker, lab in (
+        ("v", VELOCITY_COLOUR, "o", r"tangential velocity $v/\omega R$"),
+        ("s", SPIN_COLOUR, "s", r"spin $\omega_z a/\omega R$"),
+    ):
         xs, ys, es = (np.array(a, float) for a in series[key])
         if len(xs):
             o = np.argsort(xs)
-            ax.errorbar(xs[o], ys[o], yerr=es[o], fmt=marker + "-", ms=4.5, lw=0.9, capsize=2, color=colour,
-                        mfc="none", mew=1.0, label="ours: " + lab)
+            ax.errorbar(
+                xs[o],
+                ys[o],
+                yerr=es[o],
+                fmt=marker + "-",
+                ms=4.5,
+                lw=0.9,
+                capsize=2,
+                color=colour,
+                mfc="none",
+                mew=1.0,
+                label="ours: " + lab,
+            )
     xs, ys, _ = series["rig"]
     if xs:
         ax.plot(xs, ys, "x", color="0.45", ms=6, mew=1.0, zorder=5, label="ours: rigid rotation of our wall layer")
@@ -727,9 +949,15 @@ def _fill_x(p: _Point) -> float | None:
 
 
 def _fig9(pts, missing):
-    fig, ax, reduced = _ratio_plot(pts, missing, FILL_SERIES, _fill_x, r"fill fraction $f$ (nominal, from the particle count)",
-                                   "Fig. 9: wall-contact velocity and spin against fill, μ = 0.7, no lifters",
-                                   len(FILL_SERIES))
+    fig, ax, reduced = _ratio_plot(
+        pts,
+        missing,
+        FILL_SERIES,
+        _fill_x,
+        r"fill fraction $f$ (nominal, from the particle count)",
+        "Fig. 9: wall-contact velocity and spin against fill, μ = 0.7, no lifters",
+        len(FILL_SERIES),
+    )
     ax.set_xlim(0.0, 0.5)
     page = _Page(table_head=["point", "N", "model", "fill f", "v_wall/ωR", "rigid", "spin·a/ωR", "spin/Ω", "regime"])
     for n in FILL_SERIES:
@@ -738,13 +966,26 @@ def _fig9(pts, missing):
             page.table.append([n, "–", "not run"] + ["–"] * 6)
             continue
         w = _wall(p)
-        page.table.append([n, f"{derive(p.scene).n_particles:,}", p.model_name,
-                           _fmt(p.s("fill_level"), scale=100, unit="%"), w["vr"], w["rigid"], w["sr"], w["so"],
-                           w["regime"]])
-    page.here = ("Our wall-contact tangential velocity and spin (the particle's surface speed ω_z·a), both over the "
-                 "wall speed ωR, against the nominal fill fraction (particle count and packing), with errors; the paper's 0.97 line (rolling: "
-                 "outermost centres at r ≈ 48.5 mm) and, as grey dashes, the rigid-rotation ratio of our own wall "
-                 "layer. The paper: a smooth transition from slipping to rolling as the fill rises.")
+        page.table.append(
+            [
+                n,
+                f"{derive(p.scene).n_particles:,}",
+                p.model_name,
+                _fmt(p.s("fill_level"), scale=100, unit="%"),
+                w["vr"],
+                w["rigid"],
+                w["sr"],
+                w["so"],
+                w["regime"],
+            ]
+        )
+    page.here = (
+        "Our wall-contact tangential velocity and spin (the particle's surface speed ω_z·a), both over the "
+        "wall speed ωR, against the nominal fill fraction (particle count and packing), with errors; "
+        "the paper's 0.97 line (rolling: outermost centres at r ≈ 48.5 mm) and, as grey dashes, "
+        "the rigid-rotation ratio of our own wall layer. "
+        "The paper: a smooth transition from slipping to rolling as the fill rises."
+    )
     if reduced:
         page.notes.append("Reduced models: " + "; ".join(reduced) + ".")
     return fig, page
@@ -761,10 +1002,25 @@ def _fig10(pts, missing):
         if p is None or p.profile is None:
             continue
         th = _fmt(p.s("angle_of_repose_deg"), p.s("angle_of_repose_err_deg"), unit="°")
-        _plot_tvp(ax, p, colour=BASE_COLOUR if n == "base" else "0.45", marker=marker, filled=filled,
-                  label=p.label(f"f ≈ 42 %, {lab}, θ = {th}"))
-    ax.text(0.98, 0.96, "paper: θ = 27.4° with and without lifters", transform=ax.transAxes, ha="right", va="top",
-            fontsize=7.5, color=PAPER_COLOUR, bbox=dict(fc="white", ec="0.8", lw=0.5))
+        _plot_tvp(
+            ax,
+            p,
+            colour=BASE_COLOUR if n == "base" else "0.45",
+            marker=marker,
+            filled=filled,
+            label=p.label(f"f ≈ 42 %, {lab}, θ = {th}"),
+        )
+    ax.text(
+        0.98,
+        0.96,
+        "paper: θ = 27.4° with and without lifters",
+        transform=ax.transAxes,
+        ha="right",
+        va="top",
+        fontsize=7.5,
+        color=PAPER_COLOUR,
+        bbox=dict(fc="white", ec="0.8", lw=0.5),
+    )
     _title(ax, "Fig. 10: TVPs with and without lifters, f ≈ 42 %", missing, 2)
     _legend_below(fig, [ax], ncol=1)
     page = _Page(table_head=["point", "model", "θ (paper 27.4°)", "v_wall/ωR", "regime"])
@@ -773,39 +1029,68 @@ def _fig10(pts, missing):
         if p is None:
             page.table.append([n, "not run", "–", "–", "–"])
             continue
-        page.table.append([n, p.model_name, _fmt(p.s("angle_of_repose_deg"), p.s("angle_of_repose_err_deg"), unit="°"),
-                           _wall(p)["vr"], _wall(p)["regime"]])
-    page.here = ("Our base-case TVPs without lifters (open circles, black) and with lifters (filled triangles, "
-                 "grey), −Ωr, and the paper's θ = 27.4° for both as a note (our θ in the legend and the table). "
-                 "The paper: the profiles are similar; lifters do not change a high-fill bed.")
+        page.table.append(
+            [
+                n,
+                p.model_name,
+                _fmt(p.s("angle_of_repose_deg"), p.s("angle_of_repose_err_deg"), unit="°"),
+                _wall(p)["vr"],
+                _wall(p)["regime"],
+            ]
+        )
+    page.here = (
+        "Our base-case TVPs without lifters (open circles, black) and with lifters (filled triangles, "
+        "grey), −Ωr, and the paper's θ = 27.4° for both as a note (our θ in the legend and the table). "
+        "The paper: the profiles are similar; lifters do not change a high-fill bed."
+    )
     return fig, page
 
 
 def _fig11(pts, missing):
-    fig, ax = _tvp_family(pts, missing, CLUMPS, "Fig. 11: TVPs of 11,220 clumps, d_b = d_p/2, μ_w = 0.7, μ_p varied",
-                          marker="s", filled=False, label_of=lambda p: f"clumps, μ_p = {_mu(p):.1f}",
-                          colour_of=_mu_colour, n_needed=len(CLUMPS))
+    fig, ax = _tvp_family(
+        pts,
+        missing,
+        CLUMPS,
+        "Fig. 11: TVPs of 11,220 clumps, d_b = d_p/2, μ_w = 0.7, μ_p varied",
+        marker="s",
+        filled=False,
+        label_of=lambda p: f"clumps, μ_p = {_mu(p):.1f}",
+        colour_of=_mu_colour,
+        n_needed=len(CLUMPS),
+    )
     p = pts.get("clumps_muw0.3")
     if p is not None and p.profile is not None:
         _plot_tvp(ax, p, colour="0.6", marker="x", label=p.label("clumps, μ_p = 0.7, μ_w = 0.3 (§4 text)"))
         _legend_below(fig, [ax])
-    page = _Page(table_head=["point", "model", "d_p", "fill f (paper ≈ 28 %)", "r_s", "θ", "v_wall/ωR", "spin/Ω",
-                             "regime"])
+    page = _Page(
+        table_head=["point", "model", "d_p", "fill f (paper ≈ 28 %)", "r_s", "θ", "v_wall/ωR", "spin/Ω", "regime"]
+    )
     for n in CLUMPS + ("clumps_muw0.3",):
         q = pts.get(n)
         if q is None:
             page.table.append([n, "not run"] + ["–"] * 7)
             continue
         w = _wall(q)
-        page.table.append([n, q.model_name, _fmt(derive(q.scene).d_p_m, scale=1e3, unit="mm"),
-                           _fmt(q.s("fill_level"), scale=100, unit="%"), _fmt(q.s("r_s_m"), scale=1e3, unit="mm"),
-                           _fmt(q.s("angle_of_repose_deg"), q.s("angle_of_repose_err_deg"), unit="°"),
-                           w["vr"], w["so"], w["regime"]])
-    page.here = ("Our clump TVPs for μ_p = 0.3, 0.5, 0.7, 1.0 (squares, μ colours) with μ_w = 0.7, and −Ωr; the "
-                 "§4 case μ_w = 0.3 (grey crosses) when it is published. The paper states d_p = 2.88 mm, "
-                 "d_b = d_p/2 (the caption misprints d_b = 2.88 mm), f ≈ 28 % depending noticeably on μ_p, no "
-                 "slip, eq. (1) holding for r > r_s and a steeper gradient at r_s; with μ_w = 0.3 the bed slides "
-                 "on the wall as a rigid body.")
+        page.table.append(
+            [
+                n,
+                q.model_name,
+                _fmt(derive(q.scene).d_p_m, scale=1e3, unit="mm"),
+                _fmt(q.s("fill_level"), scale=100, unit="%"),
+                _fmt(q.s("r_s_m"), scale=1e3, unit="mm"),
+                _fmt(q.s("angle_of_repose_deg"), q.s("angle_of_repose_err_deg"), unit="°"),
+                w["vr"],
+                w["so"],
+                w["regime"],
+            ]
+        )
+    page.here = (
+        "Our clump TVPs for μ_p = 0.3, 0.5, 0.7, 1.0 (squares, μ colours) with μ_w = 0.7, and −Ωr; the "
+        "§4 case μ_w = 0.3 (grey crosses) when it is published. The paper states d_p = 2.88 mm, "
+        "d_b = d_p/2 (the caption misprints d_b = 2.88 mm), f ≈ 28 % depending noticeably on μ_p, no "
+        "slip, eq. (1) holding for r > r_s and a steeper gradient at r_s; with μ_w = 0.3 the bed slides "
+        "on the wall as a rigid body."
+    )
     return fig, page
 
 
@@ -814,87 +1099,175 @@ def _db_x(p: _Point) -> float | None:
 
 
 def _fig12(pts, missing):
-    fig, ax, reduced = _ratio_plot(pts, missing, DB_SERIES, _db_x, r"$d_b/d_p$",
-                                   "Fig. 12: wall-contact velocity and spin against d_b/d_p, μ = 0.7", len(DB_SERIES))
+    fig, ax, reduced = _ratio_plot(
+        pts,
+        missing,
+        DB_SERIES,
+        _db_x,
+        r"$d_b/d_p$",
+        "Fig. 12: wall-contact velocity and spin against d_b/d_p, μ = 0.7",
+        len(DB_SERIES),
+    )
     ax.set_xlim(0, 1.05)
     ax.axvspan(0, PAPER["db_spin_below"], color="tab:purple", alpha=0.06, zorder=0)
     ax.axvspan(PAPER["db_roll_above"], 1.05, color="0.5", alpha=0.06, zorder=0)
     # above the 0.97 line: no ratio of ours reaches there
     ax.text(0.15, 1.07, "paper: significant spin (< 0.3)", ha="center", va="center", fontsize=7, color="tab:purple")
     ax.text(0.72, 1.07, "paper: little rotation, rolling (> 0.4)", ha="center", va="center", fontsize=7, color="0.3")
-    page = _Page(table_head=["point", "d_b/d_p", "d_p", "model", "v_wall/ωR", "rigid", "spin·a/ωR", "spin/Ω",
-                             "regime"])
+    page = _Page(table_head=["point", "d_b/d_p", "d_p", "model", "v_wall/ωR", "rigid", "spin·a/ωR", "spin/Ω", "regime"])
     for n in DB_SERIES:
         p = pts.get(n)
         if p is None:
             page.table.append([n, "–", "–", "not run"] + ["–"] * 5)
             continue
         w = _wall(p)
-        page.table.append([n, _fmt(_db_x(p)), _fmt(derive(p.scene).d_p_m, scale=1e3, unit="mm"), p.model_name,
-                           w["vr"], w["rigid"], w["sr"], w["so"], w["regime"]])
-    page.here = ("Our wall-contact velocity and spin over ωR against d_b/d_p (equal-volume clumps, μ_p = μ_w = 0.7; "
-                 "d_b/d_p = 0.5 is the clumps_mu0.7 point), with errors, the paper's 0.97 line and the paper's two "
-                 "regions: significant spin below 0.3, little rotation (rolling) above 0.4.")
+        page.table.append(
+            [
+                n,
+                _fmt(_db_x(p)),
+                _fmt(derive(p.scene).d_p_m, scale=1e3, unit="mm"),
+                p.model_name,
+                w["vr"],
+                w["rigid"],
+                w["sr"],
+                w["so"],
+                w["regime"],
+            ]
+        )
+    page.here = (
+        "Our wall-contact velocity and spin over ωR against d_b/d_p (equal-volume clumps, μ_p = μ_w = 0.7; "
+        "d_b/d_p = 0.5 is the clumps_mu0.7 point), with errors, the paper's 0.97 line and the paper's two "
+        "regions: significant spin below 0.3, little rotation (rolling) above 0.4."
+    )
     if reduced:
         page.notes.append("Reduced models: " + "; ".join(reduced) + ".")
     return fig, page
 
 
 FIGURES: tuple[FigureSpec, ...] = (
-    FigureSpec(3, "Tangential velocity profile of the base case", (
-        "“Points: tangential velocity profile for 19,380, 3 mm particles in a cylinder of diameter 100 mm and "
-        "length 152 mm. The cylinder is rotated at 10 rpm. Solid line: rigid body rotation at cylinder rotation "
-        "speed. Dashed line: number of particles contributing to the average velocity.” The text: the TVP "
-        "approaches rigid rotation near the wall but stays slightly below it (a small slip); the count falls "
-        "rapidly for r < 7.5 mm, so r_s ≈ 7.5 mm, where the TVP's gradient increases."), ("base",), _fig3),
-    FigureSpec(4, "Eq. (1) fitted to the base-case TVP", (
-        "“Points: tangential velocity profile [as Fig. 3]. Lines: (1) with Ω̂ = 10 rpm, r0 = 29 mm and "
-        "V_m = 0.302 m/s.” The text: r0 was adjusted manually and V_m fitted by least squares on "
-        "7.5 mm ≤ r ≤ r0; eq. (1) fits well for 7.5 mm < r < 23 mm and is not expected to apply for "
-        "r < 7.5 mm."), ("base",), _fig4),
-    FigureSpec(5, "TVPs at f ≈ 26 % for four friction coefficients", (
-        "“Tangential velocity profiles for a range of coefficients of friction for f = 26 %. The particles are "
-        "3 mm spheres and the cylinder has a diameter of 100 mm, a length of 152 mm and is rotated at 10 rpm.” "
-        "11,220 particles (f ≈ 25 %), μ for particle–particle and particle–wall contacts. Eq. (5) for μ = 0.7 "
-        "(ε = 67°, θ = 25°) gives μ_w* = 0.27, so Mellmann's criterion predicts rolling."), F26, _fig5,
-        claim_ids=("M.",)),
-    FigureSpec(6, "The drum with lifters", (
-        "“Horizontal drum of diameter 100 mm and length 152 mm with lifters made of 3 mm particles.” The text: "
-        "lines of particles along the cylinder, of the nominal diameter, spaced 5 particle diameters apart centre "
-        "to centre, centres at D/2 so half of each protrudes."), ("f26_mu0.7_lifters", "base_lifters"), _fig6,
-        extra_points=F26_LIFTERS),
-    FigureSpec(7, "TVPs at f ≈ 26 % with lifters", (
-        "“Tangential velocity profiles for a range of coefficients of friction for f = 26 % with lifters.” The "
-        "system is that of Fig. 5 with lifters; the profiles are similar for all μ, like Fig. 3, with little or "
-        "no slip at the wall."), F26_LIFTERS, _fig7),
-    FigureSpec(8, "Spin profiles with and without lifters", (
-        "“Spin profiles for systems simulated with and without lifters for a fill level of 26 %.” μ = 0.7; a line "
-        "Ω = 10 rpm (π/3 rad/s) is shown. With lifters the particles near the wall spin slightly above Ω; "
-        "without, significantly faster. Negative spins occur between the discrete layers (few particles)."),
-        ("f26_mu0.7", "f26_mu0.7_lifters"), _fig8),
-    FigureSpec(9, "Wall-contact velocity and spin against fill fraction", (
-        "“Average dimensionless tangential velocities and spins for particles in contact with the cylinder wall "
-        "shown as a function of fill fraction.” Both divided by the wall speed; a smooth transition from slipping "
-        "to rolling as the fill rises; the outermost centres are at r ≈ 48.5 mm, so a rolling bed reads 0.97."),
-        FILL_SERIES, _fig9),
-    FigureSpec(10, "TVPs with and without lifters at f ≈ 42 %", (
-        "“Comparison of tangential velocity profiles with and without lifters for f = 42 %.” The profiles are "
-        "similar and the dynamic angle of repose is 27.4° for both: lifters prevent slip at low fill but do not "
-        "change a high-fill bed."), ("base", "base_lifters"), _fig10),
-    FigureSpec(11, "TVPs of non-spherical particles (clumps)", (
-        "“Tangential velocity profiles for 11,220 non-spherical particles with d_b = 2.88 mm [read d_p] and "
-        "d_b = d_p/2 ... The fill level is approximately 28 %.” Same volume as 3 mm spheres; the fill depends "
-        "noticeably on μ_p; μ_w = 0.7 (with μ_w = 0.3 the bed slides on the wall as a rigid body); no slip; "
-        "eq. (1) holds for r > r_s with a steeper gradient at r_s."), CLUMPS, _fig11,
-        extra_points=("clumps_muw0.3",)),
-    FigureSpec(12, "Wall-contact velocity and spin against d_b/d_p", (
-        "“Average dimensionless tangential velocities and spins for particles in contact with the cylinder wall "
-        "shown as a function of d_b/d_p.” 11,220 clumps of a 3 mm sphere's volume; for d_b/d_p > 0.4 little "
-        "rotation at the wall (rolling), for d_b/d_p < 0.3 significant spin."), DB_SERIES, _fig12),
+    FigureSpec(
+        3,
+        "Tangential velocity profile of the base case",
+        (
+            "“Points: tangential velocity profile for 19,380, 3 mm particles in a cylinder of diameter 100 mm and "
+            "length 152 mm. The cylinder is rotated at 10 rpm. Solid line: rigid body rotation at cylinder rotation "
+            "speed. Dashed line: number of particles contributing to the average velocity.” The text: the TVP "
+            "approaches rigid rotation near the wall but stays slightly below it (a small slip); the count falls "
+            "rapidly for r < 7.5 mm, so r_s ≈ 7.5 mm, where the TVP's gradient increases."
+        ),
+        ("base",),
+        _fig3,
+    ),
+    FigureSpec(
+        4,
+        "Eq. (1) fitted to the base-case TVP",
+        (
+            "“Points: tangential velocity profile [as Fig. 3]. Lines: (1) with Ω̂ = 10 rpm, r0 = 29 mm and "
+            "V_m = 0.302 m/s.” The text: r0 was adjusted manually and V_m fitted by least squares on "
+            "7.5 mm ≤ r ≤ r0; eq. (1) fits well for 7.5 mm < r < 23 mm and is not expected to apply for "
+            "r < 7.5 mm."
+        ),
+        ("base",),
+        _fig4,
+    ),
+    FigureSpec(
+        5,
+        "TVPs at f ≈ 26 % for four friction coefficients",
+        (
+            "“Tangential velocity profiles for a range of coefficients of friction for f = 26 %. The particles are "
+            "3 mm spheres and the cylinder has a diameter of 100 mm, a length of 152 mm and is rotated at 10 rpm.” "
+            "11,220 particles (f ≈ 25 %), μ for particle–particle and particle–wall contacts. Eq. (5) for μ = 0.7 "
+            "(ε = 67°, θ = 25°) gives μ_w* = 0.27, so Mellmann's criterion predicts rolling."
+        ),
+        F26,
+        _fig5,
+        claim_ids=("M.",),
+    ),
+    FigureSpec(
+        6,
+        "The drum with lifters",
+        (
+            "“Horizontal drum of diameter 100 mm and length 152 mm with lifters made of 3 mm particles.” The text: "
+            "lines of particles along the cylinder, of the nominal diameter, spaced 5 particle diameters apart centre "
+            "to centre, centres at D/2 so half of each protrudes."
+        ),
+        ("f26_mu0.7_lifters", "base_lifters"),
+        _fig6,
+        extra_points=F26_LIFTERS,
+    ),
+    FigureSpec(
+        7,
+        "TVPs at f ≈ 26 % with lifters",
+        (
+            "“Tangential velocity profiles for a range of coefficients of friction for f = 26 % with lifters.” The "
+            "system is that of Fig. 5 with lifters; the profiles are similar for all μ, like Fig. 3, with little or "
+            "no slip at the wall."
+        ),
+        F26_LIFTERS,
+        _fig7,
+    ),
+    FigureSpec(
+        8,
+        "Spin profiles with and without lifters",
+        (
+            "“Spin profiles for systems simulated with and without lifters for a fill level of 26 %.” μ = 0.7; a line "
+            "Ω = 10 rpm (π/3 rad/s) is shown. With lifters the particles near the wall spin slightly above Ω; "
+            "without, significantly faster. Negative spins occur between the discrete layers (few particles)."
+        ),
+        ("f26_mu0.7", "f26_mu0.7_lifters"),
+        _fig8,
+    ),
+    FigureSpec(
+        9,
+        "Wall-contact velocity and spin against fill fraction",
+        (
+            "“Average dimensionless tangential velocities and spins for particles in contact with the cylinder wall "
+            "shown as a function of fill fraction.” Both divided by the wall speed; a smooth transition from slipping "
+            "to rolling as the fill rises; the outermost centres are at r ≈ 48.5 mm, so a rolling bed reads 0.97."
+        ),
+        FILL_SERIES,
+        _fig9,
+    ),
+    FigureSpec(
+        10,
+        "TVPs with and without lifters at f ≈ 42 %",
+        (
+            "“Comparison of tangential velocity profiles with and without lifters for f = 42 %.” The profiles are "
+            "similar and the dynamic angle of repose is 27.4° for both: lifters prevent slip at low fill but do not "
+            "change a high-fill bed."
+        ),
+        ("base", "base_lifters"),
+        _fig10,
+    ),
+    FigureSpec(
+        11,
+        "TVPs of non-spherical particles (clumps)",
+        (
+            "“Tangential velocity profiles for 11,220 non-spherical particles with d_b = 2.88 mm [read d_p] and "
+            "d_b = d_p/2 ... The fill level is approximately 28 %.” Same volume as 3 mm spheres; the fill depends "
+            "noticeably on μ_p; μ_w = 0.7 (with μ_w = 0.3 the bed slides on the wall as a rigid body); no slip; "
+            "eq. (1) holds for r > r_s with a steeper gradient at r_s."
+        ),
+        CLUMPS,
+        _fig11,
+        extra_points=("clumps_muw0.3",),
+    ),
+    FigureSpec(
+        12,
+        "Wall-contact velocity and spin against d_b/d_p",
+        (
+            "“Average dimensionless tangential velocities and spins for particles in contact with the cylinder wall "
+            "shown as a function of d_b/d_p.” 11,220 clumps of a 3 mm sphere's volume; for d_b/d_p > 0.4 little "
+            "rotation at the wall (rolling), for d_b/d_p < 0.3 significant spin."
+        ),
+        DB_SERIES,
+        _fig12,
+    ),
 )
 
 
 # ---- claims ----------------------------------------------------------------------------------------
+
 
 def _figures_of(source: str) -> set[int]:
     """Figure numbers a claim's ``source`` names ("Fig. 3, §4", "Figs. 5 and 8", "Figs. 3–5")."""
@@ -908,9 +1281,13 @@ def _figures_of(source: str) -> set[int]:
 
 
 def _claims_of(spec: FigureSpec, rows: list[dict]) -> list[dict]:
-    return [r for r in rows if spec.number in _figures_of(str(r.get("source", "")))
-            or str(r.get("id", "")).startswith(f"F{spec.number}.")
-            or any(str(r.get("id", "")).startswith(p) for p in spec.claim_ids)]
+    return [
+        r
+        for r in rows
+        if spec.number in _figures_of(str(r.get("source", "")))
+        or str(r.get("id", "")).startswith(f"F{spec.number}.")
+        or any(str(r.get("id", "")).startswith(p) for p in spec.claim_ids)
+    ]
 
 
 def _verdict_class(v: Any) -> str:
@@ -939,8 +1316,10 @@ def summary_line(rows: list[dict]) -> str:
 def undecided_line(rows: list[dict]) -> str:
     """What the undecided verdicts are (not run, no value, within a reduced model's bias), by kind."""
     parts = []
-    for kind, sel in (("physics", [r for r in rows if r.get("kind") != "input"]),
-                      ("inputs", [r for r in rows if r.get("kind") == "input"])):
+    for kind, sel in (
+        ("physics", [r for r in rows if r.get("kind") != "input"]),
+        ("inputs", [r for r in rows if r.get("kind") == "input"]),
+    ):
         why: dict[str, int] = {}
         for r in sel:
             if _verdict_class(r.get("verdict")) == "undecided":
@@ -979,22 +1358,40 @@ _CLAIM_HEAD = ["claim", "source", "paper", "ours ± error", "model (measured bia
 def _claim_row(r: dict) -> list[str]:
     verdict = str(r.get("verdict") or "undecided")
     mark = {"pass": "**pass**", "fail": "**FAIL**"}.get(verdict, verdict)
-    return [f"{r.get('id', '?')}: {r.get('text', '')}", r.get("source", ""), r.get("paper", ""),
-            r.get("ours", ""), _model_cell(r), r.get("procedure") or "–", mark, r.get("note") or ""]
+    return [
+        f"{r.get('id', '?')}: {r.get('text', '')}",
+        r.get("source", ""),
+        r.get("paper", ""),
+        r.get("ours", ""),
+        _model_cell(r),
+        r.get("procedure") or "–",
+        mark,
+        r.get("note") or "",
+    ]
 
 
 def _claims_md(rows: list[dict]) -> str:
-    out = ["# Claims of Third et al. (2010) against our runs", "", "[index](index.md)", "",
-           f"**{summary_line(rows)}**", "",
-           "A value claim passes when |ours − paper| ≤ tol + 2σ; ranges, trends and comparisons use the rules "
-           "of `liggghts_drum/check.py`. *Undecided* is every verdict that is neither pass nor fail (not run, "
-           "no value). The model column names the model each value came from (“as written” or a reduced "
-           "model) with the bias its adequacy study measured.", ""]
-    for title, sel in (("Physics claims", [r for r in rows if r.get("kind") != "input"]),
-                       ("Input echoes (the scene or the analysis settings say what the paper says)",
-                        [r for r in rows if r.get("kind") == "input"])):
-        out += [f"## {title}", "", f"{summary_line(sel).split(';')[0 if title.startswith('Phys') else 1].strip()}",
-                ""]
+    out = [
+        "# Claims of Third et al. (2010) against our runs",
+        "",
+        "[index](index.md)",
+        "",
+        f"**{summary_line(rows)}**",
+        "",
+        "A value claim passes when |ours − paper| ≤ tol + 2σ; ranges, trends and comparisons use the rules "
+        "of `liggghts_drum/check.py`. *Undecided* is every verdict that is neither pass nor fail (not run, "
+        "no value). The model column names the model each value came from (“as written” or a reduced "
+        "model) with the bias its adequacy study measured.",
+        "",
+    ]
+    for title, sel in (
+        ("Physics claims", [r for r in rows if r.get("kind") != "input"]),
+        (
+            "Input echoes (the scene or the analysis settings say what the paper says)",
+            [r for r in rows if r.get("kind") == "input"],
+        ),
+    ):
+        out += [f"## {title}", "", f"{summary_line(sel).split(';')[0 if title.startswith('Phys') else 1].strip()}", ""]
         out += [_table(_CLAIM_HEAD, [_claim_row(r) for r in sel]) if sel else "(none)", ""]
     out += _failures_md(rows)
     return "\n".join(out)
@@ -1018,6 +1415,7 @@ def _failures_md(rows: list[dict]) -> list[str]:
 
 # ---- pages -----------------------------------------------------------------------------------------
 
+
 def _fig_name(n: int) -> str:
     return f"fig{n:02d}"
 
@@ -1025,13 +1423,21 @@ def _fig_name(n: int) -> str:
 def _placeholder(text: str):
     fig, ax = _new_fig()
     ax.axis("off")
-    ax.text(0.5, 0.5, textwrap.fill(text, 70), ha="center", va="center", fontsize=9, color="tab:red",
-            transform=ax.transAxes)
+    ax.text(
+        0.5, 0.5, textwrap.fill(text, 70), ha="center", va="center", fontsize=9, color="tab:red", transform=ax.transAxes
+    )
     return fig
 
 
-def _page_md(spec: FigureSpec, page: _Page, missing: list[str], no_data: list[str], pts: dict[str, _Point],
-             claims: list[dict], failed: str | None) -> str:
+def _page_md(
+    spec: FigureSpec,
+    page: _Page,
+    missing: list[str],
+    no_data: list[str],
+    pts: dict[str, _Point],
+    claims: list[dict],
+    failed: str | None,
+) -> str:
     n = spec.number
     name = _fig_name(n)
     nav = ["[index](index.md)", "[claims](claims.md)"]
@@ -1053,8 +1459,12 @@ def _page_md(spec: FigureSpec, page: _Page, missing: list[str], no_data: list[st
     models = _models_present(pts, spec.points + spec.extra_points)
     out += ["## Models", ""]
     if models:
-        out += ["Each curve's model: “as written” is the paper's scene; a reduced model is named in the legend.", "",
-                _table(["point", "model", "measured bias"], models), ""]
+        out += [
+            "Each curve's model: “as written” is the paper's scene; a reduced model is named in the legend.",
+            "",
+            _table(["point", "model", "measured bias"], models),
+            "",
+        ]
     else:
         out += ["(no point of this figure is published)", ""]
     if page.table:
@@ -1067,29 +1477,56 @@ def _page_md(spec: FigureSpec, page: _Page, missing: list[str], no_data: list[st
     return "\n".join(out)
 
 
-def _index_md(rows: list[dict], pages: list[tuple[FigureSpec, list[str], list[dict]]], pts: dict[str, _Point],
-              costs: dict | None = None) -> str:
-    out = ["# Third et al. (2010), Granular Matter 12:587–595: the campaign report", "",
-           f"**{summary_line(rows)}**", "", undecided_line(rows), "",
-           "Physics claims are what the paper found; input echoes are the values the paper's scene and analysis "
-           "set, checked to be what we ran. Every page shows the paper's figure as we reproduce it, the values the "
-           "paper states drawn on it, and the claims of that figure.", "", "## Contents", "",
-           f"- [All claims](claims.md) ({len(rows)})"]
+def _index_md(
+    rows: list[dict],
+    pages: list[tuple[FigureSpec, list[str], list[dict]]],
+    pts: dict[str, _Point],
+    costs: dict | None = None,
+) -> str:
+    out = [
+        "# Third et al. (2010), Granular Matter 12:587–595: the campaign report",
+        "",
+        f"**{summary_line(rows)}**",
+        "",
+        undecided_line(rows),
+        "",
+        "Physics claims are what the paper found; input echoes are the values the paper's scene and analysis "
+        "set, checked to be what we ran. Every page shows the paper's figure as we reproduce it, the values the "
+        "paper states drawn on it, and the claims of that figure.",
+        "",
+        "## Contents",
+        "",
+        f"- [All claims](claims.md) ({len(rows)})",
+    ]
     for spec, missing, claims in pages:
         c = _counts(claims)
         run = len(spec.points) - len(missing)
-        out.append(f"- [Fig. {spec.number}: {spec.title}]({_fig_name(spec.number)}.md): {run}/{len(spec.points)} "
-                   f"points run; claims {c['pass']} pass, {c['fail']} fail, {c['undecided']} undecided"
-                   + (f"; not run: {', '.join(missing)}" if missing else ""))
+        out.append(
+            f"- [Fig. {spec.number}: {spec.title}]({_fig_name(spec.number)}.md): {run}/{len(spec.points)} "
+            f"points run; claims {c['pass']} pass, {c['fail']} fail, {c['undecided']} undecided"
+            + (f"; not run: {', '.join(missing)}" if missing else "")
+        )
     fails = _failures_md(rows)
     if fails:
         out += ["", *fails[:-1]]
     out += ["", "## Published points", ""]
     if pts:
-        out.append(_table(["point", "model", "measured bias", "regime", "θ", "v_wall/ωR"],
-                          [[n, p.model_name, _model_bias_text(p.model) or "–", _wall(p)["regime"],
-                            _fmt(p.s("angle_of_repose_deg"), p.s("angle_of_repose_err_deg"), unit="°"),
-                            _wall(p)["vr"]] for n, p in sorted(pts.items())]))
+        out.append(
+            _table(
+                ["point", "model", "measured bias", "regime", "θ", "v_wall/ωR"],
+                [
+                    [
+                        n,
+                        p.model_name,
+                        _model_bias_text(p.model) or "–",
+                        _wall(p)["regime"],
+                        _fmt(p.s("angle_of_repose_deg"), p.s("angle_of_repose_err_deg"), unit="°"),
+                        _wall(p)["vr"],
+                    ]
+                    for n, p in sorted(pts.items())
+                ],
+            )
+        )
     else:
         out.append("(the store is empty)")
     out += _cost_md(pts, costs)
@@ -1143,9 +1580,11 @@ def render_report(store_points: dict, rows: list[dict], out_dir, costs: dict | N
         missing = [n for n in spec.points if n not in pts]
         if spec.number == 6 and any(n in pts for n in spec.points + spec.extra_points):
             missing = []  # the geometry needs one lifter point, any of them
-        no_data = [n for n in spec.points + spec.extra_points if n in pts
-                   and (pts[n].pub.summary is None
-                        or (pts[n].profile is None and spec.number not in (6, 9, 12)))]
+        no_data = [
+            n
+            for n in spec.points + spec.extra_points
+            if n in pts and (pts[n].pub.summary is None or (pts[n].profile is None and spec.number not in (6, 9, 12)))
+        ]
         failed = None
         try:
             fig, page = spec.draw(pts, missing)

@@ -22,9 +22,10 @@ import dataclasses
 import logging
 import math
 import threading
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from ..check import Claim, catalogue, combined, from_store, is_input_claim, load_claims, match
 from ..check import evaluate as evaluate_claim
@@ -54,7 +55,7 @@ class PlannedPoint:
     scene: Scene
     model: dict
     done: bool
-    rates: dict | None = None   # particle-steps per CPU s by shape (default :data:`RATE`)
+    rates: dict | None = None  # particle-steps per CPU s by shape (default :data:`RATE`)
 
     def _cpu_s(self, scene: Scene) -> float:
         rate = (self.rates or RATE).get(scene.particles.shape, RATE[scene.particles.shape])
@@ -76,7 +77,9 @@ def calibrated_rates(store: str | Path) -> dict[str, float]:
     shape with no published point keeps the guess.
     """
     import statistics
+
     from .store import load_store
+
     got: dict[str, list[float]] = {}
     for pub in load_store(store).values():
         cpu = ((pub.record or {}).get("cost") or {}).get("cpu_s")
@@ -94,14 +97,23 @@ def _paper_files(paper_dir: Path) -> tuple[Path, Path]:
     return paper, values
 
 
-def plan(paper_dir: str | Path = DEFAULT_PAPER, *, store: str | Path | None = None, full: bool = False,
-         fraction: float = adequacy.DEFAULT_FRACTION, studies: Sequence[dict] | None = None,
-         out: str | Path | None = None, rates: dict | None = None, escalate: bool = True) -> list[PlannedPoint]:
+def plan(
+    paper_dir: str | Path = DEFAULT_PAPER,
+    *,
+    store: str | Path | None = None,
+    full: bool = False,
+    fraction: float = adequacy.DEFAULT_FRACTION,
+    studies: Sequence[dict] | None = None,
+    out: str | Path | None = None,
+    rates: dict | None = None,
+    escalate: bool = True,
+) -> list[PlannedPoint]:
     """Every point of the paper with the model it runs and whether the store already has it.
 
     Predicted costs use ``rates`` (default: :func:`calibrated_rates` of the store).
     """
     from ..sweep.spec import load_sweep
+
     paper_dir = Path(paper_dir)
     paper, values = _paper_files(paper_dir)
     store = Path(store) if store is not None else paper_dir / "results"
@@ -124,9 +136,14 @@ def plan(paper_dir: str | Path = DEFAULT_PAPER, *, store: str | Path | None = No
         else:
             scene, model = adequacy.choose(p.scene, needs, studies, fraction=fraction)
         if name in escalated and model.get("name") != "as written":
-            scene, model = p.scene, {"name": "as written", "escalated_from": model.get("name"),
-                                     "why": "escalated: " + ", ".join(escalated[name])
-                                            + " within the reduced model's bias bound"}
+            scene, model = (
+                p.scene,
+                {
+                    "name": "as written",
+                    "escalated_from": model.get("name"),
+                    "why": "escalated: " + ", ".join(escalated[name]) + " within the reduced model's bias bound",
+                },
+            )
         if not full and is_published(store, name, p.scene):
             # the scene as written is in the store: nothing a reduced model could add
             scene, model = p.scene, {"name": "as written", "why": "published as written"}
@@ -152,19 +169,31 @@ def _harvest(ws, planned: Sequence[PlannedPoint], store: Path, published: set[st
     return new
 
 
-def run(planned: Sequence[PlannedPoint], out: str | Path, *, store: str | Path, jobs: int | None = None,
-        np: int | None = None, budget_cpu_h: float | None = None, timeout_s: float | None = None,
-        retry_failed: bool = False, progress: bool = True, poll_s: float = 30.0,
-        only: Sequence[str] = ()) -> dict:
+def run(
+    planned: Sequence[PlannedPoint],
+    out: str | Path,
+    *,
+    store: str | Path,
+    jobs: int | None = None,
+    np: int | None = None,
+    budget_cpu_h: float | None = None,
+    timeout_s: float | None = None,
+    retry_failed: bool = False,
+    progress: bool = True,
+    poll_s: float = 30.0,
+    only: Sequence[str] = (),
+) -> dict:
     """Run the points not yet in the store as one resumable sweep, publishing each as it finishes.
 
     ``only``: run just these points (by name; the rest of the plan waits).
     """
     from ..sweep import Sweep, Workspace, run_sweep, with_np
     from ..sweep.spec import Point
+
     out, store = Path(out), Path(store)
-    todo = sorted((pp for pp in planned if not pp.done and (not only or pp.name in only)),
-                  key=lambda pp: pp.predicted_cpu_s)
+    todo = sorted(
+        (pp for pp in planned if not pp.done and (not only or pp.name in only)), key=lambda pp: pp.predicted_cpu_s
+    )
     skipped = []
     if budget_cpu_h is not None:
         left, kept = budget_cpu_h * 3600.0, []
@@ -178,9 +207,14 @@ def run(planned: Sequence[PlannedPoint], out: str | Path, *, store: str | Path, 
     result: dict[str, Any] = {"ran": [pp.name for pp in todo], "over_budget": skipped, "published": []}
     if not todo:
         return result
-    sweep = Sweep(name="reproduce", description="campaign points not yet in the results store", workspace=out,
-                  series=(), points=tuple(Point(pp.scene, ("reproduce",), {"name": pp.name}) for pp in todo),
-                  source=str(out / PLAN_FILE))
+    sweep = Sweep(
+        name="reproduce",
+        description="campaign points not yet in the results store",
+        workspace=out,
+        series=(),
+        points=tuple(Point(pp.scene, ("reproduce",), {"name": pp.name}) for pp in todo),
+        source=str(out / PLAN_FILE),
+    )
     if np is not None:
         sweep = with_np(sweep, np)
         todo = [dataclasses.replace(pp, scene=p.scene) for pp, p in zip(todo, sweep.points)]
@@ -209,8 +243,9 @@ def run(planned: Sequence[PlannedPoint], out: str | Path, *, store: str | Path, 
     return result
 
 
-def adopt(run_dirs: Sequence[str | Path], planned: Sequence[PlannedPoint], store: str | Path, *,
-          dry_run: bool = False) -> list[str]:
+def adopt(
+    run_dirs: Sequence[str | Path], planned: Sequence[PlannedPoint], store: str | Path, *, dry_run: bool = False
+) -> list[str]:
     """Publish finished runs made elsewhere (e.g. a family study's reference) as the points they are.
 
     A run is a point's when its scene's digest is the point's scene as written (published as
@@ -218,6 +253,7 @@ def adopt(run_dirs: Sequence[str | Path], planned: Sequence[PlannedPoint], store
     With ``dry_run`` every run is checked and named but nothing is published.
     """
     from ..runfolder import RunFolder
+
     names = []
     for d in map(Path, run_dirs):
         folder = RunFolder(d, key="--adopt")
@@ -241,6 +277,7 @@ def adopt(run_dirs: Sequence[str | Path], planned: Sequence[PlannedPoint], store
 
 
 # ---- verdicts -------------------------------------------------------------------------------------
+
 
 def _margin(c: Claim, values: dict[str, tuple]) -> float:
     """Distance of the result from the claim's threshold, in the quantity's units (+ pass, − fail)."""
@@ -295,12 +332,22 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
             vals = {s: combined(matched[s], c.quantity) for s in c.scenes}
             short: list[tuple[str, str]] = []
             if c.kind == "trend":
-                order = sorted(c.scenes, key=lambda s: (matched[s][0].paper_scene or matched[s][0].scene).to_dict()
-                               .get(c.x.split(".")[0], {}).get(c.x.split(".")[1], 0))
+                order = sorted(
+                    c.scenes,
+                    key=lambda s: (
+                        (matched[s][0].paper_scene or matched[s][0].scene)
+                        .to_dict()
+                        .get(c.x.split(".")[0], {})
+                        .get(c.x.split(".")[1], 0)
+                    ),
+                )
                 # each step must exceed what the two models' biases could do to it (no cancellation assumed)
-                short = [(a, b) for a, b in zip(order, order[1:])
-                         if bounds.get(a, 0.0) + bounds.get(b, 0.0) > 0
-                         and abs(vals[b][0] - vals[a][0]) <= bounds.get(a, 0.0) + bounds.get(b, 0.0)]
+                short = [
+                    (a, b)
+                    for a, b in zip(order, order[1:])
+                    if bounds.get(a, 0.0) + bounds.get(b, 0.0) > 0
+                    and abs(vals[b][0] - vals[a][0]) <= bounds.get(a, 0.0) + bounds.get(b, 0.0)
+                ]
                 undecided = bool(short)
             elif c.kind == "equals":
                 undecided = False
@@ -313,12 +360,29 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
                 verdict = "undecided"
                 involved = {s for pair in short for s in pair} if c.kind == "trend" else set(bounds)
                 escalate = sorted(s for s, b in bounds.items() if b > 0 and s in involved)
-        bias = {s: (matched[s][0].model or {}).get("adequacy", {}).get(c.id, {}).get("bias")
-                for s in c.scenes if matched.get(s)}
-        rows.append({"id": c.id, "text": c.text, "source": c.source, "kind": kind, "paper": row.paper,
-                     "ours": row.ours, "verdict": verdict, "model": models, "bias": bias, "bound": bounds,
-                     "procedure": _procedure(c), "note": note, "escalate": escalate,
-                     "explanation": explained.get(c.id)})
+        bias = {
+            s: (matched[s][0].model or {}).get("adequacy", {}).get(c.id, {}).get("bias")
+            for s in c.scenes
+            if matched.get(s)
+        }
+        rows.append(
+            {
+                "id": c.id,
+                "text": c.text,
+                "source": c.source,
+                "kind": kind,
+                "paper": row.paper,
+                "ours": row.ours,
+                "verdict": verdict,
+                "model": models,
+                "bias": bias,
+                "bound": bounds,
+                "procedure": _procedure(c),
+                "note": note,
+                "escalate": escalate,
+                "explanation": explained.get(c.id),
+            }
+        )
     return rows
 
 
@@ -332,13 +396,16 @@ def explanations(paper_dir: str | Path = DEFAULT_PAPER) -> dict[str, dict]:
     the report prints it beside every failing claim and flags a failure without one.
     """
     import tomllib
+
     f = Path(paper_dir) / EXPLANATIONS_FILE
     if not f.exists():
         return {}
     try:
         data = tomllib.loads(f.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(EXPLANATIONS_FILE, str(f), f"a TOML file of [claim-id] tables with cause and evidence ({exc})") from None
+        raise InputError(
+            EXPLANATIONS_FILE, str(f), f"a TOML file of [claim-id] tables with cause and evidence ({exc})"
+        ) from None
     bad = [k for k, v in data.items() if not (isinstance(v, dict) and isinstance(v.get("cause"), str))]
     if bad:
         raise InputError(EXPLANATIONS_FILE, bad[0], "a [claim-id] table with a cause string (and an evidence path)")
@@ -363,7 +430,10 @@ def _procedure(c: Claim) -> str:
     if q == "summary.angle_of_repose_deg":
         return "free-surface line fit over the central 60 % of the chord, per frame, steady mean"
     if q in ("profile.wall_layer_slip", "profile.wall_layer_velocity_ratio"):
-        return "TVP along A-B read in the outermost particle layer (r >= R - d_p), against rigid rotation (the TVP figures)"
+        return (
+            "TVP along A-B read in the outermost particle layer (r >= R - d_p), "
+            "against rigid rotation (the TVP figures)"
+        )
     if q == "profile.wall_layer_spin_over_omega":
         return "spin profile along A-B read in the outermost particle layer (Fig. 8)"
     if q.startswith("summary.wall"):
@@ -375,7 +445,9 @@ def _procedure(c: Claim) -> str:
 
 def summary_line(rows: list[dict]) -> str:
     """Physics claims and input echoes counted apart (the report's rule: :func:`.report.summary_line`)."""
-    from .report import undecided_line, summary_line as line
+    from .report import summary_line as line
+    from .report import undecided_line
+
     n_phys = sum(r["kind"] == "physics" for r in rows)
     return f"{line(rows)} ({n_phys} physics claims, {len(rows) - n_phys} input echoes). {undecided_line(rows)}"
 
@@ -383,14 +455,23 @@ def summary_line(rows: list[dict]) -> str:
 def format_plan(planned: Sequence[PlannedPoint]) -> str:
     lines = [f"{'point':<20} {'status':<9} {'model':<26} {'CPU h':>7} {'as written':>10}  why"]
     for pp in planned:
-        why = pp.model.get("why", "") if pp.model.get("name") == "as written" else \
-            f"adequate for {len(pp.model.get('adequacy', {}))} claims ({Path(pp.model.get('study', '')).parent.name})"
-        lines.append(f"{pp.name:<20} {'done' if pp.done else 'to run':<9} {pp.model.get('name', '?'):<26} "
-                     f"{pp.predicted_cpu_s / 3600:7.2f} {pp.full_cpu_s / 3600:10.2f}  {why}")
+        study = Path(pp.model.get("study", "")).parent.name
+        n_claims = len(pp.model.get("adequacy", {}))
+        why = (
+            pp.model.get("why", "")
+            if pp.model.get("name") == "as written"
+            else f"adequate for {n_claims} claims ({study})"
+        )
+        lines.append(
+            f"{pp.name:<20} {'done' if pp.done else 'to run':<9} {pp.model.get('name', '?'):<26} "
+            f"{pp.predicted_cpu_s / 3600:7.2f} {pp.full_cpu_s / 3600:10.2f}  {why}"
+        )
     todo = [pp for pp in planned if not pp.done]
-    lines.append(f"{len(planned)} points, {len(planned) - len(todo)} in the store; to run: {len(todo)}, "
-                 f"~{sum(pp.predicted_cpu_s for pp in todo) / 3600:.1f} CPU h "
-                 f"(as written: ~{sum(pp.full_cpu_s for pp in todo) / 3600:.1f} CPU h)")
+    lines.append(
+        f"{len(planned)} points, {len(planned) - len(todo)} in the store; to run: {len(todo)}, "
+        f"~{sum(pp.predicted_cpu_s for pp in todo) / 3600:.1f} CPU h "
+        f"(as written: ~{sum(pp.full_cpu_s for pp in todo) / 3600:.1f} CPU h)"
+    )
     return "\n".join(lines)
 
 
@@ -402,9 +483,14 @@ def schedule_wall_s(cpu_s: Sequence[float], cores: int) -> float:
     return max(load)
 
 
-def cost_estimate(paper_dir: str | Path = DEFAULT_PAPER, *, cores: int = 2,
-                  fraction: float = adequacy.DEFAULT_FRACTION, studies: Sequence[dict] | None = None,
-                  store: str | Path | None = None) -> dict:
+def cost_estimate(
+    paper_dir: str | Path = DEFAULT_PAPER,
+    *,
+    cores: int = 2,
+    fraction: float = adequacy.DEFAULT_FRACTION,
+    studies: Sequence[dict] | None = None,
+    store: str | Path | None = None,
+) -> dict:
     """The whole campaign's predicted cost from a fresh clone (empty store), default models and ``--full``.
 
     Stage 2 (points escalated by their verdicts) cannot be predicted and is not included.
@@ -416,19 +502,29 @@ def cost_estimate(paper_dir: str | Path = DEFAULT_PAPER, *, cores: int = 2,
     for label, full in (("default (adequate reduced models)", False), ("--full (every point as written)", True)):
         pts = plan(paper_dir, store=nowhere, full=full, fraction=fraction, studies=studies, rates=rates)
         cpu = [pp.predicted_cpu_s for pp in pts]
-        plans[label] = {"points": len(pts), "reduced": sum(pp.model.get("name") != "as written" for pp in pts),
-                        "cpu_h": sum(cpu) / 3600.0, "wall_h": schedule_wall_s(cpu, cores) / 3600.0}
+        plans[label] = {
+            "points": len(pts),
+            "reduced": sum(pp.model.get("name") != "as written" for pp in pts),
+            "cpu_h": sum(cpu) / 3600.0,
+            "wall_h": schedule_wall_s(cpu, cores) / 3600.0,
+        }
         if not full:
             as_written = [(pp.name, pp.predicted_cpu_s / 3600.0) for pp in pts if pp.model.get("name") == "as written"]
     return {"cores": cores, "plans": plans, "as_written": as_written, "rates": rates}
 
 
-def write_report(store: str | Path, out_dir: str | Path, paper_dir: str | Path = DEFAULT_PAPER,
-                 costs: dict | None = None, rows: list[dict] | None = None) -> tuple[list[dict], list[Path]]:
+def write_report(
+    store: str | Path,
+    out_dir: str | Path,
+    paper_dir: str | Path = DEFAULT_PAPER,
+    costs: dict | None = None,
+    rows: list[dict] | None = None,
+) -> tuple[list[dict], list[Path]]:
     """Claims table and figure pages from the store into ``out_dir`` (``costs``: :func:`cost_estimate`;
     ``rows``: the claims already decided, else :func:`campaign_rows`)."""
     from .report import render_report
     from .store import load_store
+
     rows = campaign_rows(store, paper_dir) if rows is None else rows
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -437,12 +533,26 @@ def write_report(store: str | Path, out_dir: str | Path, paper_dir: str | Path =
     return rows, paths
 
 
-def command(paper_dir: str | None = None, *, output: str = "runs/third2010", store: str | None = None,
-            full: bool = False, fraction: float = adequacy.DEFAULT_FRACTION, jobs: int | None = None,
-            np: int | None = None, budget_cpu_h: float | None = None, timeout_s: float | None = None,
-            retry_failed: bool = False, dry_run: bool = False, report_only: bool = False,
-            report_dir: str | None = None, quiet: bool = False, launcher: str = "local",
-            adopt_runs: Sequence[str] = (), only: Sequence[str] = ()) -> int:
+def command(
+    paper_dir: str | None = None,
+    *,
+    output: str = "runs/third2010",
+    store: str | None = None,
+    full: bool = False,
+    fraction: float = adequacy.DEFAULT_FRACTION,
+    jobs: int | None = None,
+    np: int | None = None,
+    budget_cpu_h: float | None = None,
+    timeout_s: float | None = None,
+    retry_failed: bool = False,
+    dry_run: bool = False,
+    report_only: bool = False,
+    report_dir: str | None = None,
+    quiet: bool = False,
+    launcher: str = "local",
+    adopt_runs: Sequence[str] = (),
+    only: Sequence[str] = (),
+) -> int:
     """What ``python -m liggghts_drum reproduce`` does; returns the exit status."""
     pdir = Path(paper_dir) if paper_dir else DEFAULT_PAPER
     store_dir = Path(store) if store else pdir / "results"
@@ -466,10 +576,22 @@ def command(paper_dir: str | None = None, *, output: str = "runs/third2010", sto
             print(f"adopted into {store_dir}: {names} (commit them)")
             planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
     print(format_plan(planned))
-    write_json(Path(output) / PLAN_FILE, {"points": [{"name": pp.name, "digest": pp.scene.digest(),
-                                                       "paper_digest": pp.paper_scene.digest(), "done": pp.done,
-                                                       "model": pp.model, "predicted_cpu_s": pp.predicted_cpu_s}
-                                                      for pp in planned]})
+    write_json(
+        Path(output) / PLAN_FILE,
+        {
+            "points": [
+                {
+                    "name": pp.name,
+                    "digest": pp.scene.digest(),
+                    "paper_digest": pp.paper_scene.digest(),
+                    "done": pp.done,
+                    "model": pp.model,
+                    "predicted_cpu_s": pp.predicted_cpu_s,
+                }
+                for pp in planned
+            ]
+        },
+    )
     if dry_run:
         return 0
     status = 0
@@ -478,10 +600,22 @@ def command(paper_dir: str | None = None, *, output: str = "runs/third2010", sto
             return _slurm(planned, output, jobs=jobs, timeout_s=timeout_s)
         budget = budget_cpu_h
         for stage in (1, 2):  # stage 2: points escalated to the scene as written by stage 1's verdicts
-            res = run(planned, output, store=store_dir, jobs=jobs, np=np, budget_cpu_h=budget, timeout_s=timeout_s,
-                      retry_failed=retry_failed, progress=not quiet, only=only)
+            res = run(
+                planned,
+                output,
+                store=store_dir,
+                jobs=jobs,
+                np=np,
+                budget_cpu_h=budget,
+                timeout_s=timeout_s,
+                retry_failed=retry_failed,
+                progress=not quiet,
+                only=only,
+            )
             if res["published"]:
-                print(f"published to {store_dir}: {', '.join(res['published'])} (commit them: they outlive this machine)")
+                print(
+                    f"published to {store_dir}: {', '.join(res['published'])} (commit them: they outlive this machine)"
+                )
             if res["over_budget"]:
                 print(f"not started (over --budget-cpu-h): {', '.join(res['over_budget'])}")
             counts = res.get("counts") or {}
@@ -500,7 +634,10 @@ def command(paper_dir: str | None = None, *, output: str = "runs/third2010", sto
     if report_dir:
         write_report(store_dir, report_dir, pdir, costs, rows)
     print(summary_line(rows))
-    print(f"report: {Path(output) / 'report' / 'index.md'}" + (f" and {Path(report_dir) / 'index.md'}" if report_dir else ""))
+    print(
+        f"report: {Path(output) / 'report' / 'index.md'}"
+        + (f" and {Path(report_dir) / 'index.md'}" if report_dir else "")
+    )
     return status
 
 
@@ -508,19 +645,50 @@ def _slurm(planned, output, *, jobs, timeout_s) -> int:
     from ..sweep import Sweep, Workspace
     from ..sweep.slurm import write_slurm
     from ..sweep.spec import Point
+
     todo = [pp for pp in planned if not pp.done]
-    sweep = Sweep(name="reproduce", description="campaign", workspace=Path(output), series=(),
-                  points=tuple(Point(pp.scene, ("reproduce",), {"name": pp.name}) for pp in todo),
-                  source=str(Path(output) / PLAN_FILE))
+    sweep = Sweep(
+        name="reproduce",
+        description="campaign",
+        workspace=Path(output),
+        series=(),
+        points=tuple(Point(pp.scene, ("reproduce",), {"name": pp.name}) for pp in todo),
+        source=str(Path(output) / PLAN_FILE),
+    )
     ws = Workspace(output)
     ws.prepare(sweep)
     for pp in todo:
         write_json(ws.point_dir(pp.scene.digest()) / MODEL_FILE, {"point": pp.name, "model": pp.model})
-    paths = write_slurm(ws, [pp.scene.digest() for pp in todo], name="reproduce", jobs=jobs, time_limit="24:00:00",
-                        partition=None, account=None, extra=(), timeout_s=timeout_s)
-    print(f"wrote {paths['array']}; submit with: bash {paths['submit']}; then run reproduce again (locally) "
-          f"to publish the finished points and write the report")
+    paths = write_slurm(
+        ws,
+        [pp.scene.digest() for pp in todo],
+        name="reproduce",
+        jobs=jobs,
+        time_limit="24:00:00",
+        partition=None,
+        account=None,
+        extra=(),
+        timeout_s=timeout_s,
+    )
+    print(
+        f"wrote {paths['array']}; submit with: bash {paths['submit']}; then run reproduce again (locally) "
+        f"to publish the finished points and write the report"
+    )
     return 0
 
 
-__all__ = ["PlannedPoint", "adopt", "campaign_rows", "command", "cost_estimate", "escalations", "explanations", "schedule_wall_s", "format_plan", "plan", "run", "summary_line", "write_report"]
+__all__ = [
+    "PlannedPoint",
+    "adopt",
+    "campaign_rows",
+    "command",
+    "cost_estimate",
+    "escalations",
+    "explanations",
+    "schedule_wall_s",
+    "format_plan",
+    "plan",
+    "run",
+    "summary_line",
+    "write_report",
+]

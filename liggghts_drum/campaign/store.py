@@ -79,8 +79,15 @@ def _relative(value: Any, roots: list[str]) -> Any:
     return value
 
 
-def publish(run_dir: str | Path, store: str | Path, point: str, *, paper_scene: Scene,
-            model: dict | None = None, extra: dict | None = None) -> Path:
+def publish(
+    run_dir: str | Path,
+    store: str | Path,
+    point: str,
+    *,
+    paper_scene: Scene,
+    model: dict | None = None,
+    extra: dict | None = None,
+) -> Path:
     """Copy a finished run folder's analysis into ``store/point`` and write its record.
 
     Parameters
@@ -104,6 +111,7 @@ def publish(run_dir: str | Path, store: str | Path, point: str, *, paper_scene: 
         (written beside it, then renamed), so a reader never sees a half-published point.
     """
     from ..runfolder import RunFolder
+
     run_dir, store = Path(run_dir), Path(store)
     folder = RunFolder(run_dir)
     run = folder.record()
@@ -131,15 +139,29 @@ def publish(run_dir: str | Path, store: str | Path, point: str, *, paper_scene: 
     }
     record = _relative({k: v for k, v in record.items() if k not in _PRIVATE}, roots)
     prof = run_dir / "analysis" / PROFILE
-    dest = write_point(store, point, scene=scene, summary=_relative(summary, roots), record=record,
-                       profile=prof if prof.exists() else None,
-                       figures=sorted((run_dir / "analysis").glob("*.png")))
+    dest = write_point(
+        store,
+        point,
+        scene=scene,
+        summary=_relative(summary, roots),
+        record=record,
+        profile=prof if prof.exists() else None,
+        figures=sorted((run_dir / "analysis").glob("*.png")),
+    )
     log.info("published %s (%s, model %s) to %s", point, record["scene_digest"], record["model"].get("name"), dest)
     return dest
 
 
-def write_point(store: str | Path, point: str, *, scene: Scene, summary: dict, record: dict,
-                profile: Path | None, figures: list[Path]) -> Path:
+def write_point(
+    store: str | Path,
+    point: str,
+    *,
+    scene: Scene,
+    summary: dict,
+    record: dict,
+    profile: Path | None,
+    figures: list[Path],
+) -> Path:
     """Write one published point (see the module docstring) as a whole: beside, then renamed."""
     store = Path(store)
     dest = store / point
@@ -225,11 +247,29 @@ def is_published(store: str | Path, point: str, scene: Scene) -> bool:
     return pub is not None and pub.digest == scene.digest()
 
 
-__all__ = ["Published", "is_published", "load_store", "publish", "as_run_folder", "publish_saved", "read_point", "write_point"]
+__all__ = [
+    "Published",
+    "is_published",
+    "load_store",
+    "publish",
+    "as_run_folder",
+    "publish_saved",
+    "read_point",
+    "write_point",
+]
 
 
-def publish_saved(folder: str | Path, store: str | Path, point: str, *, scene: Scene, paper_scene: Scene,
-                  cost: dict, note: str, rpm: float | None = None) -> Path:
+def publish_saved(
+    folder: str | Path,
+    store: str | Path,
+    point: str,
+    *,
+    scene: Scene,
+    paper_scene: Scene,
+    cost: dict,
+    note: str,
+    rpm: float | None = None,
+) -> Path:
     """Publish an analysis saved without its run folder (``summary.json``, ``profile.csv``, figures).
 
     For results committed before the store existed (``docs/third2010_runs/``): the scene is the
@@ -237,6 +277,7 @@ def publish_saved(folder: str | Path, store: str | Path, point: str, *, scene: S
     only need the profile (the paper's Fig. 4 procedure) are recomputed from ``profile.csv``.
     """
     from ..analysis.fits import paper_procedure_from_profile
+
     folder = Path(folder)
     summary = read_json(folder / SUMMARY)
     if summary is None:
@@ -244,12 +285,20 @@ def publish_saved(folder: str | Path, store: str | Path, point: str, *, scene: S
     prof = folder / PROFILE
     if prof.exists() and "paper_procedure" not in (summary.get("nakagawa") or {}):
         summary.setdefault("nakagawa", {})["paper_procedure"] = paper_procedure_from_profile(
-            prof, rpm if rpm is not None else scene.drum.rpm)
-    record = {"paper_digest": paper_scene.digest(), "model": {"name": "as written"}, "engine": scene.engine.name,
-              "np": scene.engine.np, "cost": cost, "note": note}
+            prof, rpm if rpm is not None else scene.drum.rpm
+        )
+    record = {
+        "paper_digest": paper_scene.digest(),
+        "model": {"name": "as written"},
+        "engine": scene.engine.name,
+        "np": scene.engine.np,
+        "cost": cost,
+        "note": note,
+    }
     figs = sorted(p for p in folder.glob("*.png"))
-    return write_point(store, point, scene=scene, summary=summary, record=record,
-                       profile=prof if prof.exists() else None, figures=figs)
+    return write_point(
+        store, point, scene=scene, summary=summary, record=record, profile=prof if prof.exists() else None, figures=figs
+    )
 
 
 def as_run_folder(pub: Published, dest: str | Path) -> Path:
@@ -259,6 +308,7 @@ def as_run_folder(pub: Published, dest: str | Path) -> Path:
     analysis is committed) becomes one again this way. No dumps: it can be compared, not re-analysed.
     """
     from ..scene import derive
+
     dest = Path(dest)
     (dest / "analysis").mkdir(parents=True, exist_ok=True)
     atomic_write_text(dest / SCENE_FILE, dumps_toml(pub.scene))
@@ -268,10 +318,20 @@ def as_run_folder(pub: Published, dest: str | Path) -> Path:
         shutil.copy2(pub.profile, dest / "analysis" / PROFILE)
     cost = pub.record.get("cost") or {}
     d = derive(pub.scene)
-    write_json(dest / RUN_JSON, {
-        "status": "ok", "engine": pub.record.get("engine") or pub.scene.engine.name, "scene": pub.scene.to_dict(),
-        "scene_digest": pub.digest, "derived": pub.record.get("derived") or d.to_dict(), "np": pub.record.get("np", 1),
-        "cpu_s": cost.get("cpu_s"), "wall_s": cost.get("wall_s"),
-        "particle_steps": cost.get("particle_steps") or float(d.total_steps) * d.n_particles,
-        "published_from": pub.path.name, **{k: v for k, v in (pub.record.get("versions") or {}).items()}})
+    write_json(
+        dest / RUN_JSON,
+        {
+            "status": "ok",
+            "engine": pub.record.get("engine") or pub.scene.engine.name,
+            "scene": pub.scene.to_dict(),
+            "scene_digest": pub.digest,
+            "derived": pub.record.get("derived") or d.to_dict(),
+            "np": pub.record.get("np", 1),
+            "cpu_s": cost.get("cpu_s"),
+            "wall_s": cost.get("wall_s"),
+            "particle_steps": cost.get("particle_steps") or float(d.total_steps) * d.n_particles,
+            "published_from": pub.path.name,
+            **{k: v for k, v in (pub.record.get("versions") or {}).items()},
+        },
+    )
     return dest

@@ -22,6 +22,7 @@ __all__ = ["run_crosscheck", "format_table", "Record"]
 def _level1(out: Path, quick: bool) -> list[Record]:
     from .closed import head_on_records, oblique_records, rotating_wall_records
     from .clump import clump_records
+
     recs = head_on_records(out, wall=False) + head_on_records(out, wall=True)
     recs += oblique_records(out, "sliding") + oblique_records(out, "sticking")
     recs += rotating_wall_records(out)
@@ -31,14 +32,18 @@ def _level1(out: Path, quick: bool) -> list[Record]:
 
 def _levels(quick: bool):
     from . import stability, statistics, trajectory
-    return [("level 1: closed forms", _level1),
-            ("level 2: trajectories", trajectory.records),
-            ("level 3: drum statistics", statistics.records),
-            ("stability", stability.records)]
+
+    return [
+        ("level 1: closed forms", _level1),
+        ("level 2: trajectories", trajectory.records),
+        ("level 3: drum statistics", statistics.records),
+        ("stability", stability.records),
+    ]
 
 
-def run_crosscheck(out_dir: str | Path, *, quick: bool = False, levels: tuple[int, ...] | None = None,
-                   echo=print) -> dict:
+def run_crosscheck(
+    out_dir: str | Path, *, quick: bool = False, levels: tuple[int, ...] | None = None, echo=print
+) -> dict:
     """Run the cross-check set into ``out_dir``; write ``crosscheck.json``; return its content.
 
     ``levels`` selects parts (1, 2, 3, 4 = stability); default all.
@@ -57,9 +62,14 @@ def run_crosscheck(out_dir: str | Path, *, quick: bool = False, levels: tuple[in
         records += part
         echo(format_table(part))
     failed = [r for r in records if r.verdict == FAIL]
-    result = {"quick": quick, "n_records": len(records), "n_failed": len(failed), "seconds": timings,
-              "records": [r.to_dict() for r in records],
-              "figures": sorted(str(p.relative_to(out)) for p in out.rglob("*.png"))}
+    result = {
+        "quick": quick,
+        "n_records": len(records),
+        "n_failed": len(failed),
+        "seconds": timings,
+        "records": [r.to_dict() for r in records],
+        "figures": sorted(str(p.relative_to(out)) for p in out.rglob("*.png")),
+    }
     write_json(out / "crosscheck.json", result)
     return result
 
@@ -91,6 +101,8 @@ def format_table(records: list[Record]) -> str:
 def command(output: str | Path, *, quick: bool = False, levels=None) -> int:
     """``python -m liggghts_drum crosscheck``: run, print the tables, exit 1 if any record failed."""
     result = run_crosscheck(output, quick=quick, levels=tuple(levels) if levels else None)
-    print(f"crosscheck: {result['n_records']} records, {result['n_failed']} failed; "
-          f"wrote {Path(output) / 'crosscheck.json'} and {len(result['figures'])} figures")
+    print(
+        f"crosscheck: {result['n_records']} records, {result['n_failed']} failed; "
+        f"wrote {Path(output) / 'crosscheck.json'} and {len(result['figures'])} figures"
+    )
     return 1 if result["n_failed"] else 0

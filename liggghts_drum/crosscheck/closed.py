@@ -29,8 +29,16 @@ import numpy as np
 from .. import physics
 from ..errors import RunFailure
 from ..scene import Scene, derive
-from .common import (Record, case_scene, deck_context, frames_to_arrays, numpy_spheres, record_numpy, run_tiny,
-                     write_sphere_data)
+from .common import (
+    Record,
+    case_scene,
+    deck_context,
+    frames_to_arrays,
+    numpy_spheres,
+    record_numpy,
+    run_tiny,
+    write_sphere_data,
+)
 
 #: Overlap, as a fraction of the diameter, above which a run counts as failed (as the numpy engine's check).
 MAX_OVERLAP = 0.20
@@ -60,8 +68,9 @@ def crossings(t: np.ndarray, delta: np.ndarray) -> tuple[float, float]:
     return float(t0), float(t1)
 
 
-def failure_of(pos: np.ndarray, vel: np.ndarray, delta: np.ndarray, diameter: float, ke0: float,
-               ke: np.ndarray) -> str | None:
+def failure_of(
+    pos: np.ndarray, vel: np.ndarray, delta: np.ndarray, diameter: float, ke0: float, ke: np.ndarray
+) -> str | None:
     """The reason a contact run failed, or None: NaN, overlap above the limit, energy growth."""
     if not (np.isfinite(pos).all() and np.isfinite(vel).all()):
         return "non-finite positions or velocities (NaN)"
@@ -85,6 +94,7 @@ def _measure(t, delta, vrel_n0, vrel_n1, diameter, ke, pos, vel) -> Collision:
 
 
 # --- head-on ----------------------------------------------------------------------------------------
+
 
 def head_on_closed_form(scene: Scene, wall: bool, limit_force: bool = True) -> dict:
     """Restitution and contact time of a head-on contact of the scene's nominal spheres."""
@@ -125,7 +135,7 @@ def _head_on_measure(rec: dict, d, a: float, wall: bool, z_wall, dt: float) -> C
     pos, vel = rec["pos"], rec["vel"]
     t = (rec["step"] - rec["step"][0]) * dt
     mass = d.particle_mass_kg
-    ke = 0.5 * mass * (vel ** 2).sum(axis=(1, 2))
+    ke = 0.5 * mass * (vel**2).sum(axis=(1, 2))
     if wall:
         delta = a - (z_wall - pos[:, 0, 2])
         vn0, vn1 = -vel[0, 0, 2], -vel[-1, 0, 2]
@@ -142,8 +152,16 @@ def head_on_liggghts(scene: Scene, run_dir: Path, *, wall: bool, dt: float, limi
     run_dir.mkdir(parents=True, exist_ok=True)
     write_sphere_data(run_dir / "data.txt", dia, scene.particles.density_kgpm3, x, v)
     walls = [{"type": 3, "geometry": f"zplane {z_wall!r}"}] if wall else []
-    ctx = deck_context(scene, case=run_dir.name, walls=walls, gravity=0.0, gravity_vector="0 0 -1",
-                       limit_force="on" if limit_force else "off", dump_every=1, steps=steps)
+    ctx = deck_context(
+        scene,
+        case=run_dir.name,
+        walls=walls,
+        gravity=0.0,
+        gravity_vector="0 0 -1",
+        limit_force="on" if limit_force else "off",
+        dump_every=1,
+        steps=steps,
+    )
     ctx["dt"] = dt
     try:
         out = run_tiny(run_dir, "crosscheck_pair.j2", ctx)
@@ -153,8 +171,9 @@ def head_on_liggghts(scene: Scene, run_dir: Path, *, wall: bool, dt: float, limi
     return _head_on_measure(rec, d, a, wall, z_wall, dt)
 
 
-def head_on_numpy(scene: Scene, *, wall: bool, dt: float, integrator: str = "verlet", law: str = "liggghts",
-                  limit_force: bool = True) -> Collision:
+def head_on_numpy(
+    scene: Scene, *, wall: bool, dt: float, integrator: str = "verlet", law: str = "liggghts", limit_force: bool = True
+) -> Collision:
     """The same head-on collision in the numpy engine (its public Simulation API)."""
     d, a, x, v, dia, z_wall, steps = _head_on_setup(scene, wall, dt)
     kw = dict(dt=dt, integrator=integrator, law=law, limit_force=limit_force, wall="none", gravity=(0.0, 0.0, 0.0))
@@ -176,19 +195,48 @@ def head_on_records(out_dir: Path, *, wall: bool, dt_fraction: float = 1.0 / 30.
     ab3 = head_on_numpy(scene, wall=wall, dt=dt, integrator="ab3")
     eta = scene.contact.eta_n
     tol_e = 2 * math.pi * eta * dt_fraction
-    basis_e = (f"first-order integrator error 2 pi eta dt/t_col = {tol_e:.3g} at dt = t_col/{1 / dt_fraction:.0f} "
-               "(docs/numpy-engine.md: the dashpot sees half-step velocities; onset/end jump)")
+    basis_e = (
+        f"first-order integrator error 2 pi eta dt/t_col = {tol_e:.3g} at dt = t_col/{1 / dt_fraction:.0f} "
+        "(docs/numpy-engine.md: the dashpot sees half-step velocities; onset/end jump)"
+    )
     tol_t = dt / cf["t_contact"]
     basis_t = "one timestep (the overlap crosses zero between steps; dashpot jump at onset/end)"
     detail = f"eta = {eta}, k = {derive(scene).kn_pair_npm:g} N/m, m_eff = {cf['m_eff']:.4g} kg, v = {V_IMPACT} m/s"
     recs = [
         Record(1, name, "restitution e", _val(lig, "e"), _val(num, "e"), cf["e"], tol_e, basis_e, detail=detail),
-        Record(1, name, "contact time (s)", _val(lig, "t_contact"), _val(num, "t_contact"), cf["t_contact"], tol_t,
-               basis_t, detail=detail),
-        Record(1, name, "e, LIGGGHTS - numpy (same Verlet map)", _val(lig, "e"), _val(num, "e"), None, 1e-9,
-               "round-off: both run velocity Verlet on identical %.17g input", detail=detail),
-        Record(1, name + " (numpy AB3)", "restitution e", None, _val(ab3, "e"), cf["e"], tol_e, basis_e,
-               detail="paper integrator, Adams-Bashforth 3"),
+        Record(
+            1,
+            name,
+            "contact time (s)",
+            _val(lig, "t_contact"),
+            _val(num, "t_contact"),
+            cf["t_contact"],
+            tol_t,
+            basis_t,
+            detail=detail,
+        ),
+        Record(
+            1,
+            name,
+            "e, LIGGGHTS - numpy (same Verlet map)",
+            _val(lig, "e"),
+            _val(num, "e"),
+            None,
+            1e-9,
+            "round-off: both run velocity Verlet on identical %.17g input",
+            detail=detail,
+        ),
+        Record(
+            1,
+            name + " (numpy AB3)",
+            "restitution e",
+            None,
+            _val(ab3, "e"),
+            cf["e"],
+            tol_e,
+            basis_e,
+            detail="paper integrator, Adams-Bashforth 3",
+        ),
     ]
     return [_note_failures(r, lig, num if "AB3" not in r.case else ab3) for r in recs]
 
@@ -205,6 +253,7 @@ def _note_failures(rec: Record, lig: Collision | None, num: Collision | None) ->
 
 
 # --- oblique frictional impact (sphere-sphere) -------------------------------------------------------
+
 
 def oscillator_velocity(u0: float, zeta: float, omega0: float, t: float) -> float:
     """Velocity at ``t`` of a damped oscillator released from zero displacement at velocity ``u0``."""
@@ -241,9 +290,18 @@ def oblique_closed_form(scene: Scene, v_n: float, v_t: float) -> dict:
     wd = math.sqrt(1.0 - eta * eta)
     t_star = (math.pi - math.atan2(2.0 * eta * wd, 1.0 - 2.0 * eta * eta)) / wd * math.sqrt(m_n / d.kn_pair_npm)
     u1 = v_t - 3.5 * mu * (1 + e) * v_n if sliding else oscillator_velocity(v_t, zeta, w_t, t_star)
-    return {"e": e, "t_contact": t_c, "t_star": t_star, "sliding": sliding, "jt_over_jn": mu if sliding else None,
-            "u_ratio": u1 / v_t, "zeta_t": zeta, "omega_t": w_t, "m_t": m_t,
-            "delta_max": v_n * math.sqrt(m_n / d.kn_pair_npm)}
+    return {
+        "e": e,
+        "t_contact": t_c,
+        "t_star": t_star,
+        "sliding": sliding,
+        "jt_over_jn": mu if sliding else None,
+        "u_ratio": u1 / v_t,
+        "zeta_t": zeta,
+        "omega_t": w_t,
+        "m_t": m_t,
+        "delta_max": v_n * math.sqrt(m_n / d.kn_pair_npm),
+    }
 
 
 def _oblique_setup(scene: Scene, v_n: float, v_t: float, dt: float):
@@ -284,8 +342,16 @@ def oblique_records(out_dir: Path, branch: str) -> list[Record]:
     run_dir = Path(out_dir) / f"oblique_{branch}"
     run_dir.mkdir(parents=True, exist_ok=True)
     write_sphere_data(run_dir / "data.txt", [d.d_p_m] * 2, scene.particles.density_kgpm3, x, v)
-    ctx = deck_context(scene, case=run_dir.name, walls=[], gravity=0.0, gravity_vector="0 0 -1", limit_force="on",
-                       dump_every=steps, steps=steps)
+    ctx = deck_context(
+        scene,
+        case=run_dir.name,
+        walls=[],
+        gravity=0.0,
+        gravity_vector="0 0 -1",
+        limit_force="on",
+        dump_every=steps,
+        steps=steps,
+    )
     try:
         lig = _oblique_measure(frames_to_arrays(run_tiny(run_dir, "crosscheck_pair.j2", ctx)["frames"], 2), a, m)
     except RunFailure as exc:
@@ -303,38 +369,88 @@ def oblique_records(out_dir: Path, branch: str) -> list[Record]:
         # (LIGGGHTS adds it while sticking; measured: it happens at this phase of the first step).
         jn = 0.5 * m * (1 + cf["e"]) * v_n
         kick = d.gammat_pp * 0.5 * m * v_t * dt / (scene.contact.mu_p * jn)
-        tol = kick + 2 * frac + theta ** 2
-        basis = (f"one sticking first step, tangential dashpot c_t v_t dt / (mu J_n) = {kick:.3g}, plus "
-                 f"O(dt/t_c) 2 x {frac:.3g} and the normal's turn theta^2 = {theta ** 2:.2g}")
+        tol = kick + 2 * frac + theta**2
+        basis = (
+            f"one sticking first step, tangential dashpot c_t v_t dt / (mu J_n) = {kick:.3g}, plus "
+            f"O(dt/t_c) 2 x {frac:.3g} and the normal's turn theta^2 = {theta**2:.2g}"
+        )
         dslip = 3.5 * scene.contact.mu_p * v_n / v_t
-        recs = [Record(1, name, "J_t / J_n", g(lig, "jt_over_jn"), g(num, "jt_over_jn"), cf["jt_over_jn"], tol,
-                       basis, detail=detail),
-                Record(1, name, "slip ratio u1/u0", g(lig, "u_ratio"), g(num, "u_ratio"), cf["u_ratio"],
-                       (tol + 2 * math.pi * scene.contact.eta_n * frac) * dslip * (1 + cf["e"]),
-                       "J_t/J_n tolerance and the e tolerance, times 7/2 mu (1+e) v_n/u0 (absolute)",
-                       relative=False, detail=detail)]
+        recs = [
+            Record(
+                1,
+                name,
+                "J_t / J_n",
+                g(lig, "jt_over_jn"),
+                g(num, "jt_over_jn"),
+                cf["jt_over_jn"],
+                tol,
+                basis,
+                detail=detail,
+            ),
+            Record(
+                1,
+                name,
+                "slip ratio u1/u0",
+                g(lig, "u_ratio"),
+                g(num, "u_ratio"),
+                cf["u_ratio"],
+                (tol + 2 * math.pi * scene.contact.eta_n * frac) * dslip * (1 + cf["e"]),
+                "J_t/J_n tolerance and the e tolerance, times 7/2 mu (1+e) v_n/u0 (absolute)",
+                relative=False,
+                detail=detail,
+            ),
+        ]
     else:
         # One timestep of contact duration moves u(t_c); the arm a - delta/2 changes m_t by ~delta/a.
         ts = cf["t_star"]
         h = 1e-6 * ts
-        du_dt = (oscillator_velocity(1.0, cf["zeta_t"], cf["omega_t"], ts + h)
-                 - oscillator_velocity(1.0, cf["zeta_t"], cf["omega_t"], ts - h)) / (2 * h)
+        du_dt = (
+            oscillator_velocity(1.0, cf["zeta_t"], cf["omega_t"], ts + h)
+            - oscillator_velocity(1.0, cf["zeta_t"], cf["omega_t"], ts - h)
+        ) / (2 * h)
         dm = cf["delta_max"] / a
         w2 = cf["omega_t"] / math.sqrt(1 + dm)
         du_dm = abs(oscillator_velocity(1.0, cf["zeta_t"] / math.sqrt(1 + dm), w2, ts) - cf["u_ratio"])
         tol = abs(du_dt) * dt + du_dm + 2 * v_t / (scene.contact.mu_p * v_n)
-        basis = (f"one step of the stick time t* |du/dt| dt = {abs(du_dt) * dt:.3g}, arm a - delta/2 "
-                 f"(m_t by delta_max/a = {dm:.3g}) {du_dm:.3g}, end slip 2 v_t/(mu v_n) (absolute)")
-        recs = [Record(1, name, "slip ratio u1/u0", g(lig, "u_ratio"), g(num, "u_ratio"), cf["u_ratio"], tol, basis,
-                       relative=False, detail=detail + f", zeta_t = {cf['zeta_t']:.3f}")]
-    recs.append(Record(1, name, "u1/u0, LIGGGHTS - numpy (same law, same Verlet map)", g(lig, "u_ratio"),
-                       g(num, "u_ratio"), None, 1e-9, "round-off", relative=False, detail=detail))
+        basis = (
+            f"one step of the stick time t* |du/dt| dt = {abs(du_dt) * dt:.3g}, arm a - delta/2 "
+            f"(m_t by delta_max/a = {dm:.3g}) {du_dm:.3g}, end slip 2 v_t/(mu v_n) (absolute)"
+        )
+        recs = [
+            Record(
+                1,
+                name,
+                "slip ratio u1/u0",
+                g(lig, "u_ratio"),
+                g(num, "u_ratio"),
+                cf["u_ratio"],
+                tol,
+                basis,
+                relative=False,
+                detail=detail + f", zeta_t = {cf['zeta_t']:.3f}",
+            )
+        ]
+    recs.append(
+        Record(
+            1,
+            name,
+            "u1/u0, LIGGGHTS - numpy (same law, same Verlet map)",
+            g(lig, "u_ratio"),
+            g(num, "u_ratio"),
+            None,
+            1e-9,
+            "round-off",
+            relative=False,
+            detail=detail,
+        )
+    )
     for r in recs:
         r.extra = {"liggghts_failure": lig.get("failure"), "numpy_failure": num.get("failure")}
     return recs
 
 
 # --- a sphere on the turning cylinder ---------------------------------------------------------------
+
 
 def rotating_wall_closed_form(scene: Scene) -> dict:
     """A sphere at rest at the bottom of a cylinder turning at omega (wall friction mu, gravity g).
@@ -352,8 +468,15 @@ def rotating_wall_closed_form(scene: Scene) -> dict:
     mu = d.mu_wall
     t_s = wr / (3.5 * mu * g)
     big_omega = math.sqrt(5 * g / (7 * (R - a)))
-    return {"t_slip": t_s, "period": 2 * math.pi / big_omega, "amplitude": (2 / 7) * wr / big_omega,
-            "contact_speed_ratio": 1.0, "wr": wr, "R": R, "a": a}
+    return {
+        "t_slip": t_s,
+        "period": 2 * math.pi / big_omega,
+        "amplitude": (2 / 7) * wr / big_omega,
+        "contact_speed_ratio": 1.0,
+        "wr": wr,
+        "R": R,
+        "a": a,
+    }
 
 
 def _rotating_wall_measure(t, pos, vel, omg, a: float, cf: dict) -> dict:
@@ -368,8 +491,12 @@ def _rotating_wall_measure(t, pos, vel, omg, a: float, cf: dict) -> dict:
     first = t <= (tc[1] if len(tc) >= 2 else t[-1])
     amp = float(np.abs(x[first]).max())
     u = vel[:, 0, 0] + a * omg[:, 0, 2]
-    return {"period": period, "amplitude": amp, "contact_speed_ratio": float(u[rolling].mean() / cf["wr"]),
-            "failure": None}
+    return {
+        "period": period,
+        "amplitude": amp,
+        "contact_speed_ratio": float(u[rolling].mean() / cf["wr"]),
+        "failure": None,
+    }
 
 
 def rotating_wall_records(out_dir: Path, *, rpm: float = 30.0) -> list[Record]:
@@ -386,13 +513,22 @@ def rotating_wall_records(out_dir: Path, *, rpm: float = 30.0) -> list[Record]:
     v0 = np.zeros((1, 3))
     # The deck's primitive wall speed: 'shear x V' with V = omega R / (R - a) (deck.render.primitive_shear).
     from ..deck.render import primitive_shear
+
     shear = primitive_shear(d.omega_radps, R, a)["primitive_shear"]
     run_dir = Path(out_dir) / "rotating_wall"
     run_dir.mkdir(parents=True, exist_ok=True)
     write_sphere_data(run_dir / "data.txt", [d.d_p_m], scene.particles.density_kgpm3, x0, v0)
-    ctx = deck_context(scene, case=run_dir.name, limit_force="on", dump_every=every, steps=steps,
-                       walls=[{"type": 2, "geometry": f"zcylinder {R!r} 0.0 0.0 shear x {shear}"}],
-                       gravity=scene.run.gravity_mps2, gravity_vector="0.0 -1.0 0.0", thermo_every=10000)
+    ctx = deck_context(
+        scene,
+        case=run_dir.name,
+        limit_force="on",
+        dump_every=every,
+        steps=steps,
+        walls=[{"type": 2, "geometry": f"zcylinder {R!r} 0.0 0.0 shear x {shear}"}],
+        gravity=scene.run.gravity_mps2,
+        gravity_vector="0.0 -1.0 0.0",
+        thermo_every=10000,
+    )
     try:
         rec = frames_to_arrays(run_tiny(run_dir, "crosscheck_pair.j2", ctx)["frames"], 1)
         lig = _rotating_wall_measure(rec["step"] * dt, rec["pos"], rec["vel"], rec["omg"], a, cf)
@@ -406,19 +542,52 @@ def rotating_wall_records(out_dir: Path, *, rpm: float = 30.0) -> list[Record]:
     detail = f"R = {R} m, a = {a} m, mu_w = {d.mu_wall}, omega R = {cf['wr']:.4g} m/s, t_slip = {cf['t_slip']:.3g} s"
     n_slip = cf["t_slip"] / dt
     recs = [
-        Record(1, name, "rolling period (s)", g(lig, "period"), g(num, "period"), cf["period"],
-               0.005 + every * dt / cf["period"],
-               f"finite amplitude (theta^2/16 < 1e-3), tangential-spring compliance; crossings "
-               f"interpolated between dumps every {every} steps", detail=detail),
-        Record(1, name, "pendulum amplitude (m)", g(lig, "amplitude"), g(num, "amplitude"), cf["amplitude"],
-               2.0 / n_slip + every * dt / cf["period"] * 2 * math.pi,
-               f"slip phase ends within a step: 2 dt / t_slip ({n_slip:.0f} steps), plus dump sampling",
-               detail=detail),
-        Record(1, name, "contact speed / (omega R)", g(lig, "contact_speed_ratio"), g(num, "contact_speed_ratio"),
-               1.0, 2e-3, "wall speed at the centre radius R - a + delta (delta/R ~ 1e-5) and the arm a - delta/2; "
-               "the tangential spring's oscillation averages out", detail=detail),
-        Record(1, name, "period, LIGGGHTS - numpy", g(lig, "period"), g(num, "period"), None, 1e-6,
-               "same map; only the drum's first step differs (numpy turns from step 1)", detail=detail),
+        Record(
+            1,
+            name,
+            "rolling period (s)",
+            g(lig, "period"),
+            g(num, "period"),
+            cf["period"],
+            0.005 + every * dt / cf["period"],
+            f"finite amplitude (theta^2/16 < 1e-3), tangential-spring compliance; crossings "
+            f"interpolated between dumps every {every} steps",
+            detail=detail,
+        ),
+        Record(
+            1,
+            name,
+            "pendulum amplitude (m)",
+            g(lig, "amplitude"),
+            g(num, "amplitude"),
+            cf["amplitude"],
+            2.0 / n_slip + every * dt / cf["period"] * 2 * math.pi,
+            f"slip phase ends within a step: 2 dt / t_slip ({n_slip:.0f} steps), plus dump sampling",
+            detail=detail,
+        ),
+        Record(
+            1,
+            name,
+            "contact speed / (omega R)",
+            g(lig, "contact_speed_ratio"),
+            g(num, "contact_speed_ratio"),
+            1.0,
+            2e-3,
+            "wall speed at the centre radius R - a + delta (delta/R ~ 1e-5) and the arm a - delta/2; "
+            "the tangential spring's oscillation averages out",
+            detail=detail,
+        ),
+        Record(
+            1,
+            name,
+            "period, LIGGGHTS - numpy",
+            g(lig, "period"),
+            g(num, "period"),
+            None,
+            1e-6,
+            "same map; only the drum's first step differs (numpy turns from step 1)",
+            detail=detail,
+        ),
     ]
     for r in recs:
         r.extra = {"liggghts_failure": lig.get("failure"), "numpy_failure": num.get("failure")}

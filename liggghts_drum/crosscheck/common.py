@@ -42,7 +42,7 @@ class Record:
     detail: str = ""
     extra: dict = field(default_factory=dict)
 
-    def judge(self) -> "Record":
+    def judge(self) -> Record:
         """Pass when every engine value is within the tolerance of the reference.
 
         ``None`` means "not run for this engine"; NaN means the run failed (always a FAIL). The
@@ -72,8 +72,7 @@ class Record:
     def to_dict(self) -> dict:
         """Plain JSON: a failed engine's value (NaN) becomes null and is named in ``failed``."""
         out = asdict(self)
-        out["failed"] = [k for k in ("liggghts", "numpy")
-                         if isinstance(out[k], float) and not math.isfinite(out[k])]
+        out["failed"] = [k for k in ("liggghts", "numpy") if isinstance(out[k], float) and not math.isfinite(out[k])]
         for k in ("liggghts", "numpy", "closed_form", "tolerance"):
             if isinstance(out[k], float) and not math.isfinite(out[k]):
                 out[k] = None
@@ -93,35 +92,78 @@ def _finite(obj):
 
 # --- scenes for the small cases ---------------------------------------------------------------------
 
-def case_scene(name: str, *, diameter_m: float = 0.004, density: float = 2500.0, kn_npm: float = 2000.0,
-               kt_npm: float = 1000.0, eta_n: float = 0.22, eta_t: float = 0.20, mu_p: float = 0.7,
-               mu_wall: float | None = None, dt_fraction: float = 1.0 / 30.0, drum_diameter_m: float = 0.06,
-               rpm: float = 10.0, gravity_mps2: float = 9.81, shape: str = "sphere") -> Scene:
+
+def case_scene(
+    name: str,
+    *,
+    diameter_m: float = 0.004,
+    density: float = 2500.0,
+    kn_npm: float = 2000.0,
+    kt_npm: float = 1000.0,
+    eta_n: float = 0.22,
+    eta_t: float = 0.20,
+    mu_p: float = 0.7,
+    mu_wall: float | None = None,
+    dt_fraction: float = 1.0 / 30.0,
+    drum_diameter_m: float = 0.06,
+    rpm: float = 10.0,
+    gravity_mps2: float = 9.81,
+    shape: str = "sphere",
+) -> Scene:
     """A monodisperse scene whose derived pair values (k, gamma, t_col, dt) define a small case.
 
     ``kn_npm``/``kt_npm`` are the paper's per-particle stiffnesses (pair value = half).
     """
-    return from_dict({
-        "name": name,
-        "drum": {"diameter_m": drum_diameter_m, "length_m": 0.02, "rpm": rpm, "wall": "primitive",
-                 **({} if mu_wall is None else {"mu_wall": mu_wall})},
-        "particles": {"count": 1, "diameter_m": diameter_m, "d_min_ratio": 1.0, "d_max_ratio": 1.0,
-                      "density_kgpm3": density, "shape": shape},
-        "contact": {"kn_npm": kn_npm, "kt_npm": kt_npm, "eta_n": eta_n, "eta_t": eta_t, "mu_p": mu_p},
-        "run": {"dt_fraction": dt_fraction, "gravity_mps2": gravity_mps2, "settle_s": 0.0,
-                "revolutions": 0.01, "dump_interval_s": 1.0},
-    })
+    return from_dict(
+        {
+            "name": name,
+            "drum": {
+                "diameter_m": drum_diameter_m,
+                "length_m": 0.02,
+                "rpm": rpm,
+                "wall": "primitive",
+                **({} if mu_wall is None else {"mu_wall": mu_wall}),
+            },
+            "particles": {
+                "count": 1,
+                "diameter_m": diameter_m,
+                "d_min_ratio": 1.0,
+                "d_max_ratio": 1.0,
+                "density_kgpm3": density,
+                "shape": shape,
+            },
+            "contact": {"kn_npm": kn_npm, "kt_npm": kt_npm, "eta_n": eta_n, "eta_t": eta_t, "mu_p": mu_p},
+            "run": {
+                "dt_fraction": dt_fraction,
+                "gravity_mps2": gravity_mps2,
+                "settle_s": 0.0,
+                "revolutions": 0.01,
+                "dump_interval_s": 1.0,
+            },
+        }
+    )
 
 
 # --- tiny LIGGGHTS decks ----------------------------------------------------------------------------
+
 
 def write_sphere_data(path: Path, diameters, density: float, x, v, w=None, box: float = 0.1) -> Path:
     """``read_data`` file of single spheres at full precision (``%.17g``), with velocities."""
     x, v = np.atleast_2d(x), np.atleast_2d(v)
     w = np.zeros_like(v) if w is None else np.atleast_2d(w)
-    lines = ["LIGGGHTS data file (liggghts_drum crosscheck)", "", f"{len(x)} atoms",
-             f"{len(TYPES)} atom types", "", f"{-box!r} {box!r} xlo xhi", f"{-box!r} {box!r} ylo yhi",
-             f"{-box!r} {box!r} zlo zhi", "", "Atoms", ""]
+    lines = [
+        "LIGGGHTS data file (liggghts_drum crosscheck)",
+        "",
+        f"{len(x)} atoms",
+        f"{len(TYPES)} atom types",
+        "",
+        f"{-box!r} {box!r} xlo xhi",
+        f"{-box!r} {box!r} ylo yhi",
+        f"{-box!r} {box!r} zlo zhi",
+        "",
+        "Atoms",
+        "",
+    ]
     for i, (dia, p) in enumerate(zip(diameters, x)):
         lines.append(f"{i + 1} {TYPES['grain']} {dia:.17g} {density:.17g} {p[0]:.17g} {p[1]:.17g} {p[2]:.17g}")
     lines += ["", "Velocities", ""]
@@ -134,8 +176,15 @@ def write_sphere_data(path: Path, diameters, density: float, x, v, w=None, box: 
 def deck_context(scene: Scene, **extra) -> dict:
     """Values every cross-check template needs (contact tables from the drum deck's helper)."""
     d = derive(scene)
-    return {"fmt": _fmt, "n_types": len(TYPES), "types": TYPES, "tables": contact_tables(scene, d),
-            "dt": d.dt_s, "skin": 0.5 * d.d_p_m, **extra}
+    return {
+        "fmt": _fmt,
+        "n_types": len(TYPES),
+        "types": TYPES,
+        "tables": contact_tables(scene, d),
+        "dt": d.dt_s,
+        "skin": 0.5 * d.d_p_m,
+        **extra,
+    }
 
 
 def run_tiny(run_dir: Path, template: str, context: dict, *, timeout_s: float = 120.0) -> dict:
@@ -192,12 +241,14 @@ def frames_to_arrays(frames, n: int) -> dict:
 
 # --- the numpy engine on a hand-built case ----------------------------------------------------------
 
+
 def numpy_spheres(scene: Scene, diameters, x, v, w=None, **model_kw):
     """A numpy-engine :class:`~liggghts_drum.engine.Simulation` of free spheres (public API only).
 
     ``model_kw`` replaces fields of the scene's model (e.g. ``wall="none"``, ``gravity=(0, 0, 0)``).
     """
     from ..engine import Bodies, Simulation, State, model_from_scene
+
     model = model_from_scene(scene, derive(scene)).replace(**model_kw)
     bodies = Bodies.spheres(np.asarray(diameters, float), scene.particles.density_kgpm3)
     x, v = np.array(x, float, ndmin=2), np.array(v, float, ndmin=2)

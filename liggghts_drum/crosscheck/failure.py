@@ -33,10 +33,10 @@ def frame_failure(frame, scene: Scene, n_expected: int) -> str | None:
     rho = np.hypot(x[:, 0], x[:, 1])
     if rho.max() > R + 2 * r.max():
         return f"a sphere left the drum by step {step} (r = {rho.max():.4g} m)"
-    mass = np.asarray(frame["mass"], float) if "mass" in frame else r ** 3
+    mass = np.asarray(frame["mass"], float) if "mass" in frame else r**3
     if "mol" in frame:  # body mass on each row: count each body once, with its centre velocity ~ rows
-        mass = mass * (r ** 3 / _body_sum(np.asarray(frame["mol"]), r ** 3))
-    ke = 0.5 * float((mass * (v ** 2).sum(axis=1)).sum())
+        mass = mass * (r**3 / _body_sum(np.asarray(frame["mol"]), r**3))
+    ke = 0.5 * float((mass * (v**2).sum(axis=1)).sum())
     m_tot = float(mass.sum())
     g = scene.run.gravity_mps2
     limit = 100.0 * m_tot * (g * scene.drum.diameter_m + (d.omega_radps * R) ** 2)
@@ -61,8 +61,7 @@ def _max_overlap(x: np.ndarray, r: np.ndarray, scene: Scene, frame) -> float:
     if periodic:
         L = scene.drum.length_m
         pos[:, 2] = np.mod(x[:, 2] + 0.5 * L, L)
-        tree = cKDTree(np.clip(pos, 0, [big * (1 - 1e-12), big * (1 - 1e-12), L * (1 - 1e-12)]),
-                       boxsize=[big, big, L])
+        tree = cKDTree(np.clip(pos, 0, [big * (1 - 1e-12), big * (1 - 1e-12), L * (1 - 1e-12)]), boxsize=[big, big, L])
     else:
         tree = cKDTree(pos)
     pairs = tree.query_pairs(2.0 * float(r.max()), output_type="ndarray")

@@ -32,8 +32,11 @@ ENGINES = (("LIGGGHTS", "liggghts", "verlet"), ("numpy Verlet", "numpy", "verlet
 
 
 def _fractions(quick: bool) -> list[float]:
-    return [1 / 100, 1 / 30, 1 / 10, 1 / 5, 1 / 3, 1 / 2] if quick else \
-        [1 / 100, 1 / 50, 1 / 30, 1 / 20, 1 / 10, 1 / 7, 1 / 5, 1 / 4, 1 / 3, 0.4, 1 / 2]
+    return (
+        [1 / 100, 1 / 30, 1 / 10, 1 / 5, 1 / 3, 1 / 2]
+        if quick
+        else [1 / 100, 1 / 50, 1 / 30, 1 / 20, 1 / 10, 1 / 7, 1 / 5, 1 / 4, 1 / 3, 0.4, 1 / 2]
+    )
 
 
 def _collision(scene, run_dir: Path, engine: str, integrator: str, dt: float):
@@ -57,9 +60,16 @@ def restitution_scan(out_dir: Path, quick: bool) -> tuple[list[Record], dict]:
                 xs.append(frac)
                 ys.append(err)
                 fails.append(c.failure)
-                rec = Record(4, f"stability e, eta = {eta}, {label}", f"rel. error of e at dt/t_col = {frac:.3g}",
-                             None if engine == "numpy" else err, err if engine == "numpy" else None, None, None,
-                             detail=f"failed: {c.failure}" if c.failure else "")
+                rec = Record(
+                    4,
+                    f"stability e, eta = {eta}, {label}",
+                    f"rel. error of e at dt/t_col = {frac:.3g}",
+                    None if engine == "numpy" else err,
+                    err if engine == "numpy" else None,
+                    None,
+                    None,
+                    detail=f"failed: {c.failure}" if c.failure else "",
+                )
                 if c.failure:
                     rec.verdict = UNSTABLE
                     rec.liggghts = math.nan if engine == "liggghts" else None
@@ -82,12 +92,19 @@ def restitution_scan(out_dir: Path, quick: bool) -> tuple[list[Record], dict]:
         c = _collision(stiff, Path(out_dir) / f"stiff_{engine}_{integ}", engine, integ, dt0)
         cf = head_on_closed_form(stiff, wall=False)
         err = (c.e - cf["e"]) / cf["e"] if not c.failure else math.nan
-        recs.append(Record(4, f"stability e, k x 400 at the scene's dt, {label}",
-                           f"rel. error of e (dt/t_col = {frac:.3g})",
-                           (math.nan if c.failure else err) if engine == "liggghts" else None,
-                           (math.nan if c.failure else err) if engine == "numpy" else None, None, None,
-                           verdict=UNSTABLE if c.failure else "info",
-                           detail=f"failed: {c.failure}" if c.failure else ""))
+        recs.append(
+            Record(
+                4,
+                f"stability e, k x 400 at the scene's dt, {label}",
+                f"rel. error of e (dt/t_col = {frac:.3g})",
+                (math.nan if c.failure else err) if engine == "liggghts" else None,
+                (math.nan if c.failure else err) if engine == "numpy" else None,
+                None,
+                None,
+                verdict=UNSTABLE if c.failure else "info",
+                detail=f"failed: {c.failure}" if c.failure else "",
+            )
+        )
     return recs, curves
 
 
@@ -96,17 +113,29 @@ def tvp_scan(out_dir: Path, quick: bool) -> tuple[list[Record], dict]:
     out_dir = Path(out_dir)
     base = statistics_scene(quick)
     level3 = out_dir.parent / "level3"
-    refs = {"liggghts": drum_run(base, level3 / "liggghts", "liggghts"),
-            "numpy": drum_run(base, level3 / "numpy", "numpy")}
+    refs = {
+        "liggghts": drum_run(base, level3 / "liggghts", "liggghts"),
+        "numpy": drum_run(base, level3 / "numpy", "numpy"),
+    }
     fracs = [1 / 5, 1 / 2] if quick else [1 / 20, 1 / 10, 1 / 5, 1 / 3, 1 / 2]
     recs, curves = [], {}
     wr = math.pi * base.drum.rpm / 30.0 * 0.5 * base.drum.diameter_m
     # Statistical floor: two runs at the same dt that differ only by chaos (level 3's pair).
     if not (refs["liggghts"].get("failure") or refs["numpy"].get("failure")):
         floor = _tvp_rms(refs["liggghts"]["profile"], refs["numpy"]["profile"]) / wr
-        recs.append(Record(4, "stability TVP, noise floor", "RMS TVP difference / (omega R), LIGGGHTS vs numpy "
-                           "at dt/t_col = 1/30", floor, floor, None, None, verdict="info",
-                           detail="errors below this are not resolved by runs this short"))
+        recs.append(
+            Record(
+                4,
+                "stability TVP, noise floor",
+                "RMS TVP difference / (omega R), LIGGGHTS vs numpy at dt/t_col = 1/30",
+                floor,
+                floor,
+                None,
+                None,
+                verdict="info",
+                detail="errors below this are not resolved by runs this short",
+            )
+        )
     for label, engine, integ in ENGINES:
         ref = refs[engine]
         xs, ys, fails = [], [], []
@@ -118,20 +147,30 @@ def tvp_scan(out_dir: Path, quick: bool) -> tuple[list[Record], dict]:
             xs.append(frac)
             ys.append(err)
             fails.append(why)
-            recs.append(Record(4, f"stability TVP, {label}", f"RMS TVP error / (omega R) at dt/t_col = {frac:.3g}",
-                               (math.nan if why else err) if engine == "liggghts" else None,
-                               (math.nan if why else err) if engine == "numpy" else None, None, None,
-                               verdict=UNSTABLE if why else "info",
-                               detail=(f"failed: {why}" if why else
-                                       "against the same engine's Verlet run at dt/t_col = 1/30")))
+            recs.append(
+                Record(
+                    4,
+                    f"stability TVP, {label}",
+                    f"RMS TVP error / (omega R) at dt/t_col = {frac:.3g}",
+                    (math.nan if why else err) if engine == "liggghts" else None,
+                    (math.nan if why else err) if engine == "numpy" else None,
+                    None,
+                    None,
+                    verdict=UNSTABLE if why else "info",
+                    detail=(f"failed: {why}" if why else "against the same engine's Verlet run at dt/t_col = 1/30"),
+                )
+            )
         curves[label] = (xs, ys, fails)
     return recs, curves
 
 
 def _tvp_rms(a: list[dict], b: list[dict]) -> float:
     ib = {round(r["r_m"], 6): r for r in b}
-    diffs = [r["v_t_mps"] - ib[round(r["r_m"], 6)]["v_t_mps"] for r in a
-             if round(r["r_m"], 6) in ib and r.get("count", 0) >= 20 and ib[round(r["r_m"], 6)].get("count", 0) >= 20]
+    diffs = [
+        r["v_t_mps"] - ib[round(r["r_m"], 6)]["v_t_mps"]
+        for r in a
+        if round(r["r_m"], 6) in ib and r.get("count", 0) >= 20 and ib[round(r["r_m"], 6)].get("count", 0) >= 20
+    ]
     diffs = [x for x in diffs if math.isfinite(x)]
     return float(np.sqrt(np.mean(np.square(diffs)))) if diffs else math.nan
 
@@ -148,8 +187,9 @@ def _curve(ax, xs, ys, fails, marker: str, label: str, fail_y: float, log_y: boo
     """One integrator's error against dt/t_col; failed runs as crosses at ``fail_y``."""
     ok = [(x, abs(y) if log_y else y) for x, y, f in zip(xs, ys, fails) if not f and math.isfinite(y)]
     draw = ax.loglog if log_y else ax.semilogx
-    line, = draw([p[0] for p in ok], [max(p[1], 1e-6) if log_y else p[1] for p in ok], marker + "-", ms=4,
-                 label=label)
+    (line,) = draw(
+        [p[0] for p in ok], [max(p[1], 1e-6) if log_y else p[1] for p in ok], marker + "-", ms=4, label=label
+    )
     bad = [x for x, f in zip(xs, fails) if f]
     if bad:
         ax.plot(bad, [fail_y] * len(bad), "x", color=line.get_color(), ms=9, mew=2)
@@ -157,16 +197,20 @@ def _curve(ax, xs, ys, fails, marker: str, label: str, fail_y: float, log_y: boo
 
 def _chart(out_dir: Path, c1: dict, c2: dict) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     markers = {"LIGGGHTS": "o", "numpy Verlet": "s", "numpy AB3": "^"}
     for (eta, label), curve in c1.items():
         _curve(axes[0], *curve, markers[label], f"{label}, eta={eta}", 1.0, True)
     for label, curve in c2.items():
         _curve(axes[1], *curve, markers[label], label, 0.0, False)
-    for ax, ylabel, size in ((axes[0], "|relative error of e|  (x at 1 = run failed)", 6),
-                             (axes[1], "RMS TVP error / (omega R) vs own 1/30 run  (x = failed)", 7)):
+    for ax, ylabel, size in (
+        (axes[0], "|relative error of e|  (x at 1 = run failed)", 6),
+        (axes[1], "RMS TVP error / (omega R) vs own 1/30 run  (x = failed)", 7),
+    ):
         ax.axvline(1 / 30, color="grey", lw=0.8, ls=":")
         ax.set_xlabel("dt / t_col")
         ax.set_ylabel(ylabel)

@@ -34,8 +34,15 @@ MIN_COUNT = 20
 
 def statistics_scene(quick: bool, **overrides) -> Scene:
     settle, revs = (0.2, 0.3) if quick else (0.3, 2.0)
-    return load(SCENE).replace(**{"name": "crosscheck_stats", "run.settle_s": settle, "run.revolutions": revs,
-                                  "run.dump_interval_s": 0.02, **overrides})
+    return load(SCENE).replace(
+        **{
+            "name": "crosscheck_stats",
+            "run.settle_s": settle,
+            "run.revolutions": revs,
+            "run.dump_interval_s": 0.02,
+            **overrides,
+        }
+    )
 
 
 def drum_run(scene: Scene, run_dir: Path, engine: str, integrator: str = "verlet") -> dict:
@@ -43,8 +50,9 @@ def drum_run(scene: Scene, run_dir: Path, engine: str, integrator: str = "verlet
 
     Returns ``{"failure": reason}`` or ``{"failure": None, "summary": ..., "profile": rows}``.
     """
-    from ..workflow import run_scene
     from ..analysis import analyze
+    from ..workflow import run_scene
+
     sc = scene.replace(**{"engine.name": engine, "engine.integrator": integrator})
     run_dir = Path(run_dir)
     try:
@@ -59,17 +67,27 @@ def drum_run(scene: Scene, run_dir: Path, engine: str, integrator: str = "verlet
         return {"failure": why}
     rotating = [p for p in dumps if int(Path(p).name.split(".")[1]) >= d.settle_steps]
     try:
-        summary = analyze(rotating, run_dir / "analysis", rpm=sc.drum.rpm, drum_diameter_m=sc.drum.diameter_m,
-                          band_m=None, require_steady=False, n_blocks=N_BLOCKS, wall_friction=d.mu_wall,
-                          min_frames=5, plots=False)
+        summary = analyze(
+            rotating,
+            run_dir / "analysis",
+            rpm=sc.drum.rpm,
+            drum_diameter_m=sc.drum.diameter_m,
+            band_m=None,
+            require_steady=False,
+            n_blocks=N_BLOCKS,
+            wall_friction=d.mu_wall,
+            min_frames=5,
+            plots=False,
+        )
     except (ValueError, RuntimeError) as exc:
         return {"failure": f"analysis failed: {exc}"}
     rows = []
     prof = run_dir / "analysis" / "profile.csv"
     if prof.exists():
         with open(prof) as fh:
-            rows = [{k: float(v) if v not in ("", None) else math.nan for k, v in r.items()}
-                    for r in csv.DictReader(fh)]
+            rows = [
+                {k: float(v) if v not in ("", None) else math.nan for k, v in r.items()} for r in csv.DictReader(fh)
+            ]
     return {"failure": None, "summary": summary, "profile": rows}
 
 
@@ -96,22 +114,36 @@ def scalar(summary: dict, path: str) -> tuple[float, float]:
     for k in head:
         node = node.get(k, {})
     v, e = node.get(last), node.get(last + "_err")
-    return (float(v) if isinstance(v, (int, float)) else math.nan,
-            float(e) if isinstance(e, (int, float)) else math.nan)
+    return (
+        float(v) if isinstance(v, (int, float)) else math.nan,
+        float(e) if isinstance(e, (int, float)) else math.nan,
+    )
 
 
-QUANTITIES = [("angle of repose (deg)", "angle_of_repose_deg", "angle_of_repose_err_deg"),
-              ("wall velocity ratio", "wall.velocity_ratio", None),
-              ("wall spin ratio", "wall.spin_ratio", None),
-              ("wall spin / omega", "wall.spin_over_omega", None)]
+QUANTITIES = [
+    ("angle of repose (deg)", "angle_of_repose_deg", "angle_of_repose_err_deg"),
+    ("wall velocity ratio", "wall.velocity_ratio", None),
+    ("wall spin ratio", "wall.spin_ratio", None),
+    ("wall spin / omega", "wall.spin_over_omega", None),
+]
 
 
 def compare(lig: dict, num: dict, case: str, level: int = 3) -> list[Record]:
     """Records comparing two drum runs (scalars within 3 sigma, TVP and spin profiles by z RMS)."""
     if lig.get("failure") or num.get("failure"):
         why = "; ".join(f"{n}: {r['failure']}" for n, r in (("LIGGGHTS", lig), ("numpy", num)) if r.get("failure"))
-        return [Record(level, case, "run", math.nan if lig.get("failure") else 0.0,
-                       math.nan if num.get("failure") else 0.0, None, None, detail="run failed: " + why)]
+        return [
+            Record(
+                level,
+                case,
+                "run",
+                math.nan if lig.get("failure") else 0.0,
+                math.nan if num.get("failure") else 0.0,
+                None,
+                None,
+                detail="run failed: " + why,
+            )
+        ]
     recs = []
     for name, key, err_key in QUANTITIES:
         if err_key:
@@ -121,15 +153,36 @@ def compare(lig: dict, num: dict, case: str, level: int = 3) -> list[Record]:
             vl, el = scalar(lig["summary"], key)
             vn, en = scalar(num["summary"], key)
         sig = math.hypot(el, en)
-        recs.append(Record(level, case, name, vl, vn, None, N_SIGMA * sig,
-                           f"{N_SIGMA:g} x combined block error sqrt(e_L^2 + e_N^2) = {N_SIGMA:g} x {sig:.3g}",
-                           relative=False, detail=f"block errors: LIGGGHTS {el:.3g}, numpy {en:.3g}"))
+        recs.append(
+            Record(
+                level,
+                case,
+                name,
+                vl,
+                vn,
+                None,
+                N_SIGMA * sig,
+                f"{N_SIGMA:g} x combined block error sqrt(e_L^2 + e_N^2) = {N_SIGMA:g} x {sig:.3g}",
+                relative=False,
+                detail=f"block errors: LIGGGHTS {el:.3g}, numpy {en:.3g}",
+            )
+        )
     for name, key, err in (("TVP", "v_t_mps", "v_t_err_mps"), ("spin profile", "spin_radps", "spin_err_radps")):
         z, n = tvp_z(lig["profile"], num["profile"], key, err)
-        recs.append(Record(level, case, f"{name}: RMS z over {n} bins", z, None, None, TVP_Z_RMS,
-                           f"RMS of dv/sqrt(e_L^2+e_N^2) <= {TVP_Z_RMS:g} (short runs: the block errors are "
-                           "themselves uncertain)", relative=False,
-                           verdict=("pass" if math.isfinite(z) and z <= TVP_Z_RMS else "FAIL")))
+        recs.append(
+            Record(
+                level,
+                case,
+                f"{name}: RMS z over {n} bins",
+                z,
+                None,
+                None,
+                TVP_Z_RMS,
+                f"RMS of dv/sqrt(e_L^2+e_N^2) <= {TVP_Z_RMS:g} (short runs: the block errors are themselves uncertain)",
+                relative=False,
+                verdict=("pass" if math.isfinite(z) and z <= TVP_Z_RMS else "FAIL"),
+            )
+        )
     return recs
 
 
@@ -139,8 +192,10 @@ def records(out_dir: Path, quick: bool) -> list[Record]:
     lig = drum_run(scene, out_dir / "liggghts", "liggghts")
     num = drum_run(scene, out_dir / "numpy", "numpy")
     d = derive(scene)
-    case = (f"small drum ({d.n_particles} spheres, {scene.drum.rpm:g} rpm, {scene.run.revolutions:g} rev after "
-            f"{scene.run.settle_s:g} s settling)")
+    case = (
+        f"small drum ({d.n_particles} spheres, {scene.drum.rpm:g} rpm, {scene.run.revolutions:g} rev after "
+        f"{scene.run.settle_s:g} s settling)"
+    )
     recs = compare(lig, num, case)
     _plot(out_dir, lig, num)
     return recs
@@ -150,16 +205,20 @@ def _plot(out_dir: Path, lig: dict, num: dict) -> None:
     if lig.get("failure") or num.get("failure"):
         return
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.8))
     for res, label, mk in ((lig, "LIGGGHTS", "o"), (num, "numpy (Verlet, LIGGGHTS law)", "s")):
         p = res["profile"]
         r = np.array([q["r_m"] for q in p]) * 1e3
-        axes[0].errorbar(r, [q["v_t_mps"] for q in p], yerr=[q["v_t_err_mps"] for q in p], fmt=mk, ms=3,
-                         label=label, capsize=2)
-        axes[1].errorbar(r, [q["spin_radps"] for q in p], yerr=[q["spin_err_radps"] for q in p], fmt=mk, ms=3,
-                         label=label, capsize=2)
+        axes[0].errorbar(
+            r, [q["v_t_mps"] for q in p], yerr=[q["v_t_err_mps"] for q in p], fmt=mk, ms=3, label=label, capsize=2
+        )
+        axes[1].errorbar(
+            r, [q["spin_radps"] for q in p], yerr=[q["spin_err_radps"] for q in p], fmt=mk, ms=3, label=label, capsize=2
+        )
     axes[0].set_xlabel("r (mm)")
     axes[0].set_ylabel("TVP v (m/s)")
     axes[1].set_xlabel("r (mm)")

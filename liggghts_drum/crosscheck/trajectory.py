@@ -41,9 +41,18 @@ def trajectory_scene(quick: bool, shape: str) -> Scene:
     n, t = (60, 0.08) if quick else (250, 0.3)
     if shape == "sphere":
         n *= 2
-    return load(SCENE).replace(**{"name": f"trajectory_{shape}", "particles.shape": shape, "particles.count": n,
-                                  "drum.rpm": 30.0, "run.settle_s": 0.0, "run.revolutions": t / 2.0,
-                                  "run.dump_interval_s": t / 40, "run.restart_interval_s": 10.0})
+    return load(SCENE).replace(
+        **{
+            "name": f"trajectory_{shape}",
+            "particles.shape": shape,
+            "particles.count": n,
+            "drum.rpm": 30.0,
+            "run.settle_s": 0.0,
+            "run.revolutions": t / 2.0,
+            "run.dump_interval_s": t / 40,
+            "run.restart_interval_s": 10.0,
+        }
+    )
 
 
 def run_liggghts_full_precision(scene: Scene, run_dir: Path) -> list:
@@ -77,11 +86,11 @@ def _state_from_frame(frame, length: float):
     mol = np.asarray(frame["mol"])
     r = np.asarray(frame["radius"], float)
     x = np.column_stack([frame["x"], frame["y"], frame["z"]]).astype(float)
-    order = np.lexsort((-r, mol))           # by body, big sphere first
+    order = np.lexsort((-r, mol))  # by body, big sphere first
     mol, r, x = mol[order], r[order], x[order]
     big, small = x[0::2], x[1::2].copy()
     dz = small[:, 2] - big[:, 2]
-    small[:, 2] -= length * np.round(dz / length)   # unfold across the periodic face
+    small[:, 2] -= length * np.round(dz / length)  # unfold across the periodic face
     mb, ms = r[0::2] ** 3, r[1::2] ** 3
     com = (mb[:, None] * big + ms[:, None] * small) / (mb + ms)[:, None]
     axis = (small - big) / np.linalg.norm(small - big, axis=1, keepdims=True)
@@ -97,14 +106,26 @@ def _spheres_of_frame(frame):
     return np.column_stack([frame["x"], frame["y"], frame["z"]]).astype(float)[order]
 
 
-def _numpy_run(scene: Scene, run_dir: Path, com, q, steps_list, *, integrator="verlet", law="liggghts",
-               perturb: bool = False, diameters=None, substeps: int = 1):
+def _numpy_run(
+    scene: Scene,
+    run_dir: Path,
+    com,
+    q,
+    steps_list,
+    *,
+    integrator="verlet",
+    law="liggghts",
+    perturb: bool = False,
+    diameters=None,
+    substeps: int = 1,
+):
     """Numpy engine from the given bodies' state; sphere positions at ``steps_list``.
 
     ``diameters`` (spheres): take LIGGGHTS' own radii (the data file rounds to 10 digits).
     ``substeps``: run at dt / substeps (the integrator's own error at this dt).
     """
     from ..engine import Bodies, Simulation, State, build
+
     sc = scene.replace(**{"engine.integrator": integrator, "engine.contact_law": law})
     base = build(sc, run_dir)
     bodies = base.bodies if diameters is None else Bodies.spheres(diameters, scene.particles.density_kgpm3)
@@ -113,8 +134,7 @@ def _numpy_run(scene: Scene, run_dir: Path, com, q, steps_list, *, integrator="v
     if perturb:
         x = x * (1.0 + EPS * np.random.default_rng(7).standard_normal(x.shape))
     n = len(x)
-    sim = Simulation(model, bodies, State(0, x, np.zeros((n, 3)), np.zeros((n, 3)),
-                                          None if q is None else q.copy()))
+    sim = Simulation(model, bodies, State(0, x, np.zeros((n, 3)), np.zeros((n, 3)), None if q is None else q.copy()))
     out, done = [], 0
     for s in steps_list:
         sim.advance((s - done) * substeps)
@@ -127,7 +147,7 @@ def divergence(a: np.ndarray, b: np.ndarray, length: float, d: float) -> float:
     """RMS distance of matching spheres in diameters (minimum image along the periodic z)."""
     diff = a - b
     diff[:, 2] -= length * np.round(diff[:, 2] / length)
-    return float(np.sqrt((diff ** 2).sum(axis=1).mean()) / d)
+    return float(np.sqrt((diff**2).sum(axis=1).mean()) / d)
 
 
 def records(out_dir: Path, quick: bool) -> list[Record]:
@@ -154,16 +174,20 @@ def _case(out_dir: Path, quick: bool, shape: str) -> list[Record]:
         # Same discrete map: the reference is round-off growth (a twin perturbed by eps |x|).
         ref = _numpy_run(scene, run_dir, com, q, steps, diameters=dia_l, perturb=True)
         ref_name = "numpy twin (initial eps|x| perturbation)"
-        basis = (f"LIGGGHTS-numpy within {TWIN_FACTOR:g} x the divergence of a numpy twin perturbed by eps|x| "
-                 "(round-off growth), floor 1e-13 d or 10 x the initial difference, while the twin is below 1e-2 d")
+        basis = (
+            f"LIGGGHTS-numpy within {TWIN_FACTOR:g} x the divergence of a numpy twin perturbed by eps|x| "
+            "(round-off growth), floor 1e-13 d or 10 x the initial difference, while the twin is below 1e-2 d"
+        )
     else:
         # LIGGGHTS multisphere and the numpy midpoint rotation are different second-order maps:
         # the reference is the numpy integrator's own error, dt against dt/2.
         ref = _numpy_run(scene, run_dir, com, q, steps, substeps=2)
         ref_name = "numpy dt vs dt/2 (integrator error)"
-        basis = (f"LIGGGHTS-numpy within {TWIN_FACTOR:g} x numpy's own dt-vs-dt/2 difference (the integrators "
-                 "differ in the rotation update: O(dt^2) per step), floor 10 x the initial difference (the deck "
-                 "writes clump templates with 10 digits), while below 1e-2 d")
+        basis = (
+            f"LIGGGHTS-numpy within {TWIN_FACTOR:g} x numpy's own dt-vs-dt/2 difference (the integrators "
+            "differ in the rotation update: O(dt^2) per step), floor 10 x the initial difference (the deck "
+            "writes clump templates with 10 digits), while below 1e-2 d"
+        )
     paper = _numpy_run(scene, run_dir, com, q, steps, integrator="ab3", law="paper", diameters=dia_l)
     t = np.array(steps) * d.dt_s
     dp = d.d_p_m
@@ -179,27 +203,67 @@ def _case(out_dir: Path, quick: bool, shape: str) -> list[Record]:
     rate = _growth_rate(t, d_rf)
     _plot(out_dir, t, d_ln, d_rf, d_pp, ref_name, case)
     n = d.n_particles
-    detail = (f"{n} {shape}s in a turning periodic slice (30 rpm), {steps[-1]} steps, dt = {d.dt_s:.3g} s; "
-              "divergence = RMS sphere distance / d")
+    detail = (
+        f"{n} {shape}s in a turning periodic slice (30 rpm), {steps[-1]} steps, dt = {d.dt_s:.3g} s; "
+        "divergence = RMS sphere distance / d"
+    )
     t_sat = float(t[~valid][0]) if (~valid).any() else None
     return [
-        Record(2, case, "max divergence / bound (bound = 10 x reference)", worst, None, None, 1.0,
-               basis, verdict="pass" if ok else "FAIL", relative=False, detail=detail,
-               extra={"t_s": t.tolist(), "liggghts_vs_numpy": d_ln.tolist(), "reference": d_rf.tolist(),
-                      "reference_is": ref_name, "paper_ab3_vs_liggghts": d_pp.tolist(),
-                      "reference_saturates_at_s": t_sat}),
-        Record(2, case, "divergence at the end: LIGGGHTS-numpy | reference (d)", float(d_ln[-1]), float(d_rf[-1]),
-               None, None, detail=f"numpy column: {ref_name}"),
+        Record(
+            2,
+            case,
+            "max divergence / bound (bound = 10 x reference)",
+            worst,
+            None,
+            None,
+            1.0,
+            basis,
+            verdict="pass" if ok else "FAIL",
+            relative=False,
+            detail=detail,
+            extra={
+                "t_s": t.tolist(),
+                "liggghts_vs_numpy": d_ln.tolist(),
+                "reference": d_rf.tolist(),
+                "reference_is": ref_name,
+                "paper_ab3_vs_liggghts": d_pp.tolist(),
+                "reference_saturates_at_s": t_sat,
+            },
+        ),
+        Record(
+            2,
+            case,
+            "divergence at the end: LIGGGHTS-numpy | reference (d)",
+            float(d_ln[-1]),
+            float(d_rf[-1]),
+            None,
+            None,
+            detail=f"numpy column: {ref_name}",
+        ),
         # Information, not a check: a divergence that leaves 1e-13..1e-3 d within two dumps (the
         # clump reference starts at O(dt^2) of a dt-halving) leaves nothing to fit.
-        Record(2, case, "e-folding rate of the reference (1/s)", None,
-               rate if math.isfinite(rate) else None, None, None, verdict="info",
-               detail="fit of log(divergence) between 1e-13 and 1e-3 d"
-                      + ("" if math.isfinite(rate) else ": fewer than 3 dumps in that range, no fit")),
-        Record(2, case.replace("Verlet, LIGGGHTS law", "paper law + AB3"),
-               "divergence from LIGGGHTS at the 2nd dump | at the end (d)",
-               float(d_pp[1]) if len(d_pp) > 1 else math.nan, float(d_pp[-1]), None, None,
-               detail="model difference, O(dt) from the first contact: not expected to agree"),
+        Record(
+            2,
+            case,
+            "e-folding rate of the reference (1/s)",
+            None,
+            rate if math.isfinite(rate) else None,
+            None,
+            None,
+            verdict="info",
+            detail="fit of log(divergence) between 1e-13 and 1e-3 d"
+            + ("" if math.isfinite(rate) else ": fewer than 3 dumps in that range, no fit"),
+        ),
+        Record(
+            2,
+            case.replace("Verlet, LIGGGHTS law", "paper law + AB3"),
+            "divergence from LIGGGHTS at the 2nd dump | at the end (d)",
+            float(d_pp[1]) if len(d_pp) > 1 else math.nan,
+            float(d_pp[-1]),
+            None,
+            None,
+            detail="model difference, O(dt) from the first contact: not expected to agree",
+        ),
     ]
 
 
@@ -212,8 +276,10 @@ def _growth_rate(t, dv) -> float:
 
 def _plot(out_dir: Path, t, d_ln, d_tw, d_pp, ref_name: str, title: str) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(figsize=(6, 4))
     floor = 1e-17
     ax.semilogy(t, np.maximum(d_ln, floor), "o-", ms=3, label="LIGGGHTS vs numpy (Verlet, LIGGGHTS law)")

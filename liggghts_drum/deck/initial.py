@@ -123,7 +123,7 @@ def _lattice(scene: Scene, d: Derived, bound_d: float, length_d: float | None = 
         sites = _fcc(a, np.array([-rmax, -rmax, zlo]), np.array([rmax, rmax, zhi]))
     else:
         sites = _hex_columns(a, a_z, rmax, zlo, zhi)
-    sites = sites[sites[:, 0] ** 2 + sites[:, 1] ** 2 <= rmax ** 2]
+    sites = sites[sites[:, 0] ** 2 + sites[:, 1] ** 2 <= rmax**2]
     # Fill from the bottom so the bed is nearly settled already; ties broken by position.
     order = np.lexsort((sites[:, 2], sites[:, 0], np.round(sites[:, 1] / (0.1 * a))))
     return sites[order]
@@ -170,8 +170,12 @@ def generate(scene: Scene, derived: Derived | None = None) -> InitialState:
     if len(sites) < n:
         key = "particles.count" if p.count is not None else "particles.fill_level"
         value = p.count if p.count is not None else p.fill_level
-        raise InputError(key, value, f"at most {len(sites)} {'clumps' if clump else 'spheres'} fit in this "
-                         f"drum at the initial lattice spacing ({n} asked)")
+        raise InputError(
+            key,
+            value,
+            f"at most {len(sites)} {'clumps' if clump else 'spheres'} fit in this "
+            f"drum at the initial lattice spacing ({n} asked)",
+        )
     sites = sites[:n]
     # A small jitter breaks the lattice's symmetry without creating overlaps.
     # Two neighbours move apart by at most 0.5 * sqrt(3) * slack < slack: still no overlap.
@@ -185,8 +189,17 @@ def generate(scene: Scene, derived: Derived | None = None) -> InitialState:
         scale = reps[size_class]
     if not clump:
         axis = np.tile([1.0, 0.0, 0.0], (n, 1))
-        return InitialState(sites, scale, axis, sites.copy(), scale * d.d_p_m,
-                            np.arange(1, n + 1), lifter_positions(scene, d), d.lifter_diameter_m, size_class)
+        return InitialState(
+            sites,
+            scale,
+            axis,
+            sites.copy(),
+            scale * d.d_p_m,
+            np.arange(1, n + 1),
+            lifter_positions(scene, d),
+            d.lifter_diameter_m,
+            size_class,
+        )
     if aligned:
         axis = np.zeros((n, 3))
         axis[:, 2] = rng.choice([-1.0, 1.0], size=n)
@@ -204,5 +217,4 @@ def generate(scene: Scene, derived: Derived | None = None) -> InitialState:
     dia = np.empty(2 * n)
     dia[0::2], dia[1::2] = scale * d.d_p_m, scale * d.d_b_m
     body = np.repeat(np.arange(1, n + 1), 2)
-    return InitialState(com, scale, axis, pos, dia, body, lifter_positions(scene, d), d.lifter_diameter_m,
-                        size_class)
+    return InitialState(com, scale, axis, pos, dia, body, lifter_positions(scene, d), d.lifter_diameter_m, size_class)

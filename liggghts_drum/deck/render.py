@@ -50,7 +50,7 @@ def _primes(n: int, start: int = 10007) -> list[int]:
     """``n`` distinct primes from ``start`` up: LIGGGHTS wants every seed a distinct prime > 10000."""
     out, k = [], start
     while len(out) < n:
-        if all(k % p for p in range(2, int(k ** 0.5) + 1)):
+        if all(k % p for p in range(2, int(k**0.5) + 1)):
             out.append(k)
         k += 2
     return out
@@ -59,29 +59,54 @@ def _primes(n: int, start: int = 10007) -> list[int]:
 def clump_context(scene: Scene, d: Derived, state: initial_mod.InitialState | None) -> dict:
     """Templates (one per size class, exact mass and inertia) and per-clump placements."""
     if scene.particles.shape != "clump":
-        return {"clump_templates": [], "clump_bodies": [], "insert_seed": 0, "lifter_points": [],
-                "clump_chunk": CLUMP_CHUNK}
+        return {
+            "clump_templates": [],
+            "clump_bodies": [],
+            "insert_seed": 0,
+            "lifter_points": [],
+            "clump_chunk": CLUMP_CHUNK,
+        }
     _, reps = initial_mod.size_classes(scene.particles.d_min_ratio, scene.particles.d_max_ratio)
     seeds = _primes(2 * len(reps) + 1)
     templates = []
     for k, s in enumerate(reps):
         p = physics.clump_properties(s * d.d_p_m, s * d.d_b_m, scene.particles.density_kgpm3)
         (x1, x2), (ia, it, _) = p["offsets_m"], p["inertia_kgm2"]
-        templates.append({"k": k + 1, "seed": seeds[2 * k], "dist_seed": seeds[2 * k + 1],
-                          "x1": f"{x1:.9e}", "x2": f"{x2:.9e}", "r1": f"{0.5 * s * d.d_p_m:.9e}",
-                          "r2": f"{0.5 * s * d.d_b_m:.9e}", "mass": f"{p['mass_kg']:.9e}",
-                          "ixx": f"{ia:.9e}", "iyy": f"{it:.9e}"})
+        templates.append(
+            {
+                "k": k + 1,
+                "seed": seeds[2 * k],
+                "dist_seed": seeds[2 * k + 1],
+                "x1": f"{x1:.9e}",
+                "x2": f"{x2:.9e}",
+                "r1": f"{0.5 * s * d.d_p_m:.9e}",
+                "r2": f"{0.5 * s * d.d_b_m:.9e}",
+                "mass": f"{p['mass_kg']:.9e}",
+                "ixx": f"{ia:.9e}",
+                "iyy": f"{it:.9e}",
+            }
+        )
     bodies = []
     if state is not None:
         quats = initial_mod.axis_quaternion(state.axis)
         h = 1e-9  # the region only has to contain the centre of mass (1e-12 is refused)
         for i, (c, k, q) in enumerate(zip(state.centre_m, state.size_class, quats)):
-            bodies.append({"i": i + 1, "k": int(k) + 1,
-                           "box": " ".join(f"{c[j] - h:.9e} {c[j] + h:.9e}" for j in range(3)),
-                           "q": " ".join(f"{v:.12f}" for v in q)})
+            bodies.append(
+                {
+                    "i": i + 1,
+                    "k": int(k) + 1,
+                    "box": " ".join(f"{c[j] - h:.9e} {c[j] + h:.9e}" for j in range(3)),
+                    "q": " ".join(f"{v:.12f}" for v in q),
+                }
+            )
     lifters = [] if state is None else [" ".join(f"{v:.9e}" for v in p) for p in state.lifter_pos_m]
-    return {"clump_templates": templates, "clump_bodies": bodies, "insert_seed": seeds[-1],
-            "lifter_points": lifters, "clump_chunk": CLUMP_CHUNK}
+    return {
+        "clump_templates": templates,
+        "clump_bodies": bodies,
+        "insert_seed": seeds[-1],
+        "lifter_points": lifters,
+        "clump_chunk": CLUMP_CHUNK,
+    }
 
 
 def _env() -> jinja2.Environment:
@@ -123,16 +148,21 @@ def contact_tables(scene: Scene, d: Derived) -> dict[str, str]:
     wall (cylinder, end caps, lifters) the particle mass alone (the wall is infinitely heavy).
     Pairs that never meet (wall-wall) get the wall values so the matrix is complete.
     """
-    g, w, c, l = (TYPES[k] for k in ("grain", "wall", "cap", "lifter"))
-    pp, pw = (g, g), [(g, w), (g, c), (g, l), (w, w), (w, c), (w, l), (c, c), (c, l), (l, l)]
+    g, w, c, lf = (TYPES[k] for k in ("grain", "wall", "cap", "lifter"))
+    pp, pw = (g, g), [(g, w), (g, c), (g, lf), (w, w), (w, c), (w, lf), (c, c), (c, lf), (lf, lf)]
     kn = {pp: d.kn_pair_npm, **{k: d.kn_pair_npm for k in pw}}
     kt = {pp: d.kt_pair_npm, **{k: d.kt_pair_npm for k in pw}}
     gn = {pp: d.gamman_pp, **{k: d.gamman_pw for k in pw}}
     gt = {pp: d.gammat_pp, **{k: d.gammat_pw for k in pw}}
-    mu = {pp: scene.contact.mu_p, (g, w): d.mu_wall, (g, l): d.mu_wall}  # end caps: frictionless
+    mu = {pp: scene.contact.mu_p, (g, w): d.mu_wall, (g, lf): d.mu_wall}  # end caps: frictionless
     n = len(TYPES)
-    return {"kn": _matrix(kn, n), "kt": _matrix(kt, n), "gamman": _matrix(gn, n),
-            "gammat": _matrix(gt, n), "friction": _matrix(mu, n)}
+    return {
+        "kn": _matrix(kn, n),
+        "kt": _matrix(kt, n),
+        "gamman": _matrix(gn, n),
+        "gammat": _matrix(gt, n),
+        "friction": _matrix(mu, n),
+    }
 
 
 def primitive_shear(omega_radps: float, radius_m: float, particle_radius_m: float) -> dict:
@@ -146,9 +176,13 @@ def primitive_shear(omega_radps: float, radius_m: float, particle_radius_m: floa
     ``omega R``; the size spread of eq. (4) leaves an error of at most ``0.05 a / R`` (0.15 % here).
     """
     v = omega_radps * radius_m / (radius_m - particle_radius_m)
-    return {"primitive_shear": _fmt(v),
-            "primitive_shear_note": ("an angular velocity in rad/s evaluated at the particle centre (measured, "
-                                     "LIGGGHTS 3.8): omega R / (R - a) for nominal radius a")}
+    return {
+        "primitive_shear": _fmt(v),
+        "primitive_shear_note": (
+            "an angular velocity in rad/s evaluated at the particle centre (measured, "
+            "LIGGGHTS 3.8): omega R / (R - a) for nominal radius a"
+        ),
+    }
 
 
 def mesh_axial_segments(radius_m: float, length_m: float, n_facets: int, curvature_deg: float) -> int:
@@ -162,8 +196,12 @@ def mesh_axial_segments(radius_m: float, length_m: float, n_facets: int, curvatu
     return max(1, math.ceil(length_m / h_max))
 
 
-def context(scene: Scene, resume: Resume | None = None, end_step: int | None = None,
-            state: initial_mod.InitialState | None = None) -> dict:
+def context(
+    scene: Scene,
+    resume: Resume | None = None,
+    end_step: int | None = None,
+    state: initial_mod.InitialState | None = None,
+) -> dict:
     """Everything the template needs, as plain values.
 
     ``end_step`` stops the deck early (default: the scene's last step); used to test resumption.
@@ -173,7 +211,7 @@ def context(scene: Scene, resume: Resume | None = None, end_step: int | None = N
     if state is None and resume is None and scene.particles.shape == "clump":
         state = initial_mod.generate(scene, d)
     end = d.total_steps if end_step is None else min(end_step, d.total_steps)
-    first = (-(-d.n_particles // CLUMP_CHUNK) if scene.particles.shape == "clump" and resume is None else 0)
+    first = -(-d.n_particles // CLUMP_CHUNK) if scene.particles.shape == "clump" and resume is None else 0
     dr = scene.drum
     radius = 0.5 * dr.diameter_m
     sign = 1.0 if dr.rpm > 0 else -1.0
@@ -182,13 +220,21 @@ def context(scene: Scene, resume: Resume | None = None, end_step: int | None = N
     # file (measured, docs/liggghts-3.8-notes.md §8): the deck re-declares fixes with the same IDs.
     resume_step = resume.step if resume else 0
     return {
-        "scene": scene, "d": d, "fmt": _fmt, "types": TYPES, "n_types": len(TYPES),
-        "radius": radius, "half_length": 0.5 * dr.length_m,
-        "axis_sign": _fmt(sign), "period": _fmt(period),
+        "scene": scene,
+        "d": d,
+        "fmt": _fmt,
+        "types": TYPES,
+        "n_types": len(TYPES),
+        "radius": radius,
+        "half_length": 0.5 * dr.length_m,
+        "axis_sign": _fmt(sign),
+        "period": _fmt(period),
         "omega": _fmt(d.omega_radps),
         **primitive_shear(d.omega_radps, radius, 0.5 * d.d_p_m),
         "periodic": dr.end_caps == "periodic",
-        "mesh": dr.wall == "mesh", "mesh_file": MESH, "data_file": DATA,
+        "mesh": dr.wall == "mesh",
+        "mesh_file": MESH,
+        "data_file": DATA,
         "clumps": scene.particles.shape == "clump",
         "lifters": scene.lifters.enabled,
         "tables": contact_tables(scene, d),
@@ -196,15 +242,20 @@ def context(scene: Scene, resume: Resume | None = None, end_step: int | None = N
         "resume": resume,
         "settle_done": resume_step >= d.settle_steps,
         # Clump insertion takes one step per chunk; no run may end before it.
-        "settle_end": max(min(d.settle_steps, end), first), "end_step": max(end, first),
+        "settle_end": max(min(d.settle_steps, end), first),
+        "end_step": max(end, first),
         "box": " ".join(_fmt(v) for v in box_bounds(scene, d)),
         "lifter_density": _fmt(scene.particles.density_kgpm3 * LIFTER_DENSITY_FACTOR),
         **clump_context(scene, d, state if resume is None else None),
     }
 
 
-def render_deck(scene: Scene, resume: Resume | None = None, end_step: int | None = None,
-                state: initial_mod.InitialState | None = None) -> str:
+def render_deck(
+    scene: Scene,
+    resume: Resume | None = None,
+    end_step: int | None = None,
+    state: initial_mod.InitialState | None = None,
+) -> str:
     """The LIGGGHTS input deck for ``scene`` as text (pure function of its arguments)."""
     return _env().get_template("drum.in.j2").render(**context(scene, resume, end_step, state))
 
@@ -224,21 +275,35 @@ def write_data_file(path: Path, scene: Scene, state: initial_mod.InitialState) -
     rho = scene.particles.density_kgpm3
     xlo, xhi, ylo, yhi, zlo, zhi = box_bounds(scene, d)
     n_grain, n_lift = len(state.sphere_pos_m), len(state.lifter_pos_m)
-    lines = [f"LIGGGHTS data file for scene {scene.name} (liggghts_drum)", "",
-             f"{n_grain + n_lift} atoms", f"{len(TYPES)} atom types", "",
-             f"{xlo!r} {xhi!r} xlo xhi", f"{ylo!r} {yhi!r} ylo yhi", f"{zlo!r} {zhi!r} zlo zhi",
-             "", "Atoms", ""]
-    rows = [f"{i + 1} {TYPES['grain']} {dia:.9e} {rho!r} {p[0]:.9e} {p[1]:.9e} {p[2]:.9e}"
-            for i, (dia, p) in enumerate(zip(state.sphere_diameter_m, state.sphere_pos_m))]
+    lines = [
+        f"LIGGGHTS data file for scene {scene.name} (liggghts_drum)",
+        "",
+        f"{n_grain + n_lift} atoms",
+        f"{len(TYPES)} atom types",
+        "",
+        f"{xlo!r} {xhi!r} xlo xhi",
+        f"{ylo!r} {yhi!r} ylo yhi",
+        f"{zlo!r} {zhi!r} zlo zhi",
+        "",
+        "Atoms",
+        "",
+    ]
+    rows = [
+        f"{i + 1} {TYPES['grain']} {dia:.9e} {rho!r} {p[0]:.9e} {p[1]:.9e} {p[2]:.9e}"
+        for i, (dia, p) in enumerate(zip(state.sphere_diameter_m, state.sphere_pos_m))
+    ]
     rho_l = rho * LIFTER_DENSITY_FACTOR
-    rows += [f"{n_grain + i + 1} {TYPES['lifter']} {state.lifter_diameter_m!r} {rho_l!r} "
-             f"{p[0]:.9e} {p[1]:.9e} {p[2]:.9e}" for i, p in enumerate(state.lifter_pos_m)]
+    rows += [
+        f"{n_grain + i + 1} {TYPES['lifter']} {state.lifter_diameter_m!r} {rho_l!r} {p[0]:.9e} {p[1]:.9e} {p[2]:.9e}"
+        for i, p in enumerate(state.lifter_pos_m)
+    ]
     path.write_text("\n".join(lines + rows) + "\n")
     return path
 
 
-def render(scene: Scene, out_dir: str | Path, resume: Resume | None = None,
-           end_step: int | None = None) -> dict[str, Path]:
+def render(
+    scene: Scene, out_dir: str | Path, resume: Resume | None = None, end_step: int | None = None
+) -> dict[str, Path]:
     """Write the run folder's inputs: ``scene.toml`` first, then deck, mesh, data and ``initial.npz``.
 
     Holds the folder's lock while it writes. A folder holding another scene, one another process is
@@ -251,6 +316,7 @@ def render(scene: Scene, out_dir: str | Path, resume: Resume | None = None,
         Paths by role: ``scene``, ``deck``, and ``mesh``/``data``/``initial`` where written.
     """
     from ..runfolder import RunFolder
+
     folder = RunFolder(out_dir)
     with folder.lock():
         folder.refuse_finished("render")

@@ -16,12 +16,14 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a ⊗ b`` of ``(N, 4)`` quaternion arrays."""
     aw, ax, ay, az = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
     bw, bx, by, bz = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
-    return np.column_stack([
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    ])
+    return np.column_stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ]
+    )
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -83,7 +85,7 @@ def clump_bodies(d_p: float, d_b: float, density: float, scale: np.ndarray) -> d
     offsets[0::2, 0] = props["offsets_m"][0] * s
     offsets[1::2, 0] = props["offsets_m"][1] * s
     return {
-        "mass": props["mass_kg"] * s ** 3,
-        "inertia": np.outer(s ** 5, props["inertia_kgm2"]),
+        "mass": props["mass_kg"] * s**3,
+        "inertia": np.outer(s**5, props["inertia_kgm2"]),
         "offsets": offsets,
     }

@@ -59,9 +59,20 @@ def damping(law: str, m_eff: np.ndarray, k: float, eta: float, gamma: float) -> 
     raise ValueError(f"unknown contact law {law!r}; allowed: {LAWS}")
 
 
-def contact_forces(law: str, delta: np.ndarray, n: np.ndarray, v_rel: np.ndarray, xi: np.ndarray,
-                   kn: float, kt: float, mu: np.ndarray, cn: np.ndarray, ct: np.ndarray, dt: float,
-                   limit_force: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def contact_forces(
+    law: str,
+    delta: np.ndarray,
+    n: np.ndarray,
+    v_rel: np.ndarray,
+    xi: np.ndarray,
+    kn: float,
+    kt: float,
+    mu: np.ndarray,
+    cn: np.ndarray,
+    ct: np.ndarray,
+    dt: float,
+    limit_force: bool = True,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Normal + tangential force on sphere i for K touching contacts.
 
     Parameters

@@ -101,16 +101,19 @@ class NeighbourList:
         self.i, self.j, self.keys = i, j, keys
         # Which periodic image each pair uses: fixed until the next build, as positions are only
         # folded back into the box at builds.
-        self.shift_z = (self.period_z * np.round((pos[i, 2] - pos[j, 2]) / self.period_z)
-                        if self.period_z else None)
+        self.shift_z = self.period_z * np.round((pos[i, 2] - pos[j, 2]) / self.period_z) if self.period_z else None
         self.ref = pos.copy()
         self.builds += 1
         return out
 
     def state(self) -> dict:
         """Arrays that reproduce this list exactly (for restart files)."""
-        out = {"nl_i": self.i, "nl_j": self.j, "nl_keys": self.keys,
-               "nl_ref": self.ref if self.ref is not None else np.zeros((0, 3))}
+        out = {
+            "nl_i": self.i,
+            "nl_j": self.j,
+            "nl_keys": self.keys,
+            "nl_ref": self.ref if self.ref is not None else np.zeros((0, 3)),
+        }
         if self.shift_z is not None:
             out["nl_shift_z"] = self.shift_z
         return out

@@ -17,8 +17,8 @@ import re
 import signal
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -31,8 +31,7 @@ from ..scene import Derived, Scene, derive
 from . import state as state_mod
 from .simulation import Simulation
 
-DUMP_COLUMNS = ("id", "type", "mol", "x", "y", "z", "vx", "vy", "vz",
-                "omegax", "omegay", "omegaz", "radius", "mass")
+DUMP_COLUMNS = ("id", "type", "mol", "x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz", "radius", "mass")
 #: Steps between blow-up checks and between progress calls.
 CHECK_EVERY = 100
 PROGRESS_EVERY = 200
@@ -90,22 +89,37 @@ def write_frame(sim: Simulation, path: Path) -> None:
     m, b, st = sim.model, sim.bodies, sim.state
     xs, vs, ws, _ = sim.spheres()
     xs = xs.copy()
-    sim._wrap_z(xs)                       # each sphere inside the periodic box, as LIGGGHTS writes it
+    sim._wrap_z(xs)  # each sphere inside the periodic box, as LIGGGHTS writes it
     s = sim.n_spheres
     r_box = m.drum_radius + 4.0 * float(b.sphere_radius.max())
     half = 0.5 * m.length
     periodic = m.end_caps == "periodic"
-    zb = (-half, half) if periodic else (-half - 4.0 * float(b.sphere_radius.max()),
-                                         half + 4.0 * float(b.sphere_radius.max()))
-    cols = {"id": np.arange(1, s + 1), "type": np.ones(s, dtype=np.int64),
-            "mol": (b.sphere_body + 1) if b.clump else np.zeros(s, dtype=np.int64),
-            "x": xs[:, 0], "y": xs[:, 1], "z": xs[:, 2], "vx": vs[:, 0], "vy": vs[:, 1], "vz": vs[:, 2],
-            "omegax": ws[:, 0], "omegay": ws[:, 1], "omegaz": ws[:, 2],
-            # As LIGGGHTS writes multisphere dumps: the whole body's mass on each of its rows.
-            "radius": b.sphere_radius, "mass": b.mass[b.sphere_body]}
+    zb = (
+        (-half, half)
+        if periodic
+        else (-half - 4.0 * float(b.sphere_radius.max()), half + 4.0 * float(b.sphere_radius.max()))
+    )
+    cols = {
+        "id": np.arange(1, s + 1),
+        "type": np.ones(s, dtype=np.int64),
+        "mol": (b.sphere_body + 1) if b.clump else np.zeros(s, dtype=np.int64),
+        "x": xs[:, 0],
+        "y": xs[:, 1],
+        "z": xs[:, 2],
+        "vx": vs[:, 0],
+        "vy": vs[:, 1],
+        "vz": vs[:, 2],
+        "omegax": ws[:, 0],
+        "omegay": ws[:, 1],
+        "omegaz": ws[:, 2],
+        # As LIGGGHTS writes multisphere dumps: the whole body's mass on each of its rows.
+        "radius": b.sphere_radius,
+        "mass": b.mass[b.sphere_body],
+    }
     tmp = path.with_name(path.name + ".tmp")
-    write_dump(tmp, st.step, cols, [(-r_box, r_box), (-r_box, r_box), zb],
-               boundary=("ff", "ff", "pp" if periodic else "ff"))
+    write_dump(
+        tmp, st.step, cols, [(-r_box, r_box), (-r_box, r_box), zb], boundary=("ff", "ff", "pp" if periodic else "ff")
+    )
     os.replace(tmp, path)
 
 
@@ -121,21 +135,32 @@ def check(sim: Simulation, run_dir: Path, ke_limit: float) -> None:
     rho = np.hypot(xs[:, 0], xs[:, 1])
     if m.wall != "none" and rho.max() > r_wall + 2 * rmax:
         k = int(rho.argmax())
-        raise RunFailure(f"sphere {k + 1} left the drum at step {step} (r = {rho[k]:.4g} m > R = {r_wall:.4g} m)",
-                         run_dir)
+        raise RunFailure(
+            f"sphere {k + 1} left the drum at step {step} (r = {rho[k]:.4g} m > R = {r_wall:.4g} m)", run_dir
+        )
     if m.end_caps == "flat" and np.abs(xs[:, 2]).max() > 0.5 * m.length + 2 * rmax:
         raise RunFailure(f"a sphere went through an end cap at step {step}", run_dir)
     if sim.max_overlap_ratio > MAX_OVERLAP:
-        raise RunFailure(f"overlap of {100 * sim.max_overlap_ratio:.0f} % of a diameter at step {step} "
-                         f"(limit {100 * MAX_OVERLAP:.0f} %): timestep too large or a blow-up", run_dir)
+        raise RunFailure(
+            f"overlap of {100 * sim.max_overlap_ratio:.0f} % of a diameter at step {step} "
+            f"(limit {100 * MAX_OVERLAP:.0f} %): timestep too large or a blow-up",
+            run_dir,
+        )
     ke = sim.kinetic_energy()
     if not math.isfinite(ke) or ke > ke_limit:
-        raise RunFailure(f"kinetic energy {ke:.3g} J above {ke_limit:.3g} J at step {step}: energy is not "
-                         "bounded (blow-up)", run_dir)
+        raise RunFailure(
+            f"kinetic energy {ke:.3g} J above {ke_limit:.3g} J at step {step}: energy is not bounded (blow-up)", run_dir
+        )
 
 
-def run(scene: Scene, run_dir: Path, *, progress: Callable[[int, int], None] | None = None,
-        stop_after_steps: int | None = None, timeout_s: float | None = None) -> dict:
+def run(
+    scene: Scene,
+    run_dir: Path,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+    stop_after_steps: int | None = None,
+    timeout_s: float | None = None,
+) -> dict:
     """Run ``scene`` in ``run_dir``: settle with the drum at rest, then rotate it.
 
     Resumes from the newest ``restart/state.*.npz`` if there is one (finished dumps are kept).
@@ -176,8 +201,10 @@ def run(scene: Scene, run_dir: Path, *, progress: Callable[[int, int], None] | N
     if rpath is not None:
         with np.load(rpath) as data:
             if str(data["scene_digest"]) != digest:
-                raise SetupError(f"{rpath} belongs to another scene (digest {data['scene_digest']}, "
-                                 f"this scene {digest}); use a fresh run folder")
+                raise SetupError(
+                    f"{rpath} belongs to another scene (digest {data['scene_digest']}, "
+                    f"this scene {digest}); use a fresh run folder"
+                )
             sim.restore(data)
     st = sim.state
     total = d.total_steps
@@ -220,16 +247,23 @@ def run(scene: Scene, run_dir: Path, *, progress: Callable[[int, int], None] | N
         save_restart()
     steps = st.step - start
     return {
-        "particle_steps": int(b.n * steps), "cpu_s": time.process_time() - t_cpu,
-        "wall_s": time.perf_counter() - t_wall, "n_particles": int(b.n), "steps": int(steps),
-        "final_step": int(st.step), "total_steps": int(total), "neighbour_builds": int(sim.nl.builds),
+        "particle_steps": int(b.n * steps),
+        "cpu_s": time.process_time() - t_cpu,
+        "wall_s": time.perf_counter() - t_wall,
+        "n_particles": int(b.n),
+        "steps": int(steps),
+        "final_step": int(st.step),
+        "total_steps": int(total),
+        "neighbour_builds": int(sim.nl.builds),
         "status": "ok" if st.step >= total else "timed_out" if timed_out else "stopped",
     }
 
 
 #: The reason a numpy run stopped at its time limit records (as LIGGGHTS' ``timeout`` finding).
-TIMEOUT_REASON = ("the run exceeded its time limit of {timeout_s:g} s and was stopped at step {step} (it resumes "
-                  "from there when run again)")
+TIMEOUT_REASON = (
+    "the run exceeded its time limit of {timeout_s:g} s and was stopped at step {step} (it resumes "
+    "from there when run again)"
+)
 
 
 class NumpyEngine(Engine):
@@ -247,25 +281,41 @@ class NumpyEngine(Engine):
     def prepare(self, scene: Scene, folder: RunFolder, *, stop_at_step: int | None = None) -> Job:
         """The resume point (the newest ``restart/state.*.npz``); the inputs are made by :func:`run`."""
         restart = newest_restart(folder.path)
-        return Job(command=["numpy engine", this_command()], np=1,
-                   start_step=restart_step(restart) if restart else 0, end_step=stop_at_step)
+        return Job(
+            command=["numpy engine", this_command()],
+            np=1,
+            start_step=restart_step(restart) if restart else 0,
+            end_step=stop_at_step,
+        )
 
-    def execute(self, scene: Scene, folder: RunFolder, job: Job, *, timeout_s: float | None,
-                progress: bool) -> dict:
+    def execute(self, scene: Scene, folder: RunFolder, job: Job, *, timeout_s: float | None, progress: bool) -> dict:
         """:func:`run`'s return value; ``status``, ``check`` and ``reason`` say why when it did not end."""
         t_wall, t_cpu = time.perf_counter(), time.process_time()
         try:
             with _signals_interrupt():
-                info = run(scene, folder.path, stop_after_steps=job.end_step, timeout_s=timeout_s,
-                           progress=_progress_for(scene) if progress else None)
+                info = run(
+                    scene,
+                    folder.path,
+                    stop_after_steps=job.end_step,
+                    timeout_s=timeout_s,
+                    progress=_progress_for(scene) if progress else None,
+                )
         except (RunFailure, KeyboardInterrupt) as exc:
             failed = isinstance(exc, RunFailure)
             why = exc.reason if failed else f"stopped by {exc.args[0] if exc.args else 'SIGINT'}"
-            return {"status": "failed" if failed else "interrupted", "check": "blow_up" if failed else "interrupted",
-                    "reason": why, "wall_s": time.perf_counter() - t_wall, "cpu_s": time.process_time() - t_cpu}
+            return {
+                "status": "failed" if failed else "interrupted",
+                "check": "blow_up" if failed else "interrupted",
+                "reason": why,
+                "wall_s": time.perf_counter() - t_wall,
+                "cpu_s": time.process_time() - t_cpu,
+            }
         if info["status"] == "timed_out":  # recorded as LIGGGHTS records its timeout: interrupted, resumable
-            info.update(status="interrupted", check="timeout",
-                        reason=TIMEOUT_REASON.format(timeout_s=timeout_s, step=info["final_step"]))
+            info.update(
+                status="interrupted",
+                check="timeout",
+                reason=TIMEOUT_REASON.format(timeout_s=timeout_s, step=info["final_step"]),
+            )
         return info
 
     def read(self, scene: Scene, folder: RunFolder, job: Job, executed: dict) -> Result:
@@ -287,8 +337,10 @@ class NumpyEngine(Engine):
 @contextlib.contextmanager
 def _signals_interrupt():
     """SIGTERM and SIGHUP raise KeyboardInterrupt (as SIGINT does), so an interruption is recorded."""
+
     def interrupt(signum, frame):
         raise KeyboardInterrupt(signal.Signals(signum).name)
+
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -302,6 +354,7 @@ def _signals_interrupt():
 
 def _progress_for(scene: Scene) -> Callable[[int, int], None]:
     from ..progress import Progress
+
     d = derive(scene)
     bar = Progress(d.total_steps, label=scene.name, per_step=d.n_particles)
     return lambda step, total: bar.update(step)

@@ -48,20 +48,20 @@ class Simulation:
         self.radius_ext = np.concatenate([b.sphere_radius, np.full(nl_, m.lifter_radius)])
         body_ext = np.concatenate([b.sphere_body, np.full(nl_, -1)])
         self.nl = NeighbourList(m.skin, body_ext, m.period_z)
-        self.sphere_m = b.mass[b.sphere_body]            # body mass seen by each sphere's contacts
-        self._after_build(np.zeros((3, 0)))               # history (3, K), aligned with the pair list
+        self.sphere_m = b.mass[b.sphere_body]  # body mass seen by each sphere's contacts
+        self._after_build(np.zeros((3, 0)))  # history (3, K), aligned with the pair list
         # Wall contacts: effective mass = body mass (the wall is infinitely heavy).
         self.wall_cn = damping(m.law, self.sphere_m, m.kn, m.eta_n, m.gamman_pw)
         self.wall_ct = damping(m.law, self.sphere_m, m.kt, m.eta_t, m.gammat_pw)
-        self.wall_cand = None                             # spheres that may touch the drum wall
-        self.wall_xi = np.zeros((3, s))                   # smooth cylinder, one contact per sphere
+        self.wall_cand = None  # spheres that may touch the drum wall
+        self.wall_xi = np.zeros((3, s))  # smooth cylinder, one contact per sphere
         self.mesh_fid = np.full((s, 3), -1, dtype=np.intp)  # faceted: up to 3 facets per sphere
         self.mesh_xi = np.zeros((s, 3, 3))
         self.gravity = np.asarray(m.gravity, dtype=float)
         self.weight = b.mass[:, None] * self.gravity
-        self.half_kick = (0.5 * m.dt / b.mass)[:, None]    # velocity Verlet: dv = half_kick F
+        self.half_kick = (0.5 * m.dt / b.mass)[:, None]  # velocity Verlet: dv = half_kick F
         self.integrator = integrators.make(m.integrator)
-        self.check = False            # set for one force call to record the largest overlap
+        self.check = False  # set for one force call to record the largest overlap
         self.max_overlap_ratio = 0.0
         if state.force is None:
             state.force, state.torque = self.forces(state, update_history=False)
@@ -113,10 +113,12 @@ class Simulation:
         mj = self.sphere_m[np.where(lifter, 0, j)]
         m_eff = np.where(lifter, mi, mi * mj / (mi + mj))
         mu = np.where(lifter, m.mu_wall, m.mu_p)
-        cn = np.where(lifter, damping(m.law, m_eff, m.kn, m.eta_n, m.gamman_pw),
-                      damping(m.law, m_eff, m.kn, m.eta_n, m.gamman_pp))
-        ct = np.where(lifter, damping(m.law, m_eff, m.kt, m.eta_t, m.gammat_pw),
-                      damping(m.law, m_eff, m.kt, m.eta_t, m.gammat_pp))
+        cn = np.where(
+            lifter, damping(m.law, m_eff, m.kn, m.eta_n, m.gamman_pw), damping(m.law, m_eff, m.kn, m.eta_n, m.gamman_pp)
+        )
+        ct = np.where(
+            lifter, damping(m.law, m_eff, m.kt, m.eta_t, m.gammat_pw), damping(m.law, m_eff, m.kt, m.eta_t, m.gammat_pp)
+        )
         ri, rj = self.radius_ext[i], self.radius_ext[j]
         # One contiguous row per constant, so the time step gathers them all in one ``take``.
         self.pair_c = np.vstack([(ri + rj) ** 2, ri + rj, ri, rj, mu, cn, ct])
@@ -133,7 +135,7 @@ class Simulation:
         # Until the next build no sphere moves more than half the skin, so only spheres within
         # the skin of the wall's inscribed circle can reach the wall.
         reach = m.drum_radius if m.wall == "primitive" else walls.polygon(m.vertex_radius, m.facets)[0]
-        self.wall_cand = walls.near_wall(ref[:self.n_spheres], self.bodies.sphere_radius, reach - m.skin)
+        self.wall_cand = walls.near_wall(ref[: self.n_spheres], self.bodies.sphere_radius, reach - m.skin)
 
     # --- forces -----------------------------------------------------------------------------
 
@@ -184,13 +186,13 @@ class Simulation:
         a = np.flatnonzero(r2 < self.pair_c[0])
         kp = len(a)
         ia, ja = self.nl.i[a], self.nl.j[a]
-        c = np.take(self.pair_c, a, axis=1)            # rsum², rsum, R_i, R_j, mu, cn, ct
+        c = np.take(self.pair_c, a, axis=1)  # rsum², rsum, R_i, R_j, mu, cn, ct
         r = np.sqrt(r2[a])
         n = np.take(d, a, axis=1)
         n /= r
         delta = c[1] - r
         half = 0.5 * delta
-        cri = c[2] - half                              # contact point: middle of the overlap
+        cri = c[2] - half  # contact point: middle of the overlap
         crj = c[3] - half
         ki, kj = np.take(kin, ia, axis=1), np.take(kin, ja, axis=1)
         arm = ki[3:] * cri
@@ -206,14 +208,17 @@ class Simulation:
         wall = self._wall_contacts(xs, pos_t[:, :s], kin, st.step)
         if wall is not None:
             iw, dw, nw, vw, xw, muw, cnw, ctw, crw, store = wall
-            delta, n, vrel, xi_old = (np.concatenate([delta, dw]), np.concatenate([n, nw], axis=1),
-                                      np.concatenate([vrel, vw], axis=1), np.concatenate([xi_old, xw], axis=1))
+            delta, n, vrel, xi_old = (
+                np.concatenate([delta, dw]),
+                np.concatenate([n, nw], axis=1),
+                np.concatenate([vrel, vw], axis=1),
+                np.concatenate([xi_old, xw], axis=1),
+            )
             mu, cn, ct = np.concatenate([mu, muw]), np.concatenate([cn, cnw]), np.concatenate([ct, ctw])
         else:
             iw, crw = a[:0], delta[:0]
-        f, ft, xi = contact_forces(m.law, delta, n, vrel, xi_old, m.kn, m.kt, mu, cn, ct, m.dt,
-                                   m.limit_force)
-        tq = cross(ft, n)                              # torque arm -cr n on both spheres
+        f, ft, xi = contact_forces(m.law, delta, n, vrel, xi_old, m.kn, m.kt, mu, cn, ct, m.dt, m.limit_force)
+        tq = cross(ft, n)  # torque arm -cr n on both spheres
         # One scatter: forces into bins [0, ntot), torques into [ntot, 2 ntot); per bin the pair
         # contributions come first (i side, then j side), then the wall's.
         kw = len(iw)
@@ -221,15 +226,15 @@ class Simulation:
         idx = np.concatenate([ia, ja, iw, ia + ntot, ja + ntot, iw + ntot])
         w = np.empty((3, 2 * k1))
         w[:, :kp] = f[:, :kp]
-        np.negative(f[:, :kp], out=w[:, kp:2 * kp])
-        w[:, 2 * kp:k1] = f[:, kp:]
-        np.multiply(tq[:, :kp], cri, out=w[:, k1:k1 + kp])
-        np.multiply(tq[:, :kp], crj, out=w[:, k1 + kp:k1 + 2 * kp])
-        np.multiply(tq[:, kp:], crw, out=w[:, k1 + 2 * kp:])
+        np.negative(f[:, :kp], out=w[:, kp : 2 * kp])
+        w[:, 2 * kp : k1] = f[:, kp:]
+        np.multiply(tq[:, :kp], cri, out=w[:, k1 : k1 + kp])
+        np.multiply(tq[:, :kp], crj, out=w[:, k1 + kp : k1 + 2 * kp])
+        np.multiply(tq[:, kp:], crw, out=w[:, k1 + 2 * kp :])
         fs, ts = np.empty((s, 3)), np.empty((s, 3))
-        for k in range(3):                             # three components, not contacts
+        for k in range(3):  # three components, not contacts
             acc = np.bincount(idx, weights=w[k], minlength=2 * ntot)
-            fs[:, k], ts[:, k] = acc[:s], acc[ntot:ntot + s]
+            fs[:, k], ts[:, k] = acc[:s], acc[ntot : ntot + s]
         if update_history:
             self.pair_xi = np.zeros_like(self.pair_xi)
             put_columns(self.pair_xi, a, xi[:, :kp])
@@ -256,8 +261,9 @@ class Simulation:
 
     def _note_overlap(self, idx, delta):
         if self.check and len(idx):
-            self.max_overlap_ratio = max(self.max_overlap_ratio,
-                                         float((delta / (2.0 * self.bodies.sphere_radius[idx])).max()))
+            self.max_overlap_ratio = max(
+                self.max_overlap_ratio, float((delta / (2.0 * self.bodies.sphere_radius[idx])).max())
+            )
 
     def _wall_contacts(self, xs, pos_t, kin, step):
         """Touching drum-wall contacts, component-first, or None without a drum wall.
@@ -283,8 +289,9 @@ class Simulation:
                 self.wall_xi = np.zeros((3, s))
                 put_columns(self.wall_xi, idx, xi)
         elif m.wall == "mesh":
-            idx, cols, fid, delta, n, pw = walls.cylinder_mesh(xs, radius, m.vertex_radius, m.facets,
-                                                               m.drum_angle(step), self.wall_cand)
+            idx, cols, fid, delta, n, pw = walls.cylinder_mesh(
+                xs, radius, m.vertex_radius, m.facets, m.drum_angle(step), self.wall_cand
+            )
             n, pw = np.ascontiguousarray(n.T), pw.T
             match = self.mesh_fid[idx] == fid[:, None]
             xi_old = np.einsum("kc,kcj->jk", match.astype(float), self.mesh_xi[idx])
@@ -303,8 +310,18 @@ class Simulation:
         vrel[0] -= -wd * pw[1]
         vrel[1] -= wd * pw[0]
         vrel += cross(n, kw[3:] * cr)
-        return (idx, delta, n, vrel, xi_old, np.full(len(idx), m.mu_wall), self.wall_cn[idx],
-                self.wall_ct[idx], cr, store)
+        return (
+            idx,
+            delta,
+            n,
+            vrel,
+            xi_old,
+            np.full(len(idx), m.mu_wall),
+            self.wall_cn[idx],
+            self.wall_ct[idx],
+            cr,
+            store,
+        )
 
     # --- stepping and diagnostics ---------------------------------------------------------
 
@@ -316,8 +333,7 @@ class Simulation:
     def kinetic_energy(self) -> float:
         """Translational plus rotational kinetic energy."""
         st = self.state
-        return float(0.5 * (self.bodies.mass * rowdot(st.v, st.v)).sum()
-                     + 0.5 * rowdot(self.omega(), st.angmom).sum())
+        return float(0.5 * (self.bodies.mass * rowdot(st.v, st.v)).sum() + 0.5 * rowdot(self.omega(), st.angmom).sum())
 
     def potential_energy(self) -> float:
         """Gravitational energy ``-m g·x`` plus the normal springs' ``kn δ² / 2`` (no tangential springs)."""
@@ -330,13 +346,18 @@ class Simulation:
             nl.build(pos, self.radius_ext)
             d = nl.minimum_image(pos[nl.i] - pos[nl.j])
             delta = np.maximum(self.radius_ext[nl.i] + self.radius_ext[nl.j] - np.sqrt(rowdot(d, d)), 0.0)
-            e += 0.5 * m.kn * float((delta ** 2).sum())
+            e += 0.5 * m.kn * float((delta**2).sum())
         r = b.sphere_radius
         if m.wall == "primitive":
             e += 0.5 * m.kn * float((walls.cylinder_primitive(xs.T, r, m.drum_radius)[1] ** 2).sum())
         elif m.wall == "mesh":
-            e += 0.5 * m.kn * float((walls.cylinder_mesh(xs, r, m.vertex_radius, m.facets,
-                                                         m.drum_angle(self.state.step))[4] ** 2).sum())
+            e += (
+                0.5
+                * m.kn
+                * float(
+                    (walls.cylinder_mesh(xs, r, m.vertex_radius, m.facets, m.drum_angle(self.state.step))[4] ** 2).sum()
+                )
+            )
         if m.end_caps == "flat":
             e += 0.5 * m.kn * float((walls.end_caps(xs, r, 0.5 * m.length)[1] ** 2).sum())
         return e
@@ -346,10 +367,20 @@ class Simulation:
     def snapshot(self) -> dict:
         """Every array needed to continue bit for bit (state, histories, neighbour list)."""
         st = self.state
-        out = {"step": np.array(st.step), "x": st.x, "v": st.v, "angmom": st.angmom,
-               "force": st.force, "torque": st.torque, "pair_xi": self.pair_xi.T,
-               "wall_xi": self.wall_xi.T, "mesh_fid": self.mesh_fid, "mesh_xi": self.mesh_xi,
-               **self.nl.state(), **self.integrator.history()}
+        out = {
+            "step": np.array(st.step),
+            "x": st.x,
+            "v": st.v,
+            "angmom": st.angmom,
+            "force": st.force,
+            "torque": st.torque,
+            "pair_xi": self.pair_xi.T,
+            "wall_xi": self.wall_xi.T,
+            "mesh_fid": self.mesh_fid,
+            "mesh_xi": self.mesh_xi,
+            **self.nl.state(),
+            **self.integrator.history(),
+        }
         if st.q is not None:
             out["q"] = st.q
         return out

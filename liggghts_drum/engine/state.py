@@ -18,7 +18,6 @@ from ..deck.initial import InitialState
 from ..scene import Derived, Scene
 from . import clumps
 
-
 #: The numpy engine's neighbour skin, as a fraction of the particle diameter (or the scene's skin if
 #: smaller). A KD-tree rebuild costs a few steps, while every candidate pair costs work in every
 #: step: d/10 keeps ~1.9 candidates per contact in a dense bed (3.6 at LIGGGHTS' d/2). The skin
@@ -79,7 +78,7 @@ class Model:
         """Drum angular velocity at ``step``."""
         return self.omega if step > self.settle_steps else 0.0
 
-    def replace(self, **kw) -> "Model":
+    def replace(self, **kw) -> Model:
         return dataclasses.replace(self, **kw)
 
 
@@ -87,13 +86,27 @@ def model_from_scene(scene: Scene, d: Derived) -> Model:
     """The :class:`Model` of a scene (contact law and integrator from its ``engine`` table)."""
     c, dr = scene.contact, scene.drum
     return Model(
-        dt=d.dt_s, kn=d.kn_pair_npm, kt=d.kt_pair_npm, eta_n=c.eta_n, eta_t=c.eta_t,
-        mu_p=c.mu_p, mu_wall=d.mu_wall, gamman_pp=d.gamman_pp, gammat_pp=d.gammat_pp,
-        gamman_pw=d.gamman_pw, gammat_pw=d.gammat_pw,
+        dt=d.dt_s,
+        kn=d.kn_pair_npm,
+        kt=d.kt_pair_npm,
+        eta_n=c.eta_n,
+        eta_t=c.eta_t,
+        mu_p=c.mu_p,
+        mu_wall=d.mu_wall,
+        gamman_pp=d.gamman_pp,
+        gammat_pp=d.gammat_pp,
+        gamman_pw=d.gamman_pw,
+        gammat_pw=d.gammat_pw,
         gravity=(0.0, -scene.run.gravity_mps2, 0.0),
-        law=scene.engine.contact_law, integrator=scene.engine.integrator,
-        wall=dr.wall, drum_radius=0.5 * dr.diameter_m, facets=dr.facets, end_caps=dr.end_caps,
-        length=dr.length_m, omega=d.omega_radps, settle_steps=d.settle_steps,
+        law=scene.engine.contact_law,
+        integrator=scene.engine.integrator,
+        wall=dr.wall,
+        drum_radius=0.5 * dr.diameter_m,
+        facets=dr.facets,
+        end_caps=dr.end_caps,
+        length=dr.length_m,
+        omega=d.omega_radps,
+        settle_steps=d.settle_steps,
         skin=min(d.skin_m, SKIN_FRACTION * d.d_p_m),
         lifter_radius=0.5 * d.lifter_diameter_m if scene.lifters.enabled else 0.0,
         primitive_factor=0.5 * dr.diameter_m / (0.5 * dr.diameter_m - 0.5 * d.d_p_m),
@@ -127,14 +140,21 @@ class Bodies:
         return len(self.mass)
 
     @classmethod
-    def spheres(cls, diameter: np.ndarray, density: float, lifters=None) -> "Bodies":
+    def spheres(cls, diameter: np.ndarray, density: float, lifters=None) -> Bodies:
         """Single-sphere bodies of the given diameters."""
         d = np.asarray(diameter, dtype=float)
         m = density * physics.sphere_volume(d)
         i = 0.1 * m * d * d  # 2/5 m r^2
-        return cls(m, np.column_stack([i, i, i]), np.arange(len(d)), 0.5 * d, m,
-                   np.zeros((len(d), 3)), False,
-                   np.zeros((0, 3)) if lifters is None else np.asarray(lifters, float))
+        return cls(
+            m,
+            np.column_stack([i, i, i]),
+            np.arange(len(d)),
+            0.5 * d,
+            m,
+            np.zeros((len(d), 3)),
+            False,
+            np.zeros((0, 3)) if lifters is None else np.asarray(lifters, float),
+        )
 
 
 @dataclass
@@ -142,18 +162,23 @@ class State:
     """Everything that evolves; saved whole in restart files."""
 
     step: int
-    x: np.ndarray            # (N, 3) centres of mass
-    v: np.ndarray            # (N, 3)
-    angmom: np.ndarray       # (N, 3) world-frame angular momentum
-    q: np.ndarray | None     # (N, 4) orientation (clumps only)
+    x: np.ndarray  # (N, 3) centres of mass
+    v: np.ndarray  # (N, 3)
+    angmom: np.ndarray  # (N, 3) world-frame angular momentum
+    q: np.ndarray | None  # (N, 4) orientation (clumps only)
     force: np.ndarray = None
     torque: np.ndarray = None
 
-    def copy(self) -> "State":
-        return State(self.step, self.x.copy(), self.v.copy(), self.angmom.copy(),
-                     None if self.q is None else self.q.copy(),
-                     None if self.force is None else self.force.copy(),
-                     None if self.torque is None else self.torque.copy())
+    def copy(self) -> State:
+        return State(
+            self.step,
+            self.x.copy(),
+            self.v.copy(),
+            self.angmom.copy(),
+            None if self.q is None else self.q.copy(),
+            None if self.force is None else self.force.copy(),
+            None if self.torque is None else self.torque.copy(),
+        )
 
 
 def from_initial(scene: Scene, d: Derived, init: InitialState) -> tuple[Bodies, State]:
@@ -163,9 +188,16 @@ def from_initial(scene: Scene, d: Derived, init: InitialState) -> tuple[Bodies, 
     if scene.particles.shape == "clump":
         props = clumps.clump_bodies(d.d_p_m, d.d_b_m, rho, init.scale)
         dia = np.asarray(init.sphere_diameter_m, float)
-        bodies = Bodies(props["mass"], props["inertia"], np.asarray(init.sphere_body) - 1, 0.5 * dia,
-                        rho * physics.sphere_volume(dia), props["offsets"], True,
-                        np.asarray(init.lifter_pos_m, float).reshape(-1, 3))
+        bodies = Bodies(
+            props["mass"],
+            props["inertia"],
+            np.asarray(init.sphere_body) - 1,
+            0.5 * dia,
+            rho * physics.sphere_volume(dia),
+            props["offsets"],
+            True,
+            np.asarray(init.lifter_pos_m, float).reshape(-1, 3),
+        )
         q = clumps.quat_from_axis(np.asarray(init.axis, float))
     else:
         bodies = Bodies.spheres(init.sphere_diameter_m, rho, np.asarray(init.lifter_pos_m, float).reshape(-1, 3))

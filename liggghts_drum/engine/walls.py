@@ -47,8 +47,14 @@ def polygon(vertex_radius: float, facets: int) -> tuple[float, float]:
     return vertex_radius * math.cos(half), vertex_radius * math.sin(half)
 
 
-def cylinder_mesh(pos: np.ndarray, radius: np.ndarray, vertex_radius: float, facets: int, theta: float,
-                  candidates: np.ndarray | None = None):
+def cylinder_mesh(
+    pos: np.ndarray,
+    radius: np.ndarray,
+    vertex_radius: float,
+    facets: int,
+    theta: float,
+    candidates: np.ndarray | None = None,
+):
     """Contacts with the faceted cylinder: vertex ``k`` at angle ``2 pi k / N + theta``.
 
     A sphere may touch the facet of its own angular sector and its two neighbours (in a concave
@@ -76,9 +82,9 @@ def cylinder_mesh(pos: np.ndarray, radius: np.ndarray, vertex_radius: float, fac
     p = pos[near]
     ang = np.arctan2(p[:, 1], p[:, 0]) - theta
     k = np.floor(ang / step).astype(np.intp)
-    cand = (k[:, None] + np.arange(-1, 2)[None, :]) % facets          # (n, 3)
+    cand = (k[:, None] + np.arange(-1, 2)[None, :]) % facets  # (n, 3)
     mid = (cand + 0.5) * step + theta
-    ux, uy = np.cos(mid), np.sin(mid)                                   # outward facet normals
+    ux, uy = np.cos(mid), np.sin(mid)  # outward facet normals
     dist = apothem - (p[:, 0:1] * ux + p[:, 1:2] * uy)
     along = -p[:, 0:1] * uy + p[:, 1:2] * ux
     delta = radius[near][:, None] - dist
@@ -100,7 +106,7 @@ def end_caps(pos: np.ndarray, radius: np.ndarray, half_length: float):
     idx = np.concatenate([i_lo, i_hi])
     delta = np.concatenate([-lo[i_lo], -hi[i_hi]])
     n = np.zeros((len(idx), 3))
-    n[: len(i_lo), 2], n[len(i_lo):, 2] = 1.0, -1.0
+    n[: len(i_lo), 2], n[len(i_lo) :, 2] = 1.0, -1.0
     return idx, delta, n
 
 

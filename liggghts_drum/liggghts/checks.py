@@ -53,8 +53,12 @@ class LostAtoms(Check):
     def check(self, log, ctx):
         m = self._re.search(log)
         if m:
-            return Finding(self.name, "particles left the simulation box (LIGGGHTS: lost atoms): the timestep "
-                           "may be too large for the stiffness, or a wall leaks", m.group(0).strip())
+            return Finding(
+                self.name,
+                "particles left the simulation box (LIGGGHTS: lost atoms): the timestep "
+                "may be too large for the stiffness, or a wall leaks",
+                m.group(0).strip(),
+            )
         return None
 
 
@@ -67,8 +71,12 @@ class NaNThermo(Check):
     def check(self, log, ctx):
         m = self._re.search(log)
         if m:
-            return Finding(self.name, "NaN or infinite energy in the thermo output: the integration blew up "
-                           "(timestep too large for the stiffness?)", m.group(0).strip())
+            return Finding(
+                self.name,
+                "NaN or infinite energy in the thermo output: the integration blew up "
+                "(timestep too large for the stiffness?)",
+                m.group(0).strip(),
+            )
         return None
 
 
@@ -103,8 +111,11 @@ class ParticleCount(Check):
             return None  # the run died before the groups were made; another check explains why
         got = int(m.group(1) or m.group(2))
         if got != ctx.expected_grains:
-            return Finding(self.name, f"the deck holds {got} particle spheres, {ctx.expected_grains} were asked for",
-                           m.group(0).strip())
+            return Finding(
+                self.name,
+                f"the deck holds {got} particle spheres, {ctx.expected_grains} were asked for",
+                m.group(0).strip(),
+            )
         return None
 
 
@@ -115,8 +126,11 @@ class Timeout(Check):
 
     def check(self, log, ctx):
         if ctx.timed_out:
-            return Finding(self.name, "the run exceeded its time limit and was stopped (it resumes from its "
-                           "last restart file when run again)")
+            return Finding(
+                self.name,
+                "the run exceeded its time limit and was stopped (it resumes from its "
+                "last restart file when run again)",
+            )
         return None
 
 
@@ -154,14 +168,20 @@ class NotFinished(Check):
         if m is None:
             return Finding(self.name, "the log ends before the deck's last command (LD_DONE missing)")
         if ctx.expected_steps is not None and int(m.group(1)) != ctx.expected_steps:
-            return Finding(self.name, f"the run ended at step {m.group(1)}, expected {ctx.expected_steps}",
-                           m.group(0))
+            return Finding(self.name, f"the run ended at step {m.group(1)}, expected {ctx.expected_steps}", m.group(0))
         return None
 
 
 #: In order: specific explanations first, generic ones last.
-DEFAULT_CHECKS: tuple[Check, ...] = (Timeout(), LostAtoms(), NaNThermo(), ParticleCount(), ErrorLine(),
-                                     NonZeroExit(), NotFinished())
+DEFAULT_CHECKS: tuple[Check, ...] = (
+    Timeout(),
+    LostAtoms(),
+    NaNThermo(),
+    ParticleCount(),
+    ErrorLine(),
+    NonZeroExit(),
+    NotFinished(),
+)
 
 
 def run_checks(log: str, ctx: LogContext, checks=DEFAULT_CHECKS) -> list[Finding]:

@@ -15,14 +15,16 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 from ..errors import SetupError
 
-INSTALL_HINT = ("install it with: sudo apt-get install --no-install-recommends liggghts openmpi-bin "
-                "(or run ./setup.sh), or point LIGGGHTS_BIN at the binary")
+INSTALL_HINT = (
+    "install it with: sudo apt-get install --no-install-recommends liggghts openmpi-bin "
+    "(or run ./setup.sh), or point LIGGGHTS_BIN at the binary"
+)
 
 
 def find_binary(name: str | None = None) -> str:
@@ -76,8 +78,16 @@ class Launcher:
             cmd = prefix + cmd
         return cmd
 
-    def launch(self, cmd: list[str], cwd: Path, stdout_path: Path, *, timeout_s: float | None = None,
-               poll: Callable[[], object] | None = None, poll_interval_s: float = 1.0) -> tuple[int, bool]:
+    def launch(
+        self,
+        cmd: list[str],
+        cwd: Path,
+        stdout_path: Path,
+        *,
+        timeout_s: float | None = None,
+        poll: Callable[[], object] | None = None,
+        poll_interval_s: float = 1.0,
+    ) -> tuple[int, bool]:
         """Run ``cmd`` in ``cwd``; call ``poll()`` periodically. Returns ``(exit_code, timed_out)``.
 
         See :meth:`run` for the whole outcome (signals, a stop asked for by ``poll``).
@@ -85,8 +95,16 @@ class Launcher:
         out = self.run(cmd, cwd, stdout_path, timeout_s=timeout_s, poll=poll, poll_interval_s=poll_interval_s)
         return out.code, out.timed_out
 
-    def run(self, cmd: list[str], cwd: Path, stdout_path: Path, *, timeout_s: float | None = None,
-            poll: Callable[[], object] | None = None, poll_interval_s: float = 1.0) -> "Outcome":
+    def run(
+        self,
+        cmd: list[str],
+        cwd: Path,
+        stdout_path: Path,
+        *,
+        timeout_s: float | None = None,
+        poll: Callable[[], object] | None = None,
+        poll_interval_s: float = 1.0,
+    ) -> Outcome:
         """Run ``cmd`` in ``cwd`` as a solver that never outlives this process.
 
         The solver runs in its own process group and gets SIGTERM when this process dies, even by
@@ -100,8 +118,14 @@ class Launcher:
         parent = os.getpid()
         received: list[int] = []
         with open(stdout_path, "ab") as out:
-            proc = subprocess.Popen(cmd, cwd=cwd, stdout=out, stderr=subprocess.STDOUT, process_group=0,
-                                    preexec_fn=lambda: _die_with_parent(parent))
+            proc = subprocess.Popen(
+                cmd,
+                cwd=cwd,
+                stdout=out,
+                stderr=subprocess.STDOUT,
+                process_group=0,
+                preexec_fn=lambda: _die_with_parent(parent),
+            )
 
             def forward(signum, frame):
                 received.append(signum)
@@ -184,8 +208,9 @@ def version(binary: str | None = None) -> str:
     """The LIGGGHTS version string (from a zero-step run's banner)."""
     exe = find_binary(binary)
     try:
-        out = subprocess.run([exe, "-echo", "none", "-log", "none"], input="", capture_output=True,
-                             text=True, timeout=30).stdout
+        out = subprocess.run(
+            [exe, "-echo", "none", "-log", "none"], input="", capture_output=True, text=True, timeout=30
+        ).stdout
     except (OSError, subprocess.TimeoutExpired):
         return "unknown"
     for ln in out.splitlines():

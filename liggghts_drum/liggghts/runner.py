@@ -115,8 +115,16 @@ class _LogWatcher:
         return self.finding
 
 
-def run_liggghts(scene: Scene, run_dir: str | Path, *, np: int | None = None, launcher: Launcher | None = None,
-                 timeout_s: float | None = None, progress: bool = True, stop_at_step: int | None = None) -> dict:
+def run_liggghts(
+    scene: Scene,
+    run_dir: str | Path,
+    *,
+    np: int | None = None,
+    launcher: Launcher | None = None,
+    timeout_s: float | None = None,
+    progress: bool = True,
+    stop_at_step: int | None = None,
+) -> dict:
     """Run ``scene`` with LIGGGHTS in ``run_dir`` and return its ``run.json`` record.
 
     :meth:`liggghts_drum.engines.Engine.run` of :class:`LiggghtsEngine`, with the profile given as
@@ -124,7 +132,8 @@ def run_liggghts(scene: Scene, run_dir: str | Path, *, np: int | None = None, la
     Clump scenes must use one rank.
     """
     return LiggghtsEngine(launcher or Launcher(np=np or scene.engine.np)).run(
-        scene, run_dir, timeout_s=timeout_s, progress=progress, stop_at_step=stop_at_step)
+        scene, run_dir, timeout_s=timeout_s, progress=progress, stop_at_step=stop_at_step
+    )
 
 
 #: Seconds a solver found in the folder gets to end (its parent died; it writes a restart and exits).
@@ -181,7 +190,9 @@ class LiggghtsEngine(Engine):
     def check(self, scene: Scene) -> None:
         np = self.ranks(scene)
         if np != 1 and not self.parallel(scene):
-            raise InputError("engine.np", np, "1 for clump scenes (LIGGGHTS-PUBLIC's multisphere runs on one rank only)")
+            raise InputError(
+                "engine.np", np, "1 for clump scenes (LIGGGHTS-PUBLIC's multisphere runs on one rank only)"
+            )
 
     def prepare(self, scene: Scene, folder: RunFolder, *, stop_at_step: int | None = None) -> Job:
         """Refuse a stray solver, pick the resume point, render the deck; nothing runs."""
@@ -204,27 +215,42 @@ class LiggghtsEngine(Engine):
         paths = render(scene, run_dir, resume, end_step=stop_at_step)
         log_name = "log.liggghts" if resume is None else f"log.resume.{resume.step}.liggghts"
         launcher = self.profile(scene)
-        return Job(command=launcher.command(paths["deck"].name, log_name), np=launcher.np,
-                   start_step=resume.step if resume else 0, end_step=stop_at_step, log=log_name,
-                   version=version(launcher.binary), private={"launcher": launcher})
+        return Job(
+            command=launcher.command(paths["deck"].name, log_name),
+            np=launcher.np,
+            start_step=resume.step if resume else 0,
+            end_step=stop_at_step,
+            log=log_name,
+            version=version(launcher.binary),
+            private={"launcher": launcher},
+        )
 
-    def execute(self, scene: Scene, folder: RunFolder, job: Job, *, timeout_s: float | None,
-                progress: bool) -> tuple[Outcome, dict]:
+    def execute(
+        self, scene: Scene, folder: RunFolder, job: Job, *, timeout_s: float | None, progress: bool
+    ) -> tuple[Outcome, dict]:
         """Launch the deck with progress and live log checks; ``(outcome, {wall_s, cpu_s})``."""
         run_dir = folder.path
-        bar = Progress(derive(scene).total_steps, label=scene.name, start=job.start_step,
-                       per_step=sphere_count(scene), enabled=progress)
+        bar = Progress(
+            derive(scene).total_steps,
+            label=scene.name,
+            start=job.start_step,
+            per_step=sphere_count(scene),
+            enabled=progress,
+        )
         watcher = _LogWatcher(run_dir / job.log, bar)
         usage0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.monotonic()
         try:
-            outcome = job.private["launcher"].run(job.command, run_dir, run_dir / "stdout.txt", timeout_s=timeout_s,
-                                                  poll=watcher)
+            outcome = job.private["launcher"].run(
+                job.command, run_dir, run_dir / "stdout.txt", timeout_s=timeout_s, poll=watcher
+            )
         finally:
             bar.close()
         usage1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        spent = {"wall_s": time.monotonic() - t0,
-                 "cpu_s": (usage1.ru_utime - usage0.ru_utime) + (usage1.ru_stime - usage0.ru_stime)}
+        spent = {
+            "wall_s": time.monotonic() - t0,
+            "cpu_s": (usage1.ru_utime - usage0.ru_utime) + (usage1.ru_stime - usage0.ru_stime),
+        }
         return outcome, spent
 
     def read(self, scene: Scene, folder: RunFolder, job: Job, executed: tuple[Outcome, dict]) -> Result:
@@ -239,13 +265,24 @@ class LiggghtsEngine(Engine):
         n_spheres = sphere_count(scene)
         cost = dict(spent, particle_steps=n_spheres * max(0, end_step - job.start_step))
         extra = {"signal": signal.Signals(outcome.signal).name} if outcome.signal else {}
-        ctx = checks.LogContext(expected_grains=n_spheres, expected_steps=job.end_step or derive(scene).total_steps,
-                                exit_code=outcome.code, timed_out=outcome.timed_out, extra=extra)
+        ctx = checks.LogContext(
+            expected_grains=n_spheres,
+            expected_steps=job.end_step or derive(scene).total_steps,
+            exit_code=outcome.code,
+            timed_out=outcome.timed_out,
+            extra=extra,
+        )
         status, findings = checks.verdict(log, ctx)
         if status != "ok":
             tail = "" if status == "interrupted" else checks.tail(log or _stdout_tail(run_dir))
-            return Result(status, end_step, reason=findings[0].reason, findings=[f.__dict__ for f in findings],
-                          log_tail=tail, **cost)
+            return Result(
+                status,
+                end_step,
+                reason=findings[0].reason,
+                findings=[f.__dict__ for f in findings],
+                log_tail=tail,
+                **cost,
+            )
         return Result("ok" if job.end_step is None else "stopped", end_step, **cost)
 
 

@@ -9,20 +9,34 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from ..engines import engine_for
 from ..errors import InputError
 from ..io import write_json
 from ..workflow import MODEL_SELECTION, check_accuracy
-from .execute import cores_available, plan_jobs, run_pool, run_point
+from .execute import cores_available, plan_jobs, run_point, run_pool
 from .results import collect
 from .spec import Point, Series, Sweep, load_sweep, parse_sweep
 from .workspace import Workspace
 
-__all__ = ["DEMO", "PAPER", "Point", "Series", "Sweep", "Workspace", "collect", "command", "load_sweep",
-           "parse_sweep", "run_point", "run_sweep", "with_model_selection", "with_np"]
+__all__ = [
+    "DEMO",
+    "PAPER",
+    "Point",
+    "Series",
+    "Sweep",
+    "Workspace",
+    "collect",
+    "command",
+    "load_sweep",
+    "parse_sweep",
+    "run_point",
+    "run_sweep",
+    "with_model_selection",
+    "with_np",
+]
 
 REFERENCE = Path(__file__).resolve().parents[2] / "reference" / "third2010"
 DEMO = REFERENCE / "demo.toml"
@@ -40,10 +54,12 @@ def with_np(sweep: Sweep, np: int) -> Sweep:
     return dataclasses.replace(sweep, points=tuple(points))
 
 
-def with_model_selection(sweep: Sweep, tolerance: float | None, accuracy: str | None = None,
-                         fraction: float | None = None) -> tuple[Sweep, dict[str, dict]]:
+def with_model_selection(
+    sweep: Sweep, tolerance: float | None, accuracy: str | None = None, fraction: float | None = None
+) -> tuple[Sweep, dict[str, dict]]:
     """Every point's scene replaced by its ``model = auto`` choice; evidence by chosen digest."""
     from ..workflow import select_model
+
     points, evidence = [], {}
     for p in sweep.points:
         scene, ev = select_model(p.scene, tolerance, accuracy, fraction)
@@ -53,8 +69,17 @@ def with_model_selection(sweep: Sweep, tolerance: float | None, accuracy: str | 
     return dataclasses.replace(sweep, points=tuple(points)), evidence
 
 
-def run_sweep(sweep: Sweep, *, jobs: int | None = None, oversubscribe: bool = False, timeout_s: float | None = None,
-              retry_failed: bool = False, progress: bool = True, cores: int | None = None, command=None) -> dict:
+def run_sweep(
+    sweep: Sweep,
+    *,
+    jobs: int | None = None,
+    oversubscribe: bool = False,
+    timeout_s: float | None = None,
+    retry_failed: bool = False,
+    progress: bool = True,
+    cores: int | None = None,
+    command=None,
+) -> dict:
     """Run every point of ``sweep`` in its workspace with a local pool, then collect the results."""
     cores = cores or cores_available()
     max_np = max(engine_for(p.scene).ranks(p.scene) for p in sweep.points)
@@ -63,9 +88,17 @@ def run_sweep(sweep: Sweep, *, jobs: int | None = None, oversubscribe: bool = Fa
     ws.prepare(sweep)
     kwargs = {"command": command} if command is not None else {}
     try:
-        outcome = run_pool(ws, [p.digest for p in sweep.points], jobs=jobs,
-                           cores=cores if not oversubscribe else 10 ** 6, timeout_s=timeout_s,
-                           retry_failed=retry_failed, progress=progress, name=sweep.name, **kwargs)
+        outcome = run_pool(
+            ws,
+            [p.digest for p in sweep.points],
+            jobs=jobs,
+            cores=cores if not oversubscribe else 10**6,
+            timeout_s=timeout_s,
+            retry_failed=retry_failed,
+            progress=progress,
+            name=sweep.name,
+            **kwargs,
+        )
     finally:
         ws.update_index()
     result = collect(ws)
@@ -81,13 +114,29 @@ def _print_points(sweep: Sweep, ws: Workspace) -> None:
         print(f"{p.digest}  {st:<11} {p.scene.name:<28} {params}{('  (' + why + ')') if why else ''}")
 
 
-def command(sweep_file: str | None = None, *, workspace: str | None = None, jobs: int | None = None,
-            np: int | None = None, oversubscribe: bool = False, launcher: str = "local",
-            timeout_s: float | None = None, retry_failed: bool = False, dry_run: bool = False,
-            quiet: bool = False, point: str | None = None, collect_dir: str | None = None,
-            slurm_time: str = "24:00:00", slurm_partition: str | None = None, slurm_account: str | None = None,
-            sbatch: Sequence[str] = (), tolerance: float | None = None, accuracy: str | None = None,
-            fraction: float | None = None, allow_inaccurate: bool = False) -> int:
+def command(
+    sweep_file: str | None = None,
+    *,
+    workspace: str | None = None,
+    jobs: int | None = None,
+    np: int | None = None,
+    oversubscribe: bool = False,
+    launcher: str = "local",
+    timeout_s: float | None = None,
+    retry_failed: bool = False,
+    dry_run: bool = False,
+    quiet: bool = False,
+    point: str | None = None,
+    collect_dir: str | None = None,
+    slurm_time: str = "24:00:00",
+    slurm_partition: str | None = None,
+    slurm_account: str | None = None,
+    sbatch: Sequence[str] = (),
+    tolerance: float | None = None,
+    accuracy: str | None = None,
+    fraction: float | None = None,
+    allow_inaccurate: bool = False,
+) -> int:
     """What ``python -m liggghts_drum sweep`` does; returns the exit status.
 
     With ``tolerance`` every point runs the cheapest variant of its scene that the tradeoff study
@@ -127,28 +176,50 @@ def command(sweep_file: str | None = None, *, workspace: str | None = None, jobs
             write_json(ws.point_dir(digest) / MODEL_SELECTION, ev)
     if launcher == "slurm":
         from .slurm import write_slurm
+
         ws.prepare(sweep)
-        todo = [p.digest for p in sweep.points if ws.status(p.digest)[0] not in ("done",)
-                and (retry_failed or ws.status(p.digest)[0] != "failed")]
-        paths = write_slurm(ws, todo, name=sweep.name, jobs=jobs, time_limit=slurm_time, partition=slurm_partition,
-                            account=slurm_account, extra=sbatch, timeout_s=timeout_s)
+        todo = [
+            p.digest
+            for p in sweep.points
+            if ws.status(p.digest)[0] not in ("done",) and (retry_failed or ws.status(p.digest)[0] != "failed")
+        ]
+        paths = write_slurm(
+            ws,
+            todo,
+            name=sweep.name,
+            jobs=jobs,
+            time_limit=slurm_time,
+            partition=slurm_partition,
+            account=slurm_account,
+            extra=sbatch,
+            timeout_s=timeout_s,
+        )
         print(f"sweep {sweep.name}: {len(todo)} of {len(sweep.points)} points to run in {ws.root}")
         print(f"wrote {paths['array']} (job array) and {paths['collect']} (collect step)")
         print(f"submit with: bash {paths['submit']}")
         return 0
     print(f"sweep {sweep.name}: {len(sweep.points)} points in {ws.root}")
-    res = run_sweep(sweep, jobs=jobs, oversubscribe=oversubscribe, timeout_s=timeout_s,
-                    retry_failed=retry_failed, progress=not quiet)
+    res = run_sweep(
+        sweep,
+        jobs=jobs,
+        oversubscribe=oversubscribe,
+        timeout_s=timeout_s,
+        retry_failed=retry_failed,
+        progress=not quiet,
+    )
     _report(res)
-    failed = [e for e in res["index"]["points"] if e["status"] == "failed"
-              and e["digest"] in {p.digest for p in sweep.points}]
+    failed = [
+        e for e in res["index"]["points"] if e["status"] == "failed" and e["digest"] in {p.digest for p in sweep.points}
+    ]
     return 1 if failed or res["counts"]["interrupted"] else 0
 
 
 def _report(res: dict) -> None:
     c = res["counts"]
-    print(f"points: {c['done']} done, {c['failed']} failed, {c['interrupted']} interrupted, "
-          f"{c['running']} running elsewhere, {c['pending']} pending")
+    print(
+        f"points: {c['done']} done, {c['failed']} failed, {c['interrupted']} interrupted, "
+        f"{c['running']} running elsewhere, {c['pending']} pending"
+    )
     for e in res["index"]["points"]:
         if e["status"] == "failed":
             print(f"failed: {e['name']} ({e['digest']}): {e['reason']}")

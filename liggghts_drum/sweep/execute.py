@@ -17,10 +17,10 @@ import subprocess
 import sys
 import time
 import traceback
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Callable, Sequence
 
 from ..engines import engine_for
 from ..errors import DrumError, InputError, RunFailure, RunInterrupted
@@ -34,7 +34,7 @@ _DUMP_STEP = re.compile(r"dump\.(\d+)\.txt")
 
 
 def _now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+    return datetime.now(UTC).isoformat(timespec="seconds")
 
 
 def _cpu() -> float:
@@ -62,9 +62,14 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
         if folder.done():
             return 0
         from ..workflow import run_scene
+
         record = read_json(d / "point.json") or {}
-        attempt = {"started": _now(), "host": socket.gethostname(), "pid": os.getpid(),
-                   "slurm_job": os.environ.get("SLURM_JOB_ID")}
+        attempt = {
+            "started": _now(),
+            "host": socket.gethostname(),
+            "pid": os.getpid(),
+            "slurm_job": os.environ.get("SLURM_JOB_ID"),
+        }
         record.update(status="running", reason="", digest=scene.digest(), name=scene.name)
         record.setdefault("attempts", []).append(attempt)
         write_json(d / "point.json", record)
@@ -94,9 +99,12 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
         finally:
             wall, cpu = time.monotonic() - t0, _cpu() - c0
             attempt.update(finished=_now(), wall_s=wall, cpu_s=cpu, outcome=status, reason=reason)
-            record.update(status=status, reason=reason,
-                          wall_s_total=sum(a.get("wall_s", 0.0) for a in record["attempts"]),
-                          cpu_s_total=sum(a.get("cpu_s", 0.0) for a in record["attempts"]))
+            record.update(
+                status=status,
+                reason=reason,
+                wall_s_total=sum(a.get("wall_s", 0.0) for a in record["attempts"]),
+                cpu_s_total=sum(a.get("cpu_s", 0.0) for a in record["attempts"]),
+            )
             write_json(d / "point.json", record)
         return code
 
@@ -113,7 +121,7 @@ def point_command(point_dir: Path, timeout_s: float | None = None) -> list[str]:
 class _Job:
     digest: str
     np: int
-    work: float                # particle-steps of the whole run
+    work: float  # particle-steps of the whole run
     total_steps: int
     proc: subprocess.Popen | None = None
     start_step: int = 0
@@ -164,21 +172,34 @@ def plan_jobs(jobs: int | None, max_np: int, *, oversubscribe: bool, cores: int 
     """Points at a time: ``jobs x np <= cores`` unless oversubscribing."""
     cores = cores or cores_available()
     if max_np > cores and not oversubscribe:
-        raise InputError("--np", max_np, f"at most {cores} MPI ranks on this machine's {cores} cores "
-                         "(or --oversubscribe)")
+        raise InputError(
+            "--np", max_np, f"at most {cores} MPI ranks on this machine's {cores} cores (or --oversubscribe)"
+        )
     fit = max(1, cores // max_np)
     if jobs is None:
         return fit
     if jobs * max_np > cores and not oversubscribe:
-        raise InputError("--jobs", jobs, f"at most {fit} points at a time with {max_np} rank(s) each on "
-                         f"{cores} cores (or --oversubscribe)")
+        raise InputError(
+            "--jobs",
+            jobs,
+            f"at most {fit} points at a time with {max_np} rank(s) each on {cores} cores (or --oversubscribe)",
+        )
     return jobs
 
 
-def run_pool(ws: Workspace, digests: Sequence[str], *, jobs: int, cores: int, timeout_s: float | None = None,
-             retry_failed: bool = False, progress: bool = True, name: str = "sweep",
-             command: Callable[[Path, float | None], list[str]] = point_command,
-             poll_s: float = 0.5) -> dict[str, tuple[str, str]]:
+def run_pool(
+    ws: Workspace,
+    digests: Sequence[str],
+    *,
+    jobs: int,
+    cores: int,
+    timeout_s: float | None = None,
+    retry_failed: bool = False,
+    progress: bool = True,
+    name: str = "sweep",
+    command: Callable[[Path, float | None], list[str]] = point_command,
+    poll_s: float = 0.5,
+) -> dict[str, tuple[str, str]]:
     """Run the unfinished points ``digests`` of ``ws``, ``jobs`` at a time; returns ``{digest: (status, reason)}``.
 
     Finished points are skipped, interrupted ones resume, failed ones are skipped unless
@@ -192,8 +213,7 @@ def run_pool(ws: Workspace, digests: Sequence[str], *, jobs: int, cores: int, ti
             continue
         scene = RunFolder(ws.point_dir(dg)).saved_scene()
         der = derive(scene)
-        job = _Job(dg, engine_for(scene).ranks(scene),
-                   float(der.total_steps) * der.n_particles, der.total_steps)
+        job = _Job(dg, engine_for(scene).ranks(scene), float(der.total_steps) * der.n_particles, der.total_steps)
         (later if st == "running" else queue).append(job)
     queue += later
     n_total = len(digests)
@@ -214,8 +234,13 @@ def run_pool(ws: Workspace, digests: Sequence[str], *, jobs: int, cores: int, ti
                 d = ws.point_dir(job.digest)
                 job.start_step = _current_step(d)
                 job.log = open(d / "sweep.log", "ab")
-                job.proc = subprocess.Popen(command(d, timeout_s), stdout=job.log, stderr=subprocess.STDOUT,
-                                            cwd=d, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+                job.proc = subprocess.Popen(
+                    command(d, timeout_s),
+                    stdout=job.log,
+                    stderr=subprocess.STDOUT,
+                    cwd=d,
+                    env=dict(os.environ, PYTHONUNBUFFERED="1"),
+                )
                 running.append(job)
                 used += job.np
             for job in list(running):
@@ -232,13 +257,17 @@ def run_pool(ws: Workspace, digests: Sequence[str], *, jobs: int, cores: int, ti
                         st = "interrupted"
                     else:  # the runner died before recording an outcome
                         st = "failed"
-                        why = why or (f"point runner exited with status {code} "
-                                      f"(see {ws.point_dir(job.digest) / 'sweep.log'})")
+                        why = why or (
+                            f"point runner exited with status {code} (see {ws.point_dir(job.digest) / 'sweep.log'})"
+                        )
                 outcome[job.digest] = (st, why)
-            partial = sum(j.work * max(0, _current_step(ws.point_dir(j.digest)) - j.start_step) / max(1, j.total_steps)
-                          for j in running)
-            left = sum(j.work for j in queue) + sum(j.work * (1 - _current_step(ws.point_dir(j.digest))
-                                                               / max(1, j.total_steps)) for j in running)
+            partial = sum(
+                j.work * max(0, _current_step(ws.point_dir(j.digest)) - j.start_step) / max(1, j.total_steps)
+                for j in running
+            )
+            left = sum(j.work for j in queue) + sum(
+                j.work * (1 - _current_step(ws.point_dir(j.digest)) / max(1, j.total_steps)) for j in running
+            )
             rate = (done_work + partial) / max(1e-9, time.monotonic() - t0)
             n_done, n_failed = counts()
             display.show(n_done, len(running), n_failed, len(queue), left / rate if rate > 0 else None)

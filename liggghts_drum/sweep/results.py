@@ -24,8 +24,16 @@ from .workspace import Workspace
 
 LEAD = ("digest", "name", "status", "reason", "series")
 COST = ("engine", "n_particles", "cpu_s", "wall_s", "point_cpu_s", "point_wall_s", "particle_steps")
-SUMMARY_FIRST = ("angle_of_repose_deg", "angle_of_repose_err_deg", "r_s_m", "fill_level", "n_frames",
-                 "steady_from_step", "regime", "mellmann_mu_w_crit")
+SUMMARY_FIRST = (
+    "angle_of_repose_deg",
+    "angle_of_repose_err_deg",
+    "r_s_m",
+    "fill_level",
+    "n_frames",
+    "steady_from_step",
+    "regime",
+    "mellmann_mu_w_crit",
+)
 _SKIP = ("inputs", "figures")
 
 
@@ -53,14 +61,24 @@ def point_row(ws: Workspace, entry: dict) -> dict:
     run = RunFolder(d).record() or {}
     point = read_json(d / "point.json") or {}
     summary = read_json(RunFolder(d).summary_file) or {}
-    row = {"digest": entry["digest"], "name": entry["name"], "status": entry.get("status", ""),
-           "reason": entry.get("reason", ""), "series": ";".join(entry.get("series", []))}
+    row = {
+        "digest": entry["digest"],
+        "name": entry["name"],
+        "status": entry.get("status", ""),
+        "reason": entry.get("reason", ""),
+        "series": ";".join(entry.get("series", [])),
+    }
     row.update({k: v for k, v in entry.get("params", {}).items() if k != "name"})
     row.update(flatten_summary(summary))
-    row.update(engine=run.get("engine", (run.get("scene") or {}).get("engine", {}).get("name")),
-               n_particles=(run.get("derived") or {}).get("n_particles"),
-               cpu_s=run.get("cpu_s"), wall_s=run.get("wall_s"), point_cpu_s=point.get("cpu_s_total"),
-               point_wall_s=point.get("wall_s_total"), particle_steps=run.get("particle_steps"))
+    row.update(
+        engine=run.get("engine", (run.get("scene") or {}).get("engine", {}).get("name")),
+        n_particles=(run.get("derived") or {}).get("n_particles"),
+        cpu_s=run.get("cpu_s"),
+        wall_s=run.get("wall_s"),
+        point_cpu_s=point.get("cpu_s_total"),
+        point_wall_s=point.get("wall_s_total"),
+        particle_steps=run.get("particle_steps"),
+    )
     return row
 
 
@@ -79,9 +97,12 @@ def write_summary_csv(ws: Workspace, index: dict | None = None) -> Path:
     index = index or ws.read_index()
     rows = [point_row(ws, e) for e in index["points"]]
     params = list(dict.fromkeys(k for e in index["points"] for k in e.get("params", {}) if k != "name"))
-    quantities = list(dict.fromkeys([k for k in SUMMARY_FIRST if any(k in r for r in rows)]
-                                    + [k for r in rows for k in r if k not in LEAD and k not in params
-                                       and k not in COST]))
+    quantities = list(
+        dict.fromkeys(
+            [k for k in SUMMARY_FIRST if any(k in r for r in rows)]
+            + [k for r in rows for k in r if k not in LEAD and k not in params and k not in COST]
+        )
+    )
     header = list(LEAD) + params + quantities + list(COST)
     buf = io.StringIO()
     w = csv.writer(buf)
@@ -92,6 +113,7 @@ def write_summary_csv(ws: Workspace, index: dict | None = None) -> Path:
 
 
 # ---- figures ---------------------------------------------------------------------------------------
+
 
 def _label(params: dict, keys) -> str:
     return ", ".join(f"{k} = {format_value(params[k])}" for k in keys if k in params) or "all"
@@ -104,6 +126,7 @@ def _series_points(index: dict, name: str) -> list[dict]:
 def write_figures(ws: Workspace, index: dict | None = None) -> list[Path]:
     """Draw the sweep figures for every series of the index; returns the files written."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -114,8 +137,11 @@ def write_figures(ws: Workspace, index: dict | None = None) -> list[Path]:
     out.mkdir(exist_ok=True)
     written = []
     for series in index["series"]:
-        pts = [e for e in _series_points(index, series["name"])
-               if RunFolder(ws.point_dir(e["digest"])).summary_file.exists()]
+        pts = [
+            e
+            for e in _series_points(index, series["name"])
+            if RunFolder(ws.point_dir(e["digest"])).summary_file.exists()
+        ]
         if not pts:
             continue
         swept = [k for k in series.get("swept", []) if k != "name"]
@@ -125,8 +151,7 @@ def write_figures(ws: Workspace, index: dict | None = None) -> list[Path]:
         groups: dict[str, list[dict]] = {}
         for e in pts:
             groups.setdefault(_label(e["params"], others), []).append(e)
-        summaries = {e["digest"]: read_json(RunFolder(ws.point_dir(e["digest"])).summary_file) or {}
-                     for e in pts}
+        summaries = {e["digest"]: read_json(RunFolder(ws.point_dir(e["digest"])).summary_file) or {} for e in pts}
         # ---- wall ratios against x (Figs. 9, 12)
         if x is not None and x in numeric:
             fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
@@ -147,8 +172,9 @@ def write_figures(ws: Workspace, index: dict | None = None) -> list[Path]:
             for ax in axes:
                 ax.set_xlabel(x)
                 ax.legend(fontsize=7)
-            written.append(_save(fig, f"{series['name']}: particles in contact with the wall",
-                                 out / f"{series['name']}_wall.png"))
+            written.append(
+                _save(fig, f"{series['name']}: particles in contact with the wall", out / f"{series['name']}_wall.png")
+            )
         # ---- TVPs overlaid (Figs. 5, 7, 10, 11)
         fig, axes = plt.subplots(1, len(groups), figsize=(4.6 * len(groups), 3.8), squeeze=False)
         for ax, (label, members) in zip(axes[0], groups.items()):
@@ -173,13 +199,13 @@ def write_figures(ws: Workspace, index: dict | None = None) -> list[Path]:
             ax.set_ylabel("tangential velocity (m/s)")
             ax.set_title(label, fontsize=8)
             ax.legend(fontsize=7)
-        written.append(_save(fig, f"{series['name']}: tangential velocity profiles",
-                             out / f"{series['name']}_tvp.png"))
+        written.append(_save(fig, f"{series['name']}: tangential velocity profiles", out / f"{series['name']}_tvp.png"))
     return written
 
 
 def _save(fig, title: str, path: Path) -> Path:
     import matplotlib.pyplot as plt
+
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -196,6 +222,8 @@ def collect(ws: Workspace) -> dict:
     index = ws.update_index()
     csv_path = write_summary_csv(ws, index)
     figures = write_figures(ws, index)
-    counts = {s: sum(e["status"] == s for e in index["points"]) for s in ("done", "failed", "interrupted",
-                                                                          "running", "pending")}
+    counts = {
+        s: sum(e["status"] == s for e in index["points"])
+        for s in ("done", "failed", "interrupted", "running", "pending")
+    }
     return {"summary_csv": csv_path, "figures": figures, "counts": counts, "index": index}

@@ -19,8 +19,8 @@ import math
 import re
 import shlex
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from ..errors import InputError
 from ..io import atomic_write_text
@@ -42,8 +42,7 @@ _TIME = re.compile(r"\d+(:\d{1,2}){0,2}|\d+-\d{1,2}(:\d{1,2}){0,2}|INFINITE|UNLI
 _TIME_ALLOWED = "a SLURM time limit: M, M:S, H:M:S, D-H, D-H:M or D-H:M:S in digits, INFINITE or UNLIMITED"
 #: One sbatch option: starts with '-', printable ASCII (spaces allowed, e.g. "-N 2"), no line breaks.
 _OPTION = re.compile(r"-[\x21-\x7e][\x20-\x7e]*", re.ASCII)
-_OPTION_ALLOWED = ("one sbatch option per --sbatch: '-' then printable ASCII, no line breaks or tabs, "
-                   "e.g. --mem=4G")
+_OPTION_ALLOWED = "one sbatch option per --sbatch: '-' then printable ASCII, no line breaks or tabs, e.g. --mem=4G"
 #: Characters a path in an #SBATCH line cannot hold: sbatch splits on whitespace and reads quotes,
 #: backslashes, '#' and '%' (its file-name patterns) itself.
 _PATH_BAD = set("'\"\\%#")
@@ -60,19 +59,25 @@ def _sbatch_path(key: str, path: Path) -> str:
     """``path`` as it can stand in an #SBATCH line."""
     text = str(path)
     if any(c.isspace() or not c.isprintable() or c in _PATH_BAD for c in text):
-        raise InputError(key, text, "a path without whitespace, control characters, quotes, '\\', '#' or '%' "
-                         "(it goes into an #SBATCH --output line); choose another workspace")
+        raise InputError(
+            key,
+            text,
+            "a path without whitespace, control characters, quotes, '\\', '#' or '%' "
+            "(it goes into an #SBATCH --output line); choose another workspace",
+        )
     return text
 
 
-def _sbatch_head(name: str, time_limit: str, partition: str | None, account: str | None,
-                 extra: Sequence[str]) -> list[str]:
+def _sbatch_head(
+    name: str, time_limit: str, partition: str | None, account: str | None, extra: Sequence[str]
+) -> list[str]:
     """The checked ``#SBATCH`` lines both scripts share (``--time`` first)."""
     _checked("sweep.name", name, _JOB_NAME, f"a name of {_WORD_ALLOWED} (it is the SLURM job name)")
     head = [f"#SBATCH --time={_checked('--slurm-time', time_limit, _TIME, _TIME_ALLOWED)}"]
     if partition:
-        partition = _checked("--slurm-partition", partition, _PARTITION,
-                             f"partition names of {_WORD_ALLOWED}, comma-separated")
+        partition = _checked(
+            "--slurm-partition", partition, _PARTITION, f"partition names of {_WORD_ALLOWED}, comma-separated"
+        )
         head.append(f"#SBATCH --partition={partition}")
     if account:
         account = _checked("--slurm-account", account, _JOB_NAME, f"an account name of {_WORD_ALLOWED}")
@@ -81,18 +86,28 @@ def _sbatch_head(name: str, time_limit: str, partition: str | None, account: str
     return head
 
 
-def write_slurm(ws: Workspace, digests: Sequence[str], *, name: str, jobs: int | None = None,
-                time_limit: str = "24:00:00", partition: str | None = None, account: str | None = None,
-                extra: Sequence[str] = (), timeout_s: float | None = None,
-                python: str | None = None) -> dict[str, Path]:
+def write_slurm(
+    ws: Workspace,
+    digests: Sequence[str],
+    *,
+    name: str,
+    jobs: int | None = None,
+    time_limit: str = "24:00:00",
+    partition: str | None = None,
+    account: str | None = None,
+    extra: Sequence[str] = (),
+    timeout_s: float | None = None,
+    python: str | None = None,
+) -> dict[str, Path]:
     """Write ``WS/slurm/{points.txt, array.sbatch, collect.sbatch, submit.sh}``; returns their paths."""
     if not digests:
         raise InputError("--launcher", "slurm", "a sweep with unfinished points (every point is done)")
     head = _sbatch_head(name, time_limit, partition, account, extra)
     if jobs is not None and not (isinstance(jobs, int) and jobs > 0):
         raise InputError("--jobs", jobs, "a positive integer")
-    if timeout_s is not None and not (isinstance(timeout_s, (int, float)) and math.isfinite(timeout_s)
-                                      and timeout_s > 0):
+    if timeout_s is not None and not (
+        isinstance(timeout_s, (int, float)) and math.isfinite(timeout_s) and timeout_s > 0
+    ):
         raise InputError("--timeout-s", timeout_s, "a positive number of seconds")
     for d in digests:  # one line each of points.txt, read back by the tasks
         _checked("point", d, _JOB_NAME, f"a point digest ({_WORD_ALLOWED})")
@@ -107,50 +122,60 @@ def write_slurm(ws: Workspace, digests: Sequence[str], *, name: str, jobs: int |
     atomic_write_text(folder / "points.txt", "".join(f"{d}\n" for d in digests))
     throttle = f"%{jobs}" if jobs else ""
     timeout = f" --timeout-s {float(timeout_s)!r}" if timeout_s is not None else ""
-    array = "\n".join([
-        "#!/usr/bin/env bash",
-        f"#SBATCH --job-name=ld-{name}",
-        f"#SBATCH --array=0-{len(digests) - 1}{throttle}",
-        f"#SBATCH --ntasks={ntasks}",
-        "#SBATCH --cpus-per-task=1",
-        f"#SBATCH --output={logs}/%A_%a.out",
-        *head,
-        f"# liggghts_drum sweep '{name}': one array task per unfinished point ({len(digests)}),",
-        f"# each with {ntasks} MPI rank(s) for LIGGGHTS (mpirun inside the allocation, across nodes).",
-        "set -euo pipefail",
-        f"WS={_q(ws.root)}",
-        f"PY={_q(python)}",
-        'POINT=$(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$WS/slurm/points.txt")',
-        'if [ -z "$POINT" ]; then echo "no point for task $SLURM_ARRAY_TASK_ID" >&2; exit 2; fi',
-        'cd "$WS/$POINT"',
-        f'exec "$PY" -m liggghts_drum sweep --point "$WS/$POINT"{timeout} >> "$WS/$POINT/sweep.log" 2>&1',
-        "",
-    ])
-    collect = "\n".join([
-        "#!/usr/bin/env bash",
-        f"#SBATCH --job-name=ld-{name}-collect",
-        "#SBATCH --ntasks=1",
-        f"#SBATCH --output={logs}/collect_%j.out",
-        "#SBATCH --time=01:00:00",
-        *head[1:],
-        "# Summary and figures of the sweep, after every array task has ended (afterany).",
-        "set -euo pipefail",
-        f"exec {_q(python)} -m liggghts_drum sweep --collect {_q(ws.root)}",
-        "",
-    ])
-    submit = "\n".join([
-        "#!/usr/bin/env bash",
-        "# Submit the point array, then the collect step once every task has ended.",
-        "set -euo pipefail",
-        f"cd {_q(folder)}",
-        "jid=$(sbatch --parsable array.sbatch)",
-        'jid=${jid%%;*}',
-        'sbatch --dependency="afterany:${jid}" collect.sbatch',
-        'echo "submitted array job ${jid} and its collect step"',
-        "",
-    ])
-    paths = {"points": folder / "points.txt", "array": folder / "array.sbatch",
-             "collect": folder / "collect.sbatch", "submit": folder / "submit.sh"}
+    array = "\n".join(
+        [
+            "#!/usr/bin/env bash",
+            f"#SBATCH --job-name=ld-{name}",
+            f"#SBATCH --array=0-{len(digests) - 1}{throttle}",
+            f"#SBATCH --ntasks={ntasks}",
+            "#SBATCH --cpus-per-task=1",
+            f"#SBATCH --output={logs}/%A_%a.out",
+            *head,
+            f"# liggghts_drum sweep '{name}': one array task per unfinished point ({len(digests)}),",
+            f"# each with {ntasks} MPI rank(s) for LIGGGHTS (mpirun inside the allocation, across nodes).",
+            "set -euo pipefail",
+            f"WS={_q(ws.root)}",
+            f"PY={_q(python)}",
+            'POINT=$(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$WS/slurm/points.txt")',
+            'if [ -z "$POINT" ]; then echo "no point for task $SLURM_ARRAY_TASK_ID" >&2; exit 2; fi',
+            'cd "$WS/$POINT"',
+            f'exec "$PY" -m liggghts_drum sweep --point "$WS/$POINT"{timeout} >> "$WS/$POINT/sweep.log" 2>&1',
+            "",
+        ]
+    )
+    collect = "\n".join(
+        [
+            "#!/usr/bin/env bash",
+            f"#SBATCH --job-name=ld-{name}-collect",
+            "#SBATCH --ntasks=1",
+            f"#SBATCH --output={logs}/collect_%j.out",
+            "#SBATCH --time=01:00:00",
+            *head[1:],
+            "# Summary and figures of the sweep, after every array task has ended (afterany).",
+            "set -euo pipefail",
+            f"exec {_q(python)} -m liggghts_drum sweep --collect {_q(ws.root)}",
+            "",
+        ]
+    )
+    submit = "\n".join(
+        [
+            "#!/usr/bin/env bash",
+            "# Submit the point array, then the collect step once every task has ended.",
+            "set -euo pipefail",
+            f"cd {_q(folder)}",
+            "jid=$(sbatch --parsable array.sbatch)",
+            "jid=${jid%%;*}",
+            'sbatch --dependency="afterany:${jid}" collect.sbatch',
+            'echo "submitted array job ${jid} and its collect step"',
+            "",
+        ]
+    )
+    paths = {
+        "points": folder / "points.txt",
+        "array": folder / "array.sbatch",
+        "collect": folder / "collect.sbatch",
+        "submit": folder / "submit.sh",
+    }
     for key, text in (("array", array), ("collect", collect), ("submit", submit)):
         atomic_write_text(paths[key], text)
         paths[key].chmod(0o755)

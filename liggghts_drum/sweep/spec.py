@@ -59,7 +59,7 @@ class Point:
 @dataclass(frozen=True)
 class Series:
     name: str
-    swept: tuple[str, ...]          # dotted keys that vary within the series, in file order
+    swept: tuple[str, ...]  # dotted keys that vary within the series, in file order
     figures_x: str | None
 
 
@@ -137,6 +137,7 @@ _FIELD_RE = re.compile(r"\{([A-Za-z_][\w.]*)\}")
 
 def _point_name(base: Scene, scene_dict: dict, swept: dict[str, Any], fmt: str | None, where: str) -> str:
     if fmt is not None:
+
         def sub(m):
             key = m.group(1)
             section, _, leaf = key.partition(".")
@@ -144,6 +145,7 @@ def _point_name(base: Scene, scene_dict: dict, swept: dict[str, Any], fmt: str |
             if value is None and key not in swept:
                 raise InputError(where, fmt, f"fields naming scene keys with a value; '{key}' has none")
             return format_value(swept.get(key, value))
+
         return _FIELD_RE.sub(sub, fmt)
     parts = []
     for key, v in swept.items():
@@ -176,12 +178,16 @@ def _combinations(product: dict, zips: list[dict]) -> tuple[list[str], list[dict
 def _expand_series(table: dict, where: str, folder: Path, default_name: str) -> tuple[Series, list[Point]]:
     for key in table:
         if key not in SERIES_KEYS and key not in SWEEP_KEYS:
-            raise InputError(f"{where}.{key}", table[key], "one of " + ", ".join(SERIES_KEYS) + _suggest(key, SERIES_KEYS))
+            raise InputError(
+                f"{where}.{key}", table[key], "one of " + ", ".join(SERIES_KEYS) + _suggest(key, SERIES_KEYS)
+            )
     name = table.get("name", default_name)
     if not isinstance(name, str) or not name or "/" in name:
         raise InputError(f"{where}.name", name, "a non-empty name without slashes")
     if ("base" in table) == ("bases" in table):
-        raise InputError(f"{where}.base", table.get("base"), "give exactly one of base (a scene file) and bases (a list)")
+        raise InputError(
+            f"{where}.base", table.get("base"), "give exactly one of base (a scene file) and bases (a list)"
+        )
     base_files = [table["base"]] if "base" in table else table["bases"]
     if not isinstance(base_files, list) or not base_files or not all(isinstance(b, str) for b in base_files):
         raise InputError(f"{where}.bases", base_files, "a non-empty list of scene file paths")
@@ -195,7 +201,7 @@ def _expand_series(table: dict, where: str, folder: Path, default_name: str) -> 
     fixed = _flatten(table.get("set", {}), f"{where}.set") if isinstance(table.get("set", {}), dict) else None
     if fixed is None:
         raise InputError(f"{where}.set", table["set"], "a table of scene keys and single values")
-    for key, (v, w) in fixed.items():
+    for v, w in fixed.values():
         if not isinstance(v, SCALAR):
             raise InputError(w, v, "a single number, string or boolean")
     product = table.get("product", {})
@@ -218,8 +224,11 @@ def _expand_series(table: dict, where: str, folder: Path, default_name: str) -> 
             raise InputError(flat[k][1], flat[k][0], f"a list of the same length as the others in the zip ({lengths})")
         zips.append(flat)
     seen: dict[str, str] = {}
-    for key, where_key in [(k, w) for k, (_v, w) in product.items()] + \
-            [(k, w) for g in zips for k, (_v, w) in g.items()] + [(k, w) for k, (_v, w) in fixed.items()]:
+    for key, where_key in (
+        [(k, w) for k, (_v, w) in product.items()]
+        + [(k, w) for g in zips for k, (_v, w) in g.items()]
+        + [(k, w) for k, (_v, w) in fixed.items()]
+    ):
         if key in seen:
             raise InputError(where_key, key, f"a key given once (also in {seen[key]})")
         seen[key] = where_key
@@ -242,8 +251,9 @@ def _expand_series(table: dict, where: str, folder: Path, default_name: str) -> 
             data = _apply(base, assign)
             swept_values = {k: combo[k] for k in swept_keys}
             if "name" not in assign:
-                data["name"] = _point_name(base, data, {k: v for k, v in swept_values.items() if k != "name"},
-                                           fmt, f"{where}.name_format")
+                data["name"] = _point_name(
+                    base, data, {k: v for k, v in swept_values.items() if k != "name"}, fmt, f"{where}.name_format"
+                )
             try:
                 scene = from_dict(data)
             except InputError as exc:

@@ -71,15 +71,23 @@ class Workspace:
         for p in sweep.points:
             RunFolder(self.point_dir(p.digest), key="workspace").claim(p.scene)
         series = [{"name": s.name, "swept": list(s.swept), "figures_x": s.figures_x} for s in sweep.series]
-        entries = [{"digest": p.digest, "name": p.scene.name, "series": list(p.series), "params": p.params}
-                   for p in sweep.points]
+        entries = [
+            {"digest": p.digest, "name": p.scene.name, "series": list(p.series), "params": p.params}
+            for p in sweep.points
+        ]
         self.update_index(entries, series, sweep_name=sweep.name, source=sweep.source)
 
     def read_index(self) -> dict:
         return read_json(self.root / INDEX) or {"points": [], "series": [], "sweeps": []}
 
-    def update_index(self, entries: list[dict] = (), series: list[dict] = (), *, sweep_name: str | None = None,
-                     source: str | None = None) -> dict:
+    def update_index(
+        self,
+        entries: list[dict] = (),
+        series: list[dict] = (),
+        *,
+        sweep_name: str | None = None,
+        source: str | None = None,
+    ) -> dict:
         """Merge points and series into the index under its lock, refresh every status, write atomically."""
         with flock(self.root / ".lock"):
             index = self.read_index()
@@ -98,8 +106,12 @@ class Workspace:
                 sweeps.append({"name": sweep_name, "source": source})
             for e in by_digest.values():
                 e["status"], e["reason"] = self.status(e["digest"])
-            index = {"workspace": str(self.root), "sweeps": sweeps, "series": list(by_series.values()),
-                     "points": list(by_digest.values())}
+            index = {
+                "workspace": str(self.root),
+                "sweeps": sweeps,
+                "series": list(by_series.values()),
+                "points": list(by_digest.values()),
+            }
             write_json(self.root / INDEX, index)
             atomic_write_text(self.root / "points.csv", _points_csv(index["points"]))
         return index
@@ -110,6 +122,14 @@ def _points_csv(points: list[dict]) -> str:
     w = csv.writer(buf)
     w.writerow(["digest", "name", "status", "reason", "series", "params"])
     for e in points:
-        w.writerow([e["digest"], e["name"], e.get("status", ""), e.get("reason", ""), ";".join(e["series"]),
-                    json.dumps(e["params"], sort_keys=True)])
+        w.writerow(
+            [
+                e["digest"],
+                e["name"],
+                e.get("status", ""),
+                e.get("reason", ""),
+                ";".join(e["series"]),
+                json.dumps(e["params"], sort_keys=True),
+            ]
+        )
     return buf.getvalue()

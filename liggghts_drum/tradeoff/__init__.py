@@ -11,10 +11,22 @@ from __future__ import annotations
 from .select import choose_model, default_studies, load_study, scene_kind
 from .study import FULL, QUICK, Design, Variant, apply_overrides, build_variants
 
-__all__ = ["Design", "FULL", "QUICK", "Variant", "apply_overrides", "build_variants", "choose_model", "command",
-           "default_studies", "load_study", "scene_kind"]
+__all__ = [
+    "Design",
+    "FULL",
+    "QUICK",
+    "Variant",
+    "apply_overrides",
+    "build_variants",
+    "choose_model",
+    "command",
+    "default_studies",
+    "load_study",
+    "scene_kind",
+]
 
 
 def command(*args, **kwargs) -> int:
     from .cli import command as _command
+
     return _command(*args, **kwargs)

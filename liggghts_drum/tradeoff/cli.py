@@ -22,13 +22,25 @@ def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True, desig
     ref = next((r for r in rows if r["knob"] == "reference"), None)
     ref_scene = load(out / ref["digest"] / "scene.toml") if ref else None
     write_csv(rows, out / "tradeoff.csv")
-    (out / "table.md").write_text(markdown(rows) + "\nMeasured values (± block errors):\n\n" + values_markdown(out, rows))
-    study = {"scene": scene.name, "kind": scene_kind(scene), "quick": quick, "design": design, "source": str(out / STUDY_FILE),
-             "d_over_dp": scene.drum.diameter_m / derive(scene).d_p_m,
-             "scene_digest": scene.digest(), "calibration": calibration(rows),
-             "reference_settings": ({"dt_fraction": ref_scene.run.dt_fraction, "end_caps": ref_scene.drum.end_caps,
-                                     "wall": ref_scene.drum.wall} if ref_scene else {}),
-             "rows": rows}
+    (out / "table.md").write_text(
+        markdown(rows) + "\nMeasured values (± block errors):\n\n" + values_markdown(out, rows)
+    )
+    study = {
+        "scene": scene.name,
+        "kind": scene_kind(scene),
+        "quick": quick,
+        "design": design,
+        "source": str(out / STUDY_FILE),
+        "d_over_dp": scene.drum.diameter_m / derive(scene).d_p_m,
+        "scene_digest": scene.digest(),
+        "calibration": calibration(rows),
+        "reference_settings": (
+            {"dt_fraction": ref_scene.run.dt_fraction, "end_caps": ref_scene.drum.end_caps, "wall": ref_scene.drum.wall}
+            if ref_scene
+            else {}
+        ),
+        "rows": rows,
+    }
     write_json(out / STUDY_FILE, study)
     figs = []
     if any("tvp_rms_rel" in r for r in rows):
@@ -59,8 +71,10 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
     """
     import json
     import shutil
+
     from ..campaign.store import publish as publish_point
     from ..runfolder import RunFolder
+
     src, dest = Path(study_dir), Path(dest)
     (dest / "figures").mkdir(parents=True, exist_ok=True)
     out = []
@@ -73,9 +87,15 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
     for row in study.get("rows", []):
         run_dir = src / row.get("digest", "")
         if row.get("status") == "done" and (run_dir / "analysis").is_dir():
-            out.append(publish_point(run_dir, dest / POINTS, _point_name(row["variant"]),
-                                     paper_scene=RunFolder(run_dir).saved_scene(),
-                                     model={"name": row["variant"], "study": str(dest)}))
+            out.append(
+                publish_point(
+                    run_dir,
+                    dest / POINTS,
+                    _point_name(row["variant"]),
+                    paper_scene=RunFolder(run_dir).saved_scene(),
+                    model={"name": row["variant"], "study": str(dest)},
+                )
+            )
     write_json(dest / STUDY_FILE, study)
     return out + [dest / STUDY_FILE]
 
@@ -87,8 +107,10 @@ def requantify(study_dir: str | Path) -> dict:
     """
     import json
     import tempfile
+
     from ..campaign.store import as_run_folder, read_point
     from ..check import claim_quantities, result_of
+
     root = Path(study_dir)
     study = json.loads((root / STUDY_FILE).read_text())
     with tempfile.TemporaryDirectory() as tmp:
@@ -106,6 +128,7 @@ def requantify(study_dir: str | Path) -> dict:
 def _published_as_runs(paths, out: Path) -> tuple[str, ...]:
     """``--adopt`` folders; a published campaign point (record.json, no run folder) becomes a run-folder view."""
     from ..campaign.store import as_run_folder, read_point
+
     res = []
     for p in paths:
         pub = read_point(p) if (Path(p) / "record.json").exists() else None
@@ -113,11 +136,23 @@ def _published_as_runs(paths, out: Path) -> tuple[str, ...]:
     return tuple(res)
 
 
-def command(scene_path: str | None = None, *, output: str | None = None, quick: bool = False,
-            timeout_s: float | None = None, budget_cpu_s: float | None = None, retry_failed: bool = False,
-            dry_run: bool = False, quiet: bool = False, revolutions: float | None = None,
-            reference_revolutions: float | None = None, design: str | None = None, jobs: int = 1,
-            adopt_runs: tuple[str, ...] = (), publish_to: str | None = None) -> int:
+def command(
+    scene_path: str | None = None,
+    *,
+    output: str | None = None,
+    quick: bool = False,
+    timeout_s: float | None = None,
+    budget_cpu_s: float | None = None,
+    retry_failed: bool = False,
+    dry_run: bool = False,
+    quiet: bool = False,
+    revolutions: float | None = None,
+    reference_revolutions: float | None = None,
+    design: str | None = None,
+    jobs: int = 1,
+    adopt_runs: tuple[str, ...] = (),
+    publish_to: str | None = None,
+) -> int:
     """Run the study (or the quick subset) of a scene; returns the exit status.
 
     ``design`` names a preset of :data:`~liggghts_drum.tradeoff.study.DESIGNS` (default: ``quick``
@@ -131,11 +166,14 @@ def command(scene_path: str | None = None, *, output: str | None = None, quick: 
     quick = quick or name != "full"
     suffix = "" if name == "full" else f"_{name}"
     out = Path(output or f"runs/tradeoff_{scene.name}{suffix}")
-    variants = build_variants(scene, DESIGNS[name], revolutions=revolutions,
-                              reference_revolutions=reference_revolutions)
+    variants = build_variants(
+        scene, DESIGNS[name], revolutions=revolutions, reference_revolutions=reference_revolutions
+    )
     total = sum(predicted_particle_steps(v.scene) for v in variants)
-    print(f"tradeoff {scene.name}: {len(variants)} variants, {total:.3g} particle-steps "
-          f"(~{total / 5e6 / 3600:.2g} CPU h at 5e6 particle-steps/s) in {out}")
+    print(
+        f"tradeoff {scene.name}: {len(variants)} variants, {total:.3g} particle-steps "
+        f"(~{total / 5e6 / 3600:.2g} CPU h at 5e6 particle-steps/s) in {out}"
+    )
     adopt_runs = _published_as_runs(adopt_runs, out)
     adoptable(variants, adopt_runs)  # bad --adopt folders are refused before the study folder is written
     ws = prepare(out, variants, scene_name=scene.name, quick=quick)
@@ -145,8 +183,15 @@ def command(scene_path: str | None = None, *, output: str | None = None, quick: 
         for v in variants:
             print(f"{ws.status(v.digest)[0]:<11} {describe(v)}  {v.digest}")
         return 0
-    outcome = run_variants(ws, variants, timeout_s=timeout_s, budget_cpu_s=budget_cpu_s,
-                           retry_failed=retry_failed, progress=not quiet, jobs=jobs)
+    outcome = run_variants(
+        ws,
+        variants,
+        timeout_s=timeout_s,
+        budget_cpu_s=budget_cpu_s,
+        retry_failed=retry_failed,
+        progress=not quiet,
+        jobs=jobs,
+    )
     write_outputs(ws.root, scene, quick=quick, design=name)
     bad = {n: o for n, o in outcome.items() if o[0] != "done"}
     if publish_to and not bad:

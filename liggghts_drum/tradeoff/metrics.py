@@ -55,7 +55,7 @@ class PointResult:
     omega_radps: float
     wall_speed_mps: float
     cost: dict[str, float]
-    diameter_m: float = math.nan    # mean particle diameter (sets the correlation length of the profile)
+    diameter_m: float = math.nan  # mean particle diameter (sets the correlation length of the profile)
 
 
 def _f(x) -> float:
@@ -78,12 +78,18 @@ def cost_of(run: dict) -> dict[str, float]:
     d = run.get("derived", {})
     sim_s = _f(d.get("total_steps")) * _f(d.get("dt_s"))
     cpu, wall, ps = _f(run.get("cpu_s")), _f(run.get("wall_s")), _f(run.get("particle_steps"))
-    return {"cpu_s": cpu, "wall_s": wall, "particle_steps": ps, "simulated_s": sim_s,
-            "cpu_s_per_sim_s": cpu / sim_s if sim_s > 0 else math.nan,
-            "wall_s_per_sim_s": wall / sim_s if sim_s > 0 else math.nan,
-            "particle_steps_per_sim_s": ps / sim_s if sim_s > 0 else math.nan,
-            "particle_steps_per_cpu_s": ps / cpu if cpu > 0 else math.nan,
-            "n_particles": _f(d.get("n_particles")), "np": _f(run.get("np") or 1)}
+    return {
+        "cpu_s": cpu,
+        "wall_s": wall,
+        "particle_steps": ps,
+        "simulated_s": sim_s,
+        "cpu_s_per_sim_s": cpu / sim_s if sim_s > 0 else math.nan,
+        "wall_s_per_sim_s": wall / sim_s if sim_s > 0 else math.nan,
+        "particle_steps_per_sim_s": ps / sim_s if sim_s > 0 else math.nan,
+        "particle_steps_per_cpu_s": ps / cpu if cpu > 0 else math.nan,
+        "n_particles": _f(d.get("n_particles")),
+        "np": _f(run.get("np") or 1),
+    }
 
 
 def load_point(point_dir: str | Path) -> PointResult | None:
@@ -100,12 +106,20 @@ def load_point(point_dir: str | Path) -> PointResult | None:
     w = summary.get("wall") or {}
     der = run.get("derived", {})
     return PointResult(
-        r_m=p["r_m"], v_t=p["v_t_mps"], v_t_err=p["v_t_err_mps"], spin=p["spin_radps"],
-        spin_err=p["spin_err_radps"], count=p["count"],
-        theta_deg=_f(summary.get("angle_of_repose_deg")), theta_err_deg=_f(summary.get("angle_of_repose_err_deg")),
+        r_m=p["r_m"],
+        v_t=p["v_t_mps"],
+        v_t_err=p["v_t_err_mps"],
+        spin=p["spin_radps"],
+        spin_err=p["spin_err_radps"],
+        count=p["count"],
+        theta_deg=_f(summary.get("angle_of_repose_deg")),
+        theta_err_deg=_f(summary.get("angle_of_repose_err_deg")),
         wall={k: (_f(w.get(k)), _f(w.get(k + "_err"))) for k in ("velocity_ratio", "spin_ratio")},
-        omega_radps=abs(_f(der.get("omega_radps"))), wall_speed_mps=_f(der.get("wall_speed_mps")),
-        cost=cost_of(run), diameter_m=_f(summary.get("mean_particle_diameter_m")))
+        omega_radps=abs(_f(der.get("omega_radps"))),
+        wall_speed_mps=_f(der.get("wall_speed_mps")),
+        cost=cost_of(run),
+        diameter_m=_f(summary.get("mean_particle_diameter_m")),
+    )
 
 
 def _stats(delta: np.ndarray, sigma: np.ndarray, scale: float, points_per_independent: float = 1.0) -> dict:
@@ -113,19 +127,36 @@ def _stats(delta: np.ndarray, sigma: np.ndarray, scale: float, points_per_indepe
     delta, sigma = delta[ok], sigma[ok]
     n = int(len(delta))
     if n == 0:
-        return {"n": 0, "n_eff": 0.0, "chi2": math.nan, "chi2_red": math.nan, "chi2_eff": math.nan, "p": math.nan,
-                "max_abs_z": math.nan, "rms": math.nan, "rms_rel": math.nan, "sigma_rel": math.nan}
+        return {
+            "n": 0,
+            "n_eff": 0.0,
+            "chi2": math.nan,
+            "chi2_red": math.nan,
+            "chi2_eff": math.nan,
+            "p": math.nan,
+            "max_abs_z": math.nan,
+            "rms": math.nan,
+            "rms_rel": math.nan,
+            "sigma_rel": math.nan,
+        }
     z = delta / sigma
-    chi2 = float(np.sum(z ** 2))
-    rms = float(np.sqrt(np.mean(delta ** 2)))
+    chi2 = float(np.sum(z**2))
+    rms = float(np.sqrt(np.mean(delta**2)))
     corr = points_per_independent if math.isfinite(points_per_independent) else 1.0
     n_eff = max(1.0, n / max(1.0, corr))
     chi2_eff = chi2 / n * n_eff
-    return {"n": n, "n_eff": n_eff, "chi2": chi2, "chi2_red": chi2 / n, "chi2_eff": chi2_eff,
-            "p": float(stats.chi2.sf(chi2_eff, n_eff)),
-            "max_abs_z": float(np.max(np.abs(z))), "rms": rms,
-            "rms_rel": rms / scale if scale > 0 else math.nan,
-            "sigma_rel": float(np.median(sigma)) / scale if scale > 0 else math.nan}
+    return {
+        "n": n,
+        "n_eff": n_eff,
+        "chi2": chi2,
+        "chi2_red": chi2 / n,
+        "chi2_eff": chi2_eff,
+        "p": float(stats.chi2.sf(chi2_eff, n_eff)),
+        "max_abs_z": float(np.max(np.abs(z))),
+        "rms": rms,
+        "rms_rel": rms / scale if scale > 0 else math.nan,
+        "sigma_rel": float(np.median(sigma)) / scale if scale > 0 else math.nan,
+    }
 
 
 def matched_bins(a: PointResult, b: PointResult, min_count_fraction: float):
@@ -147,12 +178,18 @@ def compare(var: PointResult, ref: PointResult, *, min_count_fraction: float = 0
     out = {
         "tvp": _stats(var.v_t[ia] - ref.v_t[ib], comb(var.v_t_err[ia], ref.v_t_err[ib]), ref.wall_speed_mps, corr),
         "spin": _stats(var.spin[ia] - ref.spin[ib], comb(var.spin_err[ia], ref.spin_err[ib]), ref.omega_radps, corr),
-        "theta": _stats(np.array([var.theta_deg - ref.theta_deg]), comb([var.theta_err_deg], [ref.theta_err_deg]),
-                        abs(ref.theta_deg)),
+        "theta": _stats(
+            np.array([var.theta_deg - ref.theta_deg]),
+            comb([var.theta_err_deg], [ref.theta_err_deg]),
+            abs(ref.theta_deg),
+        ),
     }
     keys = ("velocity_ratio", "spin_ratio")
-    out["wall"] = _stats(np.array([var.wall[k][0] - ref.wall[k][0] for k in keys]),
-                         comb([var.wall[k][1] for k in keys], [ref.wall[k][1] for k in keys]), 1.0)
+    out["wall"] = _stats(
+        np.array([var.wall[k][0] - ref.wall[k][0] for k in keys]),
+        comb([var.wall[k][1] for k in keys], [ref.wall[k][1] for k in keys]),
+        1.0,
+    )
     return out
 
 
@@ -160,7 +197,7 @@ def p_value(chi2: float, n: float, tolerance: float = 1.0) -> float:
     """P(χ²_n ≥ chi2 / tolerance²): the p-value with every error bar widened by ``tolerance``."""
     if not (n and math.isfinite(chi2)) or tolerance <= 0:
         return math.nan
-    return float(stats.chi2.sf(chi2 / tolerance ** 2, n))
+    return float(stats.chi2.sf(chi2 / tolerance**2, n))
 
 
 def tolerance_needed(metric: dict, alpha: float = ALPHA) -> float:
@@ -178,6 +215,7 @@ def tolerance_needed(metric: dict, alpha: float = ALPHA) -> float:
 
 def agrees(metric: dict, tolerance: float = 1.0, alpha: float = ALPHA) -> bool:
     """True when the difference is consistent with zero at level ``alpha`` (error bars x ``tolerance``)."""
-    p = p_value(metric.get("chi2_eff", metric.get("chi2", math.nan)),
-                metric.get("n_eff", metric.get("n")) or 0, tolerance)
+    p = p_value(
+        metric.get("chi2_eff", metric.get("chi2", math.nan)), metric.get("n_eff", metric.get("n")) or 0, tolerance
+    )
     return bool(math.isfinite(p) and p >= alpha)

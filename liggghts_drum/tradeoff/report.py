@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -14,12 +14,37 @@ from ..sweep import Workspace
 from .metrics import ALPHA, QUANTITIES, agrees, compare, load_point, matched_bins, tolerance_needed
 from .runner import STUDY_JSON
 
-QUANTITY_LABEL = {"tvp": "TVP v_t(r): RMS Δ / ωR", "spin": "spin(r): RMS Δ / Ω",
-                  "theta": "θ: |Δθ| / θ", "wall": "wall ratios: RMS Δ"}
-COST_COLUMNS = ("n_particles", "simulated_s", "cpu_s", "wall_s", "particle_steps", "cpu_s_per_sim_s",
-                "particle_steps_per_sim_s", "particle_steps_per_cpu_s")
-METRIC_COLUMNS = ("n", "n_eff", "chi2", "chi2_red", "chi2_eff", "p", "max_abs_z", "rms_rel", "sigma_rel", "agrees",
-                  "tol_needed", "agrees_calibrated", "pareto")
+QUANTITY_LABEL = {
+    "tvp": "TVP v_t(r): RMS Δ / ωR",
+    "spin": "spin(r): RMS Δ / Ω",
+    "theta": "θ: |Δθ| / θ",
+    "wall": "wall ratios: RMS Δ",
+}
+COST_COLUMNS = (
+    "n_particles",
+    "simulated_s",
+    "cpu_s",
+    "wall_s",
+    "particle_steps",
+    "cpu_s_per_sim_s",
+    "particle_steps_per_sim_s",
+    "particle_steps_per_cpu_s",
+)
+METRIC_COLUMNS = (
+    "n",
+    "n_eff",
+    "chi2",
+    "chi2_red",
+    "chi2_eff",
+    "p",
+    "max_abs_z",
+    "rms_rel",
+    "sigma_rel",
+    "agrees",
+    "tol_needed",
+    "agrees_calibrated",
+    "pareto",
+)
 
 
 def pareto_front(costs: Sequence[float], errors: Sequence[float]) -> list[bool]:
@@ -35,8 +60,9 @@ def pareto_front(costs: Sequence[float], errors: Sequence[float]) -> list[bool]:
         if not ok[i]:
             front.append(False)
             continue
-        dominated = any(ok[j] and cj <= c and ej <= e and (cj < c or ej < e)
-                        for j, (cj, ej) in enumerate(pts) if j != i)
+        dominated = any(
+            ok[j] and cj <= c and ej <= e and (cj < c or ej < e) for j, (cj, ej) in enumerate(pts) if j != i
+        )
         front.append(not dominated)
     return front
 
@@ -55,13 +81,20 @@ def table(study_dir: str | Path, *, min_count_fraction: float = 0.05) -> list[di
     for v in variants:
         status, reason = ws.status(v["digest"])
         res = load_point(ws.point_dir(v["digest"])) if status == "done" else None
-        row = {"variant": v["name"], "knob": v["knob"], "setting": v["setting"], "digest": v["digest"],
-               "params": v.get("params", {}), "status": status if res or status != "done" else "not averaged",
-               "reason": reason}
+        row = {
+            "variant": v["name"],
+            "knob": v["knob"],
+            "setting": v["setting"],
+            "digest": v["digest"],
+            "params": v.get("params", {}),
+            "status": status if res or status != "done" else "not averaged",
+            "reason": reason,
+        }
         if res is not None:
             row.update({k: res.cost.get(k, math.nan) for k in COST_COLUMNS})
             # every claim quantity with its block error: the campaign's adequacy rule reads the bias
             from ..check import claim_quantities, result_of
+
             r_obj = result_of(ws.point_dir(v["digest"]))
             row["quantities"] = claim_quantities(r_obj) if r_obj is not None else {}
         if res is not None and ref is not None:
@@ -99,8 +132,11 @@ def calibration(rows: list[dict]) -> dict[str, float]:
     flow), at least 1. Block errors that describe the run-to-run scatter give about 1."""
     out = {}
     for q in QUANTITIES:
-        ts = [r[f"{q}_tol_needed"] for r in rows if r.get("knob") in NULL_KNOBS and f"{q}_tol_needed" in r
-              and math.isfinite(r[f"{q}_tol_needed"])]
+        ts = [
+            r[f"{q}_tol_needed"]
+            for r in rows
+            if r.get("knob") in NULL_KNOBS and f"{q}_tol_needed" in r and math.isfinite(r[f"{q}_tol_needed"])
+        ]
         out[q] = max([1.0] + ts) if ts else math.nan
     return out
 
@@ -138,8 +174,10 @@ def markdown(rows: list[dict]) -> str:
     consistent (``tol_needed``; ≤ 1 is within the error bars), bold when on that quantity's Pareto front.
     """
     cal = calibration(rows)
-    head = ("| variant | knob | CPU s / sim s | speed-up CPU | speed-up p-steps | TVP RMS Δ/ωR | tol. TVP | tol. spin "
-            "| tol. θ | tol. wall | within block-error bars | within calibrated bars |")
+    head = (
+        "| variant | knob | CPU s / sim s | speed-up CPU | speed-up p-steps | TVP RMS Δ/ωR | tol. TVP | tol. spin "
+        "| tol. θ | tol. wall | within block-error bars | within calibrated bars |"
+    )
     lines = [head, "|" + "|".join(["---"] * 12) + "|"]
 
     def tol(r, q):
@@ -153,27 +191,36 @@ def markdown(rows: list[dict]) -> str:
         if "cpu_s_per_sim_s" not in r:
             lines.append(f"| {r['variant']} | {r['knob']} | {r['status']} | | | | | | | | | |")
             continue
-        def verdict(key):
+
+        def verdict(key, r=r):
             if "tvp_tol_needed" not in r:
                 return "—"
             bad = [q for q in QUANTITIES if not r.get(f"{q}_{key}")]
             return "all" if not bad else ("none" if len(bad) == len(QUANTITIES) else "not " + ", ".join(bad))
+
         lines.append(
             f"| {r['variant']} | {r['knob']} | {r['cpu_s_per_sim_s']:.3g} | {r.get('speedup_cpu', math.nan):.2f} | "
             f"{r.get('speedup_particle_steps', math.nan):.2f} | {_fmt(r.get('tvp_rms_rel'))} | {tol(r, 'tvp')} | "
             f"{tol(r, 'spin')} | {tol(r, 'theta')} | {tol(r, 'wall')} | {verdict('agrees')} | "
-            f"{verdict('agrees_calibrated')} |")
+            f"{verdict('agrees_calibrated')} |"
+        )
     lines.append("")
-    lines.append("calibration (largest tol. among the null tests " + "/".join(NULL_KNOBS) + ", at least 1): "
-                 + ", ".join(f"{q} {v:.2f}" for q, v in cal.items() if math.isfinite(v)))
+    lines.append(
+        "calibration (largest tol. among the null tests "
+        + "/".join(NULL_KNOBS)
+        + ", at least 1): "
+        + ", ".join(f"{q} {v:.2f}" for q, v in cal.items() if math.isfinite(v))
+    )
     return "\n".join(lines) + "\n"
 
 
 def charts(rows: list[dict], out_dir: str | Path, *, title: str = "") -> list[Path]:
     """Error against cost for each quantity, Pareto front joined; filled = agrees within the error bars."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(2, 2, figsize=(11, 8.5))
@@ -182,14 +229,32 @@ def charts(rows: list[dict], out_dir: str | Path, *, title: str = "") -> list[Pa
         ref = next((r for r in rows if r["knob"] == "reference" and "cpu_s_per_sim_s" in r), None)
         for r in pts:
             ok = r.get(f"{q}_agrees_calibrated")
-            ax.scatter(r["cpu_s_per_sim_s"], r[f"{q}_rms_rel"], s=40, zorder=3,
-                       facecolors="C0" if ok else "none", edgecolors="C0" if ok else "C3")
-            ax.annotate(r["variant"], (r["cpu_s_per_sim_s"], r[f"{q}_rms_rel"]), fontsize=7,
-                        xytext=(3, 3), textcoords="offset points")
+            ax.scatter(
+                r["cpu_s_per_sim_s"],
+                r[f"{q}_rms_rel"],
+                s=40,
+                zorder=3,
+                facecolors="C0" if ok else "none",
+                edgecolors="C0" if ok else "C3",
+            )
+            ax.annotate(
+                r["variant"],
+                (r["cpu_s_per_sim_s"], r[f"{q}_rms_rel"]),
+                fontsize=7,
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
         front = sorted((r for r in pts if r.get(f"{q}_pareto")), key=lambda r: r["cpu_s_per_sim_s"])
         if front:
-            ax.step([r["cpu_s_per_sim_s"] for r in front], [r[f"{q}_rms_rel"] for r in front], where="post",
-                    color="C1", lw=1.5, label="Pareto front", zorder=2)
+            ax.step(
+                [r["cpu_s_per_sim_s"] for r in front],
+                [r[f"{q}_rms_rel"] for r in front],
+                where="post",
+                color="C1",
+                lw=1.5,
+                label="Pareto front",
+                zorder=2,
+            )
         rep = next((r for r in pts if r["knob"] == "replicate"), None)
         if rep:
             ax.axhline(rep[f"{q}_rms_rel"], color="grey", ls=":", lw=1, label="replicate (noise floor)")
@@ -201,8 +266,11 @@ def charts(rows: list[dict], out_dir: str | Path, *, title: str = "") -> list[Pa
         ax.set_ylabel(QUANTITY_LABEL[q])
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, loc="best")
-    fig.suptitle((title + ": " if title else "") + f"error against cost (filled: agrees within the combined "
-                 f"error bars widened by the null tests' calibration, χ² p ≥ {ALPHA}; open red: does not)", fontsize=10)
+    fig.suptitle(
+        (title + ": " if title else "") + f"error against cost (filled: agrees within the combined "
+        f"error bars widened by the null tests' calibration, χ² p ≥ {ALPHA}; open red: does not)",
+        fontsize=10,
+    )
     fig.tight_layout()
     path = out / "tradeoff_pareto.png"
     fig.savefig(path, dpi=110)
@@ -210,16 +278,19 @@ def charts(rows: list[dict], out_dir: str | Path, *, title: str = "") -> list[Pa
     return [path]
 
 
-def profile_charts(study_dir: str | Path, rows: list[dict], out_dir: str | Path, *, title: str = "",
-                   min_count_fraction: float = 0.05) -> list[Path]:
+def profile_charts(
+    study_dir: str | Path, rows: list[dict], out_dir: str | Path, *, title: str = "", min_count_fraction: float = 0.05
+) -> list[Path]:
     """The profiles themselves: TVP, its difference from the reference, and spin, for every finished variant.
 
     The error-against-cost chart condenses each profile to one number; this one shows where along
     the radius a variant departs, against the reference's ±1σ band (block errors).
     """
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     root = Path(study_dir)
     ws = Workspace(root)
     points = {}
@@ -240,8 +311,9 @@ def profile_charts(study_dir: str | Path, rows: list[dict], out_dir: str | Path,
     for ax, y, e, s in ((ax_v, rp.v_t, rp.v_t_err, scale_v), (ax_s, rp.spin, rp.spin_err, scale_w)):
         ax.fill_between(x, (y - e)[keep] / s, (y + e)[keep] / s, color="k", alpha=0.2, lw=0)
         ax.plot(x, y[keep] / s, color="k", lw=2, label="reference")
-    ax_d.fill_between(x, -rp.v_t_err[keep] / scale_v, rp.v_t_err[keep] / scale_v, color="k", alpha=0.2, lw=0,
-                      label="reference ±1σ")
+    ax_d.fill_between(
+        x, -rp.v_t_err[keep] / scale_v, rp.v_t_err[keep] / scale_v, color="k", alpha=0.2, lw=0, label="reference ±1σ"
+    )
     ax_d.axhline(0, color="k", lw=1)
     for i, (name, (r, p)) in enumerate((n, v) for n, v in points.items() if v[0]["knob"] != "reference"):
         color = f"C{i % 10}"
@@ -260,8 +332,11 @@ def profile_charts(study_dir: str | Path, rows: list[dict], out_dir: str | Path,
         ax.grid(True, alpha=0.3)
     ax_v.legend(fontsize=7, loc="best")
     ax_d.legend(fontsize=7, loc="best")
-    fig.suptitle((title + ": " if title else "") + "profiles of every finished variant against the reference "
-                 "(grey: reference ±1σ block error; dotted: replicate)", fontsize=10)
+    fig.suptitle(
+        (title + ": " if title else "") + "profiles of every finished variant against the reference "
+        "(grey: reference ±1σ block error; dotted: replicate)",
+        fontsize=10,
+    )
     fig.tight_layout()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -278,14 +353,20 @@ def values_markdown(study_dir: str | Path, rows: list[dict]) -> str:
     ± its block error, so a reader sees how large a difference the verdicts are about.
     """
     ws = Workspace(study_dir)
-    lines = ["| variant | θ (°) | wall velocity ratio | wall spin / Ω | r0 (mm) | V_m (m/s) | regime | steady frames |",
-             "|" + "|".join(["---"] * 8) + "|"]
+    lines = [
+        "| variant | θ (°) | wall velocity ratio | wall spin / Ω | r0 (mm) | V_m (m/s) | regime | steady frames |",
+        "|" + "|".join(["---"] * 8) + "|",
+    ]
 
     def pm(v, e, scale=1.0, digits=3):
         if v is None or not math.isfinite(float(v)):
             return ""
         e = float(e) if e is not None and math.isfinite(float(e)) else math.nan
-        return f"{float(v) * scale:.{digits}f} ± {e * scale:.{digits}f}" if math.isfinite(e) else f"{float(v) * scale:.{digits}f}"
+        return (
+            f"{float(v) * scale:.{digits}f} ± {e * scale:.{digits}f}"
+            if math.isfinite(e)
+            else f"{float(v) * scale:.{digits}f}"
+        )
 
     for r in rows:
         if r.get("status") != "done":
@@ -295,10 +376,12 @@ def values_markdown(study_dir: str | Path, rows: list[dict]) -> str:
             continue
         w = s.get("wall") or {}
         nk = (s.get("nakagawa") or {}).get("omega_fixed") or {}
-        lines.append(f"| {r['variant']} | {pm(s.get('angle_of_repose_deg'), s.get('angle_of_repose_err_deg'), digits=2)} | "
-                     f"{pm(w.get('velocity_ratio'), w.get('velocity_ratio_err'), digits=4)} | "
-                     f"{pm(w.get('spin_over_omega'), w.get('spin_over_omega_err'), digits=2)} | "
-                     f"{pm(nk.get('r0_m'), nk.get('r0_err_m'), 1e3, 1) if nk.get('ok') else ''} | "
-                     f"{pm(nk.get('vm_mps'), nk.get('vm_err_mps')) if nk.get('ok') else ''} | {s.get('regime', '')} | "
-                     f"{s.get('n_frames', '')} |")
+        lines.append(
+            f"| {r['variant']} | {pm(s.get('angle_of_repose_deg'), s.get('angle_of_repose_err_deg'), digits=2)} | "
+            f"{pm(w.get('velocity_ratio'), w.get('velocity_ratio_err'), digits=4)} | "
+            f"{pm(w.get('spin_over_omega'), w.get('spin_over_omega_err'), digits=2)} | "
+            f"{pm(nk.get('r0_m'), nk.get('r0_err_m'), 1e3, 1) if nk.get('ok') else ''} | "
+            f"{pm(nk.get('vm_mps'), nk.get('vm_err_mps')) if nk.get('ok') else ''} | {s.get('regime', '')} | "
+            f"{s.get('n_frames', '')} |"
+        )
     return "\n".join(lines) + "\n"

@@ -6,8 +6,8 @@ import os
 import shutil
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, Sequence
 
 from ..errors import InputError
 from ..io import read_json, write_json
@@ -25,18 +25,35 @@ RUN_ELSEWHERE = "being run by another process"
 
 
 def study_record(variants: Sequence[Variant], *, scene_name: str, quick: bool) -> dict:
-    return {"scene": scene_name, "quick": quick,
-            "variants": [{"name": v.name, "knob": v.knob, "setting": v.setting, "digest": v.digest,
-                          "params": v.params, "predicted_particle_steps": predicted_particle_steps(v.scene)}
-                         for v in variants]}
+    return {
+        "scene": scene_name,
+        "quick": quick,
+        "variants": [
+            {
+                "name": v.name,
+                "knob": v.knob,
+                "setting": v.setting,
+                "digest": v.digest,
+                "params": v.params,
+                "predicted_particle_steps": predicted_particle_steps(v.scene),
+            }
+            for v in variants
+        ],
+    }
 
 
 def prepare(out_dir: str | Path, variants: Sequence[Variant], *, scene_name: str, quick: bool) -> Workspace:
     """Write every variant's point folder and the study's index (``study.json``)."""
     ws = Workspace(out_dir)
     points = tuple(Point(v.scene, ("tradeoff",), {"variant": v.name, "knob": v.knob}) for v in variants)
-    sweep = Sweep(name=f"tradeoff_{scene_name}", description="tradeoff study", workspace=ws.root,
-                  series=(Series("tradeoff", ("variant",), None),), points=points, source="tradeoff")
+    sweep = Sweep(
+        name=f"tradeoff_{scene_name}",
+        description="tradeoff study",
+        workspace=ws.root,
+        series=(Series("tradeoff", ("variant",), None),),
+        points=points,
+        source="tradeoff",
+    )
     ws.prepare(sweep)
     rec = read_json(ws.root / STUDY_JSON) or {}
     new = study_record(variants, scene_name=scene_name, quick=quick)
@@ -68,8 +85,9 @@ def adoptable(variants: Sequence[Variant], run_dirs: Sequence[str | Path]) -> li
             raise InputError("--adopt", str(src), f"a finished run folder with {SCENE_FILE}")
         dg = saved.digest()
         if dg not in by_digest:
-            raise InputError("--adopt", str(src),
-                             f"a run of one of the study's scenes (its digest {dg} is not among them)")
+            raise InputError(
+                "--adopt", str(src), f"a run of one of the study's scenes (its digest {dg} is not among them)"
+            )
         if not folder.done():
             raise InputError("--adopt", str(src), "a run that finished ok and was analysed")
         out.append((src, by_digest[dg]))
@@ -91,13 +109,30 @@ def adopt(ws: Workspace, variants: Sequence[Variant], run_dirs: Sequence[str | P
             continue
         with dest.lock():
             _link_run(src, dest.path)
-            write_json(dest.path / "point.json", {
-                "status": "ok", "reason": "", "digest": v.digest, "name": v.scene.name,
-                "adopted_from": str(src.resolve()),
-                "attempts": [{"started": run.get("started"), "finished": run.get("finished"), "host": run.get("host"),
-                              "wall_s": run.get("wall_s"), "cpu_s": run.get("cpu_s"), "outcome": "ok", "reason": "",
-                              "adopted": True}],
-                "wall_s_total": run.get("wall_s"), "cpu_s_total": run.get("cpu_s")})
+            write_json(
+                dest.path / "point.json",
+                {
+                    "status": "ok",
+                    "reason": "",
+                    "digest": v.digest,
+                    "name": v.scene.name,
+                    "adopted_from": str(src.resolve()),
+                    "attempts": [
+                        {
+                            "started": run.get("started"),
+                            "finished": run.get("finished"),
+                            "host": run.get("host"),
+                            "wall_s": run.get("wall_s"),
+                            "cpu_s": run.get("cpu_s"),
+                            "outcome": "ok",
+                            "reason": "",
+                            "adopted": True,
+                        }
+                    ],
+                    "wall_s_total": run.get("wall_s"),
+                    "cpu_s_total": run.get("cpu_s"),
+                },
+            )
         taken[v.name] = str(src)
     return taken
 
@@ -131,10 +166,18 @@ def _settled(ws: Workspace, v: Variant, retry_failed: bool) -> tuple[str, str] |
     return None
 
 
-def run_variants(ws: Workspace, variants: Sequence[Variant], *, timeout_s: float | None = None,
-                 budget_cpu_s: float | None = None, retry_failed: bool = False, progress: bool = True,
-                 jobs: int = 1, particle_steps_per_cpu_s: float = 5e6,
-                 command: Callable[[Path, float | None], list[str]] = point_command) -> dict:
+def run_variants(
+    ws: Workspace,
+    variants: Sequence[Variant],
+    *,
+    timeout_s: float | None = None,
+    budget_cpu_s: float | None = None,
+    retry_failed: bool = False,
+    progress: bool = True,
+    jobs: int = 1,
+    particle_steps_per_cpu_s: float = 5e6,
+    command: Callable[[Path, float | None], list[str]] = point_command,
+) -> dict:
     """Run the unfinished variants through the sweep pool.
 
     With ``jobs == 1`` they run in the study's order, one at a time, and ``budget_cpu_s`` stops
@@ -146,9 +189,17 @@ def run_variants(ws: Workspace, variants: Sequence[Variant], *, timeout_s: float
     lock is held) is left to it and reported as ``running``.
     """
     if jobs > 1:
-        return _run_parallel(ws, variants, jobs=jobs, timeout_s=timeout_s, budget_cpu_s=budget_cpu_s,
-                             retry_failed=retry_failed, progress=progress, command=command,
-                             particle_steps_per_cpu_s=particle_steps_per_cpu_s)
+        return _run_parallel(
+            ws,
+            variants,
+            jobs=jobs,
+            timeout_s=timeout_s,
+            budget_cpu_s=budget_cpu_s,
+            retry_failed=retry_failed,
+            progress=progress,
+            command=command,
+            particle_steps_per_cpu_s=particle_steps_per_cpu_s,
+        )
     outcome: dict[str, tuple[str, str]] = {}
     spent = 0.0
     for v in variants:
@@ -162,21 +213,35 @@ def run_variants(ws: Workspace, variants: Sequence[Variant], *, timeout_s: float
         if progress:
             print(f"tradeoff: running {describe(v)}", file=sys.stderr, flush=True)
         t0 = time.monotonic()
-        res = run_pool(ws, [v.digest], jobs=1, cores=1, timeout_s=timeout_s, retry_failed=retry_failed,
-                       progress=False, name=v.name, command=command)
+        res = run_pool(
+            ws,
+            [v.digest],
+            jobs=1,
+            cores=1,
+            timeout_s=timeout_s,
+            retry_failed=retry_failed,
+            progress=False,
+            name=v.name,
+            command=command,
+        )
         outcome[v.name] = res[v.digest]
         point = read_json(ws.point_dir(v.digest) / "point.json") or {}
         att = (point.get("attempts") or [{}])[-1]
         spent += float(att.get("cpu_s") or 0.0)
         if progress:
-            print(f"tradeoff: {v.name}: {outcome[v.name][0]} in {time.monotonic() - t0:.0f} s wall, "
-                  f"{att.get('cpu_s', 0):.0f} CPU s", file=sys.stderr, flush=True)
+            print(
+                f"tradeoff: {v.name}: {outcome[v.name][0]} in {time.monotonic() - t0:.0f} s wall, "
+                f"{att.get('cpu_s', 0):.0f} CPU s",
+                file=sys.stderr,
+                flush=True,
+            )
     ws.update_index()
     return outcome
 
 
-def _run_parallel(ws, variants, *, jobs, timeout_s, budget_cpu_s, retry_failed, progress, command,
-                  particle_steps_per_cpu_s) -> dict:
+def _run_parallel(
+    ws, variants, *, jobs, timeout_s, budget_cpu_s, retry_failed, progress, command, particle_steps_per_cpu_s
+) -> dict:
     outcome: dict[str, tuple[str, str]] = {}
     todo = []
     for v in variants:
@@ -198,8 +263,17 @@ def _run_parallel(ws, variants, *, jobs, timeout_s, budget_cpu_s, retry_failed, 
         for v in chosen:
             print(f"tradeoff: queued {describe(v)}", file=sys.stderr, flush=True)
     if chosen:
-        res = run_pool(ws, [v.digest for v in chosen], jobs=jobs, cores=os.cpu_count() or 1, timeout_s=timeout_s,
-                       retry_failed=retry_failed, progress=progress, name="tradeoff", command=command)
+        res = run_pool(
+            ws,
+            [v.digest for v in chosen],
+            jobs=jobs,
+            cores=os.cpu_count() or 1,
+            timeout_s=timeout_s,
+            retry_failed=retry_failed,
+            progress=progress,
+            name="tradeoff",
+            command=command,
+        )
         for v in chosen:
             outcome[v.name] = res[v.digest]
     ws.update_index()

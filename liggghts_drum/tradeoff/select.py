@@ -30,8 +30,9 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 from ..errors import InputError
 from ..scene import Scene, derive
@@ -55,9 +56,12 @@ def scene_kind(scene: Scene) -> dict[str, Any]:
     size ratio differs from the scene's by more than 1.5x.
     """
     d = derive(scene)
-    kind = {"shape": scene.particles.shape, "lifters": bool(scene.lifters.enabled),
-            "fill": "low" if d.fill_level < 0.33 else "high",
-            "low_wall_friction": bool(d.mu_wall < 0.5)}
+    kind = {
+        "shape": scene.particles.shape,
+        "lifters": bool(scene.lifters.enabled),
+        "fill": "low" if d.fill_level < 0.33 else "high",
+        "low_wall_friction": bool(d.mu_wall < 0.5),
+    }
     if scene.particles.shape == "clump":
         # the paper's Fig. 12: below d_b/d_p ~ 0.3 the wall layer spins, above ~ 0.4 it rolls
         kind["clump_class"] = "elongated" if scene.particles.db_ratio < 0.35 else "compact"
@@ -76,7 +80,9 @@ def load_study(path: str | Path) -> dict:
     try:
         data = json.loads(f.read_text())
     except (OSError, ValueError) as exc:
-        raise InputError("tradeoff study", str(f), f"a readable {STUDY_FILE} written by the tradeoff study ({exc})") from None
+        raise InputError(
+            "tradeoff study", str(f), f"a readable {STUDY_FILE} written by the tradeoff study ({exc})"
+        ) from None
     data.setdefault("source", str(f))
     return data
 
@@ -90,8 +96,9 @@ def _as_studies(study_results) -> list[dict]:
     return out
 
 
-def _qualifies(row: dict, tolerance: float, alpha: float, quantities: Iterable[str],
-               calibration: dict | None = None) -> tuple[bool, dict]:
+def _qualifies(
+    row: dict, tolerance: float, alpha: float, quantities: Iterable[str], calibration: dict | None = None
+) -> tuple[bool, dict]:
     ps = {}
     for q in quantities:
         c = (calibration or {}).get(q)
@@ -108,19 +115,32 @@ def _same_size(ratio: float, study_ratio, limit: float) -> bool:
     return not study_ratio or 1 / limit <= ratio / float(study_ratio) <= limit
 
 
-def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float = ALPHA,
-                 quantities: Iterable[str] = QUANTITIES, max_size_ratio: float | None = 1.5) -> tuple[Scene, dict]:
+def choose_model(
+    scene: Scene,
+    tolerance: float,
+    study_results,
+    *,
+    alpha: float = ALPHA,
+    quantities: Iterable[str] = QUANTITIES,
+    max_size_ratio: float | None = 1.5,
+) -> tuple[Scene, dict]:
     """The cheapest studied variant of ``scene`` within ``tolerance``, and the evidence for it."""
     if not (isinstance(tolerance, (int, float)) and tolerance > 0 and math.isfinite(tolerance)):
         raise InputError("tolerance", tolerance, "a positive factor on the error bars (1 = within them)")
     quantities = tuple(quantities)
     kind = scene_kind(scene)
     base_cost = _cost_per_sim_s(scene)
-    evidence: dict[str, Any] = {"tolerance": float(tolerance), "alpha": alpha, "quantities": list(quantities),
-                                "scene_kind": kind, "scene_digest_as_written": scene.digest(),
-                                "rule": "cheapest studied variant whose every quantity has chi2 p >= alpha "
-                                        "with the error bars widened by the tolerance",
-                                "chosen": None, "candidates": []}
+    evidence: dict[str, Any] = {
+        "tolerance": float(tolerance),
+        "alpha": alpha,
+        "quantities": list(quantities),
+        "scene_kind": kind,
+        "scene_digest_as_written": scene.digest(),
+        "rule": "cheapest studied variant whose every quantity has chi2 p >= alpha "
+        "with the error bars widened by the tolerance",
+        "chosen": None,
+        "candidates": [],
+    }
     ratio = scene.drum.diameter_m / derive(scene).d_p_m
     studies, skipped = [], []
     for s in _as_studies(study_results):
@@ -134,8 +154,11 @@ def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float 
     if skipped:
         evidence["studies_skipped"] = skipped
     if not studies:
-        evidence["reason"] = ("no tradeoff study for this kind and size of scene: scene runs as written"
-                              if skipped else "no tradeoff study for this kind of scene: scene runs as written")
+        evidence["reason"] = (
+            "no tradeoff study for this kind and size of scene: scene runs as written"
+            if skipped
+            else "no tradeoff study for this kind of scene: scene runs as written"
+        )
         return scene, evidence
     best = None
     for study in studies:
@@ -144,8 +167,12 @@ def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float 
         for row in study["rows"]:
             if row.get("knob") not in SELECTABLE:
                 continue
-            cand = {"study": study.get("source"), "variant": row["variant"], "knob": row["knob"],
-                    "params": row.get("params", {})}
+            cand = {
+                "study": study.get("source"),
+                "variant": row["variant"],
+                "knob": row["knob"],
+                "params": row.get("params", {}),
+            }
             if row.get("status") != "done" or f"{quantities[0]}_chi2" not in row:
                 cand["rejected"] = f"not finished ({row.get('status')})"
                 evidence["candidates"].append(cand)
@@ -153,20 +180,28 @@ def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float 
             ok, ps = _qualifies(row, tolerance, alpha, quantities, study.get("calibration"))
             cand["p"] = ps
             if not ok:
-                cand["rejected"] = "outside the tolerance: " + ", ".join(q for q, p in ps.items()
-                                                                         if not (math.isfinite(p) and p >= alpha))
+                cand["rejected"] = "outside the tolerance: " + ", ".join(
+                    q for q, p in ps.items() if not (math.isfinite(p) and p >= alpha)
+                )
                 evidence["candidates"].append(cand)
                 continue
             settings = study.get("reference_settings", {})
-            if row["knob"] in ("axial", "combined") and "slice_dp" in row.get("params", {}) \
-                    and settings.get("end_caps", "periodic") != scene.drum.end_caps:
-                cand["rejected"] = (f"slice studied against a {settings.get('end_caps', 'periodic')}-ended reference; "
-                                    f"this scene has {scene.drum.end_caps} ends")
+            if (
+                row["knob"] in ("axial", "combined")
+                and "slice_dp" in row.get("params", {})
+                and settings.get("end_caps", "periodic") != scene.drum.end_caps
+            ):
+                cand["rejected"] = (
+                    f"slice studied against a {settings.get('end_caps', 'periodic')}-ended reference; "
+                    f"this scene has {scene.drum.end_caps} ends"
+                )
                 evidence["candidates"].append(cand)
                 continue
             # The variant as tested: the reference's dt/t_col unless the variant changed it.
-            params = {**({"dt_fraction": settings["dt_fraction"]} if "dt_fraction" in settings else {}),
-                      **row.get("params", {})}
+            params = {
+                **({"dt_fraction": settings["dt_fraction"]} if "dt_fraction" in settings else {}),
+                **row.get("params", {}),
+            }
             cand["applied_params"] = params
             try:
                 new = apply_overrides(scene, knob_overrides(scene, params))
@@ -175,7 +210,9 @@ def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float 
                 evidence["candidates"].append(cand)
                 continue
             rate = row.get("particle_steps_per_cpu_s")
-            per_step = (ref_rate / rate) if (ref_rate and rate and math.isfinite(ref_rate) and math.isfinite(rate)) else 1.0
+            per_step = (
+                (ref_rate / rate) if (ref_rate and rate and math.isfinite(ref_rate) and math.isfinite(rate)) else 1.0
+            )
             speedup = base_cost / (_cost_per_sim_s(new) * per_step)
             cand.update(predicted_speedup=speedup, cpu_per_particle_step_vs_reference=per_step)
             evidence["candidates"].append(cand)
@@ -189,11 +226,20 @@ def choose_model(scene: Scene, tolerance: float, study_results, *, alpha: float 
         new = new.replace(**{"engine.model": "as_written"})
     study_ratio = best[3].get("d_over_dp")
     if not _same_size(ratio, study_ratio, 1.5):
-        evidence["warning"] = (f"the study's drum is D/d_p = {float(study_ratio):.3g}, this scene's {ratio:.3g}: "
-                               "the evidence is from another size of drum")
-    evidence.update(chosen=row["variant"], knob=row["knob"], params=cand["applied_params"],
-                    overrides=knob_overrides(scene, cand["applied_params"]), predicted_speedup=cand["predicted_speedup"],
-                    p=cand["p"], study=cand["study"], scene_digest_chosen=new.digest(),
-                    reason=f"{row['variant']} agreed with the reference within the tolerance and is predicted "
-                           f"{cand['predicted_speedup']:.2f}x cheaper than the scene as written")
+        evidence["warning"] = (
+            f"the study's drum is D/d_p = {float(study_ratio):.3g}, this scene's {ratio:.3g}: "
+            "the evidence is from another size of drum"
+        )
+    evidence.update(
+        chosen=row["variant"],
+        knob=row["knob"],
+        params=cand["applied_params"],
+        overrides=knob_overrides(scene, cand["applied_params"]),
+        predicted_speedup=cand["predicted_speedup"],
+        p=cand["p"],
+        study=cand["study"],
+        scene_digest_chosen=new.digest(),
+        reason=f"{row['variant']} agreed with the reference within the tolerance and is predicted "
+        f"{cand['predicted_speedup']:.2f}x cheaper than the scene as written",
+    )
     return new, evidence

@@ -19,18 +19,31 @@ from typing import Any
 from ..errors import InputError
 from ..scene import Scene, derive, from_dict
 
-KNOBS = ("reference", "replicate", "dt", "kn", "axial", "wall", "skin", "dump", "window", "engine",
-         "ranks", "integrator", "combined")
+KNOBS = (
+    "reference",
+    "replicate",
+    "dt",
+    "kn",
+    "axial",
+    "wall",
+    "skin",
+    "dump",
+    "window",
+    "engine",
+    "ranks",
+    "integrator",
+    "combined",
+)
 
 
 @dataclass(frozen=True)
 class Variant:
     """One state point of the study."""
 
-    name: str                       # unique within the study, e.g. "dt_1/20"
-    knob: str                       # one of KNOBS
-    setting: str                    # human-readable value of the knob
-    params: dict[str, Any] = field(default_factory=dict)   # knob settings, see knob_overrides
+    name: str  # unique within the study, e.g. "dt_1/20"
+    knob: str  # one of KNOBS
+    setting: str  # human-readable value of the knob
+    params: dict[str, Any] = field(default_factory=dict)  # knob settings, see knob_overrides
     scene: Scene | None = None
 
     @property
@@ -64,12 +77,26 @@ def _slice(scene: Scene, k: float) -> dict[str, Any]:
     d = derive(scene)
     length = k * d.d_p_m
     count = max(1, int(round(d.n_particles * length / scene.drum.length_m)))
-    return {"drum.length_m": length, "drum.end_caps": "periodic", "particles.count": count,
-            "particles.fill_level": None}
+    return {
+        "drum.length_m": length,
+        "drum.end_caps": "periodic",
+        "particles.count": count,
+        "particles.fill_level": None,
+    }
 
 
-PARAMS = ("dt_fraction", "kn_factor", "slice_dp", "facets", "skin_dp", "dump_interval_s", "revolutions",
-          "engine", "integrator", "np")
+PARAMS = (
+    "dt_fraction",
+    "kn_factor",
+    "slice_dp",
+    "facets",
+    "skin_dp",
+    "dump_interval_s",
+    "revolutions",
+    "engine",
+    "integrator",
+    "np",
+)
 
 
 def knob_overrides(scene: Scene, params: dict[str, Any]) -> dict[str, Any]:
@@ -115,22 +142,24 @@ def knob_overrides(scene: Scene, params: dict[str, Any]) -> dict[str, Any]:
 class Design:
     """Which settings the study tries. ``quick`` is the subset that fits a session on two cores."""
 
-    replicates: int = 2                          # runs at the reference settings, other seeds (null tests)
+    replicates: int = 2  # runs at the reference settings, other seeds (null tests)
     dt_fractions: tuple[float, ...] = (1 / 30, 1 / 20, 1 / 10)
     kn_factors: tuple[float, ...] = (0.25, 1 / 16)
-    slices_dp: tuple[float, ...] = (8.0,)        # periodic slices of k diameters (axial model)
-    facets: tuple[int, ...] = (120,)             # mesh wall against the primitive
+    slices_dp: tuple[float, ...] = (8.0,)  # periodic slices of k diameters (axial model)
+    facets: tuple[int, ...] = (120,)  # mesh wall against the primitive
     skins_dp: tuple[float, ...] = (0.2, 1.0)
     dump_intervals_s: tuple[float, ...] = (0.1,)
     window_factors: tuple[float, ...] = (2 / 3,)  # revolutions as a fraction of the study's
-    engines: tuple[str, ...] = ()                 # "numpy"
-    integrators: tuple[str, ...] = ()             # numpy engine integrators ("ab3")
-    ranks: tuple[int, ...] = ()                   # MPI ranks
-    combined: tuple[dict, ...] = ({"dt_fraction": 1 / 20, "kn_factor": 0.25},   # knobs changed together
-                                  {"dt_fraction": 1 / 20, "kn_factor": 1 / 16})
-    reseeded: tuple[dict, ...] = ()               # combined settings run once more at another seed
-    reference_dt_fraction: float = 1 / 50        # dt/t_col of the reference and of the working scene
-    reference_revolutions_factor: float = 2.0    # reference length over the variants' length
+    engines: tuple[str, ...] = ()  # "numpy"
+    integrators: tuple[str, ...] = ()  # numpy engine integrators ("ab3")
+    ranks: tuple[int, ...] = ()  # MPI ranks
+    combined: tuple[dict, ...] = (
+        {"dt_fraction": 1 / 20, "kn_factor": 0.25},  # knobs changed together
+        {"dt_fraction": 1 / 20, "kn_factor": 1 / 16},
+    )
+    reseeded: tuple[dict, ...] = ()  # combined settings run once more at another seed
+    reference_dt_fraction: float = 1 / 50  # dt/t_col of the reference and of the working scene
+    reference_revolutions_factor: float = 2.0  # reference length over the variants' length
     # The reference is the scene exactly as written (its own name and seed, so the campaign's run of
     # that paper point *is* the reference) and there is no separate replicate: the null test is the
     # reduced model at a second seed (``reseeded``).
@@ -146,44 +175,95 @@ QUICK = Design()
 # dt (dt/10 against dt/10 + k/4 isolates it at one dt/t_col; k/4 alone, 2,400 CPU s, was measured on
 # the small drum). The candidate for a 5x saving is run at two seeds so its verdict is not one sample.
 # (dt/20 + k/4, 1,600 CPU s, was dropped once dt/10 alone against dt/10 + k/4 had isolated k.)
-BASE = Design(replicates=1, dt_fractions=(1 / 10, 1 / 5), kn_factors=(), slices_dp=(10.0,), facets=(),
-              skins_dp=(), dump_intervals_s=(), window_factors=(),
-              combined=({"dt_fraction": 1 / 10, "kn_factor": 0.25},
-                        {"slice_dp": 10.0, "dt_fraction": 1 / 10, "kn_factor": 0.25},
-                        {"slice_dp": 10.0, "dt_fraction": 1 / 10}, {"slice_dp": 20.0, "dt_fraction": 1 / 10}),
-              reseeded=({"dt_fraction": 1 / 10, "kn_factor": 0.25},),
-              reference_dt_fraction=1 / 30, reference_revolutions_factor=1.0)
+BASE = Design(
+    replicates=1,
+    dt_fractions=(1 / 10, 1 / 5),
+    kn_factors=(),
+    slices_dp=(10.0,),
+    facets=(),
+    skins_dp=(),
+    dump_intervals_s=(),
+    window_factors=(),
+    combined=(
+        {"dt_fraction": 1 / 10, "kn_factor": 0.25},
+        {"slice_dp": 10.0, "dt_fraction": 1 / 10, "kn_factor": 0.25},
+        {"slice_dp": 10.0, "dt_fraction": 1 / 10},
+        {"slice_dp": 20.0, "dt_fraction": 1 / 10},
+    ),
+    reseeded=({"dt_fraction": 1 / 10, "kn_factor": 0.25},),
+    reference_dt_fraction=1 / 30,
+    reference_revolutions_factor=1.0,
+)
 # The slipping f = 26 % case: the same reference rule (its finished run is the replicate) and only
 # the settings that could give the 5x saving, since the wall ratios are where the small-drum study
 # saw the coarse settings move.
-SLIP = Design(replicates=1, dt_fractions=(), kn_factors=(), slices_dp=(), facets=(), skins_dp=(),
-              dump_intervals_s=(), window_factors=(),
-              combined=({"dt_fraction": 1 / 10, "kn_factor": 0.25},
-                        {"slice_dp": 10.0, "dt_fraction": 1 / 10, "kn_factor": 0.25},
-                        {"slice_dp": 10.0, "dt_fraction": 1 / 10}),
-              reseeded=({"dt_fraction": 1 / 10, "kn_factor": 0.25},),
-              reference_dt_fraction=1 / 30, reference_revolutions_factor=1.0)
+SLIP = Design(
+    replicates=1,
+    dt_fractions=(),
+    kn_factors=(),
+    slices_dp=(),
+    facets=(),
+    skins_dp=(),
+    dump_intervals_s=(),
+    window_factors=(),
+    combined=(
+        {"dt_fraction": 1 / 10, "kn_factor": 0.25},
+        {"slice_dp": 10.0, "dt_fraction": 1 / 10, "kn_factor": 0.25},
+        {"slice_dp": 10.0, "dt_fraction": 1 / 10},
+    ),
+    reseeded=({"dt_fraction": 1 / 10, "kn_factor": 0.25},),
+    reference_dt_fraction=1 / 30,
+    reference_revolutions_factor=1.0,
+)
 # One family of scenes (a slipping bed, lifters, clumps of one shape): the campaign's reduced model
 # against the paper point as written, at two seeds -- the least evidence that can show a bias on a
 # claim's quantity and its scatter (issue 11). The paper point's own run is the reference.
-FAMILY = Design(replicates=0, dt_fractions=(), kn_factors=(), slices_dp=(), facets=(), skins_dp=(),
-                dump_intervals_s=(), window_factors=(),
-                combined=({"slice_dp": 10.0, "dt_fraction": 1 / 10},),
-                reseeded=({"slice_dp": 10.0, "dt_fraction": 1 / 10},),
-                reference_dt_fraction=1 / 30, reference_revolutions_factor=1.0, reference_as_written=True)
-FULL = Design(dt_fractions=(1 / 40, 1 / 30, 1 / 20, 1 / 10), kn_factors=(0.5, 0.25, 1 / 16),
-              slices_dp=(5.0, 10.0, 20.0), facets=(60, 120, 240), skins_dp=(0.1, 0.2, 1.0),
-              dump_intervals_s=(0.005, 0.05), window_factors=(1 / 3, 2 / 3), engines=("numpy",),
-              integrators=("ab3",), ranks=(2, 4),
-              combined=({"dt_fraction": 1 / 20, "kn_factor": 0.25}, {"dt_fraction": 1 / 20, "kn_factor": 1 / 16},
-                        {"dt_fraction": 1 / 10, "kn_factor": 0.25}, {"slice_dp": 10.0, "dt_fraction": 1 / 30},
-                        {"slice_dp": 10.0, "dt_fraction": 1 / 20}, {"slice_dp": 5.0, "dt_fraction": 1 / 20}))
+FAMILY = Design(
+    replicates=0,
+    dt_fractions=(),
+    kn_factors=(),
+    slices_dp=(),
+    facets=(),
+    skins_dp=(),
+    dump_intervals_s=(),
+    window_factors=(),
+    combined=({"slice_dp": 10.0, "dt_fraction": 1 / 10},),
+    reseeded=({"slice_dp": 10.0, "dt_fraction": 1 / 10},),
+    reference_dt_fraction=1 / 30,
+    reference_revolutions_factor=1.0,
+    reference_as_written=True,
+)
+FULL = Design(
+    dt_fractions=(1 / 40, 1 / 30, 1 / 20, 1 / 10),
+    kn_factors=(0.5, 0.25, 1 / 16),
+    slices_dp=(5.0, 10.0, 20.0),
+    facets=(60, 120, 240),
+    skins_dp=(0.1, 0.2, 1.0),
+    dump_intervals_s=(0.005, 0.05),
+    window_factors=(1 / 3, 2 / 3),
+    engines=("numpy",),
+    integrators=("ab3",),
+    ranks=(2, 4),
+    combined=(
+        {"dt_fraction": 1 / 20, "kn_factor": 0.25},
+        {"dt_fraction": 1 / 20, "kn_factor": 1 / 16},
+        {"dt_fraction": 1 / 10, "kn_factor": 0.25},
+        {"slice_dp": 10.0, "dt_fraction": 1 / 30},
+        {"slice_dp": 10.0, "dt_fraction": 1 / 20},
+        {"slice_dp": 5.0, "dt_fraction": 1 / 20},
+    ),
+)
 DESIGNS = {"quick": QUICK, "base": BASE, "slip": SLIP, "family": FAMILY, "full": FULL}
 
 
-def reference_of(scene: Scene, *, dt_fraction: float = 1 / 50, revolutions: float | None = None,
-                 reference_revolutions: float | None = None,
-                 revolutions_factor: float = 2.0) -> tuple[Scene, Scene]:
+def reference_of(
+    scene: Scene,
+    *,
+    dt_fraction: float = 1 / 50,
+    revolutions: float | None = None,
+    reference_revolutions: float | None = None,
+    revolutions_factor: float = 2.0,
+) -> tuple[Scene, Scene]:
     """``(reference, working)``: the finest-setting scene and the variants' starting point.
 
     The working scene is ``scene`` at the finest dt (``dt_fraction``), the LIGGGHTS engine on one
@@ -191,58 +271,111 @@ def reference_of(scene: Scene, *, dt_fraction: float = 1 / 50, revolutions: floa
     same with ``reference_revolutions`` (default ``revolutions_factor`` times as many) and another seed.
     """
     revs = revolutions or scene.run.revolutions
-    working = apply_overrides(scene, {"run.dt_fraction": dt_fraction, "run.revolutions": revs,
-                                      "engine.name": "liggghts", "engine.np": 1, "drum.wall": "primitive"})
-    seed = working.run.seed % (2 ** 31 - 2) + 1
-    reference = apply_overrides(working, {"run.revolutions": reference_revolutions or revolutions_factor * revs,
-                                          "run.seed": seed, "name": f"{scene.name}_reference"})
+    working = apply_overrides(
+        scene,
+        {
+            "run.dt_fraction": dt_fraction,
+            "run.revolutions": revs,
+            "engine.name": "liggghts",
+            "engine.np": 1,
+            "drum.wall": "primitive",
+        },
+    )
+    seed = working.run.seed % (2**31 - 2) + 1
+    reference = apply_overrides(
+        working,
+        {
+            "run.revolutions": reference_revolutions or revolutions_factor * revs,
+            "run.seed": seed,
+            "name": f"{scene.name}_reference",
+        },
+    )
     return reference, working
 
 
-def build_variants(scene: Scene, design: Design = QUICK, *, dt_fraction: float | None = None,
-                   revolutions: float | None = None, reference_revolutions: float | None = None) -> list[Variant]:
+def build_variants(
+    scene: Scene,
+    design: Design = QUICK,
+    *,
+    dt_fraction: float | None = None,
+    revolutions: float | None = None,
+    reference_revolutions: float | None = None,
+) -> list[Variant]:
     """The study's points: the reference first, then ``replicate``, then one knob at a time.
 
     ``dt_fraction`` (default: the design's ``reference_dt_fraction``) is the reference's dt/t_col.
     """
     dt_fraction = design.reference_dt_fraction if dt_fraction is None else dt_fraction
-    reference, work = reference_of(scene, dt_fraction=dt_fraction, revolutions=revolutions,
-                                   reference_revolutions=reference_revolutions,
-                                   revolutions_factor=design.reference_revolutions_factor)
+    reference, work = reference_of(
+        scene,
+        dt_fraction=dt_fraction,
+        revolutions=revolutions,
+        reference_revolutions=reference_revolutions,
+        revolutions_factor=design.reference_revolutions_factor,
+    )
     base_name = scene.name
     if design.reference_as_written:
         if reference_revolutions is not None:
-            raise InputError("--reference-revolutions", reference_revolutions,
-                             "no value: this design's reference is the scene as written")
+            raise InputError(
+                "--reference-revolutions",
+                reference_revolutions,
+                "no value: this design's reference is the scene as written",
+            )
         reference = work
-        out: list[Variant] = [Variant("reference", "reference", f"the scene as written, {work.run.revolutions:g} rev, "
-                                      f"seed {work.run.seed}", {}, work)]
+        out: list[Variant] = [
+            Variant(
+                "reference",
+                "reference",
+                f"the scene as written, {work.run.revolutions:g} rev, seed {work.run.seed}",
+                {},
+                work,
+            )
+        ]
     else:
-        out = [Variant("reference", "reference", f"dt {_fraction(dt_fraction)}, "
-                       f"{reference.run.revolutions:g} rev, seed {reference.run.seed}", {}, reference),
-               Variant("replicate", "replicate", f"reference settings, {work.run.revolutions:g} rev", {}, work)]
+        out = [
+            Variant(
+                "reference",
+                "reference",
+                f"dt {_fraction(dt_fraction)}, {reference.run.revolutions:g} rev, seed {reference.run.seed}",
+                {},
+                reference,
+            ),
+            Variant("replicate", "replicate", f"reference settings, {work.run.revolutions:g} rev", {}, work),
+        ]
 
     for k in range(2, design.replicates + 1):
-        sc = apply_overrides(work, {"run.seed": (work.run.seed + 100 * k) % (2 ** 31 - 2) + 1,
-                                    "name": f"{base_name}_replicate_{k}"})
+        sc = apply_overrides(
+            work, {"run.seed": (work.run.seed + 100 * k) % (2**31 - 2) + 1, "name": f"{base_name}_replicate_{k}"}
+        )
         out.append(Variant(f"replicate_{k}", "replicate", f"reference settings, seed {sc.run.seed}", {}, sc))
 
     def add(name, knob, setting, params, extra=None):
-        sc = apply_overrides(work, {**knob_overrides(work, params), "name": f"{base_name}_{name.replace('/', '_')}",
-                                    **(extra or {})})
+        sc = apply_overrides(
+            work, {**knob_overrides(work, params), "name": f"{base_name}_{name.replace('/', '_')}", **(extra or {})}
+        )
         out.append(Variant(name, knob, setting, dict(params), sc))
 
     fr = _fraction
     single = [  # (values, knob, param, name, setting)
         (design.dt_fractions, "dt", "dt_fraction", lambda v: f"dt_{fr(v)}", lambda v: f"dt = t_col x {fr(v)}"),
-        (design.kn_factors, "kn", "kn_factor", lambda v: f"kn_x{fr(v)}",
-         lambda v: f"k_n, k_t x {fr(v)} (dt/t_col fixed)"),
+        (
+            design.kn_factors,
+            "kn",
+            "kn_factor",
+            lambda v: f"kn_x{fr(v)}",
+            lambda v: f"k_n, k_t x {fr(v)} (dt/t_col fixed)",
+        ),
         (design.slices_dp, "axial", "slice_dp", lambda v: f"slice_{v:g}dp", lambda v: f"periodic slice of {v:g} d_p"),
         (design.facets, "wall", "facets", lambda v: f"mesh_{v}", lambda v: f"STL mesh, {v} facets"),
         (design.skins_dp, "skin", "skin_dp", lambda v: f"skin_{v:g}dp", lambda v: f"neighbour skin {v:g} d_p"),
         (design.dump_intervals_s, "dump", "dump_interval_s", lambda v: f"dump_{v:g}s", lambda v: f"dump every {v:g} s"),
-        (tuple(work.run.revolutions * w for w in design.window_factors), "window", "revolutions",
-         lambda v: f"window_{v:.3g}rev", lambda v: f"{v:.3g} revolutions"),
+        (
+            tuple(work.run.revolutions * w for w in design.window_factors),
+            "window",
+            "revolutions",
+            lambda v: f"window_{v:.3g}rev",
+            lambda v: f"{v:.3g} revolutions",
+        ),
         (design.engines, "engine", "engine", lambda v: f"engine_{v}", lambda v: f"{v} engine"),
     ]
     for values, knob, param, name, setting in single:
@@ -254,13 +387,21 @@ def build_variants(scene: Scene, design: Design = QUICK, *, dt_fraction: float |
         add(f"np_{n}", "ranks", f"{n} MPI ranks", {"np": n})
     labels = {param: (name, setting) for _, _, param, name, setting in single}
     for combo in design.combined:
-        add("+".join(labels[k][0](v) for k, v in combo.items()), "combined",
-            ", ".join(labels[k][1](v) for k, v in combo.items()), dict(combo))
+        add(
+            "+".join(labels[k][0](v) for k, v in combo.items()),
+            "combined",
+            ", ".join(labels[k][1](v) for k, v in combo.items()),
+            dict(combo),
+        )
     for combo in design.reseeded:
-        seed = (work.run.seed + 200) % (2 ** 31 - 2) + 1
-        add("+".join(labels[k][0](v) for k, v in combo.items()) + "_seed2", "combined",
-            ", ".join(labels[k][1](v) for k, v in combo.items()) + f", seed {seed}", dict(combo),
-            {"run.seed": seed})
+        seed = (work.run.seed + 200) % (2**31 - 2) + 1
+        add(
+            "+".join(labels[k][0](v) for k, v in combo.items()) + "_seed2",
+            "combined",
+            ", ".join(labels[k][1](v) for k, v in combo.items()) + f", seed {seed}",
+            dict(combo),
+            {"run.seed": seed},
+        )
     names = [v.name for v in out]
     assert len(set(names)) == len(names), names
     return out
@@ -279,10 +420,28 @@ def predicted_particle_steps(scene: Scene) -> float:
 
 def describe(v: Variant) -> str:
     d = derive(v.scene)
-    return (f"{v.name:<22} {v.knob:<10} N={d.n_particles:<6d} dt={d.dt_s:.3g}s steps={d.total_steps:<8d}"
-            f" {predicted_particle_steps(v.scene):.3g} particle-steps")
+    return (
+        f"{v.name:<22} {v.knob:<10} N={d.n_particles:<6d} dt={d.dt_s:.3g}s steps={d.total_steps:<8d}"
+        f" {predicted_particle_steps(v.scene):.3g} particle-steps"
+    )
 
 
-__all__ = ["BASE", "DESIGNS", "FAMILY", "SLIP", "Design", "FULL", "KNOBS", "PARAMS", "QUICK", "Variant", "apply_overrides", "build_variants", "describe", "knob_overrides",
-           "predicted_particle_steps", "reference_of", "simulated_s"]
-
+__all__ = [
+    "BASE",
+    "DESIGNS",
+    "FAMILY",
+    "SLIP",
+    "Design",
+    "FULL",
+    "KNOBS",
+    "PARAMS",
+    "QUICK",
+    "Variant",
+    "apply_overrides",
+    "build_variants",
+    "describe",
+    "knob_overrides",
+    "predicted_particle_steps",
+    "reference_of",
+    "simulated_s",
+]

@@ -23,8 +23,10 @@ def short_small_toml(name: str = "small") -> str:
     import tomli_w
 
     from liggghts_drum.scene import load
-    scene = load(SMALL).replace(**{"name": name, "run.revolutions": 0.2, "run.settle_s": 0.05,
-                                   "run.restart_interval_s": 0.5})
+
+    scene = load(SMALL).replace(
+        **{"name": name, "run.revolutions": 0.2, "run.settle_s": 0.05, "run.restart_interval_s": 0.5}
+    )
     return tomli_w.dumps(scene.to_dict())
 
 
@@ -68,6 +70,7 @@ def record(folder: Path) -> dict:
 
 def last_step(folder: Path) -> int:
     from liggghts_drum.liggghts import checks
+
     steps = [checks.last_step(p.read_text(errors="replace")) or 0 for p in Path(folder).glob("log*.liggghts")]
     return max(steps, default=0)
 
@@ -82,8 +85,14 @@ class Runs:
         return [sys.executable, "-m", "liggghts_drum", *map(str, args)]
 
     def start(self, *args) -> subprocess.Popen:
-        p = subprocess.Popen(self.cmd(*args), cwd=self.tmp, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+        p = subprocess.Popen(
+            self.cmd(*args),
+            cwd=self.tmp,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=dict(os.environ, PYTHONUNBUFFERED="1"),
+        )
         self.procs.append(p)
         return p
 
@@ -101,5 +110,3 @@ class Runs:
                     os.kill(pid, signal.SIGKILL)
                 except ProcessLookupError:
                     pass
-
-

@@ -72,7 +72,10 @@ def a_folder(tmp):
 
 
 def drum_too_small(tmp):
-    return _per_step(tmp, [0, 1000]) + ["--drum-diameter-m", "0.08"], "drum_diameter_m: 0.08 — a diameter the particles fit in"
+    return _per_step(tmp, [0, 1000]) + [
+        "--drum-diameter-m",
+        "0.08",
+    ], "drum_diameter_m: 0.08 — a diameter the particles fit in"
 
 
 def nothing_usable(tmp):
@@ -86,14 +89,32 @@ def output_is_a_file(tmp):
     return _per_step(tmp, [0, 1000]), "-o: "
 
 
-CASES = [mixed_steps, two_run_folders, corrupt_number, missing_column, not_gzip, cut_gzip, a_folder,
-         drum_too_small, nothing_usable, output_is_a_file]
+CASES = [
+    mixed_steps,
+    two_run_folders,
+    corrupt_number,
+    missing_column,
+    not_gzip,
+    cut_gzip,
+    a_folder,
+    drum_too_small,
+    nothing_usable,
+    output_is_a_file,
+]
 
 
 def _args(tmp_path, case):
     args, expect = case(tmp_path)
-    return ["analyze", *map(str, args), "-o", str(tmp_path / "out"), "--rpm", "10", "--no-plots",
-            *([] if "--drum-diameter-m" in args else ["--drum-diameter-m", "0.1"])], expect
+    return [
+        "analyze",
+        *map(str, args),
+        "-o",
+        str(tmp_path / "out"),
+        "--rpm",
+        "10",
+        "--no-plots",
+        *([] if "--drum-diameter-m" in args else ["--drum-diameter-m", "0.1"]),
+    ], expect
 
 
 def _assert_refused(status, stderr, expect, tmp_path):
@@ -109,6 +130,7 @@ def _assert_refused(status, stderr, expect, tmp_path):
 def test_bad_dumps_exit_2_with_one_error_line(tmp_path, capsys, case):
     """The command line's own entry point, in this process (an escaping exception fails the test)."""
     from liggghts_drum.cli import main
+
     argv, expect = _args(tmp_path, case)
     status = main(argv)
     _assert_refused(status, capsys.readouterr().err, expect, tmp_path)
@@ -125,8 +147,21 @@ def test_empty_file_and_zero_atom_frame_are_reported_not_fatal(runs, tmp_path):
     files = _per_step(tmp_path, [0, 1000, 3000, 4000])
     (tmp_path / "dump.2000.txt").write_bytes(b"")
     write_dump(tmp_path / "dump.5000.txt", 5000, {k: np.zeros(0) for k in ("x", "y", "z", "vx", "vy", "vz")}, BOX)
-    r = runs.run("analyze", *files, tmp_path / "dump.2000.txt", tmp_path / "dump.5000.txt", "-o", tmp_path / "out",
-                 "--rpm", "10", "--drum-diameter-m", "0.1", "--no-plots", "--allow-unsteady", timeout=300)
+    r = runs.run(
+        "analyze",
+        *files,
+        tmp_path / "dump.2000.txt",
+        tmp_path / "dump.5000.txt",
+        "-o",
+        tmp_path / "out",
+        "--rpm",
+        "10",
+        "--drum-diameter-m",
+        "0.1",
+        "--no-plots",
+        "--allow-unsteady",
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     assert "skipped 1 file(s) without a frame, 1 zero-atom frame(s)" in r.stdout
     assert "hold no complete frame" in r.stderr and "zero atoms skipped" in r.stderr

@@ -48,9 +48,10 @@ def test_kill_9_of_the_parent_leaves_no_solver_and_the_folder_resumes(runs, scen
     # finished the run on its own.
     wait_for(lambda: not solvers_in(out), timeout_s=10, what="the orphaned solver to end")
     assert not os.path.exists(f"/proc/{solver}/cwd")
-    assert last_step(out) < record(out)["derived"].get("total_steps", 10 ** 9)
+    assert last_step(out) < record(out)["derived"].get("total_steps", 10**9)
     # The record the dead parent left says running; nobody holds the lock, so it reads interrupted.
     from liggghts_drum.runfolder import RunFolder
+
     assert record(out)["status"] == "running" and RunFolder(out).status() == "interrupted"
     again = runs.run("run", scene_file, "-o", out, "-q", "--no-analysis")
     assert again.returncode == 0, again.stderr
@@ -94,6 +95,7 @@ def test_hostile_scene_names_run_and_resume(runs, tmp_path, name):
     first = runs.run("run", scene, "-o", out, "-q", "--no-analysis", "--timeout-s", "1")
     # The identity reads back as written, whatever the name holds.
     from liggghts_drum.scene import load
+
     assert load(out / "scene.toml").name == name
     assert first.returncode == 3, first.stderr  # stopped by its time limit: interrupted, resumable
     again = runs.run("run", scene, "-o", out, "-q", "--no-analysis")
@@ -135,12 +137,17 @@ def test_render_into_a_finished_folder_is_refused_and_its_identity_stays(runs, s
 def test_a_solver_left_running_by_an_older_runner_blocks_a_rerun(runs, scene_file, tmp_path):
     import shutil
     import subprocess
+
     out = tmp_path / "run"
     scene_file.write_text(short_small_toml().replace("revolutions = 0.2", "revolutions = 3.0"), encoding="utf-8")
     assert runs.run("render", scene_file, "-o", out).returncode == 0
     # As an older version left it: a solver reparented to init, no lock held.
-    orphan = subprocess.Popen([shutil.which("liggghts"), "-in", "in.liggghts", "-log", "log.liggghts", "-echo",
-                               "none"], cwd=out, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    orphan = subprocess.Popen(
+        [shutil.which("liggghts"), "-in", "in.liggghts", "-log", "log.liggghts", "-echo", "none"],
+        cwd=out,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     runs.procs.append(orphan)
     wait_for(lambda: solvers_in(out), what="the stray solver")
     r = runs.run("run", scene_file, "-o", out, "-q", "--no-analysis")

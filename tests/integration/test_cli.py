@@ -13,17 +13,26 @@ SMALL = ROOT / "reference" / "third2010" / "scenes" / "small.toml"
 
 def cli(*args, env=None, cwd=None):
     e = dict(os.environ, **(env or {}))
-    return subprocess.run([sys.executable, "-m", "liggghts_drum", *map(str, args)], capture_output=True,
-                          text=True, env=e, cwd=cwd, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "liggghts_drum", *map(str, args)],
+        capture_output=True,
+        text=True,
+        env=e,
+        cwd=cwd,
+        timeout=600,
+    )
 
 
-@pytest.mark.parametrize("body,key", [
-    ('[drum]\nrpm = "fast"\n[particles]\ncount = 10\n', "drum.rpm"),
-    ("[drum]\nrpmm = 10\n[particles]\ncount = 10\n", "drum.rpmm"),
-    ("[particles]\ncount = 10\nshape = 'cube'\n", "particles.shape"),
-    ("[particles]\n", "particles.count"),
-    ("[run]\nseed = 0\n[particles]\ncount = 10\n", "run.seed"),
-])
+@pytest.mark.parametrize(
+    "body,key",
+    [
+        ('[drum]\nrpm = "fast"\n[particles]\ncount = 10\n', "drum.rpm"),
+        ("[drum]\nrpmm = 10\n[particles]\ncount = 10\n", "drum.rpmm"),
+        ("[particles]\ncount = 10\nshape = 'cube'\n", "particles.shape"),
+        ("[particles]\n", "particles.count"),
+        ("[run]\nseed = 0\n[particles]\ncount = 10\n", "run.seed"),
+    ],
+)
 def test_bad_scene_exits_2_with_one_line(tmp_path, body, key):
     scene = tmp_path / "bad.toml"
     scene.write_text(body)
@@ -51,14 +60,16 @@ def test_missing_binary_says_how_to_install(tmp_path):
 def test_render_writes_files(tmp_path):
     r = cli("render", SMALL, "-o", tmp_path / "deck")
     assert r.returncode == 0, r.stderr
-    assert (tmp_path / "deck" / "in.liggghts").read_text().startswith("# LIGGGHTS deck for scene \"small\"")
+    assert (tmp_path / "deck" / "in.liggghts").read_text().startswith('# LIGGGHTS deck for scene "small"')
     assert (tmp_path / "deck" / "scene.toml").exists() and (tmp_path / "deck" / "initial.data").exists()
 
 
 @pytest.mark.liggghts
 def test_failed_simulation_exits_1_with_folder_and_log_tail(tmp_path):
     scene = tmp_path / "blowup.toml"
-    scene.write_text(SMALL.read_text().replace("[run]", "[contact]\neta_n = 0.0\neta_t = 0.0\n\n[run]\ndt_fraction = 1.0"))
+    scene.write_text(
+        SMALL.read_text().replace("[run]", "[contact]\neta_n = 0.0\neta_t = 0.0\n\n[run]\ndt_fraction = 1.0")
+    )
     r = cli("run", scene, "-o", tmp_path / "run", "-q")
     assert r.returncode == 2 and "error: run.dt_fraction: 1.0" in r.stderr  # refused before launch (guards.py)
     r = cli("run", scene, "-o", tmp_path / "run", "-q", "--allow-inaccurate")

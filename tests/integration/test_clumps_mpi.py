@@ -26,8 +26,14 @@ STEPS = 3000
 
 def _scene(root):
     return load(root / "reference" / "third2010" / "scenes" / "small.toml").replace(
-        **{"particles.shape": "clump", "particles.count": 280, "particles.db_ratio": 0.5,
-           "run.settle_s": 0.05, "run.dump_interval_s": 0.005})
+        **{
+            "particles.shape": "clump",
+            "particles.count": 280,
+            "particles.db_ratio": 0.5,
+            "run.settle_s": 0.05,
+            "run.dump_interval_s": 0.005,
+        }
+    )
 
 
 def _worst_deformation(folder, length_m):
@@ -36,7 +42,7 @@ def _worst_deformation(folder, length_m):
     for f in sorted(folder.glob("dumps/dump.*.txt"), key=lambda p: int(p.name.split(".")[1])):
         fr = read_frames(f)[0]
         mol, rad = np.asarray(fr["mol"]), np.asarray(fr["radius"])
-        order = np.lexsort((-rad, mol))                       # per body: big sphere, then small
+        order = np.lexsort((-rad, mol))  # per body: big sphere, then small
         assert np.array_equal(mol[order][0::2], mol[order][1::2]) and len(mol) == 560
         xyz = np.column_stack([np.asarray(fr[c]) for c in "xyz"])[order]
         dv = xyz[0::2] - xyz[1::2]

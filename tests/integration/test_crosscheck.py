@@ -18,8 +18,12 @@ pytestmark = [pytest.mark.crosscheck, pytest.mark.liggghts, pytest.mark.slow]
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("crosscheck")
-    proc = subprocess.run([sys.executable, "-m", "liggghts_drum", "crosscheck", "-o", str(out), "--quick"],
-                          capture_output=True, text=True, timeout=900)
+    proc = subprocess.run(
+        [sys.executable, "-m", "liggghts_drum", "crosscheck", "-o", str(out), "--quick"],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     data = json.loads((out / "crosscheck.json").read_text())
     return proc, data, out
 

@@ -18,7 +18,7 @@ def read_dump(path):
     lines = open(path).read().splitlines()
     head = lines.index(next(ln for ln in lines if ln.startswith("ITEM: ATOMS")))
     cols = lines[head].split()[2:]
-    data = np.loadtxt(lines[head + 1:], ndmin=2)
+    data = np.loadtxt(lines[head + 1 :], ndmin=2)
     return {c: data[:, i] for i, c in enumerate(cols)}
 
 
@@ -73,7 +73,7 @@ def _rotation_stats(scene, out, skip_s=1.0):
         touching = rho + f["radius"] > radius - 0.02 * f["radius"]
         wall.append(vt[touching].mean() / (d.omega_radps * radius))
         lz = np.sum(f["mass"] * (f["x"] * f["vy"] - f["y"] * f["vx"]))
-        iz = np.sum(f["mass"] * rho ** 2)
+        iz = np.sum(f["mass"] * rho**2)
         bed.append(lz / iz / d.omega_radps)
     return np.array(wall), np.array(bed)
 
@@ -114,14 +114,23 @@ def test_wall_speed_at_contact_is_omega_r(tmp_path, wall):
     velocity v + w x (a n) (n outward) must read omega R. For the primitive wall this fixes the
     semantics of ``shear x V`` (angular velocity at the particle centre, measured).
     """
-    scene = from_dict({
-        "name": f"rolling_{wall}",
-        "drum": {"diameter_m": 0.06, "length_m": 0.03, "rpm": 10.0, "wall": wall, "facets": 240,
-                 "end_caps": "flat", "mu_wall": 1.0},
-        "particles": {"count": 6, "diameter_m": 0.004, "d_min_ratio": 1.0, "d_max_ratio": 1.0},
-        "contact": {"mu_p": 0.0},
-        "run": {"settle_s": 0.3, "revolutions": 0.1, "dump_interval_s": 0.02},
-    })
+    scene = from_dict(
+        {
+            "name": f"rolling_{wall}",
+            "drum": {
+                "diameter_m": 0.06,
+                "length_m": 0.03,
+                "rpm": 10.0,
+                "wall": wall,
+                "facets": 240,
+                "end_caps": "flat",
+                "mu_wall": 1.0,
+            },
+            "particles": {"count": 6, "diameter_m": 0.004, "d_min_ratio": 1.0, "d_max_ratio": 1.0},
+            "contact": {"mu_p": 0.0},
+            "run": {"settle_s": 0.3, "revolutions": 0.1, "dump_interval_s": 0.02},
+        }
+    )
     run_liggghts(scene, tmp_path, progress=False)
     d = derive(scene)
     radius = 0.5 * scene.drum.diameter_m
@@ -165,10 +174,12 @@ def test_vtk_and_mesh_dumps_on_request(tmp_path, request):
     stl = sorted((tmp_path / "dumps").glob("drum.[0-9]*.stl"), key=by_step)
     assert len(vtk) >= 4 and len(stl) >= 4
     assert f"POINTS {d.n_particles} " in vtk[-1].read_text()
+
     # The dumped mesh turned with the drum: compare a vertex at two times.
     def first_vertex(path):
         ln = next(ln for ln in path.read_text().splitlines() if ln.strip().startswith("vertex"))
         return np.array(ln.split()[1:], dtype=float)
+
     a, b = first_vertex(stl[-2]), first_vertex(stl[-1])
     turned = math.atan2(a[0] * b[1] - a[1] * b[0], a[:2] @ b[:2])  # counter-clockwise, about +z
     assert turned == pytest.approx(d.omega_radps * d.dump_every_steps * d.dt_s, rel=1e-3)
@@ -181,7 +192,8 @@ def test_clumps_collapse_to_the_bodies_python_placed(tmp_path, request):
 
     root = request.config.rootpath
     scene = load(root / "reference" / "third2010" / "scenes" / "small.toml").replace(
-        **{"particles.shape": "clump", "particles.count": 120, "particles.db_ratio": 0.5})
+        **{"particles.shape": "clump", "particles.count": 120, "particles.db_ratio": 0.5}
+    )
     run_liggghts(scene, tmp_path, progress=False, stop_at_step=10)
     bodies = collapse_bodies(read_frames(tmp_path / "initial_placed.txt")[0])
     init = np.load(tmp_path / "initial.npz")

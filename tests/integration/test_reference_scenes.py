@@ -22,5 +22,5 @@ def test_reference_scene_runs_a_few_steps(path, tmp_path):
     # LIGGGHTS holds the very state Python generated (6-digit dump precision).
     init = np.load(tmp_path / "initial.npz")
     ids = placed[:, 0].astype(int)
-    pos = placed[np.argsort(ids)][:, 2 + (scene.particles.shape == "clump"):5 + (scene.particles.shape == "clump")]
+    pos = placed[np.argsort(ids)][:, 2 + (scene.particles.shape == "clump") : 5 + (scene.particles.shape == "clump")]
     assert np.abs(pos - init["sphere_pos_m"]).max() < 1e-6

@@ -68,16 +68,23 @@ def _toy_paper(tmp_path: Path) -> Path:
     paper = tmp_path / "toy"
     paper.mkdir()
     (paper / "paper.toml").write_text(
-        f'[sweep]\nname = "toy"\n[[sweep.series]]\nname = "fig4"\nbase = "{SMALL}"\nname_format = "toy_mu{{contact.mu_p}}"\n'
+        f'[sweep]\nname = "toy"\n[[sweep.series]]\nname = "fig4"\nbase = "{SMALL}"\n'
+        'name_format = "toy_mu{contact.mu_p}"\n'
         '[sweep.series.set]\n"run.revolutions" = 1.5\n"run.settle_s" = 0.2\n"run.dump_interval_s" = 0.02\n'
-        '[sweep.series.product]\n"contact.mu_p" = [0.3, 0.7]\n')
+        '[sweep.series.product]\n"contact.mu_p" = [0.3, 0.7]\n'
+    )
     (paper / "values.toml").write_text(CLAIMS)
     return paper
 
 
 def _reproduce(*args):
-    return subprocess.run([sys.executable, "-m", "liggghts_drum", "reproduce", *map(str, args)], capture_output=True,
-                          text=True, timeout=900, env=dict(os.environ))
+    return subprocess.run(
+        [sys.executable, "-m", "liggghts_drum", "reproduce", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        env=dict(os.environ),
+    )
 
 
 def test_reproduce_runs_publishes_decides_and_then_runs_nothing(tmp_path):
@@ -93,7 +100,7 @@ def test_reproduce_runs_publishes_decides_and_then_runs_nothing(tmp_path):
         rec = json.loads(rec)
         assert rec["model"]["name"] == "as written" and rec["cost"]["cpu_s"] > 0
         summary = json.loads((store / name / "summary.json").read_text())
-        assert 0.0 < summary["wall"]["velocity_ratio"] <= 1.0   # physics, not just files
+        assert 0.0 < summary["wall"]["velocity_ratio"] <= 1.0  # physics, not just files
         assert (store / name / "profile.csv").exists()
     claims = json.loads((ws / "report" / "claims.json").read_text())
     verdicts = {r["id"]: (r["kind"], r["verdict"]) for r in claims["rows"]}

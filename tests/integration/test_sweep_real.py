@@ -23,16 +23,24 @@ SMALL = ROOT / "reference" / "third2010" / "scenes" / "small.toml"
 
 def sweep_file(tmp_path, seeds, extra=""):
     f = tmp_path / "s.toml"
-    f.write_text(f'[sweep]\nname = "it"\nbase = "{SMALL}"\nworkspace = "{tmp_path / "ws"}"\n'
-                 '[sweep.set]\n"run.revolutions" = 0.25\n"run.restart_interval_s" = 0.2\n'
-                 '"run.dump_interval_s" = 0.02\n'
-                 f'[sweep.product]\n"run.seed" = {list(seeds)}\n' + extra)
+    f.write_text(
+        f'[sweep]\nname = "it"\nbase = "{SMALL}"\nworkspace = "{tmp_path / "ws"}"\n'
+        '[sweep.set]\n"run.revolutions" = 0.25\n"run.restart_interval_s" = 0.2\n'
+        '"run.dump_interval_s" = 0.02\n'
+        f'[sweep.product]\n"run.seed" = {list(seeds)}\n' + extra
+    )
     return f
 
 
 def run(*args, env=None, **kw):
-    return subprocess.run([sys.executable, "-m", "liggghts_drum", *map(str, args)], capture_output=True,
-                          text=True, timeout=600, env=dict(os.environ, **(env or {})), **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "liggghts_drum", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=dict(os.environ, **(env or {})),
+        **kw,
+    )
 
 
 def points(ws):
@@ -52,8 +60,12 @@ def _past_a_restart(folder):
 def test_killed_sweep_resumes_without_redoing_finished_points(tmp_path):
     f = sweep_file(tmp_path, [1, 2, 3])
     ws = tmp_path / "ws"
-    proc = subprocess.Popen([sys.executable, "-m", "liggghts_drum", "sweep", str(f), "--jobs", "1", "-q"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "liggghts_drum", "sweep", str(f), "--jobs", "1", "-q"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     # Wait until one point is done and the next one has started, then kill the whole sweep.
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline:
@@ -83,10 +95,12 @@ def test_killed_sweep_resumes_without_redoing_finished_points(tmp_path):
 def test_failing_point_is_recorded_and_the_others_complete(tmp_path):
     # A LIGGGHTS wrapper that fails the seed-666 point like a crashed run and runs the others.
     wrapper = tmp_path / "liggghts-wrapper"
-    wrapper.write_text("#!/usr/bin/env bash\n"
-                       "if [ -f scene.toml ] && grep -q '^seed = 666$' scene.toml; then\n"
-                       "  echo 'ERROR: synthetic failure (Lost atoms)'; exit 1; fi\n"
-                       "exec liggghts \"$@\"\n")
+    wrapper.write_text(
+        "#!/usr/bin/env bash\n"
+        "if [ -f scene.toml ] && grep -q '^seed = 666$' scene.toml; then\n"
+        "  echo 'ERROR: synthetic failure (Lost atoms)'; exit 1; fi\n"
+        'exec liggghts "$@"\n'
+    )
     wrapper.chmod(0o755)
     f = sweep_file(tmp_path, [1, 666, 2])
     r = run("sweep", f, "--jobs", "2", "-q", env={"LIGGGHTS_BIN": str(wrapper)})

@@ -20,8 +20,17 @@ pytestmark = pytest.mark.liggghts
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ROOT / "reference" / "third2010" / "scenes" / "small.toml"
-TINY = Design(replicates=1, dt_fractions=(1 / 5,), kn_factors=(), slices_dp=(), facets=(), skins_dp=(), dump_intervals_s=(),
-              window_factors=(), combined=())
+TINY = Design(
+    replicates=1,
+    dt_fractions=(1 / 5,),
+    kn_factors=(),
+    slices_dp=(),
+    facets=(),
+    skins_dp=(),
+    dump_intervals_s=(),
+    window_factors=(),
+    combined=(),
+)
 
 
 def test_study_stops_on_budget_resumes_without_redoing_and_writes_its_table(tmp_path):

@@ -1,4 +1,5 @@
 """Analysis on synthetic dumps with known answers, on a real LIGGGHTS dump, and bad input."""
+
 import argparse
 import json
 import math
@@ -9,13 +10,20 @@ import pandas as pd
 import pytest
 
 from liggghts_drum import physics
-from liggghts_drum.analysis import (add_analyze_arguments, analyze, block_mean_error,
-                                    classify_regime, cli_analyze, detect_steady,
-                                    fit_nakagawa, join_signed_values, mellmann_mu_w_crit,
-                                    nakagawa)
+from liggghts_drum.analysis import (
+    add_analyze_arguments,
+    analyze,
+    block_mean_error,
+    classify_regime,
+    cli_analyze,
+    detect_steady,
+    fit_nakagawa,
+    join_signed_values,
+    mellmann_mu_w_crit,
+    nakagawa,
+)
 from liggghts_drum.analysis.base import surface_axes
-from liggghts_drum.analysis.synthetic import (nakagawa_fields, rigid_fields, segment_bed,
-                                              write_bed_dump)
+from liggghts_drum.analysis.synthetic import nakagawa_fields, rigid_fields, segment_bed, write_bed_dump
 from liggghts_drum.errors import InputError
 from liggghts_drum.frames import DumpError, write_dump
 
@@ -32,8 +40,12 @@ def wall_layer(rng, n, theta_deg=THETA, r_s=RS, length=0.03):
     phi0 = math.atan2(nrm[1], nrm[0])
     half = math.acos((r_s + 2 * A) / (R - A))
     phi = rng.uniform(phi0 - half, phi0 + half, n)
-    return {"x": (R - A) * np.cos(phi), "y": (R - A) * np.sin(phi),
-            "z": rng.uniform(-length / 2, length / 2, n), "radius": np.full(n, A)}
+    return {
+        "x": (R - A) * np.cos(phi),
+        "y": (R - A) * np.sin(phi),
+        "z": rng.uniform(-length / 2, length / 2, n),
+        "radius": np.full(n, A),
+    }
 
 
 def merge(*parts):
@@ -52,6 +64,7 @@ def rigid_bed_maker(rng, n=4000, noise=0.002, wall_v=None, wall_spin=None):
             w["vx"], w["vy"] = -wall_v * OM * R * np.sin(phi), wall_v * OM * R * np.cos(phi)
             w["omegaz"] = np.full(150, wall_spin * OM)
         return merge(b, w)
+
     return make
 
 
@@ -70,7 +83,7 @@ def test_rigid_rotation_profile_is_minus_omega_r(rigid):
     inside = P[(P["count"] > 20) & (P.r_m < R - 3 * A)]
     assert len(inside) > 60
     z = (inside.v_t_mps + OM * inside.r_m) / inside.v_t_err_mps
-    assert np.abs(z).max() < 5 and np.mean(z ** 2) < 3  # within the block errors
+    assert np.abs(z).max() < 5 and np.mean(z**2) < 3  # within the block errors
     np.testing.assert_allclose(inside.spin_radps, OM, rtol=1e-6)
     assert s["nakagawa"]["omega_free"]["omega_hat_radps"] == pytest.approx(OM, rel=0.01)
     assert "block-averaged" in s["errors"] and s["n_blocks"] >= 8
@@ -90,8 +103,11 @@ def test_rigid_rotation_surface_fill_and_wall(rigid):
     assert w["spin_ratio"] == pytest.approx(A / R, rel=1e-6)
     assert s["regime"] == "rolling"
     assert s["mellmann_mu_w_crit"] == pytest.approx(
-        mellmann_mu_w_crit(s["angle_of_repose_deg"], s["fill_level"], math.radians(
-            s["segment_half_angle_deg"]), OM, 2 * R), rel=1e-9)
+        mellmann_mu_w_crit(
+            s["angle_of_repose_deg"], s["fill_level"], math.radians(s["segment_half_angle_deg"]), OM, 2 * R
+        ),
+        rel=1e-9,
+    )
     for fig in ("fig3_tvp.png", "fig4_nakagawa.png", "fig8_spin.png", "snapshot.png"):
         assert (out / fig).stat().st_size > 5000
     assert json.loads((out / "summary.json").read_text())["angle_of_repose_deg"] == s["angle_of_repose_deg"]
@@ -107,6 +123,7 @@ def test_conventions_mirrored_and_rotated_axes(tmp_path):
         f = dict(frames[k])
         f.update(x=-f["x"], vx=-f["vx"], omegaz=-f["omegaz"])
         return f
+
     write_bed_dump(tmp_path / "cw.txt", 12, mirrored)
     s = analyze(tmp_path / "cw.txt", tmp_path / "cw", rpm=-RPM, drum_diameter_m=2 * R, plots=False)
     assert s["angle_of_repose_deg"] == pytest.approx(THETA, abs=0.5)
@@ -119,11 +136,29 @@ def test_conventions_mirrored_and_rotated_axes(tmp_path):
     # axis x, gravity -z: dump (x, y, z) = (z', x', y')
     def rotated(k):
         f = frames[k]
-        return {"x": f["z"], "y": f["x"], "z": f["y"], "vx": f["vz"], "vy": f["vx"], "vz": f["vy"],
-                "omegax": f["omegaz"], "omegaz": np.zeros_like(f["x"]), "radius": f["radius"]}
+        return {
+            "x": f["z"],
+            "y": f["x"],
+            "z": f["y"],
+            "vx": f["vz"],
+            "vy": f["vx"],
+            "vz": f["vy"],
+            "omegax": f["omegaz"],
+            "omegaz": np.zeros_like(f["x"]),
+            "radius": f["radius"],
+        }
+
     write_bed_dump(tmp_path / "rot.txt", 12, rotated, periodic_z=False)
-    s2 = analyze(tmp_path / "rot.txt", tmp_path / "rot", rpm=RPM, drum_diameter_m=2 * R,
-                 axis="x", gravity="-z", band_m=None, plots=False)
+    s2 = analyze(
+        tmp_path / "rot.txt",
+        tmp_path / "rot",
+        rpm=RPM,
+        drum_diameter_m=2 * R,
+        axis="x",
+        gravity="-z",
+        band_m=None,
+        plots=False,
+    )
     assert s2["angle_of_repose_deg"] == pytest.approx(THETA, abs=0.5)
     assert s2["wall"]["spin_over_omega"] == pytest.approx(1.0, rel=1e-6)
 
@@ -138,6 +173,7 @@ def test_imposed_nakagawa_profile_recovered_within_2_percent(tmp_path):
         b["vx"] = b["vx"] + rng.normal(0, 0.003, len(b["x"]))
         b["vy"] = b["vy"] + rng.normal(0, 0.003, len(b["x"]))
         return b
+
     write_bed_dump(tmp_path / "n.txt", 20, make)
     s = analyze(tmp_path / "n.txt", tmp_path / "out", rpm=RPM, drum_diameter_m=2 * R)
     for key in ("omega_fixed", "omega_free"):
@@ -161,8 +197,7 @@ def test_fit_nakagawa_exact_data():
 
 
 def test_imposed_wall_slip_and_spin(tmp_path):
-    write_bed_dump(tmp_path / "w.txt", 12,
-                   rigid_bed_maker(np.random.default_rng(3), n=3000, wall_v=0.6, wall_spin=5.0))
+    write_bed_dump(tmp_path / "w.txt", 12, rigid_bed_maker(np.random.default_rng(3), n=3000, wall_v=0.6, wall_spin=5.0))
     s = analyze(tmp_path / "w.txt", tmp_path / "out", rpm=RPM, drum_diameter_m=2 * R, plots=False)
     w = s["wall"]
     assert w["velocity_ratio"] == pytest.approx(0.6, rel=1e-6)
@@ -180,6 +215,7 @@ def test_transient_is_cut_and_reported(tmp_path):
         b = segment_bed(2500, rng, theta_deg=tilt, r_s_m=RS)
         b.update(rigid_fields(b, OM if k >= 6 else 0.0))
         return b
+
     write_bed_dump(tmp_path / "t.txt", 30, make, dstep=500)
     s = analyze(tmp_path / "t.txt", tmp_path / "out", rpm=RPM, drum_diameter_m=2 * R, plots=False)
     assert s["steady"] and s["steady_from_step"] == 6 * 500
@@ -250,6 +286,7 @@ def test_unsteady_run_is_reported_not_averaged(tmp_path):
         b = segment_bed(2000, rng, theta_deg=5 + 1.5 * k, r_s_m=RS)
         b.update(rigid_fields(b, OM))
         return b
+
     write_bed_dump(tmp_path / "u.txt", 20, make)
     s = analyze(tmp_path / "u.txt", tmp_path / "a", rpm=RPM, drum_diameter_m=2 * R)
     assert s["steady"] is False and s["steady_from_step"] is None and s["n_frames"] == 0
@@ -275,11 +312,29 @@ def test_bad_input_errors(tmp_path):
 
 def test_cli_arguments_drive_analyze(tmp_path):
     p = add_analyze_arguments(argparse.ArgumentParser())
-    args = p.parse_args([str(TINY), "-o", str(tmp_path / "c"), "--rpm", "30",
-                         "--drum-diameter-m", "0.05", "--band-m", "all", "--allow-unsteady",
-                         "--no-plots"])
-    assert p.parse_args(join_signed_values(["d", "-o", "o", "--rpm", "1", "--drum-diameter-m", "1",
-                                            "--gravity", "-z", "--axis", "x"])).gravity == "-z"
+    args = p.parse_args(
+        [
+            str(TINY),
+            "-o",
+            str(tmp_path / "c"),
+            "--rpm",
+            "30",
+            "--drum-diameter-m",
+            "0.05",
+            "--band-m",
+            "all",
+            "--allow-unsteady",
+            "--no-plots",
+        ]
+    )
+    assert (
+        p.parse_args(
+            join_signed_values(
+                ["d", "-o", "o", "--rpm", "1", "--drum-diameter-m", "1", "--gravity", "-z", "--axis", "x"]
+            )
+        ).gravity
+        == "-z"
+    )
     s = cli_analyze(args)
     assert args.band_m is None and s["averaged"] and (tmp_path / "c" / "profile.csv").exists()
     assert not (tmp_path / "c" / "fig3_tvp.png").exists()
@@ -289,7 +344,7 @@ def test_clumps_are_analysed_as_bodies(tmp_path):
     """Two-sphere clumps (d_b/d_p = 0.5) in rigid rotation: one particle per body."""
     rng = np.random.default_rng(7)
     a1, a2 = A, A / 2
-    m1, m2 = a1 ** 3, a2 ** 3
+    m1, m2 = a1**3, a2**3
     base = rigid_bed_maker(rng, n=2500, noise=0.0)
 
     def make(k):
@@ -304,9 +359,17 @@ def test_clumps_are_analysed_as_bodies(tmp_path):
         n = len(pos)
         mol = np.concatenate([np.arange(1, nb + 1)] * 2 + [np.zeros(150, dtype=int)])
         rad = np.concatenate([np.full(nb, a1), np.full(nb, a2), np.full(150, A)])
-        return {"x": pos[:, 0], "y": pos[:, 1], "z": pos[:, 2], "vx": -OM * pos[:, 1],
-                "vy": OM * pos[:, 0], "vz": np.zeros(n), "omegaz": np.full(n, OM),
-                "radius": rad, "mol": mol}
+        return {
+            "x": pos[:, 0],
+            "y": pos[:, 1],
+            "z": pos[:, 2],
+            "vx": -OM * pos[:, 1],
+            "vy": OM * pos[:, 0],
+            "vz": np.zeros(n),
+            "omegaz": np.full(n, OM),
+            "radius": rad,
+            "mol": mol,
+        }
 
     # written directly: write_bed_dump has no mol column; no mass column either (∝ radius³)
     box = [[-R, R], [-R, R], [-0.015, 0.015]]
@@ -314,8 +377,9 @@ def test_clumps_are_analysed_as_bodies(tmp_path):
         c = make(k)
         cols = {"id": np.arange(1, len(c["x"]) + 1), "mol": c["mol"]}
         cols.update({key: c[key] for key in ("x", "y", "z", "vx", "vy", "vz", "omegaz", "radius")})
-        write_dump(tmp_path / "clumps.txt", k * 1000, cols, box, boundary=("ff", "ff", "pp"),
-                   append=k > 0, float_format="%.9g")
+        write_dump(
+            tmp_path / "clumps.txt", k * 1000, cols, box, boundary=("ff", "ff", "pp"), append=k > 0, float_format="%.9g"
+        )
     s = analyze(tmp_path / "clumps.txt", tmp_path / "out", rpm=RPM, drum_diameter_m=2 * R, plots=False)
     ts = pd.read_csv(tmp_path / "out" / "timeseries.csv")
     assert (ts.n_particles == 2500 + 150).all()  # bodies, not spheres

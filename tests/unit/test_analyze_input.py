@@ -4,6 +4,7 @@ Small synthetic dumps in tmp_path: dumps of two runs (steps repeating or going b
 folders, a run folder and loose dumps), empty files and zero-atom frames, a drum the particles do
 not fit in, and corrupt, cut or unreadable files. Each refusal is an InputError (exit status 2).
 """
+
 import gzip
 import json
 import logging
@@ -133,8 +134,12 @@ def test_loose_dumps_with_increasing_steps_pass(tmp_path):
 def test_empty_files_and_zero_atom_frames_are_logged_counted_and_skipped(tmp_path, caplog):
     files = dumps(tmp_path, [0, 1000, 3000, 4000, 6000, 7000])
     (tmp_path / "dump.2000.txt").write_bytes(b"")  # empty file
-    write_dump(tmp_path / "dump.5000.txt", 5000, {k: np.zeros(0) for k in
-                                                  ("id", "x", "y", "z", "vx", "vy", "vz", "radius")}, BOX)
+    write_dump(
+        tmp_path / "dump.5000.txt",
+        5000,
+        {k: np.zeros(0) for k in ("id", "x", "y", "z", "vx", "vy", "vz", "radius")},
+        BOX,
+    )
     with caplog.at_level(logging.WARNING, logger="liggghts_drum"):
         s = run(str(tmp_path / "dump.*.txt"), tmp_path)
     d = s["dump_screen"]
@@ -149,8 +154,11 @@ def test_empty_files_and_zero_atom_frames_are_logged_counted_and_skipped(tmp_pat
 def test_no_frame_with_atoms_is_refused(tmp_path):
     (tmp_path / "empty.txt").write_bytes(b"")
     write_dump(tmp_path / "zero.txt", 0, {k: np.zeros(0) for k in ("x", "y", "z", "vx", "vy", "vz")}, BOX)
-    with pytest.raises(InputError, match=r"complete frame with atoms \(2 file\(s\): 1 without a complete "
-                                         r"frame, 1 frame\(s\) with zero atoms\)"):
+    with pytest.raises(
+        InputError,
+        match=r"complete frame with atoms \(2 file\(s\): 1 without a complete "
+        r"frame, 1 frame\(s\) with zero atoms\)",
+    ):
         run([tmp_path / "empty.txt", tmp_path / "zero.txt"], tmp_path)
 
 
@@ -175,11 +183,16 @@ def test_particles_touching_the_wall_fit(tmp_path):
     def make(k):
         b = segment_bed(600, np.random.default_rng(k), theta_deg=25.0, r_s_m=0.0075)
         rho = np.where(np.arange(n) % 2, R - 0.0015, R - 0.00015)
-        for key, v in (("x", rho * np.cos(phi)), ("y", rho * np.sin(phi)), ("z", np.zeros(n)),
-                       ("radius", np.full(n, 0.0015))):
+        for key, v in (
+            ("x", rho * np.cos(phi)),
+            ("y", rho * np.sin(phi)),
+            ("z", np.zeros(n)),
+            ("radius", np.full(n, 0.0015)),
+        ):
             b[key] = np.concatenate([b[key], v])
         b.update(rigid_fields(b, OM))
         return b
+
     write_bed_dump(p, 4, make)
     assert run(p, tmp_path)["n_frames_total"] == 4
 
@@ -207,9 +220,11 @@ def test_corrupt_number_is_a_dump_error_with_file_and_line(tmp_path):
 
 def test_corrupt_header_numbers_are_dump_errors(tmp_path):
     text = good_file(tmp_path).read_text()
-    for bad, where in (("ITEM: NUMBER OF ATOMS\n50\n", "ITEM: NUMBER OF ATOMS\n-3\n"),
-                       ("-0.05 0.05\n", "nan 0.05\n"),
-                       ("ITEM: TIMESTEP\n1000\n", "ITEM: TIMESTEP\n1e3\n")):
+    for bad, where in (
+        ("ITEM: NUMBER OF ATOMS\n50\n", "ITEM: NUMBER OF ATOMS\n-3\n"),
+        ("-0.05 0.05\n", "nan 0.05\n"),
+        ("ITEM: TIMESTEP\n1000\n", "ITEM: TIMESTEP\n1e3\n"),
+    ):
         q = tmp_path / "h.txt"
         q.write_text(text.replace(bad, where, 1))
         with pytest.raises(DumpError, match=r"h\.txt:\d+: bad|h\.txt:\d+: box bounds are not finite"):
@@ -221,7 +236,7 @@ def test_wrong_atom_count_mid_file_is_not_taken_for_a_cut_file(tmp_path):
     p = good_file(tmp_path, frames=4)
     text = p.read_text()
     i = text.index("ITEM: NUMBER OF ATOMS\n50\n", 10)  # frame 2
-    p.write_text(text[:i] + "ITEM: NUMBER OF ATOMS\n5000\n" + text[i + len("ITEM: NUMBER OF ATOMS\n50\n"):])
+    p.write_text(text[:i] + "ITEM: NUMBER OF ATOMS\n5000\n" + text[i + len("ITEM: NUMBER OF ATOMS\n50\n") :])
     with pytest.raises(DumpError, match="has 50 atom rows, header says 5000"):
         run(p, tmp_path)
 
@@ -259,5 +274,6 @@ def test_output_that_is_a_file_is_refused(tmp_path):
 
 def test_dump_error_survives_pickling():
     import pickle
+
     e = pickle.loads(pickle.dumps(DumpError("a.txt", 3, "bad")))
     assert str(e) == "a.txt:3: bad" and e.line == 3 and e.one_line() == "error: a.txt:3: bad"

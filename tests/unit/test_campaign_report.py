@@ -38,17 +38,43 @@ def write_profile(path, r_s, r0, vm):
 
 
 def summary(r_s, r0, vm, *, theta=27.0, fill=0.42, vr=0.92, so=1.6, procedure=True):
-    s = {"angle_of_repose_deg": theta, "angle_of_repose_err_deg": 0.05, "r_s_m": r_s, "fill_level": fill,
-         "segment_half_angle_deg": 80.0, "mellmann_mu_w_crit": 0.24, "regime": "rolling",
-         "inputs": {"rpm": 10.0},
-         "nakagawa": {"omega_fixed": {"r0_m": r0, "r0_err_m": 0.0004, "vm_mps": vm, "vm_err_mps": 0.01,
-                                      "omega_hat_radps": OMEGA, "r_range_m": [r_s, 0.047], "ok": True}},
-         "wall": {"velocity_ratio": vr, "velocity_ratio_err": 0.003, "spin_over_omega": so,
-                  "spin_over_omega_err": 0.05, "spin_ratio": so * 0.0015 / 0.05, "spin_ratio_err": 0.002,
-                  "velocity_ratio_rigid": 0.97}}
+    s = {
+        "angle_of_repose_deg": theta,
+        "angle_of_repose_err_deg": 0.05,
+        "r_s_m": r_s,
+        "fill_level": fill,
+        "segment_half_angle_deg": 80.0,
+        "mellmann_mu_w_crit": 0.24,
+        "regime": "rolling",
+        "inputs": {"rpm": 10.0},
+        "nakagawa": {
+            "omega_fixed": {
+                "r0_m": r0,
+                "r0_err_m": 0.0004,
+                "vm_mps": vm,
+                "vm_err_mps": 0.01,
+                "omega_hat_radps": OMEGA,
+                "r_range_m": [r_s, 0.047],
+                "ok": True,
+            }
+        },
+        "wall": {
+            "velocity_ratio": vr,
+            "velocity_ratio_err": 0.003,
+            "spin_over_omega": so,
+            "spin_over_omega_err": 0.05,
+            "spin_ratio": so * 0.0015 / 0.05,
+            "spin_ratio_err": 0.002,
+            "velocity_ratio_rigid": 0.97,
+        },
+    }
     if procedure:
-        s["nakagawa"]["paper_procedure"] = {"r0_m": 0.029, "vm_mps": vm * 1.05, "vm_err_mps": 0.004,
-                                            "r_range_m": [0.0075, 0.029]}
+        s["nakagawa"]["paper_procedure"] = {
+            "r0_m": 0.029,
+            "vm_mps": vm * 1.05,
+            "vm_err_mps": 0.004,
+            "r_range_m": [0.0075, 0.029],
+        }
     return s
 
 
@@ -57,8 +83,15 @@ def publish_fake(store, name, scene, summ, *, profile=(0.0075, 0.029, 0.30), mod
     d.mkdir(parents=True)
     scene = scene.replace(name=name)
     (d / "scene.toml").write_text(dumps_toml(scene))
-    write_json(d / "record.json", {"point": name, "scene_digest": scene.digest(), "paper_digest": scene.digest(),
-                                   "model": model or {"name": "as written"}})
+    write_json(
+        d / "record.json",
+        {
+            "point": name,
+            "scene_digest": scene.digest(),
+            "paper_digest": scene.digest(),
+            "model": model or {"name": "as written"},
+        },
+    )
     if summ is not None:
         write_json(d / "summary.json", summ)
     if profile is not None:
@@ -66,22 +99,84 @@ def publish_fake(store, name, scene, summ, *, profile=(0.0075, 0.029, 0.30), mod
 
 
 ROWS = [
-    {"id": "F3.r_s", "text": "free surface at r_s ≈ 7.5 mm", "source": "Fig. 3, §4", "kind": "physics",
-     "paper": "0.0075 (tol 0.0015)", "ours": "0.0075", "verdict": "pass", "model": "as written", "bias": None,
-     "procedure": None, "note": "1 run(s)"},
-    {"id": "F4.V_m", "text": "V_m = 0.302 m/s", "source": "Fig. 4", "kind": "physics", "paper": "0.302 (tol 0.03)",
-     "ours": "0.315 ± 0.004", "verdict": "pass", "model": "as written", "bias": None,
-     "procedure": "paper's procedure: r0 = 29 mm, unweighted", "note": ""},
-    {"id": "F5.slip_mu1", "text": "slip even for mu = 1.0", "source": "Fig. 5, §4", "kind": "physics",
-     "paper": ">= 0", "ours": "-", "verdict": "not run", "model": None, "bias": None, "procedure": None,
-     "note": "no finished run of f26_mu1.0"},
-    {"id": "F8.spin_lifters", "text": "with lifters, spin slightly above Omega", "source": "Fig. 8", "kind": "physics",
-     "paper": "[0.9, 2]", "ours": "2.5 ± 0.1", "verdict": "fail", "model": "slice_10dp+dt_1/10",
-     "bias": {"wall.spin_over_omega": 0.05}, "procedure": None, "note": ""},
-    {"id": "T2.D", "text": "cylinder diameter D = 100 mm", "source": "Table 2", "kind": "input", "paper": "0.1",
-     "ours": "0.1", "verdict": "pass", "model": "as written", "bias": None, "procedure": None, "note": ""},
-    {"id": "S4.lifters", "text": "lifters 5 d_p apart", "source": "§4, Fig. 6", "kind": "input", "paper": "5",
-     "ours": "-", "verdict": "not run", "model": None, "bias": None, "procedure": None, "note": ""},
+    {
+        "id": "F3.r_s",
+        "text": "free surface at r_s ≈ 7.5 mm",
+        "source": "Fig. 3, §4",
+        "kind": "physics",
+        "paper": "0.0075 (tol 0.0015)",
+        "ours": "0.0075",
+        "verdict": "pass",
+        "model": "as written",
+        "bias": None,
+        "procedure": None,
+        "note": "1 run(s)",
+    },
+    {
+        "id": "F4.V_m",
+        "text": "V_m = 0.302 m/s",
+        "source": "Fig. 4",
+        "kind": "physics",
+        "paper": "0.302 (tol 0.03)",
+        "ours": "0.315 ± 0.004",
+        "verdict": "pass",
+        "model": "as written",
+        "bias": None,
+        "procedure": "paper's procedure: r0 = 29 mm, unweighted",
+        "note": "",
+    },
+    {
+        "id": "F5.slip_mu1",
+        "text": "slip even for mu = 1.0",
+        "source": "Fig. 5, §4",
+        "kind": "physics",
+        "paper": ">= 0",
+        "ours": "-",
+        "verdict": "not run",
+        "model": None,
+        "bias": None,
+        "procedure": None,
+        "note": "no finished run of f26_mu1.0",
+    },
+    {
+        "id": "F8.spin_lifters",
+        "text": "with lifters, spin slightly above Omega",
+        "source": "Fig. 8",
+        "kind": "physics",
+        "paper": "[0.9, 2]",
+        "ours": "2.5 ± 0.1",
+        "verdict": "fail",
+        "model": "slice_10dp+dt_1/10",
+        "bias": {"wall.spin_over_omega": 0.05},
+        "procedure": None,
+        "note": "",
+    },
+    {
+        "id": "T2.D",
+        "text": "cylinder diameter D = 100 mm",
+        "source": "Table 2",
+        "kind": "input",
+        "paper": "0.1",
+        "ours": "0.1",
+        "verdict": "pass",
+        "model": "as written",
+        "bias": None,
+        "procedure": None,
+        "note": "",
+    },
+    {
+        "id": "S4.lifters",
+        "text": "lifters 5 d_p apart",
+        "source": "§4, Fig. 6",
+        "kind": "input",
+        "paper": "5",
+        "ours": "-",
+        "verdict": "not run",
+        "model": None,
+        "bias": None,
+        "procedure": None,
+        "note": "",
+    },
 ]
 
 
@@ -91,14 +186,28 @@ def report(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("report")
     store = tmp / "store"
     publish_fake(store, "base", load(SCENES / "base.toml"), summary(0.0075, 0.029, 0.30))
-    publish_fake(store, "f26_mu0.7", load(SCENES / "f26_mu0.7.toml"),
-                 summary(0.021, 0.035, 0.09, theta=23.0, fill=0.24, vr=0.59, so=6.8, procedure=False),
-                 profile=(0.021, 0.035, 0.09),
-                 model={"name": "slice_10dp+dt_1/10", "bias": {"wall.velocity_ratio": -0.01}})
-    publish_fake(store, "f26_mu0.7_lifters", load(SCENES / "f26_mu0.7_lifters.toml"),
-                 summary(0.020, 0.034, 0.10, theta=25.0, fill=0.25, vr=0.95, so=1.2), profile=(0.020, 0.034, 0.10))
-    publish_fake(store, "clumps_mu0.7", load(SCENES / "clumps_mu0.7.toml"),
-                 summary(0.018, 0.033, 0.11, theta=30.0, fill=0.28, vr=0.96, so=0.8), profile=(0.018, 0.033, 0.11))
+    publish_fake(
+        store,
+        "f26_mu0.7",
+        load(SCENES / "f26_mu0.7.toml"),
+        summary(0.021, 0.035, 0.09, theta=23.0, fill=0.24, vr=0.59, so=6.8, procedure=False),
+        profile=(0.021, 0.035, 0.09),
+        model={"name": "slice_10dp+dt_1/10", "bias": {"wall.velocity_ratio": -0.01}},
+    )
+    publish_fake(
+        store,
+        "f26_mu0.7_lifters",
+        load(SCENES / "f26_mu0.7_lifters.toml"),
+        summary(0.020, 0.034, 0.10, theta=25.0, fill=0.25, vr=0.95, so=1.2),
+        profile=(0.020, 0.034, 0.10),
+    )
+    publish_fake(
+        store,
+        "clumps_mu0.7",
+        load(SCENES / "clumps_mu0.7.toml"),
+        summary(0.018, 0.033, 0.11, theta=30.0, fill=0.28, vr=0.96, so=0.8),
+        profile=(0.018, 0.033, 0.11),
+    )
     points = load_store(store)
     assert set(points) == {"base", "f26_mu0.7", "f26_mu0.7_lifters", "clumps_mu0.7"}
     out = tmp / "out"
@@ -149,7 +258,7 @@ def test_fig4_quotes_the_papers_values_and_our_fits(report):
     out, _ = report
     fig4 = text(out, "fig04")
     assert "r0 = 29 mm" in fig4 and "V_m = 0.302 m/s" in fig4
-    assert "ours, the paper's procedure" in fig4 and "0.315 ± 0.004" in fig4   # 1.05 × 0.30
+    assert "ours, the paper's procedure" in fig4 and "0.315 ± 0.004" in fig4  # 1.05 × 0.30
     assert "ours, optimised r0" in fig4 and "29.0 ± 0.4" in fig4
 
 
@@ -209,8 +318,15 @@ def _real_store(tmp_path) -> Path | None:
         (d / "scene.toml").write_text(dumps_toml(scene))
         shutil.copy(src / "summary.json", d / "summary.json")
         shutil.copy(src / "profile.csv", d / "profile.csv")
-        write_json(d / "record.json", {"point": name, "scene_digest": scene.digest(),
-                                       "paper_digest": scene.digest(), "model": {"name": "as written"}})
+        write_json(
+            d / "record.json",
+            {
+                "point": name,
+                "scene_digest": scene.digest(),
+                "paper_digest": scene.digest(),
+                "model": {"name": "as written"},
+            },
+        )
     return store
 
 
@@ -221,6 +337,7 @@ def test_a_real_report_from_measured_points(tmp_path):
     points = load_store(store)
     try:  # the caller's rows when its module is there (reproduce.py); the report does not need them
         from liggghts_drum.campaign.reproduce import campaign_rows
+
         rows = campaign_rows(store)
     except Exception:  # noqa: BLE001 - any failure of another module only drops the claims here
         rows = []
@@ -236,13 +353,34 @@ def test_a_real_report_from_measured_points(tmp_path):
 
 
 def test_rows_with_a_model_per_point(tmp_path):
-    rows = [{"id": "F7.lifters_remove_slip", "text": "lifters remove the slip", "source": "Fig. 7, §4",
-             "kind": "physics", "paper": "a > b", "ours": "0.95, 0.59", "verdict": "undecided",
-             "model": {"f26_mu0.7_lifters": "slice_10dp+dt_1/10", "f26_mu0.7": "as written"},
-             "bias": {"f26_mu0.7_lifters": 0.012, "f26_mu0.7": None}, "procedure": None, "note": "margin"},
-            {"id": "T2.D", "text": "D = 100 mm", "source": "Table 2", "kind": "input", "paper": "0.1", "ours": "0.1",
-             "verdict": "pass", "model": {"base": "as written"}, "bias": {"base": None}, "procedure": None,
-             "note": ""}]
+    rows = [
+        {
+            "id": "F7.lifters_remove_slip",
+            "text": "lifters remove the slip",
+            "source": "Fig. 7, §4",
+            "kind": "physics",
+            "paper": "a > b",
+            "ours": "0.95, 0.59",
+            "verdict": "undecided",
+            "model": {"f26_mu0.7_lifters": "slice_10dp+dt_1/10", "f26_mu0.7": "as written"},
+            "bias": {"f26_mu0.7_lifters": 0.012, "f26_mu0.7": None},
+            "procedure": None,
+            "note": "margin",
+        },
+        {
+            "id": "T2.D",
+            "text": "D = 100 mm",
+            "source": "Table 2",
+            "kind": "input",
+            "paper": "0.1",
+            "ours": "0.1",
+            "verdict": "pass",
+            "model": {"base": "as written"},
+            "bias": {"base": None},
+            "procedure": None,
+            "note": "",
+        },
+    ]
     render_report({}, rows, tmp_path)
     claims = (tmp_path / "claims.md").read_text()
     assert "f26_mu0.7_lifters: slice_10dp+dt_1/10 (bias 0.012); f26_mu0.7: as written" in claims
@@ -252,8 +390,16 @@ def test_rows_with_a_model_per_point(tmp_path):
 
 
 def test_a_failing_claim_shows_its_explanation_or_is_flagged_without_one(tmp_path):
-    rows = [dict(ROWS[3]), {**ROWS[3], "id": "M.theta", "ours": "22.6", "paper": "25 (tol 2)",
-                            "explanation": {"cause": "the paper's θ is a whole-surface one", "evidence": "docs/x.md"}}]
+    rows = [
+        dict(ROWS[3]),
+        {
+            **ROWS[3],
+            "id": "M.theta",
+            "ours": "22.6",
+            "paper": "25 (tol 2)",
+            "explanation": {"cause": "the paper's θ is a whole-surface one", "evidence": "docs/x.md"},
+        },
+    ]
     render_report({}, rows, tmp_path)
     claims, index = (tmp_path / "claims.md").read_text(), (tmp_path / "index.md").read_text()
     for page in (claims, index):
@@ -265,6 +411,7 @@ def test_a_failing_claim_shows_its_explanation_or_is_flagged_without_one(tmp_pat
 def test_explanations_file_errors_are_input_errors(tmp_path):
     from liggghts_drum.campaign.reproduce import explanations
     from liggghts_drum.errors import InputError
+
     assert explanations(tmp_path) == {}
     (tmp_path / "explanations.toml").write_text('["M.theta"]\nevidence = "x"\n')
     with pytest.raises(InputError, match="cause"):

@@ -14,14 +14,32 @@ SCENES = Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scen
 
 
 def summary(**over):
-    s = {"angle_of_repose_deg": 27.4, "angle_of_repose_err_deg": 0.2, "r_s_m": 0.0075, "fill_level": 0.42,
-         "segment_half_angle_deg": 81.0, "n_frames": 100, "steady": True, "regime": "rolling",
-         "mellmann_mu_w_crit": 0.2, "band_used_m": 0.1,
-         "inputs": {"rpm": 10.0, "half_width_m": 0.0025, "slice_m": 0.0005},
-         "nakagawa": {"omega_fixed": {"r0_m": 0.029, "r0_err_m": 0.0005, "vm_mps": 0.30, "vm_err_mps": 0.005},
-                      "paper_procedure": {"r0_m": 0.029, "vm_mps": 0.30, "vm_err_mps": 0.005}},
-         "wall": {"velocity_ratio": 0.95, "velocity_ratio_err": 0.005, "velocity_ratio_rigid": 0.97,
-                  "spin_ratio": 0.05, "spin_ratio_err": 0.002, "spin_over_omega": 1.2, "spin_over_omega_err": 0.05}}
+    s = {
+        "angle_of_repose_deg": 27.4,
+        "angle_of_repose_err_deg": 0.2,
+        "r_s_m": 0.0075,
+        "fill_level": 0.42,
+        "segment_half_angle_deg": 81.0,
+        "n_frames": 100,
+        "steady": True,
+        "regime": "rolling",
+        "mellmann_mu_w_crit": 0.2,
+        "band_used_m": 0.1,
+        "inputs": {"rpm": 10.0, "half_width_m": 0.0025, "slice_m": 0.0005},
+        "nakagawa": {
+            "omega_fixed": {"r0_m": 0.029, "r0_err_m": 0.0005, "vm_mps": 0.30, "vm_err_mps": 0.005},
+            "paper_procedure": {"r0_m": 0.029, "vm_mps": 0.30, "vm_err_mps": 0.005},
+        },
+        "wall": {
+            "velocity_ratio": 0.95,
+            "velocity_ratio_err": 0.005,
+            "velocity_ratio_rigid": 0.97,
+            "spin_ratio": 0.05,
+            "spin_ratio_err": 0.002,
+            "spin_over_omega": 1.2,
+            "spin_over_omega_err": 0.05,
+        },
+    }
     for key, value in over.items():
         d = s
         parts = key.split("__")
@@ -41,7 +59,8 @@ def make_run(root, scene, status="ok", profile=None, spin_radps=1.0, **over):
         if profile is not None:
             (d / "analysis" / "profile.csv").write_text(
                 "r_m,v_t_mps,v_t_err_mps,spin_radps,spin_err_radps,count\n"
-                + "".join(f"{r:.4f},{v:.5f},0.001,{spin_radps},0.1,20\n" for r, v in profile))
+                + "".join(f"{r:.4f},{v:.5f},0.001,{spin_radps},0.1,20\n" for r, v in profile)
+            )
     return d
 
 
@@ -60,9 +79,22 @@ def test_values_file_is_valid_and_every_claim_has_a_reason_and_source():
     for c in claims:
         assert c.reason and c.source and c.scenes
     ids = {c.id for c in claims}
-    for must in ("F4.r0", "F4.V_m", "F3.r_s", "F10.theta", "M.epsilon", "M.theta", "M.mu_w_crit",
-                 "F9.rolling_0.97", "F5.slip_trend", "F5.core", "F7.lifters_remove_slip", "F12.roll",
-                 "F12.spin", "T2.N"):
+    for must in (
+        "F4.r0",
+        "F4.V_m",
+        "F3.r_s",
+        "F10.theta",
+        "M.epsilon",
+        "M.theta",
+        "M.mu_w_crit",
+        "F9.rolling_0.97",
+        "F5.slip_trend",
+        "F5.core",
+        "F7.lifters_remove_slip",
+        "F12.roll",
+        "F12.spin",
+        "T2.N",
+    ):
         assert must in ids
 
 
@@ -85,9 +117,25 @@ def test_base_case_verdicts(tmp_path):
     make_run(tmp_path, ref("base"), profile=wall_layer(0.98))
     make_run(tmp_path, ref("base_lifters"), angle_of_repose_deg=27.0, wall__velocity_ratio=0.965)
     rows = rows_by_id(check(tmp_path))
-    for cid in ("T2.d_p", "T2.N", "T2.Omega", "S2.dt", "S2.fill", "F3.r_s", "F4.r0", "F4.V_m",
-                "F10.theta", "F10.theta_lifters", "F10.same_theta", "F9.r_outer", "F9.rolling_0.97",
-                "F3.slip", "S3.slab", "S3.band", "S4.lifters"):
+    for cid in (
+        "T2.d_p",
+        "T2.N",
+        "T2.Omega",
+        "S2.dt",
+        "S2.fill",
+        "F3.r_s",
+        "F4.r0",
+        "F4.V_m",
+        "F10.theta",
+        "F10.theta_lifters",
+        "F10.same_theta",
+        "F9.r_outer",
+        "F9.rolling_0.97",
+        "F3.slip",
+        "S3.slab",
+        "S3.band",
+        "S4.lifters",
+    ):
         assert rows[cid].verdict == "pass", (cid, rows[cid])
     assert rows["F5.fill"].verdict == "not run" and rows["F10.same_wall"].verdict == "pass"
     assert "± 0.0005" in rows["F4.r0"].ours
@@ -114,10 +162,22 @@ def test_error_widens_the_tolerance(tmp_path):
 def test_trend_compare_and_missing_scene(tmp_path):
     ratios = {"0.3": 0.40, "0.5": 0.55, "0.7": 0.70, "1.0": 0.85}
     for mu, vr in ratios.items():
-        make_run(tmp_path, ref(f"f26_mu{mu}"), wall__velocity_ratio=vr, wall__spin_over_omega=6 - 4 * float(mu),
-                 profile=wall_layer(vr), spin_radps=7.0 - 4 * float(mu))
-    make_run(tmp_path, ref("f26_mu0.7_lifters"), wall__velocity_ratio=0.95, wall__spin_over_omega=1.2,
-             profile=wall_layer(0.99), spin_radps=1.2)
+        make_run(
+            tmp_path,
+            ref(f"f26_mu{mu}"),
+            wall__velocity_ratio=vr,
+            wall__spin_over_omega=6 - 4 * float(mu),
+            profile=wall_layer(vr),
+            spin_radps=7.0 - 4 * float(mu),
+        )
+    make_run(
+        tmp_path,
+        ref("f26_mu0.7_lifters"),
+        wall__velocity_ratio=0.95,
+        wall__spin_over_omega=1.2,
+        profile=wall_layer(0.99),
+        spin_radps=1.2,
+    )
     rows = rows_by_id(check(tmp_path))
     assert rows["F5.slip_trend"].verdict == "pass"
     assert rows["F5.spin_trend"].verdict == "pass"
@@ -150,8 +210,9 @@ def test_core_rotation_from_the_profile(tmp_path):
 
 def test_matching_by_parameters_and_failed_runs(tmp_path):
     # Another name, run length, seed and engine: still the base case's physics.
-    make_run(tmp_path, ref("base", **{"name": "my_base", "run.revolutions": 10.0, "run.seed": 7,
-                                      "engine.name": "numpy"}))
+    make_run(
+        tmp_path, ref("base", **{"name": "my_base", "run.revolutions": 10.0, "run.seed": 7, "engine.name": "numpy"})
+    )
     # A failed run of base_lifters counts as not run; other physics matches nothing.
     make_run(tmp_path, ref("base_lifters"), status="failed")
     make_run(tmp_path, ref("base", **{"name": "other", "contact.mu_p": 0.5}), angle_of_repose_deg=10.0)
@@ -187,14 +248,26 @@ def test_equals_and_spread(tmp_path):
     assert rows["F11.d_p"].verdict == "pass"
 
 
-@pytest.mark.parametrize("body,key", [
-    ('[[claim]]\nid = "a"\ntext = "t"\nsource = "s"\nreason = "r"\nscene = "base"\nquantity = "summary.x"\n'
-     'kind = "value"\npaper = 1.0\n', "claim[0] (a).tol"),
-    ('[[claim]]\nid = "a"\ntext = "t"\nsource = "s"\nreason = "r"\nscene = "nope"\nquantity = "summary.x"\n'
-     'kind = "max"\npaper = 1.0\n', "claim[0] (a).scene"),
-    ('[[claim]]\nid = "a"\ntext = "t"\nsource = "s"\nreason = "r"\nscene = "base"\nquantity = "summary.x"\n'
-     'kind = "guess"\n', "claim[0] (a).kind"),
-])
+@pytest.mark.parametrize(
+    "body,key",
+    [
+        (
+            '[[claim]]\nid = "a"\ntext = "t"\nsource = "s"\nreason = "r"\nscene = "base"\nquantity = "summary.x"\n'
+            'kind = "value"\npaper = 1.0\n',
+            "claim[0] (a).tol",
+        ),
+        (
+            '[[claim]]\nid = "a"\ntext = "t"\nsource = "s"\nreason = "r"\nscene = "nope"\nquantity = "summary.x"\n'
+            'kind = "max"\npaper = 1.0\n',
+            "claim[0] (a).scene",
+        ),
+        (
+            '[[claim]]\nid = "a"\ntext = "t"\nsource = "s"\nreason = "r"\nscene = "base"\nquantity = "summary.x"\n'
+            'kind = "guess"\n',
+            "claim[0] (a).kind",
+        ),
+    ],
+)
 def test_bad_claims_file_names_the_key(tmp_path, body, key):
     f = tmp_path / "v.toml"
     f.write_text(body)

@@ -2,8 +2,6 @@
 
 from pathlib import Path
 
-import pytest
-
 from liggghts_drum.liggghts import checks
 
 LOGS = Path(__file__).resolve().parent.parent / "data" / "logs"

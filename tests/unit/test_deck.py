@@ -18,8 +18,12 @@ SCENES = Path(__file__).resolve().parent.parent.parent / "reference" / "third201
 
 VARIANTS = {
     "small": {},
-    "small_mesh_lifters": {"drum.wall": "mesh", "drum.end_caps": "flat", "drum.length_m": 0.02,
-                           "lifters.enabled": True},
+    "small_mesh_lifters": {
+        "drum.wall": "mesh",
+        "drum.end_caps": "flat",
+        "drum.length_m": 0.02,
+        "lifters.enabled": True,
+    },
     "small_clumps": {"particles.shape": "clump", "particles.count": 40, "particles.db_ratio": 0.5},
     "small_ccw_negative": {"drum.rpm": -10.0},
 }
@@ -85,12 +89,12 @@ def test_stl_mesh(tmp_path):
     radial = centres[:, :2] / np.linalg.norm(centres[:, :2], axis=1, keepdims=True)
     assert np.all(np.einsum("ij,ij->i", normals[:, :2], radial) < -0.99)  # inward
     # Cross-section area equals the circle's.
-    xy = tris[::2 * 3, 0, :2] if False else tris[:120:2, 0, :2]
+    xy = tris[:: 2 * 3, 0, :2] if False else tris[:120:2, 0, :2]
     ang = np.arctan2(xy[:, 1], xy[:, 0])
     order = np.argsort(ang)
     poly = xy[order]
     area = 0.5 * abs(np.dot(poly[:, 0], np.roll(poly[:, 1], -1)) - np.dot(poly[:, 1], np.roll(poly[:, 0], -1)))
-    assert area == pytest.approx(math.pi * 0.05 ** 2, rel=1e-9)
+    assert area == pytest.approx(math.pi * 0.05**2, rel=1e-9)
     assert np.all(np.abs(tris[:, :, 2]) <= 0.076 + 1e-12)
 
 
@@ -144,5 +148,6 @@ def test_clump_sizes_are_eq4_classes():
     assert set(np.unique(st.scale)) <= set(reps)
     counts = np.bincount(st.size_class, minlength=len(reps)) / st.n_bodies
     from liggghts_drum import physics
+
     expected = np.diff(physics.size_distribution_cdf(edges, 0.95, 1.05))
     assert np.allclose(counts, expected, atol=0.015)

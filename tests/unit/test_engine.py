@@ -13,19 +13,30 @@ from liggghts_drum.engine import Bodies, Model, Simulation, State, clumps, conta
 from liggghts_drum.engine.neighbours import NeighbourList, remap
 
 RHO, D, KN, KT = 2500.0, 0.003, 1000.0, 500.0
-M = RHO * math.pi / 6 * D ** 3
+M = RHO * math.pi / 6 * D**3
 LAWS_INTEGRATORS = [(law, integ) for law in ("paper", "liggghts") for integ in ("verlet", "ab3")]
 
 
 def make_model(m_eff: float, eta_n=0.22, eta_t=0.2, mu=0.5, dt_fraction=1 / 30, **kw) -> Model:
     """A model whose LIGGGHTS gammas are exact for effective mass ``m_eff``."""
     t_col = physics.collision_time(KN, m_eff, eta_n)
-    base = dict(dt=dt_fraction * t_col, kn=KN, kt=KT, eta_n=eta_n, eta_t=eta_t, mu_p=mu, mu_wall=mu,
-                gamman_pp=physics.gamma_per_mass(eta_n, m_eff, KN),
-                gammat_pp=physics.gamma_per_mass(eta_t, m_eff, KT),
-                gamman_pw=physics.gamma_per_mass(eta_n, m_eff, KN),
-                gammat_pw=physics.gamma_per_mass(eta_t, m_eff, KT),
-                gravity=(0.0, 0.0, 0.0), wall="none", end_caps="none", skin=0.5 * D)
+    base = dict(
+        dt=dt_fraction * t_col,
+        kn=KN,
+        kt=KT,
+        eta_n=eta_n,
+        eta_t=eta_t,
+        mu_p=mu,
+        mu_wall=mu,
+        gamman_pp=physics.gamma_per_mass(eta_n, m_eff, KN),
+        gammat_pp=physics.gamma_per_mass(eta_t, m_eff, KT),
+        gamman_pw=physics.gamma_per_mass(eta_n, m_eff, KN),
+        gammat_pw=physics.gamma_per_mass(eta_t, m_eff, KT),
+        gravity=(0.0, 0.0, 0.0),
+        wall="none",
+        end_caps="none",
+        skin=0.5 * D,
+    )
     base.update(kw)
     return Model(**base)
 
@@ -40,8 +51,9 @@ def spheres(x, v, d=D, model=None, omega=None):
 def collide(model: Model, d=(D, D), v0=0.1):
     """Head-on collision along x; returns (restitution, contact duration)."""
     r = 0.5 * (d[0] + d[1])
-    sim = spheres([[-0.5 * r - 1e-5, 0, 0], [0.5 * r + 1e-5, 0, 0]], [[v0, 0, 0], [-v0, 0, 0]],
-                  d=np.asarray(d), model=model)
+    sim = spheres(
+        [[-0.5 * r - 1e-5, 0, 0], [0.5 * r + 1e-5, 0, 0]], [[v0, 0, 0], [-v0, 0, 0]], d=np.asarray(d), model=model
+    )
     overlapping = []
     for _ in range(4000):
         sim.advance(1)
@@ -82,27 +94,34 @@ def test_liggghts_damping_ratio_follows_the_pair_mass():
     """LIGGGHTS' gamma is per unit mass for the nominal pair: a lighter pair is damped less."""
     m_nom = 0.5 * M
     d_small = 0.9 * D
-    m_small = 0.5 * RHO * math.pi / 6 * d_small ** 3
+    m_small = 0.5 * RHO * math.pi / 6 * d_small**3
     for law, eta_eff in (("paper", 0.22), ("liggghts", 0.22 * math.sqrt(m_small / m_nom))):
         # dt from the small pair's own collision time; gammas for the nominal pair, as in a deck.
         nominal = make_model(m_nom)
-        model = make_model(m_small, law=law, integrator="ab3", limit_force=False, dt_fraction=1 / 60,
-                           gamman_pp=nominal.gamman_pp, gammat_pp=nominal.gammat_pp)
+        model = make_model(
+            m_small,
+            law=law,
+            integrator="ab3",
+            limit_force=False,
+            dt_fraction=1 / 60,
+            gamman_pp=nominal.gamman_pp,
+            gammat_pp=nominal.gammat_pp,
+        )
         e, _, _ = collide(model, d=(d_small, d_small))
         assert e == pytest.approx(physics.restitution(eta_eff), rel=0.01), law
 
 
 def plane_sim(law, integrator, mu=0.3, v0=0.2, omega0=0.0):
     """A sphere resting on facet 0 of a big 12-gon, gravity into the facet, launched along it."""
-    model = make_model(M, mu=mu, law=law, integrator=integrator, wall="mesh", facets=12, drum_radius=1.0,
-                       gravity=(0.0, 0.0, 0.0))
+    model = make_model(
+        M, mu=mu, law=law, integrator=integrator, wall="mesh", facets=12, drum_radius=1.0, gravity=(0.0, 0.0, 0.0)
+    )
     apothem, _ = walls.polygon(model.vertex_radius, 12)
-    u = np.array([math.cos(math.pi / 12), math.sin(math.pi / 12), 0.0])   # outward facet normal
-    t = np.array([-u[1], u[0], 0.0])                                      # along the facet
+    u = np.array([math.cos(math.pi / 12), math.sin(math.pi / 12), 0.0])  # outward facet normal
+    t = np.array([-u[1], u[0], 0.0])  # along the facet
     g = 9.81
     x0 = (apothem - 0.5 * D + M * g / KN) * u
-    sim = spheres([x0], [v0 * t], model=model.replace(gravity=tuple(g * u)),
-                  omega=[np.cross(u, t) * omega0])
+    sim = spheres([x0], [v0 * t], model=model.replace(gravity=tuple(g * u)), omega=[np.cross(u, t) * omega0])
     return sim, t, u, g
 
 
@@ -124,7 +143,7 @@ def test_sliding_then_rolling_on_a_plane(law, integrator):
     assert decel == pytest.approx(mu * g, rel=0.01)
     assert vel[-1] == pytest.approx(5 / 7 * v0, rel=0.005)
     spin = sim.omega()[0] @ np.cross(u, t)
-    assert -spin * 0.5 * D == pytest.approx(vel[-1], rel=0.005)   # rolling: contact point at rest
+    assert -spin * 0.5 * D == pytest.approx(vel[-1], rel=0.005)  # rolling: contact point at rest
     # Sticking leaves at most spring-scale wiggles: no further deceleration.
     late = times > 1.3 * t_slip
     assert np.ptp(vel[late]) < 1e-3 * v0
@@ -141,11 +160,18 @@ def test_static_friction_holds_below_the_coulomb_limit():
 def free_clump(integrator, n_turns=3.0):
     d_p, d_b = D, 0.5 * D
     props = clumps.clump_bodies(d_p, d_b, RHO, np.array([1.0]))
-    b = Bodies(props["mass"], props["inertia"], np.array([0, 0]), np.array([0.5 * d_p, 0.5 * d_b]),
-               RHO * physics.sphere_volume(np.array([d_p, d_b])), props["offsets"], True)
+    b = Bodies(
+        props["mass"],
+        props["inertia"],
+        np.array([0, 0]),
+        np.array([0.5 * d_p, 0.5 * d_b]),
+        RHO * physics.sphere_volume(np.array([d_p, d_b])),
+        props["offsets"],
+        True,
+    )
     q = clumps.quat_from_axis(np.array([[0.6, 0.0, 0.8]]))
     i_a, i_t = props["inertia"][0, 0], props["inertia"][0, 1]
-    angmom = np.array([[0.0, 0.0, 1.0]]) * i_t * 50.0     # not along the axis
+    angmom = np.array([[0.0, 0.0, 1.0]]) * i_t * 50.0  # not along the axis
     model = make_model(M, integrator=integrator)
     return Simulation(model, b, State(0, np.zeros((1, 3)), np.zeros((1, 3)), angmom, q)), i_a, i_t
 
@@ -155,7 +181,7 @@ def test_free_clump_precesses_as_a_symmetric_top(integrator):
     sim, i_a, i_t = free_clump(integrator)
     L = sim.state.angmom[0].copy()
     lhat = L / np.linalg.norm(L)
-    rate = np.linalg.norm(L) / i_t                     # precession of the axis about L
+    rate = np.linalg.norm(L) / i_t  # precession of the axis about L
     steps = int(round(2.0 * 2 * math.pi / rate / sim.model.dt / 7.3)) * 7  # ~2/7.3 of a turn... any angle
     e0 = clumps.quat_to_matrix(sim.state.q)[0][:, 0]
     ke0 = sim.kinetic_energy()
@@ -163,7 +189,7 @@ def test_free_clump_precesses_as_a_symmetric_top(integrator):
     e1 = clumps.quat_to_matrix(sim.state.q)[0][:, 0]
     np.testing.assert_allclose(sim.state.angmom[0], L, rtol=1e-12)
     assert sim.kinetic_energy() == pytest.approx(ke0, rel=1e-6)
-    assert e1 @ lhat == pytest.approx(e0 @ lhat, abs=1e-6)           # constant cone angle
+    assert e1 @ lhat == pytest.approx(e0 @ lhat, abs=1e-6)  # constant cone angle
     # Precession angle of the axis about L against rate * t.
     p0, p1 = e0 - (e0 @ lhat) * lhat, e1 - (e1 @ lhat) * lhat
     angle = math.atan2(np.cross(p0, p1) @ lhat, p0 @ p1)
@@ -174,8 +200,15 @@ def test_free_clump_precesses_as_a_symmetric_top(integrator):
 def test_clump_collision_conserves_momentum_and_angular_momentum():
     """Two clumps hit off-centre with friction: torques from r x F keep the total L exact."""
     props = clumps.clump_bodies(D, 0.5 * D, RHO, np.array([1.0, 1.0]))
-    b = Bodies(props["mass"], props["inertia"], np.array([0, 0, 1, 1]), np.array([0.5 * D, 0.25 * D] * 2),
-               RHO * physics.sphere_volume(np.array([D, 0.5 * D] * 2)), props["offsets"], True)
+    b = Bodies(
+        props["mass"],
+        props["inertia"],
+        np.array([0, 0, 1, 1]),
+        np.array([0.5 * D, 0.25 * D] * 2),
+        RHO * physics.sphere_volume(np.array([D, 0.5 * D] * 2)),
+        props["offsets"],
+        True,
+    )
     q = clumps.quat_from_axis(np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]))
     x = np.array([[-0.0016, 0.0, 0.0], [0.0016, 0.0011, 0.0]])
     v = np.array([[0.2, 0.0, 0.0], [-0.2, 0.0, 0.0]])
@@ -189,7 +222,7 @@ def test_clump_collision_conserves_momentum_and_angular_momentum():
     p0, l0 = totals()
     sim.advance(600)
     p1, l1 = totals()
-    assert np.abs(sim.state.angmom).max() > 1e-12            # the clumps were set spinning
+    assert np.abs(sim.state.angmom).max() > 1e-12  # the clumps were set spinning
     np.testing.assert_allclose(p1, p0, atol=1e-15)
     np.testing.assert_allclose(l1, l0, atol=1e-18)
 
@@ -203,8 +236,18 @@ def test_energy_conserved_without_damping_or_friction(integrator, tol):
     is a force discontinuity a multistep method smears).
     """
     rng = np.random.default_rng(3)
-    model = make_model(0.5 * M, eta_n=0.0, eta_t=0.0, mu=0.0, integrator=integrator, wall="primitive",
-                       drum_radius=0.012, end_caps="flat", length=0.009, gravity=(0.0, -9.81, 0.0))
+    model = make_model(
+        0.5 * M,
+        eta_n=0.0,
+        eta_t=0.0,
+        mu=0.0,
+        integrator=integrator,
+        wall="primitive",
+        drum_radius=0.012,
+        end_caps="flat",
+        length=0.009,
+        gravity=(0.0, -9.81, 0.0),
+    )
     xy = rng.uniform(-0.006, 0.006, size=(60, 2))
     x = np.column_stack([xy, rng.uniform(-0.002, 0.002, 60)])
     keep = [0]
@@ -214,25 +257,36 @@ def test_energy_conserved_without_damping_or_friction(integrator, tol):
     x = x[keep[:20]]
     sim = spheres(x, rng.normal(0, 0.05, size=x.shape), model=model)
     e0 = sim.kinetic_energy() + sim.potential_energy()
-    scale = sim.bodies.mass.sum() * 9.81 * 0.024       # m g D
+    scale = sim.bodies.mass.sum() * 9.81 * 0.024  # m g D
     drift = []
     for _ in range(20):
         sim.advance(300)
         drift.append(sim.kinetic_energy() + sim.potential_energy() - e0)
-    assert sim.kinetic_energy() > 0.01 * scale          # still bouncing: no hidden damping
+    assert sim.kinetic_energy() > 0.01 * scale  # still bouncing: no hidden damping
     print(integrator, "max |dE| / (M g D) =", np.abs(drift).max() / scale)
     assert np.abs(drift).max() / scale < tol
 
 
 # --- building blocks -----------------------------------------------------------------------------
 
+
 def test_history_is_rotated_by_paper_law_and_projected_by_liggghts():
-    n = np.array([[0.0, 0.0, 1.0]]).T                # one contact, component-first (3, K)
+    n = np.array([[0.0, 0.0, 1.0]]).T  # one contact, component-first (3, K)
     tilt = 0.3
-    xi = np.array([[math.cos(tilt) * 1e-5, 0.0, math.sin(tilt) * 1e-5]]).T   # from a tilted old plane
+    xi = np.array([[math.cos(tilt) * 1e-5, 0.0, math.sin(tilt) * 1e-5]]).T  # from a tilted old plane
     zero = np.zeros((3, 1))
-    args = dict(delta=np.array([1e-4]), n=n, v_rel=zero, xi=xi, kn=KN, kt=KT, mu=np.array([1.0]),
-                cn=np.zeros(1), ct=np.zeros(1), dt=1e-5)
+    args = dict(
+        delta=np.array([1e-4]),
+        n=n,
+        v_rel=zero,
+        xi=xi,
+        kn=KN,
+        kt=KT,
+        mu=np.array([1.0]),
+        cn=np.zeros(1),
+        ct=np.zeros(1),
+        dt=1e-5,
+    )
     _, _, xp = contacts.contact_forces("paper", **args)
     _, _, xl = contacts.contact_forces("liggghts", **args)
     assert np.linalg.norm(xp) == pytest.approx(1e-5)
@@ -244,10 +298,20 @@ def test_coulomb_cap_differs_between_laws():
     """Paper: |Ft| <= mu kn δ for spring + dashpot. LIGGGHTS: only the spring is compared, with mu |Fn|."""
     n = np.array([[0.0, 0.0, 1.0]]).T
     delta, mu, cn, ct = 1e-4, 0.5, 0.01, 0.05
-    vrel = np.array([[-0.2, 0.0, -0.1]]).T           # approaching: the normal dashpot adds to Fn
-    xi = np.array([[-0.9e-4, 0.0, 0.0]]).T           # spring alone (0.045 N) below the cap (0.05 N)
-    args = dict(delta=np.array([delta]), n=n, v_rel=vrel, xi=xi, kn=KN, kt=KT, mu=np.array([mu]),
-                cn=np.array([cn]), ct=np.array([ct]), dt=0.0)
+    vrel = np.array([[-0.2, 0.0, -0.1]]).T  # approaching: the normal dashpot adds to Fn
+    xi = np.array([[-0.9e-4, 0.0, 0.0]]).T  # spring alone (0.045 N) below the cap (0.05 N)
+    args = dict(
+        delta=np.array([delta]),
+        n=n,
+        v_rel=vrel,
+        xi=xi,
+        kn=KN,
+        kt=KT,
+        mu=np.array([mu]),
+        cn=np.array([cn]),
+        ct=np.array([ct]),
+        dt=0.0,
+    )
     fp, ftp, _ = contacts.contact_forces("paper", **args)
     fl, ftl, _ = contacts.contact_forces("liggghts", **args)
     assert np.linalg.norm(ftp) == pytest.approx(mu * KN * delta)
@@ -262,7 +326,7 @@ def test_neighbour_list_keeps_history_and_sees_periodic_images():
     pos = np.array([[0.0, 0.0, -0.0049], [0.0, 0.0, 0.0049], [0.02, 0.0, 0.0]])
     nl = NeighbourList(0.001, np.arange(3), period_z=0.01)
     nl.build(pos, np.full(3, 0.0006))
-    assert list(zip(nl.i, nl.j)) == [(0, 1)]              # 0.2 mm apart across the boundary
+    assert list(zip(nl.i, nl.j)) == [(0, 1)]  # 0.2 mm apart across the boundary
     hist = np.array([[1.0, 2.0, 3.0]])
     assert not nl.needs_rebuild(pos + [0.0, 0.0004, 0.0])
     assert nl.needs_rebuild(pos + [0.0, 0.0006, 0.0])
@@ -273,8 +337,7 @@ def test_neighbour_list_keeps_history_and_sees_periodic_images():
     assert (0, 1) in pairs and (1, 2) in pairs
     np.testing.assert_array_equal(h2[pairs.index((0, 1))], [1.0, 2.0, 3.0])
     np.testing.assert_array_equal(h2[pairs.index((1, 2))], 0.0)
-    np.testing.assert_array_equal(remap(np.array([5, 9]), np.array([1, 9]), np.array([[1.0], [2.0]])),
-                                  [[0.0], [2.0]])
+    np.testing.assert_array_equal(remap(np.array([5, 9]), np.array([1, 9]), np.array([[1.0], [2.0]])), [[0.0], [2.0]])
 
 
 def test_mesh_wall_corner_touches_two_facets_and_face_gives_exact_overlap():
@@ -316,11 +379,19 @@ def test_quaternions_and_clump_properties():
 def test_sphere_on_rotating_wall_is_carried_at_the_wall_speed(law, wall):
     """A sphere at the bottom of the turning drum ends up with its contact point moving at omega R."""
     r_drum, a, omega = 0.03, 0.5 * D, 2.0
-    model = make_model(M, law=law, wall=wall, facets=600, drum_radius=r_drum, omega=omega,
-                       gravity=(0.0, -9.81, 0.0), primitive_factor=r_drum / (r_drum - a))
+    model = make_model(
+        M,
+        law=law,
+        wall=wall,
+        facets=600,
+        drum_radius=r_drum,
+        omega=omega,
+        gravity=(0.0, -9.81, 0.0),
+        primitive_factor=r_drum / (r_drum - a),
+    )
     sim = spheres([[0.0, -(r_drum - a), 0.0]], [[0.0, 0.0, 0.0]], model=model)
     sim.advance(4000)
     x, v, w = sim.state.x[0], sim.state.v[0], sim.omega()[0]
-    n = -x / np.linalg.norm(x)                               # wall -> sphere
+    n = -x / np.linalg.norm(x)  # wall -> sphere
     vc = v + np.cross(w, -a * n)
     assert np.linalg.norm(vc) == pytest.approx(omega * r_drum, rel=5e-3)

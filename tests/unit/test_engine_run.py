@@ -17,13 +17,13 @@ from liggghts_drum.scene import derive, from_dict
 
 
 def tiny(**over):
-    data = {"name": "tiny",
-            "drum": {"diameter_m": 0.036, "length_m": 0.014, "rpm": 60.0, "wall": "primitive",
-                     "end_caps": "periodic"},
-            "particles": {"count": 12, "diameter_m": 0.003},
-            "run": {"settle_s": 0.004, "revolutions": 0.012, "dump_interval_s": 0.002,
-                    "restart_interval_s": 0.003},
-            "engine": {"name": "numpy"}}
+    data = {
+        "name": "tiny",
+        "drum": {"diameter_m": 0.036, "length_m": 0.014, "rpm": 60.0, "wall": "primitive", "end_caps": "periodic"},
+        "particles": {"count": 12, "diameter_m": 0.003},
+        "run": {"settle_s": 0.004, "revolutions": 0.012, "dump_interval_s": 0.002, "restart_interval_s": 0.003},
+        "engine": {"name": "numpy"},
+    }
     for key, value in over.items():
         sec, _, name = key.partition(".")
         data.setdefault(sec, {})[name] = value
@@ -42,7 +42,7 @@ def test_run_writes_liggghts_dumps_and_initial_state(tmp_path):
     steps = list(range(0, d.total_steps + 1, d.dump_every_steps))
     assert [p.name for p in dumps] == [f"dump.{s:010d}.txt" for s in steps]
     fr = frames.read_frames(dumps[-1])[0]
-    assert fr.step == steps[-1] and fr.natoms == 12                 # lifters are not dumped
+    assert fr.step == steps[-1] and fr.natoms == 12  # lifters are not dumped
     assert fr.names == list(run_mod.DUMP_COLUMNS)
     assert fr.boundary == ("ff", "ff", "pp")
     assert np.all(fr["type"] == 1) and np.all(fr["mol"] == 0)
@@ -50,8 +50,9 @@ def test_run_writes_liggghts_dumps_and_initial_state(tmp_path):
     # The initial state is the generator's and is reused on the next build.
     init = initial.generate(scene, d)
     first = frames.read_frames(dumps[0])[0]
-    np.testing.assert_allclose(np.column_stack([first["x"], first["y"], first["z"]]), init.sphere_pos_m,
-                               rtol=1e-5, atol=1e-8)
+    np.testing.assert_allclose(
+        np.column_stack([first["x"], first["y"], first["z"]]), init.sphere_pos_m, rtol=1e-5, atol=1e-8
+    )
     assert (tmp_path / "initial.npz").exists()
 
 
@@ -116,10 +117,16 @@ def test_numpy_run_folder_is_resumable_through_the_workflow(tmp_path):
     """A numpy run folder carries scene.toml like a LIGGGHTS one, so re-running it resumes."""
     from liggghts_drum.scene import from_dict, load
     from liggghts_drum.workflow import run_scene
-    scene = from_dict({"name": "np_tiny", "drum": {"diameter_m": 0.03, "length_m": 0.012, "end_caps": "periodic"},
-                       "particles": {"count": 20, "diameter_m": 0.003},
-                       "run": {"settle_s": 0.01, "revolutions": 0.002, "dump_interval_s": 0.005},
-                       "engine": {"name": "numpy"}})
+
+    scene = from_dict(
+        {
+            "name": "np_tiny",
+            "drum": {"diameter_m": 0.03, "length_m": 0.012, "end_caps": "periodic"},
+            "particles": {"count": 20, "diameter_m": 0.003},
+            "run": {"settle_s": 0.01, "revolutions": 0.002, "dump_interval_s": 0.005},
+            "engine": {"name": "numpy"},
+        }
+    )
     first = run_scene(scene, tmp_path, progress=False, analyze=False, stop_at_step=100)
     assert load(tmp_path / "scene.toml") == scene
     again = run_scene(scene, tmp_path, progress=False, analyze=False)

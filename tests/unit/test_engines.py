@@ -15,10 +15,13 @@ from liggghts_drum.scene import from_dict
 
 
 def tiny(engine="numpy", **over):
-    data = {"name": "np_tiny", "drum": {"diameter_m": 0.03, "length_m": 0.012, "end_caps": "periodic"},
-            "particles": {"count": 20, "diameter_m": 0.003},
-            "run": {"settle_s": 0.01, "revolutions": 0.004, "dump_interval_s": 0.005, "restart_interval_s": 0.01},
-            "engine": {"name": engine}}
+    data = {
+        "name": "np_tiny",
+        "drum": {"diameter_m": 0.03, "length_m": 0.012, "end_caps": "periodic"},
+        "particles": {"count": 20, "diameter_m": 0.003},
+        "run": {"settle_s": 0.01, "revolutions": 0.004, "dump_interval_s": 0.005, "restart_interval_s": 0.01},
+        "engine": {"name": engine},
+    }
     for key, value in over.items():
         sec, _, name = key.partition(".")
         data.setdefault(sec, {})[name] = value
@@ -31,6 +34,7 @@ def test_registry_finds_each_engine_by_the_scene_name():
     assert isinstance(engines.engine_for(tiny("liggghts")), LiggghtsEngine)
     assert all(engines.get(n).name == n for n in engines.names())
     from liggghts_drum.cli import build_parser
+
     run = build_parser()._subparsers._group_actions[0].choices["run"]
     assert next(a for a in run._actions if a.dest == "engine").choices == engines.names()
 
@@ -39,7 +43,7 @@ def test_what_each_engine_says_about_itself():
     lig, num = engines.get("liggghts"), engines.get("numpy")
     spheres, clumps = tiny("liggghts", **{"engine.np": 2}), tiny("liggghts", **{"particles.shape": "clump"})
     assert lig.ranks(spheres) == 2 and lig.parallel(spheres) and not lig.parallel(clumps)
-    assert LiggghtsEngine(Launcher(np=3)).ranks(spheres) == 3           # the profile decides the ranks
+    assert LiggghtsEngine(Launcher(np=3)).ranks(spheres) == 3  # the profile decides the ranks
     with pytest.raises(InputError, match="engine.np"):
         lig.check(clumps.replace(**{"engine.np": 2}))
     ab3 = tiny(**{"engine.integrator": "ab3", "engine.np": 4})
@@ -50,8 +54,11 @@ def test_what_each_engine_says_about_itself():
 def test_sweep_plans_ranks_through_the_engine():
     from liggghts_drum.sweep import with_np
     from liggghts_drum.sweep.spec import Point, Series, Sweep
-    pts = tuple(Point(s, ("a",), {}) for s in (tiny("liggghts"), tiny("numpy", **{"run.seed": 7}),
-                                                tiny("liggghts", **{"particles.shape": "clump"})))
+
+    pts = tuple(
+        Point(s, ("a",), {})
+        for s in (tiny("liggghts"), tiny("numpy", **{"run.seed": 7}), tiny("liggghts", **{"particles.shape": "clump"}))
+    )
     sw = with_np(Sweep("s", "", ".", (Series("a", (), None),), pts, "test"), 2)
     assert [p.scene.engine.np for p in sw.points] == [2, 1, 1]
 
@@ -75,6 +82,7 @@ def test_numpy_timeout_is_recorded_interrupted_and_resumes(tmp_path):
 def test_a_runner_error_ends_the_attempt_interrupted(tmp_path, monkeypatch):
     def broken(self, scene, folder, job, *, timeout_s, progress):
         raise RuntimeError("a bug in the display")
+
     monkeypatch.setattr(NumpyEngine, "execute", broken)
     with pytest.raises(RuntimeError):
         workflow.run_scene(tiny(), tmp_path, progress=False, analyze=False)
@@ -90,9 +98,29 @@ def test_both_engines_write_the_same_record(tmp_path):
         scene = tiny(name)
         records[name] = workflow.run_scene(scene, tmp_path / name, progress=False, analyze=False, stop_at_step=40)
         assert records[name]["status"] == "stopped" and records[name]["engine"] == name
-    common = {"status", "engine", "scene", "scene_digest", "derived", "liggghts_version", "liggghts_drum_version",
-              "command", "np", "host", "user", "started", "finished", "attempts", "wall_s", "cpu_s",
-              "particle_steps", "last_step", "total_steps", "warnings", "particle_steps_per_s_per_rank"}
+    common = {
+        "status",
+        "engine",
+        "scene",
+        "scene_digest",
+        "derived",
+        "liggghts_version",
+        "liggghts_drum_version",
+        "command",
+        "np",
+        "host",
+        "user",
+        "started",
+        "finished",
+        "attempts",
+        "wall_s",
+        "cpu_s",
+        "particle_steps",
+        "last_step",
+        "total_steps",
+        "warnings",
+        "particle_steps_per_s_per_rank",
+    }
     for rec in records.values():
         assert common <= set(rec) and rec["last_step"] == 40 and rec["particle_steps"] == 20 * 40
     assert set(records["liggghts"]["attempts"][0]) == set(records["numpy"]["attempts"][0])

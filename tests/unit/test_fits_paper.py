@@ -1,12 +1,12 @@
 """The paper's own Fig. 4 procedure: r0 = 29 mm and Omega_hat fixed, V_m by least squares."""
+
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from liggghts_drum.analysis.fits import (fit_nakagawa_paper, nakagawa,
-                                         paper_procedure_from_profile)
+from liggghts_drum.analysis.fits import fit_nakagawa_paper, nakagawa, paper_procedure_from_profile
 from liggghts_drum.check import Result, quantity
 from liggghts_drum.scene import load
 

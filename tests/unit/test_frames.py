@@ -1,5 +1,6 @@
 """Dump reader/writer: round trips, globs, .gz, changing atom counts, truncated/corrupt/empty
 files, clumps."""
+
 import gzip
 import shutil
 from pathlib import Path
@@ -7,8 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from liggghts_drum.frames import (DumpError, collapse_bodies, expand_paths, iter_frames,
-                                  read_frames, write_dump)
+from liggghts_drum.frames import DumpError, collapse_bodies, expand_paths, iter_frames, read_frames, write_dump
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 TINY = DATA / "liggghts_tiny" / "dump.tiny.txt.gz"
@@ -17,10 +17,15 @@ BOX = [[-0.05, 0.05], [-0.05, 0.05], [-0.01, 0.01]]
 
 def cols(n, seed=0):
     rng = np.random.default_rng(seed)
-    return {"id": np.arange(1, n + 1), "type": np.ones(n, dtype=int),
-            "x": rng.normal(size=n) * 0.01, "y": rng.normal(size=n) * 0.01,
-            "z": rng.normal(size=n) * 0.01, "vx": rng.normal(size=n),
-            "radius": np.full(n, 0.0015)}
+    return {
+        "id": np.arange(1, n + 1),
+        "type": np.ones(n, dtype=int),
+        "x": rng.normal(size=n) * 0.01,
+        "y": rng.normal(size=n) * 0.01,
+        "z": rng.normal(size=n) * 0.01,
+        "vx": rng.normal(size=n),
+        "radius": np.full(n, 0.0015),
+    }
 
 
 def frames_file(path, n_frames, n_atoms) -> bytes:
@@ -33,8 +38,7 @@ def frames_file(path, n_frames, n_atoms) -> bytes:
 def test_round_trip_and_changing_atom_counts(tmp_path):
     p = tmp_path / "d.txt"
     for k, n in enumerate([5, 3, 0, 7]):
-        write_dump(p, 100 * k, cols(n, k), BOX, boundary=("ff", "ff", "pp"), append=k > 0,
-                   float_format="%.17g")
+        write_dump(p, 100 * k, cols(n, k), BOX, boundary=("ff", "ff", "pp"), append=k > 0, float_format="%.17g")
     frames = read_frames(p)
     assert [f.step for f in frames] == [0, 100, 200, 300]
     assert [f.natoms for f in frames] == [5, 3, 0, 7]
@@ -158,8 +162,10 @@ def test_empty_and_blank_files(tmp_path):
 
 def test_whitespace_variants_parse(tmp_path):
     p = tmp_path / "w.txt"
-    p.write_text("ITEM: TIMESTEP\n7\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n"
-                 "0 1\n0 1\n0 1\nITEM: ATOMS id x y\n  1   0.5 0.25\n2 0.125\t0.75\n")
+    p.write_text(
+        "ITEM: TIMESTEP\n7\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n"
+        "0 1\n0 1\n0 1\nITEM: ATOMS id x y\n  1   0.5 0.25\n2 0.125\t0.75\n"
+    )
     (f,) = read_frames(p)
     np.testing.assert_allclose(f["y"], [0.25, 0.75])
 
@@ -170,36 +176,41 @@ def test_real_liggghts_dump():
     assert frames[0].step == 0 and frames[-1].step == 50000
     assert {f.natoms for f in frames} == {162}
     f = frames[-1]
-    assert f.names == ["id", "type", "x", "y", "z", "vx", "vy", "vz", "omegax", "omegay",
-                       "omegaz", "radius", "mass"]
+    assert f.names == ["id", "type", "x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz", "radius", "mass"]
     assert f.boundary == ("ff", "ff", "pp")
     rho = np.hypot(f["x"], f["y"])
     assert rho.max() + f["radius"].max() < 0.0252  # inside the 25 mm drum (soft overlap)
-    np.testing.assert_allclose(f["mass"], 2500 * 4 / 3 * np.pi * 0.0015 ** 3, rtol=1e-5)
+    np.testing.assert_allclose(f["mass"], 2500 * 4 / 3 * np.pi * 0.0015**3, rtol=1e-5)
     assert sorted(f["id"]) == list(range(1, 163))
 
 
 def test_collapse_bodies_volume_weighted_with_body_mass_rows():
     from liggghts_drum.frames import Frame
+
     # body 1: spheres of volume 1 : 3 straddling the periodic z boundary at ±0.01; body 2 single.
     # As LIGGGHTS writes it, every row of a body carries the whole body's mass (here 4).
     r2 = 0.001 * 3 ** (1 / 3)
-    c = {"id": np.array([1, 2, 3, 4]), "mol": np.array([1, 1, 0, 2]),
-         "x": np.array([0.0, 0.004, 0.02, 0.03]), "y": np.zeros(4),
-         "z": np.array([0.0095, -0.0095, 0.0, 0.0]),
-         "vx": np.array([1.0, 2.0, 5.0, 7.0]), "omegaz": np.array([3.0, 3.0, 0.0, 1.0]),
-         "radius": np.array([0.001, r2, 0.001, 0.001]), "mass": np.array([4.0, 4.0, 1.0, 2.0])}
+    c = {
+        "id": np.array([1, 2, 3, 4]),
+        "mol": np.array([1, 1, 0, 2]),
+        "x": np.array([0.0, 0.004, 0.02, 0.03]),
+        "y": np.zeros(4),
+        "z": np.array([0.0095, -0.0095, 0.0, 0.0]),
+        "vx": np.array([1.0, 2.0, 5.0, 7.0]),
+        "omegaz": np.array([3.0, 3.0, 0.0, 1.0]),
+        "radius": np.array([0.001, r2, 0.001, 0.001]),
+        "mass": np.array([4.0, 4.0, 1.0, 2.0]),
+    }
     fr = Frame(step=0, box=np.array(BOX), boundary=("ff", "ff", "pp"), columns=c)
     b = collapse_bodies(fr)
     assert b.natoms == 3
     i1 = list(b["id"]).index(1)
     assert b["x"][i1] == pytest.approx(0.003)
-    assert b["z"][i1] == pytest.approx(-0.0095 + 0.25 * 0.001) or \
-        b["z"][i1] == pytest.approx(0.0095 + 0.75 * 0.001)
+    assert b["z"][i1] == pytest.approx(-0.0095 + 0.25 * 0.001) or b["z"][i1] == pytest.approx(0.0095 + 0.75 * 0.001)
     assert b["vx"][i1] == pytest.approx(1.75)
     assert b["omegaz"][i1] == pytest.approx(3.0)
     assert b["mass"][i1] == pytest.approx(4.0)
-    assert b["radius"][i1] == pytest.approx((0.001 ** 3 + r2 ** 3) ** (1 / 3))
+    assert b["radius"][i1] == pytest.approx((0.001**3 + r2**3) ** (1 / 3))
     assert sorted(b["vx"]) == [1.75, 5.0, 7.0]
 
 
@@ -222,10 +233,16 @@ def test_gz_file_cut_short_is_an_error_at_the_line_where_it_ends(tmp_path):
 def test_tiny_deck_reproduces_committed_dump(tmp_path):
     """The committed dump is what tests/data/liggghts_tiny/in.liggghts makes (< 1 s CPU)."""
     import subprocess
+
     deck = TINY.parent / "in.liggghts"
     shutil.copy(deck, tmp_path / "in.liggghts")
-    subprocess.run(["liggghts", "-in", "in.liggghts", "-log", "log.liggghts", "-echo", "none"],
-                   cwd=tmp_path, check=True, capture_output=True, timeout=120)
+    subprocess.run(
+        ["liggghts", "-in", "in.liggghts", "-log", "log.liggghts", "-echo", "none"],
+        cwd=tmp_path,
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
     new, old = read_frames(tmp_path / "dump.tiny.txt"), read_frames(TINY)
     assert [f.step for f in new] == [f.step for f in old]
     for a, b in zip(new, old):

@@ -18,11 +18,13 @@ REFERENCE = Path(__file__).resolve().parents[2] / "reference" / "third2010"
 
 def numpy_tiny(**run) -> dict:
     """A 20-sphere numpy scene of a few hundred steps (a second or two)."""
-    return {"name": "np_tiny", "drum": {"diameter_m": 0.03, "length_m": 0.012, "end_caps": "periodic"},
-            "particles": {"count": 20, "diameter_m": 0.003},
-            "run": {"settle_s": 0.01, "revolutions": 0.004, "dump_interval_s": 0.005, "restart_interval_s": 0.01,
-                    **run},
-            "engine": {"name": "numpy"}}
+    return {
+        "name": "np_tiny",
+        "drum": {"diameter_m": 0.03, "length_m": 0.012, "end_caps": "periodic"},
+        "particles": {"count": 20, "diameter_m": 0.003},
+        "run": {"settle_s": 0.01, "revolutions": 0.004, "dump_interval_s": 0.005, "restart_interval_s": 0.01, **run},
+        "engine": {"name": "numpy"},
+    }
 
 
 def write_scene(tmp_path: Path, data: dict) -> str:
@@ -68,6 +70,7 @@ def test_an_accurate_run_records_no_warnings(tmp_path):
 def test_the_analysis_summary_carries_the_warning(tmp_path, monkeypatch):
     def fake_analysis(scene, run_dir):  # the shared analysis needs a longer run than this one
         from liggghts_drum.io import write_json
+
         summary = {"angle_of_repose_deg": 20.0, "regime": "rolling"}
         write_json(RunFolder(run_dir).summary_file, summary)
         return summary
@@ -75,23 +78,28 @@ def test_the_analysis_summary_carries_the_warning(tmp_path, monkeypatch):
     monkeypatch.setattr(workflow, "analyze_run", fake_analysis)
     record = workflow.run_scene(from_dict(numpy_tiny(dt_fraction=0.2)), tmp_path, progress=False)
     from liggghts_drum.io import read_json
+
     summary = read_json(RunFolder(tmp_path).summary_file)
     assert summary["inaccurate"] is True and summary["warnings"] == record["warnings"] != []
     assert record["analysis_summary"]["inaccurate"] is True
     from liggghts_drum.sweep.results import flatten_summary
+
     assert flatten_summary(summary)["inaccurate"] is True  # a column of the sweep's summary.csv
 
 
-@pytest.mark.parametrize("over, refused", [
-    ({"run": {"dt_fraction": 0.1}}, False),                                     # the limit itself
-    ({"run": {"dt_fraction": 0.11}}, True),
-    ({"run": {"dt_fraction": 1 / 20}, "engine": {"integrator": "ab3"}}, True),    # AB3 is off at t_col/10
-    ({"run": {"dt_fraction": 1 / 30}, "engine": {"integrator": "ab3"}}, False),
-    ({"run": {"dt_fraction": 1 / 30}, "contact": {"eta_n": 0.95}}, True),       # near critical damping
-    ({"run": {"dt_fraction": 1 / 100}, "contact": {"eta_n": 0.95}}, False),
-    ({"run": {"dt_fraction": 1 / 20}, "engine": {"name": "liggghts"}}, False),
-    ({"run": {"dt_fraction": 1 / 5}, "engine": {"name": "liggghts"}}, True),
-])
+@pytest.mark.parametrize(
+    "over, refused",
+    [
+        ({"run": {"dt_fraction": 0.1}}, False),  # the limit itself
+        ({"run": {"dt_fraction": 0.11}}, True),
+        ({"run": {"dt_fraction": 1 / 20}, "engine": {"integrator": "ab3"}}, True),  # AB3 is off at t_col/10
+        ({"run": {"dt_fraction": 1 / 30}, "engine": {"integrator": "ab3"}}, False),
+        ({"run": {"dt_fraction": 1 / 30}, "contact": {"eta_n": 0.95}}, True),  # near critical damping
+        ({"run": {"dt_fraction": 1 / 100}, "contact": {"eta_n": 0.95}}, False),
+        ({"run": {"dt_fraction": 1 / 20}, "engine": {"name": "liggghts"}}, False),
+        ({"run": {"dt_fraction": 1 / 5}, "engine": {"name": "liggghts"}}, True),
+    ],
+)
 def test_each_limit_refuses_beyond_it_and_accepts_within(over, refused):
     data = numpy_tiny()
     for sec, values in over.items():
@@ -108,9 +116,11 @@ def test_each_limit_refuses_beyond_it_and_accepts_within(over, refused):
 
 def _sweep_file(tmp_path: Path, dt_fraction: float) -> str:
     path = tmp_path / "sweep.toml"
-    path.write_text(f'[sweep]\nname = "coarse"\nbase = "{REFERENCE / "scenes" / "small.toml"}"\n'
-                    f'[sweep.set]\n"run.revolutions" = 0.1\n"engine.name" = "numpy"\n'
-                    f'[sweep.product]\n"run.dt_fraction" = [{1 / 30!r}, {dt_fraction!r}]\n')
+    path.write_text(
+        f'[sweep]\nname = "coarse"\nbase = "{REFERENCE / "scenes" / "small.toml"}"\n'
+        f'[sweep.set]\n"run.revolutions" = 0.1\n"engine.name" = "numpy"\n'
+        f'[sweep.product]\n"run.dt_fraction" = [{1 / 30!r}, {dt_fraction!r}]\n'
+    )
     return str(path)
 
 
@@ -129,6 +139,7 @@ def test_shipped_scenes_are_within_the_evidence_and_the_tradeoff_study_may_run_b
     from liggghts_drum.engines import engine_for
     from liggghts_drum.sweep import load_sweep
     from liggghts_drum.tradeoff.study import DESIGNS, build_variants
+
     scenes = [load(f) for f in sorted((REFERENCE / "scenes").glob("*.toml"))]
     for sweep_file in ("paper.toml", "demo.toml"):
         scenes += [p.scene for p in load_sweep(REFERENCE / sweep_file).points]

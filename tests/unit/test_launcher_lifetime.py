@@ -15,7 +15,7 @@ from liggghts_drum.liggghts.launcher import Launcher
 from liggghts_drum.liggghts.runner import _LogWatcher
 from liggghts_drum.progress import Progress
 
-DATA = Path(__file__).resolve().parents[1] / "data"   # tests/data (conftest is ambiguous: tests/faults has one too)
+DATA = Path(__file__).resolve().parents[1] / "data"  # tests/data (conftest is ambiguous: tests/faults has one too)
 
 SOLVER = r"""
 import signal, sys, time
@@ -43,8 +43,9 @@ def _solver(tmp_path, log_source):
 def test_nan_in_the_growing_log_stops_the_solver_at_once(tmp_path):
     watcher = _LogWatcher(tmp_path / "log.liggghts", Progress(1000, enabled=False))
     t0 = time.monotonic()
-    out = Launcher().run(_solver(tmp_path, _nan_only(tmp_path)), tmp_path, tmp_path / "stdout.txt",
-                         poll=watcher, poll_interval_s=0.1)
+    out = Launcher().run(
+        _solver(tmp_path, _nan_only(tmp_path)), tmp_path, tmp_path / "stdout.txt", poll=watcher, poll_interval_s=0.1
+    )
     assert time.monotonic() - t0 < 20
     assert out.stopped_by is not None and out.stopped_by.check == "nan"
     assert out.code == -signal.SIGKILL and not (tmp_path / "got_term").exists()  # no restart of a broken state
@@ -52,8 +53,14 @@ def test_nan_in_the_growing_log_stops_the_solver_at_once(tmp_path):
 
 def test_a_sound_log_does_not_stop_the_solver(tmp_path):
     watcher = _LogWatcher(tmp_path / "log.liggghts", Progress(1000, enabled=False))
-    out = Launcher().run(_solver(tmp_path, DATA / "logs" / "ok_small.log"), tmp_path, tmp_path / "stdout.txt",
-                         poll=watcher, poll_interval_s=0.1, timeout_s=3)
+    out = Launcher().run(
+        _solver(tmp_path, DATA / "logs" / "ok_small.log"),
+        tmp_path,
+        tmp_path / "stdout.txt",
+        poll=watcher,
+        poll_interval_s=0.1,
+        timeout_s=3,
+    )
     assert out.stopped_by is None and out.timed_out and (tmp_path / "got_term").exists()
 
 
@@ -74,7 +81,7 @@ def test_sigterm_to_this_process_is_forwarded_to_the_solver_group(tmp_path):
     assert out.signal == signal.SIGTERM and not out.timed_out and out.code == 7
     assert (tmp_path / "got_term").exists()
     assert seen["pgid"] == seen["pid"] != os.getpgid(0)  # its own process group
-    assert signal.getsignal(signal.SIGTERM) is before   # this process's handler is back
+    assert signal.getsignal(signal.SIGTERM) is before  # this process's handler is back
 
 
 def test_live_checks_find_failures_in_saved_logs(tmp_path):

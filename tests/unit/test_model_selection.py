@@ -75,5 +75,6 @@ def test_sweep_points_are_named_by_the_chosen_scene():
 
 def test_bad_tolerance_is_an_input_error():
     from liggghts_drum.errors import InputError
+
     with pytest.raises(InputError):
         select_model(load(SCENES / "small.toml"), -1.0)

@@ -12,12 +12,15 @@ from liggghts_drum.scene import derive, from_dict
 
 def _simulate_contact(k, m, c):
     """Integrate m x'' = -(k x + c x') (x = overlap) from x'=1 until x returns to 0."""
+
     def rhs(t, y):
         return [y[1], -(k * y[0] + c * y[1]) / m]
+
     end = lambda t, y: y[0]  # noqa: E731
     end.terminal, end.direction = True, -1
-    sol = integrate.solve_ivp(rhs, [0, 1.0], [0.0, 1.0], events=end, rtol=1e-11, atol=1e-14,
-                              first_step=1e-9, max_step=1e-5)
+    sol = integrate.solve_ivp(
+        rhs, [0, 1.0], [0.0, 1.0], events=end, rtol=1e-11, atol=1e-14, first_step=1e-9, max_step=1e-5
+    )
     t_c = sol.t_events[0][0]
     return t_c, -sol.y_events[0][0][1]
 
@@ -33,12 +36,15 @@ def test_collision_time_and_restitution_match_ode(eta):
 
 def _simulate_clipped(eta):
     """omega_0 = 1, v0 = 1: x'' = -max(0, x + 2 eta x') until x = 0."""
+
     def rhs(t, y):
         return [y[1], -max(0.0, y[0] + 2 * eta * y[1])]
+
     end = lambda t, y: y[0]  # noqa: E731
     end.terminal, end.direction = True, -1
-    sol = integrate.solve_ivp(rhs, [0, 20.0], [0.0, 1.0], events=end, rtol=1e-10, atol=1e-13,
-                              first_step=1e-6, max_step=1e-3)
+    sol = integrate.solve_ivp(
+        rhs, [0, 20.0], [0.0, 1.0], events=end, rtol=1e-10, atol=1e-13, first_step=1e-6, max_step=1e-3
+    )
     return -sol.y_events[0][0][1], sol.t_events[0][0]
 
 
@@ -72,12 +78,12 @@ def test_pair_rules():
 
 def test_base_case_derived_numbers():
     d = derive(from_dict({"particles": {"count": 19380}}))
-    m = 2500 * math.pi / 6 * 0.003 ** 3
+    m = 2500 * math.pi / 6 * 0.003**3
     assert d.particle_mass_kg == pytest.approx(m)
     assert d.kn_pair_npm == 1000.0 and d.kt_pair_npm == 500.0
-    assert d.t_col_s == pytest.approx(math.pi / (math.sqrt(1000.0 / (m / 2)) * math.sqrt(1 - 0.22 ** 2)))
+    assert d.t_col_s == pytest.approx(math.pi / (math.sqrt(1000.0 / (m / 2)) * math.sqrt(1 - 0.22**2)))
     # dt = t_col/30 for the smallest pair (d_min = 0.95 d): t_col scales with m^0.5, m with d^3.
-    assert d.dt_s == pytest.approx(d.t_col_s * 0.95 ** 1.5 / 30.0, rel=1e-12)
+    assert d.dt_s == pytest.approx(d.t_col_s * 0.95**1.5 / 30.0, rel=1e-12)
     assert d.restitution_linear == pytest.approx(0.4924, abs=1e-4)
     assert d.restitution == pytest.approx(0.544, abs=1e-3)  # eq. (2) never attracts
     assert d.fill_level == pytest.approx(0.42, abs=0.005)  # the paper's 19,380 <-> 42 %
@@ -100,7 +106,7 @@ def test_size_distribution_ks():
     grid = np.linspace(2.85e-3, 3.15e-3, 20001)
     pdf = physics.size_distribution_pdf(grid, 2.85e-3, 3.15e-3)
     assert np.trapezoid(pdf, grid) == pytest.approx(1.0, rel=1e-6)
-    assert np.trapezoid(pdf * grid ** 3, grid) == pytest.approx(physics.size_moment(3, 2.85e-3, 3.15e-3), rel=1e-6)
+    assert np.trapezoid(pdf * grid**3, grid) == pytest.approx(physics.size_moment(3, 2.85e-3, 3.15e-3), rel=1e-6)
 
 
 def test_clump_properties_against_monte_carlo():
@@ -109,7 +115,7 @@ def test_clump_properties_against_monte_carlo():
     a, b = d_p / 2, d_b / 2
     rng = np.random.default_rng(2)
     pts = rng.uniform([-a, -a, -a], [a + 2 * b, a, a], size=(2_000_000, 3))
-    inside = (np.sum(pts ** 2, 1) <= a * a) | (np.sum((pts - [a + b, 0, 0]) ** 2, 1) <= b * b)
+    inside = (np.sum(pts**2, 1) <= a * a) | (np.sum((pts - [a + b, 0, 0]) ** 2, 1) <= b * b)
     box = (a + 2 * b + a) * (2 * a) ** 2
     vol = box * inside.mean()
     q = pts[inside]
@@ -125,7 +131,7 @@ def test_clump_properties_against_monte_carlo():
     # Offsets are relative to the centre of mass and the spheres touch.
     o1, o2 = p["offsets_m"]
     assert o2 - o1 == pytest.approx(a + b)
-    assert (4 / 3 * math.pi * a ** 3) * o1 + (4 / 3 * math.pi * b ** 3) * o2 == pytest.approx(0, abs=1e-18)
+    assert (4 / 3 * math.pi * a**3) * o1 + (4 / 3 * math.pi * b**3) * o2 == pytest.approx(0, abs=1e-18)
 
 
 def test_equal_volume_clump_is_paper_value():
@@ -147,4 +153,4 @@ def test_segment_geometry_and_mellmann():
 def test_polygon_area_matches_circle():
     for n in (12, 60, 500):
         rv = physics.polygon_vertex_radius(0.05, n)
-        assert 0.5 * n * rv ** 2 * math.sin(2 * math.pi / n) == pytest.approx(math.pi * 0.05 ** 2, rel=1e-12)
+        assert 0.5 * n * rv**2 * math.sin(2 * math.pi / n) == pytest.approx(math.pi * 0.05**2, rel=1e-12)

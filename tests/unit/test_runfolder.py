@@ -119,8 +119,9 @@ def test_status_transitions_and_attempts(tmp_path):
         folder.claim(scene)
         rec = folder.begin(scene, engine="numpy")
         assert folder.status() == "running" and folder.state()[0] == "running"
-        rec = folder.end(rec, "interrupted", reason="stopped by SIGTERM", wall_s=2.0, cpu_s=1.5, particle_steps=30,
-                         last_step=10)
+        rec = folder.end(
+            rec, "interrupted", reason="stopped by SIGTERM", wall_s=2.0, cpu_s=1.5, particle_steps=30, last_step=10
+        )
         with pytest.raises(RuntimeError):
             folder.end(rec, "ok")  # an attempt is closed once
         rec = folder.begin(scene, engine="numpy", resumed_from_step=10)
@@ -174,11 +175,17 @@ def test_numpy_run_stopped_by_sigterm_is_recorded_interrupted_and_resumes(tmp_pa
     from liggghts_drum.engine import runner as engine_runner
     from liggghts_drum.errors import RunInterrupted
     from liggghts_drum.workflow import run_scene
-    scene = sc.from_dict({"name": "np_tiny", "drum": {"diameter_m": 0.03, "length_m": 0.012, "end_caps": "periodic"},
-                          "particles": {"count": 20, "diameter_m": 0.003},
-                          "run": {"settle_s": 0.01, "revolutions": 0.004, "dump_interval_s": 0.005,
-                                  "restart_interval_s": 0.005},
-                          "engine": {"name": "numpy"}})
+
+    scene = sc.from_dict(
+        {
+            "name": "np_tiny",
+            "drum": {"diameter_m": 0.03, "length_m": 0.012, "end_caps": "periodic"},
+            "particles": {"count": 20, "diameter_m": 0.003},
+            "run": {"settle_s": 0.01, "revolutions": 0.004, "dump_interval_s": 0.005, "restart_interval_s": 0.005},
+            "engine": {"name": "numpy"},
+        }
+    )
+
     def sigterm_midway(scene):  # the progress callback: SIGTERM to this process once restarts exist
         return lambda step, total: os.kill(os.getpid(), signal.SIGTERM) if step >= total // 2 else None
 
@@ -193,9 +200,24 @@ def test_numpy_run_stopped_by_sigterm_is_recorded_interrupted_and_resumes(tmp_pa
     again = run_scene(scene, tmp_path, progress=False, analyze=False)
     assert again["status"] == "ok" and [a["outcome"] for a in again["attempts"]] == ["interrupted", "ok"]
     assert again["attempts"][1]["resumed_from_step"] > 0
-    assert set(again) >= {"status", "engine", "scene", "scene_digest", "derived", "liggghts_version",
-                          "liggghts_drum_version", "command", "np", "started", "attempts", "wall_s", "cpu_s",
-                          "particle_steps", "last_step", "total_steps"}
+    assert set(again) >= {
+        "status",
+        "engine",
+        "scene",
+        "scene_digest",
+        "derived",
+        "liggghts_version",
+        "liggghts_drum_version",
+        "command",
+        "np",
+        "started",
+        "attempts",
+        "wall_s",
+        "cpu_s",
+        "particle_steps",
+        "last_step",
+        "total_steps",
+    }
 
 
 def test_output_that_is_a_file_is_an_input_error(tmp_path):

@@ -26,13 +26,16 @@ def render_exit(tmp_path: Path, data: dict, capsys) -> tuple[int, str]:
     return code, capsys.readouterr().err
 
 
-@pytest.mark.parametrize("run, key, says", [
-    ({"restart_interval_s": 2e-5}, "run.restart_interval_s", "at least 100 steps apart"),   # a restart every step
-    ({"restart_interval_s": 0.001}, "run.restart_interval_s", "at most 1000 in a run"),      # 900 steps, 1000 files
-    ({"settle_s": 1e6}, "run.settle_s", "32-bit"),
-    ({"revolutions": 1e6}, "run.revolutions", "32-bit"),
-    ({"thermo_interval_steps": 2 ** 31}, "run.thermo_interval_steps", "32-bit"),
-])
+@pytest.mark.parametrize(
+    "run, key, says",
+    [
+        ({"restart_interval_s": 2e-5}, "run.restart_interval_s", "at least 100 steps apart"),  # a restart every step
+        ({"restart_interval_s": 0.001}, "run.restart_interval_s", "at most 1000 in a run"),  # 900 steps, 1000 files
+        ({"settle_s": 1e6}, "run.settle_s", "32-bit"),
+        ({"revolutions": 1e6}, "run.revolutions", "32-bit"),
+        ({"thermo_interval_steps": 2**31}, "run.thermo_interval_steps", "32-bit"),
+    ],
+)
 def test_intervals_and_step_counts_that_cannot_run_exit_2_with_one_line(tmp_path, capsys, run, key, says):
     code, err = render_exit(tmp_path, small(**run), capsys)
     lines = err.strip().splitlines()
@@ -50,7 +53,7 @@ def test_the_largest_step_count_liggghts_reads_is_accepted():
 
 
 def test_intervals_longer_than_the_run_are_clamped_with_a_note(tmp_path, capsys):
-    data = small(dump_interval_s=1e9, restart_interval_s=1e12, thermo_interval_steps=10 ** 8)
+    data = small(dump_interval_s=1e9, restart_interval_s=1e12, thermo_interval_steps=10**8)
     d = derive(from_dict(data))
     assert d.dump_every_steps == d.restart_every_steps == d.total_steps  # one frame, one restart at the end
     code, err = render_exit(tmp_path, data, capsys)
@@ -58,6 +61,7 @@ def test_intervals_longer_than_the_run_are_clamped_with_a_note(tmp_path, capsys)
     notes = [ln for ln in err.splitlines() if ln.startswith("note: ")]
     assert len(notes) == 3 and "run.dump_interval_s" in notes[0] and "clamped" in notes[0]
     from liggghts_drum.deck.render import DECK
+
     deck = (tmp_path / "out" / DECK).read_text()
     assert f"restart         {d.total_steps} restart" in deck
     assert f"custom {d.total_steps} dumps/dump" in deck

@@ -24,6 +24,7 @@ HERE = Path(__file__).resolve()
 def fake_run_scene(scene, run_dir, *, timeout_s=None, progress=True, analyze=True, stop_at_step=None):
     from liggghts_drum.errors import RunFailure
     from liggghts_drum.io import write_json
+
     run_dir = Path(run_dir)
     calls = run_dir / "calls.txt"
     calls.write_text(calls.read_text() + "x" if calls.exists() else "x")
@@ -36,18 +37,39 @@ def fake_run_scene(scene, run_dir, *, timeout_s=None, progress=True, analyze=Tru
     if scene.run.seed == 777 and not (run_dir / "resume-ok").exists():
         time.sleep(60)
     mu = scene.contact.mu_p
-    summary = {"angle_of_repose_deg": 20 + 10 * mu, "angle_of_repose_err_deg": 0.3, "r_s_m": 0.005,
-               "fill_level": 0.4, "n_frames": 50, "steady_from_step": 100, "regime": "rolling",
-               "mellmann_mu_w_crit": 0.2, "inputs": {"rpm": scene.drum.rpm, "dumps": ["a", "b"]},
-               "nakagawa": {"omega_fixed": {"r0_m": 0.02, "vm_mps": 0.1}},
-               "wall": {"velocity_ratio": 0.5 + mu / 2, "velocity_ratio_err": 0.01, "spin_ratio": 0.1,
-                        "spin_ratio_err": 0.01, "velocity_ratio_rigid": 0.93}}
+    summary = {
+        "angle_of_repose_deg": 20 + 10 * mu,
+        "angle_of_repose_err_deg": 0.3,
+        "r_s_m": 0.005,
+        "fill_level": 0.4,
+        "n_frames": 50,
+        "steady_from_step": 100,
+        "regime": "rolling",
+        "mellmann_mu_w_crit": 0.2,
+        "inputs": {"rpm": scene.drum.rpm, "dumps": ["a", "b"]},
+        "nakagawa": {"omega_fixed": {"r0_m": 0.02, "vm_mps": 0.1}},
+        "wall": {
+            "velocity_ratio": 0.5 + mu / 2,
+            "velocity_ratio_err": 0.01,
+            "spin_ratio": 0.1,
+            "spin_ratio_err": 0.01,
+            "velocity_ratio_rigid": 0.93,
+        },
+    }
     write_json(run_dir / "analysis" / "summary.json", summary)
     (run_dir / "analysis" / "profile.csv").write_text(
         "r_m,v_t_mps,v_t_err_mps,spin_radps,spin_err_radps,count\n"
-        + "".join(f"{r / 1000:.4f},{0.1 - r / 100 * mu:.4f},0.001,1.0,0.1,10\n" for r in range(1, 28)))
-    record = {"status": "ok", "cpu_s": 2.0, "wall_s": 2.5, "particle_steps": 1000, "engine": "liggghts",
-              "derived": {"n_particles": 300}, "analysis_summary": summary}
+        + "".join(f"{r / 1000:.4f},{0.1 - r / 100 * mu:.4f},0.001,1.0,0.1,10\n" for r in range(1, 28))
+    )
+    record = {
+        "status": "ok",
+        "cpu_s": 2.0,
+        "wall_s": 2.5,
+        "particle_steps": 1000,
+        "engine": "liggghts",
+        "derived": {"n_particles": 300},
+        "analysis_summary": summary,
+    }
     write_json(run_dir / "run.json", record)
     return record
 
@@ -57,9 +79,15 @@ def command(point_dir, timeout_s=None):
 
 
 def make_sweep(tmp_path, seeds=(1, 2), mus=(0.3, 0.7)):
-    data = {"sweep": {"name": "t", "base": "scenes/small.toml", "workspace": str(tmp_path / "ws"),
-                      "figures_x": "contact.mu_p",
-                      "product": {"contact.mu_p": list(mus), "run.seed": list(seeds)}}}
+    data = {
+        "sweep": {
+            "name": "t",
+            "base": "scenes/small.toml",
+            "workspace": str(tmp_path / "ws"),
+            "figures_x": "contact.mu_p",
+            "product": {"contact.mu_p": list(mus), "run.seed": list(seeds)},
+        }
+    }
     return parse_sweep(data, folder=SCENES.parent)
 
 
@@ -171,5 +199,6 @@ def test_status_from_files(tmp_path, state):
 if __name__ == "__main__":
     import liggghts_drum.workflow as workflow
     from liggghts_drum.sweep.execute import run_point
+
     workflow.run_scene = fake_run_scene
     sys.exit(run_point(sys.argv[1]))

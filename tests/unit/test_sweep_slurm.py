@@ -3,20 +3,24 @@
 import os
 import subprocess
 import sys
-from pathlib import Path
+
+from test_sweep_pool import SCENES, fake_run_scene
 
 from liggghts_drum.sweep import parse_sweep
 from liggghts_drum.sweep.slurm import write_slurm
 from liggghts_drum.sweep.workspace import Workspace
 
-from test_sweep_pool import SCENES, fake_run_scene
-
 ROOT = SCENES.parents[2]
 
 
 def cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "liggghts_drum", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd or ROOT, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "liggghts_drum", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd or ROOT,
+        timeout=300,
+    )
 
 
 def write_sweep(tmp_path, body='[sweep.product]\n"contact.mu_p" = [0.3, 0.7]\n'):
@@ -27,8 +31,9 @@ def write_sweep(tmp_path, body='[sweep.product]\n"contact.mu_p" = [0.3, 0.7]\n')
 
 def test_slurm_scripts_pass_bash_n_and_name_the_right_commands(tmp_path):
     f = write_sweep(tmp_path)
-    r = cli("sweep", f, "--launcher", "slurm", "--np", "2", "--jobs", "8", "--slurm-partition", "short",
-            "--sbatch=--mem=2G")
+    r = cli(
+        "sweep", f, "--launcher", "slurm", "--np", "2", "--jobs", "8", "--slurm-partition", "short", "--sbatch=--mem=2G"
+    )
     assert r.returncode == 0, r.stderr
     folder = tmp_path / "ws" / "slurm"
     array, collect, submit = (folder / n for n in ("array.sbatch", "collect.sbatch", "submit.sh"))
@@ -37,7 +42,7 @@ def test_slurm_scripts_pass_bash_n_and_name_the_right_commands(tmp_path):
     text = array.read_text()
     assert "#SBATCH --array=0-1%8" in text and "#SBATCH --ntasks=2" in text
     assert "#SBATCH --partition=short" in text and "#SBATCH --mem=2G" in text
-    assert f"-m liggghts_drum sweep --point \"$WS/$POINT\"" in text and sys.executable in text
+    assert '-m liggghts_drum sweep --point "$WS/$POINT"' in text and sys.executable in text
     assert "-m liggghts_drum sweep --collect" in collect.read_text()
     assert "sbatch --parsable array.sbatch" in submit.read_text() and "afterany" in submit.read_text()
     points = (folder / "points.txt").read_text().split()
@@ -48,8 +53,17 @@ def test_slurm_scripts_pass_bash_n_and_name_the_right_commands(tmp_path):
 
 def test_slurm_array_task_runs_its_point(tmp_path):
     """A task of the array (here: bash, task id 1) runs the point command on the right folder."""
-    sw = parse_sweep({"sweep": {"name": "s", "base": "scenes/small.toml", "workspace": str(tmp_path / "ws"),
-                                "product": {"contact.mu_p": [0.3, 0.7]}}}, folder=SCENES.parent)
+    sw = parse_sweep(
+        {
+            "sweep": {
+                "name": "s",
+                "base": "scenes/small.toml",
+                "workspace": str(tmp_path / "ws"),
+                "product": {"contact.mu_p": [0.3, 0.7]},
+            }
+        },
+        folder=SCENES.parent,
+    )
     ws = Workspace(sw.workspace)
     ws.prepare(sw)
     for p in sw.points:  # done already, so the task returns at once without simulating

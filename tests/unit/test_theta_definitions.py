@@ -8,6 +8,7 @@ both walls (a sigmoid). Expected, as in :mod:`liggghts_drum.analysis.surface`:
 end_chord < full_chord < central60 < θ0, and centroid < θ0 (the bed is raised at the
 lower end). With ``k > 0`` (steeper towards the walls) every inequality reverses.
 """
+
 import math
 from pathlib import Path
 
@@ -16,9 +17,13 @@ import pytest
 
 from liggghts_drum.analysis import analyze
 from liggghts_drum.analysis.base import Particles, surface_axes
-from liggghts_drum.analysis.surface import (FILL_DEFINITIONS, THETA_DEFINITIONS,
-                                            passive_solid_fraction, surface_end_angles,
-                                            theta_definitions)
+from liggghts_drum.analysis.surface import (
+    FILL_DEFINITIONS,
+    THETA_DEFINITIONS,
+    passive_solid_fraction,
+    surface_end_angles,
+    theta_definitions,
+)
 from liggghts_drum.analysis.synthetic import rigid_fields, segment_bed, write_bed_dump
 from liggghts_drum.check import Result, quantity
 from liggghts_drum.scene import load
@@ -36,15 +41,24 @@ def bed(n, rng, theta_deg, r_s, k=0.0, length=0.1):
         m = 4 * (n - got) + 64
         px, py = rng.uniform(-rmax, rmax, m), rng.uniform(-rmax, rmax, m)
         u, r = px * t[0] + py * t[1], px * nrm[0] + py * nrm[1]
-        ok = (px ** 2 + py ** 2 <= rmax ** 2) & (r >= r_s + k * u ** 3)
+        ok = (px**2 + py**2 <= rmax**2) & (r >= r_s + k * u**3)
         xs.append(px[ok])
         ys.append(py[ok])
         got += int(ok.sum())
     x, y = np.concatenate(xs)[:n], np.concatenate(ys)[:n]
     zero = np.zeros(n)
     rad = np.full(n, A)
-    return Particles(x=x, y=y, z=rng.uniform(-length / 2, length / 2, n), vx=zero, vy=zero,
-                     vz=zero, spin=zero, radius=rad, mass=rad ** 3)
+    return Particles(
+        x=x,
+        y=y,
+        z=rng.uniform(-length / 2, length / 2, n),
+        vx=zero,
+        vy=zero,
+        vz=zero,
+        spin=zero,
+        radius=rad,
+        mass=rad**3,
+    )
 
 
 def mean_definitions(rng, frames, **kw):
@@ -78,13 +92,12 @@ def test_end_points_lie_on_the_wetted_arc():
 def test_s_shaped_surface_definitions_differ_in_the_expected_direction(k, sign):
     theta0 = 27.0
     got = mean_definitions(np.random.default_rng(9), 2, theta_deg=theta0, r_s=0.0069, k=k)
-    c, f, e, g = (got[n] for n in ("surface_fit_central60", "surface_fit_full_chord",
-                                   "end_chord", "centroid"))
+    c, f, e, g = (got[n] for n in ("surface_fit_central60", "surface_fit_full_chord", "end_chord", "centroid"))
     # k = -60 /m^2: slope change k L^2 ~ -0.14 at the walls (about 8 deg); margins >= 1 deg
-    assert sign * (c - theta0) > 1.0   # the central fit already sees some curvature
-    assert sign * (f - c) > 1.5        # the full chord weighs the ends more
-    assert sign * (e - f) > 1.5        # the end chord joins the ends only
-    assert sign * (g - theta0) > 2.0   # mass moves towards the raised end
+    assert sign * (c - theta0) > 1.0  # the central fit already sees some curvature
+    assert sign * (f - c) > 1.5  # the full chord weighs the ends more
+    assert sign * (e - f) > 1.5  # the end chord joins the ends only
+    assert sign * (g - theta0) > 2.0  # mass moves towards the raised end
 
 
 def test_passive_solid_fraction_from_block_counts():
@@ -95,19 +108,49 @@ def test_passive_solid_fraction_from_block_counts():
     frames_b = np.array([10, 10, 10, 11])
     scale = np.array([1.0, 1.02, 0.98, 1.0])  # block-to-block scatter of the density
     counts = np.outer(frames_b * scale, np.full(r.size, per_slice_per_frame))
-    out = passive_solid_fraction(r, counts, frames_b, r_s_m=0.007, radius_m=R, diameter_m=0.003,
-                                 particle_volume_m3=vp, slice_m=dr, slab_width_m=w, band_length_m=L)
+    out = passive_solid_fraction(
+        r,
+        counts,
+        frames_b,
+        r_s_m=0.007,
+        radius_m=R,
+        diameter_m=0.003,
+        particle_volume_m3=vp,
+        slice_m=dr,
+        slab_width_m=w,
+        band_length_m=L,
+    )
     lo, hi = out["r_range_m"]
     assert lo == pytest.approx(0.007 + 0.5 * (R - 0.007)) and hi == pytest.approx(R - 0.009)
     assert out["n_slices"] == int(np.sum((r >= lo) & (r <= hi)))
     assert out["value"] == pytest.approx(phi_true * np.average(scale, weights=frames_b), rel=1e-9)
     assert 0.002 < out["err"] < 0.02
-    empty = passive_solid_fraction(r, counts, frames_b, r_s_m=0.045, radius_m=R, diameter_m=0.003,
-                                   particle_volume_m3=vp, slice_m=dr, slab_width_m=w, band_length_m=L)
+    empty = passive_solid_fraction(
+        r,
+        counts,
+        frames_b,
+        r_s_m=0.045,
+        radius_m=R,
+        diameter_m=0.003,
+        particle_volume_m3=vp,
+        slice_m=dr,
+        slab_width_m=w,
+        band_length_m=L,
+    )
     assert math.isnan(empty["value"]) and empty["n_slices"] == 0
     # a shallow bed leaves a range narrower than two diameters (one layer of centres): no value
-    shallow = passive_solid_fraction(r, counts, frames_b, r_s_m=0.031, radius_m=R, diameter_m=0.003,
-                                     particle_volume_m3=vp, slice_m=dr, slab_width_m=w, band_length_m=L)
+    shallow = passive_solid_fraction(
+        r,
+        counts,
+        frames_b,
+        r_s_m=0.031,
+        radius_m=R,
+        diameter_m=0.003,
+        particle_volume_m3=vp,
+        slice_m=dr,
+        slab_width_m=w,
+        band_length_m=L,
+    )
     assert math.isnan(shallow["value"]) and shallow["r_range_m"][1] - shallow["r_range_m"][0] < 0.006
 
 
@@ -140,11 +183,11 @@ def test_pipeline_reports_the_definitions_side_by_side(tmp_path):
     assert F["from_surface"] == s["fill_level"] and set(FILL_DEFINITIONS) <= set(F["methods"])
     rmax = R - 2.5 * A  # segment_bed leaves a gap at the wall
     eps = math.acos(rs / rmax)
-    area = rmax ** 2 * (eps - math.sin(eps) * math.cos(eps))
-    vp = 4 / 3 * math.pi * A ** 3
+    area = rmax**2 * (eps - math.sin(eps) * math.cos(eps))
+    vp = 4 / 3 * math.pi * A**3
     length = 0.03  # periodic slice: the whole length
     assert F["band_length_m"] == pytest.approx(length)
-    assert F["solids_volume_fraction"] == pytest.approx(n * vp / (math.pi * R ** 2 * length), rel=1e-9)
+    assert F["solids_volume_fraction"] == pytest.approx(n * vp / (math.pi * R**2 * length), rel=1e-9)
     phi = n * vp / (area * length)
     # independent random frames: the counts are Poisson; a block error from 10 blocks is
     # itself uncertain by ~25 %, so the tolerance uses the larger of the two
@@ -153,7 +196,6 @@ def test_pipeline_reports_the_definitions_side_by_side(tmp_path):
     sig = max(F["passive_solid_fraction_err"], phi / math.sqrt(counted))
     assert 0.4 < F["passive_solid_fraction_err"] / (phi / math.sqrt(counted)) < 2.5
     assert abs(F["passive_solid_fraction"] - phi) < 3 * sig
-    f_vol = area / (math.pi * R ** 2)
+    f_vol = area / (math.pi * R**2)
     assert abs(F["from_particle_volume"] - f_vol) < 3 * f_vol * sig / phi
-    assert quantity(res, "summary.fill_level_definitions.passive_solid_fraction")[1] == \
-        F["passive_solid_fraction_err"]
+    assert quantity(res, "summary.fill_level_definitions.passive_solid_fraction")[1] == F["passive_solid_fraction_err"]

@@ -19,14 +19,24 @@ SMALL = "reference/third2010/scenes/small.toml"
 def point(v, err, *, r=None, spin=None, theta=(30.0, 0.3), wall=((0.9, 0.01), (0.1, 0.01)), count=None):
     r = np.arange(len(v)) * 0.5e-3 + 0.25e-3 if r is None else np.asarray(r)
     v = np.asarray(v, float)
-    return PointResult(r_m=r, v_t=v, v_t_err=np.full(len(v), err), spin=np.asarray(spin if spin is not None else v * 10),
-                       spin_err=np.full(len(v), err * 10), count=np.asarray(count if count is not None else [100] * len(v), float),
-                       theta_deg=theta[0], theta_err_deg=theta[1],
-                       wall={"velocity_ratio": wall[0], "spin_ratio": wall[1]}, omega_radps=1.047,
-                       wall_speed_mps=0.05, cost={})
+    return PointResult(
+        r_m=r,
+        v_t=v,
+        v_t_err=np.full(len(v), err),
+        spin=np.asarray(spin if spin is not None else v * 10),
+        spin_err=np.full(len(v), err * 10),
+        count=np.asarray(count if count is not None else [100] * len(v), float),
+        theta_deg=theta[0],
+        theta_err_deg=theta[1],
+        wall={"velocity_ratio": wall[0], "spin_ratio": wall[1]},
+        omega_radps=1.047,
+        wall_speed_mps=0.05,
+        cost={},
+    )
 
 
 # ---- metrics -----------------------------------------------------------------------------------
+
 
 def test_identical_profiles_have_zero_chi2_and_agree():
     a = point(np.linspace(-0.05, 0.1, 40), 0.002)
@@ -52,8 +62,10 @@ def test_noise_at_the_stated_error_bars_agrees():
     rng = np.random.default_rng(3)
     v = np.linspace(-0.05, 0.1, 60)
     err = 0.003
-    p = [compare(point(v + rng.normal(0, err, 60), err), point(v + rng.normal(0, err, 60), err))["tvp"]["p"]
-         for _ in range(200)]
+    p = [
+        compare(point(v + rng.normal(0, err, 60), err), point(v + rng.normal(0, err, 60), err))["tvp"]["p"]
+        for _ in range(200)
+    ]
     frac = np.mean(np.array(p) >= 0.05)
     assert 0.9 < frac < 0.99  # a calibrated test rejects ~5 % of true nulls
 
@@ -83,6 +95,7 @@ def test_p_value_with_tolerance():
 
 # ---- Pareto front ------------------------------------------------------------------------------
 
+
 def test_pareto_front_marks_the_non_dominated_points():
     costs = [1.0, 2.0, 3.0, 2.5, 0.5, float("nan")]
     errs = [5.0, 2.0, 1.0, 3.0, 9.0, 0.1]
@@ -90,11 +103,12 @@ def test_pareto_front_marks_the_non_dominated_points():
 
 
 def test_pareto_front_ties_and_duplicates():
-    assert pareto_front([1.0, 1.0], [2.0, 2.0]) == [True, True]   # neither strictly better
+    assert pareto_front([1.0, 1.0], [2.0, 2.0]) == [True, True]  # neither strictly better
     assert pareto_front([1.0, 1.0], [2.0, 3.0]) == [True, False]
 
 
 # ---- variants ----------------------------------------------------------------------------------
+
 
 def test_variants_are_one_knob_at_a_time_and_unique():
     s = load(SMALL)
@@ -104,7 +118,9 @@ def test_variants_are_one_knob_at_a_time_and_unique():
     assert ref.run.seed != rep.run.seed and ref.run.revolutions == 2 * rep.run.revolutions
     assert len({v.digest for v in vs}) == len(vs)
     kn = next(v for v in vs if v.name == "kn_x1/4").scene
-    assert kn.contact.kn_npm == pytest.approx(s.contact.kn_npm / 4) and kn.contact.kt_npm == pytest.approx(s.contact.kt_npm / 4)
+    assert kn.contact.kn_npm == pytest.approx(s.contact.kn_npm / 4) and kn.contact.kt_npm == pytest.approx(
+        s.contact.kt_npm / 4
+    )
     assert kn.run.dt_fraction == rep.run.dt_fraction and kn.run.seed == rep.run.seed
 
 
@@ -119,6 +135,7 @@ def test_a_slice_keeps_the_fill_level():
 
 # ---- choose_model ------------------------------------------------------------------------------
 
+
 def _row(name, knob, params, rate, chi2):
     r = {"variant": name, "knob": knob, "params": params, "status": "done", "particle_steps_per_cpu_s": rate}
     for q, (c, n) in chi2.items():
@@ -131,24 +148,31 @@ BAD_TVP = {**GOOD, "tvp": (90.0, 30)}
 
 
 def study_for(scene, rows):
-    return {"kind": scene_kind(scene), "source": "synthetic",
-            "rows": [_row("reference", "reference", {}, 5e6, {})] + rows}
+    return {
+        "kind": scene_kind(scene),
+        "source": "synthetic",
+        "rows": [_row("reference", "reference", {}, 5e6, {})] + rows,
+    }
 
 
 def test_choose_model_picks_the_cheapest_variant_within_tolerance():
     s = load(SMALL)  # dt/30 as written
-    study = study_for(s, [
-        _row("dt_1/20", "dt", {"dt_fraction": 1 / 20}, 5e6, GOOD),
-        _row("dt_1/10", "dt", {"dt_fraction": 1 / 10}, 5e6, BAD_TVP),        # cheapest, but fails the TVP
-        _row("combo", "combined", {"dt_fraction": 1 / 20, "kn_factor": 0.25}, 5e6, GOOD),
-        _row("window", "window", {"revolutions": 0.5}, 5e6, GOOD),           # never selectable
-    ])
+    study = study_for(
+        s,
+        [
+            _row("dt_1/20", "dt", {"dt_fraction": 1 / 20}, 5e6, GOOD),
+            _row("dt_1/10", "dt", {"dt_fraction": 1 / 10}, 5e6, BAD_TVP),  # cheapest, but fails the TVP
+            _row("combo", "combined", {"dt_fraction": 1 / 20, "kn_factor": 0.25}, 5e6, GOOD),
+            _row("window", "window", {"revolutions": 0.5}, 5e6, GOOD),  # never selectable
+        ],
+    )
     new, ev = choose_model(s, 1.0, study)
     assert ev["chosen"] == "combo"
     assert new.run.dt_fraction == pytest.approx(1 / 20) and new.contact.kn_npm == pytest.approx(s.contact.kn_npm / 4)
     assert new.run.revolutions == s.run.revolutions
-    assert ev["predicted_speedup"] == pytest.approx((derive(s).n_particles / derive(s).dt_s)
-                                                    / (derive(new).n_particles / derive(new).dt_s))
+    assert ev["predicted_speedup"] == pytest.approx(
+        (derive(s).n_particles / derive(s).dt_s) / (derive(new).n_particles / derive(new).dt_s)
+    )
     rejected = {c["variant"]: c.get("rejected", "") for c in ev["candidates"]}
     assert "tvp" in rejected["dt_1/10"] and "window" not in rejected
     # a wider tolerance lets the cheaper dt_1/10 through (chi2/n = 3 -> 0.75 at tolerance 2)
@@ -157,8 +181,10 @@ def test_choose_model_picks_the_cheapest_variant_within_tolerance():
 
 def test_choose_model_keeps_the_scene_without_a_matching_study_or_a_cheaper_variant():
     s = load(SMALL)
-    other = {**study_for(s, [_row("dt_1/20", "dt", {"dt_fraction": 1 / 20}, 5e6, GOOD)]),
-             "kind": {**scene_kind(s), "shape": "clump"}}
+    other = {
+        **study_for(s, [_row("dt_1/20", "dt", {"dt_fraction": 1 / 20}, 5e6, GOOD)]),
+        "kind": {**scene_kind(s), "shape": "clump"},
+    }
     new, ev = choose_model(s, 1.0, [other])
     assert new is s and ev["chosen"] is None and "no tradeoff study" in ev["reason"]
     finer = study_for(s, [_row("dt_1/40", "dt", {"dt_fraction": 1 / 40}, 5e6, GOOD)])
@@ -168,10 +194,13 @@ def test_choose_model_keeps_the_scene_without_a_matching_study_or_a_cheaper_vari
 
 def test_choose_model_charges_the_measured_cost_per_particle_step():
     s = load(SMALL)
-    study = study_for(s, [
-        _row("mesh", "wall", {"facets": 120}, 1.25e6, GOOD),                 # 4x dearer per step
-        _row("dt_1/20", "dt", {"dt_fraction": 1 / 20}, 5e6, GOOD),
-    ])
+    study = study_for(
+        s,
+        [
+            _row("mesh", "wall", {"facets": 120}, 1.25e6, GOOD),  # 4x dearer per step
+            _row("dt_1/20", "dt", {"dt_fraction": 1 / 20}, 5e6, GOOD),
+        ],
+    )
     new, ev = choose_model(s, 1.0, study)
     assert ev["chosen"] == "dt_1/20"
     mesh = next(c for c in ev["candidates"] if c["variant"] == "mesh")
@@ -181,10 +210,21 @@ def test_choose_model_charges_the_measured_cost_per_particle_step():
 
 
 def test_markdown_table_lists_every_variant():
-    rows = [{"variant": "a", "knob": "dt", "status": "pending"},
-            {"variant": "b", "knob": "dt", "status": "done", "cpu_s_per_sim_s": 2.0, "speedup_cpu": 3.0,
-             "speedup_particle_steps": 3.1, "tvp_rms_rel": 0.01, "tvp_tol_needed": 0.8, "tvp_pareto": True,
-             "tvp_agrees_calibrated": True}]
+    rows = [
+        {"variant": "a", "knob": "dt", "status": "pending"},
+        {
+            "variant": "b",
+            "knob": "dt",
+            "status": "done",
+            "cpu_s_per_sim_s": 2.0,
+            "speedup_cpu": 3.0,
+            "speedup_particle_steps": 3.1,
+            "tvp_rms_rel": 0.01,
+            "tvp_tol_needed": 0.8,
+            "tvp_pareto": True,
+            "tvp_agrees_calibrated": True,
+        },
+    ]
     md = markdown(rows)
     assert "| a | dt | pending" in md and "| **0.80** |" in md and md.count("| not spin, theta, wall |") == 1
     assert "| none |" in md  # no "agrees" key at all: no quantity within the block-error bars
@@ -225,20 +265,33 @@ def test_choose_model_widens_the_tolerance_by_the_study_calibration():
 
 def test_calibration_is_the_widening_the_replicates_need():
     from liggghts_drum.tradeoff.report import calibration
-    rows = [{"knob": "replicate", "tvp_tol_needed": 0.6}, {"knob": "replicate", "tvp_tol_needed": 1.3},
-            {"knob": "dt", "tvp_tol_needed": 5.0}, {"knob": "skin", "tvp_tol_needed": 1.1}]
+
+    rows = [
+        {"knob": "replicate", "tvp_tol_needed": 0.6},
+        {"knob": "replicate", "tvp_tol_needed": 1.3},
+        {"knob": "dt", "tvp_tol_needed": 5.0},
+        {"knob": "skin", "tvp_tol_needed": 1.1},
+    ]
     cal = calibration(rows)
     assert cal["tvp"] == pytest.approx(1.3) and math.isnan(cal["spin"])
     from liggghts_drum.tradeoff.metrics import tolerance_needed
+
     m = {"chi2_eff": 3.841458820694124 * 4, "n_eff": 1}  # twice the 95 % bound in sigma
     assert tolerance_needed(m) == pytest.approx(2.0)
 
 
 def test_choose_model_applies_the_variant_as_tested_and_no_periodic_slice_to_capped_ends():
     s = load(SMALL)  # dt/30, periodic
-    study = {**study_for(s, [_row("kn_x1/16", "kn", {"kn_factor": 1 / 16}, 5e6, GOOD),
-                             _row("slice_2dp", "axial", {"slice_dp": 3.5}, 5e6, GOOD)]),
-             "reference_settings": {"dt_fraction": 1 / 50, "end_caps": "periodic"}}
+    study = {
+        **study_for(
+            s,
+            [
+                _row("kn_x1/16", "kn", {"kn_factor": 1 / 16}, 5e6, GOOD),
+                _row("slice_2dp", "axial", {"slice_dp": 3.5}, 5e6, GOOD),
+            ],
+        ),
+        "reference_settings": {"dt_fraction": 1 / 50, "end_caps": "periodic"},
+    }
     new, ev = choose_model(s, 1.0, study)
     assert ev["chosen"] == "kn_x1/16"
     assert new.run.dt_fraction == pytest.approx(1 / 50)  # the reference's dt/t_col, as the variant ran
@@ -251,8 +304,11 @@ def test_choose_model_applies_the_variant_as_tested_and_no_periodic_slice_to_cap
 
 def test_a_published_study_keeps_each_variant_analysis_and_measures_new_quantities_from_it(tmp_path):
     import json as _json
-    from liggghts_drum.scene import dumps_toml, load as load_scene
+
+    from liggghts_drum.scene import dumps_toml
+    from liggghts_drum.scene import load as load_scene
     from liggghts_drum.tradeoff.cli import POINTS, publish, requantify
+
     scene = load_scene(Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes" / "f26_mu0.7.toml")
     src, rows = tmp_path / "study", []
     for name, digest, slip_factor in (("reference", "aaa", 0.63), ("slice_dt_1/10", "bbb", 0.60)):
@@ -264,13 +320,23 @@ def test_a_published_study_keeps_each_variant_analysis_and_measures_new_quantiti
         omega = 10 * math.pi / 30
         (d / "analysis" / "profile.csv").write_text(
             "r_m,v_t_mps,v_t_err_mps,spin_radps,spin_err_radps,count\n"
-            + "".join(f"{r},{-omega * r * slip_factor},0.001,6.0,0.1,50\n" for r in (0.0475, 0.048, 0.0485)))
-        rows.append({"variant": name, "knob": "reference" if name == "reference" else "combined", "digest": digest,
-                     "status": "done", "quantities": {}})
+            + "".join(f"{r},{-omega * r * slip_factor},0.001,6.0,0.1,50\n" for r in (0.0475, 0.048, 0.0485))
+        )
+        rows.append(
+            {
+                "variant": name,
+                "knob": "reference" if name == "reference" else "combined",
+                "digest": digest,
+                "status": "done",
+                "quantities": {},
+            }
+        )
     (src / "tradeoff.json").write_text(_json.dumps({"rows": rows}))
     dest = tmp_path / "docs"
     publish(src, dest)
-    assert (dest / POINTS / "slice_dt_1_10" / "profile.csv").exists() and (dest / POINTS / "reference" / "record.json").exists()
+    assert (dest / POINTS / "slice_dt_1_10" / "profile.csv").exists() and (
+        dest / POINTS / "reference" / "record.json"
+    ).exists()
     study = requantify(dest)
     got = {r["variant"]: r["quantities"]["profile.wall_layer_slip"][0] for r in study["rows"]}
     assert got["reference"] == pytest.approx(0.37) and got["slice_dt_1/10"] == pytest.approx(0.40)

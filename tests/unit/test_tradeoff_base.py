@@ -31,13 +31,25 @@ def test_base_design_takes_the_scene_as_written_as_the_replicate():
     assert again.replace(**{"run.seed": twin.run.seed, "name": twin.name}).digest() == twin.digest()
     # every knob of the design cuts the particle-steps
     ref_cost = predicted_particle_steps(ref)
-    assert all(predicted_particle_steps(v.scene) < ref_cost for n, v in vs.items() if n not in ("reference", "replicate"))
+    assert all(
+        predicted_particle_steps(v.scene) < ref_cost for n, v in vs.items() if n not in ("reference", "replicate")
+    )
     assert predicted_particle_steps(vs["dt_1/10+kn_x1/4"].scene) == pytest.approx(ref_cost / 6, rel=1e-3)
 
 
-TINY = Design(replicates=1, dt_fractions=(1 / 5, 1 / 8), kn_factors=(), slices_dp=(), facets=(), skins_dp=(),
-              dump_intervals_s=(), window_factors=(), combined=(), reference_dt_fraction=1 / 10,
-              reference_revolutions_factor=1.0)
+TINY = Design(
+    replicates=1,
+    dt_fractions=(1 / 5, 1 / 8),
+    kn_factors=(),
+    slices_dp=(),
+    facets=(),
+    skins_dp=(),
+    dump_intervals_s=(),
+    window_factors=(),
+    combined=(),
+    reference_dt_fraction=1 / 10,
+    reference_revolutions_factor=1.0,
+)
 
 
 def _finished_run(folder: Path, scene, cpu_s=12.0) -> Path:
@@ -47,13 +59,15 @@ def _finished_run(folder: Path, scene, cpu_s=12.0) -> Path:
     (folder / "analysis" / "summary.json").write_text("{}")
     (folder / "dumps").mkdir()
     (folder / "dumps" / "dump.0.txt").write_text("ITEM: TIMESTEP\n0\n")
-    (folder / "run.json").write_text(json.dumps({"status": "ok", "cpu_s": cpu_s, "wall_s": 2 * cpu_s,
-                                                 "started": "t0", "finished": "t1"}))
+    (folder / "run.json").write_text(
+        json.dumps({"status": "ok", "cpu_s": cpu_s, "wall_s": 2 * cpu_s, "started": "t0", "finished": "t1"})
+    )
     return folder
 
 
 def _toml(scene):
     from liggghts_drum.scene import dumps_toml
+
     return dumps_toml(scene)
 
 
@@ -84,9 +98,11 @@ def test_adopt_hard_links_a_finished_run_and_refuses_others(tmp_path):
         adopt(ws, variants, [tmp_path / "nowhere"])
 
 
-_FAKE_POINT = ("import json, pathlib, sys; d = pathlib.Path(sys.argv[1]); (d / 'analysis').mkdir(exist_ok=True);"
-               "(d / 'analysis' / 'summary.json').write_text('{}');"
-               "(d / 'run.json').write_text(json.dumps({'status': 'ok', 'cpu_s': 1.0}))")
+_FAKE_POINT = (
+    "import json, pathlib, sys; d = pathlib.Path(sys.argv[1]); (d / 'analysis').mkdir(exist_ok=True);"
+    "(d / 'analysis' / 'summary.json').write_text('{}');"
+    "(d / 'run.json').write_text(json.dumps({'status': 'ok', 'cpu_s': 1.0}))"
+)
 
 
 def _fake_study(tmp_path):
@@ -98,6 +114,7 @@ def _fake_study(tmp_path):
     def command(point_dir, timeout_s):
         started.append(point_dir.name)
         return [sys.executable, "-c", _FAKE_POINT, str(point_dir)]
+
     return variants, ws, started, command
 
 
@@ -119,6 +136,7 @@ def test_parallel_study_starts_the_reference_then_the_cheapest_and_keeps_to_the_
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_a_variant_another_process_runs_is_left_to_it(tmp_path, jobs):
     from liggghts_drum.sweep.workspace import flock
+
     variants, ws, started, command = _fake_study(tmp_path)
 
     busy = variants[0]  # the reference, as if another driver were running it
@@ -131,15 +149,23 @@ def test_a_variant_another_process_runs_is_left_to_it(tmp_path, jobs):
 
 def test_slip_design_takes_the_f26_run_as_its_replicate():
     from liggghts_drum.tradeoff.study import SLIP
+
     scene = load(ROOT / "reference" / "third2010" / "scenes" / "f26_mu0.7.toml")
     vs = {v.name: v for v in build_variants(scene, SLIP)}
     assert vs["replicate"].digest == scene.digest()
-    assert set(vs) == {"reference", "replicate", "dt_1/10+kn_x1/4", "dt_1/10+kn_x1/4_seed2",
-                       "slice_10dp+dt_1/10+kn_x1/4", "slice_10dp+dt_1/10"}
+    assert set(vs) == {
+        "reference",
+        "replicate",
+        "dt_1/10+kn_x1/4",
+        "dt_1/10+kn_x1/4_seed2",
+        "slice_10dp+dt_1/10+kn_x1/4",
+        "slice_10dp+dt_1/10",
+    }
 
 
 def test_a_variant_dropped_from_the_design_stays_listed_only_if_it_ran(tmp_path):
     from liggghts_drum.tradeoff.runner import STUDY_JSON
+
     variants, ws, started, command = _fake_study(tmp_path)
     run_variants(ws, variants[:3], jobs=2, progress=False, command=command)  # reference, replicate, dt_1/5
     smaller = [v for v in variants if v.name not in ("dt_1/5", "dt_1/8")]
@@ -150,9 +176,12 @@ def test_a_variant_dropped_from_the_design_stays_listed_only_if_it_ran(tmp_path)
 
 def test_a_bad_adopt_folder_is_refused_before_the_study_folder_is_written(tmp_path, capsys):
     from liggghts_drum.cli import main
+
     other = _finished_run(tmp_path / "other", load(SMALL).replace(**{"run.seed": 999}))
     study = tmp_path / "study"
-    assert main(["tradeoff", str(SMALL), "--design", "quick", "-o", str(study), "--adopt", str(other), "--dry-run"]) == 2
+    assert (
+        main(["tradeoff", str(SMALL), "--design", "quick", "-o", str(study), "--adopt", str(other), "--dry-run"]) == 2
+    )
     err = capsys.readouterr().err
     assert err.startswith("error: --adopt:") and "Traceback" not in err
     assert not study.exists()

@@ -2,12 +2,12 @@
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 
 from liggghts_drum.check import quantity, result_of
 from liggghts_drum.scene import dumps_toml, load
-from pathlib import Path
 
 SCENE = load(Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes" / "f26_mu0.7.toml")
 OMEGA = 10 * math.pi / 30
@@ -34,7 +34,7 @@ def test_rigid_rotation_at_the_wall_has_no_slip_and_the_rigid_velocity_ratio(tmp
     assert slip == pytest.approx(0.0, abs=1e-12) and 0 < err < 0.02  # bins of +-2 % of rigid speed
     ratio, _ = quantity(r, "profile.wall_layer_velocity_ratio")
     mean_r = (0.0472 * 200 + 0.0482 * 1000 + 0.0488 * 600) / 1800
-    assert ratio == pytest.approx(mean_r / R)            # ~0.97: the paper's rolling value
+    assert ratio == pytest.approx(mean_r / R)  # ~0.97: the paper's rolling value
     assert quantity(r, "profile.wall_layer_spin_over_omega")[0] == pytest.approx(1.0)
 
 
