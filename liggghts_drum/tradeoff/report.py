@@ -315,9 +315,15 @@ def profile_charts(
         x, -rp.v_t_err[keep] / scale_v, rp.v_t_err[keep] / scale_v, color="k", alpha=0.2, lw=0, label="reference ±1σ"
     )
     ax_d.axhline(0, color="k", lw=1)
+
+    def is_repeat(name: str, r: dict) -> bool:  # a replicate of the reference, or another seed of a variant
+        return r["knob"] == "replicate" or "_seed" in name
+
+    dotted = False
     for i, (name, (r, p)) in enumerate((n, v) for n, v in points.items() if v[0]["knob"] != "reference"):
         color = f"C{i % 10}"
-        ls = ":" if r["knob"] == "replicate" else "-"
+        ls = ":" if is_repeat(name, r) else "-"
+        dotted |= ls == ":"
         k = p.count >= min_count_fraction * np.nanmax(p.count)
         ax_v.plot(p.r_m[k] * 1e3, p.v_t[k] / scale_v, color=color, ls=ls, lw=1, label=name)
         ax_s.plot(p.r_m[k] * 1e3, p.spin[k] / scale_w, color=color, ls=ls, lw=1, label=name)
@@ -334,7 +340,7 @@ def profile_charts(
     ax_d.legend(fontsize=7, loc="best")
     fig.suptitle(
         (title + ": " if title else "") + "profiles of every finished variant against the reference "
-        "(grey: reference ±1σ block error; dotted: replicate)",
+        "(grey: reference ±1σ block error" + ("; dotted: another seed or a replicate)" if dotted else ")"),
         fontsize=10,
     )
     fig.tight_layout()
