@@ -36,14 +36,14 @@ def _scene(root):
     )
 
 
-def _worst_deformation(folder, length_m):
+def _worst_deformation(folder, length_m, n_bodies=280):
     """Per dump: the largest |sphere separation - (a + b)| over the bodies (periodic z unwrapped)."""
     worst = []
     for f in sorted(folder.glob("dumps/dump.*.txt"), key=lambda p: int(p.name.split(".")[1])):
         fr = read_frames(f)[0]
         mol, rad = np.asarray(fr["mol"]), np.asarray(fr["radius"])
         order = np.lexsort((-rad, mol))  # per body: big sphere, then small
-        assert np.array_equal(mol[order][0::2], mol[order][1::2]) and len(mol) == 560
+        assert np.array_equal(mol[order][0::2], mol[order][1::2]) and len(mol) == 2 * n_bodies
         xyz = np.column_stack([np.asarray(fr[c]) for c in "xyz"])[order]
         dv = xyz[0::2] - xyz[1::2]
         dv[:, 2] -= length_m * np.round(dv[:, 2] / length_m)

@@ -76,3 +76,32 @@ def test_folder_with_another_scene_is_refused(tmp_path, request):
     with pytest.raises(InputError) as err:
         run_liggghts(scene.replace(**{"drum.rpm": 20.0}), tmp_path, progress=False)
     assert err.value.key == "-o"
+
+
+def test_a_stopped_clump_run_resumes_and_its_bodies_stay_rigid(tmp_path, request):
+    # the resume deck re-declares fix multisphere; without allow_group_and_set LIGGGHTS refused
+    # the deck's count(grains) and a clump run could never resume (found by benchmarks/bench_neighbour.py)
+    from test_clumps_mpi import _worst_deformation
+
+    scene = load(request.config.rootpath / "reference" / "third2010" / "scenes" / "small.toml").replace(
+        **{
+            "particles.shape": "clump",
+            "particles.count": 120,
+            "particles.db_ratio": 0.5,
+            "run.settle_s": 0.05,
+            "run.revolutions": 0.02,
+            "run.restart_interval_s": 0.02,
+            "run.dump_interval_s": 0.01,
+        }
+    )
+    d = derive(scene)
+    stop = d.settle_steps + d.restart_every_steps + 31
+    assert run_liggghts(scene, tmp_path, progress=False, stop_at_step=stop)["status"] == "stopped"
+    before = _digests(tmp_path)
+    rec = run_liggghts(scene, tmp_path, progress=False)
+    assert rec["status"] == "ok" and rec["last_step"] == d.total_steps
+    assert [a["resumed_from_step"] for a in rec["attempts"]][-1] > d.settle_steps
+    after = _digests(tmp_path)
+    assert all(after[name] == digest for name, digest in before.items()) and len(after) > len(before)
+    worst = _worst_deformation(tmp_path, scene.drum.length_m, n_bodies=120)
+    assert max(worst) < 5e-7, worst
