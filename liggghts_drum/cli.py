@@ -142,6 +142,14 @@ def cmd_analyze(args) -> int:
     return 0
 
 
+def cmd_convert(args) -> int:
+    from .convert import cli_convert
+
+    r = cli_convert(args)
+    print(f"converted {r['files']} file(s), {r['frames']} frames: {r['bytes_in']:,} -> {r['bytes_out']:,} bytes")
+    return 0
+
+
 def cmd_sweep(args) -> int:
     from .sweep import command
 
@@ -300,6 +308,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_analyze_arguments(r)
     r.set_defaults(func=cmd_analyze)
+
+    r = sub.add_parser("convert-dumps", help="rewrite dumps as LIGGGHTS binary (fast to analyse) or as text")
+    from .convert import add_convert_arguments
+
+    add_convert_arguments(r)
+    r.set_defaults(func=cmd_convert)
 
     r = sub.add_parser("sweep", help="run a sweep of scenes (default: the demo sweep) and collect its results")
     r.add_argument("sweep", nargs="?", default=None, help="sweep TOML file (default: reference/third2010/demo.toml)")

@@ -43,6 +43,7 @@ import re
 import warnings
 import zlib
 from collections.abc import Iterable, Iterator, Mapping, Sequence
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -50,13 +51,16 @@ import pandas as pd
 from .errors import InputError
 
 __all__ = [
+    "COLUMNS_FILE",
     "DumpError",
     "Frame",
     "INT_COLUMNS",
     "collapse_bodies",
+    "dump_format",
     "expand_paths",
     "iter_frames",
     "read_frames",
+    "write_columns_file",
     "write_dump",
 ]
 
@@ -72,20 +76,25 @@ class DumpError(InputError):
 
     To ``analyze`` a dump is input, so this is an :class:`~liggghts_drum.errors.InputError`
     (exit status 2, the one line ``error: FILE:LINE: what``). ``line`` 0 stands for the whole
-    file (it cannot be opened).
+    file (it cannot be opened). A binary dump names the byte ``offset`` instead
+    (``error: FILE at byte N: what``).
     """
 
-    def __init__(self, path: str | os.PathLike, line: int, message: str):
+    def __init__(self, path: str | os.PathLike, line: int, message: str, offset: int | None = None):
         self.path = str(path)
         self.line = int(line)
         self.message = message
-        where = f"{self.path}:{self.line}" if self.line > 0 else self.path
+        self.offset = offset
+        if offset is not None:  # a binary dump has bytes, not lines
+            where = f"{self.path} at byte {offset}"
+        else:
+            where = f"{self.path}:{self.line}" if self.line > 0 else self.path
         self.key, self.value, self.allowed = "dump", self.path, message
         # not InputError's "key: value — allowed": the file:line form is what editors jump to
         ValueError.__init__(self, f"{where}: {message}")
 
     def __reduce__(self):  # picklable across worker processes despite the 3-argument __init__
-        return type(self), (self.path, self.line, self.message)
+        return type(self), (self.path, self.line, self.message, self.offset)
 
 
 @dataclasses.dataclass
@@ -106,11 +115,13 @@ class Frame:
     source : str
         File the frame came from.
     line : int
-        Line of the frame's ``ITEM: TIMESTEP`` in ``source``.
+        Line of the frame's ``ITEM: TIMESTEP`` in ``source`` (0 in a binary dump).
     time : float or None
         ``ITEM: TIME`` if the dump has it.
     tilt : numpy.ndarray or None
         ``xy xz yz`` for triclinic boxes.
+    offset : int or None
+        Byte offset of the frame in a binary dump (None for text).
     """
 
     step: int
@@ -121,6 +132,12 @@ class Frame:
     line: int = 0
     time: float | None = None
     tilt: np.ndarray | None = None
+    offset: int | None = None
+
+    @property
+    def where(self) -> str:
+        """Where the frame starts: ``FILE:LINE`` (text) or ``FILE at byte N`` (binary)."""
+        return f"{self.source} at byte {self.offset}" if self.offset is not None else f"{self.source}:{self.line}"
 
     @property
     def natoms(self) -> int:
@@ -664,8 +681,13 @@ def _parse_task(args) -> list[np.ndarray] | None:
 
 def _raw_frames(paths, columns, optional, every) -> Iterator[_Raw]:
     k = 0
+    names_cache: dict = {}  # binary dumps: column names per folder
     for path in expand_paths(paths):
-        for raw in _frames_in_file(path, columns, optional):
+        if dump_format(path) == "binary":
+            frames = _bin_frames_in_file(path, columns, optional, names_cache)
+        else:
+            frames = _frames_in_file(path, columns, optional)
+        for raw in frames:
             if k % every == 0:
                 yield raw
             k += 1
@@ -723,13 +745,16 @@ def iter_frames(
     with ProcessPoolExecutor(workers) as pool:
         window: deque = deque()
         for raw in raws:
-            window.append((raw, pool.submit(_parse_task, (raw.block, raw.natoms, raw.ncol, raw.idx))))
+            if isinstance(raw, _BinFrame):  # nothing to parse
+                window.append((raw, None))
+            else:
+                window.append((raw, pool.submit(_parse_task, (raw.block, raw.natoms, raw.ncol, raw.idx))))
             if len(window) >= 2 * workers:
                 r, fut = window.popleft()
-                yield r.frame(fut.result())
+                yield r.frame(fut and fut.result())
         while window:
             r, fut = window.popleft()
-            yield r.frame(fut.result())
+            yield r.frame(fut and fut.result())
 
 
 def read_frames(paths, columns: Sequence[str] | None = None) -> list[Frame]:
@@ -749,8 +774,9 @@ def write_dump(
     boundary: Sequence[str] = ("ff", "ff", "ff"),
     float_format: str = "%g",
     append: bool = False,
+    binary: bool = False,
 ) -> None:
-    """Write one frame in LIGGGHTS ``dump custom`` text format.
+    """Write one frame in LIGGGHTS ``dump custom`` text format, or in its binary layout.
 
     Parameters
     ----------
@@ -769,7 +795,14 @@ def write_dump(
         printf format for floats (LIGGGHTS' default is ``%g``).
     append : bool
         Append instead of overwrite when given a path.
+    binary : bool
+        Write the layout LIGGGHTS 3.8 writes for a dump file ending ``.bin`` (float64 values,
+        no names: given a path, the names go to :data:`COLUMNS_FILE` beside it; a file object
+        gets the values only). ``float_format`` is then unused.
     """
+    if binary:
+        _write_binary(path_or_file, step, columns, box, boundary, append)
+        return
     names = list(columns)
     arrs = [np.asarray(columns[c]) for c in names]
     n = len(arrs[0]) if arrs else 0
@@ -800,6 +833,245 @@ def write_dump(
         path_or_file.write(text.decode())
     else:
         path_or_file.write(text)
+
+
+# --------------------------------------------------------------------------- binary dumps
+
+#: The file beside binary dumps that names their columns (LIGGGHTS' binary dump names none).
+COLUMNS_FILE = "dump.columns"
+
+# LIGGGHTS 3.8 ``dump custom`` to a file ending ``.bin`` (DumpCustom::header_binary, write_binary;
+# measured on the Debian binary, docs/liggghts-3.8-notes.md §9), native byte order (x86: little):
+#   int64 step, int64 natoms, int32 triclinic, int32 boundary[3][2], float64 xlo xhi ylo yhi zlo zhi,
+#   [float64 xy xz yz if triclinic], int32 size_one, int32 nchunks;
+#   then per chunk (one per MPI rank that wrote it): int32 n = rows * size_one, float64 values[n],
+#   row-major, the columns in the order of the dump command.
+_BIN_HEAD = np.dtype(
+    [("step", "<i8"), ("natoms", "<i8"), ("triclinic", "<i4"), ("boundary", "<i4", (6,)), ("box", "<f8", (6,))]
+)
+_BIN_TAIL = np.dtype([("size_one", "<i4"), ("nchunks", "<i4")])
+_BIN_HEAD_BYTES = _BIN_HEAD.itemsize + _BIN_TAIL.itemsize  # 100 (124 triclinic)
+_BOUNDARY_CODE = {"p": 0, "f": 1, "s": 2, "m": 3}  # Domain::boundary
+_BOUNDARY_FLAG = {v: k for k, v in _BOUNDARY_CODE.items()}
+_MAX_INT32 = 2**31 - 1
+
+
+def dump_format(path: str | os.PathLike) -> str:
+    """``"text"``, ``"gzip"`` or ``"binary"``, from the file's first bytes (not its name).
+
+    gzip's magic bytes (or a ``.gz`` name, so a file named so but not compressed is reported
+    as such) mean gzip; a text dump starts with ``ITEM:``; a file holding NUL bytes in its
+    first 100 bytes is a binary dump (its header starts with two int64, step and atom count:
+    zero bytes for any value below 2^56). Anything else (empty files too) goes to the text reader.
+    """
+    p = os.fspath(path)
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(_BIN_HEAD_BYTES)
+    except OSError:
+        return "text"  # the text reader reports why it cannot be read
+    if head[:2] == b"\x1f\x8b" or p.endswith(".gz"):
+        return "gzip"
+    if head.lstrip().startswith(_ITEM) or b"\0" not in head:
+        return "text"
+    return "binary"
+
+
+def _binary_columns(path: str, cache: dict) -> list[str]:
+    """The column names of a binary dump, from :data:`COLUMNS_FILE` in its folder."""
+    side = os.path.join(os.path.dirname(os.path.abspath(path)), COLUMNS_FILE)
+    if side not in cache:
+        try:
+            with open(side) as fh:
+                text = fh.read()
+        except FileNotFoundError:
+            raise DumpError(
+                path,
+                0,
+                f"a binary dump names no columns: write them in dump order to {side} (one line, e.g. "
+                f"'id type x y z vx vy vz omegax omegay omegaz radius mass')",
+            ) from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise DumpError(side, 0, f"cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
+        names = text.replace("ITEM: ATOMS", " ").split()
+        if not names or len(set(names)) != len(names):
+            raise DumpError(side, 1, f"column names, each once, separated by spaces; found {text[:80]!r}")
+        cache[side] = names
+    return cache[side]
+
+
+def write_columns_file(folder: str | os.PathLike, names: Sequence[str]) -> Path:
+    """Write (or check) :data:`COLUMNS_FILE` in ``folder``: the binary dumps' column names.
+
+    Raises
+    ------
+    ValueError
+        The folder's file names other columns (dumps of another layout are there).
+    """
+    side = Path(folder) / COLUMNS_FILE
+    line = " ".join(names)
+    if side.exists():
+        have = side.read_text().replace("ITEM: ATOMS", " ").split()
+        if have != list(names):
+            raise ValueError(f"{side} names columns {have}, not {list(names)}: binary dumps of another layout")
+        return side
+    side.parent.mkdir(parents=True, exist_ok=True)
+    tmp = side.with_name(side.name + ".tmp")
+    tmp.write_text(line + "\n")
+    os.replace(tmp, side)
+    return side
+
+
+class _BinFrame:
+    """A binary frame, read and checked (the ``_Raw`` protocol: ``parse`` / ``frame``)."""
+
+    def __init__(self, frame: Frame):
+        self._frame = frame
+
+    def parse(self):
+        return None
+
+    def frame(self, parsed) -> Frame:
+        return self._frame
+
+
+def _bin_frames_in_file(path: str, columns, optional, names_cache: dict) -> Iterator[_BinFrame]:
+    try:
+        fh = open(path, "rb", buffering=0)
+    except OSError as exc:
+        raise DumpError(path, 0, f"cannot be read ({exc.strerror or exc})") from None
+    with fh:
+        names = _binary_columns(path, names_cache)
+        ncol = len(names)
+        if columns is None:
+            want = names
+        else:
+            missing = [c for c in columns if c not in names]
+            if missing:
+                raise DumpError(path, 0, f"dump lacks column(s) {missing}; it has {names} ({COLUMNS_FILE})")
+            want = [c for c in names if c in columns or c in optional]
+        idx = [names.index(c) for c in want]
+        off = 0
+        while True:
+            frame, off = _bin_frame(fh, path, off, names, ncol, want, idx)
+            if frame is None:
+                return
+            yield _BinFrame(frame)
+
+
+def _bin_frame(fh, path, off, names, ncol, want, idx):
+    """The frame at byte ``off`` and the next offset; ``(None, off)`` at the end of the file."""
+
+    def cut(step=None):
+        what = "header" if step is None else f"step {step}"
+        warnings.warn(f"{path} at byte {off}: truncated last frame ({what}) dropped", stacklevel=4)
+        return None, off
+
+    def bad(at, why):
+        return DumpError(path, 0, why, offset=at)
+
+    head = fh.read(_BIN_HEAD.itemsize)
+    if not head:
+        return None, off
+    if len(head) < _BIN_HEAD.itemsize:
+        return cut()
+    h = np.frombuffer(head, _BIN_HEAD)[0]
+    step, natoms, tri = int(h["step"]), int(h["natoms"]), int(h["triclinic"])
+    if tri not in (0, 1) or not (0 <= natoms < 2**40) or step < 0:
+        raise bad(
+            off,
+            f"not a frame header of a LIGGGHTS 3.8 binary dump (step {step}, atoms {natoms}, triclinic {tri}): "
+            "corrupt, or another format",
+        )
+    bnd = [int(b) for b in h["boundary"]]
+    if any(b not in _BOUNDARY_FLAG for b in bnd):
+        raise bad(off + 20, f"bad boundary codes {bnd} in the header of step {step} (0..3 expected)")
+    box = np.asarray(h["box"], dtype=float).reshape(3, 2)
+    tilt = None
+    if tri:
+        raw = fh.read(24)
+        if len(raw) < 24:
+            return cut(step)
+        tilt = np.frombuffer(raw, "<f8").copy()
+    tail = fh.read(_BIN_TAIL.itemsize)
+    if len(tail) < _BIN_TAIL.itemsize:
+        return cut(step)
+    t = np.frombuffer(tail, _BIN_TAIL)[0]
+    size_one, nchunks = int(t["size_one"]), int(t["nchunks"])
+    pos = off + len(head) + (24 if tri else 0) + len(tail)
+    if not np.isfinite(box).all() or (tilt is not None and not np.isfinite(tilt).all()):
+        raise bad(off + 44, f"box bounds of step {step} are not finite numbers: {box.tolist()}")
+    if size_one != ncol:
+        raise bad(
+            pos - 8,
+            f"frame at step {step} has {size_one} values per atom, {COLUMNS_FILE} names {ncol} columns {names}",
+        )
+    if not 1 <= nchunks <= 1 << 20:
+        raise bad(pos - 4, f"bad chunk count {nchunks} in the header of step {step}")
+    parts, rows = [], 0
+    for _ in range(nchunks):
+        raw = fh.read(4)
+        if len(raw) < 4:
+            return cut(step)
+        n = int(np.frombuffer(raw, "<i4")[0])
+        if n < 0 or n % size_one or rows + n // size_one > natoms:
+            raise bad(pos, f"frame at step {step}: a chunk of {n} values, not rows of {size_one} within {natoms} atoms")
+        data = fh.read(8 * n)
+        if len(data) < 8 * n:
+            return cut(step)
+        parts.append((pos + 4, np.frombuffer(data, "<f8").reshape(-1, size_one)))
+        rows += n // size_one
+        pos += 4 + 8 * n
+    if rows != natoms:
+        raise bad(off, f"frame at step {step} has {rows} atom rows, header says {natoms}")
+    arr = parts[0][1] if len(parts) == 1 else np.concatenate([a for _, a in parts])
+    sub = np.ascontiguousarray(arr.T[idx]) if idx else np.empty((0, natoms))
+    if not np.isfinite(sub).all():
+        j, i = (int(v[0]) for v in np.nonzero(~np.isfinite(sub)))
+        at, base = parts[0][0], 0
+        for start, a in parts:  # the byte of the value, in its chunk
+            if i < base + len(a):
+                at = start + ((i - base) * size_one + idx[j]) * 8
+                break
+            base += len(a)
+        raise bad(
+            at, f"corrupt atom row in step {step}: not a finite number ({float(sub[j, i])!r}) in column {want[j]!r}"
+        )
+    cols = {name: (sub[k].astype(np.int64) if name in INT_COLUMNS else sub[k]) for k, name in enumerate(want)}
+    boundary = tuple(_BOUNDARY_FLAG[bnd[2 * k]] + _BOUNDARY_FLAG[bnd[2 * k + 1]] for k in range(3))
+    frame = Frame(step=step, box=box, boundary=boundary, columns=cols, source=path, line=0, tilt=tilt, offset=off)
+    return frame, pos
+
+
+def _write_binary(path_or_file, step, columns, box, boundary, append) -> None:
+    """:func:`write_dump` with ``binary=True``: one frame as LIGGGHTS 3.8 writes a ``dump
+    custom`` file ending ``.bin`` (the layout above :data:`_BIN_HEAD`; one chunk, as a serial
+    run writes it; every value float64). Given a path, the column names go to
+    :data:`COLUMNS_FILE` beside it (:func:`write_columns_file`)."""
+    names = list(columns)
+    n = len(np.asarray(columns[names[0]])) if names else 0
+    arr = np.empty((n, len(names)), dtype="<f8")
+    for j, c in enumerate(names):
+        a = np.asarray(columns[c])
+        if len(a) != n:
+            raise ValueError("all columns must have the same length")
+        arr[:, j] = a
+    if n * len(names) > _MAX_INT32:
+        raise ValueError(f"{n} atoms x {len(names)} columns exceed one chunk's int32 count")
+    codes = [_BOUNDARY_CODE[f[k]] for f in boundary for k in (0, 1)]
+    head = np.zeros(1, _BIN_HEAD)
+    head["step"], head["natoms"], head["triclinic"] = int(step), n, 0
+    head["boundary"] = codes
+    head["box"] = np.asarray(box, dtype=float).reshape(6)
+    tail = np.array([(len(names), 1)], _BIN_TAIL)
+    data = b"".join([head.tobytes(), tail.tobytes(), np.int32(n * len(names)).astype("<i4").tobytes(), arr.tobytes()])
+    if isinstance(path_or_file, (str, os.PathLike)):
+        p = os.fspath(path_or_file)
+        write_columns_file(os.path.dirname(os.path.abspath(p)), names)
+        with open(p, "ab" if append else "wb") as fh:
+            fh.write(data)
+    else:
+        path_or_file.write(data)
 
 
 # --------------------------------------------------------------------------- clumps

@@ -244,7 +244,7 @@ class DrumGeometry:
         raise InputError(
             "drum_diameter_m",
             self.diameter_m,
-            f"a diameter the particles fit in: at step {frame.step} ({frame.source}:{frame.line}) "
+            f"a diameter the particles fit in: at step {frame.step} ({frame.where}) "
             f"a particle centre is {1e3 * rho[k]:.4g} mm from the {self.axis} axis, beyond "
             f"R = {1e3 * R:.4g} mm (particle radius {1e3 * p.radius[k]:.3g} mm); these particles "
             f"need D >= {need:.4g} m (check --drum-diameter-m and --axis)",
@@ -314,13 +314,26 @@ class BlockAccumulator:
 
     def add(self, block: int, bins: np.ndarray, **values: np.ndarray) -> None:
         """Add samples falling in ``bins`` (ints in ``[0, n_bins)``) to ``block``."""
+        self.add_sums(block, self.frame_sums(bins, **values))
+
+    def frame_sums(self, bins: np.ndarray, **values: np.ndarray) -> tuple:
+        """One frame's per-bin count, sums and counts, to :meth:`add_sums` later (a frame
+        binned before its block is known: the same numbers, added in the same order)."""
         nb = self.n_bins
-        self.count[block] += np.bincount(bins, minlength=nb)[:nb]
+        out = [np.bincount(bins, minlength=nb)[:nb]]
         for k in self.names:
             v = np.asarray(values[k], float)
             ok = np.isfinite(v)
-            self.sums[k][block] += np.bincount(bins[ok], weights=v[ok], minlength=nb)[:nb]
-            self.counts[k][block] += np.bincount(bins[ok], minlength=nb)[:nb]
+            out.append(np.bincount(bins[ok], weights=v[ok], minlength=nb)[:nb])
+            out.append(np.bincount(bins[ok], minlength=nb)[:nb])
+        return tuple(out)
+
+    def add_sums(self, block: int, sums: tuple) -> None:
+        """Add one frame's :meth:`frame_sums` to ``block``."""
+        self.count[block] += sums[0]
+        for j, k in enumerate(self.names):
+            self.sums[k][block] += sums[1 + 2 * j]
+            self.counts[k][block] += sums[2 + 2 * j]
 
     def result(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """``(mean, err)`` per bin of ``name``."""
@@ -401,8 +414,8 @@ class FrameScreen:
                 raise InputError(
                     "dump",
                     fr.source,
-                    f"frames of one run, steps increasing: step {fr.step} ({fr.source}:{fr.line}) "
-                    f"{how} step {last.step} ({last.source}:{last.line}), so these are dumps "
+                    f"frames of one run, steps increasing: step {fr.step} ({fr.where}) "
+                    f"{how} step {last.step} ({last.where}), so these are dumps "
                     "of more than one run mixed; give the dumps of one run",
                 )
             last = fr

@@ -1,12 +1,17 @@
 """``analyze``: dumps in, ``profile.csv`` + ``summary.json`` + figures out.
 
-Two passes over the frames (memory stays bounded by a few frames):
+One pass over the frames (memory: a few frames plus a bounded per-frame cache):
 
 1. θ(t) (by every definition of :data:`.surface.THETA_DEFINITIONS`; the default decides
    the cut and the profile's A–B line), ω_bed(t) and the band's particle volume for every
-   frame → the start-up cut (:mod:`.steady`) and the time-averaged θ;
-2. over the steady frames only, at that θ: the TVP and spin profile (:mod:`.profiles`),
-   the wall-contact ratios (:mod:`.wall`) and a cross-section snapshot of the last frame.
+   frame → the start-up cut (:mod:`.steady`) and the time-averaged θ; on the way,
+   :class:`.cache.SteadyCache` keeps each frame's wall sums and the particles near its A–B
+   plane, and the last frame's cross-section snapshot is kept;
+2. over the steady frames only, at that θ: the TVP and spin profile (:mod:`.profiles`) and
+   the wall-contact ratios (:mod:`.wall`), replayed from the cache (identical to reading
+   the frames again); only when a steady frame's θ is more than the cache's margin from the
+   mean, or the cache hit its cap, are the steady frames read a second time
+   (``summary["passes"]`` says which).
 
 Before either pass the dumps must be of one run (:func:`one_run`), and every frame goes
 through a :class:`~.base.FrameScreen` (steps strictly increasing; zero-atom frames and files
@@ -23,6 +28,7 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+import logging
 import math
 from pathlib import Path
 
@@ -33,6 +39,7 @@ from ..errors import InputError
 from ..frames import expand_paths, iter_frames
 from ..runfolder import RunFolder
 from .base import AnalysisBase, DrumGeometry, FrameScreen, run_many
+from .cache import SteadyCache
 from .fits import fit_nakagawa, fit_nakagawa_paper
 from .profiles import TangentialProfile
 from .steady import BedRotation, detect_steady, series_mean_error
@@ -50,6 +57,8 @@ __all__ = ["analyze", "one_run", "PROFILE_COLUMNS"]
 
 #: The subfolder of a run folder that both engines write their dumps into.
 DUMPS_DIR = "dumps"
+
+log = logging.getLogger(__name__)
 
 PROFILE_COLUMNS = ("r_m", "v_t_mps", "v_t_err_mps", "spin_radps", "spin_err_radps", "count")
 
@@ -193,6 +202,7 @@ def analyze(
     g_mps2: float = 9.81,
     plots: bool = True,
     workers: int | None = None,
+    cache_mb: float = 256,
 ) -> dict:
     """Analyse a drum trajectory the way Third et al. (2010) do, and write the results.
 
@@ -233,6 +243,9 @@ def analyze(
         Draw the figures.
     workers : int, optional
         Parser processes for the dumps (:func:`~liggghts_drum.frames.iter_frames`).
+    cache_mb : float
+        Cap of the one-pass cache (:class:`~.cache.SteadyCache`, ~1/30 of the dumps' binary
+        size); beyond it, and at 0, the steady frames are read a second time (same results).
 
     Returns
     -------
@@ -273,9 +286,11 @@ def analyze(
     def frames():
         return screen(iter_frames(files, columns=required, optional=optional, workers=workers))
 
-    # ---- pass 1: time series and the steady cut
+    # ---- pass 1: time series and the steady cut, and what the averaging needs (cache.py)
     surf, rot = SurfaceAngle(geom), BedRotation(geom)
-    run_many([surf, rot], frames())
+    cache = SteadyCache(geom, surf, half_width_m=half_width_m, max_bytes=int(cache_mb * (1 << 20)))
+    snap = _Snapshot(geom)
+    run_many([surf, rot, cache, snap], frames())
     n_total = surf.n_frames
     if n_total == 0:
         rep = screen.report()
@@ -351,11 +366,19 @@ def analyze(
         theta_defs[f"{k}_deg"], theta_defs[f"{k}_err_deg"] = m, e
     theta_defs["methods"] = dict(THETA_DEFINITIONS)
 
-    # ---- pass 2: profiles, wall, snapshot over the kept frames
+    # ---- profiles and wall over the kept frames: from the cache, else a second pass
     prof = TangentialProfile(geom, theta_mean, n_kept, n_blocks=n_blocks, slice_m=slice_m, half_width_m=half_width_m)
     wall = WallContact(geom, n_kept, n_blocks=n_blocks)
-    snap = _Snapshot(geom)
-    run_many([prof, wall, snap], itertools.islice(frames(), cut, None))
+    if cache.covers(cut, theta_mean):
+        cache.replay(cut, prof, wall)
+        passes = 1
+    else:  # a steady frame's θ too far from the mean for its cached slab, or the cache was full
+        log.info("reading the %d steady frames again (%s)", n_kept, cache.why_not(cut, theta_mean))
+        snap = _Snapshot(geom)  # the last frame again: the same one
+        run_many([prof, wall, snap], itertools.islice(frames(), cut, None))
+        passes = 2
+    cache.release()
+    summary["passes"] = passes
     P = prof.results
     d_mean = P.mean_diameter_m
     R = geom.radius_m

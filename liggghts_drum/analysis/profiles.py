@@ -81,19 +81,30 @@ class TangentialProfile(AnalysisBase):
         return min(index * self.n_blocks // self.n_expected, self.n_blocks - 1)
 
     def _single_frame(self, index, p, frame):
-        t, n = self.t, self.n
-        u = p.x * t[0] + p.y * t[1]
-        r = p.x * n[0] + p.y * n[1]
-        sel = np.abs(u) <= self.half_width_m
         half = self.geometry.band_half_length(frame)
-        if math.isfinite(half):
-            sel &= np.abs(p.z) <= half
+        band = np.abs(p.z) <= half if math.isfinite(half) else None
+        self.add(index, p.x, p.y, p.vx, p.vy, p.spin, band, float(2.0 * p.radius.sum()), len(p))
+
+    def add(self, index, x, y, vx, vy, spin, band, diameter_sum_m, n_particles) -> None:
+        """Add frame ``index`` from its arrays (canonical frame).
+
+        ``band`` is the axial-band mask, or None when the arrays hold only band particles
+        (the one-pass cache keeps a superset of the slab, in frame order: the selection
+        below then picks the same particles in the same order, so the sums are the same).
+        ``diameter_sum_m`` and ``n_particles`` are over the whole frame (mean diameter).
+        """
+        t, n = self.t, self.n
+        u = x * t[0] + y * t[1]
+        r = x * n[0] + y * n[1]
+        sel = np.abs(u) <= self.half_width_m
+        if band is not None:
+            sel &= band
         k = np.floor(r[sel] / self.slice_m).astype(np.int64) + self.n_half
         ok = (k >= 0) & (k < 2 * self.n_half)
-        vt = (p.vx * t[0] + p.vy * t[1])[sel][ok]
-        self.acc.add(self.block_of(index), k[ok], v_t=vt, spin=p.spin[sel][ok])
-        self._dsum += float(2.0 * p.radius.sum())
-        self._dn += len(p)
+        vt = (vx * t[0] + vy * t[1])[sel][ok]
+        self.acc.add(self.block_of(index), k[ok], v_t=vt, spin=spin[sel][ok])
+        self._dsum += diameter_sum_m
+        self._dn += n_particles
 
     def _conclude(self):
         res = self.results

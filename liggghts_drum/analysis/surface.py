@@ -149,15 +149,14 @@ def free_surface_angle(
         edges = np.arange(mid - half, mid + half + 1e-12, width)
         if len(edges) < 4:
             return theta, math.nan
-        col = np.digitize(u, edges) - 1
         us, rs = [], []
-        for k in range(len(edges) - 1):
-            rk = r[col == k]
+        for k, rk in _columns(u, r, edges):
             if len(rk) < 3:
                 continue
-            top = np.partition(rk, min(m_top, len(rk)) - 1)[: min(m_top, len(rk))]
+            m = min(m_top, len(rk))
+            top = np.partition(rk, m - 1)[:m]
             us.append(0.5 * (edges[k] + edges[k + 1]))
-            rs.append(float(np.median(top)))
+            rs.append(_median(top))
         if len(us) < 3:
             return theta, math.nan
         b, a = np.polyfit(us, rs, 1)
@@ -166,6 +165,45 @@ def free_surface_angle(
         if abs(math.degrees(step)) < tol_deg:
             break
     return theta, float(a)
+
+
+def _column_index(u: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """``np.digitize(u, edges) - 1`` for evenly spaced ``edges``, by arithmetic.
+
+    The floor of ``(u - edges[0]) / spacing`` can be one off where ``u`` sits on an edge
+    (rounding), so it is corrected against ``edges`` itself: the result is exactly the
+    number of edges ``<= u`` minus one (digitize costs a binary search per particle, ~20x more).
+    """
+    ne = len(edges)
+    k = np.floor((u - edges[0]) / (edges[1] - edges[0]))
+    k = np.clip(k, -1, ne - 1, out=k).astype(np.intp)
+    k -= (k >= 0) & (u < edges[np.maximum(k, 0)])
+    k += (k + 1 < ne) & (u >= edges[np.minimum(k + 1, ne - 1)])
+    return k
+
+
+def _columns(u: np.ndarray, r: np.ndarray, edges: np.ndarray):
+    """``(k, r of the particles in column k)`` for the columns between ``edges``.
+
+    One stable counting sort by column (int16 keys sort by radix) instead of a mask per
+    column; each column gets the same values as ``r[col == k]``, in the same order.
+    """
+    ncol = len(edges) - 1
+    col = _column_index(u, edges)
+    key = (np.clip(col, -1, ncol, out=col) + 1).astype(np.int16)  # 0 and ncol + 1: outside
+    order = np.argsort(key, kind="stable")
+    counts = np.bincount(key, minlength=ncol + 2)
+    ends = np.cumsum(counts)
+    rs = r[order]
+    for k in range(ncol):
+        yield k, rs[ends[k] : ends[k + 1]]
+
+
+def _median(v: np.ndarray) -> float:
+    """``float(np.median(v))`` for a small array, without its per-call overhead (same value)."""
+    s = np.sort(v)
+    h = len(s) // 2
+    return float(s[h]) if len(s) % 2 else float((s[h - 1] + s[h]) / 2.0)
 
 
 def centroid_angle(p: Particles) -> float:

@@ -43,6 +43,16 @@ class WallContact(AnalysisBase):
         self.acc = BlockAccumulator(self.n_blocks, 1, ["velocity_ratio", "spin_ratio", "spin_over_omega", "rho_over_R"])
 
     def _single_frame(self, index, p, frame):
+        sums = self.frame_sums(p, frame)
+        if sums is not None:
+            self.add_frame(index, sums)
+
+    def frame_sums(self, p, frame) -> tuple | None:
+        """One frame's contribution (None: no particle at the wall), for :meth:`add_frame`.
+
+        It needs no θ, so the one-pass analysis keeps it for every frame and adds the
+        frames after the steady cut once the cut is known.
+        """
         g = self.geometry
         R, wR, om = g.radius_m, g.wall_speed_mps, g.omega_radps
         rho = np.hypot(p.x, p.y)
@@ -51,19 +61,21 @@ class WallContact(AnalysisBase):
         if math.isfinite(half):
             sel &= np.abs(p.z) <= half
         if not sel.any():
-            return
+            return None
         rs = np.where(rho[sel] > 0, rho[sel], 1.0)
         vphi = (p.x[sel] * p.vy[sel] - p.y[sel] * p.vx[sel]) / rs
         spin = p.spin[sel]
-        block = min(index * self.n_blocks // self.n_expected, self.n_blocks - 1)
-        self.acc.add(
-            block,
+        return self.acc.frame_sums(
             np.zeros(int(sel.sum()), dtype=np.int64),
             velocity_ratio=vphi / wR,
             spin_ratio=spin * p.radius[sel] / wR,
             spin_over_omega=spin / om,
             rho_over_R=rho[sel] / R,
         )
+
+    def add_frame(self, index: int, sums: tuple) -> None:
+        """Add frame ``index``'s :meth:`frame_sums` (frames in order)."""
+        self.acc.add_sums(min(index * self.n_blocks // self.n_expected, self.n_blocks - 1), sums)
 
     def _conclude(self):
         res = self.results

@@ -41,9 +41,14 @@ MAX_OVERLAP = 0.20
 _RESTART = re.compile(r"state\.(\d+)\.npz$")
 
 
-def dump_path(run_dir: Path, step: int) -> Path:
-    """``dumps/dump.<step>.txt`` with the step padded to 10 digits (LIGGGHTS ``dump_modify pad 10``)."""
-    return Path(run_dir) / "dumps" / f"dump.{step:010d}.txt"
+#: ``dump_format`` -> file extension: LIGGGHTS picks its binary layout by the name ``*.bin``.
+DUMP_EXTENSIONS = {"text": "txt", "bin": "bin"}
+
+
+def dump_path(run_dir: Path, step: int, dump_format: str = "text") -> Path:
+    """``dumps/dump.<step>.txt`` (or ``.bin``) with the step padded to 10 digits (LIGGGHTS
+    ``dump_modify pad 10``)."""
+    return Path(run_dir) / "dumps" / f"dump.{step:010d}.{DUMP_EXTENSIONS[dump_format]}"
 
 
 def restart_path(run_dir: Path, step: int) -> Path:
@@ -84,8 +89,9 @@ def build(scene: Scene, run_dir: Path | None = None, d: Derived | None = None) -
     return Simulation(state_mod.model_from_scene(scene, d), bodies, st)
 
 
-def write_frame(sim: Simulation, path: Path) -> None:
-    """One ``dump custom`` frame of the particle spheres (never lifters), written atomically."""
+def write_frame(sim: Simulation, path: Path, dump_format: str = "text") -> None:
+    """One ``dump custom`` frame of the particle spheres (never lifters), written atomically,
+    as text or in LIGGGHTS' binary layout (:func:`~liggghts_drum.frames.write_dump`)."""
     m, b, st = sim.model, sim.bodies, sim.state
     xs, vs, ws, _ = sim.spheres()
     xs = xs.copy()
@@ -117,9 +123,8 @@ def write_frame(sim: Simulation, path: Path) -> None:
         "mass": b.mass[b.sphere_body],
     }
     tmp = path.with_name(path.name + ".tmp")
-    write_dump(
-        tmp, st.step, cols, [(-r_box, r_box), (-r_box, r_box), zb], boundary=("ff", "ff", "pp" if periodic else "ff")
-    )
+    box, boundary = [(-r_box, r_box), (-r_box, r_box), zb], ("ff", "ff", "pp" if periodic else "ff")
+    write_dump(tmp, st.step, cols, box, boundary=boundary, binary=dump_format == "bin")  # bin: + dump.columns
     os.replace(tmp, path)
 
 
@@ -160,6 +165,7 @@ def run(
     progress: Callable[[int, int], None] | None = None,
     stop_after_steps: int | None = None,
     timeout_s: float | None = None,
+    dump_format: str = "text",
 ) -> dict:
     """Run ``scene`` in ``run_dir``: settle with the drum at rest, then rotate it.
 
@@ -177,6 +183,9 @@ def run(
     timeout_s : float, optional
         Stop after this many seconds of wall time, with a restart file at the step reached: the
         status is ``"timed_out"`` and a later call continues from there.
+    dump_format : {"text", "bin"}
+        ``dumps/dump.<step>.txt`` (LIGGGHTS ``dump custom`` text) or ``.bin`` (its binary
+        layout, column names in ``dumps/dump.columns``); the analysis reads either.
 
     Returns
     -------
@@ -217,10 +226,13 @@ def run(
     def save_restart():
         state_mod.atomic_savez(restart_path(run_dir, st.step), scene_digest=np.array(digest), **sim.snapshot())
 
+    if dump_format not in DUMP_EXTENSIONS:
+        raise SetupError(f"dump_format: {dump_format!r} — one of {', '.join(DUMP_EXTENSIONS)}")
+
     def dump():
-        p = dump_path(run_dir, st.step)
+        p = dump_path(run_dir, st.step, dump_format)
         if not p.exists():
-            write_frame(sim, p)
+            write_frame(sim, p, dump_format)
 
     if st.step % d.dump_every_steps == 0:
         dump()

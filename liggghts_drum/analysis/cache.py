@@ -1,0 +1,149 @@
+"""What the averaging after the steady cut needs, kept per frame in one pass over the dumps.
+
+The profiles are taken at the time-averaged θ of the steady frames, known only once every
+frame has been read. Instead of reading the steady frames a second time, the first pass keeps
+per frame (:class:`SteadyCache`):
+
+* the wall-contact sums (:meth:`.wall.WallContact.frame_sums`: they need no θ);
+* the band particles within ``half_width + ρ_max · δ`` of the A–B plane at the frame's own θ
+  (``x, y, vx, vy, spin``, float64, in frame order), with ``δ`` = ``margin_deg``: turning A–B
+  by ``Δθ`` moves a particle's distance from the plane by at most ``ρ |Δθ|``, so for every
+  frame with ``|θ_mean - θ_frame| ≤ δ`` this is a superset of the slab at ``θ_mean``;
+* the frame's diameter sum and particle count (the mean diameter).
+
+:meth:`SteadyCache.replay` then feeds the steady frames to the profile and wall analyses with
+the same numbers in the same order as a second pass would (identical results). When a steady
+frame's θ is farther than ``δ`` from the mean (or undefined), or the cache outgrew
+``max_bytes``, :meth:`SteadyCache.covers` says no and the caller reads the steady frames again.
+
+Memory: 40 bytes per kept particle. The widened slab (2.5 mm + 50 mm x 3° = 5.1 mm each side in
+the paper's drum) holds about a tenth of a 42 % bed, ~4 bytes per dump row per frame, so the
+cache stays near 1/30 of a binary dump's size and is capped at ``max_bytes`` (256 MB: about
+3,000 base-case frames).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .base import AnalysisBase, DrumGeometry, surface_axes
+from .surface import SurfaceAngle
+from .wall import WallContact
+
+__all__ = ["SteadyCache"]
+
+
+class SteadyCache(AnalysisBase):
+    """Per-frame data for the profiles and the wall ratios (see the module docstring).
+
+    Run it after ``surface`` in the same :func:`~.base.run_many` pass: it reads the θ that
+    ``surface`` has just computed for the frame.
+
+    Parameters
+    ----------
+    geometry : DrumGeometry
+    surface : SurfaceAngle
+        The pass's θ analysis.
+    half_width_m : float
+        The profile slab's half-thickness (2.5 mm).
+    margin_deg : float
+        ``δ``: how far a frame's θ may be from the mean for its cached slab to cover it.
+    max_bytes : int
+        Stop caching particles beyond this (the caller then makes the second pass).
+    """
+
+    def __init__(
+        self,
+        geometry: DrumGeometry,
+        surface: SurfaceAngle,
+        *,
+        half_width_m: float = 2.5e-3,
+        margin_deg: float = 3.0,
+        max_bytes: int = 256 << 20,
+    ):
+        super().__init__(geometry)
+        self.surface = surface
+        self.half_width_m = float(half_width_m)
+        self.margin_deg = float(margin_deg)
+        self.max_bytes = int(max_bytes)
+
+    def _prepare(self):
+        self._wall = WallContact(self.geometry, 1)
+        self._wall._prepare()  # only its frame_sums are used: they do not depend on the blocks
+        self._theta: list[float] = []
+        self._slab: list[np.ndarray | None] = []
+        self._wall_sums: list[tuple | None] = []
+        self._dsum: list[float] = []
+        self._dn: list[int] = []
+        self.nbytes = 0
+        self.overflow = False
+
+    def _single_frame(self, index, p, frame):
+        theta_deg = self.surface._theta[-1]
+        self._theta.append(theta_deg)
+        self._wall_sums.append(self._wall.frame_sums(p, frame))
+        self._dsum.append(float(2.0 * p.radius.sum()))
+        self._dn.append(len(p))
+        slab = None
+        if self.max_bytes <= 0:
+            self.overflow = True
+        if math.isfinite(theta_deg) and not self.overflow:
+            half = self.geometry.band_half_length(frame)
+            x, y = p.x, p.y
+            band = np.abs(p.z) <= half if math.isfinite(half) else np.ones(len(x), bool)
+            t, _ = surface_axes(math.radians(theta_deg))
+            rho_max = math.sqrt(float(np.max(x * x + y * y))) if len(x) else 0.0
+            reach = self.half_width_m + rho_max * math.radians(self.margin_deg) + 1e-9  # 1e-9 m: rounding
+            keep = band & (np.abs(x * t[0] + y * t[1]) <= reach)
+            slab = np.vstack([x[keep], y[keep], p.vx[keep], p.vy[keep], p.spin[keep]])
+            self.nbytes += slab.nbytes
+            if self.nbytes > self.max_bytes:
+                self.overflow = True
+                self._slab = [None] * len(self._slab)
+                slab = None
+        self._slab.append(slab)
+
+    def covers(self, cut: int, theta_mean_deg: float) -> bool:
+        """Whether every frame from ``cut`` on can be replayed at ``theta_mean_deg``."""
+        if self.overflow or not math.isfinite(theta_mean_deg):
+            return False
+        limit = self.margin_deg * (1.0 - 1e-9)
+        return all(
+            s is not None and abs(th - theta_mean_deg) <= limit for th, s in zip(self._theta[cut:], self._slab[cut:])
+        )
+
+    def replay(self, cut: int, profile, wall: WallContact) -> None:
+        """Run ``profile`` (:class:`~.profiles.TangentialProfile`) and ``wall`` over the
+        frames from ``cut`` on, from the cache (call only if :meth:`covers`)."""
+        profile._prepare()
+        wall._prepare()
+        n = len(self._theta) - cut
+        for j in range(n):
+            i = cut + j
+            x, y, vx, vy, spin = self._slab[i]
+            profile.add(j, x, y, vx, vy, spin, None, self._dsum[i], self._dn[i])
+            if self._wall_sums[i] is not None:
+                wall.add_frame(j, self._wall_sums[i])
+        profile.n_frames = wall.n_frames = n
+        profile._conclude()
+        wall._conclude()
+
+    def release(self) -> None:
+        """Drop the cached arrays."""
+        self._slab, self._wall_sums = [], []
+
+    def why_not(self, cut: int, theta_mean_deg: float) -> str:
+        """Why :meth:`covers` is False, in words."""
+        if self.overflow:
+            return f"the cache passed {self.max_bytes >> 20} MB"
+        bad = [
+            i
+            for i in range(cut, len(self._theta))
+            if self._slab[i] is None or not abs(self._theta[i] - theta_mean_deg) <= self.margin_deg * (1.0 - 1e-9)
+        ]
+        return (
+            f"{len(bad)} steady frame(s) with θ undefined or more than {self.margin_deg:g}° from the "
+            f"mean {theta_mean_deg:.2f}°, e.g. frame {bad[0] if bad else '?'}"
+        )

@@ -1,0 +1,157 @@
+"""``convert-dumps``: rewrite dump files in the other format (text ↔ LIGGGHTS 3.8 binary).
+
+Old runs wrote text ``dump custom`` files; the binary layout (:func:`~.frames.write_dump` with ``binary=True``,
+the one LIGGGHTS writes for a name ending ``.bin``) reads several times faster, so converting
+once gives old runs the new analysis speed. The conversion is lossless in the sense the
+analysis needs: a binary file holds the float64 values the text reader produced, so
+``analyze`` gives the same results from either (tests/unit/test_dump_binary.py). Binary → text
+writes ``%.17g``, which reads back to the same float64 values.
+
+Each input file becomes one output file of the same frames in ``-o DIR``, named like the
+input with ``.txt``/``.gz`` replaced by ``.bin`` (or ``.bin`` by ``.txt``); binary outputs get
+the column names in ``DIR/dump.columns``. A truncated last frame is dropped with a warning, as
+the analysis does; a corrupt frame stops with ``error: FILE:LINE: …`` (exit status 2) and leaves
+no partial output file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import time
+from pathlib import Path
+
+from .errors import InputError
+from .frames import dump_format, expand_paths, iter_frames, write_dump
+
+__all__ = ["ANALYSIS_COLUMNS", "add_convert_arguments", "cli_convert", "convert_dumps"]
+
+log = logging.getLogger(__name__)
+
+#: ``--columns analysis``: what :mod:`liggghts_drum.analysis` reads (omega of the axis only).
+ANALYSIS_COLUMNS = ("id", "mol", "x", "y", "z", "vx", "vy", "vz", "omega{axis}", "radius", "mass")
+
+
+def _out_name(path: str, to: str) -> str:
+    name = os.path.basename(path)
+    for ext in (".gz", ".txt", ".bin"):
+        if name.endswith(ext):
+            name = name[: -len(ext)]
+    return name + (".bin" if to == "bin" else ".txt")
+
+
+def convert_dumps(paths, out_dir, *, to: str = "bin", columns: str = "all", axis: str = "z", force: bool = False):
+    """Convert dump files; returns a dict of counts and sizes.
+
+    Parameters
+    ----------
+    paths : str, path or list
+        Dump files or globs (either format, found by content).
+    out_dir : str or path
+        Folder for the converted files (created).
+    to : {"bin", "text"}
+    columns : {"all", "analysis"}
+        ``analysis`` keeps only :data:`ANALYSIS_COLUMNS` that the dump has (smaller files).
+    axis : {"x", "y", "z"}
+        The drum axis, for ``columns="analysis"``.
+    force : bool
+        Overwrite existing output files.
+
+    Raises
+    ------
+    InputError
+        Bad option, no such file, an output that exists (without ``force``) or that would
+        overwrite its input; :class:`~.frames.DumpError` for a corrupt input.
+    """
+    if to not in ("bin", "text"):
+        raise InputError("--to", to, "bin or text")
+    if columns not in ("all", "analysis"):
+        raise InputError("--columns", columns, "all or analysis")
+    if axis not in ("x", "y", "z"):
+        raise InputError("--axis", axis, "x, y or z")
+    try:
+        files = expand_paths(paths)
+    except FileNotFoundError as exc:
+        raise InputError("dump", paths, f"existing dump files or globs ({exc})") from None
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError("-o", str(out), "a folder for the converted dumps (this is a file)")
+    targets = [out / _out_name(f, to) for f in files]
+    if len(set(targets)) != len(targets):
+        raise InputError("dump", files, "files with different names (two would convert to the same output)")
+    for f, t in zip(files, targets):
+        if t.exists() and t.resolve() == Path(f).resolve():
+            raise InputError("-o", str(out), f"another folder than the input's ({f} would be overwritten)")
+        if t.exists() and not force:
+            raise InputError("-o", str(out), f"a folder without {t.name} (exists; --force overwrites)")
+    keep = None
+    if columns == "analysis":
+        keep = [c.format(axis=axis) for c in ANALYSIS_COLUMNS]
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    n_frames = n_rows = bytes_in = bytes_out = 0
+    for f, target in zip(files, targets):
+        tmp = target.with_name(target.name + ".part")
+        try:
+            with open(tmp, "wb") as fh:
+                for fr in iter_frames(f):
+                    cols = fr.columns if keep is None else {k: v for k, v in fr.columns.items() if k in keep}
+                    if to == "bin":
+                        write_dump(fh, fr.step, cols, fr.box, boundary=fr.boundary, binary=True)
+                        names = list(cols)
+                    else:
+                        write_dump(fh, fr.step, cols, fr.box, boundary=fr.boundary, float_format="%.17g")
+                    n_frames += 1
+                    n_rows += fr.natoms
+            if to == "bin" and n_frames:
+                from .frames import write_columns_file
+
+                try:
+                    write_columns_file(out, names)
+                except ValueError as exc:
+                    raise InputError("-o", str(out), f"a folder for dumps of one layout ({exc})") from None
+            os.replace(tmp, target)
+        finally:
+            tmp.unlink(missing_ok=True)
+        bytes_in += os.path.getsize(f)
+        bytes_out += os.path.getsize(target)
+        log.debug("%s -> %s (%s)", f, target, dump_format(f))
+    dt = time.perf_counter() - t0
+    result = {
+        "files": len(files),
+        "frames": n_frames,
+        "rows": n_rows,
+        "bytes_in": bytes_in,
+        "bytes_out": bytes_out,
+        "seconds": dt,
+        "out_dir": str(out),
+    }
+    log.info(
+        "converted %d file(s), %d frames, %d rows: %.3g MB -> %.3g MB (x%.2f) in %.1f s",
+        len(files),
+        n_frames,
+        n_rows,
+        bytes_in / 1e6,
+        bytes_out / 1e6,
+        bytes_out / max(bytes_in, 1),
+        dt,
+    )
+    return result
+
+
+def add_convert_arguments(parser: argparse.ArgumentParser) -> None:
+    """The ``convert-dumps`` sub-command's options."""
+    parser.add_argument("dumps", nargs="+", help="dump files or globs (text, .gz or binary; found by content)")
+    parser.add_argument("-o", "--output", required=True, help="folder for the converted files")
+    parser.add_argument("--to", default="bin", help="bin (LIGGGHTS 3.8 binary, default) or text (%%.17g)")
+    parser.add_argument(
+        "--columns", default="all", help="all (default) or analysis (only what analyze reads: smaller files)"
+    )
+    parser.add_argument("--axis", default="z", help="drum axis, for --columns analysis (default z)")
+    parser.add_argument("--force", action="store_true", help="overwrite existing output files")
+
+
+def cli_convert(args: argparse.Namespace) -> dict:
+    """Run :func:`convert_dumps` from parsed :func:`add_convert_arguments` options."""
+    return convert_dumps(args.dumps, args.output, to=args.to, columns=args.columns, axis=args.axis, force=args.force)

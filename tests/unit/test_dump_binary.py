@@ -1,0 +1,269 @@
+"""Binary dumps (LIGGGHTS 3.8 ``dump custom`` to ``*.bin``): layout, reader, writer, faults, identity.
+
+The layout is pinned against the real binary (the tiny deck of tests/data/liggghts_tiny, under a
+second of CPU, serial and on two MPI ranks); the analysis of a binary dump must equal that of the
+text dump it was converted from, and the one-pass analysis that of two passes. Truncated and
+corrupt binary frames fail as text ones do (docs/analysis.md, tests/faults/test_analyze_faults.py).
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from liggghts_drum.analysis import analyze
+from liggghts_drum.analysis.synthetic import rigid_beds, write_bed_dump
+from liggghts_drum.convert import convert_dumps
+from liggghts_drum.frames import (
+    COLUMNS_FILE,
+    DumpError,
+    dump_format,
+    read_frames,
+    write_columns_file,
+    write_dump,
+)
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+TINY = DATA / "liggghts_tiny"
+NAMES = "id type x y z vx vy vz omegax omegay omegaz radius mass".split()
+HEADER_BYTES = 100  # int64 step, natoms; int32 triclinic, boundary[6]; 6 float64 box; int32 size_one, nchunks
+ENV = {**os.environ, "OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
+
+
+def _tiny_deck(folder: Path, steps: int = 50000) -> Path:
+    """The committed tiny deck, dumping the same frames three ways: %g text, binary, %.17g text."""
+    cols = " ".join(NAMES)
+    deck = (TINY / "in.liggghts").read_text()
+    deck = "\n".join(ln for ln in deck.splitlines() if not ln.startswith(("dump", "run")))
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "bin").mkdir()
+    (folder / "in.liggghts").write_text(
+        deck
+        + f"""
+dump d all custom 2000 dump.txt {cols}
+dump_modify d sort id
+dump b all custom 2000 bin/dump.*.bin {cols}
+dump_modify b sort id
+dump f all custom 2000 full.txt {cols}
+dump_modify f sort id format "%d %d{" %.17g" * 11}"
+run {steps}
+"""
+    )
+    return folder / "in.liggghts"
+
+
+def _liggghts(folder: Path, np_ranks: int = 1) -> None:
+    cmd = ["liggghts", "-in", "in.liggghts", "-log", "log.liggghts", "-echo", "none"]
+    if np_ranks > 1:
+        cmd = ["mpirun", "-np", str(np_ranks), *cmd]
+    subprocess.run(cmd, cwd=folder, check=True, capture_output=True, timeout=300, env=ENV)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("tiny")
+    _tiny_deck(folder)
+    _liggghts(folder)
+    write_columns_file(folder / "bin", NAMES)  # LIGGGHTS' binary dump names no columns
+    return folder
+
+
+def _summary(out: Path) -> dict:
+    s = json.loads((out / "summary.json").read_text())
+    s["inputs"].pop("dumps")
+    s["dump_screen"].pop("files_without_frames")
+    s["dump_screen"].pop("files")  # per-step files or one file of all frames
+    return s
+
+
+# ----------------------------------------------------------------------------- the real binary
+
+
+@pytest.mark.liggghts
+def test_liggghts_binary_layout_and_values(tiny_run):
+    files = sorted((tiny_run / "bin").glob("dump.*.bin"))
+    assert len(files) == 26
+    for f in files:  # one frame of 162 atoms x 13 doubles, one chunk (serial)
+        assert f.stat().st_size == HEADER_BYTES + 4 + 8 * 13 * 162
+        assert dump_format(f) == "binary"
+    assert dump_format(tiny_run / "dump.txt") == "text"
+    fb = read_frames(tiny_run / "bin" / "dump.*.bin")
+    ft, ff = read_frames(tiny_run / "dump.txt"), read_frames(tiny_run / "full.txt")
+    assert [f.step for f in fb] == [f.step for f in ft] == list(range(0, 50001, 2000))
+    for b, t, f in zip(fb, ft, ff):
+        assert b.boundary == t.boundary == ("ff", "ff", "pp")
+        assert np.array_equal(b.box, t.box)
+        assert b.names == NAMES and b["id"].dtype == np.int64
+        for c in NAMES:
+            assert np.array_equal(b[c], f[c]), c  # %.17g text reads back to the same doubles
+            np.testing.assert_allclose(b[c], t[c], rtol=6e-6, atol=1e-12)  # %g: 6 digits
+    assert fb[-1].where.endswith("dump.0000050000.bin at byte 0") or " at byte 0" in fb[-1].where
+
+
+@pytest.mark.liggghts
+def test_liggghts_binary_on_two_ranks_has_one_chunk_per_rank(tmp_path):
+    _tiny_deck(tmp_path, steps=2000)
+    _liggghts(tmp_path, np_ranks=2)
+    write_columns_file(tmp_path / "bin", NAMES)
+    raw = (tmp_path / "bin" / "dump.2000.bin").read_bytes()
+    assert np.frombuffer(raw[96:100], "<i4")[0] == 2  # nchunks = ranks
+    serial = read_frames(tmp_path / "full.txt")[-1]
+    two = read_frames(tmp_path / "bin" / "dump.2000.bin")[0]
+    assert two.natoms == 162
+    order = np.argsort(two["id"])  # each rank writes its own atoms: no global order
+    assert np.array_equal(two["id"][order], serial["id"])
+    np.testing.assert_allclose(two["x"][order], serial["x"], atol=1e-9)
+
+
+@pytest.mark.liggghts
+def test_analysis_of_liggghts_binary_equals_full_precision_text(tiny_run, tmp_path):
+    kw = dict(rpm=30, drum_diameter_m=0.05, plots=False, require_steady=False, min_frames=3)
+    analyze(str(tiny_run / "bin" / "dump.*.bin"), tmp_path / "b", **kw)
+    analyze(tiny_run / "full.txt", tmp_path / "f", **kw)
+    analyze(tiny_run / "dump.txt", tmp_path / "t", **kw)
+    assert _summary(tmp_path / "b") == _summary(tmp_path / "f")
+    assert (tmp_path / "b" / "profile.csv").read_text() == (tmp_path / "f" / "profile.csv").read_text()
+    # %g text differs only in the sixth digit
+    b, t = _summary(tmp_path / "b"), _summary(tmp_path / "t")
+    assert abs(b["angle_of_repose_deg"] - t["angle_of_repose_deg"]) < 0.01
+
+
+# ----------------------------------------------------------------------------- identity
+
+
+def test_converted_binary_analyses_identically_to_its_text(tmp_path):
+    """The committed LIGGGHTS text dump, converted: the same summary and profile, bit for bit."""
+    r = convert_dumps(TINY / "dump.tiny.txt.gz", tmp_path / "bin")
+    assert r["frames"] == 26 and (tmp_path / "bin" / COLUMNS_FILE).read_text().split() == NAMES
+    kw = dict(rpm=30, drum_diameter_m=0.05, plots=False, require_steady=False, min_frames=3)
+    analyze(TINY / "dump.tiny.txt.gz", tmp_path / "t", **kw)
+    analyze(tmp_path / "bin" / "dump.tiny.bin", tmp_path / "b", **kw)
+    assert _summary(tmp_path / "t") == _summary(tmp_path / "b")
+    for name in ("profile.csv", "timeseries.csv"):
+        assert (tmp_path / "t" / name).read_text() == (tmp_path / "b" / name).read_text()
+
+
+def test_one_pass_equals_two_passes_on_a_steady_bed(tmp_path):
+    """The cache replays the steady frames with the same numbers as a second read."""
+    dump = tmp_path / "d.txt"
+    write_bed_dump(dump, 24, rigid_beds(3, 2000), step0=0, dstep=1000)
+    convert_dumps(dump, tmp_path / "bin")
+    kw = dict(rpm=10, drum_diameter_m=0.1, plots=False, min_frames=10, n_blocks=4)
+    one = analyze(tmp_path / "bin" / "d.bin", tmp_path / "one", **kw)
+    two = analyze(dump, tmp_path / "two", cache_mb=0, **kw)
+    assert one["passes"] == 1 and two["passes"] == 2 and one["n_frames"] > 10
+    assert np.isfinite(one["angle_of_repose_deg"]) and one["r_s_m"] > 0
+    for s in (one, two):
+        s.pop("passes")
+    assert _summary(tmp_path / "one") | {"passes": 0} == _summary(tmp_path / "two") | {"passes": 0}
+    assert (tmp_path / "one" / "profile.csv").read_text() == (tmp_path / "two" / "profile.csv").read_text()
+
+
+def test_format_is_found_by_content_not_name(tmp_path):
+    write_bed_dump(tmp_path / "a.txt", 2, rigid_beds(0, 50))
+    convert_dumps(tmp_path / "a.txt", tmp_path / "b")
+    shutil.move(tmp_path / "b" / "a.bin", tmp_path / "b" / "looks.txt")
+    shutil.copy(tmp_path / "a.txt", tmp_path / "b" / "looks.bin")
+    assert dump_format(tmp_path / "b" / "looks.txt") == "binary"
+    assert dump_format(tmp_path / "b" / "looks.bin") == "text"
+    a, b = read_frames(tmp_path / "b" / "looks.txt"), read_frames(tmp_path / "b" / "looks.bin")
+    assert [f.step for f in a] == [f.step for f in b] and all(np.array_equal(x["y"], y["y"]) for x, y in zip(a, b))
+
+
+def test_binary_to_text_and_back_is_exact(tmp_path):
+    write_bed_dump(tmp_path / "a.txt", 3, rigid_beds(1, 80))
+    convert_dumps(tmp_path / "a.txt", tmp_path / "b")
+    convert_dumps(tmp_path / "b" / "a.bin", tmp_path / "t", to="text")
+    convert_dumps(tmp_path / "t" / "a.txt", tmp_path / "b2")
+    assert (tmp_path / "b" / "a.bin").read_bytes() == (tmp_path / "b2" / "a.bin").read_bytes()
+    small = convert_dumps(tmp_path / "a.txt", tmp_path / "s", columns="analysis")
+    assert small["bytes_out"] < (tmp_path / "b" / "a.bin").stat().st_size
+    assert "omegax" not in read_frames(tmp_path / "s" / "a.bin")[0]
+
+
+def test_numpy_engine_writes_the_same_binary(tmp_path):
+    from liggghts_drum.engine.runner import build, dump_path, write_frame
+    from liggghts_drum.scene import load
+
+    sim = build(load(Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes" / "small.toml"))
+    pt, pb = dump_path(tmp_path, 0), dump_path(tmp_path, 0, "bin")
+    pt.parent.mkdir()
+    write_frame(sim, pt)
+    write_frame(sim, pb, "bin")
+    assert pb.name == "dump.0000000000.bin" and dump_format(pb) == "binary"
+    (t,), (b,) = read_frames(pt), read_frames(pb)
+    assert b.names == t.names and b.boundary == t.boundary
+    np.testing.assert_allclose(b.box, t.box, rtol=6e-6)  # the text box is %g
+    for c in t.names:
+        np.testing.assert_allclose(b[c], t[c], rtol=6e-6, atol=1e-12)
+
+
+# ----------------------------------------------------------------------------- faults
+
+
+def _bin(tmp_path, frames=3, n=40, name="d.bin"):
+    p = tmp_path / name
+    make = rigid_beds(0, n)
+    for k in range(frames):
+        cols = {"id": np.arange(1, n + 1), **{c: v for c, v in make(k).items() if c != "id"}}
+        write_dump(p, 1000 * k, cols, [[-0.05, 0.05]] * 2 + [[-0.015, 0.015]], append=k > 0, binary=True)
+    return p
+
+
+def test_truncated_last_binary_frame_is_dropped_with_a_warning(tmp_path):
+    p = _bin(tmp_path)
+    size = p.stat().st_size // 3
+    for cut in (size * 2 + 10, size * 2 + 100, p.stat().st_size - 3):  # in the header, the count, the values
+        q = tmp_path / f"cut{cut}.bin"
+        q.write_bytes(p.read_bytes()[:cut])
+        with pytest.warns(UserWarning, match=rf"cut{cut}\.bin at byte {size * 2}: truncated last frame"):
+            assert [f.step for f in read_frames(q)] == [0, 1000]
+
+
+@pytest.mark.parametrize(
+    "where, value, expect",
+    [
+        (16, np.int32(7), "at byte 0: not a frame header"),  # triclinic flag
+        (92, np.int32(5), "at byte 92: frame at step 0 has 5 values per atom"),  # size_one
+        (100, np.int32(999), "at byte 100: frame at step 0: a chunk of 999 values"),
+        ("nan", np.float64(np.nan), "corrupt atom row in step 0: not a finite number (nan)"),
+    ],
+)
+def test_corrupt_binary_frames_name_file_and_byte(tmp_path, where, value, expect):
+    p = _bin(tmp_path)
+    raw = bytearray(p.read_bytes())
+    at = HEADER_BYTES + 4 + 8 * 5 if where == "nan" else where  # the 6th value of row 0
+    raw[at : at + value.nbytes] = value.tobytes()
+    p.write_bytes(bytes(raw))
+    with pytest.raises(DumpError) as e:
+        read_frames(p)
+    assert str(e.value).startswith(f"{p}") and expect in str(e.value), str(e.value)
+    if where == "nan":
+        assert f"at byte {at}:" in str(e.value)
+
+
+def test_binary_without_column_names_is_refused_naming_the_file_to_write(tmp_path):
+    p = _bin(tmp_path)
+    (tmp_path / COLUMNS_FILE).unlink()
+    with pytest.raises(DumpError, match=r"names no columns: write them in dump order to .*dump\.columns"):
+        read_frames(p)
+
+
+def test_corrupt_binary_exits_2_with_one_error_line(tmp_path, capsys):
+    from liggghts_drum.cli import main
+
+    p = _bin(tmp_path, frames=12)
+    raw = bytearray(p.read_bytes())
+    raw[100:104] = np.int32(7).tobytes()
+    p.write_bytes(bytes(raw))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        status = main(["analyze", str(p), "-o", str(tmp_path / "out"), "--rpm", "10", "--drum-diameter-m", "0.1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and err[0].startswith(f"error: {p} at byte 100: "), err
+    assert not (tmp_path / "out").exists()
