@@ -47,14 +47,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from . import data
 from .errors import InputError
 from .io import read_json
 from .runfolder import RUN_JSON, RunFolder
 from .scene import Scene, derive, from_dict, load
 
-REFERENCE = Path(__file__).resolve().parent.parent / "reference" / "third2010"
-VALUES = REFERENCE / "values.toml"
-PAPER = REFERENCE / "paper.toml"
+REFERENCE = data.paper_dir()
+VALUES = data.values_file()
+PAPER = data.paper_sweep()
 PROFILE_QUANTITIES = ("core_rotation", "wall_layer_spin_over_omega", "wall_layer_velocity_ratio", "wall_layer_slip")
 KINDS = ("value", "min", "max", "between", "equals", "trend", "compare", "spread")
 _UNITS = ("_deg", "_m", "_mps", "_radps", "_s")
@@ -274,9 +275,11 @@ def from_store(store: str | Path, scenes: dict[str, Scene] | None = None) -> lis
 def catalogue(paper: str | Path | None = PAPER) -> dict[str, Scene]:
     """The named scenes claims may refer to: ``paper.toml``'s points and the reference scene files."""
     scenes = {}
-    for f in sorted((REFERENCE / "scenes").glob("*.toml")):
+    for f in sorted(data.require(data.scenes_dir(), "reference scenes").glob("*.toml")):
         s = load(f)
         scenes[s.name] = s
+    if paper is not None and Path(paper) == PAPER:
+        data.require(PAPER, "the paper's points (paper.toml)")
     if paper is not None and Path(paper).exists():
         from .sweep.spec import load_sweep
 

@@ -19,13 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import data
 from ..errors import RunFailure
 from ..frames import iter_frames
 from ..scene import Scene, derive, load
 from .common import Record
 from .failure import run_failure
 
-SCENE = Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes" / "small.toml"
+SCENE = data.scene_file("small")
 N_SIGMA = 3.0
 TVP_Z_RMS = 2.0
 N_BLOCKS = 5

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import data
 from ..deck.initial import axis_quaternion
 from ..deck.render import dump_columns, render
 from ..errors import RunFailure
@@ -33,7 +34,7 @@ TWIN_FACTOR = 10.0
 SATURATION = 1e-2
 FLOOR = 1e-13
 EPS = np.finfo(float).eps
-SCENE = Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes" / "small.toml"
+SCENE = data.scene_file("small")
 
 
 def trajectory_scene(quick: bool, shape: str) -> Scene:

@@ -10,8 +10,8 @@ from __future__ import annotations
 import dataclasses
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 
+from .. import data
 from ..engines import engine_for
 from ..errors import InputError
 from ..io import write_json
@@ -38,9 +38,8 @@ __all__ = [
     "with_np",
 ]
 
-REFERENCE = Path(__file__).resolve().parents[2] / "reference" / "third2010"
-DEMO = REFERENCE / "demo.toml"
-PAPER = REFERENCE / "paper.toml"
+DEMO = data.demo_sweep()
+PAPER = data.paper_sweep()
 
 
 def with_np(sweep: Sweep, np: int) -> Sweep:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from .. import data
 from ..errors import InputError
 from ..io import write_json
 from ..scene import derive, load
@@ -13,7 +14,7 @@ from .runner import adopt, adoptable, prepare, run_variants
 from .select import STUDY_FILE, scene_kind
 from .study import DESIGNS, build_variants, describe, predicted_particle_steps
 
-BASE = Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes" / "base.toml"
+BASE = data.scene_file("base")
 
 
 def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True, design: str | None = None) -> dict:

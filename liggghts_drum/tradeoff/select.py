@@ -34,19 +34,24 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from .. import data
 from ..errors import InputError
 from ..scene import Scene, derive
 from .metrics import ALPHA, QUANTITIES, p_value
 from .study import apply_overrides, knob_overrides
 
 SELECTABLE = ("dt", "kn", "axial", "wall", "skin", "combined")
-STUDY_FILE = "tradeoff.json"
-SHIPPED = Path(__file__).resolve().parents[2] / "docs" / "tradeoff"
+STUDY_FILE = data.STUDY_FILE
+SHIPPED = data.studies_dir()
 
 
 def default_studies() -> list[dict]:
-    """The measured studies shipped with the repository (``docs/tradeoff/*/tradeoff.json``)."""
-    return [load_study(f) for f in sorted(SHIPPED.glob(f"*/{STUDY_FILE}"))]
+    """The measured studies shipped with the package (``docs/tradeoff/*/tradeoff.json`` in a checkout).
+
+    None installed is a SetupError (:func:`liggghts_drum.data.study_files`), not an empty list
+    that would run every scene as written.
+    """
+    return [load_study(f) for f in data.study_files()]
 
 
 def scene_kind(scene: Scene) -> dict[str, Any]:
