@@ -23,6 +23,29 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"error: {message} (see {self.prog} --help)\n")
 
 
+def version_text() -> str:
+    """``--version``: this package's version and the LIGGGHTS binary a run would use (or why none)."""
+    from . import __version__
+    from .liggghts.launcher import version
+
+    try:
+        solver = version()
+    except DrumError as exc:  # no binary: still a version answer, and the reason
+        solver = f"LIGGGHTS: none ({exc})"
+    return f"liggghts_drum {__version__}\n{solver}"
+
+
+class _Version(argparse.Action):
+    """Print :func:`version_text` and exit 0 (argparse's own action takes a fixed string)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_text())
+        parser.exit()
+
+
 def _positive_int(key: str):
     def parse(text: str) -> int:
         try:
@@ -125,6 +148,12 @@ def cmd_analyze(args) -> int:
     from .analysis import cli_analyze
 
     summary = cli_analyze(args)
+    # dumps without a run folder: the package version is all that is known of what made the summary
+    from . import __version__
+    from .io import write_json
+
+    summary = {**summary, "liggghts_drum_version": __version__}
+    write_json(Path(args.output) / "summary.json", summary)
     screen = summary.get("dump_screen") or {}
     # what was left out is said here too, not only in the log and summary.json
     skipped = [
@@ -276,6 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .engines import names
 
     p = _Parser(prog="python -m liggghts_drum", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action=_Version, help="this package's version and the LIGGGHTS version found")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     r = sub.add_parser("render", help="write the LIGGGHTS deck and its files without running")

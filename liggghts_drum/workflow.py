@@ -137,14 +137,21 @@ def run_scene(
                     summary = analyze_run(scene, folder.path)
                 except (ValueError, RuntimeError) as exc:
                     raise RunFailure(f"analysis failed: {exc}", folder.path) from exc
-            summary = _with_warnings(folder, summary, record.get("warnings") or [])
+            summary = _with_record(folder, summary, record)
             record = folder.update(record, analysis_summary=summary)
         return record
 
 
-def _with_warnings(folder: RunFolder, summary: dict, warnings: list[str]) -> dict:
-    """The summary with the run's accuracy warnings (``summary.csv`` shows ``inaccurate``)."""
-    if warnings and summary.get("warnings") != warnings:
-        summary = {**summary, "warnings": list(warnings), "inaccurate": True}
+def _with_record(folder: RunFolder, summary: dict, record: dict) -> dict:
+    """The summary with what ``run.json`` says made it: the versions, and the accuracy warnings.
+
+    ``summary.csv`` then shows the versions and ``inaccurate`` per point.
+    """
+    extra = {k: record.get(k) for k in ("liggghts_drum_version", "liggghts_version")}
+    warnings = record.get("warnings") or []
+    if warnings:
+        extra.update(warnings=list(warnings), inaccurate=True)
+    if any(summary.get(k) != v for k, v in extra.items()):
+        summary = {**summary, **extra}
         write_json(folder.summary_file, summary)
     return summary

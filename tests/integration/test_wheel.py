@@ -4,7 +4,7 @@ Builds the wheel from a copy of the package sources (``pip wheel --no-deps``; wi
 isolation when this venv can build wheels, so nothing is downloaded), installs it with
 ``--no-deps`` into a new venv whose only other path is this venv's site-packages (numpy, scipy,
 ... without the editable liggghts_drum), and runs there, from a folder outside the checkout:
-``render`` of a packaged scene, ``run --tolerance`` choosing from a packaged study,
+``--version``, ``render`` of a packaged scene, ``run --tolerance`` choosing from a packaged study,
 the demo sweep (its plan, and its first point shortened to a quarter revolution) and ``check``
 against the packaged claims. Each real run is the 300-sphere drum for a quarter revolution.
 """
@@ -109,8 +109,12 @@ def test_the_wheel_carries_its_data_and_not_the_results_store(installed):
     assert studies == {p.parent.name for p in (ROOT / "docs" / "tradeoff").glob("*/tradeoff.json")}
 
 
-def test_render_run_tolerance_sweep_and_check_from_the_wheel(installed):
+def test_version_render_run_tolerance_sweep_and_check_from_the_wheel(installed):
     py, exe, work = installed
+    res = _run([exe, "--version"], cwd=work)
+    assert res.returncode == 0 and res.stdout.startswith("liggghts_drum 0.") and "LIGGGHTS" in res.stdout, res
+    version = res.stdout.split()[1]
+
     small = Path(_data(py, work, "data.scene_file('small')"))
     res = _run([exe, "render", small, "-o", work / "deck"], cwd=work)
     assert res.returncode == 0, res.stderr
@@ -131,6 +135,8 @@ def test_render_run_tolerance_sweep_and_check_from_the_wheel(installed):
     assert rec["scene"]["run"]["dt_fraction"] != scene["run"].get("dt_fraction", 1 / 30)
     summary = json.loads((work / "run" / "analysis" / "summary.json").read_text())
     assert 0.0 < summary["wall"]["velocity_ratio"] < 1.5
+    assert rec["liggghts_drum_version"] == summary["liggghts_drum_version"] == version
+    assert summary["liggghts_version"] == rec["liggghts_version"] and "LIGGGHTS" in summary["liggghts_version"]
 
     # the demo sweep: found without a path (its plan), and its first point for a quarter revolution
     res = _run([exe, "sweep", "--dry-run", "-o", work / "demo"], cwd=work)
