@@ -1,27 +1,35 @@
-"""Throughput and peak memory of the dump reader and of the full analysis on a >= 1 GB dump.
+"""Throughput and peak memory of the dump reader and of the full analysis, text against binary.
 
 Usage::
 
-    python benchmarks/bench_frames.py [--path /tmp/bench_dump.txt] [--gb 1.05] [--keep]
+    python benchmarks/bench_frames.py [--path /tmp/bench_dump.txt] [--gb 1.05] [--repeats 2] [--keep]
+    python benchmarks/bench_frames.py --gb 0.25 --stages analyze-text-2pass,analyze-bin   # quick
 
 Writes a synthetic LIGGGHTS-format dump (20,000 spheres per frame, the paper's 14 dump
 columns, ``%g`` numbers as LIGGGHTS writes them; a Nakagawa-profile bed) of at least
-``--gb`` GB, then runs each stage in a fresh subprocess so that its peak RSS
-(``getrusage``) is its own:
+``--gb`` GB, converts it with ``convert-dumps`` to the LIGGGHTS 3.8 binary layout (all
+columns, and ``--columns analysis``), then runs each stage in a fresh subprocess so that its
+peak RSS (``getrusage``) is its own, ``--repeats`` rounds with the stage order reversed every
+other round (the machine is shared: ratios are taken within a round, then the median):
 
-* ``parse-all``: stream every frame, all columns;
-* ``parse-analysis``: stream every frame, only the columns the analysis reads;
-* ``parse-analysis-2proc``: the same with two parser processes (``workers=2``);
-* ``analyze``: :func:`liggghts_drum.analysis.analyze` (two passes over the file), no plots;
-* ``analyze-2proc``: the same with ``workers=2``.
+* ``parse-all``, ``parse-analysis``, ``parse-analysis-2proc``: text reader (all columns, the
+  analysis columns, two parser processes);
+* ``parse-bin``: the binary reader, analysis columns;
+* ``analyze-text-today``: today's path, the analysis of the commit before issue 15 (``--baseline``,
+  extracted with ``git archive``): text, two passes;
+* ``analyze-text-2pass``: text, two passes (``cache_mb=0``) with this commit's code;
+* ``analyze-text``, ``analyze-bin``, ``analyze-bin-small``: one pass, text / binary / binary
+  with the analysis columns only; all three give the same results (checked here too).
 
-Rows/s is trajectory rows divided by wall time (for ``analyze`` the file is read twice).
-The dump is deleted afterwards unless ``--keep``.
+Rows/s is trajectory rows divided by wall time of the stage; "per CPU-s" divides by the CPU
+time of the stage's process (the single-core rate, less sensitive to the load). The dumps are
+deleted afterwards unless ``--keep``.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import os
@@ -32,7 +40,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+# the "today" stage runs the code of an earlier commit, extracted to BENCH_CODE
+sys.path.insert(0, os.environ.get("BENCH_CODE", str(ROOT)))
+#: The commit before issue 15 (binary dumps, one pass): "today's text path".
+BASELINE = "59149b5"
 
 N_PART = 20_000
 RPM = 10.0
@@ -103,6 +114,11 @@ def stage(name: str, path: str) -> dict:
         for fr in iter_frames(path):
             rows += fr.natoms
             frames += 1
+    elif name == "parse-bin":
+        req, opt = DrumGeometry(rpm=RPM, diameter_m=0.1).columns()
+        for fr in iter_frames(path, columns=req, optional=opt):
+            rows += fr.natoms
+            frames += 1
     elif name.startswith("parse-analysis"):
         workers = 2 if name.endswith("2proc") else None
         req, opt = DrumGeometry(rpm=RPM, diameter_m=0.1).columns()
@@ -111,11 +127,16 @@ def stage(name: str, path: str) -> dict:
             frames += 1
     elif name.startswith("analyze"):
         workers = 2 if name.endswith("2proc") else None
+        kw = {} if name == "analyze-text-today" else {"cache_mb": 0 if name == "analyze-text-2pass" else 256}
         with tempfile.TemporaryDirectory() as d:
-            s = analyze(path, d, rpm=RPM, drum_diameter_m=0.1, plots=False, workers=workers)
+            s = analyze(path, d, rpm=RPM, drum_diameter_m=0.1, plots=False, workers=workers, **kw)
+            profile = (Path(d) / "profile.csv").read_text()
         frames = s["n_frames_total"]
         rows = frames * N_PART
         extra = {
+            "passes": s.get("passes", 2),
+            "profile_digest": hashlib.sha256(profile.encode()).hexdigest()[:16],
+            "wall_velocity_ratio": s["wall"]["velocity_ratio"],
             "theta_deg": s["angle_of_repose_deg"],
             "r0_m": s["nakagawa"]["omega_fixed"]["r0_m"],
             "vm_mps": s["nakagawa"]["omega_fixed"]["vm_mps"],
@@ -139,16 +160,51 @@ def stage(name: str, path: str) -> dict:
     }
 
 
+STAGES = (
+    "analyze-text-today",
+    "parse-all",
+    "parse-analysis",
+    "parse-analysis-2proc",
+    "parse-bin",
+    "analyze-text-2pass",
+    "analyze-text",
+    "analyze-bin",
+    "analyze-bin-small",
+)
+
+
+def _input(name: str, paths: dict) -> Path:
+    if name.endswith("bin-small"):
+        return paths["bin-small"]
+    return paths["bin"] if "bin" in name else paths["text"]
+
+
+def _convert(text: Path, folder: Path, columns: str) -> Path:
+    from liggghts_drum.convert import convert_dumps
+
+    t = time.perf_counter()
+    r = convert_dumps(text, folder, columns=columns, force=True)
+    print(f"converted to {folder} ({columns} columns): {r['rows'] / (time.perf_counter() - t) / 1e6:.2f} M rows/s")
+    return folder / (text.name.rsplit(".", 1)[0] + ".bin")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--path", default="/tmp/bench_dump.txt")
     ap.add_argument("--gb", type=float, default=1.05)
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--stages", default=",".join(STAGES), help="comma-separated subset of " + ", ".join(STAGES))
     ap.add_argument("--keep", action="store_true")
+    ap.add_argument("--baseline", default=BASELINE, help=f"commit of today's path (default {BASELINE})")
     ap.add_argument("--stage", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.stage:
         print(json.dumps(stage(a.stage, a.path)))
         return 0
+    stages = [x for x in a.stages.split(",") if x]
+    bad = [x for x in stages if x not in STAGES]
+    if bad:
+        ap.error(f"--stages: {bad} not among {', '.join(STAGES)}")
     path = Path(a.path)
     if not (path.exists() and path.stat().st_size >= a.gb * 1e9):
         t = time.perf_counter()
@@ -157,35 +213,94 @@ def main(argv=None) -> int:
             f"generated {path} ({path.stat().st_size / 1e9:.2f} GB, {frames} frames, "
             f"{rows:,} rows) in {time.perf_counter() - t:.0f} s"
         )
+    paths = {"text": path}
+    if any("bin" in x for x in stages):
+        paths["bin"] = _convert(path, path.parent / (path.stem + "_bin"), "all")
+    if "analyze-bin-small" in stages:
+        paths["bin-small"] = _convert(path, path.parent / (path.stem + "_bin_small"), "analysis")
+    nframes = sum(1 for _ in _frame_steps(paths["bin"])) if "bin" in paths else None
     print(f"file: {path.stat().st_size / 1e9:.2f} GB; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
-    results = []
+    for k, p in paths.items():
+        per = f", {p.stat().st_size / nframes / 1e6:.3f} MB per frame" if nframes else ""
+        print(f"  {k:9s} {p.stat().st_size / 1e9:.3f} GB ({p.stat().st_size / path.stat().st_size:.2f} of text{per})")
+    rounds: list[dict] = []
+    baseline = _baseline(a.baseline, path.parent) if "analyze-text-today" in stages else None
     try:
-        for name in ("parse-all", "parse-analysis", "parse-analysis-2proc", "analyze", "analyze-2proc"):
-            out = subprocess.run(
-                [sys.executable, __file__, "--stage", name, "--path", str(path)],
-                check=True,
-                capture_output=True,
-                text=True,
-            ).stdout
-            r = json.loads(out.strip().splitlines()[-1])
-            results.append(r)
-            print(
-                f"{name:21s} {r['rows_per_s'] / 1e6:5.2f} M rows/s ({r['rows_per_cpu_s'] / 1e6:5.2f} "
-                f"per CPU-s of this process)  {r['MB_per_s']:5.0f} MB/s  "
-                f"{r['seconds']:6.1f} s  peak RSS {r['peak_rss_MB']:4.0f} MB "
-                f"({r['rss_after_imports_MB']:.0f} MB after imports"
-                + (f", workers {r['child_peak_rss_MB']:.0f} MB each" if r["child_peak_rss_MB"] else "")
-                + ")"
-                + (
-                    f"  (theta {r['theta_deg']:.2f} deg, r0 {r['r0_m'] * 1e3:.2f} mm, Vm {r['vm_mps']:.3f} m/s)"
-                    if name.startswith("analyze")
-                    else ""
+        for rep in range(a.repeats):
+            order = stages if rep % 2 == 0 else stages[::-1]
+            res = {}
+            for name in order:
+                env = {**os.environ, "BENCH_CODE": str(baseline)} if name.endswith("today") else None
+                out = subprocess.run(
+                    [sys.executable, __file__, "--stage", name, "--path", str(_input(name, paths))],
+                    check=True,
+                    capture_output=True,
+                    text=True,
+                    env=env,
+                ).stdout
+                r = json.loads(out.strip().splitlines()[-1])
+                res[name] = r
+                print(
+                    f"[{rep + 1}] {name:21s} {r['rows_per_s'] / 1e6:5.2f} M rows/s ({r['rows_per_cpu_s'] / 1e6:5.2f} "
+                    f"per CPU-s)  {r['seconds']:6.1f} s  peak RSS {r['peak_rss_MB']:4.0f} MB "
+                    f"({r['rss_after_imports_MB']:.0f} MB after imports"
+                    + (f", workers {r['child_peak_rss_MB']:.0f} MB each" if r["child_peak_rss_MB"] else "")
+                    + ")"
+                    + (
+                        f"  passes {r['passes']}, theta {r['theta_deg']:.4f} deg, r0 {r['r0_m'] * 1e3:.3f} mm, "
+                        f"profile {r['profile_digest']}"
+                        if name.startswith("analyze")
+                        else ""
+                    ),
+                    flush=True,
                 )
-            )
+            rounds.append(res)
     finally:
         if not a.keep:
-            path.unlink(missing_ok=True)
+            for p in paths.values():
+                p.unlink(missing_ok=True)
+    _report(rounds, stages)
     return 0
+
+
+def _baseline(rev: str, where: Path) -> Path:
+    """The package as of commit ``rev``, extracted (read only) beside the dumps."""
+    folder = where / f"bench_code_{rev}"
+    if not (folder / "liggghts_drum").is_dir():
+        folder.mkdir(parents=True, exist_ok=True)
+        tar = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "liggghts_drum"], check=True, capture_output=True)
+        subprocess.run(["tar", "-x", "-C", str(folder)], input=tar.stdout, check=True)
+    return folder
+
+
+def _frame_steps(path: Path):
+    from liggghts_drum.frames import iter_frames
+
+    for fr in iter_frames(path, columns=["x"]):
+        yield fr.step
+
+
+def _report(rounds: list[dict], stages: list[str]) -> None:
+    """Ratios within each round, then the median over rounds; and whether the results agree."""
+    import statistics
+
+    base = next((b for b in ("analyze-text-today", "analyze-text-2pass") if b in stages), stages[0])
+    print(f"\nmedian over {len(rounds)} round(s); ratio = rows/s of the stage / rows/s of {base} in the same round")
+    for name in stages:
+        wall = statistics.median(r[name]["rows_per_s"] for r in rounds)
+        cpu = statistics.median(r[name]["rows_per_cpu_s"] for r in rounds)
+        ratio = statistics.median(r[name]["rows_per_s"] / r[base]["rows_per_s"] for r in rounds)
+        ratio_cpu = statistics.median(r[name]["rows_per_cpu_s"] / r[base]["rows_per_cpu_s"] for r in rounds)
+        peak = max(r[name]["peak_rss_MB"] for r in rounds)
+        print(
+            f"{name:21s} {wall / 1e6:5.2f} M rows/s wall, {cpu / 1e6:5.2f} per CPU-s; "
+            f"x{ratio:5.2f} wall, x{ratio_cpu:5.2f} CPU; peak RSS {peak:.0f} MB"
+        )
+    keys = ("theta_deg", "r0_m", "vm_mps", "wall_velocity_ratio", "profile_digest")
+    got = {name: tuple(rounds[0][name][k] for k in keys) for name in stages if name.startswith("analyze")}
+    if got:
+        same = len(set(got.values())) == 1
+        print("analysis results " + ("identical in every analyze stage" if same else f"DIFFER: {got}"))
 
 
 if __name__ == "__main__":

@@ -1008,7 +1008,11 @@ def _bin_frame(fh, path, off, names, ncol, want, idx):
         )
     if not 1 <= nchunks <= 1 << 20:
         raise bad(pos - 4, f"bad chunk count {nchunks} in the header of step {step}")
-    parts, rows = [], 0
+    # the chunks are read straight into one array; columns are views of it (no copy here:
+    # the analysis copies what it converts anyway)
+    arr = np.empty((natoms, size_one), "<f8")
+    flat = arr.reshape(-1)
+    starts, rows = [], 0
     for _ in range(nchunks):
         raw = fh.read(4)
         if len(raw) < 4:
@@ -1016,31 +1020,39 @@ def _bin_frame(fh, path, off, names, ncol, want, idx):
         n = int(np.frombuffer(raw, "<i4")[0])
         if n < 0 or n % size_one or rows + n // size_one > natoms:
             raise bad(pos, f"frame at step {step}: a chunk of {n} values, not rows of {size_one} within {natoms} atoms")
-        data = fh.read(8 * n)
-        if len(data) < 8 * n:
+        if _read_into(fh, flat[rows * size_one : rows * size_one + n]) < 8 * n:
             return cut(step)
-        parts.append((pos + 4, np.frombuffer(data, "<f8").reshape(-1, size_one)))
+        starts.append((rows, pos + 4))
         rows += n // size_one
         pos += 4 + 8 * n
     if rows != natoms:
         raise bad(off, f"frame at step {step} has {rows} atom rows, header says {natoms}")
-    arr = parts[0][1] if len(parts) == 1 else np.concatenate([a for _, a in parts])
-    sub = np.ascontiguousarray(arr.T[idx]) if idx else np.empty((0, natoms))
-    if not np.isfinite(sub).all():
-        j, i = (int(v[0]) for v in np.nonzero(~np.isfinite(sub)))
-        at, base = parts[0][0], 0
-        for start, a in parts:  # the byte of the value, in its chunk
-            if i < base + len(a):
-                at = start + ((i - base) * size_one + idx[j]) * 8
-                break
-            base += len(a)
-        raise bad(
-            at, f"corrupt atom row in step {step}: not a finite number ({float(sub[j, i])!r}) in column {want[j]!r}"
-        )
-    cols = {name: (sub[k].astype(np.int64) if name in INT_COLUMNS else sub[k]) for k, name in enumerate(want)}
+    if not np.isfinite(arr).all():
+        bad_rows, bad_cols = np.nonzero(~np.isfinite(arr[:, idx]))  # only the columns read count, as in text
+        if len(bad_rows):
+            i, j = int(bad_rows[0]), int(bad_cols[0])
+            first, start = max((r0, b0) for r0, b0 in starts if r0 <= i)  # the value's chunk
+            raise bad(
+                start + ((i - first) * size_one + idx[j]) * 8,
+                f"corrupt atom row in step {step}: not a finite number ({float(arr[i, idx[j]])!r}) "
+                f"in column {want[j]!r}",
+            )
+    cols = {name: (arr[:, j].astype(np.int64) if name in INT_COLUMNS else arr[:, j]) for name, j in zip(want, idx)}
     boundary = tuple(_BOUNDARY_FLAG[bnd[2 * k]] + _BOUNDARY_FLAG[bnd[2 * k + 1]] for k in range(3))
     frame = Frame(step=step, box=box, boundary=boundary, columns=cols, source=path, line=0, tilt=tilt, offset=off)
     return frame, pos
+
+
+def _read_into(fh, out: np.ndarray) -> int:
+    """Fill ``out`` from ``fh``; the number of bytes read (fewer only at the end of the file)."""
+    view = memoryview(out).cast("B")
+    got = 0
+    while got < len(view):
+        k = fh.readinto(view[got:])
+        if not k:
+            break
+        got += k
+    return got
 
 
 def _write_binary(path_or_file, step, columns, box, boundary, append) -> None:

@@ -196,10 +196,8 @@ class DrumGeometry:
                 f"a dump with {', '.join(REQUIRED_COLUMNS)} (missing {', '.join(missing)}) in {frame.source}",
             )
         M = self.basis()
-        pos = np.vstack([frame["x"], frame["y"], frame["z"]])
-        vel = np.vstack([frame["vx"], frame["vy"], frame["vz"]])
-        x, y, z = M @ pos
-        vx, vy, vz = M @ vel
+        x, y, z = _rotate(M, frame["x"], frame["y"], frame["z"])
+        vx, vy, vz = _rotate(M, frame["vx"], frame["vy"], frame["vz"])
         n = len(x)
         w_axis = "omega" + "xyz"[self.axis_index()]
         if w_axis in frame:
@@ -249,6 +247,20 @@ class DrumGeometry:
             f"R = {1e3 * R:.4g} mm (particle radius {1e3 * p.radius[k]:.3g} mm); these particles "
             f"need D >= {need:.4g} m (check --drum-diameter-m and --axis)",
         )
+
+
+def _rotate(M: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``M @ (a, b, c)``; for a signed permutation (axes along x, y, z: every scene) by
+    picking and negating columns, the same numbers without the stacking and the product
+    (a fifth of a frame's analysis time)."""
+    cols = (a, b, c)
+    if np.all(np.isin(M, (-1.0, 0.0, 1.0))) and np.all(np.count_nonzero(M, axis=1) == 1):
+        out = []
+        for row in M:
+            j = int(np.flatnonzero(row)[0])
+            out.append(np.array(cols[j], dtype=float) if row[j] > 0 else -np.asarray(cols[j], dtype=float))
+        return tuple(out)
+    return tuple(M @ np.vstack(cols))
 
 
 def surface_axes(theta_rad: float) -> tuple[np.ndarray, np.ndarray]:

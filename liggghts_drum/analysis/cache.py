@@ -5,7 +5,7 @@ frame has been read. Instead of reading the steady frames a second time, the fir
 per frame (:class:`SteadyCache`):
 
 * the wall-contact sums (:meth:`.wall.WallContact.frame_sums`: they need no θ);
-* the band particles within ``half_width + ρ_max · δ`` of the A–B plane at the frame's own θ
+* the band particles within ``half_width + R · δ`` of the A–B plane at the frame's own θ
   (``x, y, vx, vy, spin``, float64, in frame order), with ``δ`` = ``margin_deg``: turning A–B
   by ``Δθ`` moves a particle's distance from the plane by at most ``ρ |Δθ|``, so for every
   frame with ``|θ_mean - θ_frame| ≤ δ`` this is a superset of the slab at ``θ_mean``;
@@ -94,8 +94,8 @@ class SteadyCache(AnalysisBase):
             x, y = p.x, p.y
             band = np.abs(p.z) <= half if math.isfinite(half) else np.ones(len(x), bool)
             t, _ = surface_axes(math.radians(theta_deg))
-            rho_max = math.sqrt(float(np.max(x * x + y * y))) if len(x) else 0.0
-            reach = self.half_width_m + rho_max * math.radians(self.margin_deg) + 1e-9  # 1e-9 m: rounding
+            # every centre is within R (1 + 1e-6) of the axis (DrumGeometry.check_fit); 1e-9 m: rounding
+            reach = self.half_width_m + self.geometry.radius_m * (1.0 + 1e-6) * math.radians(self.margin_deg) + 1e-9
             keep = band & (np.abs(x * t[0] + y * t[1]) <= reach)
             slab = np.vstack([x[keep], y[keep], p.vx[keep], p.vy[keep], p.spin[keep]])
             self.nbytes += slab.nbytes

@@ -110,6 +110,7 @@ def free_surface_angle(
     tol_deg: float = 0.01,
     chord_fraction: float = 0.6,
     theta0_rad: float | None = None,
+    r_cut: list | None = None,
 ) -> tuple[float, float]:
     """Dynamic angle of repose of one frame (see module docstring).
 
@@ -122,6 +123,10 @@ def free_surface_angle(
         (0.6: the default definition; 1.0: the full chord).
     theta0_rad : float, optional
         Starting angle (default: the centroid direction).
+    r_cut : list, optional
+        A one-item list shared by the fits of one frame: the depth ``r`` below which every
+        column's top layer lay in the last round, plus a margin (:func:`_top_columns`). It
+        only saves time; the result is the same with or without it.
 
     Returns
     -------
@@ -150,13 +155,18 @@ def free_surface_angle(
         if len(edges) < 4:
             return theta, math.nan
         us, rs = [], []
-        for k, rk in _columns(u, r, edges):
+        cols = None if r_cut is None or r_cut[0] is None else _top_columns(u, r, edges, m_top, r_cut[0])
+        deepest = -math.inf
+        for k, rk in cols if cols is not None else _columns(u, r, edges):
             if len(rk) < 3:
                 continue
             m = min(m_top, len(rk))
             top = np.partition(rk, m - 1)[:m]
+            deepest = max(deepest, float(top.max()))
             us.append(0.5 * (edges[k] + edges[k + 1]))
             rs.append(_median(top))
+        if r_cut is not None and math.isfinite(deepest):
+            r_cut[0] = deepest + 2.0 * width  # the next round's line moves far less than this
         if len(us) < 3:
             return theta, math.nan
         b, a = np.polyfit(us, rs, 1)
@@ -197,6 +207,26 @@ def _columns(u: np.ndarray, r: np.ndarray, edges: np.ndarray):
     rs = r[order]
     for k in range(ncol):
         yield k, rs[ends[k] : ends[k + 1]]
+
+
+def _top_columns(u: np.ndarray, r: np.ndarray, edges: np.ndarray, m_top: int, r_cut: float) -> list:
+    """:func:`_columns` holding only what each column's top layer can be drawn from.
+
+    Only particles with ``r <= r_cut`` are grouped. A column with at least ``max(m_top, 3)`` of
+    them keeps only those: its ``m_top`` smallest ``r`` are all among them, so its top layer
+    (and median) is the same; any other column gets all its particles. A few thousand of a
+    frame's particles are grouped instead of all of them.
+    """
+    cand = np.flatnonzero(r <= r_cut)
+    out = []
+    col_all = None
+    for k, rk in _columns(u[cand], r[cand], edges):
+        if len(rk) < max(m_top, 3):
+            if col_all is None:
+                col_all = _column_index(u, edges)
+            rk = r[col_all == k]
+        out.append((k, rk))
+    return out
 
 
 def _median(v: np.ndarray) -> float:
@@ -241,7 +271,7 @@ def surface_end_angles(p: Particles, *, centre_rad: float | None = None) -> tupl
     return float(np.median(lo)), float(np.median(hi))
 
 
-def theta_definitions(p: Particles, *, theta_default_rad: float | None = None) -> dict:
+def theta_definitions(p: Particles, *, theta_default_rad: float | None = None, r_cut: list | None = None) -> dict:
     """θ (rad) of one frame by every definition of ``THETA_DEFINITIONS``.
 
     Parameters
@@ -250,6 +280,8 @@ def theta_definitions(p: Particles, *, theta_default_rad: float | None = None) -
         Canonical-frame band particles (``x, y, z, radius, mass``).
     theta_default_rad : float, optional
         The default definition's value if already computed (saves one fit).
+    r_cut : list, optional
+        Shared with :func:`free_surface_angle` (saves time, same result).
 
     Returns
     -------
@@ -259,10 +291,10 @@ def theta_definitions(p: Particles, *, theta_default_rad: float | None = None) -
     if len(p.x) < 10:
         return {k: math.nan for k in THETA_DEFINITIONS}
     c = centroid_angle(p)
-    th = free_surface_angle(p)[0] if theta_default_rad is None else float(theta_default_rad)
+    th = free_surface_angle(p, r_cut=r_cut)[0] if theta_default_rad is None else float(theta_default_rad)
     # start from the default: the full-chord fit then converges in a round or two
     start = th if math.isfinite(th) else c
-    full = free_surface_angle(p, chord_fraction=1.0, theta0_rad=start)[0]
+    full = free_surface_angle(p, chord_fraction=1.0, theta0_rad=start, r_cut=r_cut)[0]
     lo, hi = surface_end_angles(p, centre_rad=c)
     return {"surface_fit_central60": th, "surface_fit_full_chord": full, "end_chord": 0.5 * (lo + hi), "centroid": c}
 
@@ -280,6 +312,7 @@ class SurfaceAngle(AnalysisBase):
         self._steps, self._theta, self._rsurf = [], [], []
         self._defs = {k: [] for k in THETA_DEFINITIONS}
         self._vol, self._cnt, self._len = [], [], []
+        self._r_cut = [None]
 
     def _single_frame(self, index, particles, frame):
         half = self.geometry.band_half_length(frame)
@@ -290,8 +323,10 @@ class SurfaceAngle(AnalysisBase):
         else:
             k = self.geometry.axis_index()
             length = float(frame.box[k, 1] - frame.box[k, 0])
-        th, a = free_surface_angle(p)
-        for k, v in theta_definitions(p, theta_default_rad=th).items():
+        # shared by this frame's fits and seeded by the last frame's: saves time, same result
+        r_cut = self._r_cut
+        th, a = free_surface_angle(p, r_cut=r_cut)
+        for k, v in theta_definitions(p, theta_default_rad=th, r_cut=r_cut).items():
             self._defs[k].append(math.degrees(v))
         self._steps.append(frame.step)
         self._theta.append(math.degrees(th))
