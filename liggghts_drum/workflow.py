@@ -14,6 +14,7 @@ from .guards import require_accurate
 from .io import read_json, write_json
 from .runfolder import RunFolder
 from .scene import Scene, derive
+from .selection import select_model  # noqa: F401 - importable from here as before
 
 
 def analysis_band_m(scene: Scene) -> float | None:
@@ -40,37 +41,6 @@ def analyze_run(scene: Scene, run_dir: str | Path) -> dict:
 
 
 MODEL_SELECTION = "model_selection.json"
-
-
-def select_model(
-    scene: Scene, tolerance: float | None, accuracy: str | None = None, fraction: float | None = None
-) -> tuple[Scene, dict | None]:
-    """``model = auto``: the cheapest studied variant within ``tolerance`` or ``accuracy`` (None: as written).
-
-    ``tolerance`` is in error-bar units (:func:`liggghts_drum.tradeoff.choose_model`);
-    ``accuracy`` in physical units, e.g. ``"tvp=0.02,theta_deg=0.5,wall=0.01"``
-    (:func:`liggghts_drum.campaign.adequacy.choose`: measured |bias| + error within ``fraction``
-    of each). With no study for this kind and size of scene the scene is returned unchanged and
-    the evidence says why.
-    """
-    if accuracy is not None:
-        from .campaign.adequacy import DEFAULT_FRACTION, choose, parse_accuracy
-        from .tradeoff import default_studies
-
-        needs = parse_accuracy(accuracy)
-        chosen, model = choose(scene, needs, default_studies(), fraction=fraction or DEFAULT_FRACTION)
-        reason = (
-            f"{model['name']} (predicted {model['predicted_speedup']:.3g}x cheaper) is adequate for "
-            f"{accuracy} at {model['fraction']:.2g} of each"
-            if model["name"] != "as written"
-            else f"as written: {model.get('why')}"
-        )
-        return chosen, {"accuracy": accuracy, "reason": reason, **model}
-    if tolerance is None:
-        return scene, None
-    from .tradeoff import choose_model, default_studies
-
-    return choose_model(scene, tolerance, default_studies())
 
 
 def record_model_selection(run_dir: Path, scene: Scene, evidence: dict) -> None:

@@ -15,6 +15,7 @@ from .. import data
 from ..engines import engine_for
 from ..errors import InputError
 from ..io import write_json
+from ..selection import select_model
 from ..workflow import MODEL_SELECTION, check_accuracy
 from .execute import cores_available, plan_jobs, run_point, run_pool
 from .results import collect
@@ -57,8 +58,6 @@ def with_model_selection(
     sweep: Sweep, tolerance: float | None, accuracy: str | None = None, fraction: float | None = None
 ) -> tuple[Sweep, dict[str, dict]]:
     """Every point's scene replaced by its ``model = auto`` choice; evidence by chosen digest."""
-    from ..workflow import select_model
-
     points, evidence = [], {}
     for p in sweep.points:
         scene, ev = select_model(p.scene, tolerance, accuracy, fraction)

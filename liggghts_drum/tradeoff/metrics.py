@@ -34,9 +34,7 @@ from scipy import stats
 
 from ..io import read_json
 from ..runfolder import RunFolder
-
-QUANTITIES = ("tvp", "spin", "theta", "wall")
-ALPHA = 0.05
+from ..selection import ALPHA, QUANTITIES, p_value  # noqa: F401 - the metric's names, defined with the rule
 
 
 @dataclass
@@ -191,13 +189,6 @@ def compare(var: PointResult, ref: PointResult, *, min_count_fraction: float = 0
         1.0,
     )
     return out
-
-
-def p_value(chi2: float, n: float, tolerance: float = 1.0) -> float:
-    """P(χ²_n ≥ chi2 / tolerance²): the p-value with every error bar widened by ``tolerance``."""
-    if not (n and math.isfinite(chi2)) or tolerance <= 0:
-        return math.nan
-    return float(stats.chi2.sf(chi2 / tolerance**2, n))
 
 
 def tolerance_needed(metric: dict, alpha: float = ALPHA) -> float:

@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import InputError
-from ..scene import Scene, derive, from_dict
+from ..overrides import PARAMS, apply_overrides, knob_overrides
+from ..scene import Scene, derive
 
 KNOBS = (
     "reference",
@@ -51,91 +52,9 @@ class Variant:
         return self.scene.digest()
 
 
-def apply_overrides(scene: Scene, overrides: dict[str, Any]) -> Scene:
-    """``scene`` with dotted overrides; a value of ``None`` removes the key (``count`` ↔ ``fill_level``)."""
-    data = scene.to_dict()
-    for key, value in overrides.items():
-        section, _, name = key.partition(".")
-        if not name:
-            data[section] = value
-            continue
-        table = data.setdefault(section, {})
-        if value is None:
-            table.pop(name, None)
-        else:
-            table[name] = value
-    return from_dict(data)
-
-
 def _fraction(x: float) -> str:
     inv = 1.0 / x
     return f"1/{inv:.0f}" if abs(inv - round(inv)) < 1e-6 else f"{x:.3g}"
-
-
-def _slice(scene: Scene, k: float) -> dict[str, Any]:
-    """Overrides for a periodic slice of ``k`` nominal diameters at the scene's fill level."""
-    d = derive(scene)
-    length = k * d.d_p_m
-    count = max(1, int(round(d.n_particles * length / scene.drum.length_m)))
-    return {
-        "drum.length_m": length,
-        "drum.end_caps": "periodic",
-        "particles.count": count,
-        "particles.fill_level": None,
-    }
-
-
-PARAMS = (
-    "dt_fraction",
-    "kn_factor",
-    "slice_dp",
-    "facets",
-    "skin_dp",
-    "dump_interval_s",
-    "revolutions",
-    "engine",
-    "integrator",
-    "np",
-)
-
-
-def knob_overrides(scene: Scene, params: dict[str, Any]) -> dict[str, Any]:
-    """Dotted overrides that put ``scene`` at the knob settings ``params``.
-
-    Settings are relative where the scene sets the scale, so the same variant applies to another
-    scene of its kind (:func:`~liggghts_drum.tradeoff.select.choose_model`): ``kn_factor`` scales
-    k_n and k_t, ``slice_dp`` is a periodic slice of k nominal diameters at the scene's fill,
-    ``skin_dp`` a skin in diameters; ``dt_fraction``, ``facets``, ``dump_interval_s``,
-    ``revolutions``, ``engine``, ``integrator`` and ``np`` are absolute.
-    """
-    unknown = set(params) - set(PARAMS)
-    if unknown:
-        raise InputError("tradeoff variant", sorted(unknown), "knob settings among " + ", ".join(PARAMS))
-    o: dict[str, Any] = {}
-    if "dt_fraction" in params:
-        o["run.dt_fraction"] = float(params["dt_fraction"])
-    if "kn_factor" in params:
-        k = float(params["kn_factor"])
-        o["contact.kn_npm"] = scene.contact.kn_npm * k
-        o["contact.kt_npm"] = scene.contact.kt_npm * k
-    if "slice_dp" in params:
-        o.update(_slice(scene, float(params["slice_dp"])))
-    if "facets" in params:
-        o["drum.wall"] = "mesh"
-        o["drum.facets"] = int(params["facets"])
-    if "skin_dp" in params:
-        o["run.skin_m"] = float(params["skin_dp"]) * derive(scene).d_p_m
-    if "dump_interval_s" in params:
-        o["run.dump_interval_s"] = float(params["dump_interval_s"])
-    if "revolutions" in params:
-        o["run.revolutions"] = float(params["revolutions"])
-    if "engine" in params:
-        o["engine.name"] = params["engine"]
-    if "integrator" in params:
-        o["engine.integrator"] = params["integrator"]
-    if "np" in params:
-        o["engine.np"] = int(params["np"])
-    return o
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,73 @@
+"""Layers point down: no module below the sweep layer imports one above it, even inside a function.
+
+The layers (docs/architecture.md): scene → deck → engines/run → frames → analysis → plots, with
+workflow (one scene start to finish), selection (model = auto) and data below the sweep layer;
+then sweep · check · crosscheck · tradeoff; then campaign; then the command line. Imports are read
+from the source (``ast``), so a lazy import inside a function counts like one at the top.
+"""
+
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[2] / "liggghts_drum"
+UPPER = {"sweep", "check", "crosscheck", "tradeoff", "campaign", "cli", "__main__"}
+# The one upward edge left, and why: --accuracy's rule (claims in physical units) is the campaign's
+# adequacy.choose; it moves below the sweep layer with campaign/adequacy.py itself.
+ALLOWED = {("liggghts_drum.selection", "liggghts_drum.campaign.adequacy")}
+
+
+def _module(path: Path) -> str:
+    parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def imports() -> set[tuple[str, str]]:
+    """(importer, imported) for every import of a liggghts_drum module in the package's source."""
+    edges = set()
+    for path in PACKAGE.rglob("*.py"):
+        if "_data" in path.parts:
+            continue
+        mod = _module(path)
+        pkg = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
+                    target = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    target = node.module or ""
+                edges.add((mod, target))
+            elif isinstance(node, ast.Import):
+                edges.update((mod, a.name) for a in node.names)
+    return {(a, b) for a, b in edges if b.startswith("liggghts_drum")}
+
+
+def _layer(mod: str) -> str:
+    return mod.split(".")[1] if "." in mod else ""
+
+
+def test_nothing_below_the_sweep_layer_imports_upwards():
+    up = sorted((a, b) for a, b in imports() if _layer(a) not in UPPER and _layer(b) in UPPER and (a, b) not in ALLOWED)
+    assert not up, up
+
+
+def test_the_sweep_layer_does_not_import_tradeoff_or_campaign():
+    # the old circle: workflow -> tradeoff -> sweep -> workflow (model selection lived in tradeoff)
+    bad = sorted((a, b) for a, b in imports() if _layer(a) == "sweep" and _layer(b) in {"tradeoff", "campaign", "cli"})
+    assert not bad, bad
+
+
+def test_model_selection_is_below_the_sweep_layer_and_keeps_its_names():
+    from liggghts_drum import selection, tradeoff, workflow
+    from liggghts_drum.tradeoff import select
+
+    assert tradeoff.choose_model is select.choose_model is selection.choose_model
+    assert workflow.select_model is selection.select_model
+    assert {b for a, b in imports() if a == "liggghts_drum.selection"} <= {
+        "liggghts_drum",
+        "liggghts_drum.data",
+        "liggghts_drum.errors",
+        "liggghts_drum.overrides",
+        "liggghts_drum.scene",
+        *(b for _, b in ALLOWED),
+    }
