@@ -277,7 +277,7 @@ class Scene:
 
         Examples
         --------
-        >>> Scene().replace(**{"drum.rpm": 20.0}).drum.rpm
+        >>> from_dict({"particles": {"count": 10}}).replace(**{"drum.rpm": 20.0}).drum.rpm
         20.0
         """
         data = self.to_dict()
