@@ -125,7 +125,7 @@ def free_surface_angle(
         Starting angle (default: the centroid direction).
     r_cut : list, optional
         A one-item list shared by the fits of one frame: the depth ``r`` below which every
-        column's top layer lay in the last round, plus a margin (:func:`_top_columns`). It
+        column's top layer lay in the last round, plus a margin (:func:`_dense_tops`). It
         only saves time; the result is the same with or without it.
 
     Returns
@@ -154,19 +154,21 @@ def free_surface_angle(
         edges = np.arange(mid - half, mid + half + 1e-12, width)
         if len(edges) < 4:
             return theta, math.nan
-        us, rs = [], []
-        cols = None if r_cut is None or r_cut[0] is None else _top_columns(u, r, edges, m_top, r_cut[0])
-        deepest = -math.inf
-        for k, rk in cols if cols is not None else _columns(u, r, edges):
-            if len(rk) < 3:
-                continue
-            m = min(m_top, len(rk))
-            top = np.partition(rk, m - 1)[:m]
-            deepest = max(deepest, float(top.max()))
-            us.append(0.5 * (edges[k] + edges[k + 1]))
-            rs.append(_median(top))
+        if r_cut is not None and r_cut[0] is not None:
+            us, rs, deepest = _dense_tops(u, r, edges, m_top, r_cut[0])
+        else:
+            us, rs = [], []
+            deepest = -math.inf
+            for k, rk in _columns(u, r, edges):
+                if len(rk) < 3:
+                    continue
+                m = min(m_top, len(rk))
+                top = np.partition(rk, m - 1)[:m]
+                deepest = max(deepest, float(top.max()))
+                us.append(0.5 * (edges[k] + edges[k + 1]))
+                rs.append(_median(top))
         if r_cut is not None and math.isfinite(deepest):
-            r_cut[0] = deepest + 2.0 * width  # the next round's line moves far less than this
+            r_cut[0] = deepest + 0.5 * width  # one diameter: the next round's line moves far less
         if len(us) < 3:
             return theta, math.nan
         b, a = np.polyfit(us, rs, 1)
@@ -209,24 +211,48 @@ def _columns(u: np.ndarray, r: np.ndarray, edges: np.ndarray):
         yield k, rs[ends[k] : ends[k + 1]]
 
 
-def _top_columns(u: np.ndarray, r: np.ndarray, edges: np.ndarray, m_top: int, r_cut: float) -> list:
-    """:func:`_columns` holding only what each column's top layer can be drawn from.
+def _dense_tops(u: np.ndarray, r: np.ndarray, edges: np.ndarray, m_top: int, r_cut: float):
+    """``(column centres, top-layer medians, deepest top-layer r)`` of the columns with at
+    least 3 particles, in column order, grouping only the particles with ``r <= r_cut``.
 
-    Only particles with ``r <= r_cut`` are grouped. A column with at least ``max(m_top, 3)`` of
-    them keeps only those: its ``m_top`` smallest ``r`` are all among them, so its top layer
-    (and median) is the same; any other column gets all its particles. A few thousand of a
-    frame's particles are grouped instead of all of them.
+    A column with at least ``max(m_top, 3)`` of them has its top layer (its ``m_top``
+    smallest ``r``) among them (every smaller ``r`` of the column is there); sorting them by
+    (column, r) puts it
+    first in the column's run, and its median is read off at the run's middle, all columns
+    at once: the same values as ``np.partition`` and :func:`_median` in the loop. The other
+    columns (sparse ones at the walls) are taken whole, one by one.
     """
-    cand = np.flatnonzero(r <= r_cut)
-    out = []
-    col_all = None
-    for k, rk in _columns(u[cand], r[cand], edges):
-        if len(rk) < max(m_top, 3):
-            if col_all is None:
-                col_all = _column_index(u, edges)
+    ncol = len(edges) - 1
+    cand = np.flatnonzero((r <= r_cut) & (u >= edges[0]) & (u < edges[-1]))
+    col = _column_index(u[cand], edges)
+    rc = r[cand]
+    inside = (col >= 0) & (col < ncol)
+    col, rc = col[inside], rc[inside]
+    counts = np.bincount(col, minlength=ncol)
+    m = m_top
+    order = np.lexsort((rc, col))
+    rs = rc[order]
+    starts = np.cumsum(counts) - counts
+    dense = counts >= max(m, 3)
+    med = np.full(ncol, np.nan)
+    deep = np.full(ncol, -np.inf)
+    s0 = starts[dense]
+    h = m // 2
+    med[dense] = rs[s0 + h] if m % 2 else (rs[s0 + h - 1] + rs[s0 + h]) / 2.0
+    deep[dense] = rs[s0 + m - 1]
+    use = dense.copy()
+    sparse = np.flatnonzero(~dense)
+    if len(sparse):
+        col_all = _column_index(u, edges)
+        for k in sparse:
             rk = r[col_all == k]
-        out.append((k, rk))
-    return out
+            if len(rk) < 3:
+                continue
+            mk = min(m, len(rk))
+            top = np.partition(rk, mk - 1)[:mk]
+            med[k], deep[k], use[k] = _median(top), top.max(), True
+    centres = 0.5 * (edges[:-1] + edges[1:])
+    return centres[use], med[use], float(deep[use].max()) if use.any() else -math.inf
 
 
 def _median(v: np.ndarray) -> float:

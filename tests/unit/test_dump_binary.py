@@ -267,3 +267,19 @@ def test_corrupt_binary_exits_2_with_one_error_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 2 and len(err) == 1 and err[0].startswith(f"error: {p} at byte 100: "), err
     assert not (tmp_path / "out").exists()
+
+
+def test_convert_dumps_refuses_a_corrupt_text_dump_and_leaves_no_file(tmp_path, capsys):
+    from liggghts_drum.cli import main
+
+    p = tmp_path / "d.txt"
+    write_bed_dump(p, 2, rigid_beds(0, 300))
+    lines = p.read_text().splitlines(keepends=True)
+    row = lines[20].split(" ")
+    row[3] = "0.0x1"
+    lines[20] = " ".join(row)
+    p.write_text("".join(lines))
+    status = main(["convert-dumps", str(p), "-o", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and err[0].startswith("error: ") and "d.txt:21: corrupt atom row" in err[0]
+    assert list((tmp_path / "out").iterdir()) == []  # no partial d.bin, no d.bin.part
