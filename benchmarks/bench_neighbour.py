@@ -6,9 +6,11 @@ a one makes every pair search and list longer; the best value depends on how far
 between rebuilds, so on dt and on the flow. This script measures it side by side, interleaved over
 repeats, on the scene families the campaign runs: for each case the bed is settled once (default
 skin), then every skin resumes from that restart file and runs the rotating drum for a fixed
-number of steps. The rate is LIGGGHTS' own "Loop time" of that run (start-up and I/O excluded).
+number of steps. The rate is particle-steps per CPU second of the LIGGGHTS process (getrusage of the child: far
+less sensitive to other load on a shared machine than wall time); LIGGGHTS' own "Loop time" rate
+is kept beside it.
 
-Reported per case: median particle-steps per second per skin, the fastest skin, and the ratio of
+Reported per case: median particle-steps per CPU second per skin, the fastest skin, and the ratio of
 the deck's default (``scene.derive``'s skin rule) to the fastest -- the deck is within 5 % of the
 hand-tuned optimum when that ratio is >= 0.95.
 
@@ -19,7 +21,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
+import resource
 import shutil
 import statistics
 import sys
@@ -76,13 +80,19 @@ def rate(scene, skin_dp: float | None, bed: Path, steps: int) -> float:
         shutil.copy2(restart, run / "restart" / restart.name)
         launcher = Launcher(np=1)
         cmd = launcher.command(paths["deck"].name, "log.bench")
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         launcher.run(cmd, run, run / "stdout.txt")
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
         log = (run / "log.bench").read_text()
     m = LOOP.search(log)
     if m is None:
-        raise RuntimeError(f"no Loop time in the log of {variant.name} skin {skin_dp}")
+        raise RuntimeError(f"no Loop time in the log of {variant.name} skin {skin_dp}: {log[-500:]}")
     t, procs, n_steps, _ = m.groups()
-    return sphere_count(variant) * int(n_steps) / float(t) / int(procs)
+    cpu_s = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    ps = sphere_count(variant) * int(n_steps)
+    # CPU seconds (the whole process: start-up is the same for every skin) are far less sensitive to
+    # other load on a shared machine than the wall-clock "Loop time"; both are kept
+    return ps / cpu_s, ps / float(t) / int(procs)
 
 
 def main(argv=None) -> int:
@@ -97,30 +107,38 @@ def main(argv=None) -> int:
     beds = {name: settled(scene, args.cache) for name, (scene, _) in todo.items()}
     skins = (None,) + SKINS_DP  # None: the deck's default
     rates: dict[str, dict[str, list[float]]] = {n: {str(s): [] for s in skins} for n in todo}
+    loop_rates: dict[str, dict[str, list[float]]] = {n: {str(s): [] for s in skins} for n in todo}
     for r in range(args.repeats):
         for name, (scene, steps) in todo.items():
             for s in skins if r % 2 == 0 else tuple(reversed(skins)):  # interleaved, order alternating
-                v = rate(scene, s, beds[name], int(steps * args.scale))
+                v, v_loop = rate(scene, s, beds[name], int(steps * args.scale))
                 rates[name][str(s)].append(v)
+                loop_rates[name][str(s)].append(v_loop)
                 print(
                     f"repeat {r + 1}/{args.repeats} {name:42s} skin {s if s else 'default':>7} d_p "
-                    f"{v:.3e} particle-steps/s",
+                    f"{v:.3e} particle-steps per CPU s ({v_loop:.3e} per Loop-time s)",
                     flush=True,
                 )
     result = {"cases": {}, "repeats": args.repeats, "skins_dp": list(SKINS_DP)}
     for name, (scene, steps) in todo.items():
-        med = {k: statistics.median(v) for k, v in rates[name].items()}
+        default_dp = derive(scene).skin_m / derive(scene).d_p_m
+        runs = {k: list(v) for k, v in rates[name].items()}
+        same = next((k for k in runs if k != "None" and math.isclose(float(k), default_dp)), None)
+        if same is not None:  # the default is one of the tuned skins: the same deck, so pool its repeats
+            runs[same] = runs["None"] = runs["None"] + runs[same]
+        med = {k: statistics.median(v) for k, v in runs.items()}
         tuned = {k: v for k, v in med.items() if k != "None"}
         best = max(tuned, key=tuned.get)
-        default_dp = derive(scene).skin_m / derive(scene).d_p_m
         result["cases"][name] = {
             "steps": int(steps * args.scale),
-            "median_particle_steps_per_s": med,
+            "median_particle_steps_per_cpu_s": med,
+            "median_particle_steps_per_loop_s": {k: statistics.median(v) for k, v in loop_rates[name].items()},
             "fastest_skin_dp": float(best),
             "default_skin_dp": default_dp,
             "default_over_fastest": med["None"] / tuned[best],
             "spread_over_fastest": min(tuned.values()) / tuned[best],
-            "all": rates[name],
+            "all_per_cpu_s": rates[name],
+            "all_per_loop_s": loop_rates[name],
         }
     print(
         json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "all"} for k, v in result["cases"].items()}, indent=2)

@@ -58,6 +58,13 @@ _FRICTION = _check(lambda v: 0 <= v <= 10, "a friction coefficient in [0, 10]")
 _DAMPING = _check(lambda v: 0 <= v < 1, "a damping ratio in [0, 1) (underdamped contact)")
 
 
+# Neighbour skin over d_p when the scene gives none. The skin changes only when LIGGGHTS rebuilds its
+# lists, never the equations of motion; 0.2 d_p was the fastest or within a few per cent of it on
+# every campaign family (benchmarks/bench_neighbour.py, benchmarks/README.md); 0.5 d_p was 1-12 %
+# slower (median 8 %).
+SKIN_DP = 0.2
+
+
 @dataclass(frozen=True)
 class Drum:
     """The rotating cylinder. Axis +z through the origin, spanning ``-L/2 .. L/2``."""
@@ -198,7 +205,7 @@ class Run:
     skin_m: float | None = field(
         default=None,
         metadata=_check(
-            lambda v: v is None or (v > 0 and math.isfinite(v)), "a positive neighbour skin (default: d_p / 2)"
+            lambda v: v is None or (v > 0 and math.isfinite(v)), "a positive neighbour skin (default: 0.2 d_p)"
         ),
     )
     vtk: bool = field(default=False, metadata=_check(lambda v: isinstance(v, bool), "true or false"))
@@ -565,7 +572,7 @@ def derive(scene: Scene) -> Derived:
         total_steps=settle + rotate,
         dump_every_steps=dump_every,
         restart_every_steps=restart_every,
-        skin_m=r.skin_m or 0.5 * d_p,
+        skin_m=r.skin_m or SKIN_DP * d_p,
         lifter_diameter_m=lifter_d,
         n_lifter_lines=n_lines,
         n_lifter_per_line=n_per_line,
