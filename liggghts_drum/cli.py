@@ -9,11 +9,14 @@ or ``--timeout-s``: one line saying how to resume).
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import sys
 from pathlib import Path
 
 from .errors import DrumError, InputError, RunFailure
+
+log = logging.getLogger(__name__)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -91,7 +94,7 @@ def _notes(scene) -> None:
     from .scene import interval_notes
 
     for note in interval_notes(scene):
-        print(f"note: {note}", file=sys.stderr)
+        log.info("note: %s", note)
 
 
 def cmd_render(args) -> int:
@@ -116,14 +119,14 @@ def cmd_run(args) -> int:
     scene, evidence = select_model(scene, args.tolerance, args.accuracy, args.adequacy_fraction)
     warnings = check_accuracy(scene, args.allow_inaccurate)
     for w in warnings:
-        print(f"warning: {w} (kept in run.json and the analysis summary)", file=sys.stderr)
+        log.warning("%s (kept in run.json and the analysis summary)", w)
     if evidence is not None:
         RunFolder(args.output).check(scene)
         record_model_selection(Path(args.output), scene, evidence)
         how = f"accuracy {args.accuracy}" if args.accuracy else f"tolerance {args.tolerance}"
-        print(f"model = auto ({how}): {evidence.get('reason')}", file=sys.stderr)
+        log.info("model = auto (%s): %s", how, evidence.get("reason"))
     if not args.quiet:
-        print(_describe(scene), file=sys.stderr)
+        log.info("%s", _describe(scene))
         _notes(scene)
     record = run_scene(
         scene, args.output, timeout_s=args.timeout_s, progress=not args.quiet, analyze=not args.no_analysis
@@ -516,24 +519,26 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     from .analysis import join_signed_values
+    from .console import configure
 
+    configure()  # progress and warnings on stderr; stdout keeps what a command produces
     parser = build_parser()
     # "--gravity -y" would otherwise be read as an option named -y.
     args = parser.parse_args(join_signed_values(sys.argv[1:] if argv is None else list(argv)))
     try:
         return args.func(args)
     except RunFailure as exc:
-        print(exc.details(), file=sys.stderr)
+        log.error("%s", exc.details())
         return exc.exit_status
     except DrumError as exc:
-        print(exc.one_line(), file=sys.stderr)
+        log.error("%s", exc.one_line())
         return exc.exit_status
     except BrokenPipeError:
         # Output piped into e.g. `head`, which closed early: not an error of ours.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except KeyboardInterrupt:
-        print("error: interrupted; run the same command again to resume", file=sys.stderr)
+        log.error("error: interrupted; run the same command again to resume")
         return 130
 
 

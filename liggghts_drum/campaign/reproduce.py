@@ -563,7 +563,7 @@ def command(
         chosen = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output, escalate=False)
         refreshed = [pp.name for pp in chosen if pp.done and refresh_model(store_dir, pp.name, pp.model)]
         if refreshed:
-            print(f"model evidence refreshed in {store_dir}: {', '.join(refreshed)} (commit them)")
+            log.info("model evidence refreshed in %s: %s (commit them)", store_dir, ", ".join(refreshed))
     planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
     unknown = sorted(set(only) - {pp.name for pp in planned})
     if unknown:
@@ -571,9 +571,9 @@ def command(
     if adopt_runs:
         names = ", ".join(adopt(adopt_runs, planned, store_dir, dry_run=dry_run))
         if dry_run:  # checked, named, nothing published: a dry run changes no store
-            print(f"would adopt into {store_dir}: {names} (--dry-run: nothing published)")
+            log.info("would adopt into %s: %s (--dry-run: nothing published)", store_dir, names)
         else:
-            print(f"adopted into {store_dir}: {names} (commit them)")
+            log.info("adopted into %s: %s (commit them)", store_dir, names)
             planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
     print(format_plan(planned))
     write_json(
@@ -613,11 +613,13 @@ def command(
                 only=only,
             )
             if res["published"]:
-                print(
-                    f"published to {store_dir}: {', '.join(res['published'])} (commit them: they outlive this machine)"
+                log.info(
+                    "published to %s: %s (commit them: they outlive this machine)",
+                    store_dir,
+                    ", ".join(res["published"]),
                 )
             if res["over_budget"]:
-                print(f"not started (over --budget-cpu-h): {', '.join(res['over_budget'])}")
+                log.warning("not started (over --budget-cpu-h): %s", ", ".join(res["over_budget"]))
             counts = res.get("counts") or {}
             if counts.get("failed") or counts.get("interrupted") or res["over_budget"]:
                 status = 1 if counts.get("failed") else 3
@@ -628,7 +630,7 @@ def command(
             more = [pp for pp in planned if not pp.done and (not only or pp.name in only)]
             if stage == 2 or not more or (budget is not None and budget <= 0):
                 break
-            print("escalated to the scene as written: " + ", ".join(pp.name for pp in more))
+            log.info("escalated to the scene as written: %s", ", ".join(pp.name for pp in more))
     costs = cost_estimate(pdir, fraction=fraction, store=store_dir)
     rows, _paths = write_report(store_dir, Path(output) / "report", pdir, costs)
     if report_dir:
@@ -670,9 +672,11 @@ def _slurm(planned, output, *, jobs, timeout_s) -> int:
         extra=(),
         timeout_s=timeout_s,
     )
-    print(
-        f"wrote {paths['array']}; submit with: bash {paths['submit']}; then run reproduce again (locally) "
-        f"to publish the finished points and write the report"
+    log.info(
+        "wrote %s; submit with: bash %s; then run reproduce again (locally) "
+        "to publish the finished points and write the report",
+        paths["array"],
+        paths["submit"],
     )
     return 0
 

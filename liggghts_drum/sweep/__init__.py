@@ -8,7 +8,7 @@ index), :mod:`.execute` (one point; the local pool), :mod:`.slurm` (job array + 
 from __future__ import annotations
 
 import dataclasses
-import sys
+import logging
 from collections.abc import Sequence
 
 from .. import data
@@ -21,6 +21,8 @@ from .execute import cores_available, plan_jobs, run_point, run_pool
 from .results import collect
 from .spec import Point, Series, Sweep, load_sweep, parse_sweep
 from .workspace import Workspace
+
+log = logging.getLogger(__name__)
 
 __all__ = [
     "DEMO",
@@ -162,7 +164,7 @@ def command(
         sweep, evidence = with_model_selection(sweep, tolerance, accuracy, fraction)
     for p in sweep.points:
         for w in check_accuracy(p.scene, allow_inaccurate, where=f"point {p.scene.name!r} "):
-            print(f"warning: point {p.scene.name}: {w}", file=sys.stderr)
+            log.warning("point %s: %s", p.scene.name, w)
     ws = Workspace(sweep.workspace)
     if dry_run:
         print(f"sweep {sweep.name}: {len(sweep.points)} points in {ws.root}")
@@ -192,11 +194,11 @@ def command(
             extra=sbatch,
             timeout_s=timeout_s,
         )
-        print(f"sweep {sweep.name}: {len(todo)} of {len(sweep.points)} points to run in {ws.root}")
-        print(f"wrote {paths['array']} (job array) and {paths['collect']} (collect step)")
-        print(f"submit with: bash {paths['submit']}")
+        log.info("sweep %s: %d of %d points to run in %s", sweep.name, len(todo), len(sweep.points), ws.root)
+        log.info("wrote %s (job array) and %s (collect step)", paths["array"], paths["collect"])
+        log.info("submit with: bash %s", paths["submit"])
         return 0
-    print(f"sweep {sweep.name}: {len(sweep.points)} points in {ws.root}")
+    print(f"sweep {sweep.name}: {len(sweep.points)} points in {ws.root}")  # stdout: the plan, with the report
     res = run_sweep(
         sweep,
         jobs=jobs,

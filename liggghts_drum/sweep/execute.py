@@ -8,6 +8,7 @@ resumes when it is run again.
 
 from __future__ import annotations
 
+import logging
 import os
 import re
 import resource
@@ -16,7 +17,6 @@ import socket
 import subprocess
 import sys
 import time
-import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -29,6 +29,8 @@ from ..progress import _hms
 from ..runfolder import RunFolder
 from ..scene import SCENE_FILE, derive
 from .workspace import Workspace
+
+log = logging.getLogger(__name__)
 
 _DUMP_STEP = re.compile(r"dump\.(\d+)\.txt")
 
@@ -84,18 +86,18 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
                 reason = f"run ended with status {run.get('status')!r}"
         except RunInterrupted as exc:
             status, code, reason = "interrupted", 3, exc.reason
-            print(exc.details(), file=sys.stderr)
+            log.warning("%s", exc.details())
         except RunFailure as exc:
             status, code, reason = "failed", 1, exc.reason
-            print(exc.details(), file=sys.stderr)
+            log.error("%s", exc.details())
         except DrumError as exc:
             reason = exc.one_line().removeprefix("error: ")
-            print(exc.one_line(), file=sys.stderr)
+            log.error("%s", exc.one_line())
         except KeyboardInterrupt:
             status, reason, code = "interrupted", "interrupted by a signal", 130
         except Exception as exc:  # a bug must not stop the sweep: record it with the traceback
             reason = f"{type(exc).__name__}: {exc}"
-            traceback.print_exc()
+            log.exception("point %s: %s", scene.name, reason)
         finally:
             wall, cpu = time.monotonic() - t0, _cpu() - c0
             attempt.update(finished=_now(), wall_s=wall, cpu_s=cpu, outcome=status, reason=reason)

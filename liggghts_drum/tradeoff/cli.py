@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import sys
+import logging
 from pathlib import Path
 
 from .. import data
@@ -13,6 +13,8 @@ from .report import calibration, charts, markdown, profile_charts, table, values
 from .runner import adopt, adoptable, prepare, run_variants
 from .select import STUDY_FILE, scene_kind
 from .study import DESIGNS, build_variants, describe, predicted_particle_steps
+
+log = logging.getLogger(__name__)
 
 BASE = data.scene_file("base")
 
@@ -49,9 +51,9 @@ def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True, desig
         figs = charts(rows, out / "figures", title=title) + profile_charts(out, rows, out / "figures", title=title)
     study["figures"] = [str(f) for f in figs]
     if progress:
-        print(f"table: {out / 'tradeoff.csv'}")
+        log.info("table: %s", out / "tradeoff.csv")
         for f in figs:
-            print(f"figure: {f}")
+            log.info("figure: %s", f)
     return study
 
 
@@ -171,7 +173,7 @@ def command(
         scene, DESIGNS[name], revolutions=revolutions, reference_revolutions=reference_revolutions
     )
     total = sum(predicted_particle_steps(v.scene) for v in variants)
-    print(
+    print(  # stdout: the plan, like the listing of --dry-run
         f"tradeoff {scene.name}: {len(variants)} variants, {total:.3g} particle-steps "
         f"(~{total / 5e6 / 3600:.2g} CPU h at 5e6 particle-steps/s) in {out}"
     )
@@ -179,7 +181,7 @@ def command(
     adoptable(variants, adopt_runs)  # bad --adopt folders are refused before the study folder is written
     ws = prepare(out, variants, scene_name=scene.name, quick=quick)
     for vname, src in adopt(ws, variants, adopt_runs).items():
-        print(f"tradeoff: adopted {src} as {vname}")
+        log.info("tradeoff: adopted %s as %s", src, vname)
     if dry_run:
         for v in variants:
             print(f"{ws.status(v.digest)[0]:<11} {describe(v)}  {v.digest}")
@@ -197,8 +199,8 @@ def command(
     bad = {n: o for n, o in outcome.items() if o[0] != "done"}
     if publish_to and not bad:
         publish(ws.root, publish_to)
-        print(f"published to {publish_to} (commit it: the campaign reads the evidence there)")
+        log.info("published to %s (commit it: the campaign reads the evidence there)", publish_to)
     for n, (st, why) in bad.items():
-        print(f"{st}: {n}{': ' + why if why else ''}", file=sys.stderr)
+        log.warning("%s: %s%s", st, n, ": " + why if why else "")
     print(f"variants: {len(outcome) - len(bad)} done, {len(bad)} not done (run the same command again to resume)")
     return 0 if not bad else (1 if any(st == "failed" for st, _ in bad.values()) else 3)

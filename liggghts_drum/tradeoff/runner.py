@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import shutil
-import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -17,6 +17,8 @@ from ..sweep import Workspace
 from ..sweep.execute import point_command, run_pool
 from ..sweep.spec import Point, Series, Sweep
 from .study import Variant, describe, predicted_particle_steps
+
+log = logging.getLogger(__name__)
 
 STUDY_JSON = "study.json"
 # A variant whose point lock another process holds is that process's: two drivers on one study
@@ -211,7 +213,7 @@ def run_variants(
             outcome[v.name] = ("pending", f"CPU budget {budget_cpu_s:g} s spent")
             continue
         if progress:
-            print(f"tradeoff: running {describe(v)}", file=sys.stderr, flush=True)
+            log.info("tradeoff: running %s", describe(v))
         t0 = time.monotonic()
         res = run_pool(
             ws,
@@ -229,11 +231,12 @@ def run_variants(
         att = (point.get("attempts") or [{}])[-1]
         spent += float(att.get("cpu_s") or 0.0)
         if progress:
-            print(
-                f"tradeoff: {v.name}: {outcome[v.name][0]} in {time.monotonic() - t0:.0f} s wall, "
-                f"{att.get('cpu_s', 0):.0f} CPU s",
-                file=sys.stderr,
-                flush=True,
+            log.info(
+                "tradeoff: %s: %s in %.0f s wall, %.0f CPU s",
+                v.name,
+                outcome[v.name][0],
+                time.monotonic() - t0,
+                float(att.get("cpu_s") or 0),
             )
     ws.update_index()
     return outcome
@@ -261,7 +264,7 @@ def _run_parallel(
         predicted += cost
     if progress:
         for v in chosen:
-            print(f"tradeoff: queued {describe(v)}", file=sys.stderr, flush=True)
+            log.info("tradeoff: queued %s", describe(v))
     if chosen:
         res = run_pool(
             ws,
