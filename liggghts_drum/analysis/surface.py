@@ -284,9 +284,14 @@ def surface_end_angles(p: Particles, *, centre_rad: float | None = None) -> tupl
         return math.nan, math.nan
     c = centroid_angle(p) if centre_rad is None else float(centre_rad)
     d = 2.0 * float(np.mean(p.radius))
-    rho = np.hypot(p.x, p.y)
+    # hypot only where it can be within d/2 of the largest: x² + y² bounds it to ~1e-16
+    r2 = p.x * p.x + p.y * p.y
+    lo = (math.sqrt(float(r2.max())) * (1.0 - 1e-9) - 0.5 * d) / (1.0 + 1e-9)
+    near = np.flatnonzero(r2 >= lo * lo) if lo > 0 else np.arange(len(r2))
+    x, y = p.x[near], p.y[near]
+    rho = np.hypot(x, y)
     wall = rho >= float(rho.max()) - 0.5 * d
-    psi = np.arctan2(p.x[wall], -p.y[wall]) - c
+    psi = np.arctan2(x[wall], -y[wall]) - c
     psi = (psi + math.pi) % (2.0 * math.pi) - math.pi + c
     zlen = float(np.ptp(p.z)) + d
     m = max(1, int(round(0.9 * zlen / d)))

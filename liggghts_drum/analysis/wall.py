@@ -55,20 +55,25 @@ class WallContact(AnalysisBase):
         """
         g = self.geometry
         R, wR, om = g.radius_m, g.wall_speed_mps, g.omega_radps
-        rho = np.hypot(p.x, p.y)
-        sel = rho + p.radius >= R - self.contact_tol * p.radius
+        # only particles that can touch the wall get the (costly) hypot: rho >= R - (1 + tol) a
+        # needs x² + y² >= (R - (1 + tol) a_max)², with a margin for the rounding of either
+        reach = R - (1.0 + self.contact_tol) * float(p.radius.max()) if len(p) else 0.0
+        near = np.flatnonzero(p.x * p.x + p.y * p.y >= (reach * (1.0 - 1e-6)) ** 2) if reach > 0 else slice(None)
+        x, y, a = p.x[near], p.y[near], p.radius[near]
+        rho = np.hypot(x, y)
+        sel = rho + a >= R - self.contact_tol * a
         half = g.band_half_length(frame)
         if math.isfinite(half):
-            sel &= np.abs(p.z) <= half
+            sel &= np.abs(p.z[near]) <= half
         if not sel.any():
             return None
         rs = np.where(rho[sel] > 0, rho[sel], 1.0)
-        vphi = (p.x[sel] * p.vy[sel] - p.y[sel] * p.vx[sel]) / rs
-        spin = p.spin[sel]
+        vphi = (x[sel] * p.vy[near][sel] - y[sel] * p.vx[near][sel]) / rs
+        spin = p.spin[near][sel]
         return self.acc.frame_sums(
             np.zeros(int(sel.sum()), dtype=np.int64),
             velocity_ratio=vphi / wR,
-            spin_ratio=spin * p.radius[sel] / wR,
+            spin_ratio=spin * a[sel] / wR,
             spin_over_omega=spin / om,
             rho_over_R=rho[sel] / R,
         )
