@@ -91,13 +91,16 @@ class SteadyCache(AnalysisBase):
             self.overflow = True
         if math.isfinite(theta_deg) and not self.overflow:
             half = self.geometry.band_half_length(frame)
-            x, y = p.x, p.y
-            band = np.abs(p.z) <= half if math.isfinite(half) else np.ones(len(x), bool)
             t, _ = surface_axes(math.radians(theta_deg))
             # every centre is within R (1 + 1e-6) of the axis (DrumGeometry.check_fit); 1e-9 m: rounding
             reach = self.half_width_m + self.geometry.radius_m * (1.0 + 1e-6) * math.radians(self.margin_deg) + 1e-9
-            keep = band & (np.abs(x * t[0] + y * t[1]) <= reach)
-            slab = np.vstack([x[keep], y[keep], p.vx[keep], p.vy[keep], p.spin[keep]])
+            # the slab first (a tenth of the frame), then the band: the same particles in frame order
+            idx = np.flatnonzero(np.abs(p.x * t[0] + p.y * t[1]) <= reach)
+            if math.isfinite(half):
+                idx = idx[np.abs(p.z[idx]) <= half]
+            slab = np.empty((5, len(idx)))
+            for row, arr in zip(slab, (p.x, p.y, p.vx, p.vy, p.spin)):
+                np.take(arr, idx, out=row)
             self.nbytes += slab.nbytes
             if self.nbytes > self.max_bytes:
                 self.overflow = True
