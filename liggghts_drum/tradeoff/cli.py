@@ -65,6 +65,22 @@ def _point_name(variant: str) -> str:
     return variant.replace("/", "_")
 
 
+def portable(path: str | Path) -> str:
+    """``path`` as a published record names it: relative to the working directory or the checkout
+    (``docs/tradeoff/<study>``), never an absolute path of this machine (records outlive it)."""
+    p = Path(path).resolve()
+    for base in (Path.cwd().resolve(), data.studies_dir().resolve().parent.parent):
+        try:
+            return str(p.relative_to(base))
+        except ValueError:
+            pass
+    parts = p.parts
+    for i in range(len(parts) - 1):  # a study folder in some other checkout: keep the layout from docs/ on
+        if parts[i : i + 2] == ("docs", "tradeoff"):
+            return str(Path(*parts[i:]))
+    return p.name
+
+
 def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
     """Copy a study's table, charts and ``tradeoff.json`` (what choose_model reads) to ``dest``.
 
@@ -85,8 +101,8 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
         if (src / name).exists():
             out.append(Path(shutil.copy2(src / name, dest / name)))
     study = json.loads((src / STUDY_FILE).read_text())
-    study["source"] = str(dest / STUDY_FILE)
-    study["figures"] = [str(dest / "figures" / Path(f).name) for f in study.get("figures", [])]
+    study["source"] = portable(dest / STUDY_FILE)
+    study["figures"] = [portable(dest / "figures" / Path(f).name) for f in study.get("figures", [])]
     for row in study.get("rows", []):
         run_dir = src / row.get("digest", "")
         if row.get("status") == "done" and (run_dir / "analysis").is_dir():
@@ -96,7 +112,7 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
                     dest / POINTS,
                     _point_name(row["variant"]),
                     paper_scene=RunFolder(run_dir).saved_scene(),
-                    model={"name": row["variant"], "study": str(dest)},
+                    model={"name": row["variant"], "study": portable(dest)},
                 )
             )
     write_json(dest / STUDY_FILE, study)

@@ -185,3 +185,13 @@ def test_a_bad_adopt_folder_is_refused_before_the_study_folder_is_written(tmp_pa
     err = capsys.readouterr().err
     assert err.startswith("error: --adopt:") and "Traceback" not in err
     assert not study.exists()
+
+
+def test_a_published_study_names_its_paths_without_this_machine(tmp_path, monkeypatch):
+    from liggghts_drum.tradeoff.cli import portable
+
+    monkeypatch.chdir(tmp_path)
+    assert portable(tmp_path / "docs" / "tradeoff" / "x" / "tradeoff.json") == "docs/tradeoff/x/tradeoff.json"
+    elsewhere = Path("/nonexistent/checkout/docs/tradeoff/y_family")
+    assert portable(elsewhere) == "docs/tradeoff/y_family"
+    assert portable(Path("/nonexistent/somewhere/study")) == "study"
