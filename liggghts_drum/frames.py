@@ -1,7 +1,10 @@
-"""Streaming reader and writer for LIGGGHTS ``dump custom`` text files.
+"""Streaming reader and writer for LIGGGHTS ``dump custom`` files: text, gzipped text, binary.
 
-Both engines (LIGGGHTS and the numpy DEM) write this format, so everything downstream
-(:mod:`liggghts_drum.analysis`) reads trajectories only through :func:`iter_frames`.
+Both engines (LIGGGHTS and the numpy DEM) write these formats, so everything downstream
+(:mod:`liggghts_drum.analysis`) reads trajectories only through :func:`iter_frames`, which
+tells the formats apart by a file's first bytes (:func:`dump_format`), not its name. The
+binary layout is the one LIGGGHTS 3.8 writes for a dump file named ``*.bin`` (see the
+*binary dumps* section below; its column names come from :data:`COLUMNS_FILE`).
 
 Format (one frame per ``ITEM: TIMESTEP``)::
 
