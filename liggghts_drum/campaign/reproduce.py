@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .. import data
 from ..check import Claim, catalogue, combined, from_store, is_input_claim, load_claims, match
 from ..check import evaluate as evaluate_claim
 from ..errors import InputError
@@ -38,7 +39,9 @@ from .store import is_published, publish, refresh_model
 
 log = logging.getLogger(__name__)
 
-DEFAULT_PAPER = Path(__file__).resolve().parents[2] / "reference" / "third2010"
+# the package's paper folder: reference/third2010 in a checkout (the data link resolved), the installed
+# copy in a wheel, whose claims can be read but whose results store cannot be written (command() refuses)
+DEFAULT_PAPER = data.paper_dir().resolve()
 PLAN_FILE = "plan.json"
 MODEL_FILE = "campaign_model.json"
 #: Measured CPU rates on this project's 2-core machine (particle-steps per CPU second, one rank):
@@ -555,6 +558,11 @@ def command(
 ) -> int:
     """What ``python -m liggghts_drum reproduce`` does; returns the exit status."""
     pdir = Path(paper_dir) if paper_dir else DEFAULT_PAPER
+    if not paper_dir and not store and not data.paper_dir().is_symlink():
+        # an installed package: its paper folder is read-only package data, not a results store
+        raise InputError(
+            "PAPER_DIR", str(pdir), "a clone's paper folder (reference/third2010), or --store DIR for the results"
+        )
     store_dir = Path(store) if store else pdir / "results"
     if budget_cpu_h is not None and not (budget_cpu_h > 0):
         raise InputError("--budget-cpu-h", budget_cpu_h, "a positive number of CPU hours")

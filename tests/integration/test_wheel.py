@@ -158,3 +158,7 @@ def test_version_render_run_tolerance_sweep_and_check_from_the_wheel(installed):
     res = _run([exe, "check", work / "ws"], cwd=work)
     assert res.returncode == 0, res.stdout + res.stderr
     assert "not run" in res.stdout and "claims" in res.stdout
+
+    # reproduce: the installed paper folder is package data, not a results store to write into
+    res = _run([exe, "reproduce", "--dry-run"], cwd=work)
+    assert res.returncode == 2 and "error: PAPER_DIR" in res.stderr and "Traceback" not in res.stderr, res.stderr
