@@ -39,6 +39,7 @@ __all__ = [
     "data_root",
     "demo_sweep",
     "explanations_file",
+    "in_checkout",
     "paper_dir",
     "paper_sweep",
     "require",
@@ -75,6 +76,12 @@ def require(path: Path, what: str) -> Path:
             "(its wheel ships this file), or pass the file explicitly"
         )
     return path
+
+
+def in_checkout() -> bool:
+    """True in a clone (the data folders are links to the folders people edit), False in an installed
+    wheel, whose data is a read-only copy: nothing may be written into it (e.g. a results store)."""
+    return (data_root() / PAPER).is_symlink()
 
 
 def paper_dir() -> Path:

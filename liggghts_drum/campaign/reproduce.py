@@ -558,7 +558,7 @@ def command(
 ) -> int:
     """What ``python -m liggghts_drum reproduce`` does; returns the exit status."""
     pdir = Path(paper_dir) if paper_dir else DEFAULT_PAPER
-    if not paper_dir and not store and not data.paper_dir().is_symlink():
+    if not paper_dir and not store and not data.in_checkout():
         # an installed package: its paper folder is read-only package data, not a results store
         raise InputError(
             "PAPER_DIR", str(pdir), "a clone's paper folder (reference/third2010), or --store DIR for the results"
