@@ -23,11 +23,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from liggghts_drum.analysis.wall import CONTACT_TOL, azimuthal_velocity, touches_wall  # noqa: E402
 from liggghts_drum.frames import read_frames  # noqa: E402
 from liggghts_drum.runfolder import RunFolder  # noqa: E402
 
 BINS_DEG = np.arange(-180.0, 181.0, 10.0)
-RULES = {"analysis (rho + a >= R - 0.1 a)": 0.1, "strict (rho + a >= R)": 0.0}
+RULES = {f"analysis (rho + a >= R - {CONTACT_TOL:g} a)": CONTACT_TOL, "strict (rho + a >= R)": 0.0}
 
 
 def by_angle(run_dir: Path, n_frames: int) -> dict:
@@ -41,10 +42,10 @@ def by_angle(run_dir: Path, n_frames: int) -> dict:
         fr = read_frames(f)[0]
         x, y, vx, vy, a = (np.asarray(fr[c]) for c in ("x", "y", "vx", "vy", "radius"))
         rho = np.hypot(x, y)
-        vphi = (x * vy - y * vx) / rho / (omega * R)
+        vphi = azimuthal_velocity(x, y, vx, vy, rho) / (omega * R)
         i_all = np.clip(np.digitize(np.degrees(np.arctan2(y, x)), BINS_DEG) - 1, 0, nb - 1)
         for k, tol in RULES.items():
-            sel = rho + a >= R - tol * a
+            sel = touches_wall(rho, a, R, tol)
             s, n = sums[k]
             s += np.bincount(i_all[sel], vphi[sel], nb)
             n += np.bincount(i_all[sel], minlength=nb)

@@ -27,13 +27,35 @@ import numpy as np
 from .. import physics
 from .base import AnalysisBase, BlockAccumulator
 
-__all__ = ["WallContact", "mellmann_mu_w_crit", "classify_regime", "REGIME_RULE"]
+__all__ = [
+    "CONTACT_TOL",
+    "WallContact",
+    "azimuthal_velocity",
+    "touches_wall",
+    "mellmann_mu_w_crit",
+    "classify_regime",
+    "REGIME_RULE",
+]
+
+#: Default wall-contact tolerance, as a fraction of the particle radius (see the module docstring).
+CONTACT_TOL = 0.1
+
+
+def touches_wall(rho, radius, radius_m: float, contact_tol: float = CONTACT_TOL):
+    """The wall-contact rule: ``ρ + a ≥ R − contact_tol · a`` (boolean array)."""
+    return rho + radius >= radius_m - contact_tol * radius
+
+
+def azimuthal_velocity(x, y, vx, vy, rho):
+    """``v_φ`` of the centres, positive counter-clockwise seen from +z (``ρ = 0`` reads 0)."""
+    rs = np.where(rho > 0, rho, 1.0)
+    return (x * vy - y * vx) / rs
 
 
 class WallContact(AnalysisBase):
     """Block-averaged velocity and spin ratios of the wall-contact particles."""
 
-    def __init__(self, geometry, n_frames: int, *, n_blocks: int = 10, contact_tol: float = 0.1):
+    def __init__(self, geometry, n_frames: int, *, n_blocks: int = 10, contact_tol: float = CONTACT_TOL):
         super().__init__(geometry)
         self.n_expected = max(1, int(n_frames))
         self.n_blocks = max(1, min(int(n_blocks), self.n_expected))
@@ -61,14 +83,13 @@ class WallContact(AnalysisBase):
         near = np.flatnonzero(p.x * p.x + p.y * p.y >= (reach * (1.0 - 1e-6)) ** 2) if reach > 0 else slice(None)
         x, y, a = p.x[near], p.y[near], p.radius[near]
         rho = np.hypot(x, y)
-        sel = rho + a >= R - self.contact_tol * a
+        sel = touches_wall(rho, a, R, self.contact_tol)
         half = g.band_half_length(frame)
         if math.isfinite(half):
             sel &= np.abs(p.z[near]) <= half
         if not sel.any():
             return None
-        rs = np.where(rho[sel] > 0, rho[sel], 1.0)
-        vphi = (x[sel] * p.vy[near][sel] - y[sel] * p.vx[near][sel]) / rs
+        vphi = azimuthal_velocity(x[sel], y[sel], p.vx[near][sel], p.vy[near][sel], rho[sel])
         spin = p.spin[near][sel]
         return self.acc.frame_sums(
             np.zeros(int(sel.sum()), dtype=np.int64),
