@@ -33,7 +33,7 @@ from ..check import Claim, is_input_claim
 from ..errors import InputError
 from ..scene import Scene, derive
 from ..tradeoff.select import scene_kind
-from ..tradeoff.study import apply_overrides, knob_overrides
+from ..tradeoff.study import RESEED_SUFFIX, apply_overrides, knob_overrides
 
 log = logging.getLogger(__name__)
 
@@ -139,7 +139,7 @@ def candidates(studies: Iterable[dict]) -> list[Candidate]:
             if cand is None:
                 cand = by_params[key] = Candidate(
                     study=st.get("source", "?"),
-                    name=r["variant"].removesuffix("_seed2"),
+                    name=r["variant"].removesuffix(RESEED_SUFFIX),
                     params=dict(r.get("params") or {}),
                     kind=st.get("kind") or {},
                     d_over_dp=st.get("d_over_dp"),

@@ -13,6 +13,7 @@ from ..io import read_json
 from ..sweep import Workspace
 from .metrics import ALPHA, QUANTITIES, agrees, compare, load_point, matched_bins, tolerance_needed
 from .runner import STUDY_JSON
+from .study import RESEED_SUFFIX
 
 QUANTITY_LABEL = {
     "tvp": "TVP v_t(r): RMS Δ / ωR",
@@ -317,7 +318,7 @@ def profile_charts(
     ax_d.axhline(0, color="k", lw=1)
 
     def is_repeat(name: str, r: dict) -> bool:  # a replicate of the reference, or another seed of a variant
-        return r["knob"] == "replicate" or "_seed" in name
+        return r["knob"] == "replicate" or name.endswith(RESEED_SUFFIX)
 
     dotted = False
     for i, (name, (r, p)) in enumerate((n, v) for n, v in points.items() if v[0]["knob"] != "reference"):

@@ -20,6 +20,9 @@ from ..errors import InputError
 from ..overrides import PARAMS, apply_overrides, knob_overrides
 from ..scene import Scene, derive
 
+#: Name suffix of a variant run again at another seed (the twin of the variant without it).
+RESEED_SUFFIX = "_seed2"
+
 KNOBS = (
     "reference",
     "replicate",
@@ -315,7 +318,7 @@ def build_variants(
     for combo in design.reseeded:
         seed = (work.run.seed + 200) % (2**31 - 2) + 1
         add(
-            "+".join(labels[k][0](v) for k, v in combo.items()) + "_seed2",
+            "+".join(labels[k][0](v) for k, v in combo.items()) + RESEED_SUFFIX,
             "combined",
             ", ".join(labels[k][1](v) for k, v in combo.items()) + f", seed {seed}",
             dict(combo),
