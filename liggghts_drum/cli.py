@@ -63,7 +63,7 @@ def _positive_int(key: str):
 
 
 def _load_scene(path: str, args) -> Scene:  # noqa: F821
-    from .scene import load
+    from .scene import apply_overrides, load
 
     scene = load(path)
     overrides = {}
@@ -71,7 +71,7 @@ def _load_scene(path: str, args) -> Scene:  # noqa: F821
         overrides["engine.name"] = args.engine
     if getattr(args, "np", None):
         overrides["engine.np"] = args.np
-    return scene.replace(**overrides) if overrides else scene
+    return apply_overrides(scene, overrides) if overrides else scene
 
 
 def _describe(scene) -> str:

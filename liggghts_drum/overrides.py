@@ -2,6 +2,8 @@
 
 Below the sweep layer: the tradeoff study builds its variants with these, and model selection
 (:mod:`liggghts_drum.selection`) re-applies a studied variant to another scene of its kind.
+Overrides are applied by :func:`liggghts_drum.scene.apply_overrides` (re-exported here), the one
+override rule (``count`` ↔ ``fill_level`` included).
 """
 
 from __future__ import annotations
@@ -9,25 +11,9 @@ from __future__ import annotations
 from typing import Any
 
 from .errors import InputError
-from .scene import Scene, derive, from_dict
+from .scene import Scene, apply_overrides, derive
 
 __all__ = ["PARAMS", "apply_overrides", "knob_overrides"]
-
-
-def apply_overrides(scene: Scene, overrides: dict[str, Any]) -> Scene:
-    """``scene`` with dotted overrides; a value of ``None`` removes the key (``count`` ↔ ``fill_level``)."""
-    data = scene.to_dict()
-    for key, value in overrides.items():
-        section, _, name = key.partition(".")
-        if not name:
-            data[section] = value
-            continue
-        table = data.setdefault(section, {})
-        if value is None:
-            table.pop(name, None)
-        else:
-            table[name] = value
-    return from_dict(data)
 
 
 def _slice(scene: Scene, k: float) -> dict[str, Any]:
@@ -39,6 +25,8 @@ def _slice(scene: Scene, k: float) -> dict[str, Any]:
         "drum.length_m": length,
         "drum.end_caps": "periodic",
         "particles.count": count,
+        # Redundant under scene.set_dotted (count replaces fill_level), kept: the committed model
+        # records (reference/third2010/results/*/record.json) list it among their overrides.
         "particles.fill_level": None,
     }
 

@@ -28,7 +28,7 @@ import json
 import math
 import tomllib
 import typing
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -280,21 +280,14 @@ class Scene:
         return hashlib.sha256(self.canonical_json().encode()).hexdigest()[:n]
 
     def replace(self, **dotted: Any) -> Scene:
-        """A copy with ``section.key`` values replaced, validated like a loaded file.
+        """A copy with ``section.key`` values replaced, validated like a loaded file (:func:`set_dotted`).
 
         Examples
         --------
         >>> from_dict({"particles": {"count": 10}}).replace(**{"drum.rpm": 20.0}).drum.rpm
         20.0
         """
-        data = self.to_dict()
-        for key, value in dotted.items():
-            section, _, name = key.partition(".")
-            if not name:
-                data[section] = value
-            else:
-                data.setdefault(section, {})[name] = value
-        return from_dict(data)
+        return apply_overrides(self, dotted)
 
 
 _SECTIONS = {"drum": Drum, "lifters": Lifters, "particles": Particles, "contact": Contact, "run": Run, "engine": Engine}
@@ -303,6 +296,70 @@ _SECTIONS = {"drum": Drum, "lifters": Lifters, "particles": Particles, "contact"
 def _suggest(key: str, options) -> str:
     close = difflib.get_close_matches(key, list(options), n=1, cutoff=0.6)
     return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+#: The particle amount is given by exactly one of these keys; an override of one removes the other.
+AMOUNT_KEYS = ("particles.count", "particles.fill_level")
+
+
+def set_dotted(data: dict, overrides: Mapping[str, Any]) -> dict:
+    """A copy of the scene table ``data`` with dotted overrides: the one rule for every override.
+
+    Every caller (``Scene.replace``, :func:`apply_overrides`, a sweep's points, a tradeoff
+    variant, the command line's ``--engine``/``--np``) goes through here.
+
+    * A key is ``name`` or ``section.key`` with a known key of that section; anything else is an
+      :class:`~liggghts_drum.errors.InputError` naming the key.
+    * A value of ``None`` removes the key, so its default applies.
+    * ``particles.count`` and ``particles.fill_level`` (:data:`AMOUNT_KEYS`) replace each other:
+      setting one removes the other. Setting both to values in one call is an error.
+
+    The values themselves are checked when the table is turned into a scene (:func:`from_dict`).
+
+    Examples
+    --------
+    >>> set_dotted({"particles": {"count": 10}}, {"particles.fill_level": 0.3})
+    {'particles': {'fill_level': 0.3}}
+    """
+    given = [k for k in AMOUNT_KEYS if overrides.get(k) is not None]
+    if len(given) > 1:
+        raise InputError(given[1], overrides[given[1]], f"one of {' and '.join(AMOUNT_KEYS)}, not both")
+    out = {k: dict(v) if isinstance(v, dict) else v for k, v in data.items()}
+    for key, value in overrides.items():
+        section, _, leaf = key.partition(".")
+        if key == "name":
+            if value is None:
+                out.pop("name", None)
+            else:
+                out["name"] = value
+            continue
+        cls = _SECTIONS.get(section)
+        known = [f.name for f in fields(cls)] if cls else []
+        if leaf not in known:
+            options = [f"{s}.{f.name}" for s, c in _SECTIONS.items() for f in fields(c)]
+            raise InputError(key, value, "a scene key 'section.key' or 'name'" + _suggest(key, options))
+        table = out.setdefault(section, {})
+        if not isinstance(table, dict):
+            raise InputError(section, table, "a table of keys")
+        if value is None:
+            table.pop(leaf, None)
+        else:
+            table[leaf] = value
+        if key in AMOUNT_KEYS and value is not None:
+            table.pop(AMOUNT_KEYS[1 - AMOUNT_KEYS.index(key)].partition(".")[2], None)
+    return out
+
+
+def apply_overrides(scene: Scene, overrides: Mapping[str, Any]) -> Scene:
+    """``scene`` with dotted overrides (the rule is :func:`set_dotted`'s), validated like a loaded file.
+
+    Examples
+    --------
+    >>> s = apply_overrides(from_dict({"particles": {"fill_level": 0.3}}), {"particles.count": 12})
+    >>> s.particles.count, s.particles.fill_level
+    (12, None)
+    """
+    return from_dict(set_dotted(scene.to_dict(), overrides))
 
 
 def _base_type(cls, name: str) -> type:

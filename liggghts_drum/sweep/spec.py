@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..scene import _SECTIONS, Scene, _suggest, from_dict, load
+from ..scene import _SECTIONS, Scene, _suggest, from_dict, load, set_dotted
 
 SWEEP_KEYS = ("name", "description", "workspace", "series")
 SERIES_KEYS = ("name", "base", "bases", "set", "product", "zip", "name_format", "figures_x")
@@ -115,21 +115,6 @@ def _values(value: Any, where: str) -> list:
         if not isinstance(v, SCALAR):
             raise InputError(where, value, "a list of numbers, strings or booleans")
     return value
-
-
-def _apply(base: Scene, assign: dict[str, Any]) -> dict:
-    """The scene dict of ``base`` with dotted values set; count and fill_level replace each other."""
-    data = base.to_dict()
-    for key, value in assign.items():
-        if key == "name":
-            data["name"] = value
-            continue
-        section, _, leaf = key.partition(".")
-        table = data.setdefault(section, {})
-        table[leaf] = value
-        if section == "particles" and leaf in ("count", "fill_level"):
-            table.pop("fill_level" if leaf == "count" else "count", None)
-    return data
 
 
 _FIELD_RE = re.compile(r"\{([A-Za-z_][\w.]*)\}")
@@ -248,7 +233,10 @@ def _expand_series(table: dict, where: str, folder: Path, default_name: str) -> 
         for combo in combos:
             assign = {k: v for k, (v, _w) in fixed.items()}
             assign.update(combo)
-            data = _apply(base, assign)
+            try:
+                data = set_dotted(base.to_dict(), assign)  # the scene's override rule (count <-> fill_level)
+            except InputError as exc:
+                raise InputError(origin.get(exc.key, exc.key), exc.value, exc.allowed) from None
             swept_values = {k: combo[k] for k in swept_keys}
             if "name" not in assign:
                 data["name"] = _point_name(
