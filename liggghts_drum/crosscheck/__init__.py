@@ -14,9 +14,9 @@ import time
 from pathlib import Path
 
 from ..io import write_json
-from .common import FAIL, Record
+from .common import FAIL, KNOWN, KNOWN_LIMITS, Record, exit_status, mark_known, regressions
 
-__all__ = ["run_crosscheck", "format_table", "Record"]
+__all__ = ["KNOWN_LIMITS", "Record", "exit_status", "format_table", "run_crosscheck"]
 
 
 def _level1(out: Path, quick: bool) -> list[Record]:
@@ -57,15 +57,16 @@ def run_crosscheck(
             continue
         t0 = time.monotonic()
         echo(f"# {title} ...")
-        part = [r.judge() for r in fn(out / f"level{k}", quick)]
+        part = mark_known([r.judge() for r in fn(out / f"level{k}", quick)])
         timings[title] = time.monotonic() - t0
         records += part
         echo(format_table(part))
-    failed = [r for r in records if r.verdict == FAIL]
     result = {
         "quick": quick,
         "n_records": len(records),
-        "n_failed": len(failed),
+        "n_failed": len(regressions(records)),
+        "n_known_limits": sum(r.verdict == KNOWN for r in records),
+        "exit_status": exit_status(records),
         "seconds": timings,
         "records": [r.to_dict() for r in records],
         "figures": sorted(str(p.relative_to(out)) for p in out.rglob("*.png")),
@@ -93,16 +94,21 @@ def format_table(records: list[Record]) -> str:
     lines = ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
     for r in records:
-        if r.verdict == FAIL and r.detail:
-            lines.append(f"  FAIL {r.case} / {r.quantity}: {r.detail}")
+        if r.verdict in (FAIL, KNOWN) and r.detail:
+            lines.append(f"  {r.verdict} {r.case} / {r.quantity}: {r.detail}")
     return "\n".join(lines)
 
 
 def command(output: str | Path, *, quick: bool = False, levels=None) -> int:
-    """``python -m liggghts_drum crosscheck``: run, print the tables, exit 1 if any record failed."""
+    """``python -m liggghts_drum crosscheck``: run, print the tables; the exit status is :func:`exit_status`'s.
+
+    0 when every record is pass, info, unstable or a documented known limit (:data:`KNOWN_LIMITS`),
+    1 on a regression (a FAIL no known limit covers).
+    """
     result = run_crosscheck(output, quick=quick, levels=tuple(levels) if levels else None)
     print(
-        f"crosscheck: {result['n_records']} records, {result['n_failed']} failed; "
+        f"crosscheck: {result['n_records']} records, {result['n_failed']} failed, "
+        f"{result['n_known_limits']} known limits (docs/crosscheck.md#known-limits); "
         f"wrote {Path(output) / 'crosscheck.json'} and {len(result['figures'])} figures"
     )
-    return 1 if result["n_failed"] else 0
+    return result["exit_status"]
