@@ -9,7 +9,8 @@ A scene file has six tables, each a dataclass below (all SI, unit in the key's n
                  shape, db_ratio, equal_volume_diameter_m, packing_fraction
     [contact]    kn_npm, kt_npm, eta_n, eta_t, mu_p
     [run]        gravity_mps2, dt_fraction, settle_s, revolutions, dump_interval_s,
-                 restart_interval_s, seed, skin_m, vtk, dump_mesh, thermo_interval_steps
+                 restart_interval_s, seed, skin_m, vtk, dump_mesh, thermo_interval_steps,
+                 wall_forces
     [engine]     name ("liggghts" | "numpy"), integrator, contact_law, np
 
 Every bad value raises :class:`~liggghts_drum.errors.InputError` naming the dotted key, the value
@@ -210,6 +211,11 @@ class Run:
     )
     vtk: bool = field(default=False, metadata=_check(lambda v: isinstance(v, bool), "true or false"))
     dump_mesh: bool = field(default=False, metadata=_check(lambda v: isinstance(v, bool), "true or false"))
+    #: Opt-in: each grain's drum-wall force in the dumps (``f_force_drum[1..3]``, docs/analysis.md
+    #: § Wall mechanics); at its default it is not part of the scene's identity (:data:`OPT_IN_DEFAULTS`).
+    wall_forces: bool = field(
+        default=False, metadata=_check(lambda v: isinstance(v, bool), "true or false (dump the drum-wall force)")
+    )
     thermo_interval_steps: int = field(
         default=1000,
         metadata=_check(
@@ -264,16 +270,20 @@ class Scene:
     engine: Engine = field(default_factory=Engine)
 
     def to_dict(self) -> dict:
-        """Plain nested dict (TOML/JSON ready; ``None`` values dropped)."""
+        """Plain nested dict (TOML/JSON ready; ``None`` values and opt-in keys at their default dropped)."""
 
         def clean(d):
             return {k: clean(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
 
-        return clean(dataclasses.asdict(self))
+        return clean(_drop_opt_in_defaults(dataclasses.asdict(self)))
 
     def canonical_json(self) -> str:
-        """Sorted, compact JSON of every parameter: the identity of a state point."""
-        return json.dumps(dataclasses.asdict(self), sort_keys=True, separators=(",", ":"))
+        """Sorted, compact JSON of every parameter: the identity of a state point.
+
+        Opt-in keys at their default (:data:`OPT_IN_DEFAULTS`) are left out, so a scene that does
+        not set them has the digest it had before they existed.
+        """
+        return json.dumps(_drop_opt_in_defaults(dataclasses.asdict(self)), sort_keys=True, separators=(",", ":"))
 
     def digest(self, n: int = 12) -> str:
         """Hash of the canonical parameters (names a sweep's workspace folder)."""
@@ -288,6 +298,22 @@ class Scene:
         20.0
         """
         return apply_overrides(self, dotted)
+
+
+#: Keys added after results were published (matched by scene digest), with their defaults. At its
+#: default such a key is left out of :meth:`Scene.canonical_json` (the digest), :meth:`Scene.to_dict`
+#: and :func:`dumps_toml`, so every scene that does not set it keeps its digest and its scene.toml.
+OPT_IN_DEFAULTS = {"run": {"wall_forces": False}}
+
+
+def _drop_opt_in_defaults(data: dict) -> dict:
+    """``data`` (a scene as nested dicts) without the opt-in keys that hold their default."""
+    for section, keys in OPT_IN_DEFAULTS.items():
+        part = data.get(section)
+        for key, default in keys.items():
+            if isinstance(part, dict) and key in part and part[key] == default:
+                del part[key]
+    return data
 
 
 _SECTIONS = {"drum": Drum, "lifters": Lifters, "particles": Particles, "contact": Contact, "run": Run, "engine": Engine}
@@ -448,7 +474,7 @@ def dumps_toml(scene: Scene) -> str:
     for sec in _SECTIONS:
         part = getattr(scene, sec)
         data[sec] = {f.name: getattr(part, f.name) for f in fields(_SECTIONS[sec]) if getattr(part, f.name) is not None}
-    return tomli_w.dumps(data)
+    return tomli_w.dumps(_drop_opt_in_defaults(data))
 
 
 SCENE_FILE = "scene.toml"
