@@ -53,7 +53,6 @@ from .io import read_json
 from .runfolder import RUN_JSON, RunFolder
 from .scene import Scene, derive, from_dict, load
 
-REFERENCE = data.paper_dir()
 VALUES = data.values_file()
 PAPER = data.paper_sweep()
 PROFILE_QUANTITIES = ("core_rotation", "wall_layer_spin_over_omega", "wall_layer_velocity_ratio", "wall_layer_slip")

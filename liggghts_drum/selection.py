@@ -44,7 +44,6 @@ QUANTITIES = ("tvp", "spin", "theta", "wall")
 ALPHA = 0.05
 SELECTABLE = ("dt", "kn", "axial", "wall", "skin", "combined")
 STUDY_FILE = data.STUDY_FILE
-SHIPPED = data.studies_dir()
 
 
 def default_studies() -> list[dict]:

@@ -28,11 +28,10 @@ import json
 from pathlib import Path
 
 from ..io import atomic_write_text, read_json, write_json
-from ..runfolder import RunFolder, flock, is_locked  # noqa: F401 - flock and is_locked: used here before
+from ..runfolder import RunFolder, flock
 from .spec import Sweep
 
 INDEX = "sweep.json"
-STATUSES = ("done", "failed", "running", "interrupted", "pending")
 
 
 class Workspace:

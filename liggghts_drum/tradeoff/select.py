@@ -2,7 +2,6 @@
 
 from ..selection import (  # noqa: F401 - the public names, importable from here as before
     SELECTABLE,
-    SHIPPED,
     STUDY_FILE,
     choose_model,
     default_studies,
