@@ -129,7 +129,12 @@ def cmd_run(args) -> int:
         log.info("%s", _describe(scene))
         _notes(scene)
     record = run_scene(
-        scene, args.output, timeout_s=args.timeout_s, progress=not args.quiet, analyze=not args.no_analysis
+        scene,
+        args.output,
+        timeout_s=args.timeout_s,
+        progress=not args.quiet,
+        analyze=not args.no_analysis,
+        vtk=args.vtk,
     )
     inaccurate = "; inaccurate: see warnings in run.json" if record.get("warnings") else ""
     print(
@@ -144,7 +149,31 @@ def cmd_run(args) -> int:
             f"analysis: {Path(args.output) / 'analysis'} ({detail}regime: {s.get('regime')})"
             + (f"; {s['note']}" if s.get("note") else "")
         )
+    pvd = Path(args.output) / "paraview" / "particles.pvd"
+    if args.vtk and pvd.exists():
+        print(f"paraview: {pvd.parent} (open particles.pvd and drum.pvd)")
     return 0
+
+
+def cmd_vtk(args) -> int:
+    from .paraview import write_run
+
+    r = write_run(args.run_dir, output=args.output, every=args.every)
+    t = r["times_s"]
+    print(f"{r['frames']} frames, t = {t[0]:.4g} .. {t[-1]:.4g} s ({r['written']} written) in {r['output']}")
+    for role in ("particles", "drum", "caps"):
+        if role in r:
+            print(f"{role}: {r[role]}")
+    return 0
+
+
+def _paraview_tree(folder, vtk: bool) -> None:
+    """``--vtk`` of sweep and reproduce: the ParaView series of every finished run in ``folder``."""
+    if vtk:
+        from .paraview import describe, write_tree
+
+        for r in write_tree(folder):
+            print(describe(r))
 
 
 def cmd_analyze(args) -> int:
@@ -185,7 +214,7 @@ def cmd_convert(args) -> int:
 def cmd_sweep(args) -> int:
     from .sweep import command
 
-    return command(
+    status = command(
         args.sweep,
         workspace=args.workspace,
         jobs=args.jobs,
@@ -206,7 +235,9 @@ def cmd_sweep(args) -> int:
         accuracy=args.accuracy,
         fraction=args.adequacy_fraction,
         allow_inaccurate=args.allow_inaccurate,
+        vtk=args.vtk,
     )
+    return status
 
 
 def cmd_check(args) -> int:
@@ -243,7 +274,7 @@ def cmd_tradeoff(args) -> int:
 def cmd_reproduce(args) -> int:
     from .campaign.reproduce import command
 
-    return command(
+    status = command(
         args.paper_dir,
         output=args.output,
         store=args.store,
@@ -262,6 +293,9 @@ def cmd_reproduce(args) -> int:
         adopt_runs=tuple(args.adopt),
         only=tuple(args.point),
     )
+    if not (args.dry_run or args.report_only):
+        _paraview_tree(args.output, args.vtk)
+    return status
 
 
 def _fraction(text: str) -> float:
@@ -290,6 +324,17 @@ def _add_accuracy(r: argparse.ArgumentParser) -> None:
         default=None,
         metavar="F",
         help="with --accuracy: the fraction of each accuracy the bias bound may use (default 1/3)",
+    )
+
+
+def _add_vtk(r: argparse.ArgumentParser, default: bool) -> None:
+    """``--vtk/--no-vtk``: ParaView series of the run(s) (liggghts_drum/paraview.py)."""
+    r.add_argument(
+        "--vtk",
+        action=argparse.BooleanOptionalAction,
+        default=default,
+        help="write the ParaView series (particles.pvd, drum.pvd) of each finished run into its "
+        f"paraview/ folder (default: {'on' if default else 'off'})",
     )
 
 
@@ -333,8 +378,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_accuracy(r)
     _add_allow_inaccurate(r)
+    _add_vtk(r, default=True)
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=cmd_run)
+
+    r = sub.add_parser("vtk", help="ParaView series (.pvd of .vtp) of a run folder: particles and the turning drum")
+    r.add_argument("run_dir", metavar="RUN_DIR", help="a run folder of either engine (text or binary dumps)")
+    r.add_argument("-o", "--output", default=None, help="folder for the series (default: RUN_DIR/paraview)")
+    r.add_argument("--every", type=_positive_int("--every"), default=1, help="take every N-th frame (default 1)")
+    r.set_defaults(func=cmd_vtk)
 
     r = sub.add_parser("analyze", help="TVP, spin, angle of repose, fits and wall slip from dump files")
     from .analysis import add_analyze_arguments
@@ -379,6 +431,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_accuracy(r)
     _add_allow_inaccurate(r)
+    _add_vtk(r, default=False)
     r.add_argument(
         "--point", default=None, metavar="DIR", help="run one point folder (what pool workers and SLURM tasks run)"
     )
@@ -511,6 +564,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME",
         help="run only this point of the plan (repeatable; the report covers the whole store)",
     )
+    _add_vtk(r, default=False)
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=cmd_reproduce)
     return p

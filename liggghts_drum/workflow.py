@@ -6,6 +6,7 @@ same run folder, the same ``run.json`` and the same analysis.
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 from .engines import engine_for
@@ -15,6 +16,8 @@ from .io import read_json, write_json
 from .runfolder import RunFolder
 from .scene import Scene, derive
 from .selection import select_model  # noqa: F401 - importable from here as before
+
+log = logging.getLogger(__name__)
 
 
 def analysis_band_m(scene: Scene) -> float | None:
@@ -81,12 +84,15 @@ def run_scene(
     progress: bool = True,
     analyze: bool = True,
     stop_at_step: int | None = None,
+    vtk: bool = False,
 ) -> dict:
     """Run ``scene`` on its engine (:mod:`liggghts_drum.engines`) in ``run_dir``, analyse it, return ``run.json``.
 
     The folder's lock is held throughout (another process running it: FolderBusy, exit 2). A
     ``model_selection.json`` in the folder (``run --tolerance``) is copied into the record, and the
-    record's accuracy ``warnings`` into the analysis summary.
+    record's accuracy ``warnings`` into the analysis summary. With ``vtk`` a finished run also gets
+    its ParaView series in ``run_dir/paraview`` (:func:`liggghts_drum.paraview.write_run`; frames
+    already written are kept).
     """
     folder = RunFolder(run_dir)
     with folder.lock():
@@ -109,7 +115,21 @@ def run_scene(
                     raise RunFailure(f"analysis failed: {exc}", folder.path) from exc
             summary = _with_record(folder, summary, record)
             record = folder.update(record, analysis_summary=summary)
+        if vtk and folder.finished():
+            _write_paraview(folder, scene)
         return record
+
+
+def _write_paraview(folder: RunFolder, scene: Scene) -> None:
+    """The run's ParaView series; a disk that cannot take them warns and leaves the run as it is."""
+    from .paraview import write_run
+
+    try:
+        write_run(folder.path, scene=scene)
+    except OSError as exc:
+        log.warning(
+            "paraview files not written (%s); the run is kept: python -m liggghts_drum vtk %s", exc, folder.path
+        )
 
 
 def _with_record(folder: RunFolder, summary: dict, record: dict) -> dict:

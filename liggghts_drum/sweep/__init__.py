@@ -136,8 +136,12 @@ def command(
     accuracy: str | None = None,
     fraction: float | None = None,
     allow_inaccurate: bool = False,
+    vtk: bool = False,
 ) -> int:
     """What ``python -m liggghts_drum sweep`` does; returns the exit status.
+
+    With ``vtk`` every finished point gets its ParaView series (:func:`liggghts_drum.paraview.write_tree`)
+    after the run or ``--collect``.
 
     With ``tolerance`` every point runs the cheapest variant of its scene that the tradeoff study
     found within ``tolerance`` x the error bars (``model = auto``); the point folder is named by the
@@ -153,6 +157,7 @@ def command(
             raise InputError("--collect", collect_dir, "a sweep workspace (a folder holding sweep.json)")
         res = collect(ws)
         _report(res)
+        _paraview(ws, vtk)
         return 0
     sweep = load_sweep(sweep_file or DEMO, workspace=workspace)
     if np is not None:
@@ -208,10 +213,19 @@ def command(
         progress=not quiet,
     )
     _report(res)
+    _paraview(ws, vtk)
     failed = [
         e for e in res["index"]["points"] if e["status"] == "failed" and e["digest"] in {p.digest for p in sweep.points}
     ]
     return 1 if failed or res["counts"]["interrupted"] else 0
+
+
+def _paraview(ws: Workspace, vtk: bool) -> None:
+    if vtk:
+        from ..paraview import describe, write_tree
+
+        for r in write_tree(ws.root):
+            print(describe(r))
 
 
 def _report(res: dict) -> None:

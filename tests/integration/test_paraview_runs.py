@@ -1,0 +1,127 @@
+"""``run`` writes ParaView series by default, for both engines; the drum turns as LIGGGHTS turns it.
+
+A small drum with an STL wall and lifters, run by the real ``liggghts`` binary (a few seconds) and by
+the numpy engine (the same scene and steps). The files are read back with the independent reader
+``tests/vtp_reader.py``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from vtp_reader import read_pvd, read_vtp
+
+from liggghts_drum import paraview
+from liggghts_drum.cli import main
+from liggghts_drum.frames import iter_frames
+from liggghts_drum.scene import derive, load
+
+SCENE = """
+name = "pv_small"
+[drum]
+diameter_m = 0.060
+length_m = 0.016
+rpm = 10.0
+wall = "mesh"
+facets = 60
+end_caps = "periodic"
+[lifters]
+enabled = true
+[particles]
+count = 120
+diameter_m = 0.004
+[run]
+settle_s = 0.06
+revolutions = 0.03
+dump_interval_s = 0.03
+restart_interval_s = 1.0
+dump_mesh = true
+"""
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("pv")
+    toml = root / "scene.toml"
+    toml.write_text(SCENE)
+    out = {}
+    for engine in ("liggghts", "numpy"):
+        out[engine] = root / engine
+        assert main(["run", str(toml), "-o", str(out[engine]), "--engine", engine, "-q", "--no-analysis"]) == 0
+    return load(toml), out
+
+
+@pytest.mark.liggghts
+def test_run_writes_the_particles_of_every_dump_exactly(runs):
+    scene, out = runs
+    d = derive(scene)
+    for engine, run in out.items():
+        frames = list(iter_frames(paraview.run_dumps(run)))
+        series = read_pvd(run / "paraview" / "particles.pvd")
+        assert len(series) == len(frames) == d.total_steps // d.dump_every_steps + 1, engine
+        for (t, path), frame in zip(series, frames):
+            v = read_vtp(path)
+            assert t == frame.step * d.dt_s
+            assert v["n_points"] == v["n_verts"] == d.n_particles == frame.natoms
+            assert np.array_equal(v["points"], np.column_stack([frame["x"], frame["y"], frame["z"]]))
+            vel = np.column_stack([frame["vx"], frame["vy"], frame["vz"]])
+            assert np.array_equal(v["point_data"]["velocity"], vel)
+        # the bed moved: the last frame is not the first
+        assert not np.array_equal(read_vtp(series[0][1])["points"], read_vtp(series[-1][1])["points"])
+
+
+@pytest.mark.liggghts
+def test_drum_series_matches_the_mesh_liggghts_turned(runs):
+    """Our drum at each dump step has the vertices of LIGGGHTS' own ``dump mesh/stl`` of that step."""
+    scene, out = runs
+    d = derive(scene)
+    run = out["liggghts"]
+    series = read_pvd(run / "paraview" / "drum.pvd")
+    compared = 0
+    for t, path in series:
+        step = round(t / d.dt_s)
+        stl = run / "dumps" / f"drum.{step}.stl"
+        if not stl.exists():
+            continue
+        theirs = np.array(
+            [ln.split()[1:] for ln in stl.read_text().splitlines() if ln.strip().startswith("vertex")], dtype=float
+        )
+        v = read_vtp(path)
+        shell = v["cell_data"]["part"] == paraview.PART_SHELL
+        mine = v["points"][np.unique(np.concatenate([v["polys"][i] for i in np.flatnonzero(shell)]))]
+        # every vertex LIGGGHTS has is one of ours, to its STL print precision
+        gap = np.min(np.linalg.norm(theirs[:, None, :] - mine[None, :, :], axis=2), axis=1)
+        assert gap.max() < 1e-6, (t, gap.max())
+        assert len(np.unique(np.round(theirs, 6), axis=0)) == len(mine)
+        want = 2 * math.pi * scene.drum.rpm / 60 * max(0.0, t - d.settle_steps * d.dt_s)
+        assert v["field"]["drum_angle_rad"] == pytest.approx(want, abs=1e-12)
+        compared += 1
+    assert compared == len(series) >= 3
+    assert read_vtp(series[-1][1])["field"]["drum_angle_rad"] > 0.1  # it turned
+
+
+@pytest.mark.liggghts
+def test_numpy_engine_gives_the_same_series_shape(runs):
+    _, out = runs
+    a, b = (out[e] / "paraview" for e in ("liggghts", "numpy"))
+    assert (
+        sorted(p.name for p in a.iterdir())
+        == sorted(p.name for p in b.iterdir())
+        == [
+            "drum",
+            "drum.pvd",
+            "particles",
+            "particles.pvd",
+        ]
+    )
+    for role in ("particles", "drum"):
+        sa, sb = read_pvd(a / f"{role}.pvd"), read_pvd(b / f"{role}.pvd")
+        assert [t for t, _ in sa] == [t for t, _ in sb]
+        for (_, pa), (_, pb) in zip(sa, sb):
+            va, vb = read_vtp(pa), read_vtp(pb)
+            assert (va["n_points"], va["n_verts"], va["n_polys"]) == (vb["n_points"], vb["n_verts"], vb["n_polys"])
+            assert sorted(va["point_data"]) == sorted(vb["point_data"])
+            if role == "drum":  # the same scene turns the same geometry
+                assert np.array_equal(va["points"], vb["points"])
