@@ -40,6 +40,7 @@ def analyze_run(scene: Scene, run_dir: str | Path) -> dict:
         band_m=band,
         wall_friction=derive(scene).mu_wall,
         g_mps2=scene.run.gravity_mps2,
+        dt_s=derive(scene).dt_s,
     )
 
 

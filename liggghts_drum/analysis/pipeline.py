@@ -204,6 +204,7 @@ def analyze(
     workers: int | None = None,
     cache_mb: float = 256,
 ) -> dict:
+    dt_s: float | None = None,
     """Analyse a drum trajectory the way Third et al. (2010) do, and write the results.
 
     Parameters
@@ -247,6 +248,8 @@ def analyze(
         Cap of the one-pass cache (:class:`~.cache.SteadyCache`, ~1/30 of the dumps' binary
         size); beyond it, and at 0, the steady frames are read a second time (same results).
 
+    dt_s : float, optional
+        The run's timestep: the steady frames' autocorrelation time in seconds (``tau_s``).
     Returns
     -------
     dict
@@ -321,7 +324,9 @@ def analyze(
             *[surf.results[f"theta_{k}_deg"].tolist() for k in def_names],
         ),
     )
-    steady = detect_steady(steps, theta, wbed, geom.omega_radps, min_frames=min_frames)
+    steady = detect_steady(steps, theta, wbed, geom.omega_radps, min_frames=min_frames, dt_s=dt_s)
+    if steady["steady"] and not steady.get("decorrelated", True):
+        log.warning("%s", steady["decorrelation_warning"])
     cut = steady["cut_frames"]
     fr = physics.froude_number(geom.omega_radps, geom.diameter_m, g_mps2)
     summary: dict = {
@@ -341,6 +346,7 @@ def analyze(
         "steady": bool(steady["steady"]),
         "steady_from_step": steady["steady_from_step"],
         "steady_detection": steady,
+        "steady_decorrelated": steady.get("decorrelated"),
         "froude": fr,
     }
     if not steady["steady"] and require_steady:

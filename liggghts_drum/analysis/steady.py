@@ -18,6 +18,17 @@ Rule
   transient, after the band correction, still reaches half the run; or after the cut the two
   halves' means differ by more than ``3 σ + tolerance`` (σ from block averaging; tolerance 0.5° for θ and 3 % of Ω for
   ``ω_bed``) — a drift.
+
+Decorrelated blocks
+-------------------
+An average over the steady frames is only as good as the number of independent stretches it
+holds. The integrated autocorrelation time ``τ`` of θ(t) and ω_bed(t) over the kept frames
+(:func:`integrated_autocorrelation_time`: ``τ = 1 + 2 Σ ρ(t)``, Sokal's window, the larger of
+the two series) sets the block length ``2 τ`` (:data:`BLOCK_TAUS`); the kept frames must hold at
+least :data:`MIN_DECORRELATED_BLOCKS` (4) such blocks. Fewer is reported
+(``decorrelated = False``, ``decorrelated_blocks``, ``tau_frames``, ``tau_steps``, ``tau_s``, and a
+warning) but does not, on its own, make the run unsteady: the averages are kept, their error
+bars are not to be trusted.
 """
 
 from __future__ import annotations
@@ -28,7 +39,23 @@ import numpy as np
 
 from .base import AnalysisBase, block_mean_error
 
-__all__ = ["BedRotation", "mser_cut", "detect_steady", "series_mean_error"]
+__all__ = [
+    "BLOCK_TAUS",
+    "MIN_DECORRELATED_BLOCKS",
+    "BedRotation",
+    "decorrelation",
+    "detect_steady",
+    "integrated_autocorrelation_time",
+    "mser_cut",
+    "series_mean_error",
+]
+
+#: Decorrelated blocks the steady frames must hold for their average to carry a trustworthy error.
+MIN_DECORRELATED_BLOCKS = 4
+#: A decorrelated block is this many integrated autocorrelation times long.
+BLOCK_TAUS = 2.0
+#: Sokal's window constant: the autocorrelation is summed up to the first lag M >= C tau(M).
+SOKAL_C = 5.0
 
 
 class BedRotation(AnalysisBase):
@@ -102,6 +129,120 @@ def series_mean_error(y: np.ndarray, n_blocks: int) -> tuple[float, float]:
     return float(mean[0]), float(err[0])
 
 
+def integrated_autocorrelation_time(y: np.ndarray, c: float = SOKAL_C) -> float:
+    """Integrated autocorrelation time of a series, in samples.
+
+    ``τ = 1 + 2 Σ_{t=1}^{M} ρ(t)``: the variance of the mean of ``n`` samples is ``σ² τ / n``; an
+    uncorrelated series has ``τ = 1``, AR(1) with coefficient ``φ`` has ``τ = (1 + φ) / (1 - φ)``.
+    Estimated by Sokal's windowed sum (the normalised autocovariance by FFT, summed up to the
+    first lag ``M >= c τ(M)``), divided by ``1 - 2M/n`` for the bias the sample mean puts into
+    every lag (``E ρ̂(t) ≈ ρ(t) - τ/n``); infinite when the window spans half the series or never
+    closes (too short to measure). The plain sum cannot read more than ``n / c`` (its window must
+    fit), so it would always find at least 2.5 blocks of 2τ and reads low on short series (AR(1)
+    3-8 τ long: by a factor of 2-4); with the division the estimate is conservative where the
+    series is short: AR(1) series under 2 blocks of 2τ are flagged 70-80 % of the time, series of
+    10 blocks and more 0-10 % (200 seeds each); on the small drum (θ and ω_bed every 5 ms) 155 kept
+    frames read τ = 0.17-0.18 s whatever the dump interval (1, 2 or 3 frames), 1,409 frames 0.077 s.
+
+    Parameters
+    ----------
+    y : array
+        The series (non-finite values are dropped).
+    c : float
+        Window constant.
+
+    Returns
+    -------
+    float
+        τ (at least 1; ``inf`` when too short to measure), NaN for fewer than 4 finite samples,
+        1 for a constant series.
+
+    Examples
+    --------
+    >>> integrated_autocorrelation_time(np.full(10, 2.0))  # a constant: nothing correlates
+    1.0
+    >>> integrated_autocorrelation_time(np.linspace(0.0, 1.0, 50))  # a trend: too short to measure
+    inf
+    """
+    y = np.asarray(y, float)
+    y = y[np.isfinite(y)]
+    n = len(y)
+    if n < 4:
+        return math.nan
+    z = y - y.mean()
+    if not np.any(z):
+        return 1.0
+    f = np.fft.rfft(z, 2 * n)
+    acf = np.fft.irfft(f * np.conj(f))[:n]
+    acf /= acf[0]
+    taus = 2.0 * np.cumsum(acf) - 1.0  # τ(M) = 1 + 2 Σ_{t=1}^{M} ρ(t)
+    inside = np.flatnonzero(np.arange(n) >= c * taus)
+    m = int(inside[0]) if len(inside) else n - 1
+    if not len(inside) or 2 * m >= n:
+        return math.inf
+    return max(1.0, float(taus[m])) / (1.0 - 2.0 * m / n)
+
+
+def decorrelation(
+    kept: dict[str, np.ndarray],
+    steps: np.ndarray,
+    *,
+    dt_s: float | None = None,
+    min_blocks: int = MIN_DECORRELATED_BLOCKS,
+) -> dict:
+    """How many decorrelated blocks the kept frames hold (the module's rule).
+
+    Parameters
+    ----------
+    kept : dict of str to array
+        The kept (steady) frames of each series, by name.
+    steps : array
+        The kept frames' steps (for ``tau_steps``).
+    dt_s : float, optional
+        The timestep, for ``tau_s`` (None: not known, ``tau_s`` is None).
+    min_blocks : int
+        Blocks of ``BLOCK_TAUS x τ`` frames needed.
+
+    Returns
+    -------
+    dict
+        ``tau_frames`` (the largest of the series'), ``tau_frames_<name>`` each, ``tau_steps``,
+        ``tau_s``, ``block_frames``, ``decorrelated_blocks``, ``min_decorrelated_blocks``,
+        ``decorrelated`` (bool) and, when False, ``decorrelation_warning``.
+    """
+    out: dict = {}
+    taus = []
+    for name, y in kept.items():
+        tau = integrated_autocorrelation_time(y)
+        out[f"tau_frames_{name}"] = tau if math.isfinite(tau) else None
+        if not math.isnan(tau):
+            taus.append(tau)
+    n = len(steps)
+    tau = max(taus) if taus else math.nan
+    dstep = float(np.median(np.diff(steps))) if n >= 2 else math.nan
+    block = BLOCK_TAUS * tau
+    blocks = int(n // block) if math.isfinite(block) else 0
+    ok = blocks >= min_blocks
+    tau_steps = tau * dstep if math.isfinite(tau * dstep) else None
+    out.update(
+        tau_frames=tau if math.isfinite(tau) else None,  # None: too short to measure (or no series)
+        tau_steps=tau_steps,
+        tau_s=tau_steps * dt_s if tau_steps is not None and dt_s else None,
+        block_frames=block if math.isfinite(block) else None,
+        decorrelated_blocks=blocks,
+        min_decorrelated_blocks=int(min_blocks),
+        decorrelated=bool(ok),
+    )
+    if not ok:
+        length = f"{tau:.3g} frames" if math.isfinite(tau) else "longer than the frames can measure"
+        out["decorrelation_warning"] = (
+            f"the steady frames ({n}) hold {blocks} decorrelated block(s) of {BLOCK_TAUS:g} x the "
+            f"autocorrelation time ({length}), fewer than {min_blocks}: the averages' error bars "
+            "are not to be trusted (run longer)"
+        )
+    return out
+
+
 def detect_steady(
     steps: np.ndarray,
     theta_deg: np.ndarray,
@@ -112,15 +253,32 @@ def detect_steady(
     theta_tol_deg: float = 0.5,
     omega_tol: float = 0.03,
     n_blocks: int = 5,
+    dt_s: float | None = None,
 ) -> dict:
     """Find the start-up transient and decide whether the run reached a steady state.
+
+    Parameters
+    ----------
+    steps, theta_deg, omega_bed_radps : array
+        Per frame: the step, θ and ω_bed.
+    omega_radps : float
+        The drum's angular velocity (ω_bed's tolerance is a fraction of it).
+    min_frames : int
+        Fewer frames cannot establish a steady state.
+    theta_tol_deg, omega_tol : float
+        Drift tolerances: degrees, and a fraction of ``omega_radps``.
+    n_blocks : int
+        Blocks of the drift test's errors.
+    dt_s : float, optional
+        The timestep, for ``tau_s``.
 
     Returns
     -------
     dict
         ``steady`` (bool), ``cut_frames`` (frames dropped), ``steady_from_step`` (first
-        kept step, None if not steady), ``reason`` (text), ``method``, and per series
-        the cut and the drift test.
+        kept step, None if not steady), ``reason`` (text), ``method``, per series
+        the cut and the drift test, and the decorrelation of the kept frames
+        (:func:`decorrelation`; computed when there are enough frames).
     """
     n = len(steps)
     out = {
@@ -170,6 +328,7 @@ def detect_steady(
         elif drift > 3.0 * sig + tol:
             reasons.append(f"{name} drifts by {drift:.3g} between the halves of the kept frames")
     steady = not reasons
+    out.update(decorrelation({k: y[cut:] for k, (y, _) in series.items()}, np.asarray(steps)[cut:], dt_s=dt_s))
     out.update(
         steady=steady,
         cut_frames=int(cut),
