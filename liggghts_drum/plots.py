@@ -1,15 +1,22 @@
 """Figures in the style of Third et al. (2010), drawn from an analysis folder.
 
-Reads only ``profile.csv``, ``summary.json``, ``timeseries.csv`` and ``snapshot.npz``
-(written by :func:`liggghts_drum.analysis.analyze`); never the dumps.
+Reads only ``profile.csv``, ``summary.json``, ``timeseries.csv`` and ``snapshot.npz`` (written by
+:func:`liggghts_drum.analysis.analyze`), and the run's ``run.json`` beside the analysis folder when
+there is one (its time step, to give time in revolutions); never the dumps. Every figure is written
+as PNG and SVG (:func:`liggghts_drum.figstyle.save`), in the one style of :mod:`liggghts_drum.figstyle`.
 
-* ``fig3_tvp.png``: TVP (points, with block errors), rigid rotation ``-Ω r`` (solid) and
-  the particle count (dashed, right axis) — the paper's Fig. 3.
-* ``fig4_nakagawa.png``: TVP with eq. (1) fitted with Ω̂ = Ω and with Ω̂ free (Fig. 4).
-* ``fig8_spin.png``: spin profile with the line spin = Ω (Fig. 8).
-* ``snapshot.png``: cross-section of the last frame coloured by speed, with A–B and the
-  fitted free surface.
-* ``timeseries.png``: θ(t) and ω_bed(t)/Ω with the start-up cut.
+* ``fig3_tvp``: TVP (points, with block errors), rigid rotation ``-Ω r`` (solid) and the particle
+  count (dashed, right axis) — the paper's Fig. 3; with the paper's drum, speed and fill
+  (D = 100 mm, 10 rpm, f ≈ 42 %) also the paper's ``r_s ≈ 7.5 mm``.
+* ``fig4_nakagawa``: TVP with eq. (1) fitted with Ω̂ = Ω and with Ω̂ free (Fig. 4); for the paper's
+  base case also the paper's eq. (1), ``r0 = 29 mm``, ``V_m = 0.302 m/s``.
+* ``fig8_spin``: spin profile with the line spin = Ω (Fig. 8).
+* ``snapshot``: cross-section of the last frame coloured by speed, with A–B and the fitted free surface.
+* ``timeseries``: θ(t) and ω_bed(t)/Ω against time in revolutions since the drum started (steps
+  when no ``run.json`` gives the time step), with the start-up cut; for the paper's base case the
+  paper's θ = 27.4° (Fig. 10).
+
+Legends sit below the axes, where they cannot cover the data.
 """
 
 from __future__ import annotations
@@ -19,13 +26,14 @@ import json
 import math
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from . import figstyle as fs
 
 __all__ = ["plot_all", "read_profile"]
+
+#: The paper's base case is drawn against its stated values when the fill is within this of 42 %.
+BASE_FILL_TOL = 0.05
 
 
 def read_profile(path) -> dict[str, np.ndarray]:
@@ -37,42 +45,45 @@ def read_profile(path) -> dict[str, np.ndarray]:
     return cols
 
 
-def _nakagawa(r, r0, vm, om):
-    r = np.asarray(r, float)
-    return np.where(r < r0, vm * (1 - r / r0) ** 2, 0.0) - om * r
-
-
 def _omega(summary) -> float:
     return abs(summary["inputs"]["rpm"]) * 2 * math.pi / 60
 
 
-def _tvp_axes(ax, P, summary):
-    ax.errorbar(
-        P["r_m"] * 1e3,
-        P["v_t_mps"],
-        yerr=np.nan_to_num(P["v_t_err_mps"]),
-        fmt="o",
-        ms=3,
-        mfc="none",
-        color="k",
-        elinewidth=0.6,
-        capsize=0,
-        label="DEM",
+def paper_base_case(summary: dict) -> bool:
+    """True when the run is the paper's base case: its drum and speed, and f within 5 % of 42 %."""
+    inp = summary.get("inputs") or {}
+    f = summary.get("fill_level")
+    return (
+        fs.is_paper_geometry(inp.get("drum_diameter_m"), inp.get("rpm"))
+        and isinstance(f, (int, float))
+        and abs(f - fs.paper_value("S2.fill")) <= BASE_FILL_TOL
     )
-    ax.set_xlabel("r (mm)")
-    ax.set_ylabel("tangential velocity (m/s)")
+
+
+def _tvp_axes(ax, P, summary):
+    fs.profile_errorbar(ax, P["r_m"], P["v_t_mps"], P["v_t_err_mps"], label="DEM (block-averaged errors)")
+    ax.set_xlabel(fs.axis_label("r_mm"))
+    ax.set_ylabel(fs.axis_label("v_t_mps"))
+    ax.axhline(0, color="0.85", lw=0.6, zorder=0)
     if summary.get("r_s_m") is not None:
-        ax.axvline(summary["r_s_m"] * 1e3, color="0.6", lw=0.8, ls=":", label="$r_s$")
+        ax.axvline(
+            summary["r_s_m"] * 1e3, color="0.3", lw=0.9, ls=":", label=f"$r_s$ = {summary['r_s_m'] * 1e3:.1f} mm"
+        )
+
+
+def _paper_r_s(ax) -> None:
+    rs = fs.paper_value("F3.r_s")
+    ax.axvline(rs * 1e3, color=fs.PAPER_COLOUR, ls="--", lw=1.0, label=rf"paper: $r_s \approx$ {rs * 1e3:g} mm")
 
 
 def plot_all(out_dir) -> list[str]:
-    """Draw every figure the folder's data allow; returns the file names written."""
+    """Draw every figure the folder's data allow; returns the file names written (PNG and SVG)."""
     out = Path(out_dir)
     summary = json.loads((out / "summary.json").read_text())
     written: list[str] = []
     ts = out / "timeseries.csv"
     if ts.exists():
-        written.append(_timeseries(out, read_profile(ts), summary))
+        written += _timeseries(out, read_profile(ts), summary)
     if not (out / "profile.csv").exists() or not summary.get("averaged"):
         return written
     P = read_profile(out / "profile.csv")
@@ -80,86 +91,128 @@ def plot_all(out_dir) -> list[str]:
         return written
     om = _omega(summary)
     r = P["r_m"]
-    rr = np.linspace(min(0.0, np.nanmin(r)), np.nanmax(r), 200)
+    r_max = float(np.nanmax(r))
+    base = paper_base_case(summary)
 
     # Fig. 3
-    fig, ax = plt.subplots(figsize=(5, 3.6))
+    fig, ax = fs.subplots(figsize=(5, 3.6))
     _tvp_axes(ax, P, summary)
-    ax.plot(rr * 1e3, -om * rr, "k-", lw=1, label=r"rigid rotation $-\Omega r$")
+    fs.rigid_rotation(ax, om, r_max, r_min_m=min(0.0, float(np.nanmin(r))))
+    if base:
+        _paper_r_s(ax)
     ax2 = ax.twinx()
-    (cl,) = ax2.plot(r * 1e3, P["count"], "k--", lw=0.8, label="particle count (right)")
-    ax2.set_ylabel("number of particles")
+    ax2.plot(r * 1e3, P["count"], "--", color="0.55", lw=0.8, label="number of particles (right axis)")
+    ax2.set_ylabel(fs.axis_label("count"), color="0.4")
+    ax2.tick_params(axis="y", colors="0.4", direction="in")
     ax2.set_ylim(bottom=0)
-    h, lab = ax.get_legend_handles_labels()
-    ax.legend(h + [cl], lab + [cl.get_label()], loc="lower left", fontsize=7, frameon=False)
-    ax.set_title(f"TVP, θ = {summary['angle_of_repose_deg']:.1f}°", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out / "fig3_tvp.png", dpi=150)
-    plt.close(fig)
-    written.append("fig3_tvp.png")
+    ax.set_zorder(ax2.get_zorder() + 1)
+    ax.patch.set_visible(False)
+    fs.legend_below([ax, ax2])
+    ax.set_title(f"TVP, θ = {summary['angle_of_repose_deg']:.1f}°")
+    written += _names(fs.save(fig, out / "fig3_tvp.png"))
 
     # Fig. 4
-    fig, ax = plt.subplots(figsize=(5, 3.6))
+    fig, ax = fs.subplots(figsize=(5, 3.6))
     _tvp_axes(ax, P, summary)
+    if base:
+        fs.nakagawa_curve(
+            ax,
+            fs.paper_value("F4.r0"),
+            fs.paper_value("F4.V_m"),
+            fs.paper_value("T2.Omega"),
+            r_max,
+            color=fs.PAPER_COLOUR,
+            lw=1.6,
+            label=rf"paper: eq. (1), $r_0$ = {fs.paper_value('F4.r0') * 1e3:g} mm, "
+            rf"$V_m$ = {fs.paper_value('F4.V_m'):g} m/s",
+        )
     styles = {
-        "omega_fixed": ("k-", r"eq. (1), $\hat\Omega=\Omega$"),
-        "omega_free": ("k-.", r"eq. (1), $\hat\Omega$ free"),
+        "omega_fixed": ("-", "tab:orange", r"eq. (1), $\hat\Omega=\Omega$"),
+        "omega_free": ("-.", "tab:blue", r"eq. (1), $\hat\Omega$ free"),
     }
-    for key, (st, lab) in styles.items():
+    for key, (ls, colour, lab) in styles.items():
         f = summary["nakagawa"].get(key, {})
         if f.get("ok"):
-            ax.plot(
-                rr * 1e3,
-                _nakagawa(rr, f["r0_m"], f["vm_mps"], f["omega_hat_radps"]),
-                st,
-                lw=1,
-                label=f"{lab}: $r_0$={f['r0_m'] * 1e3:.1f} mm, $V_m$={f['vm_mps']:.3f} m/s",
+            fs.nakagawa_curve(
+                ax,
+                f["r0_m"],
+                f["vm_mps"],
+                f["omega_hat_radps"],
+                r_max,
+                ls=ls,
+                color=colour,
+                lw=1.1,
+                label=f"{lab}: $r_0$ = {f['r0_m'] * 1e3:.1f} mm, $V_m$ = {f['vm_mps']:.3f} m/s",
             )
-    ax.legend(loc="upper right", fontsize=6.5, frameon=False)
-    fig.tight_layout()
-    fig.savefig(out / "fig4_nakagawa.png", dpi=150)
-    plt.close(fig)
-    written.append("fig4_nakagawa.png")
+    fs.legend_below([ax], ncol=1)
+    ax.set_title("eq. (1) of Nakagawa et al. on the TVP")
+    written += _names(fs.save(fig, out / "fig4_nakagawa.png"))
 
     # Fig. 8
     if np.isfinite(P["spin_radps"]).any():
-        fig, ax = plt.subplots(figsize=(5, 3.6))
-        ax.errorbar(
-            r * 1e3,
-            P["spin_radps"],
-            yerr=np.nan_to_num(P["spin_err_radps"]),
-            fmt="s",
-            ms=3,
-            mfc="none",
-            color="k",
-            elinewidth=0.6,
+        fig, ax = fs.subplots(figsize=(5, 3.6))
+        fs.profile_errorbar(
+            ax, r, P["spin_radps"], P["spin_err_radps"], marker="s", label="DEM (block-averaged errors)"
         )
-        ax.axhline(om, color="k", lw=1, label=rf"$\Omega$ = {om:.3g} rad/s")
-        ax.set_xlabel("r (mm)")
-        ax.set_ylabel("spin (rad/s)")
-        ax.legend(fontsize=7, frameon=False)
-        fig.tight_layout()
-        fig.savefig(out / "fig8_spin.png", dpi=150)
-        plt.close(fig)
-        written.append("fig8_spin.png")
+        ax.axhline(om, **fs.RIGID_STYLE, label=rf"$\Omega$ = {om:.4g} rad/s")
+        ax.axhline(0, color="0.85", lw=0.6, zorder=0)
+        ax.set_xlabel(fs.axis_label("r_mm"))
+        ax.set_ylabel(fs.axis_label("spin_radps"))
+        fs.legend_below([ax])
+        ax.set_title("spin profile")
+        written += _names(fs.save(fig, out / "fig8_spin.png"))
 
     snap = out / "snapshot.npz"
     if snap.exists():
-        written.append(_snapshot(out, np.load(snap)))
+        written += _snapshot(out, np.load(snap), _clock(out, summary))
     return written
 
 
-def _snapshot(out: Path, S) -> str:
+def _names(paths) -> list[str]:
+    return [p.name for p in paths]
+
+
+class _Clock:
+    """Steps to revolutions since the drum started, from the run's time step (``run.json``)."""
+
+    def __init__(self, dt_s: float | None, start_step: int, omega_radps: float):
+        self.dt_s, self.start, self.omega = dt_s, start_step, omega_radps
+
+    @property
+    def known(self) -> bool:
+        return self.dt_s is not None and self.omega > 0
+
+    def __call__(self, step):
+        step = np.asarray(step, float)
+        if not self.known:
+            return step
+        return (step - self.start) * self.dt_s * self.omega / (2 * math.pi)
+
+    @property
+    def label(self) -> str:
+        return fs.axis_label("time_rev") if self.known else "timestep (no run.json: time step unknown)"
+
+
+def _clock(out: Path, summary: dict) -> _Clock:
+    om = _omega(summary)
+    try:
+        derived = json.loads((out.parent / "run.json").read_text()).get("derived") or {}
+        return _Clock(float(derived["dt_s"]), int(derived.get("settle_steps", 0)), om)
+    except (OSError, ValueError, KeyError, TypeError):
+        return _Clock(None, 0, om)
+
+
+def _snapshot(out: Path, S, clock: _Clock) -> list[str]:
     R = float(S["radius_m"])
     th = math.radians(float(S["theta_deg"]))
     t = np.array([-math.cos(th), -math.sin(th)])
     n = np.array([math.sin(th), -math.cos(th)])
-    fig, ax = plt.subplots(figsize=(4.6, 4.2))
+    fig, ax = fs.subplots(figsize=(4.6, 4.6))
     order = np.argsort(S["speed"])
     sc = ax.scatter(S["x"][order] * 1e3, S["y"][order] * 1e3, c=S["speed"][order], s=4, cmap="viridis", linewidths=0)
-    fig.colorbar(sc, ax=ax, label="speed (m/s)")
+    fig.colorbar(sc, ax=ax, label="particle speed $|v|$ (m/s)", shrink=0.8)
     phi = np.linspace(0, 2 * np.pi, 300)
-    ax.plot(R * np.cos(phi) * 1e3, R * np.sin(phi) * 1e3, "k-", lw=0.8)
+    ax.plot(R * np.cos(phi) * 1e3, R * np.sin(phi) * 1e3, "k-", lw=0.8, label="drum wall")
     ab = np.outer([-R, R], n)
     ax.plot(ab[:, 0] * 1e3, ab[:, 1] * 1e3, "r-", lw=1, label="A–B")
     rs = float(S["r_s_m"])
@@ -168,30 +221,37 @@ def _snapshot(out: Path, S) -> str:
         chord = rs * n + np.outer([-h, h], t)
         ax.plot(chord[:, 0] * 1e3, chord[:, 1] * 1e3, "--", color="tab:orange", lw=1.4, label="free surface ($r_s$, θ)")
     ax.set_aspect("equal")
-    ax.set_xlabel("x' (mm)" + (" (mirrored: rpm < 0)" if bool(S["mirrored"]) else ""))
-    ax.set_ylabel("y (mm, up)")
-    ax.set_title(f"step {int(S['step'])}, θ = {math.degrees(th):.1f}°", fontsize=9)
-    ax.legend(loc="upper left", fontsize=7, frameon=False)
-    fig.tight_layout()
-    fig.savefig(out / "snapshot.png", dpi=150)
-    plt.close(fig)
-    return "snapshot.png"
+    ax.set_xlabel("$x'$ (mm)" + (" (mirrored: rpm < 0)" if bool(S["mirrored"]) else ""))
+    ax.set_ylabel("$y$ (mm, up)")
+    when = f"t = {float(clock(int(S['step']))):.2f} rev" if clock.known else f"step {int(S['step'])}"
+    ax.set_title(f"last frame, {when}, θ = {math.degrees(th):.1f}°")
+    fs.legend_below([ax], ncol=3, offset=-0.13)
+    return _names(fs.save(fig, out / "snapshot.png"))
 
 
-def _timeseries(out: Path, T, summary) -> str:
+def _timeseries(out: Path, T, summary) -> list[str]:
     om = _omega(summary)
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(5, 4), sharex=True)
-    a1.plot(T["step"], T["theta_deg"], "k.-", ms=3, lw=0.6)
-    a1.set_ylabel("θ (deg)")
-    a2.plot(T["step"], T["omega_bed_radps"] / om, "k.-", ms=3, lw=0.6)
-    a2.set_ylabel(r"$\omega_{bed}/\Omega$")
-    a2.set_xlabel("step")
+    clock = _clock(out, summary)
+    x = clock(T["step"])
+    fig, (a1, a2) = fs.subplots(2, 1, figsize=(5, 4.2), sharex=True)
+    a1.plot(x, T["theta_deg"], "k.-", ms=3, lw=0.6, label="θ per frame")
+    a1.set_ylabel(fs.axis_label("angle_of_repose_deg"))
+    a2.plot(x, T["omega_bed_radps"] / om, "k.-", ms=3, lw=0.6)
+    a2.set_ylabel(r"bed rotation $\omega_{bed}/\Omega$")
+    a2.set_xlabel(clock.label)
+    if paper_base_case(summary):
+        theta = fs.paper_value("F10.theta")
+        fs.paper_hline(a1, theta, f"paper (Fig. 10): θ = {theta:g}°")
+    th, th_err = summary.get("angle_of_repose_deg"), summary.get("angle_of_repose_err_deg")
+    if summary.get("averaged") and th is not None:
+        a1.axhline(th, color="tab:blue", lw=0.9, label=f"mean over the steady frames: {th:.2f} ± {th_err or 0:.2f}°")
+        if th_err:
+            a1.axhspan(th - th_err, th + th_err, color="tab:blue", alpha=0.15, lw=0)
     cut = summary.get("steady_from_step")
-    for a in (a1, a2):
-        if cut is not None:
-            a.axvline(cut, color="r", lw=0.8)
-    a1.set_title("steady from step " + (str(cut) if cut is not None else "— (not steady)"), fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out / "timeseries.png", dpi=150)
-    plt.close(fig)
-    return "timeseries.png"
+    if cut is not None:
+        for a in (a1, a2):
+            a.axvline(float(clock(cut)), color="r", lw=0.8, label="start of the steady state" if a is a1 else None)
+    when = (f"{float(clock(cut)):.2f} rev" if clock.known else f"step {cut}") if cut is not None else None
+    a1.set_title("steady from " + when if when else "not steady")
+    fs.legend_below([a2, a1], ncol=2, offset=-0.3)
+    return _names(fs.save(fig, out / "timeseries.png"))

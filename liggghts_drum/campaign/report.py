@@ -34,16 +34,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
+from matplotlib.patches import Circle, Polygon
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Circle, Polygon  # noqa: E402
-
-from ..io import atomic_write_text  # noqa: E402
-from ..plots import read_profile  # noqa: E402
-from ..scene import derive  # noqa: E402
+from .. import figstyle as fs
+from ..analysis.fits import nakagawa
+from ..io import atomic_write_text
+from ..plots import read_profile
+from ..scene import derive
 
 log = logging.getLogger(__name__)
 
@@ -51,31 +49,31 @@ __all__ = ["FIGURES", "PAPER", "model_label", "render_report", "summary_line", "
 
 # ---- what the paper states -------------------------------------------------------------------------
 
-#: Every number the paper states for Figs. 3-12 (SI units).
+#: Every number the paper states for Figs. 3-12 (SI units); those with a claim come from values.toml.
 PAPER: dict[str, Any] = {
-    "omega_radps": math.pi / 3,  # 10 rpm, Table 2 and Fig. 8
-    "radius_m": 0.050,  # D = 100 mm
-    "length_m": 0.152,
-    "d_p_m": 0.003,
-    "n_base": 19380,
+    "omega_radps": fs.paper_value("T2.Omega"),  # 10 rpm, Table 2 and Fig. 8
+    "radius_m": fs.paper_value("T2.D") / 2,  # D = 100 mm
+    "length_m": fs.paper_value("T2.L"),
+    "d_p_m": fs.paper_value("T2.d_p"),
+    "n_base": fs.paper_value("T2.N"),
     "n_low": 11220,
-    "fill_base": 0.42,  # §2 "approximately 42 %"
+    "fill_base": fs.paper_value("S2.fill"),  # §2 "approximately 42 %"
     "fill_low": "25-26 %",  # §4 says both 25 % and 26 %
-    "r_s_m": 0.0075,  # Fig. 3 "r_s ≈ 7.5 mm"
-    "r0_m": 0.029,  # Fig. 4, set by hand
-    "vm_mps": 0.302,  # Fig. 4
+    "r_s_m": fs.paper_value("F3.r_s"),  # Fig. 3 "r_s ≈ 7.5 mm"
+    "r0_m": fs.paper_value("F4.r0"),  # Fig. 4, set by hand
+    "vm_mps": fs.paper_value("F4.V_m"),  # Fig. 4
     "fit_range_m": (0.0075, 0.029),  # Fig. 4: 7.5 mm <= r <= r0
     "good_fit_m": (0.0075, 0.023),  # "fits the data well ... for 7.5 mm < r < 23 mm"
-    "epsilon_deg": 67.0,  # eq. (5), mu = 0.7, f = 26 %
-    "theta_low_deg": 25.0,
-    "mu_w_crit": 0.27,
-    "lifter_spacing_dp": 5.0,  # Fig. 6 / §4
-    "rigid_ratio": 0.97,  # Fig. 9: outermost centres at r ≈ 48.5 mm
+    "epsilon_deg": fs.paper_value("M.epsilon"),  # eq. (5), mu = 0.7, f = 26 %
+    "theta_low_deg": fs.paper_value("M.theta"),
+    "mu_w_crit": fs.paper_value("M.mu_w_crit"),
+    "lifter_spacing_dp": fs.paper_value("S4.lifters"),  # Fig. 6 / §4
+    "rigid_ratio": fs.paper_value("F9.rolling_0.97"),  # Fig. 9: outermost centres at r ≈ 48.5 mm
     "r_outer_m": 0.0485,
-    "theta_base_deg": 27.4,  # Fig. 10, with and without lifters
-    "clump_d_p_m": 0.00288,  # Fig. 11
+    "theta_base_deg": fs.paper_value("F10.theta"),  # Fig. 10, with and without lifters
+    "clump_d_p_m": fs.paper_value("F11.d_p"),  # Fig. 11
     "clump_db_ratio": 0.5,
-    "fill_clumps": 0.28,
+    "fill_clumps": fs.paper_value("F11.fill"),
     "db_spin_below": 0.3,  # Fig. 12: significant spin for d_b/d_p < 0.3
     "db_roll_above": 0.4,  # little rotation for d_b/d_p > 0.4
 }
@@ -85,10 +83,10 @@ MU_COLOURS = {0.3: "tab:blue", 0.5: "tab:orange", 0.7: "tab:green", 1.0: "tab:re
 BASE_COLOUR = "black"  # f ≈ 42 %
 VELOCITY_COLOUR = "black"  # Figs. 9, 12: wall-contact velocity ratio
 SPIN_COLOUR = "tab:purple"  # Figs. 9, 12: wall-contact spin ratio
-PAPER_COLOUR = "0.35"  # lines of the paper's stated values
-RIGID_STYLE = dict(color=PAPER_COLOUR, lw=1.2, ls="-", zorder=3)
+PAPER_COLOUR = fs.PAPER_COLOUR  # lines of the paper's stated values
+RIGID_STYLE = fs.RIGID_STYLE
 
-FIG_W, FIG_H, DPI = 6.4, 4.0, 150
+FIG_W, FIG_H = 6.4, 4.0
 FIG_DIR = "figures"
 
 F26 = tuple(f"f26_mu{m}" for m in MU_VALUES)
@@ -374,29 +372,13 @@ class FigureSpec:
 
 
 def _new_fig():
-    fig, ax = plt.subplots(figsize=(FIG_W, FIG_H))
+    fig, ax = fs.subplots(figsize=(FIG_W, FIG_H))
     return fig, ax
 
 
 def _legend_below(fig, axes, ncol: int = 2) -> None:
-    """One legend for ``axes`` below the plot, where it cannot hide data."""
-    handles, labels = [], []
-    for ax in axes:
-        h, lab = ax.get_legend_handles_labels()
-        handles += h
-        labels += lab
-    if handles:
-        axes[0].legend(
-            handles,
-            labels,
-            loc="upper center",
-            bbox_to_anchor=(0.5, -0.16),
-            ncol=ncol,
-            fontsize=7,
-            frameon=False,
-            handlelength=2.2,
-            columnspacing=1.2,
-        )
+    """One legend for ``axes`` below the plot, where it cannot hide data (:func:`figstyle.legend_below`)."""
+    fs.legend_below(axes, ncol)
 
 
 def _title(ax, text: str, missing: list[str], n_needed: int) -> None:
@@ -433,38 +415,21 @@ def _title(ax, text: str, missing: list[str], n_needed: int) -> None:
 
 
 def _tvp_axes(ax, radius_mm: float = 50.0) -> None:
-    ax.set_xlabel(r"$r$ (mm)")
-    ax.set_ylabel(r"$v_t$ (m/s)")
+    ax.set_xlabel(fs.axis_label("r_mm"))
+    ax.set_ylabel(fs.axis_label("v_t_mps"))
     ax.set_xlim(0, radius_mm)
     ax.axhline(0, color="0.85", lw=0.6, zorder=0)
 
 
 def _plot_tvp(ax, p: _Point, *, colour: str, marker: str = "o", filled: bool = False, label: str = "") -> None:
     P = p.profile
-    ax.errorbar(
-        P["r_m"] * 1e3,
-        P["v_t_mps"],
-        yerr=np.nan_to_num(P["v_t_err_mps"]),
-        fmt=marker + "-",
-        ms=3.2,
-        lw=0.6,
-        elinewidth=0.7,
-        capsize=0,
-        color=colour,
-        mfc=colour if filled else "none",
-        mew=0.8,
-        label=label,
+    fs.profile_errorbar(
+        ax, P["r_m"], P["v_t_mps"], P["v_t_err_mps"], colour=colour, marker=marker, filled=filled, label=label
     )
 
 
 def _rigid(ax, omega: float, radius_m: float, label: str | None = None) -> None:
-    rr = np.linspace(0, radius_m, 50)
-    ax.plot(
-        rr * 1e3,
-        -omega * rr,
-        **RIGID_STYLE,
-        label=label or rf"rigid rotation $-\Omega r$, $\Omega$ = {omega:.4g} rad/s",
-    )
+    fs.rigid_rotation(ax, omega, radius_m, label=label)
 
 
 def _geometry(pts: dict[str, _Point], names) -> tuple[float, float]:
@@ -550,8 +515,7 @@ def _fig3(pts, missing):
 
 
 def _eq1(r, r0, vm, om):
-    r = np.asarray(r, float)
-    return np.where(r < r0, vm * (1 - r / r0) ** 2, 0.0) - om * r
+    return nakagawa(r, r0, vm, om)
 
 
 def _fig4(pts, missing):
@@ -567,7 +531,8 @@ def _fig4(pts, missing):
         color=PAPER_COLOUR,
         lw=1.6,
         zorder=4,
-        label=r"paper: eq. (1), $r_0$ = 29 mm, $V_m$ = 0.302 m/s, $\hat\Omega$ = 10 rpm",
+        label=rf"paper: eq. (1), $r_0$ = {PAPER['r0_m'] * 1e3:g} mm, $V_m$ = {PAPER['vm_mps']:g} m/s, "
+        r"$\hat\Omega$ = 10 rpm",
     )
     page = _Page(table_head=["eq. (1)", "r0 (mm)", "V_m (m/s)", "Ω̂ (rad/s)", "fit range (mm)"])
     page.table.append(
@@ -727,7 +692,7 @@ def _fig5(pts, missing):
 
 
 def _fig6(pts, missing):
-    fig, ax = plt.subplots(figsize=(5.2, 5.2))
+    fig, ax = fs.subplots(figsize=(5.2, 5.2))
     names = ("f26_mu0.7_lifters", "base_lifters") + F26_LIFTERS
     p = next((pts[n] for n in names if n in pts), None)
     R = p.radius_m if p is not None else PAPER["radius_m"]
@@ -872,8 +837,8 @@ def _fig8(pts, missing):
             label=p.label(lab),
         )
     ax.set_xlim(0, R * 1e3)
-    ax.set_xlabel(r"$r$ (mm)")
-    ax.set_ylabel(r"spin $\omega_z$ (rad/s)")
+    ax.set_xlabel(fs.axis_label("r_mm"))
+    ax.set_ylabel(fs.axis_label("spin_radps"))
     _title(ax, "Fig. 8: spin profiles with and without lifters, f ≈ 26 %, μ = 0.7", missing, 2)
     _legend_below(fig, [ax])
     page = _Page(table_head=["point", "model", "wall-contact spin/Ω", "paper"])
@@ -892,7 +857,11 @@ def _ratio_plot(pts, missing, names, x_of, xlabel, title, n_needed):
     """Figs. 9, 12: wall-contact velocity and spin over ωR against ``x_of(point)``."""
     fig, ax = _new_fig()
     ax.axhline(
-        PAPER["rigid_ratio"], color=PAPER_COLOUR, lw=1.2, ls="--", label="paper: rigid rotation of the wall layer, 0.97"
+        PAPER["rigid_ratio"],
+        color=PAPER_COLOUR,
+        lw=1.2,
+        ls="--",
+        label=f"paper: rigid rotation of the wall layer, {PAPER['rigid_ratio']:g}",
     )
     series = {"v": ([], [], []), "s": ([], [], []), "rig": ([], [], [])}
     reduced = []
@@ -1013,7 +982,7 @@ def _fig10(pts, missing):
     ax.text(
         0.98,
         0.96,
-        "paper: θ = 27.4° with and without lifters",
+        f"paper: θ = {PAPER['theta_base_deg']:g}° with and without lifters",
         transform=ax.transAxes,
         ha="right",
         va="top",
@@ -1533,12 +1502,6 @@ def _index_md(
     return "\n".join(out) + "\n"
 
 
-def _save(fig, png: Path, svg: Path) -> None:
-    fig.savefig(png, dpi=DPI, bbox_inches="tight")
-    fig.savefig(svg, bbox_inches="tight")
-    plt.close(fig)
-
-
 def render_report(store_points: dict, rows: list[dict], out_dir, costs: dict | None = None) -> list[Path]:
     """Write the campaign report: ``index.md``, ``claims.md`` and one page per figure (Figs. 3-12).
 
@@ -1592,8 +1555,7 @@ def render_report(store_points: dict, rows: list[dict], out_dir, costs: dict | N
             log.exception("Fig. %d could not be drawn", spec.number)
             failed = f"{type(exc).__name__}: {exc}"
             fig, page = _placeholder(f"Fig. {spec.number} could not be drawn: {failed}"), _Page()
-        png, svg = out / FIG_DIR / f"{name}.png", out / FIG_DIR / f"{name}.svg"
-        _save(fig, png, svg)
+        png, svg = fs.save(fig, out / FIG_DIR / f"{name}.png")
         claims = _claims_of(spec, rows)
         md = out / f"{name}.md"
         atomic_write_text(md, _page_md(spec, page, missing, no_data, pts, claims, failed))

@@ -19,6 +19,7 @@ dt = t_col/30 is required to be stable (verdict pass/FAIL).
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -179,44 +180,163 @@ def records(out_dir: Path, quick: bool) -> list[Record]:
     out_dir = Path(out_dir)
     r1, c1 = restitution_scan(out_dir / "collisions", quick)
     r2, c2 = tvp_scan(out_dir / "drums", quick)
-    _chart(out_dir, c1, c2)
+    _chart(out_dir, c1, c2, _noise_floor(r2))
     return r1 + r2
 
 
-def _curve(ax, xs, ys, fails, marker: str, label: str, fail_y: float, log_y: bool) -> None:
-    """One integrator's error against dt/t_col; failed runs as crosses at ``fail_y``."""
-    ok = [(x, abs(y) if log_y else y) for x, y, f in zip(xs, ys, fails) if not f and math.isfinite(y)]
-    draw = ax.loglog if log_y else ax.semilogx
-    (line,) = draw(
-        [p[0] for p in ok], [max(p[1], 1e-6) if log_y else p[1] for p in ok], marker + "-", ms=4, label=label
+# ---- the chart -------------------------------------------------------------------------------------
+
+NOISE_CASE = "stability TVP, noise floor"
+_FRACTION_TICKS = (1 / 100, 1 / 50, 1 / 30, 1 / 10, 1 / 5, 1 / 3, 1 / 2)
+_MARKERS = {"LIGGGHTS": "o", "numpy Verlet": "s", "numpy AB3": "^"}
+_ETA_COLOURS = {0.22: "black", 0.9: "tab:blue", 0.98: "tab:red"}
+
+
+def _noise_floor(recs) -> float:
+    for r in recs:
+        case = r.case if isinstance(r, Record) else r.get("case")
+        if case == NOISE_CASE:
+            v = r.liggghts if isinstance(r, Record) else r.get("liggghts")
+            return float(v) if v is not None else math.nan
+    return math.nan
+
+
+def curves_from_records(recs: list[dict]) -> tuple[dict, dict, float]:
+    """The chart's curves back from ``crosscheck.json``'s records: ``(c1, c2, noise_floor)``.
+
+    ``c1`` maps ``(eta, engine label)`` to ``(dt/t_col list, relative error of e, failures)``, ``c2``
+    maps an engine label to the same for the RMS TVP error over ωR; the dt/t_col is read from each
+    record's quantity (``... at dt/t_col = 0.0333``).
+    """
+    c1: dict = {}
+    c2: dict = {}
+    for r in recs:
+        case, q = r.get("case", ""), r.get("quantity", "")
+        m = re.search(r"at dt/t_col = ([0-9.]+)$", q)
+        if not m or not case.startswith("stability "):
+            continue
+        frac = float(m.group(1))
+        value = r.get("liggghts") if r.get("liggghts") is not None else r.get("numpy")
+        why = r.get("detail", "") if r.get("verdict") == UNSTABLE else None
+        me = re.match(r"stability e, eta = ([0-9.]+), (.+)$", case)
+        mt = re.match(r"stability TVP, (.+)$", case)
+        if me:
+            key, store = (float(me.group(1)), me.group(2)), c1
+        elif mt and mt.group(1) != "noise floor":
+            key, store = mt.group(1), c2
+        else:
+            continue
+        xs, ys, fails = store.setdefault(key, ([], [], []))
+        xs.append(frac)
+        ys.append(math.nan if value is None else float(value))
+        fails.append(why)
+    return c1, c2, _noise_floor(recs)
+
+
+def chart_from_json(crosscheck_json: str | Path, out_dir: str | Path | None = None) -> list[Path]:
+    """Draw ``stability.png``/``.svg`` again from a ``crosscheck.json`` (no run): beside it by default."""
+    import json
+
+    path = Path(crosscheck_json)
+    data = json.loads(path.read_text())
+    c1, c2, floor = curves_from_records(data["records"])
+    out = Path(out_dir) if out_dir is not None else path.parent
+    return _chart(out, c1, c2, floor)
+
+
+def _dt_axis(ax, fs) -> None:
+    from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
+
+    ax.set_xscale("log")
+    ax.xaxis.set_major_locator(FixedLocator(_FRACTION_TICKS))
+    ax.set_xticklabels([f"1/{round(1 / f)}" for f in _FRACTION_TICKS])
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xlim(0.008, 0.75)
+    ax.axvline(1 / 30, color="0.5", lw=0.8, ls=":", label="the scene's dt = t_col/30")
+    ax.set_xlabel(fs.axis_label("dt_over_t_col"))
+
+
+def _curve(ax, xs, ys, fails, *, marker: str, colour: str, label: str, fail_y: float, open_marker: bool) -> None:
+    """One integrator's error against dt/t_col; failed runs as crosses at ``fail_y`` (the "failed" row)."""
+    ok = [(x, abs(y)) for x, y, f in zip(xs, ys, fails) if not f and math.isfinite(y)]
+    ax.plot(
+        [p[0] for p in ok],
+        [max(p[1], 1e-6) for p in ok],
+        marker + "-",
+        color=colour,
+        ms=7 if open_marker else 4,
+        mfc="none" if open_marker else colour,
+        lw=0.9,
+        label=label,
     )
     bad = [x for x, f in zip(xs, fails) if f]
     if bad:
-        ax.plot(bad, [fail_y] * len(bad), "x", color=line.get_color(), ms=9, mew=2)
+        ax.plot(bad, [fail_y] * len(bad), "x", color=colour, ms=8, mew=1.6)
 
 
-def _chart(out_dir: Path, c1: dict, c2: dict) -> None:
-    import matplotlib
+_FAIL_STEP = 1.3
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    markers = {"LIGGGHTS": "o", "numpy Verlet": "s", "numpy AB3": "^"}
-    for (eta, label), curve in c1.items():
-        _curve(axes[0], *curve, markers[label], f"{label}, eta={eta}", 1.0, True)
-    for label, curve in c2.items():
-        _curve(axes[1], *curve, markers[label], label, 0.0, False)
-    for ax, ylabel, size in (
-        (axes[0], "|relative error of e|  (x at 1 = run failed)", 6),
-        (axes[1], "RMS TVP error / (omega R) vs own 1/30 run  (x = failed)", 7),
-    ):
-        ax.axvline(1 / 30, color="grey", lw=0.8, ls=":")
-        ax.set_xlabel("dt / t_col")
-        ax.set_ylabel(ylabel)
-        ax.legend(fontsize=size)
-    fig.suptitle("Stability: error against dt/t_col per integrator and engine", fontsize=9)
-    fig.tight_layout()
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_dir / "stability.png", dpi=120)
-    plt.close(fig)
+def _fail_row(ax, y: float) -> None:
+    ax.axhline(y / 1.6, color="0.8", lw=0.6)
+    ax.text(0.009, y, "run failed", va="bottom", ha="left", fontsize=7, color="0.3")
+
+
+def _chart(out_dir: Path, c1: dict, c2: dict, floor: float = math.nan) -> list[Path]:
+    """Left: |relative error of e| of the head-on collision against dt/t_col (colour: damping eta,
+    marker: engine and integrator; LIGGGHTS open, so the numpy Verlet points it covers show).
+    Right: the drum's RMS TVP error against its own 1/30 run in units of the noise floor (two
+    runs at 1/30 that differ only by chaos), on a log axis: below 1 is not resolved; the right-hand
+    axis gives the same in ωR. Failed runs are crosses in a "run failed" row above the data."""
+    from .. import figstyle as fs
+
+    fig, axes = fs.subplots(1, 2, figsize=(11, 4.6))
+    fail_e = 20.0
+    for k, ((eta, label), curve) in enumerate(sorted(c1.items())):
+        _curve(
+            axes[0],
+            *curve,
+            marker=_MARKERS.get(label, "o"),
+            colour=_ETA_COLOURS.get(eta, "tab:gray"),
+            label=f"{label}, η = {eta:g}",
+            fail_y=fail_e * _FAIL_STEP**k,  # one row per curve: crosses at the same dt stay apart
+            open_marker=label == "LIGGGHTS",
+        )
+    axes[0].set_yscale("log")
+    axes[0].set_ylim(5e-5, fail_e * _FAIL_STEP ** len(c1) * 1.5)
+    _fail_row(axes[0], fail_e)
+    axes[0].set_ylabel(r"$|e - e_{closed}|/e_{closed}$, head-on collision")
+    axes[0].set_title("restitution coefficient e against the closed form")
+    unit = floor if math.isfinite(floor) and floor > 0 else 1.0
+    fail_t = 30.0
+    for k, (label, (xs, ys, fails)) in enumerate(c2.items()):
+        _curve(
+            axes[1],
+            xs,
+            [y / unit for y in ys],
+            fails,
+            marker=_MARKERS.get(label, "o"),
+            colour={"LIGGGHTS": "black", "numpy Verlet": "tab:blue", "numpy AB3": "tab:orange"}.get(label, "tab:gray"),
+            label=label,
+            fail_y=fail_t * _FAIL_STEP**k,
+            open_marker=label == "LIGGGHTS",
+        )
+    axes[1].set_yscale("log")
+    axes[1].set_ylim(0.3, fail_t * _FAIL_STEP ** len(c2) * 1.5)
+    _fail_row(axes[1], fail_t)
+    if unit != 1.0:
+        axes[1].axhspan(0.3, 1.0, color="0.9", zorder=0, label="below the noise floor: not resolved")
+        axes[1].axhline(1.0, color="0.4", lw=0.9, ls="--", label=f"noise floor = {floor:.3f} ωR")
+        axes[1].set_ylabel("RMS TVP error against the own 1/30 run / noise floor")
+        sec = axes[1].secondary_yaxis("right", functions=(lambda v: v * unit, lambda v: v / unit))
+        sec.set_ylabel(r"RMS TVP error / $\omega R$")
+    else:
+        axes[1].set_ylabel(r"RMS TVP error against the own 1/30 run / $\omega R$")
+    axes[1].set_title("small drum: TVP against the same engine at dt = t_col/30")
+    for ax in axes:
+        _dt_axis(ax, fs)
+        fs.legend_below([ax], ncol=2, offset=-0.15)
+    fig.suptitle("Stability: error against dt/t_col per integrator and engine", fontsize=10)
+    out_dir = Path(out_dir)
+    return fs.save(fig, out_dir / "stability.png")

@@ -5,9 +5,11 @@
   ``nakagawa.omega_fixed.r0_m``; lists as ``key[0]``, ``key[1]``), and the cost: ``cpu_s``
   and ``wall_s`` of the simulation (``run.json``), ``point_cpu_s`` / ``point_wall_s`` of every
   attempt including the analysis (``point.json``), ``particle_steps``.
-* ``figures/<series>_wall.png``: wall-contact velocity and spin ratios against the series' swept
-  parameter, one line per combination of the other swept keys (the paper's Figs. 9 and 12).
-* ``figures/<series>_tvp.png``: the series' TVPs overlaid with ``-Ω r`` (Figs. 5, 7, 10, 11).
+* ``figures/<series>_wall.png`` (and ``.svg``): wall-contact velocity and spin ratios, with their
+  errors, against the series' swept parameter, one line per combination of the other swept keys
+  (the paper's Figs. 9 and 12; the paper's 0.97 line with the paper's drum and speed).
+* ``figures/<series>_tvp.png`` (and ``.svg``): the series' TVPs with their errors overlaid with
+  ``-Ω r`` (Figs. 5, 7, 10, 11).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from pathlib import Path
 
 from ..io import atomic_write_text, read_json
 from ..runfolder import RunFolder
-from .spec import format_value, is_number
+from .spec import is_number
 from .workspace import Workspace
 
 LEAD = ("digest", "name", "status", "reason", "series")
@@ -116,7 +118,10 @@ def write_summary_csv(ws: Workspace, index: dict | None = None) -> Path:
 
 
 def _label(params: dict, keys) -> str:
-    return ", ".join(f"{k} = {format_value(params[k])}" for k in keys if k in params) or "all"
+    """A legend entry for a group of points: each setting as ``symbol = value`` (figstyle's labels)."""
+    from .. import figstyle as fs
+
+    return ", ".join(fs.value_label(k, params[k]) for k in keys if k in params) or "all points"
 
 
 def _series_points(index: dict, name: str) -> list[dict]:
@@ -124,12 +129,13 @@ def _series_points(index: dict, name: str) -> list[dict]:
 
 
 def write_figures(ws: Workspace, index: dict | None = None) -> list[Path]:
-    """Draw the sweep figures for every series of the index; returns the files written."""
-    import matplotlib
+    """Draw the sweep figures for every series of the index; returns the files written (PNG and SVG).
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    Axes carry each swept key's name, symbol and unit (:func:`liggghts_drum.figstyle.axis_label`),
+    every point its block-averaged error bar, and legends sit below the axes. With the paper's drum
+    and speed the wall chart has the paper's 0.97 rigid-rotation ratio (Fig. 9).
+    """
+    from .. import figstyle as fs
     from ..plots import read_profile
 
     index = index or ws.read_index()
@@ -152,65 +158,88 @@ def write_figures(ws: Workspace, index: dict | None = None) -> list[Path]:
         for e in pts:
             groups.setdefault(_label(e["params"], others), []).append(e)
         summaries = {e["digest"]: read_json(RunFolder(ws.point_dir(e["digest"])).summary_file) or {} for e in pts}
+        paper = any(
+            fs.is_paper_geometry((s.get("inputs") or {}).get("drum_diameter_m"), (s.get("inputs") or {}).get("rpm"))
+            for s in summaries.values()
+        )
         # ---- wall ratios against x (Figs. 9, 12)
         if x is not None and x in numeric:
-            fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
-            for (label, members), marker in zip(groups.items(), "osD^v<>ph*"):
+            fig, axes = fs.subplots(1, 2, figsize=(9, 3.6))
+            for (label, members), marker, colour in zip(groups.items(), fs.MARKERS, fs.COLOURS):
                 members = sorted(members, key=lambda e: e["params"][x])
                 xs = [e["params"][x] for e in members]
                 for ax, q in zip(axes, ("velocity_ratio", "spin_ratio")):
                     w = [summaries[e["digest"]].get("wall") or {} for e in members]
                     ys = [_num(v.get(q)) for v in w]
                     es = [_num(v.get(q + "_err"), 0.0) for v in w]
-                    ax.errorbar(xs, ys, yerr=es, marker=marker, ms=4, mfc="none", capsize=2, label=label)
+                    ax.errorbar(
+                        xs,
+                        ys,
+                        yerr=es,
+                        fmt=marker + "-",
+                        ms=4,
+                        mfc="none",
+                        capsize=2,
+                        color=colour,
+                        label=label if ax is axes[0] else None,
+                    )
             rigid = [_num((s.get("wall") or {}).get("velocity_ratio_rigid")) for s in summaries.values()]
             rigid = [r for r in rigid if math.isfinite(r)]
             if rigid:
-                axes[0].axhline(sum(rigid) / len(rigid), color="0.5", ls="--", lw=0.8, label="rigid rotation")
-            axes[0].set_ylabel("wall-contact tangential velocity / wall speed")
-            axes[1].set_ylabel("wall-contact spin speed / wall speed")
+                axes[0].axhline(
+                    sum(rigid) / len(rigid),
+                    color="0.5",
+                    ls=":",
+                    lw=0.9,
+                    label="rigid rotation of the wall layer (ours)",
+                )
+            if paper:
+                r97 = fs.paper_value("F9.rolling_0.97")
+                fs.paper_hline(axes[0], r97, f"paper (Fig. 9): rolling bed, {r97:g}")
+            axes[0].set_ylabel(fs.axis_label("wall.velocity_ratio"))
+            axes[1].set_ylabel(fs.axis_label("wall.spin_ratio"))
             for ax in axes:
-                ax.set_xlabel(x)
-                ax.legend(fontsize=7)
-            written.append(
-                _save(fig, f"{series['name']}: particles in contact with the wall", out / f"{series['name']}_wall.png")
+                ax.set_xlabel(fs.axis_label(x))
+            fs.legend_below(list(axes), ncol=3)
+            written += _save(
+                fig, f"{series['name']}: particles in contact with the wall", out / f"{series['name']}_wall.png"
             )
         # ---- TVPs overlaid (Figs. 5, 7, 10, 11)
-        fig, axes = plt.subplots(1, len(groups), figsize=(4.6 * len(groups), 3.8), squeeze=False)
+        fig, axes = fs.subplots(1, len(groups), figsize=(4.6 * len(groups), 4.0), squeeze=False)
         for ax, (label, members) in zip(axes[0], groups.items()):
             if x is not None:
                 members = sorted(members, key=lambda e: (str(type(e["params"].get(x))), e["params"].get(x)))
             omega, r_max = None, 0.0
-            for e in members:
+            for e, marker, colour in zip(members, fs.MARKERS * 4, fs.COLOURS * 4):
                 prof = ws.point_dir(e["digest"]) / "analysis" / "profile.csv"
                 if not prof.exists() or prof.stat().st_size == 0:
                     continue
                 P = read_profile(prof)
                 if len(P.get("r_m", [])) == 0:
                     continue
-                tag = f"{x} = {format_value(e['params'][x])}" if x in e["params"] else e["name"]
-                ax.plot(P["r_m"] * 1e3, P["v_t_mps"], ".-", ms=3, lw=0.7, label=tag)
+                tag = fs.value_label(x, e["params"][x]) if x in e["params"] else e["name"]
+                fs.profile_errorbar(
+                    ax, P["r_m"], P["v_t_mps"], P["v_t_err_mps"], colour=colour, marker=marker, label=tag
+                )
                 rpm = (summaries[e["digest"]].get("inputs") or {}).get("rpm")
                 omega = abs(rpm) * math.pi / 30 if rpm else omega
                 r_max = max(r_max, float(max(P["r_m"])))
             if omega:
-                ax.plot([0, r_max * 1e3], [0, -omega * r_max], "k-", lw=0.8, label="$-\\Omega r$")
-            ax.set_xlabel("r (mm)")
-            ax.set_ylabel("tangential velocity (m/s)")
-            ax.set_title(label, fontsize=8)
-            ax.legend(fontsize=7)
-        written.append(_save(fig, f"{series['name']}: tangential velocity profiles", out / f"{series['name']}_tvp.png"))
+                fs.rigid_rotation(ax, omega, r_max)
+            ax.axhline(0, color="0.85", lw=0.6, zorder=0)
+            ax.set_xlabel(fs.axis_label("r_mm"))
+            ax.set_ylabel(fs.axis_label("v_t_mps"))
+            ax.set_title(label)
+            fs.legend_below([ax], ncol=2)
+        written += _save(fig, f"{series['name']}: tangential velocity profiles", out / f"{series['name']}_tvp.png")
     return written
 
 
-def _save(fig, title: str, path: Path) -> Path:
-    import matplotlib.pyplot as plt
+def _save(fig, title: str, path: Path) -> list[Path]:
+    from .. import figstyle as fs
 
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return fs.save(fig, path)
 
 
 def _num(v, default=math.nan) -> float:

@@ -216,31 +216,37 @@ def markdown(rows: list[dict]) -> str:
 
 
 def charts(rows: list[dict], out_dir: str | Path, *, title: str = "") -> list[Path]:
-    """Error against cost for each quantity, Pareto front joined; filled = agrees within the error bars."""
-    import matplotlib
+    """Error against cost for each quantity, Pareto front joined; filled = agrees within the error bars.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Each point's bar is the median combined block error of its comparison (``sigma_rel``), so a
+    difference below it is noise. One legend below the panels. Written as PNG and SVG.
+    """
+    from .. import figstyle as fs
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(2, 2, figsize=(11, 8.5))
+    fig, axes = fs.subplots(2, 2, figsize=(11, 8.5))
     for ax, q in zip(axes.flat, QUANTITIES):
         pts = [r for r in rows if f"{q}_rms_rel" in r and math.isfinite(r.get(f"{q}_rms_rel", math.nan))]
         ref = next((r for r in rows if r["knob"] == "reference" and "cpu_s_per_sim_s" in r), None)
         for r in pts:
             ok = r.get(f"{q}_agrees_calibrated")
+            y, sig = r[f"{q}_rms_rel"], r.get(f"{q}_sigma_rel", math.nan)
+            if math.isfinite(sig) and sig > 0:  # clipped above zero on the log axis
+                ax.errorbar(
+                    r["cpu_s_per_sim_s"], y, yerr=[[min(sig, 0.9 * y)], [sig]], fmt="none", ecolor="0.6", lw=0.8
+                )
             ax.scatter(
                 r["cpu_s_per_sim_s"],
-                r[f"{q}_rms_rel"],
+                y,
                 s=40,
                 zorder=3,
-                facecolors="C0" if ok else "none",
-                edgecolors="C0" if ok else "C3",
+                facecolors="C1" if ok else "none",
+                edgecolors="C1" if ok else "C4",
             )
             ax.annotate(
                 r["variant"],
-                (r["cpu_s_per_sim_s"], r[f"{q}_rms_rel"]),
+                (r["cpu_s_per_sim_s"], y),
                 fontsize=7,
                 xytext=(3, 3),
                 textcoords="offset points",
@@ -251,7 +257,7 @@ def charts(rows: list[dict], out_dir: str | Path, *, title: str = "") -> list[Pa
                 [r["cpu_s_per_sim_s"] for r in front],
                 [r[f"{q}_rms_rel"] for r in front],
                 where="post",
-                color="C1",
+                color="C2",
                 lw=1.5,
                 label="Pareto front",
                 zorder=2,
@@ -263,20 +269,26 @@ def charts(rows: list[dict], out_dir: str | Path, *, title: str = "") -> list[Pa
             ax.axvline(ref["cpu_s_per_sim_s"], color="grey", ls="--", lw=1, label="reference cost")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("CPU s per simulated s")
+        ax.set_xlabel(fs.axis_label("cpu_s_per_sim_s"))
         ax.set_ylabel(QUANTITY_LABEL[q])
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7, loc="best")
+    handles = {}
+    for ax in axes.flat:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(lab, h)
+    from matplotlib.lines import Line2D
+
+    for lab, face, edge in (("agrees (calibrated error bars)", "C1", "C1"), ("does not agree", "none", "C4")):
+        handles[lab] = Line2D([], [], ls="none", marker="o", ms=7, mfc=face, mec=edge)
+    handles["bar: median combined block error"] = Line2D([], [], color="0.6", lw=0.8, marker="|", ms=8)
+    fig.legend(handles.values(), handles.keys(), loc="lower center", ncol=len(handles), bbox_to_anchor=(0.5, -0.01))
     fig.suptitle(
         (title + ": " if title else "") + f"error against cost (filled: agrees within the combined "
-        f"error bars widened by the null tests' calibration, χ² p ≥ {ALPHA}; open red: does not)",
+        f"error bars widened by the null tests' calibration, χ² p ≥ {ALPHA}; open: does not)",
         fontsize=10,
     )
-    fig.tight_layout()
-    path = out / "tradeoff_pareto.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [path]
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    return fs.save(fig, out / "tradeoff_pareto.png")
 
 
 def profile_charts(
@@ -285,12 +297,10 @@ def profile_charts(
     """The profiles themselves: TVP, its difference from the reference, and spin, for every finished variant.
 
     The error-against-cost chart condenses each profile to one number; this one shows where along
-    the radius a variant departs, against the reference's ±1σ band (block errors).
+    the radius a variant departs, against the reference's ±1σ band (block errors); each variant's
+    own block errors are its bars. Written as PNG and SVG, one legend below the panels.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .. import figstyle as fs
 
     root = Path(study_dir)
     ws = Workspace(root)
@@ -307,11 +317,11 @@ def profile_charts(
     keep = rp.count >= min_count_fraction * np.nanmax(rp.count)
     scale_v, scale_w = rp.wall_speed_mps, rp.omega_radps
     x = rp.r_m[keep] * 1e3
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.8))
+    fig, axes = fs.subplots(1, 3, figsize=(15, 5.2))
     ax_v, ax_d, ax_s = axes
     for ax, y, e, s in ((ax_v, rp.v_t, rp.v_t_err, scale_v), (ax_s, rp.spin, rp.spin_err, scale_w)):
         ax.fill_between(x, (y - e)[keep] / s, (y + e)[keep] / s, color="k", alpha=0.2, lw=0)
-        ax.plot(x, y[keep] / s, color="k", lw=2, label="reference")
+        ax.plot(x, y[keep] / s, color="k", lw=2, label="reference" if ax is ax_v else None)
     ax_d.fill_between(
         x, -rp.v_t_err[keep] / scale_v, rp.v_t_err[keep] / scale_v, color="k", alpha=0.2, lw=0, label="reference ±1σ"
     )
@@ -321,36 +331,50 @@ def profile_charts(
         return r["knob"] == "replicate" or name.endswith(RESEED_SUFFIX)
 
     dotted = False
+    bars = dict(elinewidth=0.5, capsize=0, lw=1)
     for i, (name, (r, p)) in enumerate((n, v) for n, v in points.items() if v[0]["knob"] != "reference"):
-        color = f"C{i % 10}"
+        color = fs.COLOURS[1 + i % (len(fs.COLOURS) - 1)]
         ls = ":" if is_repeat(name, r) else "-"
         dotted |= ls == ":"
         k = p.count >= min_count_fraction * np.nanmax(p.count)
-        ax_v.plot(p.r_m[k] * 1e3, p.v_t[k] / scale_v, color=color, ls=ls, lw=1, label=name)
-        ax_s.plot(p.r_m[k] * 1e3, p.spin[k] / scale_w, color=color, ls=ls, lw=1, label=name)
+        ax_v.errorbar(
+            p.r_m[k] * 1e3,
+            p.v_t[k] / scale_v,
+            np.nan_to_num(p.v_t_err[k] / scale_v),
+            color=color,
+            ls=ls,
+            label=name,
+            **bars,
+        )
+        ax_s.errorbar(
+            p.r_m[k] * 1e3, p.spin[k] / scale_w, np.nan_to_num(p.spin_err[k] / scale_w), color=color, ls=ls, **bars
+        )
         iv, ir = matched_bins(p, rp, min_count_fraction)  # the slices the TVP metric compares
         if iv.size:
-            ax_d.plot(rp.r_m[ir] * 1e3, (p.v_t[iv] - rp.v_t[ir]) / scale_v, color=color, ls=ls, lw=1, label=name)
-    ax_v.set_ylabel("v_t / ωR (positive downslope)")
-    ax_d.set_ylabel("(v_t − v_t,ref) / ωR")
-    ax_s.set_ylabel("spin / Ω")
+            ax_d.errorbar(
+                rp.r_m[ir] * 1e3,
+                (p.v_t[iv] - rp.v_t[ir]) / scale_v,
+                np.nan_to_num(p.v_t_err[iv] / scale_v),
+                color=color,
+                ls=ls,
+                **bars,
+            )
+    ax_v.set_ylabel(r"tangential velocity $v_t/\omega R$ (positive downslope)")
+    ax_d.set_ylabel(r"difference from the reference $(v_t - v_{t,ref})/\omega R$")
+    ax_s.set_ylabel(r"spin $\omega_z/\Omega$")
     for ax in axes:
-        ax.set_xlabel("r: distance from the drum axis, normal to the surface (mm)")
+        ax.set_xlabel(fs.axis_label("r_mm"))
         ax.grid(True, alpha=0.3)
-    ax_v.legend(fontsize=7, loc="best")
-    ax_d.legend(fontsize=7, loc="best")
+    fs.legend_below([ax_d, ax_v], ncol=6, offset=-0.13)
     fig.suptitle(
         (title + ": " if title else "") + "profiles of every finished variant against the reference "
-        "(grey: reference ±1σ block error" + ("; dotted: another seed or a replicate)" if dotted else ")"),
+        "(grey: reference ±1σ block error; bars: the variant's block errors"
+        + ("; dotted: another seed or a replicate)" if dotted else ")"),
         fontsize=10,
     )
-    fig.tight_layout()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    path = out / "tradeoff_profiles.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [path]
+    return fs.save(fig, out / "tradeoff_profiles.png")
 
 
 def values_markdown(study_dir: str | Path, rows: list[dict]) -> str:
