@@ -7,7 +7,10 @@ the numpy engine (the same scene and steps). The files are read back with the in
 
 from __future__ import annotations
 
+import json
 import math
+import shutil
+import subprocess
 
 import numpy as np
 import pytest
@@ -125,3 +128,39 @@ def test_numpy_engine_gives_the_same_series_shape(runs):
             assert sorted(va["point_data"]) == sorted(vb["point_data"])
             if role == "drum":  # the same scene turns the same geometry
                 assert np.array_equal(va["points"], vb["points"])
+
+
+PVPYTHON_SCRIPT = """
+import json, sys
+from paraview.simple import PVDReader
+out = {}
+for role in ("particles", "drum"):
+    r = PVDReader(FileName=sys.argv[1] + "/" + role + ".pvd")
+    ts = list(r.TimestepValues)
+    r.UpdatePipeline(ts[-1])
+    info = r.GetDataInformation()
+    out[role] = {"times": ts, "points": info.GetNumberOfPoints(), "cells": info.GetNumberOfCells(),
+                 "arrays": sorted(r.PointData.keys()), "bounds": list(info.GetBounds())}
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.liggghts
+@pytest.mark.skipif(shutil.which("pvpython") is None, reason="ParaView (pvpython) not installed (optional)")
+def test_paraview_itself_reads_the_series(runs, tmp_path):
+    """ParaView's own PVDReader: our times, the last frame's point count, arrays and extent."""
+    scene, out = runs
+    script = tmp_path / "read.py"
+    script.write_text(PVPYTHON_SCRIPT)
+    folder = out["liggghts"] / "paraview"
+    r = subprocess.run(["pvpython", str(script), str(folder)], capture_output=True, text=True, timeout=300)
+    got = json.loads(r.stdout.strip().splitlines()[-1])
+    for role in ("particles", "drum"):
+        series = read_pvd(folder / f"{role}.pvd")
+        assert got[role]["times"] == [t for t, _ in series]
+        last = read_vtp(series[-1][1])
+        assert got[role]["points"] == last["n_points"] and got[role]["cells"] == last["n_verts"] + last["n_polys"]
+        assert set(last["point_data"]) <= set(got[role]["arrays"])
+        lo, hi = last["points"].min(axis=0), last["points"].max(axis=0)
+        assert np.allclose(got[role]["bounds"], np.column_stack([lo, hi]).ravel(), rtol=0, atol=1e-12)
+    assert got["particles"]["points"] == derive(scene).n_particles
