@@ -46,6 +46,18 @@ def dump_columns(scene: Scene) -> list[str]:
     return list(DUMP_COLUMNS)
 
 
+#: The drum wall's force on each grain (N, dump coordinates), written when the scene sets
+#: ``run.wall_forces``: ``fix drum wall/gran ... store_force yes`` keeps it in the per-atom
+#: property ``force_drum`` (LIGGGHTS 3.8, docs/liggghts-3.8-notes.md §11); the numpy engine
+#: writes the same columns. Only the cylinder (fix ``drum``), never the end caps.
+WALL_FORCE_COLUMNS = ("f_force_drum[1]", "f_force_drum[2]", "f_force_drum[3]")
+
+
+def wall_force_columns(scene: Scene) -> list[str]:
+    """The wall-force dump columns of ``scene`` (:data:`WALL_FORCE_COLUMNS`, or none)."""
+    return list(WALL_FORCE_COLUMNS) if scene.run.wall_forces else []
+
+
 def _primes(n: int, start: int = 10007) -> list[int]:
     """``n`` distinct primes from ``start`` up: LIGGGHTS wants every seed a distinct prime > 10000."""
     out, k = [], start
@@ -239,6 +251,7 @@ def context(
         "lifters": scene.lifters.enabled,
         "tables": contact_tables(scene, d),
         "dump_columns": " ".join(dump_columns(scene)),
+        "wall_force_columns": "".join(" " + c for c in wall_force_columns(scene)),
         "resume": resume,
         "settle_done": resume_step >= d.settle_steps,
         # Clump insertion takes one step per chunk; no run may end before it.

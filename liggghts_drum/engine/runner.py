@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..deck import initial as initial_mod
+from ..deck.render import WALL_FORCE_COLUMNS
 from ..engines import Engine, Job, Result
 from ..errors import RunFailure, SetupError
 from ..frames import write_dump
@@ -89,9 +90,13 @@ def build(scene: Scene, run_dir: Path | None = None, d: Derived | None = None) -
     return Simulation(state_mod.model_from_scene(scene, d), bodies, st)
 
 
-def write_frame(sim: Simulation, path: Path, dump_format: str = "text") -> None:
+def write_frame(sim: Simulation, path: Path, dump_format: str = "text", *, wall_forces: bool = False) -> None:
     """One ``dump custom`` frame of the particle spheres (never lifters), written atomically,
-    as text or in LIGGGHTS' binary layout (:func:`~liggghts_drum.frames.write_dump`)."""
+    as text or in LIGGGHTS' binary layout (:func:`~liggghts_drum.frames.write_dump`).
+
+    ``wall_forces`` adds the drum wall's force on each sphere under LIGGGHTS' names
+    (:data:`~liggghts_drum.deck.render.WALL_FORCE_COLUMNS`, scene ``run.wall_forces``).
+    """
     m, b, st = sim.model, sim.bodies, sim.state
     xs, vs, ws, _ = sim.spheres()
     xs = xs.copy()
@@ -122,6 +127,8 @@ def write_frame(sim: Simulation, path: Path, dump_format: str = "text") -> None:
         "radius": b.sphere_radius,
         "mass": b.mass[b.sphere_body],
     }
+    if wall_forces:
+        cols.update(zip(WALL_FORCE_COLUMNS, sim.wall_force().T, strict=True))
     tmp = path.with_name(path.name + ".tmp")
     box, boundary = [(-r_box, r_box), (-r_box, r_box), zb], ("ff", "ff", "pp" if periodic else "ff")
     write_dump(tmp, st.step, cols, box, boundary=boundary, binary=dump_format == "bin")  # bin: + dump.columns
@@ -232,7 +239,7 @@ def run(
     def dump():
         p = dump_path(run_dir, st.step, dump_format)
         if not p.exists():
-            write_frame(sim, p, dump_format)
+            write_frame(sim, p, dump_format, wall_forces=scene.run.wall_forces)
 
     if st.step % d.dump_every_steps == 0:
         dump()

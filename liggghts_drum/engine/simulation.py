@@ -55,6 +55,7 @@ class Simulation:
         self.wall_ct = damping(m.law, self.sphere_m, m.kt, m.eta_t, m.gammat_pw)
         self.wall_cand = None  # spheres that may touch the drum wall
         self.wall_xi = np.zeros((3, s))  # smooth cylinder, one contact per sphere
+        self._wall_force = (np.zeros(0, dtype=np.intp), np.zeros((3, 0)))  # last forces(): drum-wall contacts
         self.mesh_fid = np.full((s, 3), -1, dtype=np.intp)  # faceted: up to 3 facets per sphere
         self.mesh_xi = np.zeros((s, 3, 3))
         self.gravity = np.asarray(m.gravity, dtype=float)
@@ -218,6 +219,7 @@ class Simulation:
         else:
             iw, crw = a[:0], delta[:0]
         f, ft, xi = contact_forces(m.law, delta, n, vrel, xi_old, m.kn, m.kt, mu, cn, ct, m.dt, m.limit_force)
+        self._wall_force = (iw, f[:, kp:])  # references only: summed per sphere when a dump asks
         tq = cross(ft, n)  # torque arm -cr n on both spheres
         # One scatter: forces into bins [0, ntot), torques into [ntot, 2 ntot); per bin the pair
         # contributions come first (i side, then j side), then the wall's.
@@ -323,6 +325,15 @@ class Simulation:
             store,
         )
 
+    def wall_force(self) -> np.ndarray:
+        """The drum wall's force on each sphere at the last force evaluation, (N_spheres, 3) in N.
+
+        What LIGGGHTS' ``fix wall/gran ... store_force yes`` keeps (the cylinder only, never the end
+        caps or lifters; a sphere touching two facets gets their sum); zero off the wall.
+        """
+        idx, f = self._wall_force
+        return scatter(idx, f.T, self.n_spheres)
+
     # --- stepping and diagnostics ---------------------------------------------------------
 
     def advance(self, n_steps: int = 1) -> None:
@@ -378,6 +389,7 @@ class Simulation:
             "wall_xi": self.wall_xi.T,
             "mesh_fid": self.mesh_fid,
             "mesh_xi": self.mesh_xi,
+            "wall_force": self.wall_force(),
             **self.nl.state(),
             **self.integrator.history(),
         }
@@ -399,3 +411,6 @@ class Simulation:
         self.wall_xi = np.ascontiguousarray(np.asarray(data["wall_xi"]).T)
         self.mesh_fid, self.mesh_xi = np.array(data["mesh_fid"]), np.array(data["mesh_xi"])
         self.integrator.load_history(data)
+        s = self.n_spheres
+        wf = np.asarray(data["wall_force"]) if "wall_force" in data else np.zeros((s, 3))
+        self._wall_force = (np.arange(s), np.ascontiguousarray(wf.T))
