@@ -52,6 +52,7 @@ from .surface import (
     surface_radius_from_counts,
 )
 from .wall import REGIME_RULE, WallContact, classify_regime, mellmann_mu_w_crit
+from .wallforce import wall_mechanics
 
 __all__ = ["analyze", "one_run", "PROFILE_COLUMNS"]
 
@@ -460,6 +461,12 @@ def analyze(
         summary["mellmann_predicts"] = (
             "slipping (mu_w < mu_w*)" if wall_friction < mu_crit else "no bed slip (mu_w >= mu_w*)"
         )
+    # dumps with the opt-in wall-force columns only (run.wall_forces): a pass of its own (wallforce.py)
+    mech = wall_mechanics(
+        files, geom, from_step=int(steps[cut]), n_frames=n_kept, mu_wall=wall_friction, n_blocks=n_blocks, g_mps2=g_mps2
+    )
+    if mech is not None:
+        summary["wall_mechanics"] = mech
     # ---- write
     nz = np.flatnonzero(P.count > 0)
     rows = []

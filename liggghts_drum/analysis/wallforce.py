@@ -1,0 +1,256 @@
+"""Wall-contact mechanics: the drum wall's force on the wall layer, friction mobilised, torque balance.
+
+Input: dumps with the drum wall's force on each grain, ``f_force_drum[1..3]``
+(:data:`~liggghts_drum.deck.render.WALL_FORCE_COLUMNS`), which both engines write when the
+scene sets ``run.wall_forces`` (LIGGGHTS 3.8: ``fix drum wall/gran ... store_force yes``,
+docs/liggghts-3.8-notes.md §11). Without those columns there is nothing to report and
+:func:`wall_mechanics` returns None.
+
+Per steady frame, for the grains of the wall layer (:func:`~.wall.touches_wall`, in the axial
+band), in the canonical frame (drum turning counter-clockwise about +z'):
+
+* ``F_n = -F·ρ̂`` (along the inward radius, > 0 pressing), ``F_t = F·φ̂`` (along the wall's
+  motion, > 0 when the wall drags the grain with it), ``F_z`` (axial);
+* the mobilised friction ``m = √(F_t² + F_z²) / (μ_w F_n)`` of each contact (``F_n > 0``) and
+  the fraction at the Coulomb limit, ``m ≥ 1 − SLIDING_TOL`` (sliding);
+* the layer's ``v_φ/(ωR)``, ``spin/ω`` and the slip of the contact point,
+  ``1 − (v_φ + a·spin)/(ωR)`` (0 rolling on the wall, 1 at rest);
+* per frame, the torques about the axis: the wall friction on every grain,
+  ``T_w = Σ (ρ + a) F_t`` (the normal force of the smooth cylinder has none), against the
+  weight of the whole bed, ``T_g = −g Σ m x'`` (the wall must supply ``−T_g`` in steady
+  state: frictionless caps add nothing about the axis; lifters do, and are not in ``T_w``);
+  and for the layer in the band, per unit length, its wall torque, its own weight's torque
+  and their sum with the sign changed, the torque the bed above must exert on the layer if
+  the layer's angular momentum is steady (neglecting the grains that enter and leave it).
+
+``F_n``/``F_t`` are about the radius through the grain's centre: exact for the smooth
+(primitive) cylinder. An N-facet mesh tilts the facet normal from the radius by up to 180°/N,
+which moves up to ``sin(180°/N) F_n`` into ``F_t`` (0.044 F_n for 72 facets) and so biases the
+mobilised friction; for a mesh wall LIGGGHTS' per-contact ``compute wall/gran/local``
+(``force_normal force_tangential``) gives the exact split (§11).
+
+Errors are block-averaged standard errors over the steady frames, as elsewhere.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..deck.render import WALL_FORCE_COLUMNS
+from ..frames import iter_frames
+from .base import REQUIRED_COLUMNS, BlockAccumulator, DrumGeometry, FrameScreen, _rotate
+from .wall import CONTACT_TOL, azimuthal_velocity, touches_wall
+
+__all__ = ["SLIDING_TOL", "WALL_FORCE_COLUMNS", "WallMechanics", "decompose", "mobilised_friction", "wall_mechanics"]
+
+#: A contact is at the Coulomb limit (sliding) when its mobilised friction is at least 1 - this.
+#: Sliding contacts hold |F_t| = μ_w F_n exactly in both engines' LIGGGHTS law; the dumps'
+#: 6 significant digits (``%g``) put ~1e-5 of noise on the ratio.
+SLIDING_TOL = 1e-3
+
+_CONTACT_NAMES = (
+    "f_n_n",
+    "f_t_n",
+    "abs_f_t_n",
+    "f_n_over_weight",
+    "f_t_over_weight",
+    "mobilised_friction",
+    "sliding_fraction",
+    "velocity_ratio",
+    "spin_over_omega",
+    "contact_slip",
+)
+_FRAME_NAMES = (
+    "n_contacts",
+    "wall_torque_nm",
+    "bed_weight_torque_nm",
+    "layer_wall_torque_nm_per_m",
+    "layer_weight_torque_nm_per_m",
+    "layer_torque_from_bed_nm_per_m",
+)
+
+
+def decompose(x, y, fx, fy):
+    """``(F_n, F_t, ρ)``: a force at ``(x, y)`` along the inward radius and the counter-clockwise tangent.
+
+    Examples
+    --------
+    >>> decompose(np.array([0.0]), np.array([-1.0]), np.array([0.5]), np.array([2.0]))
+    (array([2.]), array([0.5]), array([1.]))
+    """
+    rho = np.hypot(x, y)
+    rs = np.where(rho > 0, rho, 1.0)
+    return -(x * fx + y * fy) / rs, (x * fy - y * fx) / rs, rho
+
+
+def mobilised_friction(f_n, f_t, f_z, mu_wall: float):
+    """``√(F_t² + F_z²) / (μ_w F_n)`` (NaN where ``F_n ≤ 0`` or ``μ_w`` is not positive)."""
+    f_n = np.asarray(f_n, float)
+    if not (mu_wall is not None and math.isfinite(mu_wall) and mu_wall > 0):
+        return np.full(f_n.shape, np.nan)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(f_n > 0, np.hypot(f_t, f_z) / (mu_wall * f_n), np.nan)
+
+
+class WallMechanics:
+    """Block-averaged wall forces, friction and torques over the steady frames (see module docstring).
+
+    Parameters
+    ----------
+    geometry : DrumGeometry
+    n_frames : int
+        Steady frames expected (for the block layout).
+    mu_wall : float or None
+        The wall friction coefficient (None: no mobilised friction or sliding fraction).
+    n_blocks : int
+    g_mps2 : float
+    contact_tol : float
+        The wall-contact tolerance of :func:`~.wall.touches_wall`.
+    """
+
+    def __init__(
+        self,
+        geometry: DrumGeometry,
+        n_frames: int,
+        *,
+        mu_wall: float | None,
+        n_blocks: int = 10,
+        g_mps2: float = 9.81,
+        contact_tol: float = CONTACT_TOL,
+    ):
+        self.geometry = geometry
+        self.n_expected = max(1, int(n_frames))
+        self.n_blocks = max(1, min(int(n_blocks), self.n_expected))
+        self.mu_wall = mu_wall
+        self.g = float(g_mps2)
+        self.contact_tol = float(contact_tol)
+        self.contacts = BlockAccumulator(self.n_blocks, 1, _CONTACT_NAMES)
+        self.frames = BlockAccumulator(self.n_blocks, 1, _FRAME_NAMES)
+        self.n_frames = 0
+        self.n_layer = 0  # wall-layer grains (geometric rule) summed over frames
+        self.n_force_outside = 0  # grains with a wall force that the rule does not count
+
+    def add(self, frame) -> None:
+        """Add one steady frame (a :class:`~liggghts_drum.frames.Frame` with the force columns)."""
+        g = self.geometry
+        M = g.basis()
+        # per sphere row: a clump's spheres touch the wall one by one, each with its own force
+        x, y, z = _rotate(M, frame["x"], frame["y"], frame["z"])
+        vx, vy, _ = _rotate(M, frame["vx"], frame["vy"], frame["vz"])
+        fx, fy, fz = _rotate(M, *(frame[c] for c in WALL_FORCE_COLUMNS))
+        w_axis = "omega" + "xyz"[g.axis_index()]
+        spin = frame[w_axis] * M[2][g.axis_index()] * g.sense if w_axis in frame else np.full(len(x), np.nan)
+        if "radius" in frame:
+            a = frame["radius"].astype(float)
+        else:
+            a = np.full(len(x), 0.5 * float(g.particle_diameter_m or math.nan))
+        mass = frame["mass"].astype(float) if "mass" in frame else np.full(len(x), math.nan)
+        f_n, f_t, rho = decompose(x, y, fx, fy)
+        R, wR, om = g.radius_m, g.wall_speed_mps, g.omega_radps
+        half = g.band_half_length(frame)
+        band = np.abs(z) <= half if math.isfinite(half) else np.ones(len(x), bool)
+        layer = touches_wall(rho, a, R, self.contact_tol) & band
+        pushed = f_n > 0
+        self.n_layer += int(layer.sum())
+        self.n_force_outside += int((pushed & band & ~layer).sum())
+        c = layer & pushed
+        weight = mass[c] * self.g
+        vphi = azimuthal_velocity(x[c], y[c], vx[c], vy[c], rho[c])
+        ratio = mobilised_friction(f_n[c], f_t[c], fz[c], self.mu_wall)
+        with np.errstate(invalid="ignore"):
+            sliding = np.where(np.isfinite(ratio), (ratio >= 1.0 - SLIDING_TOL).astype(float), np.nan)
+        block = min(self.n_frames * self.n_blocks // self.n_expected, self.n_blocks - 1)
+        self.contacts.add(
+            block,
+            np.zeros(int(c.sum()), dtype=np.int64),
+            f_n_n=f_n[c],
+            f_t_n=f_t[c],
+            abs_f_t_n=np.hypot(f_t[c], fz[c]),
+            f_n_over_weight=f_n[c] / weight,
+            f_t_over_weight=f_t[c] / weight,
+            mobilised_friction=ratio,
+            sliding_fraction=sliding,
+            velocity_ratio=vphi / wR,
+            spin_over_omega=spin[c] / om,
+            contact_slip=1.0 - (vphi + a[c] * spin[c]) / wR,
+        )
+        # torques about the axis (positive with the drum); the wall's acts at the contact, rho + a
+        t_wall = (rho + a) * f_t
+        bed = g.particles(frame)  # bodies: a clump's weight once, at its centre of mass
+        length = 2.0 * half if math.isfinite(half) else float(np.ptp(frame.box[g.axis_index()]))
+        layer_wall = float(t_wall[layer].sum()) / length
+        clumps = "mol" in frame and bool((frame["mol"] > 0).any())  # a row's mass is its body's
+        layer_weight = math.nan if clumps else -self.g * float((mass[layer] * x[layer]).sum()) / length
+        self.frames.add(
+            block,
+            np.zeros(1, dtype=np.int64),
+            n_contacts=np.array([float(c.sum())]),
+            wall_torque_nm=np.array([float(t_wall[pushed].sum())]),
+            bed_weight_torque_nm=np.array([-self.g * float((bed.mass * bed.x).sum())]),
+            layer_wall_torque_nm_per_m=np.array([layer_wall]),
+            layer_weight_torque_nm_per_m=np.array([layer_weight]),
+            layer_torque_from_bed_nm_per_m=np.array([-(layer_wall + layer_weight)]),
+        )
+        self.n_frames += 1
+
+    def results(self) -> dict:
+        """The ``wall_mechanics`` table of ``summary.json``."""
+        out: dict = {}
+        for acc in (self.contacts, self.frames):
+            for name in acc.names:
+                m, e = acc.result(name)
+                out[name] = float(m[0])
+                out[name + "_err"] = float(e[0])
+        total = self.frames.sums["n_contacts"].sum()
+        out.update(
+            n_frames=self.n_frames,
+            n_blocks=self.contacts.blocks_with_data(),
+            n_contact_samples=int(total),
+            fraction_of_layer_in_contact=float(total / self.n_layer) if self.n_layer else math.nan,
+            n_force_outside_rule=self.n_force_outside,
+            mu_wall=self.mu_wall,
+            sliding_tol=SLIDING_TOL,
+            torque_balance=(
+                out["wall_torque_nm"] / -out["bed_weight_torque_nm"] if out["bed_weight_torque_nm"] else math.nan
+            ),
+            contact_rule=f"rho + a >= R - {self.contact_tol:g} a, in the axial band, and F_n > 0",
+            decomposition="F_n along the inward radius, F_t along the counter-clockwise tangent (with "
+            "the drum), F_z axial; exact for the smooth cylinder, a mesh's facet normal is tilted by "
+            "up to 180/N deg",
+            columns=list(WALL_FORCE_COLUMNS),
+        )
+        return out
+
+
+def has_wall_forces(files) -> bool:
+    """True when the first frame of ``files`` has the wall-force columns."""
+    for fr in iter_frames(files, columns=("x",), optional=WALL_FORCE_COLUMNS):  # one frame, four columns
+        return all(c in fr for c in WALL_FORCE_COLUMNS)
+    return False
+
+
+def wall_mechanics(
+    files,
+    geometry: DrumGeometry,
+    *,
+    from_step: int,
+    n_frames: int,
+    mu_wall: float | None,
+    n_blocks: int = 10,
+    g_mps2: float = 9.81,
+) -> dict | None:
+    """Wall mechanics over the frames from ``from_step`` on, or None when the dumps have no wall forces.
+
+    A pass of its own over the dumps (only dumps with the opt-in columns pay for it).
+    """
+    if not has_wall_forces(files):
+        return None
+    axis = geometry.axis.strip().lstrip("+-").lower()
+    optional = (f"omega{axis}", "radius", "mass", "mol", *WALL_FORCE_COLUMNS)
+    wm = WallMechanics(geometry, n_frames, mu_wall=mu_wall, n_blocks=n_blocks, g_mps2=g_mps2)
+    for fr in FrameScreen(files)(iter_frames(files, columns=REQUIRED_COLUMNS, optional=optional)):
+        if fr.step >= from_step and all(c in fr for c in WALL_FORCE_COLUMNS):
+            wm.add(fr)
+    return wm.results() if wm.n_frames else None
