@@ -13,7 +13,10 @@ from typing import Any
 from .errors import InputError
 from .scene import Scene, apply_overrides, derive
 
-__all__ = ["PARAMS", "apply_overrides", "knob_overrides"]
+__all__ = ["PARAMS", "RESEED_SUFFIX", "apply_overrides", "knob_overrides"]
+
+#: Name suffix of a tradeoff variant run again at another seed (the twin of the variant without it).
+RESEED_SUFFIX = "_seed2"
 
 
 def _slice(scene: Scene, k: float) -> dict[str, Any]:

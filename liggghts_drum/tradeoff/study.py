@@ -17,11 +17,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import InputError
-from ..overrides import PARAMS, apply_overrides, knob_overrides
+from ..overrides import PARAMS, RESEED_SUFFIX, apply_overrides, knob_overrides
 from ..scene import Scene, derive
-
-#: Name suffix of a variant run again at another seed (the twin of the variant without it).
-RESEED_SUFFIX = "_seed2"
 
 KNOBS = (
     "reference",

@@ -11,9 +11,9 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[2] / "liggghts_drum"
 UPPER = {"sweep", "check", "crosscheck", "tradeoff", "campaign", "cli", "__main__"}
-# The one upward edge left, and why: --accuracy's rule (claims in physical units) is the campaign's
-# adequacy.choose; it moves below the sweep layer with campaign/adequacy.py itself.
-ALLOWED = {("liggghts_drum.selection", "liggghts_drum.campaign.adequacy")}
+# No upward edge is allowed (the last one, selection -> campaign.adequacy for --accuracy, is gone:
+# the rule in physical units lives in selection and campaign.adequacy re-exports it).
+ALLOWED: set[tuple[str, str]] = set()
 
 
 def _module(path: Path) -> str:
@@ -69,5 +69,13 @@ def test_model_selection_is_below_the_sweep_layer_and_keeps_its_names():
         "liggghts_drum.errors",
         "liggghts_drum.overrides",
         "liggghts_drum.scene",
-        *(b for _, b in ALLOWED),
     }
+
+
+def test_the_accuracy_rule_is_below_the_sweep_layer_and_keeps_its_campaign_names():
+    from liggghts_drum import selection
+    from liggghts_drum.campaign import adequacy
+
+    for name in ("Need", "Candidate", "candidates", "judge", "choose", "parse_accuracy", "DEFAULT_FRACTION"):
+        assert getattr(adequacy, name) is getattr(selection, name), name
+    assert not [b for a, b in imports() if a == "liggghts_drum.selection" and _layer(b) in UPPER]
