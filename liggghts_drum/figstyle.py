@@ -41,6 +41,7 @@ __all__ = [
     "PAPER_COLOUR",
     "RC",
     "RIGID_STYLE",
+    "annotate_apart",
     "axis_label",
     "legend_below",
     "nakagawa_curve",
@@ -255,6 +256,41 @@ def legend_below(axes, ncol: int = 2, *, offset: float = -0.16) -> None:
         )
 
 
+def annotate_apart(ax, xs, ys, texts, *, fontsize: float = 7) -> list:
+    """Label points with ``texts`` so that no two labels overlap: each label tries offsets right,
+    above, below and left of its point, further out each round, and keeps the first free one.
+    Call after the axes' scales and limits are final."""
+    fig = ax.figure
+    renderer = fig.canvas.get_renderer()
+    placed, out = [], []
+    offsets = [(3, 3), (3, -9), (-3, 3), (-3, -9)]
+    for x, y, t in sorted(zip(xs, ys, texts), key=lambda p: (-p[1], p[0])):
+        ann = None
+        for k in range(8):
+            for dx, dy in offsets:
+                ox, oy = dx, dy + (9 * k if dy > 0 else -9 * k)
+                ann = ax.annotate(
+                    t,
+                    (x, y),
+                    xytext=(ox, oy),
+                    textcoords="offset points",
+                    fontsize=fontsize,
+                    ha="left" if dx > 0 else "right",
+                )
+                box = ann.get_window_extent(renderer)
+                if not any(box.overlaps(b) for b in placed):
+                    break
+                ann.remove()
+                ann = None
+            if ann is not None:
+                break
+        if ann is None:  # no free place: the first offset
+            ann = ax.annotate(t, (x, y), xytext=offsets[0], textcoords="offset points", fontsize=fontsize)
+        placed.append(ann.get_window_extent(renderer))
+        out.append(ann)
+    return out
+
+
 # ---- the paper's stated values ---------------------------------------------------------------------
 
 
@@ -296,8 +332,8 @@ def profile_errorbar(ax, r_m, y, err, *, colour: str = "black", marker: str = "o
     style = dict(fmt=marker + "-", ms=3.2, lw=0.6, elinewidth=0.7, capsize=0, mew=0.8)
     style.update(kw)
     return ax.errorbar(
-        np.asarray(r_m) * 1e3,
-        y,
+        np.asarray(r_m, float) * 1e3,
+        np.asarray(y, float),
         yerr=np.nan_to_num(np.asarray(err, float)),
         color=colour,
         mfc=colour if filled else "none",

@@ -203,29 +203,26 @@ def records(out_dir: Path, quick: bool) -> list[Record]:
 
 
 def _plot(out_dir: Path, lig: dict, num: dict) -> None:
+    """TVP and spin of both engines with their block errors (PNG and SVG, legend below)."""
     if lig.get("failure") or num.get("failure"):
         return
-    import matplotlib
+    from .. import figstyle as fs
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.8))
-    for res, label, mk in ((lig, "LIGGGHTS", "o"), (num, "numpy (Verlet, LIGGGHTS law)", "s")):
+    fig, axes = fs.subplots(1, 2, figsize=(9, 3.8))
+    for res, label, mk, colour in (
+        (lig, "LIGGGHTS", "o", "black"),
+        (num, "numpy (Verlet, LIGGGHTS law)", "s", "tab:blue"),
+    ):
         p = res["profile"]
-        r = np.array([q["r_m"] for q in p]) * 1e3
-        axes[0].errorbar(
-            r, [q["v_t_mps"] for q in p], yerr=[q["v_t_err_mps"] for q in p], fmt=mk, ms=3, label=label, capsize=2
-        )
-        axes[1].errorbar(
-            r, [q["spin_radps"] for q in p], yerr=[q["spin_err_radps"] for q in p], fmt=mk, ms=3, label=label, capsize=2
-        )
-    axes[0].set_xlabel("r (mm)")
-    axes[0].set_ylabel("TVP v (m/s)")
-    axes[1].set_xlabel("r (mm)")
-    axes[1].set_ylabel("spin (rad/s)")
-    axes[0].legend(fontsize=8)
+        r_m = np.array([q["r_m"] for q in p])
+        for ax, key in ((axes[0], "v_t"), (axes[1], "spin")):
+            unit = "mps" if key == "v_t" else "radps"
+            y = [q[f"{key}_{unit}"] for q in p]
+            e = [q[f"{key}_err_{unit}"] for q in p]
+            fs.profile_errorbar(ax, r_m, y, e, colour=colour, marker=mk, label=label if ax is axes[0] else None)
+    for ax, key in ((axes[0], "v_t_mps"), (axes[1], "spin_radps")):
+        ax.set_xlabel(fs.axis_label("r_mm"))
+        ax.set_ylabel(fs.axis_label(key))
+    fs.legend_below([axes[0], axes[1]])
     fig.suptitle("Level 3: small drum, both engines (block errors)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out_dir / "statistics_profiles.png", dpi=120)
-    plt.close(fig)
+    fs.save(fig, out_dir / "statistics_profiles.png")

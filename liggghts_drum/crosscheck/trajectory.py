@@ -276,21 +276,16 @@ def _growth_rate(t, dv) -> float:
 
 
 def _plot(out_dir: Path, t, d_ln, d_tw, d_pp, ref_name: str, title: str) -> None:
-    import matplotlib
+    """RMS sphere distance between the engines' trajectories against time (PNG and SVG, legend below)."""
+    from .. import figstyle as fs
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = fs.subplots(figsize=(6, 4))
     floor = 1e-17
     ax.semilogy(t, np.maximum(d_ln, floor), "o-", ms=3, label="LIGGGHTS vs numpy (Verlet, LIGGGHTS law)")
     ax.semilogy(t, np.maximum(d_tw, floor), "s--", ms=3, label=ref_name)
     ax.semilogy(t, np.maximum(d_pp, floor), "^:", ms=3, label="LIGGGHTS vs numpy paper law + AB3")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("RMS sphere distance / d")
-    ax.legend(fontsize=8)
+    ax.set_xlabel("time $t$ (s)")
+    ax.set_ylabel("RMS sphere distance / $d$")
+    fs.legend_below([ax], ncol=1)
     ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_dir / "trajectory_divergence.png", dpi=120)
-    plt.close(fig)
+    fs.save(fig, out_dir / "trajectory_divergence.png")

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from .. import data
 from ..errors import InputError
+from ..figstyle import FORMATS
 from ..io import write_json
 from ..scene import derive, load
 from .report import calibration, charts, markdown, profile_charts, table, values_markdown, write_csv
@@ -97,7 +98,8 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
     src, dest = Path(study_dir), Path(dest)
     (dest / "figures").mkdir(parents=True, exist_ok=True)
     out = []
-    for name in ("tradeoff.csv", "table.md", "figures/tradeoff_pareto.png", "figures/tradeoff_profiles.png"):
+    charts = [f"figures/tradeoff_{c}.{ext}" for c in ("pareto", "profiles") for ext in FORMATS]
+    for name in ("tradeoff.csv", "table.md", *charts):
         if (src / name).exists():
             out.append(Path(shutil.copy2(src / name, dest / name)))
     study = json.loads((src / STUDY_FILE).read_text())

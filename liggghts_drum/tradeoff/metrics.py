@@ -98,9 +98,15 @@ def load_point(point_dir: str | Path) -> PointResult | None:
         return None
     run = folder.record()
     summary = run.get("analysis_summary") or read_json(folder.summary_file) or {}
-    if not summary.get("averaged") or not (d / "analysis" / "profile.csv").exists():
+    return point_result(summary, d / "analysis" / "profile.csv", run)
+
+
+def point_result(summary: dict, profile_csv: str | Path, run: dict) -> PointResult | None:
+    """A :class:`PointResult` from an analysis summary, its ``profile.csv`` and a ``run.json``-like
+    record (``derived``, ``cpu_s``, ``wall_s``, ``particle_steps``); None when not averaged."""
+    if not summary.get("averaged") or not Path(profile_csv).exists():
         return None
-    p = read_profile(d / "analysis" / "profile.csv")
+    p = read_profile(profile_csv)
     w = summary.get("wall") or {}
     der = run.get("derived", {})
     return PointResult(

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..io import read_json
 from ..sweep import Workspace
-from .metrics import ALPHA, QUANTITIES, agrees, compare, load_point, matched_bins, tolerance_needed
+from .metrics import ALPHA, QUANTITIES, agrees, compare, load_point, matched_bins, point_result, tolerance_needed
 from .runner import STUDY_JSON
 from .study import RESEED_SUFFIX
 
@@ -244,13 +244,6 @@ def charts(rows: list[dict], out_dir: str | Path, *, title: str = "") -> list[Pa
                 facecolors="C1" if ok else "none",
                 edgecolors="C1" if ok else "C4",
             )
-            ax.annotate(
-                r["variant"],
-                (r["cpu_s_per_sim_s"], y),
-                fontsize=7,
-                xytext=(3, 3),
-                textcoords="offset points",
-            )
         front = sorted((r for r in pts if r.get(f"{q}_pareto")), key=lambda r: r["cpu_s_per_sim_s"])
         if front:
             ax.step(
@@ -272,6 +265,9 @@ def charts(rows: list[dict], out_dir: str | Path, *, title: str = "") -> list[Pa
         ax.set_xlabel(fs.axis_label("cpu_s_per_sim_s"))
         ax.set_ylabel(QUANTITY_LABEL[q])
         ax.grid(True, which="both", alpha=0.3)
+        fs.annotate_apart(
+            ax, [r["cpu_s_per_sim_s"] for r in pts], [r[f"{q}_rms_rel"] for r in pts], [r["variant"] for r in pts]
+        )
     handles = {}
     for ax in axes.flat:
         for h, lab in zip(*ax.get_legend_handles_labels()):
@@ -300,16 +296,20 @@ def profile_charts(
     the radius a variant departs, against the reference's ±1σ band (block errors); each variant's
     own block errors are its bars. Written as PNG and SVG, one legend below the panels.
     """
-    from .. import figstyle as fs
-
-    root = Path(study_dir)
-    ws = Workspace(root)
+    ws = Workspace(Path(study_dir))
     points = {}
     for r in rows:
         if r.get("status") == "done":
             p = load_point(ws.point_dir(r["digest"]))
             if p is not None:
                 points[r["variant"]] = (r, p)
+    return _profile_chart(points, out_dir, title=title, min_count_fraction=min_count_fraction)
+
+
+def _profile_chart(points: dict, out_dir: str | Path, *, title: str, min_count_fraction: float) -> list[Path]:
+    """:func:`profile_charts` from ``{variant: (row, PointResult)}``."""
+    from .. import figstyle as fs
+
     ref = next(((r, p) for r, p in points.values() if r["knob"] == "reference"), None)
     if ref is None:
         return []
@@ -375,6 +375,36 @@ def profile_charts(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     return fs.save(fig, out / "tradeoff_profiles.png")
+
+
+def rerender(published_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
+    """Draw a published study's charts again from what it ships (no run folders needed).
+
+    ``tradeoff_pareto`` from the rows of ``tradeoff.json``; ``tradeoff_profiles`` from the variants'
+    analyses under ``points/`` when the study keeps them (:func:`liggghts_drum.tradeoff.cli.publish`).
+    Written to ``out_dir`` (default: the study's ``figures/``), PNG and SVG.
+    """
+    from ..data import STUDY_FILE
+
+    root = Path(published_dir)
+    study = read_json(root / STUDY_FILE) or {}
+    rows = study.get("rows") or []
+    design = study.get("design") or ("quick" if study.get("quick") else "full")
+    title = f"{study.get('scene', root.name)} ({design} design)"
+    out = Path(out_dir) if out_dir is not None else root / "figures"
+    written = charts(rows, out, title=title) if any("tvp_rms_rel" in r for r in rows) else []
+    points = {}
+    for r in rows:
+        d = root / "points" / r["variant"].replace("/", "_")
+        record = read_json(d / "record.json") or {}
+        cost = record.get("cost") or {}
+        run = {"derived": record.get("derived") or {}, "np": record.get("np", 1), **cost}
+        p = point_result(read_json(d / "summary.json") or {}, d / "profile.csv", run)
+        if p is not None:
+            points[r["variant"]] = (r, p)
+    if points:
+        written += _profile_chart(points, out, title=title, min_count_fraction=0.05)
+    return written
 
 
 def values_markdown(study_dir: str | Path, rows: list[dict]) -> str:
