@@ -2,8 +2,9 @@
 
 Exit status: 0 success; 2 bad input or set-up (one line ``error: …`` on stderr, no traceback;
 a scene whose timestep the evidence says is wrong too, unless ``--allow-inaccurate``);
-1 a failed simulation (the run folder and the log tail on stderr); 3 an interrupted one (signal
-or ``--timeout-s``: one line saying how to resume).
+1 a failed simulation (the run folder and the log tail on stderr); 3 a stopped one (``--timeout-s``
+or SLURM's requeue signal SIGUSR1: ``stopped at step N of M; resume with: <command>``) or an
+interrupted one (SIGTERM, SIGINT, SIGHUP: ``interrupted: …; run again to resume: <command>``).
 """
 
 from __future__ import annotations
@@ -230,6 +231,9 @@ def cmd_sweep(args) -> int:
         slurm_time=args.slurm_time,
         slurm_partition=args.slurm_partition,
         slurm_account=args.slurm_account,
+        mpi=args.mpi,
+        slurm_setup=args.slurm_setup,
+        requeue=args.requeue,
         sbatch=args.sbatch,
         tolerance=args.tolerance,
         accuracy=args.accuracy,
@@ -439,6 +443,17 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--slurm-time", default="24:00:00", help="sbatch --time of each point (default 24:00:00)")
     r.add_argument("--slurm-partition", default=None, help="sbatch --partition")
     r.add_argument("--slurm-account", default=None, help="sbatch --account")
+    r.add_argument(
+        "--mpi", choices=["mpirun", "srun"], default="mpirun", help="how a multi-rank point starts LIGGGHTS in the job"
+    )
+    r.add_argument(
+        "--slurm-setup", default=None, metavar="FILE", help="shell lines (module load ...) run before each point"
+    )
+    r.add_argument(
+        "--requeue",
+        action="store_true",
+        help="SIGUSR1 300 s before --slurm-time stops the point (restart written) and requeues its task",
+    )
     r.add_argument(
         "--sbatch",
         action="append",

@@ -3,7 +3,7 @@
 The package's modules log (``log = logging.getLogger(__name__)``) and never print to stderr;
 :func:`configure` (called by :func:`liggghts_drum.cli.main`) sends INFO and above to stderr in a
 plain format: the message alone, warnings and errors prefixed ``warning: `` / ``error: `` unless
-they start with a status word already (``error:``, ``warning:``, ``interrupted:``, the one-line
+they start with a status word already (``error:``, ``warning:``, ``interrupted:``, ``stopped at step``, the one-line
 forms the exit statuses document). stdout is kept for what a command produces and a user pipes: tables, plans,
 listings, result lines (``check``'s table, ``sweep --dry-run``, ``reproduce``'s plan).
 
@@ -24,7 +24,7 @@ import sys
 __all__ = ["PlainFormatter", "configure"]
 
 
-STATUS_WORDS = ("error:", "warning:", "interrupted:")
+STATUS_WORDS = ("error:", "warning:", "interrupted:", "stopped ")
 
 
 class PlainFormatter(logging.Formatter):

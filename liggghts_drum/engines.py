@@ -28,9 +28,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import RunFailure, RunInterrupted
+from .errors import RunFailure, RunInterrupted, RunStopped
 from .guards import accuracy_warnings
-from .runfolder import RunFolder, this_command
+from .runfolder import RunFolder, outcome_status, this_command, where_stopped
 from .scene import Scene
 
 #: Engine name -> (module, class); imported on first use, so ``import liggghts_drum`` stays light.
@@ -147,7 +147,7 @@ class Engine:
         run_dir : path
             A new or empty folder, or one holding this scene.
         timeout_s : float, optional
-            Stop after this many seconds; the run is ``interrupted`` and resumes when run again.
+            Stop after this many seconds; the run is ``stopped`` and resumes when run again.
         progress : bool
             Show a progress display on stderr.
         stop_at_step : int, optional
@@ -157,8 +157,10 @@ class Engine:
         ------
         InputError, SetupError
             Before launch (:class:`~liggghts_drum.runfolder.FolderBusy` when another process runs it).
+        RunStopped
+            Stopped by its time limit or the requeue signal (SIGUSR1); recorded ``stopped``.
         RunInterrupted
-            Stopped by a signal or its time limit; recorded ``interrupted``.
+            Stopped by another signal; recorded ``interrupted``.
         RunFailure
             Launched and failed; recorded ``failed``.
         """
@@ -187,9 +189,10 @@ class Engine:
             finally:
                 if result is None:  # execute or read raised: the solver is stopped, the attempt is over
                     folder.end(record, "interrupted", reason="the runner stopped before the solver ended")
+            status = outcome_status(result.status, result.findings)  # a planned stop: stopped
             record = folder.end(
                 record,
-                result.status,
+                status,
                 reason=result.reason,
                 findings=result.findings,
                 last_step=result.last_step,
@@ -198,6 +201,10 @@ class Engine:
                 particle_steps=result.particle_steps,
                 **result.fields,
             )
+            if status != result.status:
+                raise RunStopped(
+                    result.reason, folder.path, job.command, resume=this_command(), where=where_stopped(record)
+                )
             if result.status == "interrupted":
                 raise RunInterrupted(result.reason, folder.path, job.command, resume=this_command())
             if result.status == "failed":

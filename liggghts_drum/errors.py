@@ -5,7 +5,9 @@ status 2, one line ``error: <key>: <value> — <allowed>``). ``SetupError`` is a
 found before launch (missing binary, unwritable folder; exit 2). ``RunFailure`` is a simulation that
 was launched and failed (exit 1); it carries the run folder, the command and the log tail.
 ``RunInterrupted`` is a launched simulation stopped by a signal or its time limit (exit 3): it is
-recorded as ``interrupted`` and says in one line how to resume.
+recorded as ``interrupted`` and says in one line how to resume. ``RunStopped`` is a planned stop
+(its time limit, the SLURM requeue signal): recorded as ``stopped``, exit 3, one line ``stopped at
+step N of M; resume with: <command>``.
 """
 
 from __future__ import annotations
@@ -122,3 +124,24 @@ class RunInterrupted(RunFailure):
     def details(self) -> str:
         """One line: an interruption is not a failure, so no log tail."""
         return self.one_line()
+
+
+class RunStopped(RunInterrupted):
+    """A planned stop (time limit, requeue signal) of a launched simulation; it resumes (exit 3).
+
+    Parameters
+    ----------
+    reason, run_dir, command, log_tail, resume
+        As :class:`RunInterrupted`.
+    where : str
+        ``stopped at step N of M``.
+    """
+
+    def __init__(self, reason: str, run_dir=None, command: Sequence[str] = (), resume: str = "", where: str = ""):
+        super().__init__(reason, run_dir, command, "", resume)
+        self.where = where or "stopped"
+
+    def one_line(self) -> str:
+        folder = f", run folder {self.run_dir}" if self.run_dir else ""
+        again = self.resume or "the same command"
+        return f"{self.where}; resume with: {again} ({self.reason}{folder})"

@@ -16,10 +16,13 @@ lock
 done rule
     *finished*: ``run.json`` says ``ok``; *done*: finished and ``analysis/summary.json`` exists.
 status
-    ``pending`` (no record) → ``running`` → ``ok`` | ``failed`` | ``interrupted`` | ``stopped``
-    (``stop_at_step``, a testing aid); ``failed``, ``interrupted`` and ``stopped`` go back to
-    ``running`` when run again; ``ok`` is final. A record that says ``running`` while nobody holds
-    the lock is read as ``interrupted`` (its runner died).
+    ``pending`` (no record) → ``running`` → ``ok`` | ``failed`` | ``interrupted`` | ``stopped``;
+    ``failed``, ``interrupted`` and ``stopped`` go back to ``running`` when run again; ``ok`` is
+    final. ``stopped`` is a planned stop (:func:`outcome_status`): the run's ``--timeout-s``, the
+    SLURM requeue signal (SIGUSR1, :data:`PLANNED_STOPS`) or ``stop_at_step`` (a testing aid);
+    ``interrupted`` an unplanned one (SIGTERM, SIGINT, SIGHUP, the runner died). Both resume from
+    the restart files; a sweep counts both as resumable, never as failed. A record that says
+    ``running`` while nobody holds the lock is read as ``interrupted`` (its runner died).
 record
     ``run.json`` (:data:`RUN_JSON`) has one schema for both engines (:meth:`RunFolder.begin`):
     ``status, engine, scene, scene_digest, derived, liggghts_version, liggghts_drum_version, command,
@@ -62,6 +65,25 @@ TRANSITIONS = {
     "stopped": ("running",),
     "ok": (),
 }
+
+#: The checks whose interruption was planned: a run stopped by them is ``stopped``, not ``interrupted``.
+PLANNED_STOPS = ("timeout", "requeue")
+
+
+def outcome_status(status: str, findings: list) -> str:
+    """The status an attempt ends with: an ``interrupted`` whose first finding is planned is ``stopped``.
+
+    ``findings`` are dicts ``{check, reason, line}`` (:class:`liggghts_drum.engines.Result`).
+    """
+    if status == "interrupted" and findings and findings[0].get("check") in PLANNED_STOPS:
+        return "stopped"
+    return status
+
+
+def where_stopped(record: dict) -> str:
+    """``stopped at step N of M`` from a ``run.json`` record."""
+    return f"stopped at step {int(record.get('last_step', 0))} of {int(record.get('total_steps', 0))}"
+
 
 #: Locks this process holds: lock file → [fd, depth].
 _HELD: dict[Path, list[int]] = {}

@@ -21,6 +21,9 @@ from pathlib import Path
 
 from ..errors import SetupError
 
+#: The environment variable naming the MPI launcher (``mpirun`` | ``srun``) when a Launcher names none.
+MPI_ENV = "LIGGGHTS_DRUM_MPI"
+
 INSTALL_HINT = (
     "install it with: sudo apt-get install --no-install-recommends liggghts openmpi-bin "
     "(or run ./setup.sh), or point LIGGGHTS_BIN at the binary"
@@ -52,13 +55,15 @@ class Launcher:
         LIGGGHTS executable (default: ``$LIGGGHTS_BIN`` or ``liggghts`` on PATH).
     np : int
         MPI ranks; 1 runs the binary directly, without ``mpirun``.
-    mpirun : str
-        The MPI launcher used when ``np > 1``.
+    mpirun : str, optional
+        The MPI launcher used when ``np > 1``: ``mpirun`` (default) or ``srun`` (inside a SLURM
+        allocation); default ``$LIGGGHTS_DRUM_MPI`` (the SLURM scripts of ``--mpi`` set it), else
+        ``mpirun``.
     """
 
     binary: str | None = None
     np: int = 1
-    mpirun: str = "mpirun"
+    mpirun: str | None = None
 
     def command(self, deck: str, log: str) -> list[str]:
         """The argument list that runs ``deck`` writing ``log`` (both relative to the run folder)."""
@@ -69,9 +74,12 @@ class Launcher:
         if stdbuf:
             cmd = [stdbuf, "-o0", "-e0"] + cmd
         if self.np > 1:
-            mpi = shutil.which(self.mpirun)
+            name = self.mpirun or os.environ.get(MPI_ENV) or "mpirun"
+            mpi = shutil.which(name)
             if mpi is None:
-                raise SetupError(f"{self.mpirun!r} not found for np = {self.np}; install openmpi-bin or use --np 1")
+                raise SetupError(f"{name!r} not found for np = {self.np}; install openmpi-bin or use --np 1")
+            if Path(name).name == "srun":  # a job step of the allocation the SLURM task holds
+                return [mpi, "--ntasks", str(self.np)] + cmd
             prefix = [mpi, "-np", str(self.np)]
             if hasattr(os, "geteuid") and os.geteuid() == 0:
                 prefix.append("--allow-run-as-root")  # OpenMPI refuses root otherwise (CI runs as root)
@@ -108,9 +116,10 @@ class Launcher:
         """Run ``cmd`` in ``cwd`` as a solver that never outlives this process.
 
         The solver runs in its own process group and gets SIGTERM when this process dies, even by
-        SIGKILL (``PR_SET_PDEATHSIG``). SIGTERM, SIGINT and SIGHUP sent to this process are
-        forwarded to the solver's group as SIGTERM (LIGGGHTS then writes a restart at the step it
-        stopped), a second one as SIGKILL. ``poll()`` is called every ``poll_interval_s``; a truthy
+        SIGKILL (``PR_SET_PDEATHSIG``). SIGTERM, SIGINT, SIGHUP and SIGUSR1 (SLURM's requeue signal,
+        :data:`REQUEUE_SIGNAL`) sent to this process are forwarded to the solver's group as SIGTERM
+        (LIGGGHTS then writes a restart at the step it stopped), a second one as SIGKILL. The time
+        limit stops it the same way, with the same grace. ``poll()`` is called every ``poll_interval_s``; a truthy
         return value (e.g. a log finding that means failure) stops the solver at once (SIGKILL:
         no restart of a broken state) and is returned as :attr:`Outcome.stopped_by`.
         """
@@ -150,7 +159,7 @@ class Launcher:
                     if received:  # already forwarded: give the solver time to write its restart
                         return Outcome(_stop(proc, grace_s=SIGNAL_GRACE_S, term=False), False, received[0], None)
                     if timeout_s is not None and time.monotonic() - start > timeout_s:
-                        return Outcome(_stop(proc, grace_s=10.0), True, None, None)
+                        return Outcome(_stop(proc, grace_s=SIGNAL_GRACE_S), True, None, None)
             except BaseException:
                 # An error in the progress display or the checks: never leave an orphan solver behind.
                 _stop(proc, grace_s=10.0)
@@ -160,8 +169,10 @@ class Launcher:
                     signal.signal(s, h)
 
 
+#: The signal a SLURM job gets ahead of its time limit (``--signal=B:USR1@S``): a planned stop.
+REQUEUE_SIGNAL = signal.SIGUSR1
 #: Signals forwarded to the solver (as SIGTERM; a second one as SIGKILL).
-FORWARDED = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
+FORWARDED = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP, REQUEUE_SIGNAL)
 #: Seconds the solver gets to write its restart after a forwarded signal.
 SIGNAL_GRACE_S = 30.0
 PR_SET_PDEATHSIG = 1

@@ -26,7 +26,7 @@ from ..progress import Progress
 from ..runfolder import FolderBusy, RunFolder
 from ..scene import Scene, derive
 from . import checks
-from .launcher import Launcher, Outcome, version
+from .launcher import REQUEUE_SIGNAL, Launcher, Outcome, version
 
 _RESTART_RE = re.compile(r"restart\.(\d+)\.bin$")
 _DUMP_RE = re.compile(r"dump\.(\d+)\.txt(\.gz)?$")
@@ -254,7 +254,11 @@ class LiggghtsEngine(Engine):
         return outcome, spent
 
     def read(self, scene: Scene, folder: RunFolder, job: Job, executed: tuple[Outcome, dict]) -> Result:
-        """The log's verdict (:func:`.checks.verdict`): ok, failed or interrupted, with findings."""
+        """The log's verdict (:func:`.checks.verdict`): ok, failed or interrupted, with findings.
+
+        A time limit (check ``timeout``) or the requeue signal (check ``requeue``) is a planned
+        stop: :func:`liggghts_drum.runfolder.outcome_status` records it ``stopped``.
+        """
         outcome, spent = executed
         run_dir = folder.path
         if outcome.stopped_by is None:
@@ -273,6 +277,12 @@ class LiggghtsEngine(Engine):
             extra=extra,
         )
         status, findings = checks.verdict(log, ctx)
+        if status == "interrupted" and outcome.signal == REQUEUE_SIGNAL:  # planned: the job's time is up
+            findings[0] = checks.Finding(
+                "requeue",
+                f"stopped by {extra['signal']}, the job's time limit is near "
+                "(it resumes from the restart LIGGGHTS wrote when run again)",
+            )
         if status != "ok":
             tail = "" if status == "interrupted" else checks.tail(log or _stdout_tail(run_dir))
             return Result(

@@ -132,6 +132,9 @@ def command(
     slurm_partition: str | None = None,
     slurm_account: str | None = None,
     sbatch: Sequence[str] = (),
+    mpi: str = "mpirun",
+    slurm_setup: str | None = None,
+    requeue: bool = False,
     tolerance: float | None = None,
     accuracy: str | None = None,
     fraction: float | None = None,
@@ -198,6 +201,9 @@ def command(
             account=slurm_account,
             extra=sbatch,
             timeout_s=timeout_s,
+            mpi=mpi,
+            setup=slurm_setup,
+            requeue=requeue,
         )
         log.info("sweep %s: %d of %d points to run in %s", sweep.name, len(todo), len(sweep.points), ws.root)
         log.info("wrote %s (job array) and %s (collect step)", paths["array"], paths["collect"])
@@ -217,7 +223,7 @@ def command(
     failed = [
         e for e in res["index"]["points"] if e["status"] == "failed" and e["digest"] in {p.digest for p in sweep.points}
     ]
-    return 1 if failed or res["counts"]["interrupted"] else 0
+    return 1 if failed else 3 if res["counts"]["interrupted"] else 0  # 3: stopped or interrupted, resumable
 
 
 def _paraview(ws: Workspace, vtk: bool) -> None:

@@ -23,7 +23,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ..engines import engine_for
-from ..errors import DrumError, InputError, RunFailure, RunInterrupted
+from ..errors import DrumError, InputError, RunFailure, RunInterrupted, RunStopped
 from ..io import read_json, write_json
 from ..progress import _hms
 from ..runfolder import RunFolder
@@ -52,7 +52,8 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
     """Run one point folder's ``scene.toml`` under its lock; record the outcome in ``point.json``.
 
     Returns 0 when the point is done, 1 when it failed (the reason is in ``point.json``), 3 when it
-    was interrupted (it resumes next time), 130 on a signal.
+    was stopped (its time limit, the SLURM requeue signal SIGUSR1) or interrupted: it resumes next
+    time; 130 on a signal outside the simulation.
     """
     folder = RunFolder(point_dir, key="--point")
     d = folder.path
@@ -60,6 +61,9 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
     if scene is None:
         raise InputError("--point", str(d), f"a sweep point folder holding {SCENE_FILE}")
     signal.signal(signal.SIGTERM, _raise_interrupt)
+    signal.signal(
+        signal.SIGUSR1, _raise_interrupt
+    )  # the requeue signal between solver runs (the launcher forwards it during one)
     with folder.lock(wait=True):
         if folder.done():
             return 0
@@ -85,7 +89,8 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
                 status, code = "interrupted", 3
                 reason = f"run ended with status {run.get('status')!r}"
         except RunInterrupted as exc:
-            status, code, reason = "interrupted", 3, exc.reason
+            status = "stopped" if isinstance(exc, RunStopped) else "interrupted"
+            code, reason = 3, exc.reason
             log.warning("%s", exc.details())
         except RunFailure as exc:
             status, code, reason = "failed", 1, exc.reason

@@ -1,10 +1,16 @@
 """``--launcher slurm``: an sbatch job array (one task per unfinished point) and a collect job.
 
 Each array task runs the same command as the local pool, ``python -m liggghts_drum sweep --point
-WS/<digest>``, inside an allocation of ``np`` tasks; LIGGGHTS then starts with ``mpirun -np N``,
-which inside a SLURM allocation places the ranks on the allocated cores across nodes. The collect
-job (``afterany`` the array) writes ``summary.csv`` and the figures. Nothing is submitted:
-``WS/slurm/submit.sh`` does that.
+WS/<digest>``, inside an allocation of ``np`` tasks; LIGGGHTS then starts with ``mpirun -np N``
+(``--mpi mpirun``, the default) or ``srun --ntasks N`` (``--mpi srun``), which inside a SLURM
+allocation place the ranks on the allocated cores across nodes. ``--slurm-setup FILE`` puts the
+file's lines (``module load ...``) in both scripts, run before the point in the task's shell.
+``--requeue`` asks SLURM for SIGUSR1 :data:`REQUEUE_LEAD_S` seconds before the time limit
+(``--signal=B:USR1@S``): the task's shell passes it to the point runner, whose launcher stops
+LIGGGHTS as on a time limit (it writes a restart at that step; ``run.json`` says ``stopped``,
+exit 3), and the shell then requeues the task, which resumes there. ``--timeout-s`` must leave
+:func:`analysis_margin_s` of the ``--time`` for the analysis. The collect job (``afterany`` the
+array) writes ``summary.csv`` and the figures. Nothing is submitted: ``WS/slurm/submit.sh`` does that.
 
 Every value that goes into a script is either a shell word quoted with :func:`shlex.quote` or,
 in an ``#SBATCH`` line (which bash never quotes or expands, and sbatch splits on whitespace),
@@ -18,6 +24,7 @@ from __future__ import annotations
 import math
 import re
 import shlex
+import subprocess
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -46,6 +53,101 @@ _OPTION_ALLOWED = "one sbatch option per --sbatch: '-' then printable ASCII, no 
 #: Characters a path in an #SBATCH line cannot hold: sbatch splits on whitespace and reads quotes,
 #: backslashes, '#' and '%' (its file-name patterns) itself.
 _PATH_BAD = set("'\"\\%#")
+
+
+#: How a multi-rank point starts LIGGGHTS inside the job (``--mpi``).
+MPI_CHOICES = ("mpirun", "srun")
+#: Seconds before the time limit SLURM sends SIGUSR1 with ``--requeue``: LIGGGHTS' restart
+#: (SIGNAL_GRACE_S = 30 s at most), the record, and SLURM's own slack (it may signal up to 60 s late).
+REQUEUE_LEAD_S = 300
+
+
+def time_limit_s(text: str) -> float | None:
+    """Seconds of a SLURM ``--time`` (M, M:S, H:M:S, D-H, D-H:M, D-H:M:S); None for no limit.
+
+    >>> time_limit_s("1-02:03:04"), time_limit_s("90"), time_limit_s("UNLIMITED")
+    (93784.0, 5400.0, None)
+    """
+    if text in ("INFINITE", "UNLIMITED"):
+        return None
+    days, _, rest = text.rpartition("-")
+    parts = [int(p) for p in rest.split(":")]
+    if days:  # D-H, D-H:M, D-H:M:S
+        h, m, s = (parts + [0, 0])[:3]
+    else:  # M, M:S, H:M:S
+        h, m, s = [0] * (3 - len(parts)) + parts if len(parts) == 3 else [0, *(parts + [0])[:2]]
+    return float(((int(days or 0) * 24 + h) * 60 + m) * 60 + s)
+
+
+def analysis_margin_s(time_s: float) -> float:
+    """Seconds of a task's time limit kept for the point's analysis after ``--timeout-s``: 10 %, at least 10 min."""
+    return max(600.0, 0.1 * time_s)
+
+
+def _check_timeout(timeout_s: float | None, time_limit: str, requeue: bool) -> None:
+    """Refuse a ``--timeout-s`` (or ``--requeue``) the task's time limit cannot hold."""
+    time_s = time_limit_s(time_limit)
+    if time_s is None:
+        return
+    if requeue and time_s <= 2 * REQUEUE_LEAD_S:
+        raise InputError(
+            "--slurm-time",
+            time_limit,
+            f"more than {2 * REQUEUE_LEAD_S} s with --requeue (SIGUSR1 comes {REQUEUE_LEAD_S} s before the end)",
+        )
+    if timeout_s is None:
+        return
+    margin = analysis_margin_s(time_s)
+    if timeout_s + margin > time_s:
+        raise InputError(
+            "--timeout-s",
+            timeout_s,
+            f"at most {time_s - margin:g} s: --slurm-time {time_limit} is {time_s:g} s, less {margin:g} s "
+            "for the analysis (10 %, at least 10 min); lower it or raise --slurm-time",
+        )
+
+
+def read_setup(path: str | Path | None) -> list[str]:
+    """The lines of a ``--slurm-setup`` file, checked: shell the task runs as written, before the point.
+
+    Every line must be printable text (CRLF line ends are taken as LF) and not an ``#SBATCH``
+    line (sbatch reads those only above the first command: use ``--sbatch``); the whole must pass
+    ``bash -n``, so an unclosed quote, ``$(`` or here-document cannot swallow the script's own lines.
+
+    Raises
+    ------
+    InputError
+        ``--slurm-setup`` naming the file (and line) and what is allowed.
+    """
+    if path is None:
+        return []
+    key, where = "--slurm-setup", str(path)
+    if not where.isprintable():
+        raise InputError(key, where, "a file path without line breaks or control characters")
+    try:
+        text = Path(path).read_bytes().decode("utf-8")  # not read_text: it would make a lone CR a line break
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(key, where, f"a readable UTF-8 text file ({getattr(exc, 'strerror', None) or exc})") from None
+    lines = text.replace("\r\n", "\n").split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    for i, ln in enumerate(lines, 1):
+        if not ln.replace("\t", " ").isprintable():
+            raise InputError(key, f"{where}:{i}", "lines of printable text (no control characters or stray CR)")
+        if ln.lstrip().upper().startswith("#SBATCH"):
+            raise InputError(key, f"{where}:{i}", "shell lines, not #SBATCH options (give those with --sbatch)")
+    r = subprocess.run(["bash", "-n"], input="\n".join(lines) + "\n", capture_output=True, text=True)
+    if r.returncode != 0 or r.stderr.strip():  # a here-document left open is only a warning
+        first = (r.stderr.strip().splitlines() or ["syntax error"])[0].removeprefix("bash: ")
+        raise InputError(key, where, f"lines that pass bash -n on their own ({first})")
+    return lines
+
+
+def _setup_block(lines: Sequence[str], path) -> list[str]:
+    """The setup lines as they go into a script: between ``set +u`` and ``set -u`` (module scripts read unset names)."""
+    if not lines:
+        return []
+    return [f"# --slurm-setup {path}", "set +u", *lines, "set -u"]
 
 
 def _checked(key: str, value, pattern: re.Pattern, allowed: str) -> str:
@@ -98,17 +200,29 @@ def write_slurm(
     extra: Sequence[str] = (),
     timeout_s: float | None = None,
     python: str | None = None,
+    mpi: str = "mpirun",
+    setup: str | Path | None = None,
+    requeue: bool = False,
 ) -> dict[str, Path]:
-    """Write ``WS/slurm/{points.txt, array.sbatch, collect.sbatch, submit.sh}``; returns their paths."""
+    """Write ``WS/slurm/{points.txt, array.sbatch, collect.sbatch, submit.sh}``; returns their paths.
+
+    ``mpi`` (``mpirun`` | ``srun``) starts a multi-rank point, ``setup`` is a file of shell lines
+    run before each point and the collect step, ``requeue`` asks for SIGUSR1 before the time
+    limit and requeues the task once its point has stopped (module docstring).
+    """
     if not digests:
         raise InputError("--launcher", "slurm", "a sweep with unfinished points (every point is done)")
     head = _sbatch_head(name, time_limit, partition, account, extra)
+    if mpi not in MPI_CHOICES:
+        raise InputError("--mpi", mpi, " or ".join(MPI_CHOICES))
     if jobs is not None and not (isinstance(jobs, int) and jobs > 0):
         raise InputError("--jobs", jobs, "a positive integer")
     if timeout_s is not None and not (
         isinstance(timeout_s, (int, float)) and math.isfinite(timeout_s) and timeout_s > 0
     ):
         raise InputError("--timeout-s", timeout_s, "a positive number of seconds")
+    _check_timeout(timeout_s, time_limit, requeue)
+    setup_lines = _setup_block(read_setup(setup), setup)
     for d in digests:  # one line each of points.txt, read back by the tasks
         _checked("point", d, _JOB_NAME, f"a point digest ({_WORD_ALLOWED})")
     python = python or sys.executable
@@ -122,6 +236,26 @@ def write_slurm(
     atomic_write_text(folder / "points.txt", "".join(f"{d}\n" for d in digests))
     throttle = f"%{jobs}" if jobs else ""
     timeout = f" --timeout-s {float(timeout_s)!r}" if timeout_s is not None else ""
+    point = f'"$PY" -m liggghts_drum sweep --point "$WS/$POINT"{timeout} >> "$WS/$POINT/sweep.log" 2>&1'
+    if requeue:  # in the background, so the trap runs at once (bash defers traps during a foreground child)
+        run_point = [
+            f"{point} &",
+            "pid=$!",
+            "requeue=0",
+            "trap 'requeue=1; kill -USR1 \"$pid\" 2>/dev/null || true' USR1",
+            "set +e",
+            'wait "$pid"; rc=$?',
+            'while kill -0 "$pid" 2>/dev/null; do wait "$pid"; rc=$?; done',
+            "set -e",
+            "# stopped (exit 3) after the signal: requeue this task; it resumes from the restart",
+            'if [ "$requeue" = 1 ] && [ "$rc" = 3 ]; then',
+            '  scontrol requeue "${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}"',
+            "fi",
+            'exit "$rc"',
+        ]
+        requeue_head = ["#SBATCH --requeue", f"#SBATCH --signal=B:USR1@{REQUEUE_LEAD_S}"]
+    else:
+        run_point, requeue_head = [f"exec {point}"], []
     array = "\n".join(
         [
             "#!/usr/bin/env bash",
@@ -131,15 +265,18 @@ def write_slurm(
             "#SBATCH --cpus-per-task=1",
             f"#SBATCH --output={logs}/%A_%a.out",
             *head,
+            *requeue_head,
             f"# liggghts_drum sweep '{name}': one array task per unfinished point ({len(digests)}),",
-            f"# each with {ntasks} MPI rank(s) for LIGGGHTS (mpirun inside the allocation, across nodes).",
+            f"# each with {ntasks} MPI rank(s) for LIGGGHTS ({mpi} inside the allocation, across nodes).",
             "set -euo pipefail",
+            *setup_lines,
+            f"export LIGGGHTS_DRUM_MPI={mpi}",
             f"WS={_q(ws.root)}",
             f"PY={_q(python)}",
             'POINT=$(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$WS/slurm/points.txt")',
             'if [ -z "$POINT" ]; then echo "no point for task $SLURM_ARRAY_TASK_ID" >&2; exit 2; fi',
             'cd "$WS/$POINT"',
-            f'exec "$PY" -m liggghts_drum sweep --point "$WS/$POINT"{timeout} >> "$WS/$POINT/sweep.log" 2>&1',
+            *run_point,
             "",
         ]
     )
@@ -153,6 +290,7 @@ def write_slurm(
             *head[1:],
             "# Summary and figures of the sweep, after every array task has ended (afterany).",
             "set -euo pipefail",
+            *setup_lines,
             f"exec {_q(python)} -m liggghts_drum sweep --collect {_q(ws.root)}",
             "",
         ]

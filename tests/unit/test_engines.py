@@ -7,7 +7,7 @@ import pytest
 
 from liggghts_drum import engines, workflow
 from liggghts_drum.engine.runner import NumpyEngine, newest_restart, restart_step
-from liggghts_drum.errors import InputError, RunInterrupted
+from liggghts_drum.errors import InputError, RunStopped
 from liggghts_drum.liggghts.launcher import Launcher
 from liggghts_drum.liggghts.runner import LiggghtsEngine
 from liggghts_drum.runfolder import RunFolder
@@ -63,18 +63,19 @@ def test_sweep_plans_ranks_through_the_engine():
     assert [p.scene.engine.np for p in sw.points] == [2, 1, 1]
 
 
-def test_numpy_timeout_is_recorded_interrupted_and_resumes(tmp_path):
+def test_numpy_timeout_is_recorded_stopped_and_resumes(tmp_path):
     scene = tiny()
-    with pytest.raises(RunInterrupted) as err:
+    with pytest.raises(RunStopped) as err:
         workflow.run_scene(scene, tmp_path, timeout_s=0.3, progress=False, analyze=False)
     assert err.value.exit_status == 3 and "time limit" in err.value.one_line()
-    assert "run again to resume" in err.value.details() and "\n" not in err.value.details()
     rec = RunFolder(tmp_path).record()
-    assert rec["status"] == "interrupted" and rec["findings"][0]["check"] == "timeout"
+    assert rec["status"] == "stopped" and rec["findings"][0]["check"] == "timeout"
     stopped = rec["last_step"]
+    line = err.value.details()  # a planned stop: one line, no "simulation failed", no log tail
+    assert line.startswith(f"stopped at step {stopped} of {rec['total_steps']}; resume with: ") and "\n" not in line
     assert 0 < stopped < rec["total_steps"] and restart_step(newest_restart(tmp_path)) == stopped
     again = workflow.run_scene(scene, tmp_path, progress=False, analyze=False)
-    assert again["status"] == "ok" and [a["outcome"] for a in again["attempts"]] == ["interrupted", "ok"]
+    assert again["status"] == "ok" and [a["outcome"] for a in again["attempts"]] == ["stopped", "ok"]
     assert again["attempts"][1]["resumed_from_step"] == stopped
     assert again["particle_steps"] == 20 * again["total_steps"]  # no step counted twice
 

@@ -4,8 +4,10 @@ import os
 import subprocess
 import sys
 
+import pytest
 from test_sweep_pool import SCENES, fake_run_scene
 
+from liggghts_drum.errors import InputError
 from liggghts_drum.sweep import parse_sweep
 from liggghts_drum.sweep.slurm import write_slurm
 from liggghts_drum.sweep.workspace import Workspace
@@ -51,8 +53,7 @@ def test_slurm_scripts_pass_bash_n_and_name_the_right_commands(tmp_path):
     assert all("np = 2" in (tmp_path / "ws" / p / "scene.toml").read_text() for p in points)
 
 
-def test_slurm_array_task_runs_its_point(tmp_path):
-    """A task of the array (here: bash, task id 1) runs the point command on the right folder."""
+def prepared(tmp_path, done=True):
     sw = parse_sweep(
         {
             "sweep": {
@@ -66,8 +67,15 @@ def test_slurm_array_task_runs_its_point(tmp_path):
     )
     ws = Workspace(sw.workspace)
     ws.prepare(sw)
-    for p in sw.points:  # done already, so the task returns at once without simulating
-        fake_run_scene(p.scene, ws.point_dir(p.digest))
+    if done:
+        for p in sw.points:
+            fake_run_scene(p.scene, ws.point_dir(p.digest))
+    return sw, ws
+
+
+def test_slurm_array_task_runs_its_point(tmp_path):
+    """A task of the array (here: bash, task id 1) runs the point command on the right folder."""
+    sw, ws = prepared(tmp_path)  # done already, so the task returns at once without simulating
     paths = write_slurm(ws, [p.digest for p in sw.points], name="s")
     env = dict(os.environ, SLURM_ARRAY_TASK_ID="1")
     r = subprocess.run(["bash", str(paths["array"])], env=env, capture_output=True, text=True, timeout=120)
@@ -98,3 +106,125 @@ def test_dry_run_lists_points(tmp_path):
     assert r.returncode == 0 and r.stdout.count("pending") == 2 and "small_mu_p0.3" in r.stdout
     assert str(tmp_path / "other") in r.stdout  # -o (as README writes it) is the workspace
     assert not (tmp_path / "ws").exists() and not (tmp_path / "other").exists()
+
+
+# ---- --mpi, --slurm-setup, --requeue, --timeout-s against --slurm-time (issue 14, item 5) ---------------
+
+
+SETUP = """\
+# a site's module lines, as written
+export LD_TEST_SETUP="it's; $(echo run) \\"quoted\\""
+echo "$LD_TEST_SETUP ${UNSET_BY_MODULES}" > "$SETUP_MARKER"; echo second >> "$SETUP_MARKER"
+"""
+
+
+def test_mpi_setup_and_requeue_go_into_the_scripts_and_the_setup_runs_as_written(tmp_path):
+    sw, ws = prepared(tmp_path)
+    setup = tmp_path / "setup.sh"
+    setup.write_text(SETUP.replace("\n", "\r\n"))  # CRLF line ends are taken as LF
+    paths = write_slurm(
+        ws, [p.digest for p in sw.points], name="s", mpi="srun", setup=setup, requeue=True, time_limit="02:00:00"
+    )
+    for key in ("array", "collect", "submit"):
+        r = subprocess.run(["bash", "-n", str(paths[key])], capture_output=True, text=True)
+        assert r.returncode == 0 and not r.stderr, (key, r.stderr)
+    array = paths["array"].read_text().splitlines()
+    assert "#SBATCH --requeue" in array and "#SBATCH --signal=B:USR1@300" in array
+    assert "export LIGGGHTS_DRUM_MPI=srun" in array
+    body = SETUP.splitlines()
+    for text in (array, paths["collect"].read_text().splitlines()):
+        i = text.index("set +u")
+        assert text[i + 1 : i + 1 + len(body)] == body and text[i + 1 + len(body)] == "set -u"
+    assert array.index("set -u") < next(i for i, ln in enumerate(array) if "sweep --point" in ln)
+    assert not any(ln.startswith("exec ") for ln in array)  # in the background, under the USR1 trap
+    # the task runs its setup (;, $(), quotes as the shell reads them) before the point, with set -u off
+    marker = tmp_path / "marker"
+    env = dict(os.environ, SLURM_ARRAY_TASK_ID="0", SETUP_MARKER=str(marker))
+    r = subprocess.run(["bash", str(paths["array"])], env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert marker.read_text() == 'it\'s; run "quoted" \nsecond\n'
+
+
+@pytest.mark.parametrize(
+    "text,why",
+    [
+        ('echo "unclosed\n', "bash -n"),
+        ("x=$(echo\n", "bash -n"),
+        ("cat <<EOF\nnever closed\n", "bash -n"),  # would swallow the script's own lines
+        ("module load a\x1b[2J\n", "printable"),
+        ("module load a\rrm -rf ~\n", "printable"),
+        ("#SBATCH --mem=1T\n", "--sbatch"),
+        (b"\xff\xfe module\n", "UTF-8"),
+    ],
+)
+def test_hostile_setup_files_are_refused_in_one_line_before_any_script(tmp_path, capsys, text, why):
+    from liggghts_drum.cli import main
+
+    setup = tmp_path / "setup.sh"
+    setup.write_bytes(text if isinstance(text, bytes) else text.encode())
+    status = main(["sweep", str(write_sweep(tmp_path)), "--launcher", "slurm", "--slurm-setup", str(setup)])
+    err = capsys.readouterr().err
+    assert status == 2 and err.startswith("error: --slurm-setup: ") and len(err.strip().splitlines()) == 1, err
+    assert why in err and "Traceback" not in err
+    assert not (tmp_path / "ws" / "slurm").exists()
+
+
+def test_a_setup_path_with_a_line_break_and_a_missing_file_are_refused(tmp_path):
+    sw, ws = prepared(tmp_path, done=False)
+    for bad in (tmp_path / "set\nup.sh", tmp_path / "missing.sh"):
+        with pytest.raises(InputError, match="^--slurm-setup: "):
+            write_slurm(ws, [p.digest for p in sw.points], name="s", setup=bad)
+    with pytest.raises(InputError, match="^--mpi: "):
+        write_slurm(ws, [p.digest for p in sw.points], name="s", mpi="srun; rm -rf ~")
+    assert not (ws.root / "slurm").exists()
+
+
+@pytest.mark.parametrize(
+    "time_limit,timeout_s,requeue,ok",
+    [
+        ("01:00:00", 3000.0, False, True),  # 3000 + 600 s for the analysis = 3600
+        ("01:00:00", 3001.0, False, False),
+        ("60", 3600.0, False, False),  # minutes: the whole hour, nothing left for the analysis
+        ("2-00:00:00", 0.9 * 172800, False, True),  # 10 % kept
+        ("2-00:00:00", 0.9 * 172800 + 1, False, False),
+        ("UNLIMITED", 1e9, False, True),
+        ("10", None, True, False),  # 600 s: SIGUSR1 at 300 s before the end leaves too little
+        ("11", None, True, True),
+    ],
+)
+def test_timeout_must_fit_the_time_limit_with_a_margin_for_the_analysis(tmp_path, time_limit, timeout_s, requeue, ok):
+    sw, ws = prepared(tmp_path, done=False)
+    call = dict(name="s", time_limit=time_limit, timeout_s=timeout_s, requeue=requeue)
+    if ok:
+        assert write_slurm(ws, [p.digest for p in sw.points], **call)["array"].exists()
+    else:
+        with pytest.raises(InputError) as e:
+            write_slurm(ws, [p.digest for p in sw.points], **call)
+        assert e.value.key == ("--slurm-time" if requeue else "--timeout-s")
+        assert not (ws.root / "slurm").exists()
+
+
+def test_command_line_refuses_a_timeout_longer_than_the_time_limit(tmp_path):
+    r = cli("sweep", write_sweep(tmp_path), "--launcher", "slurm", "--slurm-time", "1:00:00", "--timeout-s", "3600")
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("error: --timeout-s: 3600.0 — at most 3000 s")
+    r = cli("sweep", write_sweep(tmp_path), "--launcher", "slurm", "--mpi", "srun", "--requeue")
+    assert r.returncode == 0, r.stderr
+    assert "export LIGGGHTS_DRUM_MPI=srun" in (tmp_path / "ws" / "slurm" / "array.sbatch").read_text()
+
+
+def test_srun_starts_a_multi_rank_point_as_a_job_step(tmp_path, monkeypatch):
+    from liggghts_drum.liggghts.launcher import MPI_ENV, Launcher
+
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    for name in ("srun", "liggghts"):
+        (fake / name).write_text("#!/bin/sh\n")
+        (fake / name).chmod(0o755)
+    monkeypatch.setenv("PATH", f"{fake}:{os.environ['PATH']}")
+    monkeypatch.setenv("LIGGGHTS_BIN", str(fake / "liggghts"))
+    cmd = Launcher(np=4, mpirun="srun").command("in.liggghts", "log.liggghts")
+    assert cmd[:3] == [str(fake / "srun"), "--ntasks", "4"] and "-np" not in cmd
+    monkeypatch.setenv(MPI_ENV, "srun")  # what the array script exports for --mpi srun
+    assert Launcher(np=2).command("in.liggghts", "log.liggghts")[:3] == [str(fake / "srun"), "--ntasks", "2"]
+    assert Launcher(np=1).command("in.liggghts", "log.liggghts")[0] != str(fake / "srun")  # one rank: no launcher
