@@ -21,7 +21,15 @@ band), in the canonical frame (drum turning counter-clockwise about +z'):
   state: frictionless caps add nothing about the axis; lifters do, and are not in ``T_w``);
   and for the layer in the band, per unit length, its wall torque, its own weight's torque
   and their sum with the sign changed, the torque the bed above must exert on the layer if
-  the layer's angular momentum is steady (neglecting the grains that enter and leave it).
+  the layer's angular momentum is steady (neglecting the grains that enter and leave it);
+* the **layer slip**, the slip between the first and second layers: the mean angular velocity of
+  the centres about the axis, ``Ω_k = ⟨v_φ/ρ⟩`` over layer ``k`` in the band, as
+  ``(Ω_1 − Ω_2)/ω`` (= ``(Ω_1 − Ω_2) R / (ωR)``, a speed at the wall in units of ωR). Layer 1 is
+  the wall layer (:func:`~.wall.touches_wall`, whether or not it is pressed this frame), layer 2
+  the grains whose gap to the wall, ``R − ρ − a``, is in ``[0.5 d, 1.5 d)`` (a grain resting in
+  the hollows of the wall layer has a gap of 0.82–0.87 d; the third layer's is ≈ 1.7 d). Rigid
+  rotation gives 0; the wall slip of the same convention is ``1 − Ω_1/ω``, so the two add up to
+  the second layer's lag, ``1 − Ω_2/ω``. Per frame, then block-averaged.
 
 ``F_n``/``F_t`` are about the radius through the grain's centre: exact for the smooth
 (primitive) cylinder. An N-facet mesh tilts the facet normal from the radius by up to 180°/N,
@@ -43,7 +51,15 @@ from ..frames import iter_frames
 from .base import REQUIRED_COLUMNS, BlockAccumulator, DrumGeometry, FrameScreen, _rotate
 from .wall import CONTACT_TOL, azimuthal_velocity, touches_wall
 
-__all__ = ["SLIDING_TOL", "WALL_FORCE_COLUMNS", "WallMechanics", "decompose", "mobilised_friction", "wall_mechanics"]
+__all__ = [
+    "LAYER2_GAP_DP",
+    "SLIDING_TOL",
+    "WALL_FORCE_COLUMNS",
+    "WallMechanics",
+    "decompose",
+    "mobilised_friction",
+    "wall_mechanics",
+]
 
 #: A contact is at the Coulomb limit (sliding) when its mobilised friction is at least 1 - this.
 #: Sliding contacts hold |F_t| = μ_w F_n exactly in both engines' LIGGGHTS law; the dumps'
@@ -69,7 +85,14 @@ _FRAME_NAMES = (
     "layer_wall_torque_nm_per_m",
     "layer_weight_torque_nm_per_m",
     "layer_torque_from_bed_nm_per_m",
+    "layer1_angular_velocity_ratio",
+    "layer2_angular_velocity_ratio",
+    "layer1_velocity_ratio",
+    "layer2_velocity_ratio",
+    "layer_slip",
 )
+#: The second layer: grains whose gap to the wall, ``R − ρ − a``, is in this range of diameters.
+LAYER2_GAP_DP = (0.5, 1.5)
 
 
 def decompose(x, y, fx, fy):
@@ -182,6 +205,7 @@ class WallMechanics:
         length = 2.0 * half if math.isfinite(half) else float(np.ptp(frame.box[g.axis_index()]))
         layer_wall = float(t_wall[layer].sum()) / length
         clumps = "mol" in frame and bool((frame["mol"] > 0).any())  # a row's mass is its body's
+        layers = self._layers(x, y, vx, vy, rho, a, band, layer)
         layer_weight = math.nan if clumps else -self.g * float((mass[layer] * x[layer]).sum()) / length
         self.frames.add(
             block,
@@ -192,8 +216,25 @@ class WallMechanics:
             layer_wall_torque_nm_per_m=np.array([layer_wall]),
             layer_weight_torque_nm_per_m=np.array([layer_weight]),
             layer_torque_from_bed_nm_per_m=np.array([-(layer_wall + layer_weight)]),
+            **{k: np.array([v]) for k, v in layers.items()},
         )
         self.n_frames += 1
+
+    def _layers(self, x, y, vx, vy, rho, a, band, layer1) -> dict[str, float]:
+        """One frame's first- and second-layer means and the layer slip (module docstring)."""
+        g = self.geometry
+        R, om = g.radius_m, g.omega_radps
+        gap = R - rho - a
+        lo, hi = LAYER2_GAP_DP
+        layer2 = band & (gap >= lo * 2.0 * a) & (gap < hi * 2.0 * a) & (rho > 0)
+        out = {}
+        for k, sel in (("1", layer1 & (rho > 0)), ("2", layer2)):
+            vphi = azimuthal_velocity(x[sel], y[sel], vx[sel], vy[sel], rho[sel])
+            n = int(sel.sum())
+            out[f"layer{k}_angular_velocity_ratio"] = float(np.mean(vphi / rho[sel])) / om if n else math.nan
+            out[f"layer{k}_velocity_ratio"] = float(np.mean(vphi)) / g.wall_speed_mps if n else math.nan
+        out["layer_slip"] = out["layer1_angular_velocity_ratio"] - out["layer2_angular_velocity_ratio"]
+        return out
 
     def results(self) -> dict:
         """The ``wall_mechanics`` table of ``summary.json``."""
@@ -216,6 +257,9 @@ class WallMechanics:
                 out["wall_torque_nm"] / -out["bed_weight_torque_nm"] if out["bed_weight_torque_nm"] else math.nan
             ),
             contact_rule=f"rho + a >= R - {self.contact_tol:g} a, in the axial band, and F_n > 0",
+            layer_slip_rule="(Omega_1 - Omega_2)/omega, Omega_k = <v_phi/rho> over layer k in the band; "
+            f"layer 1 rho + a >= R - {self.contact_tol:g} a, layer 2 gap R - rho - a in "
+            f"[{LAYER2_GAP_DP[0]:g} d, {LAYER2_GAP_DP[1]:g} d)",
             decomposition="F_n along the inward radius, F_t along the counter-clockwise tangent (with "
             "the drum), F_z axial; exact for the smooth cylinder, a mesh's facet normal is tilted by "
             "up to 180/N deg",
