@@ -266,7 +266,11 @@ def choose_model(
 
 
 def select_model(
-    scene: Scene, tolerance: float | None, accuracy: str | None = None, fraction: float | None = None
+    scene: Scene,
+    tolerance: float | None,
+    accuracy: str | None = None,
+    fraction: float | None = None,
+    studies: Sequence[dict] | None = None,
 ) -> tuple[Scene, dict | None]:
     """``model = auto``: the cheapest studied variant within ``tolerance`` or ``accuracy`` (None: as written).
 
@@ -274,11 +278,15 @@ def select_model(
     ``accuracy`` in physical units, e.g. ``"tvp=0.02,theta_deg=0.5,wall=0.01"``
     (:func:`choose`: measured |bias| + error within ``fraction``
     of each). With no study for this kind and size of scene the scene is returned unchanged and
-    the evidence says why.
+    the evidence says why. ``studies``: the evidence to choose from (default: the shipped studies,
+    :func:`default_studies`).
     """
+    if tolerance is None and accuracy is None:
+        return scene, None
+    studies = default_studies() if studies is None else studies
     if accuracy is not None:
         needs = parse_accuracy(accuracy)
-        chosen, model = choose(scene, needs, default_studies(), fraction=fraction or DEFAULT_FRACTION)
+        chosen, model = choose(scene, needs, studies, fraction=fraction or DEFAULT_FRACTION)
         reason = (
             f"{model['name']} (predicted {model['predicted_speedup']:.3g}x cheaper) is adequate for "
             f"{accuracy} at {model['fraction']:.2g} of each"
@@ -286,9 +294,7 @@ def select_model(
             else f"as written: {model.get('why')}"
         )
         return chosen, {"accuracy": accuracy, "reason": reason, **model}
-    if tolerance is None:
-        return scene, None
-    return choose_model(scene, tolerance, default_studies())
+    return choose_model(scene, tolerance, studies)
 
 
 # --- in physical units (``--accuracy``; the campaign's claims use the same rule) ----------------------

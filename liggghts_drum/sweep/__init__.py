@@ -57,12 +57,19 @@ def with_np(sweep: Sweep, np: int) -> Sweep:
 
 
 def with_model_selection(
-    sweep: Sweep, tolerance: float | None, accuracy: str | None = None, fraction: float | None = None
+    sweep: Sweep,
+    tolerance: float | None,
+    accuracy: str | None = None,
+    fraction: float | None = None,
+    studies: Sequence[dict] | None = None,
 ) -> tuple[Sweep, dict[str, dict]]:
-    """Every point's scene replaced by its ``model = auto`` choice; evidence by chosen digest."""
+    """Every point's scene replaced by its ``model = auto`` choice; evidence by chosen digest.
+
+    ``studies``: the evidence (default: the shipped studies, :func:`~liggghts_drum.selection.default_studies`).
+    """
     points, evidence = [], {}
     for p in sweep.points:
-        scene, ev = select_model(p.scene, tolerance, accuracy, fraction)
+        scene, ev = select_model(p.scene, tolerance, accuracy, fraction, studies)
         p = dataclasses.replace(p, scene=scene)
         evidence[p.digest] = ev
         points.append(p)
