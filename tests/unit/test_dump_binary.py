@@ -136,16 +136,46 @@ def test_analysis_of_liggghts_binary_equals_full_precision_text(tiny_run, tmp_pa
 # ----------------------------------------------------------------------------- identity
 
 
-def test_converted_binary_analyses_identically_to_its_text(tmp_path):
-    """The committed LIGGGHTS text dump, converted: the same summary and profile, bit for bit."""
-    r = convert_dumps(TINY / "dump.tiny.txt.gz", tmp_path / "bin")
-    assert r["frames"] == 26 and (tmp_path / "bin" / COLUMNS_FILE).read_text().split() == NAMES
+@pytest.mark.parametrize(
+    "columns, names",
+    [("all", NAMES), ("analysis", "id x y z vx vy vz omegaz radius mass".split())],
+)
+def test_converted_binary_analyses_identically_to_its_text(tmp_path, columns, names):
+    """The committed LIGGGHTS text dump, converted (all columns, or only those analyze reads): the
+    same summary, profile and θ series, bit for bit."""
+    r = convert_dumps(TINY / "dump.tiny.txt.gz", tmp_path / "bin", columns=columns)
+    assert r["frames"] == 26 and (tmp_path / "bin" / COLUMNS_FILE).read_text().split() == names
+    assert r["bytes_out"] == r["frames"] * (HEADER_BYTES + 4) + 8 * len(names) * r["rows"]  # float64 values
     kw = dict(rpm=30, drum_diameter_m=0.05, plots=False, require_steady=False, min_frames=3)
     analyze(TINY / "dump.tiny.txt.gz", tmp_path / "t", **kw)
     analyze(tmp_path / "bin" / "dump.tiny.bin", tmp_path / "b", **kw)
     assert _summary(tmp_path / "t") == _summary(tmp_path / "b")
     for name in ("profile.csv", "timeseries.csv"):
         assert (tmp_path / "t" / name).read_text() == (tmp_path / "b" / name).read_text()
+
+
+def test_per_step_dumps_with_a_cut_last_file_analyse_alike_in_both_formats(tmp_path):
+    """A run killed while writing its last per-step dump: text and binary both drop that frame
+    with a warning and give the same results from the frames before it."""
+    make = rigid_beds(5, 1500)
+    (tmp_path / "t").mkdir()
+    for k in range(14):
+        write_bed_dump(tmp_path / "t" / f"dump.{1000 * k}.txt", 1, lambda _k, k=k: make(k), step0=1000 * k)
+    convert_dumps(str(tmp_path / "t" / "dump.*.txt"), tmp_path / "b")
+    for folder, ext in (("t", "txt"), ("b", "bin")):
+        last = tmp_path / folder / f"dump.13000.{ext}"
+        last.write_bytes(last.read_bytes()[: last.stat().st_size * 2 // 3])  # cut within the atom values
+    kw = dict(rpm=10, drum_diameter_m=0.1, plots=False, min_frames=10, n_blocks=4)
+    out = {}
+    for folder, ext in (("t", "txt"), ("b", "bin")):
+        with pytest.warns(UserWarning, match=rf"dump\.13000\.{ext}.*truncated last frame \(step 13000\) dropped"):
+            s = analyze(str(tmp_path / folder / f"dump.*.{ext}"), tmp_path / f"out_{folder}", **kw)
+        assert s["n_frames_total"] == 13 and s["dump_screen"]["n_files_without_frames"] == 1
+        assert abs(s["angle_of_repose_deg"] - 25.0) < 1.0  # the beds' surface is at 25 deg
+        out[folder] = _summary(tmp_path / f"out_{folder}")
+        out[folder]["dump_screen"].pop("run_folder", None)
+    assert out["t"] == out["b"]
+    assert (tmp_path / "out_t" / "profile.csv").read_text() == (tmp_path / "out_b" / "profile.csv").read_text()
 
 
 def test_one_pass_equals_two_passes_on_a_steady_bed(tmp_path):
