@@ -19,7 +19,9 @@ other round (the machine is shared: ratios are taken within a round, then the me
   extracted with ``git archive``): text, two passes;
 * ``analyze-text-2pass``: text, two passes (``cache_mb=0``) with this commit's code;
 * ``analyze-text``, ``analyze-bin``, ``analyze-bin-small``: one pass, text / binary / binary
-  with the analysis columns only; all three give the same results (checked here too).
+  with the analysis columns only; all three give the same results (checked here too);
+* ``analyze-bin-candidate``: ``analyze-bin`` with the package of ``--candidate DIR`` (a copy of
+  ``liggghts_drum`` with a change to try, e.g. a patch applied), side by side with this checkout's.
 
 Rows/s is trajectory rows divided by wall time of the stage; "per CPU-s" divides by the CPU
 time of the stage's process (the single-core rate, less sensitive to the load). The dumps are
@@ -170,6 +172,7 @@ STAGES = (
     "analyze-text",
     "analyze-bin",
     "analyze-bin-small",
+    "analyze-bin-candidate",
 )
 
 
@@ -196,12 +199,17 @@ def main(argv=None) -> int:
     ap.add_argument("--stages", default=",".join(STAGES), help="comma-separated subset of " + ", ".join(STAGES))
     ap.add_argument("--keep", action="store_true")
     ap.add_argument("--baseline", default=BASELINE, help=f"commit of today's path (default {BASELINE})")
+    ap.add_argument("--candidate", help="folder holding a liggghts_drum package to bench as analyze-bin-candidate")
     ap.add_argument("--stage", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.stage:
         print(json.dumps(stage(a.stage, a.path)))
         return 0
-    stages = [x for x in a.stages.split(",") if x]
+    stages = [x for x in a.stages.split(",") if x and (a.candidate or not x.endswith("candidate"))]
+    if a.candidate and "analyze-bin-candidate" not in stages:
+        stages.append("analyze-bin-candidate")
+    if a.candidate and not (Path(a.candidate) / "liggghts_drum").is_dir():
+        ap.error(f"--candidate: {a.candidate!r} holds no liggghts_drum package")
     bad = [x for x in stages if x not in STAGES]
     if bad:
         ap.error(f"--stages: {bad} not among {', '.join(STAGES)}")
@@ -230,7 +238,8 @@ def main(argv=None) -> int:
             order = stages if rep % 2 == 0 else stages[::-1]
             res = {}
             for name in order:
-                env = {**os.environ, "BENCH_CODE": str(baseline)} if name.endswith("today") else None
+                code = baseline if name.endswith("today") else a.candidate if name.endswith("candidate") else None
+                env = {**os.environ, "BENCH_CODE": str(code)} if code else None
                 out = subprocess.run(
                     [sys.executable, __file__, "--stage", name, "--path", str(_input(name, paths))],
                     check=True,
