@@ -204,8 +204,8 @@ def analyze(
     plots: bool = True,
     workers: int | None = None,
     cache_mb: float = 256,
-) -> dict:
     dt_s: float | None = None,
+) -> dict:
     """Analyse a drum trajectory the way Third et al. (2010) do, and write the results.
 
     Parameters
@@ -248,9 +248,9 @@ def analyze(
     cache_mb : float
         Cap of the one-pass cache (:class:`~.cache.SteadyCache`, ~1/30 of the dumps' binary
         size); beyond it, and at 0, the steady frames are read a second time (same results).
-
     dt_s : float, optional
         The run's timestep: the steady frames' autocorrelation time in seconds (``tau_s``).
+
     Returns
     -------
     dict
@@ -346,8 +346,8 @@ def analyze(
         "dump_screen": screen_report,
         "steady": bool(steady["steady"]),
         "steady_from_step": steady["steady_from_step"],
-        "steady_detection": steady,
         "steady_decorrelated": steady.get("decorrelated"),
+        "steady_detection": steady,
         "froude": fr,
     }
     if not steady["steady"] and require_steady:
