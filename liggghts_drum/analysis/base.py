@@ -12,6 +12,7 @@ drum.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import logging
 import math
 import types
@@ -157,10 +158,7 @@ class DrumGeometry:
 
     def basis(self) -> np.ndarray:
         """Rows: canonical ``x', y', z'`` in dump coordinates (x' mirrored for rpm < 0)."""
-        ez = _axis_vector(self.axis, "axis")
-        ey = -_axis_vector(self.gravity, "gravity")
-        ex = np.cross(ey, ez) * self.sense
-        return np.vstack([ex, ey, ez])
+        return _basis(self.axis, self.gravity, self.sense).copy()
 
     def axis_index(self) -> int:
         return "xyz".index(self.axis.strip().lstrip("+-").lower())
@@ -249,12 +247,21 @@ class DrumGeometry:
         )
 
 
+@functools.lru_cache(maxsize=64)
+def _basis(axis: str, gravity: str, sense: float) -> np.ndarray:
+    """:meth:`DrumGeometry.basis`, computed once per drum (a few microseconds a frame otherwise)."""
+    ez = _axis_vector(axis, "axis")
+    ey = -_axis_vector(gravity, "gravity")
+    ex = np.cross(ey, ez) * sense
+    return np.vstack([ex, ey, ez])
+
+
 def _rotate(M: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, ...]:
     """``M @ (a, b, c)``; for a signed permutation (axes along x, y, z: every scene) by
     picking and negating columns, the same numbers without the stacking and the product
     (a fifth of a frame's analysis time)."""
     cols = (a, b, c)
-    if np.all(np.isin(M, (-1.0, 0.0, 1.0))) and np.all(np.count_nonzero(M, axis=1) == 1):
+    if all(v in (-1.0, 0.0, 1.0) for v in M.flat) and all(np.count_nonzero(row) == 1 for row in M):
         out = []
         for row in M:
             j = int(np.flatnonzero(row)[0])

@@ -149,8 +149,9 @@ def free_surface_angle(
         t, n = surface_axes(theta)
         u = p.x * t[0] + p.y * t[1]
         r = p.x * n[0] + p.y * n[1]
-        half = chord_fraction * 0.5 * (u.max() - u.min())
-        mid = 0.5 * (u.max() + u.min())
+        u_max, u_min = float(u.max()), float(u.min())
+        half = chord_fraction * 0.5 * (u_max - u_min)
+        mid = 0.5 * (u_max + u_min)
         edges = np.arange(mid - half, mid + half + 1e-12, width)
         if len(edges) < 4:
             return theta, math.nan
@@ -171,7 +172,7 @@ def free_surface_angle(
             r_cut[0] = deepest + 0.5 * width  # one diameter: the next round's line moves far less
         if len(us) < 3:
             return theta, math.nan
-        b, a = np.polyfit(us, rs, 1)
+        b, a = _line_fit(us, rs)
         step = math.atan(b)
         theta += step
         if abs(math.degrees(step)) < tol_deg:
@@ -188,7 +189,8 @@ def _column_index(u: np.ndarray, edges: np.ndarray) -> np.ndarray:
     """
     ne = len(edges)
     k = np.floor((u - edges[0]) / (edges[1] - edges[0]))
-    k = np.clip(k, -1, ne - 1, out=k).astype(np.intp)
+    np.maximum(k, -1, out=k)  # np.clip's value, without its ~15 us of wrapping
+    k = np.minimum(k, ne - 1, out=k).astype(np.intp)
     k -= (k >= 0) & (u < edges[np.maximum(k, 0)])
     k += (k + 1 < ne) & (u >= edges[np.minimum(k + 1, ne - 1)])
     return k
@@ -230,8 +232,9 @@ def _dense_tops(u: np.ndarray, r: np.ndarray, edges: np.ndarray, m_top: int, r_c
     col, rc = col[inside], rc[inside]
     counts = np.bincount(col, minlength=ncol)
     m = m_top
-    order = np.lexsort((rc, col))
-    rs = rc[order]
+    # sorted by (column, r): by r, then a stable radix sort by column (~3x cheaper than lexsort)
+    by_r = np.argsort(rc)
+    rs = rc[by_r][np.argsort(col[by_r].astype(np.int16), kind="stable")]
     starts = np.cumsum(counts) - counts
     dense = counts >= max(m, 3)
     med = np.full(ncol, np.nan)
@@ -253,6 +256,18 @@ def _dense_tops(u: np.ndarray, r: np.ndarray, edges: np.ndarray, m_top: int, r_c
             med[k], deep[k], use[k] = _median(top), top.max(), True
     centres = 0.5 * (edges[:-1] + edges[1:])
     return centres[use], med[use], float(deep[use].max()) if use.any() else -math.inf
+
+
+def _line_fit(x, y) -> tuple[float, float]:
+    """``np.polyfit(x, y, 1)`` (slope, intercept) without its checks and wrappers: the same
+    scaled Vandermonde matrix and the same ``lstsq`` call, so the same numbers."""
+    x = np.asarray(x, dtype=float)
+    lhs = np.empty((len(x), 2))
+    lhs[:, 0], lhs[:, 1] = x, 1.0
+    scale = np.sqrt((lhs * lhs).sum(axis=0))
+    lhs /= scale
+    c = np.linalg.lstsq(lhs, np.asarray(y, dtype=float), len(x) * np.finfo(float).eps)[0] / scale
+    return c[0], c[1]
 
 
 def _median(v: np.ndarray) -> float:
@@ -302,7 +317,13 @@ def surface_end_angles(p: Particles, *, centre_rad: float | None = None) -> tupl
     return float(np.median(lo)), float(np.median(hi))
 
 
-def theta_definitions(p: Particles, *, theta_default_rad: float | None = None, r_cut: list | None = None) -> dict:
+def theta_definitions(
+    p: Particles,
+    *,
+    theta_default_rad: float | None = None,
+    r_cut: list | None = None,
+    centroid_rad: float | None = None,
+) -> dict:
     """θ (rad) of one frame by every definition of ``THETA_DEFINITIONS``.
 
     Parameters
@@ -313,6 +334,8 @@ def theta_definitions(p: Particles, *, theta_default_rad: float | None = None, r
         The default definition's value if already computed (saves one fit).
     r_cut : list, optional
         Shared with :func:`free_surface_angle` (saves time, same result).
+    centroid_rad : float, optional
+        :func:`centroid_angle` of ``p`` if already computed.
 
     Returns
     -------
@@ -321,7 +344,7 @@ def theta_definitions(p: Particles, *, theta_default_rad: float | None = None, r
     """
     if len(p.x) < 10:
         return {k: math.nan for k in THETA_DEFINITIONS}
-    c = centroid_angle(p)
+    c = centroid_angle(p) if centroid_rad is None else float(centroid_rad)
     th = free_surface_angle(p, r_cut=r_cut)[0] if theta_default_rad is None else float(theta_default_rad)
     # start from the default: the full-chord fit then converges in a round or two
     start = th if math.isfinite(th) else c
@@ -349,15 +372,16 @@ class SurfaceAngle(AnalysisBase):
         half = self.geometry.band_half_length(frame)
         p = particles
         if math.isfinite(half):
-            p = particles.subset(np.abs(particles.z) <= half, names=("x", "y", "z", "radius", "mass"))
+            p = particles.subset(np.flatnonzero(np.abs(particles.z) <= half), names=("x", "y", "z", "radius", "mass"))
             length = 2.0 * half
         else:
             k = self.geometry.axis_index()
             length = float(frame.box[k, 1] - frame.box[k, 0])
         # shared by this frame's fits and seeded by the last frame's: saves time, same result
         r_cut = self._r_cut
-        th, a = free_surface_angle(p, r_cut=r_cut)
-        for k, v in theta_definitions(p, theta_default_rad=th, r_cut=r_cut).items():
+        c = centroid_angle(p) if len(p.x) >= 10 else None  # the fit's first guess: computed once
+        th, a = free_surface_angle(p, r_cut=r_cut, theta0_rad=c)
+        for k, v in theta_definitions(p, theta_default_rad=th, r_cut=r_cut, centroid_rad=c).items():
             self._defs[k].append(math.degrees(v))
         self._steps.append(frame.step)
         self._theta.append(math.degrees(th))
