@@ -302,6 +302,24 @@ def cmd_reproduce(args) -> int:
     return status
 
 
+def cmd_slipmap(args) -> int:
+    from .slipmap import command
+
+    return command(
+        args.sweep,
+        output=args.output,
+        quick=args.quick,
+        jobs=args.jobs,
+        accuracy=args.accuracy,
+        fraction=args.adequacy_fraction,
+        dry_run=args.dry_run,
+        timeout_s=args.timeout_s,
+        retry_failed=args.retry_failed,
+        quiet=args.quiet,
+        allow_inaccurate=args.allow_inaccurate,
+    )
+
+
 def _fraction(text: str) -> float:
     try:
         v = float(text)
@@ -582,6 +600,21 @@ def build_parser() -> argparse.ArgumentParser:
     _add_vtk(r, default=False)
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=cmd_reproduce)
+
+    r = sub.add_parser(
+        "slipmap", help="the slip map: wall-layer regime and wall mechanics over fill, mu, Froude number, shape"
+    )
+    r.add_argument("sweep", nargs="?", default=None, help="map sweep file (default: reference/slipmap/full.toml)")
+    r.add_argument("-o", "--output", default=None, help="map folder = its sweep workspace (default: the file's)")
+    r.add_argument("--quick", action="store_true", help="the quick map (reference/slipmap/quick.toml: small drum)")
+    r.add_argument("-j", "--jobs", type=_positive_int("--jobs"), default=None, help="points at a time")
+    _add_accuracy(r)
+    r.add_argument("--dry-run", action="store_true", help="print the plan (model, why, predicted CPU h), run nothing")
+    r.add_argument("--timeout-s", type=float, default=None, help="per-point time limit (it resumes later)")
+    r.add_argument("--retry-failed", action="store_true", help="run failed points again")
+    _add_allow_inaccurate(r)
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress line")
+    r.set_defaults(func=cmd_slipmap)
     return p
 
 

@@ -3,14 +3,15 @@
 The only module that knows the layout; every other module asks here. The data sits inside the
 package as ``liggghts_drum/_data/``, found through :mod:`importlib.resources`, so a built wheel
 carries it (``pyproject.toml``'s package data). In a checkout ``_data/third2010`` and
-``_data/tradeoff`` are symbolic links to ``reference/third2010`` and ``docs/tradeoff``, the
-folders people edit.
+``_data/tradeoff`` (and ``_data/slipmap``) are symbolic links to ``reference/third2010`` and
+``docs/tradeoff`` (and ``reference/slipmap``), the folders people edit.
 
 What a wheel holds (only what the code reads):
 
 * ``third2010/``: ``demo.toml`` (the default sweep), ``paper.toml`` (the paper's points as a sweep),
   ``values.toml`` (the claims), ``explanations.toml`` (measured explanations of failing claims) and
   ``scenes/*.toml`` (the reference scenes).
+* ``slipmap/full.toml``, ``slipmap/quick.toml``: the slip map's sweeps (``reference/slipmap``).
 * ``tradeoff/<study>/tradeoff.json``: the measured studies ``run/sweep --tolerance`` and
   ``--accuracy`` choose a model from (the tables, charts and per-variant folders beside them are
   documentation and stay in the repository).
@@ -45,6 +46,7 @@ __all__ = [
     "require",
     "scene_file",
     "scenes_dir",
+    "slipmap_sweep",
     "studies_dir",
     "study_files",
     "values_file",
@@ -107,6 +109,11 @@ def demo_sweep() -> Path:
 def paper_sweep() -> Path:
     """The paper's simulations as one sweep."""
     return paper_dir() / "paper.toml"
+
+
+def slipmap_sweep(quick: bool = False) -> Path:
+    """The slip map's sweep (``reference/slipmap/full.toml``, or ``quick.toml``; docs/slip.md)."""
+    return data_root() / "slipmap" / ("quick.toml" if quick else "full.toml")
 
 
 def values_file() -> Path:

@@ -10,7 +10,7 @@ import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[2] / "liggghts_drum"
-UPPER = {"sweep", "check", "crosscheck", "tradeoff", "campaign", "cli", "__main__"}
+UPPER = {"sweep", "check", "crosscheck", "tradeoff", "campaign", "slipmap", "cli", "__main__"}
 # No upward edge is allowed (the last one, selection -> campaign.adequacy for --accuracy, is gone:
 # the rule in physical units lives in selection and campaign.adequacy re-exports it).
 ALLOWED: set[tuple[str, str]] = set()

@@ -1,0 +1,191 @@
+"""The slip map (issue 12): where the wall layer slips, over fill, friction, rotation rate and shape.
+
+``python -m liggghts_drum slipmap [SWEEP.toml] -o DIR [--jobs J] [--accuracy ...] [--dry-run] [--quick]``
+
+A study on top of the sweep machinery (docs/slip.md):
+
+* the map is a sweep file (``reference/slipmap/full.toml``, ``--quick``: ``quick.toml``), every
+  point with ``run.wall_forces = true`` so that its ``summary.json`` has ``wall_mechanics``
+  (:mod:`liggghts_drum.analysis.wallforce`);
+* each point runs the cheapest model adequate for the wall-layer quantities
+  (:func:`liggghts_drum.sweep.with_model_selection` with ``--accuracy`` in physical units, default
+  :data:`DEFAULT_ACCURACY`), chosen from the **family studies** only (:func:`evidence`): the campaign's
+  reduced model (a 10 d_p periodic slice at dt = t_col/10) measured against the paper's scenes as
+  written. The other studied variants change k_n and k_t, which set the tangential spring and so
+  the wall contacts' sliding, a quantity no study has measured; a point with no adequate family
+  evidence runs as written;
+* DIR is the sweep workspace (resumable, one folder per point, nothing done twice: docs/sweep.md);
+  when the points are done (or on any re-run) :mod:`.table` writes ``DIR/slipmap.csv`` and
+  ``DIR/slipmap.md`` and :mod:`.figures` ``DIR/regime_map.png`` and ``DIR/wall_vs_fill.png`` (+ SVG).
+
+``--dry-run`` prints the plan: every point, its model and why, and the predicted CPU hours
+(particle-steps at this machine's measured rate, :func:`liggghts_drum.campaign.reproduce.calibrated_rates`).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+from .. import data
+from ..errors import InputError
+from ..io import write_json
+from ..scene import Scene
+from ..selection import default_studies, predicted_cost
+from ..sweep import Sweep, Workspace, load_sweep, run_sweep, with_model_selection
+from ..workflow import MODEL_SELECTION, check_accuracy
+
+log = logging.getLogger(__name__)
+
+__all__ = ["DEFAULT_ACCURACY", "EVIDENCE_DESIGN", "PlannedPoint", "command", "evidence", "plan", "sweep_file"]
+
+#: The accuracy the map needs, in physical units (``--accuracy``; a model is adequate when its
+#: measured |bias| + error is within 1/3 of each): the wall velocity ratio to 0.02 (a fifth of the
+#: regime rule's 0.1 slip threshold), the wall layer's spin to 0.33 Ω (a sixth of the rule's 2 Ω),
+#: θ to 0.5° (Mellmann's μ_w* ∝ sin θ moves by cot θ · 0.5° ≈ 2 % at θ = 25°).
+DEFAULT_ACCURACY = "wall=0.06,spin=1,theta_deg=1.5"
+#: The studies whose evidence the map uses (``tradeoff.json`` ``design``).
+EVIDENCE_DESIGN = "family"
+
+
+def sweep_file(quick: bool = False) -> Path:
+    """The committed map: ``reference/slipmap/full.toml`` (or ``quick.toml``)."""
+    return data.slipmap_sweep(quick)
+
+
+def evidence() -> list[dict]:
+    """The shipped family studies (the reduced model against the paper's scenes as written)."""
+    return [s for s in default_studies() if s.get("design") == EVIDENCE_DESIGN]
+
+
+@dataclass(frozen=True)
+class PlannedPoint:
+    """One point of the map: the scene as written, the scene to run, its model record and its cost."""
+
+    name: str
+    series: tuple[str, ...]
+    written: Scene
+    scene: Scene
+    model: dict
+
+    @property
+    def digest(self) -> str:
+        return self.scene.digest()
+
+    @property
+    def model_name(self) -> str:
+        return (self.model or {}).get("name", "as written")
+
+    @property
+    def why(self) -> str:
+        m = self.model or {}
+        if m.get("name", "as written") == "as written":
+            rejected = "; ".join(
+                f"{r['model']} ({Path(r['study']).parent.name}): {r['why']}" for r in m.get("rejected", [])
+            )
+            return m.get("why", "no model selection") + (f" — {rejected}" if rejected else "")
+        study = Path(m.get("study", "?")).parent.name
+        return f"{study}: adequate for {m.get('accuracy')} at {m.get('fraction', 0):.2g} of each"
+
+    def predicted_cpu_s(self, rates: dict) -> float:
+        """Particle-steps at ``rates`` (by shape), over the model's predicted speed-up."""
+        full = predicted_cost(self.written) / rates[self.written.particles.shape]
+        speedup = (self.model or {}).get("predicted_speedup")
+        return full / speedup if self.model_name != "as written" and speedup else full
+
+    def as_written_cpu_s(self, rates: dict) -> float:
+        return predicted_cost(self.written) / rates[self.written.particles.shape]
+
+
+def plan(
+    sweep_path: str | Path, *, workspace: str | Path | None, accuracy: str, fraction: float | None = None
+) -> tuple[Sweep, list[PlannedPoint]]:
+    """The sweep with every point's chosen model, and the planned points in the sweep's order."""
+    written = load_sweep(sweep_path, workspace=workspace)
+    chosen, models = with_model_selection(written, None, accuracy, fraction, evidence())
+    points = [
+        PlannedPoint(p.scene.name, p.series, p.scene, c.scene, models[c.digest])
+        for p, c in zip(written.points, chosen.points, strict=True)
+    ]
+    return chosen, points
+
+
+def rates() -> dict[str, float]:
+    """Particle-steps per CPU second by shape, measured on this machine (the campaign's store)."""
+    from ..campaign.reproduce import calibrated_rates
+
+    return calibrated_rates(data.paper_dir() / "results")
+
+
+def print_plan(points: list[PlannedPoint], ws: Workspace) -> None:
+    """The plan on stdout: point, status, model, predicted CPU hours and why."""
+    r = rates()
+    total = full = 0.0
+    print(f"{'point':<24} {'status':<11} {'model':<20} {'CPU h':>6} {'as written':>10}  why")
+    for p in points:
+        st = ws.status(p.digest)[0] if ws.point_dir(p.digest).exists() else "pending"
+        cpu, cpu_full = p.predicted_cpu_s(r), p.as_written_cpu_s(r)
+        if st != "done":
+            total += cpu
+        full += cpu_full
+        print(f"{p.name:<24} {st:<11} {p.model_name:<20} {cpu / 3600:6.2f} {cpu_full / 3600:10.2f}  {p.why}")
+    rate_text = ", ".join(f"{k} {v:.3g}" for k, v in sorted(r.items()))
+    print(
+        f"predicted: {total / 3600:.2f} CPU h for the points not done ({full / 3600:.2f} CPU h all as "
+        f"written); rates in particle-steps per CPU s: {rate_text}"
+    )
+
+
+def command(
+    sweep_path: str | None = None,
+    *,
+    output: str | None = None,
+    quick: bool = False,
+    jobs: int | None = None,
+    accuracy: str | None = None,
+    fraction: float | None = None,
+    dry_run: bool = False,
+    timeout_s: float | None = None,
+    retry_failed: bool = False,
+    quiet: bool = False,
+    allow_inaccurate: bool = False,
+) -> int:
+    """What ``python -m liggghts_drum slipmap`` does; returns the exit status (as ``sweep``'s)."""
+    if quick and sweep_path is not None:
+        raise InputError("--quick", sweep_path, "either a sweep file or --quick (the committed quick map), not both")
+    path = sweep_path or sweep_file(quick)
+    if fraction is not None and not (0 < fraction <= 1):
+        raise InputError("--adequacy-fraction", fraction, "a fraction in (0, 1]")
+    sweep, points = plan(path, workspace=output, accuracy=accuracy or DEFAULT_ACCURACY, fraction=fraction)
+    for p in points:
+        for w in check_accuracy(p.scene, allow_inaccurate, where=f"point {p.name!r} "):
+            log.warning("point %s: %s", p.name, w)
+    ws = Workspace(sweep.workspace)
+    print(f"slipmap {sweep.name}: {len(points)} points in {ws.root}")  # stdout: the plan, then the outputs
+    if dry_run:
+        print_plan(points, ws)
+        return 0
+    ws.prepare(sweep)
+    for p in points:
+        write_json(ws.point_dir(p.digest) / MODEL_SELECTION, p.model)
+    res = run_sweep(sweep, jobs=jobs, timeout_s=timeout_s, retry_failed=retry_failed, progress=not quiet)
+    outputs = write_outputs(ws, points)
+    for f in outputs:
+        print(f"wrote {f}")
+    c = res["counts"]
+    print(f"points: {c['done']} done, {c['failed']} failed, {c['interrupted']} interrupted, {c['pending']} pending")
+    mine = {p.digest for p in points}
+    failed = [e for e in res["index"]["points"] if e["status"] == "failed" and e["digest"] in mine]
+    return 1 if failed else 3 if c["interrupted"] else 0
+
+
+def write_outputs(ws: Workspace, points: list[PlannedPoint]) -> list[Path]:
+    """``slipmap.csv``, ``slipmap.md`` and the figures of the points' current results."""
+    from . import figures, table
+
+    rows = table.rows(ws, points)
+    out = [table.write_csv(ws.root / "slipmap.csv", rows), table.write_md(ws.root / "slipmap.md", rows)]
+    out += figures.regime_map(ws.root / "regime_map.png", rows)
+    out += figures.wall_vs_fill(ws.root / "wall_vs_fill.png", rows)
+    return out
