@@ -82,16 +82,20 @@ def regime_map(path: Path, rows: list[dict]) -> list[Path]:
                 label="mobilised ⟨|F_t|/F_n⟩ of the wall contacts" if "mob" not in seen else None,
             )
             seen.add("mob")
-    # Mellmann's line: each fill's mean mu_w* from its measured theta and eps
-    by_fill: dict[float, list[tuple[float, float]]] = {}
-    for r in pts:
-        if _fin(r["mellmann_mu_w_crit"]):
-            by_fill.setdefault(round(r["fill_nominal"], 3), []).append((_fill(r), r["mellmann_mu_w_crit"]))
-    if by_fill:
-        xs = [np.mean([a for a, _ in v]) for _, v in sorted(by_fill.items())]
-        ys = [np.mean([b for _, b in v]) for _, v in sorted(by_fill.items())]
-        ax.plot(xs, ys, color="black", lw=1.4, label="Mellmann μ_w*, eq. (5), measured θ, ε (slip below)", zorder=3)
-        thetas = [r["theta_deg"] for r in pts if _fin(r["theta_deg"])]
+    # Mellmann's line: mu_w* from each point's measured theta, eps and f, through the points of the
+    # most common mu (the fill series); the other points' own mu_w* as short dashes
+    crit_pts = [r for r in pts if _fin(r["mellmann_mu_w_crit"])]
+    if crit_pts:
+        mu_line = Counter(r["mu_w"] for r in crit_pts).most_common(1)[0][0]
+        line = sorted((_fill(r), r["mellmann_mu_w_crit"]) for r in crit_pts if r["mu_w"] == mu_line)
+        xs, ys = [a for a, _ in line], [b for _, b in line]
+        ax.plot(xs, ys, color="black", lw=1.4, zorder=3,
+                label=f"Mellmann μ_w*, eq. (5), measured θ, ε (points at μ = {mu_line:g}; slip below)")  # fmt: skip
+        others = [r for r in crit_pts if r["mu_w"] != mu_line]
+        if others:
+            ax.plot([_fill(r) for r in others], [r["mellmann_mu_w_crit"] for r in others], ls="none", marker="_",
+                    ms=14, mew=1.4, color="black", zorder=3, label="μ_w* of the points at other μ")  # fmt: skip
+        thetas = [r["theta_deg"] for r in crit_pts]
         froude = pts[0]["froude"]
         f = np.linspace(min(xs + [0.1]) - 0.02, max(xs + [0.5]) + 0.02, 100)
         f = f[(f > 0.02) & (f < 0.98)]
