@@ -857,6 +857,8 @@ _BIN_HEAD_BYTES = _BIN_HEAD.itemsize + _BIN_TAIL.itemsize  # 100 (124 triclinic)
 _BOUNDARY_CODE = {"p": 0, "f": 1, "s": 2, "m": 3}  # Domain::boundary
 _BOUNDARY_FLAG = {v: k for k, v in _BOUNDARY_CODE.items()}
 _MAX_INT32 = 2**31 - 1
+#: Rows a binary frame is read by (x 8 bytes x values a row: ~450 kB for 14 columns, within L2).
+_BIN_BLOCK_ROWS = 4096
 
 
 def dump_format(path: str | os.PathLike) -> str:
@@ -1011,11 +1013,12 @@ def _bin_frame(fh, path, off, names, ncol, want, idx):
         )
     if not 1 <= nchunks <= 1 << 20:
         raise bad(pos - 4, f"bad chunk count {nchunks} in the header of step {step}")
-    # the chunks are read straight into one array; columns are views of it (no copy here:
-    # the analysis copies what it converts anyway)
-    arr = np.empty((natoms, size_one), "<f8")
-    flat = arr.reshape(-1)
-    starts, rows = [], 0
+    # each chunk is read in blocks of rows small enough to stay in the CPU cache, and the columns
+    # read are copied out of the block into one contiguous array each: one pass over the frame's
+    # bytes instead of a pass per column over a frame-sized array (~0.3 ms of ~0.9 a frame)
+    out = np.empty((len(idx), natoms), "<f8")
+    block = np.empty((max(1, min(natoms, _BIN_BLOCK_ROWS)), size_one), "<f8")
+    rows, first_bad = 0, None
     for _ in range(nchunks):
         raw = fh.read(4)
         if len(raw) < 4:
@@ -1023,24 +1026,34 @@ def _bin_frame(fh, path, off, names, ncol, want, idx):
         n = int(np.frombuffer(raw, "<i4")[0])
         if n < 0 or n % size_one or rows + n // size_one > natoms:
             raise bad(pos, f"frame at step {step}: a chunk of {n} values, not rows of {size_one} within {natoms} atoms")
-        if _read_into(fh, flat[rows * size_one : rows * size_one + n]) < 8 * n:
-            return cut(step)
-        starts.append((rows, pos + 4))
-        rows += n // size_one
+        start, chunk_row0, end = pos + 4, rows, rows + n // size_one
+        while rows < end:
+            k = min(len(block), end - rows)
+            blk = block[:k]
+            if _read_into(fh, blk) < 8 * k * size_one:
+                return cut(step)
+            # a sum is finite only if every value is (NaN and inf propagate); overflow just falls
+            # through to the exact test. A bad value is reported once the frame is known whole
+            # (a truncated last frame is dropped, as before, whatever it holds)
+            if first_bad is None and not np.isfinite(blk.sum()):
+                bad_rows, bad_cols = np.nonzero(~np.isfinite(blk[:, idx]))  # only the columns read count, as in text
+                if len(bad_rows):
+                    i, j = int(bad_rows[0]), int(bad_cols[0])
+                    first_bad = (
+                        start + ((rows + i - chunk_row0) * size_one + idx[j]) * 8,
+                        float(blk[i, idx[j]]),
+                        want[j],
+                    )
+            for row, j in zip(out, idx):
+                row[rows : rows + k] = blk[:, j]
+            rows += k
         pos += 4 + 8 * n
     if rows != natoms:
         raise bad(off, f"frame at step {step} has {rows} atom rows, header says {natoms}")
-    if not np.isfinite(arr).all():
-        bad_rows, bad_cols = np.nonzero(~np.isfinite(arr[:, idx]))  # only the columns read count, as in text
-        if len(bad_rows):
-            i, j = int(bad_rows[0]), int(bad_cols[0])
-            first, start = max((r0, b0) for r0, b0 in starts if r0 <= i)  # the value's chunk
-            raise bad(
-                start + ((i - first) * size_one + idx[j]) * 8,
-                f"corrupt atom row in step {step}: not a finite number ({float(arr[i, idx[j]])!r}) "
-                f"in column {want[j]!r}",
-            )
-    cols = {name: (arr[:, j].astype(np.int64) if name in INT_COLUMNS else arr[:, j]) for name, j in zip(want, idx)}
+    if first_bad is not None:
+        at, value, name = first_bad
+        raise bad(at, f"corrupt atom row in step {step}: not a finite number ({value!r}) in column {name!r}")
+    cols = {name: (row.astype(np.int64) if name in INT_COLUMNS else row) for name, row in zip(want, out)}
     boundary = tuple(_BOUNDARY_FLAG[bnd[2 * k]] + _BOUNDARY_FLAG[bnd[2 * k + 1]] for k in range(3))
     frame = Frame(step=step, box=box, boundary=boundary, columns=cols, source=path, line=0, tilt=tilt, offset=off)
     return frame, pos

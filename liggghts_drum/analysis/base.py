@@ -68,7 +68,11 @@ def _axis_vector(spec: str, key: str) -> np.ndarray:
 
 @dataclasses.dataclass
 class Particles:
-    """Per-particle arrays in the canonical drum frame (see module docstring)."""
+    """Per-particle arrays in the canonical drum frame (see module docstring).
+
+    Read only: an array may be the frame's own column (:meth:`DrumGeometry.particles` copies
+    only what it must turn, negate or make contiguous).
+    """
 
     x: np.ndarray
     y: np.ndarray
@@ -194,23 +198,30 @@ class DrumGeometry:
                 f"a dump with {', '.join(REQUIRED_COLUMNS)} (missing {', '.join(missing)}) in {frame.source}",
             )
         M = self.basis()
-        x, y, z = _rotate(M, frame["x"], frame["y"], frame["z"])
-        vx, vy, vz = _rotate(M, frame["vx"], frame["vy"], frame["vz"])
+        # contiguous arrays: every analysis reads them, and a strided view of a row-major frame
+        # makes each read touch the whole frame (measured: 2x the time downstream); the frame's
+        # own columns where they are contiguous already (binary and text readers): no copy.
+        # v_z as it is (read once, for the last frame's figure)
+        x, y, z = _rotate(M, frame["x"], frame["y"], frame["z"], copy=None)
+        vx, vy = _rotate(M, frame["vx"], frame["vy"], frame["vz"], rows=(0, 1), copy=None)
+        (vz,) = _rotate(M, frame["vx"], frame["vy"], frame["vz"], rows=(2,), copy=False)
         n = len(x)
         w_axis = "omega" + "xyz"[self.axis_index()]
         if w_axis in frame:
             # M[2] is the axis unit vector (±), so only that omega component matters; an
             # angular velocity is a pseudovector: the mirror (rpm < 0) flips it once more
-            spin = frame[w_axis] * M[2][self.axis_index()] * self.sense
+            # (one product by the ±1 sign, none for +1: the same numbers as two)
+            sign = M[2][self.axis_index()] * self.sense
+            spin = _contiguous(frame[w_axis]) if sign == 1.0 else frame[w_axis] * sign
         else:
             spin = np.full(n, np.nan)
         if "radius" in frame:
-            radius = frame["radius"].astype(float)
+            radius = _contiguous(frame["radius"])
         elif self.particle_diameter_m is not None:
             radius = np.full(n, 0.5 * self.particle_diameter_m)
         else:
             raise InputError("particle_diameter_m", None, f"a particle diameter: {frame.source} has no 'radius' column")
-        mass = frame["mass"].astype(float) if "mass" in frame else radius**3
+        mass = _contiguous(frame["mass"]) if "mass" in frame else radius**3
         p = Particles(x=x, y=y, z=z, vx=vx, vy=vy, vz=vz, spin=spin, radius=radius, mass=mass, step=frame.step)
         self.check_fit(p, frame)
         return p
@@ -256,18 +267,49 @@ def _basis(axis: str, gravity: str, sense: float) -> np.ndarray:
     return np.vstack([ex, ey, ez])
 
 
-def _rotate(M: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, ...]:
-    """``M @ (a, b, c)``; for a signed permutation (axes along x, y, z: every scene) by
-    picking and negating columns, the same numbers without the stacking and the product
-    (a fifth of a frame's analysis time)."""
+def _rotate(
+    M: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray, *, rows=(0, 1, 2), copy: bool | None = True
+) -> tuple[np.ndarray, ...]:
+    """Rows ``rows`` of ``M @ (a, b, c)``.
+
+    For a signed permutation (axes along x, y, z: every scene) by picking and negating
+    columns: the same numbers without the stacking and the product (a fifth of a frame's
+    analysis time). A kept-sign column is copied with ``copy=True``, returned as it is (as
+    float) with ``copy=False`` (possibly a strided view), and with ``copy=None`` copied only
+    if it is not contiguous (:func:`_contiguous`).
+    """
+    perm = _signed_permutation(M.tobytes())
     cols = (a, b, c)
-    if all(v in (-1.0, 0.0, 1.0) for v in M.flat) and all(np.count_nonzero(row) == 1 for row in M):
+    if perm is not None:
         out = []
-        for row in M:
-            j = int(np.flatnonzero(row)[0])
-            out.append(np.array(cols[j], dtype=float) if row[j] > 0 else -np.asarray(cols[j], dtype=float))
+        for i in rows:
+            j, sign = perm[i]
+            if sign < 0:
+                out.append(np.negative(cols[j], dtype=float))
+            elif copy is None:
+                out.append(_contiguous(cols[j]))
+            else:
+                out.append(np.array(cols[j], dtype=float) if copy else np.asarray(cols[j], dtype=float))
         return tuple(out)
-    return tuple(M @ np.vstack(cols))
+    full = M @ np.vstack(cols)
+    return tuple(full[i] for i in rows)
+
+
+def _contiguous(a: np.ndarray) -> np.ndarray:
+    """``a`` as contiguous float64: ``a`` itself if it is already (then shared with the frame, so
+    the analyses treat :class:`Particles` arrays as read only), else a copy."""
+    a = np.asarray(a, dtype=float)
+    return a if a.flags.c_contiguous else a.copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _signed_permutation(basis: bytes) -> tuple[tuple[int, float], ...] | None:
+    """``((column, sign), ...)`` per row of a 3x3 float64 basis (given as its bytes) that is a
+    signed permutation, else None; decided once per basis (~0.1 ms a call otherwise)."""
+    M = np.frombuffer(basis, dtype=float).reshape(3, 3)
+    if not (np.all(np.isin(M, (-1.0, 0.0, 1.0))) and np.all(np.count_nonzero(M, axis=1) == 1)):
+        return None
+    return tuple((int(np.flatnonzero(row)[0]), float(row[np.flatnonzero(row)[0]])) for row in M)
 
 
 def surface_axes(theta_rad: float) -> tuple[np.ndarray, np.ndarray]:

@@ -313,3 +313,46 @@ def test_convert_dumps_refuses_a_corrupt_text_dump_and_leaves_no_file(tmp_path, 
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 2 and len(err) == 1 and err[0].startswith("error: ") and "d.txt:21: corrupt atom row" in err[0]
     assert list((tmp_path / "out").iterdir()) == []  # no partial d.bin, no d.bin.part
+
+
+def _two_chunk_frame(path: Path, n: int, names: list, chunk_rows: int, rng) -> np.ndarray:
+    """One binary frame of ``n`` atoms written as two chunks (two MPI ranks), values row-major."""
+    vals = rng.normal(size=(n, len(names)))
+    head = np.zeros(1, np.dtype([("step", "<i8"), ("natoms", "<i8"), ("tri", "<i4"), ("bnd", "<i4", (6,))]))
+    head["natoms"], head["bnd"] = n, 1
+    box = np.array([-1, 1, -1, 1, -1, 1], "<f8")
+    with open(path, "wb") as fh:
+        fh.write(head.tobytes() + box.tobytes() + np.array([len(names), 2], "<i4").tobytes())
+        for part in (vals[:chunk_rows], vals[chunk_rows:]):
+            fh.write(np.array([part.size], "<i4").tobytes() + part.astype("<f8").tobytes())
+    write_columns_file(path.parent, names)
+    return vals
+
+
+def test_binary_frames_larger_than_a_read_block_in_two_chunks(tmp_path):
+    """The reader goes through a frame in blocks of rows (frames._BIN_BLOCK_ROWS): columns come out
+    whole and contiguous across blocks and chunks; a NaN is reported at its own byte in any block,
+    only in a column that is read, and not at all in a truncated last frame (dropped)."""
+    from liggghts_drum import frames as F
+
+    names = ["x", "y", "z", "c", "d"]
+    n, rows0 = 2 * F._BIN_BLOCK_ROWS + 123, F._BIN_BLOCK_ROWS + 7  # 3 blocks, a chunk edge inside one
+    p = tmp_path / "f.bin"
+    vals = _two_chunk_frame(p, n, names, rows0, np.random.default_rng(3))
+    (fr,) = read_frames(p, columns=["x", "z", "d"])
+    for j, c in enumerate(names):
+        if c in ("x", "z", "d"):
+            assert fr[c].flags.c_contiguous and np.array_equal(fr[c], vals[:, j])
+    raw = bytearray(p.read_bytes())
+    row = n - 5  # in the second chunk, the last block
+    at = HEADER_BYTES + 4 + 8 * rows0 * 5 + 4 + 8 * ((row - rows0) * 5 + 2)  # its z
+    raw[at : at + 8] = np.float64(np.inf).tobytes()
+    p.write_bytes(bytes(raw))
+    with pytest.raises(
+        DumpError, match=rf"at byte {at}: corrupt atom row in step 0: not a finite number \(inf\) in column 'z'"
+    ):
+        read_frames(p, columns=["x", "z"])
+    assert read_frames(p, columns=["x", "y"])[0].natoms == n  # not a column the analysis reads
+    p.write_bytes(bytes(raw[:-8]))
+    with pytest.warns(UserWarning, match="truncated last frame"):
+        assert read_frames(p, columns=["x", "z"]) == []
