@@ -33,6 +33,7 @@ SOURCES = (
     "liggghts_drum",
     "templates",
     "reference/third2010",
+    "reference/slipmap",
     "docs/tradeoff",
 )
 SKIP = shutil.ignore_patterns("__pycache__", "*.pyc", "results", "figures", "points", "*.png")
@@ -97,6 +98,8 @@ def test_the_wheel_carries_its_data_and_not_the_results_store(installed):
     where = _run([py, "-c", "import liggghts_drum; print(liggghts_drum.__file__)"], cwd=work).stdout.strip()
     assert str(work.parent / "venv") in where and str(ROOT) not in where
     paper = Path(_data(py, work, "data.paper_dir()"))
+    for quick in (False, True):  # the slip map's sweeps ship (docs/slip.md)
+        assert Path(_data(py, work, f"data.slipmap_sweep({quick})")).is_file()
     assert {p.name for p in paper.glob("*.toml")} == {"demo.toml", "paper.toml", "values.toml", "explanations.toml"}
     assert len(list((paper / "scenes").glob("*.toml"))) == len(
         list((ROOT / "reference/third2010/scenes").glob("*.toml"))
