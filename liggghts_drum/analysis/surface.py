@@ -111,6 +111,7 @@ def free_surface_angle(
     chord_fraction: float = 0.6,
     theta0_rad: float | None = None,
     r_cut: list | None = None,
+    shape: tuple[float, float] | None = None,
 ) -> tuple[float, float]:
     """Dynamic angle of repose of one frame (see module docstring).
 
@@ -127,6 +128,8 @@ def free_surface_angle(
         A one-item list shared by the fits of one frame: the depth ``r`` below which every
         column's top layer lay in the last round, plus a margin (:func:`_dense_tops`). It
         only saves time; the result is the same with or without it.
+    shape : tuple of float, optional
+        :func:`_band_shape` of ``p`` if already computed (then ``p.z`` is not read).
 
     Returns
     -------
@@ -140,8 +143,7 @@ def free_surface_angle(
         theta = centroid_angle(p)
     else:
         theta = float(theta0_rad)
-    d = 2.0 * float(np.mean(p.radius))
-    zlen = float(np.ptp(p.z)) + d
+    d, zlen = _band_shape(p) if shape is None else shape
     width = 2.0 * d
     m_top = max(1, int(round(0.9 * width * zlen / d**2)))
     a = math.nan
@@ -196,6 +198,26 @@ def _column_index(u: np.ndarray, edges: np.ndarray) -> np.ndarray:
     return k
 
 
+def _column_index_inside(u: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """:func:`_column_index` for ``edges[0] <= u < edges[-1]`` (every value inside a column):
+    the same corrected estimate without the clipping to -1 and ``len(edges) - 1``. ``u - edges[0]``
+    is then >= 0, so truncation is the floor; an estimate one over the last column is clipped to
+    it, which the corrections would have given."""
+    ncol = len(edges) - 1
+    k = ((u - edges[0]) / (edges[1] - edges[0])).astype(np.intp)
+    np.minimum(k, ncol - 1, out=k)
+    k -= u < edges[k]
+    k += u >= edges[k + 1]
+    return k
+
+
+def _band_shape(p) -> tuple[float, float]:
+    """``(d, zlen)``: mean particle diameter and the band's extent along the axis plus ``d``
+    (the column fits' monolayer count and the end-chord's wall-layer count use both)."""
+    d = 2.0 * float(np.mean(p.radius))
+    return d, float(np.ptp(p.z)) + d
+
+
 def _columns(u: np.ndarray, r: np.ndarray, edges: np.ndarray):
     """``(k, r of the particles in column k)`` for the columns between ``edges``.
 
@@ -225,11 +247,13 @@ def _dense_tops(u: np.ndarray, r: np.ndarray, edges: np.ndarray, m_top: int, r_c
     columns (sparse ones at the walls) are taken whole, one by one.
     """
     ncol = len(edges) - 1
-    cand = np.flatnonzero((r <= r_cut) & (u >= edges[0]) & (u < edges[-1]))
-    col = _column_index(u[cand], edges)
-    rc = r[cand]
-    inside = (col >= 0) & (col < ncol)
-    col, rc = col[inside], rc[inside]
+    # the depth test first (a tenth of the band passes it), then the chord on those: the same
+    # particles in the same order as one combined mask, for a third of the work
+    near = np.flatnonzero(r <= r_cut)
+    un = u[near]
+    inside = (un >= edges[0]) & (un < edges[-1])
+    col = _column_index_inside(un[inside], edges)
+    rc = r[near[inside]]
     counts = np.bincount(col, minlength=ncol)
     m = m_top
     # sorted by (column, r): by r, then a stable radix sort by column (~3x cheaper than lexsort)
@@ -279,11 +303,17 @@ def _median(v: np.ndarray) -> float:
 
 def centroid_angle(p: Particles) -> float:
     """Direction (rad) of the mass centre from the axis, from the downward vertical."""
-    cx, cy = np.average(p.x, weights=p.mass), np.average(p.y, weights=p.mass)
-    return math.atan2(cx, -cy)
+    # np.average(v, weights=m) is (v * m).sum() / m.sum(): the weights summed once for both
+    m = p.mass
+    total = m.sum()
+    if total == 0.0:
+        raise ZeroDivisionError("Weights sum to zero, can't be normalized")
+    return math.atan2(float((p.x * m).sum() / total), float(-((p.y * m).sum() / total)))
 
 
-def surface_end_angles(p: Particles, *, centre_rad: float | None = None) -> tuple[float, float]:
+def surface_end_angles(
+    p: Particles, *, centre_rad: float | None = None, shape: tuple[float, float] | None = None
+) -> tuple[float, float]:
     """Angular positions ``(ψ_lo, ψ_hi)`` (rad, from the downward vertical) of the two
     points where the free surface meets the wall (see the module docstring).
 
@@ -294,11 +324,13 @@ def surface_end_angles(p: Particles, *, centre_rad: float | None = None) -> tupl
     centre_rad : float, optional
         A direction inside the wetted arc (default: the centroid direction); angles are
         unwrapped around it.
+    shape : tuple of float, optional
+        :func:`_band_shape` of ``p`` if already computed (then ``p.z`` is not read).
     """
     if len(p.x) < 10:
         return math.nan, math.nan
     c = centroid_angle(p) if centre_rad is None else float(centre_rad)
-    d = 2.0 * float(np.mean(p.radius))
+    d, zlen = _band_shape(p) if shape is None else shape
     # hypot only where it can be within d/2 of the largest: x² + y² bounds it to ~1e-16
     r2 = p.x * p.x + p.y * p.y
     lo = (math.sqrt(float(r2.max())) * (1.0 - 1e-9) - 0.5 * d) / (1.0 + 1e-9)
@@ -308,13 +340,12 @@ def surface_end_angles(p: Particles, *, centre_rad: float | None = None) -> tupl
     wall = rho >= float(rho.max()) - 0.5 * d
     psi = np.arctan2(x[wall], -y[wall]) - c
     psi = (psi + math.pi) % (2.0 * math.pi) - math.pi + c
-    zlen = float(np.ptp(p.z)) + d
     m = max(1, int(round(0.9 * zlen / d)))
     if len(psi) < 2 * m:
         return math.nan, math.nan
     lo = np.partition(psi, m - 1)[:m]
     hi = np.partition(psi, len(psi) - m)[len(psi) - m :]
-    return float(np.median(lo)), float(np.median(hi))
+    return _median(lo), _median(hi)
 
 
 def theta_definitions(
@@ -323,6 +354,7 @@ def theta_definitions(
     theta_default_rad: float | None = None,
     r_cut: list | None = None,
     centroid_rad: float | None = None,
+    shape: tuple[float, float] | None = None,
 ) -> dict:
     """θ (rad) of one frame by every definition of ``THETA_DEFINITIONS``.
 
@@ -336,6 +368,8 @@ def theta_definitions(
         Shared with :func:`free_surface_angle` (saves time, same result).
     centroid_rad : float, optional
         :func:`centroid_angle` of ``p`` if already computed.
+    shape : tuple of float, optional
+        :func:`_band_shape` of ``p`` if already computed (then ``p.z`` is not read).
 
     Returns
     -------
@@ -345,11 +379,16 @@ def theta_definitions(
     if len(p.x) < 10:
         return {k: math.nan for k in THETA_DEFINITIONS}
     c = centroid_angle(p) if centroid_rad is None else float(centroid_rad)
-    th = free_surface_angle(p, r_cut=r_cut)[0] if theta_default_rad is None else float(theta_default_rad)
+    if shape is None:
+        shape = _band_shape(p)
+    if theta_default_rad is None:
+        th = free_surface_angle(p, r_cut=r_cut, shape=shape)[0]
+    else:
+        th = float(theta_default_rad)
     # start from the default: the full-chord fit then converges in a round or two
     start = th if math.isfinite(th) else c
-    full = free_surface_angle(p, chord_fraction=1.0, theta0_rad=start, r_cut=r_cut)[0]
-    lo, hi = surface_end_angles(p, centre_rad=c)
+    full = free_surface_angle(p, chord_fraction=1.0, theta0_rad=start, r_cut=r_cut, shape=shape)[0]
+    lo, hi = surface_end_angles(p, centre_rad=c, shape=shape)
     return {"surface_fit_central60": th, "surface_fit_full_chord": full, "end_chord": 0.5 * (lo + hi), "centroid": c}
 
 
@@ -372,16 +411,26 @@ class SurfaceAngle(AnalysisBase):
         half = self.geometry.band_half_length(frame)
         p = particles
         if math.isfinite(half):
-            p = particles.subset(np.flatnonzero(np.abs(particles.z) <= half), names=("x", "y", "z", "radius", "mass"))
+            inband = np.abs(particles.z) <= half
+            # z only for the band's extent: max and min over the mask are exact, so no copy of z
+            p = particles.subset(np.flatnonzero(inband), names=("x", "y", "radius", "mass"))
             length = 2.0 * half
+            shape = None
+            if len(p.x) >= 10:
+                d = 2.0 * float(np.mean(p.radius))
+                zr = float(np.max(particles.z, where=inband, initial=-math.inf)) - float(
+                    np.min(particles.z, where=inband, initial=math.inf)
+                )
+                shape = (d, zr + d)  # == _band_shape(p): ptp is max - min
         else:
             k = self.geometry.axis_index()
             length = float(frame.box[k, 1] - frame.box[k, 0])
+            shape = _band_shape(p) if len(p.x) >= 10 else None
         # shared by this frame's fits and seeded by the last frame's: saves time, same result
         r_cut = self._r_cut
         c = centroid_angle(p) if len(p.x) >= 10 else None  # the fit's first guess: computed once
-        th, a = free_surface_angle(p, r_cut=r_cut, theta0_rad=c)
-        for k, v in theta_definitions(p, theta_default_rad=th, r_cut=r_cut, centroid_rad=c).items():
+        th, a = free_surface_angle(p, r_cut=r_cut, theta0_rad=c, shape=shape)
+        for k, v in theta_definitions(p, theta_default_rad=th, r_cut=r_cut, centroid_rad=c, shape=shape).items():
             self._defs[k].append(math.degrees(v))
         self._steps.append(frame.step)
         self._theta.append(math.degrees(th))
