@@ -29,6 +29,12 @@ least :data:`MIN_DECORRELATED_BLOCKS` (4) such blocks. Fewer is reported
 (``decorrelated = False``, ``decorrelated_blocks``, ``tau_frames``, ``tau_steps``, ``tau_s``, and a
 warning) but does not, on its own, make the run unsteady: the averages are kept, their error
 bars are not to be trusted.
+
+A frame-level τ cannot see what the window is too short to hold: the bed's slow modes (a grain's
+circuit through the rising bed and the flowing layer, slip-stick of the wall layer) take a good
+part of a drum revolution. So the kept frames must also span at least
+:data:`MIN_STEADY_REVOLUTIONS` (0.5) drum revolutions when the timestep and the drum speed are
+known (``steady_revolutions``); a shorter window is reported the same way (``decorrelated = False``).
 """
 
 from __future__ import annotations
@@ -42,6 +48,7 @@ from .base import AnalysisBase, block_mean_error
 __all__ = [
     "BLOCK_TAUS",
     "MIN_DECORRELATED_BLOCKS",
+    "MIN_STEADY_REVOLUTIONS",
     "BedRotation",
     "decorrelation",
     "detect_steady",
@@ -54,6 +61,8 @@ __all__ = [
 MIN_DECORRELATED_BLOCKS = 4
 #: A decorrelated block is this many integrated autocorrelation times long.
 BLOCK_TAUS = 2.0
+#: Drum revolutions the kept frames must span for their average to count as decorrelated.
+MIN_STEADY_REVOLUTIONS = 0.5
 #: Sokal's window constant: the autocorrelation is summed up to the first lag M >= C tau(M).
 SOKAL_C = 5.0
 
@@ -189,6 +198,8 @@ def decorrelation(
     *,
     dt_s: float | None = None,
     min_blocks: int = MIN_DECORRELATED_BLOCKS,
+    omega_radps: float | None = None,
+    min_revolutions: float = MIN_STEADY_REVOLUTIONS,
 ) -> dict:
     """How many decorrelated blocks the kept frames hold (the module's rule).
 
@@ -202,13 +213,18 @@ def decorrelation(
         The timestep, for ``tau_s`` (None: not known, ``tau_s`` is None).
     min_blocks : int
         Blocks of ``BLOCK_TAUS x τ`` frames needed.
+    omega_radps : float, optional
+        The drum's angular velocity: with ``dt_s``, the kept frames' span in revolutions.
+    min_revolutions : float
+        Revolutions the kept frames must span (checked when ``dt_s`` and ``omega_radps`` are known).
 
     Returns
     -------
     dict
         ``tau_frames`` (the largest of the series'), ``tau_frames_<name>`` each, ``tau_steps``,
         ``tau_s``, ``block_frames``, ``decorrelated_blocks``, ``min_decorrelated_blocks``,
-        ``decorrelated`` (bool) and, when False, ``decorrelation_warning``.
+        ``steady_revolutions`` (None when not known), ``decorrelated`` (bool) and, when False,
+        ``decorrelation_warning``.
     """
     out: dict = {}
     taus = []
@@ -222,7 +238,12 @@ def decorrelation(
     dstep = float(np.median(np.diff(steps))) if n >= 2 else math.nan
     block = BLOCK_TAUS * tau
     blocks = int(n // block) if math.isfinite(block) else 0
-    ok = blocks >= min_blocks
+    revs = None
+    if dt_s and omega_radps and n >= 2:
+        # the kept frames stand for n dump intervals (each frame its own interval)
+        revs = n * dstep * dt_s * abs(omega_radps) / (2.0 * math.pi)
+    long_enough = revs is None or revs >= min_revolutions
+    ok = blocks >= min_blocks and long_enough
     tau_steps = tau * dstep if math.isfinite(tau * dstep) else None
     out.update(
         tau_frames=tau if math.isfinite(tau) else None,  # None: too short to measure (or no series)
@@ -231,14 +252,22 @@ def decorrelation(
         block_frames=block if math.isfinite(block) else None,
         decorrelated_blocks=blocks,
         min_decorrelated_blocks=int(min_blocks),
+        steady_revolutions=revs,
+        min_steady_revolutions=float(min_revolutions),
         decorrelated=bool(ok),
     )
-    if not ok:
+    if blocks < min_blocks:
         length = f"{tau:.3g} frames" if math.isfinite(tau) else "longer than the frames can measure"
         out["decorrelation_warning"] = (
             f"the steady frames ({n}) hold {blocks} decorrelated block(s) of {BLOCK_TAUS:g} x the "
             f"autocorrelation time ({length}), fewer than {min_blocks}: the averages' error bars "
             "are not to be trusted (run longer)"
+        )
+    elif not long_enough:
+        out["decorrelation_warning"] = (
+            f"the steady frames span {revs:.2g} drum revolution(s), fewer than {min_revolutions:g}: "
+            "the bed's slow modes are not sampled and the averages' error bars are not to be "
+            "trusted (run longer)"
         )
     return out
 
@@ -328,7 +357,11 @@ def detect_steady(
         elif drift > 3.0 * sig + tol:
             reasons.append(f"{name} drifts by {drift:.3g} between the halves of the kept frames")
     steady = not reasons
-    out.update(decorrelation({k: y[cut:] for k, (y, _) in series.items()}, np.asarray(steps)[cut:], dt_s=dt_s))
+    out.update(
+        decorrelation(
+            {k: y[cut:] for k, (y, _) in series.items()}, np.asarray(steps)[cut:], dt_s=dt_s, omega_radps=omega_radps
+        )
+    )
     out.update(
         steady=steady,
         cut_frames=int(cut),

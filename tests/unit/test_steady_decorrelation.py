@@ -12,6 +12,7 @@ import pytest
 from liggghts_drum.analysis.steady import (
     BLOCK_TAUS,
     MIN_DECORRELATED_BLOCKS,
+    MIN_STEADY_REVOLUTIONS,
     decorrelation,
     detect_steady,
     integrated_autocorrelation_time,
@@ -79,3 +80,24 @@ def test_detect_steady_flags_too_few_decorrelated_blocks_but_keeps_its_verdict()
     out = detect_steady(np.arange(30 * n) * 100, theta, wbed, omega, dt_s=1e-5)
     assert out["steady"] and out["decorrelated"] and out["decorrelated_blocks"] >= 30
     assert out["tau_s"] == pytest.approx(out["tau_frames"] * 100 * 1e-5)
+
+
+def test_a_window_shorter_than_half_a_revolution_is_flagged_however_many_blocks():
+    """The issue's case: 0.3 revolutions of well-decorrelated frames still count as too short."""
+    omega = 2.0 * math.pi * 10.0 / 60.0  # 10 rpm
+    dt_s, dstep, n = 1e-5, 500, 360  # 5 ms frames
+    revs = n * dstep * dt_s * omega / (2 * math.pi)
+    assert revs == pytest.approx(0.3)
+    white = {"a": np.random.default_rng(8).normal(size=n)}
+    short = decorrelation(white, np.arange(n) * dstep, dt_s=dt_s, omega_radps=omega)
+    assert short["decorrelated_blocks"] >= 4 * MIN_DECORRELATED_BLOCKS  # τ ~ 1 frame: blocks are plenty
+    assert short["steady_revolutions"] == pytest.approx(0.3) and short["decorrelated"] is False
+    assert "revolution" in short["decorrelation_warning"]
+    assert MIN_STEADY_REVOLUTIONS == 0.5
+    # twice as long a window at the same sampling: 0.6 revolutions, decorrelated
+    white = {"a": np.random.default_rng(9).normal(size=2 * n)}
+    long = decorrelation(white, np.arange(2 * n) * dstep, dt_s=dt_s, omega_radps=omega)
+    assert long["decorrelated"] and "decorrelation_warning" not in long
+    # without the timestep the span is unknown: only the blocks decide
+    blind = decorrelation({"a": white["a"][:n]}, np.arange(n) * dstep, omega_radps=omega)
+    assert blind["steady_revolutions"] is None and blind["decorrelated"]
