@@ -1,11 +1,25 @@
 #!/usr/bin/env bash
 # Set up liggghts_drum on a Debian machine: the Debian liggghts binary (without recommends, which
 # would pull in ParaView) and the package in a virtualenv at .venv. Safe to run again.
+#   ./setup.sh                  what the package and CI need
+#   ./setup.sh --with-paraview  also ParaView and Xvfb (~440 MB) for the README screenshot and
+#                               the test that reads our .pvd series with ParaView's own reader
 set -euo pipefail
 cd "$(dirname "$0")"
 
-if ! command -v liggghts >/dev/null 2>&1 || ! command -v mpirun >/dev/null 2>&1; then
-    pkgs="liggghts openmpi-bin"
+pkgs="liggghts openmpi-bin"
+need=0
+if ! command -v liggghts >/dev/null 2>&1 || ! command -v mpirun >/dev/null 2>&1; then need=1; fi
+for arg in "$@"; do
+    case "$arg" in
+        --with-paraview)
+            pkgs="$pkgs paraview xvfb"
+            if ! command -v pvbatch >/dev/null 2>&1 || ! command -v xvfb-run >/dev/null 2>&1; then need=1; fi ;;
+        *) echo "error: setup.sh: argument '$arg' — allowed: --with-paraview" >&2; exit 2 ;;
+    esac
+done
+
+if [ "$need" -eq 1 ]; then
     if [ "$(id -u)" -eq 0 ]; then
         apt-get update -qq
         DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $pkgs
