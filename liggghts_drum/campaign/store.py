@@ -12,7 +12,7 @@ session. So each finished point's analysis is *published* into a results store, 
   scene.toml      the scene as run (the folder's identity)
   summary.json    analysis summary (dump paths made relative)
   profile.csv     TVP and spin profile with block errors
-  figures/*.png   the analysis figures
+  figures/        the analysis figures: each *.png and the *.svg beside it
 ```
 
 A published point whose scene digest matches the scene a campaign would run is **done**: the
@@ -146,10 +146,23 @@ def publish(
         summary=_relative(summary, roots),
         record=record,
         profile=prof if prof.exists() else None,
-        figures=sorted((run_dir / "analysis").glob("*.png")),
+        figures=figure_files(run_dir / "analysis"),
     )
     log.info("published %s (%s, model %s) to %s", point, record["scene_digest"], record["model"].get("name"), dest)
     return dest
+
+
+def figure_files(folder: str | Path) -> list[Path]:
+    """The figures of an analysis folder to publish: every ``*.png`` and the ``.svg`` beside it, if any.
+
+    The figure style (:mod:`liggghts_drum.figstyle`) writes both; the SVG is the one to edit or
+    scale, the PNG the one a page shows.
+    """
+    out = []
+    for png in sorted(Path(folder).glob("*.png")):
+        svg = png.with_suffix(".svg")
+        out += [png, svg] if svg.exists() else [png]
+    return out
 
 
 def write_point(
@@ -253,6 +266,7 @@ __all__ = [
     "load_store",
     "publish",
     "as_run_folder",
+    "figure_files",
     "publish_saved",
     "read_point",
     "write_point",
@@ -295,7 +309,7 @@ def publish_saved(
         "cost": cost,
         "note": note,
     }
-    figs = sorted(p for p in folder.glob("*.png"))
+    figs = figure_files(folder)
     return write_point(
         store, point, scene=scene, summary=summary, record=record, profile=prof if prof.exists() else None, figures=figs
     )

@@ -1,0 +1,39 @@
+"""The results store's generic parts (liggghts_drum/campaign/store.py): figures published, done rule."""
+
+import json
+from pathlib import Path
+
+from liggghts_drum.campaign.store import figure_files, publish, read_point
+from liggghts_drum.scene import dumps_toml, load
+
+SMALL = load(Path(__file__).resolve().parents[2] / "reference" / "third2010" / "scenes" / "small.toml")
+
+
+def fake_run(folder: Path, scene, *, theta=22.6, svg=True) -> Path:
+    """A finished, analysed run folder (run.json ok, analysis/summary.json, profile, one figure)."""
+    (folder / "analysis").mkdir(parents=True)
+    (folder / "scene.toml").write_text(dumps_toml(scene))
+    run = {"status": "ok", "engine": "liggghts", "np": 1, "cpu_s": 12.5, "wall_s": 13.0, "particle_steps": 1e8}
+    run |= {"host": "secret-host", "user": "me", "command": [str(folder.resolve() / "in.liggghts")]}
+    (folder / "run.json").write_text(json.dumps(run))
+    summary = {
+        "angle_of_repose_deg": theta,
+        "inputs": {"dumps": f"9 files {folder.resolve()}/dumps/dump.*.txt"},
+        "wall": {"velocity_ratio": 0.5, "velocity_ratio_err": 0.01, "velocity_ratio_rigid": 0.97},
+    }
+    (folder / "analysis" / "summary.json").write_text(json.dumps(summary))
+    (folder / "analysis" / "profile.csv").write_text("r_m,v_t_mps\n0.01,0.1\n")
+    (folder / "analysis" / "fig3_tvp.png").write_bytes(b"\x89PNG fake")
+    if svg:
+        (folder / "analysis" / "fig3_tvp.svg").write_text("<svg xmlns='http://www.w3.org/2000/svg'/>")
+    (folder / "analysis" / "timeseries.png").write_bytes(b"\x89PNG fake")  # a PNG without its SVG
+    return folder
+
+
+def test_the_svg_beside_each_png_is_published(tmp_path):
+    run = fake_run(tmp_path / "run", SMALL)
+    assert [p.name for p in figure_files(run / "analysis")] == ["fig3_tvp.png", "fig3_tvp.svg", "timeseries.png"]
+    dest = publish(run, tmp_path / "store", "small", paper_scene=SMALL)
+    assert sorted(p.name for p in (dest / "figures").iterdir()) == ["fig3_tvp.png", "fig3_tvp.svg", "timeseries.png"]
+    assert (dest / "figures" / "fig3_tvp.svg").read_text() == (run / "analysis" / "fig3_tvp.svg").read_text()
+    assert read_point(dest).digest == SMALL.digest()
