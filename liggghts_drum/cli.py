@@ -317,6 +317,9 @@ def cmd_slipmap(args) -> int:
         retry_failed=args.retry_failed,
         quiet=args.quiet,
         allow_inaccurate=args.allow_inaccurate,
+        store=args.store,
+        no_store=args.no_store,
+        publish_only=args.publish_only,
     )
 
 
@@ -613,6 +616,20 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--timeout-s", type=float, default=None, help="per-point time limit (it resumes later)")
     r.add_argument("--retry-failed", action="store_true", help="run failed points again")
     _add_allow_inaccurate(r)
+    r.add_argument(
+        "--store",
+        default=None,
+        metavar="DIR",
+        help="results store: each finished point's analysis, published as it finishes; a point published "
+        "with the planned scene and model is done (default: reference/slipmap/results for the full map, "
+        "none for other maps)",
+    )
+    r.add_argument("--no-store", action="store_true", help="keep the results in the workspace only")
+    r.add_argument(
+        "--publish-only",
+        action="store_true",
+        help="publish the finished points of the workspace -o into the store and re-render the map; runs nothing",
+    )
     r.add_argument("-q", "--quiet", action="store_true", help="no progress line")
     r.set_defaults(func=cmd_slipmap)
     return p

@@ -17,13 +17,20 @@ session. So each finished point's analysis is *published* into a results store, 
 
 A published point whose scene digest matches the scene a campaign would run is **done**: the
 campaign does not run it again, and ``check`` / the report read it like a run folder. The
-"done" rule of a published point lives here and nowhere else (:func:`is_published`).
+"done" rule of a published point lives here and nowhere else (:func:`is_published`,
+:func:`matches`; with a model record also the model's name and settings, :func:`same_model`).
+The slip map (:mod:`liggghts_drum.slipmap`) keeps its points in a store of the same layout
+(``reference/slipmap/results``), published as they finish by :func:`publishing`.
 """
 
 from __future__ import annotations
 
 import logging
+import re
 import shutil
+import threading
+from collections.abc import Callable, Iterable
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -66,16 +73,24 @@ class Published:
         return self.record.get("model") or {"name": "as written"}
 
 
-def _relative(value: Any, roots: list[str]) -> Any:
-    """``value`` with every absolute path below one of ``roots`` made relative (recursively)."""
+def _relative(value: Any, roots: list[str], folder: str | None = None) -> Any:
+    """``value`` with every absolute path below one of ``roots`` made relative (recursively).
+
+    ``folder``: the run folder's own name; an absolute path through a folder of that name that is
+    none of ``roots`` (the folder was moved or copied since its analysis was written) is made
+    relative to it too, so no machine path is ever published.
+    """
     if isinstance(value, dict):
-        return {k: _relative(v, roots) for k, v in value.items()}
+        return {k: _relative(v, roots, folder) for k, v in value.items()}
     if isinstance(value, list):
-        return [_relative(v, roots) for v in value]
+        return [_relative(v, roots, folder) for v in value]
     if isinstance(value, str):
         for root in roots:
             if root and root in value:
                 value = value.replace(root.rstrip("/") + "/", "").replace(root, ".")
+        if folder:
+            through = re.compile(r"(?<!\S)/(?:[^\s/]+/)*" + re.escape(folder) + r"(/|(?=\s|$))")
+            value = through.sub(lambda m: "" if m.group(1) else ".", value)
     return value
 
 
@@ -137,13 +152,13 @@ def publish(
         "model_selection": run.get("model_selection"),
         **(extra or {}),
     }
-    record = _relative({k: v for k, v in record.items() if k not in _PRIVATE}, roots)
+    record = _relative({k: v for k, v in record.items() if k not in _PRIVATE}, roots, run_dir.resolve().name)
     prof = run_dir / "analysis" / PROFILE
     dest = write_point(
         store,
         point,
         scene=scene,
-        summary=_relative(summary, roots),
+        summary=_relative(summary, roots, run_dir.resolve().name),
         record=record,
         profile=prof if prof.exists() else None,
         figures=figure_files(run_dir / "analysis"),
@@ -254,15 +269,91 @@ def load_store(store: str | Path) -> dict[str, Published]:
     return out
 
 
-def is_published(store: str | Path, point: str, scene: Scene) -> bool:
-    """The done rule: ``point`` is published with exactly this scene (digest) as run."""
-    pub = read_point(Path(store) / point)
-    return pub is not None and pub.digest == scene.digest()
+def same_model(a: dict | None, b: dict | None) -> bool:
+    """Two model records name the same model: the same name and settings (the evidence may differ)."""
+    a, b = a or {"name": "as written"}, b or {"name": "as written"}
+    return a.get("name", "as written") == b.get("name", "as written") and a.get("params") == b.get("params")
+
+
+def matches(pub: Published | None, scene: Scene, model: dict | None = None) -> bool:
+    """``pub`` holds exactly ``scene`` (digest) as run, and, when ``model`` is given, that model."""
+    return pub is not None and pub.digest == scene.digest() and (model is None or same_model(pub.model, model))
+
+
+def is_published(store: str | Path, point: str, scene: Scene, model: dict | None = None) -> bool:
+    """The done rule: ``point`` is published with exactly this scene (digest) as run (and ``model``)."""
+    return matches(read_point(Path(store) / point), scene, model)
+
+
+@dataclass(frozen=True)
+class Finished:
+    """A run folder that is published as ``name`` once it is done (the arguments of :func:`publish`)."""
+
+    name: str
+    run_dir: Path
+    paper_scene: Scene
+    model: dict | None = None
+    extra: dict | None = None
+
+
+def publish_finished(candidates: Iterable[Finished], store: str | Path, published: set[str]) -> list[str]:
+    """Publish every candidate whose run folder is done and not in ``store`` with its scene yet.
+
+    ``published`` (updated) names the points published or found published already; a folder still
+    locked (its run or analysis under way) waits. Returns the names published now.
+    """
+    from ..runfolder import RunFolder
+
+    new = []
+    for c in candidates:
+        folder = RunFolder(c.run_dir)
+        if c.name in published or folder.state()[0] != "done":
+            continue
+        try:
+            if not is_published(store, c.name, folder.saved_scene()):
+                publish(c.run_dir, store, c.name, paper_scene=c.paper_scene, model=c.model, extra=c.extra)
+                new.append(c.name)
+        except InputError as exc:  # e.g. analysed but not averaged: left for the table to say
+            log.warning("%s: not published (%s)", c.name, exc)
+            continue
+        published.add(c.name)
+    return new
+
+
+@contextmanager
+def publishing(candidates: Callable[[], Iterable[Finished]], store: str | Path, *, poll_s: float = 30.0):
+    """While the block runs, publish each candidate the moment it is done (every ``poll_s``), then once more.
+
+    Yields the set of names published (or found published) so far; a watcher thread does the work,
+    so a long sweep inside the block loses at most ``poll_s`` of publishing if the machine goes.
+    """
+    published: set[str] = set()
+    stop = threading.Event()
+
+    def watch():
+        while not stop.wait(poll_s):
+            for name in publish_finished(candidates(), store, published):
+                log.info("%s finished and published to %s", name, store)
+
+    watcher = threading.Thread(target=watch, name="store-publish", daemon=True)
+    watcher.start()
+    try:
+        yield published
+    finally:
+        stop.set()
+        watcher.join()
+        for name in publish_finished(candidates(), store, published):
+            log.info("%s published to %s", name, store)
 
 
 __all__ = [
+    "Finished",
     "Published",
     "is_published",
+    "matches",
+    "publish_finished",
+    "publishing",
+    "same_model",
     "load_store",
     "publish",
     "as_run_folder",

@@ -20,10 +20,19 @@ A study on top of the sweep machinery (docs/slip.md):
 
 ``--dry-run`` prints the plan: every point, its model and why, and the predicted CPU hours
 (particle-steps at this machine's measured rate, :func:`liggghts_drum.campaign.reproduce.calibrated_rates`).
+
+Results outlive the workspace in a **results store** (:mod:`.published`; the campaign's layout and
+done rule, :mod:`liggghts_drum.campaign.store`): default ``reference/slipmap/results`` for the
+committed full map (``--store DIR``, ``--no-store``). Each point is published as it finishes; a
+point published with the scene the plan runs and its model is done and not run again; the table
+and figures come from the workspace and the store, so a clone with the committed store re-renders
+the map without running anything. ``--publish-only`` publishes a workspace's finished points (from
+its folders alone, whatever code made them) and re-renders.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -118,13 +127,14 @@ def rates() -> dict[str, float]:
     return calibrated_rates(data.paper_dir() / "results")
 
 
-def print_plan(points: list[PlannedPoint], ws: Workspace) -> None:
-    """The plan on stdout: point, status, model, predicted CPU hours and why."""
+def print_plan(points: list[PlannedPoint], ws: Workspace, in_store: set[str] = frozenset()) -> None:
+    """The plan on stdout: point, status (``done`` too when published in the store), model, CPU hours, why."""
     r = rates()
     total = full = 0.0
     print(f"{'point':<24} {'status':<11} {'model':<20} {'CPU h':>6} {'as written':>10}  why")
     for p in points:
         st = ws.status(p.digest)[0] if ws.point_dir(p.digest).exists() else "pending"
+        st = "done" if p.name in in_store else st
         cpu, cpu_full = p.predicted_cpu_s(r), p.as_written_cpu_s(r)
         if st != "done":
             total += cpu
@@ -150,41 +160,86 @@ def command(
     retry_failed: bool = False,
     quiet: bool = False,
     allow_inaccurate: bool = False,
+    store: str | None = None,
+    no_store: bool = False,
+    publish_only: bool = False,
 ) -> int:
-    """What ``python -m liggghts_drum slipmap`` does; returns the exit status (as ``sweep``'s)."""
+    """What ``python -m liggghts_drum slipmap`` does; returns the exit status (as ``sweep``'s).
+
+    ``store`` / ``no_store``: the results store (default :func:`.published.default_store`: the full
+    map's ``reference/slipmap/results``); ``publish_only``: publish the workspace's finished points
+    and re-render the map, run nothing.
+    """
+    from ..campaign.store import publish_finished, publishing
+    from .published import candidates, default_store, done_in_store
+
     if quick and sweep_path is not None:
         raise InputError("--quick", sweep_path, "either a sweep file or --quick (the committed quick map), not both")
+    if no_store and store is not None:
+        raise InputError("--no-store", store, "either --store DIR or --no-store, not both")
+    if publish_only and dry_run:
+        raise InputError("--publish-only", "--dry-run", "one of --publish-only and --dry-run")
     path = sweep_path or sweep_file(quick)
+    store_dir = None if no_store else Path(store) if store is not None else default_store(path)
+    if publish_only and store_dir is None:
+        raise InputError("--publish-only", str(path), "a results store to publish into (--store DIR)")
     if fraction is not None and not (0 < fraction <= 1):
         raise InputError("--adequacy-fraction", fraction, "a fraction in (0, 1]")
     sweep, points = plan(path, workspace=output, accuracy=accuracy or DEFAULT_ACCURACY, fraction=fraction)
+    ws = Workspace(sweep.workspace)
+    in_store = {p.name for p in points if done_in_store(store_dir, p)}
+    print(f"slipmap {sweep.name}: {len(points)} points in {ws.root}")  # stdout: the plan, then the outputs
+    if store_dir is not None:
+        print(f"results store {store_dir}: {len(in_store)} of the points done there")
+    if publish_only:
+        if not ws.root.is_dir():
+            raise InputError("-o", str(ws.root), "an existing slip-map workspace to publish from")
+        new = publish_finished(candidates(ws, points, planned_only=False), store_dir, set())
+        print(f"published {len(new)} points to {store_dir}: {', '.join(new) or 'none new'}")
+        return _render(ws, points, store_dir)
     for p in points:
         for w in check_accuracy(p.scene, allow_inaccurate, where=f"point {p.name!r} "):
             log.warning("point %s: %s", p.name, w)
-    ws = Workspace(sweep.workspace)
-    print(f"slipmap {sweep.name}: {len(points)} points in {ws.root}")  # stdout: the plan, then the outputs
     if dry_run:
-        print_plan(points, ws)
+        print_plan(points, ws, in_store)
         return 0
-    ws.prepare(sweep)
-    for p in points:
-        write_json(ws.point_dir(p.digest) / MODEL_SELECTION, p.model)
-    res = run_sweep(sweep, jobs=jobs, timeout_s=timeout_s, retry_failed=retry_failed, progress=not quiet)
-    outputs = write_outputs(ws, points)
-    for f in outputs:
-        print(f"wrote {f}")
+    todo = [p for p in points if p.name not in in_store]
+    res = {"counts": {"done": 0, "failed": 0, "interrupted": 0, "pending": 0}, "index": {"points": []}}
+    if todo:
+        run = dataclasses.replace(
+            sweep, points=tuple(sp for sp in sweep.points if sp.digest in {p.digest for p in todo})
+        )
+        ws.prepare(run)
+        for p in todo:
+            write_json(ws.point_dir(p.digest) / MODEL_SELECTION, p.model)
+        if store_dir is None:
+            res = run_sweep(run, jobs=jobs, timeout_s=timeout_s, retry_failed=retry_failed, progress=not quiet)
+        else:
+            with publishing(lambda: candidates(ws, todo), store_dir):
+                res = run_sweep(run, jobs=jobs, timeout_s=timeout_s, retry_failed=retry_failed, progress=not quiet)
+    _render(ws, points, store_dir)
     c = res["counts"]
-    print(f"points: {c['done']} done, {c['failed']} failed, {c['interrupted']} interrupted, {c['pending']} pending")
-    mine = {p.digest for p in points}
+    print(
+        f"points: {c['done'] + len(in_store)} done ({len(in_store)} from the store), {c['failed']} failed, "
+        f"{c['interrupted']} interrupted, {c['pending']} pending"
+    )
+    mine = {p.digest for p in todo}
     failed = [e for e in res["index"]["points"] if e["status"] == "failed" and e["digest"] in mine]
     return 1 if failed else 3 if c["interrupted"] else 0
 
 
-def write_outputs(ws: Workspace, points: list[PlannedPoint]) -> list[Path]:
-    """``slipmap.csv``, ``slipmap.md`` and the figures of the points' current results."""
+def _render(ws: Workspace, points: list[PlannedPoint], store: Path | None) -> int:
+    ws.root.mkdir(parents=True, exist_ok=True)
+    for f in write_outputs(ws, points, store):
+        print(f"wrote {f}")
+    return 0
+
+
+def write_outputs(ws: Workspace, points: list[PlannedPoint], store: str | Path | None = None) -> list[Path]:
+    """``slipmap.csv``, ``slipmap.md`` and the figures of the points' current results (workspace + store)."""
     from . import figures, table
 
-    rows = table.rows(ws, points)
+    rows = table.rows(ws, points, store)
     out = [table.write_csv(ws.root / "slipmap.csv", rows), table.write_md(ws.root / "slipmap.md", rows)]
     out += figures.regime_map(ws.root / "regime_map.png", rows)
     out += figures.wall_vs_fill(ws.root / "wall_vs_fill.png", rows)

@@ -9,6 +9,9 @@ Every quantity is read from the point's analysis, never recomputed from other nu
 * ``mu_w_over_crit = μ_w / μ_w*`` (Mellmann's eq. (5) from the measured θ, ε and fill, as the
   analysis writes it: ``summary.mellmann_mu_w_crit``; < 1 predicts slip).
 
+``source`` says where a point's numbers come from: ``workspace`` (its run folder) or ``store``
+(its published analysis, :mod:`.published`); empty when it has none yet.
+
 ``regime`` is the analysis' label by the one rule (:func:`~liggghts_drum.analysis.wall.classify_regime`);
 ``regime_class`` groups it for the map: ``no slip`` (rolling, cascading, cataracting, slumping),
 ``wall-layer slip`` (slipping), ``bulk slide`` (sliding), else the label itself.
@@ -21,8 +24,7 @@ import io
 import math
 from pathlib import Path
 
-from ..io import atomic_write_text, read_json
-from ..runfolder import RunFolder
+from ..io import atomic_write_text
 from ..scene import derive
 
 #: The regime rule's labels grouped for the map.
@@ -56,6 +58,7 @@ COLUMNS = (
     "name",
     "series",
     "status",
+    "source",
     "shape",
     "db_ratio",
     "fill_nominal",
@@ -96,21 +99,19 @@ def _num(v) -> float:
     return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else math.nan
 
 
-def row(ws, point, rates: dict | None = None) -> dict:
-    """One point's row (``point``: a :class:`~liggghts_drum.slipmap.PlannedPoint`)."""
+def row(point, result: dict, rates: dict | None = None) -> dict:
+    """One point's row (``point``: a :class:`~liggghts_drum.slipmap.PlannedPoint`; ``result``: its
+    :func:`~liggghts_drum.slipmap.published.result`, from the workspace or the store)."""
     w = point.written
     d = derive(w)
-    folder = RunFolder(ws.point_dir(point.digest))
-    summary = read_json(folder.summary_file) or {}
-    run = folder.record() or {}
-    pj = read_json(ws.point_dir(point.digest) / "point.json") or {}
+    summary = result["summary"]
     wall = summary.get("wall") or {}
     mech = summary.get("wall_mechanics") or {}
-    st = ws.status(point.digest)[0] if ws.point_dir(point.digest).exists() else "pending"
     out = {
         "name": point.name,
         "series": ";".join(point.series),
-        "status": st,
+        "status": result["status"],
+        "source": result["source"],
         "shape": w.particles.shape,
         "db_ratio": w.particles.db_ratio if w.particles.shape == "clump" else math.nan,
         "fill_nominal": d.fill_level,
@@ -124,7 +125,7 @@ def row(ws, point, rates: dict | None = None) -> dict:
         "model": point.model_name,
         "model_why": point.why,
         "predicted_cpu_s": point.predicted_cpu_s(rates) if rates else math.nan,
-        "cpu_s": _num(pj.get("cpu_s_total", run.get("cpu_s"))),
+        "cpu_s": _num(result["cpu_s"]),
         "digest": point.digest,
     }
     out["regime_class"] = REGIME_CLASS.get(out["regime"], out["regime"])
@@ -156,12 +157,13 @@ def row(ws, point, rates: dict | None = None) -> dict:
     return out
 
 
-def rows(ws, points) -> list[dict]:
-    """Every planned point's row, in the plan's order."""
+def rows(ws, points, store: str | Path | None = None) -> list[dict]:
+    """Every planned point's row, in the plan's order, from the workspace and the results store."""
     from . import rates
+    from .published import result
 
     r = rates()
-    return [row(ws, p, r) for p in points]
+    return [row(p, result(ws, p, store), r) for p in points]
 
 
 def _cell(v) -> str:

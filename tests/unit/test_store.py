@@ -37,3 +37,28 @@ def test_the_svg_beside_each_png_is_published(tmp_path):
     assert sorted(p.name for p in (dest / "figures").iterdir()) == ["fig3_tvp.png", "fig3_tvp.svg", "timeseries.png"]
     assert (dest / "figures" / "fig3_tvp.svg").read_text() == (run / "analysis" / "fig3_tvp.svg").read_text()
     assert read_point(dest).digest == SMALL.digest()
+
+
+def test_publishing_publishes_a_point_the_moment_it_is_done_and_the_rest_at_the_end(tmp_path):
+    import time
+
+    from liggghts_drum.campaign.store import Finished, publishing
+
+    first, second = tmp_path / "a", tmp_path / "b"
+    todo = [Finished("a", first, SMALL), Finished("b", second, SMALL)]
+    with publishing(lambda: todo, tmp_path / "store", poll_s=0.02) as published:
+        fake_run(first, SMALL)
+        for _ in range(200):  # the watcher publishes it while the block still runs
+            if published:
+                break
+            time.sleep(0.02)
+        assert published == {"a"} and read_point(tmp_path / "store" / "a").digest == SMALL.digest()
+        fake_run(second, SMALL, theta=30.0)
+        (second / "run.json").write_text('{"status": "running"}')  # not finished: waits
+        time.sleep(0.1)
+        assert published == {"a"}
+        (second / "run.json").write_text('{"status": "ok"}')
+        before = (tmp_path / "store" / "a" / "record.json").stat().st_mtime_ns
+    assert published == {"a", "b"}  # at the latest when the block ends
+    assert read_point(tmp_path / "store" / "b").summary["angle_of_repose_deg"] == 30.0
+    assert (tmp_path / "store" / "a" / "record.json").stat().st_mtime_ns == before  # published once

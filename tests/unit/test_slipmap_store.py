@@ -1,0 +1,171 @@
+"""The slip map's results store (liggghts_drum/slipmap/published.py on liggghts_drum/campaign/store.py).
+
+The quick map of the small drum (no run: finished points are faked as a finished, analysed run folder
+looks): publishing copies the analysis without machine paths, a point published with the planned
+scene and model is done and not run again, another scene or model is not, and the table and
+figures are re-rendered from the store alone.
+"""
+
+import csv
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from liggghts_drum.campaign.store import is_published, read_point
+from liggghts_drum.errors import InputError
+from liggghts_drum.scene import dumps_toml
+from liggghts_drum.slipmap import command, plan, sweep_file, write_outputs
+from liggghts_drum.slipmap.published import candidates, default_store, result
+from liggghts_drum.sweep import Workspace
+from liggghts_drum.workflow import MODEL_SELECTION
+
+ROOT = Path(__file__).resolve().parents[2]
+ABSOLUTE = re.compile(r'"(/(?:work|root|home|tmp|Users)/[^"]*)"')  # the rule of test_committed_records
+
+
+def finish(folder: Path, scene, model: dict, *, slip: float) -> Path:
+    """Make ``folder`` a finished, analysed point (what the sweep leaves; the summary's paths absolute)."""
+    (folder / "analysis").mkdir(parents=True, exist_ok=True)
+    (folder / "scene.toml").write_text(dumps_toml(scene))
+    (folder / MODEL_SELECTION).write_text(json.dumps(model))
+    run = {"status": "ok", "engine": "liggghts", "np": 1, "cpu_s": 10.0, "wall_s": 11.0, "particle_steps": 1e7}
+    run |= {"host": "secret-host", "user": "me", "command": [str(folder.resolve() / "in.liggghts")]}
+    (folder / "run.json").write_text(json.dumps(run))
+    (folder / "point.json").write_text(json.dumps({"status": "ok", "cpu_s_total": 12.5, "wall_s_total": 14.0}))
+    summary = {
+        "fill_level": 0.19,
+        "regime": "slipping",
+        "angle_of_repose_deg": 21.0,
+        "mellmann_mu_w_crit": 0.25,
+        "inputs": {"dumps": [f"{folder.resolve()}/dumps/dump.0.txt"]},
+        "dump_screen": {"run_folder": "/tmp/elsewhere/" + folder.name},  # a folder copied since
+        "wall": {"velocity_ratio": 0.97 * (1 - slip), "velocity_ratio_err": 0.01, "velocity_ratio_rigid": 0.97},
+        "wall_mechanics": {"layer_slip": 0.3, "layer_slip_err": 0.02, "sliding_fraction": 0.25},
+    }
+    (folder / "analysis" / "summary.json").write_text(json.dumps(summary))
+    (folder / "analysis" / "profile.csv").write_text("r_m,v_t_mps\n0.01,0.1\n")
+    (folder / "analysis" / "fig3_tvp.png").write_bytes(b"\x89PNG fake")
+    (folder / "analysis" / "fig3_tvp.svg").write_text("<svg xmlns='http://www.w3.org/2000/svg'/>")
+    return folder
+
+
+@pytest.fixture(scope="module")
+def toy():
+    """The committed quick map (small drum: four points, all as written)."""
+    return sweep_file(quick=True)
+
+
+def _table(path: Path) -> dict[str, dict]:
+    with open(path, newline="") as fh:
+        return {r["name"]: r for r in csv.DictReader(fh)}
+
+
+def test_publish_only_publishes_the_finished_points_and_a_published_point_is_done(toy, tmp_path, capsys):
+    ws_dir, store = tmp_path / "ws", tmp_path / "store"
+    sweep, points = plan(toy, workspace=ws_dir, accuracy="wall=0.06", fraction=None)
+    low, high = points[0], points[2]
+    ws = Workspace(ws_dir)
+    ws.prepare(sweep)
+    finish(ws.point_dir(low.digest), low.scene, low.model, slip=0.5)  # the others: prepared, never run
+
+    assert command(str(toy), output=str(ws_dir), store=str(store), publish_only=True) == 0
+    assert "published 1 points" in capsys.readouterr().out
+    assert sorted(p.name for p in store.iterdir()) == ["small_f0.2_mu0.7"]
+    dest = store / "small_f0.2_mu0.7"
+    assert sorted(p.name for p in (dest / "figures").iterdir()) == ["fig3_tvp.png", "fig3_tvp.svg"]
+    assert (dest / "profile.csv").read_text() == (ws.point_dir(low.digest) / "analysis" / "profile.csv").read_text()
+    text = "".join(p.read_text() for p in dest.glob("*.json"))
+    assert not ABSOLUTE.findall(text) and str(tmp_path) not in text and "secret-host" not in text
+    summary = json.loads((dest / "summary.json").read_text())
+    assert summary["inputs"]["dumps"] == ["dumps/dump.0.txt"] and summary["dump_screen"]["run_folder"] == "."
+    rec = read_point(dest).record
+    assert rec["scene_digest"] == low.digest and rec["paper_digest"] == low.written.digest()
+    assert rec["cpu_s_total"] == 12.5 and rec["map_point"]["series"] == ["fill"]
+
+    # the done rule: the planned scene and model
+    assert is_published(store, low.name, low.scene, low.model)
+    assert not is_published(store, low.name, low.scene.replace(**{"run.seed": 99991}), low.model)  # another scene
+    assert not is_published(store, low.name, low.scene, {"name": "slice_10dp", "params": {"slice_dp": 10.0}})
+    assert not is_published(store, high.name, high.scene, high.model)
+    # publishing again changes nothing (the point is there with its scene)
+    before = (dest / "record.json").stat().st_mtime_ns
+    assert command(str(toy), output=str(ws_dir), store=str(store), publish_only=True) == 0
+    assert (dest / "record.json").stat().st_mtime_ns == before
+
+
+def test_the_map_re_renders_from_the_store_alone_and_runs_nothing_done_there(toy, tmp_path, capsys):
+    ws_dir, store = tmp_path / "ws", tmp_path / "store"
+    sweep, points = plan(toy, workspace=ws_dir, accuracy="wall=0.06", fraction=None)
+    ws = Workspace(ws_dir)
+    ws.prepare(sweep)
+    for p, slip in zip(points, (0.5, 0.4, 0.05, 0.7), strict=True):
+        finish(ws.point_dir(p.digest), p.scene, p.model, slip=slip)
+    assert command(str(toy), output=str(ws_dir), store=str(store), publish_only=True) == 0
+    here = _table(ws_dir / "slipmap.csv")
+
+    fresh = tmp_path / "fresh"  # a new machine: the committed store, no workspace
+    assert command(str(toy), output=str(fresh), store=str(store), quiet=True) == 0
+    out = capsys.readouterr().out
+    assert "4 of the points done there" in out and "4 done (4 from the store)" in out
+    assert sorted(p.name for p in fresh.iterdir()) == [
+        "regime_map.png",
+        "regime_map.svg",
+        "slipmap.csv",
+        "slipmap.md",
+        "wall_vs_fill.png",
+        "wall_vs_fill.svg",
+    ]  # no point folder: nothing ran
+    there = _table(fresh / "slipmap.csv")
+    assert {r["source"] for r in here.values()} == {"workspace"} and {r["source"] for r in there.values()} == {"store"}
+    for name in here:
+        assert {k: v for k, v in here[name].items() if k != "source"} == {
+            k: v for k, v in there[name].items() if k != "source"
+        }
+    assert float(there["small_f0.2_mu0.7"]["wall_slip"]) == pytest.approx(0.5, abs=1e-6)
+    assert float(there["small_f0.45_mu0.7"]["wall_slip"]) == pytest.approx(0.05, abs=1e-6)
+    assert float(there["small_f0.2_mu0.7"]["cpu_s"]) == 12.5 and there["small_f0.2_mu0.7"]["status"] == "done"
+
+
+def test_a_store_entry_of_another_scene_is_not_done(toy, tmp_path):
+    ws_dir, store = tmp_path / "ws", tmp_path / "store"
+    sweep, points = plan(toy, workspace=ws_dir, accuracy="wall=0.06", fraction=None)
+    low = points[0]
+    ws = Workspace(ws_dir)
+    # a workspace made by other code: its folder of this point holds another scene (another seed)
+    old = low.scene.replace(**{"run.seed": 4242})
+    finish(ws.point_dir(old.digest()), old, low.model, slip=0.4)
+    ws.update_index([{"digest": old.digest(), "name": low.name, "series": ["fill"], "params": {}}])
+    assert [c.run_dir.name for c in candidates(ws, points, planned_only=False)] == [old.digest()]
+    assert candidates(ws, points) == []  # a running map publishes only the scenes it runs
+    assert command(str(toy), output=str(ws_dir), store=str(store), publish_only=True) == 0
+    assert read_point(store / low.name).digest == old.digest()
+    assert not is_published(store, low.name, low.scene, low.model)
+    r = result(ws, low, store)
+    assert r["source"] == "" and r["status"] == "pending" and r["summary"] == {}
+    rows = _table(ws_dir / "slipmap.csv")
+    assert rows[low.name]["source"] == "" and rows[low.name]["wall_slip"] == ""
+
+
+def test_which_store_and_bad_flags(toy, tmp_path):
+    assert default_store(toy) is None  # only the committed full map has one by default
+    assert default_store(ROOT / "reference" / "slipmap" / "full.toml") == ROOT / "reference" / "slipmap" / "results"
+    assert default_store(sweep_file()) == ROOT / "reference" / "slipmap" / "results"
+    assert default_store(ROOT / "reference" / "third2010" / "paper.toml") is None
+    with pytest.raises(InputError, match="results store"):
+        command(str(toy), output=str(tmp_path / "ws"), publish_only=True)
+    with pytest.raises(InputError, match="--no-store"):
+        command(str(toy), output=str(tmp_path / "ws"), store=str(tmp_path / "s"), no_store=True)
+    with pytest.raises(InputError, match="existing"):
+        command(str(toy), output=str(tmp_path / "nowhere"), store=str(tmp_path / "s"), publish_only=True)
+    assert not (tmp_path / "s").exists() and not (tmp_path / "nowhere").exists()
+
+
+def test_rows_of_points_without_results_are_empty(toy, tmp_path):
+    _sweep, points = plan(toy, workspace=tmp_path / "ws", accuracy="wall=0.06", fraction=None)
+    files = write_outputs(Workspace(tmp_path / "ws"), points, tmp_path / "no-store")
+    rows = _table(files[0])
+    assert [r["status"] for r in rows.values()] == ["pending"] * 4
+    assert [float(r["fill_nominal"]) for r in rows.values()] == [0.2, 0.3, 0.45, 0.2]
+    assert all(r["source"] == "" and r["regime"] == "" and r["wall_slip"] == "" for r in rows.values())
