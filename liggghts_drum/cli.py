@@ -294,6 +294,7 @@ def cmd_reproduce(args) -> int:
         report_dir=args.report_dir,
         quiet=args.quiet,
         launcher=args.launcher,
+        slurm=_slurm_options(args),
         adopt_runs=tuple(args.adopt),
         only=tuple(args.point),
     )
@@ -350,6 +351,46 @@ def _add_accuracy(r: argparse.ArgumentParser) -> None:
         metavar="F",
         help="with --accuracy: the fraction of each accuracy the bias bound may use (default 1/3)",
     )
+
+
+def _add_slurm(r: argparse.ArgumentParser) -> None:
+    """The ``--launcher slurm`` options of sweep and reproduce (checked by ``sweep.slurm.write_slurm``)."""
+    from .sweep.slurm import MPI_CHOICES
+
+    r.add_argument("--slurm-time", default="24:00:00", help="sbatch --time of each point (default 24:00:00)")
+    r.add_argument("--slurm-partition", default=None, help="sbatch --partition")
+    r.add_argument("--slurm-account", default=None, help="sbatch --account")
+    r.add_argument(
+        "--mpi", choices=list(MPI_CHOICES), default="mpirun", help="how a multi-rank point starts LIGGGHTS in the job"
+    )
+    r.add_argument(
+        "--slurm-setup", default=None, metavar="FILE", help="shell lines (module load ...) run before each point"
+    )
+    r.add_argument(
+        "--requeue",
+        action="store_true",
+        help="SIGUSR1 300 s before --slurm-time stops the point (restart written) and requeues its task",
+    )
+    r.add_argument(
+        "--sbatch",
+        action="append",
+        default=[],
+        metavar="OPTION",
+        help="extra '#SBATCH OPTION' line (repeatable), e.g. --sbatch=--mem=4G",
+    )
+
+
+def _slurm_options(args) -> dict:
+    """:func:`_add_slurm`'s options as :func:`liggghts_drum.sweep.slurm.write_slurm`'s keywords."""
+    return {
+        "time_limit": args.slurm_time,
+        "partition": args.slurm_partition,
+        "account": args.slurm_account,
+        "extra": tuple(args.sbatch),
+        "mpi": args.mpi,
+        "setup": args.slurm_setup,
+        "requeue": args.requeue,
+    }
 
 
 def _add_vtk(r: argparse.ArgumentParser, default: bool) -> None:
@@ -461,27 +502,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--point", default=None, metavar="DIR", help="run one point folder (what pool workers and SLURM tasks run)"
     )
     r.add_argument("--collect", default=None, metavar="WS", help="write summary.csv and figures of a workspace")
-    r.add_argument("--slurm-time", default="24:00:00", help="sbatch --time of each point (default 24:00:00)")
-    r.add_argument("--slurm-partition", default=None, help="sbatch --partition")
-    r.add_argument("--slurm-account", default=None, help="sbatch --account")
-    r.add_argument(
-        "--mpi", choices=["mpirun", "srun"], default="mpirun", help="how a multi-rank point starts LIGGGHTS in the job"
-    )
-    r.add_argument(
-        "--slurm-setup", default=None, metavar="FILE", help="shell lines (module load ...) run before each point"
-    )
-    r.add_argument(
-        "--requeue",
-        action="store_true",
-        help="SIGUSR1 300 s before --slurm-time stops the point (restart written) and requeues its task",
-    )
-    r.add_argument(
-        "--sbatch",
-        action="append",
-        default=[],
-        metavar="OPTION",
-        help="extra '#SBATCH OPTION' line (repeatable), e.g. --sbatch=--mem=4G",
-    )
+    _add_slurm(r)
     r.set_defaults(func=cmd_sweep)
 
     r = sub.add_parser("check", help="compare results with the paper's numbers (reference/third2010/values.toml)")
@@ -583,6 +604,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--timeout-s", type=float, default=None, help="per-point time limit (it resumes later)")
     r.add_argument("--retry-failed", action="store_true", help="run failed points again")
     r.add_argument("--launcher", choices=["local", "slurm"], default="local", help="run here or write sbatch files")
+    _add_slurm(r)
     r.add_argument("--dry-run", action="store_true", help="print the plan (model and cost per point), run nothing")
     r.add_argument("--report-only", action="store_true", help="decide the claims and write the report from the store")
     r.add_argument("--report-dir", default=None, help="also write the report here (the committed copy: docs/third2010)")

@@ -553,10 +553,15 @@ def command(
     report_dir: str | None = None,
     quiet: bool = False,
     launcher: str = "local",
+    slurm: dict | None = None,
     adopt_runs: Sequence[str] = (),
     only: Sequence[str] = (),
 ) -> int:
-    """What ``python -m liggghts_drum reproduce`` does; returns the exit status."""
+    """What ``python -m liggghts_drum reproduce`` does; returns the exit status.
+
+    ``slurm``: with ``launcher="slurm"``, keywords of :func:`liggghts_drum.sweep.slurm.write_slurm`
+    (``time_limit``, ``partition``, ``account``, ``extra``, ``mpi``, ``setup``, ``requeue``), checked there.
+    """
     pdir = Path(paper_dir) if paper_dir else DEFAULT_PAPER
     if not paper_dir and not store and not data.in_checkout():
         # an installed package: its paper folder is read-only package data, not a results store
@@ -605,7 +610,7 @@ def command(
     status = 0
     if not report_only:
         if launcher == "slurm":
-            return _slurm(planned, output, jobs=jobs, timeout_s=timeout_s)
+            return _slurm(planned, output, jobs=jobs, timeout_s=timeout_s, **(slurm or {}))
         budget = budget_cpu_h
         for stage in (1, 2):  # stage 2: points escalated to the scene as written by stage 1's verdicts
             res = run(
@@ -651,7 +656,12 @@ def command(
     return status
 
 
-def _slurm(planned, output, *, jobs, timeout_s) -> int:
+def _slurm(planned, output, *, jobs, timeout_s, **options) -> int:
+    """Write the job array of the points not in the store.
+
+    ``options``: :func:`~liggghts_drum.sweep.slurm.write_slurm`'s (``--slurm-time``, ``--mpi``,
+    ``--slurm-setup``, ``--requeue``, ...), which checks them.
+    """
     from ..sweep import Sweep, Workspace
     from ..sweep.slurm import write_slurm
     from ..sweep.spec import Point
@@ -674,11 +684,8 @@ def _slurm(planned, output, *, jobs, timeout_s) -> int:
         [pp.scene.digest() for pp in todo],
         name="reproduce",
         jobs=jobs,
-        time_limit="24:00:00",
-        partition=None,
-        account=None,
-        extra=(),
         timeout_s=timeout_s,
+        **options,
     )
     log.info(
         "wrote %s; submit with: bash %s; then run reproduce again (locally) "
