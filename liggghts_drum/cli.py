@@ -306,6 +306,10 @@ def cmd_reproduce(args) -> int:
 def cmd_slipmap(args) -> int:
     from .slipmap import command
 
+    if args.criterion:
+        from .slipmap.criterion import command as criterion
+
+        return criterion(args.sources, output=args.output)
     return command(
         args.sweep,
         output=args.output,
@@ -651,6 +655,21 @@ def build_parser() -> argparse.ArgumentParser:
         "--publish-only",
         action="store_true",
         help="publish the finished points of the workspace -o into the store and re-render the map; runs nothing",
+    )
+    r.add_argument(
+        "--criterion",
+        action="store_true",
+        help="fit the transition criteria on the training points, test them on held-out points (-o DIR: "
+        "criterion.csv, criterion.md, criterion.png); runs nothing",
+    )
+    r.add_argument(
+        "--from",
+        dest="sources",
+        action="append",
+        default=None,
+        metavar="DIR",
+        help="--criterion's points: a results store or sweep workspace, repeatable (default: the committed "
+        "stores and runs/slipmap)",
     )
     r.add_argument("-q", "--quiet", action="store_true", help="no progress line")
     r.set_defaults(func=cmd_slipmap)
