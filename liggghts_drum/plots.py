@@ -209,7 +209,15 @@ def _snapshot(out: Path, S, clock: _Clock) -> list[str]:
     n = np.array([math.sin(th), -math.cos(th)])
     fig, ax = fs.subplots(figsize=(4.6, 4.6))
     order = np.argsort(S["speed"])
-    sc = ax.scatter(S["x"][order] * 1e3, S["y"][order] * 1e3, c=S["speed"][order], s=4, cmap="viridis", linewidths=0)
+    sc = ax.scatter(
+        S["x"][order] * 1e3,
+        S["y"][order] * 1e3,
+        c=S["speed"][order],
+        s=4,
+        cmap="viridis",
+        linewidths=0,
+        rasterized=True,
+    )
     fig.colorbar(sc, ax=ax, label="particle speed $|v|$ (m/s)", shrink=0.8)
     phi = np.linspace(0, 2 * np.pi, 300)
     ax.plot(R * np.cos(phi) * 1e3, R * np.sin(phi) * 1e3, "k-", lw=0.8, label="drum wall")
