@@ -237,9 +237,10 @@ def _label(folder: Path) -> str:
 
 
 def default_sources() -> list[Path]:
-    """The committed stores that exist (campaign, slip map) and the clone's ``runs/slipmap`` when present."""
+    """The committed stores that exist (campaign, slip map, quick map) and the clone's ``runs/slipmap``."""
     root = _checkout()
-    cands = [data.paper_dir() / "results", Path(data.slipmap_sweep(False)).parent / "results"]
+    maps = Path(data.slipmap_sweep(False)).parent
+    cands = [data.paper_dir() / "results", maps / "results", maps / "quick_results"]
     cands += [root / "runs" / "slipmap"] if root else []
     return [p for p in cands if p.is_dir() and any(p.iterdir())]
 
