@@ -599,10 +599,14 @@ def evaluate(c: Claim, matched: dict[str, list[Result]]) -> Row:
 
 
 def check(results_dir: str | Path, *, values: str | Path | None = None, paper: str | Path | None = None) -> list[Row]:
-    """Evaluate every claim of ``values`` against the runs below ``results_dir``."""
+    """Evaluate every claim of ``values`` against the runs below ``results_dir``.
+
+    ``results_dir`` may hold run folders (any depth) or be a campaign's results store
+    (``reference/third2010/results``: published points, matched to the paper's scenes by digest).
+    """
     scenes = catalogue(paper or PAPER)
     claims = load_claims(values or VALUES, set(scenes))
-    matched = match(scan(results_dir), scenes)
+    matched = match(scan(results_dir) + from_store(results_dir, scenes), scenes)
     return [evaluate(c, matched) for c in claims]
 
 
@@ -646,4 +650,13 @@ def command(
         f"\n{len(rows)} claims: {counts['pass']} pass, {counts['fail']} fail, {counts['not run']} not run, "
         f"{counts['no value']} no value  (results: {results_dir})"
     )
+    for label, part in (
+        ("physics", [r for r in rows if not is_input_claim(r.claim)]),
+        ("inputs", [r for r in rows if is_input_claim(r.claim)]),
+    ):
+        n = {v: sum(r.verdict == v for r in part) for v in ("pass", "fail", "not run", "no value")}
+        print(
+            f"{label}: {len(part)} claims: {n['pass']} pass, {n['fail']} fail, {n['not run']} not run, "
+            f"{n['no value']} no value"
+        )
     return 1 if counts["fail"] else 0

@@ -22,3 +22,16 @@ def test_no_committed_record_holds_an_absolute_path():
         if hits:
             bad[str(f.relative_to(ROOT))] = hits[:2]
     assert not bad, bad
+
+
+def test_check_over_the_committed_store_gives_the_committed_report_verdicts():
+    """`check reference/third2010/results` reads the results store (not only run folders) and
+    decides every claim as the committed report (docs/third2010/claims.json) does: none not run."""
+    from liggghts_drum import data
+    from liggghts_drum.check import check
+
+    store = data.paper_dir() / "results"
+    report = json.loads((ROOT / "docs" / "third2010" / "claims.json").read_text())
+    rows = {r.claim.id: r.verdict for r in check(store)}
+    assert rows == {r["id"]: r["verdict"] for r in report["rows"]}
+    assert "not run" not in rows.values() and "no value" not in rows.values()
