@@ -8,7 +8,8 @@ tradeoff study's, the crosscheck's and the campaign report's) is drawn through t
 * :func:`save` writes each figure as PNG **and** SVG (text kept as text, no date: stable diffs);
 * :func:`axis_label` / :func:`value_label` turn a dotted scene or summary key (``contact.mu_p``)
   into its name, symbol and unit ("particle friction $\\mu_p$"), from :data:`LABELS`;
-* :func:`legend_below` puts one legend under the axes, where it cannot cover data;
+* :func:`legend_below` puts one legend under the axes, where it cannot cover data, and
+  :func:`label_region` labels a shaded x-region inside it, wrapped to its width;
 * :func:`paper_value` reads a value the paper states from ``values.toml`` (by claim id), and
   :func:`rigid_rotation`, :func:`profile_errorbar`, :func:`nakagawa_curve`, :func:`paper_hline`
   draw the lines the paper's figures have (``-Ωr``, eq. (1), the 0.97 ratio, θ = 27.4°).
@@ -53,6 +54,7 @@ __all__ = [
     "subplots",
     "value_label",
     "is_paper_geometry",
+    "label_region",
 ]
 
 #: Every figure is written in these formats, side by side (``name.png``, ``name.svg``).
@@ -289,6 +291,59 @@ def annotate_apart(ax, xs, ys, texts, *, fontsize: float = 7) -> list:
         placed.append(ann.get_window_extent(renderer))
         out.append(ann)
     return out
+
+
+def label_region(ax, lo: float, hi: float, y: float, text: str, *, fontsize: float = 7, pad_px: float = 4, **kw):
+    """Label the shaded x-region ``lo <= x <= hi`` inside it, at height ``y`` (data units).
+
+    The label is centred on the region's visible part and wrapped onto more lines, at word
+    boundaries (a parenthesised group kept on one line), until it fits the region's width less
+    ``pad_px`` each side; a label that cannot fit (one word wider than the region) is shifted to
+    stay inside the axes. Call after the x limits are final.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    lo, hi : float
+        The region's x range, data units (may extend past the axes: only the visible part counts).
+    y : float
+        The label's centre height, data units.
+    text : str
+        The label; its words are kept whole.
+    fontsize : float
+        Default 7.
+    pad_px : float
+        The margin kept to each edge of the region, in pixels.
+    **kw
+        Passed to :meth:`matplotlib.axes.Axes.text` (``color`` ...).
+
+    Returns
+    -------
+    matplotlib.text.Text
+    """
+    import re
+    import textwrap
+
+    x0, x1 = sorted(ax.get_xlim())
+    lo, hi = max(min(lo, hi), x0), min(max(lo, hi), x1)
+    label = ax.text((lo + hi) / 2, y, text, ha="center", va="center", fontsize=fontsize, multialignment="center", **kw)
+    renderer = ax.figure.canvas.get_renderer()
+    to_px = ax.transData.transform
+    room = abs(to_px((hi, y))[0] - to_px((lo, y))[0]) - 2 * pad_px
+    nbsp = "\u00a0"  # textwrap never breaks there: a parenthesised group stays on one line
+    kept = re.sub(r"\([^)]*\)", lambda m: m.group().replace(" ", nbsp), text)
+    longest = max((len(w) for w in kept.split(" ")), default=1)
+    for width in range(len(kept), longest - 1, -1):
+        label.set_text(textwrap.fill(kept, width).replace(nbsp, " "))
+        if label.get_window_extent(renderer).width <= room:
+            break
+    box = label.get_window_extent(renderer)
+    axes_box = ax.get_window_extent(renderer)
+    shift = max(axes_box.x0 + pad_px - box.x0, 0.0) + min(axes_box.x1 - pad_px - box.x1, 0.0)
+    if shift:
+        cx = to_px(((lo + hi) / 2, y))[0] + shift
+        label.set_x(ax.transData.inverted().transform((cx, to_px((0, y))[1]))[0])
+    return label
 
 
 # ---- the paper's stated values ---------------------------------------------------------------------

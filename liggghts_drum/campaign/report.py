@@ -1080,9 +1080,9 @@ def _fig12(pts, missing):
     ax.set_xlim(0, 1.05)
     ax.axvspan(0, PAPER["db_spin_below"], color="tab:purple", alpha=0.06, zorder=0)
     ax.axvspan(PAPER["db_roll_above"], 1.05, color="0.5", alpha=0.06, zorder=0)
-    # above the 0.97 line: no ratio of ours reaches there
-    ax.text(0.15, 1.07, "paper: significant spin (< 0.3)", ha="center", va="center", fontsize=7, color="tab:purple")
-    ax.text(0.72, 1.07, "paper: little rotation, rolling (> 0.4)", ha="center", va="center", fontsize=7, color="0.3")
+    # above the 0.97 line: no ratio of ours reaches there; each label inside its region
+    fs.label_region(ax, 0, PAPER["db_spin_below"], 1.07, "paper: significant spin (< 0.3)", color="tab:purple")
+    fs.label_region(ax, PAPER["db_roll_above"], 1.05, 1.07, "paper: little rotation, rolling (> 0.4)", color="0.3")
     page = _Page(table_head=["point", "d_b/d_p", "d_p", "model", "v_wall/ωR", "rigid", "spin·a/ωR", "spin/Ω", "regime"])
     for n in DB_SERIES:
         p = pts.get(n)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from liggghts_drum.campaign.report import FIGURES, model_label, render_report, summary_line
+from liggghts_drum.campaign.report import FIGURES, _points, model_label, render_report, summary_line
 from liggghts_drum.campaign.store import load_store
 from liggghts_drum.io import write_json
 from liggghts_drum.scene import dumps_toml, load
@@ -232,6 +232,28 @@ def test_every_page_and_figure_is_written(report):
         assert "could not be drawn" not in md
     assert all(p.exists() for p in files)
     assert [s.number for s in FIGURES] == list(range(3, 13))
+
+
+def test_no_label_of_a_figure_leaves_its_axes(report):
+    """Region labels (Fig. 12's "significant spin (< 0.3)") and every other text inside the axes."""
+    import matplotlib.pyplot as plt
+
+    out, _ = report
+    points = _points(load_store(out.parent / "store"))
+    for spec in FIGURES:
+        fig, _ = spec.draw(points, [n for n in spec.points if n not in points])
+        fig.canvas.draw()
+        r = fig.canvas.get_renderer()
+        for ax in fig.axes:
+            a = ax.get_window_extent(r)
+            for t in ax.texts:
+                b = t.get_window_extent(r)
+                assert a.x0 - 0.5 <= b.x0 and b.x1 <= a.x1 + 0.5, (spec.number, t.get_text(), b, a)
+        if spec.number == 12:
+            labels = {t.get_text() for t in fig.axes[0].texts}
+            assert "paper: significant spin\n(< 0.3)" in labels
+            assert "paper: little rotation, rolling (> 0.4)" in labels
+        plt.close(fig)
 
 
 def test_missing_points_are_listed_as_not_run(report):

@@ -10,6 +10,7 @@ import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
@@ -84,6 +85,26 @@ def test_save_writes_png_and_svg_with_text_kept(tmp_path):
     text = _assert_pair(tmp_path / "sub", "x")
     assert "particle friction" in text and "a line" in text
     assert "<dc:date>" not in (tmp_path / "sub" / "x.svg").read_text()  # no date: stable diffs
+
+
+def test_a_region_label_is_wrapped_and_kept_inside_its_region():
+    fig, ax = fs.subplots(figsize=(6, 4))
+    ax.set_xlim(0, 1.05)
+    text = "paper: significant spin (< 0.3)"
+    label = fs.label_region(ax, 0, 0.3, 1.0, text, pad_px=4)
+    wide = fs.label_region(ax, 0.4, 2.0, 1.0, "a label that fits on one line")  # region past the axes
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    box, left, right = label.get_window_extent(r), *(ax.transData.transform((x, 0))[0] for x in (0, 0.3))
+    assert left + 4 - 0.5 <= box.x0 and box.x1 <= right - 4 + 0.5  # inside the region, margins kept
+    assert label.get_text() == "paper: significant spin\n(< 0.3)"  # the parenthesis stays whole
+    assert math.isclose(label.get_position()[0], 0.15)  # centred
+    assert "\n" not in wide.get_text() and math.isclose(wide.get_position()[0], (0.4 + 1.05) / 2)
+    # one word wider than the region: shifted to stay inside the axes
+    tight = fs.label_region(ax, 0, 0.01, 0.5, "unbreakablewordthatiswide")
+    fig.canvas.draw()
+    assert tight.get_window_extent(r).x0 >= ax.get_window_extent(r).x0 + 4 - 0.5
+    plt.close(fig)
 
 
 @pytest.mark.parametrize(
