@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
-from .frames import Frame, expand_paths, iter_frames
+from .frames import Frame, dump_files, iter_frames
 from .scene import Scene, derive
 
 log = logging.getLogger(__name__)
@@ -345,9 +345,7 @@ def write_particles(path: str | Path, frame: Frame, time_s: float, angle_rad: fl
 
 def run_dumps(run_dir: str | Path) -> list[str]:
     """A run folder's dump files, text or binary, in step order."""
-    dumps = Path(run_dir) / "dumps"
-    found = [str(p) for pattern in ("dump.*.txt*", "dump.*.bin") for p in dumps.glob(pattern)]
-    return expand_paths(found) if found else []
+    return dump_files(Path(run_dir) / "dumps")
 
 
 def _fresh(out: Path, source: str) -> bool:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from .engines import engine_for
 from .errors import RunFailure
+from .frames import dump_files
 from .guards import require_accurate
 from .io import read_json, write_json
 from .runfolder import RunFolder
@@ -30,7 +31,7 @@ def analyze_run(scene: Scene, run_dir: str | Path) -> dict:
     from .analysis import analyze
 
     run_dir = Path(run_dir)
-    dumps = sorted(str(p) for p in (run_dir / "dumps").glob("dump.*.txt*"))
+    dumps = dump_files(run_dir / "dumps")
     band = analysis_band_m(scene)
     return analyze(
         dumps,

@@ -21,7 +21,7 @@ import numpy as np
 
 from .. import data
 from ..errors import RunFailure
-from ..frames import iter_frames
+from ..frames import dump_files, iter_frames
 from ..scene import Scene, derive, load
 from .common import Record
 from .failure import run_failure
@@ -61,7 +61,7 @@ def drum_run(scene: Scene, run_dir: Path, engine: str, integrator: str = "verlet
     except RunFailure as exc:
         return {"failure": exc.reason}
     d = derive(sc)
-    dumps = sorted(str(p) for p in (run_dir / "dumps").glob("dump.*.txt"))
+    dumps = dump_files(run_dir / "dumps")
     n_rows = 2 * d.n_particles if sc.particles.shape == "clump" else d.n_particles
     why = run_failure(iter_frames(dumps), sc, n_rows)
     if why:

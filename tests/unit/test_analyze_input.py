@@ -261,8 +261,24 @@ def test_bad_and_cut_gzip_and_unreadable_files_are_dump_errors(tmp_path):
     with pytest.raises(DumpError, match=r"flip\.txt\.gz:\d+: (corrupt compressed data|not a valid gzip file)"):
         run(tmp_path / "flip.txt.gz", tmp_path)
     (tmp_path / "adir").mkdir()
-    with pytest.raises(DumpError, match=r"adir: cannot be read"):
+    with pytest.raises(InputError, match=r"no dump file in folder .*adir"):
         run(tmp_path / "adir", tmp_path)
+
+
+def test_a_folder_of_dumps_is_its_dump_files_and_the_column_file_is_not_a_dump(tmp_path):
+    """`analyze DIR` reads the folder's dumps (frames.dump_files); `analyze DIR/*` skips dump.columns."""
+    from liggghts_drum.convert import convert_dumps
+
+    text = good_file(tmp_path, frames=4)
+    folder = tmp_path / "bin"
+    convert_dumps([text], folder, to="bin")
+    assert sorted(p.name for p in folder.iterdir()) == ["d.bin", "dump.columns"]
+    by_file = run(text, tmp_path / "a")
+    by_folder = run(folder, tmp_path / "b")
+    by_glob = run(sorted(str(p) for p in folder.iterdir()), tmp_path / "c")  # what a shell makes of bin/*
+    for s in (by_folder, by_glob):
+        assert s["angle_of_repose_deg"] == by_file["angle_of_repose_deg"]
+        assert s["n_frames"] == by_file["n_frames"] and s["steady_from_step"] == by_file["steady_from_step"]
 
 
 def test_output_that_is_a_file_is_refused(tmp_path):
