@@ -15,7 +15,7 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import DrumError, InputError, RunFailure
+from .errors import DrumError, InputError, RequeueStop, RunFailure
 
 log = logging.getLogger(__name__)
 
@@ -111,6 +111,13 @@ def cmd_render(args) -> int:
 
 
 def cmd_run(args) -> int:
+    from .engines import requeue_stops
+
+    with requeue_stops():  # SIGUSR1 before the solver starts: the attempt is recorded stopped (exit 3)
+        return _run_scene(args)
+
+
+def _run_scene(args) -> int:
     from .runfolder import RunFolder
     from .workflow import check_accuracy, record_model_selection, run_scene, select_model
 
@@ -697,6 +704,12 @@ def main(argv: list[str] | None = None) -> int:
         # Output piped into e.g. `head`, which closed early: not an error of ours.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except RequeueStop:  # the requeue signal outside a simulation (before it, or in the analysis)
+        from .engines import REQUEUE_REASON
+        from .runfolder import this_command
+
+        log.error("stopped outside the simulation; resume with: %s (%s)", this_command(), REQUEUE_REASON)
+        return 3
     except KeyboardInterrupt:
         log.error("error: interrupted; run the same command again to resume")
         return 130

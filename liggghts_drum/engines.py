@@ -19,16 +19,27 @@ path, MPI ranks) is an engine's *profile*, kept apart from it (LIGGGHTS:
 
 Engines are found by name (:func:`engine_for`, :func:`get`, :func:`names`): no caller switches on
 ``scene.engine.name``.
+
+The requeue signal (:data:`REQUEUE_SIGNAL`, SIGUSR1, SLURM's warning that the job's time is up)
+is a planned stop wherever it arrives. During a solver run the launcher forwards it (LIGGGHTS writes
+a restart); outside one, :func:`requeue_stops` (installed by ``run`` and ``sweep --point``, the
+one home of the handler) raises :class:`~liggghts_drum.errors.RequeueStop`, and :meth:`Engine.run`
+holds it from its start until the attempt is recorded, so a signal that comes before the solver
+starts ends the attempt ``stopped`` (exit 3, resumable) rather than killing the process unrecorded.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import signal
+import threading
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import RunFailure, RunInterrupted, RunStopped
+from .errors import RequeueStop, RunFailure, RunInterrupted, RunStopped
 from .guards import accuracy_warnings
 from .runfolder import RunFolder, outcome_status, this_command, where_stopped
 from .scene import Scene
@@ -38,6 +49,83 @@ _REGISTRY = {
     "liggghts": ("liggghts_drum.liggghts.runner", "LiggghtsEngine"),
     "numpy": ("liggghts_drum.engine.runner", "NumpyEngine"),
 }
+
+#: The signal a SLURM job gets ahead of its time limit (``--signal=B:USR1@S``): a planned stop.
+REQUEUE_SIGNAL = signal.SIGUSR1
+#: Why an attempt the requeue signal stopped outside the solver ended (check ``requeue``).
+REQUEUE_REASON = "stopped by SIGUSR1, the job's time limit is near (it resumes from its newest restart when run again)"
+
+
+class _Hold:
+    """The requeue handler's state: held while > 0 (:func:`_requeue_held`), a signal that came meanwhile."""
+
+    depth = 0
+    pending = False
+
+
+def _on_requeue(signum, frame) -> None:
+    if _Hold.depth:
+        _Hold.pending = True  # raised when the hold is released, once the attempt is recorded
+        return
+    raise RequeueStop(signal.Signals(signum).name)
+
+
+@contextlib.contextmanager
+def requeue_stops() -> Iterator[None]:
+    """While inside: the requeue signal (SIGUSR1) stops this process as planned, wherever it comes.
+
+    Outside a solver run it raises :class:`~liggghts_drum.errors.RequeueStop` (inside one the
+    launcher forwards it to the solver); :meth:`Engine.run` holds it from its start until the
+    attempt is recorded and then records the attempt ``stopped``. Without this handler SIGUSR1
+    kills the process (its default action) and nothing is recorded. A no-op off the main thread.
+
+    Examples
+    --------
+    >>> import os
+    >>> with requeue_stops():
+    ...     try:
+    ...         os.kill(os.getpid(), REQUEUE_SIGNAL)
+    ...     except KeyboardInterrupt as exc:
+    ...         print(type(exc).__name__, exc.args[0])
+    RequeueStop SIGUSR1
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(REQUEUE_SIGNAL, _on_requeue)
+    try:
+        yield
+    finally:
+        signal.signal(REQUEUE_SIGNAL, old)
+
+
+@contextlib.contextmanager
+def _requeue_held() -> Iterator[Callable[[], None]]:
+    """Hold the requeue signal (:func:`requeue_stops`) until the returned ``release()`` is called.
+
+    ``release()`` raises :class:`~liggghts_drum.errors.RequeueStop` if the signal came while held;
+    leaving the block releases it too (raising only when no other exception is on its way).
+    """
+    _Hold.depth += 1
+    held = True
+
+    def release() -> None:
+        nonlocal held
+        if held:
+            held = False
+            _Hold.depth -= 1
+            if _Hold.pending and not _Hold.depth:
+                _Hold.pending = False
+                raise RequeueStop(REQUEUE_SIGNAL.name)
+
+    try:
+        yield release
+    except BaseException:
+        if held:
+            held = False
+            _Hold.depth -= 1
+        raise
+    release()
 
 
 @dataclass
@@ -158,7 +246,8 @@ class Engine:
         InputError, SetupError
             Before launch (:class:`~liggghts_drum.runfolder.FolderBusy` when another process runs it).
         RunStopped
-            Stopped by its time limit or the requeue signal (SIGUSR1); recorded ``stopped``.
+            Stopped by its time limit or the requeue signal (SIGUSR1, also before the solver starts
+            when :func:`requeue_stops` is installed); recorded ``stopped``.
         RunInterrupted
             Stopped by another signal; recorded ``interrupted``.
         RunFailure
@@ -166,7 +255,7 @@ class Engine:
         """
         self.check(scene)
         folder = RunFolder(run_dir)
-        with folder.lock():
+        with _requeue_held() as release, folder.lock():
             record = folder.claim(scene)
             if folder.finished():
                 return record
@@ -181,13 +270,23 @@ class Engine:
                 liggghts_version=job.version,
                 warnings=self.warnings(scene),
             )
-            result = None
+            result, ended = None, False
             try:
+                release()  # a requeue signal held since the start stops the attempt here, recorded
                 result = self.read(
                     scene, folder, job, self.execute(scene, folder, job, timeout_s=timeout_s, progress=progress)
                 )
+            except RequeueStop:  # before the solver started or after it ended: a planned stop
+                findings = [{"check": "requeue", "reason": REQUEUE_REASON, "line": ""}]
+                record = folder.end(
+                    record, "stopped", reason=REQUEUE_REASON, findings=findings, last_step=job.start_step
+                )
+                ended = True
+                raise RunStopped(
+                    REQUEUE_REASON, folder.path, job.command, resume=this_command(), where=where_stopped(record)
+                ) from None
             finally:
-                if result is None:  # execute or read raised: the solver is stopped, the attempt is over
+                if result is None and not ended:  # execute or read raised: the solver is stopped, the attempt is over
                     folder.end(record, "interrupted", reason="the runner stopped before the solver ended")
             status = outcome_status(result.status, result.findings)  # a planned stop: stopped
             record = folder.end(

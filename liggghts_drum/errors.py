@@ -7,7 +7,10 @@ was launched and failed (exit 1); it carries the run folder, the command and the
 ``RunInterrupted`` is a launched simulation stopped by a signal or its time limit (exit 3): it is
 recorded as ``interrupted`` and says in one line how to resume. ``RunStopped`` is a planned stop
 (its time limit, the SLURM requeue signal): recorded as ``stopped``, exit 3, one line ``stopped at
-step N of M; resume with: <command>``.
+step N of M; resume with: <command>``. ``RequeueStop`` is not a DrumError: it is the requeue
+signal arriving outside a solver (a ``KeyboardInterrupt``, raised where the process is,
+:func:`liggghts_drum.engines.requeue_stops`), which :meth:`liggghts_drum.engines.Engine.run` turns
+into a ``stopped`` record.
 """
 
 from __future__ import annotations
@@ -145,3 +148,11 @@ class RunStopped(RunInterrupted):
         folder = f", run folder {self.run_dir}" if self.run_dir else ""
         again = self.resume or "the same command"
         return f"{self.where}; resume with: {again} ({self.reason}{folder})"
+
+
+class RequeueStop(KeyboardInterrupt):
+    """The requeue signal (SIGUSR1) outside a solver: a planned stop (:func:`liggghts_drum.engines.requeue_stops`).
+
+    A ``KeyboardInterrupt``, so every clean-up that an interruption runs runs for it too; ``args[0]``
+    is the signal's name.
+    """

@@ -24,8 +24,8 @@ import numpy as np
 
 from ..deck import initial as initial_mod
 from ..deck.render import WALL_FORCE_COLUMNS
-from ..engines import Engine, Job, Result
-from ..errors import RunFailure, SetupError
+from ..engines import REQUEUE_REASON, Engine, Job, Result
+from ..errors import RequeueStop, RunFailure, SetupError
 from ..frames import write_dump
 from ..runfolder import RunFolder, this_command
 from ..scene import Derived, Scene, derive
@@ -289,7 +289,8 @@ class NumpyEngine(Engine):
     """The independent numpy DEM, in this process: :func:`run` under :mod:`liggghts_drum.engines`.
 
     It has no profile (no binary, one process). SIGTERM and SIGHUP stop it as SIGINT does, with
-    the run recorded ``interrupted``; so does its time limit.
+    the run recorded ``interrupted``; the requeue signal under
+    :func:`~liggghts_drum.engines.requeue_stops` and its time limit stop it as planned (``stopped``).
     """
 
     name = "numpy"
@@ -320,11 +321,17 @@ class NumpyEngine(Engine):
                     progress=_progress_for(scene) if progress else None,
                 )
         except (RunFailure, KeyboardInterrupt) as exc:
-            failed = isinstance(exc, RunFailure)
-            why = exc.reason if failed else f"stopped by {exc.args[0] if exc.args else 'SIGINT'}"
+            failed, requeue = isinstance(exc, RunFailure), isinstance(exc, RequeueStop)
+            why = (
+                exc.reason
+                if failed
+                else REQUEUE_REASON
+                if requeue
+                else f"stopped by {exc.args[0] if exc.args else 'SIGINT'}"
+            )
             return {
                 "status": "failed" if failed else "interrupted",
-                "check": "blow_up" if failed else "interrupted",
+                "check": "blow_up" if failed else "requeue" if requeue else "interrupted",  # requeue: stopped
                 "reason": why,
                 "wall_s": time.perf_counter() - t_wall,
                 "cpu_s": time.process_time() - t_cpu,

@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..engines import REQUEUE_SIGNAL  # the one home of the requeue signal and its handler
 from ..errors import SetupError
 
 #: The environment variable naming the MPI launcher (``mpirun`` | ``srun``) when a Launcher names none.
@@ -169,8 +170,6 @@ class Launcher:
                     signal.signal(s, h)
 
 
-#: The signal a SLURM job gets ahead of its time limit (``--signal=B:USR1@S``): a planned stop.
-REQUEUE_SIGNAL = signal.SIGUSR1
 #: Signals forwarded to the solver (as SIGTERM; a second one as SIGKILL).
 FORWARDED = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP, REQUEUE_SIGNAL)
 #: Seconds the solver gets to write its restart after a forwarded signal.

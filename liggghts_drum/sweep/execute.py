@@ -22,11 +22,11 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ..engines import engine_for
-from ..errors import DrumError, InputError, RunFailure, RunInterrupted, RunStopped
+from ..engines import REQUEUE_REASON, engine_for, requeue_stops
+from ..errors import DrumError, InputError, RequeueStop, RunFailure, RunInterrupted, RunStopped
 from ..io import read_json, write_json
 from ..progress import _hms
-from ..runfolder import RunFolder
+from ..runfolder import RunFolder, this_command
 from ..scene import SCENE_FILE, derive
 from .workspace import Workspace
 
@@ -52,8 +52,9 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
     """Run one point folder's ``scene.toml`` under its lock; record the outcome in ``point.json``.
 
     Returns 0 when the point is done, 1 when it failed (the reason is in ``point.json``), 3 when it
-    was stopped (its time limit, the SLURM requeue signal SIGUSR1) or interrupted: it resumes next
-    time; 130 on a signal outside the simulation.
+    was stopped (its time limit, the SLURM requeue signal SIGUSR1, which also stops it as planned
+    outside the simulation: :func:`liggghts_drum.engines.requeue_stops`) or interrupted: it resumes
+    next time; 130 on another signal outside the simulation.
     """
     folder = RunFolder(point_dir, key="--point")
     d = folder.path
@@ -61,10 +62,8 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
     if scene is None:
         raise InputError("--point", str(d), f"a sweep point folder holding {SCENE_FILE}")
     signal.signal(signal.SIGTERM, _raise_interrupt)
-    signal.signal(
-        signal.SIGUSR1, _raise_interrupt
-    )  # the requeue signal between solver runs (the launcher forwards it during one)
-    with folder.lock(wait=True):
+    # the requeue signal outside the solver: a planned stop (the launcher forwards it during one)
+    with requeue_stops(), folder.lock(wait=True):
         if folder.done():
             return 0
         from ..workflow import run_scene
@@ -98,6 +97,9 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
         except DrumError as exc:
             reason = exc.one_line().removeprefix("error: ")
             log.error("%s", exc.one_line())
+        except RequeueStop:  # outside the simulation (before it, or in the analysis)
+            status, reason, code = "stopped", REQUEUE_REASON, 3
+            log.warning("stopped outside the simulation; resume with: %s (%s)", this_command(), reason)
         except KeyboardInterrupt:
             status, reason, code = "interrupted", "interrupted by a signal", 130
         except Exception as exc:  # a bug must not stop the sweep: record it with the traceback
