@@ -241,6 +241,7 @@ def cmd_sweep(args) -> int:
         mpi=args.mpi,
         slurm_setup=args.slurm_setup,
         requeue=args.requeue,
+        requeue_lead_s=args.requeue_lead_s,
         sbatch=args.sbatch,
         tolerance=args.tolerance,
         accuracy=args.accuracy,
@@ -364,6 +365,14 @@ def _add_accuracy(r: argparse.ArgumentParser) -> None:
     )
 
 
+def _int_or_text(text: str) -> int | str:
+    """An integer option's value, or the text as given when it is none (its checker then refuses it)."""
+    try:
+        return int(text)
+    except ValueError:
+        return text
+
+
 def _add_slurm(r: argparse.ArgumentParser) -> None:
     """The ``--launcher slurm`` options of sweep and reproduce (checked by ``sweep.slurm.write_slurm``)."""
     from .sweep.slurm import MPI_CHOICES
@@ -380,7 +389,15 @@ def _add_slurm(r: argparse.ArgumentParser) -> None:
     r.add_argument(
         "--requeue",
         action="store_true",
-        help="SIGUSR1 300 s before --slurm-time stops the point (restart written) and requeues its task",
+        help="SIGUSR1 --requeue-lead-s before --slurm-time stops the point (restart written) and requeues its task",
+    )
+    r.add_argument(
+        "--requeue-lead-s",
+        type=_int_or_text,
+        default=None,
+        metavar="S",
+        help="with --requeue: seconds before --slurm-time SLURM sends SIGUSR1 (default 300; more than the 30 s "
+        "LIGGGHTS gets to write its restart, less than --slurm-time)",
     )
     r.add_argument(
         "--sbatch",
@@ -401,6 +418,7 @@ def _slurm_options(args) -> dict:
         "mpi": args.mpi,
         "setup": args.slurm_setup,
         "requeue": args.requeue,
+        "requeue_lead_s": args.requeue_lead_s,
     }
 
 

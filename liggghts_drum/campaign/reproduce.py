@@ -560,7 +560,8 @@ def command(
     """What ``python -m liggghts_drum reproduce`` does; returns the exit status.
 
     ``slurm``: with ``launcher="slurm"``, keywords of :func:`liggghts_drum.sweep.slurm.write_slurm`
-    (``time_limit``, ``partition``, ``account``, ``extra``, ``mpi``, ``setup``, ``requeue``), checked there.
+    (``time_limit``, ``partition``, ``account``, ``extra``, ``mpi``, ``setup``, ``requeue``,
+    ``requeue_lead_s``), checked there.
     """
     pdir = Path(paper_dir) if paper_dir else DEFAULT_PAPER
     if not paper_dir and not store and not data.in_checkout():

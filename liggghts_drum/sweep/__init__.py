@@ -142,6 +142,7 @@ def command(
     mpi: str = "mpirun",
     slurm_setup: str | None = None,
     requeue: bool = False,
+    requeue_lead_s: int | None = None,
     tolerance: float | None = None,
     accuracy: str | None = None,
     fraction: float | None = None,
@@ -211,6 +212,7 @@ def command(
             mpi=mpi,
             setup=slurm_setup,
             requeue=requeue,
+            requeue_lead_s=requeue_lead_s,
         )
         log.info("sweep %s: %d of %d points to run in %s", sweep.name, len(todo), len(sweep.points), ws.root)
         log.info("wrote %s (job array) and %s (collect step)", paths["array"], paths["collect"])

@@ -5,12 +5,13 @@ WS/<digest>``, inside an allocation of ``np`` tasks; LIGGGHTS then starts with `
 (``--mpi mpirun``, the default) or ``srun --ntasks N`` (``--mpi srun``), which inside a SLURM
 allocation place the ranks on the allocated cores across nodes. ``--slurm-setup FILE`` puts the
 file's lines (``module load ...``) in both scripts, run before the point in the task's shell.
-``--requeue`` asks SLURM for SIGUSR1 :data:`REQUEUE_LEAD_S` seconds before the time limit
-(``--signal=B:USR1@S``): the task's shell passes it to the point runner, whose launcher stops
-LIGGGHTS as on a time limit (it writes a restart at that step; ``run.json`` says ``stopped``,
-exit 3), and the shell then requeues the task, which resumes there. ``--timeout-s`` must leave
-:func:`analysis_margin_s` of the ``--time`` for the analysis. The collect job (``afterany`` the
-array) writes ``summary.csv`` and the figures. Nothing is submitted: ``WS/slurm/submit.sh`` does that.
+``--requeue`` asks SLURM for SIGUSR1 ``--requeue-lead-s`` seconds (default
+:data:`REQUEUE_LEAD_S`) before the time limit (``--signal=B:USR1@S``): the task's shell passes
+it to the point runner, whose launcher stops LIGGGHTS as on a time limit (it writes a restart
+at that step; ``run.json`` says ``stopped``, exit 3), and the shell then requeues the task,
+which resumes there. ``--timeout-s`` must leave :func:`analysis_margin_s` of the ``--time`` for
+the analysis. The collect job (``afterany`` the array) writes ``summary.csv`` and the figures.
+Nothing is submitted: ``WS/slurm/submit.sh`` does that.
 
 Every value that goes into a script is either a shell word quoted with :func:`shlex.quote` or,
 in an ``#SBATCH`` line (which bash never quotes or expands, and sbatch splits on whitespace),
@@ -60,6 +61,8 @@ MPI_CHOICES = ("mpirun", "srun")
 #: Seconds before the time limit SLURM sends SIGUSR1 with ``--requeue``: LIGGGHTS' restart
 #: (SIGNAL_GRACE_S = 30 s at most), the record, and SLURM's own slack (it may signal up to 60 s late).
 REQUEUE_LEAD_S = 300
+#: The longest lead ``#SBATCH --signal`` takes (SLURM's limit, seconds).
+REQUEUE_LEAD_MAX_S = 65535
 
 
 def time_limit_s(text: str) -> float | None:
@@ -84,16 +87,49 @@ def analysis_margin_s(time_s: float) -> float:
     return max(600.0, 0.1 * time_s)
 
 
-def _check_timeout(timeout_s: float | None, time_limit: str, requeue: bool) -> None:
+def _check_lead(lead_s, time_limit: str, requeue: bool) -> int:
+    """``--requeue-lead-s``, checked: an integer above the solver's restart grace, below ``--slurm-time``.
+
+    None is :data:`REQUEUE_LEAD_S`. The lead must leave LIGGGHTS its
+    :data:`~liggghts_drum.liggghts.launcher.SIGNAL_GRACE_S` to write the restart after the signal,
+    and the signal must come inside the job (before its time limit).
+
+    Raises
+    ------
+    InputError
+        ``--requeue-lead-s`` with what is allowed (or without ``--requeue``, where it means nothing).
+    """
+    from ..liggghts.launcher import SIGNAL_GRACE_S
+
+    key = "--requeue-lead-s"
+    if lead_s is None:
+        return REQUEUE_LEAD_S
+    if not requeue:
+        raise InputError(key, lead_s, "only with --requeue (it sets when SIGUSR1 comes)")
+    grace = int(SIGNAL_GRACE_S)
+    allowed = f"whole seconds, more than the {grace} s LIGGGHTS gets to write its restart"
+    if isinstance(lead_s, bool) or not isinstance(lead_s, int) or lead_s <= grace:
+        raise InputError(key, lead_s, f"{allowed}, at most {REQUEUE_LEAD_MAX_S} (SLURM's limit)")
+    if lead_s > REQUEUE_LEAD_MAX_S:
+        raise InputError(key, lead_s, f"at most {REQUEUE_LEAD_MAX_S} s (SLURM's limit for --signal)")
+    time_s = time_limit_s(time_limit)
+    if time_s is not None and lead_s >= time_s:
+        raise InputError(
+            key, lead_s, f"less than --slurm-time {time_limit} ({time_s:g} s): the signal comes before the end"
+        )
+    return lead_s
+
+
+def _check_timeout(timeout_s: float | None, time_limit: str, requeue: bool, lead_s: int = REQUEUE_LEAD_S) -> None:
     """Refuse a ``--timeout-s`` (or ``--requeue``) the task's time limit cannot hold."""
     time_s = time_limit_s(time_limit)
     if time_s is None:
         return
-    if requeue and time_s <= 2 * REQUEUE_LEAD_S:
+    if requeue and time_s <= 2 * lead_s:
         raise InputError(
             "--slurm-time",
             time_limit,
-            f"more than {2 * REQUEUE_LEAD_S} s with --requeue (SIGUSR1 comes {REQUEUE_LEAD_S} s before the end)",
+            f"more than {2 * lead_s} s with --requeue (SIGUSR1 comes {lead_s} s before the end)",
         )
     if timeout_s is None:
         return
@@ -203,12 +239,14 @@ def write_slurm(
     mpi: str = "mpirun",
     setup: str | Path | None = None,
     requeue: bool = False,
+    requeue_lead_s: int | None = None,
 ) -> dict[str, Path]:
     """Write ``WS/slurm/{points.txt, array.sbatch, collect.sbatch, submit.sh}``; returns their paths.
 
     ``mpi`` (``mpirun`` | ``srun``) starts a multi-rank point, ``setup`` is a file of shell lines
-    run before each point and the collect step, ``requeue`` asks for SIGUSR1 before the time
-    limit and requeues the task once its point has stopped (module docstring).
+    run before each point and the collect step, ``requeue`` asks for SIGUSR1 ``requeue_lead_s``
+    seconds (default :data:`REQUEUE_LEAD_S`; :func:`_check_lead`) before the time limit and
+    requeues the task once its point has stopped (module docstring).
     """
     if not digests:
         raise InputError("--launcher", "slurm", "a sweep with unfinished points (every point is done)")
@@ -221,7 +259,8 @@ def write_slurm(
         isinstance(timeout_s, (int, float)) and math.isfinite(timeout_s) and timeout_s > 0
     ):
         raise InputError("--timeout-s", timeout_s, "a positive number of seconds")
-    _check_timeout(timeout_s, time_limit, requeue)
+    lead_s = _check_lead(requeue_lead_s, time_limit, requeue)
+    _check_timeout(timeout_s, time_limit, requeue, lead_s)
     setup_lines = _setup_block(read_setup(setup), setup)
     for d in digests:  # one line each of points.txt, read back by the tasks
         _checked("point", d, _JOB_NAME, f"a point digest ({_WORD_ALLOWED})")
@@ -253,7 +292,7 @@ def write_slurm(
             "fi",
             'exit "$rc"',
         ]
-        requeue_head = ["#SBATCH --requeue", f"#SBATCH --signal=B:USR1@{REQUEUE_LEAD_S}"]
+        requeue_head = ["#SBATCH --requeue", f"#SBATCH --signal=B:USR1@{lead_s}"]
     else:
         run_point, requeue_head = [f"exec {point}"], []
     array = "\n".join(

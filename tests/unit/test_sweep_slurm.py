@@ -213,6 +213,64 @@ def test_command_line_refuses_a_timeout_longer_than_the_time_limit(tmp_path):
     assert "export LIGGGHTS_DRUM_MPI=srun" in (tmp_path / "ws" / "slurm" / "array.sbatch").read_text()
 
 
+def test_requeue_lead_sets_the_signal_line(tmp_path):
+    sw, ws = prepared(tmp_path, done=False)
+    digests = [p.digest for p in sw.points]
+    paths = write_slurm(ws, digests, name="s", requeue=True, time_limit="02:00:00", requeue_lead_s=900)
+    array = paths["array"].read_text().splitlines()
+    assert [ln for ln in array if ln.startswith("#SBATCH --signal")] == ["#SBATCH --signal=B:USR1@900"]
+    assert "#SBATCH --requeue" in array
+    # the default is 300 s; 31 s is the least (LIGGGHTS' 30 s restart grace), 7199 s the most here
+    for lead, want in ((None, 300), (31, 31), (7199, 7199)):
+        kw = {} if lead is None else {"requeue_lead_s": lead}
+        # a lead past half the time limit leaves the point too little: --slurm-time's own rule
+        limit = "02:00:00" if lead != 7199 else "5:00:00"
+        text = write_slurm(ws, digests, name="s", requeue=True, time_limit=limit, **kw)["array"].read_text()
+        assert f"#SBATCH --signal=B:USR1@{want}\n" in text
+
+
+@pytest.mark.parametrize(
+    "lead, requeue, time_limit, why",
+    [
+        (30, True, "02:00:00", "more than the 30 s LIGGGHTS gets to write its restart"),
+        (0, True, "02:00:00", "more than the 30 s"),
+        (-5, True, "02:00:00", "more than the 30 s"),
+        (120.5, True, "02:00:00", "whole seconds"),
+        ("soon", True, "02:00:00", "whole seconds"),
+        (7200, True, "02:00:00", "less than --slurm-time 02:00:00 (7200 s)"),
+        (9000, True, "02:00:00", "less than --slurm-time"),
+        (70000, True, "UNLIMITED", "at most 65535 s"),
+        (600, False, "02:00:00", "only with --requeue"),
+    ],
+)
+def test_requeue_lead_is_refused_outside_the_restart_grace_and_the_time_limit(tmp_path, lead, requeue, time_limit, why):
+    sw, ws = prepared(tmp_path, done=False)
+    with pytest.raises(InputError) as e:
+        write_slurm(
+            ws, [p.digest for p in sw.points], name="s", requeue=requeue, time_limit=time_limit, requeue_lead_s=lead
+        )
+    assert e.value.key == "--requeue-lead-s" and why in e.value.one_line()
+    assert e.value.one_line().startswith(f"error: --requeue-lead-s: {lead!r} — ")
+    assert not (ws.root / "slurm").exists()
+
+
+def test_command_line_takes_the_requeue_lead_and_refuses_a_bad_one_in_one_line(tmp_path):
+    sweep = write_sweep(tmp_path)
+    base = ("sweep", sweep, "--launcher", "slurm", "--requeue", "--slurm-time", "1:00:00")
+    r = cli(*base, "--requeue-lead-s", "20")
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert lines[0].startswith("error: --requeue-lead-s: 20 — whole seconds, more than the 30 s")
+    r = cli(*base, "--requeue-lead-s", "3600")
+    assert r.returncode == 2 and r.stderr.strip().startswith("error: --requeue-lead-s: 3600 — less than --slurm-time")
+    r = cli(*base, "--requeue-lead-s", "abc")
+    assert r.returncode == 2 and r.stderr.strip().startswith("error: --requeue-lead-s: 'abc' — whole seconds")
+    assert not (tmp_path / "ws" / "slurm").exists()
+    r = cli(*base, "--requeue-lead-s", "120")
+    assert r.returncode == 0, r.stderr
+    assert "#SBATCH --signal=B:USR1@120\n" in (tmp_path / "ws" / "slurm" / "array.sbatch").read_text()
+
+
 def test_srun_starts_a_multi_rank_point_as_a_job_step(tmp_path, monkeypatch):
     from liggghts_drum.liggghts.launcher import MPI_ENV, Launcher
 
