@@ -10,7 +10,17 @@ from ..errors import InputError
 from ..figstyle import FORMATS
 from ..io import write_json
 from ..scene import derive, load
-from .report import calibration, charts, markdown, profile_charts, table, values_markdown, write_csv
+from .report import (  # noqa: F401 - portable: importable from here as before
+    calibration,
+    charts,
+    figure_list,
+    markdown,
+    portable,
+    profile_charts,
+    table,
+    values_markdown,
+    write_csv,
+)
 from .runner import adopt, adoptable, prepare, run_variants
 from .select import STUDY_FILE, scene_kind
 from .study import DESIGNS, build_variants, describe, predicted_particle_steps
@@ -45,12 +55,13 @@ def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True, desig
         ),
         "rows": rows,
     }
-    write_json(out / STUDY_FILE, study)
+    write_json(out / STUDY_FILE, study)  # what choose_model reads, before the charts are drawn
     figs = []
     if any("tvp_rms_rel" in r for r in rows):
         title = f"{scene.name} ({design or ('quick' if quick else 'full')} design)"
         figs = charts(rows, out / "figures", title=title) + profile_charts(out, rows, out / "figures", title=title)
-    study["figures"] = [str(f) for f in figs]
+    study["figures"] = figure_list(figs)  # PNG and SVG of each chart
+    write_json(out / STUDY_FILE, study)
     if progress:
         log.info("table: %s", out / "tradeoff.csv")
         for f in figs:
@@ -64,22 +75,6 @@ POINTS = "points"
 def _point_name(variant: str) -> str:
     """A variant's folder under ``points/`` (``dt_1/10`` is not a folder name)."""
     return variant.replace("/", "_")
-
-
-def portable(path: str | Path) -> str:
-    """``path`` as a published record names it: relative to the working directory or the checkout
-    (``docs/tradeoff/<study>``), never an absolute path of this machine (records outlive it)."""
-    p = Path(path).resolve()
-    for base in (Path.cwd().resolve(), data.studies_dir().resolve().parent.parent):
-        try:
-            return str(p.relative_to(base))
-        except ValueError:
-            pass
-    parts = p.parts
-    for i in range(len(parts) - 1):  # a study folder in some other checkout: keep the layout from docs/ on
-        if parts[i : i + 2] == ("docs", "tradeoff"):
-            return str(Path(*parts[i:]))
-    return p.name
 
 
 def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
@@ -104,7 +99,7 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
             out.append(Path(shutil.copy2(src / name, dest / name)))
     study = json.loads((src / STUDY_FILE).read_text())
     study["source"] = portable(dest / STUDY_FILE)
-    study["figures"] = [portable(dest / "figures" / Path(f).name) for f in study.get("figures", [])]
+    study["figures"] = figure_list(dest / c for c in charts if (dest / c).exists())  # PNG and SVG, as copied
     for row in study.get("rows", []):
         run_dir = src / row.get("digest", "")
         if row.get("status") == "done" and (run_dir / "analysis").is_dir():

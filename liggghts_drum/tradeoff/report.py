@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import read_json
+from .. import data
+from ..io import read_json, write_json
 from ..sweep import Workspace
 from .metrics import ALPHA, QUANTITIES, agrees, compare, load_point, matched_bins, point_result, tolerance_needed
 from .runner import STUDY_JSON
@@ -377,12 +378,35 @@ def _profile_chart(points: dict, out_dir: str | Path, *, title: str, min_count_f
     return fs.save(fig, out / "tradeoff_profiles.png")
 
 
+def portable(path: str | Path) -> str:
+    """``path`` as a published record names it: relative to the working directory or the checkout
+    (``docs/tradeoff/<study>``), never an absolute path of this machine (records outlive it)."""
+    p = Path(path).resolve()
+    for base in (Path.cwd().resolve(), data.studies_dir().resolve().parent.parent):
+        try:
+            return str(p.relative_to(base))
+        except ValueError:
+            pass
+    parts = p.parts
+    for i in range(len(parts) - 1):  # a study folder in some other checkout: keep the layout from docs/ on
+        if parts[i : i + 2] == ("docs", "tradeoff"):
+            return str(Path(*parts[i:]))
+    return p.name
+
+
+def figure_list(paths) -> list[str]:
+    """The ``figures`` of a ``tradeoff.json``: every chart file written (PNG and SVG), by
+    :func:`portable` path, sorted."""
+    return sorted(portable(p) for p in paths)
+
+
 def rerender(published_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
     """Draw a published study's charts again from what it ships (no run folders needed).
 
     ``tradeoff_pareto`` from the rows of ``tradeoff.json``; ``tradeoff_profiles`` from the variants'
     analyses under ``points/`` when the study keeps them (:func:`liggghts_drum.tradeoff.cli.publish`).
-    Written to ``out_dir`` (default: the study's ``figures/``), PNG and SVG.
+    Written to ``out_dir`` (default: the study's ``figures/``), PNG and SVG; drawn into the study's
+    own ``figures/``, they are listed in its ``tradeoff.json`` (``figures``, :func:`figure_list`).
     """
     from ..data import STUDY_FILE
 
@@ -404,6 +428,9 @@ def rerender(published_dir: str | Path, out_dir: str | Path | None = None) -> li
             points[r["variant"]] = (r, p)
     if points:
         written += _profile_chart(points, out, title=title, min_count_fraction=0.05)
+    if study and out.resolve() == (root / "figures").resolve():
+        study["figures"] = figure_list(written)
+        write_json(root / STUDY_FILE, study)
     return written
 
 

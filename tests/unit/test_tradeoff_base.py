@@ -195,3 +195,31 @@ def test_a_published_study_names_its_paths_without_this_machine(tmp_path, monkey
     elsewhere = Path("/nonexistent/checkout/docs/tradeoff/y_family")
     assert portable(elsewhere) == "docs/tradeoff/y_family"
     assert portable(Path("/nonexistent/somewhere/study")) == "study"
+
+
+def test_published_and_rerendered_studies_list_every_figure_png_and_svg(tmp_path, monkeypatch):
+    import json
+    import shutil
+
+    from liggghts_drum.tradeoff.cli import publish
+    from liggghts_drum.tradeoff.report import rerender
+
+    shipped = Path(__file__).resolve().parents[2] / "docs" / "tradeoff" / "small_quick"
+    monkeypatch.chdir(tmp_path)
+    study = tmp_path / "runs" / "small_quick"
+    shutil.copytree(shipped, study)
+    written = rerender(study)  # into the study's own figures/: listed in its tradeoff.json
+    assert sorted(p.name for p in written) == ["tradeoff_pareto.png", "tradeoff_pareto.svg"]
+    figures = json.loads((study / "tradeoff.json").read_text())["figures"]
+    assert figures == ["runs/small_quick/figures/tradeoff_pareto.png", "runs/small_quick/figures/tradeoff_pareto.svg"]
+    dest = tmp_path / "docs" / "tradeoff" / "small_quick"
+    publish(study, dest)
+    figures = json.loads((dest / "tradeoff.json").read_text())["figures"]
+    assert figures == [
+        "docs/tradeoff/small_quick/figures/tradeoff_pareto.png",
+        "docs/tradeoff/small_quick/figures/tradeoff_pareto.svg",
+    ]
+    assert all((tmp_path / f).stat().st_size > 1000 for f in figures)  # relative to the checkout, and there
+    before = (dest / "tradeoff.json").read_text()
+    rerender(dest, tmp_path / "elsewhere")  # drawn elsewhere: the published record is left as it is
+    assert (dest / "tradeoff.json").read_text() == before
