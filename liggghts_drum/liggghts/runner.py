@@ -80,6 +80,7 @@ def _set_aside_dumps(run_dir: Path, from_step: int) -> int:
     """Move dumps at or after ``from_step`` into ``dumps/superseded-<step>/`` (the resumed run rewrites them)."""
     moved = 0
     target = run_dir / "dumps" / f"superseded-{from_step}"
+    # LIGGGHTS' own text dumps, globbed here: frames.dump_files is the rule but sits above the run layer
     for p in sorted((run_dir / "dumps").glob("dump.*.txt*")):
         m = _DUMP_RE.search(p.name)
         if m and int(m.group(1)) >= from_step:

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from ..engines import REQUEUE_REASON, engine_for, requeue_stops
 from ..errors import DrumError, InputError, RequeueStop, RunFailure, RunInterrupted, RunStopped
+from ..frames import dump_files
 from ..io import read_json, write_json
 from ..progress import _hms
 from ..runfolder import RunFolder, this_command
@@ -32,7 +33,7 @@ from .workspace import Workspace
 
 log = logging.getLogger(__name__)
 
-_DUMP_STEP = re.compile(r"dump\.(\d+)\.txt")
+_DUMP_STEP = re.compile(r"dump\.(\d+)\.")
 
 
 def _now() -> str:
@@ -138,7 +139,8 @@ class _Job:
 
 
 def _current_step(d: Path) -> int:
-    steps = [int(m.group(1)) for p in (d / "dumps").glob("dump.*.txt*") if (m := _DUMP_STEP.search(p.name))]
+    """The newest dump step of run folder ``d`` (0 before the first dump): its dumps by the one rule."""
+    steps = [int(m.group(1)) for p in dump_files(d / "dumps") if (m := _DUMP_STEP.search(Path(p).name))]
     return max(steps, default=0)
 
 
