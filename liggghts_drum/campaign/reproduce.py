@@ -21,7 +21,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +34,7 @@ from ..io import write_json
 from ..scene import Scene
 from ..tradeoff.select import default_studies
 from . import adequacy
-from .store import is_published, publish, refresh_model
+from .store import Finished, is_published, publish, publishing, refresh_model
 
 log = logging.getLogger(__name__)
 
@@ -154,24 +153,6 @@ def plan(
     return planned
 
 
-def _harvest(ws, planned: Sequence[PlannedPoint], store: Path, published: set[str]) -> list[str]:
-    """Publish every finished point not published yet; returns the names published now."""
-    new = []
-    for pp in planned:
-        if pp.name in published or pp.done:
-            continue
-        if ws.status(pp.scene.digest())[0] != "done":
-            continue
-        try:
-            publish(ws.point_dir(pp.scene.digest()), store, pp.name, paper_scene=pp.paper_scene, model=pp.model)
-        except InputError as exc:  # e.g. analysed but not averaged: leave it for the report to say
-            log.warning("%s: not published (%s)", pp.name, exc)
-            continue
-        published.add(pp.name)
-        new.append(pp.name)
-    return new
-
-
 def run(
     planned: Sequence[PlannedPoint],
     out: str | Path,
@@ -225,22 +206,9 @@ def run(
     ws.prepare(sweep)
     for pp in todo:
         write_json(ws.point_dir(pp.scene.digest()) / MODEL_FILE, {"point": pp.name, "model": pp.model})
-    published: set[str] = set()
-    stop = threading.Event()
-
-    def watch():
-        while not stop.wait(poll_s):
-            for name in _harvest(ws, todo, store, published):
-                log.info("reproduce: %s finished and published to %s", name, store)
-
-    watcher = threading.Thread(target=watch, name="reproduce-harvest", daemon=True)
-    watcher.start()
-    try:
+    finished = [Finished(pp.name, ws.point_dir(pp.scene.digest()), pp.paper_scene, model=pp.model) for pp in todo]
+    with publishing(lambda: finished, store, poll_s=poll_s) as published:
         res = run_sweep(sweep, jobs=jobs, timeout_s=timeout_s, retry_failed=retry_failed, progress=progress)
-    finally:
-        stop.set()
-        watcher.join()
-        _harvest(ws, todo, store, published)
     result["published"] = sorted(published)
     result["counts"] = res.get("counts")
     return result

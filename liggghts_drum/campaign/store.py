@@ -20,7 +20,8 @@ campaign does not run it again, and ``check`` / the report read it like a run fo
 "done" rule of a published point lives here and nowhere else (:func:`is_published`,
 :func:`matches`; with a model record also the model's name and settings, :func:`same_model`).
 The slip map (:mod:`liggghts_drum.slipmap`) keeps its points in a store of the same layout
-(``reference/slipmap/results``), published as they finish by :func:`publishing`.
+(``reference/slipmap/results``); both it and ``reproduce`` publish their points as they finish by
+:func:`publishing`.
 """
 
 from __future__ import annotations
