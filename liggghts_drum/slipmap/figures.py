@@ -26,6 +26,8 @@ STYLE = {
     "bulk slide": dict(marker="s", color="tab:red"),
 }
 OTHER = dict(marker="D", color="0.6")
+#: Height (μ_w) of the centre of the label of the region where Mellmann's rule has the bed slide.
+SLIDES_Y = 0.045
 
 
 def _fin(v) -> bool:
@@ -49,7 +51,7 @@ def regime_map(path: Path, rows: list[dict]) -> list[Path]:
     """Regime over fill x μ_w with Mellmann's μ_w* line; returns the files written."""
     pts = map_points(rows)
     fig, ax = fs.subplots(figsize=(6.0, 4.4))
-    seen = set()
+    seen, slides = set(), None
     for r in pts:
         cls = r["regime_class"] if r["regime"] else "not run yet"
         st = STYLE.get(cls, OTHER)
@@ -104,10 +106,14 @@ def regime_map(path: Path, rows: list[dict]) -> list[Path]:
         ]
         ax.plot(f, crit, color="black", lw=0.9, ls="--", label=f"eq. (5), flat surface, θ = {np.mean(thetas):.1f}°")
         ax.fill_between(f, 0, crit, color="0.9", zorder=0)
-        ax.text(f[len(f) // 2], 0.03, "Mellmann: the bed slides ($\\mu_w < \\mu_w^*$)", ha="center", fontsize=8)
+        # the label goes where the shading is tall enough for it (else under the whole curve), once the limits are final
+        tall = f[np.asarray(crit) >= 2 * SLIDES_Y]
+        slides = (tall.min(), tall.max()) if tall.size else (f.min(), f.max())
     ax.set_xlabel("fill level $f$ (measured)")
     ax.set_ylabel("wall friction $\\mu_w$ ($=\\mu_p$)")
     ax.set_ylim(0, max([1.1] + [r["mu_w"] * 1.1 for r in pts]))
+    if slides is not None:  # inside the shaded region and the axes, wrapped to its width
+        fs.label_region(ax, *slides, SLIDES_Y, "Mellmann: the bed slides ($\\mu_w < \\mu_w^*$)", fontsize=8)
     rpm = pts[0]["rpm"] if pts else math.nan
     ax.set_title(
         f"regime of the wall layer, spheres at {rpm:g} rpm (Fr = {pts[0]['froude']:.2g})" if pts else "no points"
