@@ -198,6 +198,24 @@ def plan_jobs(jobs: int | None, max_np: int, *, oversubscribe: bool, cores: int 
     return jobs
 
 
+def _next_job(queue: list, ws: Workspace, outcome: dict, retry_failed: bool):
+    """Take the next job off ``queue`` as the folders stand now (another driver may have moved on).
+
+    A point another process finished (or failed) since the plan is recorded and skipped (None);
+    one another process has started since is put back last while a point nobody runs is queued,
+    so two drivers of one workspace do not both wait on the same point's lock.
+    """
+    job = queue.pop(0)
+    st, why = ws.status(job.digest)
+    if st == "done" or (st == "failed" and not retry_failed):
+        outcome[job.digest] = (st, why)
+        return None
+    if st == "running" and any(ws.status(j.digest)[0] != "running" for j in queue):
+        queue.append(job)
+        return None
+    return job
+
+
 def run_pool(
     ws: Workspace,
     digests: Sequence[str],
@@ -241,7 +259,9 @@ def run_pool(
         while queue or running:
             used = sum(j.np for j in running)
             while queue and len(running) < jobs and (not running or used + queue[0].np <= cores):
-                job = queue.pop(0)
+                job = _next_job(queue, ws, outcome, retry_failed)
+                if job is None:
+                    continue
                 d = ws.point_dir(job.digest)
                 job.start_step = _current_step(d)
                 job.log = open(d / "sweep.log", "ab")

@@ -202,3 +202,23 @@ if __name__ == "__main__":
 
     workflow.run_scene = fake_run_scene
     sys.exit(run_point(sys.argv[1]))
+
+
+def test_a_point_another_driver_started_after_the_plan_is_put_last_and_one_it_finished_skipped(tmp_path):
+    """Two drivers of one workspace: the launch looks at the folders again (both had waited on one lock)."""
+    from liggghts_drum.sweep.execute import _next_job
+
+    sw = make_sweep(tmp_path, seeds=(1,), mus=(0.3, 0.5, 0.7))
+    ws = Workspace(sw.workspace)
+    ws.prepare(sw)
+    a, b, c = (p.digest for p in sw.points)
+    queue = [type("J", (), {"digest": dg})() for dg in (a, b, c)]
+    outcome: dict = {}
+    fake_run_scene(sw.points[1].scene, ws.point_dir(b))  # the other driver finished b
+    with flock(ws.point_dir(a) / ".lock"):  # ... and is running a
+        assert _next_job(queue, ws, outcome, False) is None  # a goes last
+        assert [j.digest for j in queue] == [b, c, a]
+        assert _next_job(queue, ws, outcome, False) is None and outcome[b][0] == "done"  # b skipped
+        assert _next_job(queue, ws, outcome, False).digest == c
+        # only points others run are left: take one (its runner waits for the lock, as before)
+        assert _next_job(queue, ws, outcome, False).digest == a and queue == []
