@@ -67,8 +67,9 @@ def cut_gzip(tmp):
 
 
 def a_folder(tmp):
+    """An empty folder: a folder stands for its dumps (frames.dump_files), and this one has none."""
     (tmp / "dumps").mkdir()
-    return [str(tmp / "dumps")], "dumps: cannot be read"
+    return [str(tmp / "dumps")], "no dump file in folder"
 
 
 def drum_too_small(tmp):
