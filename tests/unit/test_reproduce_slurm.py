@@ -39,6 +39,7 @@ def test_reproduce_passes_the_sweeps_slurm_options_into_the_scripts(tmp_path):
         "mpi": "srun",
         "setup": str(setup),
         "requeue": True,
+        "requeue_lead_s": None,
     }
     out = tmp_path / "campaign"
     assert _slurm(_planned(), out, jobs=2, timeout_s=3600.0, **opts) == 0
