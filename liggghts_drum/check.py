@@ -645,18 +645,13 @@ def command(
         or (show == "fail" and r.verdict == "fail")
     ]
     print(format_table(shown))
-    counts = {v: sum(r.verdict == v for r in rows) for v in ("pass", "fail", "not run", "no value")}
-    print(
-        f"\n{len(rows)} claims: {counts['pass']} pass, {counts['fail']} fail, {counts['not run']} not run, "
-        f"{counts['no value']} no value  (results: {results_dir})"
-    )
-    for label, part in (
-        ("physics", [r for r in rows if not is_input_claim(r.claim)]),
-        ("inputs", [r for r in rows if is_input_claim(r.claim)]),
-    ):
-        n = {v: sum(r.verdict == v for r in part) for v in ("pass", "fail", "not run", "no value")}
-        print(
-            f"{label}: {len(part)} claims: {n['pass']} pass, {n['fail']} fail, {n['not run']} not run, "
-            f"{n['no value']} no value"
-        )
-    return 1 if counts["fail"] else 0
+    print(f"\n{_tally(rows)}  (results: {results_dir})")
+    print(f"physics: {_tally([r for r in rows if not is_input_claim(r.claim)])}")
+    print(f"inputs: {_tally([r for r in rows if is_input_claim(r.claim)])}")
+    return 1 if any(r.verdict == "fail" for r in rows) else 0
+
+
+def _tally(rows: list[Row]) -> str:
+    """``N claims: P pass, F fail, R not run, V no value`` (the summary lines of ``check``)."""
+    n = {v: sum(r.verdict == v for r in rows) for v in ("pass", "fail", "not run", "no value")}
+    return f"{len(rows)} claims: {n['pass']} pass, {n['fail']} fail, {n['not run']} not run, {n['no value']} no value"

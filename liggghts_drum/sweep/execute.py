@@ -29,7 +29,7 @@ from ..io import read_json, write_json
 from ..progress import _hms
 from ..runfolder import RunFolder, this_command
 from ..scene import SCENE_FILE, derive
-from .workspace import Workspace
+from .workspace import Workspace, settled
 
 log = logging.getLogger(__name__)
 
@@ -207,7 +207,7 @@ def _next_job(queue: list, ws: Workspace, outcome: dict, retry_failed: bool):
     """
     job = queue.pop(0)
     st, why = ws.status(job.digest)
-    if st == "done" or (st == "failed" and not retry_failed):
+    if settled(st, retry_failed):
         outcome[job.digest] = (st, why)
         return None
     if st == "running" and any(ws.status(j.digest)[0] != "running" for j in queue):
@@ -237,7 +237,7 @@ def run_pool(
     queue, later, outcome = [], [], {}
     for dg in digests:
         st, why = ws.status(dg)
-        if st == "done" or (st == "failed" and not retry_failed):
+        if settled(st, retry_failed):
             outcome[dg] = (st, why)
             continue
         scene = RunFolder(ws.point_dir(dg)).saved_scene()

@@ -34,6 +34,12 @@ from .spec import Sweep
 INDEX = "sweep.json"
 
 
+def settled(status: str, retry_failed: bool = False) -> bool:
+    """A driver does not run a point in ``status`` (:meth:`Workspace.status`): done, or failed
+    unless ``retry_failed``. The one skip rule of the sweep pool and the tradeoff study."""
+    return status == "done" or (status == "failed" and not retry_failed)
+
+
 class Workspace:
     """A sweep workspace folder."""
 

@@ -16,6 +16,7 @@ from ..scene import SCENE_FILE
 from ..sweep import Workspace
 from ..sweep.execute import point_command, run_pool
 from ..sweep.spec import Point, Series, Sweep
+from ..sweep.workspace import settled as skipped_status
 from .study import Variant, describe, predicted_particle_steps
 
 log = logging.getLogger(__name__)
@@ -163,7 +164,7 @@ def _settled(ws: Workspace, v: Variant, retry_failed: bool) -> tuple[str, str] |
     st, why = ws.status(v.digest)
     if st == "running":
         return st, why or RUN_ELSEWHERE
-    if st == "done" or (st == "failed" and not retry_failed):
+    if skipped_status(st, retry_failed):
         return st, why
     return None
 
