@@ -298,7 +298,7 @@ class Finished:
 
 
 def publish_finished(candidates: Iterable[Finished], store: str | Path, published: set[str]) -> list[str]:
-    """Publish every candidate whose run folder is done and not in ``store`` with its scene yet.
+    """Publish every candidate whose run folder is done and not in ``store`` with its scene and model yet.
 
     ``published`` (updated) names the points published or found published already; a folder still
     locked (its run or analysis under way) waits. Returns the names published now.
@@ -311,7 +311,7 @@ def publish_finished(candidates: Iterable[Finished], store: str | Path, publishe
         if c.name in published or folder.state()[0] != "done":
             continue
         try:
-            if not is_published(store, c.name, folder.saved_scene()):
+            if not is_published(store, c.name, folder.saved_scene(), c.model):
                 publish(c.run_dir, store, c.name, paper_scene=c.paper_scene, model=c.model, extra=c.extra)
                 new.append(c.name)
         except InputError as exc:  # e.g. analysed but not averaged: left for the table to say

@@ -62,3 +62,17 @@ def test_publishing_publishes_a_point_the_moment_it_is_done_and_the_rest_at_the_
     assert published == {"a", "b"}  # at the latest when the block ends
     assert read_point(tmp_path / "store" / "b").summary["angle_of_repose_deg"] == 30.0
     assert (tmp_path / "store" / "a" / "record.json").stat().st_mtime_ns == before  # published once
+
+
+def test_a_point_published_with_another_model_is_published_again(tmp_path):
+    """The done rule is scene digest *and* model (name, settings): same scene, other model → replaced."""
+    from liggghts_drum.campaign.store import Finished, publish_finished
+
+    run = fake_run(tmp_path / "run", SMALL)
+    slice_model = {"name": "slice_10dp+dt_1/10", "params": {"drum.length_m": 0.03}}
+    publish(run, tmp_path / "store", "small", paper_scene=SMALL)  # as written
+    same = publish_finished([Finished("small", run, SMALL)], tmp_path / "store", set())
+    assert same == []  # as written, same scene: done
+    other = publish_finished([Finished("small", run, SMALL, model=slice_model)], tmp_path / "store", set())
+    assert other == ["small"]
+    assert read_point(tmp_path / "store" / "small").model["name"] == "slice_10dp+dt_1/10"
