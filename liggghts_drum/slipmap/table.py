@@ -195,7 +195,7 @@ def write_md(path: Path, table: list[dict]) -> Path:
     """``slipmap.md``: the map as a Markdown table (the columns a reader compares)."""
     head = (
         "| point | shape | f | μ_w | Fr | regime | s (wall slip) | layer slip | spin/Ω | mobilised friction "
-        "| sliding fraction | torque balance | θ (°) | μ_w* | μ_w/μ_w* | model |"
+        "| sliding fraction | torque balance | θ (°) | μ_w* | μ_w/μ_w* | model | CPU h |"
     )
     lines = [
         "# Slip map",
@@ -227,6 +227,27 @@ def write_md(path: Path, table: list[dict]) -> Path:
             _pm(r, "mellmann_mu_w_crit", "-", ".3f"),
             _pm(r, "mu_w_over_crit", "-", ".2f"),
             r["model"],
+            f"{r['cpu_s'] / 3600:.2f}" if math.isfinite(r.get("cpu_s", math.nan)) else "—",
         ]
         lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", cost_line(table)]
     return atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def cost_line(table: list[dict]) -> str:
+    """The map's cost: CPU h measured over the finished points (simulation and analysis), predicted for the rest.
+
+    Examples
+    --------
+    >>> line = cost_line([{"cpu_s": 3600.0}, {"cpu_s": math.nan, "predicted_cpu_s": 1800.0}])
+    >>> line.split(" (")[0], line.split("), ")[1]
+    ('Cost: 1.00 CPU h measured over 1 finished point', '0.50 CPU h predicted for the 1 not finished.')
+    """
+    done = [r["cpu_s"] for r in table if math.isfinite(r.get("cpu_s", math.nan))]
+    todo = [r.get("predicted_cpu_s", math.nan) for r in table if not math.isfinite(r.get("cpu_s", math.nan))]
+    text = f"Cost: {sum(done) / 3600:.2f} CPU h measured over {len(done)} finished point{'s' * (len(done) != 1)}"
+    text += " (simulation and analysis)"
+    if todo:
+        pred = sum(v for v in todo if math.isfinite(v))
+        text += f", {pred / 3600:.2f} CPU h predicted for the {len(todo)} not finished"
+    return text + "."
