@@ -30,19 +30,25 @@ the wall mechanics (mobilised friction, sliding fraction, layer slip, the wall l
   mobilise on the layer, μ_w N (N ≈ the bed's weight, Mellmann's approximation), over the grip of
   the bed above on it, μ_p (1 − φ_L) N (the bed's weight less the layer's, φ_L the layer's share
   of the segment's area). The wall overpowers the grip and the layer spins when Π_G > Π_c.
+* ``upper_arc_deg`` φ_u = ε + θ: the angular position, from the drum's bottom, of the upper end of
+  the bed's contact with the wall (the surface's chord is tilted by θ, so its two ends sit at
+  θ − ε and θ + ε). Where the bed meets the rising wall well above the axis (φ_u > 90°), the wall
+  layer there is held by the weight of the bed above it rather than carried by the wall alone.
+  Slip when φ_u < φ_c (fitted). Fill enters through ε, the material (friction, shape) through θ.
 * ``fill`` alone (a control, not a mechanism): slip when f < f_c.
 * ``mobilised_friction`` ⟨|F_t|/(μ_w F_n)⟩ of the wall contacts (only where forces were
   measured): slip when above m_c.
 
 **Fit and test** (:func:`fit_threshold`, :func:`evaluate`): each candidate has one constant, the
 threshold, fitted on the training points only (:func:`split`: spheres without lifters in the
-training drum at the training rotation rate) to the most hits of the binary truth *slip*
-(wall-layer slip or bulk slide) against *no slip*, the threshold in the middle of the widest gap
-among the best; the held-out points (lifters, clumps, another drum, another rpm) are predicted
-with it. The three-class candidate ``composite`` is bulk slide when μ_w < μ_w* (Mellmann), no slip
-with lifters (a lifter line every few grains holds the wall layer, so it cannot roll as a
-bearing: a declared rule, not fitted), else Π_L's prediction. Hit rates are per subset and per
-held-out group, beside Mellmann's on the same points.
+training drum at the training rotation rate and friction, μ_p = μ_w = 0.7: the fill series) to
+the most hits of the binary truth *slip* (wall-layer slip or bulk slide) against *no slip*, the
+threshold in the middle of the widest gap among the best; the held-out points (lifters, clumps,
+another drum, rpm or μ) are predicted with it. The three-class candidates ``composite`` and
+``composite_upper`` are bulk slide when μ_w < μ_w* (Mellmann), no slip with lifters (a lifter
+line every few grains holds the wall layer, so it cannot roll as a bearing: a declared rule, not
+fitted), else Π_L's (``composite``) or φ_u's (``composite_upper``) prediction. Hit rates are per
+subset and per held-out group, beside Mellmann's on the same points.
 
 Outputs (:func:`command`): ``criterion.csv`` (every point, its groups, every candidate's
 prediction and the truth), ``criterion.md`` and ``criterion.png`` + ``.svg``
@@ -84,9 +90,11 @@ __all__ = [
     "split",
 ]
 
-#: The training points' drum diameter (m) and rotation rate (rpm): the paper's drum at 10 rpm.
+#: The training points' drum diameter (m), rotation rate (rpm) and friction (μ_p = μ_w): the
+#: paper's drum at 10 rpm, the fill series' μ.
 TRAINING_DIAMETER_M = 0.1
 TRAINING_RPM = 10.0
+TRAINING_MU = 0.7
 SLIP = "slip"
 NO_SLIP = "no slip"
 #: ``wall_mechanics`` quantities copied into a row where present.
@@ -165,6 +173,7 @@ def point_row(name: str, source: str, scene: Scene, summary: dict) -> dict:
         "mellmann_mu_w_crit": crit,
         "mu_w_over_crit": d.mu_wall / crit if crit > 0 else math.nan,
         "pi_layer_torque": pi_layer_torque(d_m / radius, math.radians(eps)) if ok else math.nan,
+        "upper_arc_deg": eps + theta if ok else math.nan,
         "layer_area_share": layer_area_share(d_m / radius, math.radians(eps), fill) if ok else math.nan,
     }
     share = row["layer_area_share"]
@@ -250,7 +259,7 @@ def default_sources() -> list[Path]:
 
 def split(row: dict) -> tuple[str, str]:
     """``(subset, group)``: ``training`` for spheres without lifters in the training drum at the
-    training rpm; else ``held-out`` with why (lifters, clumps, another drum, another rpm)."""
+    training rpm and μ; else ``held-out`` with why (lifters, clumps, another drum, rpm or μ)."""
     if row["lifters"]:
         return "held-out", "lifters"
     if row["shape"] != "sphere":
@@ -259,7 +268,9 @@ def split(row: dict) -> tuple[str, str]:
         return "held-out", f"drum D = {row['diameter_m'] * 1e3:g} mm"
     if not math.isclose(row["rpm"], TRAINING_RPM):
         return "held-out", f"{row['rpm']:g} rpm"
-    return "training", "spheres, paper drum, 10 rpm"
+    if not (math.isclose(row["mu_p"], TRAINING_MU) and math.isclose(row["mu_w"], TRAINING_MU)):
+        return "held-out", "μ ≠ 0.7"
+    return "training", "spheres, paper drum, 10 rpm, μ 0.7"
 
 
 # ---- candidates ---------------------------------------------------------------------------------
@@ -292,6 +303,9 @@ CANDIDATES = (
     ),  # fmt: skip
     Candidate("layer_torque", "pi_layer_torque", "above", "Π_L = 3 d/(R sin²ε) > Π_c"),
     Candidate("wall_grip", "pi_wall_grip", "above", "Π_G = (μ_w/μ_p)/(1 − 2εd/(π f R)) > Π_c"),
+    Candidate(
+        "upper_arc", "upper_arc_deg", "below", "φ_u = ε + θ < φ_c (the bed's upper wall contact, ° from the bottom)"
+    ),
     Candidate("fill", "fill", "below", "f < f_c (control, no mechanism)"),
     Candidate(
         "mobilised", "mobilised_friction", "above", "⟨|F_t|/(μ_w F_n)⟩ > m_c (measured forces)", needs_forces=True
@@ -320,7 +334,7 @@ def fit_threshold(values: list[float], slips: list[bool], slip_when: str) -> dic
     -------
     dict or None
         ``threshold``, ``hits``, ``n``, ``gap`` (the interval of thresholds with as many hits);
-        None when the training points are all of one class (nothing to fit).
+        None when the training points are all of one class or all at one value (nothing to fit).
 
     Examples
     --------
@@ -332,6 +346,8 @@ def fit_threshold(values: list[float], slips: list[bool], slip_when: str) -> dic
         return None
     xs = sorted({v for v, _ in pts})
     cuts = [(a, b) for a, b in zip(xs, xs[1:], strict=False)]
+    if not cuts:  # both classes at one value: no threshold separates anything
+        return None
     best = None
     for a, b in cuts:
         c = 0.5 * (a + b)
@@ -351,7 +367,7 @@ def evaluate(rows: list[dict], candidates: Iterable[Candidate] = CANDIDATES) -> 
     dict
         Per candidate: ``fit`` (:func:`fit_threshold`'s or the fixed threshold) and ``scores``
         (:func:`scores`); with ``layer_torque`` and ``mellmann`` among them also the three-class
-        ``composite`` and ``mellmann3``.
+        ``composite``, ``composite_upper`` (:data:`COMPOSITES`) and ``mellmann3``.
     """
     out = {}
     for cand in candidates:
@@ -365,29 +381,38 @@ def evaluate(rows: list[dict], candidates: Iterable[Candidate] = CANDIDATES) -> 
             p = cand.predicts_slip(r[cand.key], c)
             r[f"pred_{cand.name}"] = "" if p is None else SLIP if p else NO_SLIP
         out[cand.name] = {"candidate": cand, "fit": fit, "scores": scores(rows, f"pred_{cand.name}", truth)}
-    if not {"layer_torque", "mellmann"} <= set(out):  # the three-class rows need both
+    if "mellmann" not in out:  # the three-class rows need Mellmann's bulk slide
         return out
-    lt = out["layer_torque"]["fit"]
+    three = lambda r: r["regime_class"] if r["regime_class"] in ("no slip", "wall-layer slip", "bulk slide") else None  # noqa: E731
+    for name, base in COMPOSITES.items():
+        if base not in out:
+            continue
+        cand, fit = out[base]["candidate"], out[base]["fit"]
+        for r in rows:
+            r[f"pred_{name}"] = composite(r, cand, fit["threshold"] if fit else math.nan)
+        out[name] = {"fit": fit, "base": base, "scores": scores(rows, f"pred_{name}", three)}
     for r in rows:
-        r["pred_composite"] = composite(r, lt["threshold"] if lt else math.nan)
         r["pred_mellmann3"] = (
             "" if not _fin(r["mu_w_over_crit"]) else "bulk slide" if r["mu_w_over_crit"] < 1 else NO_SLIP
         )
-    three = lambda r: r["regime_class"] if r["regime_class"] in ("no slip", "wall-layer slip", "bulk slide") else None  # noqa: E731
-    out["composite"] = {"fit": lt, "scores": scores(rows, "pred_composite", three)}
     out["mellmann3"] = {"fit": {"threshold": 1.0, "fixed": True}, "scores": scores(rows, "pred_mellmann3", three)}
     return out
 
 
-def composite(row: dict, pi_c: float) -> str:
-    """Three-class prediction: bulk slide (μ_w < μ_w*), no slip (lifters), else Π_L against ``pi_c``."""
-    if not (_fin(row["mu_w_over_crit"]) and _fin(row["pi_layer_torque"]) and _fin(pi_c)):
+#: The three-class candidates and the binary candidate each uses for wall-layer slip.
+COMPOSITES = {"composite": "layer_torque", "composite_upper": "upper_arc"}
+
+
+def composite(row: dict, cand: Candidate, threshold: float) -> str:
+    """Three-class prediction: bulk slide (μ_w < μ_w*), no slip (lifters), else ``cand`` against ``threshold``."""
+    slip = cand.predicts_slip(row[cand.key], threshold)
+    if not _fin(row["mu_w_over_crit"]) or slip is None:
         return ""
     if row["mu_w_over_crit"] < 1.0:
         return "bulk slide"
     if row["lifters"]:
         return NO_SLIP
-    return "wall-layer slip" if row["pi_layer_torque"] > pi_c else NO_SLIP
+    return "wall-layer slip" if slip else NO_SLIP
 
 
 def scores(rows: list[dict], pred_key: str, truth_of: Callable[[dict], str | None]) -> dict:
@@ -412,14 +437,25 @@ COLUMNS = (
     "name", "source", "subset", "group", "shape", "db_ratio", "lifters", "diameter_m", "d_m", "rpm", "froude",
     "fill", "mu_p", "mu_w", "theta_deg", "eps_deg", "wall_slip", "spin_over_omega", "regime", "regime_class",
     "mellmann_mu_w_crit", "mu_w_over_crit", "pi_layer_torque", "pi_layer_torque_measured", "layer_area_share",
-    "pi_wall_grip", *MECHANICS, "pred_mellmann", "pred_mellmann3", "pred_layer_torque", "pred_wall_grip",
-    "pred_fill", "pred_mobilised", "pred_composite",
+    "pi_wall_grip", "upper_arc_deg", *MECHANICS, "pred_mellmann", "pred_mellmann3", "pred_layer_torque",
+    "pred_wall_grip", "pred_upper_arc", "pred_fill", "pred_mobilised", "pred_composite", "pred_composite_upper",
 )  # fmt: skip
 
 PRELIMINARY = (
     "PRELIMINARY: fitted and tested on the points available now (the campaign's paper points, the "
-    "quick map and the full map's finished points); the full slip map is still running."
+    "quick map and the full map's finished points); the full slip map's points {missing} are not in."
 )
+
+
+def full_map_missing(rows: list[dict]) -> list[str]:
+    """The full map's points (``reference/slipmap/full.toml``) that no loaded row holds: the verdict
+    is preliminary until this is empty."""
+    from ..sweep import load_sweep
+
+    have = {r["name"] for r in rows}
+    return [
+        p.scene.name for p in load_sweep(data.slipmap_sweep(False), workspace=None).points if p.scene.name not in have
+    ]
 
 
 def write_csv(path: Path, rows: list[dict]) -> Path:
@@ -433,17 +469,20 @@ def _rate(s: dict | None) -> str:
     return f"{s['hits']}/{s['n']} ({100 * s['hits'] / s['n']:.0f} %)" if s and s["n"] else "—"
 
 
-def write_md(path: Path, rows: list[dict], result: dict, sources: list[str], *, preliminary: bool = True) -> Path:
+COMPOSITE_TEXT = {"composite": "Π_L > Π_c", "composite_upper": "φ_u < φ_c"}
+
+
+def write_md(path: Path, rows: list[dict], result: dict, sources: list[str], *, missing: list[str] = ()) -> Path:
     """``criterion.md``: the candidates, their fitted constants, hit rates beside Mellmann's, every point."""
     lines = ["# Slip criterion: fitted on the training points, tested on held-out points", ""]
-    if preliminary:
-        lines += [f"**{PRELIMINARY}**", ""]
+    if missing:
+        lines += [f"**{PRELIMINARY.format(missing=', '.join(missing))}**", ""]
     lines += ["Sources: " + ", ".join(f"`{s}`" for s in sources) + ".", ""]
     keys = ["training"] + sorted({k for v in result.values() for k in v["scores"] if k.startswith("held-out:")})
     head = "| criterion | formula | fitted constant | " + " | ".join(keys) + " | all held-out |"
     lines += [
         "Binary truth: *slip* (the rule's slipping or sliding) against *no slip*; three-class rows "
-        "(`composite`, `mellmann3`) score rolling / wall-layer slip / bulk slide.",
+        "(`composite`, `composite_upper`, `mellmann3`) score rolling / wall-layer slip / bulk slide.",
         "",
         head,
         "|" + "---|" * (head.count("|") - 1),
@@ -458,8 +497,8 @@ def write_md(path: Path, rows: list[dict], result: dict, sources: list[str], *, 
         else:
             const = f"{fit['threshold']:.4g} (gap {fit['gap'][0]:.4g}–{fit['gap'][1]:.4g})"
         formula = cand.formula if cand else (
-            "bulk slide if μ_w < μ_w*; no slip with lifters; else wall-layer slip if Π_L > Π_c"
-            if name == "composite" else "bulk slide if μ_w < μ_w*, else no slip (three-class)"
+            f"bulk slide if μ_w < μ_w*; no slip with lifters; else wall-layer slip if {COMPOSITE_TEXT[name]}"
+            if name in COMPOSITE_TEXT else "bulk slide if μ_w < μ_w*, else no slip (three-class)"
         )  # fmt: skip
         sc = res["scores"]
         cells = [_rate(sc.get(k)) for k in keys] + [_rate(sc.get("held-out"))]
@@ -467,8 +506,8 @@ def write_md(path: Path, rows: list[dict], result: dict, sources: list[str], *, 
     lines += [
         "",
         "| point | subset | group | f | μ_p | μ_w | θ (°) | s | spin/Ω | regime | μ_w/μ_w* | Π_L | Π_L measured "
-        "| Π_G | mobilised | Mellmann | Π_L | Π_G | fill | mobilised | composite |",
-        "|" + "---|" * 21,
+        "| Π_G | φ_u (°) | mobilised | Mellmann | Π_L | Π_G | φ_u | fill | mobilised | composite | composite φ_u |",
+        "|" + "---|" * 24,
     ]
     for r in rows:
         cells = [
@@ -476,8 +515,9 @@ def write_md(path: Path, rows: list[dict], result: dict, sources: list[str], *, 
             f"{r['theta_deg']:.1f}", f"{r['wall_slip']:.3f}", f"{r['spin_over_omega']:.2f}", r["regime"],
             _cell(round(r["mu_w_over_crit"], 2)), _cell(round(r["pi_layer_torque"], 4)),
             _cell(round(r["pi_layer_torque_measured"], 4)), _cell(round(r["pi_wall_grip"], 4)),
-            _cell(round(r["mobilised_friction"], 3)), r["pred_mellmann3"], r["pred_layer_torque"],
-            r["pred_wall_grip"], r["pred_fill"], r["pred_mobilised"] or "—", r["pred_composite"],
+            _cell(round(r["upper_arc_deg"], 1)), _cell(round(r["mobilised_friction"], 3)), r["pred_mellmann3"],
+            r["pred_layer_torque"], r["pred_wall_grip"], r["pred_upper_arc"], r["pred_fill"],
+            r["pred_mobilised"] or "—", r["pred_composite"], r["pred_composite_upper"],
         ]  # fmt: skip
         lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     return atomic_write_text(path, "\n".join(lines) + "\n")
@@ -513,7 +553,7 @@ def _panel(ax, rows: list[dict], key: str, pred_key: str, seen: set, *, tag: boo
             xs.append(x)
             ys.append(y)
             g = r["group"]
-            tags.append(TAGS.get(g, "S" if g.startswith("drum") else "R"))
+            tags.append(TAGS.get(g, "S" if g.startswith("drum") else "M" if g.startswith("μ") else "R"))
     ax.set_xlabel("fill level $f$ (measured)")
     if tags:
         ax.figure.canvas.draw()
@@ -521,43 +561,54 @@ def _panel(ax, rows: list[dict], key: str, pred_key: str, seen: set, *, tag: boo
 
 
 def figure(path: Path, rows: list[dict], result: dict, *, preliminary: bool = True) -> list[Path]:
-    """Π_L against fill (fitted Π_c, the curve Π_L(f) of each drum; all points, then the f ≈ 0.25
-    cluster) and μ_w/μ_w* against fill (Mellmann's 1).
+    """Three planes against fill: Π_L (fitted Π_c, the curve Π_L(f) of each drum), φ_u = ε + θ
+    (fitted φ_c, curves of a flat surface at θ = 20°, 30°, 40°) and μ_w/μ_w* (Mellmann's 1).
 
     Marker by the measured regime class; filled: training, open: held-out (tagged L lifters,
-    C clumps, S another drum, R another rpm); × where the panel's criterion misses the truth.
+    C clumps, S another drum, R another rpm, M another μ); × where the panel's criterion misses.
     """
     import numpy as np
 
-    fig, axes = fs.subplots(1, 3, figsize=(14.0, 4.8), gridspec_kw=dict(width_ratios=(1.1, 1.0, 1.0)))
-    fit = result.get("layer_torque", {}).get("fit")
+    fig, axes = fs.subplots(1, 3, figsize=(14.0, 4.8))
     f = np.linspace(0.05, 0.55, 200)
     pis = [r["pi_layer_torque"] for r in rows if _fin(r["pi_layer_torque"])]
     seen: set = set()
-    for ax, zoom in ((axes[0], False), (axes[1], True)):
-        for d_over_r in sorted({round(r["d_m"] / (0.5 * r["diameter_m"]), 4) for r in rows}):
-            curve = [pi_layer_torque(d_over_r, segment_half_angle(v)) for v in f]
-            ax.plot(f, curve, color="0.5", lw=0.8, ls=":", zorder=0,
-                    label="$\\Pi_L(f)$, flat surface, each drum's d/R" if "curve" not in seen else None)  # fmt: skip
-            seen.add("curve")
-            if not zoom:
-                ax.text(f[-1], curve[-1], f" d/R = {d_over_r:.2g}", fontsize=7, va="bottom", ha="right", color="0.4")
-        if fit:
-            ax.axhline(fit["threshold"], color="black", lw=1.2,
-                       label=None if zoom else f"fitted $\\Pi_c$ = {fit['threshold']:.3g} (slip above)")  # fmt: skip
-        _panel(ax, rows, "pi_layer_torque", "pred_layer_torque", seen)
-        ax.set_ylabel("wall-layer torque share $\\Pi_L = 3d/(R\\,\\sin^2\\varepsilon)$")
-    axes[0].set_ylim(0, min(1.0, max([0.5] + [v * 1.05 for v in pis])))
-    axes[0].set_title("$\\Pi_L$ against fill, every point", fontsize=9)
-    axes[1].set_xlim(0.19, 0.32)
-    axes[1].set_ylim(0.18, 0.245)
-    axes[1].set_title("$\\Pi_L$: the f ≈ 0.25 points (lifters, clumps, μ series)", fontsize=9)
+    ax = axes[0]
+    for d_over_r in sorted({round(r["d_m"] / (0.5 * r["diameter_m"]), 4) for r in rows}):
+        curve = [pi_layer_torque(d_over_r, segment_half_angle(v)) for v in f]
+        ax.plot(f, curve, color="0.5", lw=0.8, ls=":", zorder=0,
+                label="flat surface: $\\Pi_L(f)$ at each drum's d/R, $\\varphi_u(f)$ at θ = 20, 30, 40°"
+                if "curve" not in seen else None)  # fmt: skip
+        seen.add("curve")
+        ax.text(f[-1], curve[-1], f" d/R = {d_over_r:.2g}", fontsize=7, va="bottom", ha="right", color="0.4")
+    fit = result.get("layer_torque", {}).get("fit")
+    if fit:
+        ax.axhline(
+            fit["threshold"], color="black", lw=1.2, label=f"fitted $\\Pi_c$ = {fit['threshold']:.3g} (slip above)"
+        )
+    _panel(ax, rows, "pi_layer_torque", "pred_layer_torque", seen)
+    ax.set_ylabel("wall-layer torque share $\\Pi_L = 3d/(R\\,\\sin^2\\varepsilon)$")
+    ax.set_ylim(0, min(1.0, max([0.5] + [v * 1.05 for v in pis])))
+    ax.set_title("$\\Pi_L$ against fill", fontsize=9)
+    ax = axes[1]
+    eps_deg = np.degrees([segment_half_angle(v) for v in f])
+    for th in (20.0, 30.0, 40.0):
+        ax.plot(f, eps_deg + th, color="0.5", lw=0.8, ls=":", zorder=0)
+        ax.text(f[-1], eps_deg[-1] + th, f" θ = {th:g}°", fontsize=7, va="bottom", ha="right", color="0.4")
+    fit = result.get("upper_arc", {}).get("fit")
+    if fit:
+        ax.axhline(fit["threshold"], color="tab:green", lw=1.2,
+                   label=f"fitted $\\varphi_c$ = {fit['threshold']:.4g}° (slip below)")  # fmt: skip
+    ax.axhline(90.0, color="0.7", lw=0.6, ls="--", zorder=0)
+    _panel(ax, rows, "upper_arc_deg", "pred_upper_arc", seen)
+    ax.set_ylabel("upper end of the wall contact $\\varphi_u = \\varepsilon + \\theta$ (° from the bottom)")
+    ax.set_title("$\\varphi_u$ against fill", fontsize=9)
     _panel(axes[2], rows, "mu_w_over_crit", "pred_mellmann", seen)
     axes[2].axhline(1.0, color="black", lw=1.2, ls="--", label="Mellmann, eq. (5): slide below $\\mu_w/\\mu_w^* = 1$")
     axes[2].set_ylabel("$\\mu_w/\\mu_w^*$ (Mellmann, measured θ, ε)")
     axes[2].set_ylim(0, max([4.5] + [r["mu_w_over_crit"] * 1.05 for r in rows if _fin(r["mu_w_over_crit"])]))
     axes[2].set_title("Mellmann's criterion against fill", fontsize=9)
-    title = "slip criterion: $\\Pi_L$ fitted on the training points, and Mellmann's eq. (5)"
+    title = "slip criteria fitted on the training points (the fill series), and Mellmann's eq. (5)"
     fig.suptitle(title + (" — PRELIMINARY, the full map pending" if preliminary else ""), fontsize=10)
     fig.tight_layout(rect=(0, 0.13, 1, 0.96))
     handles, labels = {}, []
@@ -570,7 +621,7 @@ def figure(path: Path, rows: list[dict], result: dict, *, preliminary: bool = Tr
     return fs.save(fig, path)
 
 
-def command(sources: list[str] | None = None, *, output: str | None = None, preliminary: bool = True) -> int:
+def command(sources: list[str] | None = None, *, output: str | None = None) -> int:
     """What ``slipmap --criterion`` does: load, fit, test, write the outputs; returns the exit status."""
     if output is None:
         raise InputError("-o", None, "an output folder for criterion.csv, criterion.md and the figure")
@@ -581,12 +632,16 @@ def command(sources: list[str] | None = None, *, output: str | None = None, prel
     if not rows:
         raise InputError("--from", [str(s) for s in srcs], "folders holding finished points")
     result = evaluate(rows)
+    missing = full_map_missing(rows)
+    if missing:
+        log.warning("preliminary: %d of the full map's points are not among the sources (%s)", len(missing),
+                    ", ".join(missing))  # fmt: skip
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
     labels = [_label(s) for s in srcs]
     files = [write_csv(out / "criterion.csv", rows), write_md(out / "criterion.md", rows, result, labels,
-             preliminary=preliminary)]  # fmt: skip
-    files += figure(out / "criterion.png", rows, result, preliminary=preliminary)
+             missing=missing)]  # fmt: skip
+    files += figure(out / "criterion.png", rows, result, preliminary=bool(missing))
     for name, res in result.items():
         fit, sc = res["fit"], res["scores"]
         log.info("%s: threshold %s, training %s, held-out %s", name, fit and fit["threshold"],

@@ -36,6 +36,7 @@ def test_the_fit_takes_the_most_hits_then_the_widest_gap_and_refuses_one_class()
     fit = cr.fit_threshold([0.1, 0.2, 0.5, 0.6, 0.7, 0.8], [False, False, True, False, True, True], "above")
     assert fit["hits"] == 5 and fit["gap"] == pytest.approx([0.2, 0.5])
     assert cr.fit_threshold([0.1, 0.2, math.nan], [True, True, False], "above") is None
+    assert cr.fit_threshold([0.3, 0.3], [True, False], "above") is None  # two classes at one value
 
 
 def test_held_out_hit_rate_counts_each_point_once_per_subset_and_group():
@@ -85,7 +86,8 @@ def test_mellmann_prediction_is_eq_5_and_the_regime_is_the_rule():
     assert row["wall_slip"] == pytest.approx(1 - 0.5874 / 0.9699)
     d = (6 * derive(scene).mean_particle_volume_m3 / math.pi) ** (1 / 3)
     assert row["pi_layer_torque"] == pytest.approx(3 * d / 0.05 / math.sin(eps) ** 2)
-    assert (row["subset"], row["group"]) == ("training", "spheres, paper drum, 10 rpm")
+    assert row["upper_arc_deg"] == pytest.approx(64.8 + 22.6)
+    assert (row["subset"], row["group"]) == ("training", "spheres, paper drum, 10 rpm, μ 0.7")
     # Mellmann's binary and three-class predictions follow mu_w / mu_w* < 1 and nothing else
     slide = cr.point_row("q", "here", scene, _summary(fill=0.24, theta=89.0, eps=80.0))
     res = cr.evaluate([row, slide])
@@ -145,3 +147,35 @@ def test_the_loader_reads_a_store_and_a_workspace_and_keeps_the_first_of_a_name(
     assert (out / "criterion.png").exists() and (out / "criterion.svg").exists()
     with pytest.raises(InputError):
         cr.load([tmp_path / "nowhere"])
+
+
+def test_other_friction_is_held_out_and_the_upper_arc_composite_uses_its_own_fit():
+    import dataclasses
+
+    scene = load(SCENE)
+    mu = dataclasses.replace(scene, contact=dataclasses.replace(scene.contact, mu_p=0.5))
+    assert derive(mu).mu_wall == 0.5  # the scene's wall friction follows mu_p (Fig. 5)
+    held = cr.point_row("m", "here", mu, _summary(theta=16.3, eps=61.8))
+    assert (held["subset"], held["group"]) == ("held-out", "μ ≠ 0.7")
+    # training: phi_u = eps + theta; slip below 100 (rolls at 105 and 110, slips at 85 and 95)
+    cases = (("a", 25.0, 60.0, 0.5), ("b", 25.0, 70.0, 0.5), ("c", 30.0, 75.0, 0.95), ("d", 30.0, 80.0, 0.95))
+    train = [cr.point_row(n, "here", scene, _summary(theta=th, eps=e, v=v)) for n, th, e, v in cases]
+    with_lifters = dataclasses.replace(scene, lifters=dataclasses.replace(scene.lifters, enabled=True))
+    lifted = cr.point_row("L", "here", with_lifters, _summary(theta=25.0, eps=60.0, v=0.95))
+    res = cr.evaluate([*train, held, lifted])
+    assert res["upper_arc"]["fit"]["threshold"] == pytest.approx(100.0)
+    assert res["composite_upper"]["base"] == "upper_arc"
+    assert held["pred_upper_arc"] == "slip" and held["pred_composite_upper"] == "wall-layer slip"
+    # lifters: the declared rule, whatever phi_u says
+    assert lifted["pred_upper_arc"] == "slip" and lifted["pred_composite_upper"] == "no slip"
+    assert res["composite_upper"]["scores"]["held-out"] == {"hits": 2, "n": 2}
+
+
+def test_the_verdict_is_preliminary_until_every_full_map_point_is_loaded():
+    from liggghts_drum import data
+    from liggghts_drum.sweep import load_sweep
+
+    names = [p.scene.name for p in load_sweep(data.slipmap_sweep(False), workspace=None).points]
+    assert len(names) == 18
+    assert cr.full_map_missing([{"name": n} for n in names]) == []
+    assert cr.full_map_missing([{"name": n} for n in names[1:]]) == names[:1]
