@@ -30,9 +30,22 @@ record
     total_steps, warnings, particle_steps_per_s_per_rank`` (``warnings``: where the scene lies
     outside what the evidence shows right, :mod:`liggghts_drum.guards`; empty when it does not) and,
     when not ok, ``reason`` and ``findings``; every attempt (one per launch) has ``started,
-    finished, host, pid, resumed_from_step, log, outcome, reason, wall_s, cpu_s, particle_steps``.
+    finished, host, pid, resumed_from_step, log, outcome, reason, wall_s, cpu_s, particle_steps,
+    last_step``.
     The totals are summed over the attempts. Both engines write it through
     :meth:`liggghts_drum.engines.Engine.run`.
+cost tally
+    While an attempt runs, its runner writes the cost so far into it every :data:`TALLY_EVERY_S`
+    (:meth:`RunFolder.tally`): ``wall_s``, ``cpu_s`` (of the solver's process tree), ``particle_steps``,
+    ``last_step``, with ``cost_so_far: true`` and ``updated`` (when it was written) marking it a
+    running tally; the totals include it. When the attempt ends, its measured cost replaces the
+    tally and both marks go. An attempt that never ended (its runner was killed, the machine
+    died) keeps its last tally, which counts in the totals when the folder is run again: a killed
+    attempt's cost is its last tally, an under-count by at most :data:`TALLY_EVERY_S` (of wall
+    time, and that times the ranks of CPU time) plus the seconds an orphaned LIGGGHTS takes to write
+    its restart and stop. ``particle_steps`` counts the steps computed, so
+    the steps a killed attempt made past the restart its successor resumes from count twice (they
+    were computed twice).
 """
 
 from __future__ import annotations
@@ -40,6 +53,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import getpass
+import logging
 import os
 import platform
 import shlex
@@ -51,6 +65,8 @@ from pathlib import Path
 from .errors import InputError
 from .io import read_json, write_json
 from .scene import SCENE_FILE, Scene, derive, load, write_identity
+
+log = logging.getLogger(__name__)
 
 RUN_JSON = "run.json"
 LOCK_FILE = ".lock"
@@ -65,6 +81,11 @@ TRANSITIONS = {
     "stopped": ("running",),
     "ok": (),
 }
+
+#: Seconds between the running tallies of an attempt's cost (:meth:`RunFolder.tally`).
+TALLY_EVERY_S = 60.0
+#: An attempt's cost, summed over the attempts into the record's totals.
+COST = ("wall_s", "cpu_s", "particle_steps")
 
 #: The checks whose interruption was planned: a run stopped by them is ``stopped``, not ``interrupted``.
 PLANNED_STOPS = ("timeout", "requeue")
@@ -159,6 +180,7 @@ class RunFolder:
     def __init__(self, path: str | Path, key: str = "-o"):
         self.path = Path(path).resolve()
         self.key = key
+        self._open: dict | None = None  # the record of the attempt begin() opened and end() has not closed
 
     def __repr__(self) -> str:
         return f"RunFolder({str(self.path)!r})"
@@ -396,7 +418,38 @@ class RunFolder:
         }
         if "model_selection" in previous:
             record["model_selection"] = previous["model_selection"]
+        self._open = record
         return self.write(record)
+
+    def tally(self, *, wall_s: float, cpu_s: float, particle_steps: int, last_step: int) -> dict | None:
+        """Write the open attempt's cost so far into ``run.json`` (the running tally) and the totals.
+
+        Called by the runner while the solver runs, every :data:`TALLY_EVERY_S`; the record is the
+        one :meth:`begin` returned, so :meth:`end` (in the same thread) closes the attempt with the
+        tally in it. A value never goes down (a solver tree that is ending may read as less). A
+        failed write is logged, not raised: the run matters more than its tally.
+
+        Returns
+        -------
+        dict or None
+            The record, or None when no attempt is open in this object.
+        """
+        record = self._open
+        if record is None:
+            return None
+        self._must_hold()
+        attempt = record["attempts"][-1]
+        for key, value in zip(COST, (float(wall_s), float(cpu_s), int(particle_steps)), strict=True):
+            value = max(value, attempt.get(key, 0))
+            record[key] += value - attempt.get(key, 0)
+            attempt[key] = value
+        attempt["last_step"] = record["last_step"] = max(int(last_step), record["last_step"])
+        attempt.update(cost_so_far=True, updated=now())
+        try:
+            return self.write(record)
+        except OSError as exc:
+            log.warning("%s: cost tally not written (%s); the run goes on", self.record_file, exc)
+            return record
 
     def end(
         self,
@@ -405,28 +458,35 @@ class RunFolder:
         *,
         reason: str | None = None,
         findings: list | None = None,
-        wall_s: float = 0.0,
-        cpu_s: float = 0.0,
-        particle_steps: int = 0,
+        wall_s: float | None = None,
+        cpu_s: float | None = None,
+        particle_steps: int | None = None,
         **fields,
     ) -> dict:
-        """Close the attempt :meth:`begin` opened: add its cost to the totals, set ``status``."""
+        """Close the attempt :meth:`begin` opened: add its cost to the totals, set ``status``.
+
+        The cost given replaces the attempt's running tally (:meth:`tally`); a cost not given
+        (the runner stopped before the solver ended) is the tally's, or 0 without one.
+        """
         self._transition(record.get("status", "pending"), status)
         attempt = record["attempts"][-1]
+        for key, value in zip(COST, (wall_s, cpu_s, particle_steps), strict=True):
+            tallied = attempt.get(key, 0)
+            value = tallied if value is None else value
+            record[key] += value - tallied
+            attempt[key] = int(value) if key == "particle_steps" else float(value)
+        attempt.pop("cost_so_far", None)
+        attempt.pop("updated", None)
+        record.update(fields)
         attempt.update(
             finished=now(),
             outcome=status,
             reason=reason or "",
-            wall_s=wall_s,
-            cpu_s=cpu_s,
-            particle_steps=int(particle_steps),
+            last_step=int(record.get("last_step", attempt.get("last_step", 0))),
         )
-        record["wall_s"] += wall_s
-        record["cpu_s"] += cpu_s
-        record["particle_steps"] += int(particle_steps)
-        record.update(fields)
         record["status"] = status
         record["finished"] = attempt["finished"]
+        self._open = None
         if status == "ok":
             record.pop("reason", None)
             record.pop("findings", None)

@@ -113,6 +113,7 @@ class Launcher:
         timeout_s: float | None = None,
         poll: Callable[[], object] | None = None,
         poll_interval_s: float = 1.0,
+        on_start: Callable[[int], object] | None = None,
     ) -> Outcome:
         """Run ``cmd`` in ``cwd`` as a solver that never outlives this process.
 
@@ -122,7 +123,8 @@ class Launcher:
         (LIGGGHTS then writes a restart at the step it stopped), a second one as SIGKILL. The time
         limit stops it the same way, with the same grace. ``poll()`` is called every ``poll_interval_s``; a truthy
         return value (e.g. a log finding that means failure) stops the solver at once (SIGKILL:
-        no restart of a broken state) and is returned as :attr:`Outcome.stopped_by`.
+        no restart of a broken state) and is returned as :attr:`Outcome.stopped_by`. ``on_start(pid)``
+        is called once the solver is started (e.g. to measure its CPU time, :func:`tree_cpu_s`).
         """
         start = time.monotonic()
         parent = os.getpid()
@@ -136,6 +138,8 @@ class Launcher:
                 process_group=0,
                 preexec_fn=lambda: _die_with_parent(parent),
             )
+            if on_start:
+                on_start(proc.pid)
 
             def forward(signum, frame):
                 received.append(signum)
@@ -186,6 +190,38 @@ class Outcome:
     timed_out: bool
     signal: int | None
     stopped_by: object = None
+
+
+_CLK_TCK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+def tree_cpu_s(pid: int) -> float:
+    """CPU seconds (user + system) of process ``pid`` and its descendants so far, from /proc.
+
+    Each process counts its own time and that of the children it has reaped (``cutime``,
+    ``cstime``), so an MPI rank that has ended and been waited for by ``mpirun`` still counts.
+    0.0 when ``pid`` is gone or /proc cannot be read (not Linux).
+    """
+    procs: dict[int, tuple[int, int]] = {}  # pid -> (ppid, clock ticks)
+    for p in Path("/proc").glob("[0-9]*"):
+        try:
+            stat = (p / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rfind(")") + 2 :].split()  # the command, in parentheses, may hold spaces
+        # fields[0] is stat's field 3 (state): ppid is field 4, utime .. cstime are fields 14-17
+        procs[int(p.name)] = (int(fields[1]), sum(int(f) for f in fields[11:15]))
+    if pid not in procs:
+        return 0.0
+    children: dict[int, list[int]] = {}
+    for child, (ppid, _) in procs.items():
+        children.setdefault(ppid, []).append(child)
+    ticks, todo = 0, [pid]
+    while todo:
+        p = todo.pop()
+        ticks += procs[p][1]
+        todo.extend(children.get(p, ()))
+    return ticks / _CLK_TCK
 
 
 def _die_with_parent(parent: int) -> None:  # pragma: no cover - runs in the child before exec

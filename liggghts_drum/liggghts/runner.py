@@ -19,6 +19,7 @@ import signal
 import time
 from pathlib import Path
 
+from .. import runfolder
 from ..deck.render import Resume, render
 from ..engines import Engine, Job, Result
 from ..errors import InputError
@@ -26,7 +27,7 @@ from ..progress import Progress
 from ..runfolder import FolderBusy, RunFolder
 from ..scene import Scene, derive
 from . import checks
-from .launcher import REQUEUE_SIGNAL, Launcher, Outcome, version
+from .launcher import REQUEUE_SIGNAL, Launcher, Outcome, tree_cpu_s, version
 
 _RESTART_RE = re.compile(r"restart\.(\d+)\.bin$")
 _DUMP_RE = re.compile(r"dump\.(\d+)\.txt(\.gz)?$")
@@ -97,9 +98,10 @@ class _LogWatcher:
     when a check that means failure (lost atoms, NaN) fires on the new lines.
     """
 
-    def __init__(self, path: Path, progress: Progress):
+    def __init__(self, path: Path, progress: Progress, start_step: int = 0):
         self.log, self.progress = checks.LiveLog(path), progress
         self.finding: checks.Finding | None = None
+        self.step = start_step  # the last step the log has shown
 
     def __call__(self) -> checks.Finding | None:
         text = self.log.read()
@@ -111,9 +113,41 @@ class _LogWatcher:
             if len(parts) >= 2 and parts[0].isdigit() and parts[1].isdigit():
                 step = int(parts[0])
         if step is not None:
+            self.step = step
             self.progress.update(step)
         self.finding = self.finding or checks.live_finding(text)
         return self.finding
+
+
+class _CostTally:
+    """The attempt's cost so far into ``run.json`` every :data:`~liggghts_drum.runfolder.TALLY_EVERY_S`.
+
+    A killed runner records nothing at its end; the last tally (:meth:`RunFolder.tally`) is then
+    the attempt's cost. CPU time is the solver's process tree's (:func:`.launcher.tree_cpu_s`).
+    """
+
+    def __init__(self, folder: RunFolder, watcher: _LogWatcher, start_step: int, n_spheres: int):
+        self.folder, self.watcher = folder, watcher
+        self.start_step, self.n_spheres = start_step, n_spheres
+        self.pid: int | None = None
+        self.t0 = self.last = time.monotonic()
+
+    def started(self, pid: int) -> None:
+        self.pid = pid
+
+    def __call__(self) -> checks.Finding | None:
+        """The watcher's poll, and a tally when one is due."""
+        finding = self.watcher()
+        t = time.monotonic()
+        if self.pid is not None and t - self.last >= runfolder.TALLY_EVERY_S:
+            self.last = t
+            self.folder.tally(
+                wall_s=t - self.t0,
+                cpu_s=tree_cpu_s(self.pid),
+                particle_steps=self.n_spheres * max(0, self.watcher.step - self.start_step),
+                last_step=self.watcher.step,
+            )
+        return finding
 
 
 def run_liggghts(
@@ -229,7 +263,7 @@ class LiggghtsEngine(Engine):
     def execute(
         self, scene: Scene, folder: RunFolder, job: Job, *, timeout_s: float | None, progress: bool
     ) -> tuple[Outcome, dict]:
-        """Launch the deck with progress and live log checks; ``(outcome, {wall_s, cpu_s})``."""
+        """Launch the deck with progress, live log checks and cost tallies; ``(outcome, {wall_s, cpu_s})``."""
         run_dir = folder.path
         bar = Progress(
             derive(scene).total_steps,
@@ -238,12 +272,13 @@ class LiggghtsEngine(Engine):
             per_step=sphere_count(scene),
             enabled=progress,
         )
-        watcher = _LogWatcher(run_dir / job.log, bar)
+        watcher = _LogWatcher(run_dir / job.log, bar, job.start_step)
+        tally = _CostTally(folder, watcher, job.start_step, sphere_count(scene))
         usage0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.monotonic()
         try:
             outcome = job.private["launcher"].run(
-                job.command, run_dir, run_dir / "stdout.txt", timeout_s=timeout_s, poll=watcher
+                job.command, run_dir, run_dir / "stdout.txt", timeout_s=timeout_s, poll=tally, on_start=tally.started
             )
         finally:
             bar.close()

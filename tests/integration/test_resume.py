@@ -70,6 +70,71 @@ def test_killed_run_completes_when_run_again(tmp_path, request):
     assert rec["attempts"][1]["resumed_from_step"] == killed_at > 0
 
 
+_RUN_WITH_FAST_TALLY = """
+import sys
+from liggghts_drum import runfolder
+from liggghts_drum.liggghts.runner import run_liggghts
+from liggghts_drum.scene import load
+
+runfolder.TALLY_EVERY_S = 0.5  # the test kills this process after a few seconds
+run_liggghts(load(sys.argv[1]), sys.argv[2], progress=False)
+"""
+
+
+@pytest.mark.parametrize("np", [1, 2])
+def test_a_killed_attempts_cost_is_its_last_tally_and_counts_after_the_resume(tmp_path, request, np):
+    import json
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import tomli_w
+
+    from liggghts_drum.liggghts.runner import solvers_in
+
+    # one revolution: far longer than the few seconds before the kill, even on an idle machine
+    scene = _short_small(request).replace(**{"engine.np": np, "run.revolutions": 1.0})
+    (tmp_path / "scene.toml").write_text(tomli_w.dumps(scene.to_dict()))
+    out = tmp_path / "run"
+
+    def tally():
+        rec = json.loads((out / "run.json").read_text()) if (out / "run.json").exists() else {}
+        attempt = (rec.get("attempts") or [{}])[-1]
+        return attempt if attempt.get("cost_so_far") and attempt["cpu_s"] > 0.2 and attempt["last_step"] > 0 else None
+
+    runner = subprocess.Popen([sys.executable, "-c", _RUN_WITH_FAST_TALLY, tmp_path / "scene.toml", out])
+    try:
+        t0 = time.monotonic()
+        while not tally() and runner.poll() is None and time.monotonic() - t0 < 40:
+            time.sleep(0.2)
+        assert tally(), "no cost tally in run.json while the solver ran"
+        os.kill(runner.pid, signal.SIGKILL)  # as a session's end or a dead machine: nothing recorded at the end
+    finally:
+        runner.kill()
+        runner.wait()
+    t0 = time.monotonic()
+    while solvers_in(out.resolve()) and time.monotonic() - t0 < 30:  # the solver ends with its parent
+        time.sleep(0.2)
+    killed = json.loads((out / "run.json").read_text())
+    assert killed["status"] == "running" and "outcome" not in killed["attempts"][0]
+    first = killed["attempts"][0]
+    # The solver's process tree, never more than its ranks can spend in its wall time.
+    assert 0 < first["cpu_s"] <= first["wall_s"] * np + 0.5
+    assert killed["cpu_s"] == first["cpu_s"] and killed["particle_steps"] == first["particle_steps"] > 0
+    # the resume point: the restart the solver wrote as it died (or the last periodic one)
+    written = [*out.glob("restart_forced_liggghts_*.data"), *out.glob("restart/restart.*.bin")]
+    resume_at = max(int("".join(c for c in p.name if c.isdigit())) for p in written)
+    resumed = run_liggghts(scene, out, progress=False, stop_at_step=resume_at + 20)
+    assert resumed["status"] == "stopped" and len(resumed["attempts"]) == 2
+    assert resumed["attempts"][0] == first  # the killed attempt keeps its last tally ...
+    second = resumed["attempts"][1]
+    assert "cost_so_far" not in second and second["outcome"] == "stopped" and second["cpu_s"] > 0
+    assert resumed["cpu_s"] == pytest.approx(first["cpu_s"] + second["cpu_s"])  # ... and counts in the totals
+    assert resumed["wall_s"] == pytest.approx(first["wall_s"] + second["wall_s"])
+
+
 def test_folder_with_another_scene_is_refused(tmp_path, request):
     scene = _short_small(request)
     run_liggghts(scene, tmp_path, progress=False, stop_at_step=10)

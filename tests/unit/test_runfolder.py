@@ -152,6 +152,45 @@ def test_running_record_without_a_holder_reads_interrupted(tmp_path):
     assert len(rec["attempts"]) == 2
 
 
+def test_a_killed_attempts_tally_counts_in_the_totals_and_a_final_cost_replaces_a_tally(tmp_path):
+    scene = small()
+    with RunFolder(tmp_path).lock() as folder:
+        folder.claim(scene)
+        assert folder.tally(wall_s=1.0, cpu_s=1.0, particle_steps=1, last_step=1) is None  # no attempt open
+        folder.begin(scene, engine="liggghts", np=2)
+        folder.tally(wall_s=50.0, cpu_s=95.0, particle_steps=3000, last_step=10)
+        folder.tally(wall_s=60.0, cpu_s=90.0, particle_steps=3600, last_step=12)  # cpu read low: kept at 95
+    # The runner was killed here: the file holds its last tally, marked as one, in the totals.
+    killed = RunFolder(tmp_path).record()
+    first = killed["attempts"][0]
+    assert first["cost_so_far"] is True and "updated" in first and "outcome" not in first
+    assert (first["wall_s"], first["cpu_s"], first["particle_steps"], first["last_step"]) == (60.0, 95.0, 3600, 12)
+    assert (killed["wall_s"], killed["cpu_s"], killed["particle_steps"], killed["last_step"]) == (60.0, 95.0, 3600, 12)
+    with RunFolder(tmp_path).lock() as folder:  # run again: the killed attempt's tally stays and counts
+        folder.begin(scene, engine="liggghts", np=2, resumed_from_step=10)
+        folder.tally(wall_s=5.0, cpu_s=9.0, particle_steps=300, last_step=11)
+        rec = folder.end(folder.record(), "ok", wall_s=7.0, cpu_s=13.0, particle_steps=600, last_step=12)
+    assert rec == RunFolder(tmp_path).record()
+    second = rec["attempts"][1]
+    assert "cost_so_far" not in second and "updated" not in second and second["outcome"] == "ok"
+    assert (second["wall_s"], second["cpu_s"], second["particle_steps"], second["last_step"]) == (7.0, 13.0, 600, 12)
+    assert rec["attempts"][0] == first
+    assert (rec["wall_s"], rec["cpu_s"], rec["particle_steps"]) == (67.0, 108.0, 4200)
+
+
+def test_an_attempt_ended_without_its_cost_keeps_its_tally(tmp_path):
+    scene = small()
+    with RunFolder(tmp_path).lock() as folder:
+        folder.claim(scene)
+        rec = folder.begin(scene, engine="numpy")
+        folder.tally(wall_s=3.0, cpu_s=2.5, particle_steps=40, last_step=2)
+        rec = folder.end(rec, "interrupted", reason="the runner stopped before the solver ended")
+        assert folder.tally(wall_s=9.0, cpu_s=9.0, particle_steps=90, last_step=9) is None  # closed
+    only = rec["attempts"][0]
+    assert "cost_so_far" not in only and (only["wall_s"], only["cpu_s"], only["particle_steps"]) == (3.0, 2.5, 40)
+    assert (rec["wall_s"], rec["cpu_s"], rec["particle_steps"]) == (3.0, 2.5, 40)
+
+
 def test_records_are_written_only_under_the_lock(tmp_path):
     scene = small()
     folder = RunFolder(tmp_path)
@@ -218,6 +257,28 @@ def test_numpy_run_stopped_by_sigterm_is_recorded_interrupted_and_resumes(tmp_pa
         "last_step",
         "total_steps",
     }
+
+
+def test_numpy_run_tallies_its_cost_while_it_runs(tmp_path, monkeypatch):
+    from liggghts_drum import runfolder
+    from liggghts_drum.engine import runner as engine_runner
+    from liggghts_drum.workflow import run_scene
+
+    scene = small(**{"engine.name": "numpy", "particles.count": 20, "run.revolutions": 0.004, "run.settle_s": 0.01})
+    seen = []
+
+    def snapshot(scene):  # what run.json holds midway: what a kill there would leave
+        return lambda step, total: seen.append(RunFolder(tmp_path).record()) if step >= total // 2 else None
+
+    monkeypatch.setattr(runfolder, "TALLY_EVERY_S", 0.0)
+    monkeypatch.setattr(engine_runner, "_progress_for", snapshot)
+    rec = run_scene(scene, tmp_path, progress=True, analyze=False)
+    midway = seen[0]["attempts"][0]
+    assert midway["cost_so_far"] is True and "outcome" not in midway
+    assert 0 < midway["cpu_s"] and 0 < midway["particle_steps"] and seen[0]["cpu_s"] == midway["cpu_s"]
+    final = rec["attempts"][0]
+    assert rec["status"] == "ok" and "cost_so_far" not in final and rec["cpu_s"] == final["cpu_s"] > 0
+    assert rec["particle_steps"] == final["particle_steps"] == 20 * rec["total_steps"]
 
 
 def test_output_that_is_a_file_is_an_input_error(tmp_path):
