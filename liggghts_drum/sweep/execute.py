@@ -45,6 +45,37 @@ def _cpu() -> float:
     return s.ru_utime + s.ru_stime + c.ru_utime + c.ru_stime
 
 
+def total_cpu_s(point_attempts: list[dict], run_attempts: list[dict]) -> float:
+    """A point's CPU seconds over all its attempts, a killed one's counted from its run's cost tally.
+
+    A point attempt measures its own CPU (simulation and analysis) when it ends; one killed with
+    the machine never ends, so its cost is lost — but the run attempts it launched wrote a running
+    tally into ``run.json`` (:meth:`~liggghts_drum.runfolder.RunFolder.tally`). A killed point
+    attempt therefore counts the ``cpu_s`` of the run attempts started between its start and the
+    next point attempt's (ISO timestamps of one clock).
+
+    Examples
+    --------
+    >>> points = [{"started": "2026-01-01T00:00:00"}, {"started": "2026-01-02T00:00:00", "finished": "x", "cpu_s": 5.0}]
+    >>> runs = [{"started": "2026-01-01T00:00:01", "cpu_s": 40.0}, {"started": "2026-01-02T00:00:01", "cpu_s": 4.0}]
+    >>> total_cpu_s(points, runs)  # the killed attempt's run tally, then the finished attempt's own measure
+    45.0
+    """
+    total = 0.0
+    for i, pa in enumerate(point_attempts):
+        if "finished" in pa:
+            total += pa.get("cpu_s", 0.0)
+            continue
+        start = pa.get("started", "")
+        end = point_attempts[i + 1].get("started", "") if i + 1 < len(point_attempts) else None
+        total += sum(
+            ra.get("cpu_s") or 0.0
+            for ra in run_attempts
+            if ra.get("started", "") >= start and (end is None or ra.get("started", "") < end)
+        )
+    return total
+
+
 def _raise_interrupt(signum, frame):  # pragma: no cover - exercised through subprocesses
     raise KeyboardInterrupt(f"signal {signum}")
 
@@ -113,7 +144,7 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
                 status=status,
                 reason=reason,
                 wall_s_total=sum(a.get("wall_s", 0.0) for a in record["attempts"]),
-                cpu_s_total=sum(a.get("cpu_s", 0.0) for a in record["attempts"]),
+                cpu_s_total=total_cpu_s(record["attempts"], (folder.record() or {}).get("attempts", [])),
             )
             write_json(d / "point.json", record)
         return code
