@@ -165,6 +165,16 @@ LABELS: dict[str, tuple[str, str, str]] = {
     "wall.velocity_ratio": ("wall-contact tangential velocity", r"$v/\omega R$", ""),
     "wall.spin_ratio": ("wall-contact spin", r"$\omega_z a/\omega R$", ""),
     "wall.spin_over_omega": ("wall-contact spin", r"$\omega_z/\Omega$", ""),
+    # the wall layer along the arc (analysis/wall_arc.py)
+    "wall_arc.phi_deg": ("position on the wall from the bottom toward the rising side", r"$\varphi$", "°"),
+    "wall_arc.contacts_per_frame": ("wall-layer grains per bin", "", "per frame"),
+    "wall_arc.pressed_per_frame": ("grains the wall pushes per bin", r"$F_n > 0$", "per frame"),
+    "wall_arc.slip": ("wall slip", r"$s = 1 - v_\varphi/v_{rigid}$", ""),
+    "wall_arc.spin_over_omega": ("wall-layer spin", r"$\omega_z/\Omega$", ""),
+    "wall_arc.mobilised_friction": ("mobilised friction", r"$\langle|F_t|/\mu_w F_n\rangle$", ""),
+    "wall_arc.sliding_fraction": ("sliding fraction", r"$|F_t| = \mu_w F_n$", ""),
+    "wall_arc.f_t_over_mu_f_n": ("signed wall friction", r"$\langle F_t\rangle/\mu_w\langle F_n\rangle$", ""),
+    "wall_arc.friction": ("wall friction", "", r"units of $\mu_w F_n$"),
     # profiles and time
     "r_mm": ("distance from the axis along A–B", r"$r$", "mm"),
     "v_t_mps": ("tangential velocity", r"$v_t$", "m/s"),

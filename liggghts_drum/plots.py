@@ -1,6 +1,6 @@
 """Figures in the style of Third et al. (2010), drawn from an analysis folder.
 
-Reads only ``profile.csv``, ``summary.json``, ``timeseries.csv`` and ``snapshot.npz`` (written by
+Reads only ``profile.csv``, ``summary.json``, ``timeseries.csv``, ``snapshot.npz`` and ``wall_arc.csv`` (written by
 :func:`liggghts_drum.analysis.analyze`), and the run's ``run.json`` beside the analysis folder when
 there is one (its time step, to give time in revolutions); never the dumps. Every figure is written
 as PNG and SVG (:func:`liggghts_drum.figstyle.save`), in the one style of :mod:`liggghts_drum.figstyle`.
@@ -12,6 +12,10 @@ as PNG and SVG (:func:`liggghts_drum.figstyle.save`), in the one style of :mod:`
   base case also the paper's eq. (1), ``r0 = 29 mm``, ``V_m = 0.302 m/s``.
 * ``fig8_spin``: spin profile with the line spin = Ω (Fig. 8).
 * ``snapshot``: cross-section of the last frame coloured by speed, with A–B and the fitted free surface.
+* ``wall_arc``: the wall layer along the arc against its position from the drum's bottom
+  (``wall_arc.csv``): grains per bin and frame, the wall slip, the spin over Ω and, with wall
+  forces, the mobilised and the signed friction and the sliding fraction; vertical lines at the
+  measured ends of the wetted arc and at θ ∓ ε.
 * ``timeseries``: θ(t) and ω_bed(t)/Ω against time in revolutions since the drum started (steps
   when no ``run.json`` gives the time step), with the start-up cut; for the paper's base case the
   paper's θ = 27.4° (Fig. 10).
@@ -165,6 +169,8 @@ def plot_all(out_dir) -> list[str]:
     snap = out / "snapshot.npz"
     if snap.exists():
         written += _snapshot(out, np.load(snap), _clock(out, summary))
+    if (out / "wall_arc.csv").exists() and summary.get("wall_arc"):
+        written += _wall_arc(out, read_profile(out / "wall_arc.csv"), summary)
     return written
 
 
@@ -263,3 +269,97 @@ def _timeseries(out: Path, T, summary) -> list[str]:
     a1.set_title("steady from " + when if when else "not steady")
     fs.legend_below([a2, a1], ncol=2, offset=-0.3)
     return _names(fs.save(fig, out / "timeseries.png"))
+
+
+#: Bins with fewer wall-layer grains per frame than this fraction of the peak are not drawn (noise).
+ARC_MIN_FRACTION = 0.05
+
+
+def _arc_errorbar(ax, phi, y, err, key: str, colour: str, marker: str, **kw):
+    return ax.errorbar(
+        phi,
+        y,
+        yerr=np.nan_to_num(err),
+        fmt=marker + "-",
+        color=colour,
+        mfc="none",
+        ms=3.2,
+        lw=0.7,
+        elinewidth=0.7,
+        mew=0.8,
+        label=fs.axis_label(key),
+        **kw,
+    )
+
+
+def _wall_arc(out: Path, A, summary) -> list[str]:
+    """The wall layer along the arc (``wall_arc.csv``), with the arc's ends measured and θ ∓ ε."""
+    W = summary["wall_arc"]
+    n = A["contacts_per_frame"]
+    if not np.isfinite(n).any() or np.nanmax(n) <= 0:
+        return []
+    show = np.nan_to_num(n) >= ARC_MIN_FRACTION * np.nanmax(n)
+    phi = np.where(show, A["phi_deg"], np.nan)
+    forces = bool(W.get("has_forces")) and np.isfinite(A["mobilised_friction"][show]).any()
+    rows = 4 if forces else 3
+    fig, axes = fs.subplots(rows, 1, figsize=(5, 1.7 * rows + 0.6), sharex=True)
+    a_n, a_s, a_w = axes[:3]
+    _arc_errorbar(a_n, phi, n, A["contacts_per_frame_err"], "wall_arc.contacts_per_frame", "black", "o")
+    if np.isfinite(A["pressed_per_frame"][show]).any():
+        p_err = A["pressed_per_frame_err"]
+        _arc_errorbar(a_n, phi, A["pressed_per_frame"], p_err, "wall_arc.pressed_per_frame", "tab:blue", "s")
+    a_n.set_ylabel("grains per bin\nand frame")
+    a_n.set_ylim(bottom=0)
+    _arc_errorbar(a_s, phi, A["slip"], A["slip_err"], "wall_arc.slip", "black", "o")
+    a_s.axhline(W.get("slip_threshold", 0.1), color="0.6", lw=0.7, ls=":", label="slip threshold (regime rule)")
+    a_s.axhline(0, color="0.85", lw=0.6, zorder=0)
+    a_s.set_ylabel(fs.axis_label("wall_arc.slip"))
+    _arc_errorbar(a_w, phi, A["spin_over_omega"], A["spin_over_omega_err"], "wall_arc.spin_over_omega", "black", "o")
+    a_w.axhline(1.0, **fs.RIGID_STYLE, label=r"rigid rotation, $\omega_z = \Omega$")
+    a_w.set_ylabel(fs.axis_label("wall_arc.spin_over_omega"))
+    if forces:
+        a_f = axes[3]
+        mu = W.get("mu_wall")
+        _arc_errorbar(
+            a_f, phi, A["mobilised_friction"], A["mobilised_friction_err"], "wall_arc.mobilised_friction", "black", "o"
+        )
+        _arc_errorbar(
+            a_f, phi, A["sliding_fraction"], A["sliding_fraction_err"], "wall_arc.sliding_fraction", "tab:orange", "^"
+        )
+        if mu:
+            _arc_errorbar(
+                a_f,
+                phi,
+                A["f_t_over_f_n"] / mu,
+                A["f_t_over_f_n_err"] / mu,
+                "wall_arc.f_t_over_mu_f_n",
+                "tab:blue",
+                "s",
+            )
+        a_f.axhline(0, color="0.85", lw=0.6, zorder=0)
+        a_f.set_ylabel(fs.axis_label("wall_arc.friction"))
+    lo, hi = W.get("arc_lower_deg"), W.get("arc_upper_deg")
+    pred = (W.get("theta_minus_eps_deg"), W.get("theta_plus_eps_deg"))
+    for k, ax in enumerate(axes):
+        first = k == 0
+        for end in (lo, hi):
+            if end is not None:
+                ax.axvline(end, color="tab:red", lw=0.9, label="measured ends of the wetted arc" if first else None)
+                first = False
+        first = k == 0
+        for end in pred:
+            if end is not None:
+                ax.axvline(end, color="0.4", lw=0.9, ls="--", label=r"$\theta \mp \varepsilon$" if first else None)
+                first = False
+    axes[-1].set_xlabel(fs.axis_label("wall_arc.phi_deg"))
+    shown = A["phi_deg"][show]
+    axes[-1].set_xlim(float(shown.min()) - 10.0, float(shown.max()) + 10.0)
+    th, eps = summary.get("angle_of_repose_deg"), summary.get("segment_half_angle_deg")
+    title = "the wall layer along the arc"
+    if th is not None and eps is not None:
+        title += rf", $\varphi_u = \theta + \varepsilon$ = {th + eps:.1f}°"
+    if hi is not None:
+        title += f", measured {hi:.1f}°"
+    a_n.set_title(title)
+    fs.legend_below([axes[-1], *axes[:-1]], ncol=2, offset=-0.45)
+    return _names(fs.save(fig, out / "wall_arc.png"))

@@ -8,8 +8,9 @@ Entry points
     The ``python -m liggghts_drum analyze`` sub-command's arguments and action.
 
 Modules: :mod:`.base` (AnalysisBase, geometry, block averaging), :mod:`.surface`,
-:mod:`.steady`, :mod:`.profiles`, :mod:`.fits`, :mod:`.wall`, :mod:`.cache` (what one pass
-keeps for the averaging after the steady cut), :mod:`.pipeline`.
+:mod:`.steady`, :mod:`.profiles`, :mod:`.fits`, :mod:`.wall`, :mod:`.wallforce` (wall forces),
+:mod:`.wall_arc` (the wall layer along the arc), :mod:`.cache` (what one pass keeps for the
+averaging after the steady cut), :mod:`.pipeline`.
 """
 
 from __future__ import annotations

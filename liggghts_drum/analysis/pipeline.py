@@ -6,7 +6,8 @@ One pass over the frames (memory: a few frames plus a bounded per-frame cache):
    the cut and the profile's A–B line), ω_bed(t) and the band's particle volume for every
    frame → the start-up cut (:mod:`.steady`) and the time-averaged θ; on the way,
    :class:`.cache.SteadyCache` keeps each frame's wall sums and the particles near its A–B
-   plane, and the last frame's cross-section snapshot is kept;
+   plane, the last frame's cross-section snapshot is kept, and :class:`.wall_arc.WallArc` keeps
+   each frame's wall-layer sums along the arc (averaged from the cut on);
 2. over the steady frames only, at that θ: the TVP and spin profile (:mod:`.profiles`) and
    the wall-contact ratios (:mod:`.wall`), replayed from the cache (identical to reading
    the frames again); only when a steady frame's θ is more than the cache's margin from the
@@ -52,7 +53,8 @@ from .surface import (
     surface_radius_from_counts,
 )
 from .wall import REGIME_RULE, WallContact, classify_regime, mellmann_mu_w_crit
-from .wallforce import wall_mechanics
+from .wall_arc import WALL_ARC_COLUMNS, WallArc
+from .wallforce import WALL_FORCE_COLUMNS, wall_mechanics
 
 __all__ = ["analyze", "one_run", "PROFILE_COLUMNS"]
 
@@ -285,6 +287,8 @@ def analyze(
     origin = one_run(files)
 
     required, optional = geom.columns()
+    # the wall forces too, when the dumps have them: the wall arc bins them in the first pass
+    optional = (*optional, *WALL_FORCE_COLUMNS)
     screen = FrameScreen(files)
 
     def frames():
@@ -294,7 +298,8 @@ def analyze(
     surf, rot = SurfaceAngle(geom), BedRotation(geom)
     cache = SteadyCache(geom, surf, half_width_m=half_width_m, max_bytes=int(cache_mb * (1 << 20)))
     snap = _Snapshot(geom)
-    run_many([surf, rot, cache, snap], frames())
+    arc = WallArc(geom, n_blocks=n_blocks, mu_wall=wall_friction, g_mps2=g_mps2)
+    run_many([surf, rot, cache, snap, arc], frames())
     n_total = surf.n_frames
     if n_total == 0:
         rep = screen.report()
@@ -467,6 +472,10 @@ def analyze(
     )
     if mech is not None:
         summary["wall_mechanics"] = mech
+    # the wall layer along the arc, over the same steady frames (kept per frame in pass 1)
+    arc.conclude(cut)
+    summary["wall_arc"] = arc.summary(theta_deg=theta_mean, eps_deg=summary["segment_half_angle_deg"])
+    _write_csv(out / "wall_arc.csv", WALL_ARC_COLUMNS, arc.rows())
     # ---- write
     nz = np.flatnonzero(P.count > 0)
     rows = []

@@ -43,6 +43,7 @@ Errors are block-averaged standard errors over the steady frames, as elsewhere.
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 
@@ -56,9 +57,11 @@ __all__ = [
     "SLIDING_TOL",
     "WALL_FORCE_COLUMNS",
     "WallMechanics",
+    "at_coulomb_limit",
     "decompose",
     "mobilised_friction",
     "wall_mechanics",
+    "wall_rows",
 ]
 
 #: A contact is at the Coulomb limit (sliding) when its mobilised friction is at least 1 - this.
@@ -117,6 +120,93 @@ def mobilised_friction(f_n, f_t, f_z, mu_wall: float):
         return np.where(f_n > 0, np.hypot(f_t, f_z) / (mu_wall * f_n), np.nan)
 
 
+def at_coulomb_limit(ratio):
+    """1.0 where a contact's mobilised friction is at the Coulomb limit (``≥ 1 − SLIDING_TOL``), 0.0
+    below, NaN where it is undefined: the per-contact sample of the sliding fraction."""
+    ratio = np.asarray(ratio, float)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(ratio), (ratio >= 1.0 - SLIDING_TOL).astype(float), np.nan)
+
+
+def wall_rows(
+    frame, geometry: DrumGeometry, contact_tol: float = CONTACT_TOL, *, near_wall: bool = False
+) -> types.SimpleNamespace:
+    """One frame's dump rows in the canonical frame, with the wall force split and the wall layer.
+
+    Per row (a clump's spheres one by one: each touches the wall with its own force), not per
+    body. Without the wall-force columns the forces are NaN (no row is then pressed).
+
+    Parameters
+    ----------
+    frame : liggghts_drum.frames.Frame
+    geometry : DrumGeometry
+    contact_tol : float
+        The wall-contact tolerance of :func:`~.wall.touches_wall`.
+    near_wall : bool
+        Only the rows that can touch the wall, ``ρ ≥ R − (1 + contact_tol) a_max`` (a tenth of a
+        bed: cheaper for an analysis of the wall layer alone).
+
+    Returns
+    -------
+    types.SimpleNamespace
+        ``x, y, z, vx, vy`` (canonical), ``spin`` (about +z', NaN without the omega column),
+        ``radius``, ``mass`` (NaN without the column), ``f_n, f_t, f_z`` (:func:`decompose`), ``rho``,
+        ``band`` (in the axial band), ``layer`` (:func:`~.wall.touches_wall` and in the band) and
+        ``has_forces``.
+    """
+    g = geometry
+    M = g.basis()
+    get = frame.__getitem__
+    if near_wall and "radius" in frame and frame.natoms:
+        # the distance to the axis from the two dump columns across it (the basis only permutes and
+        # negates them), with a margin for the rounding
+        across = [c for i, c in enumerate("xyz") if i != g.axis_index()]
+        r2 = frame[across[0]] ** 2 + frame[across[1]] ** 2
+        reach = max(g.radius_m - (1.0 + contact_tol) * float(frame["radius"].max()), 0.0)
+        idx = np.flatnonzero(r2 >= (reach * (1.0 - 1e-6)) ** 2)
+
+        def get(c):
+            return frame[c][idx]
+
+    x, y, z = _rotate(M, get("x"), get("y"), get("z"))
+    vx, vy, _ = _rotate(M, get("vx"), get("vy"), get("vz"))
+    n = len(x)
+    has_forces = all(c in frame for c in WALL_FORCE_COLUMNS)
+    if has_forces:
+        fx, fy, fz = _rotate(M, *(get(c) for c in WALL_FORCE_COLUMNS))
+    else:
+        fx = fy = fz = np.full(n, np.nan)
+    w_axis = "omega" + "xyz"[g.axis_index()]
+    # an angular velocity is a pseudovector: the mirror (rpm < 0) flips it once more
+    spin = get(w_axis) * M[2][g.axis_index()] * g.sense if w_axis in frame else np.full(n, np.nan)
+    if "radius" in frame:
+        a = get("radius").astype(float)
+    else:
+        a = np.full(n, 0.5 * float(g.particle_diameter_m or math.nan))
+    mass = get("mass").astype(float) if "mass" in frame else np.full(n, math.nan)
+    f_n, f_t, rho = decompose(x, y, fx, fy)
+    half = g.band_half_length(frame)
+    band = np.abs(z) <= half if math.isfinite(half) else np.ones(n, bool)
+    layer = touches_wall(rho, a, g.radius_m, contact_tol) & band
+    return types.SimpleNamespace(
+        x=x,
+        y=y,
+        z=z,
+        vx=vx,
+        vy=vy,
+        spin=spin,
+        radius=a,
+        mass=mass,
+        f_n=f_n,
+        f_t=f_t,
+        f_z=fz,
+        rho=rho,
+        band=band,
+        layer=layer,
+        has_forces=has_forces,
+    )
+
+
 class WallMechanics:
     """Block-averaged wall forces, friction and torques over the steady frames (see module docstring).
 
@@ -158,23 +248,11 @@ class WallMechanics:
     def add(self, frame) -> None:
         """Add one steady frame (a :class:`~liggghts_drum.frames.Frame` with the force columns)."""
         g = self.geometry
-        M = g.basis()
-        # per sphere row: a clump's spheres touch the wall one by one, each with its own force
-        x, y, z = _rotate(M, frame["x"], frame["y"], frame["z"])
-        vx, vy, _ = _rotate(M, frame["vx"], frame["vy"], frame["vz"])
-        fx, fy, fz = _rotate(M, *(frame[c] for c in WALL_FORCE_COLUMNS))
-        w_axis = "omega" + "xyz"[g.axis_index()]
-        spin = frame[w_axis] * M[2][g.axis_index()] * g.sense if w_axis in frame else np.full(len(x), np.nan)
-        if "radius" in frame:
-            a = frame["radius"].astype(float)
-        else:
-            a = np.full(len(x), 0.5 * float(g.particle_diameter_m or math.nan))
-        mass = frame["mass"].astype(float) if "mass" in frame else np.full(len(x), math.nan)
-        f_n, f_t, rho = decompose(x, y, fx, fy)
-        R, wR, om = g.radius_m, g.wall_speed_mps, g.omega_radps
+        w = wall_rows(frame, g, self.contact_tol)
+        x, y, vx, vy, spin, a, mass = w.x, w.y, w.vx, w.vy, w.spin, w.radius, w.mass
+        f_n, f_t, fz, rho, band, layer = w.f_n, w.f_t, w.f_z, w.rho, w.band, w.layer
+        wR, om = g.wall_speed_mps, g.omega_radps
         half = g.band_half_length(frame)
-        band = np.abs(z) <= half if math.isfinite(half) else np.ones(len(x), bool)
-        layer = touches_wall(rho, a, R, self.contact_tol) & band
         pushed = f_n > 0
         self.n_layer += int(layer.sum())
         self.n_force_outside += int((pushed & band & ~layer).sum())
@@ -182,8 +260,7 @@ class WallMechanics:
         weight = mass[c] * self.g
         vphi = azimuthal_velocity(x[c], y[c], vx[c], vy[c], rho[c])
         ratio = mobilised_friction(f_n[c], f_t[c], fz[c], self.mu_wall)
-        with np.errstate(invalid="ignore"):
-            sliding = np.where(np.isfinite(ratio), (ratio >= 1.0 - SLIDING_TOL).astype(float), np.nan)
+        sliding = at_coulomb_limit(ratio)
         block = min(self.n_frames * self.n_blocks // self.n_expected, self.n_blocks - 1)
         self.contacts.add(
             block,

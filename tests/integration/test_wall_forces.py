@@ -9,9 +9,10 @@
   rolling constraint and I = 2/5 m a²) and the friction is far from the limit.
 * A small bed: the wall torque balances the bed's weight torque in each engine, and the two
   engines agree on the mean wall F_n, the mobilised friction and the sliding fraction within
-  their block errors.
+  their block errors; the wall layer along the arc (``wall_arc.csv``) adds up to the whole-arc means.
 """
 
+import csv
 import json
 import math
 import shutil
@@ -221,6 +222,18 @@ def test_bed_wall_mechanics_agree_between_engines(tmp_path):
         assert w["torque_balance"] == pytest.approx(1.0, abs=3 * err + 0.01)
         assert 0.0 < w["sliding_fraction"] < 1.0 and 0.5 < w["mobilised_friction"] <= 1.0 + SLIDING_TOL
         assert w["layer_torque_from_bed_nm_per_m"] < 0  # the bed above holds the layer back
+        # the wall layer along the arc (wall_arc.csv) adds up to the whole-arc means
+        arc = summary["wall_arc"]
+        assert arc["has_forces"] and arc["n_frames"] == w["n_frames"]
+        assert -90.0 < arc["arc_lower_deg"] < arc["arc_upper_deg"] < 180.0
+        with open(tmp_path / engine / "analysis" / "wall_arc.csv", newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        col = {k: np.array([float(r[k]) if r[k] else np.nan for r in rows]) for k in rows[0]}
+        pressed = np.nan_to_num(col["pressed_per_frame"])
+        assert pressed.sum() == pytest.approx(w["n_contacts"], rel=1e-6)
+        mobilised = np.nansum(pressed * col["mobilised_friction"]) / pressed.sum()
+        assert mobilised == pytest.approx(w["mobilised_friction"], rel=1e-6)
+        assert (tmp_path / engine / "analysis" / "wall_arc.png").exists()
     lig, num = mech["liggghts"], mech["numpy"]
     for key in ("f_n_n", "mobilised_friction", "sliding_fraction", "f_t_over_weight"):
         sigma = math.hypot(lig[key + "_err"], num[key + "_err"])
