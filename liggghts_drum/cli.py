@@ -333,6 +333,7 @@ def cmd_slipmap(args) -> int:
         store=args.store,
         no_store=args.no_store,
         publish_only=args.publish_only,
+        reanalyse=args.reanalyse,
     )
 
 
@@ -680,6 +681,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--publish-only",
         action="store_true",
         help="publish the finished points of the workspace -o into the store and re-render the map; runs nothing",
+    )
+    r.add_argument(
+        "--reanalyse",
+        action="store_true",
+        help="with --publish-only: analyse the finished points again with this code (their dumps must be "
+        "there) and publish them again, replacing their store entries",
     )
     r.add_argument(
         "--criterion",

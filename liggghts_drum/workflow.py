@@ -1,7 +1,8 @@
 """One scene, start to finish: run it on its engine, then analyse its dumps.
 
 This is what ``python -m liggghts_drum run`` and each sweep point call, so both engines get the
-same run folder, the same ``run.json`` and the same analysis.
+same run folder, the same ``run.json`` and the same analysis. :func:`reanalyse_run` analyses a
+finished folder again, the same way, with the current code (``slipmap --publish-only --reanalyse``).
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ import logging
 from pathlib import Path
 
 from .engines import engine_for
-from .errors import RunFailure
+from .errors import InputError, RunFailure
 from .frames import dump_files
 from .guards import require_accurate
 from .io import read_json, write_json
@@ -111,15 +112,60 @@ def run_scene(
         if analyze and folder.finished():
             summary = read_json(folder.summary_file)
             if summary is None:
-                try:
-                    summary = analyze_run(scene, folder.path)
-                except (ValueError, RuntimeError) as exc:
-                    raise RunFailure(f"analysis failed: {exc}", folder.path) from exc
-            summary = _with_record(folder, summary, record)
-            record = folder.update(record, analysis_summary=summary)
+                record = _analyse(folder, scene, record)
+            else:
+                record = folder.update(record, analysis_summary=_with_record(folder, summary, record))
         if vtk and folder.finished():
             _write_paraview(folder, scene)
         return record
+
+
+def _analyse(folder: RunFolder, scene: Scene, record: dict, extra: dict | None = None) -> dict:
+    """Analyse the finished ``folder`` (its lock held) into ``analysis/``; return ``run.json`` with the summary.
+
+    ``extra`` goes into the summary beside what the record says made it (:func:`_with_record`).
+    """
+    try:
+        summary = analyze_run(scene, folder.path)
+    except (ValueError, RuntimeError) as exc:
+        raise RunFailure(f"analysis failed: {exc}", folder.path) from exc
+    if extra:
+        summary = {**summary, **extra}
+        write_json(folder.summary_file, summary)
+    summary = _with_record(folder, summary, record)
+    return folder.update(record, analysis_summary=summary)
+
+
+def reanalyse_run(run_dir: str | Path) -> dict:
+    """Analyse a finished run folder again with the current code, as its run did; return the summary.
+
+    The analysis :func:`run_scene` gives a run (:func:`analyze_run` on the folder's own
+    ``scene.toml``, its dumps, wall forces when they were dumped), replacing ``analysis/`` file by
+    file and the record's ``analysis_summary``; the summary says when, and by which version
+    (``reanalysed``). The run itself (status, cost, attempts) is left as it is.
+
+    Raises
+    ------
+    FolderBusy
+        Another process holds the folder's lock (it is running or analysing).
+    InputError
+        The folder's run has not finished, or its dumps are gone (e.g. on another machine).
+    RunFailure
+        The analysis failed.
+    """
+    from . import __version__
+    from .runfolder import now
+
+    folder = RunFolder(run_dir)
+    with folder.lock():
+        record = folder.record()
+        if not folder.finished() or record is None:
+            raise InputError("run folder", str(folder.path), "a finished run (run.json status ok) to re-analyse")
+        if not dump_files(folder.path / "dumps"):
+            raise InputError("run folder", str(folder.path), "a run folder that still has its dumps/ to re-analyse")
+        scene = folder.saved_scene()
+        again = {"reanalysed": {"at": now(), "liggghts_drum_version": __version__}}
+        return _analyse(folder, scene, record, again)["analysis_summary"]
 
 
 def _write_paraview(folder: RunFolder, scene: Scene) -> None:

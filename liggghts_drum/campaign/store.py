@@ -12,6 +12,8 @@ session. So each finished point's analysis is *published* into a results store, 
   scene.toml      the scene as run (the folder's identity)
   summary.json    analysis summary (dump paths made relative)
   profile.csv     TVP and spin profile with block errors
+  wall_arc.csv    the other analysis tables of :data:`TABLES`, when the analysis wrote them
+                  (the wall layer along the arc, :mod:`liggghts_drum.analysis.wall_arc`)
   figures/        the analysis figures: each *.png and the *.svg beside it
 ```
 
@@ -32,7 +34,7 @@ import shutil
 import threading
 from collections.abc import Callable, Iterable
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -47,19 +49,31 @@ RECORD = "record.json"
 SUMMARY = "summary.json"
 PROFILE = "profile.csv"
 FIGURES = "figures"
+#: The analysis tables published beside ``profile.csv`` when the analysis wrote them (an older
+#: analysis did not: its entries lack them). None holds a path, so they are copied as they are.
+TABLES = ("wall_arc.csv",)
 #: run.json keys that are machine-specific and never published.
 _PRIVATE = ("host", "user", "command")
 
 
 @dataclass(frozen=True)
 class Published:
-    """One published point: its folder, record, scene as run, summary and profile path."""
+    """One published point: its folder, record, scene as run, summary, profile path and other tables.
+
+    ``tables``: the entry's tables of :data:`TABLES` by file name (only those it holds).
+    """
 
     path: Path
     record: dict
     scene: Scene
     summary: dict | None
     profile: Path | None
+    tables: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def wall_arc(self) -> Path | None:
+        """``wall_arc.csv`` (the wall layer along the arc), None when the entry has none."""
+        return self.tables.get("wall_arc.csv")
 
     @property
     def name(self) -> str:
@@ -163,6 +177,7 @@ def publish(
         record=record,
         profile=prof if prof.exists() else None,
         figures=figure_files(run_dir / "analysis"),
+        tables=table_files(run_dir / "analysis"),
     )
     log.info("published %s (%s, model %s) to %s", point, record["scene_digest"], record["model"].get("name"), dest)
     return dest
@@ -181,6 +196,11 @@ def figure_files(folder: str | Path) -> list[Path]:
     return out
 
 
+def table_files(folder: str | Path) -> list[Path]:
+    """The tables of :data:`TABLES` that the analysis folder holds, in that order."""
+    return [Path(folder) / t for t in TABLES if (Path(folder) / t).is_file()]
+
+
 def write_point(
     store: str | Path,
     point: str,
@@ -190,8 +210,12 @@ def write_point(
     record: dict,
     profile: Path | None,
     figures: list[Path],
+    tables: Iterable[Path] = (),
 ) -> Path:
-    """Write one published point (see the module docstring) as a whole: beside, then renamed."""
+    """Write one published point (see the module docstring) as a whole: beside, then renamed.
+
+    ``tables``: the analysis tables to publish beside ``profile.csv`` (:func:`table_files`).
+    """
     store = Path(store)
     dest = store / point
     tmp = store / f".{point}.publishing"
@@ -202,6 +226,8 @@ def write_point(
     write_json(tmp / SUMMARY, summary)
     if profile is not None:
         shutil.copy2(profile, tmp / PROFILE)
+    for table in tables:
+        shutil.copy2(table, tmp / Path(table).name)
     for fig in figures:
         shutil.copy2(fig, tmp / FIGURES / Path(fig).name)
     write_json(tmp / RECORD, {**record, "point": point, "scene_digest": scene.digest()})
@@ -254,7 +280,8 @@ def read_point(folder: str | Path) -> Published | None:
         log.warning("%s: scene.toml does not match the record's digest, ignored", folder)
         return None
     prof = folder / PROFILE
-    return Published(folder, record, scene, read_json(folder / SUMMARY), prof if prof.exists() else None)
+    tables = {t.name: t for t in table_files(folder)}
+    return Published(folder, record, scene, read_json(folder / SUMMARY), prof if prof.exists() else None, tables)
 
 
 def load_store(store: str | Path) -> dict[str, Published]:
@@ -359,6 +386,8 @@ __all__ = [
     "publish",
     "as_run_folder",
     "figure_files",
+    "table_files",
+    "TABLES",
     "publish_saved",
     "read_point",
     "write_point",
@@ -403,7 +432,14 @@ def publish_saved(
     }
     figs = figure_files(folder)
     return write_point(
-        store, point, scene=scene, summary=summary, record=record, profile=prof if prof.exists() else None, figures=figs
+        store,
+        point,
+        scene=scene,
+        summary=summary,
+        record=record,
+        profile=prof if prof.exists() else None,
+        figures=figs,
+        tables=table_files(folder),
     )
 
 
@@ -422,6 +458,8 @@ def as_run_folder(pub: Published, dest: str | Path) -> Path:
         write_json(dest / "analysis" / SUMMARY, pub.summary)
     if pub.profile is not None:
         shutil.copy2(pub.profile, dest / "analysis" / PROFILE)
+    for table in pub.tables.values():
+        shutil.copy2(table, dest / "analysis" / table.name)
     cost = pub.record.get("cost") or {}
     d = derive(pub.scene)
     write_json(

@@ -27,13 +27,17 @@ committed full map (``--store DIR``, ``--no-store``). Each point is published as
 point published with the scene the plan runs and its model is done and not run again; the table
 and figures come from the workspace and the store, so a clone with the committed store re-renders
 the map without running anything. ``--publish-only`` publishes a workspace's finished points (from
-its folders alone, whatever code made them) and re-renders.
+its folders alone, whatever code made them) and re-renders; with ``--reanalyse`` it first analyses
+every finished point folder again with the current code (:func:`liggghts_drum.workflow.reanalyse_run`,
+the dumps must still be there) and publishes it again even where the store holds it with the same
+scene and model (the entry is replaced as a whole), so a new analysis reaches the committed points.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -163,12 +167,14 @@ def command(
     store: str | None = None,
     no_store: bool = False,
     publish_only: bool = False,
+    reanalyse: bool = False,
 ) -> int:
     """What ``python -m liggghts_drum slipmap`` does; returns the exit status (as ``sweep``'s).
 
     ``store`` / ``no_store``: the results store (default :func:`.published.default_store`: the full
     map's ``reference/slipmap/results``); ``publish_only``: publish the workspace's finished points
-    and re-render the map, run nothing.
+    and re-render the map, run nothing; ``reanalyse`` (with ``publish_only``): analyse them again
+    first and publish them again (:func:`reanalyse_points`).
     """
     from ..campaign.store import publish_finished, publishing
     from .published import candidates, default_store, done_in_store
@@ -179,6 +185,10 @@ def command(
         raise InputError("--no-store", store, "either --store DIR or --no-store, not both")
     if publish_only and dry_run:
         raise InputError("--publish-only", "--dry-run", "one of --publish-only and --dry-run")
+    if reanalyse and not publish_only:
+        raise InputError(
+            "--reanalyse", "without --publish-only", "--reanalyse with --publish-only (re-analyse and republish)"
+        )
     path = sweep_path or sweep_file(quick)
     store_dir = None if no_store else Path(store) if store is not None else default_store(path)
     if publish_only and store_dir is None:
@@ -194,7 +204,11 @@ def command(
     if publish_only:
         if not ws.root.is_dir():
             raise InputError("-o", str(ws.root), "an existing slip-map workspace to publish from")
-        new = publish_finished(candidates(ws, points, planned_only=False), store_dir, set())
+        found = candidates(ws, points, planned_only=False)
+        again = reanalyse_points(ws, points, found, store_dir) if reanalyse else []
+        if reanalyse:
+            print(f"republished {len(again)} points to {store_dir}: {', '.join(again) or 'none'}")
+        new = publish_finished(found, store_dir, set(again))
         print(f"published {len(new)} points to {store_dir}: {', '.join(new) or 'none new'}")
         return _render(ws, points, store_dir)
     for p in points:
@@ -228,6 +242,48 @@ def command(
     return 1 if failed else 3 if c["interrupted"] else 0
 
 
+def reanalyse_points(ws: Workspace, points: list[PlannedPoint], found: list, store: Path) -> list[str]:
+    """Analyse each finished point folder ``found`` again and publish it again; returns the names republished.
+
+    Parameters
+    ----------
+    ws : Workspace
+        The map's workspace.
+    points : list of PlannedPoint
+        The plan (its finished folders still locked, their analysis under way, are named and skipped).
+    found : list of Finished
+        The finished folders to publish (:func:`.published.candidates`).
+    store : Path
+        The results store.
+
+    Notes
+    -----
+    A folder whose dumps are gone, or that another process holds (running or analysing), is skipped
+    with a one-line warning and its store entry stays as it is; a failed analysis likewise.
+    """
+    from ..campaign.store import publish
+    from ..errors import DrumError
+    from ..runfolder import RunFolder
+    from ..workflow import reanalyse_run
+
+    for p in points:  # finished but still held: the run's own analysis, or a publisher, is at work
+        folder = RunFolder(ws.point_dir(p.digest))
+        if p.name not in {c.name for c in found} and folder.finished() and folder.locked():
+            log.warning("%s: not re-analysed, %s holds %s", p.name, folder.holder(), folder.path)
+    done = []
+    for k, c in enumerate(found, 1):
+        t0 = time.monotonic()
+        try:
+            reanalyse_run(c.run_dir)
+        except DrumError as exc:  # no dumps, busy, analysis failed: the store keeps its entry
+            log.warning("%s: not re-analysed (%s)", c.name, str(exc).splitlines()[0])
+            continue
+        publish(c.run_dir, store, c.name, paper_scene=c.paper_scene, model=c.model, extra=c.extra)
+        done.append(c.name)
+        log.info("reanalysed %d/%d: %s (%.0f s)", k, len(found), c.name, time.monotonic() - t0)
+    return done
+
+
 def _render(ws: Workspace, points: list[PlannedPoint], store: Path | None) -> int:
     ws.root.mkdir(parents=True, exist_ok=True)
     for f in write_outputs(ws, points, store):
@@ -243,4 +299,5 @@ def write_outputs(ws: Workspace, points: list[PlannedPoint], store: str | Path |
     out = [table.write_csv(ws.root / "slipmap.csv", rows), table.write_md(ws.root / "slipmap.md", rows)]
     out += figures.regime_map(ws.root / "regime_map.png", rows)
     out += figures.wall_vs_fill(ws.root / "wall_vs_fill.png", rows)
+    out += figures.wall_along_arc(ws.root / "wall_along_arc.png", rows)
     return out

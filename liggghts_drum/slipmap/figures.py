@@ -6,6 +6,9 @@
   friction the contacts mobilise, μ_w·|F_t|/(μ_w F_n) = ⟨|F_t|/F_n⟩ (×, joined to its point).
 * ``wall_vs_fill``: the wall-contact quantities of the same points against fill, one line per μ_w,
   block errors as bars.
+* ``wall_along_arc``: the fill series' wall layer along the arc (each point's ``wall_arc.csv``,
+  :mod:`liggghts_drum.analysis.wall_arc`, from where its row came: workspace or store): slip, spin
+  and mobilised friction against the position on the wall, with φ_u = ε + θ and the measured arc end.
 """
 
 from __future__ import annotations
@@ -184,3 +187,121 @@ def wall_vs_fill(path: Path, rows: list[dict]) -> list[Path]:
     if labels:  # one legend below every panel, where it hides no data
         fig.legend([handles[k] for k in labels], labels, loc="lower center", ncol=4, frameon=False, fontsize=8)
     return fs.save(fig, path)
+
+
+#: (``wall_arc.csv`` column, label key of :data:`liggghts_drum.figstyle.LABELS`) of the along-the-arc panels.
+ARC_PANELS = (
+    ("slip", "wall_arc.slip"),
+    ("spin_over_omega", "wall_arc.spin_over_omega"),
+    ("mobilised_friction", "wall_arc.mobilised_friction"),
+)
+#: The series whose points :func:`wall_along_arc` draws (the map's fill series).
+ARC_SERIES = "fill"
+
+
+def _on_line(phi, y, at: float, reach: float = 2.5) -> float:
+    """``y`` at ``phi = at``, linear between the finite points, the end value within ``reach`` (half a
+    bin) past an end; NaN further off the line."""
+    ok = np.isfinite(phi) & np.isfinite(y)
+    if not ok.any() or not (phi[ok].min() - reach <= at <= phi[ok].max() + reach):
+        return math.nan
+    return float(np.interp(at, phi[ok], y[ok]))
+
+
+def wall_along_arc(path: Path, rows: list[dict]) -> list[Path]:
+    """The fill series' wall layer against the position on the wall φ; returns the files written.
+
+    Three panels against φ (from the drum's bottom, positive toward the rising side): the wall slip
+    s(φ) with the regime rule's 0.1, the wall layer's spin over Ω (log scale; symmetric log when an
+    arc's end spins backwards) and the mobilised friction ⟨|F_t|/(μ_w F_n)⟩, one line per point of
+    the fill series coloured by its measured fill, over the bins holding at least
+    :data:`liggghts_drum.plots.ARC_MIN_FRACTION` of the peak contacts. On each line: φ_u = ε + θ
+    (open diamond; on the panel's top edge where it lies past the drawn arc) and the measured upper
+    end of the wetted arc (filled triangle). Points without ``wall_arc.csv`` (analysed before it)
+    are left out; the title says how many of the series are shown.
+    """
+    from matplotlib import colormaps
+    from matplotlib.colors import Normalize
+    from matplotlib.ticker import NullLocator
+
+    from ..plots import ARC_MIN_FRACTION, read_profile
+
+    series = [r for r in rows if ARC_SERIES in str(r.get("series", "")).split(";")]
+    shown = sorted((r for r in series if r.get("wall_arc_csv")), key=_fill)
+    fig, axes = fs.subplots(3, 1, figsize=(6.2, 7.6), sharex=True)
+    fills = [_fill(r) for r in shown]
+    norm = Normalize(min(fills, default=0.1) - 0.02, max(fills, default=0.5) + 0.02)
+    cmap = colormaps["viridis"]
+    lo_phi, hi_phi, spins = [], [], []
+    for r in shown:
+        A = read_profile(r["wall_arc_csv"])
+        n = A["contacts_per_frame"]
+        if not np.isfinite(n).any() or np.nanmax(n) <= 0:
+            continue
+        keep = np.nan_to_num(n) >= ARC_MIN_FRACTION * np.nanmax(n)  # the wetted arc, not stray grains
+        phi = np.where(keep, A["phi_deg"], np.nan)
+        lo_phi.append(np.nanmin(phi))
+        hi_phi.append(np.nanmax(phi))
+        colour = cmap(norm(_fill(r)))
+        marks = (r.get("eps_deg", math.nan) + r.get("theta_deg", math.nan), r.get("arc_upper_deg", math.nan))
+        for ax, (key, _) in zip(axes, ARC_PANELS, strict=True):
+            y = np.where(keep, A[key], np.nan)
+            if key == "spin_over_omega":
+                spins += list(y[np.isfinite(y)])
+            ax.plot(phi, y, color=colour, lw=1.1, marker="o", ms=2.2)
+            for at, style in zip(marks, (dict(marker="D", mfc="white"), dict(marker="^", mfc=colour)), strict=True):
+                if not _fin(at):
+                    continue
+                v = _on_line(phi, y, at)
+                if _fin(v):
+                    ax.plot([at], [v], ls="none", ms=6.5, mec=colour, mew=1.2, zorder=5, **style)
+                else:  # past the drawn arc (few grains there): on the panel's top edge, at its φ
+                    ax.plot([at], [0.97], ls="none", ms=5.5, mec=colour, mew=1.2, zorder=5, clip_on=False,
+                            transform=ax.get_xaxis_transform(), **style)  # fmt: skip
+                hi_phi.append(at)
+    a_s, a_w, a_f = axes
+    a_s.axhline(0.1, color=fs.PAPER_COLOUR, lw=0.8, ls=":", label="regime rule: slip above 0.1")
+    a_s.axhline(0, color="0.85", lw=0.6, zorder=0)
+    a_w.axhline(1.0, color=fs.PAPER_COLOUR, lw=0.8, ls=":", label=r"rigid rotation, $\omega_z = \Omega$")
+    if spins:  # the spin spans 1-20: a log axis shows both ends; the arc's ends may spin backwards
+        if min(spins) > 0:
+            a_w.set_yscale("log")
+        else:
+            a_w.set_yscale("symlog", linthresh=1.0, linscale=0.6)
+            lo, hi = 1.5 * min(spins), 1.5 * max(spins)  # the ticks within the axis' padded range
+            a_w.set_yticks([t for t in (-10, -3, -1, 0, 1, 3, 10, 20) if lo <= t <= hi or t in (0, 1)])
+            a_w.yaxis.set_major_formatter("{x:g}")
+            a_w.yaxis.set_minor_locator(NullLocator())
+    a_f.set_ylim(0, 1.05)
+    for ax, (_, key) in zip(axes, ARC_PANELS, strict=True):
+        ax.set_ylabel(fs.axis_label(key))
+    if lo_phi:
+        a_f.set_xlim(min(lo_phi) - 5.0, max(hi_phi) + 5.0)
+    a_f.set_xlabel(fs.axis_label("wall_arc.phi_deg"))
+    # the markers' meaning, once, in the legend below the panels
+    a_f.plot([], [], ls="none", marker="D", mfc="white", mec="0.3", ms=6,
+             label=r"$\varphi_u = \varepsilon + \theta$ (on the top edge: past the drawn arc)")  # fmt: skip
+    a_f.plot([], [], ls="none", marker="^", mfc="0.3", mec="0.3", ms=6, label="measured upper end of the wetted arc")
+    sm = _scalar_mappable(cmap, norm)
+    fig.colorbar(sm, ax=list(axes), label=fs.axis_label("fill_level") + " (measured)", shrink=0.5, pad=0.02)
+    first = series[0] if series else {}
+    what = (
+        f"{first['shape']}s, {first['rpm']:g} rpm, $\\mu_p = \\mu_w$ = {first['mu_w']:g}, no lifters"
+        if first
+        else "no points in the map"
+    )
+    a_s.set_title(
+        f"the wall layer along the arc, fill series ({what}):\n{len(shown)} of {len(series)} points shown "
+        "(those with wall_arc.csv)"
+    )
+    fs.legend_below([a_f, a_s, a_w], ncol=2, offset=-0.28)
+    return fs.save(fig, path)
+
+
+def _scalar_mappable(cmap, norm):
+    """A colour scale for a colorbar with no image behind it."""
+    from matplotlib.cm import ScalarMappable
+
+    sm = ScalarMappable(norm=norm, cmap=cmap)
+    sm.set_array([])
+    return sm

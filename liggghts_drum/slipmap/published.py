@@ -26,10 +26,12 @@ from ..workflow import MODEL_SELECTION
 
 log = logging.getLogger(__name__)
 
-__all__ = ["RESULTS", "candidates", "default_store", "result"]
+__all__ = ["RESULTS", "WALL_ARC", "candidates", "default_store", "result"]
 
 #: The full map's store, beside its sweep file (``reference/slipmap/results``).
 RESULTS = "results"
+#: The wall layer along the arc, in a run's ``analysis/`` and a store entry alike.
+WALL_ARC = "wall_arc.csv"
 
 
 def default_store(map_path: str | Path) -> Path | None:
@@ -83,10 +85,11 @@ def candidates(ws, points, *, planned_only: bool = True) -> list[Finished]:
 
 
 def result(ws, point, store: str | Path | None) -> dict:
-    """What the map shows for ``point``: status, summary, CPU s and where they came from.
+    """What the map shows for ``point``: status, summary, CPU s, its tables and where they came from.
 
     ``source``: ``workspace`` (done there), ``store`` (published with the planned scene and model),
-    else empty (the workspace's status: pending, running, failed, ...).
+    else empty (the workspace's status: pending, running, failed, ...). ``wall_arc``: the point's
+    ``wall_arc.csv`` from the same source, None when its analysis has none (older code).
     """
     folder = ws.point_dir(point.digest)
     status = ws.status(point.digest)[0] if folder.exists() else "pending"
@@ -94,11 +97,24 @@ def result(ws, point, store: str | Path | None) -> dict:
         run = RunFolder(folder)
         pj = read_json(folder / "point.json") or {}
         cpu = pj.get("cpu_s_total", (run.record() or {}).get("cpu_s"))
-        return {"status": status, "summary": read_json(run.summary_file) or {}, "cpu_s": cpu, "source": "workspace"}
+        arc = folder / "analysis" / WALL_ARC
+        return {
+            "status": status,
+            "summary": read_json(run.summary_file) or {},
+            "cpu_s": cpu,
+            "source": "workspace",
+            "wall_arc": arc if arc.is_file() else None,
+        }
     pub = read_point(Path(store) / point.name) if store is not None else None
     if matches(pub, point.scene, point.model):
         cpu = pub.record.get("cpu_s_total") or (pub.record.get("cost") or {}).get("cpu_s")
-        return {"status": "done", "summary": pub.summary or {}, "cpu_s": cpu, "source": "store"}
+        return {
+            "status": "done",
+            "summary": pub.summary or {},
+            "cpu_s": cpu,
+            "source": "store",
+            "wall_arc": pub.wall_arc,
+        }
     if pub is not None:
         log.warning(
             "%s: the store holds another scene or model (%s), not this plan's (%s)",
@@ -106,7 +122,7 @@ def result(ws, point, store: str | Path | None) -> dict:
             pub.digest,
             point.digest,
         )
-    return {"status": status, "summary": {}, "cpu_s": None, "source": ""}
+    return {"status": status, "summary": {}, "cpu_s": None, "source": "", "wall_arc": None}
 
 
 def done_in_store(store: str | Path | None, point) -> bool:

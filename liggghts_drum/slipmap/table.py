@@ -9,6 +9,9 @@ Every quantity is read from the point's analysis, never recomputed from other nu
 * ``mu_w_over_crit = μ_w / μ_w*`` (Mellmann's eq. (5) from the measured θ, ε and fill, as the
   analysis writes it: ``summary.mellmann_mu_w_crit``; < 1 predicts slip).
 
+``arc_upper_deg`` is the measured upper (rising-side) end of the wall layer's arc
+(``summary.wall_arc``, :mod:`liggghts_drum.analysis.wall_arc`; empty for a point analysed before it).
+
 ``source`` says where a point's numbers come from: ``workspace`` (its run folder) or ``store``
 (its published analysis, :mod:`.published`); empty when it has none yet.
 
@@ -84,6 +87,8 @@ COLUMNS = (
     "theta_deg",
     "theta_err_deg",
     "eps_deg",
+    "arc_upper_deg",
+    "arc_upper_err_deg",
     "mellmann_mu_w_crit",
     "mu_w_over_crit",
     "mellmann_predicts",
@@ -107,6 +112,7 @@ def row(point, result: dict, rates: dict | None = None) -> dict:
     summary = result["summary"]
     wall = summary.get("wall") or {}
     mech = summary.get("wall_mechanics") or {}
+    arc = summary.get("wall_arc") or {}
     out = {
         "name": point.name,
         "series": ";".join(point.series),
@@ -127,6 +133,7 @@ def row(point, result: dict, rates: dict | None = None) -> dict:
         "predicted_cpu_s": point.predicted_cpu_s(rates) if rates else math.nan,
         "cpu_s": _num(result["cpu_s"]),
         "digest": point.digest,
+        "wall_arc_csv": result.get("wall_arc"),  # not a column: the figures' along-the-arc table
     }
     out["regime_class"] = REGIME_CLASS.get(out["regime"], out["regime"])
     v, ve, vr = (_num(wall.get(k)) for k in ("velocity_ratio", "velocity_ratio_err", "velocity_ratio_rigid"))
@@ -150,6 +157,8 @@ def row(point, result: dict, rates: dict | None = None) -> dict:
         theta_deg=_num(summary.get("angle_of_repose_deg")),
         theta_err_deg=_num(summary.get("angle_of_repose_err_deg")),
         eps_deg=_num(summary.get("segment_half_angle_deg")),
+        arc_upper_deg=_num(arc.get("arc_upper_deg")),
+        arc_upper_err_deg=_num(arc.get("arc_upper_err_deg")),
         mellmann_mu_w_crit=crit,
         mu_w_over_crit=d.mu_wall / crit if crit > 0 else math.nan,
         mellmann_predicts=summary.get("mellmann_predicts", ""),

@@ -104,6 +104,20 @@ def test_toy_map_is_physical_and_resumes(tmp_path, capsys):
         {k: v for k, v in r.items() if k != "cpu_s"} for r in rows
     ]
 
+    # published, then re-analysed from the dumps and published again: the same numbers, the new entry whole
+    store = tmp_path / "store"
+    assert main(["slipmap", str(spec), "-o", str(out), "--store", str(store), "--publish-only"]) == 0
+    first = {r["name"]: json.loads((store / r["name"] / "summary.json").read_text()) for r in rows}
+    capsys.readouterr()
+    assert main(["slipmap", str(spec), "-o", str(out), "--store", str(store), "--publish-only", "--reanalyse"]) == 0
+    assert "republished 2 points" in capsys.readouterr().out
+    for r in rows:
+        entry = store / r["name"]
+        summary = json.loads((entry / "summary.json").read_text())
+        assert summary["reanalysed"]["at"] and (entry / "wall_arc.csv").exists() and summary["wall_arc"]["has_forces"]
+        for key in ("angle_of_repose_deg", "fill_level", "wall", "wall_mechanics", "wall_arc"):
+            assert summary[key] == first[r["name"]][key]
+
 
 def test_quick_with_a_sweep_file_is_refused(tmp_path, capsys):
     assert main(["slipmap", str(tmp_path / "x.toml"), "--quick", "--dry-run"]) == 2

@@ -9,6 +9,7 @@ figures are re-rendered from the store alone.
 import csv
 import json
 import re
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -114,6 +115,8 @@ def test_the_map_re_renders_from_the_store_alone_and_runs_nothing_done_there(toy
         "regime_map.svg",
         "slipmap.csv",
         "slipmap.md",
+        "wall_along_arc.png",
+        "wall_along_arc.svg",
         "wall_vs_fill.png",
         "wall_vs_fill.svg",
     ]  # no point folder: nothing ran
@@ -169,3 +172,126 @@ def test_rows_of_points_without_results_are_empty(toy, tmp_path):
     assert [r["status"] for r in rows.values()] == ["pending"] * 4
     assert [float(r["fill_nominal"]) for r in rows.values()] == [0.2, 0.3, 0.45, 0.2]
     assert all(r["source"] == "" and r["regime"] == "" and r["wall_slip"] == "" for r in rows.values())
+
+
+def prepared(toy, tmp_path):
+    """The quick map planned into a prepared workspace ``tmp_path/ws`` (its store ``tmp_path/store``)."""
+    ws_dir, store = tmp_path / "ws", tmp_path / "store"
+    sweep, points = plan(toy, workspace=ws_dir, accuracy="wall=0.06", fraction=None)
+    ws = Workspace(ws_dir)
+    ws.prepare(sweep)
+    return ws_dir, store, points, ws
+
+
+def wall_arc_csv(path: Path, *, slip: float, upper: float = 60.0) -> Path:
+    """A ``wall_arc.csv`` of a wall layer wetting -20°..``upper``, slipping by ``slip`` near its top."""
+    from liggghts_drum.analysis.wall_arc import WALL_ARC_COLUMNS
+
+    lines = [",".join(WALL_ARC_COLUMNS)]
+    for lo in range(-180, 180, 5):
+        phi = lo + 2.5
+        wet = -20 <= phi <= upper
+        vals = dict.fromkeys(WALL_ARC_COLUMNS, "")
+        vals.update(phi_lo_deg=lo, phi_hi_deg=lo + 5, phi_deg=phi, velocity_ratio_rigid=0.97)
+        vals.update(contacts_per_frame=4.0 if wet else 0.0, contacts_per_frame_err=0.1)
+        if wet:
+            s = slip * (phi + 20) / (upper + 20)
+            vals.update(slip=s, slip_err=0.01, spin_over_omega=1 + 10 * s, mobilised_friction=0.3 + 0.5 * s)
+        lines.append(",".join(str(vals[c]) for c in WALL_ARC_COLUMNS))
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_reanalyse_only_with_publish_only(toy, tmp_path, capsys):
+    from liggghts_drum.cli import main
+
+    assert main(["slipmap", str(toy), "-o", str(tmp_path / "ws"), "--reanalyse"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("error: --reanalyse") and "--publish-only" in err
+    assert not (tmp_path / "ws").exists()
+
+
+@contextmanager
+def _held_elsewhere(lock: Path):
+    """``lock``'s flock held by another process (this one's lock is re-entrant) while the block runs."""
+    import subprocess
+    import sys
+
+    holder = (
+        "import fcntl, os, sys; fd = os.open(sys.argv[1], os.O_RDWR | os.O_CREAT); fcntl.flock(fd, fcntl.LOCK_EX); "
+    )
+    holder += "os.write(fd, b'4242 python -m liggghts_drum sweep --point'); print('held', flush=True); sys.stdin.read()"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", holder, str(lock)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert proc.stdout.readline().strip() == "held"
+        yield
+    finally:
+        proc.stdin.close()
+        proc.wait(10)
+
+
+def test_reanalyse_republishes_a_point_published_with_the_same_scene_and_model(
+    toy, tmp_path, capsys, caplog, monkeypatch
+):
+    import liggghts_drum.workflow as workflow
+
+    ws_dir, store, points, ws = prepared(toy, tmp_path)
+    low, mid, busy = points[0], points[1], points[2]
+    for p in (low, mid, busy):
+        finish(ws.point_dir(p.digest), p.scene, p.model, slip=0.5)
+    for p in (low, busy):  # the dumps a re-analysis reads; mid's are gone (another machine)
+        (ws.point_dir(p.digest) / "dumps").mkdir()
+        (ws.point_dir(p.digest) / "dumps" / "dump.0.txt").write_text("")
+    assert command(str(toy), output=str(ws_dir), store=str(store), publish_only=True) == 0
+    (store / low.name / "stale.txt").write_text("from the old entry")
+    before = {p.name: (store / p.name / "summary.json").read_text() for p in (low, mid, busy)}
+
+    def analyse_now(scene, run_dir):  # the current analysis: what the run's own would write
+        out = Path(run_dir) / "analysis"
+        wall_arc_csv(out / "wall_arc.csv", slip=0.4)
+        summary = json.loads((out / "summary.json").read_text()) | {"wall_arc": {"arc_upper_deg": 60.0}}
+        (out / "summary.json").write_text(json.dumps(summary))
+        return summary
+
+    monkeypatch.setattr(workflow, "analyze_run", analyse_now)
+    capsys.readouterr()
+    with _held_elsewhere(ws.point_dir(busy.digest) / ".lock"):  # as by a run still analysing it
+        assert command(str(toy), output=str(ws_dir), store=str(store), publish_only=True, reanalyse=True) == 0
+    assert f"republished 1 points to {store}: {low.name}" in capsys.readouterr().out
+    new = json.loads((store / low.name / "summary.json").read_text())
+    assert new["wall_arc"] == {"arc_upper_deg": 60.0} and new["reanalysed"]["liggghts_drum_version"]
+    assert (store / low.name / "wall_arc.csv").exists() and not (store / low.name / "stale.txt").exists()
+    assert read_point(store / low.name).digest == low.digest and is_published(store, low.name, low.scene, low.model)
+    assert not ABSOLUTE.findall((store / low.name / "record.json").read_text())
+    for p in (mid, busy):  # no dumps, busy: the entry stays as it was
+        assert (store / p.name / "summary.json").read_text() == before[p.name]
+        assert not (store / p.name / "wall_arc.csv").exists()
+    warned = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
+    assert any(m.startswith(f"{mid.name}: not re-analysed") and "dumps" in m for m in warned)
+    assert any(m.startswith(f"{busy.name}: not re-analysed") and "pid" in m for m in warned)
+    assert all("\n" not in m for m in warned)
+
+
+def test_the_fill_series_along_the_arc_from_the_store(toy, tmp_path):
+    """Two points with wall_arc.csv and one without (an older analysis): the figure shows two of three."""
+    ws_dir, store, points, ws = prepared(toy, tmp_path)
+    for p, slip in zip(points, (0.5, 0.2, 0.05, 0.7), strict=True):
+        finish(ws.point_dir(p.digest), p.scene, p.model, slip=slip)
+        if p.name != "small_f0.45_mu0.7":
+            analysis = ws.point_dir(p.digest) / "analysis"
+            wall_arc_csv(analysis / "wall_arc.csv", slip=slip)
+            summary = json.loads((analysis / "summary.json").read_text())
+            summary |= {"segment_half_angle_deg": 40.0, "wall_arc": {"arc_upper_deg": 57.5}}
+            (analysis / "summary.json").write_text(json.dumps(summary))
+    assert command(str(toy), output=str(ws_dir), store=str(store), publish_only=True) == 0
+    fresh = Workspace(tmp_path / "fresh")  # the store alone
+    files = write_outputs(fresh, points, store)
+    assert [f.name for f in files[-2:]] == ["wall_along_arc.png", "wall_along_arc.svg"]
+    assert all(f.stat().st_size > 5000 for f in files[-2:])
+    svg = files[-1].read_text()
+    assert "2 of 3 points shown" in svg  # the fill series: f0.2, f0.3 with the table, f0.45 without
+    rows = _table(fresh.root / "slipmap.csv")
+    assert rows["small_f0.2_mu0.7"]["source"] == "store" and float(rows["small_f0.2_mu0.7"]["arc_upper_deg"]) == 57.5
+    assert rows["small_f0.45_mu0.7"]["arc_upper_deg"] == ""

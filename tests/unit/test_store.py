@@ -76,3 +76,20 @@ def test_a_point_published_with_another_model_is_published_again(tmp_path):
     other = publish_finished([Finished("small", run, SMALL, model=slice_model)], tmp_path / "store", set())
     assert other == ["small"]
     assert read_point(tmp_path / "store" / "small").model["name"] == "slice_10dp+dt_1/10"
+
+
+def test_the_along_the_arc_table_is_published_beside_the_profile_when_there_is_one(tmp_path):
+    from liggghts_drum.campaign.store import TABLES, as_run_folder
+
+    assert TABLES == ("wall_arc.csv",)
+    with_arc = fake_run(tmp_path / "new", SMALL)
+    (with_arc / "analysis" / "wall_arc.csv").write_text("phi_lo_deg,phi_hi_deg,phi_deg\n-5,0,-2.5\n")
+    dest = publish(with_arc, tmp_path / "store", "new", paper_scene=SMALL)
+    assert (dest / "wall_arc.csv").read_text() == (with_arc / "analysis" / "wall_arc.csv").read_text()
+    pub = read_point(dest)
+    assert pub.wall_arc == dest / "wall_arc.csv" and pub.tables == {"wall_arc.csv": dest / "wall_arc.csv"}
+    assert (as_run_folder(pub, tmp_path / "view") / "analysis" / "wall_arc.csv").exists()
+
+    old = publish(fake_run(tmp_path / "old", SMALL), tmp_path / "store", "old", paper_scene=SMALL)  # older analysis
+    assert not (old / "wall_arc.csv").exists() and (old / "profile.csv").exists()
+    assert read_point(old).wall_arc is None and read_point(old).tables == {}
