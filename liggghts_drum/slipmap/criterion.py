@@ -35,6 +35,9 @@ the wall mechanics (mobilised friction, sliding fraction, layer slip, the wall l
   θ − ε and θ + ε). Where the bed meets the rising wall well above the axis (φ_u > 90°), the wall
   layer there is held by the weight of the bed above it rather than carried by the wall alone.
   Slip when φ_u < φ_c (fitted). Fill enters through ε, the material (friction, shape) through θ.
+* ``arc_end_deg``: the measured end of the wetted arc on the rising side
+  (``summary.wall_arc.arc_upper_deg``, :mod:`liggghts_drum.analysis.wall_arc`; only for points
+  analysed since it exists): the observation φ_u stands for. Slip when below a_c (fitted).
 * ``fill`` alone (a control, not a mechanism): slip when f < f_c.
 * ``mobilised_friction`` ⟨|F_t|/(μ_w F_n)⟩ of the wall contacts (only where forces were
   measured): slip when above m_c.
@@ -174,6 +177,7 @@ def point_row(name: str, source: str, scene: Scene, summary: dict) -> dict:
         "mu_w_over_crit": d.mu_wall / crit if crit > 0 else math.nan,
         "pi_layer_torque": pi_layer_torque(d_m / radius, math.radians(eps)) if ok else math.nan,
         "upper_arc_deg": eps + theta if ok else math.nan,
+        "arc_end_deg": _num((summary.get("wall_arc") or {}).get("arc_upper_deg")),
         "layer_area_share": layer_area_share(d_m / radius, math.radians(eps), fill) if ok else math.nan,
     }
     share = row["layer_area_share"]
@@ -306,6 +310,7 @@ CANDIDATES = (
     Candidate(
         "upper_arc", "upper_arc_deg", "below", "φ_u = ε + θ < φ_c (the bed's upper wall contact, ° from the bottom)"
     ),
+    Candidate("arc_end", "arc_end_deg", "below", "measured end of the wetted arc < a_c (° from the bottom, wall_arc)"),
     Candidate("fill", "fill", "below", "f < f_c (control, no mechanism)"),
     Candidate(
         "mobilised", "mobilised_friction", "above", "⟨|F_t|/(μ_w F_n)⟩ > m_c (measured forces)", needs_forces=True
@@ -375,10 +380,12 @@ def evaluate(rows: list[dict], candidates: Iterable[Candidate] = CANDIDATES) -> 
         if cand.threshold is not None:
             fit = {"threshold": cand.threshold, "fixed": True}
         else:
-            fit = fit_threshold([r[cand.key] for r in train], [truth(r) == SLIP for r in train], cand.slip_when)
+            fit = fit_threshold(
+                [r.get(cand.key, math.nan) for r in train], [truth(r) == SLIP for r in train], cand.slip_when
+            )
         c = fit["threshold"] if fit else math.nan
         for r in rows:
-            p = cand.predicts_slip(r[cand.key], c)
+            p = cand.predicts_slip(r.get(cand.key, math.nan), c)
             r[f"pred_{cand.name}"] = "" if p is None else SLIP if p else NO_SLIP
         out[cand.name] = {"candidate": cand, "fit": fit, "scores": scores(rows, f"pred_{cand.name}", truth)}
     if "mellmann" not in out:  # the three-class rows need Mellmann's bulk slide
@@ -405,7 +412,7 @@ COMPOSITES = {"composite": "layer_torque", "composite_upper": "upper_arc"}
 
 def composite(row: dict, cand: Candidate, threshold: float) -> str:
     """Three-class prediction: bulk slide (μ_w < μ_w*), no slip (lifters), else ``cand`` against ``threshold``."""
-    slip = cand.predicts_slip(row[cand.key], threshold)
+    slip = cand.predicts_slip(row.get(cand.key, math.nan), threshold)
     if not _fin(row["mu_w_over_crit"]) or slip is None:
         return ""
     if row["mu_w_over_crit"] < 1.0:
@@ -437,8 +444,9 @@ COLUMNS = (
     "name", "source", "subset", "group", "shape", "db_ratio", "lifters", "diameter_m", "d_m", "rpm", "froude",
     "fill", "mu_p", "mu_w", "theta_deg", "eps_deg", "wall_slip", "spin_over_omega", "regime", "regime_class",
     "mellmann_mu_w_crit", "mu_w_over_crit", "pi_layer_torque", "pi_layer_torque_measured", "layer_area_share",
-    "pi_wall_grip", "upper_arc_deg", *MECHANICS, "pred_mellmann", "pred_mellmann3", "pred_layer_torque",
-    "pred_wall_grip", "pred_upper_arc", "pred_fill", "pred_mobilised", "pred_composite", "pred_composite_upper",
+    "pi_wall_grip", "upper_arc_deg", "arc_end_deg", *MECHANICS, "pred_mellmann", "pred_mellmann3",
+    "pred_layer_torque", "pred_wall_grip", "pred_upper_arc", "pred_arc_end", "pred_fill", "pred_mobilised",
+    "pred_composite", "pred_composite_upper",
 )  # fmt: skip
 
 PRELIMINARY = (
@@ -502,6 +510,7 @@ def write_md(path: Path, rows: list[dict], result: dict, sources: list[str], *, 
         )  # fmt: skip
         sc = res["scores"]
         cells = [_rate(sc.get(k)) for k in keys] + [_rate(sc.get("held-out"))]
+        formula = formula.replace("|", "\\|")  # a formula's |F_t| would split the Markdown row
         lines.append(f"| {name} | {formula} | {const} | " + " | ".join(cells) + " |")
     lines += [
         "",

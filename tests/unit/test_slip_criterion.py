@@ -117,6 +117,7 @@ def _fake_workspace(root: Path, digest: str, name: str, scene, status: str = "ok
         "layer_wall_torque_nm_per_m": 0.13,
         "layer_weight_torque_nm_per_m": -0.036,
     }
+    summary["wall_arc"] = {"arc_upper_deg": 101.0}
     (folder / "analysis" / "summary.json").write_text(json.dumps(summary))
 
 
@@ -140,6 +141,7 @@ def test_the_loader_reads_a_store_and_a_workspace_and_keeps_the_first_of_a_name(
     assert (by["c"]["subset"], by["c"]["group"]) == ("held-out", "drum D = 60 mm")
     assert by["c"]["has_forces"] and by["c"]["regime"] == "rolling"
     assert by["c"]["pi_layer_torque_measured"] == pytest.approx(0.036 / 0.13)
+    assert by["c"]["arc_end_deg"] == 101.0 and math.isnan(by["a"]["arc_end_deg"])  # measured where analysed
     out = tmp_path / "out"
     assert cr.command([str(tmp_path / "store"), str(tmp_path / "ws")], output=str(out)) == 0
     text = (out / "criterion.md").read_text()
