@@ -58,6 +58,7 @@ import os
 import platform
 import shlex
 import sys
+import time
 from collections.abc import Iterator
 from datetime import UTC, datetime
 from pathlib import Path
@@ -181,6 +182,7 @@ class RunFolder:
         self.path = Path(path).resolve()
         self.key = key
         self._open: dict | None = None  # the record of the attempt begin() opened and end() has not closed
+        self._tallied_at = 0.0  # monotonic time of begin() or of the last tally due
 
     def __repr__(self) -> str:
         return f"RunFolder({str(self.path)!r})"
@@ -419,12 +421,22 @@ class RunFolder:
         if "model_selection" in previous:
             record["model_selection"] = previous["model_selection"]
         self._open = record
+        self._tallied_at = time.monotonic()
         return self.write(record)
+
+    def tally_due(self) -> bool:
+        """Whether :data:`TALLY_EVERY_S` have passed since :meth:`begin` or the last tally due; when
+        they have, the clock starts again. The runners ask before measuring a cost to :meth:`tally`."""
+        t = time.monotonic()
+        if t - self._tallied_at < TALLY_EVERY_S:
+            return False
+        self._tallied_at = t
+        return True
 
     def tally(self, *, wall_s: float, cpu_s: float, particle_steps: int, last_step: int) -> dict | None:
         """Write the open attempt's cost so far into ``run.json`` (the running tally) and the totals.
 
-        Called by the runner while the solver runs, every :data:`TALLY_EVERY_S`; the record is the
+        Called by the runner while the solver runs, when :meth:`tally_due`; the record is the
         one :meth:`begin` returned, so :meth:`end` (in the same thread) closes the attempt with the
         tally in it. A value never goes down (a solver tree that is ending may read as less). A
         failed write is logged, not raised: the run matters more than its tally.

@@ -22,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import runfolder
 from ..deck import initial as initial_mod
 from ..deck.render import WALL_FORCE_COLUMNS
 from ..engines import REQUEUE_REASON, Engine, Job, Result
@@ -312,21 +311,20 @@ class NumpyEngine(Engine):
     def execute(self, scene: Scene, folder: RunFolder, job: Job, *, timeout_s: float | None, progress: bool) -> dict:
         """:func:`run`'s return value; ``status``, ``check`` and ``reason`` say why when it did not end.
 
-        Its cost so far goes into ``run.json`` every :data:`~liggghts_drum.runfolder.TALLY_EVERY_S`
-        (:meth:`~liggghts_drum.runfolder.RunFolder.tally`), checked at the progress calls.
+        Its cost so far goes into ``run.json`` when the folder says a tally is due
+        (:meth:`~liggghts_drum.runfolder.RunFolder.tally_due`, :meth:`~liggghts_drum.runfolder.RunFolder.tally`),
+        checked at the progress calls.
         """
         t_wall, t_cpu = time.perf_counter(), time.process_time()
         shown = _progress_for(scene) if progress else None
-        n_bodies, last = derive(scene).n_particles, [t_wall]
+        n_bodies = derive(scene).n_particles
 
         def tally(step: int, total: int) -> None:  # a killed process records nothing more: its tally stays
             if shown is not None:
                 shown(step, total)
-            t = time.perf_counter()
-            if t - last[0] >= runfolder.TALLY_EVERY_S:
-                last[0] = t
+            if folder.tally_due():
                 folder.tally(
-                    wall_s=t - t_wall,
+                    wall_s=time.perf_counter() - t_wall,
                     cpu_s=time.process_time() - t_cpu,
                     particle_steps=n_bodies * max(0, step - job.start_step),
                     last_step=step,

@@ -19,7 +19,6 @@ import signal
 import time
 from pathlib import Path
 
-from .. import runfolder
 from ..deck.render import Resume, render
 from ..engines import Engine, Job, Result
 from ..errors import InputError
@@ -120,7 +119,7 @@ class _LogWatcher:
 
 
 class _CostTally:
-    """The attempt's cost so far into ``run.json`` every :data:`~liggghts_drum.runfolder.TALLY_EVERY_S`.
+    """The attempt's cost so far into ``run.json`` when a tally is due (:meth:`RunFolder.tally_due`).
 
     A killed runner records nothing at its end; the last tally (:meth:`RunFolder.tally`) is then
     the attempt's cost. CPU time is the solver's process tree's (:func:`.launcher.tree_cpu_s`).
@@ -130,7 +129,7 @@ class _CostTally:
         self.folder, self.watcher = folder, watcher
         self.start_step, self.n_spheres = start_step, n_spheres
         self.pid: int | None = None
-        self.t0 = self.last = time.monotonic()
+        self.t0 = time.monotonic()
 
     def started(self, pid: int) -> None:
         self.pid = pid
@@ -138,11 +137,9 @@ class _CostTally:
     def __call__(self) -> checks.Finding | None:
         """The watcher's poll, and a tally when one is due."""
         finding = self.watcher()
-        t = time.monotonic()
-        if self.pid is not None and t - self.last >= runfolder.TALLY_EVERY_S:
-            self.last = t
+        if self.pid is not None and self.folder.tally_due():
             self.folder.tally(
-                wall_s=t - self.t0,
+                wall_s=time.monotonic() - self.t0,
                 cpu_s=tree_cpu_s(self.pid),
                 particle_steps=self.n_spheres * max(0, self.watcher.step - self.start_step),
                 last_step=self.watcher.step,
