@@ -34,6 +34,7 @@ __all__ = [
     "touches_wall",
     "mellmann_mu_w_crit",
     "classify_regime",
+    "wall_slip",
     "REGIME_RULE",
 ]
 
@@ -137,15 +138,29 @@ REGIME_RULE = (
 )
 
 
+def wall_slip(velocity_ratio: float, velocity_ratio_rigid: float) -> float:
+    """The wall slip of :data:`REGIME_RULE`, ``s = 1 - velocity_ratio/velocity_ratio_rigid``; NaN
+    when either is undefined or the rigid ratio is not positive.
+
+    Examples
+    --------
+    >>> round(wall_slip(0.485, 0.97), 12), wall_slip(0.5, 0.0)
+    (0.5, nan)
+    """
+    if not (math.isfinite(velocity_ratio) and math.isfinite(velocity_ratio_rigid) and velocity_ratio_rigid > 0):
+        return math.nan
+    return 1.0 - velocity_ratio / velocity_ratio_rigid
+
+
 def classify_regime(
     *, froude: float, velocity_ratio: float, velocity_ratio_rigid: float, spin_over_omega: float
 ) -> str:
     """Regime label by :data:`REGIME_RULE`."""
     if froude >= 1.0:
         return "centrifuging"
-    if not (math.isfinite(velocity_ratio) and math.isfinite(velocity_ratio_rigid) and velocity_ratio_rigid > 0):
+    slip = wall_slip(velocity_ratio, velocity_ratio_rigid)
+    if not math.isfinite(slip):
         return "unknown"
-    slip = 1.0 - velocity_ratio / velocity_ratio_rigid
     spinning = math.isfinite(spin_over_omega) and spin_over_omega >= 2.0
     if slip > 0.5 and not spinning:
         return "sliding"

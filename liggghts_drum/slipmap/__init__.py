@@ -266,9 +266,10 @@ def reanalyse_points(ws: Workspace, points: list[PlannedPoint], found: list, sto
     from ..runfolder import RunFolder
     from ..workflow import reanalyse_run
 
+    names = {c.name for c in found}
     for p in points:  # finished but still held: the run's own analysis, or a publisher, is at work
         folder = RunFolder(ws.point_dir(p.digest))
-        if p.name not in {c.name for c in found} and folder.finished() and folder.locked():
+        if p.name not in names and folder.finished() and folder.locked():
             log.warning("%s: not re-analysed, %s holds %s", p.name, folder.holder(), folder.path)
     done = []
     for k, c in enumerate(found, 1):

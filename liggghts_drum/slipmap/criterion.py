@@ -70,7 +70,7 @@ from pathlib import Path
 
 from .. import data
 from .. import figstyle as fs
-from ..analysis.wall import classify_regime
+from ..analysis.wall import classify_regime, wall_slip
 from ..campaign.store import RECORD, read_point
 from ..errors import InputError
 from ..io import atomic_write_text, read_json
@@ -168,7 +168,7 @@ def point_row(name: str, source: str, scene: Scene, summary: dict) -> dict:
         "mu_w": d.mu_wall,
         "theta_deg": theta,
         "eps_deg": eps,
-        "wall_slip": 1.0 - v / vr if vr > 0 else math.nan,
+        "wall_slip": wall_slip(v, vr),
         "spin_over_omega": spin,
         "regime": regime,
         "regime_class": REGIME_CLASS.get(regime, regime),

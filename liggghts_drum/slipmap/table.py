@@ -27,6 +27,7 @@ import io
 import math
 from pathlib import Path
 
+from ..analysis.wall import wall_slip
 from ..io import atomic_write_text
 from ..scene import derive
 
@@ -141,7 +142,7 @@ def row(point, result: dict, rates: dict | None = None) -> dict:
         wall_velocity_ratio=v,
         wall_velocity_ratio_err=ve,
         wall_velocity_ratio_rigid=vr,
-        wall_slip=1.0 - v / vr if vr > 0 else math.nan,
+        wall_slip=wall_slip(v, vr),
         wall_slip_err=ve / vr if vr > 0 else math.nan,
         spin_over_omega=_num(wall.get("spin_over_omega")),
         spin_over_omega_err=_num(wall.get("spin_over_omega_err")),
