@@ -35,5 +35,6 @@ fi
 if [ ! -x .venv/bin/python ]; then
     python3 -m venv .venv
 fi
-.venv/bin/python -m pip install -q --disable-pip-version-check -e '.[test]'
+# constraints.txt: the versions the tests were run with, so a new release cannot break CI unseen
+.venv/bin/python -m pip install -q --disable-pip-version-check -c constraints.txt -e '.[test]'
 echo "setup: liggghts $(command -v liggghts), liggghts_drum in .venv" >&2

@@ -56,6 +56,16 @@ class SetupError(DrumError):
     exit_status = 2
 
 
+class BlowUp(ArithmeticError):
+    """An engine's state left every physical bound inside a step (non-finite or far outside the drum).
+
+    Raised where the state is used (the numpy engine's neighbour-list build, which a state at
+    1e300 m would otherwise crash with scipy's overflow ``ValueError``); the engine's runner turns
+    it into a :class:`RunFailure` that names the step, so a blown-up run is a failed run, never a
+    traceback (the stability scans record it as unstable).
+    """
+
+
 class RunFailure(DrumError):
     """A launched simulation failed.
 

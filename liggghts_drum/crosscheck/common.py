@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..deck.render import TYPES, _env, _fmt, contact_tables
-from ..errors import RunFailure
+from ..errors import BlowUp, RunFailure
 from ..frames import read_frames
 from ..liggghts.checks import tail
 from ..liggghts.launcher import Launcher
@@ -342,7 +342,13 @@ def record_numpy(sim, steps: int, every: int = 1) -> dict:
     done = 0
     while done < steps:
         n = min(every, steps - done)
-        sim.advance(n)
+        try:
+            sim.advance(n)
+        except BlowUp:  # the state left every bound: record it as non-finite, which failure_of reports
+            keep()
+            for k in ("pos", "vel", "omg"):
+                rec[k][-1] = np.full_like(rec[k][-1], np.nan)
+            break
         done += n
         keep()
         if not np.isfinite(rec["pos"][-1]).all():

@@ -33,6 +33,9 @@ def frame_failure(frame, scene: Scene, n_expected: int) -> str | None:
     rho = np.hypot(x[:, 0], x[:, 1])
     if rho.max() > R + 2 * r.max():
         return f"a sphere left the drum by step {step} (r = {rho.max():.4g} m)"
+    # before the overlap test: a KD-tree over a blown-up z (1e300 m) fails with scipy's overflow error
+    if scene.drum.end_caps != "periodic" and np.abs(x[:, 2]).max() > 0.5 * scene.drum.length_m + 2 * r.max():
+        return f"a sphere went through an end cap by step {step} (z = {np.abs(x[:, 2]).max():.4g} m)"
     mass = np.asarray(frame["mass"], float) if "mass" in frame else r**3
     if "mol" in frame:  # body mass on each row: count each body once, with its centre velocity ~ rows
         mass = mass * (r**3 / _body_sum(np.asarray(frame["mol"]), r**3))

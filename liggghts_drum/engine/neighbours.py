@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..errors import BlowUp
+
 
 class NeighbourList:
     """Candidate sphere pairs of a set of ``M`` spheres (particles and lifters).
@@ -25,10 +27,15 @@ class NeighbourList:
         spheres that never interact with each other (lifters).
     period_z : float or None
         Box length of a periodic z axis (positions then lie in ``[-L/2, L/2)``).
+    bound : float or None
+        The largest coordinate magnitude a sane state can have; a build at positions beyond it (or
+        not finite) raises :class:`~liggghts_drum.errors.BlowUp` instead of handing them to the
+        KD-tree, which fails on them with an unrelated ``ValueError``. None: finite is enough.
     """
 
-    def __init__(self, skin: float, body: np.ndarray, period_z: float | None = None):
+    def __init__(self, skin: float, body: np.ndarray, period_z: float | None = None, bound: float | None = None):
         self.skin = float(skin)
+        self.bound = bound
         self.body = np.asarray(body)
         self.period_z = period_z
         self.i = np.zeros(0, dtype=np.intp)
@@ -75,6 +82,7 @@ class NeighbourList:
         Pairs present before and after keep their history; new pairs start from zero.
         """
         m = len(pos)
+        self._require_sane(pos)
         cutoff = 2.0 * float(radius.max(initial=0.0)) + self.skin
         if self.period_z:
             # cKDTree's periodic box needs coordinates in [0, box); x, y get a box too big to wrap.
@@ -105,6 +113,13 @@ class NeighbourList:
         self.ref = pos.copy()
         self.builds += 1
         return out
+
+    def _require_sane(self, pos: np.ndarray) -> None:
+        if not np.isfinite(pos).all():
+            raise BlowUp("non-finite positions (the state blew up)")
+        worst = float(np.abs(pos).max(initial=0.0))
+        if self.bound is not None and worst > self.bound:
+            raise BlowUp(f"a sphere at {worst:.3g} m from the origin, beyond any drum ({self.bound:.3g} m)")
 
     def state(self) -> dict:
         """Arrays that reproduce this list exactly (for restart files)."""

@@ -25,7 +25,7 @@ import numpy as np
 from ..deck import initial as initial_mod
 from ..deck.render import WALL_FORCE_COLUMNS
 from ..engines import REQUEUE_REASON, Engine, Job, Result
-from ..errors import RequeueStop, RunFailure, SetupError
+from ..errors import BlowUp, RequeueStop, RunFailure, SetupError
 from ..frames import write_dump
 from ..runfolder import RunFolder, this_command
 from ..scene import Derived, Scene, derive
@@ -252,7 +252,10 @@ def run(
             timed_out = True
             break
         sim.check = (st.step + 1) % CHECK_EVERY == 0
-        sim.integrator.step(sim)
+        try:
+            sim.integrator.step(sim)
+        except BlowUp as exc:  # between two checks the state can leave every bound: a failed run
+            raise RunFailure(f"{exc} at step {st.step}: timestep too large or a blow-up", run_dir) from None
         if sim.check:
             check(sim, run_dir, ke_limit)
             sim.check = False

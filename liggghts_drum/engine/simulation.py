@@ -47,7 +47,9 @@ class Simulation:
         s, nl_ = self.n_spheres, self.n_lifters
         self.radius_ext = np.concatenate([b.sphere_radius, np.full(nl_, m.lifter_radius)])
         body_ext = np.concatenate([b.sphere_body, np.full(nl_, -1)])
-        self.nl = NeighbourList(m.skin, body_ext, m.period_z)
+        # Far beyond any sane state (a blow-up reaches 1e300 m), so no real run is ever stopped by it.
+        bound = 100.0 * max(m.drum_radius, m.length, float(self.radius_ext.max(initial=0.0)))
+        self.nl = NeighbourList(m.skin, body_ext, m.period_z, bound=bound)
         self.sphere_m = b.mass[b.sphere_body]  # body mass seen by each sphere's contacts
         self._after_build(np.zeros((3, 0)))  # history (3, K), aligned with the pair list
         # Wall contacts: effective mass = body mass (the wall is infinitely heavy).

@@ -7,10 +7,10 @@ round-off growth, the scene's dt stable, dt/t_col = 1/2 detected as a failed run
 """
 
 import json
-import subprocess
 import sys
 
 import pytest
+from proc import run
 
 pytestmark = [pytest.mark.crosscheck, pytest.mark.liggghts, pytest.mark.slow]
 
@@ -18,10 +18,11 @@ pytestmark = [pytest.mark.crosscheck, pytest.mark.liggghts, pytest.mark.slow]
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("crosscheck")
-    proc = subprocess.run(
-        [sys.executable, "-m", "liggghts_drum", "crosscheck", "-o", str(out), "--quick"],
-        capture_output=True,
-        text=True,
+    # 1 is a run with failed records (the tests below name them); anything else, or no JSON, is a crash
+    proc = run(
+        [sys.executable, "-m", "liggghts_drum", "crosscheck", "-o", out, "--quick"],
+        ok=(0, 1),
+        files=[out / "crosscheck.json"],
         timeout=900,
     )
     data = json.loads((out / "crosscheck.json").read_text())

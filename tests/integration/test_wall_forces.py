@@ -16,12 +16,12 @@ import csv
 import json
 import math
 import shutil
-import subprocess
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+from proc import run
 
 from liggghts_drum import scene as scene_mod
 from liggghts_drum.analysis.base import DrumGeometry
@@ -127,13 +127,7 @@ def test_single_sphere_closed_forms(engine, tmp_path):
     if engine == "liggghts":
         deck.render(scene, tmp_path)
         _at_bottom(scene, tmp_path)
-        subprocess.run(
-            [shutil.which("liggghts"), "-in", deck.DECK, "-log", "log.liggghts"],
-            cwd=tmp_path,
-            check=True,
-            stdout=subprocess.DEVNULL,
-            timeout=120,
-        )
+        run([shutil.which("liggghts"), "-in", deck.DECK, "-log", "log.liggghts"], cwd=tmp_path, timeout=120)
     else:
         _at_bottom(scene, tmp_path)
         runner.run(scene, tmp_path)

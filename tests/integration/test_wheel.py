@@ -13,7 +13,6 @@ import csv
 import importlib.util
 import json
 import shutil
-import subprocess
 import sys
 import sysconfig
 import tomllib
@@ -21,6 +20,7 @@ from pathlib import Path
 
 import pytest
 import tomli_w
+from proc import require, run
 
 pytestmark = [pytest.mark.slow, pytest.mark.liggghts]
 
@@ -50,8 +50,8 @@ def _can_build_here() -> bool:
 
 
 def _run(cmd, **kw):
-    res = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, timeout=900, **kw)
-    return res
+    """The command's result; the fixture's steps :func:`proc.require` it (command, status, stderr tail)."""
+    return run(cmd, ok=None, timeout=900, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -69,19 +69,16 @@ def installed(tmp_path_factory):
     build = [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", tmp / "dist", src]
     if _can_build_here():
         build.insert(5, "--no-build-isolation")
-    res = _run(build)
-    assert res.returncode == 0, res.stdout + res.stderr
+    require(_run(build))
     (wheel,) = (tmp / "dist").glob("liggghts_drum-*.whl")
 
     venv = tmp / "venv"
-    res = _run([sys.executable, "-m", "venv", "--without-pip", venv])
-    assert res.returncode == 0, res.stderr
+    require(_run([sys.executable, "-m", "venv", "--without-pip", venv]))
     py = venv / "bin" / "python"
     # This venv's dependencies, reached by path only: its .pth files (the editable install) are not read.
     site = Path(_run([py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]).stdout.strip())
     (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    res = _run([sys.executable, "-m", "pip", "--python", py, "install", "-q", "--no-deps", "--no-index", wheel])
-    assert res.returncode == 0, res.stdout + res.stderr
+    require(_run([sys.executable, "-m", "pip", "--python", py, "install", "-q", "--no-deps", "--no-index", wheel]))
     work = tmp / "work"
     work.mkdir()
     return py, venv / "bin" / "liggghts-drum", work

@@ -9,12 +9,12 @@ corrupt binary frames fail as text ones do (docs/analysis.md, tests/faults/test_
 import json
 import os
 import shutil
-import subprocess
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+from proc import run
 
 from liggghts_drum.analysis import analyze
 from liggghts_drum.analysis.synthetic import rigid_beds, write_bed_dump
@@ -61,7 +61,7 @@ def _liggghts(folder: Path, np_ranks: int = 1) -> None:
     cmd = ["liggghts", "-in", "in.liggghts", "-log", "log.liggghts", "-echo", "none"]
     if np_ranks > 1:
         cmd = ["mpirun", "-np", str(np_ranks), *cmd]
-    subprocess.run(cmd, cwd=folder, check=True, capture_output=True, timeout=300, env=ENV)
+    run(cmd, cwd=folder, timeout=300, env=ENV)
 
 
 @pytest.fixture(scope="module")

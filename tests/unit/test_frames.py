@@ -232,17 +232,11 @@ def test_gz_file_cut_short_is_an_error_at_the_line_where_it_ends(tmp_path):
 @pytest.mark.liggghts
 def test_tiny_deck_reproduces_committed_dump(tmp_path):
     """The committed dump is what tests/data/liggghts_tiny/in.liggghts makes (< 1 s CPU)."""
-    import subprocess
+    from proc import run
 
     deck = TINY.parent / "in.liggghts"
     shutil.copy(deck, tmp_path / "in.liggghts")
-    subprocess.run(
-        ["liggghts", "-in", "in.liggghts", "-log", "log.liggghts", "-echo", "none"],
-        cwd=tmp_path,
-        check=True,
-        capture_output=True,
-        timeout=120,
-    )
+    run(["liggghts", "-in", "in.liggghts", "-log", "log.liggghts", "-echo", "none"], cwd=tmp_path, timeout=120)
     new, old = read_frames(tmp_path / "dump.tiny.txt"), read_frames(TINY)
     assert [f.step for f in new] == [f.step for f in old]
     for a, b in zip(new, old):

@@ -29,5 +29,16 @@ def test_precommit_runs_ruff_lint_and_format_at_the_installed_version():
     assert rev in _pyproject_ruff_spec()
 
 
+def test_the_tools_the_tests_check_are_pinned_exactly():
+    """A new ruff release must not fail a fresh clone: the test extra and constraints.txt pin the hook's rev."""
+    (rev,) = re.findall(r"^\s*rev:\s*v?(\S+)", CONFIG.read_text(), flags=re.M)
+    assert str(_pyproject_ruff_spec()) == f"=={rev}"
+    pins = dict(line.split("==", 1) for line in (ROOT / "constraints.txt").read_text().splitlines() if "==" in line)
+    assert pins.get("ruff") == rev
+    for tool in ("numpy", "scipy", "pytest", "matplotlib", "pandas"):  # whose output the tests check
+        assert tool in pins, f"constraints.txt does not pin {tool}"
+    assert "-c constraints.txt" in (ROOT / "setup.sh").read_text()
+
+
 def test_readme_names_the_hooks():
     assert ".pre-commit-config.yaml" in (ROOT / "README.md").read_text()
