@@ -124,8 +124,12 @@ def _run_scene(args) -> int:
     scene = _load_scene(args.scene, args)
     if args.tolerance is not None and args.accuracy is not None:
         raise InputError("--accuracy", args.accuracy, "either --accuracy or --tolerance, not both")
+    written = scene
     scene, evidence = select_model(scene, args.tolerance, args.accuracy, args.adequacy_fraction)
     warnings = check_accuracy(scene, args.allow_inaccurate)
+    if args.dry_run:  # before anything is written: the plan only
+        print(_run_plan(written, scene, evidence))
+        return 0
     for w in warnings:
         log.warning("%s (kept in run.json and the analysis summary)", w)
     if evidence is not None:
@@ -161,6 +165,58 @@ def _run_scene(args) -> int:
     if args.vtk and pvd.exists():
         print(f"paraview: {pvd.parent} (open particles.pvd and drum.pvd)")
     return 0
+
+
+def _cpu_rates() -> dict[str, float]:
+    """Particle-steps per CPU second by shape: measured on the results store where there is one."""
+    from . import data
+    from .campaign.reproduce import RATE, calibrated_rates
+
+    try:
+        return calibrated_rates(data.paper_dir() / "results")
+    except (DrumError, OSError):  # an installed wheel has no results store
+        return dict(RATE)
+
+
+def _run_plan(written, chosen, evidence: dict | None) -> str:
+    """``run --dry-run``: the model, its evidence and the predicted cost against the cost as written."""
+    from .selection import family_study_cost, predicted_cost
+
+    rate = _cpu_rates().get(written.particles.shape) or 5e6
+    full = predicted_cost(written) / rate
+    lines = [
+        f"scene: {written.name} as written: ~{full / 3600:.3g} CPU h ({predicted_cost(written):.3g} particle-steps)"
+    ]
+    ev = evidence or {}
+    name = ev.get("name") or ev.get("chosen") or ("as written" if chosen.digest() == written.digest() else "?")
+    if chosen.digest() == written.digest():
+        lines.append(f"model: as written ({ev.get('why') or ev.get('reason') or 'no --accuracy or --tolerance'})")
+    else:
+        speed = ev.get("predicted_speedup") or (predicted_cost(written) / max(predicted_cost(chosen), 1.0))
+        lines.append(f"model: {name}, ~{full / speed / 3600:.3g} CPU h (predicted {speed:.3g}x cheaper)")
+        lines.append(f"evidence: {ev.get('evidence', 'family study')}: {ev.get('study', '?')}")
+    for claim, d in (ev.get("adequacy") or {}).items():
+        lines.append(f"  {claim}: {d.get('why')}")
+    if ev.get("interpolated"):
+        lines.append("  groups the prediction moves with: " + ", ".join(ev["interpolated"]))
+    for near in ev.get("nearest") or []:
+        lines.append(f"  nearest measured point: {near['point']} (distance {near['distance']:.2f})")
+    for o in ev.get("outside") or []:
+        lines.append(f"  outside the transfer study's range: {o}")
+    if chosen.digest() == written.digest() and written.drum.end_caps == "flat":
+        c = family_study_cost(written)
+        pays = c["pays_from_runs"]
+        lines.append(
+            f"suggest: a family study of this scene, ~{c['study_particle_steps'] / rate / 3600:.3g} CPU h "
+            f"(as written + the reduced model at two seeds): python -m liggghts_drum tradeoff SCENE --design "
+            f"family --publish DIR, then --studies DIR; "
+            + (
+                f"it pays from {pays} runs of this kind (its as-written run is a result too)"
+                if pays
+                else "it never pays"
+            )
+        )
+    return "\n".join(lines)
 
 
 def cmd_vtk(args) -> int:
@@ -283,6 +339,12 @@ def cmd_tradeoff(args) -> int:
     )
 
 
+def cmd_transfer(args) -> int:
+    from .tradeoff.transfer import command
+
+    return command(run_points=args.run, jobs=args.jobs, names=args.names, output=args.output)
+
+
 def cmd_reproduce(args) -> int:
     from .campaign.reproduce import command
 
@@ -347,8 +409,34 @@ def _fraction(text: str) -> float:
     return v
 
 
+def _add_studies(r: argparse.ArgumentParser) -> None:
+    r.add_argument(
+        "--studies",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="also use the tradeoff studies below DIR as evidence (every tradeoff.json; repeatable; "
+        "also the environment variable LIGGGHTS_DRUM_STUDIES, os.pathsep-separated)",
+    )
+
+
+def _use_studies(args) -> None:
+    """``--studies``: checked now (one-line error, exit 2), then handed on the way the variable is,
+    so every process of the command (sweep workers, SLURM tasks) sees the same evidence."""
+    from .selection import STUDIES_ENV, load_study, user_study_files
+
+    dirs = [str(Path(d).resolve()) for d in getattr(args, "studies", None) or []]
+    if not dirs:
+        return
+    for f in user_study_files(dirs):
+        load_study(f)
+    old = [p for p in os.environ.get(STUDIES_ENV, "").split(os.pathsep) if p]
+    os.environ[STUDIES_ENV] = os.pathsep.join(dirs + old)
+
+
 def _add_accuracy(r: argparse.ArgumentParser) -> None:
     """``--accuracy`` and ``--adequacy-fraction``: model = auto in physical units (run and sweep)."""
+    _add_studies(r)
     r.add_argument(
         "--accuracy",
         default=None,
@@ -475,6 +563,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_accuracy(r)
     _add_allow_inaccurate(r)
     _add_vtk(r, default=True)
+    r.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the chosen model, its evidence, the predicted cost and the cost as written; run and write nothing",
+    )
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=cmd_run)
 
@@ -607,6 +700,19 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_tradeoff)
 
     r = sub.add_parser(
+        "transfer",
+        help="the transfer study: the reduced model against the scene as written over drums of other "
+        "groups; fit and validate the bias model (docs/tradeoff.md § Evidence that transfers)",
+    )
+    r.add_argument("--run", action="store_true", help="study every point not yet published first (resumable)")
+    r.add_argument("--names", default=None, metavar="A,B", help="only these points (reference/transfer/points.toml)")
+    r.add_argument("-j", "--jobs", type=_positive_int("--jobs"), default=1, help="variants of a point run at once")
+    r.add_argument(
+        "-o", "--output", default=None, help="report folder (default: docs/tradeoff/transfer: model.json, transfer.md)"
+    )
+    r.set_defaults(func=cmd_transfer)
+
+    r = sub.add_parser(
         "reproduce",
         help="run every simulation of a paper with adequate models, keep the results, "
         "decide every claim and write the report (resumable)",
@@ -653,6 +759,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run only this point of the plan (repeatable; the report covers the whole store)",
     )
     _add_vtk(r, default=False)
+    _add_studies(r)
     r.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=cmd_reproduce)
 
@@ -718,6 +825,7 @@ def main(argv: list[str] | None = None) -> int:
     # "--gravity -y" would otherwise be read as an option named -y.
     args = parser.parse_args(join_signed_values(sys.argv[1:] if argv is None else list(argv)))
     try:
+        _use_studies(args)
         return args.func(args)
     except RunFailure as exc:
         log.error("%s", exc.details())

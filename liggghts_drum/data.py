@@ -12,9 +12,12 @@ What a wheel holds (only what the code reads):
   ``values.toml`` (the claims), ``explanations.toml`` (measured explanations of failing claims) and
   ``scenes/*.toml`` (the reference scenes).
 * ``slipmap/full.toml``, ``slipmap/quick.toml``: the slip map's sweeps (``reference/slipmap``).
-* ``tradeoff/<study>/tradeoff.json``: the measured studies ``run/sweep --tolerance`` and
-  ``--accuracy`` choose a model from (the tables, charts and per-variant folders beside them are
-  documentation and stay in the repository).
+* ``transfer/points.toml`` and ``transfer/scenes/*.toml``: the transfer study's points
+  (``reference/transfer``; :mod:`liggghts_drum.tradeoff.transfer`).
+* ``tradeoff/<study>/tradeoff.json`` and ``tradeoff/transfer/<point>/tradeoff.json``: the
+  measured studies ``run/sweep --tolerance`` and ``--accuracy`` choose a model from, and fit the
+  transfer of a reduced model's bias on (:mod:`liggghts_drum.biasmodel`); the tables, charts and
+  per-variant folders beside them are documentation and stay in the repository.
 
 Not the results store ``reference/third2010/results``: ``reproduce`` publishes into it, so it
 belongs in a clone, not in a read-only installed package (and nothing else reads it).
@@ -49,11 +52,14 @@ __all__ = [
     "slipmap_sweep",
     "studies_dir",
     "study_files",
+    "transfer_points",
     "values_file",
 ]
 
 STUDY_FILE = "tradeoff.json"
 PAPER = "third2010"
+#: The transfer study's folder among the studies: one family study per point (issue 21).
+TRANSFER = "transfer"
 
 
 def data_root() -> Path:
@@ -131,6 +137,11 @@ def studies_dir() -> Path:
     return data_root() / "tradeoff"
 
 
+def transfer_points() -> Path:
+    """The transfer study's points (``reference/transfer/points.toml``; its scenes in ``scenes/``)."""
+    return data_root() / TRANSFER / "points.toml"
+
+
 def study_files() -> list[Path]:
     """Every shipped study's ``tradeoff.json``; none at all is a SetupError.
 
@@ -138,7 +149,8 @@ def study_files() -> list[Path]:
     installed: that is what an empty list would do.
     """
     folder = require(studies_dir(), "shipped tradeoff studies")
-    found = sorted(folder.glob(f"*/{STUDY_FILE}"))
+    # the family studies, and the transfer study's points (docs/tradeoff/transfer/<point>/)
+    found = sorted([*folder.glob(f"*/{STUDY_FILE}"), *folder.glob(f"{TRANSFER}/*/{STUDY_FILE}")])
     if not found:
         raise SetupError(
             f"shipped tradeoff studies: no */{STUDY_FILE} in {str(folder)!r} — reinstall liggghts_drum "

@@ -34,12 +34,14 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from . import data
+from .biasmodel import tvp_bias
 from .errors import InputError
 from .overrides import RESEED_SUFFIX, apply_overrides, knob_overrides
 from .scene import Scene, derive
@@ -51,13 +53,44 @@ SELECTABLE = ("dt", "kn", "axial", "wall", "skin", "combined")
 STUDY_FILE = data.STUDY_FILE
 
 
+#: Folders of the user's own studies, ``os.pathsep``-separated (``--studies DIR`` adds to it): every
+#: ``tradeoff.json`` below them counts, e.g. what ``tradeoff --design family SCENE --publish DIR`` wrote.
+STUDIES_ENV = "LIGGGHTS_DRUM_STUDIES"
+
+
+def user_study_files(folders: Iterable[str | Path] | None = None) -> list[Path]:
+    """Every ``tradeoff.json`` below the user's study folders (default: those of :data:`STUDIES_ENV`).
+
+    A folder that does not exist, or holds no study, is an InputError naming it: evidence the user
+    pointed at must not be skipped without a word.
+    """
+    if folders is None:
+        folders = [p for p in os.environ.get(STUDIES_ENV, "").split(os.pathsep) if p.strip()]
+    found = []
+    for folder in folders:
+        d = Path(folder)
+        if d.is_file() and d.name == STUDY_FILE:
+            found.append(d)
+            continue
+        files = sorted(d.rglob(STUDY_FILE)) if d.is_dir() else []
+        if not files:
+            raise InputError(
+                "--studies",
+                str(d),
+                f"a folder holding {STUDY_FILE} files (tradeoff --design family SCENE --publish DIR writes one)"
+                + ("" if d.is_dir() else "; it does not exist"),
+            )
+        found.extend(files)
+    return found
+
+
 def default_studies() -> list[dict]:
-    """The measured studies shipped with the package (``docs/tradeoff/*/tradeoff.json`` in a checkout).
+    """The shipped studies (``docs/tradeoff/*/tradeoff.json`` in a checkout) and the user's own (:data:`STUDIES_ENV`).
 
     None installed is a SetupError (:func:`liggghts_drum.data.study_files`), not an empty list
-    that would run every scene as written.
+    that would run every scene as written; a user's study that does not load is an InputError.
     """
-    return [load_study(f) for f in data.study_files()]
+    return [load_study(f) for f in [*data.study_files(), *user_study_files()]]
 
 
 def p_value(chi2: float, n: float, tolerance: float = 1.0) -> float:
@@ -103,6 +136,8 @@ def load_study(path: str | Path) -> dict:
         raise InputError(
             "tradeoff study", str(f), f"a readable {STUDY_FILE} written by the tradeoff study ({exc})"
         ) from None
+    if not (isinstance(data, dict) and isinstance(data.get("rows"), list) and isinstance(data.get("kind"), dict)):
+        raise InputError("tradeoff study", str(f), f"a {STUDY_FILE} written by the tradeoff study (no rows or kind)")
     data.setdefault("source", str(f))
     return data
 
@@ -164,7 +199,7 @@ def choose_model(
     ratio = scene.drum.diameter_m / derive(scene).d_p_m
     studies, skipped = [], []
     for s in _as_studies(study_results):
-        if s.get("kind") != kind:
+        if s.get("kind") != kind or s.get("transfer_role"):
             continue
         r = s.get("d_over_dp")
         if max_size_ratio and not _same_size(ratio, r, max_size_ratio):
@@ -271,6 +306,7 @@ def select_model(
     accuracy: str | None = None,
     fraction: float | None = None,
     studies: Sequence[dict] | None = None,
+    transfer: bool = True,
 ) -> tuple[Scene, dict | None]:
     """``model = auto``: the cheapest studied variant within ``tolerance`` or ``accuracy`` (None: as written).
 
@@ -279,14 +315,15 @@ def select_model(
     (:func:`choose`: measured |bias| + error within ``fraction``
     of each). With no study for this kind and size of scene the scene is returned unchanged and
     the evidence says why. ``studies``: the evidence to choose from (default: the shipped studies,
-    :func:`default_studies`).
+    :func:`default_studies`). ``transfer``: judge a scene outside every family study with the bias
+    model (:func:`choose`).
     """
     if tolerance is None and accuracy is None:
         return scene, None
     studies = default_studies() if studies is None else studies
     if accuracy is not None:
         needs = parse_accuracy(accuracy)
-        chosen, model = choose(scene, needs, studies, fraction=fraction or DEFAULT_FRACTION)
+        chosen, model = choose(scene, needs, studies, fraction=fraction or DEFAULT_FRACTION, transfer=transfer)
         reason = (
             f"{model['name']} (predicted {model['predicted_speedup']:.3g}x cheaper) is adequate for "
             f"{accuracy} at {model['fraction']:.2g} of each"
@@ -309,7 +346,7 @@ def select_model(
 DEFAULT_FRACTION = 1.0 / 3.0
 #: ``--accuracy`` keys and the quantity each stands for.
 ACCURACY_KEYS = {
-    "tvp": "tvp_rms_rel",  # RMS TVP difference over omega R
+    "tvp": "tvp_bias_rel",  # RMS TVP difference over omega R, the runs' own noise out (biasmodel.tvp_bias)
     "theta_deg": "summary.angle_of_repose_deg",
     "wall": "summary.wall.velocity_ratio",
     "spin": "summary.wall.spin_over_omega",
@@ -363,6 +400,8 @@ def candidates(studies: Iterable[dict]) -> list[Candidate]:
     """Every selectable reduced model of the studies, its twins (same settings, other seeds) merged."""
     out: list[Candidate] = []
     for st in studies:
+        if st.get("transfer_role"):  # a point of the transfer study: evidence through the bias model only
+            continue
         rows = st.get("rows") or []
         ref = next((r for r in rows if r.get("knob") == "reference" and r.get("status") == "done"), None)
         if ref is None:
@@ -396,6 +435,9 @@ def candidates(studies: Iterable[dict]) -> list[Candidate]:
             if _num(r.get("tvp_rms_rel")):
                 # already a difference (noise included), so it is its own bound
                 cand.biases.setdefault("tvp_rms_rel", []).append((float(r["tvp_rms_rel"]), 0.0))
+            tb = tvp_bias(r)
+            if tb is not None:  # the same without the two runs' own noise: what --accuracy tvp judges
+                cand.biases.setdefault("tvp_bias_rel", []).append((tb, 0.0))
         out.extend(by_params.values())
     return out
 
@@ -493,13 +535,22 @@ def predicted_cost(scene: Scene, rel_cpu: float = 1.0) -> float:
 
 
 def choose(
-    scene: Scene, needs: Sequence[Need], studies: Iterable[dict], *, fraction: float = DEFAULT_FRACTION
+    scene: Scene,
+    needs: Sequence[Need],
+    studies: Iterable[dict],
+    *,
+    fraction: float = DEFAULT_FRACTION,
+    transfer: bool = False,
 ) -> tuple[Scene, dict]:
     """The cheapest reduced model of ``scene`` adequate for ``needs``, or the scene as written.
 
     Returns the scene to run and the model record (``name``, ``overrides``, ``study``, per-claim
     ``adequacy``, ``predicted_speedup``, and ``rejected`` with the reason of every other candidate).
+    With ``transfer``, a scene that no family study of its kind and size covers is judged with the
+    bias model of :mod:`liggghts_drum.biasmodel` (:func:`_transferred`); the campaign and the slip map
+    keep it off, so their committed plans stay what they were.
     """
+    studies = list(studies)
     if not (0 < fraction <= 1):
         raise InputError("--adequacy-fraction", fraction, "a fraction in (0, 1]")
     kind = scene_kind(scene)
@@ -530,6 +581,14 @@ def choose(
         if cost < full_cost and (best is None or cost < best[0]):
             best = (cost, reduced, cand, detail)
     base = {"fraction": fraction, "needs": [n.__dict__ for n in needs], "kind": kind, "rejected": rejected}
+    family = any(
+        c.kind == kind and _same_size(scene.drum.diameter_m / derive(scene).d_p_m, c.d_over_dp, 1.5)
+        for c in candidates(studies)
+    )
+    if best is None and transfer and not family:
+        # No family study of this kind and size: the bias measured over other drums, where it is
+        # measured (the family rule above still wins wherever such a study exists).
+        return _transferred(scene, needs, studies, fraction, base)
     if best is None:
         why = (
             "no study of this kind of scene"
@@ -548,4 +607,132 @@ def choose(
         "adequacy": detail,
         "predicted_speedup": full_cost / cost,
         **base,
+    }
+
+
+# --- the bias model's judgement (issue 21) ------------------------------------------------------------
+
+#: What the transfer study held fixed: a scene must match it for the bias model to speak for it.
+TRANSFER_CONDITIONS = "flat end caps, the primitive wall, the LIGGGHTS engine, dt <= t_col/30"
+
+
+def _transfer_conditions(scene: Scene) -> list[str]:
+    bad = []
+    if scene.drum.end_caps != "flat":
+        bad.append(f"drum.end_caps = {scene.drum.end_caps!r} (measured: 'flat'; a periodic slice is reduced already)")
+    if scene.drum.wall != "primitive":
+        bad.append(f"drum.wall = {scene.drum.wall!r} (measured: 'primitive')")
+    if scene.engine.name != "liggghts":
+        bad.append(f"engine.name = {scene.engine.name!r} (measured: 'liggghts')")
+    if scene.run.dt_fraction > (1.0 / 30.0) * (1 + 1e-9):
+        bad.append(f"run.dt_fraction = {scene.run.dt_fraction:.4g} (measured against references at <= 1/30)")
+    return bad
+
+
+def _transferred(scene: Scene, needs: Sequence[Need], studies: list[dict], fraction: float, base: dict):
+    """The reduced model of :data:`biasmodel.KNOB` judged by its bias predicted at the scene's groups.
+
+    Adequate when, for every need, the larger end of the predicted bias's interval is within
+    ``fraction`` x the accuracy; refused (the scene as written, with the reason) outside the measured
+    range of any group, under other conditions than the study's, or for a label need.
+    """
+    from . import biasmodel, groups
+
+    model = biasmodel.BiasModel.from_studies(studies)
+    g = groups.of_scene(scene)
+    record = {
+        **base,
+        "evidence": "transfer",
+        "groups": g,
+        "fitting_set": [p.name for p in model.points],
+        "nearest": model.nearest(g),
+    }
+    if not model.fits:
+        return scene, {
+            "name": "as written",
+            **record,
+            "why": "no family study of this kind and size, and no transfer points to fit a bias model on",
+        }
+    outside = _transfer_conditions(scene) + model.outside(g)
+    if outside:
+        return scene, {
+            "name": "as written",
+            **record,
+            "outside": outside,
+            "ranges": {k: list(v) for k, v in model.ranges().items()},
+            "why": "no family study of this kind and size, and the scene is outside the transfer study's "
+            "range: " + "; ".join(outside),
+        }
+    preds = model.predict(g)
+    detail, ok = {}, True
+    for n in needs:
+        q = n.quantity
+        p = preds.get(q)
+        if q in LABELS or p is None or n.tolerance is None:
+            detail[n.claim] = {"quantity": q, "adequate": False, "why": "not predicted by the bias model"}
+            ok = False
+            continue
+        limit = fraction * n.tolerance
+        good = p.bound <= limit
+        detail[n.claim] = {
+            "quantity": q,
+            "tolerance": n.tolerance,
+            "tolerance_from": n.source,
+            "fraction": fraction,
+            "limit": limit,
+            **p.to_dict(),
+            "adequate": good,
+            "why": f"predicted bias {p.mean:.3g} in [{p.lo:.3g}, {p.hi:.3g}] ({int(100 * biasmodel.CONFIDENCE)} %): "
+            f"|bias| up to {p.bound:.3g} {'<=' if good else '>'} {fraction:.2g} x {n.tolerance:.3g}",
+        }
+        ok = ok and good
+    name = "slice_10dp+dt_1/10"
+    record.update(interpolated=model.interpolated(g), adequacy=detail)
+    if not ok:
+        why = "; ".join(f"{k}: {v['why']}" for k, v in detail.items() if not v["adequate"])
+        return scene, {"name": "as written", **record, "why": f"the bias model's {name} is not adequate: {why}"}
+    overrides = knob_overrides(scene, biasmodel.KNOB)
+    reduced = apply_overrides(scene, overrides)
+    rel = model.cpu_per_particle_step()
+    cost, full = predicted_cost(reduced, rel), predicted_cost(scene)
+    if cost >= full:
+        return scene, {"name": "as written", **record, "why": f"{name} is not cheaper than the scene as written"}
+    return reduced, {
+        "name": name,
+        "params": dict(biasmodel.KNOB),
+        "overrides": overrides,
+        "study": "bias model over " + ", ".join(p.name for p in model.points),
+        "twins": [],
+        **record,
+        "predicted_speedup": full / cost,
+        "cpu_per_particle_step_vs_as_written": rel,
+    }
+
+
+def family_study_cost(scene: Scene, rel_cpu: float = 1.1) -> dict:
+    """What a family study of ``scene`` would cost, in particle-steps, and from how many runs it pays.
+
+    The study (``tradeoff SCENE --design family``) is the scene as written plus the reduced model at two
+    seeds; its as-written run is a result of its own. So ``n`` runs of this kind cost ``n x as written``
+    without it and ``as written + (n + 1) x reduced`` with it (if the study finds the reduced model
+    adequate): it pays from the smallest ``n`` where the second is less. ``rel_cpu``: the reduced
+    model's CPU per particle-step relative to as written (1.0-1.24 in the shipped studies).
+
+    >>> from liggghts_drum.scene import load
+    >>> from liggghts_drum import data
+    >>> c = family_study_cost(load(data.scene_file("base")))
+    >>> c["pays_from_runs"], round(c["as_written_particle_steps"] / c["reduced_particle_steps"])
+    (2, 14)
+    """
+    from .biasmodel import KNOB
+
+    aw = predicted_cost(scene)
+    red = predicted_cost(apply_overrides(scene, knob_overrides(scene, KNOB)), rel_cpu)
+    pays = next((n for n in range(1, 1000) if aw + (n + 1) * red < n * aw), None) if red < aw else None
+    return {
+        "as_written_particle_steps": aw,
+        "reduced_particle_steps": red,
+        "study_particle_steps": aw + 2 * red,
+        "pays_from_runs": pays,
+        "rule": "n runs: n x as written without the study, as written + (n + 1) x reduced with it",
     }

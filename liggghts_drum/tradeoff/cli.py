@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from .. import data
+from .. import data, groups
 from ..errors import InputError
 from ..figstyle import FORMATS
 from ..io import write_json
@@ -30,7 +30,9 @@ log = logging.getLogger(__name__)
 BASE = data.scene_file("base")
 
 
-def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True, design: str | None = None) -> dict:
+def write_outputs(
+    out: Path, scene, *, quick: bool, progress: bool = True, design: str | None = None, transfer_role: str | None = None
+) -> dict:
     """Table (``tradeoff.csv``, ``table.md``), ``tradeoff.json`` (what choose_model reads) and charts."""
     rows = table(out)
     ref = next((r for r in rows if r["knob"] == "reference"), None)
@@ -46,6 +48,7 @@ def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True, desig
         "design": design,
         "source": str(out / STUDY_FILE),
         "d_over_dp": scene.drum.diameter_m / derive(scene).d_p_m,
+        "groups": groups.of_scene(scene),  # where the study sits among drums (liggghts_drum.biasmodel)
         "scene_digest": scene.digest(),
         "calibration": calibration(rows),
         "reference_settings": (
@@ -55,6 +58,8 @@ def write_outputs(out: Path, scene, *, quick: bool, progress: bool = True, desig
         ),
         "rows": rows,
     }
+    if transfer_role:  # a point of the transfer study: evidence through the bias model only (selection)
+        study["transfer_role"] = transfer_role  # fit: fitted on; test: held out of every fit (a proof point)
     write_json(out / STUDY_FILE, study)  # what choose_model reads, before the charts are drawn
     figs = []
     if any("tvp_rms_rel" in r for r in rows):
@@ -168,6 +173,7 @@ def command(
     jobs: int = 1,
     adopt_runs: tuple[str, ...] = (),
     publish_to: str | None = None,
+    transfer_role: str | None = None,
 ) -> int:
     """Run the study (or the quick subset) of a scene; returns the exit status.
 
@@ -208,7 +214,7 @@ def command(
         progress=not quiet,
         jobs=jobs,
     )
-    write_outputs(ws.root, scene, quick=quick, design=name)
+    write_outputs(ws.root, scene, quick=quick, design=name, transfer_role=transfer_role)
     bad = {n: o for n, o in outcome.items() if o[0] != "done"}
     if publish_to and not bad:
         publish(ws.root, publish_to)

@@ -106,7 +106,10 @@ def test_the_wheel_carries_its_data_and_not_the_results_store(installed):
         Path(p).parent.name
         for p in json.loads(_data(py, work, "__import__('json').dumps([str(f) for f in data.study_files()])"))
     }
-    assert studies == {p.parent.name for p in (ROOT / "docs" / "tradeoff").glob("*/tradeoff.json")}
+    tradeoff = ROOT / "docs" / "tradeoff"
+    assert studies == {
+        p.parent.name for p in [*tradeoff.glob("*/tradeoff.json"), *tradeoff.glob("transfer/*/tradeoff.json")]
+    }
 
 
 def test_version_render_run_tolerance_sweep_and_check_from_the_wheel(installed):

@@ -162,7 +162,7 @@ def test_clump_shape_class_separates_compact_and_elongated_clumps():
 def test_parse_accuracy_in_physical_units_and_its_errors():
     needs = adequacy.parse_accuracy("tvp=0.02,theta_deg=0.5,wall=0.01")
     assert [(n.quantity, n.tolerance) for n in needs] == [
-        ("tvp_rms_rel", 0.02),
+        ("tvp_bias_rel", 0.02),
         ("summary.angle_of_repose_deg", 0.5),
         ("summary.wall.velocity_ratio", 0.01),
     ]

@@ -65,6 +65,7 @@ def test_model_selection_is_below_the_sweep_layer_and_keeps_its_names():
     assert workflow.select_model is selection.select_model
     assert {b for a, b in imports() if a == "liggghts_drum.selection"} <= {
         "liggghts_drum",
+        "liggghts_drum.biasmodel",  # the bias of a reduced model over the groups (issue 21), below sweep too
         "liggghts_drum.data",
         "liggghts_drum.errors",
         "liggghts_drum.overrides",
