@@ -38,8 +38,16 @@ import numpy as np
 
 from . import groups as groups_mod
 
-#: The reduced model whose transfer is measured: the campaign's periodic slice of 10 d_p at t_col/10.
-KNOB = {"slice_dp": 10.0, "dt_fraction": 0.1}
+#: The reduced models whose transfer is measured, by name: the campaign's periodic slice of 10 d_p
+#: at t_col/10 (~14x fewer particle-steps in the paper's drum), and t_col/10 alone at full length (3x).
+#: Cheapest first: selection offers the first adequate one.
+KNOBS = {
+    "slice_10dp+dt_1/10": {"slice_dp": 10.0, "dt_fraction": 0.1},
+    "dt_1/10": {"dt_fraction": 0.1},
+}
+KNOB = KNOBS["slice_10dp+dt_1/10"]
+#: Designs whose studies are measured points (the transfer design adds dt_1/10 alone to the family's).
+DESIGNS = ("family", "transfer")
 #: Quantities modelled (the ``--accuracy`` keys' quantities): value minus the reference's, except
 #: the TVP's, ``tvp_bias_rel``: the RMS TVP difference over ω R with the two runs' own noise taken
 #: out, ``sqrt(max(0, rms² − σ²))`` (σ the median combined block error over ω R). The raw RMS of a
@@ -120,7 +128,7 @@ def point_of(study: dict, knob: dict = KNOB) -> Point | None:
     g = study.get("groups")
     ref = next((r for r in rows if r.get("knob") == "reference" and r.get("status") == "done"), None)
     twins = [r for r in rows if r.get("status") == "done" and _close(r.get("params") or {}, knob)]
-    if not g or ref is None or not twins or study.get("design") != "family":
+    if not g or ref is None or not twins or study.get("design") not in DESIGNS:
         return None
     ref_q = ref.get("quantities") or {}
     bias: dict[str, tuple[float, float]] = {}
@@ -340,15 +348,16 @@ class Prediction:
 
 @dataclass
 class BiasModel:
-    """The fitted bias of :data:`KNOB` per quantity, on the ``fit`` points of ``points``."""
+    """The fitted bias of one reduced model (``knob``, one of :data:`KNOBS`) per quantity, on the ``fit`` points."""
 
     points: list[Point]
     fits: dict[str, Fit] = field(default_factory=dict)
+    knob: dict = field(default_factory=lambda: dict(KNOB))
 
     @classmethod
     def from_studies(cls, studies: Iterable[dict], knob: dict = KNOB) -> BiasModel:
         pts = [p for p in points_of(studies, knob) if p.role == "fit"]
-        model = cls(pts)
+        model = cls(pts, knob=dict(knob))
         for q in QUANTITIES:
             f = fit(pts, q, best_form(pts, q))
             if f is not None:
@@ -436,7 +445,7 @@ class BiasModel:
 
     def to_dict(self) -> dict:
         return {
-            "knob": dict(KNOB),
+            "knob": dict(self.knob),
             "confidence": CONFIDENCE,
             "fitting_set": [p.name for p in self.points],
             "ranges": {k: list(v) for k, v in self.ranges().items()},
@@ -454,6 +463,7 @@ __all__ = [
     "FEATURES",
     "FORMS",
     "KNOB",
+    "KNOBS",
     "QUANTITIES",
     "BiasModel",
     "Fit",

@@ -275,9 +275,81 @@ def cmd_convert(args) -> int:
     return 0
 
 
+def _studies_on_demand(args) -> int:
+    """``sweep --accuracy``: the family studies that would give the as-written points evidence (issue 21 § 3).
+
+    Each is listed with its break-even; one that pays runs first (resumable, as any study) and is
+    published into the first ``--studies`` folder (default ``WORKSPACE/studies``), which the sweep's
+    own model selection then reads. With ``--dry-run`` or the SLURM launcher nothing runs. Returns 0,
+    or a study's non-zero exit status (the sweep then does not start; run it again to resume).
+    """
+    from .scene import dumps_toml
+    from .selection import STUDIES_ENV, plan_studies
+    from .sweep import DEMO, load_sweep, with_model_selection
+
+    sweep = load_sweep(args.sweep or DEMO, workspace=args.workspace)
+    chosen, evidence = with_model_selection(sweep, None, args.accuracy, args.adequacy_fraction)
+    models = [evidence.get(c.digest) for c in chosen.points]
+    plans = plan_studies([p.scene for p in sweep.points], models)
+    rates = _cpu_rates()
+    folder = Path(args.studies[0]) if args.studies else Path(sweep.workspace) / "studies"
+    todo = []
+    for pl in plans:
+        rate = rates.get(pl.scene.particles.shape) or 5e6
+        dest = folder / f"{pl.scene.name}_family"
+        done = (dest / "tradeoff.json").exists()
+        verdict = "published" if done else "runs first" if pl.pays else "not worth it (the points run as written)"
+        print(
+            f"study on demand: {pl.scene.name} ({', '.join(_kind_text(pl.scene))}) for "
+            f"{len(pl.points)} point(s): as written ~{pl.as_written / rate / 3600:.3g} CPU h, with the study "
+            f"~{pl.with_study / rate / 3600:.3g} CPU h: {verdict}"
+        )
+        if pl.pays and not done:
+            todo.append((pl, dest))
+    if args.dry_run or args.launcher != "local" or not todo:
+        if todo and args.launcher != "local":
+            log.info("study on demand: run the studies above first (tradeoff SCENE --design family --publish DIR)")
+        return 0
+    from .tradeoff import command as tradeoff
+
+    work = Path(sweep.workspace) / "studies_work"
+    work.mkdir(parents=True, exist_ok=True)
+    for pl, dest in todo:
+        scene_path = work / f"{pl.scene.name}.toml"
+        scene_path.write_text(dumps_toml(pl.scene))
+        log.info(
+            "study on demand: %s first (%d points would run reduced if it is adequate)", pl.scene.name, len(pl.points)
+        )
+        code = tradeoff(
+            str(scene_path),
+            output=str(work / pl.scene.name),
+            design="family",
+            jobs=args.jobs or 1,
+            publish_to=str(dest),
+            quiet=args.quiet,
+        )
+        if code != 0:
+            log.error("study on demand: %s ended with status %d; run the sweep again to resume it", pl.scene.name, code)
+            return code
+    os.environ[STUDIES_ENV] = os.pathsep.join(
+        [str(folder.resolve()), *os.environ.get(STUDIES_ENV, "").split(os.pathsep)]
+    ).rstrip(os.pathsep)
+    return 0
+
+
+def _kind_text(scene) -> list[str]:
+    from .selection import scene_kind
+
+    return [f"{k} {v}" for k, v in scene_kind(scene).items()]
+
+
 def cmd_sweep(args) -> int:
     from .sweep import command
 
+    if args.accuracy and not (args.point or args.collect):
+        first = _studies_on_demand(args)
+        if first:
+            return first
     status = command(
         args.sweep,
         workspace=args.workspace,
@@ -665,11 +737,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quick", action="store_true", help="the quick subset of knobs (docs/tradeoff.md)")
     r.add_argument(
         "--design",
-        choices=["quick", "base", "slip", "family", "full"],
+        choices=["quick", "base", "slip", "family", "transfer", "full"],
         default=None,
         help="preset of knobs (default: quick with --quick, else full; base: the 100 mm base case "
         "sized for one session; slip: the same for the f = 26 %% slipping case; family: the "
-        "campaign's reduced model against the scene as written, at two seeds)",
+        "campaign's reduced model against the scene as written, at two seeds; transfer: family plus "
+        "dt = t_col/10 alone, a point of the transfer study)",
     )
     r.add_argument(
         "-j",

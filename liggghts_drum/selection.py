@@ -580,11 +580,17 @@ def choose(
         cost = predicted_cost(reduced, cand.cpu_per_particle_step)
         if cost < full_cost and (best is None or cost < best[0]):
             best = (cost, reduced, cand, detail)
-    base = {"fraction": fraction, "needs": [n.__dict__ for n in needs], "kind": kind, "rejected": rejected}
     family = any(
         c.kind == kind and _same_size(scene.drum.diameter_m / derive(scene).d_p_m, c.d_over_dp, 1.5)
         for c in candidates(studies)
     )
+    base = {
+        "fraction": fraction,
+        "needs": [n.__dict__ for n in needs],
+        "kind": kind,
+        "rejected": rejected,
+        "family_evidence": family,  # a family study of this kind and size exists (plan_studies asks)
+    }
     if best is None and transfer and not family:
         # No family study of this kind and size: the bias measured over other drums, where it is
         # measured (the family rule above still wins wherever such a study exists).
@@ -630,82 +636,97 @@ def _transfer_conditions(scene: Scene) -> list[str]:
 
 
 def _transferred(scene: Scene, needs: Sequence[Need], studies: list[dict], fraction: float, base: dict):
-    """The reduced model of :data:`biasmodel.KNOB` judged by its bias predicted at the scene's groups.
+    """The cheapest reduced model of :data:`biasmodel.KNOBS` whose predicted bias is adequate for ``needs``.
 
-    Adequate when, for every need, the larger end of the predicted bias's interval is within
-    ``fraction`` x the accuracy; refused (the scene as written, with the reason) outside the measured
-    range of any group, under other conditions than the study's, or for a label need.
+    Each knob's bias model is fitted on the transfer points that measured it. A knob is adequate
+    when, for every need, the larger end of its predicted bias's interval is within ``fraction`` x
+    the accuracy. The scene runs as written (with the reason) outside the measured range of any group,
+    under other conditions than the study's, for a need the model does not predict, or when no knob
+    is adequate; the record names, per knob, the predicted bias and interval of every need.
     """
     from . import biasmodel, groups
 
-    model = biasmodel.BiasModel.from_studies(studies)
     g = groups.of_scene(scene)
-    record = {
-        **base,
-        "evidence": "transfer",
-        "groups": g,
-        "fitting_set": [p.name for p in model.points],
-        "nearest": model.nearest(g),
-    }
-    if not model.fits:
-        return scene, {
-            "name": "as written",
-            **record,
-            "why": "no family study of this kind and size, and no transfer points to fit a bias model on",
+    record: dict = {**base, "evidence": "transfer", "groups": g, "knobs": {}}
+    conditions = _transfer_conditions(scene)
+    best = None
+    for name, knob in biasmodel.KNOBS.items():
+        model = biasmodel.BiasModel.from_studies(studies, knob)
+        entry: dict = {
+            "fitting_set": [p.name for p in model.points],
+            "nearest": model.nearest(g) if model.points else [],
         }
-    outside = _transfer_conditions(scene) + model.outside(g)
-    if outside:
-        return scene, {
-            "name": "as written",
-            **record,
-            "outside": outside,
-            "ranges": {k: list(v) for k, v in model.ranges().items()},
-            "why": "no family study of this kind and size, and the scene is outside the transfer study's "
-            "range: " + "; ".join(outside),
-        }
-    preds = model.predict(g)
-    detail, ok = {}, True
-    for n in needs:
-        q = n.quantity
-        p = preds.get(q)
-        if q in LABELS or p is None or n.tolerance is None:
-            detail[n.claim] = {"quantity": q, "adequate": False, "why": "not predicted by the bias model"}
-            ok = False
+        record["knobs"][name] = entry
+        if not model.fits:
+            entry["why"] = "no transfer points measured it"
             continue
-        limit = fraction * n.tolerance
-        good = p.bound <= limit
-        detail[n.claim] = {
-            "quantity": q,
-            "tolerance": n.tolerance,
-            "tolerance_from": n.source,
-            "fraction": fraction,
-            "limit": limit,
-            **p.to_dict(),
-            "adequate": good,
-            "why": f"predicted bias {p.mean:.3g} in [{p.lo:.3g}, {p.hi:.3g}] ({int(100 * biasmodel.CONFIDENCE)} %): "
-            f"|bias| up to {p.bound:.3g} {'<=' if good else '>'} {fraction:.2g} x {n.tolerance:.3g}",
+        outside = conditions + model.outside(g)
+        if outside:
+            entry.update(outside=outside, ranges={k: list(v) for k, v in model.ranges().items()})
+            entry["why"] = "outside the transfer study's range: " + "; ".join(outside)
+            continue
+        preds = model.predict(g)
+        detail, ok = {}, True
+        for n in needs:
+            p = preds.get(n.quantity)
+            if n.quantity in LABELS or p is None or n.tolerance is None:
+                detail[n.claim] = {"quantity": n.quantity, "adequate": False, "why": "not predicted by the bias model"}
+                ok = False
+                continue
+            limit = fraction * n.tolerance
+            good = p.bound <= limit
+            detail[n.claim] = {
+                "quantity": n.quantity,
+                "tolerance": n.tolerance,
+                "tolerance_from": n.source,
+                "fraction": fraction,
+                "limit": limit,
+                **p.to_dict(),
+                "adequate": good,
+                "why": f"predicted bias {p.mean:.3g} in [{p.lo:.3g}, {p.hi:.3g}] "
+                f"({int(100 * biasmodel.CONFIDENCE)} %): |bias| up to {p.bound:.3g} "
+                f"{'<=' if good else '>'} {fraction:.2g} x {n.tolerance:.3g}",
+            }
+            ok = ok and good
+        entry.update(adequacy=detail, interpolated=model.interpolated(g))
+        if not ok:
+            entry["why"] = "not adequate: " + "; ".join(
+                f"{k}: {v['why']}" for k, v in detail.items() if not v["adequate"]
+            )
+            continue
+        overrides = knob_overrides(scene, knob)
+        reduced = apply_overrides(scene, overrides)
+        rel = model.cpu_per_particle_step()
+        cost, full = predicted_cost(reduced, rel), predicted_cost(scene)
+        entry.update(predicted_speedup=full / cost)
+        if cost >= full:
+            entry["why"] = "not cheaper than the scene as written"
+            continue
+        if best is None or cost < best[0]:
+            best = (cost, name, knob, reduced, overrides, model, entry, full)
+    if best is None:
+        why = "; ".join(f"{k}: {v.get('why')}" for k, v in record["knobs"].items())
+        outside = sorted({o for v in record["knobs"].values() for o in v.get("outside", [])})
+        return scene, {
+            "name": "as written",
+            **record,
+            **({"outside": outside} if outside else {}),
+            "why": f"no family study of this kind and size; by the transfer study's bias model: {why}",
         }
-        ok = ok and good
-    name = "slice_10dp+dt_1/10"
-    record.update(interpolated=model.interpolated(g), adequacy=detail)
-    if not ok:
-        why = "; ".join(f"{k}: {v['why']}" for k, v in detail.items() if not v["adequate"])
-        return scene, {"name": "as written", **record, "why": f"the bias model's {name} is not adequate: {why}"}
-    overrides = knob_overrides(scene, biasmodel.KNOB)
-    reduced = apply_overrides(scene, overrides)
-    rel = model.cpu_per_particle_step()
-    cost, full = predicted_cost(reduced, rel), predicted_cost(scene)
-    if cost >= full:
-        return scene, {"name": "as written", **record, "why": f"{name} is not cheaper than the scene as written"}
+    cost, name, knob, reduced, overrides, model, entry, full = best
     return reduced, {
         "name": name,
-        "params": dict(biasmodel.KNOB),
+        "params": dict(knob),
         "overrides": overrides,
         "study": "bias model over " + ", ".join(p.name for p in model.points),
         "twins": [],
         **record,
+        "fitting_set": entry["fitting_set"],
+        "nearest": entry["nearest"],
+        "adequacy": entry["adequacy"],
+        "interpolated": entry["interpolated"],
         "predicted_speedup": full / cost,
-        "cpu_per_particle_step_vs_as_written": rel,
+        "cpu_per_particle_step_vs_as_written": model.cpu_per_particle_step(),
     }
 
 
@@ -736,3 +757,73 @@ def family_study_cost(scene: Scene, rel_cpu: float = 1.1) -> dict:
         "pays_from_runs": pays,
         "rule": "n runs: n x as written without the study, as written + (n + 1) x reduced with it",
     }
+
+
+@dataclass(frozen=True)
+class StudyPlan:
+    """A family study a sweep could run first: its scene, the points it would cover, and the break-even.
+
+    ``as_written``: particle-steps of the covered points as written; ``with_study``: the study (the
+    representative as written plus the reduced model at two seeds) and every covered point reduced.
+    The saving assumes the study finds the reduced model adequate; if it does not, the points run as
+    written and the study's cost is the price of knowing.
+    """
+
+    scene: Scene
+    points: tuple[str, ...]
+    as_written: float
+    with_study: float
+
+    @property
+    def pays(self) -> bool:
+        return self.with_study < self.as_written
+
+    def to_dict(self) -> dict:
+        return {
+            "scene": self.scene.name,
+            "points": list(self.points),
+            "as_written_particle_steps": self.as_written,
+            "with_study_particle_steps": self.with_study,
+            "pays": self.pays,
+        }
+
+
+def plan_studies(written: Sequence[Scene], models: Sequence[dict | None]) -> list[StudyPlan]:
+    """The family studies that would give evidence to the points that run as written for want of one.
+
+    A point qualifies when its model record says ``as written`` and no family study of its kind and
+    size exists (``family_evidence`` false: the bias model refused it or judged it inadequate, or there
+    was no evidence at all) and a slice can reduce it (flat end caps). Points are grouped greedily,
+    cheapest first: each group's cheapest point is studied and covers every qualifying point of its
+    kind within 1.5x its D/d_p (the family rule's reach).
+    """
+    from .biasmodel import KNOB
+
+    todo = []
+    for sc, m in zip(written, models, strict=True):
+        if not m or m.get("name") != "as written" or m.get("family_evidence", True) or sc.drum.end_caps != "flat":
+            continue
+        todo.append((predicted_cost(sc), sc))
+    todo.sort(key=lambda t: t[0])
+    plans, covered = [], set()
+    for cost, rep in todo:
+        if rep.digest() in covered:
+            continue
+        kind, ratio = scene_kind(rep), rep.drum.diameter_m / derive(rep).d_p_m
+        group = [
+            sc
+            for _, sc in todo
+            if sc.digest() not in covered
+            and scene_kind(sc) == kind
+            and _same_size(sc.drum.diameter_m / derive(sc).d_p_m, ratio, 1.5)
+        ]
+        covered.update(sc.digest() for sc in group)
+
+        def reduced(sc: Scene) -> float:
+            return predicted_cost(apply_overrides(sc, knob_overrides(sc, KNOB)), 1.1)
+
+        with_study = cost + 2 * reduced(rep) + sum(reduced(sc) for sc in group)
+        plans.append(
+            StudyPlan(rep, tuple(sc.name for sc in group), sum(predicted_cost(sc) for sc in group), with_study)
+        )
+    return plans

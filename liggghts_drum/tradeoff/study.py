@@ -13,6 +13,7 @@ of the metrics (it must agree within the error bars, or the error bars are too s
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -172,7 +173,10 @@ FULL = Design(
         {"slice_dp": 5.0, "dt_fraction": 1 / 20},
     ),
 )
-DESIGNS = {"quick": QUICK, "base": BASE, "slip": SLIP, "family": FAMILY, "full": FULL}
+# The transfer study's point (issue 21, tradeoff/transfer.py): the family design, plus dt = t_col/10
+# alone at full length, so the bias of each knob of the campaign's reduced model is measured apart.
+TRANSFER = dataclasses.replace(FAMILY, dt_fractions=(1 / 10,))
+DESIGNS = {"quick": QUICK, "base": BASE, "slip": SLIP, "family": FAMILY, "transfer": TRANSFER, "full": FULL}
 
 
 def reference_of(

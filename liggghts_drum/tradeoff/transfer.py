@@ -34,6 +34,8 @@ log = logging.getLogger(__name__)
 #: The paper's Froude number (10 rpm in the 100 mm drum), the default of a point.
 PAPER_FROUDE = 0.00559
 DEFAULTS = {"froude": PAPER_FROUDE, "fill": 0.30}
+#: The design of a point: the family study plus dt = t_col/10 alone (each knob's bias apart).
+DESIGN = "transfer"
 MODEL_FILE = "model.json"
 VALIDATION_FILE = "validation.csv"
 PAGE = "transfer.md"
@@ -120,17 +122,20 @@ def ensure_groups(study_file: str | Path, role: str | None = None) -> bool:
 def run(points: list[PointSpec], *, jobs: int = 1, workspace: str | Path = "runs/transfer") -> dict[str, int]:
     """Study every point not yet published (each resumable; published as it finishes). Returns exit codes."""
     from .cli import command as tradeoff
+    from .study import DESIGNS, build_variants
 
     write_scenes(points)
     codes = {}
     for pt in points:
-        if (published(pt.name) / data.STUDY_FILE).exists():
-            continue
+        f = published(pt.name) / data.STUDY_FILE
+        wanted = {v.name for v in build_variants(pt.scene(), DESIGNS[DESIGN])}
+        if f.exists() and wanted <= {r.get("variant") for r in json.loads(f.read_text()).get("rows", [])}:
+            continue  # published with every variant (a family-design point gets its dt_1/10 added)
         log.info("transfer: studying %s (%s)", pt.name, pt.role)
         codes[pt.name] = tradeoff(
             str(scene_file(pt.name)),
             output=str(Path(workspace) / pt.name),
-            design="family",
+            design=DESIGN,
             jobs=jobs,
             publish_to=str(published(pt.name)),
             quiet=True,
@@ -145,32 +150,44 @@ def run(points: list[PointSpec], *, jobs: int = 1, workspace: str | Path = "runs
 
 
 @dataclass
-class Evaluation:
-    """The bias model of the shipped (and given) studies, its validation, and the held-out test points."""
+class KnobEvaluation:
+    """One reduced model's bias model, its points, its validation and its held-out test points."""
 
+    name: str
     model: biasmodel.BiasModel
     points: list[biasmodel.Point]
     loo: dict[str, list[dict]] = field(default_factory=dict)
     test: dict[str, list[dict]] = field(default_factory=dict)
 
-    def coverage(self, rows: list[dict]) -> tuple[int, int]:
+
+@dataclass
+class Evaluation:
+    """Every knob of :data:`liggghts_drum.biasmodel.KNOBS`, evaluated on the same studies."""
+
+    knobs: dict[str, KnobEvaluation] = field(default_factory=dict)
+
+    @staticmethod
+    def coverage(rows: list[dict]) -> tuple[int, int]:
         return sum(1 for r in rows if r["covered"]), len(rows)
 
 
 def evaluate(studies: list[dict] | None = None) -> Evaluation:
-    """Fit the bias model on the ``fit`` points, validate it (nested leave-one-out) and on the ``test`` points."""
+    """Per knob: fit on the ``fit`` points, validate (nested leave-one-out) and predict the ``test`` points."""
     studies = [load_study(f) for f in data.study_files()] if studies is None else studies
-    pts = biasmodel.points_of(studies)
-    model = biasmodel.BiasModel.from_studies(studies)
-    ev = Evaluation(model, pts)
-    fitting = [p for p in pts if p.role == "fit"]
-    for q in biasmodel.QUANTITIES:
-        ev.loo[q] = biasmodel.validate(fitting, q)
-        rows = []
-        f = model.fits.get(q)
-        for p in (p for p in pts if p.role == "test" and q in p.bias and f is not None):
-            rows.append({**biasmodel.held_out(f, p, q), "outside": model.outside(p.groups)})
-        ev.test[q] = rows
+    ev = Evaluation()
+    for name, knob in biasmodel.KNOBS.items():
+        pts = biasmodel.points_of(studies, knob)
+        model = biasmodel.BiasModel.from_studies(studies, knob)
+        k = ev.knobs[name] = KnobEvaluation(name, model, pts)
+        fitting = [p for p in pts if p.role == "fit"]
+        for q in biasmodel.QUANTITIES:
+            k.loo[q] = biasmodel.validate(fitting, q)
+            f = model.fits.get(q)
+            k.test[q] = [
+                {**biasmodel.held_out(f, p, q), "outside": model.outside(p.groups)}
+                for p in pts
+                if p.role == "test" and q in p.bias and f is not None
+            ]
     return ev
 
 
@@ -187,7 +204,7 @@ PANEL_GROUPS = ("d_over_dp", "length_over_dp", "froude", "fill", "mu_p", "mu_w",
 LOG_GROUPS = ("d_over_dp", "length_over_dp", "froude")
 
 
-def figure(ev: Evaluation, out_dir: str | Path) -> list[Path]:
+def figure(ev: KnobEvaluation, out_dir: str | Path) -> list[Path]:
     """Bias of each quantity against each group: measured points (fit filled, test open) with their
     errors, and the model's prediction along that group with the other groups at the fitting set's
     medians (line) and its 90 % interval (band)."""
@@ -227,110 +244,136 @@ def figure(ev: Evaluation, out_dir: str | Path) -> list[Path]:
                 )
             ax.axhline(0.0, color="0.6", lw=0.5)
             if g in LOG_GROUPS:
+                from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
+
                 ax.set_xscale("log")
+                ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+                ax.xaxis.set_major_formatter(ScalarFormatter())
+                ax.xaxis.set_minor_formatter(NullFormatter())
             if i == len(qs) - 1:
                 ax.set_xlabel(g.replace("_", " "))
             if j == 0:
                 ax.set_ylabel(LABELS.get(q, q), fontsize=7)
             ax.tick_params(labelsize=6)
     fig.suptitle(
-        f"bias of {_knob_label()} against the scene as written: black = fitted points, red = held-out test "
-        f"points; line and band: the model along each group (others at the fitting set's median), "
-        f"{int(100 * biasmodel.CONFIDENCE)} % interval",
+        f"{ev.name}: bias of {_knob_label(ev.model.knob)} against the scene as written\n"
+        "black: fitted points, red squares: held-out test points (± measurement error); line and band: "
+        "the model along each group, the others at the fitting set's median "
+        f"({int(100 * biasmodel.CONFIDENCE)} % interval)",
         fontsize=8,
+        y=1.0,
     )
-    return fs.save(fig, Path(out_dir) / "figures" / "transfer_bias")
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    return fs.save(fig, Path(out_dir) / "figures" / f"transfer_bias_{ev.name.replace('/', '_')}")
 
 
-def _knob_label() -> str:
-    k = biasmodel.KNOB
-    return f"a {k['slice_dp']:g} d_p periodic slice at dt = t_col/{1 / k['dt_fraction']:.0f}"
+def _knob_label(k: dict) -> str:
+    dt = f"dt = t_col/{1 / k['dt_fraction']:.0f}"
+    return f"a {k['slice_dp']:g} d_p periodic slice at {dt}" if "slice_dp" in k else f"{dt} at full length"
 
 
 def markdown(ev: Evaluation) -> str:
-    """The model, its validation and the test points as a Markdown page (numbers only from ``ev``)."""
-    m = ev.model
+    """Each knob's model, its validation and the test points as a Markdown page (numbers only from ``ev``)."""
     lines = [
-        f"# Transfer of {_knob_label()}: the bias model",
+        "# Transfer of the reduced models: the bias models",
         "",
         "Written by `python -m liggghts_drum transfer` from the published studies; see docs/tradeoff.md "
-        "§ Evidence that transfers.",
-        "",
-        f"Fitting set ({len(m.points)} points): " + ", ".join(p.name for p in m.points) + ".",
-        "Test set (held out of every fit): "
-        + (", ".join(p.name for p in ev.points if p.role == "test") or "none yet")
-        + ".",
-        "",
-        "| quantity | features | τ | n | leave-one-out coverage (90 %) | test coverage |",
-        "|---|---|---|---|---|---|",
+        "§ Evidence that transfers. Coverage: how often the measured bias of a point the model was not "
+        f"fitted on lies in its {int(100 * biasmodel.CONFIDENCE)} % interval (widened by the point's own error).",
     ]
-    for q in biasmodel.QUANTITIES:
-        f = m.fits.get(q)
-        if f is None:
-            continue
-        c, n = ev.coverage(ev.loo.get(q, []))
-        tc, tn = ev.coverage(ev.test.get(q, []))
-        lines.append(
-            f"| {LABELS.get(q, q)} | {' + '.join(('1',) + f.form)} | {f.tau:.3g} | {f.n} | {c}/{n} | "
-            + (f"{tc}/{tn}" if tn else "—")
-            + " |"
-        )
-    lines += ["", "Ranges the model is trusted in (measured over the fitting set):", ""]
-    lines += [f"- {g}: {lo:.4g} .. {hi:.4g}" for g, (lo, hi) in m.ranges().items()]
-    lines += ["", "## Leave-one-out, point by point", ""]
-    for q in biasmodel.QUANTITIES:
-        rows = ev.loo.get(q) or []
-        if not rows:
-            continue
+    for k in ev.knobs.values():
+        m = k.model
         lines += [
-            f"### {LABELS.get(q, q)}",
             "",
-            "| point | measured | predicted ± 90 % | covered |",
-            "|---|---|---|---|",
+            f"## {k.name}: {_knob_label(m.knob)}",
+            "",
+            f"Fitting set ({len(m.points)} points): " + (", ".join(p.name for p in m.points) or "none") + ".",
+            "Test set (held out of every fit): "
+            + (", ".join(p.name for p in k.points if p.role == "test") or "none yet")
+            + ".",
+            "",
+            "| quantity | features | τ | n | leave-one-out coverage | test coverage |",
+            "|---|---|---|---|---|---|",
         ]
-        for r in rows:
+        for q in biasmodel.QUANTITIES:
+            f = m.fits.get(q)
+            if f is None:
+                continue
+            c, n = ev.coverage(k.loo.get(q, []))
+            tc, tn = ev.coverage(k.test.get(q, []))
             lines.append(
-                f"| {r['point']} | {r['measured']:.4g} ± {r['measured_err']:.2g} | "
-                f"{r['predicted']:.4g} ± {r['half_width']:.2g} | {'yes' if r['covered'] else '**no**'} |"
+                f"| {LABELS.get(q, q)} | {' + '.join(('1',) + f.form)} | {f.tau:.3g} | {f.n} | {c}/{n} | "
+                + (f"{tc}/{tn}" if tn else "—")
+                + " |"
             )
-        lines.append("")
+        if m.points:
+            lines += ["", "Ranges the model is trusted in (measured over the fitting set):", ""]
+            lines += [f"- {g}: {lo:.4g} .. {hi:.4g}" for g, (lo, hi) in m.ranges().items()]
+        for kind, table in (("Leave-one-out", k.loo), ("Test points", k.test)):
+            for q in biasmodel.QUANTITIES:
+                rows = table.get(q) or []
+                if not rows:
+                    continue
+                lines += [
+                    "",
+                    f"### {k.name}, {kind.lower()}: {LABELS.get(q, q)}",
+                    "",
+                    "| point | measured | predicted ± 90 % | covered |",
+                    "|---|---|---|---|",
+                ]
+                for r in rows:
+                    lines.append(
+                        f"| {r['point']} | {r['measured']:.4g} ± {r['measured_err']:.2g} | "
+                        f"{r['predicted']:.4g} ± {r['half_width']:.2g} | {'yes' if r['covered'] else '**no**'} |"
+                    )
     return "\n".join(lines) + "\n"
 
 
 def report(ev: Evaluation, out_dir: str | Path | None = None) -> list[Path]:
-    """``model.json``, ``validation.csv``, ``transfer.md`` and the figure into ``out_dir``."""
+    """``model.json`` (per knob), ``validation.csv``, ``transfer.md`` and a figure per knob into ``out_dir``."""
     import csv
 
     out = Path(out_dir) if out_dir else data.studies_dir() / data.TRANSFER
     out.mkdir(parents=True, exist_ok=True)
     doc = {
-        **ev.model.to_dict(),
-        "sources": [portable(Path(p.source)) for p in ev.model.points],
-        "validation": {
-            q: {"leave_one_out": ev.loo.get(q, []), "test": ev.test.get(q, [])} for q in biasmodel.QUANTITIES
+        "confidence": biasmodel.CONFIDENCE,
+        "knobs": {
+            name: {
+                **k.model.to_dict(),
+                "sources": [portable(Path(p.source)) for p in k.model.points],
+                "validation": {
+                    q: {"leave_one_out": k.loo.get(q, []), "test": k.test.get(q, [])} for q in biasmodel.QUANTITIES
+                },
+            }
+            for name, k in ev.knobs.items()
         },
     }
     write_json(out / MODEL_FILE, doc)
     with open(out / VALIDATION_FILE, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["quantity", "set", "point", "measured", "measured_err", "predicted", "half_width", "covered"])
-        for q in biasmodel.QUANTITIES:
-            for kind, rows in (("leave_one_out", ev.loo.get(q, [])), ("test", ev.test.get(q, []))):
-                for r in rows:
-                    w.writerow(
-                        [
-                            q,
-                            kind,
-                            r["point"],
-                            r["measured"],
-                            r["measured_err"],
-                            r["predicted"],
-                            r["half_width"],
-                            r["covered"],
-                        ]
-                    )
+        w.writerow(
+            ["knob", "quantity", "set", "point", "measured", "measured_err", "predicted", "half_width", "covered"]
+        )
+        for name, k in ev.knobs.items():
+            for q in biasmodel.QUANTITIES:
+                for kind, rows in (("leave_one_out", k.loo.get(q, [])), ("test", k.test.get(q, []))):
+                    for r in rows:
+                        w.writerow(
+                            [
+                                name,
+                                q,
+                                kind,
+                                r["point"],
+                                r["measured"],
+                                r["measured_err"],
+                                r["predicted"],
+                                r["half_width"],
+                                r["covered"],
+                            ]
+                        )
     (out / PAGE).write_text(markdown(ev))
-    return [out / MODEL_FILE, out / VALIDATION_FILE, out / PAGE, *figure(ev, out)]
+    figs = [f for k in ev.knobs.values() if k.model.fits for f in figure(k, out)]
+    return [out / MODEL_FILE, out / VALIDATION_FILE, out / PAGE, *figs]
 
 
 def command(*, run_points: bool = False, jobs: int = 1, names: str | None = None, output: str | None = None) -> int:
@@ -354,11 +397,14 @@ def command(*, run_points: bool = False, jobs: int = 1, names: str | None = None
     ev = evaluate()
     for f in report(ev, output):
         log.info("wrote %s", f)
-    for q in biasmodel.QUANTITIES:
-        c, n = ev.coverage(ev.loo.get(q, []))
-        if n:
-            print(f"{LABELS.get(q, q)}: leave-one-out coverage {c}/{n} at {int(100 * biasmodel.CONFIDENCE)} %")
+    for name, k in ev.knobs.items():
+        for q in biasmodel.QUANTITIES:
+            c, n = ev.coverage(k.loo.get(q, []))
+            if n:
+                print(
+                    f"{name}: {LABELS.get(q, q)}: leave-one-out coverage {c}/{n} at {int(100 * biasmodel.CONFIDENCE)} %"
+                )
     return 0
 
 
-__all__ = ["Evaluation", "PointSpec", "command", "evaluate", "report", "run", "spec", "write_scenes"]
+__all__ = ["Evaluation", "KnobEvaluation", "PointSpec", "command", "evaluate", "report", "run", "spec", "write_scenes"]

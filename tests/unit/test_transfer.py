@@ -209,6 +209,27 @@ def test_bias_model_chooses_the_slice_with_its_evidence():
     assert same.digest() == scene.digest() and m2["name"] == "as written"
 
 
+def test_the_cheaper_knob_that_is_adequate_wins():
+    """Slice + dt off by 2 degrees in θ, dt alone by 0.05: dt_1/10 is chosen, ~3x cheaper."""
+    studies = []
+    for st in _transfer_studies():
+        st["rows"] = [r for r in st["rows"] if r["knob"] == "reference"] + [
+            {**r, "quantities": {**r["quantities"], "summary.angle_of_repose_deg": [32.0, 0.05]}}
+            for r in st["rows"]
+            if r["knob"] == "combined"
+        ]
+        dt = copy.deepcopy(st["rows"][1])
+        dt.update(variant="dt_1/10", knob="dt", params={"dt_fraction": 0.1}, cpu_s=300.0, particle_steps=3.3e8)
+        dt["quantities"]["summary.angle_of_repose_deg"] = [30.05, 0.05]
+        st["rows"].append(dt)
+        studies.append(st)
+    scene = _user_scene()
+    chosen, m = choose(scene, parse_accuracy("theta_deg=1.5"), studies, transfer=True)
+    assert m["name"] == "dt_1/10" and chosen.drum.end_caps == "flat" and chosen.run.dt_fraction == 0.1
+    assert 2.5 < m["predicted_speedup"] < 3.5
+    assert "not adequate" in m["knobs"]["slice_10dp+dt_1/10"]["why"]
+
+
 def test_outside_the_measured_range_is_refused_naming_the_group():
     scene = _user_scene(**{"drum.diameter_m": 0.004 * 60})  # D/d_p 60, measured 15..30
     chosen, m = choose(scene, parse_accuracy("theta_deg=1.5"), _transfer_studies(), transfer=True)
