@@ -197,13 +197,15 @@ def _run_plan(written, chosen, evidence: dict | None) -> str:
         lines.append(f"evidence: {ev.get('evidence', 'family study')}: {ev.get('study', '?')}")
     for claim, d in (ev.get("adequacy") or {}).items():
         lines.append(f"  {claim}: {d.get('why')}")
+    for r in ev.get("rejected") or []:
+        lines.append(f"  rejected: {r.get('model')} of {r.get('study')}: {r.get('why')}")
     if ev.get("interpolated"):
         lines.append("  groups the prediction moves with: " + ", ".join(ev["interpolated"]))
     for near in ev.get("nearest") or []:
         lines.append(f"  nearest measured point: {near['point']} (distance {near['distance']:.2f})")
     for o in ev.get("outside") or []:
         lines.append(f"  outside the transfer study's range: {o}")
-    if chosen.digest() == written.digest() and written.drum.end_caps == "flat":
+    if chosen.digest() == written.digest() and written.drum.end_caps == "flat" and not ev.get("family_evidence", True):
         c = family_study_cost(written)
         pays = c["pays_from_runs"]
         lines.append(

@@ -90,7 +90,9 @@ def default_studies() -> list[dict]:
     None installed is a SetupError (:func:`liggghts_drum.data.study_files`), not an empty list
     that would run every scene as written; a user's study that does not load is an InputError.
     """
-    return [load_study(f) for f in [*data.study_files(), *user_study_files()]]
+    shipped = [load_study(f) for f in data.study_files()]
+    # a user's study is named by where it is (its recorded source is where it was published from)
+    return shipped + [{**load_study(f), "source": str(f)} for f in user_study_files()]
 
 
 def p_value(chi2: float, n: float, tolerance: float = 1.0) -> float:
