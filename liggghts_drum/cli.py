@@ -300,7 +300,8 @@ def _studies_on_demand(args) -> int:
         rate = rates.get(pl.scene.particles.shape) or 5e6
         dest = folder / f"{pl.scene.name}_family"
         done = (dest / "tradeoff.json").exists()
-        verdict = "published" if done else "runs first" if pl.pays else "not worth it (the points run as written)"
+        first = "would run first (--dry-run)" if args.dry_run else "runs first"
+        verdict = "published" if done else first if pl.pays else "not worth it (the points run as written)"
         print(
             f"study on demand: {pl.scene.name} ({', '.join(_kind_text(pl.scene))}) for "
             f"{len(pl.points)} point(s): as written ~{pl.as_written / rate / 3600:.3g} CPU h, with the study "

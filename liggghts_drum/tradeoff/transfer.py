@@ -132,6 +132,10 @@ def run(points: list[PointSpec], *, jobs: int = 1, workspace: str | Path = "runs
         if f.exists() and wanted <= {r.get("variant") for r in json.loads(f.read_text()).get("rows", [])}:
             continue  # published with every variant (a family-design point gets its dt_1/10 added)
         log.info("transfer: studying %s (%s)", pt.name, pt.role)
+        # what is published already is adopted (run folders do not outlive a machine): only the
+        # missing variants run, e.g. dt_1/10 of a point studied with the family design
+        points_dir = published(pt.name) / "points"
+        adopt = tuple(str(p) for p in sorted(points_dir.glob("*")) if (p / "record.json").exists())
         codes[pt.name] = tradeoff(
             str(scene_file(pt.name)),
             output=str(Path(workspace) / pt.name),
@@ -140,6 +144,7 @@ def run(points: list[PointSpec], *, jobs: int = 1, workspace: str | Path = "runs
             publish_to=str(published(pt.name)),
             quiet=True,
             transfer_role=pt.role,
+            adopt_runs=adopt,
         )
         if (published(pt.name) / data.STUDY_FILE).exists():
             ensure_groups(published(pt.name) / data.STUDY_FILE, pt.role)

@@ -339,3 +339,51 @@ def test_ensure_groups_adds_them_once(tmp_path):
     again = json.loads((dst / "tradeoff.json").read_text())
     assert again["groups"] == load_study(src)["groups"] and again["transfer_role"] == "test"
     assert not transfer.ensure_groups(dst / "tradeoff.json", "test")
+
+
+# --- studies on demand -------------------------------------------------------------------------------------
+
+
+def test_plan_studies_groups_by_kind_and_size_and_counts_the_break_even():
+    from liggghts_drum.selection import plan_studies, predicted_cost
+
+    a = _user_scene(**{"contact.mu_p": 0.6})
+    b = _user_scene(**{"contact.mu_p": 0.8})
+    low = _user_scene(**{"contact.mu_p": 0.4})  # low wall friction: another kind
+    far = _user_scene(**{"drum.diameter_m": 0.004 * 40})  # D/d_p 40 against 15: another size
+    models = [{"name": "as written", "family_evidence": False}] * 4
+    plans = plan_studies([a, b, low, far], models)
+    by_rep = {p.scene.name: p for p in plans}
+    assert len(plans) == 3
+    pair = next(p for p in plans if len(p.points) == 2)
+    assert set(pair.points) == {a.name, b.name}
+    assert pair.as_written == pytest.approx(predicted_cost(a) + predicted_cost(b))
+    assert pair.pays  # two runs of a kind: the study's as-written run is one of them
+    assert not next(p for p in plans if p.points == (low.name,)).pays  # one run never pays
+    assert far.name in by_rep or any(far.name in p.points for p in plans)
+    # a point with family evidence, or reduced already, or periodic, is not planned
+    assert plan_studies([a], [{"name": "as written", "family_evidence": True}]) == []
+    assert plan_studies([a], [{"name": "slice_10dp+dt_1/10"}]) == []
+    assert plan_studies([load(PAPER / "small.toml")], models[:1]) == []
+
+
+def test_sweep_dry_run_prints_the_studies_on_demand_and_writes_nothing(tmp_path):
+    import sys
+
+    from proc import run
+
+    (tmp_path / "base.toml").write_text(
+        'name = "od"\n[drum]\ndiameter_m = 0.06\nlength_m = 0.12\nend_caps = "flat"\n'
+        "[particles]\nfill_level = 0.25\ndiameter_m = 0.004\n[run]\nrevolutions = 3.0\n"
+    )
+    (tmp_path / "s.toml").write_text(
+        '[sweep]\nname = "od"\nworkspace = "ws"\nbase = "base.toml"\n[sweep.product]\n"contact.mu_p" = [0.6, 0.8]\n'
+    )
+    res = run(
+        [sys.executable, "-m", "liggghts_drum", "sweep", tmp_path / "s.toml", "-o", tmp_path / "ws"]
+        + ["--accuracy", "wall=0.05", "--dry-run"],
+        cwd=tmp_path,
+    )
+    (line,) = [ln for ln in res.stdout.splitlines() if ln.startswith("study on demand:")]
+    assert "for 2 point(s)" in line and "would run first" in line
+    assert not (tmp_path / "ws" / "studies").exists() and not (tmp_path / "ws" / "studies_work").exists()
