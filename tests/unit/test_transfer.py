@@ -387,3 +387,21 @@ def test_sweep_dry_run_prints_the_studies_on_demand_and_writes_nothing(tmp_path)
     (line,) = [ln for ln in res.stdout.splitlines() if ln.startswith("study on demand:")]
     assert "for 2 point(s)" in line and "would run first" in line
     assert not (tmp_path / "ws" / "studies").exists() and not (tmp_path / "ws" / "studies_work").exists()
+
+
+def test_the_evidence_run_json_gets_names_bias_interval_nearest_and_groups(tmp_path):
+    """What ``run --accuracy`` writes before the run (model_selection.json, copied into run.json)."""
+    from liggghts_drum.selection import select_model
+    from liggghts_drum.workflow import MODEL_SELECTION, record_model_selection
+
+    scene = _user_scene()
+    chosen, ev = select_model(scene, None, "theta_deg=1.5,wall=0.05", studies=_transfer_studies())
+    record_model_selection(tmp_path / "run", chosen, ev)
+    saved = json.loads((tmp_path / "run" / MODEL_SELECTION).read_text())
+    assert saved["name"] == "slice_10dp+dt_1/10" and saved["evidence"] == "transfer"
+    for need in ("accuracy.theta_deg", "accuracy.wall"):
+        a = saved["adequacy"][need]
+        assert {"bias", "interval", "bound", "confidence", "features"} <= set(a) and a["confidence"] == 0.9
+    assert [n["point"] for n in saved["nearest"]] and all("distance" in n for n in saved["nearest"])
+    assert isinstance(saved["interpolated"], list) and saved["groups"]["d_over_dp"] == pytest.approx(15.0)
+    assert load(tmp_path / "run" / "scene.toml").digest() == chosen.digest()
