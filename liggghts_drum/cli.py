@@ -64,9 +64,17 @@ def _positive_int(key: str):
 
 
 def _load_scene(path: str, args) -> Scene:  # noqa: F821
+    from .data import resolve_scene, scene_names
     from .scene import apply_overrides, load
 
-    scene = load(path)
+    try:
+        scene = load(resolve_scene(path))
+    except InputError as exc:
+        if exc.key == "scene file" and not Path(path).exists():  # say what a name may be
+            raise InputError(
+                "scene", path, "a scene TOML file or a shipped scene: " + ", ".join(scene_names())
+            ) from None
+        raise
     overrides = {}
     if getattr(args, "engine", None):
         overrides["engine.name"] = args.engine
@@ -608,6 +616,12 @@ def _add_allow_inaccurate(r: argparse.ArgumentParser) -> None:
     )
 
 
+def _scene_help() -> str:
+    from .data import scene_names
+
+    return f"scene TOML file, or the name of a shipped scene ({', '.join(scene_names())})"
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .engines import names
 
@@ -616,12 +630,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     r = sub.add_parser("render", help="write the LIGGGHTS deck and its files without running")
-    r.add_argument("scene", help="scene TOML file")
+    r.add_argument("scene", help=_scene_help())
     r.add_argument("-o", "--output", required=True, help="run folder to write")
     r.set_defaults(func=cmd_render)
 
     r = sub.add_parser("run", help="run a scene (LIGGGHTS or the numpy engine) and analyse it")
-    r.add_argument("scene", help="scene TOML file")
+    r.add_argument("scene", help=_scene_help())
     r.add_argument("-o", "--output", required=True, help="run folder (re-running resumes)")
     r.add_argument("--np", type=_positive_int("--np"), default=None, help="MPI ranks for LIGGGHTS")
     r.add_argument("--engine", choices=names(), default=None, help="override engine.name")

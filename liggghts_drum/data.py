@@ -47,7 +47,9 @@ __all__ = [
     "paper_dir",
     "paper_sweep",
     "require",
+    "resolve_scene",
     "scene_file",
+    "scene_names",
     "scenes_dir",
     "slipmap_sweep",
     "studies_dir",
@@ -105,6 +107,27 @@ def scenes_dir() -> Path:
 def scene_file(name: str) -> Path:
     """One reference scene by name, e.g. ``small`` or ``base`` (the file need not exist yet)."""
     return scenes_dir() / f"{name}.toml"
+
+
+def scene_names() -> list[str]:
+    """The shipped reference scenes' names (what :func:`resolve_scene` accepts besides a path)."""
+    return sorted(p.stem for p in scenes_dir().glob("*.toml"))
+
+
+def resolve_scene(text: str | Path) -> Path:
+    """A scene argument as a file: the path if it exists, else the shipped scene of that name.
+
+    So an installed package runs ``render small`` as a checkout runs ``render
+    reference/third2010/scenes/small.toml``. Neither: the path as given (loading it then names it).
+
+    >>> resolve_scene("small") == scene_file("small")
+    True
+    """
+    p = Path(text)
+    if p.exists() or p.suffix == ".toml" or len(p.parts) > 1:
+        return p
+    shipped = scene_file(str(text))
+    return shipped if shipped.exists() else p
 
 
 def demo_sweep() -> Path:

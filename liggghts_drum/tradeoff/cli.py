@@ -181,7 +181,7 @@ def command(
     with ``quick``, else ``full``); ``adopt_runs`` are finished run folders of the study's scenes
     taken as its points (:func:`~liggghts_drum.tradeoff.runner.adopt`).
     """
-    scene = load(scene_path or BASE)
+    scene = load(data.resolve_scene(scene_path) if scene_path else BASE)
     name = design or ("quick" if quick else "full")
     if name not in DESIGNS:
         raise InputError("--design", name, "one of " + ", ".join(sorted(DESIGNS)))
