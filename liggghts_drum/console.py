@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import logging
 import sys
+import warnings
 
 __all__ = ["PlainFormatter", "configure"]
 
@@ -63,3 +64,11 @@ def configure(level: int = logging.INFO) -> None:
     handler.setFormatter(PlainFormatter())
     logger.addHandler(handler)
     logger.setLevel(level)  # records still propagate: pytest's caplog and an application's root handler see them
+    # Python warnings (numpy's RuntimeWarning in a blown-up run, a library's UserWarning) reach the
+    # user as one line, ``warning: <category>: <message>``, not as ``file.py:723: UserWarning: ...``
+    # with the source line under it.
+    warnings.showwarning = _show_warning
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    logging.getLogger("liggghts_drum.warnings").warning("%s: %s", category.__name__, str(message).splitlines()[0])
