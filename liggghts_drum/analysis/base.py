@@ -21,7 +21,7 @@ from collections.abc import Iterable, Iterator
 import numpy as np
 
 from ..errors import InputError
-from ..frames import Frame, collapse_bodies
+from ..frames import Frame, collapse_bodies, iter_frames
 
 __all__ = [
     "AnalysisBase",
@@ -443,13 +443,22 @@ class AnalysisBase:
 
 
 class FrameScreen:
-    """The frames of one run that the analyses see: in step order, without empty frames.
+    """The frames of one run that the analyses see: in step order, of one set of atoms, without empty frames.
 
-    Call it on a frame iterator (once per pass; each call starts afresh and gives the same
-    frames). Steps must increase strictly across all frames and files: a step that repeats
-    or goes back means dumps of two runs were mixed, and is refused. Frames with zero atoms
-    are skipped and counted; :attr:`files_without_frames` lists the files that gave no
-    complete frame (empty, or only a truncated one).
+    Call it on a frame iterator, or read through :meth:`read` (once per pass; each call starts
+    afresh and gives the same frames). The owner of "these frames are of one run", for every
+    pass over dumps:
+
+    * steps must increase strictly across all frames and files: a step that repeats or goes
+      back means dumps of two runs were mixed;
+    * the atoms are the run's identity, which loose dumps carry too: every frame with atoms has
+      the same atom count, the same atom ids and, per id, the same :data:`IDENTITY_COLUMNS`
+      values (radius, mass) as the frame before it (dumps of two runs interleaved by step, e.g.
+      300 and 290 atoms, or two size distributions). No run of this package changes its atoms
+      while it dumps (lost atoms stop it), so a change is refused, naming the two frames.
+
+    Frames with zero atoms are skipped and counted; :attr:`files_without_frames` lists the
+    files that gave no complete frame (empty, or only a truncated one).
 
     Parameters
     ----------
@@ -466,9 +475,21 @@ class FrameScreen:
         self.zero_atom_steps: list[int] = []
         self._sources: set[str] = set()
 
+    def read(
+        self, columns: Iterable[str], optional: Iterable[str] = (), *, workers: int | None = None
+    ) -> Iterator[Frame]:
+        """The screened frames of :attr:`files`, with ``columns`` (required) and ``optional`` parsed.
+
+        The identity columns (atom ids and :data:`IDENTITY_COLUMNS`) are parsed too, when the dumps
+        have them, so that the identity check sees them whatever the analysis reads.
+        """
+        optional = tuple(dict.fromkeys((*optional, "id", *IDENTITY_COLUMNS)))
+        return self(iter_frames(self.files, columns=tuple(columns), optional=optional, workers=workers))
+
     def __call__(self, frames: Iterable[Frame]) -> Iterator[Frame]:
         self._reset()
         last: Frame | None = None
+        atoms: _Atoms | None = None  # the last frame with atoms: the identity the next one must keep
         for fr in frames:
             if last is not None and fr.step <= last.step:
                 how = "repeats" if fr.step == last.step else "goes back from"
@@ -484,6 +505,7 @@ class FrameScreen:
             if fr.natoms == 0:
                 self.zero_atom_steps.append(fr.step)
                 continue
+            atoms = _Atoms(fr) if atoms is None else _same_atoms(atoms, fr)
             self.n_frames += 1
             yield fr
 
@@ -517,6 +539,70 @@ class FrameScreen:
                 ", ".join(map(str, z[:5])),
                 ", ..." if len(z) > 5 else "",
             )
+
+
+#: Per-atom columns fixed for the whole of a run (with the atom ids and count: its identity in the dumps).
+IDENTITY_COLUMNS = ("radius", "mass")
+#: Relative difference beyond which an identity value changed: text dumps carry 6 significant
+#: digits (LIGGGHTS' %g), binary ones all 17, so one run's frames in both formats still agree.
+_IDENTITY_RTOL = 1e-5
+
+
+class _Atoms:
+    """One frame's atoms for :func:`_same_atoms`, with the rows sorted by id once, when needed."""
+
+    def __init__(self, frame: Frame):
+        self.frame = frame
+        self._by_id: dict | None = None
+
+    def by_id(self) -> dict:
+        """``id`` and the :data:`IDENTITY_COLUMNS` the frame has, in id order (values sorted without ids)."""
+        if self._by_id is None:
+            fr = self.frame
+            if "id" in fr:
+                order = np.argsort(fr["id"])  # ids are unique: no stability needed
+                self._by_id = {c: fr[c][order] for c in ("id", *IDENTITY_COLUMNS) if c in fr}
+            else:
+                self._by_id = {c: np.sort(fr[c]) for c in IDENTITY_COLUMNS if c in fr}
+        return self._by_id
+
+
+def _same_atoms(prev: _Atoms, b: Frame) -> _Atoms:
+    """Refuse frame ``b`` unless it holds the atoms of ``prev``: count, ids, radius and mass per id.
+
+    Rows may come in any order (LIGGGHTS writes them by rank); they are matched by id, or, in dumps
+    without ids, the values are compared as sorted sets. Returns ``b``'s atoms, the next reference
+    (so each frame's rows are sorted at most once).
+    """
+    a, atoms = prev.frame, _Atoms(b)
+
+    def refuse(in_b: str, in_a: str) -> None:
+        raise InputError(
+            "dump",
+            b.source,
+            f"frames of one run, the same atoms in each: step {b.step} ({b.where}) has {in_b}, step "
+            f"{a.step} ({a.where}) {in_a}, so these are dumps of more than one run mixed; give the dumps of one run",
+        )
+
+    if a.natoms != b.natoms:
+        refuse(f"{b.natoms} atoms", f"{a.natoms}")
+    ids = "id" in a and "id" in b
+    if ids and np.array_equal(a["id"], b["id"]):
+        va, vb = a.columns, b.columns  # the usual case (one rank): the same rows in the same order
+    else:
+        va, vb = prev.by_id(), atoms.by_id()
+        if ids and not np.array_equal(va["id"], vb["id"]):
+            k = int(np.flatnonzero(va["id"] != vb["id"])[0])
+            refuse(f"atom id {int(vb['id'][k])}", f"id {int(va['id'][k])} in its place")
+    for col in IDENTITY_COLUMNS:
+        if col not in a or col not in b or np.array_equal(va[col], vb[col]):
+            continue
+        bad = ~np.isclose(va[col], vb[col], rtol=_IDENTITY_RTOL, atol=0.0)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            who = f"atom id {int(vb['id'][k])}" if ids else "an atom (by sorted value)"
+            refuse(f"{col} {vb[col][k]:.6g} for {who}", f"{va[col][k]:.6g}")
+    return atoms
 
 
 def run_many(analyses: list[AnalysisBase], frames: Iterable[Frame]) -> None:

@@ -15,8 +15,10 @@ One pass over the frames (memory: a few frames plus a bounded per-frame cache):
    (``summary["passes"]`` says which).
 
 Before either pass the dumps must be of one run (:func:`one_run`), and every frame goes
-through a :class:`~.base.FrameScreen` (steps strictly increasing; zero-atom frames and files
-without a frame are skipped, logged and counted in ``summary["dump_screen"]``).
+through a :class:`~.base.FrameScreen` (steps strictly increasing, the same atoms in every frame:
+count, ids, radii, masses; zero-atom frames and files without a frame are skipped, logged and
+counted in ``summary["dump_screen"]``); dumps in a run folder must be analysed with its scene's
+drum (:func:`one_run`: ``rpm`` and ``drum_diameter_m``).
 
 Then ``r_s``, the fill level and ε (:mod:`.surface`), the two Nakagawa fits with
 optimised ``r0`` and the paper's own procedure (``r0 = 29 mm``) (:mod:`.fits`),
@@ -37,7 +39,7 @@ import numpy as np
 
 from .. import physics
 from ..errors import InputError
-from ..frames import expand_paths, iter_frames
+from ..frames import expand_paths
 from ..runfolder import RunFolder
 from .base import AnalysisBase, DrumGeometry, FrameScreen, run_many
 from .cache import SteadyCache
@@ -103,12 +105,13 @@ def _identity(folder: RunFolder) -> str | None:
     return (folder.record() or {}).get("scene_digest")
 
 
-def one_run(files: list[str]) -> dict:
+def one_run(files: list[str], *, rpm: float | None = None, drum_diameter_m: float | None = None) -> dict:
     """Check that ``files`` are the dumps of one run; return where they come from.
 
     A dump beside a run folder's identity (``scene.toml``/``run.json`` in its folder or in
     the folder holding its ``dumps/``) belongs to that run; all dumps must then belong to the
-    same run folder. Dumps outside any run folder are checked by their steps alone
+    same run folder, and ``rpm`` and ``drum_diameter_m``, when given, must be its scene's.
+    Dumps outside any run folder are checked by their steps and atoms alone
     (:class:`~.base.FrameScreen`, which also checks the run folder's own dumps).
 
     Returns
@@ -119,7 +122,8 @@ def one_run(files: list[str]) -> dict:
     Raises
     ------
     InputError
-        Dumps of two run folders, or of a run folder and none, named with their folders.
+        Dumps of two run folders, or of a run folder and none, named with their folders; a drum
+        speed or diameter other than the run folder's scene's.
     """
     by_folder: dict[str | None, list[str]] = {}
     folders: dict[str | None, RunFolder | None] = {}
@@ -145,7 +149,32 @@ def one_run(files: list[str]) -> dict:
     (key,) = by_folder
     if key is None:
         return {"run_folder": None, "scene_digest": None}
+    _same_drum(folders[key], rpm=rpm, drum_diameter_m=drum_diameter_m)
     return {"run_folder": key, "scene_digest": _identity(folders[key])}
+
+
+def _same_drum(folder: RunFolder, **given: float | None) -> None:
+    """Refuse a drum speed or diameter other than the run folder's scene's.
+
+    Refused rather than warned about: both are facts of the run, not choices of the analysis, and a
+    wrong one gives a wrong rigid-rotation reference (-Ω r), Froude number, wall ratios and regime
+    with nothing in the results to show it. A scene that cannot be read back is not checked.
+    """
+    try:
+        scene = folder.saved_scene()
+    except InputError:
+        return
+    if scene is None:
+        return
+    for key, value in given.items():
+        own = {"rpm": scene.drum.rpm, "drum_diameter_m": scene.drum.diameter_m}[key]
+        if value is not None and not math.isclose(value, own, rel_tol=1e-6):
+            raise InputError(
+                key,
+                value,
+                f"the run's own, {own!r} (drum.{key.removeprefix('drum_')} in {folder.scene_file}): "
+                "the dumps are of that run folder",
+            )
 
 
 def _out_folder(out_dir) -> Path:
@@ -261,9 +290,10 @@ def analyze(
     Raises
     ------
     InputError
-        Bad parameters, no dump file, dumps of more than one run (two run folders, or steps
-        that repeat or go back), no frame with atoms left, or a drum diameter the particles
-        do not fit in.
+        Bad parameters, no dump file, dumps of more than one run (two run folders, steps
+        that repeat or go back, or atoms that change between frames), ``rpm`` or
+        ``drum_diameter_m`` other than the run folder's scene's, no frame with atoms left, or a
+        drum diameter the particles do not fit in.
     liggghts_drum.frames.DumpError
         An InputError too: a corrupt or unreadable dump (file and line in the message).
     """
@@ -284,7 +314,7 @@ def analyze(
     except FileNotFoundError as exc:
         raise InputError("dump", paths, f"existing dump files or globs ({exc})") from None
     out = _out_folder(out_dir)
-    origin = one_run(files)
+    origin = one_run(files, rpm=rpm, drum_diameter_m=drum_diameter_m)
 
     required, optional = geom.columns()
     # the wall forces too, when the dumps have them: the wall arc bins them in the first pass
@@ -292,7 +322,7 @@ def analyze(
     screen = FrameScreen(files)
 
     def frames():
-        return screen(iter_frames(files, columns=required, optional=optional, workers=workers))
+        return screen.read(required, optional, workers=workers)
 
     # ---- pass 1: time series and the steady cut, and what the averaging needs (cache.py)
     surf, rot = SurfaceAngle(geom), BedRotation(geom)

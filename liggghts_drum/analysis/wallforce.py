@@ -371,7 +371,7 @@ def wall_mechanics(
     axis = geometry.axis.strip().lstrip("+-").lower()
     optional = (f"omega{axis}", "radius", "mass", "mol", *WALL_FORCE_COLUMNS)
     wm = WallMechanics(geometry, n_frames, mu_wall=mu_wall, n_blocks=n_blocks, g_mps2=g_mps2)
-    for fr in FrameScreen(files)(iter_frames(files, columns=REQUIRED_COLUMNS, optional=optional)):
+    for fr in FrameScreen(files).read(REQUIRED_COLUMNS, optional):
         if fr.step >= from_step and all(c in fr for c in WALL_FORCE_COLUMNS):
             wm.add(fr)
     return wm.results() if wm.n_frames else None

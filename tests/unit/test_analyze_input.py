@@ -104,7 +104,7 @@ def test_a_run_folder_and_loose_dumps_are_refused(tmp_path):
 def test_one_run_folder_is_recorded_in_the_summary(tmp_path):
     folder = tmp_path / "run"
     folder.mkdir()
-    scene = load(SMALL)
+    scene = load(SMALL).replace(**{"drum.diameter_m": 2 * R})  # the drum the synthetic beds are in
     write_identity(folder, scene)
     files = dumps(folder / "dumps", [k * 1000 for k in range(6)])
     s = run(files, tmp_path)
