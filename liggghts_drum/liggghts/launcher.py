@@ -136,7 +136,7 @@ class Launcher:
                 stdout=out,
                 stderr=subprocess.STDOUT,
                 process_group=0,
-                preexec_fn=lambda: _die_with_parent(parent),
+                preexec_fn=lambda: die_with_parent(parent),
             )
             if on_start:
                 on_start(proc.pid)
@@ -224,8 +224,9 @@ def tree_cpu_s(pid: int) -> float:
     return ticks / _CLK_TCK
 
 
-def _die_with_parent(parent: int) -> None:  # pragma: no cover - runs in the child before exec
-    """In the child: SIGTERM when the parent dies (survives exec); exit if it already has."""
+def die_with_parent(parent: int) -> None:  # pragma: no cover - runs in the child before exec
+    """In the child (a ``preexec_fn``): SIGTERM when ``parent`` dies, even by SIGKILL (survives exec);
+    exit if it already has. The solver's rule, and the sweep pool's for its point workers."""
     if _LIBC is not None:
         _LIBC.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
     if os.getppid() != parent:

@@ -26,6 +26,7 @@ from ..engines import REQUEUE_REASON, engine_for, requeue_stops
 from ..errors import DrumError, InputError, RequeueStop, RunFailure, RunInterrupted, RunStopped
 from ..frames import dump_files
 from ..io import read_json, write_json
+from ..liggghts.launcher import die_with_parent
 from ..progress import _hms
 from ..runfolder import RunFolder, this_command
 from ..scene import SCENE_FILE, derive
@@ -286,6 +287,7 @@ def run_pool(
         values = list(outcome.values())
         return (sum(s == "done" for s, _ in values), sum(s == "failed" for s, _ in values))
 
+    driver = os.getpid()
     try:
         while queue or running:
             used = sum(j.np for j in running)
@@ -302,6 +304,9 @@ def run_pool(
                     stderr=subprocess.STDOUT,
                     cwd=d,
                     env=dict(os.environ, PYTHONUNBUFFERED="1"),
+                    # a worker dies with its driver, even a kill -9'd one: it gets SIGTERM, records the
+                    # point interrupted (resumable) and stops its solver, which dies with it in turn
+                    preexec_fn=lambda: die_with_parent(driver),
                 )
                 running.append(job)
                 used += job.np
