@@ -235,18 +235,27 @@ def fit(points: Sequence[Point], quantity: str, form: Sequence[str] = ()) -> Fit
     def solve(tau: float):
         w = 1.0 / (s2 + tau**2)
         A = X.T @ (X * w[:, None])
-        beta = np.linalg.solve(A, X.T @ (w * y))
+        try:  # a feature constant over the points left (a fold without lifters) makes A singular
+            beta = np.linalg.solve(A, X.T @ (w * y))
+        except np.linalg.LinAlgError:
+            return math.inf, None, None
         r = y - X @ beta
-        nll = 0.5 * (np.sum(np.log(s2 + tau**2)) + np.linalg.slogdet(A)[1] + np.sum(w * r * r))
+        sign, logdet = np.linalg.slogdet(A)
+        if sign <= 0:
+            return math.inf, None, None
+        nll = 0.5 * (np.sum(np.log(s2 + tau**2)) + logdet + np.sum(w * r * r))
         return nll, beta, A
 
     scale = float(np.std(y)) + float(np.sqrt(s2.max())) + 1e-12
     lo = math.log(1e-4 * scale)
-    res = minimize_scalar(lambda u: solve(math.exp(u))[0], bounds=(lo, math.log(10 * scale)), method="bounded")
+    with np.errstate(all="ignore"):  # an infinite score (a singular fold) is a valid "worse", not a warning
+        res = minimize_scalar(lambda u: solve(math.exp(u))[0], bounds=(lo, math.log(10 * scale)), method="bounded")
     tau = math.exp(res.x)
     if np.all(s2 > 0) and solve(0.0)[0] <= res.fun:  # τ = 0 is the boundary the search cannot reach
         tau = 0.0
     _, beta, A = solve(tau)
+    if beta is None or not math.isfinite(res.fun):
+        return None
     return Fit(quantity, form, beta, np.linalg.inv(A), tau, len(pts), tuple(p.name for p in pts))
 
 
