@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import json
+import logging
 import os
 import tempfile
 from pathlib import Path
 from typing import Any
+
+log = logging.getLogger(__name__)
 
 
 def _umask() -> int:
@@ -53,8 +56,38 @@ def write_json(path: str | Path, data: dict) -> Path:
 
 
 def read_json(path: str | Path) -> dict | None:
-    """The JSON object in ``path``, or None if it is missing or unreadable."""
+    """The JSON object in ``path``, or None if it is missing or unreadable.
+
+    The one reader of the package's records (``run.json``, ``point.json``, ``summary.json``, a
+    results store's ``record.json``), so the one place that says so when one is broken: a file
+    that is there but does not parse as a JSON object (truncated, corrupt, unreadable) is named in
+    a warning, once per process and version of the file, and read as missing, so whatever it
+    recorded counts as not done. A missing file is silent (it is the usual "not yet").
+    """
+    path = Path(path)
     try:
-        return json.loads(Path(path).read_text())
-    except (OSError, ValueError):
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
         return None
+    except (OSError, ValueError) as exc:
+        _warn_unreadable(path, getattr(exc, "strerror", None) or str(exc))
+        return None
+    if not isinstance(data, dict):
+        _warn_unreadable(path, f"a JSON {type(data).__name__}, not an object")
+        return None
+    return data
+
+
+_WARNED: set[tuple] = set()
+
+
+def _warn_unreadable(path: Path, why: str) -> None:
+    try:
+        st = path.stat()
+        version = (st.st_size, st.st_mtime_ns)
+    except OSError:
+        version = None
+    key = (str(path.resolve()), version)
+    if key not in _WARNED:
+        _WARNED.add(key)
+        log.warning("%s: unreadable (%s); read as missing, so what it records counts as not done", path, why)

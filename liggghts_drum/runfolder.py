@@ -14,7 +14,9 @@ lock
     which takes it again. A second process is refused at once (:class:`FolderBusy`, exit 2), or
     waits when asked to (the sweep's point runner).
 done rule
-    *finished*: ``run.json`` says ``ok``; *done*: finished and ``analysis/summary.json`` exists.
+    *finished*: ``run.json`` says ``ok``; *done*: finished and ``analysis/summary.json`` reads (a
+    truncated or corrupt one is named in a warning and the run is analysed again,
+    :func:`liggghts_drum.io.read_json`).
 status
     ``pending`` (no record) → ``running`` → ``ok`` | ``failed`` | ``interrupted`` | ``stopped``;
     ``failed``, ``interrupted`` and ``stopped`` go back to ``running`` when run again; ``ok`` is
@@ -353,8 +355,8 @@ class RunFolder:
         return (self.record() or {}).get("status") == "ok"
 
     def done(self) -> bool:
-        """Finished and analysed."""
-        return self.finished() and self.summary_file.exists()
+        """Finished and analysed: ``run.json`` says ok and ``analysis/summary.json`` reads."""
+        return self.finished() and read_json(self.summary_file) is not None
 
     def state(self) -> tuple[str, str]:
         """``(state, reason)`` as a sweep sees the folder: done | running | failed | interrupted | pending."""

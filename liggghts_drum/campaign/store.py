@@ -266,22 +266,39 @@ def refresh_model(store: str | Path, point: str, model: dict) -> bool:
 
 
 def read_point(folder: str | Path) -> Published | None:
-    """The published point in ``folder``, or None when it is not one (or is unreadable)."""
+    """The published point in ``folder``, or None when it is not one, or not a whole one.
+
+    The one reader of a store entry, so the owner of its done rule's other half: a point is
+    published only when its ``record.json``, its scene and its ``summary.json`` all read. An entry
+    with any of them truncated, corrupt or missing is named in a warning and read as not published:
+    the campaign runs (or republishes) it again, ``check`` and the report count it as not run, never
+    as a result without values. A folder without ``record.json`` is not an entry (silent).
+    """
     folder = Path(folder)
-    record = read_json(folder / RECORD)
-    if not record or "point" not in record or "scene_digest" not in record:
+    if not (folder / RECORD).exists():
+        return None
+    record = read_json(folder / RECORD)  # a broken one is named there
+    if record is None:
+        return None
+    if "point" not in record or "scene_digest" not in record:
+        log.warning("%s: not a published point's record (no point or scene_digest); not published", folder / RECORD)
         return None
     try:
         scene = load(folder / SCENE_FILE) if (folder / SCENE_FILE).exists() else from_dict(record["scene"])
-    except (InputError, KeyError):
-        log.warning("%s: unreadable scene, ignored", folder)
+    except (InputError, KeyError) as exc:
+        log.warning("%s: unreadable scene (%s); not published", folder / SCENE_FILE, exc)
         return None
     if scene.digest() != record["scene_digest"]:
-        log.warning("%s: scene.toml does not match the record's digest, ignored", folder)
+        log.warning("%s: scene.toml does not match the record's digest; not published", folder)
+        return None
+    summary = read_json(folder / SUMMARY)
+    if summary is None:
+        if not (folder / SUMMARY).exists():
+            log.warning("%s: missing; the point is not published", folder / SUMMARY)
         return None
     prof = folder / PROFILE
     tables = {t.name: t for t in table_files(folder)}
-    return Published(folder, record, scene, read_json(folder / SUMMARY), prof if prof.exists() else None, tables)
+    return Published(folder, record, scene, summary, prof if prof.exists() else None, tables)
 
 
 def load_store(store: str | Path) -> dict[str, Published]:

@@ -312,7 +312,7 @@ def test_models_and_stated_values_on_the_pages(report):
 
 def test_empty_store_and_points_without_data_never_crash(tmp_path):
     store = tmp_path / "store"
-    publish_fake(store, "base", load(SCENES / "base.toml"), None, profile=None)  # published, no data
+    publish_fake(store, "base", load(SCENES / "base.toml"), {}, profile=None)  # published, no data
     files = render_report(load_store(store), [], tmp_path / "out")
     assert len(files) == 2 + 3 * 10
     fig3 = (tmp_path / "out" / "fig03.md").read_text()
