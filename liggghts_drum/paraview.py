@@ -26,12 +26,16 @@ zero while settling, then Ω·(t − t_settle), counter-clockwise seen from +z f
 turn LIGGGHTS' ``fix move/mesh`` and ``fix move rotate`` give. The caps are frictionless planes in
 both engines; they are drawn turning with the drum, which changes nothing.
 
-The files are written in plain numpy and XML (raw appended binary, ``header_type="UInt64"``), so no
-VTK library is needed to write them; ParaView, VTK and OVITO read them.
+The files are written in plain numpy and XML (inline base64 arrays with a ``UInt64`` byte count,
+uncompressed: the float64 and int64 values exactly), so no VTK library is needed to write them;
+ParaView, VTK and OVITO read them (tests/integration/test_paraview_runs.py, with OVITO where it is
+installed). Lifter spheres are particles too, of the deck's lifter type (4), ``body`` -1 and mass 0
+(they are moved rigidly), so OVITO, which shows particles only, shows the lifters.
 """
 
 from __future__ import annotations
 
+import base64
 import logging
 import os
 import xml.etree.ElementTree as ET
@@ -80,24 +84,20 @@ def _little(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=a.dtype.newbyteorder("<"))
 
 
-class _Appended:
-    """The raw appended block: arrays one after another, each preceded by its UInt64 byte count."""
+def _add_array(parent: ET.Element, array: np.ndarray, name: str) -> None:
+    """One inline DataArray: ``format="binary"``, its UInt64 byte count and the data, base64 together.
 
-    def __init__(self):
-        self.blocks: list[bytes] = []
-        self.offset = 0
-
-    def add(self, parent: ET.Element, array: np.ndarray, name: str | None = None) -> None:
-        a = _little(array)
-        attrs = {"type": _VTK_TYPES[a.dtype.newbyteorder("=")], "format": "appended", "offset": str(self.offset)}
-        if name is not None:
-            attrs["Name"] = name
-        attrs["NumberOfComponents"] = str(a.shape[1] if a.ndim == 2 else 1)
-        ET.SubElement(parent, "DataArray", attrs)
-        data = a.tobytes()
-        block = np.array([len(data)], dtype="<u8").tobytes() + data
-        self.blocks.append(block)
-        self.offset += len(block)
+    Inline, not appended: OVITO reads only inline arrays (an appended-raw file gave it empty frames,
+    "incorrectly encoded content"); header and data in one base64 stream, as VTK reads uncompressed
+    inline data (OVITO misread a header encoded on its own). Exact: the bytes of the float64/int64.
+    """
+    a = _little(array)
+    attrs = {"type": _VTK_TYPES[a.dtype.newbyteorder("=")], "Name": name, "format": "binary"}
+    attrs["NumberOfComponents"] = str(a.shape[1] if a.ndim == 2 else 1)
+    data = a.tobytes()
+    ET.SubElement(parent, "DataArray", attrs).text = base64.b64encode(
+        np.array([len(data)], dtype="<u8").tobytes() + data
+    ).decode("ascii")
 
 
 def write_polydata(
@@ -110,7 +110,7 @@ def write_polydata(
     triangles: np.ndarray | None = None,
     field_data: Mapping[str, float] | None = None,
 ) -> Path:
-    """Write one VTK XML PolyData file (``.vtp``), raw appended binary, little-endian.
+    """Write one VTK XML PolyData file (``.vtp``): inline base64 arrays, little-endian (:func:`_add_array`).
 
     Parameters
     ----------
@@ -133,12 +133,6 @@ def write_polydata(
     tris = np.zeros((0, 3), dtype=np.int64) if triangles is None else np.asarray(triangles).reshape(-1, 3)
     root = ET.Element("VTKFile", type="PolyData", version="1.0", byte_order="LittleEndian", header_type="UInt64")
     poly = ET.SubElement(root, "PolyData")
-    app = _Appended()
-    if field_data:
-        fd = ET.SubElement(poly, "FieldData")
-        for name, value in field_data.items():
-            el = ET.SubElement(fd, "DataArray", type="Float64", Name=name, NumberOfTuples="1", format="ascii")
-            el.text = repr(float(value))
     piece = ET.SubElement(
         poly,
         "Piece",
@@ -150,26 +144,25 @@ def write_polydata(
     )
     pd = ET.SubElement(piece, "PointData")
     for name, arr in (point_data or {}).items():
-        app.add(pd, arr, name)
+        _add_array(pd, arr, name)
     cd = ET.SubElement(piece, "CellData")
     for name, arr in (cell_data or {}).items():
-        app.add(cd, arr, name)
-    app.add(ET.SubElement(piece, "Points"), points)
+        _add_array(cd, arr, name)
+    _add_array(ET.SubElement(piece, "Points"), points, "Points")  # OVITO names its positions by it
     index = np.int32 if max(n, 3 * len(tris)) < 2**31 - 1 else np.int64
     for tag, conn, size in (("Verts", np.arange(n), 1), ("Polys", tris.ravel(), 3)):
         el = ET.SubElement(piece, tag)
         count = len(conn) // size if (tag == "Polys" or verts) else 0
-        app.add(el, np.asarray(conn[: count * size], dtype=index), "connectivity")
-        app.add(el, np.arange(1, count + 1, dtype=index) * size, "offsets")
-    ET.SubElement(root, "AppendedData", encoding="raw").text = "\n_"
-    head, _, tail = ET.tostring(root, encoding="unicode").rpartition("\n_")
+        _add_array(el, np.asarray(conn[: count * size], dtype=index), "connectivity")
+        _add_array(el, np.arange(1, count + 1, dtype=index) * size, "offsets")
+    if field_data:  # after the Piece: OVITO does not recognise a PolyData whose first child is FieldData
+        fd = ET.SubElement(poly, "FieldData")
+        for name, value in field_data.items():
+            el = ET.SubElement(fd, "DataArray", type="Float64", Name=name, NumberOfTuples="1", format="ascii")
+            el.text = repr(float(value))
+    ET.indent(root)  # one element a line: readers that sniff the first lines find the VTKFile tag
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(b'<?xml version="1.0"?>\n')
-        fh.write(head.encode() + b"\n_")
-        for block in app.blocks:
-            fh.write(block)
-        fh.write(b"\n" + tail.encode() + b"\n")
+    tmp.write_text('<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n", encoding="ascii")
     os.replace(tmp, path)
     return path
 
@@ -325,16 +318,72 @@ def particle_arrays(frame: Frame) -> dict[str, np.ndarray]:
     return out
 
 
-def write_particles(path: str | Path, frame: Frame, time_s: float, angle_rad: float = 0.0) -> Path:
-    """One frame's particles as vertices with their arrays (:func:`particle_arrays`)."""
+#: The deck's atom type of a lifter sphere (``deck.render.TYPES["lifter"]``), and its ``body``.
+LIFTER_TYPE, LIFTER_BODY = 4, -1
+
+
+@dataclass(frozen=True)
+class LifterSpheres:
+    """The scene's lifter spheres at drum angle 0 (the deck's positions) and their radius."""
+
+    points: np.ndarray
+    radius_m: float
+
+    @classmethod
+    def of(cls, scene: Scene) -> LifterSpheres | None:
+        if not scene.lifters.enabled:
+            return None
+        from .deck.initial import lifter_positions
+
+        d = derive(scene)
+        return cls(np.asarray(lifter_positions(scene, d), dtype=np.float64), 0.5 * d.lifter_diameter_m)
+
+    def arrays(self, frame_arrays: dict[str, np.ndarray], angle_rad: float, omega_radps: float):
+        """``(points, arrays)`` of the lifters turned to ``angle_rad``, in the frame's arrays' layout."""
+        from .engine.walls import rotate_z
+
+        pts = rotate_z(self.points, angle_rad)
+        n = len(pts)
+        first = int(np.max(frame_arrays["id"], initial=0)) + 1 if "id" in frame_arrays else 1
+        fill = {
+            "id": np.arange(first, first + n, dtype=np.int64),
+            "type": np.full(n, LIFTER_TYPE, dtype=np.int64),
+            "radius": np.full(n, self.radius_m),
+            "diameter": np.full(n, 2 * self.radius_m),
+            "mass": np.zeros(n),
+            "body": np.full(n, LIFTER_BODY, dtype=np.int64),
+            "velocity": np.column_stack([-omega_radps * pts[:, 1], omega_radps * pts[:, 0], np.zeros(n)]),
+            "angular_velocity": np.tile([0.0, 0.0, omega_radps], (n, 1)),
+        }
+        return pts, {k: fill[k].astype(v.dtype) for k, v in frame_arrays.items() if k in fill}
+
+
+def write_particles(
+    path: str | Path,
+    frame: Frame,
+    time_s: float,
+    angle_rad: float = 0.0,
+    lifters: LifterSpheres | None = None,
+    omega_radps: float = 0.0,
+) -> Path:
+    """One frame's particles as vertices with their arrays (:func:`particle_arrays`), then the lifters.
+
+    Lifter spheres (``lifters``) follow the grains, turned to ``angle_rad`` and moving with the wall
+    (``omega_radps``), of type :data:`LIFTER_TYPE`: a viewer that shows particles shows the lifters.
+    """
     for c in ("x", "y", "z"):
         if c not in frame:
             raise InputError("dump", frame.where(), f"a dump with columns x y z (has {' '.join(frame.names)})")
     pts = np.column_stack([frame["x"], frame["y"], frame["z"]])
+    arrays = particle_arrays(frame)
+    if lifters is not None:
+        lp, la = lifters.arrays(arrays, angle_rad, omega_radps)
+        pts = np.concatenate([pts, lp])
+        arrays = {k: np.concatenate([v, la[k]]) for k, v in arrays.items()}
     return write_polydata(
         path,
         pts,
-        point_data=particle_arrays(frame),
+        point_data=arrays,
         verts=True,
         field_data={"TimeValue": time_s, "drum_angle_rad": angle_rad},
     )
@@ -406,6 +455,7 @@ def write_run(
     for role in roles:
         (out / role).mkdir(parents=True, exist_ok=True)
     dt, model = derive(scene).dt_s, _model(scene)
+    lifters = LifterSpheres.of(scene)
     entries: dict[str, list[tuple[float, str]]] = {r: [] for r in roles}
     written = 0
     for frame in iter_frames(dumps, every=every):
@@ -418,7 +468,7 @@ def write_run(
             if _fresh(target, frame.source):
                 continue
             if role == PARTICLES:
-                write_particles(target, frame, t, angle)
+                write_particles(target, frame, t, angle, lifters, model.drum_omega(frame.step))
                 written += 1
             else:
                 write_surface(target, surfaces[role], scene, frame.step, t)

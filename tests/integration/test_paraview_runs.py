@@ -11,6 +11,8 @@ import json
 import math
 import shutil
 import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -64,13 +66,26 @@ def test_run_writes_the_particles_of_every_dump_exactly(runs):
         frames = list(iter_frames(paraview.run_dumps(run)))
         series = read_pvd(run / "paraview" / "particles.pvd")
         assert len(series) == len(frames) == d.total_steps // d.dump_every_steps + 1, engine
+        n_lifters = d.n_lifter_lines * d.n_lifter_per_line
         for (t, path), frame in zip(series, frames):
             v = read_vtp(path)
             assert t == frame.step * d.dt_s
-            assert v["n_points"] == v["n_verts"] == d.n_particles == frame.natoms
-            assert np.array_equal(v["points"], np.column_stack([frame["x"], frame["y"], frame["z"]]))
+            grains = v["point_data"]["type"] != paraview.LIFTER_TYPE
+            assert v["n_points"] == v["n_verts"] == d.n_particles + n_lifters and grains.sum() == frame.natoms
+            assert np.array_equal(v["points"][grains], np.column_stack([frame["x"], frame["y"], frame["z"]]))
             vel = np.column_stack([frame["vx"], frame["vy"], frame["vz"]])
-            assert np.array_equal(v["point_data"]["velocity"], vel)
+            assert np.array_equal(v["point_data"]["velocity"][grains], vel)
+            # the lifter spheres: centres on the wall, turned with the drum, moving with it, ids after the grains'
+            lp, lv = v["points"][~grains], v["point_data"]["velocity"][~grains]
+            assert np.allclose(np.hypot(lp[:, 0], lp[:, 1]), 0.5 * scene.drum.diameter_m)
+            omega = paraview._model(scene).drum_omega(frame.step)
+            assert np.allclose(lv[:, :2], omega * np.column_stack([-lp[:, 1], lp[:, 0]]))
+            assert set(v["point_data"]["body"][~grains]) == {paraview.LIFTER_BODY}
+            assert v["point_data"]["id"][~grains].min() > v["point_data"]["id"][grains].max()
+            angle = v["field"]["drum_angle_rad"]
+            first = paraview.LifterSpheres.of(scene).points[0]
+            c, s_ = math.cos(angle), math.sin(angle)
+            assert np.allclose(lp[0], [c * first[0] - s_ * first[1], s_ * first[0] + c * first[1], first[2]])
         # the bed moved: the last frame is not the first
         assert not np.array_equal(read_vtp(series[0][1])["points"], read_vtp(series[-1][1])["points"])
 
@@ -164,3 +179,65 @@ def test_paraview_itself_reads_the_series(runs, tmp_path):
         lo, hi = last["points"].min(axis=0), last["points"].max(axis=0)
         assert np.allclose(got[role]["bounds"], np.column_stack([lo, hi]).ravel(), rtol=0, atol=1e-12)
     assert got["particles"]["points"] == derive(scene).n_particles
+
+
+_CLIENT = """
+import json, sys
+out = {}
+try:
+    import vtk
+    from vtk.util.numpy_support import vtk_to_numpy
+    r = vtk.vtkXMLPolyDataReader()
+    r.SetFileName(sys.argv[2])
+    r.Update()
+    o = r.GetOutput()
+    out["vtk"] = {"n": o.GetNumberOfPoints(), "x0": vtk_to_numpy(o.GetPoints().GetData())[0].tolist(),
+                  "types": sorted(set(vtk_to_numpy(o.GetPointData().GetArray("type")).tolist()))}
+except ImportError:
+    pass
+try:
+    from ovito.io import import_file
+    p = import_file(sys.argv[1])
+    d = p.compute(p.source.num_frames - 1)
+    out["ovito"] = {"frames": p.source.num_frames, "n": d.particles.count,
+                    "x0": [float(c) for c in d.particles.positions[0]]}
+except ImportError:
+    pass
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.liggghts
+def test_real_clients_read_the_series(runs):
+    """VTK's own reader and OVITO's read our files (each where it is installed: CLIENT_PYTHON, or this one).
+
+    ``CLIENT_PYTHON=/path/to/python`` names an interpreter with ``vtk`` and ``ovito``; by default
+    ``.venv-clients`` (``./setup.sh --with-clients``: ~600 MB, so neither is a dependency); without
+    either, the test skips.
+    """
+    import json
+    import os
+    import subprocess
+
+    scene, out = runs
+    run = out["liggghts"]
+    series = read_pvd(run / "paraview" / "particles.pvd")
+    last = read_vtp(series[-1][1])
+    local = Path(__file__).resolve().parents[2] / ".venv-clients" / "bin" / "python"  # ./setup.sh --with-clients
+    py = os.environ.get("CLIENT_PYTHON") or (str(local) if local.exists() else sys.executable)
+    res = subprocess.run(
+        [py, "-c", _CLIENT, str(run / "paraview" / "particles.pvd"), str(series[-1][1])],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    got = json.loads(res.stdout)
+    if not got:
+        pytest.skip("neither vtk nor ovito is importable (set CLIENT_PYTHON to an interpreter that has them)")
+    if "vtk" in got:
+        assert got["vtk"]["n"] == last["n_points"] and got["vtk"]["x0"] == last["points"][0].tolist()
+        assert got["vtk"]["types"] == sorted(set(last["point_data"]["type"].tolist()))
+    if "ovito" in got:
+        assert got["ovito"]["frames"] == len(series) and got["ovito"]["n"] == last["n_points"]
+        assert got["ovito"]["x0"] == pytest.approx(last["points"][0].tolist(), abs=0)
