@@ -189,6 +189,8 @@ class Fit:
     tau: float
     n: int
     names: tuple[str, ...] = ()
+    #: The interval's widening measured by leave-one-out (:func:`calibrate`; >= 1).
+    scale: float = 1.0
 
     @property
     def dof(self) -> int:
@@ -203,7 +205,7 @@ class Fit:
         """Half the :data:`CONFIDENCE` interval of a prediction of standard deviation ``sd``."""
         from scipy import stats  # here: scipy.stats costs seconds, and selection imports this module
 
-        return float(stats.t.ppf(0.5 + CONFIDENCE / 2, max(1, self.dof)) * math.sqrt(sd**2 + extra_var))
+        return float(self.scale * stats.t.ppf(0.5 + CONFIDENCE / 2, max(1, self.dof)) * math.sqrt(sd**2 + extra_var))
 
     def to_dict(self) -> dict:
         return {
@@ -212,6 +214,7 @@ class Fit:
             "beta": self.beta.tolist(),
             "cov": self.cov.tolist(),
             "tau": self.tau,
+            "scale": self.scale,
             "n": self.n,
             "dof": self.dof,
             "points": list(self.names),
@@ -287,16 +290,48 @@ def best_form(points: Sequence[Point], quantity: str, forms: Iterable[Sequence[s
     return min(scored)[2] if scored else ()
 
 
+def calibrate(points: Sequence[Point], quantity: str, form: Sequence[str]) -> float:
+    """How much the model's own interval must widen to hold for :data:`CONFIDENCE` of unseen points.
+
+    Leave-one-out with ``form``: each point's miss over its interval's half width,
+    ``|b_j − mean_j| / half_j``; the widening is the ``⌈CONFIDENCE (n + 1)⌉``-th smallest of them
+    (the split-conformal rank, so the widened interval covers a new exchangeable point with at least
+    that probability), never below 1. A normal scatter with one τ cannot describe drums whose biases
+    differ by an order of magnitude; this makes the interval honest about it without a model of it.
+    """
+    ratios = []
+    for j, p in enumerate(points):
+        if quantity not in p.bias:
+            continue
+        f = fit([q for k, q in enumerate(points) if k != j], quantity, form)
+        if f is None:
+            continue
+        h = held_out(f, p, quantity)
+        ratios.append(abs(h["measured"] - h["predicted"]) / h["half_width"] if h["half_width"] > 0 else math.inf)
+    if not ratios:
+        return 1.0
+    rank = min(len(ratios), math.ceil(CONFIDENCE * (len(ratios) + 1)))
+    return max(1.0, sorted(ratios)[rank - 1])
+
+
+def fit_calibrated(points: Sequence[Point], quantity: str, forms: Iterable[Sequence[str]] = FORMS) -> Fit | None:
+    """The deployed fit of ``quantity``: form by :func:`best_form`, interval widened by :func:`calibrate`."""
+    form = best_form(points, quantity, forms)
+    f = fit(points, quantity, form)
+    if f is not None:
+        f.scale = calibrate(points, quantity, form)
+    return f
+
+
 def validate(points: Sequence[Point], quantity: str, forms: Iterable[Sequence[str]] = FORMS) -> list[dict]:
-    """Nested leave-one-out: for each point, choose the form and fit on the others, then predict it
-    (:func:`held_out`: what can be checked of a prediction of the true bias)."""
+    """Nested leave-one-out: for each point, choose the form, fit and calibrate on the others, then
+    predict it (:func:`held_out`: what can be checked of a prediction of the true bias)."""
     forms = list(forms)
     out = []
     for j, p in enumerate(points):
         if quantity not in p.bias:
             continue
-        rest = [q for k, q in enumerate(points) if k != j]
-        f = fit(rest, quantity, best_form(rest, quantity, forms))
+        f = fit_calibrated([q for k, q in enumerate(points) if k != j], quantity, forms)
         if f is not None:
             out.append(held_out(f, p, quantity))
     return out
@@ -355,6 +390,9 @@ class Prediction:
         }
 
 
+_MODELS: dict[str, BiasModel] = {}
+
+
 @dataclass
 class BiasModel:
     """The fitted bias of one reduced model (``knob``, one of :data:`KNOBS`) per quantity, on the ``fit`` points."""
@@ -365,13 +403,18 @@ class BiasModel:
 
     @classmethod
     def from_studies(cls, studies: Iterable[dict], knob: dict = KNOB) -> BiasModel:
+        """Fitted on the studies' ``fit`` points; the same points give the same model (cached: a sweep
+        asks once a point, and a fit with its form choice and calibration takes a second or two)."""
         pts = [p for p in points_of(studies, knob) if p.role == "fit"]
-        model = cls(pts, knob=dict(knob))
-        for q in QUANTITIES:
-            f = fit(pts, q, best_form(pts, q))
-            if f is not None:
-                model.fits[q] = f
-        return model
+        key = repr((sorted(knob.items()), [(p.name, sorted(p.groups.items()), sorted(p.bias.items())) for p in pts]))
+        if key not in _MODELS:
+            model = cls(pts, knob=dict(knob))
+            for q in QUANTITIES:
+                f = fit_calibrated(pts, q)
+                if f is not None:
+                    model.fits[q] = f
+            _MODELS[key] = model
+        return _MODELS[key]
 
     def ranges(self) -> dict[str, tuple[float, float]]:
         """Measured ``(min, max)`` of every group over the fitting points (``db_ratio``: over clumps)."""
@@ -479,7 +522,9 @@ __all__ = [
     "Point",
     "Prediction",
     "best_form",
+    "calibrate",
     "fit",
+    "fit_calibrated",
     "forms_tried",
     "held_out",
     "point_of",

@@ -297,8 +297,8 @@ def markdown(ev: Evaluation) -> str:
             + (", ".join(p.name for p in k.points if p.role == "test") or "none yet")
             + ".",
             "",
-            "| quantity | features | τ | n | leave-one-out coverage | test coverage |",
-            "|---|---|---|---|---|---|",
+            "| quantity | features | τ | widening | n | leave-one-out coverage | test coverage |",
+            "|---|---|---|---|---|---|---|",
         ]
         for q in biasmodel.QUANTITIES:
             f = m.fits.get(q)
@@ -307,9 +307,8 @@ def markdown(ev: Evaluation) -> str:
             c, n = ev.coverage(k.loo.get(q, []))
             tc, tn = ev.coverage(k.test.get(q, []))
             lines.append(
-                f"| {LABELS.get(q, q)} | {' + '.join(('1',) + f.form)} | {f.tau:.3g} | {f.n} | {c}/{n} | "
-                + (f"{tc}/{tn}" if tn else "—")
-                + " |"
+                f"| {LABELS.get(q, q)} | {' + '.join(('1',) + f.form)} | {f.tau:.3g} | {f.scale:.2f} | {f.n} | "
+                f"{c}/{n} | " + (f"{tc}/{tn}" if tn else "—") + " |"
             )
         if m.points:
             lines += ["", "Ranges the model is trusted in (measured over the fitting set):", ""]
