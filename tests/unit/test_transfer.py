@@ -405,3 +405,19 @@ def test_the_evidence_run_json_gets_names_bias_interval_nearest_and_groups(tmp_p
     assert [n["point"] for n in saved["nearest"]] and all("distance" in n for n in saved["nearest"])
     assert isinstance(saved["interpolated"], list) and saved["groups"]["d_over_dp"] == pytest.approx(15.0)
     assert load(tmp_path / "run" / "scene.toml").digest() == chosen.digest()
+
+
+def test_calibration_widens_intervals_whose_errors_understate_the_scatter():
+    """Points scattered 5x their stated errors around a law with one extra outlier class: c > 1."""
+    rng = np.random.default_rng(11)
+    pts = []
+    for i in range(24):
+        spread = 0.5 if i % 4 == 0 else 0.05  # a quarter of the drums scatter ten times more
+        pts.append(biasmodel.point_of(_study(f"p{i}", _groups(20 + 2 * i), rng.normal(0.1, spread), err=0.01)))
+    c = biasmodel.calibrate(pts, "summary.angle_of_repose_deg", ())
+    assert c > 1.2
+    f = biasmodel.fit_calibrated(pts, "summary.angle_of_repose_deg", [()])
+    assert f.scale == pytest.approx(c)
+    # well-described points need no widening
+    calm = [biasmodel.point_of(_study(f"q{i}", _groups(20 + i), rng.normal(0.1, 0.05), err=0.05)) for i in range(24)]
+    assert biasmodel.calibrate(calm, "summary.angle_of_repose_deg", ()) == pytest.approx(1.0, abs=0.5)
