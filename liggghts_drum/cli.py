@@ -205,8 +205,13 @@ def _run_plan(written, chosen, evidence: dict | None) -> str:
         lines.append(f"evidence: {ev.get('evidence', 'family study')}: {ev.get('study', '?')}")
     for claim, d in (ev.get("adequacy") or {}).items():
         lines.append(f"  {claim}: {d.get('why')}")
-    for r in ev.get("rejected") or []:
+    rejected = ev.get("rejected") or []
+    other_size = [r for r in rejected if r.get("why") == "study drum size differs (D/d_p)"]
+    for r in (r for r in rejected if r not in other_size):
         lines.append(f"  rejected: {r.get('model')} of {r.get('study')}: {r.get('why')}")
+    if other_size:
+        studies = sorted({str(r.get("study")) for r in other_size})
+        lines.append(f"  not used: {len(other_size)} model(s) of {', '.join(studies)} (another drum size, D/d_p)")
     if ev.get("interpolated"):
         lines.append("  groups the prediction moves with: " + ", ".join(ev["interpolated"]))
     for near in ev.get("nearest") or []:
@@ -905,6 +910,27 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _file_system_error(exc: BaseException) -> int | None:
+    """The one handler of file-system errors: one line ``error: <path>: <reason>``, no traceback.
+
+    Exit status 2 when it came before any work (a read-only or missing folder, ``-o`` under a
+    file, a symlink loop), 1 when it stopped a run: the run's layer recorded the attempt
+    (never ``running``) and put its folder on the error (``exc.run_dir``), which is named here as
+    resumable. Returns None for anything that is not a file-system error.
+    """
+    from .errors import as_os_error, os_error_text
+
+    err = as_os_error(exc)
+    if err is None:
+        return None
+    run_dir = getattr(exc, "run_dir", None)
+    if run_dir is None:
+        log.error("error: %s", os_error_text(err))
+        return 2
+    log.error("error: %s (run folder %s left resumable: run the same command again)", os_error_text(err), run_dir)
+    return 1
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     from .analysis import join_signed_values
@@ -927,6 +953,11 @@ def main(argv: list[str] | None = None) -> int:
         # Output piped into e.g. `head`, which closed early: not an error of ours.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except (OSError, RuntimeError) as exc:  # RuntimeError: pathlib's symlink loop (Python < 3.13)
+        status = _file_system_error(exc)
+        if status is None:
+            raise
+        return status
     except RequeueStop:  # the requeue signal outside a simulation (before it, or in the analysis)
         from .engines import REQUEUE_REASON
         from .runfolder import this_command
