@@ -34,7 +34,13 @@ sys.path.insert(0, str(ROOT))
 from liggghts_drum import biasmodel, data  # noqa: E402
 from liggghts_drum.io import write_json  # noqa: E402
 from liggghts_drum.scene import load  # noqa: E402
-from liggghts_drum.selection import ACCURACY_KEYS, load_study, parse_accuracy, select_model  # noqa: E402
+from liggghts_drum.selection import (  # noqa: E402
+    ACCURACY_KEYS,
+    DEFAULT_FRACTION,
+    load_study,
+    parse_accuracy,
+    select_model,
+)
 from liggghts_drum.tradeoff import transfer  # noqa: E402
 
 ACCURACY = "tvp=0.05,theta_deg=1.5,wall=0.05"  # the issue's new user's request
@@ -78,13 +84,15 @@ def measure(study: dict, variant_prefix: str, needs) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--accuracy", default=ACCURACY)
+    ap.add_argument("--fraction", type=float, default=None, help="--adequacy-fraction (default: the selection's 1/3)")
+    ap.add_argument("--tag", default="", help="suffix of the output files, e.g. _fraction1")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
     args = ap.parse_args(argv)
     needs = parse_accuracy(args.accuracy)
     results = []
     for pt in (p for p in transfer.spec() if p.role == "test"):
         scene = load(transfer.scene_file(pt.name))
-        chosen, ev = select_model(scene, None, args.accuracy)
+        chosen, ev = select_model(scene, None, args.accuracy, args.fraction)
         f = transfer.published(pt.name) / data.STUDY_FILE
         rec = {"point": pt.name, "groups": pt.given, "model": ev.get("name"), "why": ev.get("why") or ev.get("reason")}
         rec["predicted_speedup"] = ev.get("predicted_speedup")
@@ -112,16 +120,23 @@ def main(argv=None) -> int:
         results.append(rec)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    doc = {"accuracy": args.accuracy, "keys": ACCURACY_KEYS, "target_speedup": TARGET_SPEEDUP, "points": results}
-    write_json(out / "bench_transfer.json", doc)
-    (out / "bench_transfer.md").write_text(markdown(doc))
+    doc = {
+        "accuracy": args.accuracy,
+        "fraction": args.fraction or DEFAULT_FRACTION,
+        "keys": ACCURACY_KEYS,
+        "target_speedup": TARGET_SPEEDUP,
+        "points": results,
+    }
+    write_json(out / f"bench_transfer{args.tag}.json", doc)
+    (out / f"bench_transfer{args.tag}.md").write_text(markdown(doc))
     print(markdown(doc))
     return 0
 
 
 def markdown(doc: dict) -> str:
     lines = [
-        f"# Transfer proof: accuracy {doc['accuracy']}, target >= {doc['target_speedup']:g}x less CPU",
+        f"# Transfer proof: accuracy {doc['accuracy']} at {doc['fraction']:.2g} of each, "
+        f"target >= {doc['target_speedup']:g}x less CPU",
         "",
         "Written by `benchmarks/bench_transfer.py` from the held-out test points' studies.",
         "",
