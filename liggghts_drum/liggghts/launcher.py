@@ -24,6 +24,8 @@ from ..errors import SetupError
 
 #: The environment variable naming the MPI launcher (``mpirun`` | ``srun``) when a Launcher names none.
 MPI_ENV = "LIGGGHTS_DRUM_MPI"
+#: srun's MPI plugin for a multi-rank point (``srun --mpi=...``), and its default.
+SRUN_MPI_ENV, SRUN_MPI_DEFAULT = "LIGGGHTS_DRUM_SRUN_MPI", "pmix"
 
 INSTALL_HINT = (
     "install it with: sudo apt-get install --no-install-recommends liggghts openmpi-bin "
@@ -80,7 +82,11 @@ class Launcher:
             if mpi is None:
                 raise SetupError(f"{name!r} not found for np = {self.np}; install openmpi-bin or use --np 1")
             if Path(name).name == "srun":  # a job step of the allocation the SLURM task holds
-                return [mpi, "--ntasks", str(self.np)] + cmd
+                # Debian's OpenMPI starts under srun only through PMIx: where the cluster's MpiDefault
+                # is none, srun without --mpi starts N independent 1-rank LIGGGHTS (measured on
+                # SLURM 22.05). LIGGGHTS_DRUM_SRUN_MPI names another plugin, or "" for the default.
+                plugin = os.environ.get(SRUN_MPI_ENV, SRUN_MPI_DEFAULT)
+                return [mpi, "--ntasks", str(self.np), *([f"--mpi={plugin}"] if plugin else [])] + cmd
             prefix = [mpi, "-np", str(self.np)]
             if hasattr(os, "geteuid") and os.geteuid() == 0:
                 prefix.append("--allow-run-as-root")  # OpenMPI refuses root otherwise (CI runs as root)

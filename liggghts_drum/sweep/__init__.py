@@ -199,6 +199,9 @@ def command(
             for p in sweep.points
             if ws.status(p.digest)[0] not in ("done",) and (retry_failed or ws.status(p.digest)[0] != "failed")
         ]
+        if not todo:  # a finished workspace: nothing to submit is an answer, not an error
+            log.info("sweep %s: every point of %s is done; nothing to submit", sweep.name, ws.root)
+            return 0
         paths = write_slurm(
             ws,
             todo,

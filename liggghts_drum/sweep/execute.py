@@ -107,6 +107,12 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
             "host": socket.gethostname(),
             "pid": os.getpid(),
             "slurm_job": os.environ.get("SLURM_JOB_ID"),
+            # the array task as squeue and sacct name it (7_0); the job id alone is the task's own
+            **(
+                {"slurm_task": f"{os.environ['SLURM_ARRAY_JOB_ID']}_{os.environ['SLURM_ARRAY_TASK_ID']}"}
+                if os.environ.get("SLURM_ARRAY_JOB_ID") and os.environ.get("SLURM_ARRAY_TASK_ID")
+                else {}
+            ),
         }
         record.update(status="running", reason="", digest=scene.digest(), name=scene.name)
         record.setdefault("attempts", []).append(attempt)
