@@ -83,8 +83,8 @@ class Launcher:
                 raise SetupError(f"{name!r} not found for np = {self.np}; install openmpi-bin or use --np 1")
             if Path(name).name == "srun":  # a job step of the allocation the SLURM task holds
                 # Debian's OpenMPI starts under srun only through PMIx: where the cluster's MpiDefault
-                # is none, srun without --mpi starts N independent 1-rank LIGGGHTS (measured on
-                # SLURM 22.05). LIGGGHTS_DRUM_SRUN_MPI names another plugin, or "" for the default.
+                # is none, srun without --mpi failed the point (issue 24's real SLURM 22.05 cluster).
+                # LIGGGHTS_DRUM_SRUN_MPI names another plugin, or "" for the cluster's default.
                 plugin = os.environ.get(SRUN_MPI_ENV, SRUN_MPI_DEFAULT)
                 return [mpi, "--ntasks", str(self.np), *([f"--mpi={plugin}"] if plugin else [])] + cmd
             prefix = [mpi, "-np", str(self.np)]
