@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import RequeueStop, RunFailure, RunInterrupted, RunStopped
+from .errors import RequeueStop, RunFailure, RunInterrupted, RunStopped, os_error_text
 from .guards import accuracy_warnings
 from .runfolder import RunFolder, outcome_status, this_command, where_stopped
 from .scene import Scene
@@ -276,6 +276,14 @@ class Engine:
                 result = self.read(
                     scene, folder, job, self.execute(scene, folder, job, timeout_s=timeout_s, progress=progress)
                 )
+                if result.status in ("ok", "failed"):  # LIGGGHTS on a full disk: "ok", or a log cut short
+                    lost_output(folder, record, empty_files=result.status == "ok")
+            except OSError as exc:  # the file system under the run (disk full, gone read-only): resumable
+                cost = {} if result is None else {k: getattr(result, k) for k in ("wall_s", "cpu_s", "particle_steps")}
+                folder.end(record, "interrupted", reason=f"{os_error_text(exc)} (free the cause and run again)", **cost)
+                ended = True
+                exc.run_dir = folder.path  # the command line's handler: exit 1, the folder named
+                raise
             except RequeueStop:  # before the solver started or after it ended: a planned stop
                 findings = [{"check": "requeue", "reason": REQUEUE_REASON, "line": ""}]
                 record = folder.end(
@@ -289,17 +297,21 @@ class Engine:
                 if result is None and not ended:  # execute or read raised: the solver is stopped, the attempt is over
                     folder.end(record, "interrupted", reason="the runner stopped before the solver ended")
             status = outcome_status(result.status, result.findings)  # a planned stop: stopped
-            record = folder.end(
-                record,
-                status,
-                reason=result.reason,
-                findings=result.findings,
-                last_step=result.last_step,
-                wall_s=result.wall_s,
-                cpu_s=result.cpu_s,
-                particle_steps=result.particle_steps,
-                **result.fields,
-            )
+            try:
+                record = folder.end(
+                    record,
+                    status,
+                    reason=result.reason,
+                    findings=result.findings,
+                    last_step=result.last_step,
+                    wall_s=result.wall_s,
+                    cpu_s=result.cpu_s,
+                    particle_steps=result.particle_steps,
+                    **result.fields,
+                )
+            except OSError as exc:  # not even in place (RunFolder.write): the lock's end makes it read interrupted
+                exc.run_dir = folder.path
+                raise
             if status != result.status:
                 raise RunStopped(
                     result.reason, folder.path, job.command, resume=this_command(), where=where_stopped(record)
@@ -310,6 +322,41 @@ class Engine:
                 raise RunFailure(result.reason, folder.path, job.command, result.log_tail)
             rate = record["particle_steps"] / record["wall_s"] / job.np if record["wall_s"] > 0 else None
             return folder.update(record, particle_steps_per_s_per_rank=rate)
+
+
+#: Output directories of a run folder whose files an attempt writes (both engines).
+_OUTPUT_DIRS = ("dumps", "restart")
+
+
+def lost_output(folder: RunFolder, record: dict, *, empty_files: bool = True) -> None:
+    """Raise ``OSError(ENOSPC)`` when the attempt ``record`` opened lost output to a full disk.
+
+    LIGGGHTS does not check its writes: on a full file system it goes on and leaves empty dump
+    and restart files, and ends as if all were well (or fails for a log cut short). So an
+    attempt is judged by what it left: no free space left on the run folder's file system, or
+    (``empty_files``, for an attempt that says it ended well) an empty dump or restart file
+    written since the attempt started, means its output is incomplete. The attempt is then
+    recorded ``interrupted`` (:meth:`Engine.run`): it resumes from the newest complete restart
+    (the runner's rule) once there is room.
+    """
+    import errno
+    import os
+    from datetime import datetime
+
+    since = datetime.fromisoformat(record["attempts"][-1]["started"]).timestamp() - 1.0
+    empty = [
+        p
+        for d in (_OUTPUT_DIRS if empty_files else ())
+        if (folder.path / d).is_dir()
+        for p in (folder.path / d).iterdir()
+        if p.is_file() and p.stat().st_size == 0 and p.stat().st_mtime >= since
+    ]
+    st = os.statvfs(folder.path)
+    if empty or st.f_bavail == 0:
+        why = f"{len(empty)} empty output file(s), e.g. {empty[0].name}" if empty else "no space left"
+        raise OSError(
+            errno.ENOSPC, f"{os.strerror(errno.ENOSPC)} ({why}; output of this attempt lost)", str(folder.path)
+        )
 
 
 def names() -> tuple[str, ...]:

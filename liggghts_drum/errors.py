@@ -160,6 +160,40 @@ class RunStopped(RunInterrupted):
         return f"{self.where}; resume with: {again} ({self.reason}{folder})"
 
 
+def os_error_text(exc: OSError) -> str:
+    """``<path>: <reason>`` of a file-system error, the form of its one-line message.
+
+    The command line prints ``error: `` and this for every ``OSError`` that reaches it (exit 2, or
+    1 when it stopped a run: the run folder is then named and resumable, ``exc.run_dir``).
+    Python 3.11's pathlib reports a symlink loop as a ``RuntimeError``; :func:`as_os_error` turns
+    it into the ``OSError`` it is.
+
+    >>> os_error_text(FileNotFoundError(2, "No such file or directory", "a/b"))
+    'a/b: No such file or directory'
+    """
+    import os
+
+    where = " -> ".join(str(f) for f in (exc.filename, exc.filename2) if f is not None)
+    reason = exc.strerror or str(exc)
+    if isinstance(exc, FileExistsError) and exc.filename and os.path.islink(exc.filename):
+        if not os.path.exists(exc.filename):  # mkdir(exist_ok=True) on a link to nowhere
+            reason = "a symbolic link that leads nowhere (a loop or a missing target), not a folder"
+    return f"{where}: {reason}" if where else reason
+
+
+def as_os_error(exc: BaseException) -> OSError | None:
+    """``exc`` as an ``OSError``: itself, or pathlib's ``RuntimeError("Symlink loop from '…'")`` (Python < 3.13)."""
+    if isinstance(exc, OSError):
+        return exc
+    text = str(exc)
+    if isinstance(exc, RuntimeError) and text.startswith("Symlink loop from "):
+        import errno
+        import os
+
+        return OSError(errno.ELOOP, os.strerror(errno.ELOOP), text.removeprefix("Symlink loop from ").strip("'\""))
+    return None
+
+
 class RequeueStop(KeyboardInterrupt):
     """The requeue signal (SIGUSR1) outside a solver: a planned stop (:func:`liggghts_drum.engines.requeue_stops`).
 

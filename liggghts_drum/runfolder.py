@@ -55,6 +55,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import getpass
+import json
 import logging
 import os
 import platform
@@ -111,6 +112,26 @@ def where_stopped(record: dict) -> str:
 
 #: Locks this process holds: lock file → [fd, depth].
 _HELD: dict[Path, list[int]] = {}
+
+
+def _rewrite_in_place(path: Path, text: str) -> bool:
+    """Write ``text`` over the existing file ``path`` (no new file), then cut it; False when that fails.
+
+    Only a text no longer than the file is written (it needs no new blocks), so a full disk cannot
+    leave the file half old and half new.
+    """
+    data = text.encode() + b"\n"
+    try:
+        if len(data) > path.stat().st_size:
+            return False
+        with open(path, "r+b") as fh:
+            fh.write(data)
+            fh.truncate()
+            fh.flush()
+            os.fsync(fh.fileno())
+        return True
+    except OSError:
+        return False
 
 
 def now() -> str:
@@ -340,7 +361,19 @@ class RunFolder:
         return read_json(self.record_file)
 
     def write(self, record: dict) -> dict:
-        write_json(self.record_file, record)
+        """Write ``run.json`` (atomically); on a full disk, in place, so it is never left ``running``.
+
+        The atomic write needs room for a second copy; when the file system has none (or refuses
+        the new file), the record is written over the old one, compact, which needs no new blocks
+        as long as it is no longer than the indented one was (about 60 %: it is). Only when that
+        fails too is the error raised.
+        """
+        try:
+            write_json(self.record_file, record)
+        except OSError as exc:
+            if not _rewrite_in_place(self.record_file, json.dumps(record, separators=(",", ":"), default=str)):
+                raise
+            log.warning("%s: written in place, compact (%s)", self.record_file, exc.strerror or exc)
         return record
 
     def status(self) -> str:

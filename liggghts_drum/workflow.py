@@ -111,10 +111,14 @@ def run_scene(
         record = _with_model_selection(folder, record)
         if analyze and folder.finished():
             summary = read_json(folder.summary_file)
-            if summary is None:
-                record = _analyse(folder, scene, record)
-            else:
-                record = folder.update(record, analysis_summary=_with_record(folder, summary, record))
+            try:
+                if summary is None:
+                    record = _analyse(folder, scene, record)
+                else:
+                    record = folder.update(record, analysis_summary=_with_record(folder, summary, record))
+            except OSError as exc:  # e.g. disk full: the run stays ok, the next run analyses it again
+                exc.run_dir = folder.path
+                raise
         if vtk and folder.finished():
             _write_paraview(folder, scene)
         return record
