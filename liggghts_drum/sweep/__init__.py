@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import shlex
 from collections.abc import Sequence
 
 from .. import data
@@ -219,7 +220,7 @@ def command(
         )
         log.info("sweep %s: %d of %d points to run in %s", sweep.name, len(todo), len(sweep.points), ws.root)
         log.info("wrote %s (job array) and %s (collect step)", paths["array"], paths["collect"])
-        log.info("submit with: bash %s", paths["submit"])
+        log.info("submit with: bash %s", shlex.quote(str(paths["submit"])))  # a line to copy: quoted
         return 0
     print(f"sweep {sweep.name}: {len(sweep.points)} points in {ws.root}")  # stdout: the plan, with the report
     res = run_sweep(

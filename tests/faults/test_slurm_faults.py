@@ -55,3 +55,21 @@ def test_a_point_records_its_array_task_and_a_finished_workspace_has_nothing_to_
     assert attempt["slurm_job"] == "8" and attempt["slurm_task"] == "7_0"
     res = run([sys.executable, "-m", "liggghts_drum", "sweep", sweep, "-o", ws, "--launcher", "slurm"])
     assert "nothing to submit" in res.stderr and not (ws / "slurm" / "array.sbatch").exists()
+
+
+def test_the_submit_line_is_shell_quoted(tmp_path):
+    """A workspace path with shell characters (``&``, ``$``): the printed 'submit with:' line runs as copied.
+
+    (Whitespace and quotes are refused in a SLURM workspace: they go into ``#SBATCH`` lines.)
+    """
+    import shlex
+
+    from faultkit import short_small_toml
+
+    (tmp_path / "scene.toml").write_text(short_small_toml(), encoding="utf-8")
+    (tmp_path / "s.toml").write_text('[sweep]\nname = "q"\nworkspace = "ws"\nbase = "scene.toml"\n')
+    ws = tmp_path / "a&b$c" / "ws"
+    res = run([sys.executable, "-m", "liggghts_drum", "sweep", tmp_path / "s.toml", "-o", ws, "--launcher", "slurm"])
+    (line,) = [ln for ln in res.stderr.splitlines() if "submit with:" in ln]
+    argv = shlex.split(line.split("submit with:", 1)[1])
+    assert argv == ["bash", str(ws / "slurm" / "submit.sh")]
