@@ -603,10 +603,22 @@ def check(results_dir: str | Path, *, values: str | Path | None = None, paper: s
 
     ``results_dir`` may hold run folders (any depth) or be a campaign's results store
     (``reference/third2010/results``: published points, matched to the paper's scenes by digest).
+
+    Raises
+    ------
+    InputError
+        ``results_dir`` is not a folder, or holds no finished run and no published point.
     """
     scenes = catalogue(paper or PAPER)
     claims = load_claims(values or VALUES, set(scenes))
-    matched = match(scan(results_dir) + from_store(results_dir, scenes), scenes)
+    results = scan(results_dir) + from_store(results_dir, scenes)
+    if not results:  # "53 not run" would read as a verdict on results that are not there
+        raise InputError(
+            "RESULTS_DIR",
+            str(results_dir),
+            f"a folder holding finished run folders or published points; no runs in {results_dir}",
+        )
+    matched = match(results, scenes)
     return [evaluate(c, matched) for c in claims]
 
 

@@ -941,6 +941,11 @@ def main(argv: list[str] | None = None) -> int:
     # "--gravity -y" would otherwise be read as an option named -y.
     args = parser.parse_args(join_signed_values(sys.argv[1:] if argv is None else list(argv)))
     try:
+        # Budgets and time limits, of every command: refused before any work (NaN fails too).
+        for dest, unit in (("budget_cpu_h", "CPU hours"), ("budget_cpu_s", "CPU seconds"), ("timeout_s", "seconds")):
+            limit = getattr(args, dest, None)
+            if limit is not None and not 0 < limit < float("inf"):
+                raise InputError("--" + dest.replace("_", "-"), limit, f"a positive finite number of {unit}")
         _use_studies(args)
         return args.func(args)
     except RunFailure as exc:

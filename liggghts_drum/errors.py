@@ -10,7 +10,9 @@ recorded as ``interrupted`` and says in one line how to resume. ``RunStopped`` i
 step N of M; resume with: <command>``. ``RequeueStop`` is not a DrumError: it is the requeue
 signal arriving outside a solver (a ``KeyboardInterrupt``, raised where the process is,
 :func:`liggghts_drum.engines.requeue_stops`), which :meth:`liggghts_drum.engines.Engine.run` turns
-into a ``stopped`` record.
+into a ``stopped`` record. A file-system error stays an ``OSError``: the command line prints every
+one as ``error: <path>: <reason>`` (:func:`os_error_text`), exit 2, or 1 when it stopped a run
+(whose attempt is then recorded ``interrupted`` and whose folder the error carries as ``run_dir``).
 """
 
 from __future__ import annotations

@@ -679,7 +679,7 @@ def _cross_validate(scene: Scene) -> None:
             f"above the facet angle 360/{dr.facets} = {360.0 / dr.facets:.3g} deg, or LIGGGHTS "
             "treats facet edges as sharp corners",
         )
-    d = derive(scene)
+    d = _derive_finite(scene)
     if d.d_max_m * (1 + p.db_ratio * (p.shape == "clump")) * 4 > dr.diameter_m:
         raise InputError(
             "particles.diameter_m",
@@ -699,6 +699,72 @@ def _cross_validate(scene: Scene) -> None:
     _check_steps(scene, d)
 
 
+#: Derived values that are divisors or scales downstream (timestep, masses, collision times): > 0.
+_POSITIVE_DERIVED = (
+    "d_p_m",
+    "particle_volume_m3",
+    "particle_mass_kg",
+    "m_pp_kg",
+    "m_pw_kg",
+    "kn_pair_npm",
+    "t_col_s",
+    "t_col_min_s",
+    "t_col_wall_s",
+    "dt_s",
+)
+
+
+def _derive_finite(scene: Scene) -> Derived:
+    """:func:`derive`, refusing a scene whose derived values overflow, vanish or cannot be computed.
+
+    The validation's owner of "the numbers work": each key is range-checked on its own, but values
+    far from any drum (a diameter of 1e-300 m, 1e300 m) pass those checks and then divide by zero or
+    overflow in the derived masses, collision times and step counts. The key named is the one that,
+    put back to its default, makes the scene derive (else the value farthest from 1 in magnitude).
+    """
+    why = _underivable(scene)
+    if why is None:
+        return derive(scene)
+    key, value = _culprit(scene)
+    raise InputError(key, value, f"a value whose derived quantities are finite and non-zero (here {why})")
+
+
+def _underivable(scene: Scene) -> str | None:
+    """Why ``scene`` does not derive to finite, positive values, or None when it does."""
+    try:
+        d = derive(scene)
+    except (ArithmeticError, ValueError) as exc:  # ZeroDivisionError, OverflowError; int(nan)
+        return f"{type(exc).__name__}: {exc}"
+    for k, v in d.to_dict().items():
+        if isinstance(v, float) and not math.isfinite(v) or (k in _POSITIVE_DERIVED and not v > 0):
+            return f"{k} = {v!r}"
+    return None
+
+
+def _culprit(scene: Scene) -> tuple[str, Any]:
+    """The numeric key that breaks :func:`derive` (see :func:`_derive_finite`)."""
+    numeric = []
+    for sec in _SECTIONS:
+        part = getattr(scene, sec)
+        for f in dataclasses.fields(part):
+            v = getattr(part, f.name)
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and v != 0:
+                numeric.append((f"{sec}.{f.name}", v, sec, f))
+    for key, v, sec, f in numeric:
+        if f.default is dataclasses.MISSING or f.default is None or f.default == v:
+            continue
+        trial = dataclasses.replace(scene, **{sec: dataclasses.replace(getattr(scene, sec), **{f.name: f.default})})
+        if _underivable(trial) is None:
+            return key, v
+    key, v, _, _ = max(numeric, key=lambda t: abs(math.log10(abs(t[1]))))
+    return key, v
+
+
+def _count(n: int) -> str:
+    """A step count as written, or in three digits when it has more than twelve (1e300 steps)."""
+    return str(n) if n < 10**12 else f"{float(n):.3g}"
+
+
 def _check_steps(scene: Scene, d: Derived) -> None:
     """Step counts LIGGGHTS can parse, and restart intervals that do not flood the disk."""
     r = scene.run
@@ -710,7 +776,7 @@ def _check_steps(scene: Scene, d: Derived) -> None:
             key,
             value,
             f"a run of at most {MAX_STEPS} steps (LIGGGHTS reads step counts as 32-bit "
-            f"integers); this is {d.settle_steps} settling + {d.rotate_steps} rotating steps at "
+            f"integers); this is {_count(d.settle_steps)} settling + {_count(d.rotate_steps)} rotating steps at "
             f"dt = {d.dt_s:.3g} s",
         )
     fewest = min(max(MIN_RESTART_STEPS, math.ceil(d.total_steps / MAX_RESTART_FILES)), d.total_steps)

@@ -645,15 +645,19 @@ def _slurm(planned, output, *, jobs, timeout_s, **options) -> int:
         source=str(Path(output) / PLAN_FILE),
     )
     ws = Workspace(output)
-    ws.prepare(sweep)
-    for pp in todo:
-        write_json(ws.point_dir(pp.scene.digest()) / MODEL_FILE, {"point": pp.name, "model": pp.model})
+
+    def prepare():
+        ws.prepare(sweep)
+        for pp in todo:
+            write_json(ws.point_dir(pp.scene.digest()) / MODEL_FILE, {"point": pp.name, "model": pp.model})
+
     paths = write_slurm(
         ws,
         [pp.scene.digest() for pp in todo],
         name="reproduce",
         jobs=jobs,
         timeout_s=timeout_s,
+        prepare=prepare,  # once the options are checked: a refusal writes no point folder
         **options,
     )
     log.info(

@@ -187,14 +187,15 @@ def command(
         print(f"sweep {sweep.name}: {len(sweep.points)} points in {ws.root}")
         _print_points(sweep, ws)
         return 0
-    if evidence:
+
+    def prepare():
         ws.prepare(sweep)
         for digest, ev in evidence.items():
             write_json(ws.point_dir(digest) / MODEL_SELECTION, ev)
+
     if launcher == "slurm":
         from .slurm import write_slurm
 
-        ws.prepare(sweep)
         todo = [
             p.digest
             for p in sweep.points
@@ -217,11 +218,14 @@ def command(
             setup=slurm_setup,
             requeue=requeue,
             requeue_lead_s=requeue_lead_s,
+            prepare=prepare,  # once the options are checked: a refused sweep writes nothing
         )
         log.info("sweep %s: %d of %d points to run in %s", sweep.name, len(todo), len(sweep.points), ws.root)
         log.info("wrote %s (job array) and %s (collect step)", paths["array"], paths["collect"])
         log.info("submit with: bash %s", shlex.quote(str(paths["submit"])))  # a line to copy: quoted
         return 0
+    if evidence:
+        prepare()
     print(f"sweep {sweep.name}: {len(sweep.points)} points in {ws.root}")  # stdout: the plan, with the report
     res = run_sweep(
         sweep,

@@ -27,7 +27,7 @@ import re
 import shlex
 import subprocess
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from ..errors import InputError
@@ -240,13 +240,16 @@ def write_slurm(
     setup: str | Path | None = None,
     requeue: bool = False,
     requeue_lead_s: int | None = None,
+    prepare: Callable[[], object] | None = None,
 ) -> dict[str, Path]:
     """Write ``WS/slurm/{points.txt, array.sbatch, collect.sbatch, submit.sh}``; returns their paths.
 
     ``mpi`` (``mpirun`` | ``srun``) starts a multi-rank point, ``setup`` is a file of shell lines
     run before each point and the collect step, ``requeue`` asks for SIGUSR1 ``requeue_lead_s``
     seconds (default :data:`REQUEUE_LEAD_S`; :func:`_check_lead`) before the time limit and
-    requeues the task once its point has stopped (module docstring).
+    requeues the task once its point has stopped (module docstring). ``prepare`` writes the
+    workspace's points; it is called once every option has been checked, so a refused option
+    writes nothing (no workspace, no point folders).
     """
     if not digests:
         raise InputError("--launcher", "slurm", "a sweep with unfinished points (every point is done)")
@@ -269,6 +272,8 @@ def write_slurm(
         raise InputError("python", python, "an interpreter path without line breaks or control characters")
     folder = ws.root / "slurm"
     logs = _sbatch_path("workspace", folder / "logs")
+    if prepare is not None:  # everything checked: the first write
+        prepare()
     (folder / "logs").mkdir(parents=True, exist_ok=True)
     nps = [RunFolder(ws.point_dir(d)).saved_scene().engine.np for d in digests]
     ntasks = max(nps)

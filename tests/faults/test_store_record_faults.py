@@ -94,6 +94,7 @@ def _base_claims(stdout: str) -> list[str]:
 
 
 def test_check_counts_a_broken_entry_as_not_run_and_names_it(runs, store):
+    shutil.copytree(BASE.parent / "base_lifters", store / "base_lifters")  # a store with another, sound point
     ok = runs.run("check", store, timeout=300)
     assert ok.returncode in (0, 1) and " 0 no value" in ok.stdout
     assert _base_claims(ok.stdout) and not any("not run" in ln for ln in _base_claims(ok.stdout))
@@ -104,6 +105,10 @@ def test_check_counts_a_broken_entry_as_not_run_and_names_it(runs, store):
     rows = _base_claims(r.stdout)
     assert rows and all(ln.rstrip().endswith("not run") for ln in rows), r.stdout
     assert " 0 no value" in r.stdout
+    # a store whose only entry is broken holds no runs at all: refused, the entry named
+    shutil.rmtree(store / "base_lifters")
+    r = runs.run("check", store, timeout=300)
+    assert r.returncode == 2 and f"no runs in {store}" in r.stderr and "summary.json: unreadable" in r.stderr
 
 
 def test_reproduce_plans_a_broken_entry_again(runs, store, tmp_path):

@@ -98,11 +98,13 @@ def test_values_file_is_valid_and_every_claim_has_a_reason_and_source():
         assert must in ids
 
 
-def test_no_results_is_not_run_never_pass(tmp_path, capsys):
-    rows = check(tmp_path)
-    assert {r.verdict for r in rows} == {"not run"}
-    assert command(tmp_path) == 0
-    assert "not run" in capsys.readouterr().out
+def test_no_results_is_refused_never_not_run(tmp_path, capsys):
+    """A folder with no runs is bad input (issue 24 § 2): "53 not run" would read as a verdict."""
+    with pytest.raises(InputError, match=f"no runs in {tmp_path}"):
+        check(tmp_path)
+    with pytest.raises(InputError):
+        command(tmp_path)
+    assert capsys.readouterr().out == ""
 
 
 OMEGA = 10 * 3.141592653589793 / 30
