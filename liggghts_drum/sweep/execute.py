@@ -23,7 +23,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ..engines import REQUEUE_REASON, engine_for, requeue_stops
-from ..errors import DrumError, InputError, RequeueStop, RunFailure, RunInterrupted, RunStopped
+from ..errors import DrumError, InputError, RequeueStop, RunFailure, RunInterrupted, RunStopped, os_error_text
 from ..frames import dump_files
 from ..io import read_json, write_json
 from ..liggghts.launcher import die_with_parent
@@ -136,6 +136,9 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
         except DrumError as exc:
             reason = exc.one_line().removeprefix("error: ")
             log.error("%s", exc.one_line())
+        except OSError as exc:  # the file system (disk full, read-only), not the point: resumable (exit 3)
+            status, code, reason = "interrupted", 3, os_error_text(exc)
+            log.error("error: %s (point folder %s left resumable)", reason, d)
         except RequeueStop:  # outside the simulation (before it, or in the analysis)
             status, reason, code = "stopped", REQUEUE_REASON, 3
             log.warning("stopped outside the simulation; resume with: %s (%s)", this_command(), reason)

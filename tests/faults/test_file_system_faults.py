@@ -202,3 +202,25 @@ def test_disk_full_during_a_liggghts_run_is_exit_1_recorded_and_resumes(runs, tm
     assert rec["status"] == "ok" and rec["attempts"][-1]["resumed_from_step"] > 0
     assert (out / "analysis" / "summary.json").exists()
     assert all(p.stat().st_size > 0 for p in (out / "dumps").glob("dump.*.txt"))
+
+
+def test_a_sweep_point_stopped_by_the_disk_is_resumable_not_failed(tmp_path, monkeypatch, caplog):
+    """A sweep's worker records the point interrupted (exit 3 to its pool), never failed with a traceback."""
+    import liggghts_drum.sweep.execute as execute
+    import liggghts_drum.workflow as workflow
+    from liggghts_drum.sweep import Workspace, load_sweep
+
+    sweep = load_sweep(DEMO, workspace=tmp_path / "ws")
+    ws = Workspace(sweep.workspace)
+    ws.prepare(sweep)
+    digest = sweep.points[0].digest
+
+    def full(scene, d, **kw):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(d / "dumps"))
+
+    monkeypatch.setattr(workflow, "run_scene", full)
+    assert execute.run_point(ws.point_dir(digest)) == 3
+    point = json.loads((ws.point_dir(digest) / "point.json").read_text())
+    assert point["status"] == "interrupted" and point["reason"].endswith("dumps: No space left on device")
+    assert ws.status(digest)[0] == "interrupted"
+    assert "Traceback" not in caplog.text and "No space left on device (point folder" in caplog.text
