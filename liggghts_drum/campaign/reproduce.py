@@ -540,6 +540,10 @@ def command(
     store_dir = Path(store) if store else pdir / "results"
     if budget_cpu_h is not None and not (budget_cpu_h > 0):
         raise InputError("--budget-cpu-h", budget_cpu_h, "a positive number of CPU hours")
+    if launcher == "slurm" and not (dry_run or report_only):  # before the store and the plan are written
+        from ..sweep.slurm import check_options
+
+        check_options(name="reproduce", jobs=jobs, timeout_s=timeout_s, **(slurm or {}))
     if not dry_run:
         # the evidence first (a stale bound would escalate a point its current evidence decides), then the plan
         chosen = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output, escalate=False)

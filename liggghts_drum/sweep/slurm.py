@@ -224,6 +224,45 @@ def _sbatch_head(
     return head
 
 
+def check_options(
+    *,
+    name: str,
+    jobs: int | None = None,
+    time_limit: str = "24:00:00",
+    partition: str | None = None,
+    account: str | None = None,
+    extra: Sequence[str] = (),
+    timeout_s: float | None = None,
+    mpi: str = "mpirun",
+    setup: str | Path | None = None,
+    requeue: bool = False,
+    requeue_lead_s: int | None = None,
+) -> tuple[list[str], int, list[str]]:
+    """Check :func:`write_slurm`'s options without writing anything; returns ``(head, lead_s, setup_lines)``.
+
+    The one check of them: :func:`write_slurm` calls it, and a command that writes before it gets
+    there (``reproduce`` refreshes the store's evidence and writes its plan) calls it first, so a
+    refused option writes nothing.
+
+    Raises
+    ------
+    InputError
+        The first option that cannot be used, in one line.
+    """
+    head = _sbatch_head(name, time_limit, partition, account, extra)
+    if mpi not in MPI_CHOICES:
+        raise InputError("--mpi", mpi, " or ".join(MPI_CHOICES))
+    if jobs is not None and not (isinstance(jobs, int) and jobs > 0):
+        raise InputError("--jobs", jobs, "a positive integer")
+    if timeout_s is not None and not (
+        isinstance(timeout_s, (int, float)) and math.isfinite(timeout_s) and timeout_s > 0
+    ):
+        raise InputError("--timeout-s", timeout_s, "a positive number of seconds")
+    lead_s = _check_lead(requeue_lead_s, time_limit, requeue)
+    _check_timeout(timeout_s, time_limit, requeue, lead_s)
+    return head, lead_s, _setup_block(read_setup(setup), setup)
+
+
 def write_slurm(
     ws: Workspace,
     digests: Sequence[str],
@@ -253,18 +292,19 @@ def write_slurm(
     """
     if not digests:
         raise InputError("--launcher", "slurm", "a sweep with unfinished points (every point is done)")
-    head = _sbatch_head(name, time_limit, partition, account, extra)
-    if mpi not in MPI_CHOICES:
-        raise InputError("--mpi", mpi, " or ".join(MPI_CHOICES))
-    if jobs is not None and not (isinstance(jobs, int) and jobs > 0):
-        raise InputError("--jobs", jobs, "a positive integer")
-    if timeout_s is not None and not (
-        isinstance(timeout_s, (int, float)) and math.isfinite(timeout_s) and timeout_s > 0
-    ):
-        raise InputError("--timeout-s", timeout_s, "a positive number of seconds")
-    lead_s = _check_lead(requeue_lead_s, time_limit, requeue)
-    _check_timeout(timeout_s, time_limit, requeue, lead_s)
-    setup_lines = _setup_block(read_setup(setup), setup)
+    head, lead_s, setup_lines = check_options(
+        name=name,
+        jobs=jobs,
+        time_limit=time_limit,
+        partition=partition,
+        account=account,
+        extra=extra,
+        timeout_s=timeout_s,
+        mpi=mpi,
+        setup=setup,
+        requeue=requeue,
+        requeue_lead_s=requeue_lead_s,
+    )
     for d in digests:  # one line each of points.txt, read back by the tasks
         _checked("point", d, _JOB_NAME, f"a point digest ({_WORD_ALLOWED})")
     python = python or sys.executable

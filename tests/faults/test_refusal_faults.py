@@ -12,6 +12,8 @@
 In-process through ``cli.main``; nothing runs a solver.
 """
 
+import shutil
+
 import pytest
 import tomli_w
 from faultkit import ROOT, short_small_toml
@@ -21,12 +23,12 @@ from liggghts_drum.cli import main
 DEMO = ROOT / "reference" / "third2010" / "demo.toml"
 
 
-def _refused(capsys, argv, *expect, prints_plan=False):
+def _refused(capsys, argv, *expect):
     status = main([str(a) for a in argv])
     out, err = capsys.readouterr()
     lines = err.strip().splitlines()
     assert status == 2, err
-    assert prints_plan or out == "", out  # a refusal produces nothing
+    assert out == "", out  # a refusal produces nothing
     assert len(lines) == 1 and lines[0].startswith("error: "), err
     for text in expect:
         assert text in lines[0], lines[0]
@@ -112,23 +114,16 @@ def test_a_refused_slurm_sweep_writes_no_workspace(tmp_path, capsys, options, ke
     assert (ws / "sweep.json").exists() and (ws / "slurm" / "array.sbatch").exists()
 
 
-def test_a_refused_slurm_reproduce_writes_no_point_folder(tmp_path, capsys):
-    out = tmp_path / "campaign"
-    # an empty store of its own: the committed one is never written by a test (reproduce refreshes evidence)
-    argv = [
-        "reproduce",
-        "--full",
-        "-o",
-        out,
-        "--store",
-        tmp_path / "store",
-        "--launcher",
-        "slurm",
-        "--slurm-time",
-        "bogus",
-    ]
-    _refused(capsys, argv, "--slurm-time", prints_plan=True)
-    assert not [p for p in out.iterdir() if p.is_dir()]  # the plan (plan.json) only, as a dry run writes it
+def test_a_refused_slurm_reproduce_writes_nothing(tmp_path, capsys):
+    """Checked before the store's evidence is refreshed and the plan written (sweep.slurm.check_options)."""
+    out, store = tmp_path / "campaign", tmp_path / "store"
+    # a store of its own: the committed one is never written by a test (reproduce refreshes evidence)
+    shutil.copytree(ROOT / "reference" / "third2010" / "results" / "f26_mu0.5", store / "f26_mu0.5")
+    before = {p: p.read_bytes() for p in store.rglob("*") if p.is_file()}
+    argv = ["reproduce", "-o", out, "--store", store, "--launcher", "slurm", "--slurm-time", "bogus"]
+    _refused(capsys, argv, "--slurm-time")
+    assert not out.exists()
+    assert {p: p.read_bytes() for p in store.rglob("*") if p.is_file()} == before
 
 
 def test_check_of_a_folder_with_no_runs_is_refused(tmp_path, capsys):
