@@ -352,7 +352,8 @@ def lost_output(folder: RunFolder, record: dict, *, empty_files: bool = True) ->
         if p.is_file() and p.stat().st_size == 0 and p.stat().st_mtime >= since
     ]
     st = os.statvfs(folder.path)
-    if empty or st.f_bavail == 0:
+    free = st.f_bfree if os.geteuid() == 0 else st.f_bavail  # root writes into the reserved blocks too
+    if empty or free == 0:
         why = f"{len(empty)} empty output file(s), e.g. {empty[0].name}" if empty else "no space left"
         raise OSError(
             errno.ENOSPC, f"{os.strerror(errno.ENOSPC)} ({why}; output of this attempt lost)", str(folder.path)
