@@ -279,6 +279,8 @@ class Engine:
                 if result.status in ("ok", "failed"):  # LIGGGHTS on a full disk: "ok", or a log cut short
                     lost_output(folder, record, empty_files=result.status == "ok")
             except OSError as exc:  # the file system under the run (disk full, gone read-only): resumable
+                if exc.filename is None:  # a write to an open file names none: the run folder is where
+                    exc.filename = str(folder.path)
                 cost = {} if result is None else {k: getattr(result, k) for k in ("wall_s", "cpu_s", "particle_steps")}
                 folder.end(record, "interrupted", reason=f"{os_error_text(exc)} (free the cause and run again)", **cost)
                 ended = True

@@ -10,7 +10,7 @@ does not check its writes: an attempt that left empty dumps or restarts, or a fu
 output (:func:`liggghts_drum.engines.lost_output`) and resumes from its newest complete restart.
 
 A read-only folder is a read-only tmpfs as root (root writes through mode bits), else mode 0555;
-the disk-full run is a 1 MB tmpfs (root only), and a monkeypatched ENOSPC everywhere.
+the disk-full run is a 600 kB tmpfs (root only, both engines), and a monkeypatched ENOSPC everywhere.
 """
 
 import errno
@@ -53,10 +53,10 @@ def read_only(tmp_path):
 
 @pytest.fixture
 def tiny_disk(tmp_path):
-    """A 1 MB file system (root only): a short run of the small scene fills it."""
+    """A 600 kB file system (root only): a short run of the small scene fills it, on either engine."""
     disk = tmp_path / "disk"
-    if os.geteuid() != 0 or not _mount_tmpfs(disk, "size=1m"):
-        pytest.skip("needs root to mount a 1 MB tmpfs")
+    if os.geteuid() != 0 or not _mount_tmpfs(disk, "size=600k"):
+        pytest.skip("needs root to mount a 600 kB tmpfs")
     yield disk
     subprocess.run(["umount", "-l", str(disk)], check=True)
 
@@ -181,22 +181,29 @@ def test_a_disk_error_during_a_run_is_recorded_and_exit_1(tmp_path, capsys, monk
     assert RunFolder(out).state()[0] == "interrupted"  # a sweep resumes it, never counts it failed
 
 
-@pytest.mark.liggghts
-def test_disk_full_during_a_liggghts_run_is_exit_1_recorded_and_resumes(runs, tmp_path, tiny_disk):
+@pytest.mark.parametrize(
+    "engine, why",
+    [
+        pytest.param("liggghts", "output of this attempt lost", marks=pytest.mark.liggghts),  # LIGGGHTS writes on
+        ("numpy", "No space left on device"),  # Python's own write raises
+    ],
+)
+def test_disk_full_during_a_run_is_exit_1_recorded_and_resumes(runs, tmp_path, tiny_disk, engine, why):
     scene = tmp_path / "scene.toml"
     scene.write_text(short_small_toml())
     out = tiny_disk / "run"
-    r = runs.run("run", scene, "-o", out, "-q", "--no-vtk", timeout=600)
+    r = runs.run("run", scene, "-o", out, "--engine", engine, "-q", "--no-vtk", timeout=600)
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
     assert lines[-1].startswith(f"error: {out}: No space left on device"), r.stderr
     assert lines[-1].endswith(f"(run folder {out} left resumable: run the same command again)")
     rec = json.loads((out / "run.json").read_text())
-    assert rec["status"] == "interrupted" and "output of this attempt lost" in rec["reason"]
-    assert rec["attempts"][-1]["wall_s"] > 0  # its cost is kept
+    assert rec["status"] == "interrupted" and why in rec["reason"]
     # Room again: it resumes from its newest complete restart (not the cut one) and finishes.
+    if engine == "liggghts":
+        assert rec["attempts"][-1]["wall_s"] > 0  # its cost is kept (the solver ended)
     subprocess.run(["mount", "-o", "remount,size=16m", str(tiny_disk)], check=True)
-    again = runs.run("run", scene, "-o", out, "-q", "--no-vtk", timeout=600)
+    again = runs.run("run", scene, "-o", out, "--engine", engine, "-q", "--no-vtk", timeout=600)
     assert again.returncode == 0, again.stderr
     rec = json.loads((out / "run.json").read_text())
     assert rec["status"] == "ok" and rec["attempts"][-1]["resumed_from_step"] > 0
