@@ -451,11 +451,12 @@ class FrameScreen:
 
     * steps must increase strictly across all frames and files: a step that repeats or goes
       back means dumps of two runs were mixed;
-    * the atoms are the run's identity, which loose dumps carry too: every frame with atoms has
-      the same atom count, the same atom ids and, per id, the same :data:`IDENTITY_COLUMNS`
-      values (radius, mass) as the frame before it (dumps of two runs interleaved by step, e.g.
-      300 and 290 atoms, or two size distributions). No run of this package changes its atoms
-      while it dumps (lost atoms stop it), so a change is refused, naming the two frames.
+    * the box and the atoms are the run's identity, which loose dumps carry too: every frame with
+      atoms has the same box and boundary flags, the same atom count, the same atom ids and, per
+      id, the same :data:`IDENTITY_COLUMNS` values (radius, mass) as the frame before it (dumps of
+      two runs interleaved by step: another drum, 300 and 290 atoms, two size distributions). No
+      run of this package changes its box or its atoms while it dumps (lost atoms stop it), so a
+      change is refused, naming the two frames.
 
     Frames with zero atoms are skipped and counted; :attr:`files_without_frames` lists the
     files that gave no complete frame (empty, or only a truncated one).
@@ -568,7 +569,7 @@ class _Atoms:
 
 
 def _same_atoms(prev: _Atoms, b: Frame) -> _Atoms:
-    """Refuse frame ``b`` unless it holds the atoms of ``prev``: count, ids, radius and mass per id.
+    """Refuse frame ``b`` unless it is of the run of ``prev``: box, atom count, ids, radius and mass per id.
 
     Rows may come in any order (LIGGGHTS writes them by rank); they are matched by id, or, in dumps
     without ids, the values are compared as sorted sets. Returns ``b``'s atoms, the next reference
@@ -584,6 +585,9 @@ def _same_atoms(prev: _Atoms, b: Frame) -> _Atoms:
             f"{a.step} ({a.where}) {in_a}, so these are dumps of more than one run mixed; give the dumps of one run",
         )
 
+    if tuple(a.boundary) != tuple(b.boundary) or not np.allclose(a.box, b.box, rtol=_IDENTITY_RTOL, atol=0.0):
+        box = lambda fr: f"box {np.round(fr.box, 6).tolist()} {' '.join(fr.boundary)}"  # noqa: E731
+        refuse(box(b), box(a))  # both engines keep the box of a run fixed: another drum, or another engine
     if a.natoms != b.natoms:
         refuse(f"{b.natoms} atoms", f"{a.natoms}")
     ids = "id" in a and "id" in b

@@ -1,8 +1,9 @@
 """Class: ``analyze`` must not average the dumps of two runs (issue 24 § 1).
 
-Loose dumps (copied out of their run folders) carry their run's identity in their atoms: the atom
-count, the atom ids and each atom's radius and mass. Two runs' dumps interleaved by step (300 and
-290 atoms, two size distributions, other ids) are refused with exit status 2 and one line
+Loose dumps (copied out of their run folders) carry their run's identity in their box and atoms:
+the box and boundary flags, the atom count, the atom ids and each atom's radius and mass. Two runs'
+dumps interleaved by step (another drum, 300 and 290 atoms, two size distributions, other ids) are
+refused with exit status 2 and one line
 ``error: dump: …`` naming the two frames (:class:`liggghts_drum.analysis.base.FrameScreen`, the
 one owner of "the frames of one run"). Dumps inside a run folder must be analysed with the drum of
 its scene: another ``--rpm`` or ``--drum-diameter-m`` is refused the same way. One run's frames in
@@ -75,7 +76,15 @@ def other_ids(tmp):
     return files, "step 2000", "atom id 1001", "id 1 in its place"
 
 
-CASES = [interleaved_counts, other_radii, other_ids]
+def other_drum(tmp):
+    """The same atoms in another drum: the box of each run is fixed (here 0.1 m, then a 0.12 m drum's)."""
+    files = [_dump(tmp / f"dump.{s}.txt", s) for s in range(0, 3000, 1000)]
+    bed = rigid_beds(0, 300)(0)
+    write_bed_dump(tmp / "dump.3000.txt", 1, lambda k: bed, step0=3000, radius_m=0.06)
+    return files + [str(tmp / "dump.3000.txt")], "step 3000", "has box [[-0.06, 0.06]", "box [[-0.05, 0.05]"
+
+
+CASES = [interleaved_counts, other_radii, other_ids, other_drum]
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.__name__ for c in CASES])
