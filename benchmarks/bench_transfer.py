@@ -89,6 +89,12 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
     args = ap.parse_args(argv)
     needs = parse_accuracy(args.accuracy)
+    # A test point published by a plain `tradeoff --publish` has no role yet, and would be family
+    # evidence for its own scene: give every published point its role first (no leakage).
+    for pt in transfer.spec():
+        f = transfer.published(pt.name) / data.STUDY_FILE
+        if f.exists():
+            transfer.ensure_groups(f, pt.role)
     results = []
     for pt in (p for p in transfer.spec() if p.role == "test"):
         scene = load(transfer.scene_file(pt.name))
