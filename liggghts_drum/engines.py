@@ -311,7 +311,9 @@ class Engine:
                     particle_steps=result.particle_steps,
                     **result.fields,
                 )
-            except OSError as exc:  # not even in place (RunFolder.write): the lock's end makes it read interrupted
+            except (
+                OSError
+            ) as exc:  # not even in place (RunFolder.write): it says running, and unlocked reads interrupted
                 exc.run_dir = folder.path
                 raise
             if status != result.status:

@@ -87,7 +87,7 @@ def _warn_unreadable(path: Path, why: str) -> None:
         version = (st.st_size, st.st_mtime_ns)
     except OSError:
         version = None
-    key = (str(path.resolve()), version)
+    key = (os.path.abspath(path), version)  # not resolve(): a symlink loop raises there (Python 3.11)
     if key not in _WARNED:
         _WARNED.add(key)
         log.warning("%s: unreadable (%s); read as missing, so what it records counts as not done", path, why)
