@@ -29,6 +29,7 @@ The slip map (:mod:`liggghts_drum.slipmap`) keeps its points in a store of the s
 from __future__ import annotations
 
 import logging
+import os
 import re
 import shutil
 import threading
@@ -275,7 +276,7 @@ def read_point(folder: str | Path) -> Published | None:
     as a result without values. A folder without ``record.json`` is not an entry (silent).
     """
     folder = Path(folder)
-    if not (folder / RECORD).exists():
+    if not os.path.lexists(folder / RECORD):  # lexists: a link to nowhere is a broken entry, named
         return None
     record = read_json(folder / RECORD)  # a broken one is named there
     if record is None:

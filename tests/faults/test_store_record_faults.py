@@ -47,6 +47,11 @@ CORRUPTIONS = {
         lambda p: p.write_text(json.dumps({"point": "base"})),
         "record.json: not a published point's record",
     ),
+    "record_a_symlink_loop": (
+        "record.json",
+        lambda p: (p.unlink(), p.symlink_to(p.name)),
+        "record.json: unreadable (Too many levels of symbolic links)",
+    ),
     "scene_corrupt": ("scene.toml", lambda p: p.write_text('name = "a"b"\n'), "scene.toml: unreadable scene"),
 }
 
