@@ -70,7 +70,8 @@ def _load_scene(path: str, args) -> Scene:  # noqa: F821
     try:
         scene = load(resolve_scene(path))
     except InputError as exc:
-        if exc.key == "scene file" and not Path(path).exists():  # say what a name may be
+        bare = Path(path).suffix == "" and len(Path(path).parts) == 1  # a name, not a path
+        if exc.key == "scene file" and bare and not Path(path).exists():  # say what a name may be
             raise InputError(
                 "scene", path, "a scene TOML file or a shipped scene: " + ", ".join(scene_names())
             ) from None
