@@ -149,6 +149,11 @@ class Launcher:
 
             def forward(signum, frame):
                 received.append(signum)
+                if signum == signal.SIGTERM and os.environ.get("SLURM_JOB_ID") and len(received) == 1:
+                    # scancel and scontrol requeue send SIGTERM to every process of the job, the
+                    # solver's own group too: one more from here was LIGGGHTS' second, and it
+                    # force-quit without its stop-step restart (seen on SLURM 22.05). It has its own.
+                    return
                 _signal_group(proc, signal.SIGTERM if len(received) == 1 else signal.SIGKILL)
 
             previous = {}
@@ -230,11 +235,13 @@ def tree_cpu_s(pid: int) -> float:
     return ticks / _CLK_TCK
 
 
-def die_with_parent(parent: int) -> None:  # pragma: no cover - runs in the child before exec
-    """In the child (a ``preexec_fn``): SIGTERM when ``parent`` dies, even by SIGKILL (survives exec);
-    exit if it already has. The solver's rule, and the sweep pool's for its point workers."""
+def die_with_parent(parent: int, sig: int = signal.SIGTERM) -> None:  # pragma: no cover - in the child
+    """In the child (a ``preexec_fn``): ``sig`` when ``parent`` dies, even by SIGKILL (survives exec);
+    exit if it already has. The solver's rule (SIGTERM), and the sweep pool's for its point workers
+    (SIGHUP: the hang-up of their driver, which a worker forwards to its solver even in a SLURM job,
+    where it leaves SIGTERM to SLURM)."""
     if _LIBC is not None:
-        _LIBC.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        _LIBC.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
     if os.getppid() != parent:
         os._exit(1)
 

@@ -95,6 +95,7 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
     if scene is None:
         raise InputError("--point", str(d), f"a sweep point folder holding {SCENE_FILE}")
     signal.signal(signal.SIGTERM, _raise_interrupt)
+    signal.signal(signal.SIGHUP, _raise_interrupt)  # the driver's death (the pool's PDEATHSIG)
     # the requeue signal outside the solver: a planned stop (the launcher forwards it during one)
     with requeue_stops(), folder.lock(wait=True):
         if folder.done():
@@ -313,9 +314,9 @@ def run_pool(
                     stderr=subprocess.STDOUT,
                     cwd=d,
                     env=dict(os.environ, PYTHONUNBUFFERED="1"),
-                    # a worker dies with its driver, even a kill -9'd one: it gets SIGTERM, records the
+                    # a worker dies with its driver, even a kill -9'd one: it gets SIGHUP, records the
                     # point interrupted (resumable) and stops its solver, which dies with it in turn
-                    preexec_fn=lambda: die_with_parent(driver),
+                    preexec_fn=lambda: die_with_parent(driver, signal.SIGHUP),
                 )
                 running.append(job)
                 used += job.np

@@ -73,3 +73,45 @@ def test_the_submit_line_is_shell_quoted(tmp_path):
     (line,) = [ln for ln in res.stderr.splitlines() if "submit with:" in ln]
     argv = shlex.split(line.split("submit with:", 1)[1])
     assert argv == ["bash", str(ws / "slurm" / "submit.sh")]
+
+
+_COUNTING_SOLVER = """
+import signal, sys, time
+n = []
+signal.signal(signal.SIGTERM, lambda *a: n.append(1))
+import os
+open(sys.argv[1] + ".ready", "w").write(str(os.getpgid(0)))
+t = time.time()
+while time.time() - t < 3:
+    time.sleep(0.05)
+open(sys.argv[1], "w").write(str(len(n)))
+"""
+
+_LAUNCH = """
+import sys
+from pathlib import Path
+from liggghts_drum.liggghts.launcher import Launcher
+out = Path(sys.argv[1])
+Launcher(np=1).run([sys.executable, "-c", sys.argv[2], str(out / "count")], out, out / "log")
+"""
+
+
+def test_scancel_reaches_the_solver_once(tmp_path):
+    """In a SLURM job SIGTERM goes to every process: the launcher must not add a second one."""
+    import signal as sig
+    import subprocess
+
+    from faultkit import wait_for
+
+    for slurm, signal_solver_too in ((True, True), (False, False)):
+        d = tmp_path / f"slurm{slurm}"
+        d.mkdir()
+        env = {**os.environ, **({"SLURM_JOB_ID": "9"} if slurm else {})}
+        env.pop("SLURM_JOB_ID", None) if not slurm else None
+        p = subprocess.Popen([sys.executable, "-c", _LAUNCH, str(d), _COUNTING_SOLVER], env=env)
+        wait_for(lambda d=d: (d / "count.ready").exists() and (d / "count.ready").read_text(), 60, "the solver")
+        os.kill(p.pid, sig.SIGTERM)  # to the launcher (the job's batch step)
+        if signal_solver_too:  # and, as slurmd does, to the solver's own process group
+            os.killpg(int((d / "count.ready").read_text()), sig.SIGTERM)
+        p.wait(timeout=60)
+        assert (d / "count").read_text() == "1", (slurm, (d / "count").read_text())
