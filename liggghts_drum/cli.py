@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -941,6 +942,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     # "--gravity -y" would otherwise be read as an option named -y.
     args = parser.parse_args(join_signed_values(sys.argv[1:] if argv is None else list(argv)))
+    # SIGTERM and SIGHUP outside a simulation (the analysis, a ParaView export, a plan) are an
+    # interruption like Ctrl-C: the message and the resume line, not a silent exit 143. A simulation
+    # installs its own handlers (it records the run interrupted) and puts these back.
+    previous = {s: signal.signal(s, _interrupt) for s in (signal.SIGTERM, signal.SIGHUP)} if _main_thread() else {}
     try:
         # Budgets and time limits, of every command: refused before any work (NaN fails too).
         for dest, unit in (("budget_cpu_h", "CPU hours"), ("budget_cpu_s", "CPU seconds"), ("timeout_s", "seconds")):
@@ -973,6 +978,19 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         log.error("error: interrupted; run the same command again to resume")
         return 130
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
 
 
 if __name__ == "__main__":  # pragma: no cover
