@@ -88,6 +88,17 @@ TRANSITIONS = {
 
 #: Seconds between the running tallies of an attempt's cost (:meth:`RunFolder.tally`).
 TALLY_EVERY_S = 60.0
+#: One line a tally while a run is alive, for logs nobody watches live (a SLURM task's); silent
+#: unless :func:`heartbeat` turns it on.
+HEARTBEAT = logging.getLogger("liggghts_drum.heartbeat")
+HEARTBEAT.setLevel(logging.WARNING)
+
+
+def heartbeat(on: bool = True) -> None:
+    """Log a heartbeat line at every cost tally (``sweep --point`` does: its log is a task's)."""
+    HEARTBEAT.setLevel(logging.INFO if on else logging.WARNING)
+
+
 #: An attempt's cost, summed over the attempts into the record's totals.
 COST = ("wall_s", "cpu_s", "particle_steps")
 
@@ -492,6 +503,17 @@ class RunFolder:
             attempt[key] = value
         attempt["last_step"] = record["last_step"] = max(int(last_step), record["last_step"])
         attempt.update(cost_so_far=True, updated=now())
+        total = record.get("total_steps") or (record.get("derived") or {}).get("total_steps")
+        # a task's log under SLURM (no progress display) says every tally that the run is alive;
+        # off unless asked (sweep --point turns it on: heartbeat())
+        HEARTBEAT.info(
+            "heartbeat: %s step %d%s, %.0f CPU s, %.0f s wall this attempt",
+            self.path.name,
+            record["last_step"],
+            f" of {total} ({100 * record['last_step'] / total:.0f} %)" if total else "",
+            attempt["cpu_s"],
+            attempt["wall_s"],
+        )
         try:
             return self.write(record)
         except OSError as exc:

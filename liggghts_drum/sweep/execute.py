@@ -28,7 +28,7 @@ from ..frames import dump_files
 from ..io import read_json, write_json
 from ..liggghts.launcher import die_with_parent
 from ..progress import _hms
-from ..runfolder import RunFolder, this_command
+from ..runfolder import RunFolder, heartbeat, this_command
 from ..scene import SCENE_FILE, derive
 from .workspace import Workspace, settled
 
@@ -94,6 +94,7 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
     scene = folder.saved_scene()
     if scene is None:
         raise InputError("--point", str(d), f"a sweep point folder holding {SCENE_FILE}")
+    heartbeat()  # a point's log is a SLURM task's or the pool's sweep.log: nobody watches it live
     signal.signal(signal.SIGTERM, _raise_interrupt)
     signal.signal(signal.SIGHUP, _raise_interrupt)  # the driver's death (the pool's PDEATHSIG)
     # the requeue signal outside the solver: a planned stop (the launcher forwards it during one)

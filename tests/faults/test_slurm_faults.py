@@ -115,3 +115,26 @@ def test_scancel_reaches_the_solver_once(tmp_path):
             os.killpg(int((d / "count.ready").read_text()), sig.SIGTERM)
         p.wait(timeout=60)
         assert (d / "count").read_text() == "1", (slurm, (d / "count").read_text())
+
+
+def test_a_point_log_has_a_heartbeat_line_per_tally(tmp_path, monkeypatch, caplog):
+    """``sweep --point`` (a SLURM task's log, the pool's sweep.log) says the run is alive at each tally."""
+    import logging
+
+    from faultkit import short_small_toml
+
+    from liggghts_drum import runfolder
+    from liggghts_drum.scene import from_dict
+    from liggghts_drum.sweep.execute import run_point
+
+    monkeypatch.setattr(runfolder, "TALLY_EVERY_S", 0.3)
+    import tomllib
+
+    scene = from_dict(tomllib.loads(short_small_toml()))
+    point = tmp_path / "pt"
+    runfolder.RunFolder(point).claim(scene)
+    with caplog.at_level(logging.INFO):  # the root only: the heartbeat logger is on because run_point says so
+        assert run_point(point) == 0
+    beats = [r.getMessage() for r in caplog.records if r.name == "liggghts_drum.heartbeat"]
+    assert beats and all(b.startswith("heartbeat: pt step ") and "CPU s" in b for b in beats), beats
+    runfolder.heartbeat(False)
