@@ -290,6 +290,31 @@ def best_form(points: Sequence[Point], quantity: str, forms: Iterable[Sequence[s
     return min(scored)[2] if scored else ()
 
 
+def ranges_of(points: Sequence[Point]) -> dict[str, tuple[float, float]]:
+    """Measured ``(min, max)`` of every group over ``points`` (``db_ratio``: over the clumps)."""
+    out = {}
+    for g in groups_mod.GROUPS:
+        vals = [p.groups[g] for p in points if g in p.groups and (g != "db_ratio" or p.groups.get("clump"))]
+        if vals:
+            out[g] = (min(vals), max(vals))
+    return out
+
+
+def outside_of(rng: dict[str, tuple[float, float]], g: dict, rel_tol: float = 1e-6) -> list[str]:
+    """Every group of ``g`` outside ``rng``, as ``'name = v (measured a..b)'`` (``db_ratio`` for clumps only)."""
+    bad = []
+    for name, (lo, hi) in rng.items():
+        if name == "db_ratio" and not g.get("clump"):
+            continue
+        v = g.get(name)
+        if v is None:
+            continue
+        slack = rel_tol * max(abs(lo), abs(hi), 1.0)
+        if not (lo - slack <= v <= hi + slack):
+            bad.append(f"{name} = {v:.4g} (measured {lo:.4g}..{hi:.4g})")
+    return bad
+
+
 def calibrate(points: Sequence[Point], quantity: str, form: Sequence[str]) -> float:
     """How much the model's own interval must widen to hold for :data:`CONFIDENCE` of unseen points.
 
@@ -298,12 +323,17 @@ def calibrate(points: Sequence[Point], quantity: str, form: Sequence[str]) -> fl
     (the split-conformal rank, so the widened interval covers a new exchangeable point with at least
     that probability), never below 1. A normal scatter with one τ cannot describe drums whose biases
     differ by an order of magnitude; this makes the interval honest about it without a model of it.
+    Only points inside the others' measured range count: the interval is for the scenes selection
+    uses it on, which are inside (an extrapolated point's miss would widen every interval).
     """
     ratios = []
     for j, p in enumerate(points):
         if quantity not in p.bias:
             continue
-        f = fit([q for k, q in enumerate(points) if k != j], quantity, form)
+        rest = [q for k, q in enumerate(points) if k != j]
+        if outside_of(ranges_of(rest), p.groups):
+            continue  # an extrapolation: selection refuses those, so they do not set the interval
+        f = fit(rest, quantity, form)
         if f is None:
             continue
         h = held_out(f, p, quantity)
@@ -325,15 +355,17 @@ def fit_calibrated(points: Sequence[Point], quantity: str, forms: Iterable[Seque
 
 def validate(points: Sequence[Point], quantity: str, forms: Iterable[Sequence[str]] = FORMS) -> list[dict]:
     """Nested leave-one-out: for each point, choose the form, fit and calibrate on the others, then
-    predict it (:func:`held_out`: what can be checked of a prediction of the true bias)."""
+    predict it (:func:`held_out`: what can be checked of a prediction of the true bias). ``inside``:
+    the point lies inside the others' measured range (selection would use the model there)."""
     forms = list(forms)
     out = []
     for j, p in enumerate(points):
         if quantity not in p.bias:
             continue
-        f = fit_calibrated([q for k, q in enumerate(points) if k != j], quantity, forms)
+        rest = [q for k, q in enumerate(points) if k != j]
+        f = fit_calibrated(rest, quantity, forms)
         if f is not None:
-            out.append(held_out(f, p, quantity))
+            out.append({**held_out(f, p, quantity), "inside": not outside_of(ranges_of(rest), p.groups)})
     return out
 
 
@@ -417,28 +449,12 @@ class BiasModel:
         return _MODELS[key]
 
     def ranges(self) -> dict[str, tuple[float, float]]:
-        """Measured ``(min, max)`` of every group over the fitting points (``db_ratio``: over clumps)."""
-        out = {}
-        for g in groups_mod.GROUPS:
-            pts = [p for p in self.points if g != "db_ratio" or p.groups.get("clump")]
-            vals = [p.groups[g] for p in pts if g in p.groups]
-            if vals:
-                out[g] = (min(vals), max(vals))
-        return out
+        """Measured ``(min, max)`` of every group over the fitting points (:func:`ranges_of`)."""
+        return ranges_of(self.points)
 
-    def outside(self, g: dict, rel_tol: float = 1e-6) -> list[str]:
-        """Every group of ``g`` outside its measured range, as ``'name = v (measured a..b)'``."""
-        bad = []
-        for name, (lo, hi) in self.ranges().items():
-            if name == "db_ratio" and not g.get("clump"):
-                continue
-            v = g.get(name)
-            if v is None:
-                continue
-            slack = rel_tol * max(abs(lo), abs(hi), 1.0)
-            if not (lo - slack <= v <= hi + slack):
-                bad.append(f"{name} = {v:.4g} (measured {lo:.4g}..{hi:.4g})")
-        return bad
+    def outside(self, g: dict) -> list[str]:
+        """Every group of ``g`` outside its measured range (:func:`outside_of`)."""
+        return outside_of(self.ranges(), g)
 
     def predict(self, g: dict) -> dict[str, Prediction]:
         """Per quantity, the predicted bias at groups ``g`` and its :data:`CONFIDENCE` interval."""
@@ -527,7 +543,9 @@ __all__ = [
     "fit_calibrated",
     "forms_tried",
     "held_out",
+    "outside_of",
     "point_of",
     "points_of",
+    "ranges_of",
     "validate",
 ]

@@ -172,7 +172,9 @@ class Evaluation:
     knobs: dict[str, KnobEvaluation] = field(default_factory=dict)
 
     @staticmethod
-    def coverage(rows: list[dict]) -> tuple[int, int]:
+    def coverage(rows: list[dict], inside_only: bool = False) -> tuple[int, int]:
+        """``(covered, counted)``; ``inside_only``: the rows inside the others' range (where selection speaks)."""
+        rows = [r for r in rows if r.get("inside", True) or not inside_only]
         return sum(1 for r in rows if r["covered"]), len(rows)
 
 
@@ -297,7 +299,8 @@ def markdown(ev: Evaluation) -> str:
             + (", ".join(p.name for p in k.points if p.role == "test") or "none yet")
             + ".",
             "",
-            "| quantity | features | τ | widening | n | leave-one-out coverage | test coverage |",
+            "| quantity | features | τ | widening | n | leave-one-out coverage: inside the range (all) "
+            "| test coverage |",
             "|---|---|---|---|---|---|---|",
         ]
         for q in biasmodel.QUANTITIES:
@@ -305,10 +308,11 @@ def markdown(ev: Evaluation) -> str:
             if f is None:
                 continue
             c, n = ev.coverage(k.loo.get(q, []))
+            ci, ni = ev.coverage(k.loo.get(q, []), inside_only=True)
             tc, tn = ev.coverage(k.test.get(q, []))
             lines.append(
                 f"| {LABELS.get(q, q)} | {' + '.join(('1',) + f.form)} | {f.tau:.3g} | {f.scale:.2f} | {f.n} | "
-                f"{c}/{n} | " + (f"{tc}/{tn}" if tn else "—") + " |"
+                f"{ci}/{ni} ({c}/{n}) | " + (f"{tc}/{tn}" if tn else "—") + " |"
             )
         if m.points:
             lines += ["", "Ranges the model is trusted in (measured over the fitting set):", ""]
@@ -326,8 +330,9 @@ def markdown(ev: Evaluation) -> str:
                     "|---|---|---|---|",
                 ]
                 for r in rows:
+                    where = "" if r.get("inside", True) else " (outside the others' range)"
                     lines.append(
-                        f"| {r['point']} | {r['measured']:.4g} ± {r['measured_err']:.2g} | "
+                        f"| {r['point']}{where} | {r['measured']:.4g} ± {r['measured_err']:.2g} | "
                         f"{r['predicted']:.4g} ± {r['half_width']:.2g} | {'yes' if r['covered'] else '**no**'} |"
                     )
     return "\n".join(lines) + "\n"
@@ -404,9 +409,11 @@ def command(*, run_points: bool = False, jobs: int = 1, names: str | None = None
     for name, k in ev.knobs.items():
         for q in biasmodel.QUANTITIES:
             c, n = ev.coverage(k.loo.get(q, []))
+            ci, ni = ev.coverage(k.loo.get(q, []), inside_only=True)
             if n:
                 print(
-                    f"{name}: {LABELS.get(q, q)}: leave-one-out coverage {c}/{n} at {int(100 * biasmodel.CONFIDENCE)} %"
+                    f"{name}: {LABELS.get(q, q)}: leave-one-out coverage {ci}/{ni} inside the range, {c}/{n} "
+                    f"with the extrapolations, at {int(100 * biasmodel.CONFIDENCE)} %"
                 )
     return 0
 
