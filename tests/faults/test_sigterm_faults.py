@@ -5,10 +5,12 @@ or a plan had none, so SIGTERM killed the process with status 143 and no word. T
 handles SIGTERM and SIGHUP there like Ctrl-C: one line saying how to resume, exit 130.
 """
 
+import os
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 from liggghts_drum.analysis.synthetic import rigid_beds, write_bed_dump
 
@@ -22,7 +24,17 @@ def test_sigterm_during_the_analysis_says_how_to_resume(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(2.5)  # past the imports, into the frames
+    dump = str(tmp_path / "dump.txt")
+
+    def reading() -> bool:  # the dump is open: past the imports (and main's handlers), into the frames
+        try:
+            return any(os.readlink(f) == dump for f in Path(f"/proc/{p.pid}/fd").iterdir())
+        except OSError:
+            return False
+
+    t0 = time.monotonic()
+    while not reading() and p.poll() is None and time.monotonic() - t0 < 120:
+        time.sleep(0.05)
     assert p.poll() is None, "the analysis finished before the signal: make the dump larger"
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=60)
