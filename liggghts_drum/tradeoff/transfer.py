@@ -245,7 +245,7 @@ def figure(ev: KnobEvaluation, out_dir: str | Path) -> list[Path]:
                     yerr=s if math.isfinite(s) else None,
                     fmt="o" if filled else "s",
                     ms=3.5,
-                    color="black" if filled else "C3",
+                    color="black" if filled else "tab:red",
                     mfc="black" if filled else "none",
                     lw=0.7,
                 )
