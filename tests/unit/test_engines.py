@@ -64,7 +64,8 @@ def test_sweep_plans_ranks_through_the_engine():
 
 
 def test_numpy_timeout_is_recorded_stopped_and_resumes(tmp_path):
-    scene = tiny()
+    # ~10x the 0.3 s limit of stepping: at tiny()'s length an idle core finished first (flaky in CI)
+    scene = tiny(**{"run.revolutions": 0.04})
     with pytest.raises(RunStopped) as err:
         workflow.run_scene(scene, tmp_path, timeout_s=0.3, progress=False, analyze=False)
     assert err.value.exit_status == 3 and "time limit" in err.value.one_line()
