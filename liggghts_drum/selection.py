@@ -559,10 +559,12 @@ def choose(
     full_cost = predicted_cost(scene)
     best: tuple[float, Scene, Candidate, dict] | None = None
     rejected = []
-    for cand in candidates(studies):
+    ratio = scene.drum.diameter_m / derive(scene).d_p_m
+    cands = candidates(studies)  # every study parsed once: the loop, the family test and the reason use them
+    for cand in cands:
         if cand.kind != kind:
             continue
-        if not _same_size(scene.drum.diameter_m / derive(scene).d_p_m, cand.d_over_dp, 1.5):
+        if not _same_size(ratio, cand.d_over_dp, 1.5):
             rejected.append({"model": cand.name, "study": cand.study, "why": "study drum size differs (D/d_p)"})
             continue
         if "slice_dp" in cand.params and scene.drum.end_caps == "periodic":
@@ -582,10 +584,7 @@ def choose(
         cost = predicted_cost(reduced, cand.cpu_per_particle_step)
         if cost < full_cost and (best is None or cost < best[0]):
             best = (cost, reduced, cand, detail)
-    family = any(
-        c.kind == kind and _same_size(scene.drum.diameter_m / derive(scene).d_p_m, c.d_over_dp, 1.5)
-        for c in candidates(studies)
-    )
+    family = any(c.kind == kind and _same_size(ratio, c.d_over_dp, 1.5) for c in cands)
     base = {
         "fraction": fraction,
         "needs": [n.__dict__ for n in needs],
@@ -600,7 +599,7 @@ def choose(
     if best is None:
         why = (
             "no study of this kind of scene"
-            if not rejected and not any(c.kind == kind for c in candidates(studies))
+            if not rejected and not any(c.kind == kind for c in cands)
             else "no studied reduced model is adequate for every claim"
         )
         return scene, {"name": "as written", **base, "why": why}

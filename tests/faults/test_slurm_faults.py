@@ -1,7 +1,8 @@
 """Class: SLURM edge cases a real cluster showed (issue 24 § 4).
 
 - ``--mpi srun`` where the cluster's MpiDefault is none: Debian's OpenMPI needs ``--mpi=pmix``, so
-  the launcher passes it (``LIGGGHTS_DRUM_SRUN_MPI`` names another plugin, empty for none).
+  the launcher passes it (``LIGGGHTS_DRUM_SRUN_MPI`` names another plugin, empty for none; tested in
+  tests/unit/test_sweep_slurm.py beside the other srun test, with its fake srun).
 - A point's attempt records the array task (``7_0``), not only the task's own job id.
 - ``sweep --launcher slurm`` on a finished workspace says there is nothing to submit, exit 0.
 """
@@ -11,30 +12,6 @@ import os
 import sys
 
 from proc import run
-
-from liggghts_drum.liggghts.launcher import SRUN_MPI_ENV, Launcher
-
-
-def _fake_bin(tmp_path, monkeypatch):
-    fake = tmp_path / "bin"
-    fake.mkdir()
-    for name in ("srun", "liggghts"):
-        (fake / name).write_text("#!/bin/sh\n")
-        (fake / name).chmod(0o755)
-    monkeypatch.setenv("PATH", f"{fake}:{os.environ['PATH']}")
-    monkeypatch.setenv("LIGGGHTS_BIN", str(fake / "liggghts"))
-    return fake
-
-
-def test_srun_gets_the_pmix_plugin_unless_told_otherwise(tmp_path, monkeypatch):
-    fake = _fake_bin(tmp_path, monkeypatch)
-    monkeypatch.delenv(SRUN_MPI_ENV, raising=False)
-    cmd = Launcher(np=4, mpirun="srun").command("in.liggghts", "log.liggghts")
-    assert cmd[:4] == [str(fake / "srun"), "--ntasks", "4", "--mpi=pmix"]
-    monkeypatch.setenv(SRUN_MPI_ENV, "pmi2")
-    assert "--mpi=pmi2" in Launcher(np=2, mpirun="srun").command("in.liggghts", "log.liggghts")
-    monkeypatch.setenv(SRUN_MPI_ENV, "")
-    assert not any(a.startswith("--mpi") for a in Launcher(np=2, mpirun="srun").command("in.liggghts", "x"))
 
 
 def _finished_workspace(tmp_path):

@@ -271,9 +271,8 @@ def test_command_line_takes_the_requeue_lead_and_refuses_a_bad_one_in_one_line(t
     assert "#SBATCH --signal=B:USR1@120\n" in (tmp_path / "ws" / "slurm" / "array.sbatch").read_text()
 
 
-def test_srun_starts_a_multi_rank_point_as_a_job_step(tmp_path, monkeypatch):
-    from liggghts_drum.liggghts.launcher import MPI_ENV, Launcher
-
+def fake_srun(tmp_path, monkeypatch):
+    """Do-nothing ``srun`` and ``liggghts`` first on PATH (the launcher needs only to find them)."""
     fake = tmp_path / "bin"
     fake.mkdir()
     for name in ("srun", "liggghts"):
@@ -281,8 +280,28 @@ def test_srun_starts_a_multi_rank_point_as_a_job_step(tmp_path, monkeypatch):
         (fake / name).chmod(0o755)
     monkeypatch.setenv("PATH", f"{fake}:{os.environ['PATH']}")
     monkeypatch.setenv("LIGGGHTS_BIN", str(fake / "liggghts"))
+    return fake
+
+
+def test_srun_starts_a_multi_rank_point_as_a_job_step(tmp_path, monkeypatch):
+    from liggghts_drum.liggghts.launcher import MPI_ENV, Launcher
+
+    fake = fake_srun(tmp_path, monkeypatch)
     cmd = Launcher(np=4, mpirun="srun").command("in.liggghts", "log.liggghts")
     assert cmd[:3] == [str(fake / "srun"), "--ntasks", "4"] and "-np" not in cmd
     monkeypatch.setenv(MPI_ENV, "srun")  # what the array script exports for --mpi srun
     assert Launcher(np=2).command("in.liggghts", "log.liggghts")[:3] == [str(fake / "srun"), "--ntasks", "2"]
     assert Launcher(np=1).command("in.liggghts", "log.liggghts")[0] != str(fake / "srun")  # one rank: no launcher
+
+
+def test_srun_gets_the_pmix_plugin_unless_told_otherwise(tmp_path, monkeypatch):
+    from liggghts_drum.liggghts.launcher import SRUN_MPI_ENV, Launcher
+
+    fake = fake_srun(tmp_path, monkeypatch)
+    monkeypatch.delenv(SRUN_MPI_ENV, raising=False)
+    cmd = Launcher(np=4, mpirun="srun").command("in.liggghts", "log.liggghts")
+    assert cmd[:4] == [str(fake / "srun"), "--ntasks", "4", "--mpi=pmix"]
+    monkeypatch.setenv(SRUN_MPI_ENV, "pmi2")
+    assert "--mpi=pmi2" in Launcher(np=2, mpirun="srun").command("in.liggghts", "log.liggghts")
+    monkeypatch.setenv(SRUN_MPI_ENV, "")
+    assert not any(a.startswith("--mpi") for a in Launcher(np=2, mpirun="srun").command("in.liggghts", "x"))
