@@ -29,6 +29,7 @@ Compute only: nothing here writes a file (the study's report does, :mod:`liggght
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -63,21 +64,32 @@ QUANTITIES = (
 CONFIDENCE = 0.90
 ROLES = ("fit", "test")
 
+
+@dataclass(frozen=True)
+class Feature:
+    """One column of the fit: a function of a scene's groups, the group it moves with, and why."""
+
+    value: Callable[[dict], float]
+    group: str
+    why: str
+
+
 #: Features of the groups a bias may depend on, each with the physical reason it might.
-FEATURES: dict[str, tuple[Callable[[dict], float], str]] = {
-    "end": (lambda g: 1.0 / g["length_over_dp"], "d_p/L: the end caps' share of the bed the slice lacks"),
-    "size": (lambda g: math.log(g["d_over_dp"]), "ln D/d_p: fewer grains across the drum"),
-    "froude": (lambda g: math.log(g["froude"]), "ln Fr: faster rotation, thicker flowing layer"),
-    "fill": (lambda g: g["fill"], "f: bed depth against the flowing layer"),
-    "mu_p": (lambda g: g["mu_p"], "μ_p: grain friction"),
-    "mu_w": (lambda g: g["mu_w"], "μ_w: wall friction (the slice and the caps grip the wall alike?)"),
-    "lifters": (lambda g: g["lifters"], "lifters: no wall slip"),
-    "clump": (lambda g: g["clump"], "clumps: interlocking"),
+FEATURES: dict[str, Feature] = {
+    "end": Feature(lambda g: 1.0 / g["length_over_dp"], "length_over_dp", "d_p/L: the end caps' share of the bed"),
+    "size": Feature(lambda g: math.log(g["d_over_dp"]), "d_over_dp", "ln D/d_p: fewer grains across the drum"),
+    "froude": Feature(lambda g: math.log(g["froude"]), "froude", "ln Fr: faster rotation, thicker flowing layer"),
+    "fill": Feature(lambda g: g["fill"], "fill", "f: bed depth against the flowing layer"),
+    "mu_p": Feature(lambda g: g["mu_p"], "mu_p", "μ_p: grain friction"),
+    "mu_w": Feature(lambda g: g["mu_w"], "mu_w", "μ_w: wall friction (does the bed slide on the wall?)"),
+    "lifters": Feature(lambda g: g["lifters"], "lifters", "lifters: no wall slip"),
+    "clump": Feature(lambda g: g["clump"], "clump", "clumps: interlocking"),
 }
-#: Candidate feature sets: the mean alone, one feature, or the end term with one more.
-FORMS: tuple[tuple[str, ...], ...] = (
-    ((),) + tuple((f,) for f in FEATURES) + tuple(("end", f) for f in FEATURES if f != "end")
-)
+#: Candidate feature sets: the mean alone, one feature, or any two. Any two, not only the end term
+#: with one more (session 8): test set 1's worst theta miss sat where a fast drum meets a slippery
+#: wall (ln Fr with μ_w), a pair that form could not express. The choice is made per quantity by
+#: leave-one-out on the fitting points, and again inside every fold of :func:`validate`.
+FORMS: tuple[tuple[str, ...], ...] = ((),) + tuple((f,) for f in FEATURES) + tuple(itertools.combinations(FEATURES, 2))
 
 
 @dataclass(frozen=True)
@@ -175,7 +187,7 @@ def points_of(studies: Iterable[dict], knob: dict = KNOB) -> list[Point]:
 
 
 def _design(points: Sequence[Point], form: Sequence[str]) -> np.ndarray:
-    return np.array([[1.0] + [FEATURES[f][0](p.groups) for f in form] for p in points])
+    return np.array([[1.0] + [FEATURES[f].value(p.groups) for f in form] for p in points])
 
 
 @dataclass
@@ -198,7 +210,7 @@ class Fit:
 
     def predict(self, g: dict) -> tuple[float, float]:
         """Mean bias at groups ``g`` and the standard deviation of the true bias there."""
-        x = np.array([1.0] + [FEATURES[f][0](g) for f in self.form])
+        x = np.array([1.0] + [FEATURES[f].value(g) for f in self.form])
         return float(x @ self.beta), math.sqrt(max(0.0, float(x @ self.cov @ x)) + self.tau**2)
 
     def half_width(self, sd: float, extra_var: float = 0.0) -> float:
@@ -467,18 +479,7 @@ class BiasModel:
 
     def interpolated(self, g: dict) -> list[str]:
         """The groups a prediction at ``g`` moves with (the features' groups of every fit)."""
-        used = {f for fit_ in self.fits.values() for f in fit_.form}
-        names = {
-            "end": "length_over_dp",
-            "size": "d_over_dp",
-            "froude": "froude",
-            "fill": "fill",
-            "mu_p": "mu_p",
-            "mu_w": "mu_w",
-            "lifters": "lifters",
-            "clump": "clump",
-        }
-        return sorted({names[f] for f in used})
+        return sorted({FEATURES[f].group for fit_ in self.fits.values() for f in fit_.form})
 
     def nearest(self, g: dict, k: int = 3) -> list[dict]:
         """The ``k`` measured points closest to ``g`` (each varied group scaled by its measured range)."""
@@ -521,11 +522,6 @@ class BiasModel:
         }
 
 
-def forms_tried() -> list[list[str]]:
-    """The candidate forms, for the report."""
-    return [list(f) for f in FORMS]
-
-
 __all__ = [
     "CONFIDENCE",
     "FEATURES",
@@ -534,6 +530,7 @@ __all__ = [
     "KNOBS",
     "QUANTITIES",
     "BiasModel",
+    "Feature",
     "Fit",
     "Point",
     "Prediction",
@@ -541,7 +538,6 @@ __all__ = [
     "calibrate",
     "fit",
     "fit_calibrated",
-    "forms_tried",
     "held_out",
     "outside_of",
     "point_of",

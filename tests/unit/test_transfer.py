@@ -156,6 +156,23 @@ def test_fit_finds_the_scatter_its_errors_do_not_explain():
     assert biasmodel.best_form(pts, "summary.angle_of_repose_deg") == ()  # no feature pays for itself
 
 
+def test_a_bias_of_two_groups_without_the_end_term_is_found():
+    # test set 1's miss: a fast drum with a slippery wall; "end + one" could not express it
+    rng = np.random.default_rng(11)
+    pts = []
+    for i in range(24):
+        fr, mu_w = float(np.exp(rng.uniform(np.log(0.005), np.log(0.1)))), float(rng.uniform(0.3, 0.7))
+        law = -0.8 * math.log(fr / 0.005) + 2.0 * (mu_w - 0.5)
+        g = _groups(float(rng.uniform(14, 50)), froude=fr, mu_w=mu_w)
+        pts.append(biasmodel.point_of(_study(f"p{i}", g, law + rng.normal(0, 0.05), err=0.05)))
+    assert ("froude", "mu_w") in biasmodel.FORMS
+    assert biasmodel.best_form(pts, "summary.angle_of_repose_deg") == ("froude", "mu_w")
+    f = biasmodel.fit(pts, "summary.angle_of_repose_deg", ("froude", "mu_w"))
+    assert f.beta[1] == pytest.approx(-0.8, abs=0.1) and f.beta[2] == pytest.approx(2.0, abs=0.4)
+    model = biasmodel.BiasModel(pts, fits={"summary.angle_of_repose_deg": f})
+    assert model.interpolated(pts[0].groups) == ["froude", "mu_w"]  # each feature names its group
+
+
 def test_too_few_points_give_no_fit():
     pts = [biasmodel.point_of(_study("a", _groups(20), 0.1))]
     assert biasmodel.fit(pts, "summary.angle_of_repose_deg", ("end",)) is None
