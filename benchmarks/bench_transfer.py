@@ -81,6 +81,17 @@ def measure(study: dict, variant_prefix: str, needs) -> dict:
     return out
 
 
+def hindsight(knobs_measured: dict) -> str:
+    """The cheapest knob whose measured errors were all within the accuracy ("as written": none was):
+    what a selection that knew the results would have run, to score the real choice against."""
+    ok = [
+        (m["cpu_ratio"], k)
+        for k, m in knobs_measured.items()
+        if m.get("variant_rows") and m["errors"] and all(e["within"] for e in m["errors"].values())
+    ]
+    return max(ok)[1] if ok else "as written"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--accuracy", default=ACCURACY)
@@ -123,6 +134,7 @@ def main(argv=None) -> int:
             rec["meets_target"] = False
         # what every knob would have given, measured: the whole picture beside the choice
         rec["knobs_measured"] = {k: measure(study, k, needs) for k in biasmodel.KNOBS}
+        rec["hindsight"] = hindsight(rec["knobs_measured"])
         results.append(rec)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -146,10 +158,14 @@ def markdown(doc: dict) -> str:
         "",
         "Written by `benchmarks/bench_transfer.py` from the held-out test points' studies.",
         "",
-        "| drum | chosen model | predicted speed-up | measured CPU ratio | "
+        "Hindsight: the cheapest knob whose measured errors were all within the accuracy (what a "
+        "selection that knew the results would have run); the choice is safe when its errors are "
+        "within, and as cheap as it could be when it is the hindsight's.",
+        "",
+        "| drum | chosen model | hindsight | predicted speed-up | measured CPU ratio | "
         + " | ".join(k for k in doc["accuracy"].split(",") if k)
         + " | verdict |",
-        "|---|---|---|---|" + "---|" * len([k for k in doc["accuracy"].split(",") if k]) + "---|",
+        "|---|---|---|---|---|" + "---|" * len([k for k in doc["accuracy"].split(",") if k]) + "---|",
     ]
     for r in doc["points"]:
         errs = r.get("errors") or {}
@@ -172,7 +188,9 @@ def markdown(doc: dict) -> str:
         predicted = f"{ps:.3g}x" if ps else "—"
         measured = f"{r['cpu_ratio']:.3g}x" if isinstance(r.get("cpu_ratio"), float) else "—"
         lines.append(
-            f"| {r['point']} | {r.get('model')} | {predicted} | {measured} | " + " | ".join(cells) + f" | {verdict} |"
+            f"| {r['point']} | {r.get('model')} | {r.get('hindsight', '—')} | {predicted} | {measured} | "
+            + " | ".join(cells)
+            + f" | {verdict} |"
         )
     lines += ["", "Why each model was chosen (the selection's own words):", ""]
     lines += [f"- {r['point']}: {r.get('why')}" for r in doc["points"]]

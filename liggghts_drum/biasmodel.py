@@ -481,27 +481,28 @@ class BiasModel:
         """The groups a prediction at ``g`` moves with (the features' groups of every fit)."""
         return sorted({FEATURES[f].group for fit_ in self.fits.values() for f in fit_.form})
 
-    def nearest(self, g: dict, k: int = 3) -> list[dict]:
-        """The ``k`` measured points closest to ``g`` (each varied group scaled by its measured range)."""
+    def distance(self, a: dict, b: dict) -> float:
+        """Distance between two scenes' groups: each varied group scaled by its measured range
+        (D/d_p, L/d_p and Fr on a log scale)."""
         rng = self.ranges()
+        tot = 0.0
+        for name in groups_mod.VARIED:
+            lo, hi = rng.get(name, (0.0, 0.0))
+            span = (hi - lo) or 1.0
+            x, y = a.get(name, 0.0), b.get(name, 0.0)
+            if name in ("d_over_dp", "froude", "length_over_dp") and x > 0 and y > 0:
+                x, y, span = math.log(x), math.log(y), (math.log(hi / lo) if lo > 0 and hi > lo else 1.0)
+            tot += ((x - y) / span) ** 2
+        return math.sqrt(tot)
 
-        def dist(p: Point) -> float:
-            tot = 0.0
-            for name in groups_mod.VARIED:
-                lo, hi = rng.get(name, (0.0, 0.0))
-                span = (hi - lo) or 1.0
-                a, b = p.groups.get(name, 0.0), g.get(name, 0.0)
-                if name in ("d_over_dp", "froude", "length_over_dp") and a > 0 and b > 0:
-                    a, b, span = math.log(a), math.log(b), (math.log(hi / lo) if lo > 0 and hi > lo else 1.0)
-                tot += ((a - b) / span) ** 2
-            return math.sqrt(tot)
-
-        ranked = sorted(self.points, key=dist)[:k]
+    def nearest(self, g: dict, k: int = 3) -> list[dict]:
+        """The ``k`` measured points closest to ``g`` (:meth:`distance`)."""
+        ranked = sorted(self.points, key=lambda p: self.distance(p.groups, g))[:k]
         return [
             {
                 "point": p.name,
                 "study": p.source,
-                "distance": dist(p),
+                "distance": self.distance(p.groups, g),
                 "bias": {q: list(v) for q, v in p.bias.items()},
             }
             for p in ranked
