@@ -48,6 +48,7 @@ from pathlib import Path
 from typing import Any
 
 from . import data
+from .analysis.bounds import guard
 from .errors import InputError
 from .io import read_json
 from .runfolder import RUN_JSON, RunFolder
@@ -474,7 +475,10 @@ def result_of(folder: str | Path) -> Result | None:
     except InputError:
         return None
     prof = f / "analysis" / "profile.csv"
-    return Result(f, scene, run, read_json(rf.summary_file), prof if prof.exists() else None)
+    summary = read_json(rf.summary_file)
+    if summary is not None:  # an older analysis' impossible numbers read NaN with their reason
+        summary, _ = guard(summary, where=str(rf.summary_file))
+    return Result(f, scene, run, summary, prof if prof.exists() else None)
 
 
 def claim_quantities(r: Result, claims: list[Claim] | None = None) -> dict[str, list]:

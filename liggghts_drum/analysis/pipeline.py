@@ -42,6 +42,7 @@ from ..errors import InputError
 from ..frames import expand_paths
 from ..runfolder import RunFolder
 from .base import AnalysisBase, DrumGeometry, FrameScreen, run_many
+from .bounds import guard, note_undefined
 from .cache import SteadyCache
 from .fits import fit_nakagawa, fit_nakagawa_paper
 from .profiles import TangentialProfile
@@ -64,6 +65,9 @@ __all__ = ["analyze", "one_run", "PROFILE_COLUMNS"]
 DUMPS_DIR = "dumps"
 
 log = logging.getLogger(__name__)
+
+#: Where the fill definitions sit in the summary (dotted prefix).
+FILL_KEY = "fill_level_definitions."
 
 PROFILE_COLUMNS = ("r_m", "v_t_mps", "v_t_err_mps", "spin_radps", "spin_err_radps", "count")
 
@@ -435,7 +439,7 @@ def analyze(
         # the paper's own Fig. 4 procedure (r0 = 29 mm by hand): decides claim F4.V_m
         "paper_procedure": fit_nakagawa_paper(P.r_m, P.v_t_mps, P.v_t_err_mps, omega_radps=geom.omega_radps),
     }
-    fill_defs = _fill_definitions(
+    fill_defs, undefined = _fill_definitions(
         prof,
         surf.results,
         cut,
@@ -522,6 +526,9 @@ def analyze(
                 ]
             )
     _write_csv(out / "profile.csv", PROFILE_COLUMNS, rows)
+    for key, why in undefined.items():
+        note_undefined(summary, key, why)
+    summary, _ = guard(summary, where=str(out / "summary.json"))  # out of bounds: NaN with a reason, warned
     S = snap.results
     if S:
         np.savez_compressed(
@@ -553,7 +560,8 @@ def _fill_definitions(
     slice_m: float,
     half_width_m: float,
 ) -> dict:
-    """The fill level by the surface and by the particle volume, with the measured packing.
+    """The fill level by the surface and by the particle volume, with the measured packing,
+    and ``{summary key: reason}`` for the values the recipe cannot give (NaN).
 
     ``S`` holds the per-frame band totals of :class:`~.surface.SurfaceAngle`; the solid
     fraction comes from the TVP's per-block slice counts (:func:`~.surface.passive_solid_fraction`).
@@ -578,6 +586,10 @@ def _fill_definitions(
         slab_width_m=2.0 * half_width_m,
         band_length_m=length,
     )
+    # a value the recipe cannot give is NaN with its reason (bounds.UNDEFINED_KEY in the summary)
+    reasons = {FILL_KEY + "passive_solid_fraction": phi["reason"]} if "reason" in phi else {}
+    if reasons:
+        reasons[FILL_KEY + "from_particle_volume"] = "computed from passive_solid_fraction, which is undefined"
     f_vol = solids / phi["value"] if phi["value"] > 0 else math.nan
     f_vol_err = (
         f_vol * math.hypot(solids_err / solids, phi["err"] / phi["value"])
@@ -596,7 +608,7 @@ def _fill_definitions(
         "band_length_m": length,
         "mean_particle_volume_m3": vp,
         "methods": dict(FILL_DEFINITIONS),
-    }
+    }, reasons
 
 
 def _finish(out: Path, summary: dict, plots: bool, have_profile: bool) -> None:

@@ -522,14 +522,20 @@ def passive_solid_fraction(
     -------
     dict
         ``value, err`` (block-averaged standard error), ``r_range_m``, ``n_slices``;
-        NaN when the range is narrower than two particle diameters (a shallow bed).
+        NaN when the range is narrower than two particle diameters (a shallow bed), with the
+        ``reason`` (absent when the value is defined).
     """
     lo = r_s_m + 0.5 * (radius_m - r_s_m)
     hi = radius_m - 3.0 * diameter_m
     out = {"r_range_m": [float(lo), float(hi)], "n_slices": 0, "value": math.nan, "err": math.nan}
     # centres layer at the wall: a range under ~2 d samples one layer's peak or trough (a 1 mm range in
-    # an 8,000-sphere bed read a solid fraction of 2.2)
+    # an 8,000-sphere bed read a solid fraction of 2.2, a 4 mm range in slipping beds 0.80 and 0.86)
     if not (math.isfinite(lo) and math.isfinite(hi) and hi - lo >= 2.0 * diameter_m):
+        width = hi - lo if math.isfinite(lo) and math.isfinite(hi) else math.nan
+        out["reason"] = (
+            f"the passive range r_s + (R - r_s)/2 <= r <= R - 3 d is {width * 1e3:.2g} mm wide, under two "
+            "particle diameters: it samples the wall's layering, not a bulk packing (a shallow or slipping bed)"
+        )
         return out
     sel = (np.asarray(r_m) >= lo) & (np.asarray(r_m) <= hi)
     out["n_slices"] = int(sel.sum())

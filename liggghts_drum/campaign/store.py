@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..analysis.bounds import guard
 from ..errors import InputError
 from ..io import atomic_write_text, read_json, write_json
 from ..runfolder import RUN_JSON
@@ -273,7 +274,9 @@ def read_point(folder: str | Path) -> Published | None:
     published only when its ``record.json``, its scene and its ``summary.json`` all read. An entry
     with any of them truncated, corrupt or missing is named in a warning and read as not published:
     the campaign runs (or republishes) it again, ``check`` and the report count it as not run, never
-    as a result without values. A folder without ``record.json`` is not an entry (silent).
+    as a result without values. A folder without ``record.json`` is not an entry (silent). The
+    summary is read through the physical bounds (:func:`liggghts_drum.analysis.bounds.guard`): a
+    value an older analysis wrote out of bounds reads NaN with its reason, and is warned about.
     """
     folder = Path(folder)
     if not os.path.lexists(folder / RECORD):  # lexists: a link to nowhere is a broken entry, named
@@ -297,6 +300,8 @@ def read_point(folder: str | Path) -> Published | None:
         if not (folder / SUMMARY).exists():
             log.warning("%s: missing; the point is not published", folder / SUMMARY)
         return None
+    # an entry analysed before the bounds guard: its impossible numbers are NaN with a reason here too
+    summary, _ = guard(summary, where=str(folder / SUMMARY))
     prof = folder / PROFILE
     tables = {t.name: t for t in table_files(folder)}
     return Published(folder, record, scene, summary, prof if prof.exists() else None, tables)

@@ -152,6 +152,7 @@ def test_passive_solid_fraction_from_block_counts():
         band_length_m=L,
     )
     assert math.isnan(shallow["value"]) and shallow["r_range_m"][1] - shallow["r_range_m"][0] < 0.006
+    assert "under two particle diameters" in shallow["reason"] and "reason" not in out
 
 
 def test_pipeline_reports_the_definitions_side_by_side(tmp_path):
