@@ -25,6 +25,7 @@ lifters, squares for clumps. Plotting only reads the store.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import re
@@ -441,12 +442,28 @@ def _geometry(pts: dict[str, _Point], names) -> tuple[float, float]:
 
 
 def _models_present(pts: dict[str, _Point], names) -> list[list[str]]:
+    """Each present point's model and its measured bias: the record's own, else its adequacy evidence
+    per quantity (what the index lists)."""
     rows = []
     for n in names:
         if n in pts:
             p = pts[n]
-            rows.append([n, p.model_name, _bias_text(p.model.get("bias")) or "–"])
+            rows.append([n, p.model_name, _bias_text(p.model.get("bias")) or _model_bias_text(p.model) or "–"])
     return rows
+
+
+@functools.cache
+def _paper_scenes() -> dict:
+    """The paper's scenes by point name (``check.catalogue``): what the paper states, beside what ran."""
+    from ..check import catalogue
+
+    return catalogue()
+
+
+def _paper_count(name: str) -> int | None:
+    """The paper's particle count of point ``name`` (the full drum's), None for a point it does not know."""
+    scene = _paper_scenes().get(name)
+    return derive(scene).n_particles if scene is not None else None
 
 
 def _wall(p: _Point | None) -> dict[str, str]:
@@ -912,9 +929,10 @@ def _ratio_plot(pts, missing, names, x_of, xlabel, title, n_needed):
 
 
 def _fill_x(p: _Point) -> float | None:
-    # the nominal fill from the particle count, as the paper labels its points (11,220 -> ~26 %): the
-    # surface-derived fill of a shallow slipping bed reads low (6 % for 4,500 spheres, nominal 10 %)
-    return derive(p.scene).fill_level
+    # the nominal fill from the paper's particle count, as the paper labels its points (11,220 -> ~26 %):
+    # the surface-derived fill of a shallow slipping bed reads low (6 % for 4,500 spheres, nominal 10 %)
+    scene = _paper_scenes().get(p.name) or p.scene
+    return derive(scene).fill_level
 
 
 def _fig9(pts, missing):
@@ -928,18 +946,35 @@ def _fig9(pts, missing):
         len(FILL_SERIES),
     )
     ax.set_xlim(0.0, 0.5)
-    page = _Page(table_head=["point", "N", "model", "fill f", "v_wall/ωR", "rigid", "spin·a/ωR", "spin/Ω", "regime"])
+    page = _Page(
+        table_head=[
+            "point",
+            "N (paper, full drum)",
+            "N (as run)",
+            "model",
+            "fill f (nominal: the plot's axis)",
+            "fill f (measured, from r_s)",
+            "v_wall/ωR",
+            "rigid",
+            "spin·a/ωR",
+            "spin/Ω",
+            "regime",
+        ]
+    )
     for n in FILL_SERIES:
         p = pts.get(n)
+        n_paper = _paper_count(n)
         if p is None:
-            page.table.append([n, "–", "not run"] + ["–"] * 6)
+            page.table.append([n, f"{n_paper:,}" if n_paper else "–", "–", "not run"] + ["–"] * 7)
             continue
         w = _wall(p)
         page.table.append(
             [
                 n,
+                f"{n_paper:,}" if n_paper else "–",
                 f"{derive(p.scene).n_particles:,}",
                 p.model_name,
+                _fmt(_fill_x(p), scale=100, unit="%"),
                 _fmt(p.s("fill_level"), scale=100, unit="%"),
                 w["vr"],
                 w["rigid"],
@@ -953,7 +988,11 @@ def _fig9(pts, missing):
         "wall speed ωR, against the nominal fill fraction (particle count and packing), with errors; "
         "the paper's 0.97 line (rolling: outermost centres at r ≈ 48.5 mm) and, as grey dashes, "
         "the rigid-rotation ratio of our own wall layer. "
-        "The paper: a smooth transition from slipping to rolling as the fill rises."
+        "The paper: a smooth transition from slipping to rolling as the fill rises. In the table, N (paper) "
+        "is the full drum's particle count the paper states or implies for the point, N (as run) the count "
+        "the model ran (a periodic slice holds its share); the nominal fill (the plot's x axis) comes from "
+        "the paper's count, the measured one from our free surface r_s, which reads low in slipping beds "
+        "(docs/analysis.md, where r_s and the fill definition break down)."
     )
     if reduced:
         page.notes.append("Reduced models: " + "; ".join(reduced) + ".")

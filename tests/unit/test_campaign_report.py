@@ -442,3 +442,47 @@ def test_explanations_file_errors_are_input_errors(tmp_path):
     assert explanations(tmp_path)["M.theta"]["cause"] == "measured"
     real = explanations()
     assert "M.theta" in real and real["M.theta"]["evidence"].startswith("docs/")
+
+
+def test_fig9_shows_the_nominal_and_measured_fill_and_both_counts_labelled(tmp_path):
+    """Fig. 9's axis is the nominal fill: its table gives it beside the measured one, and the paper's
+    count beside the count each model ran (issue 22 §6)."""
+    from liggghts_drum.check import catalogue
+    from liggghts_drum.scene import derive
+
+    store = ROOT / "reference" / "third2010" / "results"
+    points = load_store(store)
+    if "fill_n8000" not in points:
+        pytest.skip("no Fig. 9 family in the store")
+    render_report(points, [], tmp_path)
+    rows = {
+        line.split("|")[1].strip(): [c.strip() for c in line.split("|")[1:-1]]
+        for line in (tmp_path / "fig09.md").read_text().splitlines()
+        if line.startswith("| fill_n") or line.startswith("| base")
+    }
+    head = next(line for line in (tmp_path / "fig09.md").read_text().splitlines() if line.startswith("| point | N"))
+    cols = [c.strip() for c in head.split("|")[1:-1]]
+    paper = catalogue()
+    for name in ("fill_n8000", "fill_n14000", "base"):
+        row = dict(zip(cols, rows[name]))
+        assert row["N (paper, full drum)"] == f"{derive(paper[name]).n_particles:,}"
+        assert row["N (as run)"] == f"{derive(points[name].scene).n_particles:,}"
+        nominal = derive(paper[name]).fill_level * 100
+        measured = points[name].summary["fill_level"] * 100
+        assert row["fill f (nominal: the plot's axis)"] == f"{nominal:.3g}%"
+        assert row["fill f (measured, from r_s)"] == f"{measured:.3g}%"
+    # the slice ran its share of the paper's 8,000
+    assert dict(zip(cols, rows["fill_n8000"]))["N (as run)"] != "8,000"
+
+
+def test_fig5_models_table_lists_the_biases_the_index_lists(tmp_path):
+    store = ROOT / "reference" / "third2010" / "results"
+    points = load_store(store)
+    if "f26_mu0.5" not in points or points["f26_mu0.5"].model.get("name") == "as written":
+        pytest.skip("no reduced Fig. 5 point in the store")
+    render_report(points, [], tmp_path)
+    models = (tmp_path / "fig05.md").read_text().split("## Models")[1].split("##")[0]
+    index = (tmp_path / "index.md").read_text()
+    (row,) = [line for line in models.splitlines() if line.startswith("| f26_mu0.5 ")]
+    bias = row.split("|")[3].strip()
+    assert bias != "–" and bias in index
