@@ -9,8 +9,11 @@ particles, contact, gravity and timestep fraction; run length, seed and engine m
 prints one row per claim: claim, paper, ours ± error, verdict.
 
 Verdicts: ``pass``, ``fail``, ``not run`` (no finished run of a scene the claim needs; never a
-pass) and ``no value`` (the runs exist but do not give the quantity, e.g. not steady). The exit
-status is 1 when any checked claim fails.
+pass), ``no value`` (the runs exist but do not give the quantity, e.g. not steady, or the
+quantity is out of its physical bounds) and ``information`` (a claim with ``role =
+"information"``: reported with its rule's verdict in the note, counted apart). The exit status is
+1 when any checked claim fails. Each claim names where its tolerance comes from
+(``tolerance_source``, :data:`TOLERANCE_SOURCES`).
 
 Quantities
 ----------
@@ -58,6 +61,14 @@ VALUES = data.values_file()
 PAPER = data.paper_sweep()
 PROFILE_QUANTITIES = ("core_rotation", "wall_layer_spin_over_omega", "wall_layer_velocity_ratio", "wall_layer_slip")
 KINDS = ("value", "min", "max", "between", "equals", "trend", "compare", "spread")
+#: Where a claim's tolerance comes from: ``tolerance_source = "<category>: <how>"`` in values.toml.
+#: ``input`` an input, exact; ``paper`` the precision the paper states; ``figure`` the reading resolution
+#: of a figure (and how it was read); ``physics`` a physical argument; ``analysis`` a threshold that is
+#: the analysis's own (the regime rule's 0.1 slip, 2 Omega spin) or the project's reading of a word.
+TOLERANCE_SOURCES = ("input", "paper", "figure", "physics", "analysis")
+#: ``role``: a claim decides (counted among passes and fails); an ``information`` claim is reported
+#: with the verdict its rule would give, and counted apart.
+ROLES = ("claim", "information")
 _UNITS = ("_deg", "_m", "_mps", "_radps", "_s")
 _RUN_ONLY = (
     "revolutions",
@@ -92,6 +103,13 @@ class Claim:
     x: str | None = None
     direction: str | None = None
     relation: str | None = None
+    tolerance_source: str = ""
+    role: str = "claim"
+
+    @property
+    def information(self) -> bool:
+        """True for a claim reported for information: decided by its rule, never counted as a pass or fail."""
+        return self.role == "information"
 
 
 def _need(c: dict, key: str, where: str, ok, allowed: str):
@@ -168,6 +186,20 @@ def load_claims(path: str | Path = VALUES, known_scenes: set[str] | None = None)
             raise InputError(f"{w}.tol", None, "a tolerance >= 0 (with its reason)")
         if "sigmas" in c:
             kw["sigmas"] = float(_need(c, "sigmas", w, lambda v: _num(v) and v >= 0, "a number >= 0"))
+        if "tolerance_source" in c:
+            kw["tolerance_source"] = _need(
+                c,
+                "tolerance_source",
+                w,
+                lambda v: (
+                    isinstance(v, str)
+                    and v.partition(":")[0].strip() in TOLERANCE_SOURCES
+                    and v.partition(":")[2].strip()
+                ),
+                "'<category>: <how>' with a category of " + ", ".join(TOLERANCE_SOURCES),
+            )
+        if "role" in c:
+            kw["role"] = _need(c, "role", w, lambda v: v in ROLES, "one of " + ", ".join(ROLES))
         claims.append(
             Claim(
                 id=cid,
@@ -548,7 +580,19 @@ def _paper_text(c: Claim) -> str:
 
 
 def evaluate(c: Claim, matched: dict[str, list[Result]]) -> Row:
-    """The verdict of one claim from the runs matched to its scenes."""
+    """The verdict of one claim from the runs matched to its scenes.
+
+    An information claim (``role = "information"``) gets the verdict ``information`` when its rule
+    decides, with the rule's verdict in the note: it is reported, never counted as a pass or fail.
+    """
+    row = _evaluate(c, matched)
+    if c.information and row.verdict in ("pass", "fail"):
+        note = f"information (by its rule: {row.verdict})" + (f"; {row.note}" if row.note else "")
+        return Row(c, row.paper, row.ours, "information", note)
+    return row
+
+
+def _evaluate(c: Claim, matched: dict[str, list[Result]]) -> Row:
     paper = _paper_text(c)
     missing = [s for s in c.scenes if not matched.get(s)]
     if missing:
@@ -662,12 +706,19 @@ def command(
     ]
     print(format_table(shown))
     print(f"\n{_tally(rows)}  (results: {results_dir})")
-    print(f"physics: {_tally([r for r in rows if not is_input_claim(r.claim)])}")
+    print(f"physics: {_tally([r for r in rows if not is_input_claim(r.claim) and not r.claim.information])}")
+    info = [r for r in rows if r.claim.information]
+    if info:
+        print(f"information (not counted): {_tally(info)}")
     print(f"inputs: {_tally([r for r in rows if is_input_claim(r.claim)])}")
     return 1 if any(r.verdict == "fail" for r in rows) else 0
 
 
 def _tally(rows: list[Row]) -> str:
     """``N claims: P pass, F fail, R not run, V no value`` (the summary lines of ``check``)."""
-    n = {v: sum(r.verdict == v for r in rows) for v in ("pass", "fail", "not run", "no value")}
-    return f"{len(rows)} claims: {n['pass']} pass, {n['fail']} fail, {n['not run']} not run, {n['no value']} no value"
+    n = {v: sum(r.verdict == v for r in rows) for v in ("pass", "fail", "not run", "no value", "information")}
+    info = f", {n['information']} information" if n["information"] else ""
+    return (
+        f"{len(rows)} claims: {n['pass']} pass, {n['fail']} fail, {n['not run']} not run, "
+        f"{n['no value']} no value{info}"
+    )

@@ -78,10 +78,11 @@ def claim_tolerance(c: Claim) -> float | None:
 
 
 def needs_of(claims: Sequence[Claim], point: str) -> list[Need]:
-    """The physics claims that use ``point``, each with the accuracy it needs."""
+    """The physics claims that use ``point``, each with the accuracy it needs (information claims
+    decide nothing, so they ask for no accuracy)."""
     out = []
     for c in claims:
-        if point not in c.scenes or is_input_claim(c):
+        if point not in c.scenes or is_input_claim(c) or c.information:
             continue
         tol = claim_tolerance(c)
         src = (

@@ -1300,32 +1300,39 @@ def _claims_of(spec: FigureSpec, rows: list[dict]) -> list[dict]:
 
 def _verdict_class(v: Any) -> str:
     v = str(v or "").strip().lower()
-    return v if v in ("pass", "fail") else "undecided"
+    return v if v in ("pass", "fail", "information") else "undecided"
 
 
 def _counts(rows: list[dict]) -> dict[str, int]:
-    c = {"pass": 0, "fail": 0, "undecided": 0}
+    c = {"pass": 0, "fail": 0, "undecided": 0, "information": 0}
     for r in rows:
         c[_verdict_class(r.get("verdict"))] += 1
     return c
 
 
+def _physics(rows: list[dict]) -> list[dict]:
+    """The rows counted as physics claims: neither input echoes nor information."""
+    return [r for r in rows if r.get("kind") not in ("input", "information")]
+
+
 def summary_line(rows: list[dict]) -> str:
     """``"physics: N pass, M fail, K undecided; inputs: ..."``: physics claims and input echoes apart.
 
-    A row whose ``kind`` is ``"input"`` is an input echo; every other row counts as physics.
+    A row whose ``kind`` is ``"input"`` is an input echo, ``"information"`` a claim reported for
+    information (counted apart, after the physics, when there is one); every other row is physics.
     """
-    phys = [r for r in rows if r.get("kind") != "input"]
     inp = [r for r in rows if r.get("kind") == "input"]
+    info = [r for r in rows if r.get("kind") == "information"]
     fmt = lambda c: f"{c['pass']} pass, {c['fail']} fail, {c['undecided']} undecided"  # noqa: E731
-    return f"physics: {fmt(_counts(phys))}; inputs: {fmt(_counts(inp))}"
+    shown = f"; information (not counted): {len(info)}" if info else ""
+    return f"physics: {fmt(_counts(_physics(rows)))}{shown}; inputs: {fmt(_counts(inp))}"
 
 
 def undecided_line(rows: list[dict]) -> str:
     """What the undecided verdicts are (not run, no value, within a reduced model's bias), by kind."""
     parts = []
     for kind, sel in (
-        ("physics", [r for r in rows if r.get("kind") != "input"]),
+        ("physics", _physics(rows)),
         ("inputs", [r for r in rows if r.get("kind") == "input"]),
     ):
         why: dict[str, int] = {}
@@ -1360,21 +1367,33 @@ def _model_cell(r: dict) -> str:
     return f"{model}; bias {b}" if b else str(model)
 
 
-_CLAIM_HEAD = ["claim", "source", "paper", "ours ± error", "model (measured bias)", "procedure", "verdict", "note"]
+_CLAIM_HEAD = [
+    "claim",
+    "source",
+    "paper",
+    "tolerance source",
+    "ours ± error",
+    "model (measured bias)",
+    "procedure",
+    "verdict",
+    "note",
+]
 
 
 def _claim_row(r: dict) -> list[str]:
     verdict = str(r.get("verdict") or "undecided")
     mark = {"pass": "**pass**", "fail": "**FAIL**"}.get(verdict, verdict)
+    note = "; ".join(x for x in (r.get("note"), r.get("bias_check")) if x)
     return [
         f"{r.get('id', '?')}: {r.get('text', '')}",
         r.get("source", ""),
         r.get("paper", ""),
+        r.get("tolerance_source") or "–",
         r.get("ours", ""),
         _model_cell(r),
         r.get("procedure") or "–",
         mark,
-        r.get("note") or "",
+        note,
     ]
 
 
@@ -1392,14 +1411,25 @@ def _claims_md(rows: list[dict]) -> str:
         "model) with the bias its adequacy study measured.",
         "",
     ]
-    for title, sel in (
-        ("Physics claims", [r for r in rows if r.get("kind") != "input"]),
+    info = [r for r in rows if r.get("kind") == "information"]
+    sections = [("Physics claims", _physics(rows), "physics")]
+    if info:
+        sections.append(("Information (reported with its rule's verdict, not counted)", info, "information"))
+    sections.append(
         (
             "Input echoes (the scene or the analysis settings say what the paper says)",
             [r for r in rows if r.get("kind") == "input"],
-        ),
-    ):
-        out += [f"## {title}", "", f"{summary_line(sel).split(';')[0 if title.startswith('Phys') else 1].strip()}", ""]
+            "inputs",
+        )
+    )
+    for title, sel, label in sections:
+        c = _counts(sel)
+        count = (
+            f"{label}: {len(sel)}"
+            if label == "information"
+            else f"{label}: {c['pass']} pass, {c['fail']} fail, {c['undecided']} undecided"
+        )
+        out += [f"## {title}", "", count, ""]
         out += [_table(_CLAIM_HEAD, [_claim_row(r) for r in sel]) if sel else "(none)", ""]
     out += _failures_md(rows)
     return "\n".join(out)
@@ -1419,6 +1449,34 @@ def _failures_md(rows: list[dict]) -> list[str]:
         else:
             out.append(f"- **{r['id']}**: **not explained yet**")
     return out + [""]
+
+
+def _tolerances_md(rows: list[dict]) -> list[str]:
+    """Every claim's tolerance and where it comes from (values.toml ``tolerance_source``), by category."""
+    if not rows:
+        return []
+    by: dict[str, int] = {}
+    for r in rows:
+        cat = str(r.get("tolerance_source") or "not given").partition(":")[0]
+        by[cat] = by.get(cat, 0) + 1
+    return [
+        "",
+        "## Tolerances and where they come from",
+        "",
+        "Each claim's tolerance is the precision the paper states (`paper`), a figure's reading resolution "
+        "(`figure`), a physical argument (`physics`), a threshold that is the analysis's own or the project's "
+        "reading of a word (`analysis`), or exact for an input (`input`): "
+        + ", ".join(f"{k} {v}" for k, v in sorted(by.items()))
+        + ".",
+        "",
+        _table(
+            ["claim", "kind", "paper (tolerance)", "tolerance source"],
+            [
+                [r.get("id", "?"), r.get("kind", ""), r.get("paper", ""), r.get("tolerance_source") or "not given"]
+                for r in rows
+            ],
+        ),
+    ]
 
 
 # ---- pages -----------------------------------------------------------------------------------------
@@ -1517,6 +1575,7 @@ def _index_md(
     fails = _failures_md(rows)
     if fails:
         out += ["", *fails[:-1]]
+    out += _tolerances_md(rows)
     out += ["", "## Published points", ""]
     if pts:
         out.append(

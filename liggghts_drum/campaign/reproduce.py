@@ -295,10 +295,10 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
     rows = []
     for c in claims:
         row = evaluate_claim(c, matched)
-        kind = "input" if is_input_claim(c) else "physics"
+        kind = "input" if is_input_claim(c) else "information" if c.information else "physics"
         models = {s: (matched[s][0].model or {}).get("name", "as written") for s in c.scenes if matched.get(s)}
         bounds = {s: _bound(matched[s][0], c) for s in c.scenes if matched.get(s)}
-        verdict, note, escalate = row.verdict, row.note, []
+        verdict, note, escalate, bias_check = row.verdict, row.note, [], ""
         if kind == "physics" and verdict in ("pass", "fail"):
             vals = {s: combined(matched[s], c.quantity) for s in c.scenes}
             short: list[tuple[str, str]] = []
@@ -320,12 +320,15 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
                     and abs(vals[b][0] - vals[a][0]) <= bounds.get(a, 0.0) + bounds.get(b, 0.0)
                 ]
                 undecided = bool(short)
+                bias_check = _step_check(order, vals, bounds)
             elif c.kind == "equals":
                 undecided = False
             else:
                 m = _margin(c, vals)
                 total = sum(bounds.values()) if c.kind in ("compare", "spread") else max(bounds.values(), default=0.0)
                 undecided = total > 0 and not adequacy.decided(m, total)
+                if total > 0:
+                    bias_check = f"margin {m:.3g} against the models' bias bound {total:.3g}"
             if undecided:
                 note = (note + "; " if note else "") + "margin within the reduced model's bias bound: run as written"
                 verdict = "undecided"
@@ -349,12 +352,27 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
                 "bias": bias,
                 "bound": bounds,
                 "procedure": _procedure(c),
+                "tolerance_source": c.tolerance_source,
+                "bias_check": bias_check,
                 "note": note,
                 "escalate": escalate,
                 "explanation": explained.get(c.id),
             }
         )
     return rows
+
+
+def _step_check(order: Sequence[str], vals: dict[str, tuple], bounds: dict[str, float]) -> str:
+    """An ordering's closest step against what its two points' model biases could do to it ("" when
+    every point ran as written): the trend's bias check, as a scalar claim's margin is checked."""
+    steps = [
+        (abs(vals[b][0] - vals[a][0]), bounds.get(a, 0.0) + bounds.get(b, 0.0), a, b) for a, b in zip(order, order[1:])
+    ]
+    biased = [t for t in steps if t[1] > 0]
+    if not biased:
+        return ""
+    d, bound, a, b = min(biased, key=lambda t: t[0] - t[1])
+    return f"closest step {d:.3g} ({a} to {b}) against the models' bias bound {bound:.3g}"
 
 
 EXPLANATIONS_FILE = "explanations.toml"
@@ -419,8 +437,9 @@ def summary_line(rows: list[dict]) -> str:
     from .report import summary_line as line
     from .report import undecided_line
 
-    n_phys = sum(r["kind"] == "physics" for r in rows)
-    return f"{line(rows)} ({n_phys} physics claims, {len(rows) - n_phys} input echoes). {undecided_line(rows)}"
+    n = {k: sum(r["kind"] == k for r in rows) for k in ("physics", "information", "input")}
+    info = f", {n['information']} information" if n["information"] else ""
+    return f"{line(rows)} ({n['physics']} physics claims{info}, {n['input']} input echoes). {undecided_line(rows)}"
 
 
 def format_plan(planned: Sequence[PlannedPoint]) -> str:

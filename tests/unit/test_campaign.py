@@ -428,6 +428,8 @@ def test_a_trend_step_is_undecided_only_where_the_two_points_biases_could_close_
     row = {r["id"]: r for r in campaign_rows(store, REF)}["F9.transition"]
     # 16500 -> 19380 is 0.025 apart: more than the 0.016 one reduced point could do -> decided
     assert row["verdict"] == "pass" and row["escalate"] == []
+    # the check is reported: the step closest to what the biases could do, against their bound
+    assert row["bias_check"] == "closest step 0.025 (fill_n16500 to base) against the models' bias bound 0.016"
     # a bound of 0.03 on fill_n16500 could close that step: undecided, and only that point escalates
     wide = {**model, "adequacy": {"F9.transition": {**model["adequacy"]["F9.transition"], "bound": 0.03}}}
     sc = scenes["fill_n16500"].replace(**{"drum.end_caps": "periodic", "drum.length_m": 0.03})

@@ -486,3 +486,24 @@ def test_fig5_models_table_lists_the_biases_the_index_lists(tmp_path):
     (row,) = [line for line in models.splitlines() if line.startswith("| f26_mu0.5 ")]
     bias = row.split("|")[3].strip()
     assert bias != "–" and bias in index
+
+
+def test_the_index_lists_each_tolerance_source_and_counts_information_apart(tmp_path):
+    from liggghts_drum.campaign.reproduce import campaign_rows
+
+    store = ROOT / "reference" / "third2010" / "results"
+    points = load_store(store)
+    if not points:
+        pytest.skip("no store")
+    rows = campaign_rows(store)
+    render_report(points, rows, tmp_path)
+    index = (tmp_path / "index.md").read_text()
+    section = index.split("## Tolerances and where they come from")[1].split("## Published points")[0]
+    for r in rows:
+        assert f"| {r['id']} |" in section and r["tolerance_source"] in section.replace("\\|", "|")
+    info = [r for r in rows if r["kind"] == "information"]
+    assert info and all(r["verdict"] == "information" for r in info)
+    assert f"information (not counted): {len(info)}" in index
+    phys = [r for r in rows if r["kind"] == "physics"]
+    passed = sum(r["verdict"] == "pass" for r in phys)
+    assert f"physics: {passed} pass" in index

@@ -126,7 +126,6 @@ def test_base_case_verdicts(tmp_path):
         "S2.dt",
         "S2.fill",
         "F3.r_s",
-        "F4.r0",
         "F4.V_m",
         "F10.theta",
         "F10.theta_lifters",
@@ -141,16 +140,42 @@ def test_base_case_verdicts(tmp_path):
         assert rows[cid].verdict == "pass", (cid, rows[cid])
     assert rows["F5.fill"].verdict == "not run" and rows["F10.same_wall"].verdict == "pass"
     assert "± 0.0005" in rows["F4.r0"].ours
+    # F4.r0 is information (the paper sets r0 by hand): its rule's verdict is reported, not counted
+    assert rows["F4.r0"].verdict == "information" and "by its rule: pass" in rows["F4.r0"].note
+    # Fig. 9's 0.97 is read on the Fig. 9 point (base) by the paper's measure, the A-B wall layer (0.98 of
+    # rigid rotation here); the circumference average (0.95 of the wall speed) is reported beside it
+    assert rows["F9.rolling_0.97"].claim.scenes == ("base",)
+    assert rows["F9.rolling_0.97"].claim.quantity == "profile.wall_layer_velocity_ratio"
+    assert rows["F9.rolling_0.97_circumference"].verdict == "information"
 
 
 def test_failures_and_exit_status(tmp_path, capsys):
     make_run(tmp_path, ref("base"), nakagawa__omega_fixed__r0_m=0.040, angle_of_repose_deg=31.0)
     rows = rows_by_id(check(tmp_path))
-    assert rows["F4.r0"].verdict == "fail" and rows["F10.theta"].verdict == "fail"
-    assert rows["T2.N"].verdict == "pass"
+    assert rows["F4.r0"].verdict == "information" and "by its rule: fail" in rows["F4.r0"].note
+    assert rows["F10.theta"].verdict == "fail" and rows["T2.N"].verdict == "pass"
     assert command(tmp_path, show="fail") == 1
     out = capsys.readouterr().out
-    assert "F4.r0" in out and "T2.N" not in out
+    assert "F10.theta" in out and "T2.N" not in out and "F4.r0" not in out
+    assert "information (not counted): " in out
+
+
+def test_every_claim_names_where_its_tolerance_comes_from():
+    """Issue 22 §2: the paper's precision, a figure's reading, a physical argument, the analysis's own
+    threshold, or an input; a claim whose tolerance is an analysis threshold says so."""
+    from liggghts_drum.check import TOLERANCE_SOURCES, is_input_claim
+
+    claims = load_claims(VALUES, set(catalogue()))
+    for c in claims:
+        category, _, how = c.tolerance_source.partition(":")
+        assert category in TOLERANCE_SOURCES and how.strip(), c.id
+        if category == "input":  # exact inputs; an input echo the paper rounds (F11.d_p) cites its precision
+            assert is_input_claim(c), c.id
+        if not is_input_claim(c):
+            assert category != "input", c.id
+        if "threshold" in c.reason and "analysis" in c.reason:  # e.g. the 2 Omega spin limit
+            assert category == "analysis", c.id
+    assert {c.id for c in claims if c.information} == {"F4.r0", "F9.rolling_0.97_circumference"}
 
 
 def test_error_widens_the_tolerance(tmp_path):
@@ -276,3 +301,18 @@ def test_bad_claims_file_names_the_key(tmp_path, body, key):
     with pytest.raises(InputError) as exc:
         load_claims(f, set(catalogue()))
     assert exc.value.key == key
+
+
+@pytest.mark.parametrize(
+    "extra,key",
+    [('tolerance_source = "guess: a hunch"\n', "tolerance_source"), ('role = "aside"\n', "role")],
+)
+def test_a_tolerance_source_and_role_are_from_their_lists(tmp_path, extra, key):
+    f = tmp_path / "v.toml"
+    f.write_text(
+        '[[claim]]\nid = "a"\ntext = "t"\nsource = "s"\nreason = "r"\nscene = "base"\nquantity = "summary.x"\n'
+        'kind = "max"\npaper = 1.0\n' + extra
+    )
+    with pytest.raises(InputError) as exc:
+        load_claims(f, set(catalogue()))
+    assert exc.value.key == f"claim[0] (a).{key}"
