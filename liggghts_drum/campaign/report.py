@@ -1445,7 +1445,11 @@ def _failures_md(rows: list[dict]) -> list[str]:
         ex = r.get("explanation") or {}
         if ex:
             ev = f" ({ex['evidence']})" if ex.get("evidence") else ""
-            out.append(f"- **{r['id']}** ({_cell(r.get('ours'))} against {_cell(r.get('paper'))}): {ex['cause']}{ev}")
+            stale = ex.get("stale") or []
+            flag = f" **Stale: the store no longer gives what this quotes: {'; '.join(stale)}.**" if stale else ""
+            out.append(
+                f"- **{r['id']}** ({_cell(r.get('ours'))} against {_cell(r.get('paper'))}): {ex['cause']}{ev}{flag}"
+            )
         else:
             out.append(f"- **{r['id']}**: **not explained yet**")
     return out + [""]

@@ -292,6 +292,7 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
     claims = load_claims(values, set(scenes))
     matched = match(from_store(store, scenes), scenes)
     explained = explanations(paper_dir)
+    stale = stale_quotes(store, paper_dir) if explained else {}
     rows = []
     for c in claims:
         row = evaluate_claim(c, matched)
@@ -356,7 +357,7 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
                 "bias_check": bias_check,
                 "note": note,
                 "escalate": escalate,
-                "explanation": explained.get(c.id),
+                "explanation": ({**explained[c.id], "stale": stale.get(c.id, [])} if c.id in explained else None),
             }
         )
     return rows
@@ -398,7 +399,84 @@ def explanations(paper_dir: str | Path = DEFAULT_PAPER) -> dict[str, dict]:
     bad = [k for k, v in data.items() if not (isinstance(v, dict) and isinstance(v.get("cause"), str))]
     if bad:
         raise InputError(EXPLANATIONS_FILE, bad[0], "a [claim-id] table with a cause string (and an evidence path)")
+    for k, v in data.items():
+        for i, q in enumerate(v.get("quotes") or []):
+            ok = (
+                isinstance(q, dict)
+                and isinstance(q.get("point"), str)
+                and isinstance(q.get("text"), str)
+                and (isinstance(q.get("quantity"), str) or isinstance(q.get("bound"), str))
+                and q.get("of", "value") in ("value", "error")
+            )
+            if not ok:
+                raise InputError(
+                    f"{EXPLANATIONS_FILE}: {k}.quotes[{i}]",
+                    q,
+                    "a table with point, text and quantity (or bound = claim id); optional of = value|error, "
+                    "scale, store (a store folder relative to the repository)",
+                )
     return data
+
+
+def quoted_value(quote: dict, results: dict, root: Path) -> float | None:
+    """The number a quote of an explanation names, as it reads now: a quantity of a published point
+    (:func:`liggghts_drum.check.quantity`, its value or error, times ``scale``), or the bias bound the
+    point's model evidence gives a claim (``bound = <claim id>``). None when the point is not there.
+
+    ``quote["store"]`` (a store-layout folder relative to the repository, e.g. a family study's
+    ``points/``) reads the point there instead of the campaign's store.
+    """
+    from ..check import Result, quantity
+    from .store import read_point
+
+    if quote.get("store"):
+        pub = read_point(root / quote["store"] / quote["point"])
+        r = (
+            None
+            if pub is None
+            else Result(pub.path, pub.scene, {"status": "ok"}, pub.summary, pub.profile, model=pub.model)
+        )
+    else:
+        r = results.get(quote["point"])
+    if r is None:
+        return None
+    if quote.get("bound"):
+        b = ((r.model or {}).get("adequacy") or {}).get(quote["bound"], {}).get("bound")
+        return float(b) if isinstance(b, (int, float)) else None
+    v, e = quantity(r, quote["quantity"])
+    v = e if quote.get("of") == "error" else v
+    return float(v) * float(quote.get("scale", 1.0)) if isinstance(v, (int, float)) else None
+
+
+def stale_quotes(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> dict[str, list[str]]:
+    """``claim id -> problems`` for every explanation whose quoted numbers the store no longer gives.
+
+    A quote is stale when its ``text`` is not in the explanation's cause, or when the value it names,
+    rounded to the decimals of its text, is another number (or missing). An explanation without
+    quotes names none of its store values and is listed too. Empty when every explanation is current.
+    """
+    paper_dir = Path(paper_dir)
+    paper, _values = _paper_files(paper_dir)
+    results = {r.point: r for r in from_store(store, catalogue(paper))}
+    root = paper_dir.resolve().parents[1]
+    out: dict[str, list[str]] = {}
+    for cid, ex in explanations(paper_dir).items():
+        problems = [] if ex.get("quotes") else ["quotes no store value (add quotes = [...])"]
+        for q in ex.get("quotes") or []:
+            what = f"{q['point']} {q.get('quantity') or 'bound ' + q['bound']}" + (
+                " error" if q.get("of") == "error" else ""
+            )
+            if q["text"] not in ex["cause"]:
+                problems.append(f"'{q['text']}' ({what}) is not in the cause")
+                continue
+            v = quoted_value(q, results, root)
+            dec = len(q["text"].partition(".")[2])
+            now = None if v is None else f"{v:.{dec}f}"
+            if now != q["text"].replace("−", "-"):
+                problems.append(f"'{q['text']}' ({what}) reads {now if now is not None else 'nothing'} now")
+        if problems:
+            out[cid] = problems
+    return out
 
 
 def escalations(rows: Sequence[dict]) -> dict[str, list[str]]:
@@ -701,6 +779,8 @@ __all__ = [
     "escalations",
     "explanations",
     "schedule_wall_s",
+    "stale_quotes",
+    "quoted_value",
     "format_plan",
     "plan",
     "run",
