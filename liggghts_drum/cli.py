@@ -679,7 +679,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_analyze_arguments(r)
     r.set_defaults(func=cmd_analyze)
 
-    r = sub.add_parser("convert-dumps", help="rewrite dumps as LIGGGHTS binary (fast to analyse) or as text")
+    r = sub.add_parser(
+        "convert-dumps", help="rewrite dumps as compressed binary (small, fast to analyse), LIGGGHTS binary or text"
+    )
     from .convert import add_convert_arguments
 
     add_convert_arguments(r)

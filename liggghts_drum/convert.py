@@ -1,17 +1,20 @@
-"""``convert-dumps``: rewrite dump files in the other format (text ↔ LIGGGHTS 3.8 binary).
+"""``convert-dumps``: rewrite dump files in another format (text, compressed binary, LIGGGHTS binary).
 
-Old runs wrote text ``dump custom`` files; the binary layout (:func:`~.frames.write_dump` with ``binary=True``,
-the one LIGGGHTS writes for a name ending ``.bin``) reads several times faster, so converting
-once gives old runs the new analysis speed. The conversion is lossless in the sense the
-analysis needs: a binary file holds the float64 values the text reader produced, so
-``analyze`` gives the same results from either (tests/unit/test_dump_binary.py). Binary → text
-writes ``%.17g``, which reads back to the same float64 values.
+Old runs wrote text ``dump custom`` files. ``--to bin`` (the default) writes binary dump format
+version 2 (:mod:`liggghts_drum.dumpcodec`): lossless, a quarter to a third of the text's bytes,
+and read several times faster than text, so converting once gives old runs the new analysis
+speed on less disk. ``--to liggghts-bin`` writes format version 1 instead, the layout LIGGGHTS
+3.8 itself writes for a name ending ``.bin`` (:func:`~.frames.write_dump` with ``binary=True``:
+8 bytes a value, as large as the text). Either binary holds exactly the float64 values the text
+reader produced, so ``analyze`` gives the same results from each (tests/unit/test_dump_binary.py);
+the analysis reads both versions. Binary → text writes ``%.17g``, which reads back to the same
+float64 values.
 
 Each input file becomes one output file of the same frames in ``-o DIR``, named like the
 input with ``.txt``/``.gz`` replaced by ``.bin`` (or ``.bin`` by ``.txt``); binary outputs get
-the column names in ``DIR/dump.columns``. A truncated last frame is dropped with a warning, as
-the analysis does; a corrupt frame stops with ``error: FILE:LINE: …`` (exit status 2) and leaves
-no partial output file.
+the column names in ``DIR/dump.columns`` (version 2 frames also name them themselves). A
+truncated last frame is dropped with a warning, as the analysis does; a corrupt frame stops with
+``error: FILE:LINE: …`` (exit status 2) and leaves no partial output file.
 """
 
 from __future__ import annotations
@@ -25,12 +28,14 @@ from pathlib import Path
 from .errors import InputError
 from .frames import dump_format, expand_paths, iter_frames, write_dump
 
-__all__ = ["ANALYSIS_COLUMNS", "add_convert_arguments", "cli_convert", "convert_dumps"]
+__all__ = ["ANALYSIS_COLUMNS", "TARGETS", "add_convert_arguments", "cli_convert", "convert_dumps"]
 
 log = logging.getLogger(__name__)
 
 #: ``--columns analysis``: what :mod:`liggghts_drum.analysis` reads (omega of the axis only).
 ANALYSIS_COLUMNS = ("id", "mol", "x", "y", "z", "vx", "vy", "vz", "omega{axis}", "radius", "mass")
+#: ``--to``: binary format version 2 (compressed), version 1 (LIGGGHTS' layout), ``%.17g`` text.
+TARGETS = ("bin", "liggghts-bin", "text")
 
 
 def _out_name(path: str, to: str) -> str:
@@ -38,7 +43,7 @@ def _out_name(path: str, to: str) -> str:
     for ext in (".gz", ".txt", ".bin"):
         if name.endswith(ext):
             name = name[: -len(ext)]
-    return name + (".bin" if to == "bin" else ".txt")
+    return name + (".txt" if to == "text" else ".bin")
 
 
 def convert_dumps(paths, out_dir, *, to: str = "bin", columns: str = "all", axis: str = "z", force: bool = False):
@@ -50,7 +55,9 @@ def convert_dumps(paths, out_dir, *, to: str = "bin", columns: str = "all", axis
         Dump files or globs (either format, found by content).
     out_dir : str or path
         Folder for the converted files (created).
-    to : {"bin", "text"}
+    to : {"bin", "liggghts-bin", "text"}
+        Binary format version 2 (compressed, lossless), version 1 (LIGGGHTS' own layout), or
+        ``%.17g`` text.
     columns : {"all", "analysis"}
         ``analysis`` keeps only :data:`ANALYSIS_COLUMNS` that the dump has (smaller files).
     axis : {"x", "y", "z"}
@@ -64,8 +71,8 @@ def convert_dumps(paths, out_dir, *, to: str = "bin", columns: str = "all", axis
         Bad option, no such file, an output that exists (without ``force``) or that would
         overwrite its input; :class:`~.frames.DumpError` for a corrupt input.
     """
-    if to not in ("bin", "text"):
-        raise InputError("--to", to, "bin or text")
+    if to not in TARGETS:
+        raise InputError("--to", to, "bin (compressed), liggghts-bin (LIGGGHTS' layout) or text")
     if columns not in ("all", "analysis"):
         raise InputError("--columns", columns, "all or analysis")
     if axis not in ("x", "y", "z"):
@@ -97,14 +104,14 @@ def convert_dumps(paths, out_dir, *, to: str = "bin", columns: str = "all", axis
             with open(tmp, "wb") as fh:
                 for fr in iter_frames(f):
                     cols = fr.columns if keep is None else {k: v for k, v in fr.columns.items() if k in keep}
-                    if to == "bin":
-                        write_dump(fh, fr.step, cols, fr.box, boundary=fr.boundary, binary=True)
+                    if to != "text":
+                        write_dump(fh, fr.step, cols, fr.box, boundary=fr.boundary, binary=True, compressed=to == "bin")
                         names = list(cols)
                     else:
                         write_dump(fh, fr.step, cols, fr.box, boundary=fr.boundary, float_format="%.17g")
                     n_frames += 1
                     n_rows += fr.natoms
-            if to == "bin" and n_frames:
+            if to != "text" and n_frames:
                 from .frames import write_columns_file
 
                 try:
@@ -144,7 +151,12 @@ def add_convert_arguments(parser: argparse.ArgumentParser) -> None:
     """The ``convert-dumps`` sub-command's options."""
     parser.add_argument("dumps", nargs="+", help="dump files or globs (text, .gz or binary; found by content)")
     parser.add_argument("-o", "--output", required=True, help="folder for the converted files")
-    parser.add_argument("--to", default="bin", help="bin (LIGGGHTS 3.8 binary, default) or text (%%.17g)")
+    parser.add_argument(
+        "--to",
+        default="bin",
+        help="bin (compressed binary, lossless, ~1/4-1/3 of text; default), liggghts-bin (LIGGGHTS 3.8's own "
+        "binary layout, as large as text) or text (%%.17g)",
+    )
     parser.add_argument(
         "--columns", default="all", help="all (default) or analysis (only what analyze reads: smaller files)"
     )

@@ -28,6 +28,9 @@ Design
   ``numpy.loadtxt``; see ``benchmarks/bench_frames.py``).
 * Memory is bounded by about two frames plus one read chunk, whatever the trajectory
   length: frames are yielded one at a time and consumed bytes are dropped.
+* Binary dumps come in two format versions, told apart frame by frame by their first bytes:
+  version 1 is LIGGGHTS' own layout, version 2 the compressed, lossless one ``convert-dumps``
+  writes (:mod:`liggghts_drum.dumpcodec`, about a quarter to a third of the text's size).
 * A truncated *last* frame (the writer was killed) is dropped with a warning; any other
   inconsistency, and a file that cannot be read or decompressed to its end, raises
   :class:`DumpError` (an :class:`~liggghts_drum.errors.InputError`: exit status 2) naming the
@@ -808,6 +811,7 @@ def write_dump(
     float_format: str = "%g",
     append: bool = False,
     binary: bool = False,
+    compressed: bool = False,
 ) -> None:
     """Write one frame in LIGGGHTS ``dump custom`` text format, or in its binary layout.
 
@@ -832,9 +836,15 @@ def write_dump(
         Write the layout LIGGGHTS 3.8 writes for a dump file ending ``.bin`` (float64 values,
         no names: given a path, the names go to :data:`COLUMNS_FILE` beside it; a file object
         gets the values only). ``float_format`` is then unused.
+    compressed : bool
+        With ``binary``: write format version 2 instead, lossless and about a quarter to a third
+        of the text's size (:mod:`liggghts_drum.dumpcodec`; LIGGGHTS does not read it). The
+        names are in each frame; given a path, :data:`COLUMNS_FILE` is written beside it too.
     """
+    if compressed and not binary:
+        raise ValueError("compressed=True needs binary=True")
     if binary:
-        _write_binary(path_or_file, step, columns, box, boundary, append)
+        _write_binary(path_or_file, step, columns, box, boundary, append, compressed)
         return
     names = list(columns)
     arrs = [np.asarray(columns[c]) for c in names]
@@ -971,27 +981,46 @@ class _BinFrame:
 
 
 def _bin_frames_in_file(path: str, columns, optional, names_cache: dict) -> Iterator[_BinFrame]:
+    """The frames of a binary dump, each in either format version (found by its first bytes):
+    LIGGGHTS' layout (version 1, names from :data:`COLUMNS_FILE`) or :mod:`~liggghts_drum.dumpcodec`'s
+    compressed frames (version 2, which name their columns)."""
+    from . import dumpcodec
+
     try:
         fh = open(path, "rb", buffering=0)
     except OSError as exc:
         raise DumpError(path, 0, f"cannot be read ({exc.strerror or exc})") from None
     with fh:
-        names = _binary_columns(path, names_cache)
-        ncol = len(names)
-        if columns is None:
-            want = names
-        else:
-            missing = [c for c in columns if c not in names]
-            if missing:
-                raise DumpError(path, 0, f"dump lacks column(s) {missing}; it has {names} ({COLUMNS_FILE})")
-            want = [c for c in names if c in columns or c in optional]
-        idx = [names.index(c) for c in want]
+        size = os.fstat(fh.fileno()).st_size
+        layout = None  # version 1: (names, ncol, want, idx), once a frame needs it
         off = 0
         while True:
-            frame, off = _bin_frame(fh, path, off, names, ncol, want, idx)
+            head = fh.read(len(dumpcodec.MAGIC))
+            fh.seek(off)
+            if not head:
+                return
+            if dumpcodec.is_compressed(head) or dumpcodec.MAGIC.startswith(head):  # (a cut one: dropped)
+                frame, off = dumpcodec.read_frame(fh, path, off, columns, optional, size)
+            else:
+                if layout is None:
+                    layout = _v1_layout(path, columns, optional, names_cache)
+                frame, off = _bin_frame(fh, path, off, *layout)
             if frame is None:
                 return
             yield _BinFrame(frame)
+
+
+def _v1_layout(path: str, columns, optional, names_cache: dict) -> tuple:
+    """``(names, ncol, want, idx)`` of a version-1 binary dump: its columns and those to read."""
+    names = _binary_columns(path, names_cache)
+    if columns is None:
+        want = names
+    else:
+        missing = [c for c in columns if c not in names]
+        if missing:
+            raise DumpError(path, 0, f"dump lacks column(s) {missing}; it has {names} ({COLUMNS_FILE})")
+        want = [c for c in names if c in columns or c in optional]
+    return names, len(names), want, [names.index(c) for c in want]
 
 
 def _bin_frame(fh, path, off, names, ncol, want, idx):
@@ -1101,11 +1130,29 @@ def _read_into(fh, out: np.ndarray) -> int:
     return got
 
 
-def _write_binary(path_or_file, step, columns, box, boundary, append) -> None:
+def _write_binary(path_or_file, step, columns, box, boundary, append, compressed=False) -> None:
     """:func:`write_dump` with ``binary=True``: one frame as LIGGGHTS 3.8 writes a ``dump
-    custom`` file ending ``.bin`` (the layout above :data:`_BIN_HEAD`; one chunk, as a serial
-    run writes it; every value float64). Given a path, the column names go to
+    custom`` file ending ``.bin`` (:func:`_liggghts_frame`), or with ``compressed`` in format
+    version 2 (:func:`liggghts_drum.dumpcodec.encode_frame`). Given a path, the column names go to
     :data:`COLUMNS_FILE` beside it (:func:`write_columns_file`)."""
+    if compressed:
+        from .dumpcodec import encode_frame
+
+        data = encode_frame(step, columns, box, boundary)
+    else:
+        data = _liggghts_frame(step, columns, box, boundary)
+    if isinstance(path_or_file, (str, os.PathLike)):
+        p = os.fspath(path_or_file)
+        write_columns_file(os.path.dirname(os.path.abspath(p)), list(columns))
+        with open(p, "ab" if append else "wb") as fh:
+            fh.write(data)
+    else:
+        path_or_file.write(data)
+
+
+def _liggghts_frame(step, columns, box, boundary) -> bytes:
+    """One frame in the layout above :data:`_BIN_HEAD` (format version 1): one chunk, as a serial
+    run writes it; every value float64."""
     names = list(columns)
     n = len(np.asarray(columns[names[0]])) if names else 0
     arr = np.empty((n, len(names)), dtype="<f8")
@@ -1122,14 +1169,7 @@ def _write_binary(path_or_file, step, columns, box, boundary, append) -> None:
     head["boundary"] = codes
     head["box"] = np.asarray(box, dtype=float).reshape(6)
     tail = np.array([(len(names), 1)], _BIN_TAIL)
-    data = b"".join([head.tobytes(), tail.tobytes(), np.int32(n * len(names)).astype("<i4").tobytes(), arr.tobytes()])
-    if isinstance(path_or_file, (str, os.PathLike)):
-        p = os.fspath(path_or_file)
-        write_columns_file(os.path.dirname(os.path.abspath(p)), names)
-        with open(p, "ab" if append else "wb") as fh:
-            fh.write(data)
-    else:
-        path_or_file.write(data)
+    return b"".join([head.tobytes(), tail.tobytes(), np.int32(n * len(names)).astype("<i4").tobytes(), arr.tobytes()])
 
 
 # --------------------------------------------------------------------------- clumps

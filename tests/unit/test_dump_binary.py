@@ -1,11 +1,16 @@
-"""Binary dumps (LIGGGHTS 3.8 ``dump custom`` to ``*.bin``): layout, reader, writer, faults, identity.
+"""Binary dumps: layout, reader, writer, faults, identity, in both format versions.
 
-The layout is pinned against the real binary (the tiny deck of tests/data/liggghts_tiny, under a
-second of CPU, serial and on two MPI ranks); the analysis of a binary dump must equal that of the
-text dump it was converted from, and the one-pass analysis that of two passes. Truncated and
-corrupt binary frames fail as text ones do (docs/analysis.md, tests/faults/test_analyze_faults.py).
+Version 1 is LIGGGHTS 3.8's ``dump custom`` to ``*.bin``; its layout is pinned against the real
+binary (the tiny deck of tests/data/liggghts_tiny, under a second of CPU, serial and on two MPI
+ranks). Version 2 is the compressed one ``convert-dumps`` writes (liggghts_drum/dumpcodec.py):
+every value must read back bit for bit, at no more than half the text's bytes, and files of both
+versions (tests/data/binary_dumps, version 1 written by the code before version 2 existed) must
+read alike. The analysis of a binary dump must equal that of the text dump it was converted from,
+and the one-pass analysis that of two passes. Truncated and corrupt binary frames fail as text
+ones do (docs/analysis.md, tests/faults/test_analyze_faults.py).
 """
 
+import gzip
 import json
 import os
 import shutil
@@ -19,6 +24,7 @@ from proc import run
 from liggghts_drum.analysis import analyze
 from liggghts_drum.analysis.synthetic import rigid_beds, write_bed_dump
 from liggghts_drum.convert import convert_dumps
+from liggghts_drum.dumpcodec import MAGIC, encode_frame
 from liggghts_drum.frames import (
     COLUMNS_FILE,
     DumpError,
@@ -136,16 +142,28 @@ def test_analysis_of_liggghts_binary_equals_full_precision_text(tiny_run, tmp_pa
 # ----------------------------------------------------------------------------- identity
 
 
+@pytest.mark.parametrize("to", ["bin", "liggghts-bin"])
 @pytest.mark.parametrize(
     "columns, names",
     [("all", NAMES), ("analysis", "id x y z vx vy vz omegaz radius mass".split())],
 )
-def test_converted_binary_analyses_identically_to_its_text(tmp_path, columns, names):
-    """The committed LIGGGHTS text dump, converted (all columns, or only those analyze reads): the
-    same summary, profile and θ series, bit for bit."""
-    r = convert_dumps(TINY / "dump.tiny.txt.gz", tmp_path / "bin", columns=columns)
+def test_converted_binary_analyses_identically_to_its_text(tmp_path, columns, names, to):
+    """The committed LIGGGHTS text dump, converted (all columns, or only those analyze reads; either
+    format version): every value of every frame, and so the summary, profile and θ series, bit for
+    bit; version 2 in at most half the text's bytes, version 1 in 8 bytes a value."""
+    r = convert_dumps(TINY / "dump.tiny.txt.gz", tmp_path / "bin", columns=columns, to=to)
     assert r["frames"] == 26 and (tmp_path / "bin" / COLUMNS_FILE).read_text().split() == names
-    assert r["bytes_out"] == r["frames"] * (HEADER_BYTES + 4) + 8 * len(names) * r["rows"]  # float64 values
+    text_bytes = len(gzip.decompress((TINY / "dump.tiny.txt.gz").read_bytes()))
+    if to == "bin":
+        assert r["bytes_out"] <= 0.5 * text_bytes, r["bytes_out"] / text_bytes
+        assert (tmp_path / "bin" / "dump.tiny.bin").read_bytes().startswith(MAGIC)
+    else:
+        assert r["bytes_out"] == r["frames"] * (HEADER_BYTES + 4) + 8 * len(names) * r["rows"]  # float64 values
+    text, binary = read_frames(TINY / "dump.tiny.txt.gz"), read_frames(tmp_path / "bin" / "dump.tiny.bin")
+    for t, b in zip(text, binary, strict=True):
+        assert (b.step, b.boundary, b.names) == (t.step, t.boundary, names) and np.array_equal(b.box, t.box)
+        for c in names:
+            assert b[c].dtype == t[c].dtype and np.array_equal(b[c].view(np.int64), t[c].view(np.int64)), c
     kw = dict(rpm=30, drum_diameter_m=0.05, plots=False, require_steady=False, min_frames=3)
     analyze(TINY / "dump.tiny.txt.gz", tmp_path / "t", **kw)
     analyze(tmp_path / "bin" / "dump.tiny.bin", tmp_path / "b", **kw)
@@ -236,22 +254,26 @@ def test_numpy_engine_writes_the_same_binary(tmp_path):
 # ----------------------------------------------------------------------------- faults
 
 
-def _bin(tmp_path, frames=3, n=40, name="d.bin"):
+def _bin(tmp_path, frames=3, n=40, name="d.bin", compressed=False):
     p = tmp_path / name
     make = rigid_beds(0, n)
     for k in range(frames):
         cols = {"id": np.arange(1, n + 1), **{c: v for c, v in make(k).items() if c != "id"}}
-        write_dump(p, 1000 * k, cols, [[-0.05, 0.05]] * 2 + [[-0.015, 0.015]], append=k > 0, binary=True)
+        box = [[-0.05, 0.05]] * 2 + [[-0.015, 0.015]]
+        write_dump(p, 1000 * k, cols, box, append=k > 0, binary=True, compressed=compressed)
     return p
 
 
-def test_truncated_last_binary_frame_is_dropped_with_a_warning(tmp_path):
-    p = _bin(tmp_path)
-    size = p.stat().st_size // 3
-    for cut in (size * 2 + 10, size * 2 + 100, p.stat().st_size - 3):  # in the header, the count, the values
+@pytest.mark.parametrize("compressed", [False, True])
+def test_truncated_last_binary_frame_is_dropped_with_a_warning(tmp_path, compressed):
+    p = _bin(tmp_path, compressed=compressed)
+    # where the last frame starts: frames of one size (version 1), its magic bytes (version 2)
+    last = _frame_starts(p)[-1] if compressed else p.stat().st_size // 3 * 2
+    # in the header (version 2: in its magic), the count (version 2: the names), a column's values
+    for cut in (last + 4, last + 10, last + 100, last + 150, p.stat().st_size - 3):
         q = tmp_path / f"cut{cut}.bin"
         q.write_bytes(p.read_bytes()[:cut])
-        with pytest.warns(UserWarning, match=rf"cut{cut}\.bin at byte {size * 2}: truncated last frame"):
+        with pytest.warns(UserWarning, match=rf"cut{cut}\.bin at byte {last}: truncated last frame"):
             assert [f.step for f in read_frames(q)] == [0, 1000]
 
 
@@ -284,18 +306,23 @@ def test_binary_without_column_names_is_refused_naming_the_file_to_write(tmp_pat
         read_frames(p)
 
 
-def test_corrupt_binary_exits_2_with_one_error_line(tmp_path, capsys):
+@pytest.mark.parametrize("compressed", [False, True])
+def test_corrupt_binary_exits_2_with_one_error_line(tmp_path, capsys, compressed):
     from liggghts_drum.cli import main
 
-    p = _bin(tmp_path, frames=12)
+    p = _bin(tmp_path, frames=12, compressed=compressed)
     raw = bytearray(p.read_bytes())
-    raw[100:104] = np.int32(7).tobytes()
+    at = _frame_starts(p)[3] if compressed else 100  # frame 3's header; frame 0's chunk count
+    if compressed:
+        raw[at + 20] ^= 0xFF
+    else:
+        raw[100:104] = np.int32(7).tobytes()
     p.write_bytes(bytes(raw))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         status = main(["analyze", str(p), "-o", str(tmp_path / "out"), "--rpm", "10", "--drum-diameter-m", "0.1"])
     err = capsys.readouterr().err.strip().splitlines()
-    assert status == 2 and len(err) == 1 and err[0].startswith(f"error: {p} at byte 100: "), err
+    assert status == 2 and len(err) == 1 and err[0].startswith(f"error: {p} at byte {at}: "), err
     assert not (tmp_path / "out").exists()
 
 
@@ -356,3 +383,152 @@ def test_binary_frames_larger_than_a_read_block_in_two_chunks(tmp_path):
     p.write_bytes(bytes(raw[:-8]))
     with pytest.warns(UserWarning, match="truncated last frame"):
         assert read_frames(p, columns=["x", "z"]) == []
+
+
+# ----------------------------------------------------------------------------- format version 2
+
+BOX = [[-0.05, 0.05], [-0.05, 0.05], [-0.015, 0.015]]
+
+
+def _awkward_columns(n: int, rng) -> dict:
+    """Columns of every kind the compressed format stores apart, ``n`` rows."""
+    g = rng.normal(0, 0.03, n)
+    odd = rng.normal(0, 1, n).round(3)
+    special = [-0.0, 1e-300, 1e300, 0.1 + 0.2, 5e-324, 2.0**60 + 1.0]  # no short decimal: exceptions
+    odd[: min(len(special), n // 8)] = special[: n // 8]
+    return {
+        "id": rng.permutation(n) + 2**40,  # integers past 32 bits, in any order
+        "type": np.ones(n, np.int64),  # one value for every atom
+        "x": np.array([float(f"{v:g}") for v in g]),  # what a %g text dump holds: decimals
+        "vx": rng.normal(size=n),  # full doubles (LIGGGHTS .bin, the numpy engine): byte planes
+        "omegaz": odd,  # decimals and a few exceptions
+        "radius": np.where(rng.random(n) < 0.5, 0.0015, 0.00151118),
+        "mass": np.zeros(n),
+    }
+
+
+def _same(got, want: dict) -> None:
+    assert got.names == list(want)
+    for c, a in want.items():
+        expect = np.asarray(a, dtype=np.int64 if c in ("id", "type") else np.float64)
+        assert got[c].dtype == expect.dtype, c
+        assert np.array_equal(got[c].view(np.int64), expect.view(np.int64)), c  # bit for bit: -0.0 too
+
+
+def test_compressed_frames_read_back_bit_for_bit_whatever_the_values(tmp_path):
+    rng = np.random.default_rng(26)
+    p = tmp_path / "d.bin"
+    frames = [_awkward_columns(n, rng) for n in (2000, 0, 1, 7, 64)]
+    for k, cols in enumerate(frames):
+        write_dump(p, 1000 * k, cols, BOX, boundary=("ff", "ff", "pp"), append=k > 0, binary=True, compressed=True)
+    assert dump_format(p) == "binary" and p.read_bytes().startswith(MAGIC)
+    got = read_frames(p)
+    assert [f.step for f in got] == [0, 1000, 2000, 3000, 4000] and [f.natoms for f in got] == [2000, 0, 1, 7, 64]
+    for fr, cols in zip(got, frames, strict=True):
+        assert fr.boundary == ("ff", "ff", "pp") and np.array_equal(fr.box, BOX) and fr.tilt is None
+        _same(fr, cols)
+    part = read_frames(p, columns=["x", "radius"])[0]  # only the columns asked for are decoded
+    assert part.names == ["x", "radius"] and np.array_equal(part["x"], frames[0]["x"])
+    # sizes: %g decimals in ~4 bytes a value (integers of one power of ten, and a few exceptions),
+    # full doubles in at most 8, one value for all atoms in nothing that grows with the atoms
+    n = 2000
+    sizes = {c: len(encode_frame(0, {c: frames[0][c]}, BOX)) for c in frames[0]}
+    assert sizes["x"] < 4.2 * n and sizes["vx"] < 8 * n and sizes["type"] < 300 and sizes["mass"] < 300
+    assert sizes["id"] < 8 * n
+
+
+def test_compressed_triclinic_box_and_bad_frames_refused_when_written(tmp_path):
+    p = tmp_path / "tri.bin"
+    cols = {"x": np.linspace(0, 1, 5), "y": np.zeros(5)}
+    p.write_bytes(encode_frame(7, cols, BOX, tilt=[0.001, 0.0, -0.002]))
+    write_columns_file(tmp_path, ["x", "y"])
+    (fr,) = read_frames(p)
+    assert fr.step == 7 and np.array_equal(fr.tilt, [0.001, 0.0, -0.002]) and np.array_equal(fr["x"], cols["x"])
+    for bad in ({}, {"a b": np.zeros(2)}, {"x": np.zeros(2), "y": np.zeros(3)}):
+        with pytest.raises(ValueError):
+            encode_frame(0, bad, BOX)
+    with pytest.raises(ValueError, match="needs binary"):
+        write_dump(tmp_path / "t.txt", 0, cols, BOX, compressed=True)
+
+
+@pytest.mark.parametrize("version", ["v1", "v2"])
+def test_committed_binary_files_of_both_versions_read_as_their_text(version):
+    """tests/data/binary_dumps: the last two frames of the tiny LIGGGHTS dump, in format version 1
+    (written by the code before version 2 existed) and in version 2."""
+    path = DATA / "binary_dumps" / version / "dump.tiny.bin"
+    assert path.read_bytes().startswith(MAGIC) == (version == "v2")
+    text = read_frames(TINY / "dump.tiny.txt.gz")[-2:]
+    got = read_frames(path)
+    assert [f.step for f in got] == [f.step for f in text] == [48000, 50000]
+    for b, t in zip(got, text, strict=True):
+        assert b.boundary == t.boundary and np.array_equal(b.box, t.box)
+        _same(b, t.columns)
+
+
+def test_a_folder_and_a_file_of_both_versions_analyse_as_the_text(tmp_path):
+    """Per-step dumps converted in turn to version 1 and version 2 into one folder analyse exactly as
+    the text; a file of version-1 frames followed by version-2 frames reads every frame."""
+    text = read_frames(TINY / "dump.tiny.txt.gz")
+    (tmp_path / "t").mkdir()
+    for fr in text:
+        write_dump(tmp_path / "t" / f"dump.{fr.step}.txt", fr.step, fr.columns, fr.box, boundary=fr.boundary)
+    for fr in text:
+        to = "liggghts-bin" if fr.step % 4000 else "bin"
+        convert_dumps(tmp_path / "t" / f"dump.{fr.step}.txt", tmp_path / "b", to=to)
+    heads = {p.read_bytes()[:8] == MAGIC for p in (tmp_path / "b").glob("dump.*.bin")}
+    assert heads == {True, False}
+    kw = dict(rpm=30, drum_diameter_m=0.05, plots=False, require_steady=False, min_frames=3)
+    analyze(str(tmp_path / "t" / "dump.*.txt"), tmp_path / "out_t", **kw)
+    analyze(tmp_path / "b", tmp_path / "out_b", **kw)
+    assert _summary(tmp_path / "out_t") == _summary(tmp_path / "out_b")
+    for name in ("profile.csv", "timeseries.csv"):
+        assert (tmp_path / "out_t" / name).read_text() == (tmp_path / "out_b" / name).read_text()
+    both = tmp_path / "b" / "both.bin"
+    both.write_bytes(b"".join((tmp_path / "b" / f"dump.{s}.bin").read_bytes() for s in (2000, 4000, 6000, 8000)))
+    got = read_frames(both)
+    assert [f.step for f in got] == [2000, 4000, 6000, 8000]
+    for fr in got:
+        _same(fr, text[fr.step // 2000].columns)
+
+
+def _frame_starts(p: Path) -> list[int]:
+    raw = p.read_bytes()
+    starts, at = [], raw.find(MAGIC)
+    while at >= 0:
+        starts.append(at)
+        at = raw.find(MAGIC, at + 1)
+    return starts
+
+
+@pytest.mark.parametrize(
+    "where, expect",
+    [
+        ("version", "format version 3: this liggghts_drum reads versions 1 (LIGGGHTS' layout) and 2"),
+        ("header", "corrupt frame header (its checksum does not match)"),
+        ("column", "corrupt column 'omegaz' in step 1000 (its checksum does not match)"),  # the last one
+    ],
+)
+def test_corrupt_compressed_frames_name_file_and_byte(tmp_path, where, expect):
+    p = _bin(tmp_path, compressed=True)
+    second = _frame_starts(p)[1]
+    raw = bytearray(p.read_bytes())
+    at = {"version": second + 8, "header": second + 20, "column": _frame_starts(p)[2] - 5}[where]
+    raw[at] = 3 if where == "version" else raw[at] ^ 0x10
+    p.write_bytes(bytes(raw))
+    with pytest.raises(DumpError) as e:
+        read_frames(p)
+    assert str(e.value).startswith(f"{p} at byte ") and expect in str(e.value), str(e.value)
+    if where != "column":
+        assert f"at byte {second}:" in str(e.value)
+    else:  # only the columns read count, as in version 1 and text
+        assert len(read_frames(p, columns=["x", "y"])) == 3
+
+
+def test_a_non_finite_value_written_compressed_is_refused_when_its_column_is_read(tmp_path):
+    p = tmp_path / "nan.bin"
+    x = np.linspace(0, 1, 50)
+    x[17] = np.nan
+    write_dump(p, 0, {"x": x, "y": np.zeros(50)}, BOX, binary=True, compressed=True)
+    with pytest.raises(DumpError, match=r"corrupt atom row in step 0: not a finite number \(nan\) in column 'x'"):
+        read_frames(p)
+    assert read_frames(p, columns=["y"])[0].natoms == 50
