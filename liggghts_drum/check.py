@@ -27,7 +27,13 @@ Quantities
 ``profile.wall_layer_velocity_ratio``, ``profile.wall_layer_slip``  the TVP figures' procedure: the
                             A-B TVP in the same layer over the wall speed, and ``1 - v_t/(-Omega r)``;
 ``profile.core_rotation``   mean TVP in the middle third of the bed depth ``[r_s, R]`` over the
-                            rigid-rotation speed there: 1 rotating with the drum, 0 at rest.
+                            rigid-rotation speed there: 1 rotating with the drum, 0 at rest;
+``profile.second_layer_rigid_fraction``, ``profile.layer_speed_difference``  the second layer from
+                            the wall (``R - 2d <= r < R - d``) over rigid rotation, and the outermost
+                            layer's fraction minus the second's (Fig. 5's speed difference);
+``profile.gradient_ratio_at_r_s``  the TVP's slope over the diameter above r_s over that below it;
+``profile.eq1_rms_inside_over_vm``, ``profile.eq1_rms_beyond_over_vm``  RMS residual of the paper's
+                            Fig. 4 fit over 7.5 mm < r < 23 mm and 23 mm < r < 29 mm, over V_m.
 
 Kinds
 -----
@@ -37,7 +43,10 @@ at least / at most ``paper`` for every listed scene; ``between``: ``lo <= ours <
 change from first to last has the stated direction by more than ``sigmas`` combined errors and no
 step goes the other way by more than that; ``compare``: two scenes, ``a > b`` / ``a < b`` by more
 than ``sigmas`` combined errors, or ``a ~ b`` within ``tol + 2 sigma``; ``spread``: max - min over
-the scenes at least (``relation = ">="``) or at most (``"<="``) ``paper``.
+the scenes at least (``relation = ">="``) or at most (``"<="``) ``paper``; ``profiles``: the
+whole A-B TVP of every pair of scenes (quantity ``profile.tvp_rms_rel``: the RMS difference over
+omega R on the slices both hold below the deeper free surface) at most ``paper`` by ``sigmas``
+errors.
 """
 
 from __future__ import annotations
@@ -59,8 +68,23 @@ from .scene import Scene, derive, from_dict, load
 
 VALUES = data.values_file()
 PAPER = data.paper_sweep()
-PROFILE_QUANTITIES = ("core_rotation", "wall_layer_spin_over_omega", "wall_layer_velocity_ratio", "wall_layer_slip")
-KINDS = ("value", "min", "max", "between", "equals", "trend", "compare", "spread")
+PROFILE_QUANTITIES = (
+    "core_rotation",
+    "wall_layer_spin_over_omega",
+    "wall_layer_velocity_ratio",
+    "wall_layer_slip",
+    "second_layer_rigid_fraction",
+    "layer_speed_difference",
+    "gradient_ratio_at_r_s",
+    "eq1_rms_inside_over_vm",
+    "eq1_rms_beyond_over_vm",
+    "tvp_rms_rel",
+)
+KINDS = ("value", "min", "max", "between", "equals", "trend", "compare", "spread", "profiles")
+#: Eq. (1)'s good-fit range as the paper states it (Fig. 4: "fits the data well ... 7.5 mm < r < 23 mm"),
+#: and the rest of its fit range, up to its r0 = 29 mm.
+EQ1_GOOD_FIT_M = (0.0075, 0.023)
+EQ1_BEYOND_M = (0.023, 0.029)
 #: Where a claim's tolerance comes from: ``tolerance_source = "<category>: <how>"`` in values.toml.
 #: ``input`` an input, exact; ``paper`` the precision the paper states; ``figure`` the reading resolution
 #: of a figure (and how it was read); ``physics`` a physical argument; ``analysis`` a threshold that is
@@ -180,6 +204,10 @@ def load_claims(path: str | Path = VALUES, known_scenes: set[str] | None = None)
                 raise InputError(f"{w}.scenes", list(scenes), "exactly two scenes [a, b]")
         if kind == "spread":
             kw["relation"] = _need(c, "relation", w, lambda v: v in (">=", "<="), "'>=' or '<='")
+        if kind == "profiles":
+            kw["paper"] = _need(c, "paper", w, _num, "the largest RMS TVP difference over omega R")
+            if len(scenes) < 2 or q != "profile.tvp_rms_rel":
+                raise InputError(f"{w}.scenes", list(scenes), "at least two scenes, quantity profile.tvp_rms_rel")
         if "tol" in c:
             kw["tol"] = float(_need(c, "tol", w, lambda v: _num(v) and v >= 0, "a tolerance >= 0"))
         elif kind == "value" or (kind == "compare" and kw["relation"] == "~"):
@@ -367,13 +395,26 @@ def _profile(r: Result) -> list[dict]:
     return r._profile_rows
 
 
-def _wall_layer(r: Result, column: str, scale) -> tuple[float | None, float]:
-    """Count-weighted mean of ``scale(row) * row[column]`` over the A-B profile's outermost layer
-    (``R - d <= r <= R``), with its propagated error (column ``<column minus unit>_err<unit>``)."""
+def _diameter(r: Result) -> float:
     s = r.summary or {}
+    return s.get("mean_particle_diameter_m") if _num(s.get("mean_particle_diameter_m")) else derive(r.scene).d_p_m
+
+
+def _wall_layer(r: Result, column: str, scale, layer: int = 0) -> tuple[float | None, float]:
+    """Count-weighted mean of ``scale(row) * row[column]`` over the A-B profile's outermost layer
+    (``R - d <= r <= R``), or the ``layer``-th one inward (``R - (k+1) d <= r < R - k d``), with its
+    propagated error (column ``<column minus unit>_err<unit>``)."""
     R = 0.5 * r.scene.drum.diameter_m
-    d = s.get("mean_particle_diameter_m") if _num(s.get("mean_particle_diameter_m")) else derive(r.scene).d_p_m
-    rows = [p for p in _profile(r) if R - d <= p["r_m"] <= R and p["count"] > 0 and math.isfinite(p[column])]
+    d = _diameter(r)
+    lo, hi = R - (layer + 1) * d, R - layer * d
+    rows = [
+        p
+        for p in _profile(r)
+        if lo <= p["r_m"]
+        and (p["r_m"] <= hi if layer == 0 else p["r_m"] < hi)
+        and p["count"] > 0
+        and math.isfinite(p[column])
+    ]
     if not rows:
         return None, 0.0
     stem, _, unit = column.rpartition("_")
@@ -420,6 +461,106 @@ def wall_layer_slip(r: Result) -> tuple[float | None, float]:
     om = _omega(r)
     value, err = _wall_layer(r, "v_t_mps", lambda p: 1.0 / (-om * p["r_m"]))
     return (None, 0.0) if value is None else (1.0 - value, err)
+
+
+def layer_rigid_fraction(r: Result, layer: int) -> tuple[float | None, float]:
+    """The A-B TVP in layer ``layer`` from the wall (0 outermost) over rigid rotation ``-Omega r``: 1 with the drum."""
+    om = _omega(r)
+    return _wall_layer(r, "v_t_mps", lambda p: 1.0 / (-om * p["r_m"]), layer=layer)
+
+
+def layer_speed_difference(r: Result) -> tuple[float | None, float]:
+    """Fig. 5's "speed difference between the outermost particles and the second layer", read from the TVP:
+    the outermost layer's fraction of rigid rotation minus the second layer's (0 for a bed turning with
+    the drum, however the layers sit; each layer as :func:`layer_rigid_fraction`)."""
+    (a, ea), (b, eb) = layer_rigid_fraction(r, 0), layer_rigid_fraction(r, 1)
+    return (None, 0.0) if a is None or b is None else (a - b, math.hypot(ea, eb))
+
+
+def _slope(rows: list[dict]) -> tuple[float, float] | None:
+    """Weighted least-squares slope of ``v_t`` against ``r`` (weights 1/err², error scaled by chi²_red >= 1)."""
+    import numpy as np
+
+    rows = [p for p in rows if math.isfinite(p["v_t_mps"]) and p.get("v_t_err_mps", 0) > 0]
+    if len(rows) < 3:
+        return None
+    x = np.array([p["r_m"] for p in rows])
+    y = np.array([p["v_t_mps"] for p in rows])
+    w = 1.0 / np.array([p["v_t_err_mps"] for p in rows]) ** 2
+    A = np.column_stack([np.ones_like(x), x])
+    cov = np.linalg.inv(A.T @ (A * w[:, None]))
+    b = cov @ (A.T @ (w * y))
+    chi2 = float(np.sum(w * (y - A @ b) ** 2)) / (len(rows) - 2)
+    return float(b[1]), math.sqrt(float(cov[1, 1]) * max(1.0, chi2))
+
+
+def gradient_ratio_at_r_s(r: Result) -> tuple[float | None, float]:
+    """Fig. 3's "increase in the gradient of the TVP" at the free surface: the TVP's slope over the
+    diameter above ``r_s`` (``r_s - d <= r <= r_s``) over its slope over the diameter below
+    (``r_s <= r <= r_s + d``); 1 for a gradient that does not change at ``r_s``."""
+    s = r.summary or {}
+    r_s, d = s.get("r_s_m"), _diameter(r)
+    if not _num(r_s):
+        return None, 0.0
+    rows = [p for p in _profile(r) if p["count"] > 0]
+    above = _slope([p for p in rows if r_s - d <= p["r_m"] <= r_s])
+    below = _slope([p for p in rows if r_s <= p["r_m"] <= r_s + d])
+    if above is None or below is None or below[0] == 0:
+        return None, 0.0
+    ratio = above[0] / below[0]
+    return ratio, abs(ratio) * math.hypot(above[1] / above[0], below[1] / below[0])
+
+
+def _eq1_rms(r: Result, lo_m: float, hi_m: float) -> tuple[float | None, float]:
+    """RMS residual of the paper's own Fig. 4 fit (eq. (1), r0 and V_m of ``nakagawa.paper_procedure``,
+    Omega_hat the drum's speed) over ``lo_m < r < hi_m``, over V_m, with its propagated error."""
+    from .analysis.fits import nakagawa
+
+    pp = _dig(r.summary or {}, ["nakagawa", "paper_procedure"]) or {}
+    vm, r0 = pp.get("vm_mps"), pp.get("r0_m")
+    if not (_num(vm) and _num(r0) and vm > 0):
+        return None, 0.0
+    om = _omega(r)
+    rows = [p for p in _profile(r) if lo_m < p["r_m"] < hi_m and p["count"] > 0 and math.isfinite(p["v_t_mps"])]
+    if not rows:
+        return None, 0.0
+    res = [p["v_t_mps"] - float(nakagawa(p["r_m"], r0, vm, om)) for p in rows]
+    rms = math.sqrt(sum(x * x for x in res) / len(res))
+    errs = [x * p["v_t_err_mps"] for x, p in zip(res, rows) if math.isfinite(p.get("v_t_err_mps", math.nan))]
+    err = math.sqrt(sum(e * e for e in errs)) / (len(res) * rms) if rms > 0 and errs else 0.0
+    return rms / vm, err / vm
+
+
+def tvp_rms_rel(a: Result, b: Result) -> tuple[float | None, float]:
+    """RMS difference of two runs' A-B TVPs over omega R, on the slices both hold from the deeper of
+    their free surfaces to the wall (the whole TVP below the surface), with its propagated error."""
+    rs = [x.summary.get("r_s_m") if x.summary else None for x in (a, b)]
+    if not all(_num(v) for v in rs):
+        return None, 0.0
+    R = 0.5 * a.scene.drum.diameter_m
+    lo = max(rs)
+
+    def rows(x):
+        return {
+            round(p["r_m"], 6): p
+            for p in _profile(x)
+            if lo <= p["r_m"] <= R and p["count"] > 0 and math.isfinite(p["v_t_mps"])
+        }
+
+    pa, pb = rows(a), rows(b)
+    common = sorted(set(pa) & set(pb))
+    if not common:
+        return None, 0.0
+    wall = _omega(a) * R
+    diff = [(pa[k]["v_t_mps"] - pb[k]["v_t_mps"]) / wall for k in common]
+    rms = math.sqrt(sum(x * x for x in diff) / len(diff))
+    e2 = [
+        (x * math.hypot(pa[k].get("v_t_err_mps", 0.0), pb[k].get("v_t_err_mps", 0.0)) / wall) ** 2
+        for x, k in zip(diff, common)
+        if math.isfinite(pa[k].get("v_t_err_mps", math.nan)) and math.isfinite(pb[k].get("v_t_err_mps", math.nan))
+    ]
+    err = math.sqrt(sum(e2)) / (len(diff) * rms) if rms > 0 and e2 else 0.0
+    return rms, err
 
 
 def core_rotation(r: Result) -> tuple[float | None, float]:
@@ -474,7 +615,17 @@ def quantity(r: Result, q: str) -> tuple[Any, float]:
             return wall_layer_velocity_ratio(r)
         if rest == "wall_layer_slip":
             return wall_layer_slip(r)
-        return None, 0.0
+        if rest == "second_layer_rigid_fraction":
+            return layer_rigid_fraction(r, 1)
+        if rest == "layer_speed_difference":
+            return layer_speed_difference(r)
+        if rest == "gradient_ratio_at_r_s":
+            return gradient_ratio_at_r_s(r)
+        if rest == "eq1_rms_inside_over_vm":
+            return _eq1_rms(r, *EQ1_GOOD_FIT_M)
+        if rest == "eq1_rms_beyond_over_vm":
+            return _eq1_rms(r, *EQ1_BEYOND_M)
+        return None, 0.0  # profile.tvp_rms_rel is a pair's (kind "profiles"), not one run's
     s = r.summary
     if s is None:
         return None, 0.0
@@ -576,6 +727,8 @@ def _paper_text(c: Claim) -> str:
         return f"{c.direction} with {c.x.split('.')[-1]}"
     if c.kind == "compare":
         return f"{c.scenes[0]} {c.relation} {c.scenes[1]}" + (f" (tol {c.tol:.2g})" if c.relation == "~" else "")
+    if c.kind == "profiles":
+        return f"every pair's TVP RMS difference <= {_fmt(c.paper)} ωR"
     return f"spread {c.relation} {_fmt(c.paper)}"
 
 
@@ -598,6 +751,8 @@ def _evaluate(c: Claim, matched: dict[str, list[Result]]) -> Row:
     if missing:
         note = f"no finished run of {', '.join(missing)}"
         return Row(c, paper, "-", "not run", note)
+    if c.kind == "profiles":
+        return _evaluate_profiles(c, matched, paper)
     values = {s: combined(matched[s], c.quantity) for s in c.scenes}
     empty = [s for s, (v, _e, _n) in values.items() if v is None]
     if empty:
@@ -644,6 +799,30 @@ def _evaluate(c: Claim, matched: dict[str, list[Result]]) -> Row:
         ok = total > k * math.hypot(seq[0][1], seq[-1][1]) and all(d >= -k * e for d, e in steps)
         ours = ", ".join(f"{_fmt(xs[s])}: {_fmt(values[s][0], values[s][1])}" for s in order)
     return Row(c, paper, ours, "pass" if ok else "fail", note)
+
+
+def profile_pairs(c: Claim, matched: dict[str, list[Result]]) -> dict[tuple[str, str], tuple[float, float]]:
+    """``(a, b) -> (RMS TVP difference over omega R, error)`` for every pair of a ``profiles`` claim's
+    scenes (the first run of each), the pairs whose profiles give it."""
+    out = {}
+    for i, a in enumerate(c.scenes):
+        for b in c.scenes[i + 1 :]:
+            v, e = tvp_rms_rel(matched[a][0], matched[b][0])
+            if v is not None:
+                out[(a, b)] = (v, e)
+    return out
+
+
+def _evaluate_profiles(c: Claim, matched: dict[str, list[Result]], paper: str) -> Row:
+    """Every pair's TVPs within ``paper`` (RMS over omega R) by ``sigmas`` errors: similar profiles."""
+    pairs = profile_pairs(c, matched)
+    n_pairs = len(c.scenes) * (len(c.scenes) - 1) // 2
+    if len(pairs) < n_pairs:
+        return Row(c, paper, "-", "no value", "a pair of profiles without common slices below the surface")
+    (a, b), (v, e) = max(pairs.items(), key=lambda kv: kv[1][0] + c.sigmas * kv[1][1])
+    ok = all(x + c.sigmas * ex <= c.paper for x, ex in pairs.values())
+    ours = f"largest {_fmt(v, e)} ({a} vs {b}; {len(pairs)} pair(s))"
+    return Row(c, paper, ours, "pass" if ok else "fail", f"{len(c.scenes)} run(s)")
 
 
 def check(results_dir: str | Path, *, values: str | Path | None = None, paper: str | Path | None = None) -> list[Row]:

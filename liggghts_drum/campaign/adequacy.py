@@ -62,8 +62,22 @@ RESOLUTION = {
     "profile.wall_layer_spin_over_omega": 0.5,
     "profile.wall_layer_velocity_ratio": 0.03,
     "profile.wall_layer_slip": 0.03,
+    "profile.second_layer_rigid_fraction": 0.05,  # as core_rotation: "almost stationary" against rigid
+    "profile.layer_speed_difference": 0.03,  # a difference of two wall-layer ratios
+    "profile.gradient_ratio_at_r_s": 0.2,  # a fifth of the "no change" ratio 1
+    "profile.eq1_rms_inside_over_vm": 0.003,  # a third of the 1 % of V_m a figure resolves
+    "profile.eq1_rms_beyond_over_vm": 0.003,
     "tvp_rms_rel": 0.02,
 }
+
+#: The study quantity that measures a claim quantity's bias when the two differ: a ``profiles``
+#: claim compares whole TVPs, whose reduced-model bias the studies measure as ``tvp_rms_rel``.
+EVIDENCE_QUANTITY = {"profile.tvp_rms_rel": "tvp_rms_rel"}
+
+
+def evidence_quantity(quantity: str) -> str:
+    """The study quantity that carries the bias of claim quantity ``quantity`` (itself, mostly)."""
+    return EVIDENCE_QUANTITY.get(quantity, quantity)
 
 
 def claim_tolerance(c: Claim) -> float | None:
@@ -72,7 +86,7 @@ def claim_tolerance(c: Claim) -> float | None:
         return None
     if c.kind in ("value", "compare") and c.tol > 0:
         return c.tol
-    if c.kind == "spread":
+    if c.kind in ("spread", "profiles"):
         return float(c.paper)
     return RESOLUTION.get(c.quantity)
 
@@ -91,10 +105,10 @@ def needs_of(claims: Sequence[Claim], point: str) -> list[Need]:
             else "tol"
             if c.kind in ("value", "compare") and c.tol > 0
             else "spread"
-            if c.kind == "spread"
+            if c.kind in ("spread", "profiles")
             else "resolution"
         )
-        out.append(Need(c.id, c.quantity, tol, src))
+        out.append(Need(c.id, evidence_quantity(c.quantity), tol, src))
     return out
 
 
@@ -113,6 +127,7 @@ __all__ = [
     "choose",
     "claim_tolerance",
     "decided",
+    "evidence_quantity",
     "judge",
     "needs_of",
     "parse_accuracy",

@@ -272,6 +272,14 @@ def _margin(c: Claim, values: dict[str, tuple]) -> float:
     return math.nan  # trend: decided step by step below
 
 
+def _profiles_margin(c: Claim, matched: dict) -> float:
+    """A ``profiles`` claim's distance from its threshold: the threshold less the worst pair (+ pass)."""
+    from ..check import profile_pairs
+
+    pairs = profile_pairs(c, matched)
+    return min(c.paper - (v + c.sigmas * e) for v, e in pairs.values()) if pairs else math.nan
+
+
 def _bound(result, claim: Claim) -> float:
     """The model's bias bound for this claim (0 for a point run as written; inf without evidence
     for the claim's quantity as it reads now)."""
@@ -280,7 +288,7 @@ def _bound(result, claim: Claim) -> float:
         return 0.0
     a = (model.get("adequacy") or {}).get(claim.id) or {}
     b = a.get("bound")
-    if a.get("quantity") not in (None, claim.quantity):
+    if a.get("quantity") not in (None, adequacy.evidence_quantity(claim.quantity)):
         return math.inf  # the evidence is for what the claim read before
     return float(b) if isinstance(b, (int, float)) else math.inf
 
@@ -325,8 +333,9 @@ def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> l
             elif c.kind == "equals":
                 undecided = False
             else:
-                m = _margin(c, vals)
-                total = sum(bounds.values()) if c.kind in ("compare", "spread") else max(bounds.values(), default=0.0)
+                m = _margin(c, vals) if c.kind != "profiles" else _profiles_margin(c, matched)
+                summed = c.kind in ("compare", "spread", "profiles")  # a difference: both sides' biases add
+                total = sum(bounds.values()) if summed else max(bounds.values(), default=0.0)
                 undecided = total > 0 and not adequacy.decided(m, total)
                 if total > 0:
                     bias_check = f"margin {m:.3g} against the models' bias bound {total:.3g}"

@@ -175,7 +175,11 @@ def test_every_claim_names_where_its_tolerance_comes_from():
             assert category != "input", c.id
         if "threshold" in c.reason and "analysis" in c.reason:  # e.g. the 2 Omega spin limit
             assert category == "analysis", c.id
-    assert {c.id for c in claims if c.information} == {"F4.r0", "F9.rolling_0.97_circumference"}
+    assert {c.id for c in claims if c.information} == {
+        "F4.r0",
+        "F9.rolling_0.97_circumference",
+        "F11.sphere_fill_mu_slipping",
+    }
 
 
 def test_error_widens_the_tolerance(tmp_path):
