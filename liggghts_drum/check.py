@@ -33,7 +33,10 @@ Quantities
                             layer's fraction minus the second's (Fig. 5's speed difference);
 ``profile.gradient_ratio_at_r_s``  the TVP's slope over the diameter above r_s over that below it;
 ``profile.eq1_rms_inside_over_vm``, ``profile.eq1_rms_beyond_over_vm``  RMS residual of the paper's
-                            Fig. 4 fit over 7.5 mm < r < 23 mm and 23 mm < r < 29 mm, over V_m.
+                            Fig. 4 fit over 7.5 mm < r < 23 mm and 23 mm < r < 29 mm, over V_m;
+``profile.negative_spin_min_over_omega``, ``profile.negative_spin_sample_fraction``  over the
+                            outermost three layers: the most negative slice of the spin profile over
+                            Omega, and the share of samples in slices of negative mean spin (Fig. 8).
 
 Kinds
 -----
@@ -78,8 +81,12 @@ PROFILE_QUANTITIES = (
     "gradient_ratio_at_r_s",
     "eq1_rms_inside_over_vm",
     "eq1_rms_beyond_over_vm",
+    "negative_spin_min_over_omega",
+    "negative_spin_sample_fraction",
     "tvp_rms_rel",
 )
+#: Fig. 8's "negative spins ... between the discrete layers": read over the outermost three layers.
+NEAR_WALL_LAYERS = 3
 KINDS = ("value", "min", "max", "between", "equals", "trend", "compare", "spread", "profiles")
 #: Eq. (1)'s good-fit range as the paper states it (Fig. 4: "fits the data well ... 7.5 mm < r < 23 mm"),
 #: and the rest of its fit range, up to its r0 = 29 mm.
@@ -563,6 +570,35 @@ def tvp_rms_rel(a: Result, b: Result) -> tuple[float | None, float]:
     return rms, err
 
 
+def _near_wall_rows(r: Result) -> list[dict]:
+    R = 0.5 * r.scene.drum.diameter_m
+    lo = R - NEAR_WALL_LAYERS * _diameter(r)
+    return [p for p in _profile(r) if lo <= p["r_m"] <= R and p["count"] > 0 and math.isfinite(p["spin_radps"])]
+
+
+def negative_spin_min(r: Result) -> tuple[float | None, float]:
+    """The most negative slice of the A-B spin profile over the outermost three layers, over Omega,
+    with its error (Fig. 8: spins against the drum's sense near the wall)."""
+    rows = _near_wall_rows(r)
+    if not rows:
+        return None, 0.0
+    p = min(rows, key=lambda p: p["spin_radps"])
+    om = _omega(r)
+    e = p.get("spin_err_radps", math.nan)
+    return p["spin_radps"] / om, (e / om if math.isfinite(e) else 0.0)
+
+
+def negative_spin_sample_fraction(r: Result) -> tuple[float | None, float]:
+    """The share of the outermost three layers' samples in slices whose mean spin is negative: Fig. 8's
+    "only a few particles are rotating in this direction" (the slices between the layers)."""
+    rows = _near_wall_rows(r)
+    total = sum(p["count"] for p in rows)
+    if not total:
+        return None, 0.0
+    neg = sum(p["count"] for p in rows if p["spin_radps"] < 0)
+    return neg / total, math.sqrt(neg) / total  # counting error of the samples, correlated: a floor
+
+
 def core_rotation(r: Result) -> tuple[float | None, float]:
     """Mean TVP over ``-Omega r`` in the middle third of ``[r_s, R]`` (count-weighted)."""
     s = r.summary or {}
@@ -625,6 +661,10 @@ def quantity(r: Result, q: str) -> tuple[Any, float]:
             return _eq1_rms(r, *EQ1_GOOD_FIT_M)
         if rest == "eq1_rms_beyond_over_vm":
             return _eq1_rms(r, *EQ1_BEYOND_M)
+        if rest == "negative_spin_min_over_omega":
+            return negative_spin_min(r)
+        if rest == "negative_spin_sample_fraction":
+            return negative_spin_sample_fraction(r)
         return None, 0.0  # profile.tvp_rms_rel is a pair's (kind "profiles"), not one run's
     s = r.summary
     if s is None:

@@ -67,6 +67,8 @@ RESOLUTION = {
     "profile.gradient_ratio_at_r_s": 0.2,  # a fifth of the "no change" ratio 1
     "profile.eq1_rms_inside_over_vm": 0.003,  # a third of the 1 % of V_m a figure resolves
     "profile.eq1_rms_beyond_over_vm": 0.003,
+    "profile.negative_spin_min_over_omega": 0.5,  # as the wall-layer spin
+    "profile.negative_spin_sample_fraction": 0.01,
     "tvp_rms_rel": 0.02,
 }
 

@@ -91,3 +91,24 @@ def test_whole_tvp_comparison_and_the_profiles_rule(tmp_path):
     assert evaluate(claim, {"a": [a], "b": [b]}).verdict == "pass"
     tight = Claim(**{**claim.__dict__, "paper": 0.04})
     assert evaluate(tight, {"a": [a], "b": [b]}).verdict == "fail"
+
+
+def test_negative_spins_between_the_layers_and_their_share_of_the_samples(tmp_path):
+    d = tmp_path / "n"
+    (d / "analysis").mkdir(parents=True)
+    (d / "scene.toml").write_text(dumps_toml(SCENE))
+    (d / "run.json").write_text(json.dumps({"status": "ok", "engine": "liggghts"}))
+    (d / "analysis" / "summary.json").write_text(json.dumps({"mean_particle_diameter_m": D, "r_s_m": RS}))
+    lines = ["r_m,v_t_mps,v_t_err_mps,spin_radps,spin_err_radps,count"]
+    for r in np.arange(0.04125, R, 0.0005):  # layers of 1,000 samples, troughs of 10 spinning backwards
+        trough = abs((R - r) % D - 0.5 * D) < 0.0003
+        spin, n = (-2 * OMEGA, 10) if trough else (8 * OMEGA, 1000)
+        lines.append(f"{r},{-OMEGA * r},0.001,{spin},{0.5 * OMEGA},{n}")
+    (d / "analysis" / "profile.csv").write_text("\n".join(lines) + "\n")
+    res = result_of(d)
+    low, e = quantity(res, "profile.negative_spin_min_over_omega")
+    assert low == pytest.approx(-2.0) and e == pytest.approx(0.5)
+    share, _ = quantity(res, "profile.negative_spin_sample_fraction")
+    n_trough = sum(1 for line in lines[1:] if line.split(",")[5] == "10")
+    n_layer = len(lines) - 1 - n_trough
+    assert n_trough > 0 and share == pytest.approx(10 * n_trough / (10 * n_trough + 1000 * n_layer))
