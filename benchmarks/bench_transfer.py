@@ -16,7 +16,14 @@ family study's kind or size, inside the fitted range of every group):
 3. **The verdict**: every need within its accuracy (the whole accuracy, not the selection's third),
    and the CPU ratio against the 5x target. A miss is reported as it is.
 
-Writes ``benchmarks/results/bench_transfer.json`` and ``.md``; runs no simulation itself.
+Writes ``benchmarks/results/bench_transfer<tag>.json`` and ``.md``; runs no simulation itself.
+The committed results, each request fixed before test set 2's results were read (session 9):
+
+- ``bench_transfer``: the issue's request, ``tvp=0.05,theta_deg=1.5,wall=0.05``, at the selection's
+  default third of each;
+- ``bench_transfer_f1``: the same at the whole of each (``--fraction 1 --tag _f1``);
+- ``bench_transfer_wall``: ``wall=0.05`` alone at the default third (``--accuracy wall=0.05 --tag
+  _wall``): what a study of wall slip needs, the paper's question.
 
 Usage: python benchmarks/bench_transfer.py [--accuracy tvp=0.05,theta_deg=1.5,wall=0.05] [--out DIR]
 """
