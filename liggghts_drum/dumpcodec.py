@@ -136,7 +136,7 @@ _MAX_DIGITS = 15  # 10**15 < 2**53: m stays an exact double
 _EXC_BYTES = 12  # an exception: its row (uint32) and its float64
 _LEVEL = 6  # zlib level (measured: 1 is 5 % larger and no faster to read)
 _ZLIB_GAIN = 2  # a stream is compressed if that makes it this many times smaller
-_PROBE_BYTES = 16384
+_PROBE_BYTES = 4096
 _NAMES_MAX = 1 << 16
 _MAX_ATOMS = 1 << 32  # rows of exceptions are uint32
 _POW10 = 10.0 ** np.arange(_MAX_K + 1)  # exact doubles
@@ -154,9 +154,9 @@ def is_compressed(head: bytes) -> bool:
 def _stream(data: bytes) -> bytes:
     """One stream: zlib where that halves it, else stored (decompressing costs more than it saves).
 
-    A long stream whose first 16 kB zlib level 1 does not shrink to 0.6 is stored without trying
-    level 6 on all of it (random low bytes: trying took most of a conversion's time)."""
-    probe = _PROBE_BYTES if len(data) > 4 * _PROBE_BYTES else 0
+    A stream whose first 4 kB zlib level 1 does not shrink to 0.6 is stored without trying level 6
+    on all of it (random low digits: trying took most of a conversion's time)."""
+    probe = _PROBE_BYTES if len(data) > 2 * _PROBE_BYTES else 0
     if probe and len(zlib.compress(data[:probe], 1)) > 0.6 * probe:
         packed = data
     else:
