@@ -8,24 +8,31 @@ Usage::
 Writes a synthetic LIGGGHTS-format dump (20,000 spheres per frame, the paper's 14 dump
 columns, ``%g`` numbers as LIGGGHTS writes them; a Nakagawa-profile bed) of at least
 ``--gb`` GB, converts it with ``convert-dumps`` to the LIGGGHTS 3.8 binary layout (all
-columns, and ``--columns analysis``), then runs each stage in a fresh subprocess so that its
+columns, and ``--columns analysis``; both binary format versions: 2, compressed, and 1, LIGGGHTS'
+own layout), then runs each stage in a fresh subprocess so that its
 peak RSS (``getrusage``) is its own, ``--repeats`` rounds with the stage order reversed every
 other round (the machine is shared: ratios are taken within a round, then the median):
 
 * ``parse-all``, ``parse-analysis``, ``parse-analysis-2proc``: text reader (all columns, the
   analysis columns, two parser processes);
-* ``parse-bin``: the binary reader, analysis columns;
+* ``parse-bin``, ``parse-bin1``: the binary reader, analysis columns, format version 2 (compressed,
+  what ``convert-dumps`` writes) and 1 (LIGGGHTS' layout);
 * ``analyze-text-today``: today's path, the analysis of the commit before issue 15 (``--baseline``,
   extracted with ``git archive``): text, two passes;
 * ``analyze-text-2pass``: text, two passes (``cache_mb=0``) with this commit's code;
-* ``analyze-text``, ``analyze-bin``, ``analyze-bin-small``: one pass, text / binary / binary
-  with the analysis columns only; all three give the same results (checked here too);
+* ``analyze-text``, ``analyze-bin``, ``analyze-bin-small``, ``analyze-bin1``: one pass, text /
+  compressed binary / compressed binary with the analysis columns only / LIGGGHTS' binary layout;
+  all give the same results (checked here too);
 * ``analyze-bin-candidate``: ``analyze-bin`` with the package of ``--candidate DIR`` (a copy of
   ``liggghts_drum`` with a change to try, e.g. a patch applied), side by side with this checkout's.
 
 Rows/s is trajectory rows divided by wall time of the stage; "per CPU-s" divides by the CPU
-time of the stage's process (the single-core rate, less sensitive to the load). The dumps are
-deleted afterwards unless ``--keep``.
+time of the stage's process from after its imports (start-up is not counted; the single-core
+rate, less sensitive to the load). Ratios are to ``--ratio-to`` (default: today's path if run,
+else ``analyze-text``). With ``--gb 0``, ``--path`` names an existing text dump (e.g. a real LIGGGHTS run's frames
+concatenated; a 0.1 m drum at 10 rpm, as the synthetic bed), used and kept as it is, whatever its
+atom count (every analysis runs with ``require_steady=False``: a short real run need not be
+steady). The dumps made here are deleted afterwards unless ``--keep``.
 """
 
 from __future__ import annotations
@@ -107,6 +114,7 @@ def stage(name: str, path: str) -> dict:
     from liggghts_drum.analysis.base import DrumGeometry
     from liggghts_drum.frames import iter_frames
 
+    natoms = next(iter(iter_frames(path, columns=["x"]))).natoms  # every frame of the bench's dumps
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # after imports
     t0 = time.perf_counter()
     c0 = time.process_time()
@@ -116,7 +124,7 @@ def stage(name: str, path: str) -> dict:
         for fr in iter_frames(path):
             rows += fr.natoms
             frames += 1
-    elif name == "parse-bin":
+    elif name.startswith("parse-bin"):
         req, opt = DrumGeometry(rpm=RPM, diameter_m=0.1).columns()
         for fr in iter_frames(path, columns=req, optional=opt):
             rows += fr.natoms
@@ -131,10 +139,10 @@ def stage(name: str, path: str) -> dict:
         workers = 2 if name.endswith("2proc") else None
         kw = {} if name == "analyze-text-today" else {"cache_mb": 0 if name == "analyze-text-2pass" else 256}
         with tempfile.TemporaryDirectory() as d:
-            s = analyze(path, d, rpm=RPM, drum_diameter_m=0.1, plots=False, workers=workers, **kw)
+            s = analyze(path, d, rpm=RPM, drum_diameter_m=0.1, plots=False, workers=workers, require_steady=False, **kw)
             profile = (Path(d) / "profile.csv").read_text()
         frames = s["n_frames_total"]
-        rows = frames * N_PART
+        rows = frames * natoms
         extra = {
             "passes": s.get("passes", 2),
             "profile_digest": hashlib.sha256(profile.encode()).hexdigest()[:16],
@@ -168,26 +176,31 @@ STAGES = (
     "parse-analysis",
     "parse-analysis-2proc",
     "parse-bin",
+    "parse-bin1",
     "analyze-text-2pass",
     "analyze-text",
     "analyze-bin",
     "analyze-bin-small",
+    "analyze-bin1",
     "analyze-bin-candidate",
 )
 
 
 def _input(name: str, paths: dict) -> Path:
-    if name.endswith("bin-small"):
-        return paths["bin-small"]
+    for form in ("bin-small", "bin1"):
+        if name.endswith(form):
+            return paths[form]
     return paths["bin"] if "bin" in name else paths["text"]
 
 
-def _convert(text: Path, folder: Path, columns: str) -> Path:
+def _convert(text: Path, folder: Path, columns: str, to: str = "bin") -> Path:
     from liggghts_drum.convert import convert_dumps
 
     t = time.perf_counter()
-    r = convert_dumps(text, folder, columns=columns, force=True)
-    print(f"converted to {folder} ({columns} columns): {r['rows'] / (time.perf_counter() - t) / 1e6:.2f} M rows/s")
+    r = convert_dumps(text, folder, columns=columns, to=to, force=True)
+    print(
+        f"converted to {folder} ({to}, {columns} columns): {r['rows'] / (time.perf_counter() - t) / 1e6:.2f} M rows/s"
+    )
     return folder / (text.name.rsplit(".", 1)[0] + ".bin")
 
 
@@ -200,6 +213,7 @@ def main(argv=None) -> int:
     ap.add_argument("--keep", action="store_true")
     ap.add_argument("--baseline", default=BASELINE, help=f"commit of today's path (default {BASELINE})")
     ap.add_argument("--candidate", help="folder holding a liggghts_drum package to bench as analyze-bin-candidate")
+    ap.add_argument("--ratio-to", help="the stage ratios are taken to (default: analyze-text-today, else analyze-text)")
     ap.add_argument("--stage", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.stage:
@@ -214,7 +228,10 @@ def main(argv=None) -> int:
     if bad:
         ap.error(f"--stages: {bad} not among {', '.join(STAGES)}")
     path = Path(a.path)
-    if not (path.exists() and path.stat().st_size >= a.gb * 1e9):
+    as_is = a.gb <= 0  # --gb 0: --path is an existing dump, used (and kept) as it is
+    if as_is and not path.is_file():
+        ap.error(f"--gb 0 needs an existing text dump at --path ({path})")
+    if not as_is and not (path.exists() and path.stat().st_size >= a.gb * 1e9):
         t = time.perf_counter()
         frames, rows = generate(path, a.gb)
         print(
@@ -226,6 +243,8 @@ def main(argv=None) -> int:
         paths["bin"] = _convert(path, path.parent / (path.stem + "_bin"), "all")
     if "analyze-bin-small" in stages:
         paths["bin-small"] = _convert(path, path.parent / (path.stem + "_bin_small"), "analysis")
+    if any(x.endswith("bin1") for x in stages):
+        paths["bin1"] = _convert(path, path.parent / (path.stem + "_bin1"), "all", to="liggghts-bin")
     nframes = sum(1 for _ in _frame_steps(paths["bin"])) if "bin" in paths else None
     print(f"file: {path.stat().st_size / 1e9:.2f} GB; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
     for k, p in paths.items():
@@ -266,9 +285,10 @@ def main(argv=None) -> int:
             rounds.append(res)
     finally:
         if not a.keep:
-            for p in paths.values():
-                p.unlink(missing_ok=True)
-    _report(rounds, stages)
+            for k, p in paths.items():
+                if k != "text" or not as_is:
+                    p.unlink(missing_ok=True)
+    _report(rounds, stages, a.ratio_to)
     return 0
 
 
@@ -289,11 +309,12 @@ def _frame_steps(path: Path):
         yield fr.step
 
 
-def _report(rounds: list[dict], stages: list[str]) -> None:
+def _report(rounds: list[dict], stages: list[str], ratio_to: str | None = None) -> None:
     """Ratios within each round, then the median over rounds; and whether the results agree."""
     import statistics
 
-    base = next((b for b in ("analyze-text-today", "analyze-text-2pass") if b in stages), stages[0])
+    prefer = ((ratio_to,) if ratio_to else ()) + ("analyze-text-today", "analyze-text", "analyze-text-2pass")
+    base = next((b for b in prefer if b in stages), stages[0])
     print(f"\nmedian over {len(rounds)} round(s); ratio = rows/s of the stage / rows/s of {base} in the same round")
     for name in stages:
         wall = statistics.median(r[name]["rows_per_s"] for r in rounds)
