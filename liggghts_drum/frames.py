@@ -906,8 +906,9 @@ def dump_format(path: str | os.PathLike) -> str:
 
     gzip's magic bytes (or a ``.gz`` name, so a file named so but not compressed is reported
     as such) mean gzip; a text dump starts with ``ITEM:``; a file holding NUL bytes in its
-    first 100 bytes is a binary dump (its header starts with two int64, step and atom count:
-    zero bytes for any value below 2^56). Anything else (empty files too) goes to the text reader.
+    first 100 bytes is a binary dump of either format version (version 1's header starts with
+    two int64, step and atom count: zero bytes for any value below 2^56; version 2's frame header
+    holds its version number, 2 as a uint16). Anything else (empty files too) goes to the text reader.
     """
     p = os.fspath(path)
     try:
