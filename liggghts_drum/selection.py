@@ -172,6 +172,22 @@ def _same_size(ratio: float, study_ratio, limit: float) -> bool:
     return not study_ratio or 1 / limit <= ratio / float(study_ratio) <= limit
 
 
+#: How far a family study reaches: a factor in each group the transfer study found a reduced model's
+#: bias moves with besides D/d_p (docs/tradeoff.md § What it found): L/d_p (the end caps' share: TVP,
+#: wall ratio, spin) and Fr (θ). Test set 2's T2_D26 (L 28 d_p, Fr 0.018) took the paper's 51 d_p,
+#: Fr 0.0056 family study on its D/d_p alone, and the slice read θ 1.86° high against 0.35° allowed.
+FAMILY_REACH = {"length_over_dp": ("L/d_p", 1.5), "froude": ("Fr", 1.5)}
+
+
+def _beyond_reach(scene_groups: dict, cand: Candidate) -> str | None:
+    """Why ``cand``'s study does not reach the scene (None: it does; a group it lacks counts as reached)."""
+    for name, (label, limit) in FAMILY_REACH.items():
+        a, b = scene_groups.get(name), cand.groups.get(name)
+        if a and b and not (1 / limit <= float(a) / float(b) <= limit):
+            return f"study drum differs ({label} {float(b):.3g}, the scene's {float(a):.3g}: more than {limit:g}x)"
+    return None
+
+
 def choose_model(
     scene: Scene,
     tolerance: float,
@@ -367,6 +383,8 @@ class Candidate:
     kind: dict
     d_over_dp: float | None
     biases: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
+    #: The study's dimensionless groups (:mod:`liggghts_drum.groups`; empty: an old study without them).
+    groups: dict[str, float] = field(default_factory=dict)
     labels: dict[str, list[tuple[Any, Any]]] = field(default_factory=dict)
     cpu_per_particle_step: float = math.nan  # relative to the reference
     twins: list[str] = field(default_factory=list)
@@ -422,6 +440,7 @@ def candidates(studies: Iterable[dict]) -> list[Candidate]:
                     params=dict(r.get("params") or {}),
                     kind=st.get("kind") or {},
                     d_over_dp=st.get("d_over_dp"),
+                    groups=dict(st.get("groups") or {}),
                     cpu_per_particle_step=_relative_cpu(r, ref),
                 )
             cand.twins.append(r["variant"])
@@ -560,12 +579,19 @@ def choose(
     best: tuple[float, Scene, Candidate, dict] | None = None
     rejected = []
     ratio = scene.drum.diameter_m / derive(scene).d_p_m
+    from . import groups as groups_mod  # here: selection imports groups only when it chooses
+
+    scene_groups = groups_mod.of_scene(scene)
     cands = candidates(studies)  # every study parsed once: the loop, the family test and the reason use them
     for cand in cands:
         if cand.kind != kind:
             continue
         if not _same_size(ratio, cand.d_over_dp, 1.5):
             rejected.append({"model": cand.name, "study": cand.study, "why": "study drum size differs (D/d_p)"})
+            continue
+        beyond = _beyond_reach(scene_groups, cand)
+        if beyond:
+            rejected.append({"model": cand.name, "study": cand.study, "why": beyond})
             continue
         if "slice_dp" in cand.params and scene.drum.end_caps == "periodic":
             rejected.append({"model": cand.name, "study": cand.study, "why": "scene is a periodic slice already"})
@@ -584,7 +610,9 @@ def choose(
         cost = predicted_cost(reduced, cand.cpu_per_particle_step)
         if cost < full_cost and (best is None or cost < best[0]):
             best = (cost, reduced, cand, detail)
-    family = any(c.kind == kind and _same_size(ratio, c.d_over_dp, 1.5) for c in cands)
+    family = any(
+        c.kind == kind and _same_size(ratio, c.d_over_dp, 1.5) and not _beyond_reach(scene_groups, c) for c in cands
+    )
     base = {
         "fraction": fraction,
         "needs": [n.__dict__ for n in needs],

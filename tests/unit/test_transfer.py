@@ -297,6 +297,24 @@ def test_a_family_study_of_the_kind_and_size_still_wins():
     assert any(r["study"].startswith("synthetic/fam") for r in m["rejected"])
 
 
+@pytest.mark.parametrize("group, factor", [("length_over_dp", 1.8), ("froude", 3.3), ("length_over_dp", 1.2)])
+def test_a_family_study_reaches_only_drums_of_its_length_and_froude_number(group, factor):
+    # T2_D26 (test set 2): the paper's 51 d_p, Fr 0.0056 study, taken on D/d_p alone, let the slice
+    # through for a 28 d_p drum at Fr 0.018, and it read theta 1.86 deg off against 0.35 allowed
+    scene = _user_scene()
+    g = groups.of_scene(scene)
+    fam = _study("fam", {**g, group: g[group] * factor}, 0.0)  # twins: no bias at all, adequate
+    fam.pop("transfer_role")
+    fam["kind"] = __import__("liggghts_drum.selection", fromlist=["scene_kind"]).scene_kind(scene)
+    fam["d_over_dp"] = g["d_over_dp"]
+    _, m = choose(scene, parse_accuracy("theta_deg=1.5"), [fam], transfer=True)
+    if factor > 1.5:
+        assert m["name"] == "as written" and not m["family_evidence"]
+        assert any("study drum differs" in r["why"] and r["study"].startswith("synthetic/fam") for r in m["rejected"])
+    else:
+        assert m["name"] != "as written" and m["family_evidence"]
+
+
 def test_transfer_points_are_not_family_evidence():
     scene = _user_scene()
     pt = _study("pt", groups.of_scene(scene), 3.0)
