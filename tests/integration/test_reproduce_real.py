@@ -1,8 +1,9 @@
 """``reproduce`` end to end on the real binary: a two-point toy paper of the small drum.
 
-Each point is the 300-sphere drum for 1.5 revolutions (~20-40 s on this machine). The test runs the
-campaign, checks what was published (no machine paths, the done rule), that every claim got a
-verdict with inputs and physics counted apart, and that a second call runs nothing.
+Each point is the 300-sphere drum for 0.8 revolutions (as the slip map's toy; the analysis still finds
+the bed steady). The test runs the campaign, checks what was published (no machine paths, the done
+rule), that every claim got a verdict with inputs and physics counted apart, and that a second call
+runs nothing.
 """
 
 import json
@@ -70,7 +71,7 @@ def _toy_paper(tmp_path: Path) -> Path:
     (paper / "paper.toml").write_text(
         f'[sweep]\nname = "toy"\n[[sweep.series]]\nname = "fig4"\nbase = "{SMALL}"\n'
         'name_format = "toy_mu{contact.mu_p}"\n'
-        '[sweep.series.set]\n"run.revolutions" = 1.5\n"run.settle_s" = 0.2\n"run.dump_interval_s" = 0.02\n'
+        '[sweep.series.set]\n"run.revolutions" = 0.8\n"run.settle_s" = 0.2\n"run.dump_interval_s" = 0.02\n'
         '[sweep.series.product]\n"contact.mu_p" = [0.3, 0.7]\n'
     )
     (paper / "values.toml").write_text(CLAIMS)
