@@ -172,18 +172,23 @@ def _same_size(ratio: float, study_ratio, limit: float) -> bool:
     return not study_ratio or 1 / limit <= ratio / float(study_ratio) <= limit
 
 
-#: How far a family study reaches: a factor in each group the transfer study found a reduced model's
-#: bias moves with besides D/d_p (docs/tradeoff.md § What it found): L/d_p (the end caps' share: TVP,
-#: wall ratio, spin) and Fr (θ). Test set 2's T2_D26 (L 28 d_p, Fr 0.018) took the paper's 51 d_p,
-#: Fr 0.0056 family study on its D/d_p alone, and the slice read θ 1.86° high against 0.35° allowed.
+#: How far a family study reaches beyond D/d_p (1.5x, :func:`_beyond_reach`): a factor in each group
+#: the transfer study found a reduced model's bias moves with (docs/tradeoff.md § What it found): L/d_p
+#: (the end caps' share: TVP, wall ratio, spin) and Fr (θ). Test set 2's T2_D26 (L 28 d_p, Fr 0.018)
+#: took the paper's 51 d_p, Fr 0.0056 family study on its D/d_p alone, and the slice read θ 1.86° high
+#: against 0.35° allowed.
 FAMILY_REACH = {"length_over_dp": ("L/d_p", 1.5), "froude": ("Fr", 1.5)}
 
 
-def _beyond_reach(scene_groups: dict, cand: Candidate) -> str | None:
-    """Why ``cand``'s study does not reach the scene (None: it does; a group it lacks counts as reached)."""
+def _beyond_reach(ratio: float, scene_groups: dict, cand: Candidate) -> str | None:
+    """Why ``cand``'s study does not reach a scene of D/d_p ``ratio`` and ``scene_groups`` (None: it
+    does; a group the study lacks counts as reached). The one family rule of size, for the choice and
+    for ``family_evidence`` alike."""
+    if not _same_size(ratio, cand.d_over_dp, 1.5):
+        return "study drum size differs (D/d_p)"
     for name, (label, limit) in FAMILY_REACH.items():
         a, b = scene_groups.get(name), cand.groups.get(name)
-        if a and b and not (1 / limit <= float(a) / float(b) <= limit):
+        if a and not _same_size(float(a), b, limit):
             return f"study drum differs ({label} {float(b):.3g}, the scene's {float(a):.3g}: more than {limit:g}x)"
     return None
 
@@ -579,20 +584,19 @@ def choose(
     best: tuple[float, Scene, Candidate, dict] | None = None
     rejected = []
     ratio = scene.drum.diameter_m / derive(scene).d_p_m
-    from . import groups as groups_mod  # here: selection imports groups only when it chooses
+    from . import groups as groups_mod  # at call time, as _transferred imports it
 
     scene_groups = groups_mod.of_scene(scene)
     cands = candidates(studies)  # every study parsed once: the loop, the family test and the reason use them
+    family = False  # a family study of this kind reaches the scene (plan_studies asks)
     for cand in cands:
         if cand.kind != kind:
             continue
-        if not _same_size(ratio, cand.d_over_dp, 1.5):
-            rejected.append({"model": cand.name, "study": cand.study, "why": "study drum size differs (D/d_p)"})
-            continue
-        beyond = _beyond_reach(scene_groups, cand)
+        beyond = _beyond_reach(ratio, scene_groups, cand)
         if beyond:
             rejected.append({"model": cand.name, "study": cand.study, "why": beyond})
             continue
+        family = True
         if "slice_dp" in cand.params and scene.drum.end_caps == "periodic":
             rejected.append({"model": cand.name, "study": cand.study, "why": "scene is a periodic slice already"})
             continue
@@ -610,9 +614,6 @@ def choose(
         cost = predicted_cost(reduced, cand.cpu_per_particle_step)
         if cost < full_cost and (best is None or cost < best[0]):
             best = (cost, reduced, cand, detail)
-    family = any(
-        c.kind == kind and _same_size(ratio, c.d_over_dp, 1.5) and not _beyond_reach(scene_groups, c) for c in cands
-    )
     base = {
         "fraction": fraction,
         "needs": [n.__dict__ for n in needs],
