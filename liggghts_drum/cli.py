@@ -197,6 +197,9 @@ def _run_plan(written, chosen, evidence: dict | None) -> str:
     lines = [
         f"scene: {written.name} as written: ~{full / 3600:.3g} CPU h ({predicted_cost(written):.3g} particle-steps)"
     ]
+    from .regime import plan_note
+
+    lines.append(f"predicted regime: {plan_note(written)}")
     ev = evidence or {}
     name = ev.get("name") or ev.get("chosen") or ("as written" if chosen.digest() == written.digest() else "?")
     if chosen.digest() == written.digest():
@@ -470,6 +473,10 @@ def cmd_slipmap(args) -> int:
         from .slipmap.criterion import command as criterion
 
         return criterion(args.sources, output=args.output)
+    if args.predict:
+        from .slipmap.predict import command as predict
+
+        return predict(args.predict)
     return command(
         args.sweep,
         output=args.output,
@@ -898,7 +905,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--criterion",
         action="store_true",
         help="fit the transition criteria on the training points, test them on held-out points (-o DIR: "
-        "criterion.csv, criterion.md, criterion.png); runs nothing",
+        "criterion.csv, criterion.md, criterion.png, and the prediction from inputs: prediction.md, "
+        "prediction.json); runs nothing",
+    )
+    r.add_argument(
+        "--predict",
+        metavar="SCENE",
+        default=None,
+        help="print the predicted regime of a scene file (no slip / wall-layer slip / bulk slide) from its "
+        "inputs alone, with its probability and margin; flagged when outside the mapped range; runs nothing",
     )
     r.add_argument(
         "--from",

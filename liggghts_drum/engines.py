@@ -282,9 +282,15 @@ class Engine:
                 if exc.filename is None:  # a write to an open file names none: the run folder is where
                     exc.filename = str(folder.path)
                 cost = {} if result is None else {k: getattr(result, k) for k in ("wall_s", "cpu_s", "particle_steps")}
-                folder.end(record, "interrupted", reason=f"{os_error_text(exc)} (free the cause and run again)", **cost)
-                ended = True
                 exc.run_dir = folder.path  # the command line's handler: exit 1, the folder named
+                ended = True
+                try:
+                    folder.end(
+                        record, "interrupted", reason=f"{os_error_text(exc)} (free the cause and run again)", **cost
+                    )
+                except OSError as again:  # not even in place: it says running, and unlocked reads interrupted
+                    again.run_dir = folder.path
+                    raise again from exc
                 raise
             except RequeueStop:  # before the solver started or after it ended: a planned stop
                 findings = [{"check": "requeue", "reason": REQUEUE_REASON, "line": ""}]

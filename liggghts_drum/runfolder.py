@@ -126,18 +126,20 @@ _HELD: dict[Path, list[int]] = {}
 
 
 def _rewrite_in_place(path: Path, text: str) -> bool:
-    """Write ``text`` over the existing file ``path`` (no new file), then cut it; False when that fails.
+    """Write ``text`` over the existing file ``path`` (no new file), padded to its size; False when that fails.
 
     Only a text no longer than the file is written (it needs no new blocks), so a full disk cannot
-    leave the file half old and half new.
+    leave the file half old and half new. The rest of the file is blanked, not cut (JSON allows
+    trailing blanks): the record keeps its blocks, so the next one may be longer than this one (a
+    running tally written compact, then the attempt's end with its outcome and reason).
     """
-    data = text.encode() + b"\n"
+    data = text.encode()
     try:
-        if len(data) > path.stat().st_size:
+        size = path.stat().st_size
+        if len(data) + 1 > size:
             return False
         with open(path, "r+b") as fh:
-            fh.write(data)
-            fh.truncate()
+            fh.write(data + b" " * (size - len(data) - 1) + b"\n")
             fh.flush()
             os.fsync(fh.fileno())
         return True

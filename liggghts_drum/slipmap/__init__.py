@@ -177,7 +177,7 @@ def command(
     first and publish them again (:func:`reanalyse_points`).
     """
     from ..campaign.store import publish_finished, publishing
-    from .published import candidates, default_store, done_in_store
+    from .published import candidates, default_store, done_in_store, settled
 
     if quick and sweep_path is not None:
         raise InputError("--quick", sweep_path, "either a sweep file or --quick (the committed quick map), not both")
@@ -196,6 +196,7 @@ def command(
     if fraction is not None and not (0 < fraction <= 1):
         raise InputError("--adequacy-fraction", fraction, "a fraction in (0, 1]")
     sweep, points = plan(path, workspace=output, accuracy=accuracy or DEFAULT_ACCURACY, fraction=fraction)
+    points = settled(points, store_dir)
     ws = Workspace(sweep.workspace)
     in_store = {p.name for p in points if done_in_store(store_dir, p)}
     print(f"slipmap {sweep.name}: {len(points)} points in {ws.root}")  # stdout: the plan, then the outputs

@@ -75,6 +75,7 @@ from ..campaign.store import RECORD, read_point
 from ..errors import InputError
 from ..io import atomic_write_text, read_json
 from ..physics import mellmann_critical_wall_friction, segment_half_angle
+from ..regime import MODEL_FILE, Inputs, default_model
 from ..runfolder import RunFolder
 from ..scene import Scene, derive
 from ..scene import load as load_scene
@@ -189,6 +190,7 @@ def point_row(name: str, source: str, scene: Scene, summary: dict) -> dict:
     row["pi_layer_torque_measured"] = lt / -wt if _fin(wt) and _fin(lt) and wt != 0 else math.nan
     row["has_forces"] = _fin(row["mobilised_friction"])
     row["subset"], row["group"] = split(row)
+    row["inputs"] = Inputs.of_scene(scene)  # what the scene file says, for the prediction from inputs
     return row
 
 
@@ -630,6 +632,27 @@ def figure(path: Path, rows: list[dict], result: dict, *, preliminary: bool = Tr
     return fs.save(fig, path)
 
 
+def _prediction(out: Path, rows: list[dict], *, ship: bool) -> list[Path]:
+    """The prediction from inputs (:mod:`.predict`): validated, its fit written into ``out``.
+
+    With ``ship`` (the sources are the committed stores, as by default) the fit is also the one
+    ``slipmap --predict`` reads, ``reference/slipmap/prediction.json`` in a checkout.
+    """
+    from . import predict
+
+    rows = predict.rows_with_inputs(rows)
+    try:
+        result = predict.validate(rows)
+    except ValueError as exc:  # too few points of a regime to fit (a user's small store)
+        log.warning("no prediction from inputs fitted: %s", exc)
+        return []
+    files = [predict.write_md(out / "prediction.md", rows, result)]
+    files.append(predict.write_model(out / MODEL_FILE, result["shipped"], result))
+    if ship and data.in_checkout():
+        files.append(predict.write_model(default_model(), result["shipped"], result))
+    return files
+
+
 def command(sources: list[str] | None = None, *, output: str | None = None) -> int:
     """What ``slipmap --criterion`` does: load, fit, test, write the outputs; returns the exit status."""
     if output is None:
@@ -651,6 +674,8 @@ def command(sources: list[str] | None = None, *, output: str | None = None) -> i
     files = [write_csv(out / "criterion.csv", rows), write_md(out / "criterion.md", rows, result, labels,
              missing=missing)]  # fmt: skip
     files += figure(out / "criterion.png", rows, result, preliminary=bool(missing))
+    ship = {s.resolve() for s in srcs} == {s.resolve() for s in default_sources()}  # the committed stores
+    files += _prediction(out, rows, ship=ship)
     for name, res in result.items():
         fit, sc = res["fit"], res["scores"]
         log.info("%s: threshold %s, training %s, held-out %s", name, fit and fit["threshold"],

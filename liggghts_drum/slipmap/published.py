@@ -9,6 +9,8 @@ for the committed full map, none for other maps unless ``--store DIR``):
   ``model_selection.json``, ``point.json``), so a workspace made by older code publishes too;
 * a point published with the scene the plan runs and its model is **done**
   (:func:`liggghts_drum.campaign.store.is_published`, the one rule): not run again;
+* :func:`settled`: a point published *as written* is done whatever model the plan would choose
+  now (the campaign's rule: a reduced model adds nothing to the scene as written);
 * :func:`result`: what the table shows for a point, from the workspace when it is done there, else
   from the store, so the map re-renders from the store alone (no dumps, no runs) in seconds.
 """
@@ -26,7 +28,7 @@ from ..workflow import MODEL_SELECTION
 
 log = logging.getLogger(__name__)
 
-__all__ = ["RESULTS", "WALL_ARC", "candidates", "default_store", "result"]
+__all__ = ["RESULTS", "WALL_ARC", "candidates", "default_store", "result", "settled"]
 
 #: The full map's store, beside its sweep file (``reference/slipmap/results``).
 RESULTS = "results"
@@ -123,6 +125,26 @@ def result(ws, point, store: str | Path | None) -> dict:
             point.digest,
         )
     return {"status": status, "summary": {}, "cpu_s": None, "source": "", "wall_arc": None}
+
+
+def settled(points, store: str | Path | None) -> list:
+    """``points`` with each point whose scene as written is in ``store`` planned as that publication.
+
+    Newer evidence can make the plan choose a reduced model for a point published as written (the
+    transfer study found one for ``f0.4_mu0.3``); without this the map would run it again for a
+    less accurate answer than it holds.
+    """
+    import dataclasses
+
+    if store is None:
+        return list(points)
+    out = []
+    for p in points:
+        pub = read_point(Path(store) / p.name) if p.scene.digest() != p.written.digest() else None
+        if matches(pub, p.written):
+            p = dataclasses.replace(p, scene=p.written, model={**(pub.model or {}), "why": "published as written"})
+        out.append(p)
+    return out
 
 
 def done_in_store(store: str | Path | None, point) -> bool:

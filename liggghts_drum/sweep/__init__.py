@@ -116,10 +116,13 @@ def run_sweep(
 
 
 def _print_points(sweep: Sweep, ws: Workspace) -> None:
+    from ..regime import plan_note
+
     for p in sweep.points:
         st, why = ws.status(p.digest) if ws.point_dir(p.digest).exists() else ("pending", "")
         params = ", ".join(f"{k}={v}" for k, v in p.params.items() if k != "name")
         print(f"{p.digest}  {st:<11} {p.scene.name:<28} {params}{('  (' + why + ')') if why else ''}")
+        print(f"{'':14}predicted regime: {plan_note(p.scene)}")
 
 
 def command(

@@ -144,6 +144,7 @@ def test_run_json_is_written_in_place_when_the_disk_has_no_room_for_a_copy(tmp_p
     folder.path.mkdir()
     big = {"status": "running", "scene": {f"key{i}": [i, i + 1] for i in range(100)}}
     rf.write_json(folder.record_file, big)
+    size = folder.record_file.stat().st_size
 
     def full(path, data):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
@@ -152,6 +153,10 @@ def test_run_json_is_written_in_place_when_the_disk_has_no_room_for_a_copy(tmp_p
     folder.write({**big, "status": "interrupted", "reason": "disk full"})
     assert json.loads(folder.record_file.read_text())["status"] == "interrupted"
     assert "written in place, compact (No space left on device)" in caplog.text
+    # The file keeps its size: a longer record (the attempt's end after a compact tally) fits too.
+    assert folder.record_file.stat().st_size == size
+    folder.write({**big, "status": "interrupted", "reason": "disk full " + "x" * 500, "attempts": [{"n": 1}] * 20})
+    assert json.loads(folder.record_file.read_text())["attempts"] == [{"n": 1}] * 20
     # A record longer than the old file is never written half over it: the error is raised.
     with pytest.raises(OSError):
         folder.write({**big, "more": "x" * 10_000})

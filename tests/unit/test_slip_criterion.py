@@ -178,6 +178,6 @@ def test_the_verdict_is_preliminary_until_every_full_map_point_is_loaded():
     from liggghts_drum.sweep import load_sweep
 
     names = [p.scene.name for p in load_sweep(data.slipmap_sweep(False), workspace=None).points]
-    assert len(names) == 22
+    assert len(names) == 37  # 22 before issue 23 added the wall- and particle-friction series
     assert cr.full_map_missing([{"name": n} for n in names]) == []
     assert cr.full_map_missing([{"name": n} for n in names[1:]]) == names[:1]

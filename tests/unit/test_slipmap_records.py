@@ -20,7 +20,7 @@ STORE = Path(__file__).resolve().parents[2] / "reference" / "slipmap" / "results
 
 def test_committed_slipmap_points_are_whole_and_hold_no_machine_path():
     names = {p.scene.name for p in load_sweep(sweep_file()).points}
-    assert len(names) == 22
+    assert len(names) == 37  # 22 before issue 23 added the wall- and particle-friction series
     folders = sorted(p for p in STORE.iterdir() if p.is_dir()) if STORE.is_dir() else []
     bad = {}
     for folder in folders:

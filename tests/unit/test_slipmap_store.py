@@ -295,3 +295,30 @@ def test_the_fill_series_along_the_arc_from_the_store(toy, tmp_path):
     rows = _table(fresh.root / "slipmap.csv")
     assert rows["small_f0.2_mu0.7"]["source"] == "store" and float(rows["small_f0.2_mu0.7"]["arc_upper_deg"]) == 57.5
     assert rows["small_f0.45_mu0.7"]["arc_upper_deg"] == ""
+
+
+def test_a_point_published_as_written_is_done_whatever_model_the_plan_chooses_now(toy, tmp_path):
+    """Newer evidence may offer a reduced model for a point the store holds as written: not run again."""
+    import dataclasses
+
+    from liggghts_drum.campaign.store import publish
+    from liggghts_drum.slipmap.published import done_in_store, settled
+
+    store = tmp_path / "store"
+    _, written = plan(toy, workspace=tmp_path / "ws", accuracy="wall=0.06", fraction=None)
+    # the plan as newer evidence might make it: a reduced scene for every point
+    points = [
+        dataclasses.replace(p, scene=p.written.replace(**{"run.dt_fraction": 0.1}), model={"name": "dt_1/10"})
+        for p in written
+    ]
+    p = points[0]
+    assert not done_in_store(store, p)
+    run = finish(tmp_path / "run", p.written, {"name": "as written"}, slip=0.1)
+    publish(run, store, p.name, paper_scene=p.written, model={"name": "as written", "why": "no study then"})
+    now = {q.name: q for q in settled(points, store)}
+    assert now[p.name].scene == p.written and now[p.name].model_name == "as written"
+    assert now[p.name].model["why"] == "published as written"
+    assert done_in_store(store, now[p.name])
+    assert result(Workspace(tmp_path / "ws"), now[p.name], store)["source"] == "store"
+    assert all(now[q.name] == q for q in points[1:])  # the others keep their plan
+    assert settled(points, None) == points
