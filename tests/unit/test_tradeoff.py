@@ -1,5 +1,6 @@
 """tradeoff: error metrics, Pareto front, variants and choose_model on synthetic results."""
 
+import json
 import math
 from pathlib import Path
 
@@ -341,3 +342,28 @@ def test_a_published_study_keeps_each_variant_analysis_and_measures_new_quantiti
     got = {r["variant"]: r["quantities"]["profile.wall_layer_slip"][0] for r in study["rows"]}
     assert got["reference"] == pytest.approx(0.37) and got["slice_dt_1/10"] == pytest.approx(0.40)
     assert _json.loads((dest / "tradeoff.json").read_text())["rows"][1]["quantities"] == study["rows"][1]["quantities"]
+
+
+def test_every_shipped_study_with_points_is_measured_by_the_current_claims(tmp_path):
+    """The quantities of each shipped study that keeps its points are what the code measures now.
+
+    A claim quantity added to values.toml must be measured again on the studies' own profiles
+    (``tradeoff.cli.requantify``), or the planner reads "not measured by the study" and runs a point
+    as written for want of a number it has; five of nine family studies lacked issue 22's.
+    """
+    import shutil
+
+    from liggghts_drum import data
+    from liggghts_drum.tradeoff.cli import POINTS, requantify
+
+    studies = [f.parent for f in data.study_files() if (f.parent / POINTS).is_dir()]
+    assert len(studies) >= 9  # the paper's family studies
+    stale = {}
+    for src in studies:
+        shipped = json.loads((src / "tradeoff.json").read_text())
+        copy = Path(shutil.copytree(src, tmp_path / src.name, ignore=shutil.ignore_patterns("figures")))
+        now = requantify(copy)
+        for a, b in zip(shipped["rows"], now["rows"]):
+            if a["quantities"] != b["quantities"]:
+                stale[f"{src.name}/{a['variant']}"] = sorted(set(b["quantities"]) ^ set(a["quantities"]))
+    assert not stale, stale
