@@ -646,7 +646,10 @@ def _prediction(out: Path, rows: list[dict], *, ship: bool) -> list[Path]:
     except ValueError as exc:  # too few points of a regime to fit (a user's small store)
         log.warning("no prediction from inputs fitted: %s", exc)
         return []
-    files = [predict.write_md(out / "prediction.md", rows, result)]
+    files = [
+        predict.write_md(out / "prediction.md", rows, result),
+        *predict.figure(out / "prediction.png", rows, result),
+    ]
     files.append(predict.write_model(out / MODEL_FILE, result["shipped"], result))
     if ship and data.in_checkout():
         files.append(predict.write_model(default_model(), result["shipped"], result))

@@ -246,6 +246,69 @@ def write_md(path: Path, rows: Sequence[dict], result: dict) -> Path:
     return path
 
 
+#: Marker colour and shape by the measured regime class.
+STYLE = {NO_SLIP: ("tab:blue", "o"), WALL_SLIP: ("tab:orange", "^"), BULK: ("tab:red", "s")}
+
+
+def figure(path: Path, rows: Sequence[dict], result: dict) -> list[Path]:
+    """Two panels: the wall-layer criterion from inputs against the nominal fill (the training fit's
+    φ_c, its gap), and the measured θ against θ̂ (rolling beds on the line, slipping beds below).
+
+    Filled: training; open: held out; grey: outside the training fit's range; × a miss of the
+    training fit's three-class prediction.
+    """
+    from .. import figstyle as fs
+
+    tr = result["training"]
+    fig, axes = fs.subplots(1, 2, figsize=(12.0, 4.8))
+    ax = axes[0]
+    ax.axhspan(*tr.gap_deg, color="tab:green", alpha=0.15, lw=0)
+    ax.axhline(tr.phi_c_deg, color="tab:green", lw=1.2,
+               label=f"fitted $\\varphi_c$ = {tr.phi_c_deg:.1f}° (slip below; band: the fit's gap)")  # fmt: skip
+    for r in rows:
+        i, cls = r["inputs"], r["regime_class"]
+        if cls not in STYLE:
+            continue
+        colour, marker = STYLE[cls]
+        marker = "P" if i.lifters else marker  # no slip by the declared rule, whatever the score
+        face = "none" if r["set"] != TRAINING else colour
+        edge = "0.6" if r.get("outside") else colour
+        for a, (x, y) in zip(axes, ((i.fill, tr.score_deg(i)), (r["theta_pred_deg"], r["theta_deg"])), strict=True):
+            a.scatter([x], [y], marker=marker, s=36, facecolors=face, edgecolors=edge, linewidths=1.2, zorder=3)
+            if r.get("pred_inputs") and r["pred_inputs"] != cls:
+                a.scatter([x], [y], marker="x", s=30, color="black", zorder=4)
+    ax.set_xlabel("fill level f (nominal, from the scene)")
+    ax.set_ylabel(f"$\\varepsilon + \\hat\\theta$ + {tr.k_deg:.2f}° ln($\\mu_w$/0.7) (°)")
+    ax.set_title("the wall-layer criterion from inputs alone", fontsize=9)
+    ax = axes[1]
+    lo, hi = 8.0, 42.0
+    ax.plot([lo, hi], [lo, hi], color="0.4", lw=0.8, ls=":", label="θ measured = θ̂ (a rolling bed)")
+    ax.set_xlim(24.0, 31.0)
+    ax.set_ylim(lo, hi)
+    ax.set_xlabel("θ̂, the rolling bed's θ from inputs (°)")
+    ax.set_ylabel("θ measured (°)")
+    ax.set_title(f"θ̂ (σ {tr.theta.sigma_deg:.2f}° on the training rolling beds): slip lowers θ", fontsize=9)
+    fig.suptitle("the regime predicted from a scene's inputs (slipmap --predict), fitted on the training set",
+                 fontsize=10)  # fmt: skip
+    fig.tight_layout(rect=(0, 0.12, 1, 0.95))
+    from matplotlib.lines import Line2D
+
+    def proxy(marker, colour, face, label, **kw):
+        return Line2D([], [], ls="none", marker=marker, markersize=7, markerfacecolor=face,
+                      markeredgecolor=colour, color=colour, label=label, **kw)  # fmt: skip
+
+    handles = [proxy(m, c, c, f"{cls} (filled: training; open: held out)") for cls, (c, m) in STYLE.items()]
+    handles += [
+        proxy("P", "tab:blue", "tab:blue", "lifters: no slip by the declared rule"),
+        proxy("o", "0.6", "none", "grey edge: outside the training fit's range"),
+        proxy("x", "black", "black", "× a miss of the training fit's prediction"),
+        *axes[0].get_legend_handles_labels()[0],
+        *axes[1].get_legend_handles_labels()[0],
+    ]
+    fig.legend(handles=handles, loc="lower center", ncol=4, frameon=False, fontsize=8)
+    return fs.save(fig, path)
+
+
 def write_model(path: Path, predictor: Predictor, result: dict) -> Path:
     d = predictor.to_json()
     d["notes"] = {
