@@ -66,6 +66,7 @@ from . import data
 from .analysis.bounds import guard
 from .errors import InputError
 from .io import read_json
+from .physics import rpm_to_radps
 from .runfolder import RUN_JSON, RunFolder
 from .scene import Scene, derive, from_dict, load
 
@@ -434,7 +435,7 @@ def _wall_layer(r: Result, column: str, scale, layer: int = 0) -> tuple[float | 
 
 
 def _omega(r: Result) -> float:
-    return abs(r.scene.drum.rpm) * math.pi / 30
+    return rpm_to_radps(abs(r.scene.drum.rpm))
 
 
 def wall_layer_spin(r: Result) -> tuple[float | None, float]:

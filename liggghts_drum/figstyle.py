@@ -32,6 +32,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .physics import rpm_to_radps
+
 log = logging.getLogger(__name__)
 
 __all__ = [
@@ -425,7 +427,7 @@ def is_paper_geometry(diameter_m: float | None, rpm: float | None) -> bool:
     """True for the paper's drum and speed (D = 100 mm, 10 rpm), where its stated values apply."""
     try:
         return math.isclose(float(diameter_m), paper_value("T2.D"), rel_tol=1e-6) and math.isclose(
-            abs(float(rpm)) * math.pi / 30, paper_value("T2.Omega"), rel_tol=1e-6
+            rpm_to_radps(abs(float(rpm))), paper_value("T2.Omega"), rel_tol=1e-6
         )
     except (TypeError, ValueError, KeyError):
         return False

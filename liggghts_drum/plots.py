@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from . import figstyle as fs
+from .physics import rpm_to_radps
 
 __all__ = ["plot_all", "read_profile"]
 
@@ -50,7 +51,7 @@ def read_profile(path) -> dict[str, np.ndarray]:
 
 
 def _omega(summary) -> float:
-    return abs(summary["inputs"]["rpm"]) * 2 * math.pi / 60
+    return rpm_to_radps(abs(summary["inputs"]["rpm"]))
 
 
 def paper_base_case(summary: dict) -> bool:

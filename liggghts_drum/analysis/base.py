@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..frames import Frame, collapse_bodies, iter_frames
+from ..physics import rpm_to_radps
 
 __all__ = [
     "AnalysisBase",
@@ -149,7 +150,7 @@ class DrumGeometry:
     @property
     def omega_radps(self) -> float:
         """|Ω| in rad/s (the canonical frame always turns counter-clockwise)."""
-        return abs(self.rpm) * 2.0 * math.pi / 60.0
+        return rpm_to_radps(abs(self.rpm))
 
     @property
     def wall_speed_mps(self) -> float:

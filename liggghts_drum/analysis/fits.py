@@ -31,6 +31,8 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from ..physics import rpm_to_radps
+
 __all__ = [
     "nakagawa",
     "fit_nakagawa",
@@ -270,7 +272,7 @@ def paper_procedure_from_profile(
         col("r_m"),
         col("v_t_mps"),
         col("v_t_err_mps"),
-        omega_radps=abs(rpm) * 2.0 * math.pi / 60.0,
+        omega_radps=rpm_to_radps(abs(rpm)),
         r0_m=r0_m,
         r_min_m=r_min_m,
     )

@@ -41,6 +41,7 @@ from matplotlib.patches import Circle, Polygon
 from .. import figstyle as fs
 from ..analysis.fits import nakagawa
 from ..io import atomic_write_text
+from ..physics import rpm_to_radps
 from ..plots import read_profile
 from ..scene import derive
 
@@ -320,7 +321,7 @@ class _Point:
 
     @property
     def omega(self) -> float:
-        return abs(self.scene.drum.rpm) * 2 * math.pi / 60
+        return rpm_to_radps(abs(self.scene.drum.rpm))
 
     @property
     def radius_m(self) -> float:

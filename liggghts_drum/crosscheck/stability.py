@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..physics import rpm_to_radps
 from .closed import head_on_closed_form, head_on_liggghts, head_on_numpy
 from .common import FAIL, PASS, Record, case_scene
 from .statistics import drum_run, statistics_scene
@@ -120,7 +121,7 @@ def tvp_scan(out_dir: Path, quick: bool) -> tuple[list[Record], dict]:
     }
     fracs = [1 / 5, 1 / 2] if quick else [1 / 20, 1 / 10, 1 / 5, 1 / 3, 1 / 2]
     recs, curves = [], {}
-    wr = math.pi * base.drum.rpm / 30.0 * 0.5 * base.drum.diameter_m
+    wr = rpm_to_radps(base.drum.rpm) * 0.5 * base.drum.diameter_m
     # Statistical floor: two runs at the same dt that differ only by chaos (level 3's pair).
     if not (refs["liggghts"].get("failure") or refs["numpy"].get("failure")):
         floor = _tvp_rms(refs["liggghts"]["profile"], refs["numpy"]["profile"]) / wr

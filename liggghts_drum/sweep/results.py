@@ -20,6 +20,7 @@ import math
 from pathlib import Path
 
 from ..io import atomic_write_text, read_json
+from ..physics import rpm_to_radps
 from ..runfolder import RunFolder
 from .spec import is_number
 from .workspace import Workspace
@@ -222,7 +223,7 @@ def write_figures(ws: Workspace, index: dict | None = None) -> list[Path]:
                     ax, P["r_m"], P["v_t_mps"], P["v_t_err_mps"], colour=colour, marker=marker, label=tag
                 )
                 rpm = (summaries[e["digest"]].get("inputs") or {}).get("rpm")
-                omega = abs(rpm) * math.pi / 30 if rpm else omega
+                omega = rpm_to_radps(abs(rpm)) if rpm else omega
                 r_max = max(r_max, float(max(P["r_m"])))
             if omega:
                 fs.rigid_rotation(ax, omega, r_max)
