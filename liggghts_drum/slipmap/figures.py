@@ -54,7 +54,7 @@ def regime_map(path: Path, rows: list[dict]) -> list[Path]:
     """Regime over fill x μ_w with Mellmann's μ_w* line; returns the files written."""
     pts = map_points(rows)
     fig, ax = fs.subplots(figsize=(6.0, 4.4))
-    seen, slides = set(), None
+    seen, slides, apart = set(), None, []
     for r in pts:
         cls = r["regime_class"] if r["regime"] else "not run yet"
         st = STYLE.get(cls, OTHER)
@@ -73,6 +73,8 @@ def regime_map(path: Path, rows: list[dict]) -> list[Path]:
             label=label,
             zorder=4,
         )
+        if not math.isclose(r.get("mu_p", y), y):  # the wall's friction apart from the grains' (issue 23)
+            apart.append((x, y, f"μ_p {r['mu_p']:g}"))
         m = r.get("mobilised_wall_friction", math.nan)
         if _fin(m):
             ax.plot([x, x], [y, m], color=st["color"], lw=0.6, zorder=2)
@@ -92,11 +94,12 @@ def regime_map(path: Path, rows: list[dict]) -> list[Path]:
     crit_pts = [r for r in pts if _fin(r["mellmann_mu_w_crit"])]
     if crit_pts:
         mu_line = Counter(r["mu_w"] for r in crit_pts).most_common(1)[0][0]
-        line = sorted((_fill(r), r["mellmann_mu_w_crit"]) for r in crit_pts if r["mu_w"] == mu_line)
+        on_line = [r for r in crit_pts if r["mu_w"] == mu_line and math.isclose(r.get("mu_p", mu_line), mu_line)]
+        line = sorted((_fill(r), r["mellmann_mu_w_crit"]) for r in on_line)
         xs, ys = [a for a, _ in line], [b for _, b in line]
         ax.plot(xs, ys, color="black", lw=1.4, zorder=3,
                 label=f"Mellmann μ_w*, eq. (5), measured θ, ε (points at μ = {mu_line:g}; slip below)")  # fmt: skip
-        others = [r for r in crit_pts if r["mu_w"] != mu_line]
+        others = [r for r in crit_pts if r not in on_line]
         if others:
             ax.plot([_fill(r) for r in others], [r["mellmann_mu_w_crit"] for r in others], ls="none", marker="_",
                     ms=14, mew=1.4, color="black", zorder=3, label="μ_w* of the points at other μ")  # fmt: skip
@@ -113,8 +116,10 @@ def regime_map(path: Path, rows: list[dict]) -> list[Path]:
         tall = f[np.asarray(crit) >= 2 * SLIDES_Y]
         slides = (tall.min(), tall.max()) if tall.size else (f.min(), f.max())
     ax.set_xlabel("fill level $f$ (measured)")
-    ax.set_ylabel("wall friction $\\mu_w$ ($=\\mu_p$)")
+    ax.set_ylabel("wall friction $\\mu_w$ ($=\\mu_p$ unless marked)")
     ax.set_ylim(0, max([1.1] + [r["mu_w"] * 1.1 for r in pts]))
+    if apart:  # once the limits are final: labels that do not overlap
+        fs.annotate_apart(ax, *zip(*apart, strict=True), fontsize=6)
     if slides is not None:  # inside the shaded region and the axes, wrapped to its width
         fs.label_region(ax, *slides, SLIDES_Y, "Mellmann: the bed slides ($\\mu_w < \\mu_w^*$)", fontsize=8)
     rpm = pts[0]["rpm"] if pts else math.nan
