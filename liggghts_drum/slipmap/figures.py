@@ -151,12 +151,20 @@ def _errorbar(ax, x, sel: list[dict], key: str, sign: float, **style) -> None:
 
 
 def wall_vs_fill(path: Path, rows: list[dict]) -> list[Path]:
-    """The wall-contact quantities against fill, one line per μ_w; returns the files written."""
+    """The wall-contact quantities against fill, one line per μ_w = μ_p (points of μ_p ≠ μ_w apart, unjoined);
+    returns the files written."""
     pts = map_points(rows)
     fig, axes = fs.subplots(2, 3, figsize=(10.5, 6.4), sharex=True)
-    mus = sorted({r["mu_w"] for r in pts})
+    same = [r for r in pts if math.isclose(r.get("mu_p", r["mu_w"]), r["mu_w"])]
+    apart = sorted((r for r in pts if r not in same), key=_fill)  # the friction series (issue 23): no line
+    if apart:
+        x = np.array([_fill(r) for r in apart])
+        for ax, (key, _) in zip(axes.flat, PANELS, strict=True):
+            label = "$\\mu_p \\neq \\mu_w$ (docs/slip.md § Prediction from inputs)" if key == "wall_slip" else None
+            _errorbar(ax, x, apart, key, 1.0, color="0.55", marker="D", mfc="none", ls="none", label=label)
+    mus = sorted({r["mu_w"] for r in same})
     for j, mu in enumerate(mus):
-        sel = sorted((r for r in pts if r["mu_w"] == mu), key=_fill)
+        sel = sorted((r for r in same if r["mu_w"] == mu), key=_fill)
         colour, marker = fs.COLOURS[j % len(fs.COLOURS)], fs.MARKERS[j % len(fs.MARKERS)]
         x = np.array([_fill(r) for r in sel])
         for ax, (key, _) in zip(axes.flat, PANELS, strict=True):
