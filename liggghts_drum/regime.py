@@ -185,7 +185,7 @@ class Prediction:
         return not self.outside
 
     def line(self) -> str:
-        head = f"{self.regime} (p = {self.probability:.2f} from θ̂'s error and the fit's gap; {self.margin})"
+        head = f"{self.regime} (p = {self.probability:.2f}; {self.margin})"
         if self.outside:
             return f"{OUTSIDE}: {'; '.join(self.outside)} — uncalibrated guess: {head}"
         return head
@@ -204,6 +204,9 @@ class Predictor:
     shapes: tuple[str, ...]
     fitting_set: tuple[str, ...]
     notes: dict = field(default_factory=dict)
+    #: RMS of (measured θ − θ̂) over the fitting set's slipping beds: how far a bed's own θ falls
+    #: below the rolling θ̂ when it slips, the error of Mellmann's μ_w* taken at θ̂ (0: θ̂'s alone)
+    slip_theta_deg: float = 0.0
 
     # -- predict
     def outside(self, i: Inputs) -> tuple[str, ...]:
@@ -224,7 +227,7 @@ class Predictor:
         theta = self.theta.predict(i)
         eps = i.eps_deg
         crit = mellmann_critical_wall_friction(math.radians(eps), math.radians(theta), i.fill, i.froude)
-        s_theta = math.radians(self.theta.sigma_deg)
+        s_theta = math.radians(math.hypot(self.theta.sigma_deg, self.slip_theta_deg))
         s_crit = abs(crit / math.tan(math.radians(theta))) * s_theta if theta > 0 else math.inf
         p_bulk = _phi((crit - i.mu_w) / s_crit) if s_crit > 0 else float(i.mu_w < crit)
         half_gap = 0.5 * (self.gap_deg[1] - self.gap_deg[0])
@@ -264,13 +267,15 @@ class Predictor:
             shapes=tuple(d["shapes"]),
             fitting_set=tuple(d["fitting_set"]),
             notes=d.get("notes", {}),
+            slip_theta_deg=float(d.get("slip_theta_deg", 0.0)),
         )
 
     def formula(self) -> str:
         return (
             f"bulk slide if μ_w < μ_w*(θ̂); no slip with lifters; wall-layer slip if ε + θ̂ + {self.k_deg:.2f}° "
             f"ln(μ_w/0.7) < {self.phi_c_deg:.1f}° (gap {self.gap_deg[0]:.1f}–{self.gap_deg[1]:.1f}°); "
-            f"{self.theta.formula()}"
+            f"{self.theta.formula()}; μ_w*'s error from θ̂'s and the slipping beds' θ below θ̂ "
+            f"(RMS {self.slip_theta_deg:.1f}°)"
         )
 
 

@@ -86,7 +86,10 @@ def fit(rows: Sequence[dict], *, k_max: float = 30.0) -> Predictor:
     hits, _, k, fit = best[len(best) // 2]
     inputs = [r["inputs"] for r in rows]
     ranges = {key: (min(getattr(i, key) for i in inputs), max(getattr(i, key) for i in inputs)) for key in RANGED}
+    slipping = [r for r in train if r["regime_class"] == WALL_SLIP and math.isfinite(r["theta_deg"])]
+    deficit = [r["theta_deg"] - theta.predict(r["inputs"]) for r in slipping]
     return Predictor(
+        slip_theta_deg=float(np.sqrt(np.mean(np.square(deficit)))) if deficit else 0.0,
         theta=theta,
         phi_c_deg=float(fit["threshold"]),
         k_deg=k,
