@@ -207,6 +207,8 @@ class Predictor:
     #: RMS of (measured θ − θ̂) over the fitting set's slipping beds: how far a bed's own θ falls
     #: below the rolling θ̂ when it slips, the error of Mellmann's μ_w* taken at θ̂ (0: θ̂'s alone)
     slip_theta_deg: float = 0.0
+    #: RMS shift of the wall-layer margin when a series is left out of the fit (0: not measured)
+    threshold_spread_deg: float = 0.0
 
     # -- predict
     def outside(self, i: Inputs) -> tuple[str, ...]:
@@ -231,7 +233,7 @@ class Predictor:
         s_crit = abs(crit / math.tan(math.radians(theta))) * s_theta if theta > 0 else math.inf
         p_bulk = _phi((crit - i.mu_w) / s_crit) if s_crit > 0 else float(i.mu_w < crit)
         half_gap = 0.5 * (self.gap_deg[1] - self.gap_deg[0])
-        sigma = math.hypot(self.theta.sigma_deg, half_gap)
+        sigma = math.hypot(self.theta.sigma_deg, half_gap, self.threshold_spread_deg)
         score = self.score_deg(i)
         p_wall = _phi((self.phi_c_deg - score) / sigma)
         common = dict(theta_deg=theta, eps_deg=eps, upper_arc_deg=eps + theta, mu_w_crit=crit, outside=self.outside(i))
@@ -268,6 +270,7 @@ class Predictor:
             fitting_set=tuple(d["fitting_set"]),
             notes=d.get("notes", {}),
             slip_theta_deg=float(d.get("slip_theta_deg", 0.0)),
+            threshold_spread_deg=float(d.get("threshold_spread_deg", 0.0)),
         )
 
     def formula(self) -> str:
@@ -275,7 +278,7 @@ class Predictor:
             f"bulk slide if μ_w < μ_w*(θ̂); no slip with lifters; wall-layer slip if ε + θ̂ + {self.k_deg:.2f}° "
             f"ln(μ_w/0.7) < {self.phi_c_deg:.1f}° (gap {self.gap_deg[0]:.1f}–{self.gap_deg[1]:.1f}°); "
             f"{self.theta.formula()}; μ_w*'s error from θ̂'s and the slipping beds' θ below θ̂ "
-            f"(RMS {self.slip_theta_deg:.1f}°)"
+            f"(RMS {self.slip_theta_deg:.1f}°); the threshold's leave-out spread {self.threshold_spread_deg:.1f}°"
         )
 
 

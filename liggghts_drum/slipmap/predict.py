@@ -39,6 +39,7 @@ leave-one-series-out score beside it.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -139,17 +140,35 @@ def _three(r: dict) -> str | None:
     return c if c in (NO_SLIP, WALL_SLIP, BULK) else None
 
 
-def _left_out(rows: Sequence[dict], unit: Callable[[dict], str], key: str) -> None:
-    """Each unit of ``rows`` predicted (``row[key]``) by the fit on the other units."""
+def _left_out(rows: Sequence[dict], unit: Callable[[dict], str], key: str) -> list[Predictor]:
+    """Each unit of ``rows`` predicted (``row[key]``) by the fit on the other units; returns those fits."""
+    folds = []
     for u in sorted({unit(r) for r in rows}):
         try:
             f = fit([r for r in rows if unit(r) != u])
         except ValueError as exc:  # the rest is all of one regime
             log.warning("leave out %s: %s", u, exc)
             continue
+        folds.append(f)
         for r in rows:
             if unit(r) == u:
                 r[key] = f.predict(r["inputs"]).regime
+    return folds
+
+
+def _with_spread(full: Predictor, folds: Sequence[Predictor], rows: Sequence[dict]) -> Predictor:
+    """``full`` with the RMS shift of each point's wall-layer margin when a unit is left out of the fit.
+
+    The margin ``score - φ_c`` of every point of ``rows`` under each fold's fit, against the full
+    fit's: how far the threshold moves with the data it was fitted on, which the fit's own gap
+    does not say (leaving a series out misses beds within 1° of φ_c).
+    """
+    d = [
+        (f.score_deg(r["inputs"]) - f.phi_c_deg) - (full.score_deg(r["inputs"]) - full.phi_c_deg)
+        for f in folds
+        for r in rows
+    ]
+    return dataclasses.replace(full, threshold_spread_deg=float(np.sqrt(np.mean(np.square(d)))) if d else 0.0)
 
 
 def validate(rows: Sequence[dict]) -> dict:
@@ -161,15 +180,15 @@ def validate(rows: Sequence[dict]) -> dict:
     from the shipped fit without its series) and the scores by group.
     """
     train = [r for r in rows if r["set"] == TRAINING]
-    fitted = fit(train)
+    fitted = _with_spread(fit(train), _left_out(train, lambda r: r["series"], "pred_inputs_loso"), train)
     for r in rows:
         p = fitted.predict(r["inputs"])
         r["pred_inputs"], r["p_inputs"], r["outside"] = p.regime, p.probability, "; ".join(p.outside)
         r["theta_pred_deg"] = p.theta_deg
-    _left_out(train, lambda r: r["series"], "pred_inputs_loso")
     spheres = [r for r in rows if r["inputs"].shape == "sphere"]
     shipped = fit(spheres)
-    _left_out(spheres, lambda r: r["series"] if r["set"] == TRAINING else r["set"], "pred_shipped_loso")
+    folds = _left_out(spheres, lambda r: r["series"] if r["set"] == TRAINING else r["set"], "pred_shipped_loso")
+    shipped = _with_spread(shipped, folds, spheres)
     scores: dict[str, dict[str, list[int]]] = {}
     for r in rows:
         t = _three(r)
