@@ -68,8 +68,9 @@ class Inputs:
     lifters: bool
 
     @classmethod
-    def of_scene(cls, scene: Scene) -> Inputs:
-        d = derive(scene)
+    def of_scene(cls, scene: Scene, derived=None) -> Inputs:
+        """The inputs of ``scene`` (``derived``: its :func:`~liggghts_drum.scene.derive`, if the caller has it)."""
+        d = derive(scene) if derived is None else derived
         return cls(
             mu_p=float(scene.contact.mu_p),
             mu_w=float(d.mu_wall),

@@ -34,7 +34,7 @@ from ..io import write_json
 from ..scene import Scene
 from ..tradeoff.select import default_studies
 from . import adequacy
-from .store import Finished, is_published, publish, publishing, refresh_model
+from .store import Finished, as_written_in, is_published, publish, publishing, refresh_model
 
 log = logging.getLogger(__name__)
 
@@ -146,9 +146,9 @@ def plan(
                     "why": "escalated: " + ", ".join(escalated[name]) + " within the reduced model's bias bound",
                 },
             )
-        if not full and is_published(store, name, p.scene):
-            # the scene as written is in the store: nothing a reduced model could add
-            scene, model = p.scene, {"name": "as written", "why": "published as written"}
+        published = None if full else as_written_in(store, name, p.scene)
+        if published:
+            scene, model = p.scene, published
         planned.append(PlannedPoint(name, p.scene, scene, model, is_published(store, name, scene), rates))
     return planned
 

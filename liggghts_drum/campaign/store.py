@@ -336,6 +336,15 @@ def is_published(store: str | Path, point: str, scene: Scene, model: dict | None
     return matches(read_point(Path(store) / point), scene, model)
 
 
+def as_written_in(store: str | Path, point: str, written: Scene) -> dict | None:
+    """The model record of a point whose scene *as written* is in ``store``, else None.
+
+    The campaign's and the slip map's rule: a reduced model adds nothing to the scene as written,
+    so such a point is planned as that publication whatever model newer evidence would choose.
+    """
+    return {"name": "as written", "why": "published as written"} if is_published(store, point, written) else None
+
+
 @dataclass(frozen=True)
 class Finished:
     """A run folder that is published as ``name`` once it is done (the arguments of :func:`publish`)."""

@@ -190,7 +190,7 @@ def point_row(name: str, source: str, scene: Scene, summary: dict) -> dict:
     row["pi_layer_torque_measured"] = lt / -wt if _fin(wt) and _fin(lt) and wt != 0 else math.nan
     row["has_forces"] = _fin(row["mobilised_friction"])
     row["subset"], row["group"] = split(row)
-    row["inputs"] = Inputs.of_scene(scene)  # what the scene file says, for the prediction from inputs
+    row["inputs"] = Inputs.of_scene(scene, d)  # what the scene file says, for the prediction from inputs
     return row
 
 

@@ -46,6 +46,11 @@ def map_points(rows: list[dict]) -> list[dict]:
     return [r for r in spheres if r["rpm"] == rpm]
 
 
+def _mu_alike(r: dict) -> bool:
+    """μ_p = μ_w (the map before issue 23's friction series; a row without μ_p counts as alike)."""
+    return math.isclose(r.get("mu_p", r["mu_w"]), r["mu_w"])
+
+
 def _fill(r: dict) -> float:
     return r["fill"] if _fin(r["fill"]) else r["fill_nominal"]
 
@@ -73,7 +78,7 @@ def regime_map(path: Path, rows: list[dict]) -> list[Path]:
             label=label,
             zorder=4,
         )
-        if not math.isclose(r.get("mu_p", y), y):  # the wall's friction apart from the grains' (issue 23)
+        if not _mu_alike(r):  # the wall's friction apart from the grains' (issue 23)
             apart.append((x, y, f"μ_p {r['mu_p']:g}"))
         m = r.get("mobilised_wall_friction", math.nan)
         if _fin(m):
@@ -94,7 +99,7 @@ def regime_map(path: Path, rows: list[dict]) -> list[Path]:
     crit_pts = [r for r in pts if _fin(r["mellmann_mu_w_crit"])]
     if crit_pts:
         mu_line = Counter(r["mu_w"] for r in crit_pts).most_common(1)[0][0]
-        on_line = [r for r in crit_pts if r["mu_w"] == mu_line and math.isclose(r.get("mu_p", mu_line), mu_line)]
+        on_line = [r for r in crit_pts if r["mu_w"] == mu_line and _mu_alike(r)]
         line = sorted((_fill(r), r["mellmann_mu_w_crit"]) for r in on_line)
         xs, ys = [a for a, _ in line], [b for _, b in line]
         ax.plot(xs, ys, color="black", lw=1.4, zorder=3,
@@ -155,7 +160,7 @@ def wall_vs_fill(path: Path, rows: list[dict]) -> list[Path]:
     returns the files written."""
     pts = map_points(rows)
     fig, axes = fs.subplots(2, 3, figsize=(10.5, 6.4), sharex=True)
-    same = [r for r in pts if math.isclose(r.get("mu_p", r["mu_w"]), r["mu_w"])]
+    same = [r for r in pts if _mu_alike(r)]
     apart = sorted((r for r in pts if r not in same), key=_fill)  # the friction series (issue 23): no line
     if apart:
         x = np.array([_fill(r) for r in apart])

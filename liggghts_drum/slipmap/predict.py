@@ -50,7 +50,7 @@ import numpy as np
 
 from ..io import atomic_write_text
 from ..regime import BULK, MODEL_FILE, MU_W_REF, NO_SLIP, RANGED, WALL_SLIP, Inputs, Predictor, ThetaModel, load_model
-from .criterion import fit_threshold
+from .criterion import TRAINING_DIAMETER_M, TRAINING_RPM, fit_threshold
 
 log = logging.getLogger(__name__)
 
@@ -67,35 +67,39 @@ def fit(rows: Sequence[dict], *, k_max: float = 30.0) -> Predictor:
     slip (a bulk slide is Mellmann's, lifters the declared rule's); k on a grid of 0.25°, the
     most hits first, then the widest gap; among equals the k in the middle of the best run.
     """
-
     rolling = [(r["name"], r["inputs"], r["theta_deg"]) for r in rows if r["regime_class"] == NO_SLIP]
     rolling = [p for p in rolling if math.isfinite(p[2])]
     theta = ThetaModel.fit(rolling)
     train = [r for r in rows if not r["inputs"].lifters and r["regime_class"] in (NO_SLIP, WALL_SLIP)]
-    phis = [r["inputs"].eps_deg + theta.predict(r["inputs"]) for r in train]
+    thetas = [theta.predict(r["inputs"]) for r in train]
+    phis = [r["inputs"].eps_deg + th for r, th in zip(train, thetas, strict=True)]
     walls = [math.log(r["inputs"].mu_w / MU_W_REF) for r in train]
     slips = [r["regime_class"] == WALL_SLIP for r in train]
     scored = []
     for k in np.arange(0.0, k_max + 1e-9, 0.25):
-        fit = fit_threshold([p + k * w for p, w in zip(phis, walls, strict=True)], slips, "below")
-        if fit:
-            scored.append((fit["hits"], fit["gap"][1] - fit["gap"][0], float(k), fit))
+        cut = fit_threshold([p + k * w for p, w in zip(phis, walls, strict=True)], slips, "below")
+        if cut:
+            scored.append((cut["hits"], cut["gap"][1] - cut["gap"][0], float(k), cut))
     if not scored:
         raise ValueError("the fitting points are all of one regime: no threshold to fit")
     top = max(s[:2] for s in scored)
     best = [s for s in scored if s[:2] == top]
-    hits, _, k, fit = best[len(best) // 2]
+    hits, _, k, cut = best[len(best) // 2]
     inputs = [r["inputs"] for r in rows]
     ranges = {key: (min(getattr(i, key) for i in inputs), max(getattr(i, key) for i in inputs)) for key in RANGED}
-    slipping = [r for r in train if r["regime_class"] == WALL_SLIP and math.isfinite(r["theta_deg"])]
-    deficit = [r["theta_deg"] - theta.predict(r["inputs"]) for r in slipping]
+    # how far a slipping bed's own theta falls below the rolling theta-hat
+    deficit = [
+        r["theta_deg"] - th
+        for r, th, s in zip(train, thetas, slips, strict=True)
+        if s and math.isfinite(r["theta_deg"])
+    ]
     return Predictor(
         slip_theta_deg=float(np.sqrt(np.mean(np.square(deficit)))) if deficit else 0.0,
         theta=theta,
-        phi_c_deg=float(fit["threshold"]),
+        phi_c_deg=float(cut["threshold"]),
         k_deg=k,
-        gap_deg=(float(fit["gap"][0]), float(fit["gap"][1])),
-        hits=(int(hits), int(fit["n"])),
+        gap_deg=(float(cut["gap"][0]), float(cut["gap"][1])),
+        hits=(int(hits), int(cut["n"])),
         ranges=ranges,
         shapes=tuple(sorted({i.shape for i in inputs})),
         fitting_set=tuple(r["name"] for r in rows),
@@ -107,19 +111,24 @@ def fit(rows: Sequence[dict], *, k_max: float = 30.0) -> Predictor:
 
 def rows_with_inputs(rows: Iterable[dict]) -> list[dict]:
     """Criterion rows (:func:`.criterion.load`, which keeps each point's :class:`Inputs`) with their set."""
-    return [{**r, "set": subset(r["inputs"]), "series": series_of(r, r["inputs"])} for r in rows]
+    return [{**r, "set": subset(r), "series": series_of(r, r["inputs"])} for r in rows]
 
 
 TRAINING = "training"
 
 
-def subset(i: Inputs) -> str:
-    """``training`` (spheres, the paper's drum, 10 rpm, μ_p = μ_w) or the held-out group's name."""
+def subset(row: dict) -> str:
+    """``training`` (spheres, the criterion's training drum and rpm, μ_p = μ_w) or the held-out group's name.
+
+    The drum and rpm are :mod:`.criterion`'s training ones; unlike its split, any μ_p = μ_w trains
+    (the wall term is fitted from the μ series) and lifter beds train (the rolling θ's reference).
+    """
+    i = row["inputs"]
     if i.shape != "sphere":
         return "clumps"
-    if not math.isclose(i.d_over_dp, 100.0 / 3.0, rel_tol=0.02):
+    if not math.isclose(row["diameter_m"], TRAINING_DIAMETER_M):
         return f"drum D/d_p = {i.d_over_dp:.0f}"
-    if not math.isclose(i.froude, 0.00559, rel_tol=0.05):
+    if not math.isclose(row["rpm"], TRAINING_RPM):
         return f"Fr = {i.froude:.3g}"
     if not math.isclose(i.mu_p, i.mu_w):
         return "μ_w ≠ μ_p"

@@ -21,7 +21,7 @@ import logging
 from pathlib import Path
 
 from .. import data
-from ..campaign.store import Finished, is_published, matches, read_point
+from ..campaign.store import Finished, as_written_in, is_published, matches, read_point
 from ..io import read_json
 from ..runfolder import RunFolder
 from ..workflow import MODEL_SELECTION
@@ -140,10 +140,8 @@ def settled(points, store: str | Path | None) -> list:
         return list(points)
     out = []
     for p in points:
-        pub = read_point(Path(store) / p.name) if p.scene.digest() != p.written.digest() else None
-        if matches(pub, p.written):
-            p = dataclasses.replace(p, scene=p.written, model={**(pub.model or {}), "why": "published as written"})
-        out.append(p)
+        published = as_written_in(store, p.name, p.written) if p.scene.digest() != p.written.digest() else None
+        out.append(dataclasses.replace(p, scene=p.written, model=published) if published else p)
     return out
 
 
