@@ -692,11 +692,56 @@ def _cross_validate(scene: Scene) -> None:
             dr.length_m,
             f"a periodic slice at least 3 particle diameters long (>= {3 * d.d_max_m:.4g} m)",
         )
+    _check_static_overlap(scene, d)
     if scene.run.dump_interval_s < d.dt_s:
         raise InputError("run.dump_interval_s", scene.run.dump_interval_s, f"at least one timestep ({d.dt_s:.3g} s)")
     if d.n_particles < 1:
         raise InputError("particles.fill_level", p.fill_level, "a fill level that gives at least one particle")
     _check_steps(scene, d)
+
+
+#: The largest overlap, as a fraction of the particle diameter, that a bed's own weight may press
+#: into a contact at the bottom of the drum: the linear spring of eqs. (2)-(3) stands for small
+#: elastic overlaps (the paper's bed: 0.2 %), and beyond a tenth of d spheres sink into each other.
+MAX_STATIC_OVERLAP = 0.1
+
+
+def static_overlap(scene: Scene, d: Derived) -> float:
+    """Overlap over d_max of a contact under a bed one drum diameter deep: ``rho phi g D d_max / k_n``.
+
+    The pressure there is ``rho phi g D``, carried by about one contact per ``d_max**2``.
+    """
+    p = scene.particles
+    return (
+        p.density_kgpm3
+        * d.packing_fraction
+        * scene.run.gravity_mps2
+        * scene.drum.diameter_m
+        * d.d_max_m
+        / (d.kn_pair_npm)
+    )
+
+
+def _check_static_overlap(scene: Scene, d: Derived) -> None:
+    """Refuse a gravity (or a softness) under which the bed's weight overlaps contacts by > 10 % of d."""
+    sag = static_overlap(scene, d)
+    if sag <= MAX_STATIC_OVERLAP:
+        return
+    g, kn = scene.run.gravity_mps2, scene.contact.kn_npm
+    limit = MAX_STATIC_OVERLAP / sag
+    if g != Run.gravity_mps2:  # the key the user moved from its default is the one to name
+        raise InputError(
+            "run.gravity_mps2",
+            g,
+            f"at most {g * limit:.3g} m/s^2 with contact.kn_npm = {kn:g} (the bed's weight would overlap "
+            f"contacts by {sag:.3g} d, more than {MAX_STATIC_OVERLAP:g} d)",
+        )
+    raise InputError(
+        "contact.kn_npm",
+        kn,
+        f"at least {kn / limit:.3g} N/m for this drum and particle (the bed's weight would overlap contacts "
+        f"by {sag:.3g} d, more than {MAX_STATIC_OVERLAP:g} d)",
+    )
 
 
 #: Derived values that are divisors or scales downstream (timestep, masses, collision times): > 0.

@@ -70,3 +70,34 @@ def test_intervals_longer_than_the_run_are_clamped_with_a_note(tmp_path, capsys)
 def test_shipped_scenes_have_no_notes():
     for f in sorted(SMALL.parent.glob("*.toml")):
         assert interval_notes(load(f)) == [], f.name
+
+
+@pytest.mark.parametrize(
+    "section, key, value, name, says",
+    [
+        ("run", "gravity_mps2", 1e300, "run.gravity_mps2", "at most"),  # finite, accepted before: the bed sinks
+        ("run", "gravity_mps2", 2e3, "run.gravity_mps2", "at most"),
+        ("contact", "kn_npm", 1.0, "contact.kn_npm", "at least"),  # as soft as the bed's weight overlaps 8 d
+    ],
+)
+def test_a_bed_whose_weight_would_overlap_its_contacts_by_a_tenth_of_d_exits_2(
+    tmp_path, capsys, section, key, value, name, says
+):
+    data = small()
+    data[section][key] = value
+    code, err = render_exit(tmp_path, data, capsys)
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith(f"error: {name}: ") and says in lines[0]
+
+
+def test_the_static_overlap_of_the_paper_bed_is_its_weight_over_the_spring():
+    # rho phi g D d_max / k_n for the paper's base bed: 2500 * 0.545 * 9.81 * 0.1 * 0.00315 / 2000
+    from liggghts_drum.data import scene_file
+    from liggghts_drum.scene import MAX_STATIC_OVERLAP, static_overlap
+
+    base = load(scene_file("base"))
+    d = derive(base)
+    expected = 2500.0 * d.packing_fraction * 9.81 * 0.1 * d.d_max_m / d.kn_pair_npm
+    assert static_overlap(base, d) == pytest.approx(expected, rel=1e-12)
+    assert 1e-3 < static_overlap(base, d) < MAX_STATIC_OVERLAP / 10
