@@ -16,7 +16,7 @@ times and the median taken. Candidates:
 * ``decimal, k per value``: each value as ``m / 10**k`` with its own ``k`` (one byte each),
   ``m`` as 16 stored low bits and the rest; ``k`` and the high part zlib'd (or zstd'd) where
   that halves them;
-* ``decimal, k per column``: :mod:`liggghts_drum.dumpcodec` (format version 2, what
+* ``decimal, k per column``: :mod:`liggghts_drum.frames.codec` (format version 2, what
   ``convert-dumps`` writes), read through its own reader.
 
 Sizes are the encoded columns (no frame headers) per row and as a fraction of the text's bytes.
@@ -80,7 +80,7 @@ def _float64_read(enc: dict, decomp, shuffle: bool) -> dict:
 
 
 def _per_value_k(cols: dict, comp) -> dict:
-    from liggghts_drum.dumpcodec import _decimals
+    from liggghts_drum.frames.codec import _decimals
 
     enc = {}
     for c, v in cols.items():
@@ -99,7 +99,7 @@ def _per_value_k(cols: dict, comp) -> dict:
 
 
 def _per_value_k_read(enc: dict, decomp) -> dict:
-    from liggghts_drum.dumpcodec import _POW10
+    from liggghts_drum.frames.codec import _POW10
 
     out = {}
     for c in READ:
@@ -126,7 +126,7 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=40)
     ap.add_argument("--repeats", type=int, default=3)
     a = ap.parse_args(argv)
-    from liggghts_drum import dumpcodec
+    from liggghts_drum.frames import codec as dumpcodec
     from liggghts_drum.frames import iter_frames
 
     codecs = _codecs()

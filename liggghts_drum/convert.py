@@ -1,7 +1,7 @@
 """``convert-dumps``: rewrite dump files in another format (text, compressed binary, LIGGGHTS binary).
 
 Old runs wrote text ``dump custom`` files. ``--to bin`` (the default) writes binary dump format
-version 2 (:mod:`liggghts_drum.dumpcodec`): lossless, a quarter to a third of the text's bytes,
+version 2 (:mod:`liggghts_drum.frames.codec`): lossless, a quarter to a third of the text's bytes,
 and read several times faster than text, so converting once gives old runs the new analysis
 speed on less disk. ``--to liggghts-bin`` writes format version 1 instead, the layout LIGGGHTS
 3.8 itself writes for a name ending ``.bin`` (:func:`~.frames.write_dump` with ``binary=True``:
@@ -112,7 +112,7 @@ def convert_dumps(paths, out_dir, *, to: str = "bin", columns: str = "all", axis
                     n_frames += 1
                     n_rows += fr.natoms
             if to != "text" and n_frames:
-                from .frames import write_columns_file
+                from .frames.binary import write_columns_file
 
                 try:
                     write_columns_file(out, names)

@@ -21,7 +21,8 @@ from collections.abc import Iterable, Iterator
 import numpy as np
 
 from ..errors import InputError
-from ..frames import Frame, collapse_bodies, iter_frames
+from ..frames import Frame, iter_frames
+from ..frames.bodies import collapse_bodies
 from ..physics import rpm_to_radps
 
 __all__ = [

@@ -19,7 +19,8 @@ from faultkit import SMALL
 from liggghts_drum.analysis import analyze
 from liggghts_drum.analysis.synthetic import rigid_beds, write_bed_dump
 from liggghts_drum.errors import InputError
-from liggghts_drum.frames import iter_frames, write_columns_file, write_dump
+from liggghts_drum.frames import iter_frames, write_dump
+from liggghts_drum.frames.binary import write_columns_file
 from liggghts_drum.scene import load, write_identity
 
 

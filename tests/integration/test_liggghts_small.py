@@ -189,7 +189,8 @@ def test_vtk_and_mesh_dumps_on_request(tmp_path, request):
 def test_clumps_collapse_to_the_bodies_python_placed(tmp_path, request):
     """LIGGGHTS clump rows merge back into the bodies of the initial state: centre of mass, mass."""
     from liggghts_drum import physics
-    from liggghts_drum.frames import collapse_bodies, read_frames
+    from liggghts_drum.frames import read_frames
+    from liggghts_drum.frames.bodies import collapse_bodies
 
     root = request.config.rootpath
     scene = load(root / "reference" / "third2010" / "scenes" / "small.toml").replace(

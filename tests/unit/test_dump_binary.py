@@ -2,7 +2,7 @@
 
 Version 1 is LIGGGHTS 3.8's ``dump custom`` to ``*.bin``; its layout is pinned against the real
 binary (the tiny deck of tests/data/liggghts_tiny, under a second of CPU, serial and on two MPI
-ranks). Version 2 is the compressed one ``convert-dumps`` writes (liggghts_drum/dumpcodec.py):
+ranks). Version 2 is the compressed one ``convert-dumps`` writes (liggghts_drum/frames/codec.py):
 every value must read back bit for bit, at no more than half the text's bytes, and files of both
 versions (tests/data/binary_dumps, version 1 written by the code before version 2 existed) must
 read alike. The analysis of a binary dump must equal that of the text dump it was converted from,
@@ -24,15 +24,9 @@ from proc import run
 from liggghts_drum.analysis import analyze
 from liggghts_drum.analysis.synthetic import rigid_beds, write_bed_dump
 from liggghts_drum.convert import convert_dumps
-from liggghts_drum.dumpcodec import MAGIC, encode_frame
-from liggghts_drum.frames import (
-    COLUMNS_FILE,
-    DumpError,
-    dump_format,
-    read_frames,
-    write_columns_file,
-    write_dump,
-)
+from liggghts_drum.frames import DumpError, dump_format, read_frames, write_dump
+from liggghts_drum.frames.binary import COLUMNS_FILE, write_columns_file
+from liggghts_drum.frames.codec import MAGIC, encode_frame
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 TINY = DATA / "liggghts_tiny"
@@ -357,10 +351,10 @@ def _two_chunk_frame(path: Path, n: int, names: list, chunk_rows: int, rng) -> n
 
 
 def test_binary_frames_larger_than_a_read_block_in_two_chunks(tmp_path):
-    """The reader goes through a frame in blocks of rows (frames._BIN_BLOCK_ROWS): columns come out
+    """The reader goes through a frame in blocks of rows (frames.binary._BIN_BLOCK_ROWS): columns come out
     whole and contiguous across blocks and chunks; a NaN is reported at its own byte in any block,
     only in a column that is read, and not at all in a truncated last frame (dropped)."""
-    from liggghts_drum import frames as F
+    from liggghts_drum.frames import binary as F
 
     names = ["x", "y", "z", "c", "d"]
     n, rows0 = 2 * F._BIN_BLOCK_ROWS + 123, F._BIN_BLOCK_ROWS + 7  # 3 blocks, a chunk edge inside one

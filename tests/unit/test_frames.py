@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from liggghts_drum.frames import DumpError, collapse_bodies, expand_paths, iter_frames, read_frames, write_dump
+from liggghts_drum.frames import DumpError, expand_paths, iter_frames, read_frames, write_dump
+from liggghts_drum.frames.bodies import collapse_bodies
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 TINY = DATA / "liggghts_tiny" / "dump.tiny.txt.gz"

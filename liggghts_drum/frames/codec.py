@@ -1,7 +1,7 @@
 """Compressed binary dumps (format version 2): one frame to bytes and back, bit for bit.
 
 Format version 1 is the layout LIGGGHTS 3.8 writes for a dump file named ``*.bin``
-(:mod:`liggghts_drum.frames`): 8 bytes a value, as large as the ``%g`` text it came from.
+(:mod:`liggghts_drum.frames.binary`): 8 bytes a value, as large as the ``%g`` text it came from.
 Version 2 is what ``convert-dumps --to bin`` writes: 0.3-0.4 of the text's bytes, and read
 nearly as fast as version 1 (``benchmarks/README.md``, *Dump size*). The reader
 (:func:`liggghts_drum.frames.iter_frames`) takes either, frame by frame, even within one file.
@@ -84,7 +84,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from .frames import _BOUNDARY_CODE, _BOUNDARY_FLAG, INT_COLUMNS, DumpError, Frame
+from .frame import BOUNDARY_CODE, BOUNDARY_FLAG, INT_COLUMNS, DumpError, Frame
 
 __all__ = ["MAGIC", "VERSION", "encode_frame", "is_compressed", "read_frame"]
 
@@ -281,7 +281,7 @@ def encode_frame(
         Timestep.
     columns : mapping of str -> array_like
         Per-atom columns in file order (names without spaces); read back as float64, or as
-        int64 for :data:`~liggghts_drum.frames.INT_COLUMNS`, as from a version-1 file.
+        int64 for :data:`~liggghts_drum.frames.frame.INT_COLUMNS`, as from a version-1 file.
     box : array_like, shape (3, 2)
         ``lo, hi`` per dimension, m.
     boundary : sequence of 3 str
@@ -318,7 +318,7 @@ def encode_frame(
     head = np.zeros(1, _HEAD)
     head["magic"], head["version"], head["flags"] = MAGIC, VERSION, int(tilt is not None)
     head["ncol"], head["step"], head["natoms"] = len(names), int(step), n
-    head["boundary"] = [_BOUNDARY_CODE[f[j]] for f in boundary for j in (0, 1)]
+    head["boundary"] = [BOUNDARY_CODE[f[j]] for f in boundary for j in (0, 1)]
     head["box"] = np.asarray(box, dtype=float).reshape(6)
     if tilt is not None:
         head["tilt"] = np.asarray(tilt, dtype=float).reshape(3)
@@ -399,7 +399,7 @@ def read_frame(fh, path: str, off: int, columns, optional, file_size: int, *, fi
     nb, size = h[21], h[22]
     if not (0 <= natoms < _MAX_ATOMS and step >= 0 and 1 <= ncol and nb <= size and nb <= _NAMES_MAX):
         raise bad(off, f"frame header out of range (step {step}, atoms {natoms}, columns {ncol})")
-    if any(b not in _BOUNDARY_FLAG for b in bnd):
+    if any(b not in BOUNDARY_FLAG for b in bnd):
         raise bad(off + 32, f"bad boundary codes {bnd} in the header of step {step} (0..3 expected)")
     if not all(math.isfinite(x) for x in box + tilt):
         raise bad(off + 56, f"box bounds of step {step} are not finite numbers: {list(box + tilt)}")
@@ -446,7 +446,7 @@ def read_frame(fh, path: str, off: int, columns, optional, file_size: int, *, fi
         pos = end
     if pos != size:
         raise bad(start + pos, f"frame at step {step}: {size - pos} bytes after its last column")
-    boundary = tuple(_BOUNDARY_FLAG[bnd[2 * j]] + _BOUNDARY_FLAG[bnd[2 * j + 1]] for j in range(3))
+    boundary = tuple(BOUNDARY_FLAG[bnd[2 * j]] + BOUNDARY_FLAG[bnd[2 * j + 1]] for j in range(3))
     frame = Frame(step=step, box=box, boundary=boundary, columns=cols, source=path, line=0, tilt=tilt, offset=off)
     return frame, start + size
 
