@@ -521,8 +521,8 @@ def _procedure(c: Claim) -> str:
 
 def summary_line(rows: list[dict]) -> str:
     """Physics claims and input echoes counted apart (the report's rule: :func:`.report.summary_line`)."""
-    from .report import summary_line as line
-    from .report import undecided_line
+    from .report.pages import summary_line as line
+    from .report.pages import undecided_line
 
     n = {k: sum(r["kind"] == k for r in rows) for k in ("physics", "information", "input")}
     info = f", {n['information']} information" if n["information"] else ""

@@ -9,7 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from liggghts_drum.campaign.report import FIGURES, _points, model_label, render_report, summary_line
+from liggghts_drum.campaign.report import render_report
+from liggghts_drum.campaign.report.figures import FIGURES
+from liggghts_drum.campaign.report.labels import model_label
+from liggghts_drum.campaign.report.pages import summary_line
+from liggghts_drum.campaign.report.points import read_points
 from liggghts_drum.campaign.store import load_store
 from liggghts_drum.io import write_json
 from liggghts_drum.scene import dumps_toml, load
@@ -239,7 +243,7 @@ def test_no_label_of_a_figure_leaves_its_axes(report):
     import matplotlib.pyplot as plt
 
     out, _ = report
-    points = _points(load_store(out.parent / "store"))
+    points = read_points(load_store(out.parent / "store"))
     for spec in FIGURES:
         fig, _ = spec.draw(points, [n for n in spec.points if n not in points])
         fig.canvas.draw()
