@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import codec
+from .codec import MAGIC, encode_frame, is_compressed, read_frame
 from .frame import BOUNDARY_CODE, BOUNDARY_FLAG, INT_COLUMNS, DumpError, Frame
 
 #: The file beside binary dumps that names their columns (LIGGGHTS' binary dump names none).
@@ -108,12 +108,12 @@ def frames_in_file(path: str, columns, optional, names_cache: dict) -> Iterator[
         layout = None  # version 1: (names, ncol, want, idx), once a frame needs it
         off = 0
         while True:
-            head = fh.read(len(codec.MAGIC))
+            head = fh.read(len(MAGIC))
             fh.seek(off)
             if not head:
                 return
-            if codec.is_compressed(head) or codec.MAGIC.startswith(head):  # (a cut one: dropped)
-                frame, off = codec.read_frame(fh, path, off, columns, optional, size)
+            if is_compressed(head) or MAGIC.startswith(head):  # (a cut one: dropped)
+                frame, off = read_frame(fh, path, off, columns, optional, size)
             else:
                 if layout is None:
                     layout = _v1_layout(path, columns, optional, names_cache)
@@ -249,7 +249,7 @@ def write_frame(path_or_file, step, columns, box, boundary, append, compressed=F
     version 2 (:func:`.codec.encode_frame`). Given a path, the column names go to
     :data:`COLUMNS_FILE` beside it (:func:`write_columns_file`)."""
     if compressed:
-        data = codec.encode_frame(step, columns, box, boundary)
+        data = encode_frame(step, columns, box, boundary)
     else:
         data = _liggghts_frame(step, columns, box, boundary)
     if isinstance(path_or_file, (str, os.PathLike)):

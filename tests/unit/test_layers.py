@@ -80,3 +80,18 @@ def test_the_accuracy_rule_is_below_the_sweep_layer_and_keeps_its_campaign_names
     for name in ("Need", "Candidate", "candidates", "judge", "choose", "parse_accuracy", "DEFAULT_FRACTION"):
         assert getattr(adequacy, name) is getattr(selection, name), name
     assert not [b for a, b in imports() if a == "liggghts_drum.selection" and _layer(b) in UPPER]
+
+
+def test_the_frames_and_report_packages_point_down_inside():
+    # frames: frame <- text, codec <- binary <- files <- the face; bodies beside, on frame alone.
+    # campaign.report: labels <- points <- figures <- pages <- the face (render_report).
+    order = {
+        "liggghts_drum.frames": ["frame", "text", "codec", "binary", "files", "bodies", ""],
+        "liggghts_drum.campaign.report": ["labels", "points", "figures", "pages", ""],
+    }
+    for pkg, floors in order.items():
+        rank = {(f"{pkg}.{m}" if m else pkg): i for i, m in enumerate(floors)}
+        assert {a for a, _ in imports() if a == pkg or a.startswith(pkg + ".")} <= set(rank), pkg
+        up = sorted((a, b) for a, b in imports() if a in rank and b in rank and rank[b] >= rank[a])
+        assert not up, up
+    assert {b for a, b in imports() if a == "liggghts_drum.frames.bodies"} == {"liggghts_drum.frames.frame"}

@@ -155,18 +155,20 @@ def _title(ax, text: str, missing: list[str], n_needed: int) -> None:
         )
 
 
-def _tvp_axes(ax, radius_mm: float = 50.0) -> None:
+def _profile_axes(ax, radius_mm: float = 50.0, quantity: str = "v_t") -> None:
+    """Axes of a profile against ``r`` in mm (``quantity``: ``"v_t"`` the TVP, ``"spin"``), and the zero line."""
     ax.set_xlabel(fs.axis_label("r_mm"))
-    ax.set_ylabel(fs.axis_label("v_t_mps"))
+    ax.set_ylabel(fs.axis_label(_PROFILE[quantity][0]))
     ax.set_xlim(0, radius_mm)
     ax.axhline(0, color="0.85", lw=0.6, zorder=0)
 
 
-def _plot_tvp(ax, p: Point, *, colour: str, marker: str = "o", filled: bool = False, label: str = "") -> None:
+def _plot_profile(
+    ax, p: Point, quantity: str = "v_t", *, colour: str, marker: str = "o", filled: bool = False, label: str = ""
+) -> None:
     P = p.profile
-    fs.profile_errorbar(
-        ax, P["r_m"], P["v_t_mps"], P["v_t_err_mps"], colour=colour, marker=marker, filled=filled, label=label
-    )
+    value, err = _PROFILE[quantity]
+    fs.profile_errorbar(ax, P["r_m"], P[value], P[err], colour=colour, marker=marker, filled=filled, label=label)
 
 
 def _rigid(ax, omega: float, radius_m: float, label: str | None = None) -> None:
@@ -181,20 +183,260 @@ def _geometry(pts: dict[str, Point], names) -> tuple[float, float]:
     return PAPER["omega_radps"], PAPER["radius_m"]
 
 
-# ---- the figures -----------------------------------------------------------------------------------
+# ---- the recipes -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One point's profile on a figure: its legend text (the model is added), marker, fill, colour."""
+
+    point: str
+    label: str | Callable[[Point], str]
+    marker: str = "o"
+    filled: bool = False
+    colour: str | Callable[[Point], str] = BASE_COLOUR
+
+
+@dataclass(frozen=True)
+class Column:
+    """One column of a figure's table of points: its head, a published point's cell, a missing one's."""
+
+    head: str
+    cell: Callable[[Point], Any]
+    absent: str | Callable[[str], Any] = "–"
+
+
+def _rows(columns: tuple[Column, ...], names, pts: dict[str, Point]) -> list[list[Any]]:
+    """One row per point name: the name, then each column's cell ("not run" rows for missing points)."""
+    rows = []
+    for n in names:
+        p = pts.get(n)
+        if p is None:
+            rows.append([n] + [c.absent(n) if callable(c.absent) else c.absent for c in columns])
+        else:
+            rows.append([n] + [c.cell(p) for c in columns])
+    return rows
+
+
+#: A profile quantity: its column in profile.csv, its error's, and its axis label's key.
+_PROFILE = {"v_t": ("v_t_mps", "v_t_err_mps"), "spin": ("spin_radps", "spin_err_radps")}
+
+
+@dataclass(frozen=True)
+class Profiles:
+    """The recipe of Figs. 5, 7, 8, 10 and 11: the profiles of a figure's points against ``r``, and a
+    table of those points.
+
+    The TVP (``quantity="v_t"``) is drawn with the rigid-rotation line ``-Ωr``, the spin with the
+    paper's Ω; Ω and R are the first present point's of ``points``, which also name the points the
+    figure needs (all missing: "not run" across the plot). Called as a figure's ``draw``.
+    """
+
+    points: tuple[str, ...]
+    curves: tuple[Curve, ...]  # drawn in this order
+    title: str
+    columns: tuple[Column, ...]  # the table, after the point's name
+    here: str
+    quantity: str = "v_t"
+    legend_ncol: int = 2
+    corner: str = ""  # a note of the paper's, top right in the axes
+    paper_rows: tuple[tuple[Any, ...], ...] = ()  # the table's first rows
+    table_points: tuple[str, ...] | None = None  # default: ``points``
+    notes: tuple[str, ...] = ()
+
+    def __call__(self, pts: dict[str, Point], missing: list[str]) -> tuple[Any, Page]:
+        fig, ax = new_fig()
+        om, R = _geometry(pts, self.points)
+        if self.quantity == "spin":
+            ax.axhline(PAPER["omega_radps"], **RIGID_STYLE, label=r"paper: $\Omega$ = 10 rpm = $\pi/3$ rad/s")
+        _profile_axes(ax, R * 1e3, self.quantity)
+        if self.quantity == "v_t":
+            _rigid(ax, om, R)
+        for c in self.curves:
+            p = pts.get(c.point)
+            if p is None or p.profile is None:
+                continue
+            colour = c.colour(p) if callable(c.colour) else c.colour
+            label = p.label(c.label(p) if callable(c.label) else c.label)
+            _plot_profile(ax, p, self.quantity, colour=colour, marker=c.marker, filled=c.filled, label=label)
+        if self.corner:
+            ax.text(
+                0.98,
+                0.96,
+                self.corner,
+                transform=ax.transAxes,
+                ha="right",
+                va="top",
+                fontsize=7.5,
+                color=PAPER_COLOUR,
+                bbox=dict(fc="white", ec="0.8", lw=0.5),
+            )
+        _title(ax, self.title, missing, len(self.points))
+        _legend_below(fig, [ax], ncol=self.legend_ncol)
+        table = [list(r) for r in self.paper_rows] + _rows(self.columns, self.table_points or self.points, pts)
+        page = Page(self.here, ["point"] + [c.head for c in self.columns], table, list(self.notes))
+        return fig, page
+
+
+@dataclass(frozen=True)
+class Ratios:
+    """The recipe of Figs. 9 and 12: wall-contact velocity and spin over ωR against ``x(point)``, with
+    the paper's 0.97 line and our wall layer's rigid rotation, and a table of the points."""
+
+    points: tuple[str, ...]
+    x: Callable[[Point], float | None]
+    xlabel: str
+    xlim: tuple[float, float]
+    title: str
+    columns: tuple[Column, ...]
+    here: str
+    decorate: Callable[[Any], None] | None = None  # the paper's regions (Fig. 12)
+
+    def __call__(self, pts: dict[str, Point], missing: list[str]) -> tuple[Any, Page]:
+        fig, ax = new_fig()
+        ax.axhline(
+            PAPER["rigid_ratio"],
+            color=PAPER_COLOUR,
+            lw=1.2,
+            ls="--",
+            label=f"paper: rigid rotation of the wall layer, {PAPER['rigid_ratio']:g}",
+        )
+        series = {"v": ([], [], []), "s": ([], [], []), "rig": ([], [], [])}
+        reduced = []
+        for n in self.points:
+            p = pts.get(n)
+            if p is None:
+                continue
+            x = self.x(p)
+            if x is None:
+                continue
+            for key, q in (
+                ("v", "wall.velocity_ratio"),
+                ("s", "wall.spin_ratio"),
+                ("rig", "wall.velocity_ratio_rigid"),
+            ):
+                y = p.s(q)
+                if y is not None:
+                    series[key][0].append(x)
+                    series[key][1].append(y)
+                    series[key][2].append(p.s(q + "_err") or 0.0)
+            if model_label(p.model_name):
+                reduced.append(f"{n}: {model_label(p.model_name)}")
+        for key, colour, marker, lab in (
+            ("v", VELOCITY_COLOUR, "o", r"tangential velocity $v/\omega R$"),
+            ("s", SPIN_COLOUR, "s", r"spin $\omega_z a/\omega R$"),
+        ):
+            xs, ys, es = (np.array(a, float) for a in series[key])
+            if len(xs):
+                o = np.argsort(xs)
+                ax.errorbar(
+                    xs[o],
+                    ys[o],
+                    yerr=es[o],
+                    fmt=marker + "-",
+                    ms=4.5,
+                    lw=0.9,
+                    capsize=2,
+                    color=colour,
+                    mfc="none",
+                    mew=1.0,
+                    label="ours: " + lab,
+                )
+        xs, ys, _ = series["rig"]
+        if xs:
+            ax.plot(xs, ys, "x", color="0.45", ms=6, mew=1.0, zorder=5, label="ours: rigid rotation of our wall layer")
+        ax.set_ylim(-0.02, 1.15)
+        ax.set_xlabel(self.xlabel)
+        ax.set_ylabel(r"wall contacts: $v/\omega R$, $\omega_z a/\omega R$")
+        _title(ax, self.title, missing, len(self.points))
+        _legend_below(fig, [ax])
+        ax.set_xlim(*self.xlim)
+        if self.decorate is not None:
+            self.decorate(ax)
+        page = Page(self.here, ["point"] + [c.head for c in self.columns], _rows(self.columns, self.points, pts))
+        if reduced:
+            page.notes.append("Reduced models: " + "; ".join(reduced) + ".")
+        return fig, page
+
+
+# ---- the table columns the figures share -------------------------------------------------------------
+
+
+def _wall_column(head: str, key: str) -> Column:
+    return Column(head, lambda p: wall_cells(p)[key])
+
+
+MODEL = Column("model", lambda p: p.model_name, absent="not run")
+V_WALL = _wall_column("v_wall/ωR", "vr")
+RIGID = _wall_column("rigid", "rigid")
+SPIN_A = _wall_column("spin·a/ωR", "sr")
+SPIN = _wall_column("spin/Ω", "so")
+REGIME = _wall_column("regime", "regime")
+
+
+def _theta(head: str = "θ") -> Column:
+    return Column(head, lambda p: fmt(p.s("angle_of_repose_deg"), p.s("angle_of_repose_err_deg"), unit="°"))
+
+
+def _fill(head: str) -> Column:
+    return Column(head, lambda p: fmt(p.s("fill_level"), scale=100, unit="%"))
+
+
+D_P = Column("d_p", lambda p: fmt(derive(p.scene).d_p_m, scale=1e3, unit="mm"))
+
+
+def _slip(p: Point) -> str:
+    vr, rig = p.s("wall.velocity_ratio"), p.s("wall.velocity_ratio_rigid")
+    return fmt(1 - vr / rig) if vr is not None and rig else "–"
+
+
+def _mu(p: Point) -> float:
+    return float(p.scene.contact.mu_p)
+
+
+def _mu_colour(p: Point) -> str:
+    return MU_COLOURS.get(round(_mu(p), 2), "tab:gray")
+
+
+def _n_paper(name: str) -> str:
+    n = paper_count(name)
+    return f"{n:,}" if n else "–"
+
+
+def _fill_x(p: Point) -> float | None:
+    # the nominal fill from the paper's particle count, as the paper labels its points (11,220 -> ~26 %):
+    # the surface-derived fill of a shallow slipping bed reads low (6 % for 4,500 spheres, nominal 10 %)
+    scene = paper_scenes().get(p.name) or p.scene
+    return derive(scene).fill_level
+
+
+def _db_x(p: Point) -> float | None:
+    return float(p.scene.particles.db_ratio) if p.scene.particles.shape == "clump" else None
+
+
+def _db_regions(ax) -> None:
+    """Fig. 12: the paper's two regions of d_b/d_p, shaded and labelled."""
+    ax.axvspan(0, PAPER["db_spin_below"], color="tab:purple", alpha=0.06, zorder=0)
+    ax.axvspan(PAPER["db_roll_above"], 1.05, color="0.5", alpha=0.06, zorder=0)
+    # above the 0.97 line: no ratio of ours reaches there; each label inside its region
+    fs.label_region(ax, 0, PAPER["db_spin_below"], 1.07, "paper: significant spin (< 0.3)", color="tab:purple")
+    fs.label_region(ax, PAPER["db_roll_above"], 1.05, 1.07, "paper: little rotation, rolling (> 0.4)", color="0.3")
+
+
+# ---- the figures drawn by hand -----------------------------------------------------------------------------------
 
 
 def _fig3(pts, missing):
     fig, ax = new_fig()
     om, R = _geometry(pts, ["base"])
-    _tvp_axes(ax, R * 1e3)
+    _profile_axes(ax, R * 1e3)
     _rigid(ax, om, R)
     ax.axvline(PAPER["r_s_m"] * 1e3, color=PAPER_COLOUR, ls="--", lw=1.0, label=r"paper: $r_s \approx 7.5$ mm")
     page = Page(table_head=["quantity", "paper", "ours"])
     axes = [ax]
     p = pts.get("base")
     if p is not None and p.profile is not None:
-        _plot_tvp(ax, p, colour=BASE_COLOUR, label=p.label("DEM, base (f ≈ 42 %)"))
+        _plot_profile(ax, p, colour=BASE_COLOUR, label=p.label("DEM, base (f ≈ 42 %)"))
         rs = p.s("r_s_m")
         if rs is not None:
             ax.axvline(rs * 1e3, color=BASE_COLOUR, ls=":", lw=1.0, label=rf"ours: $r_s$ = {rs * 1e3:.1f} mm")
@@ -241,7 +483,7 @@ def _eq1(r, r0, vm, om):
 def _fig4(pts, missing):
     fig, ax = new_fig()
     om, R = _geometry(pts, ["base"])
-    _tvp_axes(ax, R * 1e3)
+    _profile_axes(ax, R * 1e3)
     rr = np.linspace(0, R, 400)
     lo, hi = PAPER["fit_range_m"]
     ax.axvspan(lo * 1e3, hi * 1e3, color="0.93", zorder=0, label="paper's fit range 7.5 mm ≤ r ≤ r0")
@@ -266,7 +508,7 @@ def _fig4(pts, missing):
     )
     p = pts.get("base")
     if p is not None and p.profile is not None:
-        _plot_tvp(ax, p, colour=BASE_COLOUR, label=p.label("DEM, base"))
+        _plot_profile(ax, p, colour=BASE_COLOUR, label=p.label("DEM, base"))
     if p is not None:
         pp = lookup(p.summary, "nakagawa.paper_procedure")
         if isinstance(pp, dict) and num(pp.get("vm_mps")) is not None:
@@ -328,85 +570,6 @@ def _fig4(pts, missing):
         "fixed, V_m by unweighted least squares on 7.5 mm ≤ r ≤ r0; dashed blue, when the summary "
         "has it) and our fit with r0 optimised and Ω̂ = Ω (dash-dot orange). The shaded band is the "
         "paper's fit range; the paper says eq. (1) fits well for 7.5 mm < r < 23 mm."
-    )
-    return fig, page
-
-
-def _low_fill_rows(pts, names, mu_of) -> list[list[Any]]:
-    rows = []
-    for n in names:
-        p = pts.get(n)
-        if p is None:
-            rows.append([n, "not run"] + ["–"] * 7)
-            continue
-        w = wall_cells(p)
-        rows.append(
-            [
-                n,
-                p.model_name,
-                fmt(p.s("fill_level"), scale=100, unit="%"),
-                fmt(p.s("angle_of_repose_deg"), p.s("angle_of_repose_err_deg"), unit="°"),
-                fmt(p.s("segment_half_angle_deg"), unit="°"),
-                fmt(p.s("mellmann_mu_w_crit")),
-                w["vr"],
-                w["so"],
-                w["regime"],
-            ]
-        )
-    return rows
-
-
-def _tvp_family(pts, missing, names, title, *, marker, filled, label_of, colour_of, n_needed):
-    fig, ax = new_fig()
-    om, R = _geometry(pts, names)
-    _tvp_axes(ax, R * 1e3)
-    _rigid(ax, om, R)
-    for n in names:
-        p = pts.get(n)
-        if p is not None and p.profile is not None:
-            _plot_tvp(ax, p, colour=colour_of(p), marker=marker, filled=filled, label=p.label(label_of(p)))
-    _title(ax, title, missing, n_needed)
-    _legend_below(fig, [ax])
-    return fig, ax
-
-
-def _mu(p: Point) -> float:
-    return float(p.scene.contact.mu_p)
-
-
-def _mu_colour(p: Point) -> str:
-    return MU_COLOURS.get(round(_mu(p), 2), "tab:gray")
-
-
-_LOW_HEAD = ["point", "model", "fill f", "θ", "ε", "μ_w* (eq. 5)", "v_wall/ωR", "spin/Ω", "regime"]
-
-
-def _fig5(pts, missing):
-    fig, _ax = _tvp_family(
-        pts,
-        missing,
-        F26,
-        "Fig. 5: TVPs at f ≈ 26 %, μ_p = μ_w = μ (11,220 spheres)",
-        marker="o",
-        filled=False,
-        label_of=lambda p: f"μ = {_mu(p):.1f}",
-        colour_of=_mu_colour,
-        n_needed=len(F26),
-    )
-    page = Page(table_head=_LOW_HEAD, table=_low_fill_rows(pts, F26, _mu))
-    page.table.insert(
-        0,
-        ["paper (μ = 0.7)", "", "≈ 25–26 %", "25°", "67°", "0.27", "considerable slip", "", "slipping (Third et al.)"],
-    )
-    page.here = (
-        "Our TVPs for μ = 0.3, 0.5, 0.7, 1.0 (one colour each, the same on every page) with errors, and "
-        "the rigid-rotation line −Ωr. The table gives the quantities of the paper's Mellmann estimate: "
-        "the paper states ε = 67°, θ = 25° and μ_w* = 0.27 for μ = 0.7."
-    )
-    page.notes.append(
-        "The paper: for μ = 1.0 the profile is like Fig. 3 but the outermost particles move slower "
-        "than the wall (slip) with a kink; the slip grows as μ falls; for μ = 0.5 and 0.3 a central "
-        "core is almost stationary."
     )
     return fig, page
 
@@ -486,373 +649,155 @@ def _fig6(pts, missing):
     return fig, page
 
 
-def _fig7(pts, missing):
-    fig, _ax = _tvp_family(
-        pts,
-        missing,
-        F26_LIFTERS,
-        "Fig. 7: TVPs at f ≈ 26 % with lifters, μ_p = μ_w = μ",
-        marker="^",
-        filled=True,
-        label_of=lambda p: f"μ = {_mu(p):.1f}, lifters",
-        colour_of=_mu_colour,
-        n_needed=len(F26_LIFTERS),
-    )
-    page = Page(
-        table_head=[
-            "point",
-            "model",
-            "v_wall/ωR",
-            "rigid rotation of the wall layer",
-            "slip 1 − v/v_rigid",
-            "spin/Ω",
-            "regime",
-        ]
-    )
-    page.table.append(["paper", "", "little or no slip", "0.97 (Fig. 9)", "≈ 0", "", "rolling"])
-    for n in F26_LIFTERS:
-        p = pts.get(n)
-        if p is None:
-            page.table.append([n, "not run", "–", "–", "–", "–", "–"])
-            continue
-        w = wall_cells(p)
-        vr, rig = p.s("wall.velocity_ratio"), p.s("wall.velocity_ratio_rigid")
-        slip = fmt(1 - vr / rig) if vr is not None and rig else "–"
-        page.table.append([n, p.model_name, w["vr"], w["rigid"], slip, w["so"], w["regime"]])
-    page.here = (
-        "Our TVPs with lifters for the four μ (filled triangles, the μ colours of Fig. 5) and −Ωr. The "
-        "paper: the profiles are similar for all μ, like Fig. 3, with little or no slip at the wall."
-    )
-    return fig, page
+# ---- the figures drawn by a recipe: one spec each ------------------------------------------------------
 
+_LOW_FILL = (
+    MODEL,
+    _fill("fill f"),
+    _theta(),
+    Column("ε", lambda p: fmt(p.s("segment_half_angle_deg"), unit="°")),
+    Column("μ_w* (eq. 5)", lambda p: fmt(p.s("mellmann_mu_w_crit"))),
+    V_WALL,
+    SPIN,
+    REGIME,
+)
 
-def _fig8(pts, missing):
-    names = ("f26_mu0.7", "f26_mu0.7_lifters")
-    fig, ax = new_fig()
-    om, R = _geometry(pts, names)
-    ax.axhline(PAPER["omega_radps"], **RIGID_STYLE, label=r"paper: $\Omega$ = 10 rpm = $\pi/3$ rad/s")
-    ax.axhline(0, color="0.85", lw=0.6, zorder=0)
+_FIG5 = Profiles(
+    F26,
+    tuple(Curve(n, lambda p: f"μ = {_mu(p):.1f}", colour=_mu_colour) for n in F26),
+    "Fig. 5: TVPs at f ≈ 26 %, μ_p = μ_w = μ (11,220 spheres)",
+    _LOW_FILL,
+    "Our TVPs for μ = 0.3, 0.5, 0.7, 1.0 (one colour each, the same on every page) with errors, and "
+    "the rigid-rotation line −Ωr. The table gives the quantities of the paper's Mellmann estimate: "
+    "the paper states ε = 67°, θ = 25° and μ_w* = 0.27 for μ = 0.7.",
+    paper_rows=(
+        ("paper (μ = 0.7)", "", "≈ 25–26 %", "25°", "67°", "0.27", "considerable slip", "", "slipping (Third et al.)"),
+    ),
+    notes=(
+        "The paper: for μ = 1.0 the profile is like Fig. 3 but the outermost particles move slower "
+        "than the wall (slip) with a kink; the slip grows as μ falls; for μ = 0.5 and 0.3 a central "
+        "core is almost stationary.",
+    ),
+)
+
+_FIG7 = Profiles(
+    F26_LIFTERS,
+    tuple(Curve(n, lambda p: f"μ = {_mu(p):.1f}, lifters", "^", True, _mu_colour) for n in F26_LIFTERS),
+    "Fig. 7: TVPs at f ≈ 26 % with lifters, μ_p = μ_w = μ",
+    (
+        MODEL,
+        V_WALL,
+        _wall_column("rigid rotation of the wall layer", "rigid"),
+        Column("slip 1 − v/v_rigid", _slip),
+        SPIN,
+        REGIME,
+    ),
+    "Our TVPs with lifters for the four μ (filled triangles, the μ colours of Fig. 5) and −Ωr. The "
+    "paper: the profiles are similar for all μ, like Fig. 3, with little or no slip at the wall.",
+    paper_rows=(("paper", "", "little or no slip", "0.97 (Fig. 9)", "≈ 0", "", "rolling"),),
+)
+
+_FIG8_SAID = {"f26_mu0.7": "significantly faster than Ω", "f26_mu0.7_lifters": "slightly above Ω"}
+_FIG8 = Profiles(
+    ("f26_mu0.7", "f26_mu0.7_lifters"),
     # filled markers first, open ones over them: two similar curves both stay visible
-    for n, marker, filled, lab in (
-        (names[1], "^", True, "μ = 0.7, lifters"),
-        (names[0], "o", False, "μ = 0.7, no lifters"),
-    ):
-        p = pts.get(n)
-        if p is None or p.profile is None:
-            continue
-        P = p.profile
-        colour = MU_COLOURS[0.7] if n == names[0] else "darkgreen"
-        ax.errorbar(
-            P["r_m"] * 1e3,
-            P["spin_radps"],
-            yerr=np.nan_to_num(P["spin_err_radps"]),
-            fmt=marker + "-",
-            ms=3.2,
-            lw=0.6,
-            elinewidth=0.7,
-            capsize=0,
-            color=colour,
-            mfc=colour if filled else "none",
-            mew=0.8,
-            label=p.label(lab),
+    (
+        Curve("f26_mu0.7_lifters", "μ = 0.7, lifters", "^", True, "darkgreen"),
+        Curve("f26_mu0.7", "μ = 0.7, no lifters", "o", False, MU_COLOURS[0.7]),
+    ),
+    "Fig. 8: spin profiles with and without lifters, f ≈ 26 %, μ = 0.7",
+    (MODEL, _wall_column("wall-contact spin/Ω", "so"), Column("paper", lambda p: _FIG8_SAID[p.name], _FIG8_SAID.get)),
+    "Our spin profiles (the component along the drum axis, rad/s, with errors) without lifters (open "
+    "circles) and with lifters (filled triangles, darker green), and the paper's line Ω = π/3 rad/s. "
+    "The paper notes the negative spins fall between the discrete wall layers (few particles).",
+    quantity="spin",
+)
+
+_FIG9 = Ratios(
+    FILL_SERIES,
+    _fill_x,
+    r"fill fraction $f$ (nominal, from the particle count)",
+    (0.0, 0.5),
+    "Fig. 9: wall-contact velocity and spin against fill, μ = 0.7, no lifters",
+    (
+        Column("N (paper, full drum)", lambda p: _n_paper(p.name), _n_paper),
+        Column("N (as run)", lambda p: f"{derive(p.scene).n_particles:,}"),
+        MODEL,
+        Column("fill f (nominal: the plot's axis)", lambda p: fmt(_fill_x(p), scale=100, unit="%")),
+        _fill("fill f (measured, from r_s)"),
+        V_WALL,
+        RIGID,
+        SPIN_A,
+        SPIN,
+        REGIME,
+    ),
+    "Our wall-contact tangential velocity and spin (the particle's surface speed ω_z·a), both over the "
+    "wall speed ωR, against the nominal fill fraction (particle count and packing), with errors; "
+    "the paper's 0.97 line (rolling: outermost centres at r ≈ 48.5 mm) and, as grey dashes, "
+    "the rigid-rotation ratio of our own wall layer. "
+    "The paper: a smooth transition from slipping to rolling as the fill rises. In the table, N (paper) "
+    "is the full drum's particle count the paper states or implies for the point, N (as run) the count "
+    "the model ran (a periodic slice holds its share); the nominal fill (the plot's x axis) comes from "
+    "the paper's count, the measured one from our free surface r_s, which reads low in slipping beds "
+    "(docs/analysis.md, where r_s and the fill definition break down).",
+)
+
+_FIG10 = Profiles(
+    ("base", "base_lifters"),
+    tuple(
+        Curve(
+            n,
+            lambda p, lab=lab: f"f ≈ 42 %, {lab}, θ = {_theta().cell(p)}",
+            marker,
+            filled,
+            BASE_COLOUR if n == "base" else "0.45",
         )
-    ax.set_xlim(0, R * 1e3)
-    ax.set_xlabel(fs.axis_label("r_mm"))
-    ax.set_ylabel(fs.axis_label("spin_radps"))
-    _title(ax, "Fig. 8: spin profiles with and without lifters, f ≈ 26 %, μ = 0.7", missing, 2)
-    _legend_below(fig, [ax])
-    page = Page(table_head=["point", "model", "wall-contact spin/Ω", "paper"])
-    for n, said in ((names[0], "significantly faster than Ω"), (names[1], "slightly above Ω")):
-        p = pts.get(n)
-        page.table.append([n, p.model_name if p else "not run", wall_cells(p).get("so", "–"), said])
-    page.here = (
-        "Our spin profiles (the component along the drum axis, rad/s, with errors) without lifters (open "
-        "circles) and with lifters (filled triangles, darker green), and the paper's line Ω = π/3 rad/s. "
-        "The paper notes the negative spins fall between the discrete wall layers (few particles)."
-    )
-    return fig, page
+        for n, marker, filled, lab in (("base_lifters", "^", True, "lifters"), ("base", "o", False, "no lifters"))
+    ),
+    "Fig. 10: TVPs with and without lifters, f ≈ 42 %",
+    (MODEL, _theta("θ (paper 27.4°)"), V_WALL, REGIME),
+    "Our base-case TVPs without lifters (open circles, black) and with lifters (filled triangles, "
+    "grey), −Ωr, and the paper's θ = 27.4° for both as a note (our θ in the legend and the table). "
+    "The paper: the profiles are similar; lifters do not change a high-fill bed.",
+    legend_ncol=1,
+    corner=f"paper: θ = {PAPER['theta_base_deg']:g}° with and without lifters",
+)
 
+_FIG11 = Profiles(
+    CLUMPS,
+    tuple(Curve(n, lambda p: f"clumps, μ_p = {_mu(p):.1f}", "s", False, _mu_colour) for n in CLUMPS)
+    + (Curve("clumps_muw0.3", "clumps, μ_p = 0.7, μ_w = 0.3 (§4 text)", "x", False, "0.6"),),
+    "Fig. 11: TVPs of 11,220 clumps, d_b = d_p/2, μ_w = 0.7, μ_p varied",
+    (
+        MODEL,
+        D_P,
+        _fill("fill f (paper ≈ 28 %)"),
+        Column("r_s", lambda p: fmt(p.s("r_s_m"), scale=1e3, unit="mm")),
+        _theta(),
+        V_WALL,
+        SPIN,
+        REGIME,
+    ),
+    "Our clump TVPs for μ_p = 0.3, 0.5, 0.7, 1.0 (squares, μ colours) with μ_w = 0.7, and −Ωr; the "
+    "§4 case μ_w = 0.3 (grey crosses) when it is published. The paper states d_p = 2.88 mm, "
+    "d_b = d_p/2 (the caption misprints d_b = 2.88 mm), f ≈ 28 % depending noticeably on μ_p, no "
+    "slip, eq. (1) holding for r > r_s and a steeper gradient at r_s; with μ_w = 0.3 the bed slides "
+    "on the wall as a rigid body.",
+    table_points=CLUMPS + ("clumps_muw0.3",),
+)
 
-def _ratio_plot(pts, missing, names, x_of, xlabel, title, n_needed):
-    """Figs. 9, 12: wall-contact velocity and spin over ωR against ``x_of(point)``."""
-    fig, ax = new_fig()
-    ax.axhline(
-        PAPER["rigid_ratio"],
-        color=PAPER_COLOUR,
-        lw=1.2,
-        ls="--",
-        label=f"paper: rigid rotation of the wall layer, {PAPER['rigid_ratio']:g}",
-    )
-    series = {"v": ([], [], []), "s": ([], [], []), "rig": ([], [], [])}
-    reduced = []
-    for n in names:
-        p = pts.get(n)
-        if p is None:
-            continue
-        x = x_of(p)
-        if x is None:
-            continue
-        for key, q in (("v", "wall.velocity_ratio"), ("s", "wall.spin_ratio"), ("rig", "wall.velocity_ratio_rigid")):
-            y = p.s(q)
-            if y is not None:
-                series[key][0].append(x)
-                series[key][1].append(y)
-                series[key][2].append(p.s(q + "_err") or 0.0)
-        if model_label(p.model_name):
-            reduced.append(f"{n}: {model_label(p.model_name)}")
-    for key, colour, marker, lab in (
-        ("v", VELOCITY_COLOUR, "o", r"tangential velocity $v/\omega R$"),
-        ("s", SPIN_COLOUR, "s", r"spin $\omega_z a/\omega R$"),
-    ):
-        xs, ys, es = (np.array(a, float) for a in series[key])
-        if len(xs):
-            o = np.argsort(xs)
-            ax.errorbar(
-                xs[o],
-                ys[o],
-                yerr=es[o],
-                fmt=marker + "-",
-                ms=4.5,
-                lw=0.9,
-                capsize=2,
-                color=colour,
-                mfc="none",
-                mew=1.0,
-                label="ours: " + lab,
-            )
-    xs, ys, _ = series["rig"]
-    if xs:
-        ax.plot(xs, ys, "x", color="0.45", ms=6, mew=1.0, zorder=5, label="ours: rigid rotation of our wall layer")
-    ax.set_ylim(-0.02, 1.15)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(r"wall contacts: $v/\omega R$, $\omega_z a/\omega R$")
-    _title(ax, title, missing, n_needed)
-    _legend_below(fig, [ax])
-    return fig, ax, reduced
-
-
-def _fill_x(p: Point) -> float | None:
-    # the nominal fill from the paper's particle count, as the paper labels its points (11,220 -> ~26 %):
-    # the surface-derived fill of a shallow slipping bed reads low (6 % for 4,500 spheres, nominal 10 %)
-    scene = paper_scenes().get(p.name) or p.scene
-    return derive(scene).fill_level
-
-
-def _fig9(pts, missing):
-    fig, ax, reduced = _ratio_plot(
-        pts,
-        missing,
-        FILL_SERIES,
-        _fill_x,
-        r"fill fraction $f$ (nominal, from the particle count)",
-        "Fig. 9: wall-contact velocity and spin against fill, μ = 0.7, no lifters",
-        len(FILL_SERIES),
-    )
-    ax.set_xlim(0.0, 0.5)
-    page = Page(
-        table_head=[
-            "point",
-            "N (paper, full drum)",
-            "N (as run)",
-            "model",
-            "fill f (nominal: the plot's axis)",
-            "fill f (measured, from r_s)",
-            "v_wall/ωR",
-            "rigid",
-            "spin·a/ωR",
-            "spin/Ω",
-            "regime",
-        ]
-    )
-    for n in FILL_SERIES:
-        p = pts.get(n)
-        n_paper = paper_count(n)
-        if p is None:
-            page.table.append([n, f"{n_paper:,}" if n_paper else "–", "–", "not run"] + ["–"] * 7)
-            continue
-        w = wall_cells(p)
-        page.table.append(
-            [
-                n,
-                f"{n_paper:,}" if n_paper else "–",
-                f"{derive(p.scene).n_particles:,}",
-                p.model_name,
-                fmt(_fill_x(p), scale=100, unit="%"),
-                fmt(p.s("fill_level"), scale=100, unit="%"),
-                w["vr"],
-                w["rigid"],
-                w["sr"],
-                w["so"],
-                w["regime"],
-            ]
-        )
-    page.here = (
-        "Our wall-contact tangential velocity and spin (the particle's surface speed ω_z·a), both over the "
-        "wall speed ωR, against the nominal fill fraction (particle count and packing), with errors; "
-        "the paper's 0.97 line (rolling: outermost centres at r ≈ 48.5 mm) and, as grey dashes, "
-        "the rigid-rotation ratio of our own wall layer. "
-        "The paper: a smooth transition from slipping to rolling as the fill rises. In the table, N (paper) "
-        "is the full drum's particle count the paper states or implies for the point, N (as run) the count "
-        "the model ran (a periodic slice holds its share); the nominal fill (the plot's x axis) comes from "
-        "the paper's count, the measured one from our free surface r_s, which reads low in slipping beds "
-        "(docs/analysis.md, where r_s and the fill definition break down)."
-    )
-    if reduced:
-        page.notes.append("Reduced models: " + "; ".join(reduced) + ".")
-    return fig, page
-
-
-def _fig10(pts, missing):
-    names = ("base", "base_lifters")
-    fig, ax = new_fig()
-    om, R = _geometry(pts, names)
-    _tvp_axes(ax, R * 1e3)
-    _rigid(ax, om, R)
-    for n, marker, filled, lab in ((names[1], "^", True, "lifters"), (names[0], "o", False, "no lifters")):
-        p = pts.get(n)
-        if p is None or p.profile is None:
-            continue
-        th = fmt(p.s("angle_of_repose_deg"), p.s("angle_of_repose_err_deg"), unit="°")
-        _plot_tvp(
-            ax,
-            p,
-            colour=BASE_COLOUR if n == "base" else "0.45",
-            marker=marker,
-            filled=filled,
-            label=p.label(f"f ≈ 42 %, {lab}, θ = {th}"),
-        )
-    ax.text(
-        0.98,
-        0.96,
-        f"paper: θ = {PAPER['theta_base_deg']:g}° with and without lifters",
-        transform=ax.transAxes,
-        ha="right",
-        va="top",
-        fontsize=7.5,
-        color=PAPER_COLOUR,
-        bbox=dict(fc="white", ec="0.8", lw=0.5),
-    )
-    _title(ax, "Fig. 10: TVPs with and without lifters, f ≈ 42 %", missing, 2)
-    _legend_below(fig, [ax], ncol=1)
-    page = Page(table_head=["point", "model", "θ (paper 27.4°)", "v_wall/ωR", "regime"])
-    for n in names:
-        p = pts.get(n)
-        if p is None:
-            page.table.append([n, "not run", "–", "–", "–"])
-            continue
-        page.table.append(
-            [
-                n,
-                p.model_name,
-                fmt(p.s("angle_of_repose_deg"), p.s("angle_of_repose_err_deg"), unit="°"),
-                wall_cells(p)["vr"],
-                wall_cells(p)["regime"],
-            ]
-        )
-    page.here = (
-        "Our base-case TVPs without lifters (open circles, black) and with lifters (filled triangles, "
-        "grey), −Ωr, and the paper's θ = 27.4° for both as a note (our θ in the legend and the table). "
-        "The paper: the profiles are similar; lifters do not change a high-fill bed."
-    )
-    return fig, page
-
-
-def _fig11(pts, missing):
-    fig, ax = _tvp_family(
-        pts,
-        missing,
-        CLUMPS,
-        "Fig. 11: TVPs of 11,220 clumps, d_b = d_p/2, μ_w = 0.7, μ_p varied",
-        marker="s",
-        filled=False,
-        label_of=lambda p: f"clumps, μ_p = {_mu(p):.1f}",
-        colour_of=_mu_colour,
-        n_needed=len(CLUMPS),
-    )
-    p = pts.get("clumps_muw0.3")
-    if p is not None and p.profile is not None:
-        _plot_tvp(ax, p, colour="0.6", marker="x", label=p.label("clumps, μ_p = 0.7, μ_w = 0.3 (§4 text)"))
-        _legend_below(fig, [ax])
-    page = Page(
-        table_head=["point", "model", "d_p", "fill f (paper ≈ 28 %)", "r_s", "θ", "v_wall/ωR", "spin/Ω", "regime"]
-    )
-    for n in CLUMPS + ("clumps_muw0.3",):
-        q = pts.get(n)
-        if q is None:
-            page.table.append([n, "not run"] + ["–"] * 7)
-            continue
-        w = wall_cells(q)
-        page.table.append(
-            [
-                n,
-                q.model_name,
-                fmt(derive(q.scene).d_p_m, scale=1e3, unit="mm"),
-                fmt(q.s("fill_level"), scale=100, unit="%"),
-                fmt(q.s("r_s_m"), scale=1e3, unit="mm"),
-                fmt(q.s("angle_of_repose_deg"), q.s("angle_of_repose_err_deg"), unit="°"),
-                w["vr"],
-                w["so"],
-                w["regime"],
-            ]
-        )
-    page.here = (
-        "Our clump TVPs for μ_p = 0.3, 0.5, 0.7, 1.0 (squares, μ colours) with μ_w = 0.7, and −Ωr; the "
-        "§4 case μ_w = 0.3 (grey crosses) when it is published. The paper states d_p = 2.88 mm, "
-        "d_b = d_p/2 (the caption misprints d_b = 2.88 mm), f ≈ 28 % depending noticeably on μ_p, no "
-        "slip, eq. (1) holding for r > r_s and a steeper gradient at r_s; with μ_w = 0.3 the bed slides "
-        "on the wall as a rigid body."
-    )
-    return fig, page
-
-
-def _db_x(p: Point) -> float | None:
-    return float(p.scene.particles.db_ratio) if p.scene.particles.shape == "clump" else None
-
-
-def _fig12(pts, missing):
-    fig, ax, reduced = _ratio_plot(
-        pts,
-        missing,
-        DB_SERIES,
-        _db_x,
-        r"$d_b/d_p$",
-        "Fig. 12: wall-contact velocity and spin against d_b/d_p, μ = 0.7",
-        len(DB_SERIES),
-    )
-    ax.set_xlim(0, 1.05)
-    ax.axvspan(0, PAPER["db_spin_below"], color="tab:purple", alpha=0.06, zorder=0)
-    ax.axvspan(PAPER["db_roll_above"], 1.05, color="0.5", alpha=0.06, zorder=0)
-    # above the 0.97 line: no ratio of ours reaches there; each label inside its region
-    fs.label_region(ax, 0, PAPER["db_spin_below"], 1.07, "paper: significant spin (< 0.3)", color="tab:purple")
-    fs.label_region(ax, PAPER["db_roll_above"], 1.05, 1.07, "paper: little rotation, rolling (> 0.4)", color="0.3")
-    page = Page(table_head=["point", "d_b/d_p", "d_p", "model", "v_wall/ωR", "rigid", "spin·a/ωR", "spin/Ω", "regime"])
-    for n in DB_SERIES:
-        p = pts.get(n)
-        if p is None:
-            page.table.append([n, "–", "–", "not run"] + ["–"] * 5)
-            continue
-        w = wall_cells(p)
-        page.table.append(
-            [
-                n,
-                fmt(_db_x(p)),
-                fmt(derive(p.scene).d_p_m, scale=1e3, unit="mm"),
-                p.model_name,
-                w["vr"],
-                w["rigid"],
-                w["sr"],
-                w["so"],
-                w["regime"],
-            ]
-        )
-    page.here = (
-        "Our wall-contact velocity and spin over ωR against d_b/d_p (equal-volume clumps, μ_p = μ_w = 0.7; "
-        "d_b/d_p = 0.5 is the clumps_mu0.7 point), with errors, the paper's 0.97 line and the paper's two "
-        "regions: significant spin below 0.3, little rotation (rolling) above 0.4."
-    )
-    if reduced:
-        page.notes.append("Reduced models: " + "; ".join(reduced) + ".")
-    return fig, page
+_FIG12 = Ratios(
+    DB_SERIES,
+    _db_x,
+    r"$d_b/d_p$",
+    (0, 1.05),
+    "Fig. 12: wall-contact velocity and spin against d_b/d_p, μ = 0.7",
+    (Column("d_b/d_p", lambda p: fmt(_db_x(p))), D_P, MODEL, V_WALL, RIGID, SPIN_A, SPIN, REGIME),
+    "Our wall-contact velocity and spin over ωR against d_b/d_p (equal-volume clumps, μ_p = μ_w = 0.7; "
+    "d_b/d_p = 0.5 is the clumps_mu0.7 point), with errors, the paper's 0.97 line and the paper's two "
+    "regions: significant spin below 0.3, little rotation (rolling) above 0.4.",
+    decorate=_db_regions,
+)
 
 
 FIGURES: tuple[FigureSpec, ...] = (
@@ -891,7 +836,7 @@ FIGURES: tuple[FigureSpec, ...] = (
             "(ε = 67°, θ = 25°) gives μ_w* = 0.27, so Mellmann's criterion predicts rolling."
         ),
         F26,
-        _fig5,
+        _FIG5,
         claim_ids=("M.",),
     ),
     FigureSpec(
@@ -915,7 +860,7 @@ FIGURES: tuple[FigureSpec, ...] = (
             "no slip at the wall."
         ),
         F26_LIFTERS,
-        _fig7,
+        _FIG7,
     ),
     FigureSpec(
         8,
@@ -926,7 +871,7 @@ FIGURES: tuple[FigureSpec, ...] = (
             "without, significantly faster. Negative spins occur between the discrete layers (few particles)."
         ),
         ("f26_mu0.7", "f26_mu0.7_lifters"),
-        _fig8,
+        _FIG8,
     ),
     FigureSpec(
         9,
@@ -937,7 +882,7 @@ FIGURES: tuple[FigureSpec, ...] = (
             "to rolling as the fill rises; the outermost centres are at r ≈ 48.5 mm, so a rolling bed reads 0.97."
         ),
         FILL_SERIES,
-        _fig9,
+        _FIG9,
     ),
     FigureSpec(
         10,
@@ -948,7 +893,7 @@ FIGURES: tuple[FigureSpec, ...] = (
             "change a high-fill bed."
         ),
         ("base", "base_lifters"),
-        _fig10,
+        _FIG10,
     ),
     FigureSpec(
         11,
@@ -960,7 +905,7 @@ FIGURES: tuple[FigureSpec, ...] = (
             "eq. (1) holds for r > r_s with a steeper gradient at r_s."
         ),
         CLUMPS,
-        _fig11,
+        _FIG11,
         extra_points=("clumps_muw0.3",),
     ),
     FigureSpec(
@@ -972,6 +917,6 @@ FIGURES: tuple[FigureSpec, ...] = (
             "rotation at the wall (rolling), for d_b/d_p < 0.3 significant spin."
         ),
         DB_SERIES,
-        _fig12,
+        _FIG12,
     ),
 )
