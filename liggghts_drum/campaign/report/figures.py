@@ -107,7 +107,7 @@ class FigureSpec:
     title: str
     paper: str
     points: tuple[str, ...]
-    draw: Callable[[dict[str, Point], list[str]], tuple[Any, Page]]
+    draw: Callable[[dict[str, Point], list[str]], tuple[Any, Page]]  # a recipe's spec, or a function
     extra_points: tuple[str, ...] = ()  # shown when present, never reported "not run"
     claim_ids: tuple[str, ...] = ()  # claim id prefixes that belong here beside "Fig. N" sources
 
@@ -153,6 +153,10 @@ def _title(ax, text: str, missing: list[str], n_needed: int) -> None:
             alpha=0.35,
             zorder=0,
         )
+
+
+#: A profile quantity: its column in profile.csv, its error's, and its axis label's key.
+_PROFILE = {"v_t": ("v_t_mps", "v_t_err_mps"), "spin": ("spin_radps", "spin_err_radps")}
 
 
 def _profile_axes(ax, radius_mm: float = 50.0, quantity: str = "v_t") -> None:
@@ -216,10 +220,6 @@ def _rows(columns: tuple[Column, ...], names, pts: dict[str, Point]) -> list[lis
         else:
             rows.append([n] + [c.cell(p) for c in columns])
     return rows
-
-
-#: A profile quantity: its column in profile.csv, its error's, and its axis label's key.
-_PROFILE = {"v_t": ("v_t_mps", "v_t_err_mps"), "spin": ("spin_radps", "spin_err_radps")}
 
 
 @dataclass(frozen=True)
