@@ -19,7 +19,6 @@ truncated last frame is dropped with a warning, as the analysis does; a corrupt 
 
 from __future__ import annotations
 
-import argparse
 import logging
 import os
 import time
@@ -28,7 +27,7 @@ from pathlib import Path
 from .errors import InputError
 from .frames import dump_format, expand_paths, iter_frames, write_dump
 
-__all__ = ["ANALYSIS_COLUMNS", "TARGETS", "add_convert_arguments", "cli_convert", "convert_dumps"]
+__all__ = ["ANALYSIS_COLUMNS", "TARGETS", "convert_dumps"]
 
 log = logging.getLogger(__name__)
 
@@ -145,25 +144,3 @@ def convert_dumps(paths, out_dir, *, to: str = "bin", columns: str = "all", axis
         dt,
     )
     return result
-
-
-def add_convert_arguments(parser: argparse.ArgumentParser) -> None:
-    """The ``convert-dumps`` sub-command's options."""
-    parser.add_argument("dumps", nargs="+", help="dump files or globs (text, .gz or binary; found by content)")
-    parser.add_argument("-o", "--output", required=True, help="folder for the converted files")
-    parser.add_argument(
-        "--to",
-        default="bin",
-        help="bin (compressed binary, lossless, ~1/4-1/3 of text; default), liggghts-bin (LIGGGHTS 3.8's own "
-        "binary layout, as large as text) or text (%%.17g)",
-    )
-    parser.add_argument(
-        "--columns", default="all", help="all (default) or analysis (only what analyze reads: smaller files)"
-    )
-    parser.add_argument("--axis", default="z", help="drum axis, for --columns analysis (default z)")
-    parser.add_argument("--force", action="store_true", help="overwrite existing output files")
-
-
-def cli_convert(args: argparse.Namespace) -> dict:
-    """Run :func:`convert_dumps` from parsed :func:`add_convert_arguments` options."""
-    return convert_dumps(args.dumps, args.output, to=args.to, columns=args.columns, axis=args.axis, force=args.force)

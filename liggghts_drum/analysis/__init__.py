@@ -4,8 +4,9 @@ Entry points
 ------------
 ``analyze(paths, out_dir, *, rpm, drum_diameter_m, ...) -> dict``
     The whole analysis; writes ``profile.csv``, ``summary.json`` and figures.
-``add_analyze_arguments(parser)`` / ``cli_analyze(args)``
-    The ``python -m liggghts_drum analyze`` sub-command's arguments and action.
+``cli_analyze(args)``
+    The ``python -m liggghts_drum analyze`` sub-command's action (its options:
+    :func:`liggghts_drum.cli.analyze.add_analyze_arguments`).
 
 Modules: :mod:`.base` (AnalysisBase, geometry, block averaging), :mod:`.surface`,
 :mod:`.steady`, :mod:`.profiles`, :mod:`.fits`, :mod:`.wall`, :mod:`.wallforce` (wall forces),
@@ -32,7 +33,6 @@ __all__ = [
     "Results",
     "PROFILE_COLUMNS",
     "REGIME_RULE",
-    "add_analyze_arguments",
     "analyze",
     "block_mean_error",
     "classify_regime",
@@ -45,15 +45,6 @@ __all__ = [
     "nakagawa",
     "surface_radius_from_counts",
 ]
-
-
-def _band(text: str):
-    if str(text).lower() in ("all", "none", "whole"):
-        return None
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: a length in metres or 'all'") from None
 
 
 _SIGNED_OPTIONS = ("--gravity", "--axis")
@@ -82,46 +73,8 @@ def join_signed_values(argv: list[str]) -> list[str]:
     return out
 
 
-def add_analyze_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Add the ``analyze`` sub-command's arguments to ``parser``."""
-    parser.add_argument("dumps", nargs="+", metavar="DUMP", help="dump file(s) or glob(s), .gz allowed")
-    parser.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
-    parser.add_argument("--rpm", type=float, required=True, help="drum speed, > 0 counter-clockwise seen from +axis")
-    parser.add_argument("--drum-diameter-m", type=float, required=True, metavar="D")
-    parser.add_argument(
-        "--band-m",
-        type=_band,
-        default=0.100,
-        metavar="B",
-        help="central axial band in m (default 0.100; 'all' = whole length; "
-        "a periodic axis always uses its whole length)",
-    )
-    parser.add_argument("--axis", default="z", choices=["x", "y", "z"], help="drum axis (default z)")
-    parser.add_argument(
-        "--gravity",
-        default="-y",
-        help="gravity direction (default -y; write --gravity=-y, or call join_signed_values on argv first)",
-    )
-    parser.add_argument(
-        "--particle-diameter-m", type=float, default=None, help="only for dumps without a radius column"
-    )
-    parser.add_argument("--blocks", type=int, default=10, help="blocks for block-averaged errors (default 10)")
-    parser.add_argument(
-        "--wall-friction",
-        type=float,
-        default=None,
-        help="wall friction of the run, compared with Mellmann's critical value",
-    )
-    parser.add_argument(
-        "--allow-unsteady", action="store_true", help="average a run that did not reach a steady state anyway (flagged)"
-    )
-    parser.add_argument("--no-plots", action="store_true", help="skip the figures")
-    parser.add_argument("--workers", type=int, default=None, help="parser processes (default: parse in this process)")
-    return parser
-
-
 def cli_analyze(args: argparse.Namespace) -> dict:
-    """Run :func:`analyze` from parsed ``add_analyze_arguments`` options; returns the summary."""
+    """Run :func:`analyze` from the parsed ``analyze`` options (:mod:`liggghts_drum.cli.analyze`); the summary."""
     return analyze(
         args.dumps,
         args.output,

@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import shlex
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 from .. import data
 from ..engines import engine_for
@@ -139,14 +139,7 @@ def command(
     quiet: bool = False,
     point: str | None = None,
     collect_dir: str | None = None,
-    slurm_time: str = "24:00:00",
-    slurm_partition: str | None = None,
-    slurm_account: str | None = None,
-    sbatch: Sequence[str] = (),
-    mpi: str = "mpirun",
-    slurm_setup: str | None = None,
-    requeue: bool = False,
-    requeue_lead_s: int | None = None,
+    slurm: Mapping | None = None,
     tolerance: float | None = None,
     accuracy: str | None = None,
     fraction: float | None = None,
@@ -154,6 +147,9 @@ def command(
     vtk: bool = False,
 ) -> int:
     """What ``python -m liggghts_drum sweep`` does; returns the exit status.
+
+    ``slurm``: with ``launcher="slurm"``, keywords of :func:`liggghts_drum.sweep.slurm.write_slurm`
+    (``time_limit``, ``partition``, ``mpi``, ``requeue``, ...), which checks them.
 
     With ``vtk`` every finished point gets its ParaView series (:func:`liggghts_drum.paraview.write_tree`)
     after the run or ``--collect``.
@@ -212,16 +208,9 @@ def command(
             todo,
             name=sweep.name,
             jobs=jobs,
-            time_limit=slurm_time,
-            partition=slurm_partition,
-            account=slurm_account,
-            extra=sbatch,
             timeout_s=timeout_s,
-            mpi=mpi,
-            setup=slurm_setup,
-            requeue=requeue,
-            requeue_lead_s=requeue_lead_s,
             prepare=prepare,  # once the options are checked: a refused sweep writes nothing
+            **(slurm or {}),
         )
         log.info("sweep %s: %d of %d points to run in %s", sweep.name, len(todo), len(sweep.points), ws.root)
         log.info("wrote %s (job array) and %s (collect step)", paths["array"], paths["collect"])

@@ -11,7 +11,6 @@ import pytest
 
 from liggghts_drum import physics
 from liggghts_drum.analysis import (
-    add_analyze_arguments,
     analyze,
     block_mean_error,
     classify_regime,
@@ -24,6 +23,7 @@ from liggghts_drum.analysis import (
 )
 from liggghts_drum.analysis.base import surface_axes
 from liggghts_drum.analysis.synthetic import nakagawa_fields, rigid_fields, segment_bed, write_bed_dump
+from liggghts_drum.cli.analyze import add_analyze_arguments
 from liggghts_drum.errors import InputError
 from liggghts_drum.frames import DumpError, write_dump
 

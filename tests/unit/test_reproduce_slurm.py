@@ -6,7 +6,8 @@ from pathlib import Path
 import pytest
 
 from liggghts_drum.campaign.reproduce import PlannedPoint, _slurm
-from liggghts_drum.cli import _slurm_options, build_parser
+from liggghts_drum.cli import build_parser
+from liggghts_drum.cli.options import SlurmOptions
 from liggghts_drum.errors import InputError
 from liggghts_drum.scene import load
 
@@ -30,7 +31,7 @@ def test_reproduce_passes_the_sweeps_slurm_options_into_the_scripts(tmp_path):
         ["reproduce", "--launcher", "slurm", "--mpi", "srun", "--slurm-setup", str(setup), "--requeue"]
         + ["--slurm-time", "2:00:00", "--slurm-partition", "short", "--sbatch=--mem=2G"]
     )
-    opts = _slurm_options(args)
+    opts = SlurmOptions.from_args(args).keywords()
     assert opts == {
         "time_limit": "2:00:00",
         "partition": "short",
@@ -64,13 +65,13 @@ def test_reproduce_passes_the_sweeps_slurm_options_into_the_scripts(tmp_path):
 
 def test_reproduce_slurm_defaults_and_refusals(tmp_path):
     args = build_parser().parse_args(["reproduce", "--launcher", "slurm"])
-    assert _slurm(_planned(), tmp_path / "a", jobs=None, timeout_s=None, **_slurm_options(args)) == 0
+    assert _slurm(_planned(), tmp_path / "a", jobs=None, timeout_s=None, **SlurmOptions.from_args(args).keywords()) == 0
     array = (tmp_path / "a" / "slurm" / "array.sbatch").read_text()
     assert "#SBATCH --time=24:00:00" in array and "export LIGGGHTS_DRUM_MPI=mpirun" in array
     assert "#SBATCH --requeue" not in array
     # the sweep's checks hold for reproduce too: a --timeout-s the time limit cannot hold
     bad = build_parser().parse_args(["reproduce", "--launcher", "slurm", "--slurm-time", "1:00:00", "--requeue"])
     with pytest.raises(InputError, match="--timeout-s"):
-        _slurm(_planned(), tmp_path / "b", jobs=None, timeout_s=3590.0, **_slurm_options(bad))
+        _slurm(_planned(), tmp_path / "b", jobs=None, timeout_s=3590.0, **SlurmOptions.from_args(bad).keywords())
     with pytest.raises(SystemExit):
         build_parser().parse_args(["reproduce", "--launcher", "slurm", "--mpi", "srun;rm"])

@@ -109,17 +109,17 @@ def test_a_signal_mid_run_on_the_numpy_engine_stops_it_as_planned(tmp_path, requ
 def test_a_signal_before_the_run_exits_3_with_the_resume_line_and_records_nothing(
     tmp_path, request, monkeypatch, caplog
 ):
-    from liggghts_drum import workflow
+    from liggghts_drum import selection
 
     path, _ = _scene_file(tmp_path, request)
     out = tmp_path / "run"
-    select = workflow.select_model
+    select = selection.select_model
 
     def select_then_signal(*a, **k):
         _signal_self()
         return select(*a, **k)
 
-    monkeypatch.setattr(workflow, "select_model", select_then_signal)
+    monkeypatch.setattr(selection, "select_model", select_then_signal)
     assert _run(path, out) == 3
     assert not (out / "run.json").exists()
     assert "stopped outside the simulation; resume with: " in caplog.text and "SIGUSR1" in caplog.text
