@@ -1,19 +1,31 @@
-"""Layers point down: no module below the sweep layer imports one above it, even inside a function.
+"""Layers point down: a module imports only from its own floor and the floors below, inside functions too.
 
-The layers (docs/architecture.md): scene → deck → engines/run → frames → analysis → plots, with
-workflow (one scene start to finish), selection (model = auto) and data below the sweep layer;
-then sweep · check · crosscheck · tradeoff; then campaign; then the command line. Imports are read
-from the source (``ast``), so a lazy import inside a function counts like one at the top.
+The floors are docs/architecture.md's table (§ Floors), the one place they are defined: this test
+reads it, checks that it names every module of the package and nothing else, and fails on any
+import that points up a floor unless :data:`ALLOWED` names it, with why. Imports are read from the
+source (``ast``), so a lazy import inside a function counts like one at the top.
 """
 
 import ast
+import re
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parents[2] / "liggghts_drum"
-UPPER = {"sweep", "check", "crosscheck", "tradeoff", "campaign", "slipmap", "cli", "__main__"}
-# No upward edge is allowed (the last one, selection -> campaign.adequacy for --accuracy, is gone:
-# the rule in physical units lives in selection and campaign.adequacy re-exports it).
-ALLOWED: set[tuple[str, str]] = set()
+ROOT = Path(__file__).resolve().parents[2]
+PACKAGE = ROOT / "liggghts_drum"
+ARCHITECTURE = ROOT / "docs" / "architecture.md"
+
+# Imports that point up a floor today, each with why it is not gone yet. An entry whose import is
+# gone fails too (test_every_allowed_upward_import_is_still_there): delete it then.
+ALLOWED: dict[tuple[str, str], str] = {
+    # analyze() draws the figures itself from the files it has just written; issue 25 point 2 (the
+    # analysis as compute-then-write, writing and plotting called by the workflow) removes it.
+    ("liggghts_drum.analysis.pipeline", "liggghts_drum.plots"): "the analysis plots its own results",
+    # render() holds the folder's lock and claims its scene before it writes the deck, while
+    # RunFolder.claim generates the initial state (deck.initial) to prove the scene can be set up:
+    # deck and runfolder need each other. Issue 25 point 4 (the set-up check inside Engine.check,
+    # one RunFolder passed down) leaves one direction.
+    ("liggghts_drum.deck.render", "liggghts_drum.runfolder"): "render locks and claims the run folder",
+}
 
 
 def _module(path: Path) -> str:
@@ -21,13 +33,18 @@ def _module(path: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
+def _sources() -> dict[str, Path]:
+    return {_module(p): p for p in PACKAGE.rglob("*.py") if "_data" not in p.parts}
+
+
 def imports() -> set[tuple[str, str]]:
-    """(importer, imported) for every import of a liggghts_drum module in the package's source."""
+    """(importer, imported) for every import of a liggghts_drum module in the package's source.
+
+    ``from . import data`` counts as an import of ``liggghts_drum.data``, not of the package.
+    """
+    sources = _sources()
     edges = set()
-    for path in PACKAGE.rglob("*.py"):
-        if "_data" in path.parts:
-            continue
-        mod = _module(path)
+    for mod, path in sources.items():
         pkg = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom):
@@ -36,38 +53,95 @@ def imports() -> set[tuple[str, str]]:
                     target = ".".join(base + ([node.module] if node.module else []))
                 else:
                     target = node.module or ""
-                edges.add((mod, target))
+                for alias in node.names:
+                    sub = f"{target}.{alias.name}"
+                    edges.add((mod, sub if sub in sources else target))
             elif isinstance(node, ast.Import):
                 edges.update((mod, a.name) for a in node.names)
-    return {(a, b) for a, b in edges if b.startswith("liggghts_drum")}
+    return {(a, b) for a, b in edges if b == "liggghts_drum" or b.startswith("liggghts_drum.")}
 
 
-def _layer(mod: str) -> str:
-    return mod.split(".")[1] if "." in mod else ""
+def floors() -> dict[str, int]:
+    """docs/architecture.md's table: ``liggghts_drum.<name>`` -> its floor."""
+    text = ARCHITECTURE.read_text()
+    section = text[text.index("## Floors") :]
+    rows = re.findall(r"^\| (\d+) \| `([\w.]+)` \|", section, flags=re.MULTILINE)
+    assert rows, "docs/architecture.md § Floors has no table"
+    out: dict[str, int] = {}
+    for floor, name in rows:
+        full = name if name == "liggghts_drum" else f"liggghts_drum.{name}"
+        assert full not in out, f"docs/architecture.md names {name} twice"
+        out[full] = int(floor)
+    return out
 
 
-def test_nothing_below_the_sweep_layer_imports_upwards():
-    up = sorted((a, b) for a, b in imports() if _layer(a) not in UPPER and _layer(b) in UPPER and (a, b) not in ALLOWED)
-    assert not up, up
+def floor_of(mod: str, table: dict[str, int]) -> int:
+    """The floor of the longest row that is ``mod`` or a package holding it."""
+    parts = mod.split(".")
+    for n in range(len(parts), 0, -1):
+        if ".".join(parts[:n]) in table:
+            return table[".".join(parts[:n])]
+    raise AssertionError(f"{mod} is on no floor: give it a row in docs/architecture.md § Floors")
 
 
-def test_the_sweep_layer_does_not_import_tradeoff_or_campaign():
+def test_the_floor_table_names_every_module_and_nothing_else():
+    table, sources = floors(), _sources()
+    missing = sorted(m for m in sources if not any(m == r or m.startswith(r + ".") for r in table))
+    assert not missing, f"modules without a row in docs/architecture.md § Floors: {missing}"
+    unknown = sorted(r for r in table if r not in sources)
+    assert not unknown, f"docs/architecture.md § Floors names what does not exist: {unknown}"
+    top = {m.split(".")[1] for m in sources if "." in m}
+    assert top <= {r.split(".")[1] for r in table if "." in r}  # every top-level module or package by name
+
+
+def test_no_import_points_up_a_floor():
+    table = floors()
+    up = sorted(
+        (a, b, floor_of(a, table), floor_of(b, table))
+        for a, b in imports()
+        if floor_of(b, table) > floor_of(a, table) and (a, b) not in ALLOWED
+    )
+    assert not up, "imports pointing up (importer, imported, its floor, their floor): " + repr(up)
+
+
+def test_every_allowed_upward_import_is_still_there():
+    table, edges = floors(), imports()
+    for a, b in ALLOWED:
+        assert (a, b) in edges, f"{a} -> {b} is gone: delete it from ALLOWED"
+        assert floor_of(b, table) > floor_of(a, table), f"{a} -> {b} no longer points up: delete it from ALLOWED"
+
+
+def test_the_sweep_layer_does_not_import_its_own_floor():
     # the old circle: workflow -> tradeoff -> sweep -> workflow (model selection lived in tradeoff)
-    bad = sorted((a, b) for a, b in imports() if _layer(a) == "sweep" and _layer(b) in {"tradeoff", "campaign", "cli"})
+    table = floors()
+    sweep = table["liggghts_drum.sweep"]
+    bad = sorted(
+        (a, b)
+        for a, b in imports()
+        if a.startswith("liggghts_drum.sweep")
+        and floor_of(b, table) == sweep
+        and not b.startswith("liggghts_drum.sweep")
+    )
     assert not bad, bad
 
 
-def test_model_selection_is_below_the_sweep_layer_and_keeps_its_names():
-    from liggghts_drum import selection, tradeoff, workflow
-    from liggghts_drum.tradeoff import select
+def test_no_library_module_defines_command_line_arguments():
+    # every command's options are the command line's (liggghts_drum/cli/): a library module takes values
+    table = floors()
+    cli = table["liggghts_drum.cli"]
+    for mod, path in _sources().items():
+        if floor_of(mod, table) < cli:
+            assert "add_argument(" not in path.read_text(), mod
 
-    assert tradeoff.choose_model is select.choose_model is selection.choose_model
-    assert workflow.select_model is selection.select_model
+
+def test_model_selection_is_below_the_sweep_layer():
+    table = floors()
+    assert floor_of("liggghts_drum.selection", table) < table["liggghts_drum.sweep"]
     assert {b for a, b in imports() if a == "liggghts_drum.selection"} <= {
-        "liggghts_drum",
-        "liggghts_drum.biasmodel",  # the bias of a reduced model over the groups (issue 21), below sweep too
+        "liggghts_drum.biasmodel",  # the bias of a reduced model over the groups, below sweep too
         "liggghts_drum.data",
         "liggghts_drum.errors",
+        "liggghts_drum.groups",
         "liggghts_drum.overrides",
         "liggghts_drum.scene",
     }
@@ -79,4 +153,3 @@ def test_the_accuracy_rule_is_below_the_sweep_layer_and_keeps_its_campaign_names
 
     for name in ("Need", "Candidate", "candidates", "judge", "choose", "parse_accuracy", "DEFAULT_FRACTION"):
         assert getattr(adequacy, name) is getattr(selection, name), name
-    assert not [b for a, b in imports() if a == "liggghts_drum.selection" and _layer(b) in UPPER]
