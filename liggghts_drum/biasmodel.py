@@ -1,4 +1,4 @@
-"""A reduced model's bias as a function of the drum's groups, with a prediction interval (issue 21).
+"""A reduced model's bias as a function of the drum's groups, with a prediction interval.
 
 A family study measures a reduced model's bias on one scene: its value of each quantity minus the
 scene as written, at two seeds. Whether that bias *transfers* to a drum nobody studied is a physical

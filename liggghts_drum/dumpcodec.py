@@ -63,7 +63,7 @@ frame with a warning, like the other formats; anything else that does not fit th
 checksum, a size, a code, a version this code does not know) raises
 :class:`~liggghts_drum.frames.DumpError` at the frame's or block's byte.
 
-Measured side by side before this was chosen (issue 26, ``benchmarks/bench_dump_codecs.py``,
+Measured side by side before this was chosen (``benchmarks/bench_dump_codecs.py``,
 ``benchmarks/results/bench_dump_codecs_issue26.txt``; a real LIGGGHTS dump of 3,825 spheres and
 13 columns, and the synthetic bench dump): the doubles themselves with zlib, zstd or lz4 per
 column, byte-shuffled or not, take 0.65-0.74 of the real dump's text (0.51-0.61 of the

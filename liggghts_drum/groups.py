@@ -1,6 +1,6 @@
 """The dimensionless groups of a drum scene: what a reduced model's bias may depend on.
 
-One owner for the groups (issue 21): the transfer study (:mod:`liggghts_drum.tradeoff.transfer`)
+One owner for the groups: the transfer study (:mod:`liggghts_drum.tradeoff.transfer`)
 builds its scenes from them and fits the reduced models' bias as a function of them, and model
 selection (:mod:`liggghts_drum.selection`) places a user's scene among the measured points by them.
 

@@ -1,4 +1,4 @@
-"""A drum's regime from its scene's inputs alone: the fitted predictor (issue 23).
+"""A drum's regime from its scene's inputs alone: the fitted predictor.
 
 The predictor (what ``slipmap --predict``, ``run --dry-run`` and ``sweep --dry-run`` show) reads
 only what a scene file says (:class:`Inputs`: μ_p, μ_w, the nominal fill, Fr, D/d_p, shape,

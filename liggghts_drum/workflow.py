@@ -1,7 +1,7 @@
-"""One scene, start to finish: run it on its engine, then analyse its dumps.
+"""One scene, start to finish: run it on its engine, then analyze its dumps.
 
 This is what ``python -m liggghts_drum run`` and each sweep point call, so both engines get the
-same run folder, the same ``run.json`` and the same analysis. :func:`reanalyse_run` analyses a
+same run folder, the same ``run.json`` and the same analysis. :func:`reanalyse_run` analyzes a
 finished folder again, the same way, with the current code (``slipmap --publish-only --reanalyse``).
 """
 
@@ -17,7 +17,6 @@ from .guards import require_accurate
 from .io import read_json, write_json
 from .runfolder import RunFolder
 from .scene import Scene, derive
-from .selection import select_model  # noqa: F401 - importable from here as before
 
 log = logging.getLogger(__name__)
 
@@ -89,7 +88,7 @@ def run_scene(
     stop_at_step: int | None = None,
     vtk: bool = False,
 ) -> dict:
-    """Run ``scene`` on its engine (:mod:`liggghts_drum.engines`) in ``run_dir``, analyse it, return ``run.json``.
+    """Run ``scene`` on its engine (:mod:`liggghts_drum.engines`) in ``run_dir``, analyze it, return ``run.json``.
 
     The folder's lock is held throughout (another process running it: FolderBusy, exit 2). A
     ``model_selection.json`` in the folder (``run --tolerance``) is copied into the record, and the
@@ -113,10 +112,10 @@ def run_scene(
             summary = read_json(folder.summary_file)
             try:
                 if summary is None:
-                    record = _analyse(folder, scene, record)
+                    record = _analyze(folder, scene, record)
                 else:
                     record = folder.update(record, analysis_summary=_with_record(folder, summary, record))
-            except OSError as exc:  # e.g. disk full: the run stays ok, the next run analyses it again
+            except OSError as exc:  # e.g. disk full: the run stays ok, the next run analyzes it again
                 exc.run_dir = folder.path
                 raise
         if vtk and folder.finished():
@@ -124,7 +123,7 @@ def run_scene(
         return record
 
 
-def _analyse(folder: RunFolder, scene: Scene, record: dict, extra: dict | None = None) -> dict:
+def _analyze(folder: RunFolder, scene: Scene, record: dict, extra: dict | None = None) -> dict:
     """Analyse the finished ``folder`` (its lock held) into ``analysis/``; return ``run.json`` with the summary.
 
     ``extra`` goes into the summary beside what the record says made it (:func:`_with_record`).
@@ -151,7 +150,7 @@ def reanalyse_run(run_dir: str | Path) -> dict:
     Raises
     ------
     FolderBusy
-        Another process holds the folder's lock (it is running or analysing).
+        Another process holds the folder's lock (it is running or analyzing).
     InputError
         The folder's run has not finished, or its dumps are gone (e.g. on another machine).
     RunFailure
@@ -169,7 +168,7 @@ def reanalyse_run(run_dir: str | Path) -> dict:
             raise InputError("run folder", str(folder.path), "a run folder that still has its dumps/ to re-analyse")
         scene = folder.saved_scene()
         again = {"reanalysed": {"at": now(), "liggghts_drum_version": __version__}}
-        return _analyse(folder, scene, record, again)["analysis_summary"]
+        return _analyze(folder, scene, record, again)["analysis_summary"]
 
 
 def _write_paraview(folder: RunFolder, scene: Scene) -> None:

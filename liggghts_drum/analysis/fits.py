@@ -3,7 +3,7 @@
 ``V(r) = V_m (1 - r/r0)² - Ω̂ r`` for ``r ≤ r0`` and ``-Ω̂ r`` beyond.
 
 Fit range ``r_s ≤ r ≤ r_max`` (``r_max`` defaults to ``R - d``: the wall-contact layer,
-where slip lives, is analysed separately). For a trial ``r0`` the model is linear in its
+where slip lives, is analyzed separately). For a trial ``r0`` the model is linear in its
 other parameters, so they follow by (weighted) linear least squares; with ``Ω̂`` fixed
 to the drum speed (the paper's way) only ``V_m`` is fitted, and it depends only on the
 points with ``r_s ≤ r ≤ r0`` exactly as in the paper. ``r0`` — which the paper set by

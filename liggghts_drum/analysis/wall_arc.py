@@ -1,6 +1,6 @@
 """The wall layer along the arc: contacts, slip, spin and wall friction against the position on the wall.
 
-Issue 12 (docs/slip.md): the wall layer slips at low fill and not at high fill, and the data put the
+docs/slip.md: the wall layer slips at low fill and not at high fill, and the data put the
 transition at ``φ_u = ε + θ``, where the bed's contact with the wall ends on the rising side. The
 whole-arc means of :mod:`.wall` and :mod:`.wallforce` cannot say where along the arc the layer
 slips; this bins the same wall layer by its angular position.

@@ -32,7 +32,7 @@ from ..check import evaluate as evaluate_claim
 from ..errors import InputError
 from ..io import write_json
 from ..scene import Scene
-from ..tradeoff.select import default_studies
+from ..selection import default_studies
 from . import adequacy
 from .store import Finished, as_written_in, is_published, publish, publishing, refresh_model
 

@@ -1,7 +1,7 @@
 """Level 3: a small drum to steady state in both engines; TVP, spin, theta and wall ratios compared.
 
 Both runs are the same scene (reference/third2010/scenes/small.toml, shortened) through
-:func:`liggghts_drum.workflow.run_scene`, analysed by the shared post-processor with the same
+:func:`liggghts_drum.workflow.run_scene`, analyzed by the shared post-processor with the same
 settings. Trajectories are chaotic by then (level 2), so only statistics can agree: a scalar
 passes when ``|LIGGGHTS - numpy| <= 3 sigma`` with ``sigma = sqrt(e_L^2 + e_N^2)`` from the
 block-averaged standard errors; the TVP passes when the RMS of the per-bin ``z = dv / sigma``
@@ -47,7 +47,7 @@ def statistics_scene(quick: bool, **overrides) -> Scene:
 
 
 def drum_run(scene: Scene, run_dir: Path, engine: str, integrator: str = "verlet") -> dict:
-    """Run ``scene`` on ``engine``, screen the dumps for failure, analyse the rotating phase.
+    """Run ``scene`` on ``engine``, screen the dumps for failure, analyze the rotating phase.
 
     Returns ``{"failure": reason}`` or ``{"failure": None, "summary": ..., "profile": rows}``.
     """

@@ -1,4 +1,4 @@
-"""The slip map (issue 12): where the wall layer slips, over fill, friction, rotation rate and shape.
+"""The slip map: where the wall layer slips, over fill, friction, rotation rate and shape.
 
 ``python -m liggghts_drum slipmap [SWEEP.toml] -o DIR [--jobs J] [--accuracy ...] [--dry-run] [--quick]``
 

@@ -1,4 +1,4 @@
-"""A criterion for the wall layer's transition (issue 12 item 3), fitted on part of the points, tested on the rest.
+"""A criterion for the wall layer's transition, fitted on part of the points, tested on the rest.
 
 ``python -m liggghts_drum slipmap --criterion [--from DIR ...] -o DIR``
 

@@ -1,4 +1,4 @@
-"""Slip before you run: a drum's regime predicted from its scene's inputs alone (issue 23).
+"""Slip before you run: a drum's regime predicted from its scene's inputs alone.
 
 ``python -m liggghts_drum slipmap --predict SCENE.toml``
 
@@ -29,7 +29,7 @@ what a scene file says (:class:`Inputs`: μ_p, μ_w, the nominal fill, Fr, D/d_p
    (naming the input and the range), never a confident answer.
 
 Fitting and test sets are named (:func:`subset`): **training** — spheres in the paper's drum at
-10 rpm with μ_p = μ_w (the map before issue 23 and the campaign's sphere points, lifters included);
+10 rpm with μ_p = μ_w (the map before its friction series and the campaign's sphere points, lifters included);
 **held out** — μ_w ≠ μ_p, clumps, another drum, another rotation rate. :func:`validate` fits on the
 training set and predicts the held-out points, and refits leaving each training series out; the
 shipped predictor (``reference/slipmap/prediction.json``, written by ``slipmap --criterion``) is

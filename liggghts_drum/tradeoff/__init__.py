@@ -3,12 +3,13 @@
 Modules: :mod:`.study` (reference + one-knob variants as scene overrides), :mod:`.runner` (the
 variants as sweep-workspace points, resumable), :mod:`.metrics` (cost and error against the
 reference, normalised by the combined block errors), :mod:`.report` (Pareto front, CSV, charts),
-:mod:`.select` (``choose_model``: the cheapest variant within a tolerance). See docs/tradeoff.md.
+:mod:`.cli` (what the command does: write, publish, requantify), :mod:`.transfer` (the transfer
+study). Choosing a variant from a study (``choose_model``) is :mod:`liggghts_drum.selection`'s,
+below the sweep layer. See docs/tradeoff.md.
 """
 
 from __future__ import annotations
 
-from .select import choose_model, default_studies, load_study, scene_kind
 from .study import FULL, QUICK, Design, Variant, apply_overrides, build_variants
 
 __all__ = [
@@ -18,11 +19,7 @@ __all__ = [
     "Variant",
     "apply_overrides",
     "build_variants",
-    "choose_model",
     "command",
-    "default_studies",
-    "load_study",
-    "scene_kind",
 ]
 
 

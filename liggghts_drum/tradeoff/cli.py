@@ -10,7 +10,8 @@ from ..errors import InputError
 from ..figstyle import FORMATS
 from ..io import write_json
 from ..scene import derive, load
-from .report import (  # noqa: F401 - portable: importable from here as before
+from ..selection import STUDY_FILE, scene_kind
+from .report import (
     calibration,
     charts,
     figure_list,
@@ -22,7 +23,6 @@ from .report import (  # noqa: F401 - portable: importable from here as before
     write_csv,
 )
 from .runner import adopt, adoptable, prepare, run_variants
-from .select import STUDY_FILE, scene_kind
 from .study import DESIGNS, build_variants, describe, predicted_particle_steps
 
 log = logging.getLogger(__name__)

@@ -1,4 +1,4 @@
-"""The transfer study (issue 21): does the reduced model's bias carry over to drums nobody studied?
+"""The transfer study: does the reduced model's bias carry over to drums nobody studied?
 
 ``python -m liggghts_drum transfer [--run] [-j J] [--names A,B] [-o DIR]``
 

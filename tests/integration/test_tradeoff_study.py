@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 
 from liggghts_drum.scene import load
+from liggghts_drum.selection import choose_model, load_study
 from liggghts_drum.tradeoff.cli import write_outputs
 from liggghts_drum.tradeoff.runner import prepare, run_variants
-from liggghts_drum.tradeoff.select import choose_model, load_study
 from liggghts_drum.tradeoff.study import Design, build_variants
 
 pytestmark = pytest.mark.liggghts

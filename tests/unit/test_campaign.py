@@ -14,7 +14,7 @@ from liggghts_drum.campaign.store import as_run_folder, is_published, load_store
 from liggghts_drum.check import Claim, load_claims
 from liggghts_drum.errors import InputError
 from liggghts_drum.scene import dumps_toml, load
-from liggghts_drum.tradeoff.select import scene_kind
+from liggghts_drum.selection import scene_kind
 
 REF = Path(__file__).resolve().parents[2] / "reference" / "third2010"
 F26 = load(REF / "scenes" / "f26_mu0.7.toml")

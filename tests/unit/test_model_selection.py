@@ -6,8 +6,9 @@ import pytest
 
 from liggghts_drum.io import read_json, write_json
 from liggghts_drum.scene import load
+from liggghts_drum.selection import select_model
 from liggghts_drum.sweep import load_sweep, with_model_selection
-from liggghts_drum.workflow import MODEL_SELECTION, _with_model_selection, record_model_selection, select_model
+from liggghts_drum.workflow import MODEL_SELECTION, _with_model_selection, record_model_selection
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENES = ROOT / "reference" / "third2010" / "scenes"

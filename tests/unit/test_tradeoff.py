@@ -9,9 +9,9 @@ import pytest
 
 from liggghts_drum.errors import InputError
 from liggghts_drum.scene import derive, load
+from liggghts_drum.selection import choose_model, scene_kind
 from liggghts_drum.tradeoff.metrics import PointResult, agrees, compare, p_value
 from liggghts_drum.tradeoff.report import markdown, pareto_front
-from liggghts_drum.tradeoff.select import choose_model, scene_kind
 from liggghts_drum.tradeoff.study import QUICK, Design, apply_overrides, build_variants, knob_overrides
 
 SMALL = "reference/third2010/scenes/small.toml"

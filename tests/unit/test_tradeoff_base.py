@@ -188,7 +188,7 @@ def test_a_bad_adopt_folder_is_refused_before_the_study_folder_is_written(tmp_pa
 
 
 def test_a_published_study_names_its_paths_without_this_machine(tmp_path, monkeypatch):
-    from liggghts_drum.tradeoff.cli import portable
+    from liggghts_drum.tradeoff.report import portable
 
     monkeypatch.chdir(tmp_path)
     assert portable(tmp_path / "docs" / "tradeoff" / "x" / "tradeoff.json") == "docs/tradeoff/x/tradeoff.json"
