@@ -1,8 +1,8 @@
 """``render``, ``run`` and ``vtk``: one scene's deck, its run (with ``run --dry-run``'s plan), its ParaView series.
 
-``run --dry-run``'s plan text (:func:`_run_plan`) stays here: it joins model selection (below the
-sweep layer) with the campaign's machine-measured rates (:func:`cpu_rates`, from the results
-store, the top floor), so no floor below the command line may hold it.
+``run --dry-run``'s plan is :func:`liggghts_drum.dryrun.run_plan`'s text; the command hands it this
+machine's measured rates (:func:`cpu_rates`), which come from the campaign's results store (the
+floor above the sweeps).
 """
 
 from __future__ import annotations
@@ -101,7 +101,9 @@ def _run_scene(args) -> int:
     scene, evidence = select_model(scene, args.tolerance, args.accuracy, args.adequacy_fraction)
     warnings = check_accuracy(scene, args.allow_inaccurate)
     if args.dry_run:  # before anything is written: the plan only
-        print(_run_plan(written, scene, evidence))
+        from ..dryrun import run_plan
+
+        print(run_plan(written, scene, evidence, cpu_rates()))
         return 0
     for w in warnings:
         log.warning("%s (kept in run.json and the analysis summary)", w)
@@ -149,57 +151,6 @@ def cpu_rates() -> dict[str, float]:
         return calibrated_rates(data.paper_dir() / "results")
     except (DrumError, OSError):  # an installed wheel has no results store
         return dict(RATE)
-
-
-def _run_plan(written, chosen, evidence: dict | None) -> str:
-    """``run --dry-run``: the model, its evidence and the predicted cost against the cost as written."""
-    from ..selection import family_study_cost, predicted_cost
-
-    rate = cpu_rates().get(written.particles.shape) or 5e6
-    full = predicted_cost(written) / rate
-    lines = [
-        f"scene: {written.name} as written: ~{full / 3600:.3g} CPU h ({predicted_cost(written):.3g} particle-steps)"
-    ]
-    from ..regime import plan_note
-
-    lines.append(f"predicted regime: {plan_note(written)}")
-    ev = evidence or {}
-    name = ev.get("name") or ev.get("chosen") or ("as written" if chosen.digest() == written.digest() else "?")
-    if chosen.digest() == written.digest():
-        lines.append(f"model: as written ({ev.get('why') or ev.get('reason') or 'no --accuracy or --tolerance'})")
-    else:
-        speed = ev.get("predicted_speedup") or (predicted_cost(written) / max(predicted_cost(chosen), 1.0))
-        lines.append(f"model: {name}, ~{full / speed / 3600:.3g} CPU h (predicted {speed:.3g}x cheaper)")
-        lines.append(f"evidence: {ev.get('evidence', 'family study')}: {ev.get('study', '?')}")
-    for claim, d in (ev.get("adequacy") or {}).items():
-        lines.append(f"  {claim}: {d.get('why')}")
-    rejected = ev.get("rejected") or []
-    other_size = [r for r in rejected if r.get("why") == "study drum size differs (D/d_p)"]
-    for r in (r for r in rejected if r not in other_size):
-        lines.append(f"  rejected: {r.get('model')} of {r.get('study')}: {r.get('why')}")
-    if other_size:
-        studies = sorted({str(r.get("study")) for r in other_size})
-        lines.append(f"  not used: {len(other_size)} model(s) of {', '.join(studies)} (another drum size, D/d_p)")
-    if ev.get("interpolated"):
-        lines.append("  groups the prediction moves with: " + ", ".join(ev["interpolated"]))
-    for near in ev.get("nearest") or []:
-        lines.append(f"  nearest measured point: {near['point']} (distance {near['distance']:.2f})")
-    for o in ev.get("outside") or []:
-        lines.append(f"  outside the transfer study's range: {o}")
-    if chosen.digest() == written.digest() and written.drum.end_caps == "flat" and not ev.get("family_evidence", True):
-        c = family_study_cost(written)
-        pays = c["pays_from_runs"]
-        lines.append(
-            f"suggest: a family study of this scene, ~{c['study_particle_steps'] / rate / 3600:.3g} CPU h "
-            f"(as written + the reduced model at two seeds): python -m liggghts_drum tradeoff SCENE --design "
-            f"family --publish DIR, then --studies DIR; "
-            + (
-                f"it pays from {pays} runs of this kind (its as-written run is a result too)"
-                if pays
-                else "it never pays"
-            )
-        )
-    return "\n".join(lines)
 
 
 def cmd_vtk(args) -> int:
