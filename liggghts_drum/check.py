@@ -54,7 +54,6 @@ errors.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -64,10 +63,11 @@ from typing import Any
 
 from . import data
 from .analysis.bounds import guard
+from .analysis.io import AnalysisFolder, read_rows
 from .errors import InputError
 from .io import read_json
 from .physics import rpm_to_radps
-from .runfolder import RUN_JSON, RunFolder
+from .runfolder import ANALYSIS_DIR, DUMPS_DIR, RESTART_DIR, RUN_JSON, RunFolder
 from .scene import Scene, derive, from_dict, load
 
 VALUES = data.values_file()
@@ -301,7 +301,9 @@ def scan(root: str | Path) -> list[Result]:
     found = []
     for folder, dirs, files in os.walk(root):
         dirs[:] = sorted(
-            d for d in dirs if d not in ("dumps", "restart", "analysis", "figures", "slurm") and not d.startswith(".")
+            d
+            for d in dirs
+            if d not in (DUMPS_DIR, RESTART_DIR, ANALYSIS_DIR, "figures", "slurm") and not d.startswith(".")
         )
         if RUN_JSON not in files:
             continue
@@ -396,10 +398,7 @@ def _profile(r: Result) -> list[dict]:
     if r._profile_rows is None:
         r._profile_rows = []
         if r.profile is not None:
-            with open(r.profile, newline="") as fh:
-                r._profile_rows = [
-                    {k: float(v) if v != "" else math.nan for k, v in row.items()} for row in csv.DictReader(fh)
-                ]
+            r._profile_rows = read_rows(r.profile)
     return r._profile_rows
 
 
@@ -698,7 +697,7 @@ def result_of(folder: str | Path) -> Result | None:
         scene = rf.saved_scene() or from_dict(run.get("scene", {}))
     except InputError:
         return None
-    prof = f / "analysis" / "profile.csv"
+    prof = AnalysisFolder(f / ANALYSIS_DIR).profile_file
     summary = read_json(rf.summary_file)
     if summary is not None:  # an older analysis' impossible numbers read NaN with their reason
         summary, _ = guard(summary, where=str(rf.summary_file))

@@ -41,7 +41,7 @@ from typing import Any
 
 from .errors import RequeueStop, RunFailure, RunInterrupted, RunStopped, os_error_text
 from .guards import accuracy_warnings
-from .runfolder import RunFolder, outcome_status, this_command, where_stopped
+from .runfolder import DUMPS_DIR, RESTART_DIR, RunFolder, outcome_status, this_command, where_stopped
 from .scene import Scene
 
 #: Engine name -> (module, class); imported on first use, so ``import liggghts_drum`` stays light.
@@ -335,7 +335,7 @@ class Engine:
 
 
 #: Output directories of a run folder whose files an attempt writes (both engines).
-_OUTPUT_DIRS = ("dumps", "restart")
+_OUTPUT_DIRS = (DUMPS_DIR, RESTART_DIR)
 
 
 def lost_output(folder: RunFolder, record: dict, *, empty_files: bool = True) -> None:

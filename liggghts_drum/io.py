@@ -6,8 +6,9 @@ import json
 import logging
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 log = logging.getLogger(__name__)
 
@@ -21,6 +22,12 @@ def _umask() -> int:
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
     """Write ``text`` to ``path`` so a reader never sees a half-written file (tmp + rename)."""
+    return atomic_write(path, lambda fh: fh.write(text))
+
+
+def atomic_write(path: str | Path, write: Callable[[IO], object], *, binary: bool = False) -> Path:
+    """Call ``write`` on a temporary file beside ``path`` (text, or bytes with ``binary``), then rename
+    it over ``path``: a reader sees the old file or the new one, and a failed write leaves the old one."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
@@ -28,8 +35,8 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
         # mkstemp makes the file 0600; a record in a shared project folder must be as readable as any
         # file the user writes there, so it gets the mode open() would give it (0666 less the umask)
         os.fchmod(fd, 0o666 & ~_umask())
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8") as fh:
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)

@@ -47,12 +47,11 @@ import numpy as np
 
 from .errors import InputError
 from .frames import Frame, dump_files, iter_frames
+from .runfolder import DUMPS_DIR, PARAVIEW_DIR
 from .scene import Scene, derive
 
 log = logging.getLogger(__name__)
 
-#: Folder of a run's ParaView files.
-FOLDER = "paraview"
 PARTICLES, DRUM, CAPS = "particles", "drum", "caps"
 #: Facets of the polygon that draws the primitive (smooth) cylinder.
 PRIMITIVE_FACETS = 360
@@ -394,7 +393,7 @@ def write_particles(
 
 def run_dumps(run_dir: str | Path) -> list[str]:
     """A run folder's dump files, text or binary, in step order."""
-    return dump_files(Path(run_dir) / "dumps")
+    return dump_files(Path(run_dir) / DUMPS_DIR)
 
 
 def _fresh(out: Path, source: str) -> bool:
@@ -411,7 +410,7 @@ def write_run(
     every: int = 1,
     scene: Scene | None = None,
 ) -> dict:
-    """Write a run folder's ParaView series (:data:`FOLDER` inside it unless ``output``).
+    """Write a run folder's ParaView series (its ``paraview/`` unless ``output``).
 
     Frames whose ``.vtp`` files are newer than their dump are kept, so converting a run again (a
     resumed run, say) writes only the new frames.
@@ -449,7 +448,7 @@ def write_run(
     dumps = run_dumps(run_dir)
     if not dumps:
         raise InputError("RUN_DIR", str(run_dir), "a run folder with dumps/dump.*.txt or dumps/dump.*.bin")
-    out = Path(output) if output is not None else run_dir / FOLDER
+    out = Path(output) if output is not None else run_dir / PARAVIEW_DIR
     surfaces = {DRUM: drum_surface(scene), CAPS: caps_surface(scene)}
     roles = [PARTICLES] + [r for r, s in surfaces.items() if s is not None]
     for role in roles:

@@ -74,7 +74,15 @@ log = logging.getLogger(__name__)
 
 RUN_JSON = "run.json"
 LOCK_FILE = ".lock"
-SUMMARY = Path("analysis") / "summary.json"
+#: The run folder's subfolders (the one place their names are spelled; :class:`RunFolder` names them).
+DUMPS_DIR = "dumps"
+RESTART_DIR = "restart"
+ANALYSIS_DIR = "analysis"
+PARAVIEW_DIR = "paraview"
+#: The analysis's summary, whose reading makes a finished run done (its other files:
+#: :mod:`liggghts_drum.analysis.io`, which reads and writes this one too).
+SUMMARY_JSON = "summary.json"
+SUMMARY = Path(ANALYSIS_DIR) / SUMMARY_JSON
 
 #: Status → the statuses it may go to.
 TRANSITIONS = {
@@ -238,6 +246,26 @@ class RunFolder:
     @property
     def summary_file(self) -> Path:
         return self.path / SUMMARY
+
+    @property
+    def dumps_dir(self) -> Path:
+        """``dumps/``: both engines' dump files."""
+        return self.path / DUMPS_DIR
+
+    @property
+    def restart_dir(self) -> Path:
+        """``restart/``: the restart files a run resumes from."""
+        return self.path / RESTART_DIR
+
+    @property
+    def analysis_dir(self) -> Path:
+        """``analysis/``: what :mod:`liggghts_drum.analysis` writes (file names: :mod:`liggghts_drum.analysis.io`)."""
+        return self.path / ANALYSIS_DIR
+
+    @property
+    def paraview_dir(self) -> Path:
+        """``paraview/``: the run's ParaView series (:mod:`liggghts_drum.paraview`)."""
+        return self.path / PARAVIEW_DIR
 
     # ---- identity -------------------------------------------------------------------------------
     def saved_scene(self) -> Scene | None:
@@ -413,7 +441,7 @@ class RunFolder:
         run = self.record()
         if run is not None and run.get("status") == "failed":
             return "failed", run.get("reason", "")
-        restart = self.path / "restart"
+        restart = self.restart_dir
         if run is not None or (restart.is_dir() and any(restart.iterdir())):
             return "interrupted", (run or {}).get("reason", "")
         return "pending", ""

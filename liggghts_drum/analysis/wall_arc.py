@@ -45,6 +45,7 @@ import numpy as np
 
 from ..errors import InputError
 from .base import AnalysisBase, BlockAccumulator, DrumGeometry, block_mean_error
+from .io import WALL_ARC_CSV
 from .wall import CONTACT_TOL, azimuthal_velocity
 from .wallforce import SLIDING_TOL, at_coulomb_limit, mobilised_friction, wall_rows
 
@@ -309,7 +310,7 @@ class WallArc(AnalysisBase):
         res = self.results
         lo, hi = res.arc_lower_deg, res.arc_upper_deg
         out: dict = {
-            "csv": "wall_arc.csv",
+            "csv": WALL_ARC_CSV,
             "bin_deg": self.bin_deg,
             "phi_edges_deg": self.edges_deg,
             "phi_rule": "phi = atan2(x', -y') of the centre: 0 at the bottom, positive in the direction "

@@ -40,9 +40,9 @@ from matplotlib.patches import Circle, Polygon
 
 from .. import figstyle as fs
 from ..analysis.fits import nakagawa
+from ..analysis.io import read_table
 from ..io import atomic_write_text
 from ..physics import rpm_to_radps
-from ..plots import read_profile
 from ..scene import derive
 
 log = logging.getLogger(__name__)
@@ -338,7 +338,7 @@ def _points(store_points: dict) -> dict[str, _Point]:
         path = getattr(pub, "profile", None)
         if path is not None:
             try:
-                prof = read_profile(path)
+                prof = read_table(path)
                 if "r_m" not in prof or not len(prof["r_m"]):
                     prof = None
             except (OSError, ValueError, IndexError) as exc:

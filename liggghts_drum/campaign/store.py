@@ -40,20 +40,22 @@ from pathlib import Path
 from typing import Any
 
 from ..analysis.bounds import guard
+from ..analysis.io import PROFILE_CSV, SUMMARY_JSON, WALL_ARC_CSV, AnalysisFolder
 from ..errors import InputError
 from ..io import atomic_write_text, read_json, write_json
-from ..runfolder import RUN_JSON
+from ..runfolder import RUN_JSON, RunFolder
+from ..runfolder import SUMMARY as RUN_SUMMARY
 from ..scene import SCENE_FILE, Scene, dumps_toml, from_dict, load
 
 log = logging.getLogger(__name__)
 
 RECORD = "record.json"
-SUMMARY = "summary.json"
-PROFILE = "profile.csv"
+SUMMARY = SUMMARY_JSON
+PROFILE = PROFILE_CSV
 FIGURES = "figures"
 #: The analysis tables published beside ``profile.csv`` when the analysis wrote them (an older
 #: analysis did not: its entries lack them). None holds a path, so they are copied as they are.
-TABLES = ("wall_arc.csv",)
+TABLES = (WALL_ARC_CSV,)
 #: run.json keys that are machine-specific and never published.
 _PRIVATE = ("host", "user", "command")
 
@@ -75,7 +77,7 @@ class Published:
     @property
     def wall_arc(self) -> Path | None:
         """``wall_arc.csv`` (the wall layer along the arc), None when the entry has none."""
-        return self.tables.get("wall_arc.csv")
+        return self.tables.get(WALL_ARC_CSV)
 
     @property
     def name(self) -> str:
@@ -142,16 +144,14 @@ def publish(
         The published folder. An existing folder of the same point is replaced only as a whole
         (written beside it, then renamed), so a reader never sees a half-published point.
     """
-    from ..runfolder import RunFolder
-
     run_dir, store = Path(run_dir), Path(store)
     folder = RunFolder(run_dir)
     run = folder.record()
     if not run or run.get("status") != "ok":
         raise InputError("publish", str(run_dir), "a finished run folder (run.json status ok)")
-    summary = read_json(run_dir / "analysis" / SUMMARY)
+    summary = read_json(folder.summary_file)
     if summary is None:
-        raise InputError("publish", str(run_dir), "a run folder with analysis/summary.json")
+        raise InputError("publish", str(run_dir), f"a run folder with {RUN_SUMMARY}")
     scene = folder.saved_scene()
     roots = [str(run_dir.resolve()), str(run_dir), str(Path.cwd())]
     record = {
@@ -170,7 +170,8 @@ def publish(
         **(extra or {}),
     }
     record = _relative({k: v for k, v in record.items() if k not in _PRIVATE}, roots, run_dir.resolve().name)
-    prof = run_dir / "analysis" / PROFILE
+    analysis = AnalysisFolder(folder.analysis_dir)
+    prof = analysis.profile_file
     dest = write_point(
         store,
         point,
@@ -178,8 +179,8 @@ def publish(
         summary=_relative(summary, roots, run_dir.resolve().name),
         record=record,
         profile=prof if prof.exists() else None,
-        figures=figure_files(run_dir / "analysis"),
-        tables=table_files(run_dir / "analysis"),
+        figures=figure_files(analysis.path),
+        tables=table_files(analysis.path),
     )
     log.info("published %s (%s, model %s) to %s", point, record["scene_digest"], record["model"].get("name"), dest)
     return dest
@@ -448,7 +449,7 @@ def publish_saved(
     folder = Path(folder)
     summary = read_json(folder / SUMMARY)
     if summary is None:
-        raise InputError("publish", str(folder), "a folder holding summary.json")
+        raise InputError("publish", str(folder), f"a folder holding {SUMMARY}")
     prof = folder / PROFILE
     if prof.exists() and "paper_procedure" not in (summary.get("nakagawa") or {}):
         summary.setdefault("nakagawa", {})["paper_procedure"] = paper_procedure_from_profile(
@@ -484,14 +485,15 @@ def as_run_folder(pub: Published, dest: str | Path) -> Path:
     from ..scene import derive
 
     dest = Path(dest)
-    (dest / "analysis").mkdir(parents=True, exist_ok=True)
+    analysis = RunFolder(dest).analysis_dir
+    analysis.mkdir(parents=True, exist_ok=True)
     atomic_write_text(dest / SCENE_FILE, dumps_toml(pub.scene))
     if pub.summary is not None:
-        write_json(dest / "analysis" / SUMMARY, pub.summary)
+        write_json(analysis / SUMMARY, pub.summary)
     if pub.profile is not None:
-        shutil.copy2(pub.profile, dest / "analysis" / PROFILE)
+        shutil.copy2(pub.profile, analysis / PROFILE)
     for table in pub.tables.values():
-        shutil.copy2(table, dest / "analysis" / table.name)
+        shutil.copy2(table, analysis / table.name)
     cost = pub.record.get("cost") or {}
     d = derive(pub.scene)
     write_json(

@@ -13,15 +13,16 @@ never a profile.
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
 import numpy as np
 
 from .. import data
+from ..analysis.io import AnalysisFolder, read_rows
 from ..errors import RunFailure
 from ..frames import dump_files, iter_frames
+from ..runfolder import ANALYSIS_DIR, DUMPS_DIR
 from ..scene import Scene, derive, load
 from .common import Record
 from .failure import run_failure
@@ -61,7 +62,7 @@ def drum_run(scene: Scene, run_dir: Path, engine: str, integrator: str = "verlet
     except RunFailure as exc:
         return {"failure": exc.reason}
     d = derive(sc)
-    dumps = dump_files(run_dir / "dumps")
+    dumps = dump_files(run_dir / DUMPS_DIR)
     n_rows = 2 * d.n_particles if sc.particles.shape == "clump" else d.n_particles
     why = run_failure(iter_frames(dumps), sc, n_rows)
     if why:
@@ -70,7 +71,7 @@ def drum_run(scene: Scene, run_dir: Path, engine: str, integrator: str = "verlet
     try:
         summary = analyze(
             rotating,
-            run_dir / "analysis",
+            run_dir / ANALYSIS_DIR,
             rpm=sc.drum.rpm,
             drum_diameter_m=sc.drum.diameter_m,
             band_m=None,
@@ -78,17 +79,13 @@ def drum_run(scene: Scene, run_dir: Path, engine: str, integrator: str = "verlet
             n_blocks=N_BLOCKS,
             wall_friction=d.mu_wall,
             min_frames=5,
-            plots=False,
         )
     except (ValueError, RuntimeError) as exc:
         return {"failure": f"analysis failed: {exc}"}
     rows = []
-    prof = run_dir / "analysis" / "profile.csv"
+    prof = AnalysisFolder(run_dir / ANALYSIS_DIR).profile_file
     if prof.exists():
-        with open(prof) as fh:
-            rows = [
-                {k: float(v) if v not in ("", None) else math.nan for k, v in r.items()} for r in csv.DictReader(fh)
-            ]
+        rows = read_rows(prof)
     return {"failure": None, "summary": summary, "profile": rows}
 
 

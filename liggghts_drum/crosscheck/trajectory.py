@@ -27,6 +27,7 @@ from ..deck.initial import axis_quaternion
 from ..deck.render import dump_columns, render
 from ..errors import RunFailure
 from ..frames import dump_files, read_frames
+from ..runfolder import DUMPS_DIR
 from ..scene import Scene, derive, load
 from .common import Record, launch_deck
 
@@ -67,7 +68,7 @@ def run_liggghts_full_precision(scene: Scene, run_dir: Path) -> list:
     fmt = " ".join("%d" if c in ("id", "type", "mol") else "%.17g" for c in cols)
     paths["deck"].write_text(deck.replace(anchor, f'dump_modify     dmp pad 10 first yes sort id format "{fmt}"\n'))
     launch_deck(Path(run_dir), paths["deck"].name)
-    return read_frames(dump_files(Path(run_dir) / "dumps"))
+    return read_frames(dump_files(Path(run_dir) / DUMPS_DIR))
 
 
 def deck_timestep(run_dir: Path) -> float:

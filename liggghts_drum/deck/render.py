@@ -338,7 +338,9 @@ def render(
 
 
 def _write_inputs(scene: Scene, out: Path, resume: Resume | None, end_step: int | None) -> dict[str, Path]:
-    for sub in ("dumps", "restart"):
+    from ..runfolder import DUMPS_DIR, RESTART_DIR
+
+    for sub in (DUMPS_DIR, RESTART_DIR):
         (out / sub).mkdir(exist_ok=True)
     paths = {"scene": out / SCENE_FILE}
     d = derive(scene)

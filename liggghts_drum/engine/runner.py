@@ -27,7 +27,7 @@ from ..deck.render import WALL_FORCE_COLUMNS
 from ..engines import REQUEUE_REASON, Engine, Job, Result
 from ..errors import BlowUp, RequeueStop, RunFailure, SetupError
 from ..frames import write_dump
-from ..runfolder import RunFolder, this_command
+from ..runfolder import DUMPS_DIR, RESTART_DIR, RunFolder, this_command
 from ..scene import Derived, Scene, derive
 from . import state as state_mod
 from .simulation import Simulation
@@ -49,11 +49,11 @@ DUMP_EXTENSIONS = {"text": "txt", "bin": "bin"}
 def dump_path(run_dir: Path, step: int, dump_format: str = "text") -> Path:
     """``dumps/dump.<step>.txt`` (or ``.bin``) with the step padded to 10 digits (LIGGGHTS
     ``dump_modify pad 10``)."""
-    return Path(run_dir) / "dumps" / f"dump.{step:010d}.{DUMP_EXTENSIONS[dump_format]}"
+    return Path(run_dir) / DUMPS_DIR / f"dump.{step:010d}.{DUMP_EXTENSIONS[dump_format]}"
 
 
 def restart_path(run_dir: Path, step: int) -> Path:
-    return Path(run_dir) / "restart" / f"state.{step:010d}.npz"
+    return Path(run_dir) / RESTART_DIR / f"state.{step:010d}.npz"
 
 
 def restart_step(path: Path) -> int:
@@ -64,7 +64,7 @@ def restart_step(path: Path) -> int:
 def newest_restart(run_dir: Path) -> Path | None:
     """The restart file with the highest step, or None."""
     best = None
-    for p in (Path(run_dir) / "restart").glob("state.*.npz"):
+    for p in (Path(run_dir) / RESTART_DIR).glob("state.*.npz"):
         m = _RESTART.search(p.name)
         if m and (best is None or int(m.group(1)) > best[0]):
             best = (int(m.group(1)), p)
@@ -208,7 +208,7 @@ def run(
         kinetic energy).
     """
     run_dir = Path(run_dir)
-    for sub in ("dumps", "restart"):
+    for sub in (DUMPS_DIR, RESTART_DIR):
         (run_dir / sub).mkdir(parents=True, exist_ok=True)
     d = derive(scene)
     sim = build(scene, run_dir, d)

@@ -23,7 +23,7 @@ from ..deck.render import Resume, render
 from ..engines import Engine, Job, Result
 from ..errors import InputError
 from ..progress import Progress
-from ..runfolder import FolderBusy, RunFolder
+from ..runfolder import DUMPS_DIR, RESTART_DIR, FolderBusy, RunFolder
 from ..scene import Scene, derive
 from . import checks
 from .launcher import REQUEUE_SIGNAL, Launcher, Outcome, tree_cpu_s, version
@@ -41,7 +41,7 @@ def sphere_count(scene: Scene) -> int:
 def latest_restart(run_dir: Path) -> tuple[Path, int] | None:
     """The newest complete restart file ``restart/restart.<step>.bin`` and its step."""
     found = []
-    for p in (run_dir / "restart").glob("restart.*.bin"):
+    for p in (run_dir / RESTART_DIR).glob("restart.*.bin"):
         m = _RESTART_RE.search(p.name)
         if m and p.stat().st_size > 0:
             found.append((int(m.group(1)), p))
@@ -72,16 +72,16 @@ def _adopt_forced_restart(run_dir: Path) -> int | None:
         m = re.search(r"_(\d+)\.data$", p.name)
         if m and p.stat().st_size > 0:
             step = int(m.group(1))
-            shutil.move(str(p), run_dir / "restart" / f"restart.{step}.bin")
+            shutil.move(str(p), run_dir / RESTART_DIR / f"restart.{step}.bin")
     return step
 
 
 def _set_aside_dumps(run_dir: Path, from_step: int) -> int:
     """Move dumps at or after ``from_step`` into ``dumps/superseded-<step>/`` (the resumed run rewrites them)."""
     moved = 0
-    target = run_dir / "dumps" / f"superseded-{from_step}"
+    target = run_dir / DUMPS_DIR / f"superseded-{from_step}"
     # LIGGGHTS' own text dumps, globbed here: frames.dump_files is the rule but sits above the run layer
-    for p in sorted((run_dir / "dumps").glob("dump.*.txt*")):
+    for p in sorted((run_dir / DUMPS_DIR).glob("dump.*.txt*")):
         m = _DUMP_RE.search(p.name)
         if m and int(m.group(1)) >= from_step:
             target.mkdir(exist_ok=True)

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import figstyle as fs
+from ..analysis.io import WALL_ARC_CSV
 from ..physics import mellmann_critical_wall_friction, segment_half_angle
 
 #: Marker and colour per regime class (others: grey).
@@ -242,7 +243,8 @@ def wall_along_arc(path: Path, rows: list[dict]) -> list[Path]:
     from matplotlib.colors import Normalize
     from matplotlib.ticker import NullLocator
 
-    from ..plots import ARC_MIN_FRACTION, read_profile
+    from ..analysis.io import read_table
+    from ..plots import ARC_MIN_FRACTION
 
     series = [r for r in rows if ARC_SERIES in str(r.get("series", "")).split(";")]
     shown = sorted((r for r in series if r.get("wall_arc_csv")), key=_fill)
@@ -252,7 +254,7 @@ def wall_along_arc(path: Path, rows: list[dict]) -> list[Path]:
     cmap = colormaps["viridis"]
     lo_phi, hi_phi, spins = [], [], []
     for r in shown:
-        A = read_profile(r["wall_arc_csv"])
+        A = read_table(r["wall_arc_csv"])
         n = A["contacts_per_frame"]
         if not np.isfinite(n).any() or np.nanmax(n) <= 0:
             continue
@@ -310,7 +312,7 @@ def wall_along_arc(path: Path, rows: list[dict]) -> list[Path]:
     )
     a_s.set_title(
         f"the wall layer along the arc, fill series ({what}):\n{len(shown)} of {len(series)} points shown "
-        "(those with wall_arc.csv)"
+        f"(those with {WALL_ARC_CSV})"
     )
     fs.legend_below([a_f, a_s, a_w], ncol=2, offset=-0.28)
     return fs.save(fig, path)

@@ -21,6 +21,7 @@ import logging
 from pathlib import Path
 
 from .. import data
+from ..analysis.io import AnalysisFolder
 from ..campaign.store import Finished, as_written_in, is_published, matches, read_point
 from ..io import read_json
 from ..runfolder import RunFolder
@@ -28,12 +29,10 @@ from ..workflow import MODEL_SELECTION
 
 log = logging.getLogger(__name__)
 
-__all__ = ["RESULTS", "WALL_ARC", "candidates", "default_store", "result", "settled"]
+__all__ = ["RESULTS", "candidates", "default_store", "result", "settled"]
 
 #: The full map's store, beside its sweep file (``reference/slipmap/results``).
 RESULTS = "results"
-#: The wall layer along the arc, in a run's ``analysis/`` and a store entry alike.
-WALL_ARC = "wall_arc.csv"
 
 
 def default_store(map_path: str | Path) -> Path | None:
@@ -99,7 +98,7 @@ def result(ws, point, store: str | Path | None) -> dict:
         run = RunFolder(folder)
         pj = read_json(folder / "point.json") or {}
         cpu = pj.get("cpu_s_total", (run.record() or {}).get("cpu_s"))
-        arc = folder / "analysis" / WALL_ARC
+        arc = AnalysisFolder(run.analysis_dir).wall_arc_file
         return {
             "status": status,
             "summary": read_json(run.summary_file) or {},

@@ -28,7 +28,7 @@ from ..frames import dump_files
 from ..io import read_json, write_json
 from ..liggghts.launcher import die_with_parent
 from ..progress import _hms
-from ..runfolder import RunFolder, heartbeat, this_command
+from ..runfolder import DUMPS_DIR, RunFolder, heartbeat, this_command
 from ..scene import SCENE_FILE, derive
 from .workspace import Workspace, settled
 
@@ -183,7 +183,7 @@ class _Job:
 
 def _current_step(d: Path) -> int:
     """The newest dump step of run folder ``d`` (0 before the first dump): its dumps by the one rule."""
-    steps = [int(m.group(1)) for p in dump_files(d / "dumps") if (m := _DUMP_STEP.search(Path(p).name))]
+    steps = [int(m.group(1)) for p in dump_files(d / DUMPS_DIR) if (m := _DUMP_STEP.search(Path(p).name))]
     return max(steps, default=0)
 
 

@@ -137,7 +137,7 @@ def write_figures(ws: Workspace, index: dict | None = None) -> list[Path]:
     and speed the wall chart has the paper's 0.97 rigid-rotation ratio (Fig. 9).
     """
     from .. import figstyle as fs
-    from ..plots import read_profile
+    from ..analysis.io import AnalysisFolder, read_table
 
     index = index or ws.read_index()
     out = ws.root / "figures"
@@ -212,10 +212,10 @@ def write_figures(ws: Workspace, index: dict | None = None) -> list[Path]:
                 members = sorted(members, key=lambda e: (str(type(e["params"].get(x))), e["params"].get(x)))
             omega, r_max = None, 0.0
             for e, marker, colour in zip(members, fs.MARKERS * 4, fs.COLOURS * 4):
-                prof = ws.point_dir(e["digest"]) / "analysis" / "profile.csv"
+                prof = AnalysisFolder(RunFolder(ws.point_dir(e["digest"])).analysis_dir).profile_file
                 if not prof.exists() or prof.stat().st_size == 0:
                     continue
-                P = read_profile(prof)
+                P = read_table(prof)
                 if len(P.get("r_m", [])) == 0:
                     continue
                 tag = fs.value_label(x, e["params"][x]) if x in e["params"] else e["name"]

@@ -9,6 +9,7 @@ from .. import data, groups
 from ..errors import InputError
 from ..figstyle import FORMATS
 from ..io import write_json
+from ..runfolder import RunFolder
 from ..scene import derive, load
 from .report import (  # noqa: F401 - portable: importable from here as before
     calibration,
@@ -93,7 +94,6 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
     import shutil
 
     from ..campaign.store import publish as publish_point
-    from ..runfolder import RunFolder
 
     src, dest = Path(study_dir), Path(dest)
     (dest / "figures").mkdir(parents=True, exist_ok=True)
@@ -107,7 +107,7 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
     study["figures"] = figure_list(dest / c for c in charts if (dest / c).exists())  # PNG and SVG, as copied
     for row in study.get("rows", []):
         run_dir = src / row.get("digest", "")
-        if row.get("status") == "done" and (run_dir / "analysis").is_dir():
+        if row.get("status") == "done" and RunFolder(run_dir).analysis_dir.is_dir():
             out.append(
                 publish_point(
                     run_dir,

@@ -24,7 +24,6 @@ same scale) so that "agrees" can be read against how large the error bars were.
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +31,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from ..analysis.io import AnalysisFolder, read_table
 from ..io import read_json
 from ..runfolder import RunFolder
 from ..selection import ALPHA, QUANTITIES, p_value  # noqa: F401 - the metric's names, defined with the rule
@@ -64,13 +64,6 @@ def _f(x) -> float:
     return v
 
 
-def read_profile(path: Path) -> dict[str, np.ndarray]:
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    cols = ("r_m", "v_t_mps", "v_t_err_mps", "spin_radps", "spin_err_radps", "count")
-    return {c: np.array([_f(r.get(c)) for r in rows], dtype=float) for c in cols}
-
-
 def cost_of(run: dict) -> dict[str, float]:
     """Cost numbers from ``run.json``: CPU and wall seconds per simulated second, particle-steps."""
     d = run.get("derived", {})
@@ -98,7 +91,7 @@ def load_point(point_dir: str | Path) -> PointResult | None:
         return None
     run = folder.record()
     summary = run.get("analysis_summary") or read_json(folder.summary_file) or {}
-    return point_result(summary, d / "analysis" / "profile.csv", run)
+    return point_result(summary, AnalysisFolder(folder.analysis_dir).profile_file, run)
 
 
 def point_result(summary: dict, profile_csv: str | Path, run: dict) -> PointResult | None:
@@ -106,7 +99,7 @@ def point_result(summary: dict, profile_csv: str | Path, run: dict) -> PointResu
     record (``derived``, ``cpu_s``, ``wall_s``, ``particle_steps``); None when not averaged."""
     if not summary.get("averaged") or not Path(profile_csv).exists():
         return None
-    p = read_profile(profile_csv)
+    p = read_table(profile_csv)
     w = summary.get("wall") or {}
     der = run.get("derived", {})
     return PointResult(

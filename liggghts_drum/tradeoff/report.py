@@ -10,7 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import data
+from ..analysis.io import AnalysisFolder
 from ..io import read_json, write_json
+from ..runfolder import RunFolder
 from ..sweep import Workspace
 from .metrics import ALPHA, QUANTITIES, agrees, compare, load_point, matched_bins, point_result, tolerance_needed
 from .runner import STUDY_JSON
@@ -423,7 +425,7 @@ def rerender(published_dir: str | Path, out_dir: str | Path | None = None) -> li
         record = read_json(d / "record.json") or {}
         cost = record.get("cost") or {}
         run = {"derived": record.get("derived") or {}, "np": record.get("np", 1), **cost}
-        p = point_result(read_json(d / "summary.json") or {}, d / "profile.csv", run)
+        p = point_result(AnalysisFolder(d).read_summary() or {}, AnalysisFolder(d).profile_file, run)
         if p is not None:
             points[r["variant"]] = (r, p)
     if points:
@@ -459,7 +461,7 @@ def values_markdown(study_dir: str | Path, rows: list[dict]) -> str:
     for r in rows:
         if r.get("status") != "done":
             continue
-        s = read_json(ws.point_dir(r["digest"]) / "analysis" / "summary.json") or {}
+        s = read_json(RunFolder(ws.point_dir(r["digest"])).summary_file) or {}
         if not s.get("averaged"):
             continue
         w = s.get("wall") or {}
