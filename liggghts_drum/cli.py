@@ -128,7 +128,7 @@ def cmd_run(args) -> int:
 
 
 def _run_scene(args) -> int:
-    from .runfolder import RunFolder
+    from .runfolder import ANALYSIS_DIR, PARAVIEW_DIR, RunFolder
     from .workflow import check_accuracy, record_model_selection, run_scene, select_model
 
     scene = _load_scene(args.scene, args)
@@ -168,10 +168,10 @@ def _run_scene(args) -> int:
         theta = s.get("angle_of_repose_deg")
         detail = f"angle of repose {theta:.1f} deg, " if isinstance(theta, (int, float)) else ""
         print(
-            f"analysis: {Path(args.output) / 'analysis'} ({detail}regime: {s.get('regime')})"
+            f"analysis: {Path(args.output) / ANALYSIS_DIR} ({detail}regime: {s.get('regime')})"
             + (f"; {s['note']}" if s.get("note") else "")
         )
-    pvd = Path(args.output) / "paraview" / "particles.pvd"
+    pvd = Path(args.output) / PARAVIEW_DIR / "particles.pvd"
     if args.vtk and pvd.exists():
         print(f"paraview: {pvd.parent} (open particles.pvd and drum.pvd)")
     return 0
@@ -261,15 +261,18 @@ def _paraview_tree(folder, vtk: bool) -> None:
 
 
 def cmd_analyze(args) -> int:
-    from .analysis import cli_analyze
-
-    summary = cli_analyze(args)
-    # dumps without a run folder: the package version is all that is known of what made the summary
     from . import __version__
-    from .io import write_json
+    from .analysis import analysis_options
+    from .workflow import analyze_dumps
 
-    summary = {**summary, "liggghts_drum_version": __version__}
-    write_json(Path(args.output) / "summary.json", summary)
+    # dumps without a run folder: the package version is all that is known of what made the summary
+    summary = analyze_dumps(
+        args.dumps,
+        args.output,
+        plots=not args.no_plots,
+        amend=lambda s: {**s, "liggghts_drum_version": __version__},
+        **analysis_options(args),
+    )
     screen = summary.get("dump_screen") or {}
     # what was left out is said here too, not only in the log and summary.json
     skipped = [

@@ -1,8 +1,10 @@
 """Figures in the style of Third et al. (2010), drawn from an analysis folder.
 
-Reads only ``profile.csv``, ``summary.json``, ``timeseries.csv``, ``snapshot.npz`` and ``wall_arc.csv`` (written by
-:func:`liggghts_drum.analysis.analyze`), and the run's ``run.json`` beside the analysis folder when
-there is one (its time step, to give time in revolutions); never the dumps. Every figure is written
+Draws an analysis's results (:func:`draw`: a :class:`liggghts_drum.analysis.AnalysisResults`, in
+memory) or a written analysis folder (:func:`plot_all`: ``profile.csv``, ``summary.json``,
+``timeseries.csv``, ``snapshot.npz`` and ``wall_arc.csv``, read through
+:class:`liggghts_drum.analysis.io.AnalysisFolder`), and the run's ``run.json`` beside the analysis
+folder when there is one (its time step, to give time in revolutions); never the dumps. Every figure is written
 as PNG and SVG (:func:`liggghts_drum.figstyle.save`), in the one style of :mod:`liggghts_drum.figstyle`.
 
 * ``fig3_tvp``: TVP (points, with block errors), rigid rotation ``-Ω r`` (solid) and the particle
@@ -25,7 +27,6 @@ Legends sit below the axes, where they cannot cover the data.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 from pathlib import Path
@@ -33,21 +34,14 @@ from pathlib import Path
 import numpy as np
 
 from . import figstyle as fs
+from .analysis.io import PROFILE_CSV, TIMESERIES_CSV, WALL_ARC_CSV, AnalysisFolder
 from .physics import rpm_to_radps
+from .runfolder import RunFolder
 
-__all__ = ["plot_all", "read_profile"]
+__all__ = ["draw", "plot_all"]
 
 #: The paper's base case is drawn against its stated values when the fill is within this of 42 %.
 BASE_FILL_TOL = 0.05
-
-
-def read_profile(path) -> dict[str, np.ndarray]:
-    """``profile.csv`` as arrays (empty cells → NaN)."""
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    head, body = rows[0], rows[1:]
-    cols = {h: np.array([float(r[i]) if r[i] != "" else np.nan for r in body]) for i, h in enumerate(head)}
-    return cols
 
 
 def _omega(summary) -> float:
@@ -81,17 +75,44 @@ def _paper_r_s(ax) -> None:
     ax.axvline(rs * 1e3, color=fs.PAPER_COLOUR, ls="--", lw=1.0, label=rf"paper: $r_s \approx$ {rs * 1e3:g} mm")
 
 
+def draw(results, out_dir) -> list[str]:
+    """Draw every figure an analysis's results allow into ``out_dir``; returns the file names written.
+
+    ``results`` is a :class:`liggghts_drum.analysis.AnalysisResults`; its tables are drawn as their
+    files read (:meth:`~liggghts_drum.analysis.AnalysisResults.columns`), so the figures are those
+    :func:`plot_all` draws from the written folder. PNG and SVG each.
+    """
+    return _draw(
+        Path(out_dir),
+        results.summary_json(),
+        results.columns(TIMESERIES_CSV),
+        results.columns(PROFILE_CSV),
+        results.snapshot,
+        results.columns(WALL_ARC_CSV),
+    )
+
+
 def plot_all(out_dir) -> list[str]:
-    """Draw every figure the folder's data allow; returns the file names written (PNG and SVG)."""
-    out = Path(out_dir)
-    summary = json.loads((out / "summary.json").read_text())
+    """Draw every figure a written analysis folder's data allow (read through
+    :class:`~liggghts_drum.analysis.io.AnalysisFolder`); returns the file names written (PNG and SVG)."""
+    folder = AnalysisFolder(out_dir)
+    summary = json.loads(folder.summary_file.read_text())  # missing or broken: an error, not a blank figure
+    return _draw(
+        folder.path,
+        summary,
+        folder.read_timeseries(),
+        folder.read_profile(),
+        folder.read_snapshot(),
+        folder.read_wall_arc(),
+    )
+
+
+def _draw(out: Path, summary: dict, T, P, snapshot, arc) -> list[str]:
     written: list[str] = []
-    ts = out / "timeseries.csv"
-    if ts.exists():
-        written += _timeseries(out, read_profile(ts), summary)
-    if not (out / "profile.csv").exists() or not summary.get("averaged"):
+    if T is not None:
+        written += _timeseries(out, T, summary)
+    if P is None or not summary.get("averaged"):
         return written
-    P = read_profile(out / "profile.csv")
     if len(P["r_m"]) == 0:
         return written
     om = _omega(summary)
@@ -167,11 +188,10 @@ def plot_all(out_dir) -> list[str]:
         ax.set_title("spin profile")
         written += _names(fs.save(fig, out / "fig8_spin.png"))
 
-    snap = out / "snapshot.npz"
-    if snap.exists():
-        written += _snapshot(out, np.load(snap), _clock(out, summary))
-    if (out / "wall_arc.csv").exists() and summary.get("wall_arc"):
-        written += _wall_arc(out, read_profile(out / "wall_arc.csv"), summary)
+    if snapshot is not None:
+        written += _snapshot(out, snapshot, _clock(out, summary))
+    if arc is not None and summary.get("wall_arc"):
+        written += _wall_arc(out, arc, summary)
     return written
 
 
@@ -203,7 +223,7 @@ class _Clock:
 def _clock(out: Path, summary: dict) -> _Clock:
     om = _omega(summary)
     try:
-        derived = json.loads((out.parent / "run.json").read_text()).get("derived") or {}
+        derived = json.loads(RunFolder(out.parent).record_file.read_text()).get("derived") or {}
         return _Clock(float(derived["dt_s"]), int(derived.get("settle_steps", 0)), om)
     except (OSError, ValueError, KeyError, TypeError):
         return _Clock(None, 0, om)

@@ -1,13 +1,16 @@
 """One scene, start to finish: run it on its engine, then analyse its dumps.
 
 This is what ``python -m liggghts_drum run`` and each sweep point call, so both engines get the
-same run folder, the same ``run.json`` and the same analysis. :func:`reanalyse_run` analyses a
-finished folder again, the same way, with the current code (``slipmap --publish-only --reanalyse``).
+same run folder, the same ``run.json`` and the same analysis (:func:`analyze_dumps`, which the
+``analyze`` command calls too: compute in one pass, write, draw, write the summary once).
+:func:`reanalyse_run` analyses a finished folder again, the same way, with the current code
+(``slipmap --publish-only --reanalyse``).
 """
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from pathlib import Path
 
 from .engines import engine_for
@@ -27,22 +30,63 @@ def analysis_band_m(scene: Scene) -> float | None:
     return None if scene.drum.end_caps == "periodic" else min(0.100, scene.drum.length_m)
 
 
-def analyze_run(scene: Scene, run_dir: str | Path) -> dict:
-    """Analyse a finished run folder's dumps into ``run_dir/analysis`` and return the summary."""
-    from .analysis import analyze
+def analyze_dumps(
+    paths, out_dir, *, plots: bool = True, amend: Callable[[dict], dict] | None = None, **options
+) -> dict:
+    """Analyse dumps into ``out_dir``: compute, write the tables, draw, write the summary once.
 
-    run_dir = Path(run_dir)
-    dumps = dump_files(run_dir / "dumps")
-    band = analysis_band_m(scene)
-    return analyze(
-        dumps,
-        run_dir / "analysis",
+    The composition the command line and every run use: :class:`~liggghts_drum.analysis.DrumAnalysis`
+    (one pass over the frames), :meth:`~liggghts_drum.analysis.io.AnalysisFolder.write_tables`,
+    :func:`liggghts_drum.plots.draw` (with ``plots``; the figures' names go into the summary) and
+    ``summary.json``, written once, last, after ``amend`` (e.g. what the run's record adds) has
+    had its say.
+
+    Parameters
+    ----------
+    paths, out_dir
+        The dumps, and the analysis folder.
+    plots : bool
+        Draw the figures.
+    amend : callable, optional
+        Gets the summary (``summary.json``'s form) and returns the one to write and return.
+    **options
+        :class:`~liggghts_drum.analysis.DrumAnalysis`'s.
+
+    Returns
+    -------
+    dict
+        The summary as written.
+    """
+    from .analysis import AnalysisFolder, DrumAnalysis
+    from .plots import draw
+
+    folder = AnalysisFolder(out_dir).check()
+    results = DrumAnalysis(paths, where=str(folder.summary_file), **options).run()
+    folder.write_tables(results)
+    summary = results.summary_json()
+    if plots:
+        summary["figures"] = draw(results, folder.path)
+    if amend is not None:
+        summary = amend(summary)
+    folder.write_summary(summary)
+    return summary
+
+
+def analyze_run(scene: Scene, run_dir: str | Path, amend: Callable[[dict], dict] | None = None) -> dict:
+    """Analyse a finished run folder's dumps into its ``analysis/`` and return the summary
+    (:func:`analyze_dumps`; ``amend``: what goes into the summary before it is written)."""
+    folder = RunFolder(run_dir)
+    d = derive(scene)
+    return analyze_dumps(
+        dump_files(folder.dumps_dir),
+        folder.analysis_dir,
+        amend=amend,
         rpm=scene.drum.rpm,
         drum_diameter_m=scene.drum.diameter_m,
-        band_m=band,
-        wall_friction=derive(scene).mu_wall,
+        band_m=analysis_band_m(scene),
+        wall_friction=d.mu_wall,
         g_mps2=scene.run.gravity_mps2,
-        dt_s=derive(scene).dt_s,
+        dt_s=d.dt_s,
     )
 
 
@@ -129,14 +173,14 @@ def _analyse(folder: RunFolder, scene: Scene, record: dict, extra: dict | None =
 
     ``extra`` goes into the summary beside what the record says made it (:func:`_with_record`).
     """
+
+    def amend(summary: dict) -> dict:  # the summary is written once, with all of it
+        return _record_fields({**summary, **extra} if extra else summary, record)
+
     try:
-        summary = analyze_run(scene, folder.path)
+        summary = analyze_run(scene, folder.path, amend=amend)
     except (ValueError, RuntimeError) as exc:
         raise RunFailure(f"analysis failed: {exc}", folder.path) from exc
-    if extra:
-        summary = {**summary, **extra}
-        write_json(folder.summary_file, summary)
-    summary = _with_record(folder, summary, record)
     return folder.update(record, analysis_summary=summary)
 
 
@@ -165,7 +209,7 @@ def reanalyse_run(run_dir: str | Path) -> dict:
         record = folder.record()
         if not folder.finished() or record is None:
             raise InputError("run folder", str(folder.path), "a finished run (run.json status ok) to re-analyse")
-        if not dump_files(folder.path / "dumps"):
+        if not dump_files(folder.dumps_dir):
             raise InputError("run folder", str(folder.path), "a run folder that still has its dumps/ to re-analyse")
         scene = folder.saved_scene()
         again = {"reanalysed": {"at": now(), "liggghts_drum_version": __version__}}
@@ -184,16 +228,26 @@ def _write_paraview(folder: RunFolder, scene: Scene) -> None:
         )
 
 
-def _with_record(folder: RunFolder, summary: dict, record: dict) -> dict:
+def _record_fields(summary: dict, record: dict) -> dict:
     """The summary with what ``run.json`` says made it: the versions, and the accuracy warnings.
 
-    ``summary.csv`` then shows the versions and ``inaccurate`` per point.
+    ``summary.csv`` then shows the versions and ``inaccurate`` per point. ``summary`` itself when
+    it has them already.
     """
     extra = {k: record.get(k) for k in ("liggghts_drum_version", "liggghts_version")}
     warnings = record.get("warnings") or []
     if warnings:
         extra.update(warnings=list(warnings), inaccurate=True)
     if any(summary.get(k) != v for k, v in extra.items()):
-        summary = {**summary, **extra}
-        write_json(folder.summary_file, summary)
+        return {**summary, **extra}
     return summary
+
+
+def _with_record(folder: RunFolder, summary: dict, record: dict) -> dict:
+    """:func:`_record_fields` of an analysis already written, rewriting its ``summary.json`` if they changed it."""
+    amended = _record_fields(summary, record)
+    if amended is not summary:
+        from .analysis import AnalysisFolder
+
+        AnalysisFolder(folder.analysis_dir).write_summary(amended)
+    return amended

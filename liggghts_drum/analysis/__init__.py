@@ -2,15 +2,19 @@
 
 Entry points
 ------------
+``DrumAnalysis(paths, *, rpm, drum_diameter_m, ...).run() -> AnalysisResults``
+    The whole analysis in one pass over the frames; nothing written.
+``AnalysisFolder(out_dir)`` (:mod:`.io`)
+    The analysis folder's file names, and the one reader and writer of each file.
 ``analyze(paths, out_dir, *, rpm, drum_diameter_m, ...) -> dict``
-    The whole analysis; writes ``profile.csv``, ``summary.json`` and figures.
-``add_analyze_arguments(parser)`` / ``cli_analyze(args)``
-    The ``python -m liggghts_drum analyze`` sub-command's arguments and action.
+    Compute and write (``profile.csv``, ``summary.json``, the other tables); no figures.
+``add_analyze_arguments(parser)`` / ``analysis_options(args)``
+    The ``python -m liggghts_drum analyze`` sub-command's arguments, and the options they give.
 
 Modules: :mod:`.base` (AnalysisBase, geometry, block averaging), :mod:`.surface`,
 :mod:`.steady`, :mod:`.profiles`, :mod:`.fits`, :mod:`.wall`, :mod:`.wallforce` (wall forces),
 :mod:`.wall_arc` (the wall layer along the arc), :mod:`.cache` (what one pass keeps for the
-averaging after the steady cut), :mod:`.pipeline`.
+averaging after the steady cut), :mod:`.pipeline` (:class:`DrumAnalysis`), :mod:`.io` (the files).
 """
 
 from __future__ import annotations
@@ -19,7 +23,8 @@ import argparse
 
 from .base import AnalysisBase, DrumGeometry, Particles, Results, block_mean_error
 from .fits import fit_nakagawa, nakagawa
-from .pipeline import PROFILE_COLUMNS, analyze
+from .io import PROFILE_COLUMNS, AnalysisFolder
+from .pipeline import AnalysisResults, DrumAnalysis, analyze
 from .steady import detect_steady, mser_cut
 from .surface import free_surface_angle, surface_radius_from_counts
 from .wall import REGIME_RULE, classify_regime, mellmann_mu_w_crit
@@ -27,6 +32,9 @@ from .wall import REGIME_RULE, classify_regime, mellmann_mu_w_crit
 __all__ = [
     "join_signed_values",
     "AnalysisBase",
+    "AnalysisFolder",
+    "AnalysisResults",
+    "DrumAnalysis",
     "DrumGeometry",
     "Particles",
     "Results",
@@ -36,7 +44,7 @@ __all__ = [
     "analyze",
     "block_mean_error",
     "classify_regime",
-    "cli_analyze",
+    "analysis_options",
     "detect_steady",
     "fit_nakagawa",
     "free_surface_angle",
@@ -120,11 +128,9 @@ def add_analyze_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentP
     return parser
 
 
-def cli_analyze(args: argparse.Namespace) -> dict:
-    """Run :func:`analyze` from parsed ``add_analyze_arguments`` options; returns the summary."""
-    return analyze(
-        args.dumps,
-        args.output,
+def analysis_options(args: argparse.Namespace) -> dict:
+    """:class:`DrumAnalysis`'s options from parsed ``add_analyze_arguments`` arguments (not the dumps)."""
+    return dict(
         rpm=args.rpm,
         drum_diameter_m=args.drum_diameter_m,
         band_m=args.band_m,
@@ -134,6 +140,5 @@ def cli_analyze(args: argparse.Namespace) -> dict:
         n_blocks=args.blocks,
         wall_friction=args.wall_friction,
         require_steady=not args.allow_unsteady,
-        plots=not args.no_plots,
         workers=args.workers,
     )

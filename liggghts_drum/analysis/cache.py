@@ -32,7 +32,11 @@ from .base import AnalysisBase, DrumGeometry, surface_axes
 from .surface import SurfaceAngle
 from .wall import WallContact
 
-__all__ = ["SteadyCache"]
+__all__ = ["SteadyCache", "WHOLE_BAND_SHARE"]
+
+#: The whole band of every frame is kept while it takes at most this share of ``max_bytes``
+#: (then covers any θ_mean, so a small run is always read once); beyond, each frame's slab.
+WHOLE_BAND_SHARE = 0.125
 
 
 class SteadyCache(AnalysisBase):
@@ -79,6 +83,7 @@ class SteadyCache(AnalysisBase):
         self._dn: list[int] = []
         self.nbytes = 0
         self.overflow = False
+        self._whole = True  # keeping whole bands (until they pass WHOLE_BAND_SHARE of max_bytes)
 
     def _single_frame(self, index, p, frame):
         theta_deg = self.surface._theta[-1]
@@ -89,29 +94,54 @@ class SteadyCache(AnalysisBase):
         slab = None
         if self.max_bytes <= 0:
             self.overflow = True
-        if math.isfinite(theta_deg) and not self.overflow:
+        if not self.overflow:
             half = self.geometry.band_half_length(frame)
-            t, _ = surface_axes(math.radians(theta_deg))
-            # every centre is within R (1 + 1e-6) of the axis (DrumGeometry.check_fit); 1e-9 m: rounding
-            reach = self.half_width_m + self.geometry.radius_m * (1.0 + 1e-6) * math.radians(self.margin_deg) + 1e-9
-            # the slab first (a tenth of the frame), then the band: the same particles in frame order
-            idx = np.flatnonzero(np.abs(p.x * t[0] + p.y * t[1]) <= reach)
-            if math.isfinite(half):
-                idx = idx[np.abs(p.z[idx]) <= half]
-            slab = np.empty((5, len(idx)))
-            for row, arr in zip(slab, (p.x, p.y, p.vx, p.vy, p.spin)):
-                np.take(arr, idx, out=row)
-            self.nbytes += slab.nbytes
-            if self.nbytes > self.max_bytes:
-                self.overflow = True
-                self._slab = [None] * len(self._slab)
-                slab = None
+            # the whole band while it is small (any θ_mean, an undefined θ too), else the slab
+            idx = np.flatnonzero(np.abs(p.z) <= half) if math.isfinite(half) else np.arange(len(p))
+            if self._whole:
+                slab = self._take(p, idx)
+                if self.nbytes + slab.nbytes > self.max_bytes * WHOLE_BAND_SHARE:
+                    self._to_slabs()
+                    slab = self._slab_of(slab, theta_deg)
+            elif math.isfinite(theta_deg):
+                slab = self._slab_of(self._take(p, idx), theta_deg)
+            if slab is not None:
+                self.nbytes += slab.nbytes
+                if self.nbytes > self.max_bytes:
+                    self.overflow = True
+                    self._slab = [None] * len(self._slab)
+                    slab = None
         self._slab.append(slab)
+
+    @staticmethod
+    def _take(p, idx) -> np.ndarray:
+        out = np.empty((5, len(idx)))
+        for row, arr in zip(out, (p.x, p.y, p.vx, p.vy, p.spin)):
+            np.take(arr, idx, out=row)
+        return out
+
+    def _slab_of(self, band: np.ndarray | None, theta_deg: float) -> np.ndarray | None:
+        """The band's particles within reach of the A–B plane at the frame's own θ (None: θ undefined)."""
+        if band is None or not math.isfinite(theta_deg):
+            return None
+        t, _ = surface_axes(math.radians(theta_deg))
+        # every centre is within R (1 + 1e-6) of the axis (DrumGeometry.check_fit); 1e-9 m: rounding
+        reach = self.half_width_m + self.geometry.radius_m * (1.0 + 1e-6) * math.radians(self.margin_deg) + 1e-9
+        return band[:, np.abs(band[0] * t[0] + band[1] * t[1]) <= reach]
+
+    def _to_slabs(self) -> None:
+        """Cut the whole bands kept so far down to their slabs (from here on only slabs are kept)."""
+        self._whole = False
+        self._n_whole = len(self._slab)
+        self._slab = [self._slab_of(b, th) for b, th in zip(self._slab, self._theta)]
+        self.nbytes = sum(b.nbytes for b in self._slab if b is not None)
 
     def covers(self, cut: int, theta_mean_deg: float) -> bool:
         """Whether every frame from ``cut`` on can be replayed at ``theta_mean_deg``."""
         if self.overflow or not math.isfinite(theta_mean_deg):
             return False
+        if self._whole:
+            return True
         limit = self.margin_deg * (1.0 - 1e-9)
         return all(
             s is not None and abs(th - theta_mean_deg) <= limit for th, s in zip(self._theta[cut:], self._slab[cut:])
@@ -141,6 +171,8 @@ class SteadyCache(AnalysisBase):
         """Why :meth:`covers` is False, in words."""
         if self.overflow:
             return f"the cache passed {self.max_bytes >> 20} MB"
+        if not math.isfinite(theta_mean_deg):
+            return "the mean θ is undefined"
         bad = [
             i
             for i in range(cut, len(self._theta))

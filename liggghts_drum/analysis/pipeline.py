@@ -1,4 +1,9 @@
-"""``analyze``: dumps in, ``profile.csv`` + ``summary.json`` + figures out.
+"""The analysis of one run's dumps: :class:`DrumAnalysis` computes, :class:`AnalysisResults` holds.
+
+Writing is :class:`.io.AnalysisFolder`'s (``profile.csv``, ``summary.json``, the other tables),
+drawing :mod:`liggghts_drum.plots`' (from the results, never from the dumps); :func:`analyze`
+computes and writes, ``liggghts_drum.workflow.analyze_dumps`` also draws, and writes the summary
+once, with the figures' names.
 
 One pass over the frames (memory: a few frames plus a bounded per-frame cache):
 
@@ -6,8 +11,10 @@ One pass over the frames (memory: a few frames plus a bounded per-frame cache):
    the cut and the profile's A–B line), ω_bed(t) and the band's particle volume for every
    frame → the start-up cut (:mod:`.steady`) and the time-averaged θ; on the way,
    :class:`.cache.SteadyCache` keeps each frame's wall sums and the particles near its A–B
-   plane, the last frame's cross-section snapshot is kept, and :class:`.wall_arc.WallArc` keeps
-   each frame's wall-layer sums along the arc (averaged from the cut on);
+   plane (or, while it is small, the whole band), the last frame's cross-section snapshot is
+   kept, :class:`.wall_arc.WallArc` keeps each frame's wall-layer sums along the arc and
+   :class:`.wallforce.WallMechanics` each frame's wall-force sums (dumps with the wall-force
+   columns only), both averaged from the cut on;
 2. over the steady frames only, at that θ: the TVP and spin profile (:mod:`.profiles`) and
    the wall-contact ratios (:mod:`.wall`), replayed from the cache (identical to reading
    the frames again); only when a steady frame's θ is more than the cache's margin from the
@@ -28,9 +35,8 @@ Mellmann's μ*_w and the regime label (:mod:`.wall`). ``theta_definitions`` and
 
 from __future__ import annotations
 
-import csv
+import dataclasses
 import itertools
-import json
 import logging
 import math
 from pathlib import Path
@@ -40,11 +46,21 @@ import numpy as np
 from .. import physics
 from ..errors import InputError
 from ..frames import expand_paths
-from ..runfolder import RunFolder
+from ..runfolder import DUMPS_DIR, RunFolder
 from .base import AnalysisBase, DrumGeometry, FrameScreen, run_many
 from .bounds import guard, note_undefined
 from .cache import SteadyCache
 from .fits import fit_nakagawa, fit_nakagawa_paper
+from .io import (
+    PROFILE_COLUMNS,
+    PROFILE_CSV,
+    SUMMARY_JSON,
+    TIMESERIES_CSV,
+    WALL_ARC_CSV,
+    AnalysisFolder,
+    jsonable,
+    table_columns,
+)
 from .profiles import TangentialProfile
 from .steady import BedRotation, detect_steady, series_mean_error
 from .surface import (
@@ -57,19 +73,14 @@ from .surface import (
 )
 from .wall import REGIME_RULE, WallContact, classify_regime, mellmann_mu_w_crit
 from .wall_arc import WALL_ARC_COLUMNS, WallArc
-from .wallforce import WALL_FORCE_COLUMNS, wall_mechanics
+from .wallforce import WALL_FORCE_COLUMNS, WallMechanics
 
-__all__ = ["analyze", "one_run", "PROFILE_COLUMNS"]
-
-#: The subfolder of a run folder that both engines write their dumps into.
-DUMPS_DIR = "dumps"
+__all__ = ["AnalysisResults", "DrumAnalysis", "analyze", "one_run"]
 
 log = logging.getLogger(__name__)
 
 #: Where the fill definitions sit in the summary (dotted prefix).
 FILL_KEY = "fill_level_definitions."
-
-PROFILE_COLUMNS = ("r_m", "v_t_mps", "v_t_err_mps", "spin_radps", "spin_err_radps", "count")
 
 
 class _Snapshot(AnalysisBase):
@@ -181,75 +192,47 @@ def _same_drum(folder: RunFolder, **given: float | None) -> None:
             )
 
 
-def _out_folder(out_dir) -> Path:
-    """``out_dir`` as a folder that can be written (created later, once the input is known good)."""
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise InputError("-o", str(out), "a folder for the results (this is a file)")
-    return out
+@dataclasses.dataclass
+class AnalysisResults:
+    """What :meth:`DrumAnalysis.run` computes; written by :mod:`.io`, drawn by :mod:`liggghts_drum.plots`.
+
+    Attributes
+    ----------
+    summary : dict
+        The summary (``summary.json``'s content before :func:`.io.jsonable`; NaN where undefined).
+    tables : dict
+        ``{file name: (header, rows)}``: ``timeseries.csv`` always; ``profile.csv`` and
+        ``wall_arc.csv`` when the run was averaged.
+    snapshot : dict or None
+        The last frame's cross-section (``snapshot.npz``'s arrays), when averaged.
+    """
+
+    summary: dict
+    tables: dict = dataclasses.field(default_factory=dict)
+    snapshot: dict | None = None
+
+    def columns(self, name: str) -> dict[str, np.ndarray] | None:
+        """Table ``name`` as a reader of its file gets it (:func:`.io.table_columns`), None if not computed."""
+        return table_columns(*self.tables[name]) if name in self.tables else None
+
+    def summary_json(self) -> dict:
+        """The summary as ``summary.json`` holds it (:func:`.io.jsonable`)."""
+        return jsonable(self.summary)
 
 
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return None if not math.isfinite(float(obj)) else float(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
+class DrumAnalysis:
+    """A drum trajectory analysed the way Third et al. (2010) do, every analysis in one pass.
 
-
-def _write_csv(path: Path, header, rows) -> None:
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        for row in rows:
-            w.writerow(
-                [
-                    "" if isinstance(v, float) and not math.isfinite(v) else (f"{v:.9g}" if isinstance(v, float) else v)
-                    for v in row
-                ]
-            )
-
-
-def analyze(
-    paths,
-    out_dir,
-    *,
-    rpm: float,
-    drum_diameter_m: float,
-    band_m: float | None = 0.100,
-    axis: str = "z",
-    gravity: str = "-y",
-    particle_diameter_m: float | None = None,
-    n_blocks: int = 10,
-    slice_m: float = 0.5e-3,
-    half_width_m: float = 2.5e-3,
-    fit_r_max_m: float | None = None,
-    require_steady: bool = True,
-    min_frames: int = 10,
-    wall_friction: float | None = None,
-    g_mps2: float = 9.81,
-    plots: bool = True,
-    workers: int | None = None,
-    cache_mb: float = 256,
-    dt_s: float | None = None,
-) -> dict:
-    """Analyse a drum trajectory the way Third et al. (2010) do, and write the results.
+    MDAnalysis' ``AnalysisBase`` style: the parameters are checked here, :meth:`run` reads the
+    frames once (:func:`~.base.run_many` over θ, the bed rotation, the one-pass cache, the
+    snapshot, the wall arc and the wall mechanics, the last two keeping per-frame sums until the
+    steady cut is known), averages after the cut and returns an :class:`AnalysisResults`. Nothing
+    is written: :class:`.io.AnalysisFolder` writes the results, :mod:`liggghts_drum.plots` draws them.
 
     Parameters
     ----------
     paths : str, path or list
         Dump file(s) or glob(s), ``.gz`` allowed (LIGGGHTS or numpy-engine dumps).
-    out_dir : str or path
-        Created if needed; receives ``profile.csv``, ``summary.json``,
-        ``timeseries.csv``, ``snapshot.npz`` and the figures.
     rpm : float
         Drum speed (> 0 counter-clockwise seen from +axis).
     drum_diameter_m : float
@@ -276,275 +259,346 @@ def analyze(
         The wall friction of the simulation; compared with Mellmann's μ*_w when given.
     g_mps2 : float
         Gravity for the Froude number.
-    plots : bool
-        Draw the figures.
     workers : int, optional
         Parser processes for the dumps (:func:`~liggghts_drum.frames.iter_frames`).
     cache_mb : float
-        Cap of the one-pass cache (:class:`~.cache.SteadyCache`, ~1/30 of the dumps' binary
-        size); beyond it, and at 0, the steady frames are read a second time (same results).
+        Cap of the one-pass cache (:class:`~.cache.SteadyCache`); beyond it, and at 0, the steady
+        frames are read a second time (same results).
     dt_s : float, optional
         The run's timestep: the steady frames' autocorrelation time in seconds (``tau_s``).
-
-    Returns
-    -------
-    dict
-        The summary (also written to ``summary.json``); see docs/analysis.md.
+    where : str, optional
+        The summary's name in the out-of-bounds warnings (:func:`~.bounds.guard`).
 
     Raises
     ------
     InputError
-        Bad parameters, no dump file, dumps of more than one run (two run folders, steps
-        that repeat or go back, or atoms that change between frames), ``rpm`` or
-        ``drum_diameter_m`` other than the run folder's scene's, no frame with atoms left, or a
-        drum diameter the particles do not fit in.
+        Bad parameters, no dump file, dumps of more than one run (two run folders), ``rpm`` or
+        ``drum_diameter_m`` other than the run folder's scene's; from :meth:`run`: steps that
+        repeat or go back, atoms that change between frames, no frame with atoms left, or a drum
+        diameter the particles do not fit in.
     liggghts_drum.frames.DumpError
         An InputError too: a corrupt or unreadable dump (file and line in the message).
     """
-    geom = DrumGeometry(
-        rpm=rpm,
-        diameter_m=drum_diameter_m,
-        band_m=band_m,
-        axis=axis,
-        gravity=gravity,
-        particle_diameter_m=particle_diameter_m,
-    )
-    if not (isinstance(n_blocks, int) and n_blocks >= 2):
-        raise InputError("n_blocks", n_blocks, "an integer >= 2")
-    if not slice_m > 0 or not half_width_m > 0:
-        raise InputError("slice_m/half_width_m", (slice_m, half_width_m), "positive lengths")
-    try:
-        files = expand_paths(paths)
-    except FileNotFoundError as exc:
-        raise InputError("dump", paths, f"existing dump files or globs ({exc})") from None
-    out = _out_folder(out_dir)
-    origin = one_run(files, rpm=rpm, drum_diameter_m=drum_diameter_m)
 
-    required, optional = geom.columns()
-    # the wall forces too, when the dumps have them: the wall arc bins them in the first pass
-    optional = (*optional, *WALL_FORCE_COLUMNS)
-    screen = FrameScreen(files)
-
-    def frames():
-        return screen.read(required, optional, workers=workers)
-
-    # ---- pass 1: time series and the steady cut, and what the averaging needs (cache.py)
-    surf, rot = SurfaceAngle(geom), BedRotation(geom)
-    cache = SteadyCache(geom, surf, half_width_m=half_width_m, max_bytes=int(cache_mb * (1 << 20)))
-    snap = _Snapshot(geom)
-    arc = WallArc(geom, n_blocks=n_blocks, mu_wall=wall_friction, g_mps2=g_mps2)
-    run_many([surf, rot, cache, snap, arc], frames())
-    n_total = surf.n_frames
-    if n_total == 0:
-        rep = screen.report()
-        raise InputError(
-            "dump",
-            files if len(files) > 1 else files[0],
-            f"dumps holding at least one complete frame with atoms ({rep['files']} file(s): "
-            f"{rep['n_files_without_frames']} without a complete frame, "
-            f"{rep['n_zero_atom_frames']} frame(s) with zero atoms)",
+    def __init__(
+        self,
+        paths,
+        *,
+        rpm: float,
+        drum_diameter_m: float,
+        band_m: float | None = 0.100,
+        axis: str = "z",
+        gravity: str = "-y",
+        particle_diameter_m: float | None = None,
+        n_blocks: int = 10,
+        slice_m: float = 0.5e-3,
+        half_width_m: float = 2.5e-3,
+        fit_r_max_m: float | None = None,
+        require_steady: bool = True,
+        min_frames: int = 10,
+        wall_friction: float | None = None,
+        g_mps2: float = 9.81,
+        workers: int | None = None,
+        cache_mb: float = 256,
+        dt_s: float | None = None,
+        where: str | None = None,
+    ):
+        self.geometry = DrumGeometry(
+            rpm=rpm,
+            diameter_m=drum_diameter_m,
+            band_m=band_m,
+            axis=axis,
+            gravity=gravity,
+            particle_diameter_m=particle_diameter_m,
         )
-    screen.warn()
-    screen_report = {**screen.report(), **origin}
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError("-o", str(out), f"a folder that can be written ({exc.strerror})") from None
-    steps, theta = surf.results.step, surf.results.theta_deg
-    wbed = rot.results.omega_bed_radps
-    def_names = list(THETA_DEFINITIONS)
-    _write_csv(
-        out / "timeseries.csv",
-        ["step", "theta_deg", "omega_bed_radps", "n_particles"] + [f"theta_{k}_deg" for k in def_names],
-        zip(
-            steps.tolist(),
-            theta.tolist(),
-            wbed.tolist(),
-            rot.results.n_particles.tolist(),
-            *[surf.results[f"theta_{k}_deg"].tolist() for k in def_names],
-        ),
-    )
-    steady = detect_steady(steps, theta, wbed, geom.omega_radps, min_frames=min_frames, dt_s=dt_s)
-    if steady["steady"] and not steady.get("decorrelated", True):
-        log.warning("%s", steady["decorrelation_warning"])
-    cut = steady["cut_frames"]
-    fr = physics.froude_number(geom.omega_radps, geom.diameter_m, g_mps2)
-    summary: dict = {
-        "inputs": {
-            "dumps": [str(f) for f in files],
-            "rpm": rpm,
-            "drum_diameter_m": drum_diameter_m,
-            "band_m": band_m,
-            "axis": axis,
-            "gravity": gravity,
-            "slice_m": slice_m,
-            "half_width_m": half_width_m,
-            "n_blocks_requested": n_blocks,
-        },
-        "n_frames_total": n_total,
-        "dump_screen": screen_report,
-        "steady": bool(steady["steady"]),
-        "steady_from_step": steady["steady_from_step"],
-        "steady_decorrelated": steady.get("decorrelated"),
-        "steady_detection": steady,
-        "froude": fr,
-    }
-    if not steady["steady"] and require_steady:
-        summary.update(
-            n_frames=0,
-            averaged=False,
-            regime="not steady",
-            note="run never reached a steady state: not averaged (" + steady["reason"] + ")",
+        if not (isinstance(n_blocks, int) and n_blocks >= 2):
+            raise InputError("n_blocks", n_blocks, "an integer >= 2")
+        if not slice_m > 0 or not half_width_m > 0:
+            raise InputError("slice_m/half_width_m", (slice_m, half_width_m), "positive lengths")
+        try:
+            self.files = expand_paths(paths)
+        except FileNotFoundError as exc:
+            raise InputError("dump", paths, f"existing dump files or globs ({exc})") from None
+        self.origin = one_run(self.files, rpm=rpm, drum_diameter_m=drum_diameter_m)
+        self.rpm, self.drum_diameter_m, self.band_m, self.axis, self.gravity = (
+            rpm,
+            drum_diameter_m,
+            band_m,
+            axis,
+            gravity,
         )
-        _finish(out, summary, plots, have_profile=False)
-        return _jsonable(summary)
+        self.n_blocks, self.slice_m, self.half_width_m = n_blocks, slice_m, half_width_m
+        self.fit_r_max_m, self.require_steady, self.min_frames = fit_r_max_m, require_steady, min_frames
+        self.wall_friction, self.g_mps2, self.workers = wall_friction, g_mps2, workers
+        self.cache_mb, self.dt_s = cache_mb, dt_s
+        self.where = where or SUMMARY_JSON
+        #: Passes over the dumps the last :meth:`run` made (1, or 2 when the cache did not cover).
+        self.passes = 0
 
-    # ---- time-averaged θ over the kept frames
-    kept_theta = theta[cut:]
-    theta_mean, theta_err = series_mean_error(kept_theta, n_blocks)
-    if not math.isfinite(theta_mean):
-        raise InputError("dump", [str(f) for f in files], "frames with a bed large enough to define a free surface")
-    n_kept = n_total - cut
-    # every θ definition over the same kept frames, with the same block errors
-    theta_defs: dict = {}
-    for k in def_names:
-        m, e = series_mean_error(surf.results[f"theta_{k}_deg"][cut:], n_blocks)
-        theta_defs[f"{k}_deg"], theta_defs[f"{k}_err_deg"] = m, e
-    theta_defs["methods"] = dict(THETA_DEFINITIONS)
+    def _frames(self):
+        required, optional = self.geometry.columns()
+        # the wall forces too, when the dumps have them: the wall arc and mechanics read them
+        return self._screen.read(required, (*optional, *WALL_FORCE_COLUMNS), workers=self.workers)
 
-    # ---- profiles and wall over the kept frames: from the cache, else a second pass
-    prof = TangentialProfile(geom, theta_mean, n_kept, n_blocks=n_blocks, slice_m=slice_m, half_width_m=half_width_m)
-    wall = WallContact(geom, n_kept, n_blocks=n_blocks)
-    if cache.covers(cut, theta_mean):
-        cache.replay(cut, prof, wall)
-        passes = 1
-    else:  # a steady frame's θ too far from the mean for its cached slab, or the cache was full
-        log.info("reading the %d steady frames again (%s)", n_kept, cache.why_not(cut, theta_mean))
-        snap = _Snapshot(geom)  # the last frame again: the same one
-        run_many([prof, wall, snap], itertools.islice(frames(), cut, None))
-        passes = 2
-    cache.release()
-    summary["passes"] = passes
-    P = prof.results
-    d_mean = P.mean_diameter_m
-    R = geom.radius_m
-    r_s = surface_radius_from_counts(P.r_m, P.count, d_mean)
-    fill, eps = fill_level_from_surface(r_s, R)
-    r_max = fit_r_max_m if fit_r_max_m is not None else R - d_mean
-    fits = {
-        "omega_fixed": fit_nakagawa(
-            P.r_m, P.v_t_mps, P.v_t_err_mps, r_s_m=r_s, r_max_m=r_max, omega_fixed_radps=geom.omega_radps
-        ),
-        "omega_free": fit_nakagawa(P.r_m, P.v_t_mps, P.v_t_err_mps, r_s_m=r_s, r_max_m=r_max),
-        # the paper's own Fig. 4 procedure (r0 = 29 mm by hand): decides claim F4.V_m
-        "paper_procedure": fit_nakagawa_paper(P.r_m, P.v_t_mps, P.v_t_err_mps, omega_radps=geom.omega_radps),
-    }
-    fill_defs, undefined = _fill_definitions(
-        prof,
-        surf.results,
-        cut,
-        n_blocks,
-        fill=fill,
-        r_s=r_s,
-        R=R,
-        d_mean=d_mean,
-        slice_m=slice_m,
-        half_width_m=half_width_m,
-    )
-    W = wall.results
-    mu_crit = mellmann_mu_w_crit(theta_mean, fill, eps, geom.omega_radps, geom.diameter_m, g_mps2)
-    regime = classify_regime(
-        froude=fr,
-        velocity_ratio=W.velocity_ratio,
-        velocity_ratio_rigid=W.velocity_ratio_rigid,
-        spin_over_omega=W.spin_over_omega,
-    )
-    nb = P.n_blocks
-    summary.update(
-        {
-            "averaged": True,
-            "averaged_unsteady": not steady["steady"],
-            "n_frames": n_kept,
-            "angle_of_repose_deg": theta_mean,
-            "angle_of_repose_err_deg": theta_err,
-            "angle_of_repose_method": "free-surface line fit per frame (top-layer median heights "
-            "in columns across the central 60 % of the chord, iterated), "
-            "mean over the steady frames",
-            "theta_definitions": theta_defs,
-            "r_s_m": r_s,
-            "r_s_method": "half of the bulk level of the count profile smoothed over one diameter",
-            "fill_level": fill,
-            "fill_level_definitions": fill_defs,
-            "segment_half_angle_deg": math.degrees(eps) if math.isfinite(eps) else math.nan,
-            "mean_particle_diameter_m": d_mean,
-            "band_used_m": (
-                2 * snap.results.band_half_m
-                if math.isfinite(snap.results.get("band_half_m", math.inf))
-                else "whole length"
-            ),
-            "nakagawa": fits,
-            "wall": dict(W),
-            "mellmann_mu_w_crit": mu_crit,
-            "regime": regime,
-            "regime_rule": REGIME_RULE,
-            "errors": (
-                f"block-averaged standard errors over correlated frames: {nb} blocks of "
-                f"~{n_kept / max(nb, 1):.3g} consecutive frames each"
-            ),
-            "n_blocks": nb,
-            "count_meaning": "particle samples per slice summed over the averaged frames",
-        }
-    )
-    if wall_friction is not None and math.isfinite(mu_crit):
-        summary["wall_friction"] = wall_friction
-        summary["mellmann_predicts"] = (
-            "slipping (mu_w < mu_w*)" if wall_friction < mu_crit else "no bed slip (mu_w >= mu_w*)"
+    def run(self) -> AnalysisResults:
+        """Read the frames once, average after the steady cut; return the results (nothing written)."""
+        geom = self.geometry
+        self._screen = FrameScreen(self.files)
+        # ---- the pass: time series and the steady cut, and what the averaging needs (cache.py)
+        self._surf, self._rot = SurfaceAngle(geom), BedRotation(geom)
+        self._cache = SteadyCache(
+            geom, self._surf, half_width_m=self.half_width_m, max_bytes=int(self.cache_mb * (1 << 20))
         )
-    # dumps with the opt-in wall-force columns only (run.wall_forces): a pass of its own (wallforce.py)
-    mech = wall_mechanics(
-        files, geom, from_step=int(steps[cut]), n_frames=n_kept, mu_wall=wall_friction, n_blocks=n_blocks, g_mps2=g_mps2
-    )
-    if mech is not None:
-        summary["wall_mechanics"] = mech
-    # the wall layer along the arc, over the same steady frames (kept per frame in pass 1)
-    arc.conclude(cut)
-    summary["wall_arc"] = arc.summary(theta_deg=theta_mean, eps_deg=summary["segment_half_angle_deg"])
-    _write_csv(out / "wall_arc.csv", WALL_ARC_COLUMNS, arc.rows())
-    # ---- write
-    nz = np.flatnonzero(P.count > 0)
-    rows = []
-    if len(nz):
-        for k in range(nz[0], nz[-1] + 1):
-            rows.append(
-                [
-                    float(P.r_m[k]),
-                    float(P.v_t_mps[k]),
-                    float(P.v_t_err_mps[k]),
-                    float(P.spin_radps[k]),
-                    float(P.spin_err_radps[k]),
-                    int(P.count[k]),
-                ]
+        self._snap = _Snapshot(geom)
+        kw = dict(n_blocks=self.n_blocks, mu_wall=self.wall_friction, g_mps2=self.g_mps2)
+        self._arc, self._mech = WallArc(geom, **kw), WallMechanics(geom, **kw)
+        run_many([self._surf, self._rot, self._cache, self._snap, self._arc, self._mech], self._frames())
+        self.passes = 1
+        if self._surf.n_frames == 0:
+            rep = self._screen.report()
+            raise InputError(
+                "dump",
+                self.files if len(self.files) > 1 else self.files[0],
+                f"dumps holding at least one complete frame with atoms ({rep['files']} file(s): "
+                f"{rep['n_files_without_frames']} without a complete frame, "
+                f"{rep['n_zero_atom_frames']} frame(s) with zero atoms)",
             )
-    _write_csv(out / "profile.csv", PROFILE_COLUMNS, rows)
-    for key, why in undefined.items():
-        note_undefined(summary, key, why)
-    summary, _ = guard(summary, where=str(out / "summary.json"))  # out of bounds: NaN with a reason, warned
-    S = snap.results
-    if S:
-        np.savez_compressed(
-            out / "snapshot.npz",
-            x=S.x,
-            y=S.y,
-            radius=S.radius,
-            speed=S.speed,
-            step=S.step,
-            theta_deg=theta_mean,
-            r_s_m=r_s,
-            radius_m=R,
-            mirrored=geom.rpm < 0,
+        self._screen.warn()
+        try:
+            return self._conclude()
+        finally:
+            self._cache.release()
+
+    def _timeseries(self) -> tuple:
+        S = self._surf.results
+        names = list(THETA_DEFINITIONS)
+        header = ["step", "theta_deg", "omega_bed_radps", "n_particles"] + [f"theta_{k}_deg" for k in names]
+        rows = zip(
+            S.step.tolist(),
+            S.theta_deg.tolist(),
+            self._rot.results.omega_bed_radps.tolist(),
+            self._rot.results.n_particles.tolist(),
+            *[S[f"theta_{k}_deg"].tolist() for k in names],
         )
-    _finish(out, summary, plots, have_profile=True)
-    return _jsonable(summary)
+        return header, list(rows)
+
+    def _conclude(self) -> AnalysisResults:
+        geom, surf, n_blocks = self.geometry, self._surf, self.n_blocks
+        n_total = surf.n_frames
+        out = AnalysisResults(summary={}, tables={TIMESERIES_CSV: self._timeseries()})
+        steps, theta = surf.results.step, surf.results.theta_deg
+        wbed = self._rot.results.omega_bed_radps
+        steady = detect_steady(steps, theta, wbed, geom.omega_radps, min_frames=self.min_frames, dt_s=self.dt_s)
+        if steady["steady"] and not steady.get("decorrelated", True):
+            log.warning("%s", steady["decorrelation_warning"])
+        cut = steady["cut_frames"]
+        fr = physics.froude_number(geom.omega_radps, geom.diameter_m, self.g_mps2)
+        summary = out.summary
+        summary.update(
+            {
+                "inputs": {
+                    "dumps": [str(f) for f in self.files],
+                    "rpm": self.rpm,
+                    "drum_diameter_m": self.drum_diameter_m,
+                    "band_m": self.band_m,
+                    "axis": self.axis,
+                    "gravity": self.gravity,
+                    "slice_m": self.slice_m,
+                    "half_width_m": self.half_width_m,
+                    "n_blocks_requested": n_blocks,
+                },
+                "n_frames_total": n_total,
+                "dump_screen": {**self._screen.report(), **self.origin},
+                "steady": bool(steady["steady"]),
+                "steady_from_step": steady["steady_from_step"],
+                "steady_decorrelated": steady.get("decorrelated"),
+                "steady_detection": steady,
+                "froude": fr,
+            }
+        )
+        if not steady["steady"] and self.require_steady:
+            summary.update(
+                n_frames=0,
+                averaged=False,
+                regime="not steady",
+                note="run never reached a steady state: not averaged (" + steady["reason"] + ")",
+            )
+            return out
+
+        # ---- time-averaged θ over the kept frames
+        theta_mean, theta_err = series_mean_error(theta[cut:], n_blocks)
+        if not math.isfinite(theta_mean):
+            raise InputError(
+                "dump", [str(f) for f in self.files], "frames with a bed large enough to define a free surface"
+            )
+        n_kept = n_total - cut
+        # every θ definition over the same kept frames, with the same block errors
+        theta_defs: dict = {}
+        for k in THETA_DEFINITIONS:
+            m, e = series_mean_error(surf.results[f"theta_{k}_deg"][cut:], n_blocks)
+            theta_defs[f"{k}_deg"], theta_defs[f"{k}_err_deg"] = m, e
+        theta_defs["methods"] = dict(THETA_DEFINITIONS)
+
+        prof, wall = self._profiles(cut, theta_mean, n_kept)
+        summary["passes"] = self.passes
+        self._averages(summary, prof, wall, cut, n_kept, steady, fr, theta_mean, theta_err, theta_defs)
+        # the wall layer along the arc and its mechanics, over the same steady frames (kept per frame)
+        self._mech.conclude(cut)
+        mech = self._mech.summary()
+        if mech is not None:
+            summary["wall_mechanics"] = mech
+        self._arc.conclude(cut)
+        summary["wall_arc"] = self._arc.summary(theta_deg=theta_mean, eps_deg=summary["segment_half_angle_deg"])
+        out.tables[WALL_ARC_CSV] = (WALL_ARC_COLUMNS, self._arc.rows())
+        out.tables[PROFILE_CSV] = (PROFILE_COLUMNS, _profile_rows(prof.results))
+        for key, why in self._undefined.items():
+            note_undefined(summary, key, why)
+        out.summary, _ = guard(summary, where=self.where)  # out of bounds: NaN with a reason, warned
+        S = self._snap.results
+        if S:
+            out.snapshot = {
+                k: np.asarray(v)
+                for k, v in dict(
+                    x=S.x,
+                    y=S.y,
+                    radius=S.radius,
+                    speed=S.speed,
+                    step=S.step,
+                    theta_deg=theta_mean,
+                    r_s_m=self._r_s,
+                    radius_m=geom.radius_m,
+                    mirrored=geom.rpm < 0,
+                ).items()
+            }
+        return out
+
+    def _profiles(self, cut: int, theta_mean: float, n_kept: int) -> tuple[TangentialProfile, WallContact]:
+        """The profile and the wall ratios over the kept frames: from the cache, else a second pass."""
+        geom = self.geometry
+        prof = TangentialProfile(
+            geom, theta_mean, n_kept, n_blocks=self.n_blocks, slice_m=self.slice_m, half_width_m=self.half_width_m
+        )
+        wall = WallContact(geom, n_kept, n_blocks=self.n_blocks)
+        if self._cache.covers(cut, theta_mean):
+            self._cache.replay(cut, prof, wall)
+        else:  # a steady frame's θ too far from the mean for its cached slab, or the cache was full
+            log.info("reading the %d steady frames again (%s)", n_kept, self._cache.why_not(cut, theta_mean))
+            self._cache.release()
+            run_many([prof, wall], itertools.islice(self._frames(), cut, None))
+            self.passes = 2
+        return prof, wall
+
+    def _averages(self, summary, prof, wall, cut, n_kept, steady, fr, theta_mean, theta_err, theta_defs) -> None:
+        """The profile's fits, the fill level, the wall ratios and the regime, into ``summary``."""
+        geom, g_mps2 = self.geometry, self.g_mps2
+        P = prof.results
+        d_mean = P.mean_diameter_m
+        R = geom.radius_m
+        r_s = self._r_s = surface_radius_from_counts(P.r_m, P.count, d_mean)
+        fill, eps = fill_level_from_surface(r_s, R)
+        r_max = self.fit_r_max_m if self.fit_r_max_m is not None else R - d_mean
+        fits = {
+            "omega_fixed": fit_nakagawa(
+                P.r_m, P.v_t_mps, P.v_t_err_mps, r_s_m=r_s, r_max_m=r_max, omega_fixed_radps=geom.omega_radps
+            ),
+            "omega_free": fit_nakagawa(P.r_m, P.v_t_mps, P.v_t_err_mps, r_s_m=r_s, r_max_m=r_max),
+            # the paper's own Fig. 4 procedure (r0 = 29 mm by hand): decides claim F4.V_m
+            "paper_procedure": fit_nakagawa_paper(P.r_m, P.v_t_mps, P.v_t_err_mps, omega_radps=geom.omega_radps),
+        }
+        fill_defs, self._undefined = _fill_definitions(
+            prof,
+            self._surf.results,
+            cut,
+            self.n_blocks,
+            fill=fill,
+            r_s=r_s,
+            R=R,
+            d_mean=d_mean,
+            slice_m=self.slice_m,
+            half_width_m=self.half_width_m,
+        )
+        W = wall.results
+        mu_crit = mellmann_mu_w_crit(theta_mean, fill, eps, geom.omega_radps, geom.diameter_m, g_mps2)
+        regime = classify_regime(
+            froude=fr,
+            velocity_ratio=W.velocity_ratio,
+            velocity_ratio_rigid=W.velocity_ratio_rigid,
+            spin_over_omega=W.spin_over_omega,
+        )
+        nb = P.n_blocks
+        band_half = self._snap.results.get("band_half_m", math.inf)
+        summary.update(
+            {
+                "averaged": True,
+                "averaged_unsteady": not steady["steady"],
+                "n_frames": n_kept,
+                "angle_of_repose_deg": theta_mean,
+                "angle_of_repose_err_deg": theta_err,
+                "angle_of_repose_method": "free-surface line fit per frame (top-layer median heights "
+                "in columns across the central 60 % of the chord, iterated), "
+                "mean over the steady frames",
+                "theta_definitions": theta_defs,
+                "r_s_m": r_s,
+                "r_s_method": "half of the bulk level of the count profile smoothed over one diameter",
+                "fill_level": fill,
+                "fill_level_definitions": fill_defs,
+                "segment_half_angle_deg": math.degrees(eps) if math.isfinite(eps) else math.nan,
+                "mean_particle_diameter_m": d_mean,
+                "band_used_m": 2 * band_half if math.isfinite(band_half) else "whole length",
+                "nakagawa": fits,
+                "wall": dict(W),
+                "mellmann_mu_w_crit": mu_crit,
+                "regime": regime,
+                "regime_rule": REGIME_RULE,
+                "errors": (
+                    f"block-averaged standard errors over correlated frames: {nb} blocks of "
+                    f"~{n_kept / max(nb, 1):.3g} consecutive frames each"
+                ),
+                "n_blocks": nb,
+                "count_meaning": "particle samples per slice summed over the averaged frames",
+            }
+        )
+        if self.wall_friction is not None and math.isfinite(mu_crit):
+            summary["wall_friction"] = self.wall_friction
+            summary["mellmann_predicts"] = (
+                "slipping (mu_w < mu_w*)" if self.wall_friction < mu_crit else "no bed slip (mu_w >= mu_w*)"
+            )
+
+
+def _profile_rows(P) -> list[list]:
+    """``profile.csv``'s rows: the slices from the first to the last with a sample."""
+    nz = np.flatnonzero(P.count > 0)
+    if not len(nz):
+        return []
+    return [
+        [
+            float(P.r_m[k]),
+            float(P.v_t_mps[k]),
+            float(P.v_t_err_mps[k]),
+            float(P.spin_radps[k]),
+            float(P.spin_err_radps[k]),
+            int(P.count[k]),
+        ]
+        for k in range(nz[0], nz[-1] + 1)
+    ]
+
+
+def analyze(paths, out_dir, **options) -> dict:
+    """Analyse a drum trajectory and write the results into ``out_dir``; return the summary.
+
+    :class:`DrumAnalysis` ``(paths, **options).run()`` then :meth:`.io.AnalysisFolder.write`
+    (the tables, the snapshot and ``summary.json``, once). No figures: drawing them is
+    :mod:`liggghts_drum.plots`' (``liggghts_drum.workflow.analyze_dumps`` composes all three).
+
+    Returns
+    -------
+    dict
+        The summary as ``summary.json`` holds it; see docs/analysis.md.
+    """
+    folder = AnalysisFolder(out_dir).check()
+    results = DrumAnalysis(paths, where=str(folder.summary_file), **options).run()
+    folder.write(results)
+    return results.summary_json()
 
 
 def _fill_definitions(
@@ -609,14 +663,3 @@ def _fill_definitions(
         "mean_particle_volume_m3": vp,
         "methods": dict(FILL_DEFINITIONS),
     }, reasons
-
-
-def _finish(out: Path, summary: dict, plots: bool, have_profile: bool) -> None:
-    with open(out / "summary.json", "w") as fh:
-        json.dump(_jsonable(summary), fh, indent=2, allow_nan=False)
-    if plots:
-        from .. import plots as _plots
-
-        summary["figures"] = _plots.plot_all(out)
-        with open(out / "summary.json", "w") as fh:
-            json.dump(_jsonable(summary), fh, indent=2, allow_nan=False)

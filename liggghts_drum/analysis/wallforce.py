@@ -4,7 +4,7 @@ Input: dumps with the drum wall's force on each grain, ``f_force_drum[1..3]``
 (:data:`~liggghts_drum.deck.render.WALL_FORCE_COLUMNS`), which both engines write when the
 scene sets ``run.wall_forces`` (LIGGGHTS 3.8: ``fix drum wall/gran ... store_force yes``,
 docs/liggghts-3.8-notes.md §11). Without those columns there is nothing to report and
-:func:`wall_mechanics` returns None.
+:meth:`WallMechanics.results` is None.
 
 Per steady frame, for the grains of the wall layer (:func:`~.wall.touches_wall`, in the axial
 band), in the canonical frame (drum turning counter-clockwise about +z'):
@@ -48,8 +48,7 @@ import types
 import numpy as np
 
 from ..deck.render import WALL_FORCE_COLUMNS
-from ..frames import iter_frames
-from .base import REQUIRED_COLUMNS, BlockAccumulator, DrumGeometry, FrameScreen, _rotate
+from .base import AnalysisBase, BlockAccumulator, DrumGeometry, _rotate
 from .wall import CONTACT_TOL, azimuthal_velocity, touches_wall
 
 __all__ = [
@@ -60,7 +59,6 @@ __all__ = [
     "at_coulomb_limit",
     "decompose",
     "mobilised_friction",
-    "wall_mechanics",
     "wall_rows",
 ]
 
@@ -207,14 +205,17 @@ def wall_rows(
     )
 
 
-class WallMechanics:
+class WallMechanics(AnalysisBase):
     """Block-averaged wall forces, friction and torques over the steady frames (see module docstring).
+
+    Each frame's sums are kept (a few numbers), so that the averaging can start at a steady cut
+    found after the pass (:meth:`conclude`), in the same pass as every other analysis
+    (:class:`~.pipeline.DrumAnalysis`). Whether the dumps have the wall-force columns is decided
+    by the first frame: without them nothing is computed and :meth:`results` is None.
 
     Parameters
     ----------
     geometry : DrumGeometry
-    n_frames : int
-        Steady frames expected (for the block layout).
     mu_wall : float or None
         The wall friction coefficient (None: no mobilised friction or sliding fraction).
     n_blocks : int
@@ -226,27 +227,38 @@ class WallMechanics:
     def __init__(
         self,
         geometry: DrumGeometry,
-        n_frames: int,
         *,
         mu_wall: float | None,
         n_blocks: int = 10,
         g_mps2: float = 9.81,
         contact_tol: float = CONTACT_TOL,
     ):
-        self.geometry = geometry
-        self.n_expected = max(1, int(n_frames))
-        self.n_blocks = max(1, min(int(n_blocks), self.n_expected))
+        super().__init__(geometry)
+        self.n_blocks_requested = int(n_blocks)
         self.mu_wall = mu_wall
         self.g = float(g_mps2)
         self.contact_tol = float(contact_tol)
-        self.contacts = BlockAccumulator(self.n_blocks, 1, _CONTACT_NAMES)
-        self.frames = BlockAccumulator(self.n_blocks, 1, _FRAME_NAMES)
-        self.n_frames = 0
-        self.n_layer = 0  # wall-layer grains (geometric rule) summed over frames
-        self.n_force_outside = 0  # grains with a wall force that the rule does not count
+        # only their frame_sums are used (they do not depend on the blocks)
+        self._contacts_t = BlockAccumulator(1, 1, _CONTACT_NAMES)
+        self._frames_t = BlockAccumulator(1, 1, _FRAME_NAMES)
+        self._prepare()
 
-    def add(self, frame) -> None:
-        """Add one steady frame (a :class:`~liggghts_drum.frames.Frame` with the force columns)."""
+    def _prepare(self):
+        self._sums: list[tuple | None] = []
+        self.has_forces: bool | None = None  # decided by the first frame
+
+    def _single_frame(self, index, p, frame):
+        if self.has_forces is None:
+            self.has_forces = all(c in frame for c in WALL_FORCE_COLUMNS)
+        ok = self.has_forces and all(c in frame for c in WALL_FORCE_COLUMNS)
+        self._sums.append(self.frame_sums(frame, p) if ok else None)
+
+    def frame_sums(self, frame, bed) -> tuple:
+        """One frame's sums: ``(contact sums, frame sums, layer grains, forces outside the rule)``.
+
+        ``bed`` is the frame's :class:`~.base.Particles` (bodies: a clump's weight once, at its
+        centre of mass).
+        """
         g = self.geometry
         w = wall_rows(frame, g, self.contact_tol)
         x, y, vx, vy, spin, a, mass = w.x, w.y, w.vx, w.vy, w.spin, w.radius, w.mass
@@ -254,16 +266,12 @@ class WallMechanics:
         wR, om = g.wall_speed_mps, g.omega_radps
         half = g.band_half_length(frame)
         pushed = f_n > 0
-        self.n_layer += int(layer.sum())
-        self.n_force_outside += int((pushed & band & ~layer).sum())
         c = layer & pushed
         weight = mass[c] * self.g
         vphi = azimuthal_velocity(x[c], y[c], vx[c], vy[c], rho[c])
         ratio = mobilised_friction(f_n[c], f_t[c], fz[c], self.mu_wall)
         sliding = at_coulomb_limit(ratio)
-        block = min(self.n_frames * self.n_blocks // self.n_expected, self.n_blocks - 1)
-        self.contacts.add(
-            block,
+        contacts = self._contacts_t.frame_sums(
             np.zeros(int(c.sum()), dtype=np.int64),
             f_n_n=f_n[c],
             f_t_n=f_t[c],
@@ -278,14 +286,12 @@ class WallMechanics:
         )
         # torques about the axis (positive with the drum); the wall's acts at the contact, rho + a
         t_wall = (rho + a) * f_t
-        bed = g.particles(frame)  # bodies: a clump's weight once, at its centre of mass
         length = 2.0 * half if math.isfinite(half) else float(np.ptp(frame.box[g.axis_index()]))
         layer_wall = float(t_wall[layer].sum()) / length
         clumps = "mol" in frame and bool((frame["mol"] > 0).any())  # a row's mass is its body's
         layers = self._layers(x, y, vx, vy, rho, a, band, layer)
         layer_weight = math.nan if clumps else -self.g * float((mass[layer] * x[layer]).sum()) / length
-        self.frames.add(
-            block,
+        frames = self._frames_t.frame_sums(
             np.zeros(1, dtype=np.int64),
             n_contacts=np.array([float(c.sum())]),
             wall_torque_nm=np.array([float(t_wall[pushed].sum())]),
@@ -295,7 +301,35 @@ class WallMechanics:
             layer_torque_from_bed_nm_per_m=np.array([-(layer_wall + layer_weight)]),
             **{k: np.array([v]) for k, v in layers.items()},
         )
-        self.n_frames += 1
+        return contacts, frames, int(layer.sum()), int((pushed & band & ~layer).sum())
+
+    def _conclude(self):
+        self.conclude(0)
+
+    def conclude(self, first_frame: int = 0) -> None:
+        """Block-average the frames from ``first_frame`` (0-based, in pass order) on.
+
+        The blocks are laid out over all those frames; a frame without the force columns is left
+        out of them (as a frame that was never added).
+        """
+        kept = self._sums[int(first_frame) :]
+        n_expected = max(1, len(kept))
+        self.n_blocks = max(1, min(self.n_blocks_requested, n_expected))
+        self.contacts = BlockAccumulator(self.n_blocks, 1, _CONTACT_NAMES)
+        self.frames = BlockAccumulator(self.n_blocks, 1, _FRAME_NAMES)
+        self.n_layer = 0  # wall-layer grains (geometric rule) summed over frames
+        self.n_force_outside = 0  # grains with a wall force that the rule does not count
+        n = 0
+        for s in kept:
+            if s is None:
+                continue
+            block = min(n * self.n_blocks // n_expected, self.n_blocks - 1)
+            self.contacts.add_sums(block, s[0])
+            self.frames.add_sums(block, s[1])
+            self.n_layer += s[2]
+            self.n_force_outside += s[3]
+            n += 1
+        self.n_frames = n
 
     def _layers(self, x, y, vx, vy, rho, a, band, layer1) -> dict[str, float]:
         """One frame's first- and second-layer means and the layer slip (module docstring)."""
@@ -313,8 +347,11 @@ class WallMechanics:
         out["layer_slip"] = out["layer1_angular_velocity_ratio"] - out["layer2_angular_velocity_ratio"]
         return out
 
-    def results(self) -> dict:
-        """The ``wall_mechanics`` table of ``summary.json``."""
+    def summary(self) -> dict | None:
+        """The ``wall_mechanics`` table of ``summary.json`` (after :meth:`conclude`), None without
+        wall forces or a frame that has them."""
+        if not self.has_forces or not self.n_frames:
+            return None
         out: dict = {}
         for acc in (self.contacts, self.frames):
             for name in acc.names:
@@ -343,35 +380,3 @@ class WallMechanics:
             columns=list(WALL_FORCE_COLUMNS),
         )
         return out
-
-
-def has_wall_forces(files) -> bool:
-    """True when the first frame of ``files`` has the wall-force columns."""
-    for fr in iter_frames(files, columns=("x",), optional=WALL_FORCE_COLUMNS):  # one frame, four columns
-        return all(c in fr for c in WALL_FORCE_COLUMNS)
-    return False
-
-
-def wall_mechanics(
-    files,
-    geometry: DrumGeometry,
-    *,
-    from_step: int,
-    n_frames: int,
-    mu_wall: float | None,
-    n_blocks: int = 10,
-    g_mps2: float = 9.81,
-) -> dict | None:
-    """Wall mechanics over the frames from ``from_step`` on, or None when the dumps have no wall forces.
-
-    A pass of its own over the dumps (only dumps with the opt-in columns pay for it).
-    """
-    if not has_wall_forces(files):
-        return None
-    axis = geometry.axis.strip().lstrip("+-").lower()
-    optional = (f"omega{axis}", "radius", "mass", "mol", *WALL_FORCE_COLUMNS)
-    wm = WallMechanics(geometry, n_frames, mu_wall=mu_wall, n_blocks=n_blocks, g_mps2=g_mps2)
-    for fr in FrameScreen(files).read(REQUIRED_COLUMNS, optional):
-        if fr.step >= from_step and all(c in fr for c in WALL_FORCE_COLUMNS):
-            wm.add(fr)
-    return wm.results() if wm.n_frames else None

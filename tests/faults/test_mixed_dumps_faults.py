@@ -45,7 +45,7 @@ def _dump(path, step, n=300, seed=0, radius=0.0015, shuffle=False, ids=None):
 def _analyze(files, tmp_path, **kw):
     kw.setdefault("rpm", 10.0)
     kw.setdefault("drum_diameter_m", 0.1)
-    return analyze(files, tmp_path / "out", plots=False, require_steady=False, min_frames=3, n_blocks=2, **kw)
+    return analyze(files, tmp_path / "out", require_steady=False, min_frames=3, n_blocks=2, **kw)
 
 
 def _cli(argv, capsys):

@@ -60,7 +60,6 @@ def test_tau_in_seconds_does_not_depend_on_the_dump_interval(run, tmp_path):
             rpm=scene.drum.rpm,
             drum_diameter_m=scene.drum.diameter_m,
             band_m=None,
-            plots=False,
             dt_s=dt_s,
         )
         assert s["steady"]

@@ -160,10 +160,7 @@ def test_single_sphere_closed_forms(engine, tmp_path):
     assert max(abs(math.atan2(f["x"][0], -f["y"][0])) for f in phase["rolling"]) > 0.03  # a real swing
 
     def mechanics(frs):
-        wm = WallMechanics(geom, len(frs), mu_wall=MU_W, n_blocks=3, g_mps2=g)
-        for fr in frs:
-            wm.add(fr)
-        return wm.results()
+        return WallMechanics(geom, mu_wall=MU_W, n_blocks=3, g_mps2=g).run(frs).summary()
 
     slide, roll = mechanics(phase["sliding"]), mechanics(phase["rolling"])
     assert slide["sliding_fraction"] == 1.0 and roll["sliding_fraction"] == 0.0

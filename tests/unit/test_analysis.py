@@ -12,10 +12,10 @@ import pytest
 from liggghts_drum import physics
 from liggghts_drum.analysis import (
     add_analyze_arguments,
+    analysis_options,
     analyze,
     block_mean_error,
     classify_regime,
-    cli_analyze,
     detect_steady,
     fit_nakagawa,
     join_signed_values,
@@ -26,6 +26,7 @@ from liggghts_drum.analysis.base import surface_axes
 from liggghts_drum.analysis.synthetic import nakagawa_fields, rigid_fields, segment_bed, write_bed_dump
 from liggghts_drum.errors import InputError
 from liggghts_drum.frames import DumpError, write_dump
+from liggghts_drum.workflow import analyze_dumps
 
 TINY = Path(__file__).resolve().parents[1] / "data" / "liggghts_tiny" / "dump.tiny.txt.gz"
 RPM = 10.0
@@ -72,7 +73,7 @@ def rigid_bed_maker(rng, n=4000, noise=0.002, wall_v=None, wall_spin=None):
 def rigid(tmp_path_factory):
     d = tmp_path_factory.mktemp("rigid")
     write_bed_dump(d / "dump.txt", 16, rigid_bed_maker(np.random.default_rng(1)))
-    s = analyze(d / "dump.txt", d / "out", rpm=RPM, drum_diameter_m=2 * R)
+    s = analyze_dumps(d / "dump.txt", d / "out", rpm=RPM, drum_diameter_m=2 * R)  # with the figures
     return s, d / "out"
 
 
@@ -125,7 +126,7 @@ def test_conventions_mirrored_and_rotated_axes(tmp_path):
         return f
 
     write_bed_dump(tmp_path / "cw.txt", 12, mirrored)
-    s = analyze(tmp_path / "cw.txt", tmp_path / "cw", rpm=-RPM, drum_diameter_m=2 * R, plots=False)
+    s = analyze(tmp_path / "cw.txt", tmp_path / "cw", rpm=-RPM, drum_diameter_m=2 * R)
     assert s["angle_of_repose_deg"] == pytest.approx(THETA, abs=0.5)
     P = pd.read_csv(tmp_path / "cw" / "profile.csv")
     P = P[P["count"] > 10]
@@ -157,7 +158,6 @@ def test_conventions_mirrored_and_rotated_axes(tmp_path):
         axis="x",
         gravity="-z",
         band_m=None,
-        plots=False,
     )
     assert s2["angle_of_repose_deg"] == pytest.approx(THETA, abs=0.5)
     assert s2["wall"]["spin_over_omega"] == pytest.approx(1.0, rel=1e-6)
@@ -198,7 +198,7 @@ def test_fit_nakagawa_exact_data():
 
 def test_imposed_wall_slip_and_spin(tmp_path):
     write_bed_dump(tmp_path / "w.txt", 12, rigid_bed_maker(np.random.default_rng(3), n=3000, wall_v=0.6, wall_spin=5.0))
-    s = analyze(tmp_path / "w.txt", tmp_path / "out", rpm=RPM, drum_diameter_m=2 * R, plots=False)
+    s = analyze(tmp_path / "w.txt", tmp_path / "out", rpm=RPM, drum_diameter_m=2 * R)
     w = s["wall"]
     assert w["velocity_ratio"] == pytest.approx(0.6, rel=1e-6)
     assert w["spin_ratio"] == pytest.approx(5.0 * A / R, rel=1e-6)
@@ -217,7 +217,7 @@ def test_transient_is_cut_and_reported(tmp_path):
         return b
 
     write_bed_dump(tmp_path / "t.txt", 30, make, dstep=500)
-    s = analyze(tmp_path / "t.txt", tmp_path / "out", rpm=RPM, drum_diameter_m=2 * R, plots=False)
+    s = analyze(tmp_path / "t.txt", tmp_path / "out", rpm=RPM, drum_diameter_m=2 * R)
     assert s["steady"] and s["steady_from_step"] == 6 * 500
     assert s["n_frames"] == 24 and s["n_frames_total"] == 30
     assert s["angle_of_repose_deg"] == pytest.approx(THETA, abs=0.5)
@@ -335,7 +335,7 @@ def test_cli_arguments_drive_analyze(tmp_path):
         ).gravity
         == "-z"
     )
-    s = cli_analyze(args)
+    s = analyze(args.dumps, args.output, **analysis_options(args))
     assert args.band_m is None and s["averaged"] and (tmp_path / "c" / "profile.csv").exists()
     assert not (tmp_path / "c" / "fig3_tvp.png").exists()
 
@@ -380,7 +380,7 @@ def test_clumps_are_analysed_as_bodies(tmp_path):
         write_dump(
             tmp_path / "clumps.txt", k * 1000, cols, box, boundary=("ff", "ff", "pp"), append=k > 0, float_format="%.9g"
         )
-    s = analyze(tmp_path / "clumps.txt", tmp_path / "out", rpm=RPM, drum_diameter_m=2 * R, plots=False)
+    s = analyze(tmp_path / "clumps.txt", tmp_path / "out", rpm=RPM, drum_diameter_m=2 * R)
     ts = pd.read_csv(tmp_path / "out" / "timeseries.csv")
     assert (ts.n_particles == 2500 + 150).all()  # bodies, not spheres
     np.testing.assert_allclose(ts.omega_bed_radps, OM, rtol=1e-6)

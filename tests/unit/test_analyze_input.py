@@ -44,7 +44,7 @@ def dumps(folder, steps, seed=0, n=600):
 def run(paths, tmp_path, **kw):
     kw.setdefault("rpm", RPM)
     kw.setdefault("drum_diameter_m", 2 * R)
-    return analyze(paths, tmp_path / "out", plots=False, require_steady=False, min_frames=3, n_blocks=2, **kw)
+    return analyze(paths, tmp_path / "out", require_steady=False, min_frames=3, n_blocks=2, **kw)
 
 
 # ----------------------------------------------------------------------------- one run

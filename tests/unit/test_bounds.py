@@ -133,7 +133,7 @@ def test_the_analysis_of_a_shallow_bed_says_why_it_has_no_packing(tmp_path):
         return b
 
     write_bed_dump(tmp_path / "d.txt", 12, make)
-    s = analyze(tmp_path / "d.txt", tmp_path / "out", rpm=10.0, drum_diameter_m=2 * R, plots=False)
+    s = analyze(tmp_path / "d.txt", tmp_path / "out", rpm=10.0, drum_diameter_m=2 * R)
     written = json.loads((tmp_path / "out" / "summary.json").read_text())
     for got in (s, written):
         assert got["fill_level_definitions"]["passive_solid_fraction"] is None

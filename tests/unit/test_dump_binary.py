@@ -128,7 +128,7 @@ def test_liggghts_binary_on_two_ranks_has_one_chunk_per_rank(tmp_path):
 
 @pytest.mark.liggghts
 def test_analysis_of_liggghts_binary_equals_full_precision_text(tiny_run, tmp_path):
-    kw = dict(rpm=30, drum_diameter_m=0.05, plots=False, require_steady=False, min_frames=3)
+    kw = dict(rpm=30, drum_diameter_m=0.05, require_steady=False, min_frames=3)
     analyze(str(tiny_run / "bin" / "dump.*.bin"), tmp_path / "b", **kw)
     analyze(tiny_run / "full.txt", tmp_path / "f", **kw)
     analyze(tiny_run / "dump.txt", tmp_path / "t", **kw)
@@ -164,7 +164,7 @@ def test_converted_binary_analyses_identically_to_its_text(tmp_path, columns, na
         assert (b.step, b.boundary, b.names) == (t.step, t.boundary, names) and np.array_equal(b.box, t.box)
         for c in names:
             assert b[c].dtype == t[c].dtype and np.array_equal(b[c].view(np.int64), t[c].view(np.int64)), c
-    kw = dict(rpm=30, drum_diameter_m=0.05, plots=False, require_steady=False, min_frames=3)
+    kw = dict(rpm=30, drum_diameter_m=0.05, require_steady=False, min_frames=3)
     analyze(TINY / "dump.tiny.txt.gz", tmp_path / "t", **kw)
     analyze(tmp_path / "bin" / "dump.tiny.bin", tmp_path / "b", **kw)
     assert _summary(tmp_path / "t") == _summary(tmp_path / "b")
@@ -183,7 +183,7 @@ def test_per_step_dumps_with_a_cut_last_file_analyse_alike_in_both_formats(tmp_p
     for folder, ext in (("t", "txt"), ("b", "bin")):
         last = tmp_path / folder / f"dump.13000.{ext}"
         last.write_bytes(last.read_bytes()[: last.stat().st_size * 2 // 3])  # cut within the atom values
-    kw = dict(rpm=10, drum_diameter_m=0.1, plots=False, min_frames=10, n_blocks=4)
+    kw = dict(rpm=10, drum_diameter_m=0.1, min_frames=10, n_blocks=4)
     out = {}
     for folder, ext in (("t", "txt"), ("b", "bin")):
         with pytest.warns(UserWarning, match=rf"dump\.13000\.{ext}.*truncated last frame \(step 13000\) dropped"):
@@ -201,7 +201,7 @@ def test_one_pass_equals_two_passes_on_a_steady_bed(tmp_path):
     dump = tmp_path / "d.txt"
     write_bed_dump(dump, 24, rigid_beds(3, 2000), step0=0, dstep=1000)
     convert_dumps(dump, tmp_path / "bin")
-    kw = dict(rpm=10, drum_diameter_m=0.1, plots=False, min_frames=10, n_blocks=4)
+    kw = dict(rpm=10, drum_diameter_m=0.1, min_frames=10, n_blocks=4)
     one = analyze(tmp_path / "bin" / "d.bin", tmp_path / "one", **kw)
     two = analyze(dump, tmp_path / "two", cache_mb=0, **kw)
     assert one["passes"] == 1 and two["passes"] == 2 and one["n_frames"] > 10
@@ -477,7 +477,7 @@ def test_a_folder_and_a_file_of_both_versions_analyse_as_the_text(tmp_path):
         convert_dumps(tmp_path / "t" / f"dump.{fr.step}.txt", tmp_path / "b", to=to)
     heads = {p.read_bytes()[:8] == MAGIC for p in (tmp_path / "b").glob("dump.*.bin")}
     assert heads == {True, False}
-    kw = dict(rpm=30, drum_diameter_m=0.05, plots=False, require_steady=False, min_frames=3)
+    kw = dict(rpm=30, drum_diameter_m=0.05, require_steady=False, min_frames=3)
     analyze(str(tmp_path / "t" / "dump.*.txt"), tmp_path / "out_t", **kw)
     analyze(tmp_path / "b", tmp_path / "out_b", **kw)
     assert _summary(tmp_path / "out_t") == _summary(tmp_path / "out_b")

@@ -68,10 +68,10 @@ def test_an_accurate_run_records_no_warnings(tmp_path):
 
 
 def test_the_analysis_summary_carries_the_warning(tmp_path, monkeypatch):
-    def fake_analysis(scene, run_dir):  # the shared analysis needs a longer run than this one
+    def fake_analysis(scene, run_dir, amend=None):  # the shared analysis needs a longer run than this one
         from liggghts_drum.io import write_json
 
-        summary = {"angle_of_repose_deg": 20.0, "regime": "rolling"}
+        summary = amend({"angle_of_repose_deg": 20.0, "regime": "rolling"})
         write_json(RunFolder(run_dir).summary_file, summary)
         return summary
 

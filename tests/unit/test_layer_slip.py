@@ -48,11 +48,9 @@ def _frame(step, layers, rng):
 
 def _mechanics(layers, n_frames=20, seed=1):
     g = DrumGeometry(rpm=RPM, diameter_m=2 * R, band_m=None, particle_diameter_m=D)
-    wm = WallMechanics(g, n_frames, mu_wall=0.7)
     rng = np.random.default_rng(seed)
-    for i in range(n_frames):
-        wm.add(_frame(1000 * i, layers, rng))
-    return g, wm.results()
+    frames = [_frame(1000 * i, layers, rng) for i in range(n_frames)]
+    return g, WallMechanics(g, mu_wall=0.7).run(frames).summary()
 
 
 def test_known_layer_velocities_give_the_layer_slip():

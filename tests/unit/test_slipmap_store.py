@@ -248,10 +248,10 @@ def test_reanalyse_republishes_a_point_published_with_the_same_scene_and_model(
     (store / low.name / "stale.txt").write_text("from the old entry")
     before = {p.name: (store / p.name / "summary.json").read_text() for p in (low, mid, busy)}
 
-    def analyse_now(scene, run_dir):  # the current analysis: what the run's own would write
+    def analyse_now(scene, run_dir, amend=None):  # the current analysis: what the run's own would write
         out = Path(run_dir) / "analysis"
         wall_arc_csv(out / "wall_arc.csv", slip=0.4)
-        summary = json.loads((out / "summary.json").read_text()) | {"wall_arc": {"arc_upper_deg": 60.0}}
+        summary = amend(json.loads((out / "summary.json").read_text()) | {"wall_arc": {"arc_upper_deg": 60.0}})
         (out / "summary.json").write_text(json.dumps(summary))
         return summary
 

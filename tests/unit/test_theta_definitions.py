@@ -166,7 +166,7 @@ def test_pipeline_reports_the_definitions_side_by_side(tmp_path):
         return b
 
     write_bed_dump(tmp_path / "d.txt", 12, make)
-    s = analyze(tmp_path / "d.txt", tmp_path / "out", rpm=10.0, drum_diameter_m=2 * R, plots=False)
+    s = analyze(tmp_path / "d.txt", tmp_path / "out", rpm=10.0, drum_diameter_m=2 * R)
     T = s["theta_definitions"]
     assert T["surface_fit_central60_deg"] == s["angle_of_repose_deg"]
     assert T["surface_fit_central60_err_deg"] == s["angle_of_repose_err_deg"]

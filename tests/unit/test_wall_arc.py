@@ -14,13 +14,13 @@ import math
 import numpy as np
 import pytest
 
-from liggghts_drum.analysis import analyze
 from liggghts_drum.analysis.base import DrumGeometry
 from liggghts_drum.analysis.synthetic import rigid_fields, segment_bed, write_bed_dump
 from liggghts_drum.analysis.wall_arc import WALL_ARC_COLUMNS, WallArc, arc_ends
 from liggghts_drum.analysis.wallforce import WALL_FORCE_COLUMNS
 from liggghts_drum.errors import InputError
 from liggghts_drum.frames import Frame
+from liggghts_drum.workflow import analyze_dumps
 
 R, A, RPM, MU = 0.05, 0.0015, 10.0, 0.5
 OM = RPM * 2 * math.pi / 60
@@ -163,7 +163,7 @@ def test_analyze_writes_the_arc_table_summary_and_figure(tmp_path):
         return {key: np.concatenate([b[key], w[key]]) for key in w}
 
     write_bed_dump(tmp_path / "d.txt", 12, make)
-    s = analyze(tmp_path / "d.txt", tmp_path / "out", rpm=RPM, drum_diameter_m=2 * R)
+    s = analyze_dumps(tmp_path / "d.txt", tmp_path / "out", rpm=RPM, drum_diameter_m=2 * R)  # with figures
     W = s["wall_arc"]
     assert W["n_frames"] == s["n_frames"] == 12 and not W["has_forces"] and W["bin_deg"] == 5.0
     assert len(W["phi_edges_deg"]) == 73 and W["phi_edges_deg"][0] == -180.0
