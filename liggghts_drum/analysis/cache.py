@@ -5,10 +5,14 @@ frame has been read. Instead of reading the steady frames a second time, the fir
 per frame (:class:`SteadyCache`):
 
 * the wall-contact sums (:meth:`.wall.WallContact.frame_sums`: they need no θ);
-* the band particles within ``half_width + R · δ`` of the A–B plane at the frame's own θ
-  (``x, y, vx, vy, spin``, float64, in frame order), with ``δ`` = ``margin_deg``: turning A–B
-  by ``Δθ`` moves a particle's distance from the plane by at most ``ρ |Δθ|``, so for every
-  frame with ``|θ_mean - θ_frame| ≤ δ`` this is a superset of the slab at ``θ_mean``;
+* the band particles (``x, y, vx, vy, spin``, float64, in frame order): all of them while the
+  whole bands kept take at most :data:`WHOLE_BAND_SHARE` of ``max_bytes`` (a superset of the
+  slab at any θ_mean, so a small run is never read twice); then, and from then on, only those
+  within ``half_width + R · δ`` of the A–B plane at the frame's own θ, with ``δ`` =
+  ``margin_deg``: turning A–B by ``Δθ`` moves a particle's distance from the plane by at most
+  ``ρ |Δθ|``, so for every frame with ``|θ_mean - θ_frame| ≤ δ`` this is a superset of the slab
+  at ``θ_mean`` (the whole bands kept so far are cut to these slabs, the memory they would have
+  taken);
 * the frame's diameter sum and particle count (the mean diameter).
 
 :meth:`SteadyCache.replay` then feeds the steady frames to the profile and wall analyses with

@@ -86,3 +86,22 @@ def test_the_one_pass_equals_reading_the_steady_frames_again(forced, tmp_path, c
     assert one == two
     for name in ("profile.csv", "wall_arc.csv", "timeseries.csv"):
         assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes()
+
+
+def test_whole_bands_cut_to_slabs_mid_pass_give_the_same_results(forced, tmp_path, monkeypatch):
+    """The cache keeps whole bands while they are small, then cuts them to slabs: same numbers."""
+    from liggghts_drum.analysis import cache
+    from liggghts_drum.analysis.pipeline import DrumAnalysis
+
+    n = read_frames(TINY)[0].natoms
+    monkeypatch.setattr(cache, "WHOLE_BAND_SHARE", 3.5 * 40 * n / (256 << 20))  # three frames' whole bands
+    a = DrumAnalysis(forced, **KW)
+    cut = a.run()
+    assert not a._cache._whole and a._cache._n_whole == 3
+    again = DrumAnalysis(forced, cache_mb=0, **KW).run()  # the steady frames read a second time
+    for r in (cut, again):
+        r.summary.pop("passes")
+    assert cut.summary_json() == again.summary_json()
+    assert {k: analysis_io.table_text(*t) for k, t in cut.tables.items()} == {
+        k: analysis_io.table_text(*t) for k, t in again.tables.items()
+    }
