@@ -31,7 +31,6 @@ from liggghts_drum.analysis.wallforce import (
     WallMechanics,
     decompose,
     mobilised_friction,
-    wall_mechanics,
 )
 from liggghts_drum.deck import render as deck
 from liggghts_drum.deck.initial import InitialState
@@ -60,11 +59,9 @@ def test_off_by_default_keeps_digests_and_decks():
 
 
 def test_no_wall_force_columns_no_key():
-    dumps = [str(DATA / "liggghts_tiny" / "dump.tiny.txt.gz")]
-    assert (
-        wall_mechanics(dumps, DrumGeometry(rpm=30, diameter_m=0.05, band_m=None), from_step=0, n_frames=5, mu_wall=0.7)
-        is None
-    )
+    frames = iter_frames([str(DATA / "liggghts_tiny" / "dump.tiny.txt.gz")])
+    wm = WallMechanics(DrumGeometry(rpm=30, diameter_m=0.05, band_m=None), mu_wall=0.7).run(frames)
+    assert wm.has_forces is False and wm.summary() is None
 
 
 def test_decomposition_signs():
