@@ -1,7 +1,7 @@
 """``analyze`` (dump files without a run folder) and ``convert-dumps`` (dump files in another format).
 
-Their options are defined here, as every command's are; :func:`liggghts_drum.analysis.cli_analyze`
-takes the parsed ``analyze`` options.
+Their options are defined here, as every command's are; :func:`liggghts_drum.analysis.analysis_options`
+turns the parsed ``analyze`` options into the analysis' keywords.
 """
 
 from __future__ import annotations
@@ -11,15 +11,18 @@ from pathlib import Path
 
 
 def cmd_analyze(args) -> int:
-    from ..analysis import cli_analyze
-
-    summary = cli_analyze(args)
-    # dumps without a run folder: the package version is all that is known of what made the summary
     from .. import __version__
-    from ..io import write_json
+    from ..analysis import analysis_options
+    from ..workflow import analyze_dumps
 
-    summary = {**summary, "liggghts_drum_version": __version__}
-    write_json(Path(args.output) / "summary.json", summary)
+    # dumps without a run folder: the package version is all that is known of what made the summary
+    summary = analyze_dumps(
+        args.dumps,
+        args.output,
+        plots=not args.no_plots,
+        amend=lambda s: {**s, "liggghts_drum_version": __version__},
+        **analysis_options(args),
+    )
     screen = summary.get("dump_screen") or {}
     # what was left out is said here too, not only in the log and summary.json
     skipped = [

@@ -90,7 +90,7 @@ def cmd_run(args) -> int:
 
 
 def _run_scene(args) -> int:
-    from ..runfolder import RunFolder
+    from ..runfolder import ANALYSIS_DIR, PARAVIEW_DIR, RunFolder
     from ..selection import select_model
     from ..workflow import check_accuracy, record_model_selection, run_scene
 
@@ -133,10 +133,10 @@ def _run_scene(args) -> int:
         theta = s.get("angle_of_repose_deg")
         detail = f"angle of repose {theta:.1f} deg, " if isinstance(theta, (int, float)) else ""
         print(
-            f"analysis: {Path(args.output) / 'analysis'} ({detail}regime: {s.get('regime')})"
+            f"analysis: {Path(args.output) / ANALYSIS_DIR} ({detail}regime: {s.get('regime')})"
             + (f"; {s['note']}" if s.get("note") else "")
         )
-    pvd = Path(args.output) / "paraview" / "particles.pvd"
+    pvd = Path(args.output) / PARAVIEW_DIR / "particles.pvd"
     if args.vtk and pvd.exists():
         print(f"paraview: {pvd.parent} (open particles.pvd and drum.pvd)")
     return 0

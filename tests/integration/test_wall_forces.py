@@ -31,7 +31,6 @@ from liggghts_drum.analysis.wallforce import (
     WallMechanics,
     decompose,
     mobilised_friction,
-    wall_mechanics,
 )
 from liggghts_drum.deck import render as deck
 from liggghts_drum.deck.initial import InitialState
@@ -60,11 +59,9 @@ def test_off_by_default_keeps_digests_and_decks():
 
 
 def test_no_wall_force_columns_no_key():
-    dumps = [str(DATA / "liggghts_tiny" / "dump.tiny.txt.gz")]
-    assert (
-        wall_mechanics(dumps, DrumGeometry(rpm=30, diameter_m=0.05, band_m=None), from_step=0, n_frames=5, mu_wall=0.7)
-        is None
-    )
+    frames = iter_frames([str(DATA / "liggghts_tiny" / "dump.tiny.txt.gz")])
+    wm = WallMechanics(DrumGeometry(rpm=30, diameter_m=0.05, band_m=None), mu_wall=0.7).run(frames)
+    assert wm.has_forces is False and wm.summary() is None
 
 
 def test_decomposition_signs():
@@ -160,10 +157,7 @@ def test_single_sphere_closed_forms(engine, tmp_path):
     assert max(abs(math.atan2(f["x"][0], -f["y"][0])) for f in phase["rolling"]) > 0.03  # a real swing
 
     def mechanics(frs):
-        wm = WallMechanics(geom, len(frs), mu_wall=MU_W, n_blocks=3, g_mps2=g)
-        for fr in frs:
-            wm.add(fr)
-        return wm.results()
+        return WallMechanics(geom, mu_wall=MU_W, n_blocks=3, g_mps2=g).run(frs).summary()
 
     slide, roll = mechanics(phase["sliding"]), mechanics(phase["rolling"])
     assert slide["sliding_fraction"] == 1.0 and roll["sliding_fraction"] == 0.0

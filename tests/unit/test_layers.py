@@ -17,9 +17,6 @@ ARCHITECTURE = ROOT / "docs" / "architecture.md"
 # Imports that point up a floor today, each with why it is not gone yet. An entry whose import is
 # gone fails too (test_every_allowed_upward_import_is_still_there): delete it then.
 ALLOWED: dict[tuple[str, str], str] = {
-    # analyze() draws the figures itself from the files it has just written; issue 25 point 2 (the
-    # analysis as compute-then-write, writing and plotting called by the workflow) removes it.
-    ("liggghts_drum.analysis.pipeline", "liggghts_drum.plots"): "the analysis plots its own results",
     # render() holds the folder's lock and claims its scene before it writes the deck, while
     # RunFolder.claim generates the initial state (deck.initial) to prove the scene can be set up:
     # deck and runfolder need each other. Issue 25 point 4 (the set-up check inside Engine.check,

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ...physics import rpm_to_radps
-from ...plots import read_profile
+from ...analysis.io import read_table
 from ...scene import derive
 from .labels import fmt, model_label, num
 
@@ -74,7 +74,7 @@ def read_points(store_points: dict) -> dict[str, Point]:
         path = getattr(pub, "profile", None)
         if path is not None:
             try:
-                prof = read_profile(path)
+                prof = read_table(path)
                 if "r_m" not in prof or not len(prof["r_m"]):
                     prof = None
             except (OSError, ValueError, IndexError) as exc:
