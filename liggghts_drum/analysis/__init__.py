@@ -82,7 +82,10 @@ def join_signed_values(argv: list[str]) -> list[str]:
 
 
 def analysis_options(args: argparse.Namespace) -> dict:
-    """:class:`DrumAnalysis`'s options from parsed ``add_analyze_arguments`` arguments (not the dumps; :mod:`liggghts_drum.cli.analyze`)."""
+    """:class:`DrumAnalysis`'s options from the parsed ``analyze`` arguments (not the dumps).
+
+    The arguments are :func:`liggghts_drum.cli.analyze.add_analyze_arguments`'s.
+    """
     return dict(
         rpm=args.rpm,
         drum_diameter_m=args.drum_diameter_m,

@@ -7,7 +7,6 @@ turns the parsed ``analyze`` options into the analysis' keywords.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 
 def cmd_analyze(args) -> int:

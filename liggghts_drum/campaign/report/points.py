@@ -8,8 +8,8 @@ import logging
 from dataclasses import dataclass
 from typing import Any
 
-from ...physics import rpm_to_radps
 from ...analysis.io import read_table
+from ...physics import rpm_to_radps
 from ...scene import derive
 from .labels import fmt, model_label, num
 
