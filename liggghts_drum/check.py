@@ -58,6 +58,7 @@ import csv
 import json
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -309,35 +310,6 @@ def scan(root: str | Path) -> list[Result]:
         if r is not None:
             found.append(r)
     return found
-
-
-def from_store(store: str | Path, scenes: dict[str, Scene] | None = None) -> list[Result]:
-    """Published campaign points (:mod:`liggghts_drum.campaign.store`) as results.
-
-    Each stands for its point by name; ``scenes`` (the catalogue) supplies the paper scene when the
-    record's digest matches it (a point published for another version of the paper scene is left out).
-    """
-    from .campaign.store import load_store
-
-    out = []
-    for name, pub in load_store(store).items():
-        paper_scene = (scenes or {}).get(name)
-        if scenes is not None and (paper_scene is None or paper_scene.digest() != pub.record.get("paper_digest")):
-            continue
-        run = {"status": "ok", "derived": pub.record.get("derived") or derive(pub.scene).to_dict()}
-        out.append(
-            Result(
-                pub.path,
-                pub.scene,
-                run,
-                pub.summary,
-                pub.profile,
-                point=name,
-                paper_scene=paper_scene or pub.scene,
-                model=pub.model,
-            )
-        )
-    return out
 
 
 def catalogue(paper: str | Path | None = PAPER) -> dict[str, Scene]:
@@ -866,11 +838,20 @@ def _evaluate_profiles(c: Claim, matched: dict[str, list[Result]], paper: str) -
     return Row(c, paper, ours, "pass" if ok else "fail", f"{len(c.scenes)} run(s)")
 
 
-def check(results_dir: str | Path, *, values: str | Path | None = None, paper: str | Path | None = None) -> list[Row]:
+def check(
+    results_dir: str | Path,
+    *,
+    values: str | Path | None = None,
+    paper: str | Path | None = None,
+    published: Callable[[Path, dict[str, Scene]], list[Result]] | None = None,
+) -> list[Row]:
     """Evaluate every claim of ``values`` against the runs below ``results_dir``.
 
-    ``results_dir`` may hold run folders (any depth) or be a campaign's results store
-    (``reference/third2010/results``: published points, matched to the paper's scenes by digest).
+    ``results_dir`` may hold run folders (any depth) or, with ``published``, be a campaign's results
+    store (``reference/third2010/results``: published points, matched to the paper's scenes by
+    digest). ``published(results_dir, scenes)``: the published points as results, the store's
+    reader given by the layer that owns it (:func:`liggghts_drum.campaign.store.store_results`;
+    ``check`` is below the campaign and does not import it).
 
     Raises
     ------
@@ -879,7 +860,7 @@ def check(results_dir: str | Path, *, values: str | Path | None = None, paper: s
     """
     scenes = catalogue(paper or PAPER)
     claims = load_claims(values or VALUES, set(scenes))
-    results = scan(results_dir) + from_store(results_dir, scenes)
+    results = scan(results_dir) + (published(Path(results_dir), scenes) if published is not None else [])
     if not results:  # "53 not run" would read as a verdict on results that are not there
         raise InputError(
             "RESULTS_DIR",
@@ -913,10 +894,18 @@ def format_table(rows: list[Row]) -> str:
 
 
 def command(
-    results_dir: str | Path = "runs", *, values: str | None = None, paper: str | None = None, show: str = "all"
+    results_dir: str | Path = "runs",
+    *,
+    values: str | None = None,
+    paper: str | None = None,
+    show: str = "all",
+    published: Callable[[Path, dict[str, Scene]], list[Result]] | None = None,
 ) -> int:
-    """What ``python -m liggghts_drum check`` does; returns 1 when a checked claim fails."""
-    rows = check(results_dir, values=values, paper=paper)
+    """What ``python -m liggghts_drum check`` does; returns 1 when a checked claim fails.
+
+    ``published``: :func:`check`'s (the command line passes the campaign store's reader).
+    """
+    rows = check(results_dir, values=values, paper=paper, published=published)
     shown = [
         r
         for r in rows

@@ -190,7 +190,7 @@ def _cpu_rates() -> dict[str, float]:
 
 def _run_plan(written, chosen, evidence: dict | None) -> str:
     """``run --dry-run``: the model, its evidence and the predicted cost against the cost as written."""
-    from .selection import family_study_cost, predicted_cost
+    from .selection import AS_WRITTEN, family_study_cost, predicted_cost
 
     rate = _cpu_rates().get(written.particles.shape) or 5e6
     full = predicted_cost(written) / rate
@@ -201,7 +201,7 @@ def _run_plan(written, chosen, evidence: dict | None) -> str:
 
     lines.append(f"predicted regime: {plan_note(written)}")
     ev = evidence or {}
-    name = ev.get("name") or ev.get("chosen") or ("as written" if chosen.digest() == written.digest() else "?")
+    name = ev.get("name") or ev.get("chosen") or (AS_WRITTEN if chosen.digest() == written.digest() else "?")
     if chosen.digest() == written.digest():
         lines.append(f"model: as written ({ev.get('why') or ev.get('reason') or 'no --accuracy or --tolerance'})")
     else:
@@ -402,9 +402,10 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_check(args) -> int:
+    from .campaign.store import store_results
     from .check import command
 
-    return command(args.results, values=args.values, paper=args.paper, show=args.show)
+    return command(args.results, values=args.values, paper=args.paper, show=args.show, published=store_results)
 
 
 def cmd_crosscheck(args) -> int:

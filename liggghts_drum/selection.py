@@ -51,6 +51,19 @@ QUANTITIES = ("tvp", "spin", "theta", "wall")
 ALPHA = 0.05
 SELECTABLE = ("dt", "kn", "axial", "wall", "skin", "combined")
 STUDY_FILE = data.STUDY_FILE
+#: The model record's name for a scene run as it is written (no reduced model): the one spelling,
+#: read and written by selection, the campaign and the slip map (:func:`model_name`).
+AS_WRITTEN = "as written"
+
+
+def model_name(model: dict | None) -> str:
+    """A model record's name; a missing record, or one without a name, is the scene as written."""
+    return (model or {}).get("name", AS_WRITTEN)
+
+
+def as_written(why: str, **extra: Any) -> dict:
+    """The model record of a scene run as written, saying why (``extra``: more keys of the record)."""
+    return {"name": AS_WRITTEN, **extra, "why": why}
 
 
 #: Folders of the user's own studies, ``os.pathsep``-separated (``--studies DIR`` adds to it): every
@@ -350,7 +363,7 @@ def select_model(
         reason = (
             f"{model['name']} (predicted {model['predicted_speedup']:.3g}x cheaper) is adequate for "
             f"{accuracy} at {model['fraction']:.2g} of each"
-            if model["name"] != "as written"
+            if model["name"] != AS_WRITTEN
             else f"as written: {model.get('why')}"
         )
         return chosen, {"accuracy": accuracy, "reason": reason, **model}
@@ -631,7 +644,7 @@ def choose(
             if not rejected and not any(c.kind == kind for c in cands)
             else "no studied reduced model is adequate for every claim"
         )
-        return scene, {"name": "as written", **base, "why": why}
+        return scene, as_written(why, **base)
     cost, reduced, cand, detail = best
     overrides = knob_overrides(scene, cand.params)
     return reduced, {
@@ -738,7 +751,7 @@ def _transferred(scene: Scene, needs: Sequence[Need], studies: list[dict], fract
         why = "; ".join(f"{k}: {v.get('why')}" for k, v in record["knobs"].items())
         outside = sorted({o for v in record["knobs"].values() for o in v.get("outside", [])})
         return scene, {
-            "name": "as written",
+            "name": AS_WRITTEN,
             **record,
             **({"outside": outside} if outside else {}),
             "why": f"no family study of this kind and size; by the transfer study's bias model: {why}",
@@ -831,7 +844,7 @@ def plan_studies(written: Sequence[Scene], models: Sequence[dict | None]) -> lis
 
     todo = []
     for sc, m in zip(written, models, strict=True):
-        if not m or m.get("name") != "as written" or m.get("family_evidence", True) or sc.drum.end_caps != "flat":
+        if not m or m.get("name") != AS_WRITTEN or m.get("family_evidence", True) or sc.drum.end_caps != "flat":
             continue
         todo.append((predicted_cost(sc), sc))
     todo.sort(key=lambda t: t[0])

@@ -22,19 +22,32 @@ import dataclasses
 import logging
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from .. import data
-from ..check import Claim, catalogue, combined, from_store, is_input_claim, load_claims, match
+from ..check import Claim, Result, catalogue, combined, is_input_claim, load_claims, match
 from ..check import evaluate as evaluate_claim
 from ..errors import InputError
 from ..io import write_json
-from ..scene import Scene
+from ..selection import AS_WRITTEN, as_written, model_name
 from ..tradeoff.select import default_studies
 from . import adequacy
-from .store import Finished, as_written_in, is_published, publish, publishing, refresh_model
+from .planned import RATE, PlannedPoint, rates_of
+from .store import (
+    Finished,
+    Published,
+    as_results,
+    as_written_of,
+    by_point,
+    load_store,
+    matches,
+    publish,
+    publishing,
+    read_point,
+    read_store,
+    refresh_model,
+)
 
 log = logging.getLogger(__name__)
 
@@ -43,52 +56,11 @@ log = logging.getLogger(__name__)
 DEFAULT_PAPER = data.paper_dir().resolve()
 PLAN_FILE = "plan.json"
 MODEL_FILE = "campaign_model.json"
-#: Measured CPU rates on this project's 2-core machine (particle-steps per CPU second, one rank):
-#: spheres ~5e6 (README), two-sphere clumps ~2.2e6 bodies (4.5e6 spheres) measured on clumps_mu0.7.
-RATE = {"sphere": 5.0e6, "clump": 2.2e6}
-
-
-@dataclass(frozen=True)
-class PlannedPoint:
-    """One campaign point: the paper's scene, the scene to run, the model and its evidence."""
-
-    name: str
-    paper_scene: Scene
-    scene: Scene
-    model: dict
-    done: bool
-    rates: dict | None = None  # particle-steps per CPU s by shape (default :data:`RATE`)
-
-    def _cpu_s(self, scene: Scene) -> float:
-        rate = (self.rates or RATE).get(scene.particles.shape, RATE[scene.particles.shape])
-        return adequacy.predicted_cost(scene) / rate
-
-    @property
-    def predicted_cpu_s(self) -> float:
-        return self._cpu_s(self.scene)
-
-    @property
-    def full_cpu_s(self) -> float:
-        return self._cpu_s(self.paper_scene)
 
 
 def calibrated_rates(store: str | Path) -> dict[str, float]:
-    """Particle-steps (as the planner counts them) per CPU s, median over the store's points by shape.
-
-    The planner's :data:`RATE` is a round guess; the store's records say what this machine did. A
-    shape with no published point keeps the guess.
-    """
-    import statistics
-
-    from .store import load_store
-
-    got: dict[str, list[float]] = {}
-    for pub in load_store(store).values():
-        cpu = ((pub.record or {}).get("cost") or {}).get("cpu_s")
-        if not (isinstance(cpu, (int, float)) and cpu > 0):
-            continue
-        got.setdefault(pub.scene.particles.shape, []).append(adequacy.predicted_cost(pub.scene) / cpu)
-    return {**RATE, **{k: statistics.median(v) for k, v in got.items()}}
+    """Particle-steps per CPU s by shape, measured by the store's records (:func:`.planned.rates_of`)."""
+    return rates_of(load_store(store).values())
 
 
 def _paper_files(paper_dir: Path) -> tuple[Path, Path]:
@@ -97,6 +69,176 @@ def _paper_files(paper_dir: Path) -> tuple[Path, Path]:
         if not f.exists():
             raise InputError("PAPER_DIR", str(paper_dir), "a folder holding paper.toml and values.toml")
     return paper, values
+
+
+class Campaign:
+    """A paper folder and its results store, each read once: the plan, the verdicts and the report.
+
+    ``paper.toml`` (the points), ``values.toml`` (the claims), ``explanations.toml`` and every
+    entry of the store are read when the campaign is made; :meth:`plan`, :meth:`rows`,
+    :meth:`rates` and :meth:`write_report` work from what was read. After a publish (a run, an
+    adoption, a refreshed model record), :meth:`refresh` reads again only the entries it names.
+
+    Parameters
+    ----------
+    paper_dir : path
+        The paper folder (``paper.toml``, ``values.toml``, optional ``explanations.toml``).
+    store : path, optional
+        The results store (default ``paper_dir/results``).
+    out : path, optional
+        The campaign workspace (the sweep's; the plan does not depend on it).
+    """
+
+    def __init__(
+        self, paper_dir: str | Path = DEFAULT_PAPER, store: str | Path | None = None, *, out: str | Path | None = None
+    ):
+        from ..sweep.spec import load_sweep
+
+        self.paper_dir = Path(paper_dir)
+        paper, values = _paper_files(self.paper_dir)
+        self.store = Path(store) if store is not None else self.paper_dir / "results"
+        self.points = load_sweep(paper, workspace=str(out) if out else None).points
+        # the claims' catalogue: the reference scenes, then the paper's points (check.catalogue's,
+        # from the points just read rather than paper.toml again)
+        self.scenes = catalogue(None)
+        self.scenes.update((p.scene.name, p.scene) for p in self.points)
+        self.claims = load_claims(values, set(self.scenes))
+        self.explained = explanations(self.paper_dir)
+        self._entries: dict[str, Published | None] = read_store(self.store)
+        self._derived: dict[str, Any] = {}  # what is computed from the store as read (refresh clears it)
+
+    # ---- the store as read -------------------------------------------------------------------------
+
+    @property
+    def published(self) -> dict[str, Published]:
+        """The store's published points by name (:func:`.store.load_store` of what was read)."""
+        if "published" not in self._derived:
+            self._derived["published"] = by_point(self._entries)
+        return self._derived["published"]
+
+    def entry(self, point: str) -> Published | None:
+        """The store's entry ``store/point`` as read (None: none, or not a whole one)."""
+        return self._entries.get(point)
+
+    def refresh(self, points: Sequence[str] | None = None) -> None:
+        """Read again the store entries ``points`` (a publish changed them; None: the whole store)."""
+        if points is None:
+            self._entries = read_store(self.store)
+        else:
+            for name in points:
+                self._entries[name] = read_point(self.store / name)
+            self._entries = dict(sorted(self._entries.items()))
+        self._derived.clear()
+
+    def rates(self) -> dict[str, float]:
+        """Particle-steps per CPU s by shape, measured by the store's records (:func:`.planned.rates_of`)."""
+        if "rates" not in self._derived:
+            self._derived["rates"] = rates_of(self.published.values())
+        return self._derived["rates"]
+
+    def results(self) -> list[Result]:
+        """The store's points of the paper's scenes as results (:func:`.store.as_results`)."""
+        if "results" not in self._derived:
+            self._derived["results"] = as_results(self.published, self.scenes)
+        return self._derived["results"]
+
+    # ---- the plan ----------------------------------------------------------------------------------
+
+    def plan(
+        self,
+        *,
+        full: bool = False,
+        fraction: float = adequacy.DEFAULT_FRACTION,
+        studies: Sequence[dict] | None = None,
+        rates: dict | None = None,
+        escalate: bool = True,
+        empty_store: bool = False,
+    ) -> list[PlannedPoint]:
+        """Every point of the paper with the model it runs and whether the store already has it.
+
+        Predicted costs use ``rates`` (default: :meth:`rates`). ``empty_store``: plan as a fresh
+        clone would, with nothing published (:meth:`cost_estimate`).
+        """
+        studies = default_studies() if studies is None else list(studies)
+        store_there = not empty_store and self.store.exists()
+        # second stage: a point whose reduced model left a claim within its bias bound runs as written
+        escalated = {} if full or not escalate or not store_there else escalations(self.rows())
+        rates = self.rates() if rates is None else rates
+        seen, planned = set(), []
+        for p in self.points:
+            name = p.scene.name
+            if name in seen:
+                continue
+            seen.add(name)
+            needs = adequacy.needs_of(self.claims, name)
+            if full:
+                scene, model = p.scene, as_written("--full")
+            else:
+                scene, model = adequacy.choose(p.scene, needs, studies, fraction=fraction)
+            if name in escalated and model_name(model) != AS_WRITTEN:
+                scene, model = (
+                    p.scene,
+                    {
+                        "name": AS_WRITTEN,
+                        "escalated_from": model.get("name"),
+                        "why": "escalated: " + ", ".join(escalated[name]) + " within the reduced model's bias bound",
+                    },
+                )
+            pub = None if empty_store else self.entry(name)
+            published = None if full else as_written_of(pub, p.scene)
+            if published:
+                scene, model = p.scene, published
+            planned.append(PlannedPoint(name, p.scene, scene, model, matches(pub, scene), rates=rates))
+        return planned
+
+    def cost_estimate(
+        self, *, cores: int = 2, fraction: float = adequacy.DEFAULT_FRACTION, studies: Sequence[dict] | None = None
+    ) -> dict:
+        """The whole campaign's predicted cost from a fresh clone (empty store), default models and ``--full``.
+
+        At the rates this store measured. Stage 2 (points escalated by their verdicts) cannot be
+        predicted and is not included.
+        """
+        rates = self.rates()
+        plans: dict[str, dict] = {}
+        as_written_cost: list[tuple[str, float]] = []
+        for label, full in (("default (adequate reduced models)", False), ("--full (every point as written)", True)):
+            pts = self.plan(full=full, fraction=fraction, studies=studies, rates=rates, empty_store=True)
+            cpu = [pp.predicted_cpu_s for pp in pts]
+            plans[label] = {
+                "points": len(pts),
+                "reduced": sum(not pp.as_written for pp in pts),
+                "cpu_h": sum(cpu) / 3600.0,
+                "wall_h": schedule_wall_s(cpu, cores) / 3600.0,
+            }
+            if not full:
+                as_written_cost = [(pp.name, pp.predicted_cpu_s / 3600.0) for pp in pts if pp.as_written]
+        return {"cores": cores, "plans": plans, "as_written": as_written_cost, "rates": rates}
+
+    # ---- the verdicts and the report ---------------------------------------------------------------
+
+    def rows(self) -> list[dict]:
+        """Every claim of the paper decided from the store (:func:`campaign_rows`), once per store state."""
+        if "rows" not in self._derived:
+            self._derived["rows"] = _rows(self)
+        return self._derived["rows"]
+
+    def stale_quotes(self) -> dict[str, list[str]]:
+        """:func:`stale_quotes` of this paper folder and store."""
+        return _stale_quotes(self)
+
+    def write_report(
+        self, out_dir: str | Path, costs: dict | None = None, rows: list[dict] | None = None
+    ) -> tuple[list[dict], list[Path]]:
+        """Claims table and figure pages into ``out_dir`` (``costs``: :meth:`cost_estimate`; ``rows``: :meth:`rows`)."""
+        from .report import render_report
+
+        rows = self.rows() if rows is None else rows
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        write_json(out_dir / "claims.json", {"summary": summary_line(rows), "rows": rows, "costs": costs})
+        paths = render_report(self.published, rows, out_dir, costs=costs)
+        return rows, paths
 
 
 def plan(
@@ -110,47 +252,10 @@ def plan(
     rates: dict | None = None,
     escalate: bool = True,
 ) -> list[PlannedPoint]:
-    """Every point of the paper with the model it runs and whether the store already has it.
-
-    Predicted costs use ``rates`` (default: :func:`calibrated_rates` of the store).
-    """
-    from ..sweep.spec import load_sweep
-
-    paper_dir = Path(paper_dir)
-    paper, values = _paper_files(paper_dir)
-    store = Path(store) if store is not None else paper_dir / "results"
-    sweep = load_sweep(paper, workspace=str(out) if out else None)
-    scenes = catalogue(paper)
-    claims = load_claims(values, set(scenes))
-    studies = default_studies() if studies is None else list(studies)
-    # second stage: a point whose reduced model left a claim within its bias bound runs as written
-    escalated = {} if full or not escalate or not store.exists() else escalations(campaign_rows(store, paper_dir))
-    rates = calibrated_rates(store) if rates is None else rates
-    seen, planned = set(), []
-    for p in sweep.points:
-        name = p.scene.name
-        if name in seen:
-            continue
-        seen.add(name)
-        needs = adequacy.needs_of(claims, name)
-        if full:
-            scene, model = p.scene, {"name": "as written", "why": "--full"}
-        else:
-            scene, model = adequacy.choose(p.scene, needs, studies, fraction=fraction)
-        if name in escalated and model.get("name") != "as written":
-            scene, model = (
-                p.scene,
-                {
-                    "name": "as written",
-                    "escalated_from": model.get("name"),
-                    "why": "escalated: " + ", ".join(escalated[name]) + " within the reduced model's bias bound",
-                },
-            )
-        published = None if full else as_written_in(store, name, p.scene)
-        if published:
-            scene, model = p.scene, published
-        planned.append(PlannedPoint(name, p.scene, scene, model, is_published(store, name, scene), rates))
-    return planned
+    """:meth:`Campaign.plan` of the paper folder and store, read for this one plan."""
+    return Campaign(paper_dir, store, out=out).plan(
+        full=full, fraction=fraction, studies=studies, rates=rates, escalate=escalate
+    )
 
 
 def run(
@@ -206,7 +311,7 @@ def run(
     ws.prepare(sweep)
     for pp in todo:
         write_json(ws.point_dir(pp.scene.digest()) / MODEL_FILE, {"point": pp.name, "model": pp.model})
-    finished = [Finished(pp.name, ws.point_dir(pp.scene.digest()), pp.paper_scene, model=pp.model) for pp in todo]
+    finished = [Finished(pp.name, ws.point_dir(pp.scene.digest()), pp.written, model=pp.model) for pp in todo]
     with publishing(lambda: finished, store, poll_s=poll_s) as published:
         res = run_sweep(sweep, jobs=jobs, timeout_s=timeout_s, retry_failed=retry_failed, progress=progress)
     result["published"] = sorted(published)
@@ -235,13 +340,12 @@ def adopt(
         if scene is None:
             raise InputError("--adopt", str(d), "a finished, analysed run folder (run.json ok, scene.toml, analysis/)")
         digest = scene.digest()
-        pp = next((pp for pp in planned if digest in (pp.paper_scene.digest(), pp.scene.digest())), None)
+        pp = next((pp for pp in planned if digest in (pp.written.digest(), pp.scene.digest())), None)
         if pp is None:
             raise InputError("--adopt", str(d), f"a run of one of the paper's points (scene {digest} is none of them)")
-        as_written = digest == pp.paper_scene.digest()
-        model = {"name": "as written", "why": f"adopted: {d.name}"} if as_written else pp.model
+        model = as_written(f"adopted: {d.name}") if digest == pp.written.digest() else pp.model
         if not dry_run:
-            publish(d, store, pp.name, paper_scene=pp.paper_scene, model=model)
+            publish(d, store, pp.name, paper_scene=pp.written, model=model)
         log.info("%s %s as %s (%s)", "would adopt" if dry_run else "adopted", d, pp.name, model.get("name"))
         names.append(pp.name)
     return names
@@ -284,7 +388,7 @@ def _bound(result, claim: Claim) -> float:
     """The model's bias bound for this claim (0 for a point run as written; inf without evidence
     for the claim's quantity as it reads now)."""
     model = result.model or {}
-    if model.get("name", "as written") == "as written":
+    if model_name(model) == AS_WRITTEN:
         return 0.0
     a = (model.get("adequacy") or {}).get(claim.id) or {}
     b = a.get("bound")
@@ -295,17 +399,18 @@ def _bound(result, claim: Claim) -> float:
 
 def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> list[dict]:
     """Every claim of the paper decided from the results store, with the model behind it."""
-    paper, values = _paper_files(Path(paper_dir))
-    scenes = catalogue(paper)
-    claims = load_claims(values, set(scenes))
-    matched = match(from_store(store, scenes), scenes)
-    explained = explanations(paper_dir)
-    stale = stale_quotes(store, paper_dir) if explained else {}
+    return Campaign(paper_dir, store).rows()
+
+
+def _rows(campaign: Campaign) -> list[dict]:
+    matched = match(campaign.results(), campaign.scenes)
+    explained = campaign.explained
+    stale = campaign.stale_quotes() if explained else {}
     rows = []
-    for c in claims:
+    for c in campaign.claims:
         row = evaluate_claim(c, matched)
         kind = "input" if is_input_claim(c) else "information" if c.information else "physics"
-        models = {s: (matched[s][0].model or {}).get("name", "as written") for s in c.scenes if matched.get(s)}
+        models = {s: model_name(matched[s][0].model) for s in c.scenes if matched.get(s)}
         bounds = {s: _bound(matched[s][0], c) for s in c.scenes if matched.get(s)}
         verdict, note, escalate, bias_check = row.verdict, row.note, [], ""
         if kind == "physics" and verdict in ("pass", "fail"):
@@ -435,8 +540,7 @@ def quoted_value(quote: dict, results: dict, root: Path) -> float | None:
     ``quote["store"]`` (a store-layout folder relative to the repository, e.g. a family study's
     ``points/``) reads the point there instead of the campaign's store.
     """
-    from ..check import Result, quantity
-    from .store import read_point
+    from ..check import quantity
 
     if quote.get("store"):
         pub = read_point(root / quote["store"] / quote["point"])
@@ -464,12 +568,14 @@ def stale_quotes(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> di
     rounded to the decimals of its text, is another number (or missing). An explanation without
     quotes names none of its store values and is listed too. Empty when every explanation is current.
     """
-    paper_dir = Path(paper_dir)
-    paper, _values = _paper_files(paper_dir)
-    results = {r.point: r for r in from_store(store, catalogue(paper))}
-    root = paper_dir.resolve().parents[1]
+    return Campaign(paper_dir, store).stale_quotes()
+
+
+def _stale_quotes(campaign: Campaign) -> dict[str, list[str]]:
+    results = {r.point: r for r in campaign.results()}
+    root = campaign.paper_dir.resolve().parents[1]
     out: dict[str, list[str]] = {}
-    for cid, ex in explanations(paper_dir).items():
+    for cid, ex in campaign.explained.items():
         problems = [] if ex.get("quotes") else ["quotes no store value (add quotes = [...])"]
         for q in ex.get("quotes") or []:
             what = f"{q['point']} {q.get('quantity') or 'bound ' + q['bound']}" + (
@@ -532,13 +638,8 @@ def summary_line(rows: list[dict]) -> str:
 def format_plan(planned: Sequence[PlannedPoint]) -> str:
     lines = [f"{'point':<20} {'status':<9} {'model':<26} {'CPU h':>7} {'as written':>10}  why"]
     for pp in planned:
-        study = Path(pp.model.get("study", "")).parent.name
         n_claims = len(pp.model.get("adequacy", {}))
-        why = (
-            pp.model.get("why", "")
-            if pp.model.get("name") == "as written"
-            else f"adequate for {n_claims} claims ({study})"
-        )
+        why = pp.model.get("why", "") if pp.as_written else f"adequate for {n_claims} claims ({pp.study})"
         lines.append(
             f"{pp.name:<20} {'done' if pp.done else 'to run':<9} {pp.model.get('name', '?'):<26} "
             f"{pp.predicted_cpu_s / 3600:7.2f} {pp.full_cpu_s / 3600:10.2f}  {why}"
@@ -568,26 +669,8 @@ def cost_estimate(
     studies: Sequence[dict] | None = None,
     store: str | Path | None = None,
 ) -> dict:
-    """The whole campaign's predicted cost from a fresh clone (empty store), default models and ``--full``.
-
-    Stage 2 (points escalated by their verdicts) cannot be predicted and is not included.
-    """
-    nowhere = Path(paper_dir) / ".no-store"  # never created: the plan sees an empty store
-    rates = calibrated_rates(store if store is not None else Path(paper_dir) / "results")
-    plans: dict[str, dict] = {}
-    as_written: list[tuple[str, float]] = []
-    for label, full in (("default (adequate reduced models)", False), ("--full (every point as written)", True)):
-        pts = plan(paper_dir, store=nowhere, full=full, fraction=fraction, studies=studies, rates=rates)
-        cpu = [pp.predicted_cpu_s for pp in pts]
-        plans[label] = {
-            "points": len(pts),
-            "reduced": sum(pp.model.get("name") != "as written" for pp in pts),
-            "cpu_h": sum(cpu) / 3600.0,
-            "wall_h": schedule_wall_s(cpu, cores) / 3600.0,
-        }
-        if not full:
-            as_written = [(pp.name, pp.predicted_cpu_s / 3600.0) for pp in pts if pp.model.get("name") == "as written"]
-    return {"cores": cores, "plans": plans, "as_written": as_written, "rates": rates}
+    """:meth:`Campaign.cost_estimate` of the paper folder (rates from ``store``, default its ``results``)."""
+    return Campaign(paper_dir, store).cost_estimate(cores=cores, fraction=fraction, studies=studies)
 
 
 def write_report(
@@ -597,17 +680,8 @@ def write_report(
     costs: dict | None = None,
     rows: list[dict] | None = None,
 ) -> tuple[list[dict], list[Path]]:
-    """Claims table and figure pages from the store into ``out_dir`` (``costs``: :func:`cost_estimate`;
-    ``rows``: the claims already decided, else :func:`campaign_rows`)."""
-    from .report import render_report
-    from .store import load_store
-
-    rows = campaign_rows(store, paper_dir) if rows is None else rows
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    write_json(out_dir / "claims.json", {"summary": summary_line(rows), "rows": rows, "costs": costs})
-    paths = render_report(load_store(store), rows, out_dir, costs=costs)
-    return rows, paths
+    """:meth:`Campaign.write_report` of the paper folder and store."""
+    return Campaign(paper_dir, store).write_report(out_dir, costs, rows)
 
 
 def command(
@@ -650,23 +724,27 @@ def command(
         from ..sweep.slurm import check_options
 
         check_options(name="reproduce", jobs=jobs, timeout_s=timeout_s, **(slurm or {}))
+    campaign = Campaign(pdir, store_dir, out=output)
     if not dry_run:
         # the evidence first (a stale bound would escalate a point its current evidence decides), then the plan
-        chosen = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output, escalate=False)
+        chosen = campaign.plan(full=full, fraction=fraction, escalate=False)
         refreshed = [pp.name for pp in chosen if pp.done and refresh_model(store_dir, pp.name, pp.model)]
         if refreshed:
+            campaign.refresh(refreshed)
             log.info("model evidence refreshed in %s: %s (commit them)", store_dir, ", ".join(refreshed))
-    planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
+    planned = campaign.plan(full=full, fraction=fraction)
     unknown = sorted(set(only) - {pp.name for pp in planned})
     if unknown:
         raise InputError("--point", unknown[0], "a point of the paper: " + ", ".join(pp.name for pp in planned))
     if adopt_runs:
-        names = ", ".join(adopt(adopt_runs, planned, store_dir, dry_run=dry_run))
+        adopted = adopt(adopt_runs, planned, store_dir, dry_run=dry_run)
+        names = ", ".join(adopted)
         if dry_run:  # checked, named, nothing published: a dry run changes no store
             log.info("would adopt into %s: %s (--dry-run: nothing published)", store_dir, names)
         else:
             log.info("adopted into %s: %s (commit them)", store_dir, names)
-            planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
+            campaign.refresh(adopted)
+            planned = campaign.plan(full=full, fraction=fraction)
     print(format_plan(planned))
     write_json(
         Path(output) / PLAN_FILE,
@@ -675,7 +753,7 @@ def command(
                 {
                     "name": pp.name,
                     "digest": pp.scene.digest(),
-                    "paper_digest": pp.paper_scene.digest(),
+                    "paper_digest": pp.written.digest(),
                     "done": pp.done,
                     "model": pp.model,
                     "predicted_cpu_s": pp.predicted_cpu_s,
@@ -705,6 +783,7 @@ def command(
                 only=only,
             )
             if res["published"]:
+                campaign.refresh(res["published"])  # only the entries this stage published
                 log.info(
                     "published to %s: %s (commit them: they outlive this machine)",
                     store_dir,
@@ -718,15 +797,15 @@ def command(
                 break
             if budget is not None:
                 budget -= sum(pp.predicted_cpu_s for pp in planned if pp.name in res["ran"]) / 3600.0
-            planned = plan(pdir, store=store_dir, full=full, fraction=fraction, out=output)
+            planned = campaign.plan(full=full, fraction=fraction)
             more = [pp for pp in planned if not pp.done and (not only or pp.name in only)]
             if stage == 2 or not more or (budget is not None and budget <= 0):
                 break
             log.info("escalated to the scene as written: %s", ", ".join(pp.name for pp in more))
-    costs = cost_estimate(pdir, fraction=fraction, store=store_dir)
-    rows, _paths = write_report(store_dir, Path(output) / "report", pdir, costs)
+    costs = campaign.cost_estimate(fraction=fraction)
+    rows, _paths = campaign.write_report(Path(output) / "report", costs)
     if report_dir:
-        write_report(store_dir, report_dir, pdir, costs, rows)
+        campaign.write_report(report_dir, costs, rows)
     print(summary_line(rows))
     print(
         f"report: {Path(output) / 'report' / 'index.md'}"
@@ -780,7 +859,10 @@ def _slurm(planned, output, *, jobs, timeout_s, **options) -> int:
 
 
 __all__ = [
+    "Campaign",
     "PlannedPoint",
+    "RATE",
+    "calibrated_rates",
     "adopt",
     "campaign_rows",
     "command",

@@ -40,10 +40,12 @@ from pathlib import Path
 from typing import Any
 
 from ..analysis.bounds import guard
+from ..check import Result
 from ..errors import InputError
 from ..io import atomic_write_text, read_json, write_json
 from ..runfolder import RUN_JSON
-from ..scene import SCENE_FILE, Scene, dumps_toml, from_dict, load
+from ..scene import SCENE_FILE, Scene, derive, dumps_toml, from_dict, load
+from ..selection import AS_WRITTEN, as_written, model_name
 
 log = logging.getLogger(__name__)
 
@@ -87,7 +89,7 @@ class Published:
 
     @property
     def model(self) -> dict:
-        return self.record.get("model") or {"name": "as written"}
+        return self.record.get("model") or {"name": AS_WRITTEN}
 
 
 def _relative(value: Any, roots: list[str], folder: str | None = None) -> Any:
@@ -158,7 +160,7 @@ def publish(
         "point": point,
         "scene_digest": scene.digest(),
         "paper_digest": paper_scene.digest(),
-        "model": model or {"name": "as written"},
+        "model": model or {"name": AS_WRITTEN},
         "engine": run.get("engine"),
         "np": run.get("np", 1),
         "cost": {k: run.get(k) for k in ("cpu_s", "wall_s", "particle_steps")},
@@ -257,7 +259,7 @@ def refresh_model(store: str | Path, point: str, model: dict) -> bool:
     if not record:
         return False
     old = record.get("model") or {}
-    if model.get("name", "as written") == "as written":
+    if model_name(model) == AS_WRITTEN:
         return False  # no evidence to refresh; keep how it came (adopted, escalated)
     same = old.get("name") == model.get("name") and old.get("params") == model.get("params")
     if not same or old == model:
@@ -307,23 +309,65 @@ def read_point(folder: str | Path) -> Published | None:
     return Published(folder, record, scene, summary, prof if prof.exists() else None, tables)
 
 
+def read_store(store: str | Path) -> dict[str, Published | None]:
+    """Every entry folder of ``store`` read once, by folder name, in name order (None: not published).
+
+    The one scan of a store (:func:`load_store`, :class:`~liggghts_drum.campaign.reproduce.Campaign`).
+    """
+    store = Path(store)
+    if not store.is_dir():
+        return {}
+    return {
+        folder.name: read_point(folder)
+        for folder in sorted(p for p in store.iterdir() if p.is_dir() and not p.name.startswith("."))
+    }
+
+
+def by_point(entries: dict[str, Published | None]) -> dict[str, Published]:
+    """The published points of :func:`read_store`'s entries, by point name (the record's)."""
+    return {pub.name: pub for pub in entries.values() if pub is not None}
+
+
 def load_store(store: str | Path) -> dict[str, Published]:
     """Every published point below ``store``, by point name (an empty dict if there is none)."""
-    store = Path(store)
-    out: dict[str, Published] = {}
-    if not store.is_dir():
-        return out
-    for folder in sorted(p for p in store.iterdir() if p.is_dir() and not p.name.startswith(".")):
-        pub = read_point(folder)
-        if pub is not None:
-            out[pub.name] = pub
+    return by_point(read_store(store))
+
+
+def as_results(published: dict[str, Published], scenes: dict[str, Scene] | None = None) -> list[Result]:
+    """Published points (by name, :func:`load_store`) as :class:`~liggghts_drum.check.Result` s.
+
+    Each stands for its point by name; ``scenes`` (the catalogue) supplies the paper scene when the
+    record's digest matches it (a point published for another version of the paper scene is left out).
+    """
+    out = []
+    for name, pub in published.items():
+        paper_scene = (scenes or {}).get(name)
+        if scenes is not None and (paper_scene is None or paper_scene.digest() != pub.record.get("paper_digest")):
+            continue
+        run = {"status": "ok", "derived": pub.record.get("derived") or derive(pub.scene).to_dict()}
+        out.append(
+            Result(
+                pub.path,
+                pub.scene,
+                run,
+                pub.summary,
+                pub.profile,
+                point=name,
+                paper_scene=paper_scene or pub.scene,
+                model=pub.model,
+            )
+        )
     return out
+
+
+def store_results(store: str | Path, scenes: dict[str, Scene] | None = None) -> list[Result]:
+    """The published points below ``store`` as results (what ``check STORE`` reads besides run folders)."""
+    return as_results(load_store(store), scenes)
 
 
 def same_model(a: dict | None, b: dict | None) -> bool:
     """Two model records name the same model: the same name and settings (the evidence may differ)."""
-    a, b = a or {"name": "as written"}, b or {"name": "as written"}
-    return a.get("name", "as written") == b.get("name", "as written") and a.get("params") == b.get("params")
+    return model_name(a) == model_name(b) and (a or {}).get("params") == (b or {}).get("params")
 
 
 def matches(pub: Published | None, scene: Scene, model: dict | None = None) -> bool:
@@ -336,13 +380,18 @@ def is_published(store: str | Path, point: str, scene: Scene, model: dict | None
     return matches(read_point(Path(store) / point), scene, model)
 
 
-def as_written_in(store: str | Path, point: str, written: Scene) -> dict | None:
-    """The model record of a point whose scene *as written* is in ``store``, else None.
+def as_written_of(pub: Published | None, written: Scene) -> dict | None:
+    """The model record of a point whose entry ``pub`` holds its scene *as written*, else None.
 
     The campaign's and the slip map's rule: a reduced model adds nothing to the scene as written,
     so such a point is planned as that publication whatever model newer evidence would choose.
     """
-    return {"name": "as written", "why": "published as written"} if is_published(store, point, written) else None
+    return as_written("published as written") if matches(pub, written) else None
+
+
+def as_written_in(store: str | Path, point: str, written: Scene) -> dict | None:
+    """:func:`as_written_of` the entry ``store/point``."""
+    return as_written_of(read_point(Path(store) / point), written)
 
 
 @dataclass(frozen=True)
@@ -409,12 +458,18 @@ def publishing(candidates: Callable[[], Iterable[Finished]], store: str | Path, 
 __all__ = [
     "Finished",
     "Published",
+    "as_results",
+    "as_written_in",
+    "as_written_of",
+    "by_point",
     "is_published",
     "matches",
     "publish_finished",
     "publishing",
     "same_model",
     "load_store",
+    "read_store",
+    "store_results",
     "publish",
     "as_run_folder",
     "figure_files",
@@ -456,7 +511,7 @@ def publish_saved(
         )
     record = {
         "paper_digest": paper_scene.digest(),
-        "model": {"name": "as written"},
+        "model": {"name": AS_WRITTEN},
         "engine": scene.engine.name,
         "np": scene.engine.np,
         "cost": cost,
@@ -481,8 +536,6 @@ def as_run_folder(pub: Published, dest: str | Path) -> Path:
     The tradeoff study adopts finished runs by folder; a point whose run folder is gone (only its
     analysis is committed) becomes one again this way. No dumps: it can be compared, not re-analysed.
     """
-    from ..scene import derive
-
     dest = Path(dest)
     (dest / "analysis").mkdir(parents=True, exist_ok=True)
     atomic_write_text(dest / SCENE_FILE, dumps_toml(pub.scene))

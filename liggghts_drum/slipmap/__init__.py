@@ -38,20 +38,19 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 from .. import data
+from ..campaign.planned import PlannedPoint
 from ..errors import InputError
 from ..io import write_json
-from ..scene import Scene
-from ..selection import default_studies, predicted_cost
+from ..selection import default_studies
 from ..sweep import Sweep, Workspace, load_sweep, run_sweep, with_model_selection
 from ..workflow import MODEL_SELECTION, check_accuracy
 
 log = logging.getLogger(__name__)
 
-__all__ = ["DEFAULT_ACCURACY", "EVIDENCE_DESIGN", "PlannedPoint", "command", "evidence", "plan", "sweep_file"]
+__all__ = ["DEFAULT_ACCURACY", "EVIDENCE_DESIGN", "PlannedPoint", "command", "evidence", "plan", "sweep_file", "why"]
 
 #: The accuracy the map needs, in physical units (``--accuracy``; a model is adequate when its
 #: measured |bias| + error is within 1/3 of each): the wall velocity ratio to 0.02 (a fifth of the
@@ -72,43 +71,16 @@ def evidence() -> list[dict]:
     return [s for s in default_studies() if s.get("design") == EVIDENCE_DESIGN]
 
 
-@dataclass(frozen=True)
-class PlannedPoint:
-    """One point of the map: the scene as written, the scene to run, its model record and its cost."""
-
-    name: str
-    series: tuple[str, ...]
-    written: Scene
-    scene: Scene
-    model: dict
-
-    @property
-    def digest(self) -> str:
-        return self.scene.digest()
-
-    @property
-    def model_name(self) -> str:
-        return (self.model or {}).get("name", "as written")
-
-    @property
-    def why(self) -> str:
-        m = self.model or {}
-        if m.get("name", "as written") == "as written":
-            rejected = "; ".join(
-                f"{r['model']} ({Path(r['study']).parent.name}): {r['why']}" for r in m.get("rejected", [])
-            )
-            return m.get("why", "no model selection") + (f" — {rejected}" if rejected else "")
-        study = Path(m.get("study", "?")).parent.name
-        return f"{study}: adequate for {m.get('accuracy')} at {m.get('fraction', 0):.2g} of each"
-
-    def predicted_cpu_s(self, rates: dict) -> float:
-        """Particle-steps at ``rates`` (by shape), over the model's predicted speed-up."""
-        full = predicted_cost(self.written) / rates[self.written.particles.shape]
-        speedup = (self.model or {}).get("predicted_speedup")
-        return full / speedup if self.model_name != "as written" and speedup else full
-
-    def as_written_cpu_s(self, rates: dict) -> float:
-        return predicted_cost(self.written) / rates[self.written.particles.shape]
+def why(point: PlannedPoint) -> str:
+    """Why the map runs ``point``'s model: the study and the accuracy, or why as written (and what was rejected)."""
+    m = point.model or {}
+    if point.as_written:
+        rejected = "; ".join(
+            f"{r['model']} ({Path(r['study']).parent.name}): {r['why']}" for r in m.get("rejected", [])
+        )
+        return m.get("why", "no model selection") + (f" — {rejected}" if rejected else "")
+    study = Path(m.get("study", "?")).parent.name
+    return f"{study}: adequate for {m.get('accuracy')} at {m.get('fraction', 0):.2g} of each"
 
 
 def plan(
@@ -118,7 +90,7 @@ def plan(
     written = load_sweep(sweep_path, workspace=workspace)
     chosen, models = with_model_selection(written, None, accuracy, fraction, evidence())
     points = [
-        PlannedPoint(p.scene.name, p.series, p.scene, c.scene, models[c.digest])
+        PlannedPoint(p.scene.name, p.scene, c.scene, models[c.digest], series=p.series, per_step_cpu=True)
         for p, c in zip(written.points, chosen.points, strict=True)
     ]
     return chosen, points
@@ -139,11 +111,11 @@ def print_plan(points: list[PlannedPoint], ws: Workspace, in_store: set[str] = f
     for p in points:
         st = ws.status(p.digest)[0] if ws.point_dir(p.digest).exists() else "pending"
         st = "done" if p.name in in_store else st
-        cpu, cpu_full = p.predicted_cpu_s(r), p.as_written_cpu_s(r)
+        cpu, cpu_full = p.cpu_s(r), p.cpu_s(r, as_written=True)
         if st != "done":
             total += cpu
         full += cpu_full
-        print(f"{p.name:<24} {st:<11} {p.model_name:<20} {cpu / 3600:6.2f} {cpu_full / 3600:10.2f}  {p.why}")
+        print(f"{p.name:<24} {st:<11} {p.model_name:<20} {cpu / 3600:6.2f} {cpu_full / 3600:10.2f}  {why(p)}")
     rate_text = ", ".join(f"{k} {v:.3g}" for k, v in sorted(r.items()))
     print(
         f"predicted: {total / 3600:.2f} CPU h for the points not done ({full / 3600:.2f} CPU h all as "

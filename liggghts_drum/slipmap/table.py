@@ -108,6 +108,8 @@ def _num(v) -> float:
 def row(point, result: dict, rates: dict | None = None) -> dict:
     """One point's row (``point``: a :class:`~liggghts_drum.slipmap.PlannedPoint`; ``result``: its
     :func:`~liggghts_drum.slipmap.published.result`, from the workspace or the store)."""
+    from . import why
+
     w = point.written
     d = derive(w)
     summary = result["summary"]
@@ -130,8 +132,8 @@ def row(point, result: dict, rates: dict | None = None) -> dict:
         "n_particles": derive(point.scene).n_particles,
         "regime": summary.get("regime", ""),
         "model": point.model_name,
-        "model_why": point.why,
-        "predicted_cpu_s": point.predicted_cpu_s(rates) if rates else math.nan,
+        "model_why": why(point),
+        "predicted_cpu_s": point.cpu_s(rates) if rates else math.nan,
         "cpu_s": _num(result["cpu_s"]),
         "digest": point.digest,
         "wall_arc_csv": result.get("wall_arc"),  # not a column: the figures' along-the-arc table

@@ -28,11 +28,12 @@ def test_check_over_the_committed_store_gives_the_committed_report_verdicts():
     """`check reference/third2010/results` reads the results store (not only run folders) and
     decides every claim as the committed report (docs/third2010/claims.json) does: none not run."""
     from liggghts_drum import data
+    from liggghts_drum.campaign.store import store_results
     from liggghts_drum.check import check
 
     store = data.paper_dir() / "results"
     report = json.loads((ROOT / "docs" / "third2010" / "claims.json").read_text())
-    rows = {r.claim.id: r.verdict for r in check(store)}
+    rows = {r.claim.id: r.verdict for r in check(store, published=store_results)}
     committed = {r["id"]: r for r in report["rows"]}
     assert set(rows) == set(committed)
     for cid, verdict in rows.items():

@@ -80,3 +80,10 @@ def test_the_accuracy_rule_is_below_the_sweep_layer_and_keeps_its_campaign_names
     for name in ("Need", "Candidate", "candidates", "judge", "choose", "parse_accuracy", "DEFAULT_FRACTION"):
         assert getattr(adequacy, name) is getattr(selection, name), name
     assert not [b for a, b in imports() if a == "liggghts_drum.selection" and _layer(b) in UPPER]
+
+
+def test_check_is_below_the_campaign():
+    # the old circle: campaign -> check at the top, check.from_store -> campaign.store in a function;
+    # the store lookup is the campaign's (campaign.store.store_results), handed to check by the CLI
+    bad = sorted(b for a, b in imports() if a == "liggghts_drum.check" and _layer(b) in {"campaign", "slipmap", "cli"})
+    assert not bad, bad
