@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import hashlib
 import json
 import math
@@ -581,7 +582,22 @@ def _steps_of(interval_s: float, dt_s: float) -> int:
 
 
 def derive(scene: Scene) -> Derived:
-    """Compute the derived quantities of a scene (see :class:`Derived`)."""
+    """The derived quantities of a scene (see :class:`Derived`), computed once per scene.
+
+    A :class:`Scene` is frozen and hashable and :class:`Derived` is frozen, so equal scenes share
+    one :class:`Derived` (:func:`_derived_of`, a bounded cache): callers ask for it where they need
+    it rather than passing it through. A scene that does not derive raises each time (not cached).
+    """
+    return _derived_of(scene)
+
+
+@functools.lru_cache(maxsize=4096)
+def _derived_of(scene: Scene) -> Derived:
+    return _derive(scene)
+
+
+def _derive(scene: Scene) -> Derived:
+    """Compute the derived quantities of a scene (uncached; :func:`derive` is the entry)."""
     p, c, r, dr = scene.particles, scene.contact, scene.run, scene.drum
     d_p, d_b = _sizes(p)
     vol = physics.sphere_volume(d_p) + (physics.sphere_volume(d_b) if d_b else 0.0)

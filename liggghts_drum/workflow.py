@@ -34,15 +34,16 @@ def analyze_run(scene: Scene, run_dir: str | Path) -> dict:
     run_dir = Path(run_dir)
     dumps = dump_files(run_dir / "dumps")
     band = analysis_band_m(scene)
+    d = derive(scene)
     return analyze(
         dumps,
         run_dir / "analysis",
         rpm=scene.drum.rpm,
         drum_diameter_m=scene.drum.diameter_m,
         band_m=band,
-        wall_friction=derive(scene).mu_wall,
+        wall_friction=d.mu_wall,
         g_mps2=scene.run.gravity_mps2,
-        dt_s=derive(scene).dt_s,
+        dt_s=d.dt_s,
     )
 
 
