@@ -218,7 +218,7 @@ class Engine:
     def run(
         self,
         scene: Scene,
-        run_dir: str | Path,
+        run_dir: str | Path | RunFolder,
         *,
         timeout_s: float | None = None,
         progress: bool = True,
@@ -232,8 +232,9 @@ class Engine:
         Parameters
         ----------
         scene : Scene
-        run_dir : path
-            A new or empty folder, or one holding this scene.
+        run_dir : path or RunFolder
+            A new or empty folder, or one holding this scene; the caller's RunFolder when it holds
+            the lock already (one RunFolder per path along a run).
         timeout_s : float, optional
             Stop after this many seconds; the run is ``stopped`` and resumes when run again.
         progress : bool
@@ -254,13 +255,13 @@ class Engine:
             Launched and failed; recorded ``failed``.
         """
         self.check(scene)
-        folder = RunFolder(run_dir)
+        folder = RunFolder.of(run_dir)
         with _requeue_held() as release, folder.lock():
             record = folder.claim(scene)
             if folder.finished():
                 return record
             job = self.prepare(scene, folder, stop_at_step=stop_at_step)
-            record = folder.begin(
+            attempt = folder.begin(
                 scene,
                 engine=self.name,
                 np=job.np,
@@ -270,6 +271,7 @@ class Engine:
                 liggghts_version=job.version,
                 warnings=self.warnings(scene),
             )
+            record = attempt.record
             result, ended = None, False
             try:
                 release()  # a requeue signal held since the start stops the attempt here, recorded
@@ -285,29 +287,24 @@ class Engine:
                 exc.run_dir = folder.path  # the command line's handler: exit 1, the folder named
                 ended = True
                 try:
-                    folder.end(
-                        record, "interrupted", reason=f"{os_error_text(exc)} (free the cause and run again)", **cost
-                    )
+                    attempt.end("interrupted", reason=f"{os_error_text(exc)} (free the cause and run again)", **cost)
                 except OSError as again:  # not even in place: it says running, and unlocked reads interrupted
                     again.run_dir = folder.path
                     raise again from exc
                 raise
             except RequeueStop:  # before the solver started or after it ended: a planned stop
                 findings = [{"check": "requeue", "reason": REQUEUE_REASON, "line": ""}]
-                record = folder.end(
-                    record, "stopped", reason=REQUEUE_REASON, findings=findings, last_step=job.start_step
-                )
+                record = attempt.end("stopped", reason=REQUEUE_REASON, findings=findings, last_step=job.start_step)
                 ended = True
                 raise RunStopped(
                     REQUEUE_REASON, folder.path, job.command, resume=this_command(), where=where_stopped(record)
                 ) from None
             finally:
                 if result is None and not ended:  # execute or read raised: the solver is stopped, the attempt is over
-                    folder.end(record, "interrupted", reason="the runner stopped before the solver ended")
+                    attempt.end("interrupted", reason="the runner stopped before the solver ended")
             status = outcome_status(result.status, result.findings)  # a planned stop: stopped
             try:
-                record = folder.end(
-                    record,
+                record = attempt.end(
                     status,
                     reason=result.reason,
                     findings=result.findings,

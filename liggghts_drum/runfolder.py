@@ -10,9 +10,11 @@ identity
 lock
     ``.lock`` carries an ``fcntl.flock`` held by whoever runs the folder (``run``, a sweep point, a
     tradeoff variant, ``render`` into an existing folder) and names its holder (pid, command). The
-    lock is re-entrant within one process, so a sweep point that holds it can call the workflow,
-    which takes it again. A second process is refused at once (:class:`FolderBusy`, exit 2), or
-    waits when asked to (the sweep's point runner).
+    lock is re-entrant on its :class:`RunFolder`, and one RunFolder stands for a path along a run:
+    it is passed down (:meth:`RunFolder.of`), so a sweep point that holds it calls the workflow,
+    the engine and the deck with it, and each takes it again. Another process (or another
+    RunFolder of the path) is refused at once (:class:`FolderBusy`, exit 2), or waits when asked to
+    (the sweep's point runner).
 done rule
     *finished*: ``run.json`` says ``ok``; *done*: finished and ``analysis/summary.json`` reads (a
     truncated or corrupt one is named in a warning and the run is analysed again,
@@ -26,7 +28,8 @@ status
     the restart files; a sweep counts both as resumable, never as failed. A record that says
     ``running`` while nobody holds the lock is read as ``interrupted`` (its runner died).
 record
-    ``run.json`` (:data:`RUN_JSON`) has one schema for both engines (:meth:`RunFolder.begin`):
+    ``run.json`` (:data:`RUN_JSON`) has one schema for both engines (:meth:`RunFolder.begin`, which
+    opens an :class:`Attempt`: the record while one attempt runs, tallied and ended through it):
     ``status, engine, scene, scene_digest, derived, liggghts_version, liggghts_drum_version, command,
     np, host, user, started, finished, attempts, wall_s, cpu_s, particle_steps, last_step,
     total_steps, warnings, particle_steps_per_s_per_rank`` (``warnings``: where the scene lies
@@ -38,7 +41,7 @@ record
     :meth:`liggghts_drum.engines.Engine.run`.
 cost tally
     While an attempt runs, its runner writes the cost so far into it every :data:`TALLY_EVERY_S`
-    (:meth:`RunFolder.tally`): ``wall_s``, ``cpu_s`` (of the solver's process tree), ``particle_steps``,
+    (:meth:`Attempt.tally`): ``wall_s``, ``cpu_s`` (of the solver's process tree), ``particle_steps``,
     ``last_step``, with ``cost_so_far: true`` and ``updated`` (when it was written) marking it a
     running tally; the totals include it. When the attempt ends, its measured cost replaces the
     tally and both marks go. An attempt that never ended (its runner was killed, the machine
@@ -65,6 +68,7 @@ import time
 from collections.abc import Iterator
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 from .errors import InputError
 from .io import read_json, write_json
@@ -119,10 +123,6 @@ def outcome_status(status: str, findings: list) -> str:
 def where_stopped(record: dict) -> str:
     """``stopped at step N of M`` from a ``run.json`` record."""
     return f"stopped at step {int(record.get('last_step', 0))} of {int(record.get('total_steps', 0))}"
-
-
-#: Locks this process holds: lock file → [fd, depth].
-_HELD: dict[Path, list[int]] = {}
 
 
 def _rewrite_in_place(path: Path, text: str) -> bool:
@@ -180,10 +180,8 @@ def flock(path: Path, *, blocking: bool = True) -> Iterator[bool]:
 
 
 def is_locked(path: Path) -> bool:
-    """True when a process (this one included) holds the flock on ``path``."""
+    """True when a process (this one included: another descriptor's flock is refused) holds the flock on ``path``."""
     path = Path(path)
-    if path.resolve() in _HELD:
-        return True
     if not path.exists():
         return False
     with flock(path, blocking=False) as got:
@@ -217,11 +215,18 @@ class RunFolder:
     def __init__(self, path: str | Path, key: str = "-o"):
         self.path = Path(path).resolve()
         self.key = key
-        self._open: dict | None = None  # the record of the attempt begin() opened and end() has not closed
-        self._tallied_at = 0.0  # monotonic time of begin() or of the last tally due
+        self.attempt: Attempt | None = None  # the attempt begin() opened and its end() has not closed
+        self._initial: tuple[str, Any] | None = None  # (scene digest, initial state) claim() generated
+        self._fd: int | None = None  # the lock's descriptor while held
+        self._depth = 0  # how many lock() blocks of this object hold it
 
     def __repr__(self) -> str:
         return f"RunFolder({str(self.path)!r})"
+
+    @classmethod
+    def of(cls, folder: str | Path | RunFolder, key: str = "-o") -> RunFolder:
+        """``folder`` itself when it is a RunFolder (passed down, with its lock), else a new one of the path."""
+        return folder if isinstance(folder, RunFolder) else cls(folder, key)
 
     @property
     def scene_file(self) -> Path:
@@ -292,10 +297,22 @@ class RunFolder:
         if not self.scene_file.exists():
             from .deck.initial import generate
 
-            generate(scene, derive(scene))  # raises InputError for a scene that cannot be set up
+            state = generate(scene, derive(scene))  # raises InputError for a scene that cannot be set up
             self.path.mkdir(parents=True, exist_ok=True)
             write_identity(self.path, scene)
+            self._initial = (scene.digest(), state)  # the engine's inputs start from it (initial_for)
         return record
+
+    def initial_for(self, scene: Scene) -> Any | None:
+        """The initial state :meth:`claim` generated for ``scene`` in this object, handed over once.
+
+        A new folder's initial state is generated once: by :meth:`claim` (the set-up check), then
+        written into the engine's inputs by whoever the folder is passed down to (the deck,
+        :func:`liggghts_drum.deck.render.render`; the numpy engine). None when this object did not
+        claim the folder with ``scene`` (an existing folder; the state was handed over already).
+        """
+        held, self._initial = self._initial, None
+        return held[1] if held is not None and held[0] == scene.digest() else None
 
     def refuse_finished(self, what: str = "render") -> None:
         """Refuse to write inputs into a folder whose run has finished (its identity stays)."""
@@ -321,27 +338,28 @@ class RunFolder:
 
     def locked(self) -> bool:
         """True when a process (this one included) holds the lock."""
-        return is_locked(self.lock_file)
+        return self.held_here() or is_locked(self.lock_file)
 
     def held_here(self) -> bool:
-        return self.lock_file in _HELD
+        """This object holds the lock."""
+        return self._depth > 0
 
     @contextlib.contextmanager
     def lock(self, *, wait: bool = False) -> Iterator[RunFolder]:
-        """Hold the folder's lock; re-entrant in one process.
+        """Hold the folder's lock; re-entrant on this object (pass it down: :meth:`of`).
 
         Raises
         ------
         FolderBusy
-            When another process holds it and ``wait`` is False.
+            When another process (or another RunFolder of this path) holds it and ``wait`` is False.
         """
         key = self.lock_file
-        if key in _HELD:
-            _HELD[key][1] += 1
+        if self._depth:
+            self._depth += 1
             try:
                 yield self
             finally:
-                _HELD[key][1] -= 1
+                self._depth -= 1
             return
         created = not self.path.exists()
         try:
@@ -357,10 +375,10 @@ class RunFolder:
         try:
             os.ftruncate(fd, 0)
             os.pwrite(fd, f"{os.getpid()} {this_command()}\n".encode(), 0)
-            _HELD[key] = [fd, 1]
+            self._fd, self._depth = fd, 1
             yield self
         finally:
-            _HELD.pop(key, None)
+            self._fd, self._depth = None, 0
             with contextlib.suppress(OSError):
                 if created and [p.name for p in self.path.iterdir()] == [LOCK_FILE]:
                     key.unlink()  # a folder this lock created and nothing was written to
@@ -429,8 +447,15 @@ class RunFolder:
         log: str | None = None,
         liggghts_version: str | None = None,
         warnings: list[str] | None = None,
-    ) -> dict:
-        """Record a new attempt: status ``running``, the common schema, the totals so far."""
+    ) -> Attempt:
+        """Record a new attempt (status ``running``, the common schema, the totals so far) and open it.
+
+        Returns
+        -------
+        Attempt
+            The open attempt (also :attr:`attempt` until it ends): its record, tallied and ended
+            through it.
+        """
         from . import __version__
 
         self._must_hold()
@@ -468,12 +493,60 @@ class RunFolder:
         }
         if "model_selection" in previous:
             record["model_selection"] = previous["model_selection"]
-        self._open = record
-        self._tallied_at = time.monotonic()
+        self.write(record)
+        self.attempt = Attempt(self, record)
+        return self.attempt
+
+    def update(self, record: dict, **fields) -> dict:
+        """Add fields to the record without changing its status (analysis, model selection)."""
+        record.update(fields)
         return self.write(record)
 
+    def _must_hold(self) -> None:
+        if not self.held_here():
+            raise RuntimeError(f"{self} is written without its lock")
+
+    @staticmethod
+    def _transition(old: str, new: str, *, stale_ok: bool = False) -> None:
+        _transition(old, new, stale_ok=stale_ok)
+
+
+def _transition(old: str, new: str, *, stale_ok: bool = False) -> None:
+    # A record left "running" by a dead runner (we hold the lock now) starts again.
+    if new not in TRANSITIONS.get(old, ()) and not (stale_ok and old == new == "running"):
+        raise RuntimeError(f"run status {old!r} cannot become {new!r}")
+
+
+class Attempt:
+    """One attempt at a run folder, from :meth:`RunFolder.begin` to :meth:`end`: its ``run.json`` record.
+
+    The record (:attr:`record`) is this object's; the folder writes it (:meth:`RunFolder.write`,
+    under its lock). While the attempt runs, its runner writes the cost so far into it
+    (:meth:`tally`, when :meth:`tally_due`); :meth:`end` closes it once.
+
+    Parameters
+    ----------
+    folder : RunFolder
+        The folder the attempt runs in (its lock held).
+    record : dict
+        ``run.json`` as :meth:`RunFolder.begin` wrote it, the attempt the last of ``attempts``.
+    """
+
+    def __init__(self, folder: RunFolder, record: dict):
+        self.folder, self.record = folder, record
+        self.open = True
+        self._tallied_at = time.monotonic()  # of the start or of the last tally due
+
+    def __repr__(self) -> str:
+        return f"Attempt({self.folder!r}, {len(self.record['attempts'])}, {'open' if self.open else 'ended'})"
+
+    @property
+    def entry(self) -> dict:
+        """This attempt's entry in the record's ``attempts``."""
+        return self.record["attempts"][-1]
+
     def tally_due(self) -> bool:
-        """Whether :data:`TALLY_EVERY_S` have passed since :meth:`begin` or the last tally due; when
+        """Whether :data:`TALLY_EVERY_S` have passed since the start or the last tally due; when
         they have, the clock starts again. The runners ask before measuring a cost to :meth:`tally`."""
         t = time.monotonic()
         if t - self._tallied_at < TALLY_EVERY_S:
@@ -482,23 +555,22 @@ class RunFolder:
         return True
 
     def tally(self, *, wall_s: float, cpu_s: float, particle_steps: int, last_step: int) -> dict | None:
-        """Write the open attempt's cost so far into ``run.json`` (the running tally) and the totals.
+        """Write the attempt's cost so far into ``run.json`` (the running tally) and the totals.
 
-        Called by the runner while the solver runs, when :meth:`tally_due`; the record is the
-        one :meth:`begin` returned, so :meth:`end` (in the same thread) closes the attempt with the
-        tally in it. A value never goes down (a solver tree that is ending may read as less). A
-        failed write is logged, not raised: the run matters more than its tally.
+        Called by the runner while the solver runs, when :meth:`tally_due`; :meth:`end` (in the same
+        thread) closes the attempt with the tally in it. A value never goes down (a solver tree that
+        is ending may read as less). A failed write is logged, not raised: the run matters more than
+        its tally.
 
         Returns
         -------
         dict or None
-            The record, or None when no attempt is open in this object.
+            The record, or None when the attempt has ended.
         """
-        record = self._open
-        if record is None:
+        if not self.open:
             return None
-        self._must_hold()
-        attempt = record["attempts"][-1]
+        self.folder._must_hold()
+        record, attempt = self.record, self.entry
         for key, value in zip(COST, (float(wall_s), float(cpu_s), int(particle_steps)), strict=True):
             value = max(value, attempt.get(key, 0))
             record[key] += value - attempt.get(key, 0)
@@ -510,21 +582,20 @@ class RunFolder:
         # off unless asked (sweep --point turns it on: heartbeat())
         HEARTBEAT.info(
             "heartbeat: %s step %d%s, %.0f CPU s, %.0f s wall this attempt",
-            self.path.name,
+            self.folder.path.name,
             record["last_step"],
             f" of {total} ({100 * record['last_step'] / total:.0f} %)" if total else "",
             attempt["cpu_s"],
             attempt["wall_s"],
         )
         try:
-            return self.write(record)
+            return self.folder.write(record)
         except OSError as exc:
-            log.warning("%s: cost tally not written (%s); the run goes on", self.record_file, exc)
+            log.warning("%s: cost tally not written (%s); the run goes on", self.folder.record_file, exc)
             return record
 
     def end(
         self,
-        record: dict,
         status: str,
         *,
         reason: str | None = None,
@@ -534,13 +605,19 @@ class RunFolder:
         particle_steps: int | None = None,
         **fields,
     ) -> dict:
-        """Close the attempt :meth:`begin` opened: add its cost to the totals, set ``status``.
+        """Close the attempt: add its cost to the totals, set ``status``; returns the record written.
 
         The cost given replaces the attempt's running tally (:meth:`tally`); a cost not given
         (the runner stopped before the solver ended) is the tally's, or 0 without one.
+
+        Raises
+        ------
+        RuntimeError
+            The attempt has ended already (or ``status`` is not one a running attempt ends with).
         """
-        self._transition(record.get("status", "pending"), status)
-        attempt = record["attempts"][-1]
+        record = self.record
+        _transition(record.get("status", "pending"), status)
+        attempt = self.entry
         for key, value in zip(COST, (wall_s, cpu_s, particle_steps), strict=True):
             tallied = attempt.get(key, 0)
             value = tallied if value is None else value
@@ -557,26 +634,13 @@ class RunFolder:
         )
         record["status"] = status
         record["finished"] = attempt["finished"]
-        self._open = None
+        self.open = False
+        if self.folder.attempt is self:
+            self.folder.attempt = None
         if status == "ok":
             record.pop("reason", None)
             record.pop("findings", None)
         else:
             record["reason"] = reason or status
             record["findings"] = list(findings or [])
-        return self.write(record)
-
-    def update(self, record: dict, **fields) -> dict:
-        """Add fields to the record without changing its status (analysis, model selection)."""
-        record.update(fields)
-        return self.write(record)
-
-    def _must_hold(self) -> None:
-        if not self.held_here():
-            raise RuntimeError(f"{self} is written without its lock")
-
-    @staticmethod
-    def _transition(old: str, new: str, *, stale_ok: bool = False) -> None:
-        # A record left "running" by a dead runner (we hold the lock now) starts again.
-        if new not in TRANSITIONS.get(old, ()) and not (stale_ok and old == new == "running"):
-            raise RuntimeError(f"run status {old!r} cannot become {new!r}")
+        return self.folder.write(record)

@@ -82,7 +82,7 @@ def check_accuracy(scene: Scene, allow_inaccurate: bool, *, where: str = "") -> 
 
 def run_scene(
     scene: Scene,
-    run_dir: str | Path,
+    run_dir: str | Path | RunFolder,
     *,
     timeout_s: float | None = None,
     progress: bool = True,
@@ -98,11 +98,11 @@ def run_scene(
     its ParaView series in ``run_dir/paraview`` (:func:`liggghts_drum.paraview.write_run`; frames
     already written are kept).
     """
-    folder = RunFolder(run_dir)
+    folder = RunFolder.of(run_dir)  # the caller's, lock and all, when it holds one (a sweep point)
     with folder.lock():
         try:
             record = engine_for(scene).run(
-                scene, folder.path, timeout_s=timeout_s, progress=progress, stop_at_step=stop_at_step
+                scene, folder, timeout_s=timeout_s, progress=progress, stop_at_step=stop_at_step
             )
         except RunFailure:
             failed = folder.record()

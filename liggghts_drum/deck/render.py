@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import jinja2
 import numpy as np
@@ -18,6 +19,9 @@ from .. import physics
 from ..scene import SCENE_FILE, Derived, Scene, derive
 from . import initial as initial_mod
 from .mesh import cylinder_triangles, write_ascii_stl
+
+if TYPE_CHECKING:  # the run folder is the layer above; render takes one passed down
+    from ..runfolder import RunFolder
 
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
 
@@ -315,11 +319,12 @@ def write_data_file(path: Path, scene: Scene, state: initial_mod.InitialState) -
 
 
 def render(
-    scene: Scene, out_dir: str | Path, resume: Resume | None = None, end_step: int | None = None
+    scene: Scene, out_dir: str | Path | RunFolder, resume: Resume | None = None, end_step: int | None = None
 ) -> dict[str, Path]:
     """Write the run folder's inputs: ``scene.toml`` first, then deck, mesh, data and ``initial.npz``.
 
-    Holds the folder's lock while it writes. A folder holding another scene, one another process is
+    Holds the folder's lock while it writes (``out_dir``: a path, or the caller's RunFolder when it
+    holds the lock already). A folder holding another scene, one another process is
     running and one whose run has finished are refused (InputError, nothing written); so is a
     scene that cannot be set up, before its ``scene.toml`` is written.
 
@@ -330,14 +335,21 @@ def render(
     """
     from ..runfolder import RunFolder
 
-    folder = RunFolder(out_dir)
+    folder = RunFolder.of(out_dir)
     with folder.lock():
         folder.refuse_finished("render")
         folder.claim(scene)
-        return _write_inputs(scene, folder.path, resume, end_step)
+        return _write_inputs(scene, folder.path, resume, end_step, folder.initial_for(scene))
 
 
-def _write_inputs(scene: Scene, out: Path, resume: Resume | None, end_step: int | None) -> dict[str, Path]:
+def _write_inputs(
+    scene: Scene,
+    out: Path,
+    resume: Resume | None,
+    end_step: int | None,
+    state: initial_mod.InitialState | None = None,
+) -> dict[str, Path]:
+    """The inputs into ``out``; ``state``: the initial state the folder's claim generated (else generated here)."""
     for sub in ("dumps", "restart"):
         (out / sub).mkdir(exist_ok=True)
     paths = {"scene": out / SCENE_FILE}
@@ -347,9 +359,10 @@ def _write_inputs(scene: Scene, out: Path, resume: Resume | None, end_step: int 
         rows = mesh_axial_segments(0.5 * dr.diameter_m, dr.length_m, dr.facets, d.curvature_deg)
         tris = cylinder_triangles(0.5 * dr.diameter_m, dr.length_m, dr.facets, n_axial=rows)
         paths["mesh"] = write_ascii_stl(out / MESH, tris)
-    state = None
-    if resume is None:
-        state = initial_mod.generate(scene, d)
+    if resume is not None:
+        state = None
+    else:
+        state = state if state is not None else initial_mod.generate(scene, d)
         if scene.particles.shape != "clump":
             paths["data"] = write_data_file(out / DATA, scene, state)
         paths["initial"] = out / "initial.npz"

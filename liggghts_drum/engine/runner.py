@@ -71,10 +71,13 @@ def newest_restart(run_dir: Path) -> Path | None:
     return best[1] if best else None
 
 
-def build(scene: Scene, run_dir: Path | None = None, d: Derived | None = None) -> Simulation:
+def build(
+    scene: Scene, run_dir: Path | None = None, d: Derived | None = None, initial: initial_mod.InitialState | None = None
+) -> Simulation:
     """A :class:`Simulation` of ``scene`` at t = 0, from ``run_dir/initial.npz`` when present.
 
-    Without that file the initial state is generated and, given a ``run_dir``, saved there.
+    Without that file the initial state is ``initial`` (the one the run folder's claim generated)
+    or generated here and, given a ``run_dir``, saved there.
     """
     d = d or derive(scene)
     path = Path(run_dir) / "initial.npz" if run_dir is not None else None
@@ -83,7 +86,7 @@ def build(scene: Scene, run_dir: Path | None = None, d: Derived | None = None) -
         if init.n_bodies != d.n_particles:
             raise SetupError(f"{path} holds {init.n_bodies} bodies, the scene asks for {d.n_particles}")
     else:
-        init = initial_mod.generate(scene, d)
+        init = initial if initial is not None else initial_mod.generate(scene, d)
         if path is not None:
             state_mod.save_initial(path, init)
     bodies, st = state_mod.from_initial(scene, d, init)
@@ -173,6 +176,7 @@ def run(
     stop_after_steps: int | None = None,
     timeout_s: float | None = None,
     dump_format: str = "text",
+    initial: initial_mod.InitialState | None = None,
 ) -> dict:
     """Run ``scene`` in ``run_dir``: settle with the drum at rest, then rotate it.
 
@@ -193,6 +197,8 @@ def run(
     dump_format : {"text", "bin"}
         ``dumps/dump.<step>.txt`` (LIGGGHTS ``dump custom`` text) or ``.bin`` (its binary
         layout, column names in ``dumps/dump.columns``); the analysis reads either.
+    initial : InitialState, optional
+        The initial state of a new folder, already generated (by its claim: :func:`build`).
 
     Returns
     -------
@@ -211,7 +217,7 @@ def run(
     for sub in ("dumps", "restart"):
         (run_dir / sub).mkdir(parents=True, exist_ok=True)
     d = derive(scene)
-    sim = build(scene, run_dir, d)
+    sim = build(scene, run_dir, d, initial)
     digest = scene.digest()
     rpath = newest_restart(run_dir)
     if rpath is not None:
@@ -315,18 +321,19 @@ class NumpyEngine(Engine):
         """:func:`run`'s return value; ``status``, ``check`` and ``reason`` say why when it did not end.
 
         Its cost so far goes into ``run.json`` when the folder says a tally is due
-        (:meth:`~liggghts_drum.runfolder.RunFolder.tally_due`, :meth:`~liggghts_drum.runfolder.RunFolder.tally`),
+        (the folder's open :class:`~liggghts_drum.runfolder.Attempt`: ``tally_due``, ``tally``),
         checked at the progress calls.
         """
         t_wall, t_cpu = time.perf_counter(), time.process_time()
         shown = _progress_for(scene) if progress else None
         n_bodies = derive(scene).n_particles
+        attempt = folder.attempt  # the one Engine.run opened (None: run outside an attempt, no tally)
 
         def tally(step: int, total: int) -> None:  # a killed process records nothing more: its tally stays
             if shown is not None:
                 shown(step, total)
-            if folder.tally_due():
-                folder.tally(
+            if attempt is not None and attempt.tally_due():
+                attempt.tally(
                     wall_s=time.perf_counter() - t_wall,
                     cpu_s=time.process_time() - t_cpu,
                     particle_steps=n_bodies * max(0, step - job.start_step),
@@ -335,7 +342,14 @@ class NumpyEngine(Engine):
 
         try:
             with _signals_interrupt():
-                info = run(scene, folder.path, stop_after_steps=job.end_step, timeout_s=timeout_s, progress=tally)
+                info = run(
+                    scene,
+                    folder.path,
+                    stop_after_steps=job.end_step,
+                    timeout_s=timeout_s,
+                    progress=tally,
+                    initial=folder.initial_for(scene),
+                )
         except (RunFailure, KeyboardInterrupt) as exc:
             failed, requeue = isinstance(exc, RunFailure), isinstance(exc, RequeueStop)
             why = (

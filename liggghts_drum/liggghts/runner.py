@@ -119,9 +119,10 @@ class _LogWatcher:
 
 
 class _CostTally:
-    """The attempt's cost so far into ``run.json`` when a tally is due (:meth:`RunFolder.tally_due`).
+    """The attempt's cost so far into ``run.json`` when a tally is due (the folder's open
+    :class:`~liggghts_drum.runfolder.Attempt`, :meth:`~liggghts_drum.runfolder.Attempt.tally_due`).
 
-    A killed runner records nothing at its end; the last tally (:meth:`RunFolder.tally`) is then
+    A killed runner records nothing at its end; the last tally (:meth:`~liggghts_drum.runfolder.Attempt.tally`) is then
     the attempt's cost. CPU time is the solver's process tree's (:func:`.launcher.tree_cpu_s`).
     """
 
@@ -137,8 +138,9 @@ class _CostTally:
     def __call__(self) -> checks.Finding | None:
         """The watcher's poll, and a tally when one is due."""
         finding = self.watcher()
-        if self.pid is not None and self.folder.tally_due():
-            self.folder.tally(
+        attempt = self.folder.attempt
+        if self.pid is not None and attempt is not None and attempt.tally_due():
+            attempt.tally(
                 wall_s=time.monotonic() - self.t0,
                 cpu_s=tree_cpu_s(self.pid),
                 particle_steps=self.n_spheres * max(0, self.watcher.step - self.start_step),
@@ -244,7 +246,7 @@ class LiggghtsEngine(Engine):
             path, step = latest
             resume = Resume(str(path.relative_to(run_dir)), step)
             _set_aside_dumps(run_dir, step)
-        paths = render(scene, run_dir, resume, end_step=stop_at_step)
+        paths = render(scene, folder, resume, end_step=stop_at_step)
         log_name = "log.liggghts" if resume is None else f"log.resume.{resume.step}.liggghts"
         launcher = self.profile(scene)
         return Job(

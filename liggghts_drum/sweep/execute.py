@@ -122,7 +122,7 @@ def run_point(point_dir: str | Path, *, timeout_s: float | None = None) -> int:
         t0, c0 = time.monotonic(), _cpu()
         status, reason, code = "failed", "", 1
         try:
-            run = run_scene(scene, d, timeout_s=timeout_s, progress=False)
+            run = run_scene(scene, folder, timeout_s=timeout_s, progress=False)
             if folder.done():
                 status, code = "ok", 0
             else:

@@ -227,8 +227,8 @@ def test_a_sweep_point_stopped_by_the_disk_is_resumable_not_failed(tmp_path, mon
     ws.prepare(sweep)
     digest = sweep.points[0].digest
 
-    def full(scene, d, **kw):
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(d / "dumps"))
+    def full(scene, folder, **kw):  # the point's RunFolder, passed down with its lock
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(folder.path / "dumps"))
 
     monkeypatch.setattr(workflow, "run_scene", full)
     assert execute.run_point(ws.point_dir(digest)) == 3

@@ -19,3 +19,52 @@ def test_derive_is_computed_once_per_scene_and_equal_to_the_computation(monkeypa
     assert d == inner(s) and len(calls) == 1
     other = s.replace(**{"drum.rpm": 20.0})
     assert derive(other).omega_radps == 2 * d.omega_radps and len(calls) == 2
+
+
+def test_one_runfolder_per_path_is_passed_down_to_the_engine_and_the_deck(tmp_path, monkeypatch):
+    """``run`` opens one RunFolder: the workflow's is the engine's and the deck's (no second lock holder)."""
+    from liggghts_drum import runfolder
+    from liggghts_drum.workflow import run_scene
+
+    made = []
+    init = runfolder.RunFolder.__init__
+
+    def counting(self, path, key="-o"):
+        made.append(Path(path).resolve())
+        init(self, path, key)
+
+    monkeypatch.setattr(runfolder.RunFolder, "__init__", counting)
+    scene = load(SMALL).replace(**{"engine.name": "numpy", "run.revolutions": 0.02, "run.settle_s": 0.01})
+    record = run_scene(scene, tmp_path / "run", progress=False, analyze=False)
+    assert record["status"] == "ok"
+    assert made.count((tmp_path / "run").resolve()) == 1, made
+
+
+def test_a_new_folders_initial_state_is_generated_once(tmp_path, monkeypatch):
+    import liggghts_drum.deck.initial as initial_mod
+    from liggghts_drum.deck.render import render
+
+    calls = []
+    generate = initial_mod.generate
+    monkeypatch.setattr(initial_mod, "generate", lambda *a: calls.append(a) or generate(*a))
+    paths = render(load(SMALL), tmp_path / "run")
+    assert len(calls) == 1 and paths["initial"].exists()  # claim's set-up check, then the deck's inputs
+    render(load(SMALL), tmp_path / "run")  # an existing folder: claim generates nothing, the deck does
+    assert len(calls) == 2
+
+
+def test_an_attempt_is_its_own_record_round_trip(tmp_path):
+    from liggghts_drum.runfolder import Attempt, RunFolder
+
+    scene = load(SMALL)
+    folder = RunFolder(tmp_path)
+    with folder.lock():
+        folder.claim(scene)
+        attempt = folder.begin(scene, engine="numpy")
+        assert isinstance(attempt, Attempt) and folder.attempt is attempt
+        assert attempt.record == folder.record() and attempt.entry["resumed_from_step"] == 0
+        attempt.tally(wall_s=1.0, cpu_s=1.0, particle_steps=10, last_step=1)
+        assert folder.record()["attempts"][-1]["cost_so_far"] is True
+        written = attempt.end("ok", wall_s=2.0, cpu_s=2.0, particle_steps=20)
+    assert written == folder.record() == attempt.record and folder.attempt is None
+    assert written["status"] == "ok" and written["attempts"][-1]["outcome"] == "ok" and written["wall_s"] == 2.0

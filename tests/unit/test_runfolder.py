@@ -101,13 +101,20 @@ def test_lock_refuses_a_second_process_and_names_the_holder(tmp_path):
         pass
 
 
-def test_lock_is_reentrant_in_one_process(tmp_path):
+def test_lock_is_reentrant_on_its_folder_which_is_passed_down(tmp_path):
     folder = RunFolder(tmp_path)
     with folder.lock():
-        with RunFolder(tmp_path).lock():
+        assert RunFolder.of(folder) is folder  # one RunFolder per path along a run
+        with RunFolder.of(folder).lock():
             assert is_locked(folder.lock_file)
         assert folder.held_here()
+        other = RunFolder(tmp_path)  # a second object of the path is another holder: refused, not merged
+        assert other.locked() and not other.held_here()
+        with pytest.raises(FolderBusy):
+            with other.lock():
+                pass
     assert not folder.locked()
+    assert RunFolder.of(tmp_path, key="--point").key == "--point"
     assert (tmp_path / ".lock").read_text().split()[0] == str(os.getpid())
 
 
@@ -117,15 +124,18 @@ def test_status_transitions_and_attempts(tmp_path):
     assert folder.status() == "pending" and folder.state() == ("pending", "")
     with folder.lock():
         folder.claim(scene)
-        rec = folder.begin(scene, engine="numpy")
+        attempt = folder.begin(scene, engine="numpy")
+        assert folder.attempt is attempt and attempt.open
         assert folder.status() == "running" and folder.state()[0] == "running"
-        rec = folder.end(
-            rec, "interrupted", reason="stopped by SIGTERM", wall_s=2.0, cpu_s=1.5, particle_steps=30, last_step=10
+        rec = attempt.end(
+            "interrupted", reason="stopped by SIGTERM", wall_s=2.0, cpu_s=1.5, particle_steps=30, last_step=10
         )
+        assert rec is attempt.record and folder.attempt is None and not attempt.open
         with pytest.raises(RuntimeError):
-            folder.end(rec, "ok")  # an attempt is closed once
-        rec = folder.begin(scene, engine="numpy", resumed_from_step=10)
-        rec = folder.end(rec, "ok", wall_s=1.0, cpu_s=1.0, particle_steps=20)
+            attempt.end("ok")  # an attempt is closed once
+        rec = folder.begin(scene, engine="numpy", resumed_from_step=10).end(
+            "ok", wall_s=1.0, cpu_s=1.0, particle_steps=20
+        )
         with pytest.raises(RuntimeError):
             folder.begin(scene, engine="numpy")  # ok is final
     assert folder.finished() and not folder.done() and folder.state()[0] == "interrupted"
@@ -148,7 +158,7 @@ def test_running_record_without_a_holder_reads_interrupted(tmp_path):
     assert folder.record()["status"] == "running"
     assert folder.status() == "interrupted" and folder.state()[0] == "interrupted"
     with folder.lock():
-        rec = folder.begin(scene, engine="liggghts")  # its runner died: run again
+        rec = folder.begin(scene, engine="liggghts").record  # its runner died: run again
     assert len(rec["attempts"]) == 2
 
 
@@ -156,10 +166,10 @@ def test_a_killed_attempts_tally_counts_in_the_totals_and_a_final_cost_replaces_
     scene = small()
     with RunFolder(tmp_path).lock() as folder:
         folder.claim(scene)
-        assert folder.tally(wall_s=1.0, cpu_s=1.0, particle_steps=1, last_step=1) is None  # no attempt open
-        folder.begin(scene, engine="liggghts", np=2)
-        folder.tally(wall_s=50.0, cpu_s=95.0, particle_steps=3000, last_step=10)
-        folder.tally(wall_s=60.0, cpu_s=90.0, particle_steps=3600, last_step=12)  # cpu read low: kept at 95
+        assert folder.attempt is None  # no attempt open: nothing to tally
+        attempt = folder.begin(scene, engine="liggghts", np=2)
+        attempt.tally(wall_s=50.0, cpu_s=95.0, particle_steps=3000, last_step=10)
+        attempt.tally(wall_s=60.0, cpu_s=90.0, particle_steps=3600, last_step=12)  # cpu read low: kept at 95
     # The runner was killed here: the file holds its last tally, marked as one, in the totals.
     killed = RunFolder(tmp_path).record()
     first = killed["attempts"][0]
@@ -167,9 +177,9 @@ def test_a_killed_attempts_tally_counts_in_the_totals_and_a_final_cost_replaces_
     assert (first["wall_s"], first["cpu_s"], first["particle_steps"], first["last_step"]) == (60.0, 95.0, 3600, 12)
     assert (killed["wall_s"], killed["cpu_s"], killed["particle_steps"], killed["last_step"]) == (60.0, 95.0, 3600, 12)
     with RunFolder(tmp_path).lock() as folder:  # run again: the killed attempt's tally stays and counts
-        folder.begin(scene, engine="liggghts", np=2, resumed_from_step=10)
-        folder.tally(wall_s=5.0, cpu_s=9.0, particle_steps=300, last_step=11)
-        rec = folder.end(folder.record(), "ok", wall_s=7.0, cpu_s=13.0, particle_steps=600, last_step=12)
+        attempt = folder.begin(scene, engine="liggghts", np=2, resumed_from_step=10)
+        attempt.tally(wall_s=5.0, cpu_s=9.0, particle_steps=300, last_step=11)
+        rec = attempt.end("ok", wall_s=7.0, cpu_s=13.0, particle_steps=600, last_step=12)
     assert rec == RunFolder(tmp_path).record()
     second = rec["attempts"][1]
     assert "cost_so_far" not in second and "updated" not in second and second["outcome"] == "ok"
@@ -182,10 +192,10 @@ def test_an_attempt_ended_without_its_cost_keeps_its_tally(tmp_path):
     scene = small()
     with RunFolder(tmp_path).lock() as folder:
         folder.claim(scene)
-        rec = folder.begin(scene, engine="numpy")
-        folder.tally(wall_s=3.0, cpu_s=2.5, particle_steps=40, last_step=2)
-        rec = folder.end(rec, "interrupted", reason="the runner stopped before the solver ended")
-        assert folder.tally(wall_s=9.0, cpu_s=9.0, particle_steps=90, last_step=9) is None  # closed
+        attempt = folder.begin(scene, engine="numpy")
+        attempt.tally(wall_s=3.0, cpu_s=2.5, particle_steps=40, last_step=2)
+        rec = attempt.end("interrupted", reason="the runner stopped before the solver ended")
+        assert attempt.tally(wall_s=9.0, cpu_s=9.0, particle_steps=90, last_step=9) is None  # closed
     only = rec["attempts"][0]
     assert "cost_so_far" not in only and (only["wall_s"], only["cpu_s"], only["particle_steps"]) == (3.0, 2.5, 40)
     assert (rec["wall_s"], rec["cpu_s"], rec["particle_steps"]) == (3.0, 2.5, 40)
