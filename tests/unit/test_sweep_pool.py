@@ -24,8 +24,9 @@ HERE = Path(__file__).resolve()
 def fake_run_scene(scene, run_dir, *, timeout_s=None, progress=True, analyze=True, stop_at_step=None):
     from liggghts_drum.errors import RunFailure
     from liggghts_drum.io import write_json
+    from liggghts_drum.runfolder import RunFolder
 
-    run_dir = Path(run_dir)
+    run_dir = RunFolder.of(run_dir).path  # a sweep point passes its RunFolder down (lock and all)
     calls = run_dir / "calls.txt"
     calls.write_text(calls.read_text() + "x" if calls.exists() else "x")
     if scene.run.seed == 666:
