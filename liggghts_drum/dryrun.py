@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from .regime import plan_note
 from .scene import Scene
-from .selection import family_study_cost, predicted_cost
+from .selection import AS_WRITTEN, family_study_cost, predicted_cost
 
 
 def run_plan(written: Scene, chosen: Scene, evidence: dict | None, rates: dict[str, float]) -> str:
@@ -22,7 +22,7 @@ def run_plan(written: Scene, chosen: Scene, evidence: dict | None, rates: dict[s
     ]
     lines.append(f"predicted regime: {plan_note(written)}")
     ev = evidence or {}
-    name = ev.get("name") or ev.get("chosen") or ("as written" if chosen.digest() == written.digest() else "?")
+    name = ev.get("name") or ev.get("chosen") or (AS_WRITTEN if chosen.digest() == written.digest() else "?")
     if chosen.digest() == written.digest():
         lines.append(f"model: as written ({ev.get('why') or ev.get('reason') or 'no --accuracy or --tolerance'})")
     else:

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 
 def cmd_check(args) -> int:
+    from ..campaign.results import store_results
     from ..check import command
 
-    return command(args.results, values=args.values, paper=args.paper, show=args.show)
+    return command(args.results, values=args.values, paper=args.paper, show=args.show, published=store_results)
 
 
 def add_parser(sub) -> None:

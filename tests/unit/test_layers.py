@@ -165,3 +165,11 @@ def test_the_frames_and_report_packages_point_down_inside():
         up = sorted((a, b) for a, b in imports() if a in rank and b in rank and rank[b] >= rank[a])
         assert not up, up
     assert {b for a, b in imports() if a == "liggghts_drum.frames.bodies"} == {"liggghts_drum.frames.frame"}
+
+
+def test_check_is_below_the_campaign():
+    # the old circle: campaign -> check at the top, check.from_store -> campaign.store in a function;
+    # the store lookup is the campaign's (campaign.results.store_results), handed to check by the CLI
+    upper = ("liggghts_drum.campaign", "liggghts_drum.slipmap", "liggghts_drum.cli")
+    bad = sorted(b for a, b in imports() if a == "liggghts_drum.check" and b.startswith(upper))
+    assert not bad, bad
