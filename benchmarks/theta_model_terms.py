@@ -68,6 +68,7 @@ TERMS = {
     "dt t_col/30 vs t_col/10": ("V30", "V10", "Verlet, LIGGGHTS law"),
     "integrator at t_col/30": ("A30", "V30", "AB3 against Verlet, LIGGGHTS law"),
     "contact law at t_col/30, AB3": ("PA30", "A30", "eqs. (2)-(3) against hooke/stiffness, AB3"),
+    "AB3 at t_col/30 vs the decks'": ("A30", "L10", "integrator, dt and code together, LIGGGHTS law"),
     "paper's model vs the decks'": ("PA30", "L10", "AB3 + eqs. (2)-(3) at t_col/30 against LIGGGHTS"),
     "size distribution": ("L10", "M10", "eq. (4), d 0.95-1.05 d_p, against monodisperse"),
 }
