@@ -42,7 +42,9 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from liggghts_drum import data
+from liggghts_drum.analysis.io import AnalysisFolder
 from liggghts_drum.overrides import knob_overrides
+from liggghts_drum.runfolder import RunFolder
 from liggghts_drum.scene import apply_overrides, dumps_toml, load
 
 log = logging.getLogger("theta_model_terms")
@@ -95,7 +97,7 @@ def write_scenes(out: Path) -> list[Path]:
 
 def _run_one(scene: Path) -> tuple[str, int]:
     folder = scene.with_suffix("")
-    if (folder / "analysis" / "summary.json").exists():
+    if RunFolder(folder).done():
         return scene.stem, 0
     cmd = [sys.executable, "-m", "liggghts_drum", "run", str(scene), "-o", str(folder), "-q", "--no-vtk"]
     log.info("running %s", " ".join(cmd))
@@ -106,7 +108,7 @@ def _run_one(scene: Path) -> tuple[str, int]:
 
 
 def run_all(out: Path, jobs: int) -> int:
-    """Run (or resume) every scene of ``out`` that has no summary yet, longest first."""
+    """Run (or resume) every scene of ``out`` not done yet (:meth:`RunFolder.done`), longest first."""
     scenes = sorted(out.glob("*.toml"), key=lambda p: RUNS.get(p.stem, ("", "", "", 1))[3])
     with ThreadPoolExecutor(jobs) as pool:
         results = list(pool.map(_run_one, scenes))
@@ -117,16 +119,15 @@ def run_all(out: Path, jobs: int) -> int:
 
 
 def _row(folder: Path) -> dict | None:
-    path = folder / "analysis" / "summary.json"
-    if not path.exists():
+    run = RunFolder(folder)
+    if not run.done():
         return None
-    s = json.loads(path.read_text())
+    s = AnalysisFolder(run.analysis_dir).read_summary()
     t = s["theta_definitions"]
     row = {d: (t[f"{d}_deg"], t[f"{d}_err_deg"]) for d in DEFINITIONS}
     row["wall_velocity_ratio"] = (s["wall"]["velocity_ratio"], s["wall"]["velocity_ratio_err"])
     row["regime"] = s["regime"]
-    run = json.loads((folder / "run.json").read_text())
-    row["cpu_s"] = run.get("cpu_s") or run.get("cost", {}).get("cpu_s")
+    row["cpu_s"] = run.record()["cpu_s"]
     row["n_frames"] = s["n_frames"]
     return row
 
