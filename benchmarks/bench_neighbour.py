@@ -33,9 +33,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from liggghts_drum.deck.render import Resume, render  # noqa: E402
+from liggghts_drum.deck.render import Resume  # noqa: E402
 from liggghts_drum.liggghts.launcher import Launcher  # noqa: E402
-from liggghts_drum.liggghts.runner import latest_restart, run_liggghts, sphere_count  # noqa: E402
+from liggghts_drum.liggghts.runner import LiggghtsEngine, latest_restart, run_liggghts, sphere_count  # noqa: E402
 from liggghts_drum.scene import derive, load  # noqa: E402
 from liggghts_drum.tradeoff.study import apply_overrides, knob_overrides  # noqa: E402
 
@@ -75,7 +75,9 @@ def rate(scene, skin_dp: float | None, bed: Path, steps: int) -> float:
         run = Path(tmp) / "run"
         restart, step = latest_restart(bed)
         # render first (an empty folder is this variant's), then bring the settled bed's restart in
-        paths = render(variant, run, Resume(f"restart/{restart.name}", step), end_step=step + steps)
+        paths = LiggghtsEngine().write_input(
+            variant, run, Resume(f"restart/{restart.name}", step), end_step=step + steps
+        )
         (run / "restart").mkdir(exist_ok=True)
         shutil.copy2(restart, run / "restart" / restart.name)
         launcher = Launcher(np=1)

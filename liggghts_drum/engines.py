@@ -1,7 +1,11 @@
 """One interface to the DEM engines, in the spirit of ASE's ``GenericFileIOCalculator``.
 
-An :class:`Engine` runs a scene in a run folder in three steps, one method each:
+An :class:`Engine` runs a scene in a run folder in three steps, one method each, after a check:
 
+``check``
+    refuse a scene the engine cannot run or set up, before the folder is claimed: its limits, and
+    for a new folder the set-up check (the initial state is generated, once: the inputs start from
+    it); a folder that holds the scene already is not set up again.
 ``prepare``
     write the inputs into the folder and find where the run starts (a resume point); runs nothing.
 ``execute``
@@ -9,12 +13,13 @@ An :class:`Engine` runs a scene in a run folder in three steps, one method each:
 ``read``
     turn what the solver left (its log, its return value) into a :class:`Result`.
 
-:meth:`Engine.run` strings them together under the folder's lock. The folder contract (identity,
-status, one ``run.json`` schema, attempts) is :class:`~liggghts_drum.runfolder.RunFolder`'s, so
-every engine writes the same record and ends the same way: ``ok`` or ``stopped`` is returned,
-``interrupted`` raised as :class:`~liggghts_drum.errors.RunInterrupted` (exit 3, resumable),
-``failed`` as :class:`~liggghts_drum.errors.RunFailure` (exit 1). How a binary is started (its
-path, MPI ranks) is an engine's *profile*, kept apart from it (LIGGGHTS:
+:meth:`Engine.run` strings them together under the folder's lock, claiming the folder between the
+check and ``prepare``. The folder contract (identity, status, one ``run.json`` schema, attempts)
+is :class:`~liggghts_drum.runfolder.RunFolder`'s, so every engine writes the same record and ends
+the same way: ``ok`` or ``stopped`` is returned, ``interrupted`` raised as
+:class:`~liggghts_drum.errors.RunInterrupted` (exit 3, resumable), ``failed`` as
+:class:`~liggghts_drum.errors.RunFailure` (exit 1). How a binary is started (its path, MPI ranks)
+is an engine's *profile*, kept apart from it (LIGGGHTS:
 :class:`liggghts_drum.liggghts.launcher.Launcher`).
 
 Engines are found by name (:func:`engine_for`, :func:`get`, :func:`names`): no caller switches on
@@ -39,10 +44,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .deck import initial as initial_mod
+from .deck.initial import InitialState
 from .errors import RequeueStop, RunFailure, RunInterrupted, RunStopped, os_error_text
 from .guards import accuracy_warnings
 from .runfolder import DUMPS_DIR, RESTART_DIR, RunFolder, outcome_status, this_command, where_stopped
-from .scene import Scene
+from .scene import Scene, derive
 
 #: Engine name -> (module, class); imported on first use, so ``import liggghts_drum`` stays light.
 _REGISTRY = {
@@ -197,15 +204,65 @@ class Engine:
         """True when ``scene`` may run on more than one MPI rank."""
         return False
 
-    def check(self, scene: Scene) -> None:
-        """Refuse, before anything is written, a scene this engine cannot run (InputError)."""
+    def check(self, scene: Scene, folder: RunFolder | None = None) -> InitialState | None:
+        """Refuse, before the folder is claimed, a scene this engine cannot run or set up (InputError).
+
+        This engine's limits (:meth:`limits`), then the set-up check (:meth:`set_up`) for a new
+        folder (:meth:`~liggghts_drum.runfolder.RunFolder.new`; none given: a new one). A folder
+        that holds the scene already is not set up again: a resume starts from its restart files.
+
+        Returns
+        -------
+        InitialState or None
+            The initial state the set-up check generated, which the new folder's inputs start from
+            (:meth:`prepare`'s ``initial``); None when the folder is not new.
+        """
+        self.limits(scene)
+        return self.set_up(scene) if folder is None or folder.new() else None
+
+    def limits(self, scene: Scene) -> None:
+        """Refuse a scene outside what this engine can run (InputError); none by default."""
+
+    def set_up(self, scene: Scene) -> InitialState:
+        """The set-up check: generate the scene's initial state (both engines start from it).
+
+        Raises
+        ------
+        InputError
+            The scene cannot be set up (``particles.count``: more bodies than the drum holds).
+        """
+        return initial_mod.generate(scene, derive(scene))
+
+    def claim(self, scene: Scene, folder: RunFolder) -> InitialState | None:
+        """Make ``scene`` the folder's identity outside a run, a new folder once it is set up.
+
+        For what writes into a folder before it runs (the deck's inputs, a sweep's points, a model
+        selection's evidence): the set-up check (:meth:`set_up`) for a new folder, then
+        :meth:`~liggghts_drum.runfolder.RunFolder.claim`. Returns the initial state the check
+        generated (None: the folder held the scene already).
+        """
+        initial = self.set_up(scene) if folder.new() else None
+        folder.claim(scene)
+        return initial
 
     def warnings(self, scene: Scene) -> list[str]:
         """Where ``scene`` lies outside what the evidence shows right (:mod:`liggghts_drum.guards`)."""
         return accuracy_warnings(scene, self.integrator(scene))
 
     # ---- the three steps -----------------------------------------------------------------------
-    def prepare(self, scene: Scene, folder: RunFolder, *, stop_at_step: int | None = None) -> Job:
+    def prepare(
+        self,
+        scene: Scene,
+        folder: RunFolder,
+        *,
+        initial: InitialState | None = None,
+        stop_at_step: int | None = None,
+    ) -> Job:
+        """Write the inputs into the claimed ``folder`` (its lock held) and find the resume point.
+
+        ``initial``: the new folder's initial state, from :meth:`check` (None: generated when the
+        run starts from step 0, not at all when it resumes).
+        """
         raise NotImplementedError
 
     def execute(self, scene: Scene, folder: RunFolder, job: Job, *, timeout_s: float | None, progress: bool) -> Any:
@@ -254,13 +311,13 @@ class Engine:
         RunFailure
             Launched and failed; recorded ``failed``.
         """
-        self.check(scene)
         folder = RunFolder.of(run_dir)
         with _requeue_held() as release, folder.lock():
+            initial = self.check(scene, folder)  # before the claim: a rejected scene leaves no identity
             record = folder.claim(scene)
             if folder.finished():
                 return record
-            job = self.prepare(scene, folder, stop_at_step=stop_at_step)
+            job = self.prepare(scene, folder, initial=initial, stop_at_step=stop_at_step)
             attempt = folder.begin(
                 scene,
                 engine=self.name,

@@ -6,14 +6,15 @@ identity
     ``scene.toml`` (:data:`~liggghts_drum.scene.SCENE_FILE`) is written first, by a real TOML writer,
     and read back and compared before it is trusted (:func:`liggghts_drum.scene.write_identity`).
     A folder holding another scene, or files but no scene, is refused; a scene that cannot run
-    (e.g. more particles than fit) is refused *before* anything is written.
+    (e.g. more particles than fit) is refused *before* anything is written: the engine's set-up
+    check (:meth:`liggghts_drum.engines.Engine.check`) runs before a new folder is claimed.
 lock
     ``.lock`` carries an ``fcntl.flock`` held by whoever runs the folder (``run``, a sweep point, a
-    tradeoff variant, ``render`` into an existing folder) and names its holder (pid, command). The
+    tradeoff variant, ``render`` into a folder) and names its holder (pid, command). The
     lock is re-entrant on its :class:`RunFolder`, and one RunFolder stands for a path along a run:
-    it is passed down (:meth:`RunFolder.of`), so a sweep point that holds it calls the workflow,
-    the engine and the deck with it, and each takes it again. Another process (or another
-    RunFolder of the path) is refused at once (:class:`FolderBusy`, exit 2), or waits when asked to
+    it is passed down (:meth:`RunFolder.of`), so a sweep point that holds it calls the workflow
+    and the engine with it, and each takes it again. Another process (or another RunFolder of the
+    path) is refused at once (:class:`FolderBusy`, exit 2), or waits when asked to
     (the sweep's point runner).
 done rule
     *finished*: ``run.json`` says ``ok``; *done*: finished and ``analysis/summary.json`` reads (a
@@ -68,7 +69,6 @@ import time
 from collections.abc import Iterator
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
 
 from .errors import InputError
 from .io import read_json, write_json
@@ -224,7 +224,6 @@ class RunFolder:
         self.path = Path(path).resolve()
         self.key = key
         self.attempt: Attempt | None = None  # the attempt begin() opened and its end() has not closed
-        self._initial: tuple[str, Any] | None = None  # (scene digest, initial state) claim() generated
         self._fd: int | None = None  # the lock's descriptor while held
         self._depth = 0  # how many lock() blocks of this object hold it
 
@@ -315,32 +314,39 @@ class RunFolder:
             )
         return None
 
+    def new(self) -> bool:
+        """True when :meth:`claim` would make a scene the folder's identity: it has no ``scene.toml``
+        and no file but the lock (or is not there yet).
+
+        What an engine's set-up check is run for, before the claim
+        (:meth:`liggghts_drum.engines.Engine.check`): a folder that is not new holds its scene
+        already (a resume, or inputs written again), or is refused by the claim (another scene,
+        foreign files) or by the lock (``-o`` names a file).
+        """
+        try:
+            if not self.path.exists():
+                return True
+            return self.path.is_dir() and all(p.name == LOCK_FILE for p in self.path.iterdir())
+        except OSError:  # unreadable: the lock or the claim says why
+            return False
+
     def claim(self, scene: Scene) -> dict | None:
         """Make ``scene`` the folder's identity (checked first); return the folder's record, if any.
 
-        A new folder gets ``scene.toml`` only once the scene has proved it can be set up (its
-        initial state is generated), so a rejected scene leaves no identity behind.
+        A new folder (:meth:`new`) gets ``scene.toml``; its caller has proved the scene can be set
+        up first (the engine's set-up check, :meth:`liggghts_drum.engines.Engine.check`), so a
+        rejected scene leaves no identity behind.
         """
         record = self.check(scene)
         if not self.scene_file.exists():
-            from .deck.initial import generate
-
-            state = generate(scene, derive(scene))  # raises InputError for a scene that cannot be set up
             self.path.mkdir(parents=True, exist_ok=True)
             write_identity(self.path, scene)
-            self._initial = (scene.digest(), state)  # the engine's inputs start from it (initial_for)
         return record
 
-    def initial_for(self, scene: Scene) -> Any | None:
-        """The initial state :meth:`claim` generated for ``scene`` in this object, handed over once.
-
-        A new folder's initial state is generated once: by :meth:`claim` (the set-up check), then
-        written into the engine's inputs by whoever the folder is passed down to (the deck,
-        :func:`liggghts_drum.deck.render.render`; the numpy engine). None when this object did not
-        claim the folder with ``scene`` (an existing folder; the state was handed over already).
-        """
-        held, self._initial = self._initial, None
-        return held[1] if held is not None and held[0] == scene.digest() else None
+    def make_output_dirs(self) -> None:
+        """``dumps/`` and ``restart/``, where a solver writes (the deck names them relative to the folder)."""
+        for sub in (self.dumps_dir, self.restart_dir):
+            sub.mkdir(exist_ok=True)
 
     def refuse_finished(self, what: str = "render") -> None:
         """Refuse to write inputs into a folder whose run has finished (its identity stays)."""

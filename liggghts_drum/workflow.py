@@ -96,7 +96,7 @@ def record_model_selection(run_dir: Path, scene: Scene, evidence: dict) -> None:
     """Write the chosen scene (the folder's identity) and the evidence for it, before the run."""
     folder = RunFolder(run_dir)
     with folder.lock():
-        folder.claim(scene)
+        engine_for(scene).claim(scene, folder)  # a new folder is set up first: a rejected scene writes nothing
         write_json(folder.path / MODEL_SELECTION, evidence)
 
 

@@ -71,12 +71,12 @@ def _scene_help() -> str:
 
 
 def cmd_render(args) -> int:
-    from ..deck.render import render
+    from ..liggghts.runner import LiggghtsEngine
 
     scene = _load_scene(args.scene, args)
     print(_describe(scene))
     _notes(scene)
-    paths = render(scene, args.output)
+    paths = LiggghtsEngine().write_input(scene, args.output)
     for role, p in paths.items():
         print(f"{role}: {p}")
     return 0

@@ -24,10 +24,11 @@ import numpy as np
 
 from .. import data
 from ..deck.initial import axis_quaternion
-from ..deck.render import dump_columns, render
+from ..deck.render import dump_columns
 from ..errors import RunFailure
 from ..frames import dump_files, read_frames
-from ..runfolder import DUMPS_DIR
+from ..liggghts.runner import LiggghtsEngine
+from ..runfolder import RunFolder
 from ..scene import Scene, derive, load
 from .common import Record, launch_deck
 
@@ -59,7 +60,8 @@ def trajectory_scene(quick: bool, shape: str) -> Scene:
 
 def run_liggghts_full_precision(scene: Scene, run_dir: Path) -> list:
     """Render the drum deck, make its dump exact (17 digits, first frame), run it, read the dumps."""
-    paths = render(scene, run_dir)
+    folder = RunFolder(run_dir)
+    paths = LiggghtsEngine().write_input(scene, folder)
     deck = paths["deck"].read_text()
     anchor = "dump_modify     dmp pad 10\n"
     if deck.count(anchor) != 1:
@@ -68,7 +70,7 @@ def run_liggghts_full_precision(scene: Scene, run_dir: Path) -> list:
     fmt = " ".join("%d" if c in ("id", "type", "mol") else "%.17g" for c in cols)
     paths["deck"].write_text(deck.replace(anchor, f'dump_modify     dmp pad 10 first yes sort id format "{fmt}"\n'))
     launch_deck(Path(run_dir), paths["deck"].name)
-    return read_frames(dump_files(Path(run_dir) / DUMPS_DIR))
+    return read_frames(dump_files(folder.dumps_dir))
 
 
 def deck_timestep(run_dir: Path) -> float:

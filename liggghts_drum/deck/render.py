@@ -1,8 +1,10 @@
-"""Render a scene into a LIGGGHTS run folder: deck, mesh and initial data.
+"""Render a scene's LIGGGHTS inputs into a directory: deck, mesh and initial data.
 
 The deck is a pure function of the frozen :class:`~liggghts_drum.scene.Scene` (plus, when resuming,
 the restart file to start from). Templates are rendered by Jinja with ``StrictUndefined`` so a
-missing value is an error, never an empty string in the deck.
+missing value is an error, never an empty string in the deck. :func:`render` writes into the
+directory it is given and nothing else: the run folder (its lock, its identity, its subfolders) is
+the caller's, the LIGGGHTS engine's (:meth:`liggghts_drum.liggghts.runner.LiggghtsEngine.write_input`).
 """
 
 from __future__ import annotations
@@ -10,18 +12,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import jinja2
 import numpy as np
 
 from .. import physics
-from ..scene import SCENE_FILE, Derived, Scene, derive
+from ..scene import Derived, Scene, derive
 from . import initial as initial_mod
 from .mesh import cylinder_triangles, write_ascii_stl
-
-if TYPE_CHECKING:  # the run folder is the layer above; render takes one passed down
-    from ..runfolder import RunFolder
 
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
 
@@ -319,52 +317,36 @@ def write_data_file(path: Path, scene: Scene, state: initial_mod.InitialState) -
 
 
 def render(
-    scene: Scene, out_dir: str | Path | RunFolder, resume: Resume | None = None, end_step: int | None = None
+    scene: Scene,
+    out_dir: str | Path,
+    resume: Resume | None = None,
+    end_step: int | None = None,
+    initial: initial_mod.InitialState | None = None,
 ) -> dict[str, Path]:
-    """Write the run folder's inputs: ``scene.toml`` first, then deck, mesh, data and ``initial.npz``.
+    """Write the deck's inputs for ``scene`` into ``out_dir``: mesh, data, ``initial.npz`` and deck.
 
-    Holds the folder's lock while it writes (``out_dir``: a path, or the caller's RunFolder when it
-    holds the lock already). A folder holding another scene, one another process is
-    running and one whose run has finished are refused (InputError, nothing written); so is a
-    scene that cannot be set up, before its ``scene.toml`` is written.
+    A pure function of its arguments: the folder is the caller's, who holds its lock and has made
+    ``scene`` its identity (``scene.toml``, :class:`~liggghts_drum.runfolder.RunFolder`; the LIGGGHTS
+    engine: :meth:`~liggghts_drum.liggghts.runner.LiggghtsEngine.write_input`). A resumed deck
+    (``resume``) starts from its restart file and writes no initial state; a new one starts from
+    ``initial`` (the state the engine's set-up check generated), or from one generated here.
 
     Returns
     -------
     dict
-        Paths by role: ``scene``, ``deck``, and ``mesh``/``data``/``initial`` where written.
+        Paths by role: ``mesh``/``data``/``initial`` where written, and ``deck``.
     """
-    from ..runfolder import RunFolder
-
-    folder = RunFolder.of(out_dir)
-    with folder.lock():
-        folder.refuse_finished("render")
-        folder.claim(scene)
-        return _write_inputs(scene, folder.path, resume, end_step, folder.initial_for(scene))
-
-
-def _write_inputs(
-    scene: Scene,
-    out: Path,
-    resume: Resume | None,
-    end_step: int | None,
-    state: initial_mod.InitialState | None = None,
-) -> dict[str, Path]:
-    """The inputs into ``out``; ``state``: the initial state the folder's claim generated (else generated here)."""
-    from ..runfolder import DUMPS_DIR, RESTART_DIR
-
-    for sub in (DUMPS_DIR, RESTART_DIR):
-        (out / sub).mkdir(exist_ok=True)
-    paths = {"scene": out / SCENE_FILE}
+    out = Path(out_dir)
+    paths = {}
     d = derive(scene)
     if scene.drum.wall == "mesh":
         dr = scene.drum
         rows = mesh_axial_segments(0.5 * dr.diameter_m, dr.length_m, dr.facets, d.curvature_deg)
         tris = cylinder_triangles(0.5 * dr.diameter_m, dr.length_m, dr.facets, n_axial=rows)
         paths["mesh"] = write_ascii_stl(out / MESH, tris)
-    if resume is not None:
-        state = None
-    else:
-        state = state if state is not None else initial_mod.generate(scene, d)
+    state = None
+    if resume is None:
+        state = initial if initial is not None else initial_mod.generate(scene, d)
         if scene.particles.shape != "clump":
             paths["data"] = write_data_file(out / DATA, scene, state)
         paths["initial"] = out / "initial.npz"

@@ -76,8 +76,8 @@ def build(
 ) -> Simulation:
     """A :class:`Simulation` of ``scene`` at t = 0, from ``run_dir/initial.npz`` when present.
 
-    Without that file the initial state is ``initial`` (the one the run folder's claim generated)
-    or generated here and, given a ``run_dir``, saved there.
+    Without that file the initial state is ``initial`` (the one the engine's set-up check generated,
+    :meth:`~liggghts_drum.engines.Engine.check`) or generated here and, given a ``run_dir``, saved there.
     """
     d = d or derive(scene)
     path = Path(run_dir) / "initial.npz" if run_dir is not None else None
@@ -198,7 +198,7 @@ def run(
         ``dumps/dump.<step>.txt`` (LIGGGHTS ``dump custom`` text) or ``.bin`` (its binary
         layout, column names in ``dumps/dump.columns``); the analysis reads either.
     initial : InitialState, optional
-        The initial state of a new folder, already generated (by its claim: :func:`build`).
+        The initial state of a new folder, already generated (by the engine's set-up check: :func:`build`).
 
     Returns
     -------
@@ -307,14 +307,23 @@ class NumpyEngine(Engine):
     def integrator(self, scene: Scene) -> str:
         return scene.engine.integrator
 
-    def prepare(self, scene: Scene, folder: RunFolder, *, stop_at_step: int | None = None) -> Job:
-        """The resume point (the newest ``restart/state.*.npz``); the inputs are made by :func:`run`."""
+    def prepare(
+        self,
+        scene: Scene,
+        folder: RunFolder,
+        *,
+        initial: initial_mod.InitialState | None = None,
+        stop_at_step: int | None = None,
+    ) -> Job:
+        """The resume point (the newest ``restart/state.*.npz``); the inputs are made by :func:`run`
+        (from ``initial``, the set-up check's state, in a new folder)."""
         restart = newest_restart(folder.path)
         return Job(
             command=["numpy engine", this_command()],
             np=1,
             start_step=restart_step(restart) if restart else 0,
             end_step=stop_at_step,
+            private={"initial": initial},
         )
 
     def execute(self, scene: Scene, folder: RunFolder, job: Job, *, timeout_s: float | None, progress: bool) -> dict:
@@ -348,7 +357,7 @@ class NumpyEngine(Engine):
                     stop_after_steps=job.end_step,
                     timeout_s=timeout_s,
                     progress=tally,
-                    initial=folder.initial_for(scene),
+                    initial=job.private["initial"],
                 )
         except (RunFailure, KeyboardInterrupt) as exc:
             failed, requeue = isinstance(exc, RunFailure), isinstance(exc, RequeueStop)

@@ -19,6 +19,7 @@ import signal
 import time
 from pathlib import Path
 
+from ..deck.initial import InitialState
 from ..deck.render import Resume, render
 from ..engines import Engine, Job, Result
 from ..errors import InputError
@@ -221,14 +222,48 @@ class LiggghtsEngine(Engine):
     def parallel(self, scene: Scene) -> bool:
         return scene.particles.shape == "sphere"  # LIGGGHTS-PUBLIC's multisphere runs on one rank only
 
-    def check(self, scene: Scene) -> None:
+    def limits(self, scene: Scene) -> None:
+        """Clump scenes on one rank only."""
         np = self.ranks(scene)
         if np != 1 and not self.parallel(scene):
             raise InputError(
                 "engine.np", np, "1 for clump scenes (LIGGGHTS-PUBLIC's multisphere runs on one rank only)"
             )
 
-    def prepare(self, scene: Scene, folder: RunFolder, *, stop_at_step: int | None = None) -> Job:
+    def write_input(
+        self,
+        scene: Scene,
+        run_dir: str | Path | RunFolder,
+        resume: Resume | None = None,
+        end_step: int | None = None,
+    ) -> dict[str, Path]:
+        """The deck's inputs in a run folder, claimed for ``scene`` under its lock (``render``).
+
+        A new folder is set up first (:meth:`claim`: a scene that cannot be set up leaves no
+        identity); a folder holding another scene, one another process holds and one whose run has
+        finished are refused (InputError, nothing written).
+
+        Returns
+        -------
+        dict
+            Paths by role: ``scene``, then the deck's (:func:`liggghts_drum.deck.render.render`).
+        """
+        folder = RunFolder.of(run_dir)
+        with folder.lock():
+            folder.refuse_finished("render")
+            return self._inputs(scene, folder, resume, end_step, self.claim(scene, folder))
+
+    @staticmethod
+    def _inputs(
+        scene: Scene, folder: RunFolder, resume: Resume | None, end_step: int | None, initial: InitialState | None
+    ) -> dict[str, Path]:
+        """The claimed folder's subfolders and the deck's inputs (its lock held)."""
+        folder.make_output_dirs()
+        return {"scene": folder.scene_file, **render(scene, folder.path, resume, end_step, initial)}
+
+    def prepare(
+        self, scene: Scene, folder: RunFolder, *, initial: InitialState | None = None, stop_at_step: int | None = None
+    ) -> Job:
         """Refuse a stray solver, pick the resume point, render the deck; nothing runs."""
         run_dir = folder.path
         orphans = solvers_in(run_dir)
@@ -246,7 +281,7 @@ class LiggghtsEngine(Engine):
             path, step = latest
             resume = Resume(str(path.relative_to(run_dir)), step)
             _set_aside_dumps(run_dir, step)
-        paths = render(scene, folder, resume, end_step=stop_at_step)
+        paths = self._inputs(scene, folder, resume, stop_at_step, initial)
         log_name = "log.liggghts" if resume is None else f"log.resume.{resume.step}.liggghts"
         launcher = self.profile(scene)
         return Job(

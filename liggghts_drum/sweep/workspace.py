@@ -27,6 +27,7 @@ import io
 import json
 from pathlib import Path
 
+from ..engines import engine_for
 from ..io import atomic_write_text, read_json, write_json
 from ..runfolder import RunFolder, flock
 from .spec import Sweep
@@ -73,8 +74,8 @@ class Workspace:
     def prepare(self, sweep: Sweep) -> None:
         """Write every point's ``scene.toml`` (first, before anything else) and merge the index."""
         self.root.mkdir(parents=True, exist_ok=True)
-        for p in sweep.points:
-            RunFolder(self.point_dir(p.digest), key="workspace").claim(p.scene)
+        for p in sweep.points:  # a new point is set up first: one that cannot be writes no scene.toml
+            engine_for(p.scene).claim(p.scene, RunFolder(self.point_dir(p.digest), key="workspace"))
         series = [{"name": s.name, "swept": list(s.swept), "figures_x": s.figures_x} for s in sweep.series]
         entries = [
             {"digest": p.digest, "name": p.scene.name, "series": list(p.series), "params": p.params}

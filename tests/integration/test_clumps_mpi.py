@@ -14,10 +14,9 @@ the check itself is sound.
 import numpy as np
 import pytest
 
-from liggghts_drum.deck.render import render
 from liggghts_drum.frames import read_frames
 from liggghts_drum.liggghts.launcher import Launcher
-from liggghts_drum.liggghts.runner import run_liggghts
+from liggghts_drum.liggghts.runner import LiggghtsEngine, run_liggghts
 from liggghts_drum.scene import load
 
 pytestmark = pytest.mark.liggghts
@@ -60,7 +59,7 @@ def test_one_rank_keeps_every_body_rigid(tmp_path, request):
 
 def test_two_ranks_deform_bodies_at_the_boundary(tmp_path, request):
     scene = _scene(request.config.rootpath)
-    paths = render(scene, tmp_path, end_step=STEPS)
+    paths = LiggghtsEngine().write_input(scene, tmp_path, end_step=STEPS)
     launcher = Launcher(np=2)
     outcome = launcher.run(launcher.command(paths["deck"].name, "log.liggghts"), tmp_path, tmp_path / "stdout.txt")
     assert outcome.code == 0

@@ -143,6 +143,33 @@ def test_folder_with_another_scene_is_refused(tmp_path, request):
     assert err.value.key == "-o"
 
 
+def test_the_set_up_check_refuses_before_the_claim_and_runs_once_per_new_folder(tmp_path, request, monkeypatch):
+    """LiggghtsEngine.check: a scene that cannot be set up writes nothing; a new folder's state is
+    generated once (the check's, written as the deck's data), a resume generates none."""
+    import liggghts_drum.deck.initial as initial_mod
+
+    calls = []
+    generate = initial_mod.generate
+    monkeypatch.setattr(initial_mod, "generate", lambda *a: calls.append(a) or generate(*a))
+    scene = _short_small(request)
+    out = tmp_path / "run"
+    with pytest.raises(InputError) as err:
+        run_liggghts(scene.replace(**{"particles.count": 30000}), out, progress=False)
+    assert err.value.key == "particles.count" and "fit in this drum" in err.value.one_line()
+    assert not out.exists() and len(calls) == 1
+    first = run_liggghts(scene, out, progress=False, stop_at_step=200)
+    assert first["status"] == "stopped" and len(calls) == 2  # the check's state is the deck's
+    state = generate(scene)
+    lines = (out / "initial.data").read_text().splitlines()
+    x0 = [float(v) for v in lines[lines.index("Atoms") + 2].split()[4:7]]
+    assert np.allclose(x0, state.sphere_pos_m[0], rtol=1e-8)
+    with np.load(out / "initial.npz") as saved:
+        assert np.array_equal(saved["sphere_pos_m"], state.sphere_pos_m)
+    rec = run_liggghts(scene, out, progress=False, stop_at_step=400)
+    assert rec["status"] == "stopped" and [a["resumed_from_step"] for a in rec["attempts"]] == [0, 200]
+    assert len(calls) == 2 and (out / "in.resume.200.liggghts").exists()  # a resume is not set up again
+
+
 def test_a_stopped_clump_run_resumes_and_its_bodies_stay_rigid(tmp_path, request):
     # the resume deck re-declares fix multisphere; without allow_group_and_set LIGGGHTS refused
     # the deck's count(grains) and a clump run could never resume (found by benchmarks/bench_neighbour.py)

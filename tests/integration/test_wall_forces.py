@@ -36,6 +36,7 @@ from liggghts_drum.deck import render as deck
 from liggghts_drum.deck.initial import InitialState
 from liggghts_drum.engine import runner
 from liggghts_drum.frames import iter_frames
+from liggghts_drum.liggghts.runner import LiggghtsEngine
 from liggghts_drum.workflow import run_scene
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -122,7 +123,7 @@ def test_single_sphere_closed_forms(engine, tmp_path):
     scene = _sphere_scene(engine)
     d = scene_mod.derive(scene)
     if engine == "liggghts":
-        deck.render(scene, tmp_path)
+        LiggghtsEngine().write_input(scene, tmp_path)
         _at_bottom(scene, tmp_path)
         run([shutil.which("liggghts"), "-in", deck.DECK, "-log", "log.liggghts"], cwd=tmp_path, timeout=120)
     else:

@@ -126,3 +126,55 @@ def test_both_engines_write_the_same_record(tmp_path):
     for rec in records.values():
         assert common <= set(rec) and rec["last_step"] == 40 and rec["particle_steps"] == 20 * 40
     assert set(records["liggghts"]["attempts"][0]) == set(records["numpy"]["attempts"][0])
+
+
+def _counted(monkeypatch) -> list:
+    """Every initial-state generation from here on (the set-up check's and the inputs')."""
+    import liggghts_drum.deck.initial as initial_mod
+
+    calls = []
+    generate = initial_mod.generate
+    monkeypatch.setattr(initial_mod, "generate", lambda *a: calls.append(a) or generate(*a))
+    return calls
+
+
+def test_the_set_up_check_is_the_engines_and_runs_before_the_folder_is_claimed(tmp_path, monkeypatch):
+    num, crowded = NumpyEngine(), tiny(**{"particles.count": 100000})
+    with pytest.raises(InputError, match="fit") as err:
+        num.check(crowded)  # no folder: a new one
+    assert err.value.key == "particles.count" and err.value.exit_status == 2
+    # Engine.run refuses it before the claim: a new folder is left as it was, absent or empty
+    with pytest.raises(InputError, match="fit"):
+        num.run(crowded, tmp_path / "new", progress=False)
+    assert not (tmp_path / "new").exists()
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputError, match="fit"):
+        num.run(crowded, tmp_path / "empty", progress=False)
+    assert not RunFolder(tmp_path / "empty").scene_file.exists()
+    # a new folder's check returns the state its inputs start from; one holding the scene is not set up
+    calls = _counted(monkeypatch)
+    state = num.check(tiny(), RunFolder(tmp_path / "empty"))
+    assert state.n_bodies == 20 and len(calls) == 1
+    held = RunFolder(tmp_path / "held")
+    with held.lock():
+        held.claim(tiny())
+    assert num.check(tiny(), held) is None and len(calls) == 1
+    # a folder holding another scene is not set up either: the claim refuses it, as before
+    with pytest.raises(InputError, match="other parameters"):
+        num.run(crowded, held, progress=False)
+    assert len(calls) == 1
+    # the engine's limits come first: a clump scene on two LIGGGHTS ranks is refused before set-up
+    clumps = tiny("liggghts", **{"particles.shape": "clump", "particles.count": 100000, "engine.np": 2})
+    with pytest.raises(InputError, match="engine.np"):
+        LiggghtsEngine().check(clumps)
+    assert len(calls) == 1
+
+
+def test_a_numpy_run_generates_a_new_folders_state_once_and_a_resume_none(tmp_path, monkeypatch):
+    calls = _counted(monkeypatch)
+    scene, folder = tiny(), tmp_path / "run"
+    d = engines.derive(scene)
+    first = NumpyEngine().run(scene, folder, progress=False, stop_at_step=d.settle_steps // 2)
+    assert first["status"] == "stopped" and len(calls) == 1 and (folder / "initial.npz").exists()
+    rec = NumpyEngine().run(scene, folder, progress=False)
+    assert rec["status"] == "ok" and rec["attempts"][1]["resumed_from_step"] > 0 and len(calls) == 1

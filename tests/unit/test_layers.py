@@ -14,15 +14,10 @@ ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = ROOT / "liggghts_drum"
 ARCHITECTURE = ROOT / "docs" / "architecture.md"
 
-# Imports that point up a floor today, each with why it is not gone yet. An entry whose import is
-# gone fails too (test_every_allowed_upward_import_is_still_there): delete it then.
-ALLOWED: dict[tuple[str, str], str] = {
-    # render() holds the folder's lock and claims its scene before it writes the deck, while
-    # RunFolder.claim generates the initial state (deck.initial) to prove the scene can be set up:
-    # deck and runfolder need each other. Issue 25 point 4 (the set-up check inside Engine.check,
-    # one RunFolder passed down) leaves one direction.
-    ("liggghts_drum.deck.render", "liggghts_drum.runfolder"): "render locks and claims the run folder",
-}
+# Imports that point up a floor, each with why it is not gone yet; none today (the last,
+# deck.render -> runfolder, went when the set-up check moved into Engine.check and the deck became
+# a pure writer). An entry whose import is gone fails (test_every_allowed_upward_import_is_still_there).
+ALLOWED: dict[tuple[str, str], str] = {}
 
 
 def _module(path: Path) -> str:

@@ -175,7 +175,7 @@ def test_mesh_wall_is_drawn_with_the_decks_facets(tmp_path):
     from liggghts_drum.deck.render import render
 
     scene = _scene(**{"drum.wall": "mesh", "drum.facets": 24})
-    paths = render(scene, tmp_path / "deck")
+    paths = render(scene, tmp_path)  # the deck's files only: a pure writer into the folder it is given
     stl = np.array(
         [ln.split()[1:] for ln in paths["mesh"].read_text().splitlines() if ln.strip().startswith("vertex")],
         dtype=float,

@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+import numpy as np
+
 from liggghts_drum import scene as scene_mod
 from liggghts_drum.scene import derive, load
 
@@ -42,15 +44,32 @@ def test_one_runfolder_per_path_is_passed_down_to_the_engine_and_the_deck(tmp_pa
 
 def test_a_new_folders_initial_state_is_generated_once(tmp_path, monkeypatch):
     import liggghts_drum.deck.initial as initial_mod
-    from liggghts_drum.deck.render import render
+    from liggghts_drum.liggghts.runner import LiggghtsEngine
 
     calls = []
     generate = initial_mod.generate
     monkeypatch.setattr(initial_mod, "generate", lambda *a: calls.append(a) or generate(*a))
-    paths = render(load(SMALL), tmp_path / "run")
-    assert len(calls) == 1 and paths["initial"].exists()  # claim's set-up check, then the deck's inputs
-    render(load(SMALL), tmp_path / "run")  # an existing folder: claim generates nothing, the deck does
+    paths = LiggghtsEngine().write_input(load(SMALL), tmp_path / "run")
+    assert len(calls) == 1 and paths["initial"].exists()  # the set-up check's state, written by the deck
+    LiggghtsEngine().write_input(load(SMALL), tmp_path / "run")  # an existing folder: the deck generates it
     assert len(calls) == 2
+
+
+def test_the_deck_is_a_pure_writer_of_the_folder_it_is_given(tmp_path):
+    """render writes the deck's files into a directory and nothing else: no identity, no lock, no subfolders."""
+    from liggghts_drum.deck.initial import generate
+    from liggghts_drum.deck.render import render
+
+    scene = load(SMALL)
+    paths = render(scene, tmp_path, initial=generate(scene))
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in paths.values())
+    assert set(paths) == {"data", "initial", "deck"}
+    again = tmp_path / "again"
+    again.mkdir()
+    render(scene, again)  # the same state when it generates its own (deterministic for run.seed)
+    assert all((again / paths[k].name).read_bytes() == paths[k].read_bytes() for k in ("data", "deck"))
+    with np.load(paths["initial"]) as a, np.load(again / "initial.npz") as b:  # the zip's times differ
+        assert sorted(a.files) == sorted(b.files) and all(np.array_equal(a[k], b[k]) for k in a.files)
 
 
 def test_an_attempt_is_its_own_record_round_trip(tmp_path):

@@ -56,22 +56,18 @@ def test_folder_with_another_scene_or_foreign_files_is_refused(tmp_path):
         RunFolder(tmp_path / "junk").check(a)
 
 
-def test_rejected_scene_leaves_nothing_behind(tmp_path):
-    crowded = small(**{"particles.count": 100000})
+def test_a_new_folder_is_one_a_claim_would_give_its_identity(tmp_path):
+    """What an engine's set-up check runs for (Engine.check): absent, or empty but for the lock."""
     folder = RunFolder(tmp_path / "new")
-    with pytest.raises(InputError, match="fit"):
-        with folder.lock():
-            folder.claim(crowded)
-    assert not (tmp_path / "new").exists()
-    # An existing empty folder stays, without identity; the corrected scene is then accepted.
-    (tmp_path / "new").mkdir()
-    with pytest.raises(InputError):
-        with folder.lock():
-            folder.claim(crowded)
-    assert not folder.scene_file.exists()
+    assert folder.new()
     with folder.lock():
-        folder.claim(small())
-    assert folder.holds(small())
+        assert folder.new()  # the lock's own file is no file of a run
+        folder.claim(small())  # the claim writes the identity and nothing else
+    assert not folder.new() and [p.name for p in folder.path.iterdir() if p.name != ".lock"] == ["scene.toml"]
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "notes.txt").write_text("x")
+    (tmp_path / "a_file").write_text("x")
+    assert not RunFolder(tmp_path / "junk").new() and not RunFolder(tmp_path / "a_file").new()
 
 
 def _hold(path, ready, release):
