@@ -37,14 +37,13 @@ from .results import as_results
 from .store import (
     Finished,
     Published,
+    Store,
     as_written_of,
-    by_point,
     load_store,
     matches,
     publish,
     publishing,
     read_point,
-    read_store,
     refresh_model,
 )
 
@@ -103,31 +102,38 @@ class Campaign:
         self.scenes.update((p.scene.name, p.scene) for p in self.points)
         self.claims = load_claims(values, set(self.scenes))
         self.explained = explanations(self.paper_dir)
-        self._entries: dict[str, Published | None] = read_store(self.store)
+        self.stored = Store(self.store)  # every entry read once
         self._derived: dict[str, Any] = {}  # what is computed from the store as read (refresh clears it)
 
     # ---- the store as read -------------------------------------------------------------------------
 
     @property
     def published(self) -> dict[str, Published]:
-        """The store's published points by name (:func:`.store.load_store` of what was read)."""
-        if "published" not in self._derived:
-            self._derived["published"] = by_point(self._entries)
-        return self._derived["published"]
+        """The store's published points by name (:attr:`.store.Store.published` of what was read)."""
+        return self.stored.published
 
     def entry(self, point: str) -> Published | None:
         """The store's entry ``store/point`` as read (None: none, or not a whole one)."""
-        return self._entries.get(point)
+        return self.stored.entry(point)
 
     def refresh(self, points: Sequence[str] | None = None) -> None:
         """Read again the store entries ``points`` (a publish changed them; None: the whole store)."""
-        if points is None:
-            self._entries = read_store(self.store)
-        else:
-            for name in points:
-                self._entries[name] = read_point(self.store / name)
-            self._entries = dict(sorted(self._entries.items()))
+        self.stored.refresh(points)
         self._derived.clear()
+
+    def refresh_models(self, planned: Sequence[PlannedPoint]) -> list[str]:
+        """Give every done point of ``planned`` the current evidence for its model
+        (:func:`.store.refresh_model`, from its record as read); returns the points changed, read again."""
+        changed = [
+            pp.name
+            for pp in planned
+            if pp.done
+            and self.entry(pp.name) is not None
+            and refresh_model(self.store, pp.name, pp.model, self.entry(pp.name).record)
+        ]
+        if changed:
+            self.refresh(changed)
+        return changed
 
     def rates(self) -> dict[str, float]:
         """Particle-steps per CPU s by shape, measured by the store's records (:func:`.planned.rates_of`)."""
@@ -236,8 +242,17 @@ class Campaign:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
         write_json(out_dir / "claims.json", {"summary": summary_line(rows), "rows": rows, "costs": costs})
-        paths = render_report(self.published, rows, out_dir, costs=costs)
+        paths = render_report(self.report_points(), rows, out_dir, costs=costs)
         return rows, paths
+
+    def report_points(self):
+        """The published points as the report reads them, profiles and the paper's scenes with them
+        (:func:`.report.points.read_points`), once per store state."""
+        from .report.points import read_points
+
+        if "points" not in self._derived:
+            self._derived["points"] = read_points(self.published, self.scenes)
+        return self._derived["points"]
 
 
 def plan(
@@ -726,10 +741,8 @@ def command(
     campaign = Campaign(pdir, store_dir, out=output)
     if not dry_run:
         # the evidence first (a stale bound would escalate a point its current evidence decides), then the plan
-        chosen = campaign.plan(full=full, fraction=fraction, escalate=False)
-        refreshed = [pp.name for pp in chosen if pp.done and refresh_model(store_dir, pp.name, pp.model)]
+        refreshed = campaign.refresh_models(campaign.plan(full=full, fraction=fraction, escalate=False))
         if refreshed:
-            campaign.refresh(refreshed)
             log.info("model evidence refreshed in %s: %s (commit them)", store_dir, ", ".join(refreshed))
     planned = campaign.plan(full=full, fraction=fraction)
     unknown = sorted(set(only) - {pp.name for pp in planned})

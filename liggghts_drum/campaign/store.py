@@ -247,15 +247,16 @@ def write_point(
     return dest
 
 
-def refresh_model(store: str | Path, point: str, model: dict) -> bool:
+def refresh_model(store: str | Path, point: str, model: dict, record: dict | None = None) -> bool:
     """Give a published point the current evidence for the model it ran (same name and settings).
 
     The evidence (bias, bound per claim) belongs to the study, not the run: when a study is re-run
     or a claim reads a new quantity, the point's record follows without re-running it. Returns
-    whether the record changed; a point published with another model is left alone.
+    whether the record changed; a point published with another model is left alone. ``record``:
+    the entry's ``record.json`` as the caller read it (default: read here).
     """
     folder = Path(store) / point
-    record = read_json(folder / RECORD)
+    record = read_json(folder / RECORD) if record is None else record
     if not record:
         return False
     old = record.get("model") or {}
@@ -331,6 +332,63 @@ def by_point(entries: dict[str, Published | None]) -> dict[str, Published]:
 def load_store(store: str | Path) -> dict[str, Published]:
     """Every published point below ``store``, by point name (an empty dict if there is none)."""
     return by_point(read_store(store))
+
+
+class Store:
+    """A results store read once: its entries by folder name (:func:`read_store`), each read again
+    only when told (:meth:`refresh`, after a publish changed it).
+
+    What the campaign (:class:`~liggghts_drum.campaign.reproduce.Campaign`) and the slip map ask
+    instead of reading an entry each time they need it. The done rule is :func:`matches` of the entry
+    as read (:meth:`is_published`), as :func:`is_published` is of the entry on disk.
+
+    Parameters
+    ----------
+    path : path
+        The store (need not exist: then it has no entries).
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.entries: dict[str, Published | None] = read_store(self.path)
+        self._published: dict[str, Published] | None = None
+
+    def __repr__(self) -> str:
+        return f"Store({str(self.path)!r})"
+
+    @classmethod
+    def of(cls, store: str | Path | Store | None) -> Store | None:
+        """``store`` itself when it is a Store (read already), a Store of the path, or None."""
+        return store if isinstance(store, Store) or store is None else cls(store)
+
+    @property
+    def published(self) -> dict[str, Published]:
+        """The published points by point name (:func:`by_point` of the entries as read)."""
+        if self._published is None:
+            self._published = by_point(self.entries)
+        return self._published
+
+    def entry(self, point: str) -> Published | None:
+        """The entry ``store/point`` as read (None: none, or not a whole one)."""
+        return self.entries.get(point)
+
+    def refresh(self, points: Iterable[str] | None = None) -> None:
+        """Read again the entries ``points`` (a publish changed them; None: the whole store)."""
+        if points is None:
+            self.entries = read_store(self.path)
+        else:
+            for name in points:
+                self.entries[name] = read_point(self.path / name)
+            self.entries = dict(sorted(self.entries.items()))
+        self._published = None
+
+    def is_published(self, point: str, scene: Scene, model: dict | None = None) -> bool:
+        """The done rule (:func:`matches`) of the entry ``point`` as read."""
+        return matches(self.entry(point), scene, model)
+
+    def as_written_in(self, point: str, written: Scene) -> dict | None:
+        """:func:`as_written_of` the entry ``point`` as read."""
+        return as_written_of(self.entry(point), written)
 
 
 def same_model(a: dict | None, b: dict | None) -> bool:
@@ -426,6 +484,7 @@ def publishing(candidates: Callable[[], Iterable[Finished]], store: str | Path, 
 __all__ = [
     "Finished",
     "Published",
+    "Store",
     "as_written_in",
     "as_written_of",
     "by_point",

@@ -42,6 +42,7 @@ from pathlib import Path
 
 from .. import data
 from ..campaign.planned import PlannedPoint
+from ..campaign.store import Store
 from ..errors import InputError
 from ..io import write_json
 from ..selection import default_studies
@@ -168,9 +169,10 @@ def command(
     if fraction is not None and not (0 < fraction <= 1):
         raise InputError("--adequacy-fraction", fraction, "a fraction in (0, 1]")
     sweep, points = plan(path, workspace=output, accuracy=accuracy or DEFAULT_ACCURACY, fraction=fraction)
-    points = settled(points, store_dir)
+    stored = Store.of(store_dir)  # every entry read once; read again only where this command publishes
+    points = settled(points, stored)
     ws = Workspace(sweep.workspace)
-    in_store = {p.name for p in points if done_in_store(store_dir, p)}
+    in_store = {p.name for p in points if done_in_store(stored, p)}
     print(f"slipmap {sweep.name}: {len(points)} points in {ws.root}")  # stdout: the plan, then the outputs
     if store_dir is not None:
         print(f"results store {store_dir}: {len(in_store)} of the points done there")
@@ -183,7 +185,8 @@ def command(
             print(f"republished {len(again)} points to {store_dir}: {', '.join(again) or 'none'}")
         new = publish_finished(found, store_dir, set(again))
         print(f"published {len(new)} points to {store_dir}: {', '.join(new) or 'none new'}")
-        return _render(ws, points, store_dir)
+        stored.refresh(again + new)
+        return _render(ws, points, stored)
     for p in points:
         for w in check_accuracy(p.scene, allow_inaccurate, where=f"point {p.name!r} "):
             log.warning("point %s: %s", p.name, w)
@@ -204,7 +207,8 @@ def command(
         else:
             with publishing(lambda: candidates(ws, todo), store_dir):
                 res = run_sweep(run, jobs=jobs, timeout_s=timeout_s, retry_failed=retry_failed, progress=not quiet)
-    _render(ws, points, store_dir)
+            stored.refresh(p.name for p in todo)  # what the run published
+    _render(ws, points, stored)
     c = res["counts"]
     print(
         f"points: {c['done'] + len(in_store)} done ({len(in_store)} from the store), {c['failed']} failed, "
@@ -258,18 +262,19 @@ def reanalyse_points(ws: Workspace, points: list[PlannedPoint], found: list, sto
     return done
 
 
-def _render(ws: Workspace, points: list[PlannedPoint], store: Path | None) -> int:
+def _render(ws: Workspace, points: list[PlannedPoint], store: Store | Path | None) -> int:
     ws.root.mkdir(parents=True, exist_ok=True)
     for f in write_outputs(ws, points, store):
         print(f"wrote {f}")
     return 0
 
 
-def write_outputs(ws: Workspace, points: list[PlannedPoint], store: str | Path | None = None) -> list[Path]:
-    """``slipmap.csv``, ``slipmap.md`` and the figures of the points' current results (workspace + store)."""
+def write_outputs(ws: Workspace, points: list[PlannedPoint], store: str | Path | Store | None = None) -> list[Path]:
+    """``slipmap.csv``, ``slipmap.md`` and the figures of the points' current results (workspace + store;
+    ``store``: the results store as read, or its path, read once here)."""
     from . import figures, table
 
-    rows = table.rows(ws, points, store)
+    rows = table.rows(ws, points, Store.of(store))
     out = [table.write_csv(ws.root / "slipmap.csv", rows), table.write_md(ws.root / "slipmap.md", rows)]
     out += figures.regime_map(ws.root / "regime_map.png", rows)
     out += figures.wall_vs_fill(ws.root / "wall_vs_fill.png", rows)

@@ -8,7 +8,8 @@ for the committed full map, none for other maps unless ``--store DIR``):
   alone (``sweep.json``, each point's ``scene.toml``, ``run.json``, ``analysis/``,
   ``model_selection.json``, ``point.json``), so a workspace made by older code publishes too;
 * a point published with the scene the plan runs and its model is **done**
-  (:func:`liggghts_drum.campaign.store.is_published`, the one rule): not run again;
+  (:func:`liggghts_drum.campaign.store.matches`, the one rule, of the entry as the map's
+  :class:`~liggghts_drum.campaign.store.Store` read it): not run again;
 * :func:`settled`: a point published *as written* is done whatever model the plan would choose
   now (the campaign's rule: a reduced model adds nothing to the scene as written);
 * :func:`result`: what the table shows for a point, from the workspace when it is done there, else
@@ -22,7 +23,7 @@ from pathlib import Path
 
 from .. import data
 from ..analysis.io import AnalysisFolder
-from ..campaign.store import Finished, as_written_in, is_published, matches, read_point
+from ..campaign.store import Finished, Store, matches
 from ..io import read_json
 from ..runfolder import RunFolder
 from ..workflow import MODEL_SELECTION
@@ -85,12 +86,13 @@ def candidates(ws, points, *, planned_only: bool = True) -> list[Finished]:
     return [_finished(ws, d, p) for d, p in found.values()]
 
 
-def result(ws, point, store: str | Path | None) -> dict:
+def result(ws, point, store: str | Path | Store | None) -> dict:
     """What the map shows for ``point``: status, summary, CPU s, its tables and where they came from.
 
     ``source``: ``workspace`` (done there), ``store`` (published with the planned scene and model),
     else empty (the workspace's status: pending, running, failed, ...). ``wall_arc``: the point's
-    ``wall_arc.csv`` from the same source, None when its analysis has none (older code).
+    ``wall_arc.csv`` from the same source, None when its analysis has none (older code). ``store``:
+    the results store as read (:class:`~liggghts_drum.campaign.store.Store`), or its path.
     """
     folder = ws.point_dir(point.digest)
     status = ws.status(point.digest)[0] if folder.exists() else "pending"
@@ -106,7 +108,8 @@ def result(ws, point, store: str | Path | None) -> dict:
             "source": "workspace",
             "wall_arc": arc if arc.is_file() else None,
         }
-    pub = read_point(Path(store) / point.name) if store is not None else None
+    store = Store.of(store)
+    pub = store.entry(point.name) if store is not None else None
     if matches(pub, point.scene, point.model):
         cpu = pub.record.get("cpu_s_total") or (pub.record.get("cost") or {}).get("cpu_s")
         return {
@@ -126,7 +129,7 @@ def result(ws, point, store: str | Path | None) -> dict:
     return {"status": status, "summary": {}, "cpu_s": None, "source": "", "wall_arc": None}
 
 
-def settled(points, store: str | Path | None) -> list:
+def settled(points, store: str | Path | Store | None) -> list:
     """``points`` with each point whose scene as written is in ``store`` planned as that publication.
 
     Newer evidence can make the plan choose a reduced model for a point published as written (the
@@ -137,13 +140,15 @@ def settled(points, store: str | Path | None) -> list:
 
     if store is None:
         return list(points)
+    store = Store.of(store)
     out = []
     for p in points:
-        published = as_written_in(store, p.name, p.written) if p.scene.digest() != p.written.digest() else None
+        published = store.as_written_in(p.name, p.written) if p.scene.digest() != p.written.digest() else None
         out.append(dataclasses.replace(p, scene=p.written, model=published) if published else p)
     return out
 
 
-def done_in_store(store: str | Path | None, point) -> bool:
-    """The point is published with the scene the plan runs and its model (the store's done rule)."""
-    return store is not None and is_published(store, point.name, point.scene, point.model)
+def done_in_store(store: str | Path | Store | None, point) -> bool:
+    """The point is published with the scene the plan runs and its model (the store's done rule, of
+    the entry as read)."""
+    return store is not None and Store.of(store).is_published(point.name, point.scene, point.model)

@@ -1,6 +1,7 @@
 """The Campaign object reads the paper folder and the store once; one PlannedPoint serves both plans."""
 
 import collections
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -39,7 +40,6 @@ def reads(monkeypatch):
     monkeypatch.setattr(store, "read_point", counting_read_point)
     monkeypatch.setattr(store, "read_store", counting_read_store)
     monkeypatch.setattr(reproduce, "read_point", counting_read_point)
-    monkeypatch.setattr(reproduce, "read_store", counting_read_store)
     monkeypatch.setattr(Path, "read_text", counting_read_text)
     return n
 
@@ -62,6 +62,35 @@ def test_a_campaign_reads_its_paper_and_store_once_and_refreshes_only_what_it_is
     assert [(p.name, p.digest, p.done, p.model) for p in c.plan()] == [
         (p.name, p.digest, p.done, p.model) for p in first
     ]
+
+
+def test_the_report_and_the_evidence_refresh_ask_the_campaign(reads, tmp_path, monkeypatch):
+    """The report takes the points, their profiles and the paper's scenes the campaign read (two
+    reports: each profile read once, no paper.toml, no entry); refresh_models writes from the records as read."""
+    from liggghts_drum.analysis import io as analysis_io
+    from liggghts_drum.campaign.report import points as points_mod
+
+    tables = collections.Counter()
+    read_table = analysis_io.read_table
+    monkeypatch.setattr(points_mod, "read_table", lambda p: tables.update([str(p)]) or read_table(p))
+    c = reproduce.Campaign(data.paper_dir())
+    before = dict(reads)
+    c.write_report(tmp_path / "a", rows=c.rows())
+    c.write_report(tmp_path / "b", rows=c.rows())
+    assert dict(reads) == before and tables and set(tables.values()) == {1}
+    assert (tmp_path / "a" / "fig09.md").read_text() == (tmp_path / "b" / "fig09.md").read_text()
+    records = collections.Counter()
+    read_json = store.read_json
+    monkeypatch.setattr(store, "read_json", lambda p: records.update([Path(p).name]) or read_json(p))
+    written = []
+    monkeypatch.setattr(store, "write_json", lambda p, rec: written.append((Path(p).parent.name, rec)))
+    done = [pp for pp in c.plan(escalate=False) if pp.done and not pp.as_written]
+    assert done
+    newer = [dataclasses.replace(pp, model={**pp.model, "evidence_note": "newer"}) for pp in done]
+    monkeypatch.setattr(c, "refresh", lambda names: None)  # the committed store is not written: nothing to read
+    assert c.refresh_models(newer) == [pp.name for pp in done] and not records  # no record read again
+    assert [name for name, _ in written] == [pp.name for pp in done]
+    assert all(rec == {**c.entry(pp.name).record, "model": pp.model} for (_, rec), pp in zip(written, newer))
 
 
 def test_the_module_functions_are_the_campaigns(tmp_path):

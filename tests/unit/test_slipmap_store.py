@@ -322,3 +322,29 @@ def test_a_point_published_as_written_is_done_whatever_model_the_plan_chooses_no
     assert result(Workspace(tmp_path / "ws"), now[p.name], store)["source"] == "store"
     assert all(now[q.name] == q for q in points[1:])  # the others keep their plan
     assert settled(points, None) == points
+
+
+def test_the_map_reads_its_store_once_and_again_only_where_it_publishes(toy, tmp_path, monkeypatch):
+    """settled, the done rule and the table ask the Store the command read; a publish is read again by name."""
+    from liggghts_drum.campaign import store as store_mod
+    from liggghts_drum.campaign.store import Store, publish
+    from liggghts_drum.slipmap.published import done_in_store, settled
+
+    store, ws = tmp_path / "store", Workspace(tmp_path / "ws")
+    _, points = plan(toy, workspace=ws.root, accuracy="wall=0.06", fraction=None)
+    p, q = points[0], points[1]
+    publish(finish(tmp_path / "run_p", p.scene, p.model, slip=0.1), store, p.name, paper_scene=p.written, model=p.model)
+    reads = []
+    read_point = store_mod.read_point
+    monkeypatch.setattr(store_mod, "read_point", lambda f: reads.append(Path(f).name) or read_point(f))
+    stored = Store(store)
+    assert reads == [p.name]  # one scan: each entry once
+    settled(points, stored)
+    assert [done_in_store(stored, x) for x in points] == [True, False, False, False]
+    assert [result(ws, x, stored)["source"] for x in points] == ["store", "", "", ""]
+    assert reads == [p.name]  # asked, not read again
+    publish(finish(tmp_path / "run_q", q.scene, q.model, slip=0.2), store, q.name, paper_scene=q.written, model=q.model)
+    assert not done_in_store(stored, q)  # the store as read, until told
+    stored.refresh([q.name])
+    assert done_in_store(stored, q) and reads == [p.name, q.name]
+    assert done_in_store(store, q)  # a path: read there and then

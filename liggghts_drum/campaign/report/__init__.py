@@ -42,14 +42,17 @@ def _placeholder(text: str):
     return fig
 
 
-def render_report(store_points: dict, rows: list[dict], out_dir, costs: dict | None = None) -> list[Path]:
+def render_report(
+    store_points: dict, rows: list[dict], out_dir, costs: dict | None = None, paper: dict | None = None
+) -> list[Path]:
     """Write the campaign report: ``index.md``, ``claims.md`` and one page per figure (Figs. 3-12).
 
     Parameters
     ----------
     store_points : dict
         ``point name -> Published``, as :func:`liggghts_drum.campaign.store.load_store` returns
-        (any object with ``.scene``, ``.summary``, ``.profile`` and ``.record`` will do).
+        (any object with ``.scene``, ``.summary``, ``.profile`` and ``.record`` will do), or the
+        :class:`~.points.Points` read from them already (:meth:`Campaign.report_points`).
     rows : list of dict
         Claim rows with keys ``id, text, source, kind ("physics" | "input"), paper, ours, verdict,
         model, bias, procedure, note``. A row belongs to a figure's page when its ``source`` names
@@ -59,6 +62,9 @@ def render_report(store_points: dict, rows: list[dict], out_dir, costs: dict | N
     costs : dict, optional
         The fresh-clone estimate (:func:`liggghts_drum.campaign.reproduce.cost_estimate`) for the
         index's cost section; the measured costs come from the points' records.
+    paper : dict, optional
+        The paper's scenes by point name (the campaign's); default the package's paper
+        (:func:`~.points.paper_scenes`).
 
     Returns
     -------
@@ -74,7 +80,7 @@ def render_report(store_points: dict, rows: list[dict], out_dir, costs: dict | N
     out = Path(out_dir)
     (out / FIG_DIR).mkdir(parents=True, exist_ok=True)
     rows = list(rows or [])
-    pts = read_points(store_points)
+    pts = read_points(store_points, paper)
     written: list[Path] = []
     pages = []
     page_files: list[Path] = []

@@ -29,7 +29,7 @@ from ... import figstyle as fs
 from ...analysis.fits import nakagawa
 from ...scene import derive
 from .labels import fmt, model_label, num
-from .points import Point, lookup, paper_count, paper_scenes, wall_cells
+from .points import Point, Points, lookup, paper_count, wall_cells
 
 # ---- what the paper states -------------------------------------------------------------------------
 
@@ -207,16 +207,16 @@ class Column:
 
     head: str
     cell: Callable[[Point], Any]
-    absent: str | Callable[[str], Any] = "–"
+    absent: str | Callable[[str, Points], Any] = "–"  # a callable gets the name and the points
 
 
-def _rows(columns: tuple[Column, ...], names, pts: dict[str, Point]) -> list[list[Any]]:
+def _rows(columns: tuple[Column, ...], names, pts: Points) -> list[list[Any]]:
     """One row per point name: the name, then each column's cell ("not run" rows for missing points)."""
     rows = []
     for n in names:
         p = pts.get(n)
         if p is None:
-            rows.append([n] + [c.absent(n) if callable(c.absent) else c.absent for c in columns])
+            rows.append([n] + [c.absent(n, pts) if callable(c.absent) else c.absent for c in columns])
         else:
             rows.append([n] + [c.cell(p) for c in columns])
     return rows
@@ -398,15 +398,15 @@ def _mu_colour(p: Point) -> str:
     return MU_COLOURS.get(round(_mu(p), 2), "tab:gray")
 
 
-def _n_paper(name: str) -> str:
-    n = paper_count(name)
+def _n_paper(scene) -> str:
+    n = paper_count(scene)
     return f"{n:,}" if n else "–"
 
 
 def _fill_x(p: Point) -> float | None:
     # the nominal fill from the paper's particle count, as the paper labels its points (11,220 -> ~26 %):
     # the surface-derived fill of a shallow slipping bed reads low (6 % for 4,500 spheres, nominal 10 %)
-    scene = paper_scenes().get(p.name) or p.scene
+    scene = p.paper_scene or p.scene
     return derive(scene).fill_level
 
 
@@ -706,7 +706,11 @@ _FIG8 = Profiles(
         Curve("f26_mu0.7", "μ = 0.7, no lifters", "o", False, MU_COLOURS[0.7]),
     ),
     "Fig. 8: spin profiles with and without lifters, f ≈ 26 %, μ = 0.7",
-    (MODEL, _wall_column("wall-contact spin/Ω", "so"), Column("paper", lambda p: _FIG8_SAID[p.name], _FIG8_SAID.get)),
+    (
+        MODEL,
+        _wall_column("wall-contact spin/Ω", "so"),
+        Column("paper", lambda p: _FIG8_SAID[p.name], lambda n, pts: _FIG8_SAID.get(n)),
+    ),
     "Our spin profiles (the component along the drum axis, rad/s, with errors) without lifters (open "
     "circles) and with lifters (filled triangles, darker green), and the paper's line Ω = π/3 rad/s. "
     "The paper notes the negative spins fall between the discrete wall layers (few particles).",
@@ -720,7 +724,7 @@ _FIG9 = Ratios(
     (0.0, 0.5),
     "Fig. 9: wall-contact velocity and spin against fill, μ = 0.7, no lifters",
     (
-        Column("N (paper, full drum)", lambda p: _n_paper(p.name), _n_paper),
+        Column("N (paper, full drum)", lambda p: _n_paper(p.paper_scene), lambda n, pts: _n_paper(pts.paper.get(n))),
         Column("N (as run)", lambda p: f"{derive(p.scene).n_particles:,}"),
         MODEL,
         Column("fill f (nominal: the plot's axis)", lambda p: fmt(_fill_x(p), scale=100, unit="%")),

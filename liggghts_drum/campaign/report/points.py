@@ -32,6 +32,7 @@ class Point:
     name: str
     pub: Any  # liggghts_drum.campaign.store.Published
     profile: dict | None  # profile.csv as arrays (None when absent or unreadable)
+    paper_scene: Any = None  # the paper's scene of this name (what the paper states), None: not the paper's
 
     @property
     def summary(self) -> dict:
@@ -67,7 +68,24 @@ class Point:
         return num(lookup(self.summary, key))
 
 
-def read_points(store_points: dict) -> dict[str, Point]:
+class Points(dict):
+    """The published points by name (:class:`Point`), with the paper's scenes by name (``paper``):
+    what the figures and pages read, once per report (or once for several, the campaign's)."""
+
+    def __init__(self, points: dict[str, Point], paper: dict):
+        super().__init__(points)
+        self.paper = paper
+
+
+def read_points(store_points: dict, paper: dict | None = None) -> Points:
+    """The points of ``store_points`` (``name -> Published``) with their profiles read.
+
+    ``paper``: the paper's scenes by point name (the campaign's catalogue,
+    :attr:`~liggghts_drum.campaign.reproduce.Campaign.scenes`); default :func:`paper_scenes`.
+    """
+    if isinstance(store_points, Points):
+        return store_points  # read already
+    paper = paper_scenes() if paper is None else paper
     out = {}
     for name, pub in (store_points or {}).items():
         prof = None
@@ -79,21 +97,20 @@ def read_points(store_points: dict) -> dict[str, Point]:
                     prof = None
             except (OSError, ValueError, IndexError) as exc:
                 log.warning("%s: unreadable profile %s (%s)", name, path, exc)
-        out[name] = Point(name, pub, prof)
-    return out
+        out[name] = Point(name, pub, prof, paper.get(name))
+    return Points(out, paper)
 
 
 @functools.cache
 def paper_scenes() -> dict:
-    """The paper's scenes by point name (``check.catalogue``): what the paper states, beside what ran."""
+    """The package's paper's scenes by point name (``check.catalogue``), for points read without a campaign."""
     from ...check import catalogue
 
     return catalogue()
 
 
-def paper_count(name: str) -> int | None:
-    """The paper's particle count of point ``name`` (the full drum's), None for a point it does not know."""
-    scene = paper_scenes().get(name)
+def paper_count(scene) -> int | None:
+    """The paper's particle count of a point whose paper scene is ``scene`` (the full drum's), None without one."""
     return derive(scene).n_particles if scene is not None else None
 
 
