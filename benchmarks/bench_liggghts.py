@@ -93,10 +93,15 @@ def main(argv=None) -> int:
         "steps": args.steps,
         "repeats": args.repeats,
     }
-    print(json.dumps(result, indent=2))
-    if args.out:
-        args.out.write_text(json.dumps(result, indent=2) + "\n")
+    report(result, args.out)
     return 0
+
+
+def report(result: dict, out: Path | None) -> None:
+    """Print the result and, with ``out``, write it there (JSON)."""
+    print(json.dumps(result, indent=2))
+    if out:
+        out.write_text(json.dumps(result, indent=2) + "\n")
 
 
 if __name__ == "__main__":

@@ -7,8 +7,9 @@ points, :mod:`.store`). ``reproduce``
 1. **plans** every point: the claims that use it set the accuracy it needs (:mod:`.adequacy`), and
    the cheapest studied reduced model adequate for all of them is chosen, else the scene as written
    (``--full``: always as written). A point published in the store with exactly that scene is done;
-2. **runs** the rest as one resumable sweep in ``OUT`` (cheapest first, so an interrupted campaign
-   leaves the most points finished; ``--budget-cpu-h`` starts no point past the predicted budget),
+2. **runs** the rest as one resumable sweep in ``OUT`` (longest first, so the short points fill the
+   cores at the end; ``--budget-cpu-h`` keeps the cheapest points that fit the predicted budget;
+   ``--np auto`` gives a sphere point two ranks where a core would otherwise idle),
    **publishing** each point into the store the moment it finishes (nothing is lost with the
    machine once the store is committed);
 3. **decides** every claim from the store (:func:`campaign_rows`: inputs and physics counted apart;
@@ -21,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -29,7 +31,7 @@ from .. import data
 from ..check import Claim, Result, catalogue, combined, is_input_claim, load_claims, match
 from ..check import evaluate as evaluate_claim
 from ..errors import InputError
-from ..io import write_json
+from ..io import read_json, write_json
 from ..selection import AS_WRITTEN, as_written, default_studies, model_name
 from . import adequacy
 from .planned import RATE, PlannedPoint, rates_of
@@ -54,6 +56,9 @@ log = logging.getLogger(__name__)
 # copy in a wheel, whose claims can be read but whose results store cannot be written (command() refuses)
 DEFAULT_PAPER = data.paper_dir().resolve()
 PLAN_FILE = "plan.json"
+#: The campaign timed end to end from an empty store (``cpu_h``, ``wall_h``, ``cores``, ``source``:
+#: the timing log it comes from), beside the plan's prediction in the report's cost section.
+TIMING_FILE = "timing.json"
 MODEL_FILE = "campaign_model.json"
 
 
@@ -152,6 +157,7 @@ class Campaign:
         rates: dict | None = None,
         escalate: bool = True,
         empty_store: bool = False,
+        rule: str = "twins",
     ) -> list[PlannedPoint]:
         """Every point of the paper with the model it runs and whether the store already has it.
 
@@ -173,7 +179,7 @@ class Campaign:
             if full:
                 scene, model = p.scene, as_written("--full")
             else:
-                scene, model = adequacy.choose(p.scene, needs, studies, fraction=fraction)
+                scene, model = adequacy.choose(p.scene, needs, studies, fraction=fraction, rule=rule)
             if name in escalated and model_name(model) != AS_WRITTEN:
                 scene, model = (
                     p.scene,
@@ -191,7 +197,12 @@ class Campaign:
         return planned
 
     def cost_estimate(
-        self, *, cores: int = 2, fraction: float = adequacy.DEFAULT_FRACTION, studies: Sequence[dict] | None = None
+        self,
+        *,
+        cores: int = 2,
+        fraction: float = adequacy.DEFAULT_FRACTION,
+        studies: Sequence[dict] | None = None,
+        rule: str = "twins",
     ) -> dict:
         """The whole campaign's predicted cost from a fresh clone (empty store), default models and ``--full``.
 
@@ -201,18 +212,31 @@ class Campaign:
         rates = self.rates()
         plans: dict[str, dict] = {}
         as_written_cost: list[tuple[str, float]] = []
+        from ..engines import engine_for
+
         for label, full in (("default (adequate reduced models)", False), ("--full (every point as written)", True)):
-            pts = self.plan(full=full, fraction=fraction, studies=studies, rates=rates, empty_store=True)
+            pts = self.plan(full=full, fraction=fraction, studies=studies, rates=rates, empty_store=True, rule=rule)
             cpu = [pp.predicted_cpu_s for pp in pts]
+            ranks = assign_ranks(cpu, [engine_for(pp.scene).parallel(pp.scene) for pp in pts], cores)
             plans[label] = {
                 "points": len(pts),
                 "reduced": sum(not pp.as_written for pp in pts),
                 "cpu_h": sum(cpu) / 3600.0,
                 "wall_h": schedule_wall_s(cpu, cores) / 3600.0,
+                # --np auto on an idle machine: two ranks where a core would otherwise idle
+                "wall_h_np_auto": schedule_wall_s(cpu, cores, ranks) / 3600.0,
+                "two_rank_points": [pp.name for pp, r in zip(pts, ranks, strict=True) if r > 1],
             }
             if not full:
                 as_written_cost = [(pp.name, pp.predicted_cpu_s / 3600.0) for pp in pts if pp.as_written]
-        return {"cores": cores, "plans": plans, "as_written": as_written_cost, "rates": rates}
+        return {
+            "cores": cores,
+            **({"rule": rule} if rule != "twins" else {}),
+            "plans": plans,
+            "as_written": as_written_cost,
+            "rates": rates,
+            "timed": read_json(self.paper_dir / TIMING_FILE),
+        }
 
     # ---- the verdicts and the report ---------------------------------------------------------------
 
@@ -250,10 +274,11 @@ def plan(
     out: str | Path | None = None,
     rates: dict | None = None,
     escalate: bool = True,
+    rule: str = "twins",
 ) -> list[PlannedPoint]:
     """:meth:`Campaign.plan` of the paper folder and store, read for this one plan."""
     return Campaign(paper_dir, store, out=out).plan(
-        full=full, fraction=fraction, studies=studies, rates=rates, escalate=escalate
+        full=full, fraction=fraction, studies=studies, rates=rates, escalate=escalate, rule=rule
     )
 
 
@@ -263,19 +288,27 @@ def run(
     *,
     store: str | Path,
     jobs: int | None = None,
-    np: int | None = None,
+    np: int | str | None = None,
     budget_cpu_h: float | None = None,
     timeout_s: float | None = None,
     retry_failed: bool = False,
     progress: bool = True,
     poll_s: float = 30.0,
     only: Sequence[str] = (),
+    cores: int | None = None,
 ) -> dict:
     """Run the points not yet in the store as one resumable sweep, publishing each as it finishes.
 
-    ``only``: run just these points (by name; the rest of the plan waits).
+    The points are chosen cheapest first within ``budget_cpu_h`` (an interrupted or budgeted
+    campaign keeps the most points), then queued **longest first** (:func:`schedule_order`), so
+    the short points fill the cores at the end. ``np``: MPI ranks of every LIGGGHTS sphere point,
+    or ``"auto"``: :func:`assign_ranks` on ``cores`` (default: this machine's), two ranks only where
+    a core would otherwise idle, a point whose folder was started keeping the ranks it had (it
+    resumes). ``only``: run just these points (by name; the rest of the plan waits).
     """
-    from ..sweep import Sweep, Workspace, run_sweep, with_np
+    from ..engines import engine_for
+    from ..sweep import Sweep, Workspace, run_sweep
+    from ..sweep.execute import cores_available
     from ..sweep.spec import Point
 
     out, store = Path(out), Path(store)
@@ -295,27 +328,70 @@ def run(
     result: dict[str, Any] = {"ran": [pp.name for pp in todo], "over_budget": skipped, "published": []}
     if not todo:
         return result
+    ws = Workspace(out)
+    cpu = [pp.predicted_cpu_s for pp in todo]
+    parallel = [engine_for(pp.scene).parallel(pp.scene) for pp in todo]
+    if np == "auto":
+        n_cores = cores or cores_available()
+        busy = _outside_load(n_cores)
+        if busy:  # measured: two ranks on a loaded machine run slower than one (RANK_EFFICIENCY)
+            log.info("--np auto: one rank a point (%s)", busy)
+        ranks = [1] * len(todo) if busy else assign_ranks(cpu, parallel, n_cores)
+        for i, pp in enumerate(todo):  # a started folder resumes on the ranks it was started with
+            for r in dict.fromkeys((ranks[i], pp.scene.engine.np, 1)):
+                if parallel[i] and ws.point_dir(_with_np(pp.scene, r).digest()).exists():
+                    ranks[i] = r
+                    break
+    elif np is not None:
+        ranks = [int(np) if par else pp.scene.engine.np for pp, par in zip(todo, parallel, strict=True)]
+    else:
+        ranks = [pp.scene.engine.np for pp in todo]
+    todo = [dataclasses.replace(pp, scene=_with_np(pp.scene, r)) for pp, r in zip(todo, ranks, strict=True)]
+    todo = [todo[i] for i in schedule_order(cpu, ranks)]
+    result["order"] = [pp.name for pp in todo]
+    result["ranks"] = {pp.name: pp.scene.engine.np for pp in todo}
     sweep = Sweep(
         name="reproduce",
         description="campaign points not yet in the results store",
         workspace=out,
         series=(),
-        points=tuple(Point(pp.scene, ("reproduce",), {"name": pp.name}) for pp in todo),
+        points=tuple(Point(pp.scene, ("reproduce",), {"name": pp.name, **_np_param(pp.scene)}) for pp in todo),
         source=str(out / PLAN_FILE),
     )
-    if np is not None:
-        sweep = with_np(sweep, np)
-        todo = [dataclasses.replace(pp, scene=p.scene) for pp, p in zip(todo, sweep.points)]
-    ws = Workspace(out)
     ws.prepare(sweep)
     for pp in todo:
         write_json(ws.point_dir(pp.scene.digest()) / MODEL_FILE, {"point": pp.name, "model": pp.model})
     finished = [Finished(pp.name, ws.point_dir(pp.scene.digest()), pp.written, model=pp.model) for pp in todo]
     with publishing(lambda: finished, store, poll_s=poll_s) as published:
-        res = run_sweep(sweep, jobs=jobs, timeout_s=timeout_s, retry_failed=retry_failed, progress=progress)
+        res = run_sweep(
+            sweep, jobs=jobs, timeout_s=timeout_s, retry_failed=retry_failed, progress=progress, cores=cores
+        )
     result["published"] = sorted(published)
     result["counts"] = res.get("counts")
     return result
+
+
+#: ``--np auto`` gives no point two ranks when the 1-minute load average is above this many cores'
+#: worth before the campaign starts: under load the ranks wait on each other (:data:`RANK_EFFICIENCY`).
+AUTO_NP_MAX_LOAD = 0.5
+
+
+def _outside_load(cores: int) -> str:
+    """Why the machine is too busy for two-rank points ("" when it is quiet enough)."""
+    try:
+        load = os.getloadavg()[0]
+    except OSError:  # pragma: no cover - not on this platform
+        return ""
+    return f"load average {load:.1f} on {cores} cores" if load > AUTO_NP_MAX_LOAD else ""
+
+
+def _np_param(scene) -> dict:
+    return {"engine.np": scene.engine.np} if scene.engine.np != 1 else {}
+
+
+def _with_np(scene, np: int):
+    """``scene`` on ``np`` MPI ranks (itself when it has them already)."""
+    return scene if scene.engine.np == np else scene.replace(**{"engine.np": int(np)})
 
 
 def adopt(
@@ -396,6 +472,13 @@ def _bound(result, claim: Claim) -> float:
     return float(b) if isinstance(b, (int, float)) else math.inf
 
 
+def _bias_only(result, claim: Claim) -> bool:
+    """The point's model bounds this claim by its bias alone (``--adequacy-rule pooled``), its noise
+    left to the verdict."""
+    a = ((result.model or {}).get("adequacy") or {}).get(claim.id) or {}
+    return model_name(result.model) != AS_WRITTEN and a.get("rule") == "pooled"
+
+
 def campaign_rows(store: str | Path, paper_dir: str | Path = DEFAULT_PAPER) -> list[dict]:
     """Every claim of the paper decided from the results store, with the model behind it."""
     return Campaign(paper_dir, store).rows()
@@ -443,6 +526,12 @@ def _rows(campaign: Campaign) -> list[dict]:
                 undecided = total > 0 and not adequacy.decided(m, total)
                 if total > 0:
                     bias_check = f"margin {m:.3g} against the models' bias bound {total:.3g}"
+                biased_only = [s for s in bounds if _bias_only(matched[s][0], c)]
+                if not undecided and m < 0 and c.kind in ("min", "max") and biased_only:
+                    # a bias-only bound: a fail must be clear of the run's own errors too (adequacy.clear_fail_margin)
+                    sure = adequacy.clear_fail_margin(c.kind, c.paper, c.sigmas, [vals[s][:2] for s in c.scenes])
+                    undecided = not sure > total
+                    bias_check += f"; the fail clear of {c.sigmas:g} errors by {sure:.3g} (pooled bias bound)"
             if undecided:
                 note = (note + "; " if note else "") + "margin within the reduced model's bias bound: run as written"
                 verdict = "undecided"
@@ -634,7 +723,7 @@ def summary_line(rows: list[dict]) -> str:
     return f"{line(rows)} ({n['physics']} physics claims{info}, {n['input']} input echoes). {undecided_line(rows)}"
 
 
-def format_plan(planned: Sequence[PlannedPoint]) -> str:
+def format_plan(planned: Sequence[PlannedPoint], cores: int = 2) -> str:
     lines = [f"{'point':<20} {'status':<9} {'model':<26} {'CPU h':>7} {'as written':>10}  why"]
     for pp in planned:
         n_claims = len(pp.model.get("adequacy", {}))
@@ -644,20 +733,86 @@ def format_plan(planned: Sequence[PlannedPoint]) -> str:
             f"{pp.predicted_cpu_s / 3600:7.2f} {pp.full_cpu_s / 3600:10.2f}  {why}"
         )
     todo = [pp for pp in planned if not pp.done]
+    cpu = [pp.predicted_cpu_s for pp in todo]
     lines.append(
         f"{len(planned)} points, {len(planned) - len(todo)} in the store; to run: {len(todo)}, "
-        f"~{sum(pp.predicted_cpu_s for pp in todo) / 3600:.1f} CPU h "
-        f"(as written: ~{sum(pp.full_cpu_s for pp in todo) / 3600:.1f} CPU h)"
+        f"~{sum(cpu) / 3600:.1f} CPU h, predicted wall ~{schedule_wall_s(cpu, cores) / 3600:.1f} h on {cores} "
+        f"cores, longest first (as written: ~{sum(pp.full_cpu_s for pp in todo) / 3600:.1f} CPU h; "
+        "escalations after the run not included)"
     )
     return "\n".join(lines)
 
 
-def schedule_wall_s(cpu_s: Sequence[float], cores: int) -> float:
-    """Wall time of independent one-rank jobs on ``cores`` workers, longest first (LPT list scheduling)."""
-    load = [0.0] * max(1, int(cores))
-    for c in sorted(cpu_s, reverse=True):
-        load[load.index(min(load))] += c
-    return max(load)
+#: Per-rank rate on ``n`` MPI ranks relative to one rank, measured on an idle machine: the base bed
+#: (19,380 spheres) on two ranks ran at 0.96 of one rank's rate per rank
+#: (``benchmarks/results/bench_liggghts.json``). Under outside load two ranks lose: 0.21 of one rank's
+#: rate per rank on the f26 bed (11,220 spheres), 0.08 on its 10 d_p slice, at load 6-7 on this 2-core
+#: machine (``benchmarks/results/bench_np.json``),
+#: which is why ``--np auto`` gives a point two ranks only where a core would otherwise idle.
+RANK_EFFICIENCY = {1: 1.0, 2: 0.96}
+
+
+def rank_efficiency(np: int) -> float:
+    """:data:`RANK_EFFICIENCY` of ``np`` ranks (unmeasured counts: the two-rank figure, an upper bound)."""
+    return RANK_EFFICIENCY.get(int(np), RANK_EFFICIENCY[2])
+
+
+def point_wall_s(cpu_s: float, np: int = 1) -> float:
+    """Predicted wall of a point of one-rank CPU time ``cpu_s`` on ``np`` ranks."""
+    return cpu_s / (np * rank_efficiency(np))
+
+
+def schedule_order(cpu_s: Sequence[float], ranks: Sequence[int] | None = None) -> list[int]:
+    """Indices of the points longest first (predicted wall on their ranks; ties: the given order).
+
+    The order ``reproduce`` queues its points in: the longest point starts first, so the short ones
+    fill the cores at the end instead of one long point running alone after them (LPT).
+    """
+    ranks = list(ranks) if ranks is not None else [1] * len(cpu_s)
+    return sorted(range(len(cpu_s)), key=lambda i: (-point_wall_s(cpu_s[i], ranks[i]), i))
+
+
+def schedule_wall_s(cpu_s: Sequence[float], cores: int, ranks: Sequence[int] | None = None) -> float:
+    """Predicted wall of the points on ``cores`` cores as the local pool runs them.
+
+    ``cpu_s``: one-rank CPU s per point; ``ranks``: the ranks each takes (default 1). The points
+    start longest first (:func:`schedule_order`), each as soon as its ranks are free and none
+    before it waits (the pool's rule, :func:`liggghts_drum.sweep.execute.run_pool`); with one rank
+    each this is LPT list scheduling.
+    """
+    cores = max(1, int(cores))
+    ranks = [min(int(r), cores) for r in ranks] if ranks is not None else [1] * len(cpu_s)
+    running: list[tuple[float, int]] = []  # (end, ranks)
+    t, free, end = 0.0, cores, 0.0
+    for i in schedule_order(cpu_s, ranks):
+        while free < ranks[i]:
+            running.sort()
+            t, r = running.pop(0)
+            free += r
+        running.append((t + point_wall_s(cpu_s[i], ranks[i]), ranks[i]))
+        free -= ranks[i]
+        end = max(end, running[-1][0])
+    return end
+
+
+def assign_ranks(cpu_s: Sequence[float], parallel: Sequence[bool], cores: int) -> list[int]:
+    """Ranks per point for ``--np auto``: all on one rank, then each point that can use ``cores``
+    ranks (longest first) is given them when that shortens the predicted wall (:func:`schedule_wall_s`).
+
+    Two ranks cost CPU (:data:`RANK_EFFICIENCY`), so they pay only where a core would otherwise
+    idle: a long point left alone at the end, not a queue that keeps both cores busy.
+    """
+    ranks = [1] * len(cpu_s)
+    if cores < 2:
+        return ranks
+    best = schedule_wall_s(cpu_s, cores, ranks)
+    for i in sorted((i for i, p in enumerate(parallel) if p), key=lambda i: -cpu_s[i]):
+        trial = ranks.copy()
+        trial[i] = cores
+        w = schedule_wall_s(cpu_s, cores, trial)
+        if w < best * (1 - 1e-9):
+            ranks, best = trial, w
+    return ranks
 
 
 def cost_estimate(
@@ -703,8 +858,12 @@ def command(
     slurm: dict | None = None,
     adopt_runs: Sequence[str] = (),
     only: Sequence[str] = (),
+    rule: str = "twins",
 ) -> int:
     """What ``python -m liggghts_drum reproduce`` does; returns the exit status.
+
+    ``rule``: ``--adequacy-rule`` (:data:`liggghts_drum.selection.RULES`); with ``pooled`` the plan
+    of the default rule is printed beside it.
 
     ``slurm``: with ``launcher="slurm"``, keywords of :func:`liggghts_drum.sweep.slurm.write_slurm`
     (``time_limit``, ``partition``, ``account``, ``extra``, ``mpi``, ``setup``, ``requeue``,
@@ -726,12 +885,12 @@ def command(
     campaign = Campaign(pdir, store_dir, out=output)
     if not dry_run:
         # the evidence first (a stale bound would escalate a point its current evidence decides), then the plan
-        chosen = campaign.plan(full=full, fraction=fraction, escalate=False)
+        chosen = campaign.plan(full=full, fraction=fraction, escalate=False, rule=rule)
         refreshed = [pp.name for pp in chosen if pp.done and refresh_model(store_dir, pp.name, pp.model)]
         if refreshed:
             campaign.refresh(refreshed)
             log.info("model evidence refreshed in %s: %s (commit them)", store_dir, ", ".join(refreshed))
-    planned = campaign.plan(full=full, fraction=fraction)
+    planned = campaign.plan(full=full, fraction=fraction, rule=rule)
     unknown = sorted(set(only) - {pp.name for pp in planned})
     if unknown:
         raise InputError("--point", unknown[0], "a point of the paper: " + ", ".join(pp.name for pp in planned))
@@ -743,8 +902,14 @@ def command(
         else:
             log.info("adopted into %s: %s (commit them)", store_dir, names)
             campaign.refresh(adopted)
-            planned = campaign.plan(full=full, fraction=fraction)
+            planned = campaign.plan(full=full, fraction=fraction, rule=rule)
     print(format_plan(planned))
+    if rule != "twins" and not full:
+        todo = [pp.predicted_cpu_s for pp in campaign.plan(fraction=fraction) if not pp.done]
+        print(
+            f"the default rule (--adequacy-rule twins) plans ~{sum(todo) / 3600:.1f} CPU h, "
+            f"~{schedule_wall_s(todo, 2) / 3600:.1f} h wall on 2 cores"
+        )
     write_json(
         Path(output) / PLAN_FILE,
         {
@@ -796,12 +961,12 @@ def command(
                 break
             if budget is not None:
                 budget -= sum(pp.predicted_cpu_s for pp in planned if pp.name in res["ran"]) / 3600.0
-            planned = campaign.plan(full=full, fraction=fraction)
+            planned = campaign.plan(full=full, fraction=fraction, rule=rule)
             more = [pp for pp in planned if not pp.done and (not only or pp.name in only)]
             if stage == 2 or not more or (budget is not None and budget <= 0):
                 break
             log.info("escalated to the scene as written: %s", ", ".join(pp.name for pp in more))
-    costs = campaign.cost_estimate(fraction=fraction)
+    costs = campaign.cost_estimate(fraction=fraction, rule=rule)
     rows, _paths = campaign.write_report(Path(output) / "report", costs)
     if report_dir:
         campaign.write_report(report_dir, costs, rows)
@@ -868,6 +1033,9 @@ __all__ = [
     "cost_estimate",
     "escalations",
     "explanations",
+    "assign_ranks",
+    "point_wall_s",
+    "schedule_order",
     "schedule_wall_s",
     "stale_quotes",
     "quoted_value",

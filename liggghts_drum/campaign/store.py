@@ -338,9 +338,17 @@ def same_model(a: dict | None, b: dict | None) -> bool:
     return model_name(a) == model_name(b) and (a or {}).get("params") == (b or {}).get("params")
 
 
+def rank_free_digest(scene: Scene) -> str:
+    """``scene``'s digest on one MPI rank: how many ranks ran a point is not what it is."""
+    return (scene if scene.engine.np == 1 else scene.replace(**{"engine.np": 1})).digest()
+
+
 def matches(pub: Published | None, scene: Scene, model: dict | None = None) -> bool:
-    """``pub`` holds exactly ``scene`` (digest) as run, and, when ``model`` is given, that model."""
-    return pub is not None and pub.digest == scene.digest() and (model is None or same_model(pub.model, model))
+    """``pub`` holds exactly ``scene`` as run (digest, whatever the MPI ranks of either: ``reproduce
+    --np`` may run a point on two), and, when ``model`` is given, that model."""
+    if pub is None or not (model is None or same_model(pub.model, model)):
+        return False
+    return pub.digest == scene.digest() or rank_free_digest(pub.scene) == rank_free_digest(scene)
 
 
 def is_published(store: str | Path, point: str, scene: Scene, model: dict | None = None) -> bool:
@@ -442,6 +450,7 @@ __all__ = [
     "table_files",
     "TABLES",
     "publish_saved",
+    "rank_free_digest",
     "read_point",
     "write_point",
 ]

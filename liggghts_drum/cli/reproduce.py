@@ -5,6 +5,11 @@ from __future__ import annotations
 from .options import PoolOptions, SlurmOptions, add_slurm, add_studies, add_vtk, fraction, positive_int
 
 
+def ranks_or_auto(text: str) -> int | str:
+    """``--np``: a positive number of ranks, or ``auto``."""
+    return "auto" if text.strip().lower() == "auto" else positive_int("--np")(text)
+
+
 def cmd_reproduce(args) -> int:
     from ..campaign.reproduce import command
 
@@ -22,6 +27,7 @@ def cmd_reproduce(args) -> int:
         slurm=SlurmOptions.from_args(args).keywords(),
         adopt_runs=tuple(args.adopt),
         only=tuple(args.point),
+        rule=args.adequacy_rule,
         **PoolOptions.from_args(args).keywords(),
     )
     if not (args.dry_run or args.report_only):
@@ -62,8 +68,23 @@ def add_parser(sub) -> None:
         help="a reduced model is adequate for a claim when its measured |bias| + error <= F x the "
         "claim's tolerance (default 1/3)",
     )
+    r.add_argument(
+        "--adequacy-rule",
+        choices=["twins", "pooled"],
+        default="twins",
+        help="how a reduced model's bias is bounded: twins (default), its family study's max |bias| + error; "
+        "pooled, for the gradient ratio and the negative spin the slice's bias over every measured drum "
+        "(held-out coverage: benchmarks/results/issue26_bias_rule.md), the twins' plan printed beside it",
+    )
     r.add_argument("-j", "--jobs", type=positive_int("--jobs"), default=None, help="points at a time")
-    r.add_argument("--np", type=positive_int("--np"), default=None, help="MPI ranks per LIGGGHTS sphere point")
+    r.add_argument(
+        "--np",
+        type=ranks_or_auto,
+        default="auto",
+        metavar="N|auto",
+        help="MPI ranks per LIGGGHTS sphere point; auto (default): two ranks only for a point that would "
+        "otherwise run alone on an idle core at the end, and none when the machine is loaded",
+    )
     r.add_argument("--budget-cpu-h", type=float, default=None, help="start no point past this predicted CPU time")
     r.add_argument("--timeout-s", type=float, default=None, help="per-point time limit (it resumes later)")
     r.add_argument("--retry-failed", action="store_true", help="run failed points again")

@@ -90,8 +90,8 @@ def run_sweep(
 ) -> dict:
     """Run every point of ``sweep`` in its workspace with a local pool, then collect the results."""
     cores = cores or cores_available()
-    max_np = max(engine_for(p.scene).ranks(p.scene) for p in sweep.points)
-    jobs = plan_jobs(jobs, max_np, oversubscribe=oversubscribe, cores=cores)
+    ranks = [engine_for(p.scene).ranks(p.scene) for p in sweep.points]
+    jobs = plan_jobs(jobs, max(ranks), oversubscribe=oversubscribe, cores=cores, min_np=min(ranks))
     ws = Workspace(sweep.workspace)
     ws.prepare(sweep)
     kwargs = {"command": command} if command is not None else {}

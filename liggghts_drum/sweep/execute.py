@@ -222,21 +222,29 @@ def cores_available() -> int:
         return os.cpu_count() or 1
 
 
-def plan_jobs(jobs: int | None, max_np: int, *, oversubscribe: bool, cores: int | None = None) -> int:
-    """Points at a time: ``jobs x np <= cores`` unless oversubscribing."""
+def plan_jobs(
+    jobs: int | None, max_np: int, *, oversubscribe: bool, cores: int | None = None, min_np: int | None = None
+) -> int:
+    """Points at a time: ``jobs x np <= cores`` unless oversubscribing.
+
+    ``min_np``: the fewest ranks a point takes, when points differ (``reproduce --np auto``): the
+    pool then starts a point only when its ranks are free (:func:`run_pool`), so as many points as
+    the smallest fit may run at once.
+    """
     cores = cores or cores_available()
     if max_np > cores and not oversubscribe:
         raise InputError(
             "--np", max_np, f"at most {cores} MPI ranks on this machine's {cores} cores (or --oversubscribe)"
         )
-    fit = max(1, cores // max_np)
+    least = max_np if min_np is None else min(min_np, max_np)
+    fit = max(1, cores // least)
     if jobs is None:
         return fit
-    if jobs * max_np > cores and not oversubscribe:
+    if jobs * least > cores and not oversubscribe:
         raise InputError(
             "--jobs",
             jobs,
-            f"at most {fit} points at a time with {max_np} rank(s) each on {cores} cores (or --oversubscribe)",
+            f"at most {fit} points at a time with {least} rank(s) each on {cores} cores (or --oversubscribe)",
         )
     return jobs
 

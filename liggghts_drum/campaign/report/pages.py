@@ -67,7 +67,51 @@ def cost_md(pts: dict, costs: dict | None) -> list[str]:
                 + ", ".join(f"{n} ({h:.2f} CPU h)" for n, h in costs["as_written"])
                 + ".",
             ]
+        out += predicted_vs_timed(costs)
     return out
+
+
+def predicted_vs_timed(costs: dict) -> list[str]:
+    """The plan's prediction for an empty store beside the campaign timed end to end (or "not yet timed")."""
+    plan = (costs.get("plans") or {}).get("default (adequate reduced models)")
+    if not plan:
+        return []
+    timed = costs.get("timed") or {}
+    auto = plan.get("wall_h_np_auto")
+    two = ", ".join(plan.get("two_rank_points") or []) or "none"
+    measured = (
+        [
+            "measured (empty store, end to end)",
+            fmt(num(timed.get("cpu_h")), digits=2),
+            fmt(num(timed.get("wall_h")), digits=2),
+            str(timed.get("source", "")),
+        ]
+        if timed
+        else ["measured (empty store, end to end)", "not yet timed", "not yet timed", ""]
+    )
+    return [
+        "",
+        f"The campaign from an empty store, predicted and timed ({costs['cores']} cores; the prediction "
+        "excludes stage 2):",
+        "",
+        table(
+            ["", "CPU h", "wall h", "how"],
+            [
+                [
+                    "predicted (the plan)",
+                    f"{plan['cpu_h']:.2f}",
+                    f"{plan['wall_h']:.2f}",
+                    "one rank a point, longest first"
+                    + (
+                        f"; --np auto on an idle machine {auto:.2f} h (two ranks: {two})"
+                        if auto is not None and abs(auto - plan["wall_h"]) > 0.005
+                        else ""
+                    ),
+                ],
+                measured,
+            ],
+        ),
+    ]
 
 
 def models_present(pts: dict[str, Point], names) -> list[list[str]]:
