@@ -124,6 +124,11 @@ def _close(a: dict, b: dict) -> bool:
     return set(a) == set(b) and all(math.isclose(float(a[k]), float(b[k]), rel_tol=1e-9) for k in a)
 
 
+def is_knob(params: dict, knob: dict = KNOB) -> bool:
+    """True when a variant's ``params`` are ``knob``'s (the same keys, the same numbers)."""
+    return _close(params or {}, knob)
+
+
 def _pair(v) -> tuple[Any, float]:
     if isinstance(v, (list, tuple)):
         return v[0], (float(v[1]) if len(v) > 1 and v[1] is not None else math.nan)
@@ -134,8 +139,15 @@ def _num(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def point_of(study: dict, knob: dict = KNOB) -> Point | None:
-    """The study as a :class:`Point` (None: not a family study with groups, a reference and the knob's twins)."""
+def point_of(
+    study: dict, knob: dict = KNOB, quantities: Sequence[str] = QUANTITIES, max_rel_err: dict | None = None
+) -> Point | None:
+    """The study as a :class:`Point` (None: not a family study with groups, a reference and the knob's twins).
+
+    ``quantities``: those whose bias it carries (default :data:`QUANTITIES`); ``max_rel_err``: per
+    quantity, the largest relative block error of the reference for the study to count for it
+    (:data:`POOLED`).
+    """
     rows = study.get("rows") or []
     g = study.get("groups")
     ref = next((r for r in rows if r.get("knob") == "reference" and r.get("status") == "done"), None)
@@ -144,7 +156,7 @@ def point_of(study: dict, knob: dict = KNOB) -> Point | None:
         return None
     ref_q = ref.get("quantities") or {}
     bias: dict[str, tuple[float, float]] = {}
-    for q in QUANTITIES:
+    for q in quantities:
         if q == "tvp_bias_rel":
             vals = [v for v in (tvp_bias(r) for r in twins) if v is not None]
             if vals:  # a difference already: its scatter over the twins is the only error there is
@@ -156,6 +168,9 @@ def point_of(study: dict, knob: dict = KNOB) -> Point | None:
         got = [(float(v), e) for v, e in got if _num(v)]
         if not got or not _num(rv):
             continue
+        lim = (max_rel_err or {}).get(q)
+        if lim is not None and not (_num(re_) and re_ <= lim * abs(float(rv))):
+            continue  # the reference does not measure it well enough to bound a bias with
         n = len(got)
         mean = sum(v for v, _ in got) / n
         var = sum((e if _num(e) else 0.0) ** 2 for _, e in got) / n**2 + (re_ if _num(re_) else 0.0) ** 2
@@ -178,9 +193,11 @@ def point_of(study: dict, knob: dict = KNOB) -> Point | None:
     )
 
 
-def points_of(studies: Iterable[dict], knob: dict = KNOB) -> list[Point]:
+def points_of(
+    studies: Iterable[dict], knob: dict = KNOB, quantities: Sequence[str] = QUANTITIES, max_rel_err: dict | None = None
+) -> list[Point]:
     """Every study that is a measured point of ``knob`` (:func:`point_of`), in the given order."""
-    return [p for p in (point_of(s, knob) for s in studies) if p is not None]
+    return [p for p in (point_of(s, knob, quantities, max_rel_err) for s in studies) if p is not None]
 
 
 # --- the fit ------------------------------------------------------------------------------------------
@@ -416,6 +433,7 @@ class Prediction:
     hi: float
     form: tuple[str, ...]
     tau: float
+    n: int = 0  # the points it rests on (0: not said)
 
     @property
     def bound(self) -> float:
@@ -435,6 +453,45 @@ class Prediction:
 
 
 _MODELS: dict[str, BiasModel] = {}
+
+#: Quantities whose reduced-model bias ``--adequacy-rule pooled`` takes from every measured drum at
+#: once (the mean-only fit: one bias and a between-drum scatter tau, its interval widened by the
+#: split-conformal factor), each with the largest relative block error of a study's reference for
+#: the study to count (the gradient ratio's slope below r_s can vanish: ratios of 10-100 +- 1000 in
+#: slipping beds bound nothing). Only quantities whose held-out coverage was shown are here
+#: (``benchmarks/results/issue26_bias_rule.md``: fitted on the transfer drums, the 90 % interval
+#: held for 8/9 of the paper's family studies and the test set in the gradient ratio, 12/12 in the
+#: negative spin; fitted on the family studies, for 14/15 and 17/19 of the transfer drums). Not the
+#: wall ratios (9/19 held out: the paper's drums are more alike than the transfer drums), nor where
+#: drums differ more than a resolution (wall spin, θ, the negative-spin share).
+POOLED = {
+    "profile.gradient_ratio_at_r_s": 0.25,
+    "profile.negative_spin_min_over_omega": None,
+}
+_POOLED: dict[str, Prediction | None] = {}
+
+
+def pooled(studies: Iterable[dict], quantity: str, knob: dict = KNOB) -> Prediction | None:
+    """The bias of ``knob`` on ``quantity`` pooled over the studies' ``fit`` points, with its interval.
+
+    The mean-only fit (form ``()``) of :func:`fit`, widened by :func:`calibrate`: where a new drum's
+    bias lies with :data:`CONFIDENCE`. None for a quantity outside :data:`POOLED` or too few points.
+    Cached by the points it rests on.
+    """
+    if quantity not in POOLED:
+        return None
+    pts = [p for p in points_of(studies, knob, (quantity,), POOLED) if p.role == "fit" and quantity in p.bias]
+    key = repr((quantity, sorted(knob.items()), [(p.name, p.bias[quantity]) for p in pts]))
+    if key not in _POOLED:
+        f = fit(pts, quantity, ())
+        pred = None
+        if f is not None:
+            f.scale = calibrate(pts, quantity, ())
+            mean, sd = f.predict({})
+            half = f.half_width(sd)
+            pred = Prediction(quantity, mean, mean - half, mean + half, (), f.tau, f.n)
+        _POOLED[key] = pred
+    return _POOLED[key]
 
 
 @dataclass
@@ -540,9 +597,12 @@ __all__ = [
     "fit",
     "fit_calibrated",
     "held_out",
+    "is_knob",
     "outside_of",
+    "POOLED",
     "point_of",
     "points_of",
+    "pooled",
     "ranges_of",
     "validate",
 ]

@@ -518,8 +518,32 @@ def parse_accuracy(text: str) -> list[Need]:
     return needs
 
 
-def judge(cand: Candidate, needs: Sequence[Need], fraction: float) -> tuple[bool, dict]:
-    """Is ``cand`` adequate for every need? Returns the verdict and the per-need evidence."""
+#: ``--adequacy-rule``: how a reduced model's bias is bounded. ``twins`` (the default): the family
+#: study's own ``max_i(|bias_i| + error_i)``; ``pooled``: for the quantities of
+#: :data:`liggghts_drum.biasmodel.POOLED` (held-out coverage shown), the bias of the slice pooled over
+#: every measured drum (:func:`liggghts_drum.biasmodel.pooled`), its 90 % interval's larger end; the
+#: twins' bound is kept beside it in the record (``bound_twins``).
+RULES = ("twins", "pooled")
+
+
+def pooled_bounds(studies: Iterable[dict]) -> dict:
+    """``quantity -> Prediction`` of :func:`liggghts_drum.biasmodel.pooled` for every pooled quantity."""
+    from . import biasmodel
+
+    studies = list(studies)
+    got = {q: biasmodel.pooled(studies, q) for q in biasmodel.POOLED}
+    return {q: p for q, p in got.items() if p is not None}
+
+
+def judge(cand: Candidate, needs: Sequence[Need], fraction: float, pooled: dict | None = None) -> tuple[bool, dict]:
+    """Is ``cand`` adequate for every need? Returns the verdict and the per-need evidence.
+
+    ``pooled``: :func:`pooled_bounds` (``--adequacy-rule pooled``): for those quantities a candidate
+    of the pooled reduced model is bounded by the pooled bias, not its own twins.
+    """
+    from .biasmodel import is_knob
+
+    pooled = pooled if pooled and is_knob(cand.params) else {}
     ok, detail = True, {}
     for n in needs:
         if n.quantity in LABELS:
@@ -534,6 +558,10 @@ def judge(cand: Candidate, needs: Sequence[Need], fraction: float) -> tuple[bool
         else:
             bound = cand.bound(n.quantity)
             b = cand.bias(n.quantity)
+            pool = pooled.get(n.quantity)
+            twins_bound = bound
+            if pool is not None:
+                bound = pool.bound
             # A claim without a tolerance of its own (ordering, threshold) needs the accuracy of its
             # margin, known only after the run: accept a model whose bound is below the quantity's
             # resolution, and let the verdict decide (``provisional``; reproduce escalates a point
@@ -542,14 +570,23 @@ def judge(cand: Candidate, needs: Sequence[Need], fraction: float) -> tuple[bool
             frac = 1.0 if provisional else fraction
             limit = None if n.tolerance is None else frac * n.tolerance
             good = bound is not None and limit is not None and bound <= limit
+            what = (
+                f"pooled |bias| up to {bound:.3g} ({pool.n} drums, 90 %; the twins' {twins_bound:.3g})"
+                if pool is not None and twins_bound is not None
+                else f"pooled |bias| up to {bound:.3g} ({pool.n} drums, 90 %)"
+                if pool is not None
+                else f"|bias| + error {bound:.3g}"
+                if bound is not None
+                else ""
+            )
             if bound is None:
                 why = "not measured by the study"
             elif provisional:
-                why = f"|bias| + error {bound:.3g} {'<=' if good else '>'} resolution {n.tolerance:.3g}" + (
+                why = f"{what} {'<=' if good else '>'} resolution {n.tolerance:.3g}" + (
                     "; decided after the run: the verdict's margin must exceed the bound" if good else ""
                 )
             else:
-                why = f"|bias| + error {bound:.3g} {'<=' if good else '>'} {fraction:.2g} x {n.tolerance:.3g}"
+                why = f"{what} {'<=' if good else '>'} {fraction:.2g} x {n.tolerance:.3g}"
             detail[n.claim] = {
                 "quantity": n.quantity,
                 "tolerance": n.tolerance,
@@ -563,6 +600,8 @@ def judge(cand: Candidate, needs: Sequence[Need], fraction: float) -> tuple[bool
                 "provisional": provisional and good,
                 "why": why,
             }
+            if pool is not None:
+                detail[n.claim].update(rule="pooled", bound_twins=twins_bound, pooled=pool.to_dict())
         ok = ok and detail[n.claim]["adequate"]
     return ok, detail
 
@@ -580,8 +619,12 @@ def choose(
     *,
     fraction: float = DEFAULT_FRACTION,
     transfer: bool = False,
+    rule: str = "twins",
 ) -> tuple[Scene, dict]:
     """The cheapest reduced model of ``scene`` adequate for ``needs``, or the scene as written.
+
+    ``rule``: how a model's bias is bounded (:data:`RULES`; ``pooled`` is recorded as ``rule`` in
+    the model record, ``twins`` is not, so records of the default rule stay what they were).
 
     Returns the scene to run and the model record (``name``, ``overrides``, ``study``, per-claim
     ``adequacy``, ``predicted_speedup``, and ``rejected`` with the reason of every other candidate).
@@ -592,6 +635,9 @@ def choose(
     studies = list(studies)
     if not (0 < fraction <= 1):
         raise InputError("--adequacy-fraction", fraction, "a fraction in (0, 1]")
+    if rule not in RULES:
+        raise InputError("--adequacy-rule", rule, " or ".join(RULES))
+    pooled = pooled_bounds(studies) if rule == "pooled" else None
     kind = scene_kind(scene)
     full_cost = predicted_cost(scene)
     best: tuple[float, Scene, Candidate, dict] | None = None
@@ -613,7 +659,7 @@ def choose(
         if "slice_dp" in cand.params and scene.drum.end_caps == "periodic":
             rejected.append({"model": cand.name, "study": cand.study, "why": "scene is a periodic slice already"})
             continue
-        good, detail = judge(cand, needs, fraction)
+        good, detail = judge(cand, needs, fraction, pooled)
         if not good:
             rejected.append(
                 {
@@ -629,6 +675,7 @@ def choose(
             best = (cost, reduced, cand, detail)
     base = {
         "fraction": fraction,
+        **({"rule": rule} if rule != "twins" else {}),
         "needs": [n.__dict__ for n in needs],
         "kind": kind,
         "rejected": rejected,

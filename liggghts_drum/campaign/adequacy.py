@@ -35,6 +35,7 @@ from ..selection import (  # the rule in physical units lives below the sweep la
     ACCURACY_KEYS,
     DEFAULT_FRACTION,
     LABELS,
+    RULES,
     Candidate,
     Need,
     candidates,
@@ -119,15 +120,39 @@ def decided(verdict_margin: float, bound: float) -> bool:
     return math.isfinite(verdict_margin) and abs(verdict_margin) > bound
 
 
+def clear_fail_margin(kind: str, paper: float, sigmas: float, values: Sequence[tuple[float, float]]) -> float:
+    """How far a one-sided claim (``min``/``max`` by ``sigmas`` errors) is on its failing side *by its
+    errors too*: ``paper - (v + k e)`` for ``min``, ``(v - k e) - paper`` for ``max``, the worst point's.
+
+    A bias-only bound (``--adequacy-rule pooled``) leaves the run's own noise to the verdict, and a
+    noisy reduced run fails "above 1 by 2 sigma" for want of precision as easily as for want of the
+    property: such a fail is decided only when this margin exceeds the bound (the reduced run shows
+    the property absent by its errors and the bias), else the point escalates to the scene as
+    written, whose errors are the claim's.
+
+    >>> round(clear_fail_margin("min", 1.0, 2.0, [(0.5, 0.1)]), 12)  # 0.5 + 0.2 below 1 by 0.3
+    0.3
+    >>> clear_fail_margin("max", 0.0, 2.0, [(-0.5, 0.4)]) < 0  # above 0 by 2 sigma only for want of precision
+    True
+    """
+    if kind == "min":
+        return max(paper - (v + sigmas * e) for v, e in values)
+    if kind == "max":
+        return max((v - sigmas * e) - paper for v, e in values)
+    raise ValueError(kind)
+
+
 __all__ = [
     "ACCURACY_KEYS",
     "Candidate",
     "DEFAULT_FRACTION",
     "Need",
     "RESOLUTION",
+    "RULES",
     "candidates",
     "choose",
     "claim_tolerance",
+    "clear_fail_margin",
     "decided",
     "evidence_quantity",
     "judge",
