@@ -227,6 +227,67 @@ def np2_wall(plan: list[PlannedPoint]) -> float:
     return schedule_wall_s(cpu, 2, ranks)
 
 
+def escalation(pl: Planner, plan: list[PlannedPoint]) -> dict:
+    """Under a bias-only (pooled) bound, how likely each pooled claim is decided by the reduced runs.
+
+    Each reduced point's run is predicted from its study: value = the study reference's (the scene
+    as written of that family) plus the pooled bias, error = the twins' mean block error over
+    ``sqrt(k)`` at ``k`` x the averaging. A ``min`` claim (``v - k_s e > paper``) is decided as a pass
+    when every reduced point clears the threshold by the bound, ``P = prod_i Phi((v_i - k_s e_i -
+    paper - B) / e_i)``; otherwise the claim is undecided and all its reduced points run again as
+    written (stage 2). The expected CPU adds ``(1 - P_point) x as written`` per point, with
+    ``P_point`` the product over its pooled claims. Assumes the claim is true (as written it passes).
+    """
+    from scipy.stats import norm
+
+    claims = {c.id: c for c in pl.campaign.claims}
+    by_claim: dict[str, list] = {}
+    for pp in plan:
+        if pp.as_written:
+            continue
+        for cid, a in (pp.model.get("adequacy") or {}).items():
+            if a.get("rule") == "pooled":
+                by_claim.setdefault(cid, []).append((pp, a))
+    out: dict = {"claims": {}, "by_k": {}}
+    for k in KS[:4]:
+        p_point: dict[str, float] = {}
+        for cid, members in by_claim.items():
+            c = claims[cid]
+            p_claim, rows = 1.0, []
+            for pp, a in members:
+                st = pl.by_source[pp.model["study"]]
+                tw = twin_split(st, c.quantity)
+                if not tw:
+                    continue
+                v = tw[0]["ref"] + a["pooled"]["bias"]
+                e = sum(t["e_twin"] for t in tw) / len(tw) / math.sqrt(k)
+                m = (v - c.sigmas * e - c.paper) if c.kind == "min" else (c.paper - (v + c.sigmas * e))
+                p = float(norm.cdf((m - a["bound"]) / e)) if e > 0 else float(m > a["bound"])
+                p_claim *= p
+                rows.append({"point": pp.name, "value": v, "error": e, "p_decided": p})
+            for pp, _ in members:
+                p_point[pp.name] = p_point.get(pp.name, 1.0) * p_claim
+            if k == 1 or cid not in out["claims"]:
+                out["claims"].setdefault(cid, {})[k] = {"p_decided": p_claim, "points": rows}
+            else:
+                out["claims"][cid][k] = {"p_decided": p_claim, "points": rows}
+        stage1, extra = 0.0, 0.0
+        for pp in plan:
+            d = derive(pp.written)
+            scale = (d.settle_steps + k * (d.total_steps - d.settle_steps)) / d.total_steps
+            if pp.name in p_point:
+                stage1 += pp.predicted_cpu_s * scale
+                extra += (1 - p_point[pp.name]) * pp.full_cpu_s
+            else:
+                stage1 += pp.predicted_cpu_s
+        out["by_k"][k] = {
+            "stage1_cpu_h": stage1 / 3600,
+            "expected_stage2_cpu_h": extra / 3600,
+            "expected_cpu_h": (stage1 + extra) / 3600,
+        }
+    return out
+
+
 def analyse(rule: str) -> dict:
     """The plan of ``rule``, every as-written point's claims, one claim satisfied at a time, the greedy order."""
     pl = Planner(rule=rule)
@@ -273,6 +334,7 @@ def analyse(rule: str) -> dict:
         "one_claim_satisfied": alone,
         "greedy": greedy,
         "longer_averaging": averaging_plan(pl, base, explained),
+        **({"escalation": escalation(pl, base)} if rule == "pooled" else {}),
         "np2_per_rank_efficiency": NP2_PER_RANK,
     }
 
@@ -358,6 +420,33 @@ def markdown(r: dict) -> str:
         lines.append(
             f"| {i} | {g['satisfied']} | {g['cpu_h']:.2f} | {g['wall_h_2cores']:.2f} | {', '.join(g['as_written'])} |"
         )
+    if "escalation" in r:
+        esc = r["escalation"]
+        lines += [
+            "",
+            "## Prediction: will the reduced runs decide the pooled claims? (stage 2 is not in the plan)",
+            "",
+            "Each reduced point's run predicted from its study (reference value + pooled bias, the twins' error",
+            "/ sqrt(k) at k x the averaging); a claim is decided when every reduced point clears its threshold by",
+            "its sigmas and the bound, else all its reduced points run again as written:",
+            "",
+            "| claim | P(decided) k = 1 | k = 2 | k = 4 | k = 8 | points (value, error at k = 1, P) |",
+            "|---|---|---|---|---|---|",
+        ]
+        for cid, byk in esc["claims"].items():
+            pts = "; ".join(
+                f"{x['point']} ({x['value']:.3g}, {x['error']:.2g}, {x['p_decided']:.2f})" for x in byk[1]["points"]
+            )
+            lines.append(f"| {cid} | " + " | ".join(f"{byk[k]['p_decided']:.2f}" for k in KS[:4]) + f" | {pts} |")
+        lines += [
+            "",
+            "| k | stage 1 CPU h | expected stage 2 CPU h | expected total CPU h |",
+            "|---|---|---|---|",
+        ]
+        for k, v in esc["by_k"].items():
+            lines.append(
+                f"| {k} | {v['stage1_cpu_h']:.2f} | {v['expected_stage2_cpu_h']:.2f} | {v['expected_cpu_h']:.2f} |"
+            )
     la = r["longer_averaging"]
     lines += [
         "",
