@@ -111,10 +111,15 @@ def restitution_scan(out_dir: Path, quick: bool) -> tuple[list[Record], dict]:
 
 
 def tvp_scan(out_dir: Path, quick: bool) -> tuple[list[Record], dict]:
-    """TVP error against the engine's own 1/30 run, on the level-3 drum."""
+    """TVP error against the engine's own 1/30 run, on the level-3 drum.
+
+    The references are level 3's own run folders (``out_dir`` is ``<out>/level4/drums``, level 3
+    runs in ``<out>/level3``): after level 3 they are finished and are not run again; with level 4
+    alone they are run there once.
+    """
     out_dir = Path(out_dir)
     base = statistics_scene(quick)
-    level3 = out_dir.parent / "level3"
+    level3 = out_dir.parent.parent / "level3"
     refs = {
         "liggghts": drum_run(base, level3 / "liggghts", "liggghts"),
         "numpy": drum_run(base, level3 / "numpy", "numpy"),
