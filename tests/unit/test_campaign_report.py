@@ -327,11 +327,43 @@ def test_empty_store_and_points_without_data_never_crash(tmp_path):
     assert (tmp_path / "empty" / "figures" / "fig06.png").read_bytes()[:8] == PNG_MAGIC
 
 
-def _real_store(tmp_path) -> Path | None:
-    """The committed results store, or one built from the committed docs runs (no record.json there)."""
-    results = ROOT / "reference" / "third2010" / "results"
-    if results.is_dir() and load_store(results):
-        return results
+COMMITTED = ROOT / "reference" / "third2010" / "results"
+
+
+@pytest.fixture(scope="module")
+def committed_points():
+    """The committed results store's points (skip without them)."""
+    points = load_store(COMMITTED) if COMMITTED.is_dir() else {}
+    if not points:
+        pytest.skip("no store")
+    return points
+
+
+def _drawn(tmp_path_factory, name, points, rows) -> Path:
+    out = tmp_path_factory.mktemp(name)
+    render_report(points, rows, out)
+    return out
+
+
+# The committed store's report is drawn once per module for each rows argument (the tests below
+# only read its pages; each drew all its figures itself before, about a tenth of this file's time).
+@pytest.fixture(scope="module")
+def committed_with_claims(committed_points, tmp_path_factory):
+    """(points, the campaign's rows, the report drawn with them)."""
+    from liggghts_drum.campaign.reproduce import campaign_rows
+
+    rows = campaign_rows(COMMITTED)
+    return committed_points, rows, _drawn(tmp_path_factory, "committed_claims", committed_points, rows)
+
+
+@pytest.fixture(scope="module")
+def committed_without_claims(committed_points, tmp_path_factory):
+    """(points, the report drawn from the points alone, no claims)."""
+    return committed_points, _drawn(tmp_path_factory, "committed", committed_points, [])
+
+
+def _docs_store(tmp_path) -> Path | None:
+    """A store built from the committed docs runs (no record.json there), or None."""
     docs = ROOT / "docs" / "third2010_runs"
     store = tmp_path / "real"
     for name in ("base", "f26_mu0.7"):
@@ -356,19 +388,16 @@ def _real_store(tmp_path) -> Path | None:
     return store
 
 
-def test_a_real_report_from_measured_points(tmp_path):
-    store = _real_store(tmp_path)
-    if store is None:
-        pytest.skip("no measured points in the repository")
-    points = load_store(store)
-    try:  # the caller's rows when its module is there (reproduce.py); the report does not need them
-        from liggghts_drum.campaign.reproduce import campaign_rows
-
-        rows = campaign_rows(store)
-    except Exception:  # noqa: BLE001 - any failure of another module only drops the claims here
-        rows = []
-    out = tmp_path / "out"
-    render_report(points, rows, out)
+def test_a_real_report_from_measured_points(tmp_path, request):
+    """The committed store's report (or, without one, the committed docs runs'): every page drawn."""
+    if COMMITTED.is_dir() and load_store(COMMITTED):
+        points, rows, out = request.getfixturevalue("committed_with_claims")
+    else:
+        store = _docs_store(tmp_path)
+        if store is None:
+            pytest.skip("no measured points in the repository")
+        points, rows, out = load_store(store), [], tmp_path / "out"
+        render_report(points, rows, out)
     assert summary_line(rows) in (out / "index.md").read_text()
     for page in PAGES:
         assert "could not be drawn" not in (out / f"{page}.md").read_text()
@@ -448,23 +477,22 @@ def test_explanations_file_errors_are_input_errors(tmp_path):
     assert "M.theta" in real and real["M.theta"]["evidence"].startswith("docs/")
 
 
-def test_fig9_shows_the_nominal_and_measured_fill_and_both_counts_labelled(tmp_path):
+def test_fig9_shows_the_nominal_and_measured_fill_and_both_counts_labelled(request):
     """Fig. 9's axis is the nominal fill: its table gives it beside the measured one, and the paper's
     count beside the count each model ran (issue 22 §6)."""
     from liggghts_drum.check import catalogue
     from liggghts_drum.scene import derive
 
-    store = ROOT / "reference" / "third2010" / "results"
-    points = load_store(store)
+    points = load_store(COMMITTED)
     if "fill_n8000" not in points:
         pytest.skip("no Fig. 9 family in the store")
-    render_report(points, [], tmp_path)
+    points, out = request.getfixturevalue("committed_without_claims")
     rows = {
         line.split("|")[1].strip(): [c.strip() for c in line.split("|")[1:-1]]
-        for line in (tmp_path / "fig09.md").read_text().splitlines()
+        for line in (out / "fig09.md").read_text().splitlines()
         if line.startswith("| fill_n") or line.startswith("| base")
     }
-    head = next(line for line in (tmp_path / "fig09.md").read_text().splitlines() if line.startswith("| point | N"))
+    head = next(line for line in (out / "fig09.md").read_text().splitlines() if line.startswith("| point | N"))
     cols = [c.strip() for c in head.split("|")[1:-1]]
     paper = catalogue()
     for name in ("fill_n8000", "fill_n14000", "base"):
@@ -479,29 +507,21 @@ def test_fig9_shows_the_nominal_and_measured_fill_and_both_counts_labelled(tmp_p
     assert dict(zip(cols, rows["fill_n8000"]))["N (as run)"] != "8,000"
 
 
-def test_fig5_models_table_lists_the_biases_the_index_lists(tmp_path):
-    store = ROOT / "reference" / "third2010" / "results"
-    points = load_store(store)
+def test_fig5_models_table_lists_the_biases_the_index_lists(request):
+    points = load_store(COMMITTED)
     if "f26_mu0.5" not in points or points["f26_mu0.5"].model.get("name") == "as written":
         pytest.skip("no reduced Fig. 5 point in the store")
-    render_report(points, [], tmp_path)
-    models = (tmp_path / "fig05.md").read_text().split("## Models")[1].split("##")[0]
-    index = (tmp_path / "index.md").read_text()
+    _, out = request.getfixturevalue("committed_without_claims")
+    models = (out / "fig05.md").read_text().split("## Models")[1].split("##")[0]
+    index = (out / "index.md").read_text()
     (row,) = [line for line in models.splitlines() if line.startswith("| f26_mu0.5 ")]
     bias = row.split("|")[3].strip()
     assert bias != "–" and bias in index
 
 
-def test_the_index_lists_each_tolerance_source_and_counts_information_apart(tmp_path):
-    from liggghts_drum.campaign.reproduce import campaign_rows
-
-    store = ROOT / "reference" / "third2010" / "results"
-    points = load_store(store)
-    if not points:
-        pytest.skip("no store")
-    rows = campaign_rows(store)
-    render_report(points, rows, tmp_path)
-    index = (tmp_path / "index.md").read_text()
+def test_the_index_lists_each_tolerance_source_and_counts_information_apart(committed_with_claims):
+    _, rows, out = committed_with_claims
+    index = (out / "index.md").read_text()
     section = index.split("## Tolerances and where they come from")[1].split("## Published points")[0]
     for r in rows:
         assert f"| {r['id']} |" in section and r["tolerance_source"] in section.replace("\\|", "|")
