@@ -1,7 +1,13 @@
+import os
 import shutil
 from pathlib import Path
 
 import pytest
+
+# A single-rank liggghts is an MPI singleton: Open MPI starts a helper daemon (orted) for it, about
+# half a second per launch on this machine, which nothing here uses (a singleton never spawns; the
+# two-rank tests go through mpirun, which ignores this). Set for the tests and their subprocesses.
+os.environ.setdefault("OMPI_MCA_ess_singleton_isolated", "1")
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = ROOT / "reference" / "third2010" / "scenes"
