@@ -503,8 +503,8 @@ def test_fig9_shows_the_nominal_and_measured_fill_and_both_counts_labelled(reque
         measured = points[name].summary["fill_level"] * 100
         assert row["fill f (nominal: the plot's axis)"] == f"{nominal:.3g}%"
         assert row["fill f (measured, from r_s)"] == f"{measured:.3g}%"
-    # the slice ran its share of the paper's 8,000
-    assert dict(zip(cols, rows["fill_n8000"]))["N (as run)"] != "8,000"
+    # a slice ran its share of the paper's count (which point ran one follows the store's evidence)
+    assert any(dict(zip(cols, rows[n]))["N (as run)"] != dict(zip(cols, rows[n]))["N (paper, full drum)"] for n in rows)
 
 
 def test_fig5_models_table_lists_the_biases_the_index_lists(request):
