@@ -300,6 +300,11 @@ class Scene:
         """
         return apply_overrides(self, dotted)
 
+    def on_ranks(self, np: int) -> Scene:
+        """This scene on ``np`` MPI ranks (itself when it has them already): the one spelling of a
+        rank change, shared by ``sweep --np``, ``reproduce --np`` and the store's rank-free done rule."""
+        return self if self.engine.np == int(np) else self.replace(**{"engine.np": int(np)})
+
 
 #: Keys added after results were published (matched by scene digest), with their defaults. At its
 #: default such a key is left out of :meth:`Scene.canonical_json` (the digest), :meth:`Scene.to_dict`

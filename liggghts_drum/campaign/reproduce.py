@@ -354,14 +354,14 @@ def run(
         ranks = [1] * len(todo) if busy else assign_ranks(cpu, parallel, n_cores)
         for i, pp in enumerate(todo):  # a started folder resumes on the ranks it was started with
             for r in dict.fromkeys((ranks[i], pp.scene.engine.np, 1)):
-                if parallel[i] and ws.point_dir(_with_np(pp.scene, r).digest()).exists():
+                if parallel[i] and ws.point_dir(pp.scene.on_ranks(r).digest()).exists():
                     ranks[i] = r
                     break
     elif np is not None:
         ranks = [int(np) if par else pp.scene.engine.np for pp, par in zip(todo, parallel, strict=True)]
     else:
         ranks = [pp.scene.engine.np for pp in todo]
-    todo = [dataclasses.replace(pp, scene=_with_np(pp.scene, r)) for pp, r in zip(todo, ranks, strict=True)]
+    todo = [dataclasses.replace(pp, scene=pp.scene.on_ranks(r)) for pp, r in zip(todo, ranks, strict=True)]
     todo = [todo[i] for i in schedule_order(cpu, ranks)]
     result["order"] = [pp.name for pp in todo]
     result["ranks"] = {pp.name: pp.scene.engine.np for pp in todo}
@@ -402,11 +402,6 @@ def _outside_load(cores: int) -> str:
 
 def _np_param(scene) -> dict:
     return {"engine.np": scene.engine.np} if scene.engine.np != 1 else {}
-
-
-def _with_np(scene, np: int):
-    """``scene`` on ``np`` MPI ranks (itself when it has them already)."""
-    return scene if scene.engine.np == np else scene.replace(**{"engine.np": int(np)})
 
 
 def adopt(

@@ -398,7 +398,7 @@ def same_model(a: dict | None, b: dict | None) -> bool:
 
 def rank_free_digest(scene: Scene) -> str:
     """``scene``'s digest on one MPI rank: how many ranks ran a point is not what it is."""
-    return (scene if scene.engine.np == 1 else scene.replace(**{"engine.np": 1})).digest()
+    return scene.on_ranks(1).digest()
 
 
 def matches(pub: Published | None, scene: Scene, model: dict | None = None) -> bool:

@@ -51,8 +51,7 @@ def with_np(sweep: Sweep, np: int) -> Sweep:
     points = []
     for p in sweep.points:
         if engine_for(p.scene).parallel(p.scene) and p.scene.engine.np != np:
-            scene = p.scene.replace(**{"engine.np": np})
-            p = dataclasses.replace(p, scene=scene, params={**p.params, "engine.np": np})
+            p = dataclasses.replace(p, scene=p.scene.on_ranks(np), params={**p.params, "engine.np": np})
         points.append(p)
     return dataclasses.replace(sweep, points=tuple(points))
 
