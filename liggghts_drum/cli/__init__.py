@@ -95,13 +95,12 @@ def _file_system_error(exc: BaseException) -> int | None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
-    from ..analysis import join_signed_values
     from ..console import configure
 
     configure()  # progress and warnings on stderr; stdout keeps what a command produces
     parser = build_parser()
     # "--gravity -y" would otherwise be read as an option named -y.
-    args = parser.parse_args(join_signed_values(sys.argv[1:] if argv is None else list(argv)))
+    args = parser.parse_args(analyze.join_signed_values(sys.argv[1:] if argv is None else list(argv)))
     # SIGTERM and SIGHUP outside a simulation (the analysis, a ParaView export, a plan) are an
     # interruption like Ctrl-C: the message and the resume line, not a silent exit 143. A simulation
     # installs its own handlers (it records the run interrupted) and puts these back.

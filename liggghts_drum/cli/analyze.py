@@ -1,17 +1,62 @@
 """``analyze`` (dump files without a run folder) and ``convert-dumps`` (dump files in another format).
 
-Their options are defined here, as every command's are; :func:`liggghts_drum.analysis.analysis_options`
-turns the parsed ``analyze`` options into the analysis' keywords.
+Their options are defined here, as every command's are; :func:`analysis_options` turns the parsed
+``analyze`` options into the analysis' keywords, and :func:`join_signed_values` lets ``--gravity -y``
+be written as in the docs. Both live here, not in the analysis package, so that parsing a command
+line imports no numpy, scipy or pandas (every CLI process pays that import otherwise).
 """
 
 from __future__ import annotations
 
 import argparse
 
+_SIGNED_OPTIONS = ("--gravity", "--axis")
+
+
+def join_signed_values(argv: list[str]) -> list[str]:
+    """Rewrite ``--gravity -y`` as ``--gravity=-y`` (argparse would read ``-y`` as an option).
+
+    Call on ``sys.argv[1:]`` before ``parse_args`` so that the form in the docs works.
+    """
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if (
+            a in _SIGNED_OPTIONS
+            and i + 1 < len(argv)
+            and argv[i + 1][:1] == "-"
+            and argv[i + 1].lstrip("+-").lower() in ("x", "y", "z")
+        ):
+            out.append(f"{a}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
+
+
+def analysis_options(args: argparse.Namespace) -> dict:
+    """:class:`DrumAnalysis`'s options from the parsed ``analyze`` arguments (not the dumps).
+
+    The arguments are :func:`liggghts_drum.cli.analyze.add_analyze_arguments`'s.
+    """
+    return dict(
+        rpm=args.rpm,
+        drum_diameter_m=args.drum_diameter_m,
+        band_m=args.band_m,
+        axis=args.axis,
+        gravity=args.gravity,
+        particle_diameter_m=args.particle_diameter_m,
+        n_blocks=args.blocks,
+        wall_friction=args.wall_friction,
+        require_steady=not args.allow_unsteady,
+        workers=args.workers,
+    )
+
 
 def cmd_analyze(args) -> int:
     from .. import __version__
-    from ..analysis import analysis_options
     from ..workflow import analyze_dumps
 
     # dumps without a run folder: the package version is all that is known of what made the summary

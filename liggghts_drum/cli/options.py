@@ -99,13 +99,13 @@ def add_accuracy(r: argparse.ArgumentParser) -> None:
 
 def add_slurm(r: argparse.ArgumentParser) -> None:
     """The ``--launcher slurm`` options of sweep and reproduce (checked by ``sweep.slurm.write_slurm``)."""
-    from ..sweep.slurm import MPI_CHOICES
+    from ..liggghts.mpi import MPI_LAUNCHERS
 
     r.add_argument("--slurm-time", default="24:00:00", help="sbatch --time of each point (default 24:00:00)")
     r.add_argument("--slurm-partition", default=None, help="sbatch --partition")
     r.add_argument("--slurm-account", default=None, help="sbatch --account")
     r.add_argument(
-        "--mpi", choices=list(MPI_CHOICES), default="mpirun", help="how a multi-rank point starts LIGGGHTS in the job"
+        "--mpi", choices=list(MPI_LAUNCHERS), default="mpirun", help="how a multi-rank point starts LIGGGHTS in the job"
     )
     r.add_argument(
         "--slurm-setup", default=None, metavar="FILE", help="shell lines (module load ...) run before each point"

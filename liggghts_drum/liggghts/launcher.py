@@ -21,11 +21,7 @@ from pathlib import Path
 
 from ..engines import REQUEUE_SIGNAL  # the one home of the requeue signal and its handler
 from ..errors import SetupError
-
-#: The environment variable naming the MPI launcher (``mpirun`` | ``srun``) when a Launcher names none.
-MPI_ENV = "LIGGGHTS_DRUM_MPI"
-#: srun's MPI plugin for a multi-rank point (``srun --mpi=...``), and its default.
-SRUN_MPI_ENV, SRUN_MPI_DEFAULT = "LIGGGHTS_DRUM_SRUN_MPI", "pmix"
+from .mpi import MPI_ENV, SRUN_MPI_DEFAULT, SRUN_MPI_ENV
 
 INSTALL_HINT = (
     "install it with: sudo apt-get install --no-install-recommends liggghts openmpi-bin "

@@ -32,6 +32,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..io import atomic_write_text
+from ..liggghts.mpi import MPI_ENV, MPI_LAUNCHERS
 from ..runfolder import RunFolder
 from .workspace import Workspace
 
@@ -56,8 +57,6 @@ _OPTION_ALLOWED = "one sbatch option per --sbatch: '-' then printable ASCII, no 
 _PATH_BAD = set("'\"\\%#")
 
 
-#: How a multi-rank point starts LIGGGHTS inside the job (``--mpi``).
-MPI_CHOICES = ("mpirun", "srun")
 #: Seconds before the time limit SLURM sends SIGUSR1 with ``--requeue``: LIGGGHTS' restart
 #: (SIGNAL_GRACE_S = 30 s at most), the record, and SLURM's own slack (it may signal up to 60 s late).
 REQUEUE_LEAD_S = 300
@@ -250,8 +249,8 @@ def check_options(
         The first option that cannot be used, in one line.
     """
     head = _sbatch_head(name, time_limit, partition, account, extra)
-    if mpi not in MPI_CHOICES:
-        raise InputError("--mpi", mpi, " or ".join(MPI_CHOICES))
+    if mpi not in MPI_LAUNCHERS:
+        raise InputError("--mpi", mpi, " or ".join(MPI_LAUNCHERS))
     if jobs is not None and not (isinstance(jobs, int) and jobs > 0):
         raise InputError("--jobs", jobs, "a positive integer")
     if timeout_s is not None and not (
@@ -354,7 +353,7 @@ def write_slurm(
             f"# each with {ntasks} MPI rank(s) for LIGGGHTS ({mpi} inside the allocation, across nodes).",
             "set -euo pipefail",
             *setup_lines,
-            f"export LIGGGHTS_DRUM_MPI={mpi}",
+            f"export {MPI_ENV}={mpi}",
             f"WS={_q(ws.root)}",
             f"PY={_q(python)}",
             'POINT=$(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$WS/slurm/points.txt")',

@@ -11,19 +11,17 @@ import pytest
 
 from liggghts_drum import physics
 from liggghts_drum.analysis import (
-    analysis_options,
     analyze,
     block_mean_error,
     classify_regime,
     detect_steady,
     fit_nakagawa,
-    join_signed_values,
     mellmann_mu_w_crit,
     nakagawa,
 )
 from liggghts_drum.analysis.base import surface_axes
 from liggghts_drum.analysis.synthetic import nakagawa_fields, rigid_fields, segment_bed, write_bed_dump
-from liggghts_drum.cli.analyze import add_analyze_arguments
+from liggghts_drum.cli.analyze import add_analyze_arguments, analysis_options, join_signed_values
 from liggghts_drum.errors import InputError
 from liggghts_drum.frames import DumpError, write_dump
 from liggghts_drum.workflow import analyze_dumps
