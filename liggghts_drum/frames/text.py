@@ -44,6 +44,11 @@ from .frame import INT_COLUMNS, DumpError, Frame
 
 _CHUNK = 4 << 20  # bytes per read (measured: 4 MB beats 16 and 64 MB); big frames grow the buffer
 ITEM = b"ITEM:"
+#: Blocks of at most this many values are parsed by numpy's C ``loadtxt``, larger ones by pandas'
+#: C reader: pandas costs ~0.6 ms a call whatever the size, numpy's per-value cost is the higher one
+#: (benchmarks/bench_parse_small.py: numpy 12x faster at 30 rows of 14 columns, 2x at 1,000, 1.25x
+#: at 3,000 (42,000 values); pandas 1.35x faster at 30,000).
+SMALL_BLOCK_VALUES = 40_000
 
 
 class _GzipPrefetch:
@@ -292,6 +297,8 @@ def _parse_block(block: bytes, nrows: int, ncol: int, usecols: list[int]) -> lis
     if nrows == 0:
         return [np.empty(0) for _ in usecols]
     spaces = _count(block, 32)
+    if nrows * ncol <= SMALL_BLOCK_VALUES:
+        return _parse_small(block, nrows, ncol, usecols, single=spaces in (nrows * ncol, nrows * (ncol - 1)))
     if spaces in (nrows * ncol, nrows * (ncol - 1)):
         try:
             df = pd.read_csv(
@@ -312,6 +319,25 @@ def _parse_block(block: bytes, nrows: int, ncol: int, usecols: list[int]) -> lis
     if arr.shape != (nrows, ncol) or not np.isfinite(arr).all():
         return None
     return [np.ascontiguousarray(arr[:, j]) for j in usecols]
+
+
+def _parse_small(block: bytes, nrows: int, ncol: int, usecols: list[int], single: bool) -> list[np.ndarray] | None:
+    """:func:`_parse_block` for a small block: every field parsed and counted by ``np.loadtxt``.
+
+    The checks are the large path's: ``nrows`` rows of ``ncol`` fields, finite values in the columns
+    used for the single-space layout (pandas' fast path) and in every column for any other layout.
+    """
+    try:
+        # comments=None: a '#' in a row is a corrupt row, as for pandas, not the start of a comment
+        arr = np.loadtxt(io.BytesIO(block), dtype=np.float64, comments=None, ndmin=2)
+    except ValueError:
+        return None
+    if arr.shape != (nrows, ncol):
+        return None
+    cols = [np.ascontiguousarray(arr[:, j]) for j in usecols]
+    if not (all(np.isfinite(c).all() for c in cols) if single else np.isfinite(arr).all()):
+        return None
+    return cols
 
 
 def frames_in_file(path: str, columns: Sequence[str] | None, optional: Sequence[str]) -> Iterator[_Raw]:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from liggghts_drum.frames import DumpError, expand_paths, iter_frames, read_frames, write_dump
+from liggghts_drum.frames import DumpError, expand_paths, iter_frames, read_frames, text, write_dump
 from liggghts_drum.frames.bodies import collapse_bodies
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -29,6 +29,13 @@ def cols(n, seed=0):
     }
 
 
+@pytest.fixture(params=["numpy", "pandas"])
+def parser(request, monkeypatch):
+    """Each block parsed by numpy's loadtxt (small blocks) or by pandas (large ones): same answers."""
+    monkeypatch.setattr(text, "SMALL_BLOCK_VALUES", 10**12 if request.param == "numpy" else 0)
+    return request.param
+
+
 def frames_file(path, n_frames, n_atoms) -> bytes:
     """Write ``n_frames`` frames of ``n_atoms`` rows (steps 0, 1, ...) and return the bytes."""
     for k in range(n_frames):
@@ -36,6 +43,7 @@ def frames_file(path, n_frames, n_atoms) -> bytes:
     return Path(path).read_bytes()
 
 
+@pytest.mark.usefixtures("parser")
 def test_round_trip_and_changing_atom_counts(tmp_path):
     p = tmp_path / "d.txt"
     for k, n in enumerate([5, 3, 0, 7]):
@@ -103,6 +111,7 @@ def test_truncated_gz_member(tmp_path):
         assert [f.step for f in read_frames(gz)] == [0, 1]
 
 
+@pytest.mark.usefixtures("parser")
 def test_corrupt_frame_names_file_and_line(tmp_path):
     p = tmp_path / "d.txt"
     frames_file(p, 3, 10)
@@ -119,6 +128,7 @@ def test_corrupt_frame_names_file_and_line(tmp_path):
     assert isinstance(e.value, ValueError)
 
 
+@pytest.mark.usefixtures("parser")
 def test_corrupt_extra_field_and_missing_rows(tmp_path):
     p = tmp_path / "d.txt"
     frames_file(p, 2, 6)
@@ -141,6 +151,18 @@ def test_corrupt_extra_field_and_missing_rows(tmp_path):
     assert e.value.line == 10
 
 
+@pytest.mark.usefixtures("parser")
+def test_a_hash_in_a_row_is_corrupt_not_a_comment(tmp_path):
+    p = tmp_path / "d.txt"
+    write_dump(p, 0, cols(4), BOX)
+    lines = p.read_text().splitlines(keepends=True)
+    lines[10] = lines[10].replace(" ", " #", 1)  # 2nd atom row
+    p.write_text("".join(lines))
+    with pytest.raises(DumpError, match=r"d.txt:11: .*not a finite number"):
+        read_frames(p)
+
+
+@pytest.mark.usefixtures("parser")
 def test_nan_value_is_corrupt(tmp_path):
     p = tmp_path / "d.txt"
     c = cols(4)
@@ -161,6 +183,7 @@ def test_empty_and_blank_files(tmp_path):
         read_frames(tmp_path / "junk.txt")
 
 
+@pytest.mark.usefixtures("parser")
 def test_whitespace_variants_parse(tmp_path):
     p = tmp_path / "w.txt"
     p.write_text(
@@ -171,6 +194,7 @@ def test_whitespace_variants_parse(tmp_path):
     np.testing.assert_allclose(f["y"], [0.25, 0.75])
 
 
+@pytest.mark.usefixtures("parser")
 def test_real_liggghts_dump():
     frames = read_frames(TINY)
     assert len(frames) == 26
