@@ -11,6 +11,7 @@ moved aside, never overwritten. The solver never outlives this process (see
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import resource
@@ -171,8 +172,25 @@ def run_liggghts(
     )
 
 
-#: Seconds a solver found in the folder gets to end (its parent died; it writes a restart and exits).
+#: Seconds a solver found in the folder gets to end (its parent died; it writes a restart and exits)
+#: before the run refuses the folder; ``$LIGGGHTS_DRUM_STRAY_GRACE_S`` sets another (a slow file
+#: system writing a large restart may need more; the fault tests, whose stray never ends, less).
 STRAY_GRACE_S = 20.0
+STRAY_GRACE_ENV = "LIGGGHTS_DRUM_STRAY_GRACE_S"
+
+
+def stray_grace_s() -> float:
+    """:data:`STRAY_GRACE_S`, or the seconds ``$LIGGGHTS_DRUM_STRAY_GRACE_S`` gives (InputError if not >= 0)."""
+    text = os.environ.get(STRAY_GRACE_ENV, "").strip()
+    if not text:
+        return STRAY_GRACE_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0):
+        raise InputError(STRAY_GRACE_ENV, text, "seconds >= 0")
+    return value
 
 
 def solvers_in(run_dir: Path) -> list[tuple[int, str]]:
@@ -267,7 +285,7 @@ class LiggghtsEngine(Engine):
         """Refuse a stray solver, pick the resume point, render the deck; nothing runs."""
         run_dir = folder.path
         orphans = solvers_in(run_dir)
-        deadline = time.monotonic() + STRAY_GRACE_S
+        deadline = time.monotonic() + stray_grace_s()
         while orphans and time.monotonic() < deadline:  # one whose parent just died is writing its restart
             time.sleep(0.5)
             orphans = solvers_in(run_dir)

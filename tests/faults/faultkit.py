@@ -96,8 +96,8 @@ class Runs:
         self.procs.append(p)
         return p
 
-    def run(self, *args, timeout: float = 1800.0) -> subprocess.CompletedProcess:
-        return subprocess.run(self.cmd(*args), cwd=self.tmp, capture_output=True, text=True, timeout=timeout)
+    def run(self, *args, timeout: float = 1800.0, env: dict | None = None) -> subprocess.CompletedProcess:
+        return subprocess.run(self.cmd(*args), cwd=self.tmp, capture_output=True, text=True, timeout=timeout, env=env)
 
     def cleanup(self):
         for p in self.procs:

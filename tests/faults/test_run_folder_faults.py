@@ -5,6 +5,7 @@ Each test asserts what was kept and what was refused. Real LIGGGHTS, the small s
 
 import os
 import signal
+import time
 
 import pytest
 from faultkit import last_step, record, short_small_toml, solvers_in, wait_for
@@ -150,7 +151,14 @@ def test_a_solver_left_running_by_an_older_runner_blocks_a_rerun(runs, scene_fil
     )
     runs.procs.append(orphan)
     wait_for(lambda: solvers_in(out), what="the stray solver")
-    r = runs.run("run", scene_file, "-o", out, "-q", "--no-analysis")
+    # This stray never ends: 2 s of grace, not the default 20 (a grace that is not a number is refused).
+    bad = runs.run("run", scene_file, "-o", out, "-q", env={**os.environ, "LIGGGHTS_DRUM_STRAY_GRACE_S": "soon"})
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "LIGGGHTS_DRUM_STRAY_GRACE_S" in bad.stderr
+    t0 = time.monotonic()
+    r = runs.run(
+        "run", scene_file, "-o", out, "-q", "--no-analysis", env={**os.environ, "LIGGGHTS_DRUM_STRAY_GRACE_S": "2"}
+    )
     assert r.returncode == 2 and f"pid {orphan.pid}" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert 2.0 <= time.monotonic() - t0 < 20.0  # waited the grace it was given
     assert orphan.poll() is None and solvers_in(out) == [orphan.pid]  # refused, and the stray left alone
     assert "run.json" not in {p.name for p in out.iterdir()}
