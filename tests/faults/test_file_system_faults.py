@@ -195,7 +195,16 @@ def test_a_disk_error_during_a_run_is_recorded_and_exit_1(tmp_path, capsys, monk
 )
 def test_disk_full_during_a_run_is_exit_1_recorded_and_resumes(runs, tmp_path, tiny_disk, engine, why):
     scene = tmp_path / "scene.toml"
-    scene.write_text(short_small_toml())
+    text = short_small_toml()
+    if engine == "numpy":
+        # the numpy engine takes ~15x LIGGGHTS' time a step: half the run, written twice as often, fills the
+        # disk as soon (after its first restart, so that it resumes from a step > 0)
+        text = text.replace("revolutions = 0.2", "revolutions = 0.1").replace(
+            "dump_interval_s = 0.05", "dump_interval_s = 0.025"
+        )
+        text = text.replace("restart_interval_s = 0.5", "restart_interval_s = 0.2")
+        assert "revolutions = 0.1" in text and "dump_interval_s = 0.025" in text and "restart_interval_s = 0.2" in text
+    scene.write_text(text)
     out = tiny_disk / "run"
     r = runs.run("run", scene, "-o", out, "--engine", engine, "-q", "--no-vtk", timeout=600)
     lines = r.stderr.strip().splitlines()
