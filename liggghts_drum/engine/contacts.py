@@ -14,6 +14,8 @@ broadcasts against it without reshaping.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 LAWS = ("paper", "liggghts")
@@ -36,12 +38,20 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+@functools.lru_cache(maxsize=64)
+def _row_starts(rows: int, cols: int) -> np.ndarray:
+    """Flat index of each row's first element, ``(rows, 1)`` (read-only: it is shared)."""
+    out = (cols * np.arange(rows))[:, None]
+    out.flags.writeable = False
+    return out
+
+
 def put_columns(dst: np.ndarray, idx: np.ndarray, src) -> None:
     """``dst[:, idx] = src`` for a C-contiguous component-first ``dst``, as one 1-d fancy assignment
     on the flat array (2-3 times faster than numpy's 2-d fancy assignment)."""
     if not dst.flags.c_contiguous:
         raise ValueError("put_columns needs a C-contiguous destination")
-    flat = (idx + dst.shape[1] * np.arange(len(dst))[:, None]).ravel()
+    flat = (idx + _row_starts(len(dst), dst.shape[1])).ravel()
     dst.reshape(-1)[flat] = np.reshape(src, -1) if np.ndim(src) == 2 else src
 
 
@@ -112,12 +122,12 @@ def contact_forces(
         # eq. (3): the whole spring-dashpot force is capped by mu times the elastic normal force.
         cap = mu * kn * delta
         ftm = np.sqrt(dot(ft, ft))
-        slip = np.flatnonzero(ftm > cap)
+        slip = (ftm > cap).nonzero()[0]
         if len(slip):
             # While sliding, the spring holds what the capped force and the dashpot leave over.
-            fs = np.take(ft, slip, axis=1) * (cap[slip] / ftm[slip])
+            fs = ft.take(slip, axis=1) * (cap[slip] / ftm[slip])
             put_columns(ft, slip, fs)
-            put_columns(xi, slip, -(fs + np.take(ctv, slip, axis=1)) / kt)
+            put_columns(xi, slip, -(fs + ctv.take(slip, axis=1)) / kt)
     elif law == "liggghts":
         # Integrate, then project onto the tangent plane (the length is not kept).
         xi = xi + vt * dt
@@ -128,9 +138,9 @@ def contact_forces(
         cap = mu * np.abs(fn)
         spring = -kt * xi
         ft = spring - ct * vt
-        slip = np.flatnonzero(fsm > cap)
+        slip = (fsm > cap).nonzero()[0]
         if len(slip):
-            fs = np.take(spring, slip, axis=1) * (cap[slip] / fsm[slip])
+            fs = spring.take(slip, axis=1) * (cap[slip] / fsm[slip])
             put_columns(ft, slip, fs)
             put_columns(xi, slip, -fs / kt)
     else:

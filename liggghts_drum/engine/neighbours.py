@@ -54,8 +54,8 @@ class NeighbourList:
     def separation(self, pos_t: np.ndarray) -> np.ndarray:
         """``pos[i] - pos[j]`` of every candidate pair, component-first ``(3, K)``, from positions
         given component-first ``(3, M)``, through the periodic image chosen at the build."""
-        d = np.take(pos_t, self.i, axis=1)
-        d -= np.take(pos_t, self.j, axis=1)
+        d = pos_t.take(self.i, axis=1)
+        d -= pos_t.take(self.j, axis=1)
         if self.shift_z is not None:
             d[2] -= self.shift_z
         return d

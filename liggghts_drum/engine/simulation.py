@@ -186,23 +186,23 @@ class Simulation:
         pos_t = np.ascontiguousarray(pos.T)
         d = self.nl.separation(pos_t)
         r2 = dot(d, d)
-        a = np.flatnonzero(r2 < self.pair_c[0])
+        a = (r2 < self.pair_c[0]).nonzero()[0]
         kp = len(a)
         ia, ja = self.nl.i[a], self.nl.j[a]
-        c = np.take(self.pair_c, a, axis=1)  # rsum², rsum, R_i, R_j, mu, cn, ct
+        c = self.pair_c.take(a, axis=1)  # rsum², rsum, R_i, R_j, mu, cn, ct
         r = np.sqrt(r2[a])
-        n = np.take(d, a, axis=1)
+        n = d.take(a, axis=1)
         n /= r
         delta = c[1] - r
         half = 0.5 * delta
         cri = c[2] - half  # contact point: middle of the overlap
         crj = c[3] - half
-        ki, kj = np.take(kin, ia, axis=1), np.take(kin, ja, axis=1)
+        ki, kj = kin.take(ia, axis=1), kin.take(ja, axis=1)
         arm = ki[3:] * cri
         arm += kj[3:] * crj
         vrel = ki[:3] - kj[:3]
         vrel += cross(n, arm)
-        xi_old = np.take(self.pair_xi, a, axis=1)
+        xi_old = self.pair_xi.take(a, axis=1)
         mu, cn, ct = c[4], c[5], c[6]
         if self.check and kp:
             self.max_overlap_ratio = float((delta / (2.0 * np.minimum(c[2], c[3]))).max())
@@ -280,14 +280,14 @@ class Simulation:
         wd = m.drum_omega(step)
         if m.wall == "primitive":
             idx, delta, n, _ = walls.cylinder_primitive(pos_t, radius, m.drum_radius, self.wall_cand)
-            pw = np.take(pos_t, idx, axis=1)
+            pw = pos_t.take(idx, axis=1)
             if m.law == "liggghts":
                 # LIGGGHTS' primitive wall velocity is V ẑ × (particle centre); the deck compensates
                 # with V = omega R / (R - a_nominal), exact only for the nominal size.
                 wd = wd * m.primitive_factor
             else:
                 pw -= (radius[idx] - delta) * n
-            xi_old = np.take(self.wall_xi, idx, axis=1)
+            xi_old = self.wall_xi.take(idx, axis=1)
 
             def store(xi):
                 self.wall_xi = np.zeros((3, s))
@@ -309,7 +309,7 @@ class Simulation:
             return None
         self._note_overlap(idx, delta)
         cr = radius[idx] - 0.5 * delta
-        kw = np.take(kin, idx, axis=1)
+        kw = kin.take(idx, axis=1)
         vrel = kw[:3].copy()
         vrel[0] -= -wd * pw[1]
         vrel[1] -= wd * pw[0]

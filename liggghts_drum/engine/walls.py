@@ -14,7 +14,7 @@ import numpy as np
 
 def near_wall(pos: np.ndarray, radius: np.ndarray, reach: float) -> np.ndarray:
     """Indices (ascending) of the spheres whose surface reaches beyond the circle of radius ``reach``."""
-    return np.flatnonzero(np.hypot(pos[:, 0], pos[:, 1]) + radius > reach)
+    return (np.hypot(pos[:, 0], pos[:, 1]) + radius > reach).nonzero()[0]
 
 
 def cylinder_primitive(pos_t: np.ndarray, radius: np.ndarray, r_drum: float, candidates: np.ndarray | None = None):
@@ -33,7 +33,7 @@ def cylinder_primitive(pos_t: np.ndarray, radius: np.ndarray, r_drum: float, can
     xn, yn = pos_t[0, candidates], pos_t[1, candidates]
     rho = np.hypot(xn, yn)
     delta = rho + radius[candidates] - r_drum
-    hit = np.flatnonzero(delta > 0.0)
+    hit = (delta > 0.0).nonzero()[0]
     idx, rho_c = candidates[hit], rho[hit]
     n = np.zeros((3, len(idx)))
     n[0] = -xn[hit] / rho_c
@@ -102,7 +102,7 @@ def end_caps(pos: np.ndarray, radius: np.ndarray, half_length: float):
     """Contacts with the flat end plates ``z = -L/2`` (normal +z) and ``z = +L/2`` (normal -z)."""
     lo = pos[:, 2] - radius + half_length
     hi = half_length - pos[:, 2] - radius
-    i_lo, i_hi = np.flatnonzero(lo < 0.0), np.flatnonzero(hi < 0.0)
+    i_lo, i_hi = (lo < 0.0).nonzero()[0], (hi < 0.0).nonzero()[0]
     idx = np.concatenate([i_lo, i_hi])
     delta = np.concatenate([-lo[i_lo], -hi[i_hi]])
     n = np.zeros((len(idx), 3))
