@@ -38,7 +38,6 @@ import zlib
 from collections.abc import Iterator, Mapping, Sequence
 
 import numpy as np
-import pandas as pd
 
 from .frame import INT_COLUMNS, DumpError, Frame
 
@@ -299,6 +298,10 @@ def _parse_block(block: bytes, nrows: int, ncol: int, usecols: list[int]) -> lis
     spaces = _count(block, 32)
     if nrows * ncol <= SMALL_BLOCK_VALUES:
         return _parse_small(block, nrows, ncol, usecols, single=spaces in (nrows * ncol, nrows * (ncol - 1)))
+    # pandas only here: a process that reads no large frame (a run without analysis, a small scene)
+    # never pays its import (~0.4 s)
+    import pandas as pd
+
     if spaces in (nrows * ncol, nrows * (ncol - 1)):
         try:
             df = pd.read_csv(
