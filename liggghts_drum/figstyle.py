@@ -120,10 +120,14 @@ def save(fig, path: str | Path, *, formats: tuple[str, ...] = FORMATS) -> list[P
     path.parent.mkdir(parents=True, exist_ok=True)
     out = []
     with matplotlib.rc_context(RC):
+        # The tight box once for every format: savefig's bbox_inches="tight" lays the whole figure out
+        # again for each (all its text measured anew), which cost a quarter of the time of a PNG + SVG.
+        fig.draw_without_rendering()
+        bbox = fig.get_tightbbox(fig.canvas.get_renderer()).padded(matplotlib.rcParams["savefig.pad_inches"])
         for ext in formats:
             p = path.with_suffix("." + ext)
             meta = {"Date": None} if ext == "svg" else {}
-            fig.savefig(p, dpi=DPI, bbox_inches="tight", metadata=meta)
+            fig.savefig(p, dpi=DPI, bbox_inches=bbox, metadata=meta)
             out.append(p)
     plt.close(fig)
     return out
