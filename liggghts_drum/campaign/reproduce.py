@@ -19,6 +19,7 @@ points, :mod:`.store`). ``reproduce``
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import math
@@ -32,6 +33,7 @@ from ..check import Claim, Result, catalogue, combined, is_input_claim, load_cla
 from ..check import evaluate as evaluate_claim
 from ..errors import InputError
 from ..io import read_json, write_json
+from ..runfolder import this_command
 from ..selection import AS_WRITTEN, as_written, default_studies, model_name
 from . import adequacy
 from .planned import RATE, PlannedPoint, rates_of
@@ -48,6 +50,7 @@ from .store import (
     read_point,
     refresh_model,
 )
+from .timing import TimingLog, write_summary
 
 log = logging.getLogger(__name__)
 
@@ -365,6 +368,7 @@ def run(
     todo = [todo[i] for i in schedule_order(cpu, ranks)]
     result["order"] = [pp.name for pp in todo]
     result["ranks"] = {pp.name: pp.scene.engine.np for pp in todo}
+    result["digests"] = {pp.name: pp.scene.digest() for pp in todo}
     sweep = Sweep(
         name="reproduce",
         description="campaign points not yet in the results store",
@@ -936,10 +940,78 @@ def command(
     )
     if dry_run:
         return 0
+    if not report_only and launcher == "slurm":
+        return _slurm(planned, output, jobs=jobs, timeout_s=timeout_s, **(slurm or {}))
+    todo = [pp for pp in planned if not pp.done and (not only or pp.name in only)]
+    # a call that runs points is a session of the campaign's timing log (campaign/timing.py)
+    timed = TimingLog(output) if todo and not report_only else None
+    with contextlib.ExitStack() as stack:
+        if timed:  # its summary is rewritten however the session ends
+            stack.callback(write_summary, output)
+        end = stack.enter_context(timed.session(**_session_start(planned, todo, only))) if timed else {}
+        status = _run_and_report(
+            campaign,
+            planned,
+            output,
+            store_dir,
+            timed,
+            report_only=report_only,
+            report_dir=report_dir,
+            full=full,
+            fraction=fraction,
+            rule=rule,
+            jobs=jobs,
+            np=np,
+            budget_cpu_h=budget_cpu_h,
+            timeout_s=timeout_s,
+            retry_failed=retry_failed,
+            quiet=quiet,
+            only=only,
+            end=end,
+        )
+    return status
+
+
+def _session_start(planned: Sequence[PlannedPoint], todo: Sequence[PlannedPoint], only: Sequence[str]) -> dict:
+    """The timing log's ``start`` fields: what the store had, what this call plans and its prediction."""
+    from ..sweep.execute import cores_available
+
+    cores = cores_available()
+    cpu = [pp.predicted_cpu_s for pp in todo]
+    return {
+        "cores": cores,
+        "planned": len(planned),
+        "store_done": sum(pp.done for pp in planned),
+        "only": list(only),
+        "predicted": {"cpu_h": sum(cpu) / 3600.0, "wall_h": schedule_wall_s(cpu, cores) / 3600.0},
+        "command": this_command(),
+    }
+
+
+def _run_and_report(
+    campaign,
+    planned,
+    output,
+    store_dir,
+    timed,
+    *,
+    report_only,
+    report_dir,
+    full,
+    fraction,
+    rule,
+    jobs,
+    np,
+    budget_cpu_h,
+    timeout_s,
+    retry_failed,
+    quiet,
+    only,
+    end,
+) -> int:
+    """:func:`command`'s run (two stages) and report; fills ``end`` (the timing log's end line)."""
     status = 0
     if not report_only:
-        if launcher == "slurm":
-            return _slurm(planned, output, jobs=jobs, timeout_s=timeout_s, **(slurm or {}))
         budget = budget_cpu_h
         for stage in (1, 2):  # stage 2: points escalated to the scene as written by stage 1's verdicts
             res = run(
@@ -954,6 +1026,14 @@ def command(
                 progress=not quiet,
                 only=only,
             )
+            if timed and res.get("digests"):
+                timed.append(
+                    "points",
+                    stage=stage,
+                    points=[{"name": n, "digest": d, "np": res["ranks"][n]} for n, d in res["digests"].items()],
+                    published=res["published"],
+                    counts=res.get("counts"),
+                )
             if res["published"]:
                 campaign.refresh(res["published"])  # only the entries this stage published
                 log.info(
@@ -982,6 +1062,13 @@ def command(
     print(
         f"report: {Path(output) / 'report' / 'index.md'}"
         + (f" and {Path(report_dir) / 'index.md'}" if report_dir else "")
+    )
+    physics = [r for r in rows if r["kind"] == "physics"]
+    end.update(
+        status=status,
+        summary=summary_line(rows),
+        verdicts={v: sum(r["verdict"] == v for r in physics) for v in ("pass", "fail")}
+        | {"undecided": sum(r["verdict"] not in ("pass", "fail") for r in physics)},
     )
     return status
 

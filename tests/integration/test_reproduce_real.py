@@ -111,10 +111,19 @@ def test_reproduce_runs_publishes_decides_and_then_runs_nothing(tmp_path):
     assert "(3 physics claims, 1 input echoes)" in claims["summary"]
     assert "0 undecided; inputs: 1 pass, 0 fail, 0 undecided" in claims["summary"]
     assert (report / "index.md").exists() and (ws / "report" / "index.md").exists()
+    # the call is one session of the timing log, from an empty store to every claim decided
+    events = [json.loads(x)["event"] for x in (ws / "timing.jsonl").read_text().splitlines()]
+    assert events[0] == "start" and events[-1] == "end" and "points" in events
+    timed = json.loads((ws / "timing_summary.json").read_text())
+    assert timed["from_empty_store"] and timed["complete"] and timed["status"] == 0 and not timed["resumed"]
+    costs = [json.loads((store / n / "record.json").read_text())["cost"]["cpu_s"] for n in pubs]
+    assert timed["cpu_h"] * 3600.0 == pytest.approx(sum(costs), rel=1e-6)  # the points' own records
+    assert 0 < timed["wall_h"] * 3600.0 < 900 and timed["verdicts"] == {"pass": 3, "fail": 0, "undecided": 0}
 
     # with the results in the store a fresh workspace runs nothing and re-renders the report
     again = _reproduce(paper, "-o", tmp_path / "ws2", "--store", store, "-q")
     assert again.returncode == 0, again.stdout + again.stderr
     assert "to run: 0" in again.stdout
     assert not any((tmp_path / "ws2").glob("*/run.json"))
+    assert not (tmp_path / "ws2" / "timing.jsonl").exists()  # nothing ran: no session
     assert json.loads((tmp_path / "ws2" / "report" / "claims.json").read_text())["rows"] == claims["rows"]
