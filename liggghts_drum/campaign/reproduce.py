@@ -551,6 +551,13 @@ def _rows(campaign: Campaign) -> list[dict]:
                 verdict = "undecided"
                 involved = {s for pair in short for s in pair} if c.kind == "trend" else set(bounds)
                 escalate = sorted(s for s, b in bounds.items() if b > 0 and s in involved)
+        if kind == "physics":
+            short_runs = _not_decorrelated(c, matched)
+            if short_runs:  # said, not decided on: the verdict stands on the claim's own margins
+                note = (note + "; " if note else "") + (
+                    f"error bars of {', '.join(short_runs)} are lower bounds (its steady frames hold fewer "
+                    "decorrelated blocks than the analysis asks: run longer)"
+                )
         bias = {
             s: (matched[s][0].model or {}).get("adequacy", {}).get(c.id, {}).get("bias")
             for s in c.scenes
@@ -577,6 +584,11 @@ def _rows(campaign: Campaign) -> list[dict]:
             }
         )
     return rows
+
+
+def _not_decorrelated(c: Claim, matched: dict) -> list[str]:
+    """The claim's points whose analysis says its steady frames are too few decorrelated blocks."""
+    return [s for s in c.scenes if matched.get(s) and (matched[s][0].summary or {}).get("steady_decorrelated") is False]
 
 
 def _step_check(order: Sequence[str], vals: dict[str, tuple], bounds: dict[str, float]) -> str:

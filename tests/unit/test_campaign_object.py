@@ -124,3 +124,21 @@ def test_the_slip_map_plans_with_the_shared_point():
     from liggghts_drum import slipmap
 
     assert slipmap.PlannedPoint is PlannedPoint
+
+
+def test_a_verdict_on_a_point_whose_steady_frames_are_too_short_says_its_error_bars_are_lower_bounds():
+    campaign = reproduce.Campaign(data.paper_dir(), data.paper_dir() / "results")
+    short = {
+        name for name, pub in campaign.published.items() if (pub.summary or {}).get("steady_decorrelated") is False
+    }
+    claims = {c.id: c for c in campaign.claims}
+    said = 0
+    for row in campaign.rows():
+        if row["kind"] != "physics":
+            continue
+        named = sorted(set(claims[row["id"]].scenes) & short)
+        assert ("are lower bounds" in row["note"]) == bool(named), (row["id"], row["note"])
+        said += bool(named)
+        for s in named:
+            assert s in row["note"]
+    assert said or not short  # today fill_n8000 (F9.spin_fill, F9.transition): the rule is exercised
