@@ -29,7 +29,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from ..physics import rpm_to_radps
 
@@ -119,6 +118,10 @@ def fit_nakagawa(
     vals = np.array([chi2(g) for g in grid])
     k = int(np.argmin(vals))
     a, b = grid[max(k - 1, 0)], grid[min(k + 1, n_grid - 1)]
+    # here, not at the top: scipy.optimize imports most of scipy (~0.5 s), which a process that
+    # reads analysis results without fitting (check, the report, a dry run) need not pay
+    from scipy.optimize import minimize_scalar
+
     opt = minimize_scalar(chi2, bounds=(a, b), method="bounded", options={"xatol": 1e-7})
     r0 = float(opt.x) if opt.fun <= vals[k] else float(grid[k])
     c2, vm, om = _linear(r, v, w, r0, omega_fixed_radps)

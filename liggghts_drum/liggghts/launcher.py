@@ -8,6 +8,7 @@ builds an argument list (never a shell string) and runs it in the run folder.
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 import shutil
 import signal
@@ -261,8 +262,24 @@ def _stop(proc: subprocess.Popen, *, grace_s: float, term: bool = True) -> int:
 
 
 def version(binary: str | None = None) -> str:
-    """The LIGGGHTS version string (from a zero-step run's banner)."""
+    """The LIGGGHTS version string (from a zero-step run's banner).
+
+    Asked once per binary file and process: the banner is read again only when the file changes
+    (every run records it; a process running many decks, the cross-check's 24, launched it each time).
+    """
     exe = find_binary(binary)
+    try:
+        st = os.stat(exe)
+    except OSError:
+        return "unknown"
+    found = _banner_version(exe, st.st_mtime_ns, st.st_size)
+    if found == "unknown":  # a failed launch is not remembered: the next run asks again
+        _banner_version.cache_clear()
+    return found
+
+
+@functools.lru_cache(maxsize=8)
+def _banner_version(exe: str, _mtime_ns: int, _size: int) -> str:
     try:
         out = subprocess.run(
             [exe, "-echo", "none", "-log", "none"], input="", capture_output=True, text=True, timeout=30
