@@ -58,7 +58,7 @@ class TimingLog:
     def append(self, event: str, **fields) -> None:
         """One line: ``{"event": event, "utc": ..., **fields}``, flushed to disk at once."""
         self.workspace.mkdir(parents=True, exist_ok=True)
-        line = json.dumps({"event": event, "utc": _now().isoformat(timespec="seconds"), **fields})
+        line = json.dumps({"event": event, "utc": _now().isoformat(timespec="seconds"), "pid": os.getpid(), **fields})
         with open(self.path, "a", encoding="utf-8") as f:
             f.write(line + "\n")
             f.flush()
@@ -113,22 +113,22 @@ def _t(line: dict) -> datetime:
 def sessions(lines: Sequence[dict]) -> list[dict]:
     """The log's sessions: ``start``/``end`` UTC, ``wall_s``, ``ended`` (False: killed, counted to its last line)."""
     out: list[dict] = []
-    cur: dict | None = None
+    open_: dict = {}  # by process: two calls on one workspace at once keep their own lines
     for line in lines:
-        ev = line.get("event")
+        ev, pid = line.get("event"), line.get("pid")
         if ev == "start":
-            if cur is not None:  # the previous session was killed: it ends at its last line
-                out.append(cur)
-            cur = {"start": line, "last": line, "end": None, "loads": [line.get("load")]}
-        elif cur is not None:
+            if pid in open_:  # the same pid started again: its earlier session was killed
+                out.append(open_.pop(pid))
+            open_[pid] = {"start": line, "last": line, "end": None, "loads": [line.get("load")]}
+        elif pid in open_:
+            cur = open_[pid]
             cur["last"] = line
             cur["loads"].append(line.get("load"))
             if ev == "end":
                 cur["end"] = line
-                out.append(cur)
-                cur = None
-    if cur is not None:
-        out.append(cur)
+                out.append(open_.pop(pid))
+    out += open_.values()  # killed: each ends at its last line
+    out.sort(key=lambda s: s["start"]["utc"])
     result = []
     for s in out:
         t0, t1 = _t(s["start"]), _t(s["end"] or s["last"])
@@ -183,11 +183,20 @@ def summarise(workspace: str | Path) -> dict:
         for p in line.get("points") or [] if line.get("event") == "points" else []:
             seen[p["digest"]] = p
     points = point_costs(ws, list(seen.values()))
-    gaps = [(_t({"utc": b["start"]}) - _t({"utc": a["end"]})).total_seconds() for a, b in zip(ss, ss[1:], strict=False)]
+    # the sessions' union (two at once count once); what lies between them is stopped time
+    spans = sorted((_t({"utc": x["start"]}), _t({"utc": x["end"]})) for x in ss)
+    merged = [list(spans[0])]
+    for a, b in spans[1:]:
+        if a <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], b)
+        else:
+            merged.append([a, b])
+    running_s = sum((b - a).total_seconds() for a, b in merged)
+    stopped_s = (merged[-1][1] - merged[0][0]).total_seconds() - running_s
     loads = [x for s in ss for x in s["load1"]]
-    last_end = next((s["end_line"] for s in reversed(ss) if s["end_line"]), None) or {}
+    # the end line written last decides
+    last_end = next((x for x in reversed(lines) if x.get("event") == "end"), {})
     first = ss[0]
-    wall_s = sum(s["wall_s"] for s in ss)
     return {
         "workspace_log": TIMING_LOG,
         "from_empty_store": first["store_done"] == 0,
@@ -196,8 +205,8 @@ def summarise(workspace: str | Path) -> dict:
         "sessions": [{k: s[k] for k in ("start", "end", "wall_s", "ended", "status")} for s in ss],
         "resumed": len(ss) > 1,
         "killed_sessions": sum(not s["ended"] for s in ss),
-        "wall_h": wall_s / 3600.0,
-        "stopped_h": sum(max(g, 0.0) for g in gaps) / 3600.0,
+        "wall_h": running_s / 3600.0,
+        "stopped_h": stopped_s / 3600.0,
         "cpu_h": sum(p["cpu_s"] for p in points) / 3600.0,
         "points": points,
         "load1": {

@@ -116,3 +116,20 @@ def test_a_session_logs_its_load_and_its_end_even_when_it_raises(tmp_path, monke
     assert len(s["sessions"]) == 2 and all(x["ended"] for x in s["sessions"])
     assert s["complete"] and s["from_empty_store"]  # the first session's store decides (later ones see its points)
     assert summarise(tmp_path / "none") == {}
+
+
+def test_two_calls_at_once_keep_their_own_sessions_and_count_their_overlap_once(tmp_path):
+    ws = tmp_path / "ws"
+    ws.mkdir()
+    lines = [
+        _line("start", "2026-12-25T00:00:00+00:00", pid=1, store_done=0, load=[1.0, 1.0, 1.0]),
+        _line("start", "2026-12-25T00:30:00+00:00", pid=2, store_done=0, load=[2.0, 1.0, 1.0]),
+        _line("end", "2026-12-25T01:00:00+00:00", pid=1, status=0, verdicts={"undecided": 1}),
+        _line("load", "2026-12-25T01:10:00+00:00", pid=2, load=[1.0, 1.0, 1.0]),
+        _line("end", "2026-12-25T01:30:00+00:00", pid=2, status=0, verdicts={"undecided": 0}),
+    ]
+    (ws / timing.TIMING_LOG).write_text("\n".join(lines) + "\n")
+    s = summarise(ws)
+    assert [x["wall_s"] for x in s["sessions"]] == [3600.0, 3600.0] and all(x["ended"] for x in s["sessions"])
+    assert s["wall_h"] == pytest.approx(1.5) and s["stopped_h"] == pytest.approx(0.0)
+    assert s["complete"]  # the last end line to be written decides
