@@ -509,12 +509,18 @@ def test_fig9_shows_the_nominal_and_measured_fill_and_both_counts_labelled(reque
 
 def test_fig5_models_table_lists_the_biases_the_index_lists(request):
     points = load_store(COMMITTED)
-    if "f26_mu0.5" not in points or points["f26_mu0.5"].model.get("name") == "as written":
+    # whichever Fig. 5 point the store's evidence ran reduced (f26_mu0.5 until it ran as written)
+    reduced = [
+        n
+        for n in ("f26_mu0.3", "f26_mu0.5", "f26_mu0.7", "f26_mu1.0")
+        if n in points and points[n].model.get("name") != "as written"
+    ]
+    if not reduced:
         pytest.skip("no reduced Fig. 5 point in the store")
     _, out = request.getfixturevalue("committed_without_claims")
     models = (out / "fig05.md").read_text().split("## Models")[1].split("##")[0]
     index = (out / "index.md").read_text()
-    (row,) = [line for line in models.splitlines() if line.startswith("| f26_mu0.5 ")]
+    (row,) = [line for line in models.splitlines() if line.startswith(f"| {reduced[0]} ")]
     bias = row.split("|")[3].strip()
     assert bias != "–" and bias in index
 
