@@ -8,7 +8,7 @@ returns. A call that is killed leaves no ``end`` line: its session is counted
 to its last line, and said so. :func:`summarise` adds the sessions up: the wall time of the sessions
 (the stopped time between them is reported apart, never counted), the CPU of every point from its
 run folder's record, the load, and the last verdicts. :func:`write_summary` writes it as
-``timing_summary.json`` and ``timing.md`` beside the log (for ``benchmarks/results/``), and
+``timing_totals.json`` and ``timing.md`` beside the log (for ``benchmarks/results/``), and
 :func:`timing_entry` is the paper folder's ``timing.json`` (the report's "measured" row), given only
 for a campaign that started from an empty store and decided every claim.
 """
@@ -31,7 +31,7 @@ from ..runfolder import RunFolder
 log = logging.getLogger(__name__)
 
 TIMING_LOG = "timing.jsonl"
-SUMMARY_FILE = "timing_summary.json"
+SUMMARY_FILE = "timing_totals.json"
 SUMMARY_MD = "timing.md"
 #: Seconds between two load samples while a campaign runs.
 LOAD_EVERY_S = 60.0
@@ -281,7 +281,7 @@ def markdown(summary: dict) -> str:
 
 
 def write_summary(workspace: str | Path) -> dict:
-    """Write ``timing_summary.json`` and ``timing.md`` beside the log; returns the summary."""
+    """Write ``timing_totals.json`` and ``timing.md`` beside the log; returns the summary."""
     ws = Path(workspace)
     summary = summarise(ws)
     if summary:

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from liggghts_drum.campaign import timing
+
 pytestmark = pytest.mark.liggghts
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -112,9 +114,9 @@ def test_reproduce_runs_publishes_decides_and_then_runs_nothing(tmp_path):
     assert "0 undecided; inputs: 1 pass, 0 fail, 0 undecided" in claims["summary"]
     assert (report / "index.md").exists() and (ws / "report" / "index.md").exists()
     # the call is one session of the timing log, from an empty store to every claim decided
-    events = [json.loads(x)["event"] for x in (ws / "timing.jsonl").read_text().splitlines()]
+    events = [json.loads(x)["event"] for x in (ws / timing.TIMING_LOG).read_text().splitlines()]
     assert events[0] == "start" and events[-1] == "end" and "points" in events
-    timed = json.loads((ws / "timing_summary.json").read_text())
+    timed = json.loads((ws / timing.SUMMARY_FILE).read_text())
     assert timed["from_empty_store"] and timed["complete"] and timed["status"] == 0 and not timed["resumed"]
     costs = [json.loads((store / n / "record.json").read_text())["cost"]["cpu_s"] for n in pubs]
     assert timed["cpu_h"] * 3600.0 == pytest.approx(sum(costs), rel=1e-6)  # the points' own records
@@ -125,5 +127,5 @@ def test_reproduce_runs_publishes_decides_and_then_runs_nothing(tmp_path):
     assert again.returncode == 0, again.stdout + again.stderr
     assert "to run: 0" in again.stdout
     assert not any((tmp_path / "ws2").glob("*/run.json"))
-    assert not (tmp_path / "ws2" / "timing.jsonl").exists()  # nothing ran: no session
+    assert not (tmp_path / "ws2" / timing.TIMING_LOG).exists()  # nothing ran: no session
     assert json.loads((tmp_path / "ws2" / "report" / "claims.json").read_text())["rows"] == claims["rows"]
