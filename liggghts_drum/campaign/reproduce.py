@@ -300,6 +300,11 @@ def plan(
     )
 
 
+def to_run(planned: Sequence[PlannedPoint], only: Sequence[str] = ()) -> list[PlannedPoint]:
+    """The planned points a run would start: not done in the store, and among ``only`` when given."""
+    return [pp for pp in planned if not pp.done and (not only or pp.name in only)]
+
+
 def run(
     planned: Sequence[PlannedPoint],
     out: str | Path,
@@ -330,9 +335,7 @@ def run(
     from ..sweep.spec import Point
 
     out, store = Path(out), Path(store)
-    todo = sorted(
-        (pp for pp in planned if not pp.done and (not only or pp.name in only)), key=lambda pp: pp.predicted_cpu_s
-    )
+    todo = sorted(to_run(planned, only), key=lambda pp: pp.predicted_cpu_s)
     skipped = []
     if budget_cpu_h is not None:
         left, kept = budget_cpu_h * 3600.0, []
@@ -954,7 +957,7 @@ def command(
         return 0
     if not report_only and launcher == "slurm":
         return _slurm(planned, output, jobs=jobs, timeout_s=timeout_s, **(slurm or {}))
-    todo = [pp for pp in planned if not pp.done and (not only or pp.name in only)]
+    todo = to_run(planned, only)
     # a call that runs points is a session of the campaign's timing log (campaign/timing.py)
     timed = TimingLog(output) if todo and not report_only else None
     with contextlib.ExitStack() as stack:
@@ -1062,7 +1065,7 @@ def _run_and_report(
             if budget is not None:
                 budget -= sum(pp.predicted_cpu_s for pp in planned if pp.name in res["ran"]) / 3600.0
             planned = campaign.plan(full=full, fraction=fraction, rule=rule)
-            more = [pp for pp in planned if not pp.done and (not only or pp.name in only)]
+            more = to_run(planned, only)
             if stage == 2 or not more or (budget is not None and budget <= 0):
                 break
             log.info("escalated to the scene as written: %s", ", ".join(pp.name for pp in more))
@@ -1075,13 +1078,9 @@ def _run_and_report(
         f"report: {Path(output) / 'report' / 'index.md'}"
         + (f" and {Path(report_dir) / 'index.md'}" if report_dir else "")
     )
-    physics = [r for r in rows if r["kind"] == "physics"]
-    end.update(
-        status=status,
-        summary=summary_line(rows),
-        verdicts={v: sum(r["verdict"] == v for r in physics) for v in ("pass", "fail")}
-        | {"undecided": sum(r["verdict"] not in ("pass", "fail") for r in physics)},
-    )
+    from .report.pages import physics_counts
+
+    end.update(status=status, summary=summary_line(rows), verdicts=physics_counts(rows))
     return status
 
 

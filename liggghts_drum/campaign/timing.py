@@ -106,8 +106,8 @@ class TimingLog:
             self.append("end", load=_load(), **end)
 
 
-def _t(line: dict) -> datetime:
-    return datetime.fromisoformat(line["utc"])
+def _t(utc: str) -> datetime:
+    return datetime.fromisoformat(utc)
 
 
 def sessions(lines: Sequence[dict]) -> list[dict]:
@@ -131,7 +131,7 @@ def sessions(lines: Sequence[dict]) -> list[dict]:
     out.sort(key=lambda s: s["start"]["utc"])
     result = []
     for s in out:
-        t0, t1 = _t(s["start"]), _t(s["end"] or s["last"])
+        t0, t1 = _t(s["start"]["utc"]), _t((s["end"] or s["last"])["utc"])
         result.append(
             {
                 "start": s["start"]["utc"],
@@ -139,8 +139,6 @@ def sessions(lines: Sequence[dict]) -> list[dict]:
                 "wall_s": (t1 - t0).total_seconds(),
                 "ended": s["end"] is not None,
                 "status": (s["end"] or {}).get("status"),
-                "store_done": s["start"].get("store_done"),
-                "planned": s["start"].get("planned"),
                 "load1": [x[0] for x in s["loads"] if x],
                 "end_line": s["end"],
                 "start_line": s["start"],
@@ -150,7 +148,10 @@ def sessions(lines: Sequence[dict]) -> list[dict]:
 
 
 def point_costs(workspace: Path, points: Sequence[dict]) -> list[dict]:
-    """Each logged point's CPU and wall from its run folder's record (``[]`` entries for folders never made)."""
+    """Each logged point's CPU and wall from its run folder's record.
+
+    A folder never made reads status "not started" and 0 s.
+    """
     out = []
     for p in points:
         rec = RunFolder(workspace / p["digest"]).record() or {}
@@ -184,7 +185,7 @@ def summarise(workspace: str | Path) -> dict:
             seen[p["digest"]] = p
     points = point_costs(ws, list(seen.values()))
     # the sessions' union (two at once count once); what lies between them is stopped time
-    spans = sorted((_t({"utc": x["start"]}), _t({"utc": x["end"]})) for x in ss)
+    spans = sorted((_t(x["start"]), _t(x["end"])) for x in ss)
     merged = [list(spans[0])]
     for a, b in spans[1:]:
         if a <= merged[-1][1]:
@@ -199,7 +200,7 @@ def summarise(workspace: str | Path) -> dict:
     first = ss[0]
     return {
         "workspace_log": TIMING_LOG,
-        "from_empty_store": first["store_done"] == 0,
+        "from_empty_store": first["start_line"].get("store_done") == 0,
         "cores": first["start_line"].get("cores"),
         "predicted": first["start_line"].get("predicted"),
         "sessions": [{k: s[k] for k in ("start", "end", "wall_s", "ended", "status")} for s in ss],

@@ -166,6 +166,12 @@ def _physics(rows: list[dict]) -> list[dict]:
     return [r for r in rows if r.get("kind") not in ("input", "information")]
 
 
+def physics_counts(rows: list[dict]) -> dict[str, int]:
+    """``{"pass", "fail", "undecided"}`` counts of the physics claims (the report's verdict classes)."""
+    c = _counts(_physics(rows))
+    return {k: c[k] for k in ("pass", "fail", "undecided")}
+
+
 def summary_line(rows: list[dict]) -> str:
     """``"physics: N pass, M fail, K undecided; inputs: ..."``: physics claims and input echoes apart.
 
@@ -176,7 +182,7 @@ def summary_line(rows: list[dict]) -> str:
     info = [r for r in rows if r.get("kind") == "information"]
     counted = lambda c: f"{c['pass']} pass, {c['fail']} fail, {c['undecided']} undecided"  # noqa: E731
     shown = f"; information (not counted): {len(info)}" if info else ""
-    return f"physics: {counted(_counts(_physics(rows)))}{shown}; inputs: {counted(_counts(inp))}"
+    return f"physics: {counted(physics_counts(rows))}{shown}; inputs: {counted(_counts(inp))}"
 
 
 def undecided_line(rows: list[dict]) -> str:
