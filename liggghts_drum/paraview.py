@@ -47,7 +47,7 @@ import numpy as np
 
 from .errors import InputError
 from .frames import Frame, dump_files, iter_frames
-from .runfolder import DUMPS_DIR, PARAVIEW_DIR
+from .layout import DUMP_PATTERNS, DUMPS_DIR, PARAVIEW_DIR
 from .scene import Scene, derive
 
 log = logging.getLogger(__name__)
@@ -447,7 +447,8 @@ def write_run(
         raise InputError("--every", every, "a positive integer")
     dumps = run_dumps(run_dir)
     if not dumps:
-        raise InputError("RUN_DIR", str(run_dir), "a run folder with dumps/dump.*.txt or dumps/dump.*.bin")
+        *text, binary = (f"{DUMPS_DIR}/{p}" for p in DUMP_PATTERNS)
+        raise InputError("RUN_DIR", str(run_dir), f"a run folder with {', '.join(text)} or {binary}")
     out = Path(output) if output is not None else run_dir / PARAVIEW_DIR
     surfaces = {DRUM: drum_surface(scene), CAPS: caps_surface(scene)}
     roles = [PARTICLES] + [r for r, s in surfaces.items() if s is not None]

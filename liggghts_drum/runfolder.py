@@ -72,17 +72,15 @@ from pathlib import Path
 
 from .errors import InputError
 from .io import read_json, write_json
+
+# The run folder's subfolders, spelled by the layout (re-exported: :class:`RunFolder` names them).
+from .layout import ANALYSIS_DIR, DUMPS_DIR, PARAVIEW_DIR, RESTART_DIR
 from .scene import SCENE_FILE, Scene, derive, load, write_identity
 
 log = logging.getLogger(__name__)
 
 RUN_JSON = "run.json"
 LOCK_FILE = ".lock"
-#: The run folder's subfolders (the one place their names are spelled; :class:`RunFolder` names them).
-DUMPS_DIR = "dumps"
-RESTART_DIR = "restart"
-ANALYSIS_DIR = "analysis"
-PARAVIEW_DIR = "paraview"
 #: The analysis's summary, whose reading makes a finished run done (its other files:
 #: :mod:`liggghts_drum.analysis.io`, which reads and writes this one too).
 SUMMARY_JSON = "summary.json"

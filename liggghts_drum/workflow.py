@@ -18,6 +18,7 @@ from .errors import InputError, RunFailure
 from .frames import dump_files
 from .guards import require_accurate
 from .io import read_json, write_json
+from .layout import DUMPS_DIR
 from .runfolder import RunFolder
 from .scene import Scene, derive
 
@@ -209,7 +210,9 @@ def reanalyse_run(run_dir: str | Path) -> dict:
         if not folder.finished() or record is None:
             raise InputError("run folder", str(folder.path), "a finished run (run.json status ok) to re-analyse")
         if not dump_files(folder.dumps_dir):
-            raise InputError("run folder", str(folder.path), "a run folder that still has its dumps/ to re-analyse")
+            raise InputError(
+                "run folder", str(folder.path), f"a run folder that still has its {DUMPS_DIR}/ to re-analyse"
+            )
         scene = folder.saved_scene()
         again = {"reanalysed": {"at": now(), "liggghts_drum_version": __version__}}
         return _analyze(folder, scene, record, again)["analysis_summary"]

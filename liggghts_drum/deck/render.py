@@ -16,7 +16,7 @@ from pathlib import Path
 import jinja2
 import numpy as np
 
-from .. import physics
+from .. import layout, physics
 from ..scene import Derived, Scene, derive
 from . import initial as initial_mod
 from .mesh import cylinder_triangles, write_ascii_stl
@@ -233,6 +233,8 @@ def context(
     # On resume the mesh's angle, fix move's phase and the contact history come from the restart
     # file (measured, docs/liggghts-3.8-notes.md §8): the deck re-declares fixes with the same IDs.
     resume_step = resume.step if resume else 0
+    # Clump insertion takes one step per chunk; no run may end before it.
+    end_step = max(end, first)
     return {
         "scene": scene,
         "d": d,
@@ -256,9 +258,10 @@ def context(
         "wall_force_columns": "".join(" " + c for c in wall_force_columns(scene)),
         "resume": resume,
         "settle_done": resume_step >= d.settle_steps,
-        # Clump insertion takes one step per chunk; no run may end before it.
         "settle_end": max(min(d.settle_steps, end), first),
-        "end_step": max(end, first),
+        "end_step": end_step,
+        # The run folder's names the deck writes (dumps, restarts): the layout's, the template spells none.
+        **layout.deck_names(end_step),
         "box": " ".join(_fmt(v) for v in box_bounds(scene, d)),
         "lifter_density": _fmt(scene.particles.density_kgpm3 * LIFTER_DENSITY_FACTOR),
         **clump_context(scene, d, state if resume is None else None),

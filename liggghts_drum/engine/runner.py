@@ -13,7 +13,6 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-import re
 import signal
 import threading
 import time
@@ -27,7 +26,8 @@ from ..deck.render import WALL_FORCE_COLUMNS
 from ..engines import REQUEUE_REASON, Engine, Job, Result
 from ..errors import BlowUp, RequeueStop, RunFailure, SetupError
 from ..frames import write_dump
-from ..runfolder import DUMPS_DIR, RESTART_DIR, RunFolder, this_command
+from ..layout import DUMP_EXTENSIONS, DUMPS_DIR, RESTART_DIR, STATE_PATTERN, STATE_STEP, dump_name, state_name
+from ..runfolder import RunFolder, this_command
 from ..scene import Derived, Scene, derive
 from . import state as state_mod
 from .simulation import Simulation
@@ -39,33 +39,27 @@ PROGRESS_EVERY = 200
 #: Overlap (fraction of the smaller diameter) treated as a blow-up.
 MAX_OVERLAP = 0.20
 
-_RESTART = re.compile(r"state\.(\d+)\.npz$")
-
-
-#: ``dump_format`` -> file extension: LIGGGHTS picks its binary layout by the name ``*.bin``.
-DUMP_EXTENSIONS = {"text": "txt", "bin": "bin"}
-
 
 def dump_path(run_dir: Path, step: int, dump_format: str = "text") -> Path:
     """``dumps/dump.<step>.txt`` (or ``.bin``) with the step padded to 10 digits (LIGGGHTS
     ``dump_modify pad 10``)."""
-    return Path(run_dir) / DUMPS_DIR / f"dump.{step:010d}.{DUMP_EXTENSIONS[dump_format]}"
+    return Path(run_dir) / DUMPS_DIR / dump_name(step, DUMP_EXTENSIONS[dump_format])
 
 
 def restart_path(run_dir: Path, step: int) -> Path:
-    return Path(run_dir) / RESTART_DIR / f"state.{step:010d}.npz"
+    return Path(run_dir) / RESTART_DIR / state_name(step)
 
 
 def restart_step(path: Path) -> int:
     """The step of a ``restart/state.<step>.npz`` file."""
-    return int(_RESTART.search(Path(path).name).group(1))
+    return int(STATE_STEP.search(Path(path).name).group(1))
 
 
 def newest_restart(run_dir: Path) -> Path | None:
     """The restart file with the highest step, or None."""
     best = None
-    for p in (Path(run_dir) / RESTART_DIR).glob("state.*.npz"):
-        m = _RESTART.search(p.name)
+    for p in (Path(run_dir) / RESTART_DIR).glob(STATE_PATTERN):
+        m = STATE_STEP.search(p.name)
         if m and (best is None or int(m.group(1)) > best[0]):
             best = (int(m.group(1)), p)
     return best[1] if best else None

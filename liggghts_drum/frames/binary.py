@@ -15,11 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
+# The file beside binary dumps that names their columns (LIGGGHTS' binary dump names none).
+from ..layout import COLUMNS_FILE
 from .codec import MAGIC, encode_frame, is_compressed, read_frame
 from .frame import BOUNDARY_CODE, BOUNDARY_FLAG, INT_COLUMNS, DumpError, Frame
-
-#: The file beside binary dumps that names their columns (LIGGGHTS' binary dump names none).
-COLUMNS_FILE = "dump.columns"
 
 # LIGGGHTS 3.8 ``dump custom`` to a file ending ``.bin`` (DumpCustom::header_binary, write_binary;
 # measured on the Debian binary, docs/liggghts-3.8-notes.md §9), native byte order (x86: little):

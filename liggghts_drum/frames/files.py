@@ -9,7 +9,8 @@ import re
 from collections.abc import Iterable
 from pathlib import Path
 
-from .binary import COLUMNS_FILE, HEAD_BYTES
+from ..layout import COLUMNS_FILE, DUMP_PATTERNS
+from .binary import HEAD_BYTES
 from .text import ITEM
 
 _NUM = re.compile(r"(\d+)")
@@ -20,12 +21,8 @@ def _natural_key(path: str):
     return [int(t) if t.isdigit() else t for t in _NUM.split(path)]
 
 
-#: The names of a folder's dump files, both engines, text (optionally gzipped) or binary.
-DUMP_PATTERNS = ("dump.*.txt", "dump.*.txt.gz", "dump.*.bin")
-
-
 def dump_files(folder: str | os.PathLike) -> list[str]:
-    """The dump files directly in ``folder`` (:data:`DUMP_PATTERNS`), in step order.
+    """The dump files directly in ``folder`` (:data:`liggghts_drum.layout.DUMP_PATTERNS`), in step order.
 
     The one rule for "the dumps of a run": a run folder's ``dumps/`` (or any folder of dumps);
     subfolders (``superseded-<step>/``) and the binary dumps' ``dump.columns`` are not dumps.

@@ -20,18 +20,17 @@ import signal
 import time
 from pathlib import Path
 
+from .. import layout
 from ..deck.initial import InitialState
 from ..deck.render import Resume, render
 from ..engines import Engine, Job, Result
 from ..errors import InputError
+from ..layout import DUMPS_DIR, RESTART_DIR
 from ..progress import Progress
-from ..runfolder import DUMPS_DIR, RESTART_DIR, FolderBusy, RunFolder
+from ..runfolder import FolderBusy, RunFolder
 from ..scene import Scene, derive
 from . import checks
 from .launcher import REQUEUE_SIGNAL, Launcher, Outcome, tree_cpu_s, version
-
-_RESTART_RE = re.compile(r"restart\.(\d+)\.bin$")
-_DUMP_RE = re.compile(r"dump\.(\d+)\.txt(\.gz)?$")
 
 
 def sphere_count(scene: Scene) -> int:
@@ -43,8 +42,8 @@ def sphere_count(scene: Scene) -> int:
 def latest_restart(run_dir: Path) -> tuple[Path, int] | None:
     """The newest complete restart file ``restart/restart.<step>.bin`` and its step."""
     found = []
-    for p in (run_dir / RESTART_DIR).glob("restart.*.bin"):
-        m = _RESTART_RE.search(p.name)
+    for p in (run_dir / RESTART_DIR).glob(layout.RESTART_PATTERN):
+        m = layout.RESTART_STEP.search(p.name)
         if m and p.stat().st_size > 0:
             found.append((int(m.group(1)), p))
     if not found:
@@ -70,21 +69,21 @@ def _adopt_forced_restart(run_dir: Path) -> int | None:
     An interrupted run then resumes from the step it was stopped at, not the last periodic restart.
     """
     step = None
-    for p in sorted(run_dir.glob("restart_forced_liggghts_*.data")):
-        m = re.search(r"_(\d+)\.data$", p.name)
+    for p in sorted(run_dir.glob(layout.FORCED_RESTART_PATTERN)):
+        m = layout.FORCED_RESTART_STEP.search(p.name)
         if m and p.stat().st_size > 0:
             step = int(m.group(1))
-            shutil.move(str(p), run_dir / RESTART_DIR / f"restart.{step}.bin")
+            shutil.move(str(p), run_dir / RESTART_DIR / layout.restart_name(step))
     return step
 
 
 def _set_aside_dumps(run_dir: Path, from_step: int) -> int:
     """Move dumps at or after ``from_step`` into ``dumps/superseded-<step>/`` (the resumed run rewrites them)."""
     moved = 0
-    target = run_dir / DUMPS_DIR / f"superseded-{from_step}"
-    # LIGGGHTS' own text dumps, globbed here: frames.dump_files is the rule but sits above the run layer
-    for p in sorted((run_dir / DUMPS_DIR).glob("dump.*.txt*")):
-        m = _DUMP_RE.search(p.name)
+    target = run_dir / DUMPS_DIR / layout.superseded_dir(from_step)
+    # LIGGGHTS' own text dumps (frames.dump_files is the rule for all dumps; the deck writes text)
+    for p in sorted(f for pat in layout.TEXT_DUMP_PATTERNS for f in (run_dir / DUMPS_DIR).glob(pat)):
+        m = layout.TEXT_DUMP_STEP.search(p.name)
         if m and int(m.group(1)) >= from_step:
             target.mkdir(exist_ok=True)
             shutil.move(str(p), target / p.name)

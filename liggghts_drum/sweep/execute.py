@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import logging
 import os
-import re
 import resource
 import signal
 import socket
@@ -26,15 +25,14 @@ from ..engines import REQUEUE_REASON, engine_for, requeue_stops
 from ..errors import DrumError, InputError, RequeueStop, RunFailure, RunInterrupted, RunStopped, os_error_text
 from ..frames import dump_files
 from ..io import read_json, write_json
+from ..layout import DUMP_STEP, DUMPS_DIR
 from ..liggghts.launcher import die_with_parent
 from ..progress import _hms
-from ..runfolder import DUMPS_DIR, RunFolder, heartbeat, this_command
+from ..runfolder import RunFolder, heartbeat, this_command
 from ..scene import SCENE_FILE, derive
 from .workspace import Workspace, settled
 
 log = logging.getLogger(__name__)
-
-_DUMP_STEP = re.compile(r"dump\.(\d+)\.")
 
 
 def _now() -> str:
@@ -183,7 +181,7 @@ class _Job:
 
 def _current_step(d: Path) -> int:
     """The newest dump step of run folder ``d`` (0 before the first dump): its dumps by the one rule."""
-    steps = [int(m.group(1)) for p in dump_files(d / DUMPS_DIR) if (m := _DUMP_STEP.search(Path(p).name))]
+    steps = [int(m.group(1)) for p in dump_files(d / DUMPS_DIR) if (m := DUMP_STEP.search(Path(p).name))]
     return max(steps, default=0)
 
 
