@@ -2,6 +2,7 @@
 
 import json
 import re
+from collections import Counter
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -43,3 +44,26 @@ def test_check_over_the_committed_store_gives_the_committed_report_verdicts():
         else:
             assert verdict == r["verdict"], cid
     assert "not run" not in rows.values() and "no value" not in rows.values()
+
+
+def test_check_reads_each_profile_once_per_command(monkeypatch):
+    """Every claim on a profile (the wall layer, the core, Eq. 1, the pairs of TVPs) reads it from the
+    one table reader; over the committed store each point's ``profile.csv`` is read once, not once a claim."""
+    from liggghts_drum import data
+    from liggghts_drum.analysis import io as analysis_io
+    from liggghts_drum.campaign.results import store_results
+    from liggghts_drum.check import check
+
+    store = data.paper_dir() / "results"
+    reads, real = Counter(), analysis_io.read_table
+
+    def counting(path):
+        reads[Path(path).resolve()] += 1
+        return real(path)
+
+    monkeypatch.setattr(analysis_io, "read_table", counting)
+    rows = check(store, published=store_results)
+    profile_claims = [r for r in rows if r.claim.quantity.startswith("profile.") and r.verdict in ("pass", "fail")]
+    assert len(profile_claims) > len(reads) >= 5  # more claims than files: a read per claim would show
+    assert set(reads) <= {p.resolve() for p in store.glob("*/profile.csv")}
+    assert max(reads.values()) == 1, reads.most_common(3)
