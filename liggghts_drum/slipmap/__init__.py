@@ -16,7 +16,8 @@ A study on top of the sweep machinery (docs/slip.md):
   evidence runs as written;
 * DIR is the sweep workspace (resumable, one folder per point, nothing done twice: docs/sweep.md);
   when the points are done (or on any re-run) :mod:`.table` writes ``DIR/slipmap.csv`` and
-  ``DIR/slipmap.md`` and :mod:`.figures` ``DIR/regime_map.png`` and ``DIR/wall_vs_fill.png`` (+ SVG).
+  ``DIR/slipmap.md`` and :mod:`.figures` ``DIR/regime_map.png``, ``DIR/wall_vs_fill.png`` and
+  ``DIR/wall_along_arc.png`` (+ SVG, :data:`FIGURES`).
 
 ``--dry-run`` prints the plan: every point, its model and why, and the predicted CPU hours
 (particle-steps at this machine's measured rate, :func:`liggghts_drum.campaign.reproduce.calibrated_rates`).
@@ -27,7 +28,8 @@ committed full map (``--store DIR``, ``--no-store``). Each point is published as
 point published with the scene the plan runs and its model is done and not run again; the table
 and figures come from the workspace and the store, so a clone with the committed store re-renders
 the map without running anything. ``--publish-only`` publishes a workspace's finished points (from
-its folders alone, whatever code made them) and re-renders; with ``--reanalyse`` it first analyses
+its folders alone, whatever code made them) and re-renders (the table always; the figures only
+when it published a point or one of them is missing: :func:`figure_files`); with ``--reanalyse`` it first analyses
 every finished point folder again with the current code (:func:`liggghts_drum.workflow.reanalyse_run`,
 the dumps must still be there) and publishes it again even where the store holds it with the same
 scene and model (the entry is replaced as a whole), so a new analysis reaches the committed points.
@@ -58,6 +60,10 @@ __all__ = ["DEFAULT_ACCURACY", "EVIDENCE_DESIGN", "PlannedPoint", "command", "ev
 #: regime rule's 0.1 slip threshold), the wall layer's spin to 0.33 Ω (a sixth of the rule's 2 Ω),
 #: θ to 0.5° (Mellmann's μ_w* ∝ sin θ moves by cot θ · 0.5° ≈ 2 % at θ = 25°).
 DEFAULT_ACCURACY = "wall=0.06,spin=1,theta_deg=1.5"
+
+#: The map's figures in its workspace (each as PNG and SVG, :func:`figure_files`), drawn by
+#: :mod:`.figures`' function of the same name.
+FIGURES = ("regime_map", "wall_vs_fill", "wall_along_arc")
 #: The studies whose evidence the map uses (``tradeoff.json`` ``design``).
 EVIDENCE_DESIGN = "family"
 
@@ -186,7 +192,11 @@ def command(
         new = publish_finished(found, store_dir, set(again))
         print(f"published {len(new)} points to {store_dir}: {', '.join(new) or 'none new'}")
         stored.refresh(again + new)
-        return _render(ws, points, stored)
+        # Drawing the figures is most of the render's time; with nothing published they show what they showed.
+        draw = bool(again or new) or not all(f.exists() for f in figure_files(ws.root))
+        if not draw:
+            print(f"figures in {ws.root}: not redrawn (nothing published)")
+        return _render(ws, points, stored, draw=draw)
     for p in points:
         for w in check_accuracy(p.scene, allow_inaccurate, where=f"point {p.name!r} "):
             log.warning("point %s: %s", p.name, w)
@@ -262,21 +272,29 @@ def reanalyse_points(ws: Workspace, points: list[PlannedPoint], found: list, sto
     return done
 
 
-def _render(ws: Workspace, points: list[PlannedPoint], store: Store | Path | None) -> int:
+def _render(ws: Workspace, points: list[PlannedPoint], store: Store | Path | None, *, draw: bool = True) -> int:
     ws.root.mkdir(parents=True, exist_ok=True)
-    for f in write_outputs(ws, points, store):
+    for f in write_outputs(ws, points, store, draw=draw):
         print(f"wrote {f}")
     return 0
 
 
-def write_outputs(ws: Workspace, points: list[PlannedPoint], store: str | Path | Store | None = None) -> list[Path]:
-    """``slipmap.csv``, ``slipmap.md`` and the figures of the points' current results (workspace + store;
-    ``store``: the results store as read, or its path, read once here)."""
+def figure_files(root: Path) -> list[Path]:
+    """The map's figure files in the workspace ``root`` (:data:`FIGURES`, each in every figure format)."""
+    from ..figstyle import FORMATS
+
+    return [root / f"{name}.{fmt}" for name in FIGURES for fmt in FORMATS]
+
+
+def write_outputs(
+    ws: Workspace, points: list[PlannedPoint], store: str | Path | Store | None = None, *, draw: bool = True
+) -> list[Path]:
+    """``slipmap.csv``, ``slipmap.md`` and (``draw``) the figures of the points' current results
+    (workspace + store; ``store``: the results store as read, or its path, read once here)."""
     from . import figures, table
 
     rows = table.rows(ws, points, Store.of(store))
     out = [table.write_csv(ws.root / "slipmap.csv", rows), table.write_md(ws.root / "slipmap.md", rows)]
-    out += figures.regime_map(ws.root / "regime_map.png", rows)
-    out += figures.wall_vs_fill(ws.root / "wall_vs_fill.png", rows)
-    out += figures.wall_along_arc(ws.root / "wall_along_arc.png", rows)
+    for name in FIGURES if draw else ():
+        out += getattr(figures, name)(ws.root / f"{name}.png", rows)
     return out

@@ -96,6 +96,41 @@ def test_publish_only_publishes_the_finished_points_and_a_published_point_is_don
     assert (dest / "record.json").stat().st_mtime_ns == before
 
 
+def test_publish_only_redraws_the_figures_only_when_it_published_or_one_is_missing(toy, tmp_path, capsys, monkeypatch):
+    from liggghts_drum.slipmap import FIGURES, figure_files, figures
+
+    ws_dir, store = tmp_path / "ws", tmp_path / "store"
+    sweep, points = plan(toy, workspace=ws_dir, accuracy="wall=0.06", fraction=None)
+    ws = Workspace(ws_dir)
+    ws.prepare(sweep)
+    finish(ws.point_dir(points[0].digest), points[0].scene, points[0].model, slip=0.5)
+    drawn = []
+    for name in FIGURES:
+        real = getattr(figures, name)
+        monkeypatch.setattr(figures, name, lambda path, rows, real=real: drawn.append(path.stem) or real(path, rows))
+
+    def publish_only():
+        drawn.clear()
+        assert command(str(toy), output=str(ws_dir), store=str(store), publish_only=True) == 0
+        return capsys.readouterr().out
+
+    assert "published 1 points" in publish_only() and drawn == list(FIGURES)
+    files = figure_files(ws_dir)
+    assert len(files) == 2 * len(FIGURES) and all(f.is_file() for f in files)
+    when = {f: f.stat().st_mtime_ns for f in files}
+    table = (ws_dir / "slipmap.csv").read_text()
+
+    out = publish_only()  # nothing new: the table is written, the figures stay as drawn
+    assert "none new" in out and "not redrawn (nothing published)" in out and drawn == []
+    assert {f: f.stat().st_mtime_ns for f in files} == when and (ws_dir / "slipmap.csv").read_text() == table
+
+    files[-1].unlink()  # a figure missing: all are drawn again
+    assert "not redrawn" not in publish_only() and drawn == list(FIGURES) and files[-1].is_file()
+
+    finish(ws.point_dir(points[2].digest), points[2].scene, points[2].model, slip=0.05)  # a point published
+    assert "published 1 points" in publish_only() and drawn == list(FIGURES)
+
+
 def test_the_map_re_renders_from_the_store_alone_and_runs_nothing_done_there(toy, tmp_path, capsys):
     ws_dir, store = tmp_path / "ws", tmp_path / "store"
     sweep, points = plan(toy, workspace=ws_dir, accuracy="wall=0.06", fraction=None)
