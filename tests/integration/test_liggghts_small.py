@@ -25,8 +25,11 @@ def read_dump(path):
 @pytest.fixture(scope="module")
 def small_run(tmp_path_factory, request):
     root = request.config.rootpath
-    # two revolutions, not the scene's three: 240 dumps, of which the steady ones still number well over 100
-    scene = load(root / "reference" / "third2010" / "scenes" / "small.toml").replace(**{"run.revolutions": 2.0})
+    # one revolution, not the scene's three, dumped twice as often: 252 dumps, of which the steady ones
+    # still number well over 100
+    scene = load(root / "reference" / "third2010" / "scenes" / "small.toml").replace(
+        **{"run.revolutions": 1.0, "run.dump_interval_s": 0.025}
+    )
     out = tmp_path_factory.mktemp("small")
     record = run_scene(scene, out, progress=False)  # LIGGGHTS, then the shared analysis
     return scene, out, record

@@ -1,9 +1,10 @@
 """``reproduce`` end to end on the real binary: a two-point toy paper of the small drum.
 
-Each point is the 300-sphere drum for 0.8 revolutions (as the slip map's toy; the analysis still finds
-the bed steady). The test runs the campaign, checks what was published (no machine paths, the done
-rule), that every claim got a verdict with inputs and physics counted apart, and that a second call
-runs nothing.
+Each point is the 300-sphere drum for 0.8 revolutions at 30 rpm (as the slip map's toy): a third of the
+10 rpm run's steps, and the same bed (Fr = 0.03; measured at mu 0.3, wall velocity ratio 0.50 against
+0.52 at 10 rpm), which the analysis finds steady. The test runs the campaign, checks what was
+published (no machine paths, the done rule), that every claim got a verdict with inputs and physics
+counted apart, and that a second call runs nothing.
 """
 
 import json
@@ -73,7 +74,8 @@ def _toy_paper(tmp_path: Path) -> Path:
     (paper / "paper.toml").write_text(
         f'[sweep]\nname = "toy"\n[[sweep.series]]\nname = "fig4"\nbase = "{SMALL}"\n'
         'name_format = "toy_mu{contact.mu_p}"\n'
-        '[sweep.series.set]\n"run.revolutions" = 0.8\n"run.settle_s" = 0.2\n"run.dump_interval_s" = 0.02\n'
+        '[sweep.series.set]\n"drum.rpm" = 30.0\n"run.revolutions" = 0.8\n"run.settle_s" = 0.2\n'
+        '"run.dump_interval_s" = 0.007\n'
         '[sweep.series.product]\n"contact.mu_p" = [0.3, 0.7]\n'
     )
     (paper / "values.toml").write_text(CLAIMS)

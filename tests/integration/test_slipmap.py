@@ -1,6 +1,6 @@
 """``slipmap`` end to end on the real binary: a 2-point toy map of the small drum, then a re-run.
 
-The toy map (0.8 revolutions of the 60 mm drum, 4 mm spheres, wall forces dumped) at a low fill
+The toy map (0.8 revolutions of the 60 mm drum at 30 rpm, 4 mm spheres, wall forces dumped) at a low fill
 and a low friction and at a high fill: the table's values are physical (regime labels from the one
 rule, fractions in [0, 1], slips within their bounds, the torque balance near 1, Mellmann's μ_w*
 from the measured θ), the figures are written, the plan names each point's model, and a second
@@ -30,7 +30,9 @@ base = "{SMALL}"
 name_format = "toy_f{{particles.fill_level}}_mu{{contact.mu_p}}"
 [sweep.series.set]
 "run.wall_forces" = true
+"drum.rpm" = 30.0  # a third of 10 rpm's steps; Fr = 0.03, the same bed as at 10 rpm
 "run.revolutions" = 0.8
+"run.dump_interval_s" = 0.017
 "run.settle_s" = 0.25
 [sweep.series.zip]
 "particles.fill_level" = [0.2, 0.45]

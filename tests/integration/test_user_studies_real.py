@@ -3,7 +3,7 @@
 ``tradeoff --design family SCENE --publish DIR`` on a short 60 mm drum with end caps writes a study
 that carries the scene's groups; the next ``run --studies DIR --accuracy ... --dry-run`` reads it as
 evidence of this kind and size (it names the study), writes nothing, and a broken study there is a
-one-line error, exit 2. About 30 s of LIGGGHTS on two cores.
+one-line error, exit 2. About 15 s of LIGGGHTS on two cores (the drum at 30 rpm).
 """
 
 import json
@@ -27,9 +27,10 @@ def _scene_file(root, tmp_path):
             "drum.length_m": 0.08,  # 20 d_p: the 10 d_p slice is half the drum
             "particles.count": None,
             "particles.fill_level": 0.25,
+            "drum.rpm": 30.0,  # a third of 10 rpm's steps; Fr = 0.03, the same bed as at 10 rpm
             "run.revolutions": 0.4,
             "run.settle_s": 0.15,
-            "run.dump_interval_s": 0.02,
+            "run.dump_interval_s": 0.007,
             "run.restart_interval_s": 0.5,
         }
     )
