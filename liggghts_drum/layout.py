@@ -51,6 +51,25 @@ STATE_PATTERN = "state.*.npz"
 STATE_STEP = re.compile(r"state\.(\d+)\.npz$")
 
 
+#: The LIGGGHTS input the deck writes for a first run, and for a run resumed from a restart at a step.
+DECK_FILE = "in.liggghts"
+RESUME_DECK = "in.resume.{step}.liggghts"
+#: LIGGGHTS' log of a first run and of a resumed one (``-log``), and the pattern of all of them.
+LOG_FILE = "log.liggghts"
+RESUME_LOG = "log.resume.{step}.liggghts"
+LOG_PATTERN = "log*.liggghts"
+
+
+def deck_file(resume_step: int | None = None) -> str:
+    """The deck's file name: the first run's, or the one resuming from the restart at ``resume_step``."""
+    return DECK_FILE if resume_step is None else RESUME_DECK.format(step=resume_step)
+
+
+def log_file(resume_step: int | None = None) -> str:
+    """LIGGGHTS' log file name for the deck of :func:`deck_file` with the same ``resume_step``."""
+    return LOG_FILE if resume_step is None else RESUME_LOG.format(step=resume_step)
+
+
 def dump_name(step: int, ext: str = "txt") -> str:
     """A dump's file name at ``step`` (``ext``: a value of :data:`DUMP_EXTENSIONS`), as LIGGGHTS names it."""
     return f"dump.{step:0{DUMP_PAD}d}.{ext}"

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import layout
 from ..deck.render import TYPES, _env, _fmt, contact_tables
 from ..errors import BlowUp, RunFailure
 from ..frames import read_frames
@@ -277,11 +278,11 @@ def run_tiny(run_dir: Path, template: str, context: dict, *, timeout_s: float = 
 def launch_deck(run_dir: Path, deck: str, *, timeout_s: float = 600.0) -> dict:
     """Run the LIGGGHTS deck ``run_dir/deck``; raise :class:`RunFailure` unless it ends cleanly."""
     launcher = Launcher()
-    cmd = launcher.command(deck, "log.liggghts")
+    cmd = launcher.command(deck, layout.LOG_FILE)
     t0 = time.monotonic()
     code, timed_out = launcher.launch(cmd, run_dir, run_dir / "stdout.txt", timeout_s=timeout_s)
     wall = time.monotonic() - t0
-    log_path = run_dir / "log.liggghts"
+    log_path = run_dir / layout.LOG_FILE
     log = log_path.read_text(errors="replace") if log_path.exists() else ""
     out = (run_dir / "stdout.txt").read_text(errors="replace") if (run_dir / "stdout.txt").exists() else ""
     err = next((ln for ln in (log + "\n" + out).splitlines() if ln.startswith("ERROR")), None)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import data
+from .. import data, layout
 from ..deck.initial import axis_quaternion
 from ..deck.render import dump_columns
 from ..errors import RunFailure
@@ -63,19 +63,21 @@ def run_liggghts_full_precision(scene: Scene, run_dir: Path) -> list:
     folder = RunFolder(run_dir)
     paths = LiggghtsEngine().write_input(scene, folder)
     deck = paths["deck"].read_text()
-    anchor = "dump_modify     dmp pad 10\n"
+    anchor = f"dump_modify     dmp pad {layout.DUMP_PAD}\n"
     if deck.count(anchor) != 1:
         raise RunFailure(f"the drum deck has no unique line {anchor.strip()!r} to patch", run_dir)
     cols = dump_columns(scene)
     fmt = " ".join("%d" if c in ("id", "type", "mol") else "%.17g" for c in cols)
-    paths["deck"].write_text(deck.replace(anchor, f'dump_modify     dmp pad 10 first yes sort id format "{fmt}"\n'))
+    paths["deck"].write_text(
+        deck.replace(anchor, f'dump_modify     dmp pad {layout.DUMP_PAD} first yes sort id format "{fmt}"\n')
+    )
     launch_deck(Path(run_dir), paths["deck"].name)
     return read_frames(dump_files(folder.dumps_dir))
 
 
 def deck_timestep(run_dir: Path) -> float:
     """The timestep as the deck states it (it rounds dt to 10 digits: 1e-10 relative matters here)."""
-    for ln in (Path(run_dir) / "in.liggghts").read_text().splitlines():
+    for ln in (Path(run_dir) / layout.DECK_FILE).read_text().splitlines():
         if ln.split()[:1] == ["timestep"]:
             return float(ln.split()[1])
     raise RunFailure("no timestep line in the deck", run_dir)

@@ -33,7 +33,7 @@ LIFTER_DENSITY_FACTOR = 1.0e6
 #: Clumps inserted per ``run 1`` (see templates/clumps.j2).
 CLUMP_CHUNK = 1000
 
-DECK = "in.liggghts"
+DECK = layout.DECK_FILE
 MESH = "drum.stl"
 DATA = "initial.data"
 
@@ -354,7 +354,7 @@ def render(
             paths["data"] = write_data_file(out / DATA, scene, state)
         paths["initial"] = out / "initial.npz"
         save_initial(paths["initial"], state)
-    deck = out / (DECK if resume is None else f"in.resume.{resume.step}.liggghts")
+    deck = out / layout.deck_file(None if resume is None else resume.step)
     deck.write_text(render_deck(scene, resume, end_step, state))
     paths["deck"] = deck
     return paths

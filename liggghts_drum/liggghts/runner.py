@@ -52,7 +52,7 @@ def latest_restart(run_dir: Path) -> tuple[Path, int] | None:
     step, path = found[-1]
     # A restart is complete once the log shows the run got past it (or wrote it as its last act,
     # LD_DONE); a file from the step the run died at may be half-written: fall back one file.
-    logs = [lg.read_text(errors="replace") for lg in run_dir.glob("log*.liggghts")]
+    logs = [lg.read_text(errors="replace") for lg in run_dir.glob(layout.LOG_PATTERN)]
     past = max((checks.last_step(t) or 0 for t in logs), default=0) > step
     done = any(re.search(rf"^LD_DONE {step}\s*$", t, re.M) for t in logs)
     # On SIGTERM LIGGGHTS writes a complete "forced" restart at the step it stopped (adopted
@@ -299,7 +299,7 @@ class LiggghtsEngine(Engine):
             resume = Resume(str(path.relative_to(run_dir)), step)
             _set_aside_dumps(run_dir, step)
         paths = self._inputs(scene, folder, resume, stop_at_step, initial)
-        log_name = "log.liggghts" if resume is None else f"log.resume.{resume.step}.liggghts"
+        log_name = layout.log_file(None if resume is None else resume.step)
         launcher = self.profile(scene)
         return Job(
             command=launcher.command(paths["deck"].name, log_name),

@@ -3,7 +3,9 @@
 ``liggghts_drum.layout`` spells the run folder's subfolders (``dumps``, ``restart``, ``analysis``,
 ``paraview``) and the names the solvers write in them (``dump.<step>.txt``, ``restart.<step>.bin``,
 ``state.<step>.npz``, their patterns, ``initial_placed.txt``, ``dump.columns``, ``superseded-<step>``,
-the deck's VTK and mesh dumps); the deck renders them into the LIGGGHTS input, so no template spells them either.
+the deck's VTK and mesh dumps, the deck ``in.liggghts`` / ``in.resume.<step>.liggghts`` and LIGGGHTS'
+logs ``log.liggghts`` / ``log.resume.<step>.liggghts``); the deck renders them into the LIGGGHTS
+input, so no template spells them either.
 ``liggghts_drum.runfolder`` spells ``summary.json`` (its done rule reads it);
 ``liggghts_drum.analysis.io`` the analysis folder's other files (``profile.csv``, ``timeseries.csv``,
 ``wall_arc.csv``, ``snapshot.npz``) and holds their one reader and writer. Every other module names
@@ -26,6 +28,7 @@ FOLDERS = {"dumps", "restart", "analysis", "paraview"}
 SOLVER_NAMES = re.compile(
     r"(dump|restart|state)(\.\*|\\\.|\.\{)|(grains|drum)\.\*"
     r"|dump\.columns|superseded-|restart_forced|initial_placed|(dumps|restart)/"
+    r"|\b(in|log)(\.resume\.\{\}|\*)?\.liggghts\b|\bdmp pad +\d"
 )
 #: The same in a template: any of those, or a dump's step padding spelled as a number.
 TEMPLATE_NAMES = re.compile(SOLVER_NAMES.pattern + r"|\bpad +\d")
@@ -121,9 +124,19 @@ def test_the_check_sees_a_solver_name_however_spelled():
         'msg = "a run folder with dumps/dump.*.txt"',
         'd / f"superseded-{step}"',
         'COLUMNS = "dump.columns"',
+        'launcher.command(deck, "log.liggghts")',
+        'run_dir.glob("log*.liggghts")',
+        'f"in.resume.{resume.step}.liggghts"',
+        "f'dump_modify     dmp pad 10 first yes'",
     ]
     assert not [s for s in spelled if not _solver_names(ast.parse(s))]
-    quiet = ['"""A docstring may say dumps/dump.*.txt."""', 'x = "restart"', 'log.info("restarting from %s", p)']
+    quiet = [
+        '"""A docstring may say dumps/dump.*.txt."""',
+        'x = "restart"',
+        'log.info("restarting from %s", p)',
+        "import liggghts_drum.liggghts.runner",
+        'mod = "liggghts_drum.liggghts"',
+    ]
     assert not [s for s in quiet if _solver_names(ast.parse(s))]
     assert TEMPLATE_NAMES.search("write_restart   restart/restart.{{ end_step }}.bin")
     assert TEMPLATE_NAMES.search("dump_modify     dmp pad 10")
