@@ -103,7 +103,12 @@ def _band(text: str):
 
 def add_analyze_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the ``analyze`` sub-command's arguments to ``parser``."""
-    parser.add_argument("dumps", nargs="+", metavar="DUMP", help="dump file(s) or glob(s), .gz allowed")
+    parser.add_argument(
+        "dumps",
+        nargs="+",
+        metavar="DUMP",
+        help="dump file(s), glob(s) or a folder of dumps (a run's dumps/), .gz allowed",
+    )
     parser.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
     parser.add_argument("--rpm", type=float, required=True, help="drum speed, > 0 counter-clockwise seen from +axis")
     parser.add_argument("--drum-diameter-m", type=float, required=True, metavar="D")
@@ -146,8 +151,8 @@ def add_convert_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--to",
         default="bin",
-        help="bin (compressed binary, lossless, ~1/4-1/3 of text; default), liggghts-bin (LIGGGHTS 3.8's own "
-        "binary layout, as large as text) or text (%%.17g)",
+        help="bin (compressed binary, lossless, 0.3-0.4 of a LIGGGHTS text dump; default), liggghts-bin "
+        "(LIGGGHTS 3.8's own binary layout, as large as text) or text (%%.17g)",
     )
     parser.add_argument(
         "--columns", default="all", help="all (default) or analysis (only what analyze reads: smaller files)"
