@@ -5,8 +5,8 @@ isolation when this venv can build wheels, so nothing is downloaded), installs i
 ``--no-deps`` into a new venv whose only other path is this venv's site-packages (numpy, scipy,
 ... without the editable liggghts_drum), and runs there, from a folder outside the checkout:
 ``--version``, ``render`` of a packaged scene, ``run --tolerance`` choosing from a packaged study,
-the demo sweep (its plan, and its first point shortened to a quarter revolution) and ``check``
-against the packaged claims. Each real run is the 300-sphere drum for a quarter revolution.
+the demo sweep (its plan, and its first point shortened to a quarter revolution), ``check``
+against the packaged claims and ``slipmap --predict`` with the packaged predictor. Each real run is the 300-sphere drum for a quarter revolution.
 """
 
 import csv
@@ -110,6 +110,15 @@ def test_the_wheel_carries_its_data_and_not_the_results_store(installed):
     assert studies == {
         p.parent.name for p in [*tradeoff.glob("*/tradeoff.json"), *tradeoff.glob("transfer/*/tradeoff.json")]
     }
+
+
+def test_the_wheel_predicts_the_slip_regime_from_a_scenes_inputs(installed):
+    """The shipped predictor travels with the wheel: the paper's f = 26 %, mu = 0.3 bed slips at the wall."""
+    py, exe, work = installed
+    scene = Path(_data(py, work, "data.scene_file('f26_mu0.3')"))
+    res = _run([exe, "slipmap", "--predict", scene], cwd=work)
+    assert res.returncode == 0, res.stderr
+    assert "predicted regime: wall-layer slip" in res.stdout, res.stdout
 
 
 def test_version_render_run_tolerance_sweep_and_check_from_the_wheel(installed):
