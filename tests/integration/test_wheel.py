@@ -6,7 +6,8 @@ isolation when this venv can build wheels, so nothing is downloaded), installs i
 ... without the editable liggghts_drum), and runs there, from a folder outside the checkout:
 ``--version``, ``render`` of a packaged scene, ``run --tolerance`` choosing from a packaged study,
 the demo sweep (its plan, and its first point shortened to a quarter revolution), ``check``
-against the packaged claims and ``slipmap --predict`` with the packaged predictor. Each real run is the 300-sphere drum for a quarter revolution.
+against the packaged claims and ``slipmap --predict`` with the packaged predictor. Each real run
+is the 300-sphere drum for a quarter revolution.
 """
 
 import csv
