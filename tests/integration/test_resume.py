@@ -107,7 +107,8 @@ def test_a_killed_attempts_cost_is_its_last_tally_and_counts_after_the_resume(tm
     runner = subprocess.Popen([sys.executable, "-c", _RUN_WITH_FAST_TALLY, tmp_path / "scene.toml", out])
     try:
         t0 = time.monotonic()
-        while not tally() and runner.poll() is None and time.monotonic() - t0 < 40:
+        # 120 s: mpirun's start at a load of ~7 took longer than 40 (it ends at the first tally anyway)
+        while not tally() and runner.poll() is None and time.monotonic() - t0 < 120:
             time.sleep(0.2)
         assert tally(), "no cost tally in run.json while the solver ran"
         os.kill(runner.pid, signal.SIGKILL)  # as a session's end or a dead machine: nothing recorded at the end
