@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import argparse
 
+from .. import layout
+
 _SIGNED_OPTIONS = ("--gravity", "--axis")
 
 
@@ -107,7 +109,7 @@ def add_analyze_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentP
         "dumps",
         nargs="+",
         metavar="DUMP",
-        help="dump file(s), glob(s) or a folder of dumps (a run's dumps/), .gz allowed",
+        help=f"dump file(s), glob(s) or a folder of dumps (a run's {layout.DUMPS_DIR}/), .gz allowed",
     )
     parser.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
     parser.add_argument("--rpm", type=float, required=True, help="drum speed, > 0 counter-clockwise seen from +axis")
