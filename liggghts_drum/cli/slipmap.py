@@ -9,10 +9,14 @@ from .options import AccuracyOptions, PoolOptions, add_accuracy, add_allow_inacc
 def cmd_slipmap(args) -> int:
     from ..slipmap import command
 
+    if args.ship and not args.criterion:
+        from ..errors import InputError
+
+        raise InputError("--ship", True, "only with --criterion")
     if args.criterion:
         from ..slipmap.criterion import command as criterion
 
-        return criterion(args.sources, output=args.output)
+        return criterion(args.sources, output=args.output, ship=args.ship)
     if args.predict:
         from ..slipmap.predict import command as predict
 
@@ -70,6 +74,13 @@ def add_parser(sub) -> None:
         help="fit the transition criteria on the training points, test them on held-out points (-o DIR: "
         "criterion.csv, criterion.md, criterion.png, and the prediction from inputs: prediction.md, "
         "prediction.json); runs nothing",
+    )
+    r.add_argument(
+        "--ship",
+        action="store_true",
+        help="with --criterion on the committed stores: also replace the shipped predictor "
+        "(reference/slipmap/prediction.json, which --predict and the dry runs read); without it "
+        "nothing outside -o is written",
     )
     r.add_argument(
         "--predict",

@@ -635,8 +635,9 @@ def figure(path: Path, rows: list[dict], result: dict, *, preliminary: bool = Tr
 def _prediction(out: Path, rows: list[dict], *, ship: bool) -> list[Path]:
     """The prediction from inputs (:mod:`.predict`): validated, its fit written into ``out``.
 
-    With ``ship`` (the sources are the committed stores, as by default) the fit is also the one
-    ``slipmap --predict`` reads, ``reference/slipmap/prediction.json`` in a checkout.
+    With ``ship`` (``--ship``: the sources are the committed stores) the fit also replaces the one
+    ``slipmap --predict`` reads, ``reference/slipmap/prediction.json`` in a checkout; without it
+    nothing outside ``out`` is written.
     """
     from . import predict
 
@@ -656,11 +657,17 @@ def _prediction(out: Path, rows: list[dict], *, ship: bool) -> list[Path]:
     return files
 
 
-def command(sources: list[str] | None = None, *, output: str | None = None) -> int:
-    """What ``slipmap --criterion`` does: load, fit, test, write the outputs; returns the exit status."""
+def command(sources: list[str] | None = None, *, output: str | None = None, ship: bool = False) -> int:
+    """What ``slipmap --criterion`` does: load, fit, test, write the outputs; returns the exit status.
+
+    ``ship``: also replace the checkout's shipped predictor (only from the committed stores).
+    """
     if output is None:
         raise InputError("-o", None, "an output folder for criterion.csv, criterion.md and the figure")
     srcs = [Path(s) for s in sources] if sources else default_sources()
+    committed = {s.resolve() for s in srcs} == {s.resolve() for s in default_sources()}
+    if ship and not (committed and data.in_checkout()):
+        raise InputError("--ship", True, "the committed stores as sources (no --from), in a checkout")
     if not srcs:
         raise InputError("--from", None, "at least one results store or sweep workspace")
     rows = load(srcs)
@@ -677,7 +684,6 @@ def command(sources: list[str] | None = None, *, output: str | None = None) -> i
     files = [write_csv(out / "criterion.csv", rows), write_md(out / "criterion.md", rows, result, labels,
              missing=missing)]  # fmt: skip
     files += figure(out / "criterion.png", rows, result, preliminary=bool(missing))
-    ship = {s.resolve() for s in srcs} == {s.resolve() for s in default_sources()}  # the committed stores
     files += _prediction(out, rows, ship=ship)
     for name, res in result.items():
         fit, sc = res["fit"], res["scores"]

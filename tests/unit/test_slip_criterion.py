@@ -181,3 +181,35 @@ def test_the_verdict_is_preliminary_until_every_full_map_point_is_loaded():
     assert len(names) == 37  # 22 before issue 23 added the wall- and particle-friction series
     assert cr.full_map_missing([{"name": n} for n in names]) == []
     assert cr.full_map_missing([{"name": n} for n in names[1:]]) == names[:1]
+
+
+def test_the_shipped_predictor_is_replaced_only_with_ship(tmp_path, monkeypatch):
+    """``--criterion -o DIR`` writes into DIR only; ``--ship`` also replaces the checkout's fit."""
+    from liggghts_drum.slipmap import predict
+
+    written = []
+    monkeypatch.setattr(predict, "rows_with_inputs", lambda rows: rows)
+    monkeypatch.setattr(predict, "validate", lambda rows: {"shipped": {}})
+    monkeypatch.setattr(predict, "write_md", lambda path, *a: path)
+    monkeypatch.setattr(predict, "figure", lambda path, *a: [path])
+    monkeypatch.setattr(predict, "write_model", lambda path, *a: written.append(Path(path)) or Path(path))
+    shipped = tmp_path / "reference" / "prediction.json"
+    monkeypatch.setattr(cr, "default_model", lambda: shipped)
+    monkeypatch.setattr(cr.data, "in_checkout", lambda: True)
+    out = tmp_path / "out"
+    cr._prediction(out, [], ship=False)
+    assert written == [out / "prediction.json"]
+    cr._prediction(out, [], ship=True)
+    assert written[1:] == [out / "prediction.json", shipped]
+
+
+def test_ship_is_refused_off_the_committed_stores_and_without_criterion(tmp_path, capsys):
+    from liggghts_drum.cli import main
+
+    _fake_store(tmp_path / "store", "a", load(SCENE))
+    args = ["slipmap", "--criterion", "--from", str(tmp_path / "store"), "-o", str(tmp_path / "o"), "--ship"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --ship") and err.count("\n") == 1 and not (tmp_path / "o").exists()
+    assert main(["slipmap", "--predict", str(SCENE), "--ship"]) == 2
+    assert capsys.readouterr().err.startswith("error: --ship")
