@@ -635,9 +635,9 @@ def figure(path: Path, rows: list[dict], result: dict, *, preliminary: bool = Tr
 def _prediction(out: Path, rows: list[dict], *, ship: bool) -> list[Path]:
     """The prediction from inputs (:mod:`.predict`): validated, its fit written into ``out``.
 
-    With ``ship`` (``--ship``: the sources are the committed stores) the fit also replaces the one
-    ``slipmap --predict`` reads, ``reference/slipmap/prediction.json`` in a checkout; without it
-    nothing outside ``out`` is written.
+    With ``ship`` (``--ship``: the committed stores, in a checkout, which :func:`command` checks) the
+    fit also replaces the one ``slipmap --predict`` reads, ``reference/slipmap/prediction.json``;
+    without it nothing outside ``out`` is written.
     """
     from . import predict
 
@@ -652,7 +652,7 @@ def _prediction(out: Path, rows: list[dict], *, ship: bool) -> list[Path]:
         *predict.figure(out / "prediction.png", rows, result),
     ]
     files.append(predict.write_model(out / MODEL_FILE, result["shipped"], result))
-    if ship and data.in_checkout():
+    if ship:  # command() refuses --ship outside a checkout or off the committed stores
         files.append(predict.write_model(default_model(), result["shipped"], result))
     return files
 

@@ -195,7 +195,6 @@ def test_the_shipped_predictor_is_replaced_only_with_ship(tmp_path, monkeypatch)
     monkeypatch.setattr(predict, "write_model", lambda path, *a: written.append(Path(path)) or Path(path))
     shipped = tmp_path / "reference" / "prediction.json"
     monkeypatch.setattr(cr, "default_model", lambda: shipped)
-    monkeypatch.setattr(cr.data, "in_checkout", lambda: True)
     out = tmp_path / "out"
     cr._prediction(out, [], ship=False)
     assert written == [out / "prediction.json"]
