@@ -25,7 +25,6 @@ from ..deck.initial import InitialState
 from ..deck.render import Resume, render
 from ..engines import Engine, Job, Result
 from ..errors import InputError
-from ..layout import DUMPS_DIR, RESTART_DIR
 from ..progress import Progress
 from ..runfolder import FolderBusy, RunFolder
 from ..scene import Scene, derive
@@ -42,7 +41,7 @@ def sphere_count(scene: Scene) -> int:
 def latest_restart(run_dir: Path) -> tuple[Path, int] | None:
     """The newest complete restart file ``restart/restart.<step>.bin`` and its step."""
     found = []
-    for p in (run_dir / RESTART_DIR).glob(layout.RESTART_PATTERN):
+    for p in (run_dir / layout.RESTART_DIR).glob(layout.RESTART_PATTERN):
         m = layout.RESTART_STEP.search(p.name)
         if m and p.stat().st_size > 0:
             found.append((int(m.group(1)), p))
@@ -73,16 +72,16 @@ def _adopt_forced_restart(run_dir: Path) -> int | None:
         m = layout.FORCED_RESTART_STEP.search(p.name)
         if m and p.stat().st_size > 0:
             step = int(m.group(1))
-            shutil.move(str(p), run_dir / RESTART_DIR / layout.restart_name(step))
+            shutil.move(str(p), run_dir / layout.RESTART_DIR / layout.restart_name(step))
     return step
 
 
 def _set_aside_dumps(run_dir: Path, from_step: int) -> int:
     """Move dumps at or after ``from_step`` into ``dumps/superseded-<step>/`` (the resumed run rewrites them)."""
     moved = 0
-    target = run_dir / DUMPS_DIR / layout.superseded_dir(from_step)
+    target = run_dir / layout.DUMPS_DIR / layout.superseded_dir(from_step)
     # LIGGGHTS' own text dumps (frames.dump_files is the rule for all dumps; the deck writes text)
-    for p in sorted(f for pat in layout.TEXT_DUMP_PATTERNS for f in (run_dir / DUMPS_DIR).glob(pat)):
+    for p in sorted(f for pat in layout.TEXT_DUMP_PATTERNS for f in (run_dir / layout.DUMPS_DIR).glob(pat)):
         m = layout.TEXT_DUMP_STEP.search(p.name)
         if m and int(m.group(1)) >= from_step:
             target.mkdir(exist_ok=True)
