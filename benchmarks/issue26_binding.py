@@ -102,7 +102,11 @@ class Planner:
         self.campaign = Campaign(store=self.empty)
         self.studies = default_studies()
         self.by_source = {s["source"]: s for s in self.studies}
+        # a profiles claim's own pair, measured where both scenes are studies' references (campaign.pairs)
+        self.evidence = self.campaign.pair_evidence()
         self.cands = candidates(self.studies)
+        for c in self.cands:
+            c.claim_biases = dict(self.evidence.get((c.study, c.name), {}))
         self.fraction = fraction
         self.rule = rule
         self.pooled = pooled_bounds(self.studies) if rule == "pooled" else None
@@ -121,7 +125,12 @@ class Planner:
         out = []
         for sc in self.points:
             scene, model = adequacy.choose(
-                sc, self.needs(sc.name, waived), self.studies, fraction=self.fraction, rule=self.rule
+                sc,
+                self.needs(sc.name, waived),
+                self.studies,
+                fraction=self.fraction,
+                rule=self.rule,
+                claim_evidence=self.evidence,
             )
             out.append(PlannedPoint(sc.name, sc, scene, model, rates=self.rates))
         return out
@@ -376,6 +385,8 @@ def markdown(r: dict) -> str:
         "bound = max over twins (|bias_i| + error_i); split at the worst twin: |bias|, error = hypot(twin, reference);",
         "k: the smallest averaging factor of the reduced model (its own error / sqrt(k)) that meets the need",
         "(none: not even k = 32; k->inf leaves |mean bias| + e_ref).",
+        "A `profiles` claim whose every scene is a study's reference (F10.shape) is bounded by its own pair's",
+        "bias (campaign.pairs: reduced against reduced and against as written); the split shown is each scene's.",
         "",
     ]
     if r["rule"] == "pooled":

@@ -35,7 +35,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -153,7 +153,8 @@ def load_study(path: str | Path) -> dict:
         ) from None
     if not (isinstance(data, dict) and isinstance(data.get("rows"), list) and isinstance(data.get("kind"), dict)):
         raise InputError("tradeoff study", str(f), f"a {STUDY_FILE} written by the tradeoff study (no rows or kind)")
-    data.setdefault("source", str(f))
+    data.setdefault("source", str(f))  # where it was published from: the name models record
+    data["loaded_from"] = str(f.resolve())  # where it is now: its published points are beside it
     return data
 
 
@@ -406,17 +407,25 @@ class Candidate:
     labels: dict[str, list[tuple[Any, Any]]] = field(default_factory=dict)
     cpu_per_particle_step: float = math.nan  # relative to the reference
     twins: list[str] = field(default_factory=list)
+    #: Per claim id, the bias of the claim's own quantity measured with this model (a ``profiles``
+    #: claim's pair, :mod:`liggghts_drum.campaign.pairs`): it bounds that claim instead of ``biases``.
+    claim_biases: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
 
-    def bound(self, quantity: str) -> float | None:
-        """``max_i |bias_i| + error_i`` over the twins (None: the study did not measure it)."""
-        got = [(b, e) for b, e in self.biases.get(quantity, []) if math.isfinite(b)]
+    def _measured(self, quantity: str, claim: str | None = None) -> list[tuple[float, float]]:
+        got = self.claim_biases.get(claim) if claim is not None else None
+        return [(b, e) for b, e in (got if got is not None else self.biases.get(quantity, [])) if math.isfinite(b)]
+
+    def bound(self, quantity: str, claim: str | None = None) -> float | None:
+        """``max_i |bias_i| + error_i`` over the twins (None: the study did not measure it); the
+        claim's own measurement (:attr:`claim_biases`) where there is one."""
+        got = self._measured(quantity, claim)
         if not got:
             return None
         return max(abs(b) + (e if math.isfinite(e) else 0.0) for b, e in got)
 
-    def bias(self, quantity: str) -> tuple[float, float] | None:
+    def bias(self, quantity: str, claim: str | None = None) -> tuple[float, float] | None:
         """Mean bias over the twins and its error (for the report)."""
-        got = [(b, e) for b, e in self.biases.get(quantity, []) if math.isfinite(b)]
+        got = self._measured(quantity, claim)
         if not got:
             return None
         n = len(got)
@@ -556,9 +565,10 @@ def judge(cand: Candidate, needs: Sequence[Need], fraction: float, pooled: dict 
                 "why": "same label in every twin" if good else "label differs or not measured",
             }
         else:
-            bound = cand.bound(n.quantity)
-            b = cand.bias(n.quantity)
-            pool = pooled.get(n.quantity)
+            own = n.claim in cand.claim_biases  # measured on the claim itself: no pooled bound replaces it
+            bound = cand.bound(n.quantity, n.claim)
+            b = cand.bias(n.quantity, n.claim)
+            pool = None if own else pooled.get(n.quantity)
             twins_bound = bound
             if pool is not None:
                 bound = pool.bound
@@ -575,6 +585,8 @@ def judge(cand: Candidate, needs: Sequence[Need], fraction: float, pooled: dict 
                 if pool is not None and twins_bound is not None
                 else f"pooled |bias| up to {bound:.3g} ({pool.n} drums, 90 %)"
                 if pool is not None
+                else f"the claim's own |bias| + error {bound:.3g} ({len(cand.claim_biases[n.claim])} combinations)"
+                if own and bound is not None
                 else f"|bias| + error {bound:.3g}"
                 if bound is not None
                 else ""
@@ -602,6 +614,8 @@ def judge(cand: Candidate, needs: Sequence[Need], fraction: float, pooled: dict 
             }
             if pool is not None:
                 detail[n.claim].update(rule="pooled", bound_twins=twins_bound, pooled=pool.to_dict())
+            if own:
+                detail[n.claim].update(evidence="claim", bound_quantity=cand.bound(n.quantity))
         ok = ok and detail[n.claim]["adequate"]
     return ok, detail
 
@@ -620,8 +634,13 @@ def choose(
     fraction: float = DEFAULT_FRACTION,
     transfer: bool = False,
     rule: str = "twins",
+    claim_evidence: Mapping[tuple[str, str], Mapping[str, list[tuple[float, float]]]] | None = None,
 ) -> tuple[Scene, dict]:
     """The cheapest reduced model of ``scene`` adequate for ``needs``, or the scene as written.
+
+    ``claim_evidence``: ``(study source, model name) -> {claim id: [(bias, error), ...]}``, a claim's
+    own quantity measured with that study's model (:func:`liggghts_drum.campaign.pairs.pair_evidence`);
+    it bounds that claim for that candidate instead of the quantity's twins.
 
     ``rule``: how a model's bias is bounded (:data:`RULES`; ``pooled`` is recorded as ``rule`` in
     the model record, ``twins`` is not, so records of the default rule stay what they were).
@@ -647,6 +666,8 @@ def choose(
 
     scene_groups = groups_mod.of_scene(scene)
     cands = candidates(studies)  # every study parsed once: the loop, the family test and the reason use them
+    for cand in cands:
+        cand.claim_biases = {k: list(v) for k, v in (claim_evidence or {}).get((cand.study, cand.name), {}).items()}
     family = False  # a family study of this kind reaches the scene (plan_studies asks)
     for cand in cands:
         if cand.kind != kind:

@@ -35,7 +35,7 @@ from ..errors import InputError
 from ..io import read_json, write_json
 from ..runfolder import this_command
 from ..selection import AS_WRITTEN, as_written, default_studies, model_name
-from . import adequacy
+from . import adequacy, pairs
 from .planned import RATE, PlannedPoint, rates_of
 from .results import as_results
 from .store import (
@@ -173,6 +173,7 @@ class Campaign:
         Predicted costs use ``rates`` (default: :meth:`rates`). ``empty_store``: plan as a fresh
         clone would, with nothing published (:meth:`cost_estimate`).
         """
+        evidence = self.pair_evidence() if studies is None else pairs.pair_evidence(self.claims, self.scenes, studies)
         studies = default_studies() if studies is None else list(studies)
         store_there = not empty_store and self.store.exists()
         # second stage: a point whose reduced model left a claim within its bias bound runs as written
@@ -188,7 +189,9 @@ class Campaign:
             if full:
                 scene, model = p.scene, as_written("--full")
             else:
-                scene, model = adequacy.choose(p.scene, needs, studies, fraction=fraction, rule=rule)
+                scene, model = adequacy.choose(
+                    p.scene, needs, studies, fraction=fraction, rule=rule, claim_evidence=evidence
+                )
             if name in escalated and model_name(model) != AS_WRITTEN:
                 scene, model = (
                     p.scene,
@@ -204,6 +207,12 @@ class Campaign:
                 scene, model = p.scene, published
             planned.append(PlannedPoint(name, p.scene, scene, model, matches(pub, scene), rates=rates))
         return planned
+
+    def pair_evidence(self) -> pairs.Evidence:
+        """The ``profiles`` claims' own measured bias on the shipped studies (:mod:`.pairs`), once."""
+        if "pair_evidence" not in self._derived:
+            self._derived["pair_evidence"] = pairs.pair_evidence(self.claims, self.scenes, default_studies())
+        return self._derived["pair_evidence"]
 
     def cost_estimate(
         self,

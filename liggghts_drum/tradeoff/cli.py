@@ -24,7 +24,7 @@ from .report import (
     write_csv,
 )
 from .runner import adopt, adoptable, prepare, run_variants
-from .study import DESIGNS, build_variants, describe, predicted_particle_steps
+from .study import DESIGNS, POINTS, build_variants, describe, point_folder, predicted_particle_steps
 
 log = logging.getLogger(__name__)
 
@@ -75,14 +75,6 @@ def write_outputs(
     return study
 
 
-POINTS = "points"
-
-
-def _point_name(variant: str) -> str:
-    """A variant's folder under ``points/`` (``dt_1/10`` is not a folder name)."""
-    return variant.replace("/", "_")
-
-
 def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
     """Copy a study's table, charts and ``tradeoff.json`` (what choose_model reads) to ``dest``.
 
@@ -112,7 +104,7 @@ def publish(study_dir: str | Path, dest: str | Path) -> list[Path]:
                 publish_point(
                     run_dir,
                     dest / POINTS,
-                    _point_name(row["variant"]),
+                    point_folder(row["variant"]),
                     paper_scene=RunFolder(run_dir).saved_scene(),
                     model={"name": row["variant"], "study": portable(dest)},
                 )
@@ -136,10 +128,10 @@ def requantify(study_dir: str | Path) -> dict:
     study = json.loads((root / STUDY_FILE).read_text())
     with tempfile.TemporaryDirectory() as tmp:
         for row in study.get("rows", []):
-            pub = read_point(root / POINTS / _point_name(row["variant"]))
+            pub = read_point(root / POINTS / point_folder(row["variant"]))
             if pub is None:
                 continue
-            r = result_of(as_run_folder(pub, Path(tmp) / _point_name(row["variant"])))
+            r = result_of(as_run_folder(pub, Path(tmp) / point_folder(row["variant"])))
             if r is not None:
                 row["quantities"] = claim_quantities(r)
     write_json(root / STUDY_FILE, study)

@@ -16,7 +16,7 @@ from ..runfolder import RunFolder
 from ..sweep import Workspace
 from .metrics import ALPHA, QUANTITIES, agrees, compare, load_point, matched_bins, point_result, tolerance_needed
 from .runner import STUDY_JSON
-from .study import RESEED_SUFFIX
+from .study import POINTS, RESEED_SUFFIX, point_folder
 
 QUANTITY_LABEL = {
     "tvp": "TVP v_t(r): RMS Δ / ωR",
@@ -421,7 +421,7 @@ def rerender(published_dir: str | Path, out_dir: str | Path | None = None) -> li
     written = charts(rows, out, title=title) if any("tvp_rms_rel" in r for r in rows) else []
     points = {}
     for r in rows:
-        d = root / "points" / r["variant"].replace("/", "_")
+        d = root / POINTS / point_folder(r["variant"])
         record = read_json(d / "record.json") or {}
         cost = record.get("cost") or {}
         run = {"derived": record.get("derived") or {}, "np": record.get("np", 1), **cost}

@@ -21,6 +21,15 @@ from ..errors import InputError
 from ..overrides import PARAMS, RESEED_SUFFIX, apply_overrides, knob_overrides
 from ..scene import Scene, derive
 
+#: A published study's folder of its variants' analyses (:func:`liggghts_drum.tradeoff.cli.publish`).
+POINTS = "points"
+
+
+def point_folder(variant: str) -> str:
+    """A variant's folder under :data:`POINTS` (``dt_1/10`` is not a folder name)."""
+    return variant.replace("/", "_")
+
+
 KNOBS = (
     "reference",
     "replicate",

@@ -79,6 +79,7 @@ def test_the_report_and_the_evidence_refresh_ask_the_campaign(reads, tmp_path, m
     c.write_report(tmp_path / "b", rows=c.rows())
     assert dict(reads) == before and tables and set(tables.values()) == {1}
     assert (tmp_path / "a" / "fig09.md").read_text() == (tmp_path / "b" / "fig09.md").read_text()
+    c.pair_evidence()  # the studies' points, read once per campaign (test_pair_evidence_is_read_once)
     records = collections.Counter()
     read_json = store.read_json
     monkeypatch.setattr(store, "read_json", lambda p: records.update([Path(p).name]) or read_json(p))
@@ -142,3 +143,18 @@ def test_a_verdict_on_a_point_whose_steady_frames_are_too_short_says_its_error_b
         for s in named:
             assert s in row["note"]
     assert said or not short  # today fill_n8000 (F9.spin_fill, F9.transition): the rule is exercised
+
+
+def test_pair_evidence_is_read_once(monkeypatch):
+    """The profiles claims' own evidence (campaign.pairs) reads the studies' points on the first plan only."""
+    from liggghts_drum.campaign import pairs
+
+    calls = collections.Counter()
+    read = pairs.read_point
+    monkeypatch.setattr(pairs, "read_point", lambda f: calls.update(["read"]) or read(f))
+    c = reproduce.Campaign(data.paper_dir())
+    c.plan()
+    first = calls["read"]
+    c.plan(escalate=False)
+    c.cost_estimate()
+    assert first > 0 and calls["read"] == first
