@@ -6,8 +6,9 @@ Adams-Bashforth 3 (both with the LIGGGHTS law):
 - the head-on collision of level 1 for dt/t_col from 1/100 to 1/2, at the scene's eta = 0.22 and at
   extreme damping (eta = 0.9; full set also 0.98), and at an extreme stiffness (k x 400 with the
   scene's dt, i.e. dt/t_col = 20/30): error of e against the closed form;
-- the small drum of level 3 at dt/t_col = 1/10 and 1/3 (full set: more): TVP error against the
-  same engine's run at 1/30.
+- the small drum of level 3 at dt/t_col = 1/2, where every engine fails (full set: 1/20 ... 1/2):
+  TVP error against the same engine's run at 1/30. The drum errors where the runs succeed are
+  information only (no verdict) and are measured by the full set; the quick set keeps the failure.
 
 The linear contact law has one time scale, so stiffness and mass enter only through dt/t_col and
 eta: "extreme stiffness" is a point on the dt/t_col axis. A run that fails (NaN, particles lost or
@@ -124,7 +125,8 @@ def tvp_scan(out_dir: Path, quick: bool) -> tuple[list[Record], dict]:
         "liggghts": drum_run(base, level3 / "liggghts", "liggghts"),
         "numpy": drum_run(base, level3 / "numpy", "numpy"),
     }
-    fracs = [1 / 5, 1 / 2] if quick else [1 / 20, 1 / 10, 1 / 5, 1 / 3, 1 / 2]
+    # quick: the failure at 1/2 only (its 1/5 point cost three drums, ~12 CPU s, for information records)
+    fracs = [1 / 2] if quick else [1 / 20, 1 / 10, 1 / 5, 1 / 3, 1 / 2]
     recs, curves = [], {}
     wr = rpm_to_radps(base.drum.rpm) * 0.5 * base.drum.diameter_m
     # Statistical floor: two runs at the same dt that differ only by chaos (level 3's pair).
