@@ -25,3 +25,26 @@ def pytest_collection_modifyitems(config, items):
 @pytest.fixture
 def scenes_dir():
     return SCENES
+
+
+@pytest.fixture
+def unsaved_figures(monkeypatch):
+    """Figures built but not rendered: ``figstyle.save`` closes them and writes placeholder files.
+
+    For tests whose subject is which files are written and when, not what a figure shows. The
+    figure's code still runs on the test's data (every artist, label and page text); only the
+    layout and rendering of PNG and SVG, most of a figure's CPU, is skipped.
+    """
+    import matplotlib.pyplot as plt
+
+    from liggghts_drum import figstyle
+
+    def save(fig, path, *, formats=figstyle.FORMATS):
+        out = [Path(path).with_suffix("." + ext) for ext in formats]
+        out[0].parent.mkdir(parents=True, exist_ok=True)
+        for f in out:
+            f.write_bytes(b"unsaved figure")
+        plt.close(fig)
+        return out
+
+    monkeypatch.setattr(figstyle, "save", save)

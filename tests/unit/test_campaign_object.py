@@ -64,9 +64,10 @@ def test_a_campaign_reads_its_paper_and_store_once_and_refreshes_only_what_it_is
     ]
 
 
-def test_the_report_and_the_evidence_refresh_ask_the_campaign(reads, tmp_path, monkeypatch):
+def test_the_report_and_the_evidence_refresh_ask_the_campaign(reads, tmp_path, monkeypatch, unsaved_figures):
     """The report takes the points, their profiles and the paper's scenes the campaign read (two
-    reports: each profile read once, no paper.toml, no entry); refresh_models writes from the records as read."""
+    reports: each profile read once, no paper.toml, no entry); refresh_models writes from the records as read.
+    The figures are built, not rendered: what the report reads is the subject (test_campaign_report renders)."""
     from liggghts_drum.analysis import io as analysis_io
     from liggghts_drum.campaign.report import points as points_mod
 

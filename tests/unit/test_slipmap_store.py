@@ -3,7 +3,9 @@
 The quick map of the small drum (no run: finished points are faked as a finished, analysed run folder
 looks): publishing copies the analysis without machine paths, a point published with the planned
 scene and model is done and not run again, another scene or model is not, and the table and
-figures are re-rendered from the store alone.
+figures are re-rendered from the store alone. The tests whose subject is what is published and when
+the figures are redrawn build the figures but do not render them (``unsaved_figures``, tests/conftest.py);
+those that read the figures render them.
 """
 
 import csv
@@ -58,38 +60,14 @@ def toy():
     return sweep_file(quick=True)
 
 
-@pytest.fixture
-def drawn(monkeypatch):
-    """The map's figures as placeholder files; the names drawn, in order, are returned.
-
-    For the tests whose subject is what is published and when the figures are redrawn, not what they
-    show: drawing the three figures costs ~4 CPU s a time, 7 times in those tests. The real figures
-    of these rows are drawn by the tests that read them (the map re-rendered from the store alone,
-    the fill series along the arc, rows of points without results).
-    """
-    from liggghts_drum.figstyle import FORMATS
-    from liggghts_drum.slipmap import FIGURES, figures
-
-    names: list[str] = []
-
-    def placeholder(path, rows):
-        names.append(Path(path).stem)
-        out = [Path(path).with_suffix("." + ext) for ext in FORMATS]
-        for f in out:
-            f.write_bytes(b"placeholder")
-        return out
-
-    for name in FIGURES:
-        monkeypatch.setattr(figures, name, placeholder)
-    return names
-
-
 def _table(path: Path) -> dict[str, dict]:
     with open(path, newline="") as fh:
         return {r["name"]: r for r in csv.DictReader(fh)}
 
 
-def test_publish_only_publishes_the_finished_points_and_a_published_point_is_done(toy, tmp_path, capsys, drawn):
+def test_publish_only_publishes_the_finished_points_and_a_published_point_is_done(
+    toy, tmp_path, capsys, unsaved_figures
+):
     ws_dir, store = tmp_path / "ws", tmp_path / "store"
     sweep, points = plan(toy, workspace=ws_dir, accuracy="wall=0.06", fraction=None)
     low, high = points[0], points[2]
@@ -122,14 +100,20 @@ def test_publish_only_publishes_the_finished_points_and_a_published_point_is_don
     assert (dest / "record.json").stat().st_mtime_ns == before
 
 
-def test_publish_only_redraws_the_figures_only_when_it_published_or_one_is_missing(toy, tmp_path, capsys, drawn):
-    from liggghts_drum.slipmap import FIGURES, figure_files
+def test_publish_only_redraws_the_figures_only_when_it_published_or_one_is_missing(
+    toy, tmp_path, capsys, monkeypatch, unsaved_figures
+):
+    from liggghts_drum.slipmap import FIGURES, figure_files, figures
 
     ws_dir, store = tmp_path / "ws", tmp_path / "store"
     sweep, points = plan(toy, workspace=ws_dir, accuracy="wall=0.06", fraction=None)
     ws = Workspace(ws_dir)
     ws.prepare(sweep)
     finish(ws.point_dir(points[0].digest), points[0].scene, points[0].model, slip=0.5)
+    drawn = []
+    for name in FIGURES:
+        real = getattr(figures, name)
+        monkeypatch.setattr(figures, name, lambda path, rows, real=real: drawn.append(path.stem) or real(path, rows))
 
     def publish_only():
         drawn.clear()
@@ -188,7 +172,7 @@ def test_the_map_re_renders_from_the_store_alone_and_runs_nothing_done_there(toy
     assert float(there["small_f0.2_mu0.7"]["cpu_s"]) == 12.5 and there["small_f0.2_mu0.7"]["status"] == "done"
 
 
-def test_a_store_entry_of_another_scene_is_not_done(toy, tmp_path, drawn):
+def test_a_store_entry_of_another_scene_is_not_done(toy, tmp_path, unsaved_figures):
     ws_dir, store = tmp_path / "ws", tmp_path / "store"
     sweep, points = plan(toy, workspace=ws_dir, accuracy="wall=0.06", fraction=None)
     low = points[0]
@@ -290,7 +274,7 @@ def _held_elsewhere(lock: Path):
 
 
 def test_reanalyse_republishes_a_point_published_with_the_same_scene_and_model(
-    toy, tmp_path, capsys, caplog, monkeypatch, drawn
+    toy, tmp_path, capsys, caplog, monkeypatch, unsaved_figures
 ):
     import liggghts_drum.workflow as workflow
 
