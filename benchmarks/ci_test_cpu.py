@@ -28,7 +28,7 @@ _ON = {"log": True}
 
 def pytest_configure(config):
     # The xdist controller hears every worker's test start and end: only the process running a test logs it.
-    _ON["log"] = not config.pluginmanager.hasplugin("dsession")
+    _ON["log"] = hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None)
 
 
 def _cpu() -> tuple[float, float]:
@@ -61,6 +61,8 @@ def read(path: str) -> list[tuple[str, float, float, float, float, str]]:
 
 def report(path: str, top: int = 10) -> str:
     rows = read(path)
+    if any(r[0] != "main" for r in rows):  # a log from before the controller kept quiet: the workers' lines
+        rows = [r for r in rows if r[0] != "main"]
     t_start, t_end = min(r[1] for r in rows), max(r[2] for r in rows)
     cpu = sum(r[3] + r[4] for r in rows)
     out = [
