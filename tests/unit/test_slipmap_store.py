@@ -3,7 +3,9 @@
 The quick map of the small drum (no run: finished points are faked as a finished, analysed run folder
 looks): publishing copies the analysis without machine paths, a point published with the planned
 scene and model is done and not run again, another scene or model is not, and the table and
-figures are re-rendered from the store alone.
+figures are re-rendered from the store alone. The tests whose subject is what is published and when
+the figures are redrawn build the figures but do not render them (``unsaved_figures``, tests/conftest.py);
+those that read the figures render them.
 """
 
 import csv
@@ -63,7 +65,9 @@ def _table(path: Path) -> dict[str, dict]:
         return {r["name"]: r for r in csv.DictReader(fh)}
 
 
-def test_publish_only_publishes_the_finished_points_and_a_published_point_is_done(toy, tmp_path, capsys):
+def test_publish_only_publishes_the_finished_points_and_a_published_point_is_done(
+    toy, tmp_path, capsys, unsaved_figures
+):
     ws_dir, store = tmp_path / "ws", tmp_path / "store"
     sweep, points = plan(toy, workspace=ws_dir, accuracy="wall=0.06", fraction=None)
     low, high = points[0], points[2]
@@ -96,7 +100,9 @@ def test_publish_only_publishes_the_finished_points_and_a_published_point_is_don
     assert (dest / "record.json").stat().st_mtime_ns == before
 
 
-def test_publish_only_redraws_the_figures_only_when_it_published_or_one_is_missing(toy, tmp_path, capsys, monkeypatch):
+def test_publish_only_redraws_the_figures_only_when_it_published_or_one_is_missing(
+    toy, tmp_path, capsys, monkeypatch, unsaved_figures
+):
     from liggghts_drum.slipmap import FIGURES, figure_files, figures
 
     ws_dir, store = tmp_path / "ws", tmp_path / "store"
@@ -166,7 +172,7 @@ def test_the_map_re_renders_from_the_store_alone_and_runs_nothing_done_there(toy
     assert float(there["small_f0.2_mu0.7"]["cpu_s"]) == 12.5 and there["small_f0.2_mu0.7"]["status"] == "done"
 
 
-def test_a_store_entry_of_another_scene_is_not_done(toy, tmp_path):
+def test_a_store_entry_of_another_scene_is_not_done(toy, tmp_path, unsaved_figures):
     ws_dir, store = tmp_path / "ws", tmp_path / "store"
     sweep, points = plan(toy, workspace=ws_dir, accuracy="wall=0.06", fraction=None)
     low = points[0]
@@ -268,7 +274,7 @@ def _held_elsewhere(lock: Path):
 
 
 def test_reanalyse_republishes_a_point_published_with_the_same_scene_and_model(
-    toy, tmp_path, capsys, caplog, monkeypatch
+    toy, tmp_path, capsys, caplog, monkeypatch, unsaved_figures
 ):
     import liggghts_drum.workflow as workflow
 
