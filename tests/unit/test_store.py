@@ -53,8 +53,11 @@ def test_publishing_publishes_a_point_the_moment_it_is_done_and_the_rest_at_the_
                 break
             time.sleep(0.02)
         assert published == {"a"} and read_point(tmp_path / "store" / "a").digest == SMALL.digest()
-        fake_run(second, SMALL, theta=30.0)
-        (second / "run.json").write_text('{"status": "running"}')  # not finished: waits
+        # built aside and moved in whole, still running: the watcher never sees it finished before
+        # the test says so (writing it in place raced the 20 ms poll on a loaded machine)
+        fake_run(tmp_path / "b.tmp", SMALL, theta=30.0)
+        (tmp_path / "b.tmp" / "run.json").write_text('{"status": "running"}')
+        (tmp_path / "b.tmp").rename(second)  # not finished: waits
         time.sleep(0.1)
         assert published == {"a"}
         (second / "run.json").write_text('{"status": "ok"}')
