@@ -13,7 +13,7 @@ That evidence is the claim's, for the model and the studies it was measured with
 those candidates only, and only when every pair of the claim's scenes is measured. Any other
 candidate, or a claim with an unmeasured pair, keeps the family rule (nothing is transferred).
 Measured for F10.shape (``benchmarks/results/issue26_pairs.md``): the per-scene bound 0.0366 against
-the need 0.0333, the pair's own bound 0.0274.
+the need 0.0333, the pair's own bound 0.0277.
 """
 
 from __future__ import annotations
@@ -27,14 +27,11 @@ from pathlib import Path
 from ..check import Claim, Result, is_input_claim, tvp_rms_rel
 from ..overrides import RESEED_SUFFIX
 from ..scene import Scene
-from ..tradeoff.study import POINTS, point_folder
+from ..tradeoff.study import POINTS, REFERENCE, point_folder
 from .results import as_results
 from .store import read_point
 
 log = logging.getLogger(__name__)
-
-#: The study variant that is the full model (``tradeoff``'s reference row).
-REFERENCE = "reference"
 
 #: ``(study source, model name) -> {claim id: [(bias, error), ...]}``, what :func:`selection.choose` takes.
 Evidence = dict[tuple[str, str], dict[str, list[tuple[float, float]]]]

@@ -173,8 +173,9 @@ class Campaign:
         Predicted costs use ``rates`` (default: :meth:`rates`). ``empty_store``: plan as a fresh
         clone would, with nothing published (:meth:`cost_estimate`).
         """
-        evidence = self.pair_evidence() if studies is None else pairs.pair_evidence(self.claims, self.scenes, studies)
-        studies = default_studies() if studies is None else list(studies)
+        shipped = studies is None
+        studies = default_studies() if shipped else list(studies)
+        evidence = self.pair_evidence(studies) if shipped else pairs.pair_evidence(self.claims, self.scenes, studies)
         store_there = not empty_store and self.store.exists()
         # second stage: a point whose reduced model left a claim within its bias bound runs as written
         escalated = {} if full or not escalate or not store_there else escalations(self.rows())
@@ -208,10 +209,14 @@ class Campaign:
             planned.append(PlannedPoint(name, p.scene, scene, model, matches(pub, scene), rates=rates))
         return planned
 
-    def pair_evidence(self) -> pairs.Evidence:
-        """The ``profiles`` claims' own measured bias on the shipped studies (:mod:`.pairs`), once."""
+    def pair_evidence(self, shipped: Sequence[dict] | None = None) -> pairs.Evidence:
+        """The ``profiles`` claims' own measured bias on the shipped studies (:mod:`.pairs`), once.
+
+        ``shipped``: :func:`default_studies` when the caller has them loaded already.
+        """
         if "pair_evidence" not in self._derived:
-            self._derived["pair_evidence"] = pairs.pair_evidence(self.claims, self.scenes, default_studies())
+            studies = default_studies() if shipped is None else shipped
+            self._derived["pair_evidence"] = pairs.pair_evidence(self.claims, self.scenes, studies)
         return self._derived["pair_evidence"]
 
     def cost_estimate(

@@ -21,6 +21,9 @@ from ..errors import InputError
 from ..overrides import PARAMS, RESEED_SUFFIX, apply_overrides, knob_overrides
 from ..scene import Scene, derive
 
+#: The knob, and the variant, of a study's full model (the scene as written, converged).
+REFERENCE = "reference"
+
 #: A published study's folder of its variants' analyses (:func:`liggghts_drum.tradeoff.cli.publish`).
 POINTS = "points"
 

@@ -28,6 +28,7 @@ from ..io import write_json
 from ..scene import Scene, dumps_toml, load
 from ..selection import load_study
 from .report import portable
+from .study import POINTS, REFERENCE, point_folder
 
 log = logging.getLogger(__name__)
 
@@ -109,7 +110,7 @@ def ensure_groups(study_file: str | Path, role: str | None = None) -> bool:
     study = json.loads(f.read_text())
     if "groups" in study and study.get("transfer_role") == role:
         return False
-    scene = load(f.parent / "points" / "reference" / "scene.toml")
+    scene = load(f.parent / POINTS / point_folder(REFERENCE) / "scene.toml")
     if scene.digest() != study.get("scene_digest"):
         raise InputError(str(f), scene.digest(), f"the study's reference scene (digest {study.get('scene_digest')})")
     study.setdefault("groups", groups.of_scene(scene))

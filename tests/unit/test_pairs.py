@@ -87,3 +87,10 @@ def test_the_planner_reduces_both_scenes_on_the_pairs_evidence(campaign, studies
     assert not plan["base_lifters"].as_written and plan["base"].as_written
     pooled = {pp.name: pp for pp in campaign.plan(empty_store=True, rule="pooled")}
     assert not pooled["base"].as_written and not pooled["base_lifters"].as_written
+
+
+def test_a_plan_given_its_studies_as_an_iterator_sees_them_whole(campaign, studies):
+    """plan(studies=...) reads them once for the evidence and the choice alike (a generator is not spent twice)."""
+    as_list = [(pp.name, pp.as_written) for pp in campaign.plan(empty_store=True, studies=studies)]
+    as_iter = [(pp.name, pp.as_written) for pp in campaign.plan(empty_store=True, studies=iter(studies))]
+    assert as_iter == as_list and any(not w for _, w in as_list)
